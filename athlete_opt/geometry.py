@@ -1,0 +1,206 @@
+"""Planar poses, SE(2)/SE(3) helpers and convex polygons.
+
+Frames: the world frame has x forward, y left, z up [m]. A :class:`Pose2` is a chassis
+pose projected on the ground plane: position (x, y) [m] and heading ``yaw`` [rad] about +z.
+Polygons are ``(n, 2)`` arrays of vertices in counter-clockwise order.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from athlete_opt.errors import InvalidInput
+
+__all__ = [
+    "Pose2",
+    "convex_hull",
+    "halfspaces",
+    "point_in_polygon",
+    "polygon_area",
+    "rot_z",
+    "se3_from_pose2",
+    "signed_distance",
+    "wrap_angle",
+    "yaw_of",
+]
+
+
+def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
+    """Wrap an angle [rad] to [-pi, pi)."""
+    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi if isinstance(
+        a, np.ndarray
+    ) else (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def rot_z(yaw: float) -> np.ndarray:
+    """Rotation matrix (3, 3) of a rotation by ``yaw`` [rad] about +z."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def yaw_of(rotation: np.ndarray) -> float:
+    """Heading [rad] of a rotation matrix: the angle of its x axis projected on the ground."""
+    r = np.asarray(rotation)
+    return math.atan2(r[1, 0], r[0, 0])
+
+
+@dataclass(frozen=True)
+class Pose2:
+    """Chassis pose in the ground plane: ``(x, y)`` [m] and ``yaw`` [rad] (world frame).
+
+    Immutable. Composition ``a * b`` is the SE(2) product (``b`` expressed in ``a``'s frame).
+    """
+
+    x: float
+    y: float
+    yaw: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("x", "y", "yaw"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
+                raise InvalidInput(f"Pose2.{name} must be a finite number, got {v!r}")
+            object.__setattr__(self, name, float(v))
+
+    @property
+    def xy(self) -> np.ndarray:
+        """Position ``(2,)`` [m]."""
+        return np.array([self.x, self.y])
+
+    def as_array(self) -> np.ndarray:
+        """``(3,)`` array ``[x, y, yaw]``."""
+        return np.array([self.x, self.y, self.yaw])
+
+    def rotation(self) -> np.ndarray:
+        """2-D rotation matrix (2, 2) of the heading."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return np.array([[c, -s], [s, c]])
+
+    def transform(self, points: np.ndarray) -> np.ndarray:
+        """Map points ``(..., 2)`` from this pose's frame to the world frame."""
+        p = np.asarray(points, dtype=float)
+        return p @ self.rotation().T + self.xy
+
+    def inverse_transform(self, points: np.ndarray) -> np.ndarray:
+        """Map points ``(..., 2)`` from the world frame to this pose's frame."""
+        p = np.asarray(points, dtype=float)
+        return (p - self.xy) @ self.rotation()
+
+    def __mul__(self, other: Pose2) -> Pose2:
+        x, y = self.transform(other.xy)
+        return Pose2(float(x), float(y), float(wrap_angle(self.yaw + other.yaw)))
+
+    def inverse(self) -> Pose2:
+        """The pose ``p`` with ``self * p == identity``."""
+        x, y = -self.rotation().T @ self.xy
+        return Pose2(float(x), float(y), float(wrap_angle(-self.yaw)))
+
+    def distance(self, other: Pose2) -> float:
+        """Euclidean distance [m] between the positions."""
+        return math.hypot(self.x - other.x, self.y - other.y)
+
+    @classmethod
+    def from_array(cls, a: np.ndarray | tuple[float, ...]) -> Pose2:
+        """Build from ``[x, y]`` or ``[x, y, yaw]``."""
+        v = np.asarray(a, dtype=float).ravel()
+        if v.shape not in ((2,), (3,)):
+            raise InvalidInput(f"Pose2 needs [x, y] or [x, y, yaw], got shape {v.shape}")
+        return cls(float(v[0]), float(v[1]), float(v[2]) if v.size == 3 else 0.0)
+
+
+def se3_from_pose2(pose: Pose2, z: float = 0.0, roll: float = 0.0, pitch: float = 0.0) -> pin.SE3:
+    """SE(3) placement (world frame) with heading ``pose.yaw`` and height ``z`` [m].
+
+    Rotation = Rz(yaw) Ry(pitch) Rx(roll).
+    """
+    rot = pin.rpy.rpyToMatrix(roll, pitch, pose.yaw)
+    return pin.SE3(rot, np.array([pose.x, pose.y, z]))
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Convex hull ``(m, 2)`` of points ``(n, 2)``, counter-clockwise (Andrew's monotone chain).
+
+    Collinear points are dropped. Fewer than three distinct points give a degenerate hull
+    (``m < 3``).
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    if p.shape[0] == 0:
+        return p
+    pts = sorted(set(map(tuple, np.round(p, 12))))
+    if len(pts) <= 2:
+        return np.array(pts, dtype=float)
+
+    def cross(o: tuple, a: tuple, b: tuple) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list[tuple] = []
+    for q in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], q) <= 1e-12:
+            lower.pop()
+        lower.append(q)
+    upper: list[tuple] = []
+    for q in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], q) <= 1e-12:
+            upper.pop()
+        upper.append(q)
+    return np.array(lower[:-1] + upper[:-1], dtype=float)
+
+
+def polygon_area(poly: np.ndarray) -> float:
+    """Signed area [m^2] of a polygon (> 0 counter-clockwise)."""
+    p = np.asarray(poly, dtype=float)
+    if p.shape[0] < 3:
+        return 0.0
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def halfspaces(poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """H-representation ``A x <= b`` of a counter-clockwise convex polygon.
+
+    Rows of ``A`` are unit outward normals, so ``b - A x`` is the distance [m] from ``x`` to
+    each edge's line (positive inside).
+    """
+    p = np.asarray(poly, dtype=float)
+    if p.shape[0] < 3:
+        raise InvalidInput(f"a polygon needs at least 3 vertices, got {p.shape[0]}")
+    e = np.roll(p, -1, axis=0) - p
+    n = np.stack([e[:, 1], -e[:, 0]], axis=1)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    return n, np.einsum("ij,ij->i", n, p)
+
+
+def signed_distance(poly: np.ndarray, point: np.ndarray) -> float:
+    """Signed distance [m] from ``point`` (2,) to the boundary of a convex CCW polygon.
+
+    Positive inside (the distance to the nearest edge), negative outside (minus the Euclidean
+    distance to the polygon). A degenerate polygon (< 3 vertices) gives the negated distance
+    to its segment or point.
+    """
+    p = np.asarray(poly, dtype=float)
+    x = np.asarray(point, dtype=float).ravel()[:2]
+    if p.shape[0] >= 3:
+        a, b = halfspaces(p)
+        slack = b - a @ x
+        if np.all(slack >= 0.0):
+            return float(slack.min())
+    if p.shape[0] == 0:
+        return -math.inf
+    # Outside (or degenerate): distance to the closest edge segment.
+    best = math.inf
+    m = p.shape[0]
+    for i in range(m):
+        a0, a1 = p[i], p[(i + 1) % m]
+        d = a1 - a0
+        t = 0.0 if not d.any() else float(np.clip(np.dot(x - a0, d) / np.dot(d, d), 0.0, 1.0))
+        best = min(best, float(np.linalg.norm(x - (a0 + t * d))))
+    return -best
+
+
+def point_in_polygon(poly: np.ndarray, point: np.ndarray, margin: float = 0.0) -> bool:
+    """True if ``point`` is inside the convex polygon by at least ``margin`` [m]."""
+    return signed_distance(poly, point) >= margin

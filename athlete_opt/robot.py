@@ -1,0 +1,595 @@
+"""The robot: Pinocchio model + coal collision geometry, legs, kinematics and reach.
+
+Frames: world (x forward, y left, z up) [m]; ``chassis`` is the floating base (origin at the
+centre of the hexagon, in the plane of the hips); leg ``i``'s *mount frame* is the chassis frame
+rotated by ``i * 60 deg`` about z and moved to the hip (x radially outward). ``leg{i}_foot`` is
+the wheel's ground-contact point when the fork points down, fixed to the fork (not to the
+spinning wheel).
+
+Leg kinematics (see ``robot_model/README.md``): hip_yaw (z), hip_pitch (y), knee_pitch (y) place
+the ankle; the wrist knee_roll (x, along the shin), ankle_pitch (y), ankle_roll (z) meets at the
+ankle point and orients the fork and the wheel. Inverse kinematics is therefore closed-form
+(decoupled, after Pieper).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from athlete_opt.errors import InvalidInput, UnknownName, Unreachable
+from athlete_opt.geometry import Pose2, convex_hull, se3_from_pose2
+
+if TYPE_CHECKING:
+    from athlete_opt.stance import Stance
+    from athlete_opt.terrain import Terrain
+
+__all__ = ["LEG_JOINTS", "N_LEGS", "AthleteModel", "LegGeometry"]
+
+N_LEGS = 6
+LEG_JOINTS = ("hip_yaw", "hip_pitch", "knee_pitch", "knee_roll", "ankle_pitch", "ankle_roll")
+_Z = np.array([0.0, 0.0, 1.0])
+
+
+class LegGeometry:
+    """Link lengths [m] of one leg, read from the Pinocchio model (identical for all legs).
+
+    Attributes:
+        hip_radius: chassis centre -> hip yaw axis.
+        hip_offset: hip yaw axis -> hip pitch axis (radial).
+        thigh: hip pitch -> knee.
+        shin: knee -> ankle.
+        fork: ankle -> wheel axle.
+        wheel_radius: wheel axle -> ground contact.
+    """
+
+    def __init__(self, model: pin.Model, leg: int = 0) -> None:
+        jp = model.jointPlacements
+        jid = {n: model.getJointId(f"leg{leg}_{n}") for n in (*LEG_JOINTS, "wheel")}
+        self.hip_radius = float(np.linalg.norm(jp[jid["hip_yaw"]].translation[:2]))
+        self.hip_offset = float(jp[jid["hip_pitch"]].translation[0])
+        self.thigh = float(jp[jid["knee_pitch"]].translation[0])
+        self.shin = float(jp[jid["ankle_pitch"]].translation[0])
+        self.fork = float(jp[jid["wheel"]].translation[0])
+        foot = model.frames[model.getFrameId(f"leg{leg}_foot", pin.FrameType.BODY)]
+        self.wheel_radius = float(foot.placement.translation[0]) - self.fork
+
+    @property
+    def ankle_to_ground(self) -> float:
+        """Ankle -> contact point along the fork [m]."""
+        return self.fork + self.wheel_radius
+
+    def __repr__(self) -> str:
+        return (
+            f"LegGeometry(hip_radius={self.hip_radius:.3f}, hip_offset={self.hip_offset:.3f}, "
+            f"thigh={self.thigh:.3f}, shin={self.shin:.3f}, fork={self.fork:.3f}, "
+            f"wheel_radius={self.wheel_radius:.3f})"
+        )
+
+
+def _default_urdf() -> Path:
+    return Path(__file__).resolve().parent / "data" / "athlete.urdf"
+
+
+def _ry(a: np.ndarray) -> np.ndarray:
+    """Batch of rotations about y, (n, 3, 3)."""
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], 1)
+
+
+def _rz(a: np.ndarray) -> np.ndarray:
+    """Batch of rotations about z, (n, 3, 3)."""
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], 1)
+
+
+def _as_se3(pose: pin.SE3 | Pose2) -> pin.SE3:
+    if isinstance(pose, pin.SE3):
+        return pose
+    if isinstance(pose, Pose2):
+        return se3_from_pose2(pose, 0.0)
+    raise InvalidInput(f"chassis pose must be a pinocchio.SE3 or a Pose2, got {type(pose).__name__}")
+
+
+class AthleteModel:
+    """The ATHLETE-class robot: a floating-base Pinocchio model with 6 legs x (6 joints + wheel).
+
+    ``model.nq == 49`` (free flyer 7 + 42 revolute), ``model.nv == 48``. Use :meth:`load`.
+
+    Attributes:
+        model: the ``pinocchio.Model``.
+        data: a ``pinocchio.Data`` for it (scratch space of the kinematics methods).
+        collision_model: ``pinocchio.GeometryModel`` of the collision shapes; link cylinders
+            are swapped for coal capsules (the URDF parser drops capsules), wheels stay
+            cylinders.
+        collision_data: its ``pinocchio.GeometryData``.
+        urdf_path: the URDF the model was built from.
+        leg: :class:`LegGeometry` link lengths.
+    """
+
+    #: Foot distance [m] from the chassis centre in the nominal hexagon.
+    NOMINAL_FOOT_RADIUS = 2.5
+    #: Hip plane height [m] above the mean foot height in the nominal stance.
+    NOMINAL_HIP_HEIGHT = 1.3
+
+    def __init__(self, model: pin.Model, collision_model: pin.GeometryModel, urdf_path: Path):
+        self.model = model
+        self.data = model.createData()
+        self.collision_model = collision_model
+        self.collision_data = pin.GeometryData(collision_model)
+        self.urdf_path = Path(urdf_path)
+        self.leg = LegGeometry(model)
+        self._joint_names = tuple(model.names[1:])
+        self._leg_q = [self._leg_indices(i, "q") for i in range(N_LEGS)]
+        self._leg_v = [self._leg_indices(i, "v") for i in range(N_LEGS)]
+        self._foot_fid = [model.getFrameId(f"leg{i}_foot", pin.FrameType.BODY) for i in range(6)]
+        self._mount = []
+        for i in range(N_LEGS):
+            placement = model.jointPlacements[model.getJointId(f"leg{i}_hip_yaw")]
+            self._mount.append((placement.rotation.copy(), placement.translation.copy()))
+        self._lo = model.lowerPositionLimit.copy()
+        self._hi = model.upperPositionLimit.copy()
+        self.mass = float(sum(inertia.mass for inertia in model.inertias))
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> AthleteModel:
+        """Load the robot from a URDF (default: the one shipped in the package).
+
+        Raises:
+            InvalidInput: the file does not exist or is not a valid robot URDF (six legs with
+                the joint names of ``robot_model/README.md``).
+        """
+        urdf = Path(path) if path is not None else _default_urdf()
+        if not urdf.is_file():
+            raise InvalidInput(f"URDF not found: {urdf}; pass an existing file or None")
+        try:
+            model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+            geom = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION)
+        except (RuntimeError, ValueError) as exc:
+            raise InvalidInput(f"cannot parse URDF {urdf}: {exc}") from exc
+        missing = [
+            f"leg{i}_{j}"
+            for i in range(N_LEGS)
+            for j in (*LEG_JOINTS, "wheel")
+            if not model.existJointName(f"leg{i}_{j}")
+        ]
+        if missing:
+            raise InvalidInput(f"URDF {urdf} lacks joints {missing[:6]}...: not an ATHLETE model")
+        for go in geom.geometryObjects:
+            g = go.geometry
+            if isinstance(g, coal.Cylinder) and "wheel" not in go.name and go.name != "chassis_0":
+                go.geometry = coal.Capsule(g.radius, 2.0 * g.halfLength)
+        return cls(model, geom, urdf)
+
+    # ------------------------------------------------------------------ names and indices
+    @property
+    def leg_names(self) -> tuple[str, ...]:
+        """``("leg0", ..., "leg5")``, counter-clockwise from the front (+x) leg."""
+        return tuple(f"leg{i}" for i in range(N_LEGS))
+
+    def leg_index(self, leg: int | str) -> int:
+        """Normalise a leg given as ``3`` or ``"leg3"`` to its index.
+
+        Raises:
+            UnknownName: not a leg of this robot (the message lists the valid ones).
+        """
+        if isinstance(leg, (int, np.integer)) and not isinstance(leg, bool) and 0 <= leg < N_LEGS:
+            return int(leg)
+        if isinstance(leg, str) and leg in self.leg_names:
+            return int(leg[3:])
+        raise UnknownName("leg", leg, [*map(str, range(N_LEGS)), *self.leg_names])
+
+    def joint_names(self, leg: int | str | None = None) -> tuple[str, ...]:
+        """Names of the 6 joints of ``leg`` (hip to ankle), or all joint names if None."""
+        if leg is None:
+            return self._joint_names
+        i = self.leg_index(leg)
+        return tuple(f"leg{i}_{j}" for j in LEG_JOINTS)
+
+    def joint_id(self, name: str) -> int:
+        """Pinocchio joint id of ``name``.
+
+        Raises:
+            UnknownName: no such joint.
+        """
+        if not self.model.existJointName(name) or name == "universe":
+            raise UnknownName("joint", name, self._joint_names)
+        return int(self.model.getJointId(name))
+
+    def frame_id(self, name: str) -> int:
+        """Pinocchio frame id of the body/frame ``name`` (e.g. ``"leg2_foot"``).
+
+        Raises:
+            UnknownName: no such frame.
+        """
+        names = [f.name for f in self.model.frames]
+        if name not in names:
+            raise UnknownName("frame", name, names)
+        for ftype in (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.JOINT):
+            if self.model.existFrame(name, ftype):
+                return int(self.model.getFrameId(name, ftype))
+        return int(self.model.getFrameId(name, pin.FrameType.FIXED_JOINT))
+
+    def _leg_indices(self, leg: int, space: str) -> np.ndarray:
+        idx = []
+        for j in LEG_JOINTS:
+            jm = self.model.joints[self.model.getJointId(f"leg{leg}_{j}")]
+            idx.append(jm.idx_q if space == "q" else jm.idx_v)
+        return np.array(idx)
+
+    def q_indices(self, leg: int | str) -> np.ndarray:
+        """Indices in ``q`` of the 6 joints of ``leg``."""
+        return self._leg_q[self.leg_index(leg)].copy()
+
+    def v_indices(self, leg: int | str) -> np.ndarray:
+        """Indices in ``v`` (and in torque vectors) of the 6 joints of ``leg``."""
+        return self._leg_v[self.leg_index(leg)].copy()
+
+    def wheel_q_index(self, leg: int | str) -> int:
+        """Index in ``q`` of ``leg``'s wheel joint."""
+        return int(self.model.joints[self.joint_id(f"leg{self.leg_index(leg)}_wheel")].idx_q)
+
+    def wheel_v_index(self, leg: int | str) -> int:
+        """Index in ``v`` of ``leg``'s wheel joint."""
+        return int(self.model.joints[self.joint_id(f"leg{self.leg_index(leg)}_wheel")].idx_v)
+
+    def leg_limits(self, leg: int | str) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper position limits [rad] of the 6 joints of ``leg``."""
+        iq = self._leg_q[self.leg_index(leg)]
+        return self._lo[iq].copy(), self._hi[iq].copy()
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """Joint torque limits ``(nv,)`` [N m] (zeros on the 6 base rows)."""
+        e = np.asarray(self.model.effortLimit, dtype=float).copy()
+        e[:6] = 0.0
+        return e
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """Joint velocity limits ``(nv,)`` [rad/s] (zeros on the 6 base rows)."""
+        v = np.asarray(self.model.velocityLimit, dtype=float).copy()
+        v[:6] = 0.0
+        return v
+
+    # ------------------------------------------------------------------ kinematics
+    def configuration(
+        self, chassis: pin.SE3, leg_q: np.ndarray, wheels: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Full configuration ``(nq,)`` from the chassis placement and ``(6, 6)`` leg angles."""
+        lq = np.asarray(leg_q, dtype=float)
+        if lq.shape != (N_LEGS, len(LEG_JOINTS)):
+            raise InvalidInput(f"leg_q must have shape (6, 6), got {lq.shape}")
+        q = pin.neutral(self.model)
+        q[:7] = pin.SE3ToXYZQUAT(_as_se3(chassis))
+        for i in range(N_LEGS):
+            q[self._leg_q[i]] = lq[i]
+        if wheels is not None:
+            for i in range(N_LEGS):
+                q[self.wheel_q_index(i)] = float(wheels[i])
+        return q
+
+    def _check_q(self, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.model.nq,) or not np.all(np.isfinite(q)):
+            raise InvalidInput(f"q must be a finite ({self.model.nq},) array, got shape {q.shape}")
+        return q
+
+    def forward(self, q: np.ndarray) -> pin.Data:
+        """Run forward kinematics (joints and frames) for ``q`` into :attr:`data`."""
+        pin.framesForwardKinematics(self.model, self.data, self._check_q(q))
+        return self.data
+
+    def foot_position(self, q: np.ndarray, leg: int | str) -> np.ndarray:
+        """World position ``(3,)`` [m] of ``leg``'s foot frame at configuration ``q``."""
+        i = self.leg_index(leg)
+        self.forward(q)
+        return self.data.oMf[self._foot_fid[i]].translation.copy()
+
+    def foot_positions(self, q: np.ndarray) -> np.ndarray:
+        """World positions ``(6, 3)`` [m] of the six foot frames."""
+        self.forward(q)
+        return np.array([self.data.oMf[f].translation for f in self._foot_fid])
+
+    def com(self, q: np.ndarray) -> np.ndarray:
+        """Whole-robot centre of mass ``(3,)`` [m], world frame."""
+        return pin.centerOfMass(self.model, self.data, self._check_q(q)).copy()
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Generalized gravity ``g(q)`` ``(nv,)`` [N, N m]: torques that hold ``q`` with no
+        contacts."""
+        return pin.computeGeneralizedGravity(self.model, self.data, self._check_q(q)).copy()
+
+    def foot_jacobian(self, q: np.ndarray, leg: int | str) -> np.ndarray:
+        """Translational Jacobian ``(3, nv)`` of ``leg``'s foot point, world-aligned axes."""
+        i = self.leg_index(leg)
+        q = self._check_q(q)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        jac = pin.getFrameJacobian(
+            self.model, self.data, self._foot_fid[i], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        return jac[:3].copy()
+
+    def hip_position(self, leg: int | str, chassis_pose: pin.SE3 | Pose2) -> np.ndarray:
+        """World position ``(3,)`` of ``leg``'s hip yaw axis (a Pose2 means the chassis at z=0)."""
+        i = self.leg_index(leg)
+        m = _as_se3(chassis_pose)
+        return m.rotation @ self._mount[i][1] + m.translation
+
+    def mount_frame(self, leg: int | str, chassis_pose: pin.SE3 | Pose2) -> pin.SE3:
+        """World placement of ``leg``'s mount frame (x radially outward at the hip)."""
+        i = self.leg_index(leg)
+        m = _as_se3(chassis_pose)
+        return m * pin.SE3(self._mount[i][0], self._mount[i][1])
+
+    # ------------------------------------------------------------------ inverse kinematics
+    def leg_ik_batch(
+        self,
+        leg: int | str,
+        chassis_pose: pin.SE3 | Pose2,
+        targets: np.ndarray,
+        normal: np.ndarray | None = None,
+        heading: float | None = None,
+        extension_margin: float = 0.0,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Closed-form IK of one leg for many foot targets at once.
+
+        The fork is aligned with ``-normal`` (default world up: wheel upright), the wheel's
+        rolling direction is the leg's radial direction (or world ``heading`` [rad]) projected
+        orthogonal to the fork, whichever sign needs the smaller wrist angles; knee up.
+
+        Args:
+            leg: leg index or name.
+            chassis_pose: chassis placement (world frame).
+            targets: ``(n, 3)`` foot contact points, world frame [m].
+            normal: ``(3,)`` or ``(n, 3)`` unit terrain normals (fork along -normal), or None.
+            heading: wheel rolling direction, world yaw [rad], or None (radial).
+            extension_margin: required slack [m] between the hip-pitch-to-ankle distance and
+                full extension (``thigh + shin``).
+
+        Returns:
+            ``q`` ``(n, 6)`` joint angles [rad], ``miss`` ``(n,)`` [m] (distance by which the
+            ankle is out of the leg's workspace, 0 if inside), ``ok`` ``(n,)`` (within reach and
+            within every joint limit).
+        """
+        i = self.leg_index(leg)
+        p_t = np.asarray(targets, dtype=float).reshape(-1, 3)
+        if not np.all(np.isfinite(p_t)):
+            raise InvalidInput("foot targets must be finite")
+        n = p_t.shape[0]
+        g = self.leg
+        up = np.broadcast_to(_Z if normal is None else np.asarray(normal, float), (n, 3))
+        up = up / np.linalg.norm(up, axis=1, keepdims=True)
+        m = self.mount_frame(i, chassis_pose)
+        r_m = m.rotation
+        ankle = p_t + g.ankle_to_ground * up
+        p = (ankle - m.translation) @ r_m  # mount frame
+        q0 = np.arctan2(p[:, 1], p[:, 0])
+        x = np.hypot(p[:, 0], p[:, 1]) - g.hip_offset
+        y = -p[:, 2]
+        d = np.hypot(x, y)
+        l1, l2 = g.thigh, g.shin
+        c2 = (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        miss = np.maximum.reduce(
+            [np.zeros(n), d - (l1 + l2 - extension_margin), abs(l1 - l2) - d]
+        )
+        q2 = np.arccos(np.clip(c2, -1.0, 1.0))
+        q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
+        r_before = r_m[None] @ _rz(q0) @ _ry(q1 + q2)  # frame just before knee_roll
+        # desired fork frame: x = -up, z = rolling direction, y = z cross x
+        xl = -up
+        if heading is None:
+            w = r_m[None] @ np.stack([np.cos(q0), np.sin(q0), np.zeros(n)], -1)[..., None]
+            w = w[..., 0]
+        else:
+            w = np.broadcast_to(np.array([math.cos(heading), math.sin(heading), 0.0]), (n, 3))
+        zl = w - np.sum(w * xl, axis=1, keepdims=True) * xl
+        zn = np.linalg.norm(zl, axis=1, keepdims=True)
+        # heading along the fork (degenerate): fall back to the chassis x axis
+        bad = zn[:, 0] < 1e-6
+        if np.any(bad):
+            alt = np.broadcast_to(r_m[:, 0], (n, 3))
+            zl[bad] = alt[bad] - np.sum(alt[bad] * xl[bad], 1, keepdims=True) * xl[bad]
+            zn = np.linalg.norm(zl, axis=1, keepdims=True)
+        zl = zl / zn
+        yl = np.cross(zl, xl)
+        r_des = np.stack([xl, yl, zl], axis=-1)
+        r_w = np.swapaxes(r_before, 1, 2) @ r_des
+        best_q = None
+        lo, hi = self.leg_limits(i)
+        for flip in (False, True):
+            rw = r_w * np.array([1.0, -1.0, -1.0]) if flip else r_w  # R Rx(pi)
+            b = np.arcsin(np.clip(rw[:, 0, 2], -1.0, 1.0))
+            a = np.arctan2(-rw[:, 1, 2], rw[:, 2, 2])
+            c = np.arctan2(-rw[:, 0, 1], rw[:, 0, 0])
+            qq = np.stack([q0, q1, q2, a, b, c], axis=1)
+            inside = np.all((qq >= lo - 1e-9) & (qq <= hi + 1e-9), axis=1)
+            cost = np.abs(a) + np.abs(c) + np.where(inside, 0.0, 1e3)
+            if best_q is None:
+                best_q, best_cost = qq, cost
+            else:
+                take = cost < best_cost
+                best_q = np.where(take[:, None], qq, best_q)
+                best_cost = np.where(take, cost, best_cost)
+        q_out = best_q
+        within = np.all((q_out >= lo - 1e-9) & (q_out <= hi + 1e-9), axis=1)
+        ok = (miss <= 0.0) & within
+        return q_out, miss, ok
+
+    def leg_ik(
+        self,
+        leg: int | str,
+        chassis_pose: pin.SE3 | Pose2,
+        foot_target: np.ndarray,
+        normal: np.ndarray | None = None,
+        heading: float | None = None,
+    ) -> np.ndarray:
+        """Joint angles ``(6,)`` [rad] that put ``leg``'s foot at ``foot_target`` (world, m).
+
+        The wheel is upright (fork along world -z), or flat on the terrain when ``normal``
+        (unit, world frame) is given; see :meth:`leg_ik_batch`.
+
+        Raises:
+            Unreachable: the target is out of reach (``miss`` [m] says by how much) or needs a
+                joint beyond its limit (``miss == 0``; the message names the joint).
+            InvalidInput: non-finite target.
+        """
+        i = self.leg_index(leg)
+        t = np.asarray(foot_target, dtype=float)
+        if t.shape != (3,):
+            raise InvalidInput(f"foot_target must have shape (3,), got {t.shape}")
+        q, miss, ok = self.leg_ik_batch(i, chassis_pose, t[None], normal, heading)
+        if ok[0]:
+            return q[0]
+        if miss[0] > 0.0:
+            raise Unreachable(
+                f"leg {i}: target {np.round(t, 3).tolist()} m is {miss[0]:.3f} m out of reach "
+                f"(hip at {np.round(self.hip_position(i, chassis_pose), 3).tolist()}); move the "
+                "target closer to the hip or shift the chassis",
+                miss=float(miss[0]),
+            )
+        lo, hi = self.leg_limits(i)
+        j = int(np.argmax(np.maximum(lo - q[0], q[0] - hi)))
+        raise Unreachable(
+            f"leg {i}: target {np.round(t, 3).tolist()} m needs {LEG_JOINTS[j]} = {q[0, j]:.3f} "
+            f"rad, outside its limits [{lo[j]:.3f}, {hi[j]:.3f}] rad",
+            miss=0.0,
+        )
+
+    # ------------------------------------------------------------------ reach
+    def reach_polygon(
+        self,
+        leg: int | str,
+        chassis_pose: pin.SE3 | Pose2,
+        foot_height: float,
+        margin: float = 0.05,
+        n_angles: int = 15,
+        n_radii: int = 80,
+    ) -> np.ndarray:
+        """Convex inner approximation ``(m, 2)`` (world xy, CCW) of where ``leg``'s foot can be
+        placed at height ``foot_height`` [m], wheel upright, with the chassis fixed.
+
+        Built from rays out of the hip over the hip-yaw range: along each ray the reachable
+        interval of the closed-form IK (joint limits included, ``margin`` [m] short of full
+        extension); the polygon is the hull of the outer ends, pulled in by ``margin``, with the
+        inner ends moved out so that no chord crosses the unreachable core near the hip.
+        Empty ``(0, 2)`` if nothing is reachable at that height.
+        """
+        i = self.leg_index(leg)
+        m = self.mount_frame(i, chassis_pose)
+        lo, hi = self.leg_limits(i)
+        span = np.linspace(lo[0] + 0.02, hi[0] - 0.02, n_angles)
+        hip = m.translation
+        reach = self.leg.hip_offset + self.leg.thigh + self.leg.shin + 0.1
+        radii = np.linspace(0.0, reach, n_radii)
+        dirs = []
+        for a in span:
+            d = m.rotation @ np.array([math.cos(a), math.sin(a), 0.0])
+            d = d[:2] / max(np.linalg.norm(d[:2]), 1e-9)
+            dirs.append(d)
+        dirs = np.array(dirs)
+        pts = hip[None, None, :2] + radii[None, :, None] * dirs[:, None, :]
+        tg = np.concatenate([pts.reshape(-1, 2), np.full((pts.shape[0] * n_radii, 1), foot_height)], 1)
+        _, _, ok = self.leg_ik_batch(i, chassis_pose, tg, extension_margin=margin)
+        ok = ok.reshape(n_angles, n_radii)
+        step = radii[1] - radii[0]
+        inner, outer = [], []
+        for k in range(n_angles):
+            idx = np.flatnonzero(ok[k])
+            if idx.size == 0:
+                continue
+            # largest contiguous run
+            splits = np.flatnonzero(np.diff(idx) > 1)
+            runs = np.split(idx, splits + 1)
+            run = max(runs, key=len)
+            r_in, r_out = radii[run[0]] + margin, radii[run[-1]] - margin
+            if r_out - r_in < step:
+                continue
+            inner.append((k, r_in))
+            outer.append((k, r_out))
+        if len(outer) < 2:
+            return np.zeros((0, 2))
+        ks = [k for k, _ in outer]
+        half = 0.5 * (span[ks[-1]] - span[ks[0]])
+        r_core = max(r for _, r in inner) / max(math.cos(half), 0.2)
+        verts = [hip[:2] + r * dirs[k] for k, r in outer]
+        for k in (ks[0], ks[-1]):
+            r_out = dict(outer)[k]
+            if r_core < r_out:
+                verts.append(hip[:2] + r_core * dirs[k])
+        hull = convex_hull(np.array(verts))
+        return hull if hull.shape[0] >= 3 else np.zeros((0, 2))
+
+    # ------------------------------------------------------------------ stances
+    def nominal_foot_xy(self, pose: Pose2, radius: float | None = None) -> np.ndarray:
+        """Nominal hexagon foot positions ``(6, 2)`` [m] (world) for chassis pose ``pose``."""
+        r = self.NOMINAL_FOOT_RADIUS if radius is None else float(radius)
+        ang = pose.yaw + np.arange(N_LEGS) * (math.pi / 3.0)
+        return np.stack([pose.x + r * np.cos(ang), pose.y + r * np.sin(ang)], axis=1)
+
+    def nominal_stance(
+        self,
+        pose: Pose2,
+        terrain: Terrain,
+        hip_height: float | None = None,
+        radius: float | None = None,
+        flat_feet: bool = False,
+    ) -> Stance:
+        """The nominal stance at ``pose``: six feet on the terrain in the nominal hexagon
+        (``radius``, default :attr:`NOMINAL_FOOT_RADIUS`), the chassis level at ``hip_height``
+        (default :attr:`NOMINAL_HIP_HEIGHT`) above the mean foot height.
+
+        Args:
+            flat_feet: orient each wheel along the terrain normal instead of upright.
+
+        Raises:
+            OffMap: a foot lies outside the terrain map.
+            InvalidInput: a foot lies on unknown terrain.
+            Unreachable: the terrain is too uneven for the legs to reach all six points.
+        """
+        from athlete_opt.stance import Stance
+
+        xy = self.nominal_foot_xy(pose, radius)
+        z = terrain.height_at(xy)
+        if not np.all(np.isfinite(z)):
+            bad = np.flatnonzero(~np.isfinite(z)).tolist()
+            raise InvalidInput(f"feet {bad} of the nominal stance at {pose} are on unknown terrain")
+        feet = np.column_stack([xy, z])
+        normals = terrain.normal_at(xy)
+        h = self.NOMINAL_HIP_HEIGHT if hip_height is None else float(hip_height)
+        chassis = se3_from_pose2(pose, float(np.mean(z)) + h)
+        return Stance.from_feet(self, chassis, feet, normals=normals, flat_feet=flat_feet)
+
+    def stance_from_q(self, q: np.ndarray, contacts: Sequence[bool] | None = None) -> Stance:
+        """The stance of configuration ``q`` (feet by forward kinematics)."""
+        from athlete_opt.stance import Stance
+
+        q = self._check_q(q)
+        chassis = pin.XYZQUATToSE3(q[:7])
+        c = np.ones(N_LEGS, bool) if contacts is None else np.asarray(contacts, bool)
+        return Stance(
+            chassis=chassis,
+            feet=self.foot_positions(q),
+            contacts=c,
+            q=q,
+            com=self.com(q),
+            normals=np.tile(_Z, (N_LEGS, 1)),
+            robot=self,
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"AthleteModel(nq={self.model.nq}, nv={self.model.nv}, mass={self.mass:.1f} kg, "
+            f"urdf={self.urdf_path.name})"
+        )
+

@@ -1,0 +1,210 @@
+"""The 7-point model: chassis placement + six feet + contact flags (+ the full configuration).
+
+A :class:`Stance` is immutable; ``with_*`` methods return new stances with the joint angles
+recomputed by closed-form IK, so ``stance.q`` always matches ``stance.feet`` and
+``stance.chassis``. World frame: x forward, y left, z up [m].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from athlete_opt.errors import InvalidInput
+from athlete_opt.geometry import Pose2, se3_from_pose2, yaw_of
+
+if TYPE_CHECKING:
+    from athlete_opt.robot import AthleteModel
+
+__all__ = ["Stance"]
+
+_UP = np.array([0.0, 0.0, 1.0])
+
+
+def _frozen(a: np.ndarray, shape: tuple[int, ...], name: str, dtype: type = float) -> np.ndarray:
+    arr = np.array(a, dtype=dtype)
+    if arr.shape != shape:
+        raise InvalidInput(f"Stance.{name} must have shape {shape}, got {arr.shape}")
+    if dtype is float and not np.all(np.isfinite(arr)):
+        raise InvalidInput(f"Stance.{name} must be finite")
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Stance:
+    """Robot stance.
+
+    Attributes:
+        chassis: chassis (base) placement, world frame (``pinocchio.SE3``; a private copy).
+        feet: ``(6, 3)`` foot contact points [m], world frame (a lifted foot is in the air).
+        contacts: ``(6,)`` bool, True where the foot bears load.
+        q: ``(nq,)`` full configuration in Pinocchio order (free flyer x y z qx qy qz qw, then
+            the joints).
+        com: ``(3,)`` whole-robot centre of mass [m], world frame.
+        normals: ``(6, 3)`` unit terrain normals under the feet (world up if unknown).
+        robot: the :class:`~athlete_opt.robot.AthleteModel` that computed it.
+    """
+
+    chassis: pin.SE3
+    feet: np.ndarray
+    contacts: np.ndarray
+    q: np.ndarray
+    com: np.ndarray
+    normals: np.ndarray
+    robot: AthleteModel = field(repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.chassis, pin.SE3):
+            raise InvalidInput("Stance.chassis must be a pinocchio.SE3")
+        object.__setattr__(self, "chassis", pin.SE3(self.chassis))
+        object.__setattr__(self, "feet", _frozen(self.feet, (6, 3), "feet"))
+        object.__setattr__(self, "contacts", _frozen(self.contacts, (6,), "contacts", bool))
+        nq = self.robot.model.nq
+        object.__setattr__(self, "q", _frozen(self.q, (nq,), "q"))
+        object.__setattr__(self, "com", _frozen(self.com, (3,), "com"))
+        n = np.array(self.normals, dtype=float)
+        if n.shape != (6, 3):
+            raise InvalidInput(f"Stance.normals must have shape (6, 3), got {n.shape}")
+        n = n / np.linalg.norm(n, axis=1, keepdims=True)
+        object.__setattr__(self, "normals", _frozen(n, (6, 3), "normals"))
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_feet(
+        cls,
+        robot: AthleteModel,
+        chassis: pin.SE3,
+        feet: np.ndarray,
+        contacts: Sequence[bool] | None = None,
+        normals: np.ndarray | None = None,
+        flat_feet: bool = False,
+        wheels: np.ndarray | None = None,
+    ) -> Stance:
+        """Solve every leg's IK for ``feet`` from ``chassis`` and build the stance.
+
+        Raises:
+            Unreachable: a foot is out of its leg's reach.
+        """
+        feet = np.asarray(feet, dtype=float)
+        nrm = np.tile(_UP, (6, 1)) if normals is None else np.asarray(normals, dtype=float)
+        leg_q = np.array(
+            [
+                robot.leg_ik(i, chassis, feet[i], normal=nrm[i] if flat_feet else None)
+                for i in range(6)
+            ]
+        )
+        q = robot.configuration(chassis, leg_q, wheels)
+        c = np.ones(6, bool) if contacts is None else np.asarray(contacts, bool)
+        return cls(chassis, feet, c, q, robot.com(q), nrm, robot)
+
+    # ------------------------------------------------------------------ views
+    @property
+    def pose2(self) -> Pose2:
+        """Chassis pose projected on the ground plane."""
+        t = self.chassis.translation
+        return Pose2(float(t[0]), float(t[1]), yaw_of(self.chassis.rotation))
+
+    @property
+    def height(self) -> float:
+        """Chassis (hip plane) height [m], world z."""
+        return float(self.chassis.translation[2])
+
+    @property
+    def contact_legs(self) -> tuple[int, ...]:
+        """Indices of the legs in contact."""
+        return tuple(int(i) for i in np.flatnonzero(self.contacts))
+
+    def leg_q(self, leg: int) -> np.ndarray:
+        """The 6 joint angles [rad] of ``leg``."""
+        return self.q[self.robot.q_indices(leg)].copy()
+
+    # ------------------------------------------------------------------ edits
+    def _wheels(self) -> np.ndarray:
+        return np.array([self.q[self.robot.wheel_q_index(i)] for i in range(6)])
+
+    def with_foot(
+        self,
+        leg: int,
+        xyz: np.ndarray,
+        contact: bool | None = None,
+        normal: np.ndarray | None = None,
+    ) -> Stance:
+        """A stance with ``leg``'s foot moved to ``xyz`` (world) [m], chassis fixed.
+
+        Args:
+            contact: new contact flag (default: unchanged).
+            normal: terrain normal under the new foot (default: unchanged).
+
+        Raises:
+            Unreachable: out of the leg's reach from the current chassis.
+        """
+        i = self.robot.leg_index(leg)
+        p = np.asarray(xyz, dtype=float)
+        q = self.q.copy()
+        q[self.robot.q_indices(i)] = self.robot.leg_ik(i, self.chassis, p)
+        feet = self.feet.copy()
+        feet[i] = p
+        c = self.contacts.copy()
+        if contact is not None:
+            c[i] = bool(contact)
+        n = self.normals.copy()
+        if normal is not None:
+            n[i] = normal
+        return Stance(self.chassis, feet, c, q, self.robot.com(q), n, self.robot)
+
+    def lifted(self, leg: int, height: float = 0.3) -> Stance:
+        """``leg`` lifted straight up by ``height`` [m] and out of contact."""
+        i = self.robot.leg_index(leg)
+        return self.with_foot(i, self.feet[i] + np.array([0.0, 0.0, height]), contact=False)
+
+    def with_contacts(self, contacts: Sequence[bool]) -> Stance:
+        """The same configuration with new contact flags."""
+        return Stance(
+            self.chassis, self.feet, contacts, self.q, self.com, self.normals, self.robot
+        )
+
+    def with_chassis(self, chassis: pin.SE3 | Pose2, height: float | None = None) -> Stance:
+        """A stance with the chassis moved to ``chassis`` and every foot left where it is.
+
+        A :class:`Pose2` keeps the current height (or ``height`` [m]) and stays level.
+
+        Raises:
+            Unreachable: a foot is out of reach from the new chassis placement.
+        """
+        if isinstance(chassis, Pose2):
+            chassis = se3_from_pose2(chassis, self.height if height is None else float(height))
+        q = self.q.copy()
+        for i in range(6):
+            q[self.robot.q_indices(i)] = self.robot.leg_ik(i, chassis, self.feet[i])
+        q[:7] = pin.SE3ToXYZQUAT(chassis)
+        return Stance(chassis, self.feet, self.contacts, q, self.robot.com(q), self.normals, self.robot)
+
+    def shifted(self, delta: np.ndarray) -> Stance:
+        """Chassis translated by ``delta`` ``(3,)`` [m] (world), feet fixed."""
+        d = np.asarray(delta, dtype=float)
+        if d.shape != (3,):
+            raise InvalidInput(f"shift must have shape (3,), got {d.shape}")
+        return self.with_chassis(pin.SE3(self.chassis.rotation, self.chassis.translation + d))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Stance):
+            return NotImplemented
+        return (
+            np.allclose(self.q, other.q)
+            and np.array_equal(self.contacts, other.contacts)
+            and np.allclose(self.feet, other.feet)
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        p = self.pose2
+        return (
+            f"Stance(chassis=({p.x:.3f}, {p.y:.3f}, z={self.height:.3f}, yaw={p.yaw:.3f}), "
+            f"contacts={self.contacts.astype(int).tolist()}, com={np.round(self.com, 3).tolist()})"
+        )
