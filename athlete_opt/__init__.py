@@ -17,11 +17,12 @@ import importlib
 import importlib.util
 from typing import Any
 
-from athlete_opt import commands, errors, geometry
+from athlete_opt import commands, errors, geometry, status
 from athlete_opt._version import __version__
 from athlete_opt.geometry import Pose2
 from athlete_opt.robot import AthleteModel
 from athlete_opt.stance import Stance
+from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
 _LAZY_MODULES = {
@@ -42,7 +43,6 @@ _LAZY_NAMES = {
 }
 
 
-
 def _available(module: str) -> bool:
     return importlib.util.find_spec(module) is not None
 
@@ -53,11 +53,13 @@ __all__ = sorted(
         "AthleteModel",
         "Pose2",
         "Stance",
+        "Status",
         "Terrain",
         "__version__",
         "commands",
         "errors",
         "geometry",
+        "status",
         *(m for m in _LAZY_MODULES if _available(f"athlete_opt.{m}")),
         *(n for n, m in _LAZY_NAMES.items() if _available(m)),
     ]

@@ -31,9 +31,11 @@ __all__ = [
 
 def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
     """Wrap an angle [rad] to [-pi, pi)."""
-    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi if isinstance(
-        a, np.ndarray
-    ) else (a + math.pi) % (2.0 * math.pi) - math.pi
+    return (
+        (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
+        if isinstance(a, np.ndarray)
+        else (a + math.pi) % (2.0 * math.pi) - math.pi
+    )
 
 
 def rot_z(yaw: float) -> np.ndarray:

@@ -30,7 +30,7 @@ if TYPE_CHECKING:
     from athlete_opt.stance import Stance
     from athlete_opt.terrain import Terrain
 
-__all__ = ["LEG_JOINTS", "N_LEGS", "AthleteModel", "LegGeometry"]
+__all__ = ["AthleteModel", "LEG_JOINTS", "LegGeometry", "N_LEGS"]
 
 N_LEGS = 6
 LEG_JOINTS = ("hip_yaw", "hip_pitch", "knee_pitch", "knee_roll", "ankle_pitch", "ankle_roll")
@@ -96,7 +96,9 @@ def _as_se3(pose: pin.SE3 | Pose2) -> pin.SE3:
         return pose
     if isinstance(pose, Pose2):
         return se3_from_pose2(pose, 0.0)
-    raise InvalidInput(f"chassis pose must be a pinocchio.SE3 or a Pose2, got {type(pose).__name__}")
+    raise InvalidInput(
+        f"chassis pose must be a pinocchio.SE3 or a Pose2, got {type(pose).__name__}"
+    )
 
 
 class AthleteModel:
@@ -305,8 +307,7 @@ class AthleteModel:
         return pin.centerOfMass(self.model, self.data, self._check_q(q)).copy()
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
-        """Generalized gravity ``g(q)`` ``(nv,)`` [N, N m]: torques that hold ``q`` with no
-        contacts."""
+        """Generalized gravity ``g(q)`` ``(nv,)`` [N, N m]: what holds ``q`` without contacts."""
         return pin.computeGeneralizedGravity(self.model, self.data, self._check_q(q)).copy()
 
     def foot_jacobian(self, q: np.ndarray, leg: int | str) -> np.ndarray:
@@ -380,9 +381,7 @@ class AthleteModel:
         d = np.hypot(x, y)
         l1, l2 = g.thigh, g.shin
         c2 = (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-        miss = np.maximum.reduce(
-            [np.zeros(n), d - (l1 + l2 - extension_margin), abs(l1 - l2) - d]
-        )
+        miss = np.maximum.reduce([np.zeros(n), d - (l1 + l2 - extension_margin), abs(l1 - l2) - d])
         q2 = np.arccos(np.clip(c2, -1.0, 1.0))
         q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
         r_before = r_m[None] @ _rz(q0) @ _ry(q1 + q2)  # frame just before knee_roll
@@ -476,8 +475,10 @@ class AthleteModel:
         n_angles: int = 15,
         n_radii: int = 80,
     ) -> np.ndarray:
-        """Convex inner approximation ``(m, 2)`` (world xy, CCW) of where ``leg``'s foot can be
-        placed at height ``foot_height`` [m], wheel upright, with the chassis fixed.
+        """Convex inner approximation ``(m, 2)`` (world xy, CCW) of ``leg``'s foot reach.
+
+        Where the foot can be placed at height ``foot_height`` [m], wheel upright, with the
+        chassis fixed.
 
         Built from rays out of the hip over the hip-yaw range: along each ray the reachable
         interval of the closed-form IK (joint limits included, ``margin`` [m] short of full
@@ -499,7 +500,9 @@ class AthleteModel:
             dirs.append(d)
         dirs = np.array(dirs)
         pts = hip[None, None, :2] + radii[None, :, None] * dirs[:, None, :]
-        tg = np.concatenate([pts.reshape(-1, 2), np.full((pts.shape[0] * n_radii, 1), foot_height)], 1)
+        tg = np.concatenate(
+            [pts.reshape(-1, 2), np.full((pts.shape[0] * n_radii, 1), foot_height)], 1
+        )
         _, _, ok = self.leg_ik_batch(i, chassis_pose, tg, extension_margin=margin)
         ok = ok.reshape(n_angles, n_radii)
         step = radii[1] - radii[0]
@@ -545,9 +548,10 @@ class AthleteModel:
         radius: float | None = None,
         flat_feet: bool = False,
     ) -> Stance:
-        """The nominal stance at ``pose``: six feet on the terrain in the nominal hexagon
-        (``radius``, default :attr:`NOMINAL_FOOT_RADIUS`), the chassis level at ``hip_height``
-        (default :attr:`NOMINAL_HIP_HEIGHT`) above the mean foot height.
+        """The nominal stance at ``pose``: six feet on the terrain in the nominal hexagon.
+
+        Feet on a circle of ``radius`` (default :attr:`NOMINAL_FOOT_RADIUS`), the chassis level
+        at ``hip_height`` (default :attr:`NOMINAL_HIP_HEIGHT`) above the mean foot height.
 
         Args:
             flat_feet: orient each wheel along the terrain normal instead of upright.
@@ -592,4 +596,3 @@ class AthleteModel:
             f"AthleteModel(nq={self.model.nq}, nv={self.model.nv}, mass={self.mass:.1f} kg, "
             f"urdf={self.urdf_path.name})"
         )
-

@@ -164,9 +164,7 @@ class Stance:
 
     def with_contacts(self, contacts: Sequence[bool]) -> Stance:
         """The same configuration with new contact flags."""
-        return Stance(
-            self.chassis, self.feet, contacts, self.q, self.com, self.normals, self.robot
-        )
+        return Stance(self.chassis, self.feet, contacts, self.q, self.com, self.normals, self.robot)
 
     def with_chassis(self, chassis: pin.SE3 | Pose2, height: float | None = None) -> Stance:
         """A stance with the chassis moved to ``chassis`` and every foot left where it is.
@@ -182,7 +180,9 @@ class Stance:
         for i in range(6):
             q[self.robot.q_indices(i)] = self.robot.leg_ik(i, chassis, self.feet[i])
         q[:7] = pin.SE3ToXYZQUAT(chassis)
-        return Stance(chassis, self.feet, self.contacts, q, self.robot.com(q), self.normals, self.robot)
+        return Stance(
+            chassis, self.feet, self.contacts, q, self.robot.com(q), self.normals, self.robot
+        )
 
     def shifted(self, delta: np.ndarray) -> Stance:
         """Chassis translated by ``delta`` ``(3,)`` [m] (world), feet fixed."""

@@ -222,6 +222,21 @@ class Terrain:
         self.name = name
         self._features = _freeze_features(features)
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Rebuild through the constructor so copies and pickles stay validated and read-only.
+        return (
+            _rebuild,
+            (
+                self._z,
+                self._res,
+                self._origin,
+                self._friction,
+                self._slippery,
+                self.name,
+                self._features,
+            ),
+        )
+
     def __setattr__(self, key: str, value: Any) -> None:
         if hasattr(self, "_features"):  # fully constructed: refuse mutation
             raise AttributeError(f"Terrain is immutable; cannot set {key!r} (use with_*())")
@@ -451,8 +466,9 @@ class Terrain:
         hx = self._interp(np.concatenate([np.stack([x0, y], 1), np.stack([x1, y], 1)]), "nan")
         hy = self._interp(np.concatenate([np.stack([x, y0], 1), np.stack([x, y1], 1)]), "nan")
         n = len(pts)
-        gx = (hx[n:] - hx[:n]) / (x1 - x0)
-        gy = (hy[n:] - hy[:n]) / (y1 - y0)
+        with np.errstate(divide="ignore", invalid="ignore"):  # off-map points: 0 / 0
+            gx = (hx[n:] - hx[:n]) / (x1 - x0)
+            gy = (hy[n:] - hy[:n]) / (y1 - y0)
         gx[~inside] = np.nan
         gy[~inside] = np.nan
         return gx, gy
@@ -568,8 +584,10 @@ class Terrain:
         window: an unbiased estimate of the std-dev of noise around a plane. Slopes are thus not
         roughness; steps, rocks and noise are.
 
-        The fit is closed-form from box-filtered moments (``scipy.ndimage.uniform_filter``), so
-        a 400 x 400 grid takes a few tens of milliseconds.
+        The fit is closed-form from window sums of the moments of x, y and z (separable box
+        filters, ``scipy.ndimage.correlate1d``), so a 400 x 400 grid takes a few tens of
+        milliseconds. Residual variances below 1e-12 of the window's height variance (rounding
+        error) are reported as 0, so exact planes and steps-free windows give exactly 0.
 
         Args:
             window: side of the square window [m], > 0.
@@ -583,7 +601,7 @@ class Terrain:
         Raises:
             InvalidInput: if ``window`` or ``min_known`` is out of range.
         """
-        from scipy.ndimage import uniform_filter
+        from scipy.ndimage import correlate1d
 
         window = _finite_float(window, "window [m]", positive=True)
         min_known = _finite_float(min_known, "min_known", positive=True)
@@ -605,8 +623,12 @@ class Terrain:
         x = cx * m
         y = cy * m
 
+        ones = np.ones(size)
+
         def box(arr: FloatArray) -> FloatArray:
-            return uniform_filter(arr, size=size, mode="constant", cval=0.0)
+            # Direct window sums: unlike a running sum, the error does not grow with the grid.
+            rows_summed = correlate1d(arr, ones, axis=0, mode="constant", cval=0.0)
+            return correlate1d(rows_summed, ones, axis=1, mode="constant", cval=0.0)
 
         s1 = box(m)
         on_map = box(np.ones_like(m))
@@ -621,8 +643,10 @@ class Terrain:
             det = cxx * cyy - cxy * cxy
             b = (cyy * cxz - cxy * cyz) / det
             c = (cxx * cyz - cxy * cxz) / det
-            var = np.maximum(czz - b * cxz - c * cyz, 0.0)
-            n = np.rint(s1 * size * size)
+            var = czz - b * cxz - c * cyz
+            # Residuals below 1e-12 of the window's height variance are rounding: flush them.
+            var = np.where(var <= 1e-12 * czz, 0.0, var)
+            n = np.rint(s1)
             out = np.sqrt(var * n / (n - 3.0))
         ok = known & (n > 3.0) & (det > 1e-9) & (s1 >= min_known * on_map - 1e-12)
         return np.where(ok, out, np.nan)
@@ -1306,3 +1330,24 @@ class Terrain:
                 "center_xy": [ccx, ccy],
             },
         )
+
+
+def _rebuild(
+    elevation: np.ndarray,
+    resolution: float,
+    origin: tuple[float, float],
+    friction: np.ndarray,
+    slippery: np.ndarray,
+    name: str,
+    features: dict[str, Any],
+) -> Terrain:
+    """Unpickle a :class:`Terrain` (see ``Terrain.__reduce__``)."""
+    return Terrain(
+        elevation,
+        resolution,
+        origin,
+        friction=friction,
+        slippery=slippery,
+        name=name,
+        features=features,
+    )

@@ -70,7 +70,9 @@ def _cyl_inertia_x(m: float, r: float, length: float) -> tuple[float, float, flo
     return ixx, iyy, iyy
 
 
-def _inertial(m: float, com: tuple[float, float, float], inertia: tuple[float, float, float]) -> str:
+def _inertial(
+    m: float, com: tuple[float, float, float], inertia: tuple[float, float, float]
+) -> str:
     ixx, iyy, izz = inertia
     return (
         f'    <inertial><origin xyz="{_f(com[0])} {_f(com[1])} {_f(com[2])}" rpy="0 0 0"/>'
@@ -162,20 +164,74 @@ def build_urdf() -> str:
         out.append(f'  <link name="{p}foot"/>\n')
         # joints
         j = JOINTS
-        out.append(_joint(p + "hip_yaw", "chassis", p + "hip", hip_xyz, (0, 0, a), (0, 0, 1), j["hip_yaw"]))
         out.append(
-            _joint(p + "hip_pitch", p + "hip", p + "thigh", (HIP_OFFSET, 0, 0), (0, 0, 0), (0, 1, 0), j["hip_pitch"])
+            _joint(p + "hip_yaw", "chassis", p + "hip", hip_xyz, (0, 0, a), (0, 0, 1), j["hip_yaw"])
         )
         out.append(
-            _joint(p + "knee_pitch", p + "thigh", p + "knee", (THIGH_LENGTH, 0, 0), (0, 0, 0), (0, 1, 0), j["knee_pitch"])
+            _joint(
+                p + "hip_pitch",
+                p + "hip",
+                p + "thigh",
+                (HIP_OFFSET, 0, 0),
+                (0, 0, 0),
+                (0, 1, 0),
+                j["hip_pitch"],
+            )
         )
-        out.append(_joint(p + "knee_roll", p + "knee", p + "shin", (0, 0, 0), (0, 0, 0), (1, 0, 0), j["knee_roll"]))
         out.append(
-            _joint(p + "ankle_pitch", p + "shin", p + "ankle", (SHIN_LENGTH, 0, 0), (0, 0, 0), (0, 1, 0), j["ankle_pitch"])
+            _joint(
+                p + "knee_pitch",
+                p + "thigh",
+                p + "knee",
+                (THIGH_LENGTH, 0, 0),
+                (0, 0, 0),
+                (0, 1, 0),
+                j["knee_pitch"],
+            )
         )
-        out.append(_joint(p + "ankle_roll", p + "ankle", p + "fork", (0, 0, 0), (0, 0, 0), (0, 0, 1), j["ankle_roll"]))
         out.append(
-            _joint(p + "wheel", p + "fork", p + "wheel_link", (FORK_LENGTH, 0, 0), (0, 0, 0), (0, 1, 0), WHEEL_JOINT)
+            _joint(
+                p + "knee_roll",
+                p + "knee",
+                p + "shin",
+                (0, 0, 0),
+                (0, 0, 0),
+                (1, 0, 0),
+                j["knee_roll"],
+            )
+        )
+        out.append(
+            _joint(
+                p + "ankle_pitch",
+                p + "shin",
+                p + "ankle",
+                (SHIN_LENGTH, 0, 0),
+                (0, 0, 0),
+                (0, 1, 0),
+                j["ankle_pitch"],
+            )
+        )
+        out.append(
+            _joint(
+                p + "ankle_roll",
+                p + "ankle",
+                p + "fork",
+                (0, 0, 0),
+                (0, 0, 0),
+                (0, 0, 1),
+                j["ankle_roll"],
+            )
+        )
+        out.append(
+            _joint(
+                p + "wheel",
+                p + "fork",
+                p + "wheel_link",
+                (FORK_LENGTH, 0, 0),
+                (0, 0, 0),
+                (0, 1, 0),
+                WHEEL_JOINT,
+            )
         )
         # foot frame: the wheel's ground contact point when the fork points down, z up
         out.append(

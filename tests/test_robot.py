@@ -149,9 +149,11 @@ def test_ik_unreachable_reports_miss(robot, dist):
         robot.leg_ik(0, CHASSIS, target)
     hip = robot.hip_position(0, CHASSIS)
     ankle = target + [0, 0, robot.leg.fork + robot.leg.wheel_radius]
-    d = np.linalg.norm(ankle - hip - robot.leg.hip_offset * (ankle - hip) / np.linalg.norm(
-        (ankle - hip)[:2]
-    ) * [1, 1, 0])
+    d = np.linalg.norm(
+        ankle
+        - hip
+        - robot.leg.hip_offset * (ankle - hip) / np.linalg.norm((ankle - hip)[:2]) * [1, 1, 0]
+    )
     assert exc.value.miss > 0
     assert exc.value.miss == pytest.approx(d - robot.leg.thigh - robot.leg.shin, abs=0.05)
     assert "out of reach" in str(exc.value)
@@ -211,6 +213,8 @@ def test_foot_jacobian_matches_finite_differences(robot, nominal):
     for k in range(robot.model.nv):
         dv = np.zeros(robot.model.nv)
         dv[k] = eps
-        fd[:, k] = (robot.foot_position(pin.integrate(robot.model, q, dv), 2)
-                    - robot.foot_position(pin.integrate(robot.model, q, -dv), 2)) / (2 * eps)
+        fd[:, k] = (
+            robot.foot_position(pin.integrate(robot.model, q, dv), 2)
+            - robot.foot_position(pin.integrate(robot.model, q, -dv), 2)
+        ) / (2 * eps)
     np.testing.assert_allclose(jac, fd, atol=1e-6)

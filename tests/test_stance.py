@@ -16,7 +16,9 @@ def _com_inside_hull(feet_xy, com_xy):
     return Delaunay(feet_xy[ConvexHull(feet_xy).vertices]).find_simplex(com_xy) >= 0
 
 
-@pytest.mark.parametrize("pose", [ao.Pose2(0, 0, 0), ao.Pose2(1.5, -2.0, 0.7), ao.Pose2(-3, 4, -2.5)])
+@pytest.mark.parametrize(
+    "pose", [ao.Pose2(0, 0, 0), ao.Pose2(1.5, -2.0, 0.7), ao.Pose2(-3, 4, -2.5)]
+)
 def test_nominal_stance_on_flat(robot, flat, pose):
     st = robot.nominal_stance(pose, flat)
     np.testing.assert_allclose(robot.foot_positions(st.q), st.feet, atol=1e-9)
@@ -29,7 +31,10 @@ def test_nominal_stance_on_flat(robot, flat, pose):
 
 
 def test_nominal_stance_on_ledge_and_ramp(robot, ledge):
-    for terrain, pose in ((ledge, ao.Pose2(1.0, 0.0, 0.0)), (ao.Terrain.ramp(math.radians(10)), ao.Pose2(1, 0, 0))):
+    for terrain, pose in (
+        (ledge, ao.Pose2(1.0, 0.0, 0.0)),
+        (ao.Terrain.ramp(math.radians(10)), ao.Pose2(1, 0, 0)),
+    ):
         st = robot.nominal_stance(pose, terrain)
         assert np.all(np.abs(st.feet[:, 2] - terrain.height_at(st.feet[:, :2])) < 0.01)
         np.testing.assert_allclose(robot.foot_positions(st.q), st.feet, atol=1e-9)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import copy
 import math
+import pickle
 import time
 
 import numpy as np
@@ -52,6 +54,15 @@ def test_arrays_are_readonly_copies():
             arr[0, 0] = 1
     with pytest.raises(AttributeError):
         t.name = "other"
+
+
+def test_pickle_and_deepcopy_stay_readonly():
+    t = Terrain.boulders(size=(2.0, 2.0), resolution=0.1, density=1.0)
+    for u in (pickle.loads(pickle.dumps(t)), copy.deepcopy(t)):
+        np.testing.assert_array_equal(u.elevation, t.elevation)
+        np.testing.assert_array_equal(u.features["rocks"], t.features["rocks"])
+        assert not u.elevation.flags.writeable and not u.features["rocks"].flags.writeable
+        assert u.origin == t.origin and u.name == t.name
 
 
 def test_default_layers_and_custom_layers():
@@ -438,8 +449,8 @@ def test_roughness_against_direct_fit():
     t = Terrain.from_array(z, resolution=0.1)
     rough = t.roughness(window=0.2, min_known=0.5)  # 3 x 3 windows
     for r, c in [(4, 5), (1, 3), (0, 0), (8, 10), (3, 4)]:
-        rows = slice(max(r - 1, 0), r + 2)
-        cols = slice(max(c - 1, 0), c + 2)
+        rows = slice(max(r - 1, 0), min(r + 2, 9))
+        cols = slice(max(c - 1, 0), min(c + 2, 11))
         yy, xx = np.mgrid[rows, cols]
         win = z[rows, cols]
         ok = ~np.isnan(win)
