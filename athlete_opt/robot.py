@@ -425,6 +425,66 @@ class AthleteModel:
         ok = (miss <= 0.0) & within
         return q_out, miss, ok
 
+    def _ik_one(
+        self,
+        i: int,
+        chassis_pose: pin.SE3 | Pose2,
+        t: np.ndarray,
+        normal: np.ndarray | None,
+        heading: float | None,
+    ) -> tuple[np.ndarray, float, bool]:
+        """Scalar fast path of :meth:`leg_ik_batch` for one target (same math)."""
+        g = self.leg
+        if normal is None:
+            up = _Z
+        else:
+            up = np.asarray(normal, dtype=float)
+            up = up / math.sqrt(float(up @ up))
+        m = self.mount_frame(i, chassis_pose)
+        r_m = m.rotation
+        p = r_m.T @ (t + g.ankle_to_ground * up - m.translation)
+        q0 = math.atan2(p[1], p[0])
+        x = math.hypot(p[0], p[1]) - g.hip_offset
+        y = -p[2]
+        d = math.hypot(x, y)
+        l1, l2 = g.thigh, g.shin
+        miss = max(0.0, d - (l1 + l2), abs(l1 - l2) - d)
+        c2 = min(1.0, max(-1.0, (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)))
+        q2 = math.acos(c2)
+        q1 = math.atan2(y, x) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2))
+        c0, s0 = math.cos(q0), math.sin(q0)
+        c12, s12 = math.cos(q1 + q2), math.sin(q1 + q2)
+        r_before = r_m @ np.array(
+            [[c0 * c12, -s0, c0 * s12], [s0 * c12, c0, s0 * s12], [-s12, 0.0, c12]]
+        )
+        xl = -up
+        if heading is None:
+            w = r_m @ np.array([c0, s0, 0.0])
+        else:
+            w = np.array([math.cos(heading), math.sin(heading), 0.0])
+        zl = w - float(w @ xl) * xl
+        zn = math.sqrt(float(zl @ zl))
+        if zn < 1e-6:
+            alt = r_m[:, 0]
+            zl = alt - float(alt @ xl) * xl
+            zn = math.sqrt(float(zl @ zl))
+        zl = zl / zn
+        yl = np.cross(zl, xl)
+        r_w = r_before.T @ np.column_stack([xl, yl, zl])
+        lo, hi = self._lo[self._leg_q[i]], self._hi[self._leg_q[i]]
+        best, best_cost = None, math.inf
+        for flip in (1.0, -1.0):  # wheel heading w or -w: R_w Rx(pi) flips columns 1 and 2
+            b = math.asin(min(1.0, max(-1.0, r_w[0, 2] * flip)))
+            a = math.atan2(-r_w[1, 2] * flip, r_w[2, 2] * flip)
+            c = math.atan2(-r_w[0, 1] * flip, r_w[0, 0])
+            qq = np.array([q0, q1, q2, a, b, c])
+            inside = bool(np.all((qq >= lo - 1e-9) & (qq <= hi + 1e-9)))
+            cost = abs(a) + abs(c) + (0.0 if inside else 1e3)
+            if cost < best_cost:
+                best, best_cost = qq, cost
+        within = bool(np.all((best >= lo - 1e-9) & (best <= hi + 1e-9)))
+        return best, miss, (miss <= 0.0) and within
+
     def leg_ik(
         self,
         leg: int | str,
@@ -447,7 +507,10 @@ class AthleteModel:
         t = np.asarray(foot_target, dtype=float)
         if t.shape != (3,):
             raise InvalidInput(f"foot_target must have shape (3,), got {t.shape}")
-        q, miss, ok = self.leg_ik_batch(i, chassis_pose, t[None], normal, heading)
+        if not np.all(np.isfinite(t)):
+            raise InvalidInput("foot target must be finite")
+        q1d, miss1, ok1 = self._ik_one(i, chassis_pose, t, normal, heading)
+        q, miss, ok = q1d[None], np.array([miss1]), np.array([ok1])
         if ok[0]:
             return q[0]
         if miss[0] > 0.0:

@@ -218,3 +218,17 @@ def test_foot_jacobian_matches_finite_differences(robot, nominal):
             - robot.foot_position(pin.integrate(robot.model, q, -dv), 2)
         ) / (2 * eps)
     np.testing.assert_allclose(jac, fd, atol=1e-6)
+
+
+def test_scalar_and_batch_ik_agree(robot):
+    rng = np.random.default_rng(3)
+    for leg in range(6):
+        nom = robot.nominal_foot_xy(ao.Pose2(0.2, -0.1, 0.35))[leg]
+        pts = np.column_stack([nom + rng.uniform(-0.8, 0.8, (40, 2)), rng.uniform(-0.3, 0.3, 40)])
+        qb, _, ok = robot.leg_ik_batch(leg, CHASSIS, pts)
+        for k in range(len(pts)):
+            if ok[k]:
+                np.testing.assert_allclose(robot.leg_ik(leg, CHASSIS, pts[k]), qb[k], atol=1e-12)
+            else:
+                with pytest.raises(Unreachable):
+                    robot.leg_ik(leg, CHASSIS, pts[k])
