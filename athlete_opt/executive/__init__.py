@@ -1,0 +1,33 @@
+"""Executive: the plan database, the planners' reactors, the operator and the closed loop."""
+
+from __future__ import annotations
+
+from athlete_opt.executive.operator import (
+    Action,
+    AutoApprove,
+    CallbackOperator,
+    ConsoleOperator,
+    Decision,
+    Operator,
+    ScriptedOperator,
+    Suggestion,
+)
+from athlete_opt.executive.plandb import TIMELINES, PlanDatabase, Token, TokenStatus, replay
+
+__all__ = sorted(
+    [
+        "Action",
+        "AutoApprove",
+        "CallbackOperator",
+        "ConsoleOperator",
+        "Decision",
+        "Operator",
+        "PlanDatabase",
+        "ScriptedOperator",
+        "Suggestion",
+        "TIMELINES",
+        "Token",
+        "TokenStatus",
+        "replay",
+    ]
+)
