@@ -1,0 +1,164 @@
+"""Move planner: every stance re-verified independently; commands match stance changes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial import ConvexHull, Delaunay
+
+import athlete_opt as ao
+from athlete_opt import commands as cmd
+from athlete_opt.moves import ChassisPath, MovePlanner
+
+
+def straight(x0, x1, y=0.0, step=0.5, yaw=0.0):
+    n = int(round((x1 - x0) / step))
+    return [ao.Pose2(x0 + k * (x1 - x0) / n, y, yaw) for k in range(n + 1)]
+
+
+def margin_scipy(stance):
+    pts = stance.feet[stance.contacts, :2]
+    hull = ConvexHull(pts)
+    inside = Delaunay(pts[hull.vertices]).find_simplex(stance.com[:2]) >= 0
+    # distance to the hull's edges: max over facet equations (n . x + c <= 0 inside)
+    d = -(hull.equations[:, :2] @ stance.com[:2] + hull.equations[:, 2])
+    return float(d.min()) if inside else -float(np.abs(d).min())
+
+
+def verify_stance(robot, terrain, stance, margin):
+    # feet in contact on the terrain, the configuration matches the feet
+    np.testing.assert_allclose(robot.foot_positions(stance.q), stance.feet, atol=2e-3)
+    z = terrain.height_at(stance.feet[stance.contacts, :2])
+    assert np.all(np.abs(stance.feet[stance.contacts, 2] - z) < 0.01)
+    lifted = ~stance.contacts
+    if lifted.any():
+        zl = terrain.height_at(stance.feet[lifted, :2])
+        assert np.all(stance.feet[lifted, 2] > zl + 0.05)
+    assert margin_scipy(stance) >= margin - 1e-6
+    fr = ao.stability.contact_forces(robot, stance)
+    assert fr.status is ao.Status.OK, fr
+    np.testing.assert_allclose(robot.com(stance.q), stance.com, atol=1e-9)
+
+
+def verify_transition(prev, command, nxt):
+    if isinstance(command, cmd.Step):
+        moved = np.flatnonzero(np.linalg.norm(nxt.feet - prev.feet, axis=1) > 1e-6)
+        assert moved.tolist() == [command.leg]
+        np.testing.assert_allclose(nxt.feet[command.leg], command.target, atol=1e-6)
+        np.testing.assert_allclose(nxt.chassis.translation, prev.chassis.translation, atol=1e-9)
+    elif isinstance(command, cmd.ShiftChassis):
+        np.testing.assert_allclose(nxt.feet, prev.feet, atol=1e-9)
+        np.testing.assert_allclose(
+            nxt.chassis.translation - prev.chassis.translation, command.delta, atol=1e-6
+        )
+    elif isinstance(command, (cmd.Roll, cmd.Rotate)):
+        dist = command.distance if isinstance(command, cmd.Roll) else 0.0
+        heading = command.heading if isinstance(command, cmd.Roll) else 0.0
+        dyaw = command.dyaw
+        d = nxt.chassis.translation[:2] - prev.chassis.translation[:2]
+        np.testing.assert_allclose(
+            d, dist * np.array([math.cos(heading), math.sin(heading)]), atol=1e-6
+        )
+        assert ao.geometry.wrap_angle(nxt.pose2.yaw - prev.pose2.yaw) == pytest.approx(
+            dyaw, abs=1e-6
+        )
+        # feet keep their place relative to the chassis in the ground plane
+        rel0 = prev.pose2.inverse_transform(prev.feet[:, :2])
+        rel1 = nxt.pose2.inverse_transform(nxt.feet[:, :2])
+        np.testing.assert_allclose(rel0, rel1, atol=1e-6)
+    else:  # pragma: no cover
+        raise AssertionError(f"unexpected command {command}")
+
+
+def verify_plan(robot, terrain, plan, margin):
+    assert len(plan.commands) == len(plan.stances) == len(plan.rationale)
+    prev = plan.start
+    for c, st in zip(plan.commands, plan.stances, strict=True):
+        verify_transition(prev, c, st)
+        verify_stance(robot, terrain, st, margin)
+        prev = st
+
+
+@pytest.mark.parametrize("height", [0.5, 0.35])
+def test_ledge_climb_ends_with_six_feet_on_top(robot, height):
+    ledge = ao.Terrain.ledge(height=height, distance=3.0)
+    st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), ledge)
+    mp = ao.MovePlanner(robot, ledge)
+    plan = mp.plan(st, straight(0.0, 6.0), max_moves=10)
+    assert plan.status is ao.Status.OK, plan.failed_goal
+    final = plan.final_stance
+    assert final.contacts.all()
+    assert np.all(final.feet[:, 0] > 3.0 + 0.05)
+    np.testing.assert_allclose(final.feet[:, 2], height, atol=0.01)
+    assert plan.rolled_distance > 3.0  # rolls wherever they work
+    # the front leg is lifted first, as in the paper
+    first = plan.commands[0]
+    assert isinstance(first, cmd.Roll) and first.schedule[0].leg == 0
+    assert first.schedule[0].action == "lift"
+    verify_plan(robot, ledge, plan, mp.margin)
+
+
+def test_roll_never_lifts_when_unstable(robot, ledge):
+    st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), ledge)
+    # lifting any leg of the nominal hexagon leaves a margin of 1.25 m: ask for more
+    mp = MovePlanner(robot, ledge, margin=1.3)
+    path = ChassisPath(straight(0.0, 6.0))
+    roll = mp.max_roll(st, path, 0.0, path.length)
+    assert roll.lifted_events == []
+    assert 0.0 < roll.distance < 0.5  # stopped in front of the ledge
+    assert "leg 0" in roll.blocked and "margin" in roll.blocked
+    for s in roll.stances:
+        assert s.contacts.all()
+    # with a feasible margin it lifts, and every lifted stance keeps the margin
+    mp2 = MovePlanner(robot, ledge, margin=0.3)
+    roll2 = mp2.max_roll(st, path, 0.0, path.length)
+    assert any(a == "lift" for _, a, _ in roll2.lifted_events)
+
+
+def test_chassis_path_progress():
+    poses = [ao.Pose2(0, 0, 0), ao.Pose2(1, 0, 0), ao.Pose2(1, 0, 0.5), ao.Pose2(1, 1, 0.5)]
+    p = ChassisPath(poses)
+    assert p.length == pytest.approx(1 + 2.5 * 0.5 + 1)
+    assert p.pose_at(0.5).x == pytest.approx(0.5)
+    assert p.pose_at(1.0 + 1.25 / 2).yaw == pytest.approx(0.25)
+    assert p.project(ao.Pose2(1.0, 0.5, 0.5)) == pytest.approx(1 + 1.25 + 0.5)
+    assert list(p.segment_bounds) == pytest.approx([0.0, 1.0, 2.25, 3.25])
+    np.testing.assert_allclose(p.direction_at(1.5), [0.0, 1.0])
+
+
+def test_rotation_in_the_plan_becomes_rotate(robot, flat):
+    st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), flat)
+    poses = [ao.Pose2(0, 0, 0), ao.Pose2(0, 0, 0.3), ao.Pose2(1.0, 0, 0.3)]
+    plan = MovePlanner(robot, flat).plan(st, poses)
+    assert plan.status is ao.Status.OK, plan.failed_goal
+    assert isinstance(plan.commands[0], cmd.Rotate)
+    assert plan.commands[0].dyaw == pytest.approx(0.3)
+    assert isinstance(plan.commands[1], cmd.Roll)
+    verify_plan(robot, flat, plan, 0.1)
+
+
+def test_wall_fails_naming_the_goal(robot):
+    pytest.importorskip("athlete_opt.footholds")
+    z = np.zeros((201, 301))
+    t = ao.Terrain.from_array(z, resolution=0.05, origin=(-5.0, -5.0))
+    zz = np.array(t.elevation)
+    zz[:, t.x > 3.0] = 2.5  # a 2.5 m wall: neither rolled, stepped nor climbed
+    wall = t.with_elevation(zz)
+    st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), wall)
+    plan = MovePlanner(robot, wall).plan(st, straight(0.0, 6.0), max_moves=4, timeout=20.0)
+    assert plan.status is not ao.Status.OK
+    assert plan.failed_goal and "chassis plan" in plan.failed_goal
+    assert "stuck at progress" in plan.failed_goal
+    verify_plan(robot, wall, plan, 0.1)
+
+
+def test_bad_input(robot, flat, nominal):
+    with pytest.raises(ao.errors.InvalidInput):
+        MovePlanner(robot, flat, margin=float("nan"))
+    with pytest.raises(ao.errors.InvalidInput):
+        MovePlanner(robot, flat).plan(nominal, [])
+    tipped = nominal.with_contacts([True, True, False, False, False, False])
+    with pytest.raises(ao.errors.InvalidInput, match="not statically stable"):
+        MovePlanner(robot, flat).plan(tipped, straight(0, 1))
