@@ -305,15 +305,18 @@ class LegEvent:
         action: ``"lift"`` (raise the wheel straight up off the ground) or ``"put_down"``
             (lower it straight down back into contact).
         at: distance along the roll [m], >= 0, at which the event happens.
+        height: for a lift, how far [m] the wheel is raised above the ground it leaves (it
+            must clear what it passes over); None lets the robot use its default lift.
 
     Raises:
         UnknownName: ``leg`` is not 0-5 or ``action`` is not one of :data:`LEG_ACTIONS`.
-        InvalidInput: ``at`` is negative or not finite.
+        InvalidInput: ``at`` is negative or not finite, or ``height`` is not > 0.
     """
 
     leg: int
     action: str
     at: float
+    height: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "leg", _leg(self.leg))
@@ -323,14 +326,25 @@ class LegEvent:
         if at < 0.0:
             raise InvalidInput(f"LegEvent.at must be >= 0 [m], got {at:g} m")
         object.__setattr__(self, "at", at)
+        if self.height is not None:
+            h = _number("LegEvent", "height", self.height, "m")
+            if h <= 0.0:
+                raise InvalidInput(f"LegEvent.height must be > 0 [m], got {h:g} m")
+            object.__setattr__(self, "height", h)
 
     def describe(self) -> str:
         """E.g. ``"lift leg 0 at 0.30 m"`` or ``"put down leg 0 at 1.10 m"``."""
-        return f"{self.action.replace('_', ' ')} leg {self.leg} at {_fmt(self.at, 2)} m"
+        text = f"{self.action.replace('_', ' ')} leg {self.leg} at {_fmt(self.at, 2)} m"
+        if self.action == "lift" and self.height is not None:
+            text += f" by {_fmt(self.height, 2)} m"
+        return text
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-safe dict ``{"leg": ..., "action": ..., "at": ...}``."""
-        return {"leg": self.leg, "action": self.action, "at": self.at}
+        """JSON-safe dict ``{"leg": ..., "action": ..., "at": ...}`` (+ ``"height"`` if set)."""
+        d: dict[str, Any] = {"leg": self.leg, "action": self.action, "at": self.at}
+        if self.height is not None:
+            d["height"] = self.height
+        return d
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> LegEvent:
@@ -345,7 +359,7 @@ class LegEvent:
             raise InvalidInput(f"a LegEvent must be a JSON object / mapping, got {d!r:.80}")
         fields = dataclasses.fields(cls)
         _check_fields("LegEvent", d, fields, ())
-        return cls(**{f.name: d[f.name] for f in fields})
+        return cls(**{f.name: d[f.name] for f in fields if f.name in d})
 
 
 @dataclass(frozen=True, eq=False)

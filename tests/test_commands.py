@@ -562,3 +562,20 @@ def test_to_json_errors(tmp_path) -> None:
     bad.write_text('{"kind": "rotate", "dyaw": 0.1}', encoding="utf-8")
     with pytest.raises(InvalidInput, match="must be an array"):
         load(bad)
+
+
+def test_lift_height_round_trip_and_describe() -> None:
+    from athlete_opt.commands import LegEvent, Roll, from_dict
+
+    r = Roll(
+        2.0, 0.0, schedule=(LegEvent(0, "lift", 0.2, height=0.65), LegEvent(0, "put_down", 0.9))
+    )
+    assert from_dict(r.to_dict()) == r
+    assert r.to_dict()["schedule"][0]["height"] == 0.65
+    assert "lift leg 0 at 0.20 m by 0.65 m" in r.describe()
+    import pytest
+
+    from athlete_opt.errors import InvalidInput
+
+    with pytest.raises(InvalidInput):
+        LegEvent(0, "lift", 0.2, height=-0.1)
