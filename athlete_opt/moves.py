@@ -164,6 +164,8 @@ class RollOutcome:
         s_end: progress reached.
         blocked: why the roll stopped ("" if it reached the requested end).
         lifted_events: (leg, "lift"/"put_down", s) in order.
+        impeded_legs: the legs whose impediment stopped the roll.
+        margins: the smallest support margin [m] during each command (legs lifted included).
     """
 
     distance: float
@@ -173,6 +175,7 @@ class RollOutcome:
     blocked: str
     lifted_events: list[tuple[int, str, float]] = field(default_factory=list)
     impeded_legs: tuple[int, ...] = ()
+    margins: list[float] = field(default_factory=list)
 
 
 @dataclass
@@ -187,6 +190,8 @@ class MovePlan:
         stances: ``stances[k]`` is the stance after ``commands[k]``.
         rationale: one line per command saying why it was chosen.
         progress: chassis-plan progress [m] after each command.
+        margins: smallest support margin [m] during each command: the five-foot stance of a
+            swinging leg, every increment of a roll (lifted legs included).
         goal_progress: progress [m] of the end of the chassis plan.
         failed_goal: when not OK, the goal that failed and why (for the executive).
         nodes_expanded: search nodes whose children were generated.
@@ -199,6 +204,7 @@ class MovePlan:
     stances: list[Stance]
     rationale: list[str]
     progress: list[float]
+    margins: list[float]
     goal_progress: float
     failed_goal: str | None
     nodes_expanded: int
@@ -239,8 +245,8 @@ class MovePlan:
         return total
 
     def min_margin(self) -> float:
-        """Smallest support margin [m] over the plan's stances (start included)."""
-        return min(_support_margin(s) for s in [self.start, *self.stances])
+        """Smallest support margin [m] over the whole plan (during every command)."""
+        return min([_support_margin(self.start), *self.margins])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -262,6 +268,7 @@ class _Node:
     stances: list[Stance]
     rationale: list[str]
     progress: list[float]
+    margins: list[float]
 
 
 @dataclass
@@ -271,6 +278,9 @@ class _Move:
     rationale: list[str]
     s_after: float
     delta: float
+    margins: list[float]
+    leg: int = -1  # the leg a step moves or a shift frees (for the ordering)
+    rank: int = 0  # 0 step, 1 smallest shift, 2 forward shift (ties of the ordering)
 
 
 class MovePlanner:
@@ -293,6 +303,12 @@ class MovePlanner:
         max_lifted: most legs lifted at once during a roll.
         belly_clearance: clearance [m] kept between the chassis and the terrain under it; the
             roll raises the chassis (active compliance) when the ground rises under it.
+        max_torque_ratio: largest joint torque utilisation (|tau| / limit, at the best force
+            distribution) a planned stance may need. Below 1 on purpose: the real robot's
+            legs share the load as their servos and compliance settle, not optimally (the
+            simulator shows ~1.4x the optimum with a leg lifted).
+        lookahead: how far [m] a foot that does not block the roll may step ahead of its place
+            in the nominal hexagon and still count it as progress.
         solver: QP backend name for the force and foothold QPs.
     """
 
@@ -310,6 +326,8 @@ class MovePlanner:
         lift_clearance: float = 0.15,
         max_lifted: int = 2,
         belly_clearance: float = 0.15,
+        max_torque_ratio: float = 0.75,
+        lookahead: float = 0.5,
         solver: str = "proxqp",
     ) -> None:
         if not isinstance(robot, AthleteModel):
@@ -335,6 +353,10 @@ class MovePlanner:
         self.max_lifted = int(max_lifted)
         self.solver = solver
         self.belly_clearance = float(belly_clearance)
+        if not 0.0 < max_torque_ratio <= 1.0:
+            raise InvalidInput(f"max_torque_ratio must be in (0, 1], got {max_torque_ratio}")
+        self.max_torque_ratio = float(max_torque_ratio)
+        self.lookahead = float(lookahead)
         self._force_cache: dict[bytes, bool] = {}
         # sample points of the chassis disc (chassis frame) and its half thickness
         ring = [
@@ -358,11 +380,13 @@ class MovePlanner:
         key = np.round(stance.q, 6).tobytes() + stance.contacts.tobytes()
         if key not in self._force_cache:
             fr = contact_forces(self.robot, stance, mu=self.mu, solver=self.solver)
-            self._force_cache[key] = fr.status is Status.OK
+            self._force_cache[key] = (
+                fr.status is Status.OK and fr.max_utilization <= self.max_torque_ratio + 1e-9
+            )
         return self._force_cache[key]
 
     def is_stable(self, stance: Stance) -> bool:
-        """Support margin >= ``margin`` and the contact-force QP (torque limits) is OK."""
+        """Support margin >= ``margin`` and torque utilisation <= ``max_torque_ratio``."""
         return _support_margin(stance) >= self.margin - 1e-9 and self._torque_ok(stance)
 
     def _ground_ok(self, xy: np.ndarray) -> np.ndarray:
@@ -484,9 +508,11 @@ class MovePlanner:
         seg_events: list[LegEvent] = []
         s, cur = s0, stance
         blocked, impeded_legs = "", ()
+        margins: list[float] = []
+        seg_min = _support_margin(stance)
 
         def close_segment(s_here: float, st: Stance) -> None:
-            nonlocal seg_start, seg_events, seg_start_lifted
+            nonlocal seg_start, seg_events, seg_start_lifted, seg_min
             if s_here - seg_start < 1e-6:
                 return
             pa, pb = path.pose_at(seg_start), path.pose_at(s_here)
@@ -497,7 +523,8 @@ class MovePlanner:
             else:
                 heading = math.atan2(pb.y - pa.y, pb.x - pa.x)
                 sched = tuple(
-                    LegEvent(e.leg, e.action, min(max(e.at, 0.0), dist)) for e in seg_events
+                    LegEvent(e.leg, e.action, min(max(e.at, 0.0), dist), e.height)
+                    for e in seg_events
                 )
                 commands.append(
                     Roll(
@@ -509,6 +536,8 @@ class MovePlanner:
                     )
                 )
             stances.append(st)
+            margins.append(seg_min)
+            seg_min = _support_margin(st)
             seg_start, seg_events = s_here, []
             seg_start_lifted = tuple(sorted(i for i in range(6) if not st.contacts[i]))
 
@@ -551,6 +580,7 @@ class MovePlanner:
                 if not self.is_stable(cand):
                     continue
                 contacts, lifted_z, cur = c2, lz, cand
+                seg_min = min(seg_min, _support_margin(cur))
                 events.append((i, "put_down", s))
                 seg_events.append(LegEvent(i, "put_down", seg_dist(s)))
             # 3. lift the impeded legs if the rest stays stable
@@ -581,10 +611,13 @@ class MovePlanner:
                     blocked = self._blocked_text(s, impeded, "lifting would exceed a joint torque")
                     impeded_legs = tuple(impeded)
                     break
+                ground = {i: float(cur.feet[i, 2]) for i in impeded}
                 contacts, lifted_z, cur = c2, lz, cand
+                seg_min = min(seg_min, _support_margin(cur))
                 for i in impeded:
                     events.append((i, "lift", s))
-                    seg_events.append(LegEvent(i, "lift", seg_dist(s)))
+                    raise_by = max(1e-3, lz[i] - ground[i])
+                    seg_events.append(LegEvent(i, "lift", seg_dist(s), height=raise_by))
             # 4. advance
             try:
                 nxt = self._stance_at(cur, rel, pose_n, contacts, lifted_z, h_body)
@@ -595,6 +628,7 @@ class MovePlanner:
                 blocked = f"roll blocked at s={s:.2f} m: margin {_support_margin(nxt):.2f} m"
                 break
             cur, s = nxt, s_next
+            seg_min = min(seg_min, _support_margin(cur))
             if s >= seg_end - 1e-9:
                 close_segment(s, cur)
         # the final stance must pass the torque check; back off to the last verified stance
@@ -613,6 +647,7 @@ class MovePlanner:
             s_end=s,
             blocked=blocked,
             lifted_events=events,
+            margins=margins,
             impeded_legs=impeded_legs,
         )
 
@@ -640,6 +675,7 @@ class MovePlanner:
             yield _Move(
                 commands=roll.commands,
                 stances=roll.stances,
+                margins=roll.margins,
                 rationale=self._roll_rationale(roll),
                 s_after=roll.s_end,
                 delta=roll.distance,
@@ -671,6 +707,10 @@ class MovePlanner:
         direction = path.direction_at(node.s)
         moves: list[_Move] = []
         needs_shift: list[int] = list(roll.impeded_legs)
+        blocking = set(roll.impeded_legs)
+        # how far each foot lags behind its nominal hexagon place (positive = behind)
+        nominal = self.robot.nominal_foot_xy(path.pose_at(node.s))
+        lag = (nominal - st.feet[:, :2]) @ direction
         # steps: legs whose foot lags behind the chassis first
         for leg in range(6):
             try:
@@ -683,6 +723,8 @@ class MovePlanner:
                     p=self.p,
                     margin=self.margin,
                     solver=self.solver,
+                    mu=self.mu,
+                    max_torque=self.max_torque_ratio,
                 )
             except AthleteOptError:
                 continue
@@ -691,11 +733,20 @@ class MovePlanner:
                 continue
             if fh.status is not Status.OK:
                 continue
+            swing = st.with_contacts([bool(c) and i != leg for i, c in enumerate(st.contacts)])
+            swing_margin = _support_margin(swing)
+            if swing_margin < self.margin - 1e-9 or not self._torque_ok(swing):
+                needs_shift.append(leg)
+                continue
             for c in fh.candidates[: self.p]:
                 new = c.stance
                 if not new.contacts[leg]:
                     continue
                 delta = float((c.position[:2] - st.feet[leg, :2]) @ direction)
+                if leg not in blocking:
+                    # a free leg's step is worth what it catches up on its place in the
+                    # hexagon ahead (a foot already ahead gains nothing by stepping on)
+                    delta = min(delta, float(lag[leg]) + self.lookahead)
                 if delta <= 0.02:
                     continue
                 if not self.is_stable(new):
@@ -713,49 +764,69 @@ class MovePlanner:
                         ],
                         s_after=node.s,
                         delta=delta,
+                        margins=[min(swing_margin, _support_margin(new))],
+                        leg=leg,
                     )
                 )
-        # shifts: chassis moves that let a leg be lifted, or that make progress
+        # shifts: chassis moves that let a blocked leg be lifted (the roll's impeded legs and
+        # the legs whose foothold QP said NEEDS_SHIFT), else one for the most lagging foot
+        if not needs_shift:
+            lag = (st.feet[:, :2] - st.chassis.translation[:2]) @ direction
+            nominal = (self.robot.nominal_foot_xy(st.pose2) - st.pose2.xy) @ direction
+            order = np.argsort(lag - nominal)
+            needs_shift = [int(i) for i in order if st.contacts[i]][:1]
         tried = set()
-        for leg in [*needs_shift, *range(6)]:
+        for leg in needs_shift:
             if leg in tried or not st.contacts[leg]:
                 continue
             tried.add(leg)
-            try:
-                sh = footholds.solve_shift(
-                    self.robot,
-                    st,
-                    lift_leg=leg,
-                    terrain=self.terrain,
-                    direction=tuple(direction),
-                    margin=self.margin,
+            # two shifts per leg: the one that makes most progress, and the smallest one
+            # (which keeps the rear legs from being stretched behind the chassis)
+            for want in (tuple(direction), None):
+                try:
+                    sh = footholds.solve_shift(
+                        self.robot,
+                        st,
+                        lift_leg=leg,
+                        terrain=self.terrain,
+                        direction=want,
+                        margin=self.margin,
+                        solver=self.solver,
+                        mu=self.mu,
+                        max_torque=self.max_torque_ratio,
+                    )
+                except AthleteOptError:
+                    continue
+                if sh.status is not Status.OK:
+                    continue
+                d = np.asarray(sh.shift, dtype=float)
+                if float(np.linalg.norm(d)) < 0.01:
+                    continue
+                new = sh.stance
+                if not self.is_stable(new):
+                    continue
+                s_new = path.project(new.pose2)
+                delta = float(d[:2] @ direction)
+                kind = "forward" if want is not None else "smallest"
+                moves.append(
+                    _Move(
+                        commands=[ShiftChassis(float(d[0]), float(d[1]), float(d[2]))],
+                        stances=[new],
+                        rationale=[
+                            f"shift chassis by ({d[0]:.2f}, {d[1]:.2f}, {d[2]:.2f}) m ({kind} "
+                            f"shift) so that leg {leg} can be lifted, margin "
+                            f"{_support_margin(new):.2f} m"
+                        ],
+                        s_after=max(node.s, s_new),
+                        delta=delta,
+                        margins=[min(_support_margin(st), _support_margin(new))],
+                        leg=leg,
+                        rank=2 if want is not None else 1,
+                    )
                 )
-            except AthleteOptError:
-                continue
-            if sh.status is not Status.OK:
-                continue
-            d = np.asarray(sh.shift, dtype=float)
-            if float(np.linalg.norm(d)) < 0.01:
-                continue
-            new = sh.stance
-            if not self.is_stable(new):
-                continue
-            s_new = path.project(new.pose2)
-            delta = float(d[:2] @ direction)
-            why = f"so that leg {leg} can be lifted"
-            moves.append(
-                _Move(
-                    commands=[ShiftChassis(float(d[0]), float(d[1]), float(d[2]))],
-                    stances=[new],
-                    rationale=[
-                        f"shift chassis by ({d[0]:.2f}, {d[1]:.2f}, {d[2]:.2f}) m {why}, "
-                        f"margin {_support_margin(new):.2f} m"
-                    ],
-                    s_after=max(node.s, s_new),
-                    delta=delta,
-                )
-            )
-        moves.sort(key=lambda m: -m.delta)
+        # Algorithm 1 orders by progress (delta, largest first); ties: steps before shifts,
+        # the smallest shift before the forward one (a forward shift stretches the rear legs)
+        moves.sort(key=lambda m: (-m.delta, m.rank))
         yield from moves[: self.branch]
 
     # ------------------------------------------------------------------ search
@@ -764,9 +835,10 @@ class MovePlanner:
         stance: Stance,
         chassis_plan: Any,
         max_moves: int = 10,
-        timeout: float = 10.0,
-        max_nodes: int = 200,
+        timeout: float = 5.0,
+        max_nodes: int = 100,
         goal_tolerance: float = 0.05,
+        backtrack: bool = True,
     ) -> MovePlan:
         """Plan moves from ``stance`` to the end of ``chassis_plan``.
 
@@ -778,6 +850,8 @@ class MovePlanner:
             timeout: wall-time budget [s].
             max_nodes: expansion budget.
             goal_tolerance: progress [m] short of the end that counts as reached.
+            backtrack: False gives the pure greedy planner (always the first move of
+                Algorithm 1, never an alternative) for comparison.
 
         Returns:
             A :class:`MovePlan`; when the end is not reached, the deepest-progress plan found
@@ -797,7 +871,7 @@ class MovePlanner:
                 " m); shift the chassis or put the lifted feet down first"
             )
         s0 = path.project(stance.pose2)
-        root = _Node(stance, s0, 0, [], [], [], [])
+        root = _Node(stance, s0, 0, [], [], [], [], [])
         goal = path.length - goal_tolerance
         best = root
         best_blocked = ""
@@ -816,6 +890,8 @@ class MovePlanner:
                 mv = next(it)
             except StopIteration:
                 stack.pop()
+                if not backtrack:
+                    break
                 continue
             except AthleteOptError as exc:  # a QP failed in a way we did not expect
                 best_blocked = best_blocked or f"move generation failed: {exc}"
@@ -829,10 +905,13 @@ class MovePlanner:
                 stances=node.stances + mv.stances,
                 rationale=node.rationale + mv.rationale,
                 progress=node.progress + [mv.s_after] * len(mv.commands),
+                margins=node.margins + mv.margins,
             )
             key = self._key(child.stance)
             if key in visited:
                 continue
+            if not backtrack:
+                stack.pop()  # greedy: the first move is the only one ever tried
             visited.add(key)
             if (child.s, child.depth * -1) > (best.s, best.depth * -1) or (
                 child.s > best.s - 1e-9
@@ -874,6 +953,7 @@ class MovePlanner:
             stances=result.stances,
             rationale=result.rationale,
             progress=result.progress,
+            margins=result.margins,
             goal_progress=path.length,
             failed_goal=failed,
             nodes_expanded=nodes,

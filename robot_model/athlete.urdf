@@ -38,8 +38,8 @@
   </link>
   <link name="leg0_foot"/>
   <joint name="leg0_hip_yaw" type="revolute"><parent link="chassis"/><child link="leg0_hip"/><origin xyz="1.375 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-1.05" upper="1.05" velocity="0.4" effort="900"/><dynamics damping="0" friction="0"/></joint>
-  <joint name="leg0_hip_pitch" type="revolute"><parent link="leg0_hip"/><child link="leg0_thigh"/><origin xyz="0.2 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1.4" upper="1.4" velocity="0.4" effort="1500"/><dynamics damping="0" friction="0"/></joint>
-  <joint name="leg0_knee_pitch" type="revolute"><parent link="leg0_thigh"/><child link="leg0_knee"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-0.3" upper="2.9" velocity="0.4" effort="1300"/><dynamics damping="0" friction="0"/></joint>
+  <joint name="leg0_hip_pitch" type="revolute"><parent link="leg0_hip"/><child link="leg0_thigh"/><origin xyz="0.2 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1.4" upper="1.4" velocity="0.4" effort="1700"/><dynamics damping="0" friction="0"/></joint>
+  <joint name="leg0_knee_pitch" type="revolute"><parent link="leg0_thigh"/><child link="leg0_knee"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-0.3" upper="2.9" velocity="0.4" effort="1500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg0_knee_roll" type="revolute"><parent link="leg0_knee"/><child link="leg0_shin"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/><limit lower="-3.14159265359" upper="3.14159265359" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg0_ankle_pitch" type="revolute"><parent link="leg0_shin"/><child link="leg0_ankle"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-2.2" upper="2.2" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg0_ankle_roll" type="revolute"><parent link="leg0_ankle"/><child link="leg0_fork"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-3.14159265359" upper="3.14159265359" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
@@ -78,8 +78,8 @@
   </link>
   <link name="leg1_foot"/>
   <joint name="leg1_hip_yaw" type="revolute"><parent link="chassis"/><child link="leg1_hip"/><origin xyz="0.6875 1.1907849302 0" rpy="0 0 1.0471975512"/><axis xyz="0 0 1"/><limit lower="-1.05" upper="1.05" velocity="0.4" effort="900"/><dynamics damping="0" friction="0"/></joint>
-  <joint name="leg1_hip_pitch" type="revolute"><parent link="leg1_hip"/><child link="leg1_thigh"/><origin xyz="0.2 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1.4" upper="1.4" velocity="0.4" effort="1500"/><dynamics damping="0" friction="0"/></joint>
-  <joint name="leg1_knee_pitch" type="revolute"><parent link="leg1_thigh"/><child link="leg1_knee"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-0.3" upper="2.9" velocity="0.4" effort="1300"/><dynamics damping="0" friction="0"/></joint>
+  <joint name="leg1_hip_pitch" type="revolute"><parent link="leg1_hip"/><child link="leg1_thigh"/><origin xyz="0.2 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1.4" upper="1.4" velocity="0.4" effort="1700"/><dynamics damping="0" friction="0"/></joint>
+  <joint name="leg1_knee_pitch" type="revolute"><parent link="leg1_thigh"/><child link="leg1_knee"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-0.3" upper="2.9" velocity="0.4" effort="1500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg1_knee_roll" type="revolute"><parent link="leg1_knee"/><child link="leg1_shin"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/><limit lower="-3.14159265359" upper="3.14159265359" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg1_ankle_pitch" type="revolute"><parent link="leg1_shin"/><child link="leg1_ankle"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-2.2" upper="2.2" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg1_ankle_roll" type="revolute"><parent link="leg1_ankle"/><child link="leg1_fork"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-3.14159265359" upper="3.14159265359" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
@@ -118,8 +118,8 @@
   </link>
   <link name="leg2_foot"/>
   <joint name="leg2_hip_yaw" type="revolute"><parent link="chassis"/><child link="leg2_hip"/><origin xyz="-0.6875 1.1907849302 0" rpy="0 0 2.09439510239"/><axis xyz="0 0 1"/><limit lower="-1.05" upper="1.05" velocity="0.4" effort="900"/><dynamics damping="0" friction="0"/></joint>
-  <joint name="leg2_hip_pitch" type="revolute"><parent link="leg2_hip"/><child link="leg2_thigh"/><origin xyz="0.2 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1.4" upper="1.4" velocity="0.4" effort="1500"/><dynamics damping="0" friction="0"/></joint>
-  <joint name="leg2_knee_pitch" type="revolute"><parent link="leg2_thigh"/><child link="leg2_knee"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-0.3" upper="2.9" velocity="0.4" effort="1300"/><dynamics damping="0" friction="0"/></joint>
+  <joint name="leg2_hip_pitch" type="revolute"><parent link="leg2_hip"/><child link="leg2_thigh"/><origin xyz="0.2 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1.4" upper="1.4" velocity="0.4" effort="1700"/><dynamics damping="0" friction="0"/></joint>
+  <joint name="leg2_knee_pitch" type="revolute"><parent link="leg2_thigh"/><child link="leg2_knee"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-0.3" upper="2.9" velocity="0.4" effort="1500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg2_knee_roll" type="revolute"><parent link="leg2_knee"/><child link="leg2_shin"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/><limit lower="-3.14159265359" upper="3.14159265359" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg2_ankle_pitch" type="revolute"><parent link="leg2_shin"/><child link="leg2_ankle"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-2.2" upper="2.2" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg2_ankle_roll" type="revolute"><parent link="leg2_ankle"/><child link="leg2_fork"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-3.14159265359" upper="3.14159265359" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
@@ -158,8 +158,8 @@
   </link>
   <link name="leg3_foot"/>
   <joint name="leg3_hip_yaw" type="revolute"><parent link="chassis"/><child link="leg3_hip"/><origin xyz="-1.375 1.68388934883e-16 0" rpy="0 0 3.14159265359"/><axis xyz="0 0 1"/><limit lower="-1.05" upper="1.05" velocity="0.4" effort="900"/><dynamics damping="0" friction="0"/></joint>
-  <joint name="leg3_hip_pitch" type="revolute"><parent link="leg3_hip"/><child link="leg3_thigh"/><origin xyz="0.2 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1.4" upper="1.4" velocity="0.4" effort="1500"/><dynamics damping="0" friction="0"/></joint>
-  <joint name="leg3_knee_pitch" type="revolute"><parent link="leg3_thigh"/><child link="leg3_knee"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-0.3" upper="2.9" velocity="0.4" effort="1300"/><dynamics damping="0" friction="0"/></joint>
+  <joint name="leg3_hip_pitch" type="revolute"><parent link="leg3_hip"/><child link="leg3_thigh"/><origin xyz="0.2 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1.4" upper="1.4" velocity="0.4" effort="1700"/><dynamics damping="0" friction="0"/></joint>
+  <joint name="leg3_knee_pitch" type="revolute"><parent link="leg3_thigh"/><child link="leg3_knee"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-0.3" upper="2.9" velocity="0.4" effort="1500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg3_knee_roll" type="revolute"><parent link="leg3_knee"/><child link="leg3_shin"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/><limit lower="-3.14159265359" upper="3.14159265359" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg3_ankle_pitch" type="revolute"><parent link="leg3_shin"/><child link="leg3_ankle"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-2.2" upper="2.2" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg3_ankle_roll" type="revolute"><parent link="leg3_ankle"/><child link="leg3_fork"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-3.14159265359" upper="3.14159265359" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
@@ -198,8 +198,8 @@
   </link>
   <link name="leg4_foot"/>
   <joint name="leg4_hip_yaw" type="revolute"><parent link="chassis"/><child link="leg4_hip"/><origin xyz="-0.6875 -1.1907849302 0" rpy="0 0 4.18879020479"/><axis xyz="0 0 1"/><limit lower="-1.05" upper="1.05" velocity="0.4" effort="900"/><dynamics damping="0" friction="0"/></joint>
-  <joint name="leg4_hip_pitch" type="revolute"><parent link="leg4_hip"/><child link="leg4_thigh"/><origin xyz="0.2 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1.4" upper="1.4" velocity="0.4" effort="1500"/><dynamics damping="0" friction="0"/></joint>
-  <joint name="leg4_knee_pitch" type="revolute"><parent link="leg4_thigh"/><child link="leg4_knee"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-0.3" upper="2.9" velocity="0.4" effort="1300"/><dynamics damping="0" friction="0"/></joint>
+  <joint name="leg4_hip_pitch" type="revolute"><parent link="leg4_hip"/><child link="leg4_thigh"/><origin xyz="0.2 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1.4" upper="1.4" velocity="0.4" effort="1700"/><dynamics damping="0" friction="0"/></joint>
+  <joint name="leg4_knee_pitch" type="revolute"><parent link="leg4_thigh"/><child link="leg4_knee"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-0.3" upper="2.9" velocity="0.4" effort="1500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg4_knee_roll" type="revolute"><parent link="leg4_knee"/><child link="leg4_shin"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/><limit lower="-3.14159265359" upper="3.14159265359" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg4_ankle_pitch" type="revolute"><parent link="leg4_shin"/><child link="leg4_ankle"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-2.2" upper="2.2" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg4_ankle_roll" type="revolute"><parent link="leg4_ankle"/><child link="leg4_fork"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-3.14159265359" upper="3.14159265359" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
@@ -238,8 +238,8 @@
   </link>
   <link name="leg5_foot"/>
   <joint name="leg5_hip_yaw" type="revolute"><parent link="chassis"/><child link="leg5_hip"/><origin xyz="0.6875 -1.1907849302 0" rpy="0 0 5.23598775598"/><axis xyz="0 0 1"/><limit lower="-1.05" upper="1.05" velocity="0.4" effort="900"/><dynamics damping="0" friction="0"/></joint>
-  <joint name="leg5_hip_pitch" type="revolute"><parent link="leg5_hip"/><child link="leg5_thigh"/><origin xyz="0.2 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1.4" upper="1.4" velocity="0.4" effort="1500"/><dynamics damping="0" friction="0"/></joint>
-  <joint name="leg5_knee_pitch" type="revolute"><parent link="leg5_thigh"/><child link="leg5_knee"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-0.3" upper="2.9" velocity="0.4" effort="1300"/><dynamics damping="0" friction="0"/></joint>
+  <joint name="leg5_hip_pitch" type="revolute"><parent link="leg5_hip"/><child link="leg5_thigh"/><origin xyz="0.2 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1.4" upper="1.4" velocity="0.4" effort="1700"/><dynamics damping="0" friction="0"/></joint>
+  <joint name="leg5_knee_pitch" type="revolute"><parent link="leg5_thigh"/><child link="leg5_knee"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-0.3" upper="2.9" velocity="0.4" effort="1500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg5_knee_roll" type="revolute"><parent link="leg5_knee"/><child link="leg5_shin"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/><limit lower="-3.14159265359" upper="3.14159265359" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg5_ankle_pitch" type="revolute"><parent link="leg5_shin"/><child link="leg5_ankle"/><origin xyz="1.1 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-2.2" upper="2.2" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>
   <joint name="leg5_ankle_roll" type="revolute"><parent link="leg5_ankle"/><child link="leg5_fork"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-3.14159265359" upper="3.14159265359" velocity="0.8" effort="500"/><dynamics damping="0" friction="0"/></joint>

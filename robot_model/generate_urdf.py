@@ -49,8 +49,8 @@ LINK_RADIUS = {"hip": 0.12, "thigh": 0.09, "knee": 0.08, "shin": 0.08, "ankle": 
 # name: (lower [rad], upper [rad], velocity [rad/s], effort [N m])
 JOINTS = {
     "hip_yaw": (-1.05, 1.05, 0.4, 900.0),
-    "hip_pitch": (-1.40, 1.40, 0.4, 1500.0),
-    "knee_pitch": (-0.30, 2.90, 0.4, 1300.0),
+    "hip_pitch": (-1.40, 1.40, 0.4, 1700.0),
+    "knee_pitch": (-0.30, 2.90, 0.4, 1500.0),
     "knee_roll": (-math.pi, math.pi, 0.8, 500.0),
     "ankle_pitch": (-2.20, 2.20, 0.8, 500.0),
     "ankle_roll": (-math.pi, math.pi, 0.8, 500.0),

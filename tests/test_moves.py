@@ -73,7 +73,8 @@ def verify_transition(prev, command, nxt):
 
 
 def verify_plan(robot, terrain, plan, margin):
-    assert len(plan.commands) == len(plan.stances) == len(plan.rationale)
+    assert len(plan.commands) == len(plan.stances) == len(plan.rationale) == len(plan.margins)
+    assert all(m >= margin - 1e-6 for m in plan.margins)
     prev = plan.start
     for c, st in zip(plan.commands, plan.stances, strict=True):
         verify_transition(prev, c, st)
@@ -86,7 +87,7 @@ def test_ledge_climb_ends_with_six_feet_on_top(robot, height):
     ledge = ao.Terrain.ledge(height=height, distance=3.0)
     st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), ledge)
     mp = ao.MovePlanner(robot, ledge)
-    plan = mp.plan(st, straight(0.0, 6.0), max_moves=10)
+    plan = mp.plan(st, straight(0.0, 6.0), max_moves=14, max_nodes=150, timeout=300)
     assert plan.status is ao.Status.OK, plan.failed_goal
     final = plan.final_stance
     assert final.contacts.all()
@@ -98,6 +99,8 @@ def test_ledge_climb_ends_with_six_feet_on_top(robot, height):
     assert isinstance(first, cmd.Roll) and first.schedule[0].leg == 0
     assert first.schedule[0].action == "lift"
     verify_plan(robot, ledge, plan, mp.margin)
+    # legs were lifted on the way: the margin dipped below the six-foot hexagon's 2.165 m
+    assert mp.margin <= plan.min_margin() < 2.0
 
 
 def test_roll_never_lifts_when_unstable(robot, ledge):
@@ -147,7 +150,7 @@ def test_wall_fails_naming_the_goal(robot):
     zz[:, t.x > 3.0] = 2.5  # a 2.5 m wall: neither rolled, stepped nor climbed
     wall = t.with_elevation(zz)
     st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), wall)
-    plan = MovePlanner(robot, wall).plan(st, straight(0.0, 6.0), max_moves=4, timeout=20.0)
+    plan = MovePlanner(robot, wall).plan(st, straight(0.0, 6.0), max_moves=4, max_nodes=10)
     assert plan.status is not ao.Status.OK
     assert plan.failed_goal and "chassis plan" in plan.failed_goal
     assert "stuck at progress" in plan.failed_goal
@@ -162,3 +165,46 @@ def test_bad_input(robot, flat, nominal):
     tipped = nominal.with_contacts([True, True, False, False, False, False])
     with pytest.raises(ao.errors.InvalidInput, match="not statically stable"):
         MovePlanner(robot, flat).plan(tipped, straight(0, 1))
+
+
+def test_backtracking_solves_what_greedy_cannot(robot):
+    # Two tall rocks (too tall to lift a wheel over) beside the path of legs 1 and 2: the greedy
+    # first choices (the roll, then the most progress) lead to a dead end within the budget.
+    rocks = [(5.42, 1.37, 1.01, 1.13), (4.33, 2.09, 0.92, 0.95)]
+    t = ao.Terrain.boulders(density=0.0, rocks=rocks, size=(16, 12), center=(3, 0))
+    st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), t)
+    poses = [ao.Pose2(x, 0.0, 0.0) for x in np.linspace(0.0, 3.0, 7)]
+    mp = MovePlanner(robot, t)
+    greedy = mp.plan(st, poses, max_moves=6, backtrack=False, timeout=120, max_nodes=50)
+    assert greedy.status is not ao.Status.OK
+    full = mp.plan(st, poses, max_moves=6, timeout=120, max_nodes=50)
+    assert full.status is ao.Status.OK, full.failed_goal
+    assert full.nodes_expanded > len(full.commands)  # it did back up
+    verify_plan(robot, t, full, mp.margin)
+    assert full.final_stance.contacts.all()
+
+
+@pytest.mark.parametrize("density", [0.03, 0.08])
+def test_boulder_field_mostly_rolled(robot, density):
+    # random rocks plus three placed on the feet's straight-line tracks (y = 0, +-2.17 m); the
+    # chassis planner's zig-zags let most of them pass between the feet
+    rocks = [(4.0, 0.0, 0.5, 0.25), (5.0, 2.17, 0.5, 0.3), (3.0, -2.17, 0.6, 0.3)]
+    t = ao.Terrain.boulders(
+        density=density,
+        seed=3,
+        rocks=rocks,
+        size=(20, 14),
+        center=(5, 0),
+        clear=[(0.0, 0.0, 3.2), (8.0, 0.0, 3.2)],
+    )
+    st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), t)
+    cplan = ao.ChassisPlanner(robot, t).plan(
+        st.pose2, ao.Pose2(8.0, 0.0, 0.0), yaw_tolerance=math.pi
+    )
+    assert cplan.status is ao.Status.OK
+    mp = MovePlanner(robot, t)
+    plan = mp.plan(st, cplan, max_moves=10, timeout=60, max_nodes=60)
+    assert plan.status is ao.Status.OK, plan.failed_goal
+    verify_plan(robot, t, plan, mp.margin)
+    assert plan.rolled_distance >= 0.8 * plan.goal_progress
+    assert plan.final_stance.contacts.all()

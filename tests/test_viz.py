@@ -30,3 +30,19 @@ def test_plot_terrain_with_unknown(tmp_path):
     t = ao.Terrain.from_array(z, resolution=0.1)
     ax = ao.viz.plot_terrain(t)
     ax.figure.savefig(tmp_path / "t.png")
+
+
+def test_move_plan_storyboard_and_gif(tmp_path, robot, ledge):
+    import athlete_opt as ao
+
+    st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), ledge)
+    poses = [ao.Pose2(x, 0.0, 0.0) for x in (0.0, 0.5, 1.0)]
+    plan = ao.MovePlanner(robot, ledge).plan(st, poses)
+    fig = ao.viz.plot_move_plan(plan, ledge)
+    assert len(fig.axes) == 2 * (len(plan.commands) + 1)
+    fig.savefig(tmp_path / "story.png")
+    out = ao.viz.animate_move_plan(plan, ledge, tmp_path / "plan.gif")
+    from PIL import Image
+
+    with Image.open(out) as im:
+        assert im.n_frames == len(plan.commands) + 1

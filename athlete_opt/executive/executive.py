@@ -1,0 +1,746 @@
+"""The executive: four planners as reactors on one plan database, driving the robot.
+
+After the paper's architecture (IDEA / T-REX coordination): each reactor owns timelines in the
+:class:`~athlete_opt.executive.plandb.PlanDatabase`, posts goals only to the reactor just below
+it and monitors only that one — route -> chassis -> move -> C-space (which talks to the robot).
+Replanning is triggered by
+
+1. a goal the lower reactor could not achieve: the goal is disallowed and the owner replans,
+   or gives up and fails its own goal upward (possibly up to the route, which reroutes around
+   the place where the lower levels failed);
+2. a state change that makes the plan inconsistent: after each command the C-space reactor
+   posts the telemetry; the move reactor replans only when the next planned command can no
+   longer be achieved from the actual state (the paper: "re-planning is only required when the
+   planned position of the subsequent move can no longer be achieved");
+3. the operator editing a goal (a :class:`~athlete_opt.executive.operator.Decision` with
+   ``CHANGE_GOAL``) or rejecting a suggestion.
+
+A refused command (force-sensor drift) is answered with a ``Recalibrate`` — offered to the
+operator like any other command — and retried.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from athlete_opt import commands as cmd
+from athlete_opt.errors import AthleteOptError, InvalidInput
+from athlete_opt.executive.operator import Action, AutoApprove, Operator, Suggestion
+from athlete_opt.executive.plandb import PlanDatabase, TokenStatus
+from athlete_opt.geometry import Pose2, se3_from_pose2
+from athlete_opt.robot import AthleteModel
+from athlete_opt.stance import Stance
+from athlete_opt.status import Status
+from athlete_opt.terrain import Terrain
+
+__all__ = ["Executive", "ExecutiveResult", "Replan"]
+
+
+@dataclass
+class Replan:
+    """One replanning event.
+
+    Attributes:
+        level: the reactor that replanned (``route``, ``chassis``, ``move``, ``cspace``).
+        cause: ``goal_failed``, ``state_changed``, ``operator``, ``command_failed``,
+            ``refused``.
+        detail: what happened, in words.
+        t: simulated time [s] when it happened.
+    """
+
+    level: str
+    cause: str
+    detail: str
+    t: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict."""
+        return {"level": self.level, "cause": self.cause, "detail": self.detail, "t": self.t}
+
+
+@dataclass
+class ExecutiveResult:
+    """Outcome of :meth:`Executive.run`.
+
+    Attributes:
+        status: ``OK`` when the robot reached the goal; else why not (``NO_PATH``,
+            ``TIPPED``, ``TIMEOUT`` …).
+        commands: the commands executed, in order.
+        replans: every replanning event, in order.
+        log_path: the plan database's JSON log (None if not logged).
+        planning_time: wall time [s] per level (route, chassis, move, cspace).
+        simulated_time: simulated seconds of execution.
+        min_margin: smallest support margin [m] over the executed plan's stances.
+        max_torque_ratio: largest |tau|/limit seen in execution telemetry.
+        message: why it stopped.
+        db: the plan database.
+    """
+
+    status: Status
+    commands: list[cmd.Command]
+    replans: list[Replan]
+    log_path: Path | None
+    planning_time: dict[str, float]
+    simulated_time: float
+    min_margin: float
+    max_torque_ratio: float
+    message: str
+    db: PlanDatabase = field(repr=False)
+    results: list[Any] = field(default_factory=list, repr=False)
+
+    @property
+    def success(self) -> bool:
+        """True when the goal was reached."""
+        return self.status is Status.OK
+
+    def counts(self) -> dict[str, int]:
+        """Executed commands by kind."""
+        out: dict[str, int] = {}
+        for c in self.commands:
+            out[c.kind] = out.get(c.kind, 0) + 1
+        return out
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-safe summary (what ``athlete-opt demo`` writes to summary.json)."""
+        causes: dict[str, int] = {}
+        for r in self.replans:
+            causes[f"{r.level}:{r.cause}"] = causes.get(f"{r.level}:{r.cause}", 0) + 1
+        return {
+            "success": self.success,
+            "status": self.status.value,
+            "message": self.message,
+            "commands_by_kind": self.counts(),
+            "n_commands": len(self.commands),
+            "replans": len(self.replans),
+            "replan_causes": causes,
+            "simulated_time_s": round(self.simulated_time, 3),
+            "planning_time_s": {k: round(v, 4) for k, v in self.planning_time.items()},
+            "min_margin_m": round(self.min_margin, 4) if math.isfinite(self.min_margin) else None,
+            "max_torque_ratio": round(self.max_torque_ratio, 4),
+            "log_path": str(self.log_path) if self.log_path else None,
+        }
+
+
+class _GoalFailed(Exception):
+    """A reactor's goal could not be achieved (carries the reason upward)."""
+
+    def __init__(self, reason: str, where: np.ndarray | None = None) -> None:
+        super().__init__(reason)
+        self.reason = reason
+        self.where = where
+
+
+class _Tipped(Exception):
+    pass
+
+
+class Executive:
+    """Closed-loop planning and execution with an operator in the loop.
+
+    Args:
+        robot: the robot model.
+        sim: the robot to drive (an :class:`athlete_opt.sim.Simulator`, or anything with
+            ``state()``, ``execute(cmd)``, ``observe_terrain()``, ``satellite_map(cell)`` and
+            ``robot``).
+        operator: reviews every suggestion (default :class:`AutoApprove`).
+        log_path: JSON log of the plan database (default: none).
+        horizon: the cameras' useful range [m]: chassis goals are posted this far along the
+            route.
+        move_horizon: how much of the chassis plan [m] one move plan covers.
+        margin: support margin [m] required of every planned stance.
+        max_cycles: budget of move plans.
+        max_retries: replans a reactor attempts before failing its goal upward.
+        goal_tolerance: distance [m] to the goal that counts as arrived.
+        plan_trajectories: refine every step with the C-space planner before review.
+        progress: callable receiving one-line progress messages (e.g. ``print``).
+    """
+
+    def __init__(
+        self,
+        robot: AthleteModel,
+        sim: Any,
+        operator: Operator | None = None,
+        log_path: str | Path | None = None,
+        horizon: float = 8.0,
+        move_horizon: float = 4.0,
+        margin: float = 0.1,
+        max_cycles: int = 40,
+        max_retries: int = 3,
+        goal_tolerance: float = 0.5,
+        plan_trajectories: bool = True,
+        progress: Any = None,
+    ) -> None:
+        if not isinstance(robot, AthleteModel):
+            raise InvalidInput("robot must be an AthleteModel")
+        for name in ("state", "execute", "observe_terrain"):
+            if not callable(getattr(sim, name, None)):
+                raise InvalidInput(f"sim must provide {name}()")
+        self.robot = robot
+        self.sim = sim
+        self.operator = operator or AutoApprove()
+        self.log_path = Path(log_path) if log_path is not None else None
+        self.horizon = float(horizon)
+        self.move_horizon = float(move_horizon)
+        self.margin = float(margin)
+        self.max_cycles = int(max_cycles)
+        self.max_retries = int(max_retries)
+        self.goal_tolerance = float(goal_tolerance)
+        self.plan_trajectories = bool(plan_trajectories)
+        self.progress = progress or (lambda msg: None)
+        self.db = PlanDatabase(self.log_path, clock=self._now)
+        self.replans: list[Replan] = []
+        self.executed: list[cmd.Command] = []
+        self.results: list[Any] = []
+        self.planning_time = {"route": 0.0, "chassis": 0.0, "move": 0.0, "cspace": 0.0}
+        self.stances: list[Stance] = []
+        self.max_torque_ratio = 0.0
+        self._blocked: list[tuple[float, float, float]] = []  # (x, y, radius) the route avoids
+        self._rejected: list[cmd.Command] = []
+        self._cycles = 0
+        self._t0_sim = self._now()
+
+    # ------------------------------------------------------------------ utilities
+    def _now(self) -> float:
+        try:
+            return float(self.sim.state().t)
+        except (AttributeError, AthleteOptError, TypeError):
+            return 0.0
+
+    def _replan(self, level: str, cause: str, detail: str) -> None:
+        r = Replan(level, cause, detail, self._now())
+        self.replans.append(r)
+        self.progress(f"[replan] {level}: {cause}: {detail}")
+
+    def current_stance(self, terrain: Terrain | None = None) -> Stance:
+        """The planner's view of the robot: the measured chassis pose and feet.
+
+        Feet in contact are snapped to the (observed) terrain when one is given.
+        """
+        st = self.sim.state()
+        q = np.asarray(st.q, dtype=float)
+        contacts = np.asarray(st.contacts, dtype=bool)
+        stance = self.robot.stance_from_q(q, contacts)
+        if terrain is None:
+            return stance
+        feet = stance.feet.copy()
+        z = terrain.height_at(feet[:, :2], outside="nan")
+        ok = contacts & np.isfinite(z)
+        feet[ok, 2] = z[ok]
+        pose = stance.pose2
+        chassis = se3_from_pose2(pose, stance.height)
+        normals = stance.normals.copy()
+        if ok.any():
+            normals[ok] = terrain.normal_at(feet[ok, :2])
+        wheels = np.array([q[self.robot.wheel_q_index(i)] for i in range(6)])
+        try:
+            return Stance.from_feet(self.robot, chassis, feet, contacts, normals, wheels=wheels)
+        except AthleteOptError:
+            return stance
+
+    # ------------------------------------------------------------------ the loop
+    def run(
+        self,
+        goal_xy: Any,
+        satellite: Terrain | None = None,
+        waypoints: Any = (),
+        cell_size: float | None = None,
+    ) -> ExecutiveResult:
+        """Drive the robot to ``goal_xy`` (world, m) and return what happened.
+
+        Args:
+            goal_xy: the route goal.
+            satellite: the low-resolution map for the route (default ``sim.satellite_map()``).
+            waypoints: route waypoints visited in order.
+            cell_size: route grid cell [m] (default: the route planner's).
+        """
+        goal = np.asarray(goal_xy, dtype=float).reshape(-1)
+        if goal.shape != (2,) or not np.all(np.isfinite(goal)):
+            raise InvalidInput(f"goal_xy must be a finite (x, y), got {goal_xy!r}")
+        if satellite is None:
+            satellite = self.sim.satellite_map()
+        self.satellite = satellite
+        self.waypoints = [tuple(map(float, w)) for w in waypoints]
+        self.cell_size = cell_size
+        status, message = Status.OK, "goal reached"
+        top = self.db.post(
+            "route", "goto", {"goal": goal.tolist(), "waypoints": self.waypoints}, owner="operator"
+        )
+        try:
+            self._route_reactor(top.id, goal)
+            self.db.set_status(top.id, TokenStatus.ACHIEVED, "robot at the goal")
+        except _GoalFailed as exc:
+            status, message = Status.NO_PATH, exc.reason
+            self.db.set_status(top.id, TokenStatus.FAILED, exc.reason)
+        except _Tipped as exc:
+            status, message = Status.TIPPED, str(exc)
+            self.db.set_status(top.id, TokenStatus.FAILED, message)
+        except _Budget as exc:
+            status, message = Status.TIMEOUT, str(exc)
+            self.db.set_status(top.id, TokenStatus.FAILED, message)
+        margins = [self._margin(s) for s in self.stances]
+        return ExecutiveResult(
+            status=status,
+            commands=list(self.executed),
+            replans=list(self.replans),
+            log_path=self.log_path,
+            planning_time=dict(self.planning_time),
+            simulated_time=self._now() - self._t0_sim,
+            min_margin=min(margins) if margins else math.inf,
+            max_torque_ratio=self.max_torque_ratio,
+            message=message,
+            db=self.db,
+            results=list(self.results),
+        )
+
+    @staticmethod
+    def _margin(stance: Stance) -> float:
+        from athlete_opt.stability import support_margin
+
+        return float(support_margin(stance))
+
+    # ------------------------------------------------------------------ route reactor
+    def _route_plan(self, start: np.ndarray, goal: np.ndarray) -> Any:
+        from athlete_opt.route import RoutePlanner
+
+        t0 = time.perf_counter()
+        sat = self.satellite
+        if self._blocked:
+            z = np.array(sat.elevation, dtype=float)
+            xx, yy = np.meshgrid(sat.x, sat.y)
+            for bx, by, br in self._blocked:
+                z[(xx - bx) ** 2 + (yy - by) ** 2 <= br * br] += 50.0  # a cliff: impassable
+            sat = sat.with_elevation(z)
+        kw = {} if self.cell_size is None else {"cell_size": self.cell_size}
+        rp = RoutePlanner(sat, **kw)
+        plan = rp.plan(tuple(start), tuple(goal), waypoints=tuple(self.waypoints))
+        self.planning_time["route"] += time.perf_counter() - t0
+        return plan
+
+    def _route_reactor(self, token_id: int, goal: np.ndarray) -> None:
+        failures = 0
+        while True:
+            here = self.current_stance().pose2
+            if np.linalg.norm(here.xy - goal) <= self.goal_tolerance:
+                return
+            rplan = self._route_plan(here.xy, goal)
+            if not rplan.status.success:
+                raise _GoalFailed(
+                    f"route planner: {rplan.status.value}: {getattr(rplan, 'message', '')}"
+                )
+            rtok = self.db.post(
+                "route",
+                "route",
+                {"xy": np.round(rplan.xy, 3).tolist(), "cost": float(rplan.cost)},
+                owner="route",
+                parent=token_id,
+                status=TokenStatus.PLANNED,
+            )
+            self.progress(f"[route] {len(rplan.xy)} waypoints, cost {rplan.cost:.1f}")
+            try:
+                self._follow_route(rtok.id, np.asarray(rplan.xy, dtype=float), goal)
+                self.db.set_status(rtok.id, TokenStatus.ACHIEVED, "goal reached")
+                return
+            except _GoalFailed as exc:
+                failures += 1
+                self.db.set_status(rtok.id, TokenStatus.FAILED, exc.reason)
+                if failures > self.max_retries:
+                    raise
+                where = exc.where if exc.where is not None else here.xy
+                self._blocked.append((float(where[0]), float(where[1]), 2.0))
+                self._replan(
+                    "route",
+                    "goal_failed",
+                    f"reroute around ({where[0]:.1f}, {where[1]:.1f}): {exc.reason}",
+                )
+            except _GoalChanged as exc:
+                goal = exc.goal
+                self.db.update_params(token_id, {"goal": goal.tolist()}, "operator changed goal")
+                self._replan("route", "operator", f"new goal ({goal[0]:.1f}, {goal[1]:.1f})")
+
+    def _horizon_point(self, xy: np.ndarray, here: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """The point of the route polyline ``horizon`` metres ahead of ``here`` (or the goal)."""
+        if np.linalg.norm(goal - here) <= self.horizon:
+            return goal
+        pts = np.vstack([here, xy[1:], goal])
+        # the last polyline point within the horizon, then interpolate to the circle
+        for k in range(1, len(pts)):
+            if np.linalg.norm(pts[k] - here) > self.horizon:
+                a, b = pts[k - 1], pts[k]
+                lo, hi = 0.0, 1.0
+                for _ in range(40):
+                    mid = 0.5 * (lo + hi)
+                    if np.linalg.norm(a + mid * (b - a) - here) > self.horizon:
+                        hi = mid
+                    else:
+                        lo = mid
+                return a + lo * (b - a)
+        return goal
+
+    def _follow_route(self, rtok: int, xy: np.ndarray, goal: np.ndarray) -> None:
+        chassis_failures = 0
+        while True:
+            self._cycles += 1
+            if self._cycles > self.max_cycles:
+                raise _Budget(f"stopped after {self.max_cycles} planning cycles")
+            here = self.current_stance().pose2
+            if np.linalg.norm(here.xy - goal) <= self.goal_tolerance:
+                return
+            target = self._horizon_point(xy, here.xy, goal)
+            ctok = self.db.post(
+                "chassis", "at", {"xy": np.round(target, 3).tolist()}, owner="route", parent=rtok
+            )
+            try:
+                self._chassis_reactor(ctok.id, target)
+                self.db.set_status(ctok.id, TokenStatus.ACHIEVED, "chassis goal reached")
+                chassis_failures = 0
+            except _GoalFailed as exc:
+                self.db.set_status(ctok.id, TokenStatus.DISALLOWED, exc.reason)
+                chassis_failures += 1
+                if chassis_failures > self.max_retries:
+                    raise
+                raise _GoalFailed(
+                    f"chassis goal ({target[0]:.1f}, {target[1]:.1f}) failed: {exc.reason}",
+                    where=exc.where if exc.where is not None else target,
+                ) from exc
+
+    # ------------------------------------------------------------------ chassis reactor
+    def _observe(self) -> Terrain:
+        t0 = time.perf_counter()
+        local = self.sim.observe_terrain()
+        self.planning_time["cspace"] += time.perf_counter() - t0
+        self.db.post(
+            "telemetry",
+            "terrain",
+            {"known_fraction": float(local.known_fraction)},
+            owner="cspace",
+            status=TokenStatus.ACHIEVED,
+        )
+        return local
+
+    def _chassis_plan(self, local: Terrain, start: Pose2, target: np.ndarray) -> Any:
+        from athlete_opt.chassis import ChassisPlanner
+
+        t0 = time.perf_counter()
+        cp = ChassisPlanner(self.robot, local)
+        yaw = start.yaw
+        plan = cp.plan(start, Pose2(float(target[0]), float(target[1]), yaw), yaw_tolerance=math.pi)
+        self.planning_time["chassis"] += time.perf_counter() - t0
+        return plan
+
+    def _chassis_reactor(self, ctok: int, target: np.ndarray) -> None:
+        failures = 0
+        avoid: list[np.ndarray] = []
+        while True:
+            local = self._observe()
+            if avoid:
+                local = _with_obstacles(local, avoid)
+            here = self.current_stance(local)
+            if np.linalg.norm(here.pose2.xy - target) <= self.goal_tolerance:
+                return
+            cplan = self._chassis_plan(local, here.pose2, target)
+            if not cplan.status.success:
+                raise _GoalFailed(
+                    f"chassis planner: {cplan.status.value}: {getattr(cplan, 'message', '')}",
+                    where=target,
+                )
+            self.db.set_status(ctok, TokenStatus.PLANNED, f"{len(cplan.poses)} poses")
+            prefix = _prefix(cplan.poses, self.move_horizon)
+            ftok = self.db.post(
+                "frame",
+                "at",
+                {"pose": list(prefix[-1].as_array().round(3))},
+                owner="chassis",
+                parent=ctok,
+            )
+            try:
+                self._move_reactor(ftok.id, here, prefix, local)
+                self.db.set_status(ftok.id, TokenStatus.ACHIEVED, "frame goal reached")
+                failures = 0
+            except _GoalFailed as exc:
+                self.db.set_status(ftok.id, TokenStatus.DISALLOWED, exc.reason)
+                failures += 1
+                if failures > self.max_retries:
+                    raise _GoalFailed(
+                        f"move planner failed {failures} times: {exc.reason}", where=exc.where
+                    ) from exc
+                if exc.where is not None:
+                    avoid.append(np.asarray(exc.where, dtype=float))
+                self._replan("chassis", "goal_failed", exc.reason)
+
+    # ------------------------------------------------------------------ move reactor
+    def _move_reactor(self, ftok: int, stance: Stance, poses: list[Pose2], local: Terrain) -> None:
+        from athlete_opt.moves import MovePlanner
+
+        failures = 0
+        while True:
+            t0 = time.perf_counter()
+            mp = MovePlanner(self.robot, local, margin=self.margin)
+            mplan = mp.plan(stance, poses, max_moves=10)
+            self.planning_time["move"] += time.perf_counter() - t0
+            if not mplan.commands:
+                raise _GoalFailed(
+                    mplan.failed_goal or "no move makes progress", where=np.array(poses[-1].xy)
+                )
+            self.progress(
+                f"[move] {len(mplan.commands)} commands ({mplan.status.value}, "
+                f"{mplan.solve_time:.2f} s)"
+            )
+            for c, why in zip(mplan.commands, mplan.rationale, strict=True):
+                self.db.post(
+                    _leg_timeline(c),
+                    c.kind,
+                    {"describe": c.describe(), "why": why},
+                    owner="move",
+                    parent=ftok,
+                    status=TokenStatus.PLANNED,
+                )
+            outcome = self._cspace_reactor(ftok, mplan, local)
+            if outcome == "done":
+                if mplan.status is Status.OK:
+                    return
+                # partial plan executed: continue from the new state towards the frame goal
+                stance = self.current_stance(local)
+                failures += 0 if _advanced(mplan) else 1
+            else:
+                failures += 1
+                stance = self.current_stance(local)
+                self._replan("move", outcome[0], outcome[1])
+            if failures > self.max_retries:
+                raise _GoalFailed(
+                    f"moves failed {failures} times: {mplan.failed_goal or ''}",
+                    where=np.array(poses[-1].xy),
+                )
+            s_here = stance.pose2
+            if np.linalg.norm(s_here.xy - poses[-1].xy) <= self.goal_tolerance:
+                return
+            poses = _from_nearest(poses, s_here)
+
+    # ------------------------------------------------------------------ C-space reactor
+    def _refine(
+        self, commands: list[cmd.Command], stances: list[Stance], start: Stance, terrain: Terrain
+    ) -> tuple[list[cmd.Command], list[str]]:
+        """C-space: joint trajectories for steps (a JointMove each); others pass through."""
+        if not self.plan_trajectories:
+            return list(commands), []
+        from athlete_opt import trajectory
+
+        out, notes = [], []
+        prev = start
+        for c, st in zip(commands, stances, strict=True):
+            if isinstance(c, cmd.Step):
+                t0 = time.perf_counter()
+                tr = trajectory.plan_step(self.robot, prev, c.leg, np.asarray(c.target), terrain)
+                self.planning_time["cspace"] += time.perf_counter() - t0
+                if not tr.status.success:
+                    raise _CommandFailed(
+                        "cspace",
+                        f"no trajectory for {c.describe()}: "
+                        f"{tr.status.value} {getattr(tr, 'message', '')}",
+                    )
+                out.append(tr.as_command())
+                notes.append(f"{c.describe()} as a {tr.t[-1]:.1f} s joint trajectory")
+            else:
+                out.append(c)
+            prev = st
+        return out, notes
+
+    def _cspace_reactor(self, ftok: int, mplan: Any, local: Terrain) -> str | tuple[str, str]:
+        try:
+            refined, notes = self._refine(mplan.commands, mplan.stances, mplan.start, local)
+        except _CommandFailed as exc:
+            return ("goal_failed", exc.reason)
+        sugg = Suggestion(
+            refined, list(mplan.rationale), level="move", context={"plan": mplan, "notes": notes}
+        )
+        decision = self.operator.review(sugg)
+        self.db.post(
+            "commands",
+            "review",
+            {"action": decision.action.value, "reason": decision.reason, "n": len(refined)},
+            owner="cspace",
+            parent=ftok,
+            status=TokenStatus.ACHIEVED,
+        )
+        if decision.action is Action.REJECT:
+            self._rejected.extend(mplan.commands[:1])
+            return ("operator", f"operator rejected: {decision.reason}")
+        if decision.action is Action.CHANGE_GOAL:
+            raise _GoalChanged(np.asarray(decision.goal["goal_xy"], dtype=float))
+        to_run = decision.commands if decision.action is Action.MODIFY else refined
+        planned = mplan.stances if decision.action is not Action.MODIFY else [None] * len(to_run)
+        for k, c in enumerate(to_run):
+            res = self._execute(c, ftok)
+            if res.status is Status.TIPPED:
+                raise _Tipped(f"the robot tipped executing {c.describe()}")
+            if res.status is Status.REFUSED:
+                ok = self._recalibrate(ftok)
+                if not ok:
+                    return ("refused", f"{c.describe()} refused, recalibration did not help")
+                res = self._execute(c, ftok)
+            if not res.status.success:
+                return (
+                    "command_failed",
+                    f"{c.describe()}: {res.status.value} {getattr(res, 'message', '')}",
+                )
+            # state monitoring: does the next planned command still hold from the actual state?
+            if k + 1 < len(to_run) and planned[k] is not None:
+                why = self._inconsistent(planned[k], to_run[k + 1], mplan, k + 1)
+                if why:
+                    return ("state_changed", why)
+        return "done"
+
+    def _recalibrate(self, ftok: int) -> bool:
+        rc = cmd.Recalibrate()
+        d = self.operator.review(
+            Suggestion(
+                [rc],
+                ["motors refused the command: force sensors drifted; recalibrate and retry"],
+                level="cspace",
+            )
+        )
+        if d.action is Action.REJECT:
+            return False
+        self._replan("cspace", "refused", "recalibrate and retry")
+        res = self._execute(rc, ftok)
+        return res.status.success
+
+    def _execute(self, c: cmd.Command, ftok: int) -> Any:
+        tok = self.db.post(
+            "commands",
+            c.kind,
+            {"describe": c.describe()},
+            owner="cspace",
+            parent=ftok,
+            status=TokenStatus.DISPATCHED,
+        )
+        self.progress(f"[exec] {c.describe()}")
+        res = self.sim.execute(c)
+        self.results.append(res)
+        self.executed.append(c)
+        st = res.state
+        ratio = _torque_ratio(self.robot, getattr(res, "telemetry", None), st)
+        self.max_torque_ratio = max(self.max_torque_ratio, ratio)
+        self.db.post(
+            "telemetry",
+            "state",
+            {
+                "t": float(getattr(st, "t", 0.0)),
+                "base": np.round(np.asarray(st.q[:3], dtype=float), 4).tolist(),
+                "contacts": [bool(b) for b in st.contacts],
+                "status": res.status.value,
+            },
+            owner="cspace",
+            parent=tok.id,
+            status=TokenStatus.ACHIEVED,
+        )
+        if res.status.success:
+            self.db.set_status(tok.id, TokenStatus.ACHIEVED, "executed")
+            try:
+                self.stances.append(self.robot.stance_from_q(np.asarray(st.q), st.contacts))
+            except AthleteOptError:
+                pass
+        else:
+            self.db.set_status(
+                tok.id, TokenStatus.FAILED, f"{res.status.value} {getattr(res, 'message', '')}"
+            )
+        return res
+
+    def _inconsistent(self, planned: Stance, nxt: cmd.Command, mplan: Any, k: int) -> str:
+        """Why ``nxt`` can no longer be achieved from the actual state ('' if it can)."""
+        actual = self.current_stance()
+        drift = float(np.linalg.norm(actual.chassis.translation - planned.chassis.translation))
+        if isinstance(nxt, (cmd.Step, cmd.JointMove)):
+            leg = nxt.leg if isinstance(nxt, cmd.Step) else nxt.legs[0]
+            target = (
+                np.asarray(nxt.target) if isinstance(nxt, cmd.Step) else mplan.stances[k].feet[leg]
+            )
+            try:
+                self.robot.leg_ik(leg, actual.chassis, target)
+            except AthleteOptError as exc:
+                return f"after drifting {drift:.2f} m the next step is out of reach: {exc}"
+            lifted = actual.with_contacts([c and i != leg for i, c in enumerate(actual.contacts)])
+            if self._margin(lifted) < 0.0:
+                return f"after drifting {drift:.2f} m leg {leg} can no longer be lifted"
+            if isinstance(nxt, cmd.JointMove) and drift > 0.05:
+                return f"chassis drifted {drift:.2f} m: the joint trajectory is stale"
+            return ""
+        if drift > 0.3:
+            return f"chassis drifted {drift:.2f} m from the plan"
+        return ""
+
+
+class _Budget(Exception):
+    pass
+
+
+class _GoalChanged(Exception):
+    def __init__(self, goal: np.ndarray) -> None:
+        super().__init__("goal changed")
+        self.goal = goal
+
+
+class _CommandFailed(Exception):
+    def __init__(self, level: str, reason: str) -> None:
+        super().__init__(reason)
+        self.level = level
+        self.reason = reason
+
+
+def _leg_timeline(c: cmd.Command) -> str:
+    if isinstance(c, cmd.Step):
+        return f"leg{c.leg}"
+    return "frame"
+
+
+def _prefix(poses: list[Pose2], length: float) -> list[Pose2]:
+    """The chassis-plan poses within ``length`` metres of travel from the start."""
+    out = [poses[0]]
+    total = 0.0
+    for a, b in zip(poses[:-1], poses[1:], strict=True):
+        total += a.distance(b) + 2.5 * abs(float(np.angle(np.exp(1j * (b.yaw - a.yaw)))))
+        out.append(b)
+        if total >= length:
+            break
+    return out
+
+
+def _from_nearest(poses: list[Pose2], here: Pose2) -> list[Pose2]:
+    """The remaining plan from the pose nearest ``here`` (which replaces it)."""
+    d = [p.distance(here) for p in poses]
+    k = int(np.argmin(d))
+    rest = poses[k + 1 :]
+    return [here, *rest] if rest else [here, poses[-1]]
+
+
+def _advanced(mplan: Any) -> bool:
+    return bool(mplan.progress) and mplan.progress[-1] > 0.05
+
+
+def _with_obstacles(t: Terrain, spots: list[np.ndarray], radius: float = 1.0) -> Terrain:
+    """A copy of ``t`` with unknown (NaN) discs where the move planner failed."""
+    xx, yy = np.meshgrid(t.x, t.y)
+    mask = np.zeros(t.shape, bool)
+    for s in spots:
+        mask |= (xx - s[0]) ** 2 + (yy - s[1]) ** 2 <= radius * radius
+    return t.with_unknown(mask)
+
+
+def _torque_ratio(robot: AthleteModel, telemetry: Any, state: Any) -> float:
+    lim = robot.effort_limit[6:]
+    taus = []
+    tau_log = getattr(telemetry, "tau", None) if telemetry is not None else None
+    if tau_log is not None:
+        taus.append(np.asarray(tau_log, dtype=float).reshape(-1, robot.model.nv)[:, 6:])
+    tau = getattr(state, "tau", None)
+    if tau is not None:
+        taus.append(np.asarray(tau, dtype=float).reshape(1, -1)[:, 6:])
+    if not taus:
+        return 0.0
+    arr = np.vstack(taus)
+    return float(np.max(np.abs(arr) / np.where(lim > 0, lim, np.inf)))

@@ -1,0 +1,911 @@
+r"""Where to put one foot: the foothold QP of paper Fig. 8 (R, S, D, X) and its verification.
+
+For leg ``i`` of a stance, with the chassis fixed:
+
+- **R** reachable: the foot inside the leg's reach polygon at the region's height
+  (:meth:`AthleteModel.reach_polygon`, intersected at the lowest and highest point of the
+  region's plane);
+- **S** stable: after touch-down the CoM is inside the support polygon with ``margin``
+  (:func:`~athlete_opt.footholds.stable.stable_set`: linear in the foot position);
+- **D** desirable: progress ``d . (p - p_now) >= min_progress`` along the unit ``direction``;
+- **X** acceptable terrain: inside one convex region of
+  :class:`~athlete_opt.footholds.regions.RegionMap`, on its fitted plane.
+
+One QP per region near the leg, decision variable the foot position ``p = (x, y, z)`` [m]:
+
+.. math::
+
+    \min_p\ & -d^\top p_{xy} + \tfrac{w}{2}\,|p - p_{\text{nom}}|^2 \\
+    \text{s.t.}\ & a x + b y - z = -c \quad\text{(on the region's plane } z = ax + by + c) \\
+    & A_X p_{xy} \le b_X,\ A_R p_{xy} \le b_R,\ -d^\top p_{xy} \le -d^\top p_{\text{now}}
+      - \text{min\_progress},\ A_S p_{xy} \le b_S
+
+(``p_nom``: the leg's nominal foothold for the current chassis pose, lifted onto the region's
+plane, ``w = pull``; the isotropic pull keeps the QP well conditioned). The region's
+feasible polygon ``X ∩ R ∩ D ∩ S`` is computed first by clipping, so a region that cannot
+contain the foot costs no solve. The optima are ranked by progress (Algorithm 1's "X's") and
+verified in that order until ``p`` pass: the foot is put on the terrain
+(``z = terrain.height_at(xy)``), the leg's IK must succeed, the stance after touch-down must
+keep the CoM margin (exactly, with the CoM of that stance) and be torque-feasible
+(:func:`~athlete_opt.stability.contact_forces`).
+
+Before any of this the leg must be liftable: the CoM of the stance with the leg raised by
+``lift_height`` must be inside the polygon of the other feet by ``swing_margin`` and that
+stance torque-feasible; otherwise the status is ``NEEDS_SHIFT``
+(see :func:`~athlete_opt.footholds.shift.solve_shift`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+from qpsolvers import Problem, Solution
+
+from athlete_opt.errors import InvalidInput, Unreachable
+from athlete_opt.footholds.reach import clip_polygon, reach_halfspaces, reach_polygon_range
+from athlete_opt.footholds.regions import Region, RegionMap, acceptable_regions
+from athlete_opt.footholds.stable import StableSet, stable_set
+from athlete_opt.stability.forces import ForceResult, contact_forces
+from athlete_opt.stability.qp import QPOutcome, check_solver, solve_qp_problem
+from athlete_opt.stability.support import support_margin
+from athlete_opt.status import Status
+from athlete_opt.terrain import Terrain
+
+if TYPE_CHECKING:
+    from athlete_opt.robot import AthleteModel
+    from athlete_opt.stance import Stance
+
+__all__ = [
+    "FootholdAttempt",
+    "FootholdCandidate",
+    "FootholdResult",
+    "build_foothold_qp",
+    "solve_foothold",
+]
+
+QPSolve = Callable[[Problem], QPOutcome]
+
+#: Height of the foot above its contact point while it swings [m].
+DEFAULT_LIFT_HEIGHT = 0.3
+#: Extra margin [m] S is built with: the CoM moves a little with the leg (verified exactly).
+_COM_ALLOWANCE = 0.02
+
+
+@dataclass
+class FootholdCandidate:
+    """One verified foothold.
+
+    Attributes:
+        position: ``(3,)`` foot contact point [m], world; ``z = terrain.height_at(xy)``.
+        stance: the stance AFTER touch-down (chassis unchanged, this foot at ``position`` and
+            in contact, its normal the terrain's).
+        margin: CoM margin [m] of that stance's support polygon
+            (:func:`~athlete_opt.stability.support_margin`).
+        progress: ``d . (position - foot now)`` [m] along the unit direction.
+        region_index: index of its region in :attr:`FootholdResult.regions`.
+        torque_utilization: max ``|tau| / limit`` of that stance (:func:`contact_forces`).
+        normal: ``(3,)`` terrain normal at the foot.
+        forces: the :class:`~athlete_opt.stability.ForceResult` of that stance.
+        problem: the region's QP; ``solution``: its solution.
+    """
+
+    position: np.ndarray
+    stance: Stance
+    margin: float
+    progress: float
+    region_index: int
+    torque_utilization: float
+    normal: np.ndarray
+    forces: ForceResult = field(repr=False)
+    problem: Problem = field(repr=False)
+    solution: Solution = field(repr=False)
+
+    def __repr__(self) -> str:
+        return (
+            f"FootholdCandidate(position={np.round(self.position, 3).tolist()}, "
+            f"progress={self.progress:.3f} m, margin={self.margin:.3f} m, "
+            f"torque={self.torque_utilization:.2f}, region={self.region_index})"
+        )
+
+
+@dataclass
+class FootholdAttempt:
+    """What happened to one nearby region.
+
+    Attributes:
+        region_index: index in :attr:`FootholdResult.regions`.
+        stage: how far it got: ``"reach"`` (R ∩ X empty), ``"progress"`` (D cut it),
+            ``"stable"`` (S cut it), ``"qp"`` (the solve failed), ``"ik"``, ``"terrain"`` (no
+            height there), ``"margin"``, ``"torque"`` (failed that verification),
+            ``"candidate"`` (accepted), ``"unused"`` (solved, not needed: ``p`` were accepted
+            with more progress).
+        feasible_polygon: ``(k, 2)`` X ∩ R ∩ D ∩ S for this region (empty if cut).
+        reach_polygon: ``(m, 2)`` R at this region's heights.
+        position: QP optimum ``(3,)`` (NaN if not solved).
+        progress: its progress [m] (NaN if not solved).
+        problem: the QP (None if not built), ``solution``: its solution.
+        message: details of a failure.
+    """
+
+    region_index: int
+    stage: str
+    feasible_polygon: np.ndarray
+    reach_polygon: np.ndarray
+    position: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    progress: float = math.nan
+    problem: Problem | None = field(default=None, repr=False)
+    solution: Solution | None = field(default=None, repr=False)
+    message: str = ""
+
+
+@dataclass
+class FootholdResult:
+    """Answer of :func:`solve_foothold`, with what ``ao.viz`` needs to draw paper Fig. 8.
+
+    Attributes:
+        status: ``OK`` (at least one candidate); ``NEEDS_SHIFT`` (the leg cannot be lifted:
+            CoM outside the other feet's polygon by ``swing_margin`` or that stance not
+            torque-feasible); ``NO_REGION`` (no acceptable terrain in reach in the desired
+            direction); ``UNSTABLE`` (regions in reach, none keeps the margin);
+            ``UNREACHABLE`` / ``TORQUE_LIMIT`` (every QP optimum failed that verification);
+            ``INFEASIBLE`` / ``SOLVER_ERROR`` (the QPs failed).
+        candidates: up to ``p`` :class:`FootholdCandidate`, most progress first.
+        leg: the leg.
+        stance: the stance the solve started from.
+        swing_stance: the stance with the leg lifted (the five-foot stance of the swing).
+        swing_margin: CoM margin [m] of ``swing_stance`` (in the other feet's polygon).
+        swing_forces: :class:`ForceResult` of ``swing_stance`` (None if not checked).
+        direction: unit ``(2,)`` direction of progress.
+        origin: ``(2,)`` current foot xy (progress is measured from it).
+        nominal: ``(2,)`` nominal foothold the objective pulls to.
+        margin: requested margin after touch-down [m].
+        regions: the nearby :class:`Region` objects considered (X).
+        attempts: one :class:`FootholdAttempt` per region.
+        reach_polygon: R at the height of the best candidate (else of the current foot).
+        stable: the :class:`StableSet` S, built at the current CoM with a 2 cm allowance for
+            the CoM moving with the leg (``stable.active`` False: every point is stable).
+        problem: the QP of the best candidate (None if none).
+        build_time: time spent building the QPs, the region lookup and the clipping [s].
+        solve_time: total backend time of the QPs [s].
+        verify_time: time spent in IK, margins and contact forces [s].
+        total_time: wall-clock time of the whole call [s].
+        message: why the status is not OK (empty when OK).
+    """
+
+    status: Status
+    candidates: list[FootholdCandidate]
+    leg: int
+    stance: Stance = field(repr=False)
+    swing_stance: Stance | None = field(repr=False)
+    swing_margin: float
+    swing_forces: ForceResult | None = field(repr=False)
+    direction: np.ndarray
+    origin: np.ndarray
+    nominal: np.ndarray
+    margin: float
+    regions: list[Region] = field(repr=False)
+    attempts: list[FootholdAttempt] = field(repr=False)
+    reach_polygon: np.ndarray = field(repr=False)
+    stable: StableSet | None = field(repr=False)
+    problem: Problem | None = field(default=None, repr=False)
+    build_time: float = 0.0
+    solve_time: float = 0.0
+    verify_time: float = 0.0
+    total_time: float = 0.0
+    message: str = ""
+
+    @property
+    def success(self) -> bool:
+        """True only when ``status`` is OK."""
+        return self.status.success
+
+    @property
+    def best(self) -> FootholdCandidate | None:
+        """The candidate with the most progress (None if none)."""
+        return self.candidates[0] if self.candidates else None
+
+    @property
+    def problems(self) -> list[Problem]:
+        """Every QP that was built (one per region whose feasible polygon was not empty)."""
+        return [a.problem for a in self.attempts if a.problem is not None]
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """How many regions ended at each stage (see :attr:`FootholdAttempt.stage`)."""
+        out: dict[str, int] = {}
+        for a in self.attempts:
+            out[a.stage] = out.get(a.stage, 0) + 1
+        return out
+
+    def summary(self) -> str:
+        """One line per candidate plus the status."""
+        lines = [
+            f"foothold leg {self.leg}: {self.status.name}, {len(self.candidates)} candidate(s), "
+            f"{len(self.regions)} regions near, {len(self.problems)} QPs, "
+            f"total {1e3 * self.total_time:.1f} ms (QP {1e3 * self.solve_time:.1f} ms)"
+        ]
+        lines += [f"  {c!r}" for c in self.candidates]
+        if self.message:
+            lines.append(f"  {self.message}")
+        return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+# validation helpers
+# ---------------------------------------------------------------------------------------------
+
+
+def _unit_direction(direction: Sequence[float] | np.ndarray | None) -> np.ndarray:
+    if direction is None:
+        raise InvalidInput("direction must be a (2,) vector, e.g. (1.0, 0.0)")
+    d = np.asarray(direction, dtype=float).ravel()
+    if d.shape not in ((2,), (3,)) or not np.all(np.isfinite(d)):
+        raise InvalidInput(f"direction must be a finite (2,) vector, got {direction!r}")
+    d = d[:2]
+    n = float(np.linalg.norm(d))
+    if n < 1e-9:
+        raise InvalidInput("direction must be non-zero in the ground plane")
+    return d / n
+
+
+def _finite(v: float, name: str, nonneg: bool = False) -> float:
+    if not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
+        raise InvalidInput(f"{name} must be a finite number, got {v!r}")
+    if nonneg and v < 0.0:
+        raise InvalidInput(f"{name} must be >= 0, got {v}")
+    return float(v)
+
+
+def _check_stance(robot: AthleteModel, stance: Stance) -> None:
+    from athlete_opt.stance import Stance
+
+    if not isinstance(stance, Stance):
+        raise InvalidInput(f"stance must be a Stance, got {type(stance).__name__}")
+    if stance.robot.model.nq != robot.model.nq:
+        raise InvalidInput("the stance belongs to a robot with a different model")
+
+
+# ---------------------------------------------------------------------------------------------
+# the QP of one region
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _RegionQP:
+    problem: Problem | None
+    feasible: np.ndarray
+    reach: np.ndarray
+    stage: str  # "ok" or the stage that emptied it
+
+
+def _objective(
+    direction: np.ndarray, nominal: np.ndarray, region: Region, pull: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``P, q`` of ``-d . p_xy + pull/2 |p - p_nom|^2`` with ``p_nom`` on the region's plane."""
+    nom = np.array([nominal[0], nominal[1], region.height(nominal)])
+    return pull * np.eye(3), -np.array([direction[0], direction[1], 0.0]) - pull * nom
+
+
+def _region_qp(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int,
+    region: Region,
+    direction: np.ndarray,
+    origin: np.ndarray,
+    nominal: np.ndarray,
+    stable: StableSet,
+    min_progress: float | None,
+    pull: float,
+    reach_margin: float,
+) -> _RegionQP:
+    z_lo, z_hi = region.z_range
+    reach = reach_polygon_range(robot, leg, stance.chassis, z_lo, z_hi, reach_margin)
+    if reach.shape[0] < 3:
+        return _RegionQP(None, np.zeros((0, 2)), reach, "reach")
+    x0, x1, y0, y1 = region.bbox
+    if (
+        x1 < reach[:, 0].min()
+        or x0 > reach[:, 0].max()
+        or y1 < reach[:, 1].min()
+        or y0 > reach[:, 1].max()
+    ):
+        return _RegionQP(None, np.zeros((0, 2)), reach, "reach")
+    a_x, b_x = region.halfspaces
+    a_r, b_r = reach_halfspaces(reach)
+    poly = clip_polygon(region.polygon, a_r, b_r)
+    if poly.shape[0] < 3:
+        return _RegionQP(None, poly, reach, "reach")
+    rows_a, rows_b = [a_x, a_r], [b_x, b_r]
+    if min_progress is not None:
+        a_d = -direction[None, :]
+        b_d = np.array([-(direction @ origin) - min_progress])
+        poly = clip_polygon(poly, a_d, b_d)
+        if poly.shape[0] < 3:
+            return _RegionQP(None, poly, reach, "progress")
+        rows_a.append(a_d)
+        rows_b.append(b_d)
+    if stable.active:
+        poly = clip_polygon(poly, stable.A, stable.b)
+        if poly.shape[0] < 3:
+            return _RegionQP(None, poly, reach, "stable")
+        rows_a.append(stable.A)
+        rows_b.append(stable.b)
+    a_xy = np.vstack(rows_a)
+    G = np.hstack([a_xy, np.zeros((a_xy.shape[0], 1))])
+    h = np.concatenate(rows_b)
+    P, q = _objective(direction, nominal, region, pull)
+    pa, pb, pc = region.plane
+    A = np.array([[pa, pb, -1.0]])
+    b = np.array([-pc])
+    return _RegionQP(Problem(P, q, G, h, A, b), poly, reach, "ok")
+
+
+def build_foothold_qp(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int | str,
+    region: Region,
+    direction: Sequence[float] | np.ndarray,
+    margin: float = 0.1,
+    *,
+    com: np.ndarray | None = None,
+    min_progress: float | None = 0.0,
+    pull: float = 0.2,
+    reach_margin: float = 0.05,
+) -> Problem:
+    """The foothold QP of ``leg`` on one ``region`` (see the module docstring).
+
+    Decision variable ``x = (px, py, pz)`` [m], world frame: ``min 1/2 x'Px + q'x`` s.t.
+    ``Gx <= h`` (rows: region X, reach R, progress D, stability S) and ``Ax = b`` (the
+    region's plane).
+
+    Args:
+        robot: the robot model.
+        stance: the current stance (chassis fixed).
+        leg: the leg to place.
+        region: an acceptable region (from :class:`RegionMap`).
+        direction: ``(2,)`` direction of progress (normalised here).
+        margin: CoM margin after touch-down [m], >= 0.
+        com: CoM after touch-down to build S with (default ``stance.com``).
+        min_progress: D's lower bound [m] on progress (None: no D row).
+        pull: weight ``w`` [1/m] of the pull to the nominal foothold, > 0.
+        reach_margin: margin of the reach polygon [m].
+
+    Returns:
+        The ``qpsolvers.Problem``. Its constraints may be infeasible (the region out of
+        reach, say): :func:`solve_foothold` clips first and skips those. Solve it with
+        :func:`~athlete_opt.stability.solve_qp_problem` (any backend) or an active-set
+        backend: measured on proxsuite 0.8, proxqp with qpsolvers' default settings reports
+        thin feasible sets (a few cm wide, common where R just overlaps X) as primal
+        infeasible.
+
+    Raises:
+        InvalidInput: bad arguments.
+    """
+    _check_stance(robot, stance)
+    i = robot.leg_index(leg)
+    d = _unit_direction(direction)
+    margin = _finite(margin, "margin [m]", nonneg=True)
+    pull = _finite(pull, "pull [1/m]")
+    if pull <= 0.0:
+        raise InvalidInput(f"pull must be > 0 [1/m], got {pull}")
+    others = [j for j in stance.contact_legs if j != i]
+    c = stance.com if com is None else np.asarray(com, dtype=float)
+    stable = stable_set(stance.feet[others, :2], c, margin)
+    origin = stance.feet[i, :2].copy()
+    nominal = robot.nominal_foot_xy(stance.pose2)[i]
+    built = _region_qp(
+        robot,
+        stance,
+        i,
+        region,
+        d,
+        origin,
+        nominal,
+        stable,
+        None if min_progress is None else _finite(min_progress, "min_progress [m]"),
+        pull,
+        reach_margin,
+    )
+    if built.problem is not None:
+        return built.problem
+    # The clipping said empty; still return the QP (infeasible) so it can be inspected.
+    reach = built.reach
+    a_x, b_x = region.halfspaces
+    a_r, b_r = reach_halfspaces(reach)
+    rows_a, rows_b = [a_x, a_r], [b_x, b_r]
+    if min_progress is not None:
+        rows_a.append(-d[None, :])
+        rows_b.append(np.array([-(d @ origin) - min_progress]))
+    if stable.active:
+        rows_a.append(stable.A)
+        rows_b.append(stable.b)
+    a_xy = np.vstack(rows_a)
+    pa, pb, pc = region.plane
+    return Problem(
+        *_objective(d, nominal, region, pull),
+        np.hstack([a_xy, np.zeros((a_xy.shape[0], 1))]),
+        np.concatenate(rows_b),
+        np.array([[pa, pb, -1.0]]),
+        np.array([-pc]),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# the solve
+# ---------------------------------------------------------------------------------------------
+
+
+def _swing(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int,
+    lift_height: float,
+    swing_margin: float,
+    check_torque: bool,
+    mu: float | np.ndarray | None,
+    terrain: Terrain,
+    force_solver: str,
+    max_torque: float,
+) -> tuple[Stance | None, float, ForceResult | None, str]:
+    """Swing stance, its margin, its forces, and why the leg cannot be lifted ('' if it can)."""
+    if stance.contacts[leg]:
+        try:
+            swing = stance.lifted(leg, lift_height)
+        except Unreachable as exc:
+            return (
+                None,
+                math.nan,
+                None,
+                (
+                    f"leg {leg} cannot be lifted {lift_height:.2f} m straight up from this chassis "
+                    f"pose ({exc}); shift the chassis"
+                ),
+            )
+    else:
+        swing = stance
+    m5 = support_margin(swing)
+    if m5 < swing_margin:
+        return (
+            swing,
+            m5,
+            None,
+            (
+                f"with leg {leg} lifted the CoM is {m5:.3f} m inside the polygon of the other feet "
+                f"(needs {swing_margin:.3f} m): shift the chassis first (solve_shift)"
+            ),
+        )
+    fr = None
+    if check_torque:
+        fr = contact_forces(robot, swing, mu, terrain=terrain, solver=force_solver)
+        if fr.success and fr.max_utilization > max_torque:
+            return (
+                swing,
+                m5,
+                fr,
+                (
+                    f"with leg {leg} lifted the joints would work at {fr.max_utilization:.2f} of "
+                    f"their limits (> max_torque {max_torque:.2f}): shift the chassis first"
+                ),
+            )
+        if not fr.success:
+            return (
+                swing,
+                m5,
+                fr,
+                (
+                    f"with leg {leg} lifted the other feet cannot hold the robot: {fr.status.name} "
+                    f"({fr.message}); shift the chassis first (solve_shift)"
+                ),
+            )
+    return swing, m5, fr, ""
+
+
+def _foothold(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int | str,
+    terrain: Terrain,
+    direction: Sequence[float] | np.ndarray,
+    p: int,
+    margin: float,
+    *,
+    swing_margin: float,
+    lift_height: float,
+    min_progress: float | None,
+    pull: float,
+    mu: float | np.ndarray | None,
+    check_torque: bool,
+    regions: RegionMap | None,
+    reach_margin: float,
+    qp_solve: QPSolve,
+    force_solver: str,
+    max_torque: float = 1.0,
+) -> FootholdResult:
+    t_start = time.perf_counter()
+    _check_stance(robot, stance)
+    i = robot.leg_index(leg)
+    if not isinstance(terrain, Terrain):
+        raise InvalidInput(f"terrain must be a Terrain, got {type(terrain).__name__}")
+    d = _unit_direction(direction)
+    if isinstance(p, bool) or not isinstance(p, (int, np.integer)) or p < 1:
+        raise InvalidInput(f"p (number of candidates) must be an integer >= 1, got {p!r}")
+    margin = _finite(margin, "margin [m]", nonneg=True)
+    swing_margin = _finite(swing_margin, "swing_margin [m]")
+    lift_height = _finite(lift_height, "lift_height [m]", nonneg=True)
+    pull = _finite(pull, "pull [1/m]")
+    if pull <= 0.0:
+        raise InvalidInput(f"pull must be > 0 [1/m], got {pull}")
+    if min_progress is not None:
+        min_progress = _finite(min_progress, "min_progress [m]")
+    max_torque = _finite(max_torque, "max_torque [-]")
+    if max_torque <= 0.0:
+        raise InvalidInput(f"max_torque must be > 0 (1.0 = the effort limits), got {max_torque}")
+    check_solver(force_solver)
+    rmap = acceptable_regions(terrain) if regions is None else regions
+    if not isinstance(rmap, RegionMap) or rmap.terrain is not terrain:
+        raise InvalidInput("regions must be a RegionMap built on the same terrain object")
+
+    origin = stance.feet[i, :2].copy()
+    nominal = robot.nominal_foot_xy(stance.pose2)[i]
+    common = dict(leg=i, stance=stance, direction=d, origin=origin, nominal=nominal, margin=margin)
+    verify_time = 0.0
+    t0 = time.perf_counter()
+    swing, m5, fr5, why = _swing(
+        robot,
+        stance,
+        i,
+        lift_height,
+        swing_margin,
+        check_torque,
+        mu,
+        terrain,
+        force_solver,
+        max_torque,
+    )
+    verify_time += time.perf_counter() - t0
+    foot_z = float(stance.feet[i, 2])
+    if why:
+        return FootholdResult(
+            Status.NEEDS_SHIFT,
+            [],
+            swing_stance=swing,
+            swing_margin=m5,
+            swing_forces=fr5,
+            regions=[],
+            attempts=[],
+            reach_polygon=np.zeros((0, 2)),
+            stable=None,
+            verify_time=verify_time,
+            total_time=time.perf_counter() - t_start,
+            message=why,
+            **common,
+        )
+
+    # --- regions near the leg, S, and one QP per region whose feasible polygon is not empty
+    t0 = time.perf_counter()
+    g = robot.leg
+    hip = robot.hip_position(i, stance.chassis)
+    reach_r = g.hip_offset + g.thigh + g.shin
+    near = rmap.regions_near(hip[:2], reach_r)
+    others = [j for j in stance.contact_legs if j != i]
+    com_ref = stance.com  # CoM with the foot where it is now; verified exactly below
+    stable = stable_set(stance.feet[others, :2], com_ref, margin + _COM_ALLOWANCE)
+    attempts: list[FootholdAttempt] = []
+    built: list[tuple[int, _RegionQP]] = []
+    for k, reg in enumerate(near):
+        x0, x1, y0, y1 = reg.bbox
+        gap = math.hypot(max(x0 - hip[0], 0.0, hip[0] - x1), max(y0 - hip[1], 0.0, hip[1] - y1))
+        if gap > reach_r:
+            attempts.append(FootholdAttempt(k, "reach", np.zeros((0, 2)), np.zeros((0, 2))))
+            continue
+        rq = _region_qp(
+            robot, stance, i, reg, d, origin, nominal, stable, min_progress, pull, reach_margin
+        )
+        attempts.append(FootholdAttempt(k, rq.stage, rq.feasible, rq.reach, problem=rq.problem))
+        if rq.problem is not None:
+            built.append((k, rq))
+    build_time = time.perf_counter() - t0
+
+    solve_time = 0.0
+    solved: list[tuple[float, int]] = []
+    for k, rq in built:
+        out = qp_solve(rq.problem)
+        solve_time += out.solve_time
+        att = attempts[k]
+        att.solution = out.solution
+        if out.status is not Status.OK:
+            att.stage = "qp"
+            att.message = out.message
+            continue
+        x = np.asarray(out.solution.x, dtype=float)
+        att.position = x.copy()
+        att.progress = float(d @ (x[:2] - origin))
+        att.stage = "unused"
+        solved.append((att.progress, k))
+    solved = _rank(solved)
+
+    # --- verification, most progress first
+    t0 = time.perf_counter()
+    candidates: list[FootholdCandidate] = []
+    contacts_after = stance.contacts.copy()
+    contacts_after[i] = True
+    order = [k for _, k in solved]
+    if order:
+        xy = np.array([attempts[k].position[:2] for k in order])
+        z = np.atleast_1d(terrain.height_at(xy, outside="nan"))
+        targets = np.column_stack([xy, np.where(np.isfinite(z), z, 0.0)])
+        _, _, ik_ok = robot.leg_ik_batch(i, stance.chassis, targets)
+    for n, k in enumerate(order):
+        if len(candidates) >= p:
+            break
+        att = attempts[k]
+        if not np.isfinite(z[n]):
+            att.stage, att.message = "terrain", "terrain height unknown at the optimum"
+            continue
+        if not ik_ok[n]:
+            att.stage, att.message = "ik", "leg IK fails at the optimum on the terrain"
+            continue
+        pos = targets[n]
+        nrm = terrain.normal_at(pos[:2])
+        try:
+            after = stance.with_foot(i, pos, contact=True, normal=nrm).with_contacts(contacts_after)
+        except Unreachable as exc:  # pragma: no cover - ik_ok said reachable
+            att.stage, att.message = "ik", str(exc)
+            continue
+        m_after = support_margin(after)
+        if m_after < margin - 1e-9:
+            # The CoM moved with the leg: rebuild S at the CoM of this stance and retry once.
+            after2, pos2, dt, prob2, sol2 = _retry_region(
+                robot,
+                stance,
+                i,
+                near[k],
+                d,
+                origin,
+                nominal,
+                others,
+                after.com,
+                margin + (margin - m_after) + _COM_ALLOWANCE,
+                min_progress,
+                pull,
+                reach_margin,
+                qp_solve,
+                terrain,
+            )
+            solve_time += dt
+            if after2 is None or support_margin(after2) < margin - 1e-9:
+                att.stage = "margin"
+                att.message = f"margin after touch-down {m_after:.3f} m < {margin:.3f} m"
+                continue
+            after, pos = after2, pos2
+            att.problem, att.solution = prob2, sol2
+            att.position = pos.copy()
+            att.progress = float(d @ (pos[:2] - origin))
+            nrm = after.normals[i]
+            m_after = support_margin(after)
+        fr = None
+        util = math.nan
+        if check_torque:
+            fr = contact_forces(robot, after, mu, terrain=terrain, solver=force_solver)
+            util = fr.max_utilization
+            if not fr.success or util > max_torque:
+                att.stage = "torque"
+                att.message = f"{fr.status.name} (utilisation {util:.2f}): {fr.message}"
+                continue
+        att.stage = "candidate"
+        candidates.append(
+            FootholdCandidate(
+                pos.copy(),
+                after,
+                m_after,
+                att.progress,
+                k,
+                util,
+                np.asarray(nrm, float),
+                fr,
+                att.problem,
+                att.solution,
+            )
+        )
+    order_c = _rank([(c.progress, n) for n, c in enumerate(candidates)])
+    candidates = [candidates[n] for _, n in order_c]
+    verify_time += time.perf_counter() - t0
+
+    if candidates:
+        best_z = float(candidates[0].position[2])
+        status, message = Status.OK, ""
+    else:
+        best_z = foot_z
+        status, message = _failure(attempts, near, margin)
+    reach_now = reach_polygon_range(robot, i, stance.chassis, best_z, best_z, reach_margin)
+    return FootholdResult(
+        status,
+        candidates,
+        swing_stance=swing,
+        swing_margin=m5,
+        swing_forces=fr5,
+        regions=near,
+        attempts=attempts,
+        reach_polygon=reach_now,
+        stable=stable,
+        problem=candidates[0].problem if candidates else None,
+        build_time=build_time,
+        solve_time=solve_time,
+        verify_time=verify_time,
+        total_time=time.perf_counter() - t_start,
+        message=message,
+        **common,
+    )
+
+
+def _rank(items: list[tuple[float, int]], tol: float = 1e-6) -> list[tuple[float, int]]:
+    """Sort ``(progress, index)`` pairs by progress, most first, with deterministic ties.
+
+    Progress within ``tol`` [m] of the first of a group counts as a tie, broken by the index,
+    so every backend gives the same order.
+    """
+    items = sorted(items, key=lambda t: -t[0])
+    out: list[tuple[float, int]] = []
+    n = 0
+    while n < len(items):
+        m = n
+        while m + 1 < len(items) and items[n][0] - items[m + 1][0] <= tol:
+            m += 1
+        out.extend(sorted(items[n : m + 1], key=lambda t: t[1]))
+        n = m + 1
+    return out
+
+
+def _retry_region(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int,
+    region: Region,
+    d: np.ndarray,
+    origin: np.ndarray,
+    nominal: np.ndarray,
+    others: list[int],
+    com: np.ndarray,
+    margin: float,
+    min_progress: float | None,
+    pull: float,
+    reach_margin: float,
+    qp_solve: QPSolve,
+    terrain: Terrain,
+) -> tuple[Stance | None, np.ndarray | None, float, Problem | None, Solution | None]:
+    """Re-solve one region with S rebuilt at ``com``: (stance after, foot, time, QP, solution)."""
+    stable = stable_set(stance.feet[others, :2], com, margin)
+    rq = _region_qp(
+        robot, stance, leg, region, d, origin, nominal, stable, min_progress, pull, reach_margin
+    )
+    if rq.problem is None:
+        return None, None, 0.0, None, None
+    out = qp_solve(rq.problem)
+    if out.status is not Status.OK:
+        return None, None, out.solve_time, rq.problem, out.solution
+    xy = np.asarray(out.solution.x[:2], dtype=float)
+    z = terrain.height_at(xy, outside="nan")
+    if not math.isfinite(z):
+        return None, None, out.solve_time, rq.problem, out.solution
+    pos = np.array([xy[0], xy[1], z])
+    contacts = stance.contacts.copy()
+    contacts[leg] = True
+    try:
+        after = stance.with_foot(leg, pos, contact=True, normal=terrain.normal_at(xy))
+    except Unreachable:
+        return None, None, out.solve_time, rq.problem, out.solution
+    return after.with_contacts(contacts), pos, out.solve_time, rq.problem, out.solution
+
+
+def _failure(attempts: list[FootholdAttempt], near: list[Region], margin: float) -> tuple:
+    counts: dict[str, int] = {}
+    for a in attempts:
+        counts[a.stage] = counts.get(a.stage, 0) + 1
+    desc = ", ".join(f"{v} {k}" for k, v in sorted(counts.items()))
+    if not near:
+        return Status.NO_REGION, "no acceptable terrain region within the leg's reach"
+    if counts.get("torque"):
+        return Status.TORQUE_LIMIT, (
+            f"every foothold in reach overloads a joint after touch-down (regions: {desc})"
+        )
+    if counts.get("ik") or counts.get("terrain"):
+        return Status.UNREACHABLE, f"no QP optimum is reachable on the terrain (regions: {desc})"
+    if counts.get("qp"):
+        msg = next(a.message for a in attempts if a.stage == "qp")
+        st = Status.SOLVER_ERROR if "failed" in msg else Status.INFEASIBLE
+        return st, f"the foothold QPs failed: {msg} (regions: {desc})"
+    if counts.get("stable") or counts.get("margin"):
+        return Status.UNSTABLE, (
+            f"acceptable terrain is in reach but no foothold keeps a {margin:.3f} m CoM margin "
+            f"after touch-down (regions: {desc})"
+        )
+    return Status.NO_REGION, (
+        f"{len(near)} acceptable regions near the leg, none inside its reach in the desired "
+        f"direction (regions: {desc})"
+    )
+
+
+def solve_foothold(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int | str,
+    terrain: Terrain,
+    direction: Sequence[float] | np.ndarray,
+    p: int = 3,
+    margin: float = 0.1,
+    solver: str = "proxqp",
+    *,
+    swing_margin: float = 0.05,
+    lift_height: float = DEFAULT_LIFT_HEIGHT,
+    min_progress: float | None = 0.0,
+    pull: float = 0.2,
+    mu: float | np.ndarray | None = None,
+    check_torque: bool = True,
+    regions: RegionMap | None = None,
+    reach_margin: float = 0.05,
+    force_solver: str | None = None,
+    max_torque: float = 1.0,
+) -> FootholdResult:
+    """Best ``p`` footholds for ``leg`` from ``stance`` (chassis fixed): paper Fig. 8.
+
+    See the module docstring for the QP and the verification.
+
+    Args:
+        robot: the robot model.
+        stance: the current stance.
+        leg: the leg to place (index or ``"leg3"``).
+        terrain: the terrain (its regions come from :func:`acceptable_regions` unless
+            ``regions`` is given).
+        direction: ``(2,)`` direction of progress (world xy; normalised here).
+        p: number of candidates wanted (>= 1).
+        margin: CoM margin [m] of the stance after touch-down, >= 0.
+        solver: qpsolvers backend of the foothold QPs.
+        swing_margin: CoM margin [m] the other feet's polygon needs while the leg swings;
+            below it the status is ``NEEDS_SHIFT``.
+        lift_height: foot lift [m] of the swing stance.
+        min_progress: smallest progress [m] of a candidate (D); None drops D.
+        pull: weight [1/m] of the pull to the nominal foothold (small: progress dominates).
+        mu: friction coefficient(s) for the torque checks (default: the terrain's layer).
+        check_torque: verify the swing stance and each candidate with
+            :func:`~athlete_opt.stability.contact_forces`.
+        regions: a :class:`RegionMap` of ``terrain`` (default: the cached one).
+        reach_margin: margin [m] of the reach polygons.
+        force_solver: backend of the contact-force QPs (default: ``solver``).
+        max_torque: largest accepted torque utilisation [-] of the swing stance and of each
+            candidate (1.0: the effort limits; lower keeps a reserve).
+
+    Returns:
+        A :class:`FootholdResult` (a failure is a status with a message, never an exception).
+
+    Raises:
+        InvalidInput: bad arguments (a wrong shape, a negative margin, ...).
+        UnknownName: unknown leg or solver.
+    """
+    check_solver(solver)
+    return _foothold(
+        robot,
+        stance,
+        leg,
+        terrain,
+        direction,
+        p,
+        margin,
+        swing_margin=swing_margin,
+        lift_height=lift_height,
+        min_progress=min_progress,
+        pull=pull,
+        mu=mu,
+        check_torque=check_torque,
+        regions=regions,
+        reach_margin=reach_margin,
+        qp_solve=lambda prob: solve_qp_problem(prob, solver),
+        force_solver=solver if force_solver is None else force_solver,
+        max_torque=max_torque,
+    )

@@ -1,0 +1,154 @@
+"""Reach polygons (cached) and convex-polygon clipping for the foothold and shift QPs.
+
+:meth:`AthleteModel.reach_polygon` costs ~2 ms (a batch IK over rays). For a level chassis
+(no roll or pitch) the polygon only depends on the leg and on the foot height relative to the
+hips, and moves rigidly with the chassis' ``(x, y, yaw)``; :func:`reach_polygon` caches it in
+the chassis frame keyed on ``(leg, height relative to the chassis [mm])`` and transforms it.
+A tilted chassis is not cached.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from athlete_opt.errors import InvalidInput
+from athlete_opt.geometry import halfspaces
+
+if TYPE_CHECKING:
+    from athlete_opt.robot import AthleteModel
+
+__all__ = ["clip_polygon", "reach_halfspaces", "reach_polygon", "reach_polygon_range"]
+
+_CACHE: OrderedDict[tuple, tuple[object, np.ndarray]] = OrderedDict()
+_CACHE_SIZE = 4096
+#: Heights relative to the chassis are rounded to this [m] for the cache key.
+_HEIGHT_QUANTUM = 1e-3
+
+
+def clip_polygon(poly: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e-12) -> np.ndarray:
+    """Intersect a convex CCW polygon with the half-planes ``a x <= b`` (Sutherland-Hodgman).
+
+    Args:
+        poly: ``(m, 2)`` convex polygon, counter-clockwise.
+        a: ``(r, 2)`` half-plane normals.
+        b: ``(r,)`` offsets.
+        tol: points within ``tol`` of a line count as inside.
+
+    Returns:
+        The clipped polygon ``(k, 2)`` CCW (``(0, 2)`` if empty).
+    """
+    out = np.asarray(poly, dtype=float).reshape(-1, 2)
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).ravel()
+    if out.shape[0] < 3:
+        return np.zeros((0, 2))
+    slack = b[:, None] - a @ out.T  # (r, m): >= 0 inside
+    inside = slack >= -tol
+    if not inside.all(axis=1).all():
+        if np.any(~inside.any(axis=1)):
+            return np.zeros((0, 2))  # every vertex outside one half-plane
+        for r in np.flatnonzero(~inside.all(axis=1)):
+            ai, bi = a[r], b[r]
+            s = bi - out @ ai
+            if np.all(s >= -tol):
+                continue
+            if np.all(s < -tol):
+                return np.zeros((0, 2))
+            pts = []
+            m = out.shape[0]
+            for k in range(m):
+                p, q = out[k], out[(k + 1) % m]
+                sp, sq = s[k], s[(k + 1) % m]
+                if sp >= -tol:
+                    pts.append(p)
+                if (sp >= -tol) != (sq >= -tol):
+                    pts.append(p + (sp / (sp - sq)) * (q - p))
+            if len(pts) < 3:
+                return np.zeros((0, 2))
+            out = np.array(pts)
+    # drop duplicate consecutive vertices
+    keep = np.linalg.norm(out - np.roll(out, -1, axis=0), axis=1) > 1e-12
+    out = out[keep]
+    return out if out.shape[0] >= 3 else np.zeros((0, 2))
+
+
+def _level(chassis: pin.SE3) -> bool:
+    r = chassis.rotation
+    return abs(r[2, 0]) < 1e-9 and abs(r[2, 1]) < 1e-9
+
+
+def reach_polygon(
+    robot: AthleteModel,
+    leg: int,
+    chassis: pin.SE3,
+    foot_height: float,
+    margin: float = 0.05,
+) -> np.ndarray:
+    """:meth:`AthleteModel.reach_polygon` of ``leg`` at ``foot_height`` [m], cached.
+
+    Same answer (world xy, CCW, ``(0, 2)`` if empty) up to rounding the height relative to the
+    chassis to 1 mm; the polygon's ``margin`` [m] (short of full extension and pulled in from
+    the boundary) absorbs that.
+    """
+    i = robot.leg_index(leg)
+    if not math.isfinite(foot_height):
+        raise InvalidInput(f"foot_height must be finite, got {foot_height}")
+    if not _level(chassis):
+        return robot.reach_polygon(i, chassis, foot_height, margin=margin)
+    t = chassis.translation
+    rel = round((foot_height - float(t[2])) / _HEIGHT_QUANTUM)
+    key = (id(robot.model), i, rel, round(margin, 6))
+    hit = _CACHE.get(key)
+    if hit is None or hit[0] is not robot.model:
+        local = robot.reach_polygon(i, pin.SE3.Identity(), rel * _HEIGHT_QUANTUM, margin=margin)
+        hit = (robot.model, local)
+        _CACHE[key] = hit
+        if len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    else:
+        _CACHE.move_to_end(key)
+    local = hit[1]
+    if local.shape[0] == 0:
+        return local.copy()
+    r = chassis.rotation[:2, :2]
+    return local @ r.T + t[:2]
+
+
+def reach_polygon_range(
+    robot: AthleteModel,
+    leg: int,
+    chassis: pin.SE3,
+    z_lo: float,
+    z_hi: float,
+    margin: float = 0.05,
+) -> np.ndarray:
+    """Reach polygon valid for every foot height in ``[z_lo, z_hi]`` [m].
+
+    The intersection of the polygons at the two ends. The outer reach radius
+    ``sqrt(L^2 - dz^2)`` is concave in the height, so its minimum over the interval is at an
+    end; the IK check of the final answer is the arbiter.
+    """
+    p0 = reach_polygon(robot, leg, chassis, z_lo, margin)
+    if abs(z_hi - z_lo) < 0.5 * _HEIGHT_QUANTUM or p0.shape[0] == 0:
+        return p0
+    p1 = reach_polygon(robot, leg, chassis, z_hi, margin)
+    if p1.shape[0] == 0:
+        return p1
+    a, b = halfspaces(p1)
+    return clip_polygon(p0, a, b)
+
+
+def reach_halfspaces(poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, b)`` of a reach polygon (``A x <= b``, unit rows); empty polygon -> infeasible row.
+
+    An empty polygon gives the single row ``0 x <= -1`` so that a QP using it is infeasible
+    rather than unconstrained.
+    """
+    if poly.shape[0] < 3:
+        return np.zeros((1, 2)), np.array([-1.0])
+    return halfspaces(poly)

@@ -1,0 +1,372 @@
+"""Warm-started solves for loops: a held proxsuite QP and the solver objects that use it.
+
+:class:`HeldQP` keeps one ``proxsuite.proxqp.dense.QP`` of fixed size: the first solve calls
+``init``, later ones ``update`` with the new matrices and warm-start from the previous result
+(``InitialGuess.WARM_START_WITH_PREVIOUS_RESULT``; passing ``x, y, z`` to ``solve`` with box
+constraints raises a size mismatch in proxsuite 0.8). Pitfall measured on proxsuite 0.8.0: after
+``update`` of the constraint data (``C``, ``u``) a warm-started solve returns the *previous*
+point after 0 iterations, because the default stopping test (primal and dual residuals) is
+met by the old multipliers; only the duality-gap test (``check_duality_gap=True``) catches the
+violated complementarity, so it is switched on here. Problems with fewer inequality rows are
+padded with inactive rows ``0 x <= 1``; a problem with more rows re-creates the QP bigger.
+
+:class:`FootholdSolver` and :class:`ShiftSolver` bind a robot, a terrain and defaults, and
+route every QP of :func:`solve_foothold` / :func:`solve_shift` through a held QP (backend
+``"proxqp"``) or, for the other backends, through qpsolvers with the previous primal solution
+as ``initvals``. Answers equal the functional API's within the solver tolerance.
+"""
+
+from __future__ import annotations
+
+import inspect
+import time
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from proxsuite import proxqp
+from qpsolvers import Problem, Solution
+
+from athlete_opt.errors import InvalidInput
+from athlete_opt.footholds.foothold import FootholdResult, _foothold, solve_foothold
+from athlete_opt.footholds.regions import RegionMap, acceptable_regions
+from athlete_opt.footholds.shift import ShiftResult, _shift, solve_shift
+from athlete_opt.stability.qp import QPOutcome, check_solver, constraint_violation, solve_qp_problem
+from athlete_opt.status import Status
+from athlete_opt.terrain import Terrain
+
+if TYPE_CHECKING:
+    from athlete_opt.robot import AthleteModel
+    from athlete_opt.stance import Stance
+
+__all__ = ["FootholdSolver", "HeldQP", "ShiftSolver"]
+
+_INF = 1e20
+
+
+class HeldQP:
+    """A ``proxqp.dense.QP`` reused across problems of the same shape (warm-started).
+
+    Args:
+        n: number of variables.
+        n_eq: number of equality rows.
+        n_in: inequality rows to allocate (problems may have fewer; more re-creates the QP).
+        box: whether the problems have ``lb``/``ub``.
+        eps_abs: absolute tolerance.
+        max_iter: outer iteration budget.
+
+    Attributes:
+        solves: number of solves; ``inits``: of them, how many (re)initialized the QP.
+    """
+
+    def __init__(
+        self,
+        n: int,
+        n_eq: int,
+        n_in: int,
+        box: bool = False,
+        eps_abs: float = 1e-9,
+        max_iter: int = 1000,
+    ) -> None:
+        if n < 1 or n_eq < 0 or n_in < 0:
+            raise InvalidInput(f"bad QP sizes n={n}, n_eq={n_eq}, n_in={n_in}")
+        self.n, self.n_eq, self.n_in, self.box = int(n), int(n_eq), int(n_in), bool(box)
+        self.eps_abs, self.max_iter = float(eps_abs), int(max_iter)
+        self.solves = 0
+        self.inits = 0
+        self._qp: Any = None
+
+    def _create(self) -> None:
+        qp = proxqp.dense.QP(self.n, self.n_eq, self.n_in, self.box)
+        s = qp.settings
+        s.eps_abs = self.eps_abs
+        s.eps_rel = 0.0
+        s.max_iter = self.max_iter
+        s.verbose = False
+        s.primal_infeasibility_solving = True  # see athlete_opt.stability.qp
+        # Without the duality-gap test a warm start after update() of the constraints returns
+        # the previous point in 0 iterations: the old multipliers still satisfy stationarity
+        # and the primal residual is 0, only complementarity is violated (measured, 0.8.0).
+        s.check_duality_gap = True
+        s.eps_duality_gap_abs = self.eps_abs
+        s.eps_duality_gap_rel = 0.0
+        s.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        self._qp = qp
+
+    def solve(self, problem: Problem, feasibility_tol: float = 1e-6) -> QPOutcome:
+        """Solve ``problem`` warm-started from the previous solve.
+
+        Returns:
+            A :class:`~athlete_opt.stability.QPOutcome` like
+            :func:`~athlete_opt.stability.solve_qp_problem`'s.
+
+        Raises:
+            InvalidInput: the problem's number of variables, of equality rows, or its box
+                constraints do not match this QP.
+        """
+        P, q = np.asarray(problem.P, dtype=float), np.asarray(problem.q, dtype=float)
+        n = q.shape[0]
+        A = problem.A if problem.A is not None else np.zeros((0, n))
+        b = problem.b if problem.b is not None else np.zeros(0)
+        G = problem.G if problem.G is not None else np.zeros((0, n))
+        h = problem.h if problem.h is not None else np.zeros(0)
+        has_box = problem.lb is not None or problem.ub is not None
+        if n != self.n or A.shape[0] != self.n_eq or has_box != self.box:
+            raise InvalidInput(
+                f"HeldQP of (n={self.n}, n_eq={self.n_eq}, box={self.box}) cannot solve a problem "
+                f"with n={n}, n_eq={A.shape[0]}, box={has_box}"
+            )
+        m = G.shape[0]
+        t0 = time.perf_counter()
+        if m > self.n_in or self._qp is None:
+            self.n_in = max(self.n_in, m)
+            self._create()
+            fresh = True
+        else:
+            fresh = False
+        C = np.zeros((self.n_in, n))
+        C[:m] = G
+        u = np.ones(self.n_in)
+        u[:m] = h
+        lo = np.full(self.n_in, -_INF)
+        kw: dict[str, Any] = {}
+        if self.box:
+            kw["l_box"] = np.full(n, -_INF) if problem.lb is None else np.asarray(problem.lb, float)
+            kw["u_box"] = np.full(n, _INF) if problem.ub is None else np.asarray(problem.ub, float)
+        qp = self._qp
+        try:
+            if fresh:
+                qp.init(P, q, A if self.n_eq else None, b if self.n_eq else None, C, lo, u, **kw)
+                self.inits += 1
+            else:
+                qp.update(
+                    H=P,
+                    g=q,
+                    A=A if self.n_eq else None,
+                    b=b if self.n_eq else None,
+                    C=C,
+                    l=lo,
+                    u=u,
+                    update_preconditioner=False,
+                    **kw,
+                )
+            qp.solve()
+        except Exception as exc:  # proxsuite raises ValueError / RuntimeError on bad data
+            sol = Solution(problem)
+            sol.found = False
+            return QPOutcome(
+                sol,
+                Status.SOLVER_ERROR,
+                f"proxqp (held) failed: {exc}",
+                time.perf_counter() - t0,
+                np.inf,
+            )
+        dt = time.perf_counter() - t0
+        self.solves += 1
+        res = qp.results
+        sol = Solution(problem)
+        sol.x = np.array(res.x)
+        sol.y = np.array(res.y)
+        z = np.array(res.z)
+        sol.z = z[:m]
+        if self.box:
+            sol.z_box = z[self.n_in :]
+        sol.extras = {"info": res.info}
+        status = res.info.status
+        finite = bool(np.all(np.isfinite(sol.x)))
+        viol = constraint_violation(problem, sol.x) if finite else np.inf
+        solved = status == proxqp.QPSolverOutput.PROXQP_SOLVED or (
+            status == proxqp.QPSolverOutput.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE
+            and viol <= feasibility_tol
+        )
+        if solved and viol <= feasibility_tol:
+            sol.found = True
+            return QPOutcome(sol, Status.OK, "", dt, viol)
+        sol.found = False
+        # a bad warm start must not poison the next solve
+        self._qp = None
+        if status == proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED:
+            return QPOutcome(sol, Status.ITERATION_LIMIT, f"proxqp (held): {status}", dt, viol)
+        if solved:
+            return QPOutcome(
+                sol,
+                Status.SOLVER_ERROR,
+                f"proxqp (held) returned a point violating a constraint by {viol:.3g}",
+                dt,
+                viol,
+            )
+        return QPOutcome(
+            sol, Status.INFEASIBLE, f"proxqp (held) found no feasible point ({status})", dt, viol
+        )
+
+
+def _defaults(func: Any, keys: tuple[str, ...]) -> dict[str, Any]:
+    """Keyword defaults of ``func`` for ``keys`` (one source of truth: the functional API)."""
+    params = inspect.signature(func).parameters
+    return {k: params[k].default for k in keys}
+
+
+class _Backend:
+    """QP backend of a solver object: a held proxsuite QP or qpsolvers with initvals."""
+
+    def __init__(self, solver: str, n: int, n_eq: int, n_in: int, box: bool) -> None:
+        self.solver = check_solver(solver)
+        self.held = HeldQP(n, n_eq, n_in, box) if solver == "proxqp" else None
+        self._last: np.ndarray | None = None
+
+    def __call__(self, problem: Problem) -> QPOutcome:
+        if self.held is not None:
+            return self.held.solve(problem)
+        init = (
+            self._last if self._last is not None and self._last.shape == problem.q.shape else None
+        )
+        out = solve_qp_problem(problem, self.solver, initvals=init)
+        if out.status is Status.OK:
+            self._last = np.asarray(out.solution.x, dtype=float).copy()
+        return out
+
+
+class FootholdSolver:
+    """:func:`solve_foothold` on one terrain with held, warm-started QPs (for loops).
+
+    Args:
+        robot: the robot model.
+        terrain: the terrain.
+        solver: backend (``"proxqp"``: a held proxsuite QP; others: qpsolvers with initvals).
+        regions: a :class:`RegionMap` of ``terrain`` (default: the cached one).
+        **defaults: default keyword arguments of :func:`solve_foothold` (``p``, ``margin``,
+            ``swing_margin``, ...).
+
+    Example::
+
+        fs = ao.footholds.FootholdSolver(robot, ledge)
+        for stance in stances:
+            fh = fs.solve(stance, leg=0, direction=(1.0, 0.0))
+    """
+
+    _KEYS = (
+        "p",
+        "margin",
+        "swing_margin",
+        "lift_height",
+        "min_progress",
+        "pull",
+        "mu",
+        "check_torque",
+        "reach_margin",
+        "force_solver",
+        "max_torque",
+    )
+
+    def __init__(
+        self,
+        robot: AthleteModel,
+        terrain: Terrain,
+        solver: str = "proxqp",
+        regions: RegionMap | None = None,
+        **defaults: Any,
+    ) -> None:
+        if not isinstance(terrain, Terrain):
+            raise InvalidInput(f"terrain must be a Terrain, got {type(terrain).__name__}")
+        bad = sorted(set(defaults) - set(self._KEYS))
+        if bad:
+            raise InvalidInput(f"unknown options {bad}; valid: {list(self._KEYS)}")
+        self.robot = robot
+        self.terrain = terrain
+        self.regions = acceptable_regions(terrain) if regions is None else regions
+        self.backend = _Backend(solver, 3, 1, 48, False)
+        self.defaults = defaults
+
+    def solve(
+        self,
+        stance: Stance,
+        leg: int | str,
+        direction: Any,
+        **overrides: Any,
+    ) -> FootholdResult:
+        """Same as :func:`solve_foothold` (with this object's robot, terrain and defaults)."""
+        bad = sorted(set(overrides) - set(self._KEYS))
+        if bad:
+            raise InvalidInput(f"unknown options {bad}; valid: {list(self._KEYS)}")
+        kw = _defaults(solve_foothold, self._KEYS)
+        kw.update(self.defaults)
+        kw.update(overrides)
+        p, margin = kw.pop("p"), kw.pop("margin")
+        fs = kw.pop("force_solver")
+        return _foothold(
+            self.robot,
+            stance,
+            leg,
+            self.terrain,
+            direction,
+            p,
+            margin,
+            regions=self.regions,
+            qp_solve=self.backend,
+            force_solver=self.backend.solver if fs is None else fs,
+            **kw,
+        )
+
+
+class ShiftSolver:
+    """:func:`solve_shift` on one terrain with a held, warm-started QP (for loops).
+
+    Args:
+        robot: the robot model.
+        terrain: the terrain.
+        solver: backend (``"proxqp"``: a held proxsuite QP; others: qpsolvers with initvals).
+        **defaults: default keyword arguments of :func:`solve_shift`.
+    """
+
+    _KEYS = (
+        "margin",
+        "lift_height",
+        "clearance",
+        "max_shift",
+        "max_dz",
+        "trust_dz",
+        "pull",
+        "pull_z",
+        "reach_margin",
+        "mu",
+        "check_torque",
+        "max_iter",
+        "force_solver",
+        "max_torque",
+    )
+
+    def __init__(
+        self, robot: AthleteModel, terrain: Terrain, solver: str = "proxqp", **defaults: Any
+    ) -> None:
+        if not isinstance(terrain, Terrain):
+            raise InvalidInput(f"terrain must be a Terrain, got {type(terrain).__name__}")
+        bad = sorted(set(defaults) - set(self._KEYS))
+        if bad:
+            raise InvalidInput(f"unknown options {bad}; valid: {list(self._KEYS)}")
+        self.robot = robot
+        self.terrain = terrain
+        self.backend = _Backend(solver, 3, 0, 160, True)
+        self.defaults = defaults
+
+    def solve(
+        self, stance: Stance, lift_leg: int | str, direction: Any = None, **overrides: Any
+    ) -> ShiftResult:
+        """Same as :func:`solve_shift` (with this object's robot, terrain and defaults)."""
+        bad = sorted(set(overrides) - set(self._KEYS))
+        if bad:
+            raise InvalidInput(f"unknown options {bad}; valid: {list(self._KEYS)}")
+        kw = _defaults(solve_shift, self._KEYS)
+        kw.update(self.defaults)
+        kw.update(overrides)
+        margin = kw.pop("margin")
+        fs = kw.pop("force_solver")
+        return _shift(
+            self.robot,
+            stance,
+            lift_leg,
+            self.terrain,
+            direction,
+            margin,
+            qp_solve=self.backend,
+            force_solver=self.backend.solver if fs is None else fs,
+            **kw,
+        )

@@ -1,0 +1,1173 @@
+"""Route planner: A* over a coarse cost grid, the robot modelled as one point.
+
+The route planner is the top layer of the planning stack (paper, "Route Planner"): it reads
+low-resolution ("satellite") elevation, divides it into cells about the robot's size and gives
+each cell a cost per metre: the expected time to cross it by default. Cells the robot can roll
+across are cheap, cells that will need stepping are about an order of magnitude dearer, and
+cells that are too steep, too rough or hold rises too high to climb are excluded (``inf``).
+
+Cell features (per cell, from the terrain cells inside it):
+
+* ``slope`` [rad]: inclination of the least-squares plane ``z = a + b x + c y`` fitted to the
+  heights of the cell's terrain samples, ``atan(hypot(b, c))``.
+* ``relief`` [m]: peak-to-trough range of the residuals about that plane. A slope is not relief;
+  a rock, a ledge or a ditch is. A step of height ``h`` crossing the cell gives a relief of
+  about ``h``.
+
+When the terrain is finer than the cell (a block of ``factor x factor`` terrain cells per route
+cell, ``factor >= 3``) the plane is fitted to the block's own samples. When the terrain is
+already coarse (``factor`` 1 or 2: satellite data, no sample inside the cell) a quadratic
+surface is fitted to the 5 x 5 neighbourhood of block means around the cell instead: its
+gradient at the centre gives the slope and the range of the residuals of the inner 3 x 3 the
+relief, so the curvature of smooth hills is not mistaken for relief while cliffs and rubble
+through the cell still are.
+
+Thresholds (documented in :class:`RouteThresholds`, derived from the robot where possible):
+
+* rollable: ``relief <= roll_height = wheel_radius / 2`` (a wheel rolls over a bump up to
+  about half its radius) and ``slope <= roll_slope`` (25 deg: traction reserve of the wheels).
+* steppable: ``relief <= step_height`` = the highest ledge the legs can climb,
+  :attr:`athlete_opt.chassis.ReachLimits.climb` (0.90 m for the shipped robot: see
+  :func:`athlete_opt.chassis.reach_limits` for the derivation from the leg geometry) and
+  ``slope <= max_slope`` (35 deg, the design goal) and ``tan(slope) <=`` the lowest friction
+  coefficient in the cell (the robot could not stand on steeper ground).
+* impassable otherwise.
+* unknown: fewer than ``min_known`` (half) of the cell's terrain samples are known, or the
+  plane is undetermined. Policy ``RouteCostModel.unknown``: ``"step"`` (default: priced like a
+  stepping cell, so the route avoids unknown ground when a known detour is cheap but is not
+  blocked by gaps in the data), ``"impassable"`` or ``"roll"``.
+
+Cost per metre of each objective (``c_roll``, ``c_step``; ``inf`` on impassable cells):
+
+* ``"time"`` [s/m]: ``c = (1 + k_slope tan(slope)) / v_roll``, times
+  ``step_factor (1 + clip((relief - roll_height) / (step_height - roll_height), 0, 1))`` on
+  stepping cells (10x to 20x by default), times ``slippery_factor`` on slippery cells.
+* ``"distance"`` [m/m]: 1 on every passable cell.
+* ``"energy"`` [kJ/m]: ``m g (c_rr + tan(slope)) / 1000`` (rolling resistance plus climbing
+  along the fall line), with the same stepping and slippery multipliers as ``"time"``. Hills
+  are therefore dearer than flat ground even when they are rollable.
+* an optional ``reward`` layer (same units as the objective, per cell, >= 0) is subtracted:
+  ``c' = max(c - reward, 0)``; it never drives a cost below zero and never opens an impassable
+  cell.
+
+The search is A* on the 8-connected grid. The edge cost between neighbours ``a`` and ``b`` is::
+
+    w(a, b) = |centre(a) - centre(b)| * (cost[a] + cost[b]) / 2
+
+so a plan's cost can be recomputed from its cells and checked with any shortest-path code. The
+heuristic is ``d(v, goal) * min(cost)`` where ``d`` is the Euclidean or (default) the octile
+centre distance. Both are admissible and consistent: every edge costs at least its length
+times the cheapest cell cost, any 8-connected path between two cells is at least as long as
+their octile distance (the exact grid distance without obstacles), which is at least their
+Euclidean distance, and ``d`` obeys the triangle inequality. Octile is tighter, so it expands
+fewer nodes; it is the default.
+
+Two engines run the same search:
+
+* ``"python"``: heapq A* with flat integer indices on a grid padded with an ``inf`` border,
+  costs as Python lists, a ``bytearray`` closed set.
+* ``"csgraph"``: A* as Dijkstra on reduced costs ``w'(a, b) = w(a, b) - h(a) + h(b) >= 0``
+  (the classical equivalence for a consistent ``h``), solved by
+  :func:`scipy.sparse.csgraph.dijkstra` with a distance ``limit`` that doubles until the goal
+  is settled, so only the nodes A* would look at are explored. Compiled, it wins on large grids.
+
+``"auto"`` (default) uses ``"python"`` up to :data:`AUTO_PYTHON_MAX_CELLS` cells and
+``"csgraph"`` beyond. Measured on the benchmark's satellite maps (2 shared cores, +-30 %):
+100 x 100 both ~0.02 s; 300 x 300 python 0.12-0.19 s, csgraph 0.04-0.11 s; 1000 x 1000 python
+~0.6-0.9 s (136k expansions), csgraph 0.19-0.35 s warm and ~0.56 s for the first plan, against
+0.73-0.96 s for scipy's Dijkstra (graph build + solve) on the same graph
+(``benchmarks/bench_route.py``). Pure-Python A* alone does not beat the compiled baseline on a
+million cells; the compiled A* does.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from athlete_opt.errors import InvalidInput, OffMap, UnknownName
+from athlete_opt.status import Status
+from athlete_opt.terrain import Terrain
+
+if TYPE_CHECKING:
+    from athlete_opt.robot import AthleteModel
+
+__all__ = [
+    "AUTO_PYTHON_MAX_CELLS",
+    "CellClass",
+    "DEFAULT_CELL_SIZE",
+    "RouteCostModel",
+    "RoutePlan",
+    "RoutePlanner",
+    "RouteThresholds",
+]
+
+FloatArray = NDArray[np.float64]
+
+DEFAULT_CELL_SIZE = 5.0
+"""Default route cell side [m]: the diameter of the nominal foot circle (2 x 2.5 m), i.e. the
+robot's footprint. Terrain coarser than this is used cell for cell."""
+
+AUTO_PYTHON_MAX_CELLS = 20_000
+"""Grids with at most this many cells use the pure-Python engine under ``engine="auto"``
+(below ~100 x 100 cells the compiled engine's fixed costs cancel its speed)."""
+
+_SQRT2 = math.sqrt(2.0)
+_OBJECTIVES = ("time", "distance", "energy")
+_HEURISTICS = ("octile", "euclidean")
+_ENGINES = ("auto", "python", "csgraph")
+_UNKNOWN_POLICIES = ("step", "impassable", "roll")
+# the 8 neighbour offsets (d_row, d_col) and their length in cells
+_NEIGHBOURS = (
+    (0, 1, 1.0),
+    (0, -1, 1.0),
+    (1, 0, 1.0),
+    (-1, 0, 1.0),
+    (1, 1, _SQRT2),
+    (1, -1, _SQRT2),
+    (-1, 1, _SQRT2),
+    (-1, -1, _SQRT2),
+)
+
+
+class CellClass(IntEnum):
+    """Traversability class of a route cell."""
+
+    ROLL = 0  # the wheels roll across it
+    STEP = 1  # some legs will have to step
+    IMPASSABLE = 2  # too steep, too rough, or rises too high to climb
+    UNKNOWN = 3  # not enough elevation data (priced by RouteCostModel.unknown)
+
+
+@dataclass(frozen=True)
+class RouteCostModel:
+    """Parameters of the route cell costs (see the module docstring for the formulas).
+
+    ``None`` fields are derived from the robot (or from the shipped robot's numbers when the
+    planner gets no robot).
+
+    Attributes:
+        roll_speed: rolling speed on flat ground [m/s]; default the wheel velocity limit times
+            the wheel radius (4 rad/s x 0.25 m = 1.0 m/s).
+        step_factor: cost multiplier of a stepping cell at the rolling limit [-] (the paper's
+            "order of magnitude"); it grows linearly to twice that at ``step_height``.
+        slope_time_factor: ``k_slope`` [-], the slow-down on slopes: ``1 + k tan(slope)``.
+        max_slope: steepest passable slope [rad] (design goal 35 deg).
+        roll_slope: steepest slope rolled without stepping [rad].
+        roll_height: largest relief rolled over [m]; default ``wheel_radius / 2``.
+        step_height: largest relief (rise) the legs can climb [m]; default
+            :attr:`athlete_opt.chassis.ReachLimits.climb`.
+        unknown: policy for unknown cells: ``"step"``, ``"impassable"`` or ``"roll"``.
+        min_known: fraction of a cell's terrain samples that must be known [-], in (0, 1].
+        slippery_factor: cost multiplier of cells that are mostly slippery [-], >= 1.
+        rolling_resistance: ``c_rr`` of the energy objective [-].
+        gravity: gravitational acceleration of the energy objective [m/s^2].
+        mass: robot mass of the energy objective [kg]; default the model's (850 kg).
+    """
+
+    roll_speed: float | None = None
+    step_factor: float = 10.0
+    slope_time_factor: float = 0.5
+    max_slope: float = math.radians(35.0)
+    roll_slope: float = math.radians(25.0)
+    roll_height: float | None = None
+    step_height: float | None = None
+    unknown: str = "step"
+    min_known: float = 0.5
+    slippery_factor: float = 2.0
+    rolling_resistance: float = 0.15
+    gravity: float = 9.81
+    mass: float | None = None
+
+    def __post_init__(self) -> None:
+        def num(name: str, *, positive: bool = False, nonneg: bool = False) -> None:
+            v = getattr(self, name)
+            if v is None:
+                return
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                raise InvalidInput(f"RouteCostModel.{name} must be a number, got {v!r}")
+            if not math.isfinite(v):
+                raise InvalidInput(f"RouteCostModel.{name} must be finite, got {v}")
+            if positive and v <= 0:
+                raise InvalidInput(f"RouteCostModel.{name} must be > 0, got {v}")
+            if nonneg and v < 0:
+                raise InvalidInput(f"RouteCostModel.{name} must be >= 0, got {v}")
+
+        for name in ("roll_speed", "step_factor", "roll_height", "step_height", "gravity", "mass"):
+            num(name, positive=True)
+        for name in ("slope_time_factor", "rolling_resistance"):
+            num(name, nonneg=True)
+        num("max_slope", positive=True)
+        num("roll_slope", nonneg=True)
+        num("min_known", positive=True)
+        num("slippery_factor", positive=True)
+        if self.max_slope >= 0.5 * math.pi:
+            raise InvalidInput(f"max_slope must be < pi/2 rad, got {self.max_slope}")
+        if self.roll_slope > self.max_slope:
+            raise InvalidInput(
+                f"roll_slope ({self.roll_slope:.4g} rad) must not exceed max_slope "
+                f"({self.max_slope:.4g} rad)"
+            )
+        if self.min_known > 1.0:
+            raise InvalidInput(f"min_known must be in (0, 1], got {self.min_known}")
+        if self.slippery_factor < 1.0:
+            raise InvalidInput(f"slippery_factor must be >= 1, got {self.slippery_factor}")
+        if self.step_factor < 1.0:
+            raise InvalidInput(f"step_factor must be >= 1, got {self.step_factor}")
+        if self.unknown not in _UNKNOWN_POLICIES:
+            raise UnknownName("unknown-cell policy", self.unknown, _UNKNOWN_POLICIES)
+        if (
+            self.roll_height is not None
+            and self.step_height is not None
+            and self.step_height <= self.roll_height
+        ):
+            raise InvalidInput(
+                f"step_height ({self.step_height} m) must exceed roll_height ({self.roll_height} m)"
+            )
+
+
+@dataclass(frozen=True)
+class RouteThresholds:
+    """The resolved classification thresholds and cost constants of a planner.
+
+    Attributes:
+        roll_height: largest relief rolled over [m] (``wheel_radius / 2``).
+        step_height: largest relief climbed [m] (the legs' climbable ledge height).
+        roll_slope: steepest slope rolled [rad].
+        max_slope: steepest passable slope [rad].
+        roll_speed: rolling speed [m/s].
+        mass: robot mass [kg].
+        source: ``"robot"`` when derived from an :class:`~athlete_opt.robot.AthleteModel`,
+            ``"default"`` when from the shipped robot's constants.
+    """
+
+    roll_height: float
+    step_height: float
+    roll_slope: float
+    max_slope: float
+    roll_speed: float
+    mass: float
+    source: str
+
+
+@dataclass
+class RoutePlan:
+    """Result of :meth:`RoutePlanner.plan`.
+
+    Attributes:
+        status: ``OK``, ``NO_PATH`` (start, goal or a waypoint impassable or disconnected; see
+            ``blocked``), ``NODE_LIMIT`` or ``TIMEOUT``.
+        cells: ``[(row, col), ...]`` from the start cell to the goal cell, through the
+            waypoints' cells in order (empty unless ``OK``).
+        xy: ``(n, 2)`` polyline [m]: the cells' centres, with the exact start and goal points as
+            first and last vertices.
+        cost: sum of the edge costs ``|c_a - c_b| (cost[a] + cost[b]) / 2`` along ``cells`` in
+            the objective's units (s, m or kJ); ``inf`` unless ``OK``.
+        segment_costs: cost of each leg (start -> waypoint 0 -> ... -> goal).
+        nodes_expanded: nodes taken off the open list (``python``) or settled by the last
+            bounded Dijkstra run (``csgraph``), summed over the legs.
+        solve_time: wall time of :meth:`RoutePlanner.plan` [s].
+        objective: the objective optimised.
+        engine: the search engine used.
+        start_xy, goal_xy: the query points [m].
+        waypoints: ``(k, 2)`` waypoints [m].
+        blocked: what stopped the search when ``NO_PATH``: ``"start"``, ``"goal"`` or
+            ``"waypoint i"`` (that point's cell is impassable, or it cannot be reached from the
+            previous point); None otherwise.
+        message: human-readable explanation.
+        cost_grid: the cost grid searched (rows = y, cols = x; read-only).
+        cell_size: route cell side [m].
+        origin: world ``(x, y)`` [m] of the centre of cell ``(0, 0)``.
+    """
+
+    status: Status
+    cells: list[tuple[int, int]]
+    xy: FloatArray
+    cost: float
+    segment_costs: list[float]
+    nodes_expanded: int
+    solve_time: float
+    objective: str
+    engine: str
+    start_xy: FloatArray
+    goal_xy: FloatArray
+    waypoints: FloatArray
+    blocked: str | None = None
+    message: str = ""
+    cost_grid: FloatArray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
+    cell_size: float = 0.0
+    origin: tuple[float, float] = (0.0, 0.0)
+
+    @property
+    def success(self) -> bool:
+        """True when ``status`` is ``OK``."""
+        return self.status.success
+
+    @property
+    def length(self) -> float:
+        """Length [m] of the polyline ``xy``."""
+        if len(self.xy) < 2:
+            return 0.0
+        return float(np.sum(np.hypot(*np.diff(self.xy, axis=0).T)))
+
+
+# ---------------------------------------------------------------------------------------------
+# cell features
+# ---------------------------------------------------------------------------------------------
+
+
+_CHUNK = 32_768
+"""Columns per chunk of the vectorised plane fits (keeps temporaries in cache)."""
+
+
+def _plane_fit(samples: FloatArray, xs: FloatArray, ys: FloatArray) -> tuple[FloatArray, ...]:
+    """Least-squares plane per column of ``samples`` ``(k, n)`` (NaN = missing).
+
+    ``xs, ys`` ``(k,)`` are the samples' local coordinates [m]. Returns ``(slope [rad], relief
+    [m], valid)`` per column. Samples sit on axis 0 so that every reduction is an elementwise
+    pass, and columns are processed in chunks so that the temporaries stay small.
+    """
+    n_col = samples.shape[1]
+    slope = np.empty(n_col)
+    relief = np.empty(n_col)
+    valid = np.empty(n_col, dtype=bool)
+    for a in range(0, n_col, _CHUNK):
+        b = min(n_col, a + _CHUNK)
+        slope[a:b], relief[a:b], valid[a:b] = _plane_fit_chunk(samples[:, a:b], xs, ys)
+    return slope, relief, valid
+
+
+def _plane_fit_chunk(samples: FloatArray, xs: FloatArray, ys: FloatArray) -> tuple[FloatArray, ...]:
+    w = np.isfinite(samples)
+    wf = w.astype(float)
+    zf = np.where(w, samples, 0.0)
+    n = wf.sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mx = np.dot(xs, wf) / n
+        my = np.dot(ys, wf) / n
+        mz = zf.sum(axis=0) / n
+        cxx = np.dot(xs * xs, wf) / n - mx * mx
+        cyy = np.dot(ys * ys, wf) / n - my * my
+        cxy = np.dot(xs * ys, wf) / n - mx * my
+        cxz = np.dot(xs, zf) / n - mx * mz
+        cyz = np.dot(ys, zf) / n - my * mz
+        det = cxx * cyy - cxy * cxy
+        scale = np.maximum(cxx * cyy, 1e-300)
+        valid = (n >= 3) & (det > 1e-9 * scale)
+        b = np.where(valid, (cyy * cxz - cxy * cyz) / det, 0.0)
+        c = np.where(valid, (cxx * cyz - cxy * cxz) / det, 0.0)
+        a = mz - b * mx - c * my
+        resid = samples - (a[None, :] + xs[:, None] * b[None, :] + ys[:, None] * c[None, :])
+    hi = np.where(w, resid, -np.inf).max(axis=0)
+    lo = np.where(w, resid, np.inf).min(axis=0)
+    relief = np.where(valid, hi - lo, np.nan)
+    slope = np.where(valid, np.arctan(np.hypot(b, c)), np.nan)
+    return slope, relief, valid
+
+
+def _quadratic_fit(z: FloatArray, cs: float) -> tuple[FloatArray, ...]:
+    """Quadratic least-squares surface over each cell's 5 x 5 neighbourhood of ``z``.
+
+    ``z = a + b x + c y + d x^2 + e x y + f y^2`` (``x, y`` [m] from the cell's centre, spacing
+    ``cs``; the border is edge-replicated). Returns per cell ``(slope = atan(hypot(b, c))
+    [rad], relief = residual range [m], valid)``; cells whose window has fewer than 9 known
+    heights are invalid. The relief is taken over the inner 3 x 3 samples, where the smooth
+    (cubic and higher) terms of a hill are small: hills are absorbed, cliffs and rubble through
+    the cell are not.
+    """
+    nr, nc = z.shape
+    loc = np.arange(-2, 3) * cs
+    xs = np.tile(loc, 5)
+    ys = np.repeat(loc, 5)
+    v = np.stack([np.ones(25), xs, ys, xs * xs, xs * ys, ys * ys], axis=1)  # (25, 6)
+    pinv = np.linalg.pinv(v)  # (6, 25)
+    inner = np.array([5 * (2 + dr) + 2 + dc for dr in (-1, 0, 1) for dc in (-1, 0, 1)])
+    padded = np.pad(z, 2, mode="edge")
+    slope = np.empty(nr * nc)
+    relief = np.empty(nr * nc)
+    valid = np.empty(nr * nc, dtype=bool)
+    rows_per = max(1, _CHUNK // max(nc, 1))
+    for r0 in range(0, nr, rows_per):
+        r1 = min(nr, r0 + rows_per)
+        win = np.stack(
+            [
+                padded[r0 + 2 + dr : r1 + 2 + dr, 2 + dc : 2 + dc + nc]
+                for dr in range(-2, 3)
+                for dc in range(-2, 3)
+            ]
+        ).reshape(25, -1)
+        out = slice(r0 * nc, r1 * nc)
+        w = np.isfinite(win)
+        full = w.all(axis=0)
+        coef = pinv @ np.where(w, win, 0.0)
+        res = win - v @ coef
+        sl = np.arctan(np.hypot(coef[1], coef[2]))
+        rl = res[inner].max(axis=0) - res[inner].min(axis=0)
+        ok = full.copy()
+        part = np.flatnonzero(~full & (w.sum(axis=0) >= 9))
+        if part.size:
+            wf = w[:, part].astype(float)
+            zf = np.where(w[:, part], win[:, part], 0.0)
+            m = np.einsum("kn,ki,kj->nij", wf, v, v)
+            rhs = np.einsum("kn,ki->ni", zf, v)
+            good = np.abs(np.linalg.det(m)) > 1e-9 * cs**12
+            cf = np.zeros((part.size, 6))
+            if good.any():
+                cf[good] = np.linalg.solve(m[good], rhs[good][..., None])[..., 0]
+            rp = (win[:, part] - v @ cf.T)[inner]
+            wi = w[:, part][inner]
+            hi = np.where(wi, rp, -np.inf).max(axis=0)
+            lo = np.where(wi, rp, np.inf).min(axis=0)
+            sl[part] = np.arctan(np.hypot(cf[:, 1], cf[:, 2]))
+            rl[part] = hi - lo
+            ok[part] = good
+        slope[out] = np.where(ok, sl, np.nan)
+        relief[out] = np.where(ok, rl, np.nan)
+        valid[out] = ok
+    return slope, relief, valid
+
+
+def _cell_features(terrain: Terrain, factor: int) -> dict[str, FloatArray]:
+    """Per-cell features of ``terrain`` cut in ``factor x factor`` blocks.
+
+    A trailing partial block reuses the last ``factor`` terrain rows / columns.
+    """
+    z = np.asarray(terrain.elevation, dtype=float)
+    rows, cols = z.shape
+    f = factor
+    nr, nc = -(-rows // f), -(-cols // f)
+    res = terrain.resolution
+
+    # block i covers terrain rows [start_i, start_i + fr): a trailing partial block reuses the
+    # last fr rows (it overlaps its neighbour) so that every block has a full set of samples
+    fr, fc = min(f, rows), min(f, cols)
+    ri = np.minimum(np.arange(nr) * f, rows - fr)[:, None] + np.arange(fr)[None, :]
+    ci = np.minimum(np.arange(nc) * f, cols - fc)[:, None] + np.arange(fc)[None, :]
+
+    def blocks(a: np.ndarray) -> np.ndarray:
+        """``(fr * fc, nr, nc)``: each block's samples on axis 0."""
+        if f == 1:
+            return a[None]
+        g = a[ri[:, :, None, None], ci[None, None, :, :]]  # (nr, fr, nc, fc)
+        return g.transpose(1, 3, 0, 2).reshape(fr * fc, nr, nc)
+
+    zb = blocks(z)
+    known = np.isfinite(zb)
+    n_known = known.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean_z = np.where(n_known > 0, np.where(known, zb, 0.0).sum(axis=0) / n_known, np.nan)
+    known_fraction = n_known / zb.shape[0]
+    min_friction = blocks(np.asarray(terrain.friction, dtype=float)).min(axis=0)
+    slippery_fraction = blocks(np.asarray(terrain.slippery, dtype=bool)).mean(axis=0)
+
+    if f >= 3:
+        xs = np.tile((np.arange(fc) - 0.5 * (fc - 1)) * res, fr)  # sample (i, j): x from j
+        ys = np.repeat((np.arange(fr) - 0.5 * (fr - 1)) * res, fc)  # and y from i
+        slope, relief, valid = _plane_fit(zb.reshape(fr * fc, nr * nc), xs, ys)
+    else:
+        slope, relief, valid = _quadratic_fit(mean_z, f * res)
+    return {
+        "elevation": mean_z,
+        "slope": slope.reshape(nr, nc),
+        "relief": relief.reshape(nr, nc),
+        "known_fraction": known_fraction,
+        "plane_valid": valid.reshape(nr, nc),
+        "min_friction": min_friction,
+        "slippery_fraction": slippery_fraction,
+    }
+
+
+def _default_reach_climb(robot: AthleteModel | None) -> tuple[float, float]:
+    """``(roll_height, climb)`` [m] from the robot (or the shipped robot's constants)."""
+    from athlete_opt.chassis import reach_limits
+
+    lim = reach_limits(robot)
+    return lim.roll_height, lim.climb
+
+
+# ---------------------------------------------------------------------------------------------
+# search engines
+# ---------------------------------------------------------------------------------------------
+
+
+class _Grid:
+    """One cost grid prepared for both engines (lazily)."""
+
+    def __init__(self, cost: FloatArray, cell_size: float) -> None:
+        self.cost = cost
+        self.rows, self.cols = cost.shape
+        self.width = self.cols + 2  # padded with an inf border
+        self.cell_size = cell_size
+        finite = cost[np.isfinite(cost)]
+        self.cmin = float(finite.min()) if finite.size else math.inf
+        self._half: list[float] | None = None
+        self._padded: FloatArray | None = None
+        self._struct: tuple[np.ndarray, np.ndarray] | None = None
+
+    def pindex(self, rc: tuple[int, int]) -> int:
+        return (rc[0] + 1) * self.width + rc[1] + 1
+
+    def unpindex(self, p: int) -> tuple[int, int]:
+        r, c = divmod(p, self.width)
+        return (r - 1, c - 1)
+
+    @property
+    def padded(self) -> FloatArray:
+        if self._padded is None:
+            pad = np.full((self.rows + 2, self.width), np.inf)
+            pad[1:-1, 1:-1] = self.cost
+            self._padded = pad.ravel()
+        return self._padded
+
+    @property
+    def half(self) -> list[float]:
+        if self._half is None:
+            self._half = (0.5 * self.padded).tolist()
+        return self._half
+
+    @property
+    def struct(self) -> tuple[np.ndarray, np.ndarray]:
+        """Neighbour table ``(N, 8)`` int32 and the reduced-cost buffer ``(N, 8)``.
+
+        The table is clipped at the border (those edges are ``inf`` anyway); the buffer is
+        reused by every plan.
+        """
+        if self._struct is None:
+            n = self.padded.size
+            offs = np.array([dr * self.width + dc for dr, dc, _ in _NEIGHBOURS], dtype=np.int32)
+            nb = np.arange(n, dtype=np.int32)[:, None] + offs[None, :]
+            edge = self.width + 1  # only the first and last rows can leave [0, n)
+            np.clip(nb[:edge], 0, n - 1, out=nb[:edge])
+            np.clip(nb[-edge:], 0, n - 1, out=nb[-edge:])
+            self._struct = (nb, np.empty((n, 8)))
+        return self._struct
+
+    def heuristic_array(self, goal: int, heuristic: str) -> FloatArray:
+        """``h`` [cost units] over the padded grid for goal padded index ``goal``."""
+        gr, gc = divmod(goal, self.width)
+        dr = np.abs(np.arange(self.rows + 2, dtype=float) - gr)[:, None]
+        dc = np.abs(np.arange(self.width, dtype=float) - gc)[None, :]
+        if heuristic == "octile":
+            d = (dr + dc) + (_SQRT2 - 2.0) * np.minimum(dr, dc)
+        else:
+            d = np.hypot(dr, dc)
+        return (d * (self.cmin * self.cell_size)).ravel()
+
+
+class _Budget:
+    """Expansion and time limits shared by the legs of one plan."""
+
+    def __init__(self, max_expansions: int | None, time_limit: float | None) -> None:
+        self.left = math.inf if max_expansions is None else int(max_expansions)
+        self.deadline = math.inf if time_limit is None else time.perf_counter() + time_limit
+
+
+def _astar_python(
+    grid: _Grid, start: int, goal: int, heuristic: str, budget: _Budget, weight: float = 1.0
+) -> tuple[list[int] | None, int, Status]:
+    """Pure-Python A*; returns (padded path or None, expansions, status).
+
+    ``weight > 1`` inflates the heuristic (weighted A*: a valid, possibly suboptimal path, used
+    for the upper bound of the compiled engine); closed nodes are never re-opened.
+    """
+    cs = grid.cell_size
+    width = grid.width
+    half = grid.half
+    neighbours = tuple((dr * width + dc, d * cs) for dr, dc, d in _NEIGHBOURS)
+    n = len(half)
+    inf = math.inf
+    g = [inf] * n
+    closed = bytearray(n)
+    parent: dict[int, int] = {}
+    gr, gc = divmod(goal, width)
+    scale = grid.cmin * cs * weight
+    octile = heuristic == "octile"
+    k2 = (_SQRT2 - 2.0) * scale
+    hypot = math.hypot
+    push, pop = heapq.heappush, heapq.heappop
+    g[start] = 0.0
+    heap: list[tuple[float, int]] = [(0.0, start)]
+    expanded = 0
+    left = budget.left
+    deadline = budget.deadline
+    while heap:
+        _, u = pop(heap)
+        if closed[u]:
+            continue
+        closed[u] = 1
+        expanded += 1
+        if u == goal:
+            break
+        if expanded > left:
+            budget.left = 0
+            return None, expanded, Status.NODE_LIMIT
+        if not expanded & 1023 and time.perf_counter() > deadline:
+            return None, expanded, Status.TIMEOUT
+        gu = g[u]
+        hu = half[u]
+        for off, d in neighbours:
+            v = u + off
+            # closed nodes already hold their optimal g (consistent h): the test below fails
+            ng = gu + d * (hu + half[v])
+            if ng < g[v]:
+                g[v] = ng
+                parent[v] = u
+                r, c = divmod(v, width)
+                dr = r - gr if r > gr else gr - r
+                dc = c - gc if c > gc else gc - c
+                if octile:
+                    h = scale * (dr + dc) + k2 * (dr if dr < dc else dc)
+                else:
+                    h = scale * hypot(dr, dc)
+                push(heap, (ng + h, v))
+    else:
+        budget.left -= expanded
+        return None, expanded, Status.NO_PATH
+    budget.left -= expanded
+    path = [goal]
+    while path[-1] != start:
+        path.append(parent[path[-1]])
+    path.reverse()
+    return path, expanded, Status.OK
+
+
+def _astar_csgraph(
+    grid: _Grid, start: int, goal: int, heuristic: str, budget: _Budget
+) -> tuple[list[int] | None, int, Status]:
+    """A* as Dijkstra on reduced costs ``w - h(u) + h(v)``, compiled (scipy).
+
+    A weighted A* (``weight = 1.5``, a few thousand expansions on open terrain) first gives a
+    path of cost ``UB >= C*``; one bounded Dijkstra with ``limit = UB - h(start)`` then
+    settles exactly the nodes with ``g + h <= UB``, which contain every optimal path. If the
+    weighted search runs out of its share of the budget, the limit doubles from a small value
+    until the goal is settled (disconnection: no finite edge leaves the settled set).
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    n = grid.padded.size
+    share = _Budget(None, None)
+    share.left = min(budget.left, max(20_000, n // 20))
+    share.deadline = budget.deadline
+    ub_path, expanded, status = _astar_python(grid, start, goal, heuristic, share, weight=1.5)
+    if status is Status.TIMEOUT:
+        return None, expanded, status
+    if status is Status.NO_PATH:  # exhausted the start's component: disconnected
+        budget.left -= expanded
+        return None, expanded, status
+    nb, red = grid.struct
+    h = grid.heuristic_array(goal, heuristic)
+    c = grid.padded
+    cs = grid.cell_size
+    # w(u, v) - h(u) + h(v) = (d cs c_u / 2 - h_u) + (d cs c_v / 2 + h_v); inf at impassable ends
+    ax, dg = (0.5 * cs) * c, (0.5 * _SQRT2 * cs) * c
+    tail_ax, tail_dg, head_ax, head_dg = ax - h, dg - h, ax + h, dg + h
+    for a in range(0, n, _CHUNK):
+        b = min(n, a + _CHUNK)
+        red[a:b, :4] = tail_ax[a:b, None] + head_ax[nb[a:b, :4]]
+        red[a:b, 4:] = tail_dg[a:b, None] + head_dg[nb[a:b, 4:]]
+    np.maximum(red, 0.0, out=red)  # rounding: reduced costs are >= 0 in exact arithmetic
+    indptr = np.arange(0, 8 * n + 1, 8, dtype=np.int32)
+    graph = csr_matrix((red.ravel(), nb.ravel(), indptr), shape=(n, n))
+    if ub_path is not None:
+        ub = _padded_path_cost(grid, ub_path)
+        limit = (ub - h[start]) * (1.0 + 1e-9) + 1e-9 * ub
+    else:
+        limit = max(0.05 * h[start], grid.cmin * cs, 1e-9)
+    while True:
+        if time.perf_counter() > budget.deadline:
+            return None, expanded, Status.TIMEOUT
+        dist, pred = dijkstra(
+            graph, directed=True, indices=start, limit=limit, return_predecessors=True
+        )
+        settled = np.isfinite(dist)
+        n_settled = int(np.count_nonzero(settled))
+        if settled[goal]:
+            break
+        if expanded + n_settled > budget.left:
+            budget.left = 0
+            return None, expanded + n_settled, Status.NODE_LIMIT
+        rows = np.flatnonzero(settled)
+        if not bool((np.isfinite(red[rows]) & ~settled[nb[rows]]).any()):
+            budget.left -= expanded + n_settled
+            return None, expanded + n_settled, Status.NO_PATH
+        limit *= 2.0
+    expanded += n_settled
+    budget.left -= expanded
+    path = [goal]
+    while path[-1] != start:
+        path.append(int(pred[path[-1]]))
+    path.reverse()
+    return path, expanded, Status.OK
+
+
+def _padded_path_cost(grid: _Grid, path: list[int]) -> float:
+    return _path_cost(grid.cost, [grid.unpindex(p) for p in path], grid.cell_size)
+
+
+# ---------------------------------------------------------------------------------------------
+# the planner
+# ---------------------------------------------------------------------------------------------
+
+
+def _point(xy: ArrayLike, name: str) -> FloatArray:
+    try:
+        p = np.asarray(xy, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"{name} must be a point (x, y) [m], got {xy!r}") from None
+    if p.shape != (2,):
+        raise InvalidInput(f"{name} must be a point (x, y) [m], got shape {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise InvalidInput(f"{name} must be finite, got {tuple(p.tolist())}")
+    return p
+
+
+class RoutePlanner:
+    """A* route planner over a coarse cost grid (the robot as one point).
+
+    Args:
+        terrain: elevation map; satellite-resolution or finer.
+        cell_size: route cell side [m]. Default :data:`DEFAULT_CELL_SIZE` (5 m, the robot's
+            footprint) when the terrain is finer, the terrain's own resolution when it is
+            coarser. The cell is a whole number of terrain cells: ``factor = round(cell_size /
+            resolution)``, and :attr:`cell_size` reports the value used.
+        cost_model: :class:`RouteCostModel`; default ``RouteCostModel()``.
+        robot: the robot the thresholds come from; None uses the shipped robot's geometry
+            constants (no model is loaded).
+
+    Raises:
+        InvalidInput: ``cell_size`` smaller than the terrain resolution or not finite, a bad
+            ``cost_model``, or a grid with fewer than 2 cells.
+    """
+
+    def __init__(
+        self,
+        terrain: Terrain,
+        cell_size: float | None = None,
+        cost_model: RouteCostModel | None = None,
+        robot: AthleteModel | None = None,
+    ) -> None:
+        if not isinstance(terrain, Terrain):
+            raise InvalidInput(f"terrain must be a Terrain, got {type(terrain).__name__}")
+        if cost_model is None:
+            cost_model = RouteCostModel()
+        if not isinstance(cost_model, RouteCostModel):
+            raise InvalidInput(
+                f"cost_model must be a RouteCostModel, got {type(cost_model).__name__}"
+            )
+        res = terrain.resolution
+        if cell_size is None:
+            factor = max(1, int(math.floor(DEFAULT_CELL_SIZE / res + 1e-9)))
+        else:
+            try:
+                cs = float(cell_size)
+            except (TypeError, ValueError):
+                raise InvalidInput(f"cell_size must be a number [m], got {cell_size!r}") from None
+            if not math.isfinite(cs) or cs <= 0:
+                raise InvalidInput(f"cell_size must be a finite positive length [m], got {cs}")
+            if cs < res * (1 - 1e-9):
+                raise InvalidInput(
+                    f"cell_size {cs:g} m is finer than the terrain resolution {res:g} m; pass "
+                    f"cell_size >= {res:g} m (or None)"
+                )
+            factor = max(1, int(round(cs / res)))
+        self._terrain = terrain
+        self._factor = factor
+        self._cell_size = factor * res
+        self._model = cost_model
+        self._thresholds = self._resolve(cost_model, robot)
+        self._features = _cell_features(terrain, factor)
+        shape = self._features["slope"].shape
+        if shape[0] * shape[1] < 2:
+            raise InvalidInput(
+                f"cell_size {self._cell_size:g} m leaves a {shape[0]} x {shape[1]} route grid; "
+                "use a smaller cell_size"
+            )
+        off = 0.5 * (factor - 1) * res
+        self._origin = (terrain.origin[0] + off, terrain.origin[1] + off)
+        self._classes = self._classify()
+        self._grids: dict[str, _Grid] = {}
+
+    # ------------------------------------------------------------------ set-up
+    @staticmethod
+    def _resolve(model: RouteCostModel, robot: AthleteModel | None) -> RouteThresholds:
+        roll_h, climb = _default_reach_climb(robot)
+        if robot is not None:
+            v_wheel = float(robot.velocity_limit[robot.wheel_v_index(0)])
+            speed = v_wheel * robot.leg.wheel_radius
+            mass = robot.mass
+            source = "robot"
+        else:
+            speed = 4.0 * 0.25  # shipped robot: wheel velocity limit 4 rad/s, radius 0.25 m
+            mass = 850.0
+            source = "default"
+        roll_h = roll_h if model.roll_height is None else float(model.roll_height)
+        step_h = climb if model.step_height is None else float(model.step_height)
+        if step_h <= roll_h:
+            raise InvalidInput(
+                f"step_height ({step_h:.4g} m) must exceed roll_height ({roll_h:.4g} m)"
+            )
+        return RouteThresholds(
+            roll_height=roll_h,
+            step_height=step_h,
+            roll_slope=float(model.roll_slope),
+            max_slope=float(model.max_slope),
+            roll_speed=speed if model.roll_speed is None else float(model.roll_speed),
+            mass=mass if model.mass is None else float(model.mass),
+            source=source,
+        )
+
+    def _classify(self) -> NDArray[np.int8]:
+        f = self._features
+        t = self._thresholds
+        slope, relief = f["slope"], f["relief"]
+        unknown = (f["known_fraction"] < self._model.min_known) | ~f["plane_valid"]
+        with np.errstate(invalid="ignore"):
+            imp = (slope > t.max_slope) | (relief > t.step_height)
+            imp |= np.tan(np.where(np.isfinite(slope), slope, 0.0)) > f["min_friction"]
+            step = (relief > t.roll_height) | (slope > t.roll_slope)
+        cls = np.full(slope.shape, CellClass.ROLL, dtype=np.int8)
+        cls[step] = CellClass.STEP
+        cls[imp] = CellClass.IMPASSABLE
+        cls[unknown] = CellClass.UNKNOWN
+        return cls
+
+    def _objective_grid(self, objective: str) -> FloatArray:
+        f = self._features
+        t = self._thresholds
+        m = self._model
+        cls = self._classes
+        slope = np.where(np.isfinite(f["slope"]), f["slope"], 0.0)
+        relief = np.where(np.isfinite(f["relief"]), f["relief"], 0.0)
+        tan = np.tan(slope)
+        step_mult = m.step_factor * (
+            1.0 + np.clip((relief - t.roll_height) / (t.step_height - t.roll_height), 0.0, 1.0)
+        )
+        slip = np.where(f["slippery_fraction"] > 0.5, m.slippery_factor, 1.0)
+        if objective == "time":
+            base = (1.0 + m.slope_time_factor * tan) / t.roll_speed
+            unknown_cost = {"step": m.step_factor, "roll": 1.0}.get(m.unknown, math.inf)
+            unknown_cost /= t.roll_speed
+        elif objective == "energy":
+            base = t.mass * m.gravity * (m.rolling_resistance + tan) / 1000.0
+            e0 = t.mass * m.gravity * m.rolling_resistance / 1000.0
+            unknown_cost = {"step": m.step_factor * e0, "roll": e0}.get(m.unknown, math.inf)
+        else:  # distance
+            base = np.ones_like(slope)
+            unknown_cost = 1.0 if m.unknown in ("step", "roll") else math.inf
+            step_mult = np.ones_like(slope)
+            slip = np.ones_like(slope)
+        cost = base * slip
+        cost = np.where(cls == CellClass.STEP, cost * step_mult, cost)
+        cost = np.where(cls == CellClass.IMPASSABLE, math.inf, cost)
+        cost = np.where(cls == CellClass.UNKNOWN, unknown_cost, cost)
+        cost = np.ascontiguousarray(cost, dtype=float)
+        cost.flags.writeable = False
+        return cost
+
+    def _grid(self, objective: str, reward: ArrayLike | None) -> _Grid:
+        if objective not in _OBJECTIVES:
+            raise UnknownName("objective", objective, _OBJECTIVES)
+        if objective not in self._grids:
+            self._grids[objective] = _Grid(self._objective_grid(objective), self._cell_size)
+        base = self._grids[objective]
+        if reward is None:
+            return base
+        try:
+            r = np.asarray(reward, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidInput("reward must be an array of numbers") from None
+        if r.shape != base.cost.shape:
+            raise InvalidInput(
+                f"reward must have the cost grid's shape {base.cost.shape} (rows = y, cols = x),"
+                f" got {r.shape}"
+            )
+        if not np.all(np.isfinite(r)) or np.any(r < 0):
+            raise InvalidInput("reward must be finite and >= 0 in every cell")
+        cost = np.where(np.isfinite(base.cost), np.maximum(base.cost - r, 0.0), math.inf)
+        cost.flags.writeable = False
+        return _Grid(cost, self._cell_size)
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def terrain(self) -> Terrain:
+        """The terrain the grid was built from."""
+        return self._terrain
+
+    @property
+    def cell_size(self) -> float:
+        """Route cell side [m]."""
+        return self._cell_size
+
+    @property
+    def factor(self) -> int:
+        """Terrain cells per route cell side [-]."""
+        return self._factor
+
+    @property
+    def origin(self) -> tuple[float, float]:
+        """World ``(x, y)`` [m] of the centre of route cell ``(0, 0)``."""
+        return self._origin
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Route grid shape ``(rows, cols)`` (rows = y, cols = x)."""
+        return tuple(self._classes.shape)  # type: ignore[return-value]
+
+    @property
+    def cost_grid(self) -> FloatArray:
+        """Cost per metre of the default ``"time"`` objective [s/m], ``inf`` = impassable."""
+        return self._grid("time", None).cost
+
+    def cost_grid_for(self, objective: str = "time", reward: ArrayLike | None = None) -> FloatArray:
+        """Cost grid of ``objective``, optionally with a ``reward`` layer subtracted.
+
+        Units: ``"time"`` [s/m], ``"distance"`` [-], ``"energy"`` [kJ/m]. The reward is
+        subtracted and the result clipped at 0; impassable cells stay ``inf``.
+
+        Raises:
+            UnknownName: unknown objective.
+            InvalidInput: ``reward`` of the wrong shape, negative or not finite.
+        """
+        return self._grid(objective, reward).cost
+
+    @property
+    def cell_class(self) -> NDArray[np.int8]:
+        """Per-cell :class:`CellClass` codes ``(rows, cols)``."""
+        return self._classes
+
+    @property
+    def features(self) -> dict[str, FloatArray]:
+        """Per-cell features ``(rows, cols)``.
+
+        Keys: ``elevation`` (mean [m]), ``slope`` [rad], ``relief`` [m], ``known_fraction``,
+        ``min_friction``, ``slippery_fraction`` and ``plane_valid``.
+        """
+        return dict(self._features)
+
+    @property
+    def thresholds(self) -> RouteThresholds:
+        """The resolved thresholds and constants (see :class:`RouteThresholds`)."""
+        return self._thresholds
+
+    @property
+    def cost_model(self) -> RouteCostModel:
+        """The cost model."""
+        return self._model
+
+    def cell_center(self, cell: tuple[int, int] | ArrayLike) -> FloatArray:
+        """World ``(x, y)`` [m] of the centre of ``cell = (row, col)`` (or ``(n, 2)`` cells)."""
+        c = np.asarray(cell, dtype=float)
+        xy = np.stack(
+            [
+                self._origin[0] + c[..., 1] * self._cell_size,
+                self._origin[1] + c[..., 0] * self._cell_size,
+            ],
+            axis=-1,
+        )
+        return xy
+
+    def cell_of(self, xy: ArrayLike) -> tuple[int, int]:
+        """Route cell ``(row, col)`` containing the point ``xy`` [m].
+
+        Raises:
+            OffMap: the point is outside the terrain map.
+            InvalidInput: ``xy`` is not a finite point.
+        """
+        p = _point(xy, "xy")
+        return self._cell_of(p, "xy")
+
+    def _cell_of(self, p: FloatArray, name: str) -> tuple[int, int]:
+        if not self._terrain.contains(p):
+            xmin, xmax, ymin, ymax = self._terrain.bounds
+            raise OffMap(
+                f"{name} ({p[0]:.4g}, {p[1]:.4g}) m is off the map (x in [{xmin:.4g}, "
+                f"{xmax:.4g}] m, y in [{ymin:.4g}, {ymax:.4g}] m); pass a point on the terrain"
+            )
+        res = self._terrain.resolution
+        ox, oy = self._terrain.origin
+        rows, cols = self.shape
+        col = int(math.floor((p[0] - (ox - 0.5 * res)) / self._cell_size))
+        row = int(math.floor((p[1] - (oy - 0.5 * res)) / self._cell_size))
+        return (min(max(row, 0), rows - 1), min(max(col, 0), cols - 1))
+
+    def path_cost(self, cells: Sequence[tuple[int, int]], objective: str = "time") -> float:
+        """Cost of a cell path by the edge rule ``|c_a - c_b| (cost[a] + cost[b]) / 2``.
+
+        Raises:
+            InvalidInput: two consecutive cells are not 8-neighbours.
+        """
+        return _path_cost(self._grid(objective, None).cost, cells, self._cell_size)
+
+    # ------------------------------------------------------------------ planning
+    def plan(
+        self,
+        start_xy: ArrayLike,
+        goal_xy: ArrayLike,
+        waypoints: Sequence[ArrayLike] = (),
+        objective: str = "time",
+        reward: ArrayLike | None = None,
+        *,
+        heuristic: str = "octile",
+        engine: str = "auto",
+        max_expansions: int | None = None,
+        time_limit: float | None = None,
+    ) -> RoutePlan:
+        """Plan the cheapest route from ``start_xy`` through ``waypoints`` to ``goal_xy``.
+
+        Each leg (start -> waypoint 0 -> ... -> goal) is an independent A* search between the
+        points' cells, so the concatenation is optimal among routes that visit the waypoints'
+        cells in order.
+
+        Args:
+            start_xy: start point (x, y) [m].
+            goal_xy: goal point (x, y) [m].
+            waypoints: points (x, y) [m] to visit in order.
+            objective: ``"time"`` (default), ``"distance"`` or ``"energy"``.
+            reward: optional per-cell reward (``(rows, cols)``, objective units per metre,
+                >= 0) subtracted from the cost (clipped at 0).
+            heuristic: ``"octile"`` (default) or ``"euclidean"`` centre distance times the
+                cheapest cell cost; both admissible.
+            engine: ``"auto"``, ``"python"`` or ``"csgraph"`` (see the module docstring).
+            max_expansions: node budget over all legs (None: unlimited) -> ``NODE_LIMIT``.
+            time_limit: wall-time budget [s] (None: unlimited) -> ``TIMEOUT``.
+
+        Returns:
+            A :class:`RoutePlan`.
+
+        Raises:
+            OffMap: the start, the goal or a waypoint is off the terrain map.
+            InvalidInput: a point is malformed, a budget is not positive, or ``reward`` is bad.
+            UnknownName: unknown ``objective``, ``heuristic`` or ``engine``.
+        """
+        t0 = time.perf_counter()
+        start = _point(start_xy, "start_xy")
+        goal = _point(goal_xy, "goal_xy")
+        try:
+            wps = [_point(w, f"waypoint {i}") for i, w in enumerate(waypoints)]
+        except TypeError:
+            raise InvalidInput("waypoints must be a sequence of points (x, y) [m]") from None
+        if heuristic not in _HEURISTICS:
+            raise UnknownName("heuristic", heuristic, _HEURISTICS)
+        if engine not in _ENGINES:
+            raise UnknownName("engine", engine, _ENGINES)
+        if max_expansions is not None and (
+            isinstance(max_expansions, bool)
+            or int(max_expansions) != max_expansions
+            or max_expansions < 1
+        ):
+            raise InvalidInput(f"max_expansions must be a positive integer, got {max_expansions!r}")
+        if time_limit is not None and not (
+            isinstance(time_limit, (int, float)) and math.isfinite(time_limit) and time_limit > 0
+        ):
+            raise InvalidInput(
+                f"time_limit must be a positive number of seconds, got {time_limit!r}"
+            )
+        names = ["start", *[f"waypoint {i}" for i in range(len(wps))], "goal"]
+        points = [start, *wps, goal]
+        cells = [self._cell_of(p, "start_xy" if k == 0 else names[k]) for k, p in enumerate(points)]
+        grid = self._grid(objective, reward)
+        if engine == "auto":
+            engine = "python" if grid.cost.size <= AUTO_PYTHON_MAX_CELLS else "csgraph"
+
+        def result(status: Status, **kw: Any) -> RoutePlan:
+            base: dict[str, Any] = {
+                "status": status,
+                "cells": [],
+                "xy": np.zeros((0, 2)),
+                "cost": math.inf,
+                "segment_costs": [],
+                "nodes_expanded": 0,
+                "objective": objective,
+                "engine": engine,
+                "start_xy": start,
+                "goal_xy": goal,
+                "waypoints": np.array(wps).reshape(-1, 2),
+                "cost_grid": grid.cost,
+                "cell_size": self._cell_size,
+                "origin": self._origin,
+            }
+            base.update(kw)
+            return RoutePlan(solve_time=time.perf_counter() - t0, **base)
+
+        for name, p, c in zip(names, points, cells, strict=True):
+            if not np.isfinite(grid.cost[c]):
+                why = CellClass(int(self._classes[c])).name.lower()
+                return result(
+                    Status.NO_PATH,
+                    blocked=name,
+                    message=(
+                        f"{name} ({p[0]:.4g}, {p[1]:.4g}) m lies in cell {c}, which is "
+                        f"{why} (slope {math.degrees(self._features['slope'][c]):.1f} deg, "
+                        f"relief {self._features['relief'][c]:.3g} m); move it to a passable cell"
+                    ),
+                )
+        budget = _Budget(max_expansions, time_limit)
+        search = _astar_python if engine == "python" else _astar_csgraph
+        path_cells: list[tuple[int, int]] = [cells[0]]
+        seg_costs: list[float] = []
+        expanded = 0
+        for k in range(len(cells) - 1):
+            a, b = grid.pindex(cells[k]), grid.pindex(cells[k + 1])
+            path, n_exp, status = search(grid, a, b, heuristic, budget)
+            expanded += n_exp
+            if status is not Status.OK or path is None:
+                if status is Status.NO_PATH:
+                    msg = (
+                        f"{names[k + 1]} cell {cells[k + 1]} cannot be reached from {names[k]} "
+                        f"cell {cells[k]}: impassable cells separate them"
+                    )
+                    return result(
+                        status, blocked=names[k + 1], message=msg, nodes_expanded=expanded
+                    )
+                msg = (
+                    f"search stopped on its {'node' if status is Status.NODE_LIMIT else 'time'} "
+                    f"budget after {expanded} expansions (leg {k}: {names[k]} -> {names[k + 1]});"
+                    " raise max_expansions / time_limit"
+                )
+                return result(status, message=msg, nodes_expanded=expanded)
+            leg = [grid.unpindex(p) for p in path]
+            seg_costs.append(_path_cost(grid.cost, leg, self._cell_size))
+            path_cells.extend(leg[1:])
+        xy = self.cell_center(np.array(path_cells))
+        xy[0] = start
+        if len(xy) > 1:
+            xy[-1] = goal
+        else:
+            xy = np.stack([start, goal])
+        return result(
+            Status.OK,
+            cells=path_cells,
+            xy=xy,
+            cost=float(sum(seg_costs)),
+            segment_costs=seg_costs,
+            nodes_expanded=expanded,
+            message=f"route of {len(path_cells)} cells, cost {sum(seg_costs):.6g}",
+        )
+
+    def __repr__(self) -> str:
+        rows, cols = self.shape
+        counts = np.bincount(self._classes.ravel(), minlength=4)
+        return (
+            f"RoutePlanner({rows} x {cols} cells of {self._cell_size:g} m, roll {counts[0]}, "
+            f"step {counts[1]}, impassable {counts[2]}, unknown {counts[3]})"
+        )
+
+
+def _path_cost(cost: FloatArray, cells: Sequence[tuple[int, int]], cell_size: float) -> float:
+    total = 0.0
+    for (r0, c0), (r1, c1) in zip(cells[:-1], cells[1:], strict=True):
+        dr, dc = abs(r1 - r0), abs(c1 - c0)
+        if max(dr, dc) != 1:
+            raise InvalidInput(f"cells {(r0, c0)} and {(r1, c1)} are not 8-neighbours")
+        d = cell_size * (_SQRT2 if dr and dc else 1.0)
+        total += d * (0.5 * float(cost[r0, c0]) + 0.5 * float(cost[r1, c1]))
+    return total

@@ -1,0 +1,948 @@
+"""The robot's onboard controllers: they turn a command into joint references, tick by tick.
+
+These are the robot's own executives (not the planners): each reads the *measured* state
+(chassis pose, foot positions by forward kinematics, wheel headings, force-sensor readings --
+true force plus drift) and produces the 42 joint references that the servos track. They use the
+robot's closed-form leg IK only.
+
+Common conventions:
+
+* Paths are minimum-jerk in time, ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5``, with durations
+  chosen so that every joint stays below ``speed_fraction`` of its velocity limit: a joint path of
+  length ``L`` [rad] takes ``T = 1.875 L / (f v_max)`` (1.875 is the peak of ``ds/dtau``).
+* **Delta IK.** A loaded leg stands ``tau / kp`` short of its reference (joint sag). A controller
+  that recomputed the references from the measured pose would drop that preload and the chassis
+  would sink. So each controller records, at its start, ``offset = q_ref - IK(measured)`` per
+  leg and adds it to every IK reference it computes (a leg whose offset exceeds 0.15 rad, i.e. a
+  different IK branch, gets none).
+* Wheels keep their current rolling direction (world heading of the fork's z axis) unless the
+  command steers them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from athlete_opt.geometry import convex_hull, rot_z, wrap_angle
+from athlete_opt.status import Status
+
+if TYPE_CHECKING:
+    from athlete_opt.commands import JointMove
+    from athlete_opt.sim.simulator import Measurement, Simulator
+
+__all__ = [
+    "Controller",
+    "HoldController",
+    "JointMoveController",
+    "RollController",
+    "SequenceController",
+    "ShiftController",
+    "StepController",
+    "min_jerk",
+]
+
+_SPEED_FRACTION = 0.6
+_MAX_OFFSET = 0.15
+
+
+def min_jerk(tau: float) -> float:
+    """Minimum-jerk time scaling ``s(tau)``, ``tau`` clipped to [0, 1]."""
+    t = min(max(tau, 0.0), 1.0)
+    return t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
+
+
+def _duration(path: np.ndarray, vlim: np.ndarray, t_min: float) -> float:
+    """Minimum-jerk duration [s] of a joint path ``(K, n)`` within ``_SPEED_FRACTION * vlim``."""
+    if len(path) < 2:
+        return t_min
+    length = np.abs(np.diff(path, axis=0)).sum(axis=0)
+    return max(t_min, float(np.max(1.875 * length / (_SPEED_FRACTION * vlim))))
+
+
+def _interp(u: np.ndarray, qs: np.ndarray, s: float) -> np.ndarray:
+    """Piecewise-linear interpolation of samples ``qs (K, n)`` at parameters ``u (K,)``."""
+    if s <= u[0]:
+        return qs[0].copy()
+    if s >= u[-1]:
+        return qs[-1].copy()
+    k = int(np.searchsorted(u, s)) - 1
+    w = (s - u[k]) / (u[k + 1] - u[k])
+    return (1.0 - w) * qs[k] + w * qs[k + 1]
+
+
+def _offset(qref_leg: np.ndarray, q_ik: np.ndarray) -> np.ndarray:
+    """Sag offset ``(6,)`` of a leg: ``q_ref - q_ik`` on the three big joints.
+
+    The wrist carries little torque and may switch IK branch when the wheel steers, so it gets
+    none; an offset above 0.15 rad (a different IK branch) is dropped.
+    """
+    off = np.zeros(6)
+    d = np.asarray(wrap_angle(qref_leg[:3] - q_ik[:3]), dtype=float)
+    if np.max(np.abs(d)) <= _MAX_OFFSET:
+        off[:3] = d
+    return off
+
+
+def _flip_wrist(q: np.ndarray) -> np.ndarray:
+    """The other wrist solution ``(n, 6)`` of leg angles ``q``.
+
+    The same fork axis with the wheel turned by pi about it (axle and rolling direction
+    reversed): ``R' = Rx(a) Ry(b) Rz(c) Rx(pi)`` re-expressed in the wrist's X-Y-Z angles (knee
+    roll, ankle pitch, ankle roll).
+    """
+    a, b, c = q[:, 3], q[:, 4], q[:, 5]
+    ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
+    # entries of R = Rx(a) Ry(b) Rz(c) needed below; R' = R diag(1, -1, -1)
+    r00, r01, r02 = cb * cc, -cb * sc, sb
+    r12 = -sa * cb
+    r22 = ca * cb
+    out = q.copy()
+    out[:, 4] = np.arcsin(np.clip(-r02, -1.0, 1.0))
+    out[:, 3] = np.arctan2(r12, -r22)
+    out[:, 5] = np.arctan2(r01, r00)
+    return out
+
+
+def leg_ik(
+    sim: Simulator,
+    leg: int,
+    chassis: pin.SE3,
+    targets: np.ndarray,
+    heading: float,
+    near: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Leg IK whose wheel orientation is continuous with the joint angles ``near`` ``(6,)``.
+
+    The closed-form IK chooses between the two orientations of the wheel (rolling direction
+    ``+-heading``) by the smaller wrist angles, which flips the wrist by pi when the heading
+    crosses the tie (a wheel steered tangentially sits exactly on it). A controller must not do
+    that under load, so of the two wrist solutions the one closer to ``near`` is kept (if it is
+    within the joint limits).
+
+    Returns:
+        ``q (n, 6)``, ``miss (n,)``, ``ok (n,)`` as :meth:`AthleteModel.leg_ik_batch`.
+    """
+    pts = np.asarray(targets, dtype=float).reshape(-1, 3)
+    q, miss, ok = sim.robot.leg_ik_batch(leg, chassis, pts, heading=heading)
+    alt = _flip_wrist(q)
+    lo, hi = sim.robot.leg_limits(leg)
+    alt_ok = np.all((alt >= lo - 1e-9) & (alt <= hi + 1e-9), axis=1) & (miss <= 0.0)
+    d1 = np.max(np.abs(np.asarray(wrap_angle(q[:, 3:] - near[3:]))), axis=1)
+    d2 = np.max(np.abs(np.asarray(wrap_angle(alt[:, 3:] - near[3:]))), axis=1)
+    take = alt_ok & ((d2 < d1) | ~ok)
+    q = np.where(take[:, None], alt, q)
+    ok = np.where(take, True, ok)
+    # unwrap the +-pi wrist joints next to ``near`` when the limits allow
+    for j in (3, 5):
+        cand = near[j] + np.asarray(wrap_angle(q[:, j] - near[j]))
+        inside = (cand >= lo[j]) & (cand <= hi[j])
+        q[:, j] = np.where(inside, cand, q[:, j])
+    return q, miss, ok
+
+
+def desired_loads(
+    weight: float,
+    feet_xy: np.ndarray,
+    com_xy: np.ndarray,
+    levers: np.ndarray | None = None,
+) -> np.ndarray | None:
+    """Normal forces ``(n,)`` [N] that hold ``weight`` over the feet.
+
+    ``argmin sum w_i F_i^2`` s.t. ``sum F = weight`` and ``sum F (p_i - com) = 0`` (moment
+    balance about the centre of mass ``com_xy``), with ``w_i = levers_i^2`` (the horizontal
+    hip-to-foot distances: a stretched leg's load costs more hip torque) or ``w_i = 1``
+    (minimum norm: what a compliant PD-servoed stance settles to on flat ground). None with
+    fewer than three feet or collinear feet.
+    """
+    if len(feet_xy) < 3:
+        return None
+    a = np.vstack([np.ones(len(feet_xy)), (feet_xy - com_xy).T])
+    winv = np.ones(len(feet_xy)) if levers is None else 1.0 / np.maximum(levers, 0.3) ** 2
+    try:
+        aw = a * winv
+        return aw.T @ np.linalg.solve(aw @ a.T, np.array([weight, 0.0, 0.0]))
+    except np.linalg.LinAlgError:
+        return None
+
+
+def hip_levers(sim: Simulator, m: Measurement, legs: list[int]) -> np.ndarray:
+    """Horizontal distances [m] from each leg's hip to its foot."""
+    return np.array(
+        [np.linalg.norm(m.feet[i, :2] - sim.robot.hip_position(i, m.base)[:2]) for i in legs]
+    )
+
+
+class Controller:
+    """Base class: ``start`` once, then ``update`` every control tick until it returns None.
+
+    Attributes:
+        nominal_duration: planned duration [s] (for time-outs and random failures).
+        expect_slip: wheels may slide during this command without it being ``SLIPPED``.
+        expected_delta: ``(dx, dy, dz)`` [m] world displacement of the chassis the command
+            intends.
+        expected_dyaw: intended chassis yaw change [rad].
+    """
+
+    nominal_duration: float = 0.0
+    expect_slip: bool = False
+
+    def __init__(self) -> None:
+        self.expected_delta = np.zeros(3)
+        self.expected_dyaw = 0.0
+
+    def start(self, sim: Simulator) -> str | None:
+        """Plan from the measured state; return an error message if no reference exists."""
+        return None
+
+    def update(self, sim: Simulator, t: float) -> np.ndarray | None:
+        """Joint references ``(42,)`` for time ``t`` [s] since the start, or None when done."""
+        raise NotImplementedError
+
+    def finish(self, sim: Simulator) -> tuple[Status, str] | None:
+        """Final check of the outcome (None: fine)."""
+        return None
+
+
+class HoldController(Controller):
+    """Hold the current references for ``duration`` [s]."""
+
+    def __init__(self, duration: float) -> None:
+        super().__init__()
+        self.nominal_duration = float(duration)
+
+    def start(self, sim: Simulator) -> str | None:
+        """Plan from the measured state (see :meth:`Controller.start`)."""
+        self.ref = sim.q_ref.copy()
+        return None
+
+    def update(self, sim: Simulator, t: float) -> np.ndarray | None:
+        """The joint references for time ``t`` (see :meth:`Controller.update`)."""
+        return None if t > self.nominal_duration + 1e-9 else self.ref
+
+
+class SequenceController(Controller):
+    """Run controllers one after the other (each starts from the state the previous left)."""
+
+    def __init__(self, parts: list[Controller]) -> None:
+        super().__init__()
+        self.parts = parts
+
+    @property
+    def nominal_duration(self) -> float:  # type: ignore[override]
+        """Sum of the parts' (planned or estimated) durations [s]."""
+        return sum(p.nominal_duration for p in self.parts)
+
+    def start(self, sim: Simulator) -> str | None:
+        """Plan from the measured state (see :meth:`Controller.start`)."""
+        self._k = 0
+        self._t0 = 0.0
+        return self.parts[0].start(sim)
+
+    def update(self, sim: Simulator, t: float) -> np.ndarray | None:
+        """The joint references for time ``t`` (see :meth:`Controller.update`)."""
+        while self._k < len(self.parts):
+            ref = self.parts[self._k].update(sim, t - self._t0)
+            if ref is not None:
+                return ref
+            bad = self.parts[self._k].finish(sim)
+            if bad is not None:
+                self.failure = bad
+                return None
+            self._k += 1
+            self._t0 = t
+            if self._k < len(self.parts):
+                err = self.parts[self._k].start(sim)
+                if err is not None:
+                    self.failure = (Status.UNREACHABLE, err)
+                    return None
+        return None
+
+    def finish(self, sim: Simulator) -> tuple[Status, str] | None:
+        """Final check (see :meth:`Controller.finish`)."""
+        return getattr(self, "failure", None)
+
+
+# ----------------------------------------------------------------------------- JointMove
+
+
+class JointMoveController(Controller):
+    """Track a :class:`~athlete_opt.commands.JointMove`; legs not listed hold.
+
+    Between samples: cubic Hermite if the move has velocities, linear otherwise. If the move
+    does not start at the current references, a minimum-jerk transition to its first sample is
+    prepended. Ends with a settle period at the last sample.
+    """
+
+    def __init__(self, cmd: JointMove, settle: float) -> None:
+        super().__init__()
+        self.cmd = cmd
+        self.settle = settle
+
+    def start(self, sim: Simulator) -> str | None:
+        """Plan from the measured state (see :meth:`Controller.start`)."""
+        cmd = self.cmd
+        self.cols = np.concatenate([sim.servos.leg_slices[leg] for leg in cmd.legs])
+        self.ref = sim.q_ref.copy()
+        q0 = self.ref[self.cols]
+        gap = np.abs(cmd.q[0] - q0)
+        self.t0 = 0.0
+        if gap.max() > 1e-3:
+            self.t0 = _duration(np.stack([q0, cmd.q[0]]), sim.servos.vlim[self.cols], 0.3)
+            sim.event(f"transition of {gap.max():.3f} rad to the first sample ({self.t0:.2f} s)")
+        self.q_start = q0
+        self.nominal_duration = self.t0 + cmd.duration + self.settle
+        return None
+
+    def _sample(self, t: float) -> np.ndarray:
+        cmd = self.cmd
+        tt, qq = cmd.t, cmd.q
+        if t >= tt[-1]:
+            return qq[-1]
+        k = int(np.searchsorted(tt, t, side="right")) - 1
+        h = tt[k + 1] - tt[k]
+        s = (t - tt[k]) / h
+        if cmd.v is None:
+            return (1.0 - s) * qq[k] + s * qq[k + 1]
+        s2, s3 = s * s, s * s * s
+        h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
+        return h00 * qq[k] + h10 * h * cmd.v[k] + h01 * qq[k + 1] + h11 * h * cmd.v[k + 1]
+
+    def update(self, sim: Simulator, t: float) -> np.ndarray | None:
+        """The joint references for time ``t`` (see :meth:`Controller.update`)."""
+        if t > self.nominal_duration + 1e-9:
+            return None
+        if t < self.t0:
+            s = min_jerk(t / self.t0)
+            self.ref[self.cols] = (1.0 - s) * self.q_start + s * self.cmd.q[0]
+        else:
+            self.ref[self.cols] = self._sample(t - self.t0)
+        return self.ref
+
+
+# ----------------------------------------------------------------------------- Step
+
+
+class StepController(Controller):
+    """Lift a foot vertically, move it over, put it down with touch-down detection and loading.
+
+    Phases: *lift* the foot straight up to ``max(start z, target z) + lift_height``; optional
+    *pause* (``on_apex`` is called then: Recalibrate re-zeroes the force sensor there); *swing*
+    horizontally over the target; *descend* to the target height (re-planned from the chassis
+    pose measured at the end of the swing, so chassis sway during the swing is compensated);
+    *probe* further down at 4 cm/s until the force sensor reads ``touch_force`` (touch-down; if
+    the ground is not found within ``search_depth`` the step fails with ``TRACKING_ERROR``); *load*:
+    keep pressing at 3 cm/s until the leg carries ``load_fraction`` of its share of the weight
+    (:func:`desired_loads`, at most 6 cm past touch-down), the reference moving ``splay``
+    outward (radially from the chassis centre) over the first 2 cm: friction holds the foot,
+    so this is a tangential preload -- the ground pushes the foot inward, which unloads the
+    hip pitch joints as the torque-optimal force distribution does; *settle*.
+    """
+
+    def __init__(
+        self,
+        leg: int,
+        target: np.ndarray | None,
+        lift_height: float,
+        settle: float,
+        touch_force: float,
+        search_depth: float = 0.12,
+        pause: float = 0.0,
+        on_apex: object = None,
+        load_fraction: float = 0.9,
+        splay: float = 0.0,
+    ) -> None:
+        super().__init__()
+        self.leg = leg
+        self.target = None if target is None else np.asarray(target, dtype=float)
+        self.lift = float(lift_height)
+        self.settle = settle
+        self.touch_force = touch_force
+        self.search = search_depth
+        self.pause = pause
+        self.on_apex = on_apex
+        self.load_fraction = load_fraction
+        self.splay = float(splay)
+        self.q_splay = None
+        self.nominal_duration = 4.0 + self.pause + self.settle  # estimate until start()
+
+    def _ik(self, sim: Simulator, chassis: pin.SE3, pts: np.ndarray) -> tuple[np.ndarray, bool]:
+        q, _, ok = leg_ik(sim, self.leg, chassis, pts, self.heading, self.near)
+        return q, bool(np.all(ok))
+
+    def start(self, sim: Simulator) -> str | None:
+        """Plan from the measured state (see :meth:`Controller.start`)."""
+        m = sim.measure()
+        leg = self.leg
+        p0 = m.feet[leg].copy()
+        tgt = p0.copy() if self.target is None else self.target
+        self.tgt = tgt
+        self.heading = float(m.headings[leg])
+        self.chassis = m.base
+        self.near = sim.q_ref[sim.servos.leg_slices[leg]]
+        zc = max(p0[2], tgt[2]) + self.lift
+        n = 12
+        lift_pts = np.linspace(p0, [p0[0], p0[1], zc], n)
+        q_lift, ok1 = self._ik(sim, m.base, lift_pts)
+        dxy = float(np.hypot(*(tgt[:2] - p0[:2])))
+        swing_pts = np.linspace(
+            [p0[0], p0[1], zc], [tgt[0], tgt[1], zc], max(2, int(dxy / 0.05) + 2)
+        )
+        q_swing, ok2 = self._ik(sim, m.base, swing_pts)
+        down_pts = np.linspace([tgt[0], tgt[1], zc], tgt, n)
+        _, ok3 = self._ik(sim, m.base, down_pts)
+        if not (ok1 and ok2 and ok3):
+            return (
+                f"step of leg {leg} from {np.round(p0, 3).tolist()} to "
+                f"{np.round(tgt, 3).tolist()} m with lift {self.lift:.2f} m is out of the leg's "
+                "reach (or joint limits) from the measured chassis pose"
+            )
+        cols = sim.servos.leg_slices[leg]
+        self.cols = cols
+        self.vlim = sim.servos.vlim[cols]
+        self.ref = sim.q_ref.copy()
+        self.offset = _offset(self.ref[cols], q_lift[0])
+        self.q_lift = q_lift
+        self.u_lift = np.linspace(0.0, 1.0, n)
+        self.T_lift = _duration(q_lift, self.vlim, 1.0)
+        self.q_swing = q_swing
+        self.u_swing = np.linspace(0.0, 1.0, len(q_swing))
+        self.T_swing = _duration(q_swing, self.vlim, 0.5) if dxy > 1e-3 else 0.0
+        self.zc = zc
+        self.phase = "lift"
+        self.t_phase = 0.0
+        self.nominal_duration = self.T_lift + self.pause + self.T_swing + 2.0 * self.T_lift + 2.5
+        self.nominal_duration += self.settle
+        return None
+
+    def _plan_descent(self, sim: Simulator) -> None:
+        m = sim.measure()
+        tgt = self.tgt
+        z_end = tgt[2] - self.search
+        self.z_grid = np.linspace(self.zc, z_end, max(8, int((self.zc - z_end) / 0.02) + 1))
+        pts = np.column_stack(
+            [np.full_like(self.z_grid, tgt[0]), np.full_like(self.z_grid, tgt[1]), self.z_grid]
+        )
+        near = self.ref[self.cols]
+        self.chassis_descent = m.base
+        q, _, ok = leg_ik(sim, self.leg, m.base, pts, self.heading, near)
+        if not ok[: int(np.searchsorted(-self.z_grid, -tgt[2])) + 1].all():
+            self.chassis_descent = self.chassis
+            q, _, ok = leg_ik(sim, self.leg, self.chassis, pts, self.heading, near)
+        last = int(np.argmin(ok)) if not ok.all() else len(ok)
+        self.z_grid, self.q_down = self.z_grid[: max(last, 2)], q[: max(last, 2)]
+        self.T_down = _duration(self.q_down[self.z_grid >= tgt[2] - 1e-9], self.vlim, 0.8)
+
+    def _q_at_z(self, z: float) -> np.ndarray:
+        return _interp(-self.z_grid, self.q_down, -z)
+
+    def _goto(self, phase: str, t: float) -> None:
+        self.phase = phase
+        self.t_phase = t
+
+    def update(self, sim: Simulator, t: float) -> np.ndarray | None:
+        """The joint references for time ``t`` (see :meth:`Controller.update`)."""
+        tau = t - self.t_phase
+        cols = self.cols
+        if self.phase == "lift":
+            s = min_jerk(tau / self.T_lift)
+            self.ref[cols] = _interp(self.u_lift, self.q_lift, s) + (1.0 - s) * self.offset
+            if tau >= self.T_lift:
+                self._goto("pause" if self.pause > 0 else "swing", t)
+                if self.on_apex is not None and self.pause <= 0:
+                    self.on_apex(self.leg)
+        elif self.phase == "pause":
+            if tau >= self.pause:
+                if self.on_apex is not None:
+                    self.on_apex(self.leg)
+                self._goto("swing", t)
+        elif self.phase == "swing":
+            if self.T_swing > 0:
+                s = min_jerk(tau / self.T_swing)
+                self.ref[cols] = _interp(self.u_swing, self.q_swing, s)
+            if tau >= self.T_swing:
+                self._plan_descent(sim)
+                self.ref_swing_end = self.ref[cols].copy()
+                self._goto("descend", t)
+        elif self.phase == "descend":
+            s = min_jerk(tau / self.T_down)
+            self.z = self.zc + s * (self.tgt[2] - self.zc)
+            q = self._q_at_z(self.z)
+            # blend out the difference between the swing's and the re-planned descent's start
+            self.ref[cols] = q + (1.0 - s) * (self.ref_swing_end - self.q_down[0])
+            if sim.sensed(self.leg) > self.touch_force:
+                self._touch(sim, t)
+            elif tau >= self.T_down:
+                self._goto("probe", t)
+        elif self.phase in ("probe", "load"):
+            speed = 0.04 if self.phase == "probe" else 0.03
+            self.z -= speed * sim.tick
+            if self.z <= self.z_grid[-1]:
+                self.z = float(self.z_grid[-1])
+                if self.phase == "probe":
+                    self.no_ground = True
+                    return None
+                self._goto("settle", t)
+            q = self._q_at_z(self.z)
+            if self.phase == "load" and self.q_splay is not None:
+                w = min(1.0, (self.z_touch - self.z) / 0.02)
+                q = (1.0 - w) * q + w * _interp(-self.z_grid, self.q_splay, -self.z)
+            self.ref[cols] = q
+            f = sim.sensed(self.leg)
+            if self.phase == "probe" and f > self.touch_force:
+                self._touch(sim, t)
+            elif self.phase == "load" and (f >= self.f_load or self.z <= self.z_touch - 0.06):
+                sim.event(f"leg {self.leg} loaded: {f:.0f} N")
+                self._goto("settle", t)
+        elif self.phase == "settle" and tau >= self.settle:
+            return None
+        return self.ref
+
+    def _touch(self, sim: Simulator, t: float) -> None:
+        m = sim.measure()
+        self.z_touch = self.z
+        legs = [i for i in range(6) if i == self.leg or m.sensed[i] > self.touch_force]
+        f = desired_loads(sim.weight, m.feet[legs, :2], m.com[:2], hip_levers(sim, m, legs))
+        share = sim.weight / len(legs) if f is None else float(f[legs.index(self.leg)])
+        self.f_load = self.load_fraction * max(share, 2.0 * self.touch_force)
+        # press the loaded foot outward by the stance preload (friction holds it in place)
+        self.q_splay = None
+        radial = self.tgt[:2] - m.base.translation[:2]
+        if self.splay > 0 and np.linalg.norm(radial) > 1e-6:
+            off = np.r_[self.splay * radial / np.linalg.norm(radial), 0.0]
+            pts = (
+                np.column_stack(
+                    [
+                        np.full_like(self.z_grid, self.tgt[0]),
+                        np.full_like(self.z_grid, self.tgt[1]),
+                        self.z_grid,
+                    ]
+                )
+                + off
+            )
+            q, _, ok = leg_ik(
+                sim, self.leg, self.chassis_descent, pts, self.heading, self.ref[self.cols]
+            )
+            if ok.all():
+                self.q_splay = q
+        sim.event(
+            f"leg {self.leg} touch-down at z = {m.feet[self.leg, 2]:.3f} m "
+            f"(target {self.tgt[2]:.3f} m)"
+        )
+        self._goto("load", t)
+
+    def finish(self, sim: Simulator) -> tuple[Status, str] | None:
+        """Final check (see :meth:`Controller.finish`)."""
+        if getattr(self, "no_ground", False):
+            return (
+                Status.TRACKING_ERROR,
+                f"leg {self.leg} found no ground within {self.search:.2f} m below the target "
+                f"{np.round(self.tgt, 3).tolist()} m",
+            )
+        return None
+
+
+# ----------------------------------------------------------------------------- Shift / twist
+
+
+class ShiftController(Controller):
+    """Move the chassis by ``delta`` [m] (world) and turn it by ``dyaw`` [rad] about its centre.
+
+    Every loaded foot stays fixed on the ground (IK of each loaded leg along a minimum-jerk
+    chassis path, with ``IK(T C0, p) = IK(C0, T^-1 p)`` for the world transform ``T``); lifted
+    legs ride along unchanged.
+    """
+
+    def __init__(self, delta: np.ndarray, dyaw: float, settle: float, touch_force: float) -> None:
+        super().__init__()
+        self.delta = np.asarray(delta, dtype=float)
+        self.dyaw = float(dyaw)
+        self.settle = settle
+        self.touch_force = touch_force
+        self.expected_delta = self.delta.copy()
+        self.expected_dyaw = self.dyaw
+
+    def start(self, sim: Simulator) -> str | None:
+        """Plan from the measured state (see :meth:`Controller.start`)."""
+        m = sim.measure()
+        c0 = m.base.translation.copy()
+        self.legs = [i for i in range(6) if m.sensed[i] > self.touch_force]
+        self.ref = sim.q_ref.copy()
+        n = 25
+        self.u = np.linspace(0.0, 1.0, n)
+        self.paths = {}
+        allq = []
+        for leg in self.legs:
+            p = m.feet[leg]
+            rows = []
+            for s in self.u:
+                # IK(T(s) C0, p) = IK(C0, T(s)^-1 p) for T a yaw about c0 plus a translation
+                local = c0 + rot_z(-self.dyaw * s) @ (p - c0 - self.delta * s)
+                rows.append(local)
+            pts = np.array(rows)
+            near = self.ref[sim.servos.leg_slices[leg]]
+            if self.dyaw == 0.0:
+                q, miss, ok = leg_ik(sim, leg, m.base, pts, m.headings[leg], near)
+            else:
+                out = [
+                    leg_ik(sim, leg, m.base, pts[k : k + 1], m.headings[leg] - self.dyaw * s, near)
+                    for k, s in enumerate(self.u)
+                ]
+                q = np.concatenate([o[0] for o in out])
+                miss = np.concatenate([o[1] for o in out])
+                ok = np.concatenate([o[2] for o in out])
+            if not ok.all():
+                k = int(np.argmin(ok))
+                return (
+                    f"chassis shift by {np.round(self.delta, 3).tolist()} m, yaw "
+                    f"{math.degrees(self.dyaw):.1f} deg: leg {leg} cannot keep its foot at "
+                    f"{np.round(p, 3).tolist()} m beyond {100 * self.u[k]:.0f} % of the path "
+                    f"(miss {miss[k]:.3f} m)"
+                )
+            cols = sim.servos.leg_slices[leg]
+            self.paths[leg] = (cols, q + _offset(self.ref[cols], q[0]))
+            allq.append(q)
+        vl = np.concatenate([sim.servos.vlim[sim.servos.leg_slices[leg]] for leg in self.legs])
+        self.T = _duration(np.concatenate(allq, axis=1), vl, 1.0) if allq else 1.0
+        self.nominal_duration = self.T + self.settle
+        return None
+
+    def update(self, sim: Simulator, t: float) -> np.ndarray | None:
+        """The joint references for time ``t`` (see :meth:`Controller.update`)."""
+        if t > self.nominal_duration + 1e-9:
+            return None
+        s = min_jerk(t / self.T)
+        for cols, q in self.paths.values():
+            self.ref[cols] = _interp(self.u, q, s)
+        return self.ref
+
+
+# ----------------------------------------------------------------------------- Roll / Rotate
+
+
+@dataclass
+class _Profile:
+    """Trapezoidal speed profile of a path parameter ``s`` in [0, 1]."""
+
+    sdot: float
+    sddot: float
+
+    def __post_init__(self) -> None:
+        t_acc = self.sdot / self.sddot
+        if self.sddot * t_acc * t_acc >= 1.0:  # triangle
+            t_acc = math.sqrt(1.0 / self.sddot)
+            self.sdot = self.sddot * t_acc
+        self.t_acc = t_acc
+        self.T = 2.0 * t_acc + (1.0 - self.sddot * t_acc * t_acc) / self.sdot
+
+    def at(self, t: float) -> tuple[float, float]:
+        """``(s, ds/dt)`` at time ``t`` [s]."""
+        a, v, ta, T = self.sddot, self.sdot, self.t_acc, self.T
+        if t <= 0.0:
+            return 0.0, 0.0
+        if t < ta:
+            return 0.5 * a * t * t, a * t
+        if t < T - ta:
+            return 0.5 * a * ta * ta + v * (t - ta), v
+        if t < T:
+            r = T - t
+            return 1.0 - 0.5 * a * r * r, a * r
+        return 1.0, 0.0
+
+
+class RollController(Controller):
+    """Roll (and/or turn) on the wheels with active compliance.
+
+    The chassis twist is ``distance * (cos h, sin h)`` plus ``dyaw`` spread over a path parameter
+    ``s`` in [0, 1] with a trapezoidal profile (foot speeds at most ``max_speed``). Each wheel is
+    steered along its own velocity ``d u + dyaw z x r_i`` (tangent to the circle for a rotation in
+    place) by the wrist IK, and spun at ``|v_i| / r_w`` (the *nominal* radius: a wheel of another
+    true radius drifts) by its servo. Phases: *steer* the wheels in place (feet fixed), *roll*,
+    *settle* (wheels locked again).
+
+    The leg IK runs at ``1 / (ik_every * tick)`` (10 Hz) from the measured chassis x, y and yaw
+    (predicted one update ahead), so the legs never fight the wheels for the chassis position.
+    With ``active_compliance`` the IK uses a *level* chassis at ``h_nom`` above the mean measured
+    foot height (the chassis stays level and at its height whatever the terrain); each loaded
+    foot is horizontally compliant -- its target is where its wheel actually rolls, pulled back
+    by ``pull`` (30 % per update) toward its place in the hexagon, so wheels rolling at slightly
+    different speeds (radius errors, slopes, bumps) build no internal forces -- and its height
+    target is its measured height plus an admittance offset ``dz_i`` that balances the loads::
+
+        d(dz_i)/dt = k_a (F_i - F_des_i),  F_des = argmin |F|^2 s.t. sum F = m g,
+                                                   sum F (p_i - com)_xy = 0
+
+    (``F_i`` the sensed normal force; a wheel that lost the ground over a dip is pushed down until
+    it carries its share). Without compliance the legs are rigid in the chassis frame. Scheduled
+    legs are lifted by their event's ``height`` (default 0.3 m; minimum-jerk over
+    max(1.5 s, height / 0.25 m/s)) and put down at 8 cm/s until the force sensor detects the
+    ground; the roll waits while a leg goes straight up or down, as the paper's lifts do.
+    """
+
+    max_speed = 0.25
+    max_accel = 0.1
+    ik_every = 10
+    k_admit = 2.0e-5
+    pull = 0.3
+    lift_height = 0.3
+
+    def __init__(
+        self,
+        distance: float,
+        heading: float,
+        dyaw: float,
+        settle: float,
+        touch_force: float,
+        compliance: bool = True,
+        schedule: tuple = (),
+        initially_lifted: tuple[int, ...] = (),
+    ) -> None:
+        super().__init__()
+        self.d = float(distance)
+        self.h = float(heading)
+        self.dyaw = float(dyaw)
+        self.settle = settle
+        self.touch_force = touch_force
+        self.compliance = bool(compliance)
+        self.schedule = list(schedule)
+        self.lifted0 = set(initially_lifted)
+        self.expected_delta = np.array([self.d * math.cos(self.h), self.d * math.sin(self.h), 0.0])
+        self.expected_dyaw = self.dyaw
+        self.u = np.array([math.cos(self.h), math.sin(self.h), 0.0])
+
+    # foot velocity per unit s, world frame, for a foot at horizontal offset r from the centre
+    def _foot_rate(self, r: np.ndarray) -> np.ndarray:
+        return self.d * self.u + self.dyaw * np.column_stack([-r[:, 1], r[:, 0], np.zeros(len(r))])
+
+    def start(self, sim: Simulator) -> str | None:
+        """Plan from the measured state (see :meth:`Controller.start`)."""
+        m = sim.measure()
+        self.c0 = m.base.translation.copy()
+        yaw0 = float(m.rpy[2])
+        self.rel = (m.feet - self.c0) @ rot_z(yaw0)  # foot offsets in the level chassis frame
+        self.lifted = set(self.lifted0)
+        self.contact = [i for i in range(6) if i not in self.lifted]
+        zc = m.feet[self.contact, 2] if self.contact else m.feet[:, 2]
+        self.h_nom = float(self.c0[2] - np.mean(zc))
+        self.z_cmd = float(self.c0[2])
+        self.rel3 = np.array([m.base.actInv(p) for p in m.feet])
+        rates = self._foot_rate(m.feet[:, :2] - self.c0[:2])
+        length = float(max(np.max(np.linalg.norm(rates, axis=1)), abs(self.d), 1e-9))
+        self.profile = _Profile(self.max_speed / length, self.max_accel / length)
+        self.ref = sim.q_ref.copy()
+        # steering targets
+        self.heading = np.array(m.headings, dtype=float)
+        for i in range(6):
+            if np.linalg.norm(rates[i, :2]) > 1e-6:
+                self.heading[i] = math.atan2(rates[i, 1], rates[i, 0])
+        self.err = sim.steering_error
+        self.offset = np.zeros((6, 6))
+        self.q_from = np.zeros((6, 6))
+        self.q_to = np.zeros((6, 6))
+        for i in range(6):
+            cols = sim.servos.leg_slices[i]
+            near = self.ref[cols]
+            q_now, _, ok0 = leg_ik(sim, i, m.base, m.feet[i], m.headings[i], near)
+            q_st, miss, ok = leg_ik(sim, i, m.base, m.feet[i], self.heading[i] + self.err[i], near)
+            if not ok[0]:
+                return f"leg {i} cannot steer its wheel to {math.degrees(self.heading[i]):.1f} deg"
+            self.offset[i] = _offset(self.ref[cols], q_now[0]) if ok0[0] else np.zeros(6)
+            self.q_from[i] = self.ref[cols]
+            # the steering moves the wrist only: keep the loaded shoulder/knee references
+            self.q_to[i] = q_st[0] + self.offset[i]
+            self.q_to[i, :3] = self.ref[cols][:3]
+        wrist = np.concatenate([(self.q_to[i] - self.q_from[i])[3:] for i in range(6)])
+        vl = np.concatenate([sim.servos.vlim[sim.servos.leg_slices[i]][3:] for i in range(6)])
+        big = np.max(np.abs(wrist) / (_SPEED_FRACTION * vl))
+        self.T_steer = 0.0 if np.max(np.abs(wrist)) < 1e-3 else max(0.5, 1.875 * big)
+        self.theta = self.ref[sim.servos.wheel].copy()
+        self.spin = np.zeros(6)
+        self.dz = np.zeros(6)
+        self.events = list(self.schedule)
+        self.lift_h: dict[int, float] = {}
+        self.paused = 0.0  # time [s] the roll waited for legs going straight up or down
+        # lifted legs: (mode, t0, z relative to the chassis at t0); modes hold / up / down
+        self.lift_state: dict[int, tuple[str, float, float]] = {
+            i: ("hold", 0.0, float(m.feet[i, 2] - self.c0[2])) for i in self.lifted
+        }
+        self.ik_prev = self.ref.copy()
+        self.ik_next = self.ref.copy()
+        self.k_tick = 0
+        waits = sum(
+            max(1.5, (e.height or self.lift_height) / 0.25) if e.action == "lift" else 4.0
+            for e in self.schedule
+        )
+        self.nominal_duration = self.T_steer + self.profile.T + self.settle + 1.0 + waits
+        return None
+
+    # -- the compliance / steering IK -------------------------------------------------------
+    def _ik_update(self, sim: Simulator, t_roll: float, sdot: float) -> None:
+        m = sim.measure()
+        ahead = self.ik_every * sim.tick
+        yaw = float(m.rpy[2]) + self.dyaw * sdot * ahead
+        xy = m.base.translation[:2] + self.d * sdot * ahead * self.u[:2]
+        contact = [i for i in range(6) if i not in self.lifted]
+        if self.compliance:
+            zf = m.feet[contact, 2] if contact else m.feet[:, 2]
+            z_goal = float(np.mean(zf)) + self.h_nom
+            # the chassis height follows the feet through a 1 s first-order filter, so a foot
+            # touching down on a ledge does not jerk the chassis up
+            self.z_cmd += (z_goal - self.z_cmd) * min(1.0, ahead / 1.0)
+            z = self.z_cmd
+            chassis = pin.SE3(rot_z(yaw), np.array([xy[0], xy[1], z]))
+            self._admittance(sim, m, contact, ahead)
+        else:
+            chassis = pin.SE3(m.base)
+        rz = rot_z(yaw)
+        rates = self._foot_rate(m.feet[:, :2] - m.base.translation[:2])
+        ref = self.ref.copy()
+        for i in range(6):
+            if np.linalg.norm(rates[i, :2]) * sdot > 1e-4 and i not in self.lifted:
+                self.heading[i] = math.atan2(rates[i, 1], rates[i, 0])
+            if self.compliance:
+                tgt = chassis.translation + rz @ np.array([self.rel[i, 0], self.rel[i, 1], 0.0])
+                if i in self.lifted:
+                    tgt[2] = self._lifted_z(sim, m, i, t_roll, chassis.translation[2])
+                else:
+                    # horizontally compliant: follow the wheel where it actually rolls, pulled
+                    # softly back to its place in the hexagon (no fight between the legs
+                    # when wheels roll at slightly different speeds, on slopes or over bumps)
+                    rolled = m.feet[i, :2] + rates[i, :2] * sdot * ahead
+                    tgt[:2] = rolled + self.pull * (tgt[:2] - rolled)
+                    tgt[2] = m.feet[i, 2] + self.dz[i]
+            else:
+                tgt = chassis.act(self.rel3[i])
+                if i in self.lifted:
+                    tgt[2] = self._lifted_z(sim, m, i, t_roll, chassis.translation[2])
+            cols = sim.servos.leg_slices[i]
+            q, _, ok = leg_ik(
+                sim, i, chassis, tgt, self.heading[i] + self.err[i], self.ik_next[cols]
+            )
+            if ok[0]:
+                ref[sim.servos.leg_slices[i]] = q[0] + (
+                    self.offset[i] if i not in self.lifted else 0
+                )
+            else:
+                sim.event(f"leg {i}: compliance target out of reach, holding")
+        self.ik_prev = self.ref.copy()
+        self.ik_next = ref
+        # wheel spin per unit ds/dt: omega_i = -v_i . (a_i x d_i) / r_w, with d_i the direction
+        # from the axle to the ground contact in the wheel plane and v_i the foot velocity along
+        # the ground (the rim point at r d moves at omega r a x d relative to the axle; rolling
+        # without slip cancels v_i). The ground normal is the robot's local-map estimate.
+        a = m.axles
+        n = sim.ground_normals()
+        dn = -(n - np.sum(n * a, axis=1, keepdims=True) * a)
+        dn /= np.maximum(np.linalg.norm(dn, axis=1, keepdims=True), 1e-9)
+        rates = rates.copy()
+        rates[:, 2] = -(n[:, 0] * rates[:, 0] + n[:, 1] * rates[:, 1]) / n[:, 2]
+        axd = np.column_stack(
+            [
+                a[:, 1] * dn[:, 2] - a[:, 2] * dn[:, 1],
+                a[:, 2] * dn[:, 0] - a[:, 0] * dn[:, 2],
+                a[:, 0] * dn[:, 1] - a[:, 1] * dn[:, 0],
+            ]
+        )
+        self.spin = -np.sum(rates * axd, axis=1) / sim.wheel_radius
+
+    def _admittance(self, sim: Simulator, m: Measurement, contact: list[int], dt: float) -> None:
+        f_des = desired_loads(
+            sim.weight, m.feet[contact, :2], m.com[:2], hip_levers(sim, m, contact)
+        )
+        if f_des is None:
+            return
+        f_des = np.maximum(f_des, 100.0)
+        f = m.sensed[contact]
+        self.dz[contact] = np.clip(self.dz[contact] + self.k_admit * (f - f_des) * dt, -0.1, 0.1)
+
+    def _lifted_z(self, sim: Simulator, m: Measurement, i: int, t: float, zc: float) -> float:
+        """World height target of lifted leg ``i`` for a chassis at height ``zc``."""
+        mode, t0, zr = self.lift_state[i]
+        if mode == "hold":
+            return zc + zr
+        if mode == "up":
+            h = self.lift_h.get(i, self.lift_height)
+            rise = max(1.5, h / 0.25)
+            if t - t0 >= rise:
+                self.lift_state[i] = ("hold", t, zr + h)
+            return zc + zr + h * min_jerk((t - t0) / rise)
+        z = zc + zr - 0.08 * (t - t0)
+        if m.sensed[i] > self.touch_force:
+            sim.event(f"leg {i} touch-down while rolling at z = {m.feet[i, 2]:.3f} m")
+            self.lifted.discard(i)
+            del self.lift_state[i]
+            self.dz[i] = -0.005
+            self.rel3[i] = m.base.actInv(m.feet[i])
+        elif t - t0 > (0.6 + self.lift_h.get(i, self.lift_height)) / 0.08:
+            self.no_ground = i
+        return z
+
+    def _events(self, sim: Simulator, s: float, t: float) -> None:
+        while self.events and self.events[0].at <= s * self.d + 1e-9:
+            e = self.events.pop(0)
+            m = sim.measure()
+            zr = float(m.feet[e.leg, 2] - m.base.translation[2])
+            if e.action == "lift":
+                self.lifted.add(e.leg)
+                self.lift_state[e.leg] = ("up", t, zr)
+                if getattr(e, "height", None) is not None:
+                    self.lift_h[e.leg] = float(e.height)
+                sim.event(f"lift leg {e.leg} at {e.at:.2f} m")
+            else:
+                self.lift_state[e.leg] = ("down", t, zr)
+                sim.event(f"put down leg {e.leg} at {e.at:.2f} m")
+
+    def update(self, sim: Simulator, t: float) -> np.ndarray | None:
+        """The joint references for time ``t`` (see :meth:`Controller.update`)."""
+        if getattr(self, "no_ground", None) is not None:
+            return None
+        if t < self.T_steer:
+            s = min_jerk(t / self.T_steer)
+            for i in range(6):
+                self.ref[sim.servos.leg_slices[i]] = (1 - s) * self.q_from[i] + s * self.q_to[i]
+            self.ik_next = self.ref.copy()
+            return self.ref
+        # the roll waits while a leg goes straight up or down (the paper's lifts)
+        moving = any(v[0] in ("up", "down") for v in self.lift_state.values())
+        if moving and self.k_tick > 0:
+            self.paused += sim.tick
+        tr = t - self.T_steer - self.paused
+        if tr > self.profile.T + self.settle + 1e-9 and not self._pending():
+            return None
+        s, sdot = self.profile.at(tr)
+        if moving:
+            sdot = 0.0
+        clock = t - self.T_steer  # lifts and put-downs are timed on the unpaused clock
+        self._events(sim, s, clock)
+        if self.k_tick % self.ik_every == 0:
+            self._ik_update(sim, clock, sdot)
+        w = (self.k_tick % self.ik_every + 1) / self.ik_every
+        self.ref = (1.0 - w) * self.ik_prev + w * self.ik_next
+        self.k_tick += 1
+        if sdot > 0.0:
+            # every wheel spins at its ground speed, lifted ones too: a wheel leaves the ground
+            # and touches down again rolling, without skidding
+            self.theta += sim.tick * sdot * self.spin
+        self.ref[sim.servos.wheel] = self.theta
+        return self.ref
+
+    def _pending(self) -> bool:
+        return any(v[0] == "down" for v in self.lift_state.values())
+
+    def finish(self, sim: Simulator) -> tuple[Status, str] | None:
+        """Final check (see :meth:`Controller.finish`)."""
+        leg = getattr(self, "no_ground", None)
+        if leg is not None:
+            return (Status.TRACKING_ERROR, f"leg {leg} found no ground within 0.6 m while rolling")
+        return None
+
+
+def support_polygon(points_xy: np.ndarray) -> np.ndarray:
+    """Convex hull ``(m, 2)`` of the contact points (fewer than 3: the points themselves)."""
+    if len(points_xy) < 3:
+        return np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    return convex_hull(points_xy)

@@ -1,0 +1,116 @@
+"""Joint servos: PD tracking with torque saturation, rate-limited references, implicit in time.
+
+Every joint (the 36 leg joints and the 6 wheels) is a PD servo on the link angle::
+
+    tau = sat( kp (q_ref - q) + kd (v_ref - v),  +- tau_max )
+
+with ``tau_max`` the URDF effort limit. The references are rate limited to the URDF velocity
+limits (a motor cannot turn faster; the joint follows the limited reference with a few percent
+of overshoot when it starts), so a trajectory that asks for more lags behind and shows up as a
+tracking error. A wheel is the same servo: *locked* (a foot) it holds an angle, *unlocked*
+(rolling) its reference angle ramps at ``omega``, which makes it a velocity servo with position
+feedback (the odometry).
+
+**Joint sag.** The servo has no integral action, so a joint carrying a steady torque ``tau``
+settles ``tau / kp`` short of its reference: with ``kp = 1e5 N m/rad`` on the big joints the
+~500 N m a hip pitch carries in the nominal stance gives 5 mrad, about 1 cm at the foot. That
+is the robot's compliance: the achieved pose differs from the planned one.
+
+**Implicit PD.** The stiff gains are integrated implicitly: the torque uses the state at the end
+of the step, ``q + dt v'`` and ``v' = v + dt a``, which is linear in the acceleration ``a``::
+
+    tau = kp (q_ref - q - dt v) + kd (v_ref - v) - (kp dt^2 + kd dt) a
+
+The last term is a joint *armature* ``kp dt^2 + kd dt`` that Pinocchio's ABA adds to the joint
+space inertia (``model.armature``), so the implicit step costs nothing extra (as MuJoCo does for
+joint damping). The servo is then unconditionally stable whatever its gains; saturated joints
+get no armature (their torque is constant over the step).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from athlete_opt.errors import InvalidInput
+from athlete_opt.robot import AthleteModel
+
+__all__ = ["ServoGains", "Servos"]
+
+
+@dataclass(frozen=True)
+class ServoGains:
+    """PD gains of the joint servos.
+
+    Attributes:
+        kp_leg: stiffness of hip yaw, hip pitch and knee pitch [N m/rad] (sets the joint sag).
+        kd_leg: damping of those joints [N m s/rad].
+        kp_wrist: stiffness of knee roll, ankle pitch and ankle roll [N m/rad].
+        kd_wrist: damping of the wrist joints [N m s/rad].
+        kp_wheel: stiffness of the wheel servos [N m/rad].
+        kd_wheel: damping of the wheel servos [N m s/rad].
+    """
+
+    kp_leg: float = 1.0e5
+    kd_leg: float = 4.0e3
+    kp_wrist: float = 2.0e4
+    kd_wrist: float = 250.0
+    kp_wheel: float = 3.0e3
+    kd_wheel: float = 120.0
+
+    def __post_init__(self) -> None:
+        for name in ("kp_leg", "kd_leg", "kp_wrist", "kd_wrist", "kp_wheel", "kd_wheel"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+                raise InvalidInput(f"ServoGains.{name} must be a finite number > 0, got {v!r}")
+
+
+class Servos:
+    """The 42 joint servos of the robot (arrays in the order of ``v[6:]``).
+
+    Args:
+        robot: the robot (its effort and velocity limits).
+        gains: the PD gains.
+        dt: integration step [s] (for the implicit armature).
+
+    Attributes:
+        kp, kd: gains ``(nj,)``.
+        limit: torque limits ``(nj,)`` [N m].
+        vlim: velocity limits ``(nj,)`` [rad/s].
+        armature: implicit armature ``kp dt^2 + kd dt`` ``(nj,)`` [kg m^2].
+        leg_slices: ``(6, 6)`` indices (into the joint arrays) of each leg's six joints.
+        wheel: ``(6,)`` indices of the wheel joints.
+    """
+
+    def __init__(self, robot: AthleteModel, gains: ServoGains, dt: float) -> None:
+        nv = robot.model.nv
+        nj = nv - 6
+        self.gains = gains
+        self.kp = np.zeros(nj)
+        self.kd = np.zeros(nj)
+        self.leg_slices = np.array([robot.v_indices(i) - 6 for i in range(6)])
+        self.wheel = np.array([robot.wheel_v_index(i) - 6 for i in range(6)])
+        for i in range(6):
+            big, wrist = self.leg_slices[i, :3], self.leg_slices[i, 3:]
+            self.kp[big], self.kd[big] = gains.kp_leg, gains.kd_leg
+            self.kp[wrist], self.kd[wrist] = gains.kp_wrist, gains.kd_wrist
+        self.kp[self.wheel], self.kd[self.wheel] = gains.kp_wheel, gains.kd_wheel
+        self.limit = robot.effort_limit[6:].copy()
+        self.vlim = robot.velocity_limit[6:].copy()
+        if np.any(self.limit <= 0) or np.any(self.vlim <= 0):
+            raise InvalidInput("every joint needs an effort limit and a velocity limit > 0")
+        self.armature = self.kp * dt * dt + self.kd * dt
+
+    def torque(
+        self, q: np.ndarray, v: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray, dt: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Explicit part of the implicit PD torque and the saturation mask.
+
+        Returns:
+            ``tau`` ``(nj,)`` [N m] clipped to the limits (add ``-armature * a`` for the joints
+            not saturated to get the applied torque) and ``saturated`` ``(nj,)`` bool.
+        """
+        tau = self.kp * (q_ref - q - dt * v) + self.kd * (v_ref - v)
+        sat = np.abs(tau) >= self.limit
+        return np.clip(tau, -self.limit, self.limit), sat

@@ -1,0 +1,1020 @@
+"""The robot: a Pinocchio floating-base dynamics simulator that executes commands.
+
+**Dynamics.** The full model (free-flyer chassis + 36 leg joints + 6 wheels, ``nv = 48``) is
+integrated with the articulated-body algorithm, ``a = ABA(q, v, tau, f_ext)``, where ``f_ext`` are
+the wheel-terrain contact wrenches (:mod:`athlete_opt.sim.contacts`) and ``tau`` the servo
+torques (:mod:`athlete_opt.sim.servos`). The step is semi-implicit Euler on the configuration
+manifold::
+
+    v' = v + dt a,          q' = pin.integrate(q, dt v')
+
+with the servo PD terms implicit (a joint armature ``kp dt^2 + kd dt``, see ``servos``). Pinocchio
+4.1's constraint solvers were not used: the penalty model is explicit, cheap, gives friction with
+stiction (no creep while standing) and is stable at the step sizes that matter (measured):
+
+* with *explicit* PD servos at the gains needed to stand (``kp = 1e5 N m/rad``) ``dt = 2 ms``
+  diverged within a second; the implicit armature removes that limit;
+* what remains explicit is the contact: the wheel's vertical mode on the ground is
+  ``sqrt(K / m) ~ 100 rad/s`` and the stiffest loaded-wrist mode ~240 rad/s, i.e.
+  ``omega dt = 0.24`` at 1 ms and 0.48 at 2 ms (semi-implicit Euler needs < 2);
+* the default is ``dt = 1 ms``; ``dt = 2 ms`` also passes every simulator test (free fall,
+  standing, steps, rolls, tipping, slip) at about twice the speed.
+
+**Cost.** One step is ~90 us of Python + Pinocchio (ABA ~15 us, kinematics 2.5 us, the contact
+model ~30 us, servos ~8 us, reading the wheel placements ~15 us): about 8-10x real time at
+``dt = 1 ms`` on this 2-core machine, 15x at 2 ms (``benchmarks/bench_sim.py`` measures it).
+
+**Control.** An onboard controller (:mod:`athlete_opt.sim.controllers`) runs at
+``control_rate`` (100 Hz); it reads the measured state and sets the joint references for the next
+tick, which the servos track with a linear ramp between ticks. The references are rate limited to
+the joint velocity limits.
+
+**Outcome.** Every tick the simulator checks for tipping (chassis tilt beyond ``limits.tilt``,
+the chassis touching the ground, or the centre of mass outside the support polygon of the loaded
+wheels while the chassis falls), servo saturation longer than ``limits.torque_grace`` (the
+command is aborted: ``TORQUE_LIMIT``), tracking errors, and wheel slip; a command then settles and
+returns an :class:`~athlete_opt.sim.state.ExecutionResult`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from athlete_opt.commands import (
+    Command,
+    JointMove,
+    Recalibrate,
+    Roll,
+    Rotate,
+    ShiftChassis,
+    Step,
+)
+from athlete_opt.errors import AthleteOptError, InvalidInput
+from athlete_opt.geometry import signed_distance
+from athlete_opt.robot import AthleteModel
+from athlete_opt.sim.contacts import ContactParams, HeightField, WheelContacts
+from athlete_opt.sim.controllers import (
+    Controller,
+    HoldController,
+    JointMoveController,
+    RollController,
+    SequenceController,
+    ShiftController,
+    StepController,
+    leg_ik,
+    support_polygon,
+)
+from athlete_opt.sim.faults import Faults, RealityGap
+from athlete_opt.sim.sensing import Cameras, observe_terrain, satellite_map
+from athlete_opt.sim.servos import ServoGains, Servos
+from athlete_opt.sim.state import ExecutionResult, RobotState, Telemetry, rpy_of
+from athlete_opt.stance import Stance
+from athlete_opt.status import Status
+from athlete_opt.terrain import Terrain
+
+__all__ = ["Limits", "Measurement", "Simulator"]
+
+_G = 9.81
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Thresholds of the execution monitor and of the onboard controllers.
+
+    Attributes:
+        tilt: chassis tilt [rad] beyond which the robot has tipped.
+        fall_speed: chassis sink rate [m/s] (or tilt rate [rad/s]) that, with the centre of
+            mass outside the support polygon, means the robot is falling over.
+        slip: distance [m] a loaded wheel may slide during a command before it is ``SLIPPED``.
+        torque_grace: time [s] a servo may stay saturated before the command is aborted.
+        tracking: joint error [rad] that, held for ``tracking_grace`` [s], aborts a command.
+        tracking_grace: see ``tracking``.
+        final_tracking: joint error [rad] allowed at the end of a command.
+        foot: distance [m] from a step's target allowed for the foot at the end.
+        touch_force: sensed normal force [N] that means "this foot is on the ground".
+        splay: stance preload [m]: loaded feet are commanded this far radially outward of where
+            they stand (at reset and after every touch-down); friction holds them, so the
+            ground pushes each foot inward by a few hundred newtons -- the internal force of
+            the torque-optimal distribution, which relieves the hip pitch joints (with 1.5 cm
+            the worst joint of the nominal stance drops from 0.47 to ~0.4 of its limit, and
+            from 1.0 to ~0.85 with a leg lifted).
+        settle: time [s] the robot holds still at the end of each command.
+        reset_settle: time [s] of the settling phase of :meth:`Simulator.reset`.
+        load_feedforward: fraction (0..1) of the torque of the best contact-force distribution
+            (``stability.contact_forces`` on the measured stance) the onboard controller adds
+            to its servos, so the legs share the load as the planners assume instead of as
+            stiff springs would; 0 turns it off (pure PD: the load settles to the compliant
+            distribution, ~1.4x the best torque with a leg lifted).
+        load_rate: how often [Hz] the onboard force distribution is recomputed (and whenever
+            the set of loaded feet changes).
+    """
+
+    tilt: float = 0.35
+    fall_speed: float = 0.05
+    slip: float = 0.03
+    torque_grace: float = 0.3
+    tracking: float = 0.2
+    tracking_grace: float = 0.5
+    final_tracking: float = 0.05
+    foot: float = 0.03
+    touch_force: float = 300.0
+    splay: float = 0.015
+    settle: float = 0.5
+    reset_settle: float = 1.0
+    load_feedforward: float = 0.0
+    load_rate: float = 10.0
+
+
+@dataclass(frozen=True, eq=False)
+class Measurement:
+    """What the onboard controller knows at a tick (exact kinematics, drifting force sensors).
+
+    Attributes:
+        base: chassis placement.
+        rpy: chassis roll, pitch, yaw [rad].
+        feet: foot frame positions ``(6, 3)`` [m].
+        headings: world yaw of each wheel's rolling direction ``(6,)`` [rad].
+        axles: wheel axle directions ``(6, 3)``.
+        sensed: force-sensor normal force per leg ``(6,)`` [N] (true + bias).
+        com: centre of mass ``(3,)`` [m].
+        base_velocity: chassis linear velocity, world frame ``(3,)`` [m/s].
+        base_rate: chassis angular velocity, world frame ``(3,)`` [rad/s].
+    """
+
+    base: pin.SE3
+    rpy: np.ndarray
+    feet: np.ndarray
+    headings: np.ndarray
+    axles: np.ndarray
+    sensed: np.ndarray
+    com: np.ndarray
+    base_velocity: np.ndarray
+    base_rate: np.ndarray
+
+
+class Simulator:
+    """The ATHLETE robot in simulation: dynamics, contacts, servos, sensing and faults.
+
+    Args:
+        robot: the robot model (the simulator works on its own copy of the Pinocchio model).
+        terrain: the ground truth (fully known).
+        dt: integration step [s], in (0, 0.002]; 1 ms (default) runs ~8-10x real time, 2 ms
+            (also stable) ~15x.
+        seed: seed of every random draw (wheel radii, steering errors, sensor drift, command
+            failures, camera noise, satellite error); ``None`` is not reproducible.
+        faults: force-sensor drift / refusal / random failure settings (the simulator keeps this
+            object: ``sim.faults.inject_refusal(n)`` works). Default ``Faults()``.
+        gap: the reality gap (default ``RealityGap()``; ``RealityGap.none()`` for a perfect
+            robot).
+        gains: servo gains (default ``ServoGains()``).
+        contact: contact parameters (default ``ContactParams()``).
+        limits: monitor thresholds (default ``Limits()``).
+        cameras: the stereo cameras (default ``Cameras()``).
+        control_rate: onboard controller rate [Hz] (a multiple of ``telemetry_rate``; ``1 / dt``
+            must be a multiple of it).
+        telemetry_rate: telemetry sampling rate [Hz].
+
+    Raises:
+        InvalidInput: a bad argument (the message says which and what to change).
+    """
+
+    def __init__(
+        self,
+        robot: AthleteModel,
+        terrain: Terrain,
+        dt: float = 1e-3,
+        seed: int | None = 0,
+        faults: Faults | None = None,
+        gap: RealityGap | None = None,
+        gains: ServoGains | None = None,
+        contact: ContactParams | None = None,
+        limits: Limits | None = None,
+        cameras: Cameras | None = None,
+        control_rate: float = 100.0,
+        telemetry_rate: float = 20.0,
+    ) -> None:
+        if not isinstance(robot, AthleteModel):
+            raise InvalidInput(f"robot must be an AthleteModel, got {type(robot).__name__}")
+        if not isinstance(dt, (int, float)) or not 0.0 < dt <= 0.002:
+            raise InvalidInput(
+                f"dt must be in (0, 0.002] s (the contact model is unstable beyond), got {dt!r}"
+            )
+        steps = 1.0 / (dt * control_rate)
+        if control_rate <= 0 or abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
+            raise InvalidInput(
+                f"control_rate {control_rate!r} Hz must divide 1/dt = {1 / dt:g} Hz evenly"
+            )
+        ticks = control_rate / telemetry_rate if telemetry_rate > 0 else 0.5
+        if abs(ticks - round(ticks)) > 1e-6 or round(ticks) < 1:
+            raise InvalidInput(
+                f"telemetry_rate {telemetry_rate!r} Hz must divide control_rate {control_rate:g} Hz"
+            )
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
+            raise InvalidInput(f"seed must be an integer or None, got {seed!r}")
+        for name, val, typ in (
+            ("faults", faults, Faults),
+            ("gap", gap, RealityGap),
+            ("gains", gains, ServoGains),
+            ("contact", contact, ContactParams),
+            ("limits", limits, Limits),
+            ("cameras", cameras, Cameras),
+        ):
+            if val is not None and not isinstance(val, typ):
+                raise InvalidInput(f"{name} must be a {typ.__name__}, got {type(val).__name__}")
+        self.robot = robot
+        self.terrain = terrain
+        self.dt = float(dt)
+        self.seed = seed
+        self.faults = faults if faults is not None else Faults()
+        self.gap = gap if gap is not None else RealityGap()
+        self.limits = limits if limits is not None else Limits()
+        self.cameras = cameras if cameras is not None else Cameras()
+        self.contact_params = contact if contact is not None else ContactParams()
+        self.ground = HeightField(terrain, self.gap.slippery_friction)
+        self._substeps = int(round(steps))
+        self.tick = self._substeps * self.dt
+        self._tele_every = int(round(ticks))
+        self._tip_every = max(1, int(round(0.02 / self.tick)))
+        self.telemetry_rate = float(telemetry_rate)
+
+        seeds = np.random.SeedSequence(seed).spawn(6)
+        g_gap = np.random.default_rng(seeds[0])
+        self._rng_faults = np.random.default_rng(seeds[1])
+        self._rng_fail = np.random.default_rng(seeds[2])
+        self._rng_sense = np.random.default_rng(seeds[3])
+        self._seed_satellite = seeds[4]
+        self.wheel_radius = robot.leg.wheel_radius
+        self.wheel_radii = self.wheel_radius * (
+            1.0 + self.gap.wheel_radius_error * g_gap.standard_normal(6)
+        )
+        self.steering_error = self.gap.steering_error * g_gap.standard_normal(6)
+        self._drift_signs = np.where(g_gap.random(6) < 0.5, -1.0, 1.0)
+
+        self._model = pin.Model(robot.model)
+        self._data = self._model.createData()
+        self._kdata = self._model.createData()
+        self.servos = Servos(robot, gains if gains is not None else ServoGains(), self.dt)
+        self.contacts = WheelContacts(self.ground, self.wheel_radii, self.contact_params)
+        self._wheel_jids = [robot.joint_id(f"leg{i}_wheel") for i in range(6)]
+        self._ankle_jids = [robot.joint_id(f"leg{i}_ankle_roll") for i in range(6)]
+        self._foot_fids = [robot.frame_id(f"leg{i}_foot") for i in range(6)]
+        self._fext = pin.StdVec_Force()
+        for _ in range(self._model.njoints):
+            self._fext.append(pin.Force.Zero())
+        self.mass = float(robot.mass)
+        self.weight = self.mass * _G
+        chassis_r = 1.15
+        ang = np.linspace(0.0, 2.0 * math.pi, 12, endpoint=False)
+        self._chassis_pts = np.column_stack(
+            [chassis_r * np.cos(ang), chassis_r * np.sin(ang), np.full(12, -0.175)]
+        )
+        self._ready = False
+        self._events: list[tuple[float, str]] = []
+        self._meas: Measurement | None = None
+
+    # ------------------------------------------------------------------ state
+    @property
+    def q(self) -> np.ndarray:
+        """Current configuration ``(nq,)`` (a copy)."""
+        self._need_reset()
+        return self._q.copy()
+
+    @property
+    def t(self) -> float:
+        """Simulated time [s] since the last reset."""
+        return self._t
+
+    @property
+    def q_ref(self) -> np.ndarray:
+        """Current joint references ``(42,)`` [rad] (a copy), in the order of ``v[6:]``."""
+        self._need_reset()
+        return self._qref.copy()
+
+    def _need_reset(self) -> None:
+        if not self._ready:
+            raise InvalidInput("call Simulator.reset(stance) before running the simulator")
+
+    def event(self, text: str) -> None:
+        """Log a notable event at the current time (controllers use it)."""
+        self._events.append((round(self._t, 4), text))
+
+    def ground_normals(self) -> np.ndarray:
+        """Terrain normals ``(6, 3)`` under the wheels (what the robot's local map tells it)."""
+        return self.contacts.normals
+
+    def sensed(self, leg: int) -> float:
+        """Force-sensor reading of ``leg`` now [N] (true normal force + drift bias)."""
+        return float(self.contacts.fn[leg] + self.faults.bias[leg])
+
+    def measure(self) -> Measurement:
+        """What the onboard controller measures now (cached within a control tick)."""
+        if self._meas is not None:
+            return self._meas
+        m, d = self._model, self._kdata
+        q, v = self._q, self._v
+        pin.forwardKinematics(m, d, q)
+        pin.updateFramePlacements(m, d)
+        base = pin.SE3(d.oMi[1])
+        feet = np.array([d.oMf[f].translation for f in self._foot_fids])
+        rot = [d.oMi[j].rotation for j in self._ankle_jids]
+        headings = np.array([math.atan2(r[1, 2], r[0, 2]) for r in rot])
+        axles = np.array([r[:, 1] for r in rot])
+        com = pin.centerOfMass(m, d, q)
+        sensed = self.contacts.normal_forces + self.faults.bias
+        self._meas = Measurement(
+            base=base,
+            rpy=rpy_of(base.rotation),
+            feet=feet,
+            headings=headings,
+            axles=axles,
+            sensed=sensed,
+            com=np.array(com),
+            base_velocity=base.rotation @ v[:3],
+            base_rate=base.rotation @ v[3:6],
+        )
+        return self._meas
+
+    def state(self) -> RobotState:
+        """The robot now (ground truth).
+
+        Raises:
+            InvalidInput: before the first :meth:`reset`.
+        """
+        self._need_reset()
+        m = self.measure()
+        tau = np.zeros(self._model.nv)
+        tau[6:] = self._tau_applied
+        forces = self.contacts.forces
+        return RobotState(
+            t=self._t,
+            q=self._q.copy(),
+            v=self._v.copy(),
+            base=m.base,
+            base_rpy=m.rpy,
+            feet=m.feet,
+            contacts=self.contacts.normal_forces > self.contact_params.contact_threshold,
+            contact_forces=forces,
+            sensed_forces=self.contacts.normal_forces + self.faults.bias,
+            tau=tau,
+            com=m.com,
+            robot=self.robot,
+        )
+
+    # ------------------------------------------------------------------ physics
+    def _update_feedforward(self) -> None:
+        """Onboard weight distribution: feed forward the best contact-force distribution.
+
+        Every ``1 / limits.load_rate`` s (and when the set of loaded feet changes) solve the
+        contact-force QP (whole-body equilibrium, friction, torque limits) on the measured
+        stance and add ``limits.load_feedforward`` x its joint torques ``g - sum J^T f*`` to the
+        servos. With the feedforward the joints are unloaded springs around the planned load
+        state, so the stance settles near ``f*`` instead of the stiff-spring distribution.
+        """
+        beta = self.limits.load_feedforward
+        if beta <= 0.0:
+            return
+        loaded = tuple(bool(f > self.limits.touch_force) for f in self.contacts.normal_forces)
+        every = max(1, int(round(1.0 / (self.limits.load_rate * self.tick))))
+        self._ff_tick += 1
+        if loaded == self._ff_key and self._ff_tick < every:
+            return
+        self._ff_tick = 0
+        self._ff_key = loaded
+        if sum(loaded) < 3:
+            self._tau_ff[:] = 0.0
+            return
+        from athlete_opt.stability import contact_forces
+
+        try:
+            stance = self.robot.stance_from_q(self._q, np.array(loaded))
+            fr = contact_forces(self.robot, stance)
+        except AthleteOptError:
+            return
+        if fr.status in (Status.OK, Status.TORQUE_LIMIT):
+            lim = self.servos.limit
+            self._tau_ff = np.clip(beta * np.asarray(fr.tau[6:], dtype=float), -lim, lim)
+
+    def _advance(self, qa: np.ndarray, qb: np.ndarray, crane: tuple | None = None) -> None:
+        """Integrate one control tick with the references ramping from ``qa`` to ``qb``."""
+        m, d = self._model, self._data
+        dt = self.dt
+        n = self._substeps
+        q, v = self._q, self._v
+        oMi, dv = d.oMi, d.v
+        wj = self._wheel_jids
+        fext = self._fext
+        srv = self.servos
+        kp, kd, lim = srv.kp, srv.kd, srv.limit
+        cont = self.contacts
+        vref = (qb - qa) / (n * dt)
+        step = (qb - qa) / n
+        tau = self._tau
+        a = self._acc
+        for k in range(1, n + 1):
+            qref = qa + k * step
+            pin.forwardKinematics(m, d, q, v)
+            hom = [oMi[j].homogeneous.tolist() for j in wj]
+            vel = [dv[j].vector.tolist() for j in wj]
+            wrench = np.array(cont.compute(hom, vel, dt))
+            for i, j in enumerate(wj):
+                fext[j] = pin.Force(wrench[i])
+            if crane is not None:
+                fext[1] = self._crane_wrench(q, v, *crane)
+            qj = q[7:]
+            vj = v[6:]
+            te = kp * (qref - qj - dt * vj) + kd * (vref - vj) + self._tau_ff
+            sat = np.abs(te) >= lim
+            if sat.any() or self._any_sat:
+                if not np.array_equal(sat, self._sat):
+                    self._arm[6:] = np.where(sat, 0.0, srv.armature)
+                    m.armature = self._arm
+                    self._sat = sat
+                self._any_sat = bool(sat.any())
+                np.clip(te, -lim, lim, out=te)
+            tau[6:] = te
+            a = pin.aba(m, d, q, v, tau, fext)
+            v = v + dt * a
+            q = pin.integrate(m, q, dt * v)
+            if self._any_sat or self._sat_time_any:
+                self._sat_time = (self._sat_time + dt) * sat
+                self._sat_time_any = self._any_sat
+            if cont.any_sliding:
+                slide, sl, sp = self._slide, cont.sliding, cont.slip_speed
+                for i in range(6):
+                    if sl[i]:
+                        slide[i] += sp[i] * dt
+        if crane is not None:
+            fext[1] = pin.Force.Zero()
+        self._tau_applied = np.clip(tau[6:] - self._arm[6:] * a[6:], -lim, lim)
+        self._acc = a
+        self._q, self._v = q, v
+        self._t += n * dt
+        self._meas = None
+
+    def _crane_wrench(
+        self, q: np.ndarray, v: np.ndarray, p0: np.ndarray, r0: np.ndarray, strength: float
+    ) -> pin.Force:
+        """Spring-damper holding the chassis at ``(p0, r0)`` (local frame wrench)."""
+        r = pin.Quaternion(q[3:7]).matrix()
+        p = q[:3]
+        k, c = 4e5 * strength, 4e4 * strength
+        kr, cr = 4e5 * strength, 4e4 * strength
+        f_world = -k * (p - p0) - c * (r @ v[:3])
+        m_world = -kr * (r0 @ pin.log3(r0.T @ r)) - cr * (r @ v[3:6])
+        return pin.Force(r.T @ f_world, r.T @ m_world)
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, stance: Stance) -> RobotState:
+        """Place the robot in ``stance``, at rest, and let the contacts settle.
+
+        The robot is put at the stance's configuration (wheels touching the ground at zero
+        penetration) and held by a virtual crane on the chassis (a stiff spring-damper on its
+        pose) for the first 35 % of ``limits.reset_settle``, while the contacts and servos
+        settle; the crane then fades out linearly until 70 %, so the ground takes the weight
+        gently; the loaded feet are then preloaded outward by ``limits.splay`` (until 90 %)
+        and the robot stands free for the rest. The clock then restarts at 0, the servo
+        references are the stance's joint angles (plus the preload) and the fault state is
+        cleared. A stance that cannot stand (its centre of mass outside the support polygon)
+        falls when the crane lets go: the next ``hold`` or command reports ``TIPPED``.
+
+        Returns:
+            The settled state.
+
+        Raises:
+            InvalidInput: ``stance`` is not a Stance of this robot, or a wheel is more than
+                5 cm inside the terrain.
+        """
+        if not isinstance(stance, Stance):
+            raise InvalidInput(f"reset needs a Stance, got {type(stance).__name__}")
+        if stance.q.shape != (self._model.nq,):
+            raise InvalidInput(f"stance.q has shape {stance.q.shape}, expected ({self._model.nq},)")
+        q = np.array(stance.q, dtype=float)
+        pin.forwardKinematics(self._model, self._kdata, q)
+        hom = np.array([self._kdata.oMi[j].homogeneous for j in self._wheel_jids])
+        low = hom[:, :3, 3].copy()
+        low[:, 2] -= self.wheel_radii
+        pen = self.ground.height(low[:, 0], low[:, 1]) - low[:, 2]
+        if np.max(pen) > 0.05:
+            i = int(np.argmax(pen))
+            raise InvalidInput(
+                f"wheel {i} of the stance is {pen[i]:.3f} m inside the terrain; place the feet on "
+                "the ground (robot.nominal_stance / Stance.from_feet with terrain heights)"
+            )
+        self._q = q
+        self._v = np.zeros(self._model.nv)
+        self._qref = q[7:].copy()
+        self._tau = np.zeros(self._model.nv)
+        self._acc = np.zeros(self._model.nv)
+        self._tau_applied = np.zeros(self._model.nv - 6)
+        self._tau_ff = np.zeros(self._model.nv - 6)
+        self._ff_key: tuple = ()
+        self._ff_tick = 0
+        self._arm = np.zeros(self._model.nv)
+        self._arm[6:] = self.servos.armature
+        self._model.armature = self._arm
+        self._sat = np.zeros(self._model.nv - 6, dtype=bool)
+        self._any_sat = False
+        self._sat_time = np.zeros(self._model.nv - 6)
+        self._sat_time_any = False
+        self._slide = np.zeros(6)
+        self.contacts.reset()
+        self.faults._reset()
+        self._t = 0.0
+        self._meas = None
+        self._tipped = False
+        self._tip_reason = ""
+        self._falling = 0.0
+        self._ready = True
+        p0 = q[:3].copy()
+        r0 = pin.Quaternion(q[3:7]).matrix()
+        n = max(1, int(round(self.limits.reset_settle / self.tick)))
+        splayed = self._splayed_refs(stance)
+        for k in range(n):
+            strength = min(1.0, max(0.0, 2.0 - 2.85 * (k + 1) / n))  # 1 until 35 %, 0 at 70 %
+            w = min(1.0, max(0.0, (k + 1 - 0.7 * n) / (0.2 * n)))  # preload from 70 to 90 %
+            qb = (1.0 - w) * q[7:] + w * splayed
+            self._advance(self._qref, qb, (p0, r0, strength) if strength > 0 else None)
+            self._qref = qb
+            if strength < 0.5:
+                why = self._tipping(k % self._tip_every == 0)
+                if why is not None:  # an unstable stance: it fell when the crane let go
+                    self._tipped = True
+                    self._tip_reason = f"{why}, during reset"
+                    break
+        self._t = 0.0
+        self._slide[:] = 0.0
+        self._sat_time[:] = 0.0
+        self._events = []
+        self._meas = None
+        return self.state()
+
+    def _splayed_refs(self, stance: Stance) -> np.ndarray:
+        """Joint references of ``stance`` with each contact foot ``limits.splay`` outward."""
+        ref = stance.q[7:].copy()
+        c = stance.chassis.translation
+        if self.limits.splay <= 0:
+            return ref
+        for i in range(6):
+            if not stance.contacts[i]:
+                continue
+            r = stance.feet[i, :2] - c[:2]
+            if np.linalg.norm(r) < 1e-6:
+                continue
+            tgt = stance.feet[i] + np.r_[self.limits.splay * r / np.linalg.norm(r), 0.0]
+            cols = self.servos.leg_slices[i]
+            q, _, ok = leg_ik(self, i, stance.chassis, tgt, self._heading_of(stance, i), ref[cols])
+            if ok[0]:
+                ref[cols] = q[0]
+        return ref
+
+    def _heading_of(self, stance: Stance, leg: int) -> float:
+        pin.forwardKinematics(self._model, self._kdata, stance.q)
+        r = self._kdata.oMi[self._ankle_jids[leg]].rotation
+        return math.atan2(r[1, 2], r[0, 2])
+
+    # ------------------------------------------------------------------ running commands
+    def hold(self, duration: float) -> ExecutionResult:
+        """Servo to the current joint references for ``duration`` [s] of simulated time.
+
+        Raises:
+            InvalidInput: ``duration`` is not a finite number >= 0, or no reset yet.
+        """
+        self._need_reset()
+        if not isinstance(duration, (int, float)) or not math.isfinite(duration) or duration < 0:
+            raise InvalidInput(f"hold duration must be a finite number >= 0 [s], got {duration!r}")
+        if self._tipped:
+            return self._immediate(
+                Status.TIPPED, None, f"the robot has tipped over ({self._tip_reason}); reset()"
+            )
+        return self._run(HoldController(float(duration)), None)
+
+    def execute(self, command: Command) -> ExecutionResult:
+        """Execute one command of the dictionary with the onboard controllers and the physics.
+
+        * ``JointMove``: tracked as given (legs not listed hold), then a settle period.
+        * ``Step``: lift the foot straight up by ``lift_height`` above the higher of start and
+          target, move it over, put it down with touch-down detection, load it.
+        * ``ShiftChassis``: the loaded legs' IK along a minimum-jerk chassis path, feet fixed.
+        * ``Rotate``: up to 5 deg a chassis twist with the feet fixed; beyond, the wheels steer
+          tangent to their circles about the chassis centre and roll (feet cannot stay fixed for
+          big yaws).
+        * ``Roll``: steer, roll with active compliance, lift/put down legs per the schedule.
+        * ``Recalibrate``: lift each listed leg 10 cm in turn, re-zero its force sensor at the
+          top (0.5 s pause), put it down; clears the refusal fault of those legs.
+
+        Returns:
+            The :class:`ExecutionResult`; a refused command (sensor drift) or one the onboard IK
+            cannot follow returns at once without moving.
+
+        Raises:
+            InvalidInput: not a command, or no reset yet.
+        """
+        self._need_reset()
+        if not isinstance(command, Command):
+            raise InvalidInput(f"execute needs a Command, got {type(command).__name__}")
+        if self._tipped:
+            return self._immediate(
+                Status.TIPPED, command, f"the robot has tipped over ({self._tip_reason}); reset()"
+            )
+        if not isinstance(command, Recalibrate) and self.faults.refusing:
+            legs = self.faults.drifted_legs
+            return self._immediate(
+                Status.REFUSED,
+                command,
+                f"motors refuse {command.describe()}: force sensor(s) of leg(s) "
+                f"{', '.join(map(str, legs))} drifted by "
+                f"{', '.join(f'{self.faults.bias[i]:.0f}' for i in legs)} N (> "
+                f"{self.faults.refuse_threshold:.0f} N); send Recalibrate",
+            )
+        ctrl = self._controller(command)
+        fail_at = None
+        if self.faults.failure_probability > 0.0 and not isinstance(command, Recalibrate):
+            if self._rng_fail.random() < self.faults.failure_probability:
+                fail_at = float(self._rng_fail.uniform(0.1, 0.9))
+        res = self._run(ctrl, command, fail_at=fail_at)
+        if not isinstance(command, Recalibrate) and res.duration > 0.0:
+            self.faults._after_command(self._rng_faults, self._drift_signs)
+        return res
+
+    def _controller(self, c: Command) -> Controller:
+        lim = self.limits
+        if isinstance(c, JointMove):
+            return JointMoveController(c, lim.settle)
+        if isinstance(c, Step):
+            return StepController(
+                c.leg, c.target, c.lift_height, lim.settle, lim.touch_force, splay=lim.splay
+            )
+        if isinstance(c, ShiftChassis):
+            return ShiftController(c.delta, 0.0, lim.settle, lim.touch_force)
+        if isinstance(c, Rotate):
+            if abs(c.dyaw) <= math.radians(5.0):
+                return ShiftController(np.zeros(3), c.dyaw, lim.settle, lim.touch_force)
+            return RollController(0.0, 0.0, c.dyaw, lim.settle, lim.touch_force)
+        if isinstance(c, Roll):
+            return RollController(
+                c.distance,
+                c.heading,
+                c.dyaw,
+                lim.settle,
+                lim.touch_force,
+                compliance=c.active_compliance,
+                schedule=c.schedule,
+                initially_lifted=c.initially_lifted,
+            )
+        if isinstance(c, Recalibrate):
+            parts: list[Controller] = [
+                StepController(
+                    leg,
+                    None,
+                    0.1,
+                    0.3,
+                    lim.touch_force,
+                    pause=0.5,
+                    on_apex=self._recalibrate_leg,
+                    splay=lim.splay,
+                )
+                for leg in c.legs
+            ]
+            seq = SequenceController(parts)
+            return seq
+        raise InvalidInput(f"the simulator cannot execute {type(c).__name__} commands")
+
+    def _recalibrate_leg(self, leg: int) -> None:
+        self.faults._recalibrated((leg,))
+        self.event(f"leg {leg} force sensor re-zeroed")
+
+    def _immediate(self, status: Status, command: Command | None, message: str) -> ExecutionResult:
+        st = self.state()
+        return ExecutionResult(
+            status=status,
+            state=st,
+            telemetry=self._telemetry([self._sample()]),
+            duration=0.0,
+            wall_time=0.0,
+            message=message,
+            command=command,
+            drift=np.zeros(3),
+            drift_yaw=0.0,
+            slip=np.zeros(6),
+            max_torque_ratio=float(np.max(np.abs(st.tau[6:]) / self.servos.limit)),
+            events=(),
+        )
+
+    # ------------------------------------------------------------------ the loop
+    def _sample(self) -> tuple:
+        m = self.measure()
+        tau = np.zeros(self._model.nv)
+        tau[6:] = self._tau_applied
+        return (
+            self._t,
+            m.base.translation.copy(),
+            m.rpy.copy(),
+            self._q.copy(),
+            tau,
+            self.contacts.forces,
+            self.contacts.normal_forces > self.contact_params.contact_threshold,
+            m.feet.copy(),
+            m.com.copy(),
+        )
+
+    def _telemetry(self, rows: list[tuple]) -> Telemetry:
+        cols = list(zip(*rows, strict=True))
+        return Telemetry(
+            t=np.array(cols[0]),
+            base_xyz=np.array(cols[1]),
+            base_rpy=np.array(cols[2]),
+            q=np.array(cols[3]),
+            tau=np.array(cols[4]),
+            effort_limit=self.robot.effort_limit,
+            contact_forces=np.array(cols[5]),
+            contacts=np.array(cols[6]),
+            feet=np.array(cols[7]),
+            com=np.array(cols[8]),
+            rate=self.telemetry_rate,
+        )
+
+    def _tipping(self, full: bool) -> str | None:
+        """Why the robot has tipped, or None.
+
+        The tilt is checked at every call; with ``full`` also the chassis-ground clearance and
+        the centre of mass against the support polygon (the falling timer then advances by
+        ``_tip_every`` ticks).
+        """
+        lim = self.limits
+        q = self._q
+        qx, qy = q[3], q[4]
+        cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
+        tilt = math.acos(min(1.0, max(-1.0, cos_tilt)))
+        if tilt > lim.tilt:
+            return f"chassis tilted {math.degrees(tilt):.1f} deg (> {math.degrees(lim.tilt):.0f})"
+        if not full:
+            return None
+        rot = pin.Quaternion(q[3:7]).matrix()
+        pts = self._chassis_pts @ rot.T + q[:3]
+        gap = pts[:, 2] - self.ground.height(pts[:, 0], pts[:, 1])
+        if gap.min() < 0.0:
+            return f"the chassis hit the ground ({-gap.min():.3f} m deep)"
+        fn = self.contacts.fn
+        loaded = [i for i in range(6) if fn[i] > self.contact_params.contact_threshold]
+        if not loaded:
+            return None
+        com = pin.centerOfMass(self._model, self._kdata, q)[:2]
+        pts2 = np.array([self.contacts.point[i][:2] for i in loaded])
+        poly = support_polygon(pts2)
+        if len(poly) >= 3:
+            margin = signed_distance(poly, com)
+        elif len(poly) == 2:  # a line of support: distance to the segment
+            a, b = poly
+            t = float(np.clip(np.dot(com - a, b - a) / max(np.dot(b - a, b - a), 1e-12), 0, 1))
+            margin = -float(np.linalg.norm(com - (a + t * (b - a))))
+        else:
+            margin = -float(np.linalg.norm(poly[0] - com))
+        v = self._v
+        sink = float((rot @ v[:3])[2])
+        rate = float(np.linalg.norm((rot @ v[3:6])[:2]))
+        falling = sink < -lim.fall_speed or rate > lim.fall_speed
+        if margin < -0.02 and falling:
+            self._falling += self._tip_every * self.tick
+            if self._falling >= 0.1 - 1e-9:
+                return (
+                    f"the centre of mass is {-margin:.2f} m outside the support polygon of "
+                    f"legs {loaded} and the chassis is falling (tilt {math.degrees(tilt):.1f} deg)"
+                )
+        else:
+            self._falling = 0.0
+        return None
+
+    def _run(
+        self,
+        ctrl: Controller,
+        command: Command | None,
+        fail_at: float | None = None,
+    ) -> ExecutionResult:
+        wall0 = time.perf_counter()
+        lim = self.limits
+        t_start = self._t
+        self._events = []
+        self._slide[:] = 0.0
+        self._falling = 0.0
+        self._meas = None
+        m0 = self.measure()
+        base0, yaw0 = m0.base.translation.copy(), float(m0.rpy[2])
+        rows = [self._sample()]
+        err = ctrl.start(self)
+        if err is not None:
+            return self._immediate(Status.UNREACHABLE, command, err)
+        status, message = Status.OK, ""
+        max_ratio = 0.0
+        track_time = 0.0
+        k = 0
+        legs = self.servos.leg_slices.ravel()
+        t_fail = None if fail_at is None else fail_at * ctrl.nominal_duration
+        time_out = ctrl.nominal_duration + 30.0
+        aborted = False
+        cmd_ref = self._qref
+        while True:
+            tc = self._t - t_start
+            if t_fail is not None and tc >= t_fail:
+                status = Status.FAILED
+                message = (
+                    f"random command failure after {tc:.2f} s "
+                    f"({100 * fail_at:.0f} % of the nominal {ctrl.nominal_duration:.1f} s)"
+                )
+                self.event("command failure: motors stopped")
+                aborted = True
+                break
+            ref = ctrl.update(self, tc + self.tick)
+            if ref is None:
+                break
+            qa = self._qref
+            qb = qa + np.clip(ref - qa, -self.servos.vlim * self.tick, self.servos.vlim * self.tick)
+            self._update_feedforward()
+            self._advance(qa, qb)
+            self._qref = qb
+            cmd_ref = ref
+            k += 1
+            if k % self._tele_every == 0:
+                rows.append(self._sample())
+            max_ratio = max(max_ratio, float(np.max(np.abs(self._tau_applied) / self.servos.limit)))
+            why = self._tipping(k % self._tip_every == 0)
+            if why is not None:
+                status, message = Status.TIPPED, why
+                self._tipped = True
+                self._tip_reason = f"{why}, at t = {self._t:.2f} s"
+                self.event("tipped: " + why)
+                break
+            if np.max(self._sat_time) > lim.torque_grace:
+                j = int(np.argmax(self._sat_time))
+                name = self._model.names[j + 2]
+                status = Status.TORQUE_LIMIT
+                message = (
+                    f"{name} saturated at {self.servos.limit[j]:.0f} N m for more than "
+                    f"{lim.torque_grace:.2f} s (tracking error "
+                    f"{self._qref[j] - self._q[7 + j]:+.3f} rad): command aborted"
+                )
+                self.event(message)
+                aborted = True
+                break
+            err_now = np.abs(cmd_ref[legs] - self._q[7:][legs])
+            track_time = track_time + self.tick if err_now.max() > lim.tracking else 0.0
+            if track_time > lim.tracking_grace:
+                j = int(legs[np.argmax(err_now)])
+                status = Status.TRACKING_ERROR
+                message = (
+                    f"{self._model.names[j + 2]} lags its reference by {err_now.max():.3f} rad "
+                    f"for {lim.tracking_grace:.1f} s: command aborted"
+                )
+                aborted = True
+                break
+            if tc > time_out:
+                status = Status.TRACKING_ERROR
+                message = f"the command did not finish within {time_out:.1f} s"
+                aborted = True
+                break
+        if aborted:
+            # stop: saturated or lagging joints take their measured angle, others hold
+            q_meas = self._q[7:]
+            off = np.abs(self._qref - q_meas) > 0.05
+            self._qref = np.where(off, q_meas, self._qref)
+            for _ in range(int(round(lim.settle / self.tick))):
+                self._advance(self._qref, self._qref)
+                k += 1
+                if k % self._tele_every == 0:
+                    rows.append(self._sample())
+                why = self._tipping(k % self._tip_every == 0)
+                if why is not None and status is not Status.TIPPED:
+                    status, message = Status.TIPPED, why + f" (after: {message})"
+                    self._tipped = True
+                    self._tip_reason = f"{why}, at t = {self._t:.2f} s"
+                    break
+        elif status is Status.OK:
+            bad = ctrl.finish(self)
+            if bad is not None:
+                status, message = bad
+        if rows[-1][0] != self._t:
+            rows.append(self._sample())
+        m = self.measure()
+        slip = self._slide.copy()
+        if status is Status.OK:
+            err_end = np.abs(cmd_ref[legs] - self._q[7:][legs])
+            if err_end.max() > lim.final_tracking:
+                j = int(legs[np.argmax(err_end)])
+                status = Status.TRACKING_ERROR
+                message = (
+                    f"{self._model.names[j + 2]} ended {err_end.max():.3f} rad from its "
+                    f"reference (> {lim.final_tracking:.2f} rad)"
+                )
+        if status is Status.OK and isinstance(command, Step):
+            miss = float(np.linalg.norm(m.feet[command.leg] - command.target))
+            if miss > lim.foot:
+                status = Status.TRACKING_ERROR
+                message = (
+                    f"foot {command.leg} ended {miss:.3f} m from its target "
+                    f"{np.round(command.target, 3).tolist()} (> {lim.foot:.2f} m)"
+                )
+        if status is Status.OK and not ctrl.expect_slip and slip.max() > lim.slip:
+            i = int(np.argmax(slip))
+            status = Status.SLIPPED
+            message = (
+                f"wheel {i} slid {slip[i]:.3f} m (> {lim.slip:.2f} m) on ground with friction "
+                f"{self.contacts.mu[i]:.2f}"
+            )
+        delta = m.base.translation - base0
+        drift = delta - ctrl.expected_delta
+        if isinstance(ctrl, RollController):
+            drift[2] = 0.0 if ctrl.compliance else drift[2]
+        drift_yaw = float(
+            math.remainder(float(m.rpy[2]) - yaw0 - ctrl.expected_dyaw, 2.0 * math.pi)
+        )
+        if status is Status.OK:
+            message = "done"
+            if isinstance(command, (Roll, Rotate)):
+                message = (
+                    f"done; drift {np.round(drift[:2], 3).tolist()} m, "
+                    f"{math.degrees(drift_yaw):+.2f} deg"
+                )
+        return ExecutionResult(
+            status=status,
+            state=self.state(),
+            telemetry=self._telemetry(rows),
+            duration=self._t - t_start,
+            wall_time=time.perf_counter() - wall0,
+            message=message,
+            command=command,
+            drift=drift,
+            drift_yaw=drift_yaw,
+            slip=slip,
+            max_torque_ratio=max_ratio,
+            events=tuple(self._events),
+        )
+
+    # ------------------------------------------------------------------ sensing
+    def observe_terrain(
+        self, max_range: float | None = None, resolution: float = 0.1, legs: bool = True
+    ) -> Terrain:
+        """The local terrain as the chassis stereo cameras see it now (ray cast over the truth).
+
+        See :func:`athlete_opt.sim.sensing.observe_terrain`: cells within ``max_range``
+        (default ``cameras.max_range``, 10 m) in a camera's field of view and in line of sight
+        (not hidden by terrain nor, with ``legs``, by the legs) get the true height plus seeded
+        noise growing with distance; all others are NaN.
+
+        Raises:
+            InvalidInput: bad arguments, or no reset yet.
+        """
+        self._need_reset()
+        m = self.measure()
+        return observe_terrain(
+            self.terrain,
+            self.cameras,
+            m.base,
+            self._leg_spheres() if legs else np.zeros((0, 4)),
+            self._rng_sense,
+            self.gap.camera_noise,
+            max_range=max_range,
+            resolution=resolution,
+        )
+
+    def _leg_spheres(self) -> np.ndarray:
+        """Spheres ``(n, 4)`` (x, y, z, radius) covering the leg links, for occlusion."""
+        d = self._kdata
+        pin.forwardKinematics(self._model, d, self._q)
+        out = []
+        radii = (0.12, 0.09, 0.08, 0.07, 0.25)
+        for i in range(6):
+            names = ("hip_pitch", "knee_pitch", "ankle_pitch", "wheel")
+            pts = [d.oMi[self.robot.joint_id(f"leg{i}_{n}")].translation for n in names]
+            for a, b, r in zip(pts[:-1], pts[1:], radii[1:4], strict=True):
+                length = float(np.linalg.norm(b - a))
+                n_s = max(2, int(length / (0.8 * r)) + 1)
+                for s in np.linspace(0.0, 1.0, n_s):
+                    out.append([*(a + s * (b - a)), r])
+            out.append([*pts[-1], radii[4]])
+        return np.array(out)
+
+    def satellite_map(self, cell: float = 2.0) -> Terrain:
+        """The coarse map the route planner uses (the same map for the same seed).
+
+        See :func:`athlete_opt.sim.sensing.satellite_map`.
+
+        Raises:
+            InvalidInput: ``cell`` finer than the terrain or too coarse for the map.
+        """
+        return satellite_map(
+            self.terrain,
+            cell,
+            np.random.default_rng(self._seed_satellite),
+            self.gap.satellite_error,
+        )
+
+    def __repr__(self) -> str:
+        state = f"t={self._t:.2f} s" if self._ready else "not reset"
+        return (
+            f"Simulator(dt={self.dt * 1e3:g} ms, seed={self.seed}, terrain={self.terrain.name!r},"
+            f" {state})"
+        )

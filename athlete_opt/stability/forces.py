@@ -1,0 +1,553 @@
+"""Contact forces of a static stance: equilibrium, friction cones and joint torque limits (a QP).
+
+See :func:`contact_forces`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+from qpsolvers import Problem, Solution
+
+from athlete_opt.errors import InvalidInput
+from athlete_opt.stability.qp import check_solver, solve_qp_problem
+from athlete_opt.status import Status
+
+if TYPE_CHECKING:
+    from athlete_opt.robot import AthleteModel
+    from athlete_opt.stance import Stance
+    from athlete_opt.terrain import Terrain
+
+__all__ = ["DEFAULT_MU", "ForceResult", "contact_forces", "friction_pyramid"]
+
+#: Friction coefficient [-] used when neither ``mu`` nor a terrain is given: a conservative
+#: value for a locked rubber-tyred wheel on dry regolith or rock (the robot model's torque facts
+#: in ``robot_model/README.md`` are stated for it).
+DEFAULT_MU = 0.5
+
+_N_LEGS = 6
+
+
+@dataclass
+class ForceResult:
+    """Contact forces that hold a stance, and the joint torques they need.
+
+    Attributes:
+        status: ``OK``; ``TORQUE_LIMIT`` (equilibrium with friction exists but needs a joint
+            beyond its effort limit: ``forces`` are then the distribution with the smallest
+            maximum utilisation, and ``max_utilization > 1``); ``UNSTABLE`` (no force
+            distribution within the friction cones balances gravity: ``forces`` are zero);
+            ``ITERATION_LIMIT`` / ``SOLVER_ERROR`` (the backend failed, see ``message``).
+        forces: ``(6, 3)`` contact force [N] the ground exerts on each foot, world frame;
+            zero rows for feet not in contact.
+        tau: ``(nv,)`` generalized forces ``g(q) - sum_i J_i(q)^T f_i`` [N, N m] with ``J_i``
+            the foot Jacobian (:meth:`AthleteModel.foot_jacobian`); the 6 base rows are the
+            equilibrium residual (they vanish at equilibrium), the other rows the joint
+            torques. The foot frame is fixed to the fork, so the wheel rows hold only the
+            wheel's own gravity torque; see ``wheel_torque``.
+        wheel_torque: ``(6,)`` torque [N m] each locked wheel's brake must hold:
+            ``g_w - (a_w x (p - o_w)) . f`` with ``a_w`` the wheel axis, ``o_w`` the axle centre
+            and ``p`` the contact point (the moment of the contact force about the axle).
+        utilization: ``(nv,)`` ``|tau_j| / limit_j`` on the 36 leg-joint rows and
+            ``|wheel_torque| / limit`` on the 6 wheel rows; 0 on the base rows (NaN if no
+            equilibrium was found).
+        max_utilization: largest entry of ``utilization`` (> 1 means over a limit).
+        worst_joint: name of the joint with the largest utilisation.
+        residual: largest equilibrium residual ``max |tau_base|`` [N or N m].
+        mu: ``(6,)`` friction coefficients used per foot (NaN where not in contact).
+        contacts: ``(6,)`` the feet that carried load.
+        problem: the QP solved (decision variable ``x = f / force_scale``, 3 per contact foot
+            in contact order; see :func:`contact_forces`).
+        solution: its ``qpsolvers.Solution`` (primal ``x``, duals ``y`` of the 6 equilibrium
+            rows, ``z`` of the inequalities).
+        relaxed_problem: when the first QP was infeasible, the min-max-utilisation QP without
+            torque limits that decided between ``TORQUE_LIMIT`` and ``UNSTABLE``.
+        relaxed_solution: its solution.
+        force_scale: ``F0 = m g / n_contacts`` [N], the unit of the decision variable.
+        solver: backend name.
+        build_time: time to build the QP(s) [s].
+        solve_time: total backend time [s].
+        message: why the status is not OK (empty when OK).
+    """
+
+    status: Status
+    forces: np.ndarray
+    tau: np.ndarray
+    wheel_torque: np.ndarray
+    utilization: np.ndarray
+    max_utilization: float
+    worst_joint: str
+    residual: float
+    mu: np.ndarray
+    contacts: np.ndarray
+    problem: Problem | None = field(default=None, repr=False)
+    solution: Solution | None = field(default=None, repr=False)
+    relaxed_problem: Problem | None = field(default=None, repr=False)
+    relaxed_solution: Solution | None = field(default=None, repr=False)
+    force_scale: float = 0.0
+    solver: str = ""
+    build_time: float = 0.0
+    solve_time: float = 0.0
+    message: str = ""
+
+    @property
+    def success(self) -> bool:
+        """True only when ``status`` is OK."""
+        return self.status.success
+
+    @property
+    def normal_forces(self) -> np.ndarray:
+        """``(6,)`` vertical components [N] of the contact forces."""
+        return self.forces[:, 2].copy()
+
+    def __repr__(self) -> str:
+        return (
+            f"ForceResult(status={self.status.name}, max_utilization={self.max_utilization:.3f}"
+            f" ({self.worst_joint}), residual={self.residual:.2e}, "
+            f"fz={np.round(self.forces[:, 2], 1).tolist()} N)"
+        )
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (``np.cross`` costs ~10 us per call)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+def _tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit tangents ``t1, t2`` with ``(t1, t2, n)`` right-handed.
+
+    ``t1`` is world x projected on the tangent plane (world y if x is nearly normal).
+    """
+    ref = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t1 = ref - float(ref @ n) * n
+    t1 /= math.sqrt(float(t1 @ t1))
+    return t1, _cross(n, t1)
+
+
+class _RobotIds:
+    """Joint / frame ids and joint names of a robot model, looked up once."""
+
+    _cache: dict[int, tuple[object, _RobotIds]] = {}
+
+    def __init__(self, robot: AthleteModel) -> None:
+        self.wheel_joint = [robot.joint_id(f"leg{i}_wheel") for i in range(_N_LEGS)]
+        self.wheel_v = np.array([robot.wheel_v_index(i) for i in range(_N_LEGS)])
+        self.foot_frame = [robot.frame_id(f"leg{i}_foot") for i in range(_N_LEGS)]
+        names = ["base"] * robot.model.nv
+        for j in range(2, robot.model.njoints):
+            jm = robot.model.joints[j]
+            for r in range(jm.idx_v, jm.idx_v + jm.nv):
+                names[r] = robot.model.names[j]
+        self.names = names
+
+    @classmethod
+    def of(cls, robot: AthleteModel) -> _RobotIds:
+        hit = cls._cache.get(id(robot.model))
+        if hit is None or hit[0] is not robot.model:
+            hit = (robot.model, cls(robot))
+            cls._cache[id(robot.model)] = hit
+        return hit[1]
+
+
+def friction_pyramid(normal: np.ndarray, mu: float, facets: int = 4) -> np.ndarray:
+    r"""Rows ``F`` ``(facets, 3)`` of an inscribed linearized friction cone, ``F f <= 0``.
+
+    With tangents ``t1, t2`` of the unit ``normal`` ``n`` and ``theta_k = 2 pi k / facets``:
+
+    .. math::  (\cos\theta_k\, t_1 + \sin\theta_k\, t_2)^\top f
+               - \mu \cos(\pi / m)\, n^\top f \le 0, \quad k = 0..m-1
+
+    The polygonal cone's vertices lie on the true cone ``|f_t| <= mu f_n``, so every force it
+    admits satisfies Coulomb friction (an inner approximation: 4 facets keep ``mu / sqrt 2``
+    along the facet normals, 8 facets ``0.92 mu``).
+
+    Raises:
+        InvalidInput: ``facets < 3``, ``mu < 0`` or a zero normal.
+    """
+    if int(facets) != facets or facets < 3:
+        raise InvalidInput(f"facets must be an integer >= 3, got {facets}")
+    if not math.isfinite(mu) or mu < 0.0:
+        raise InvalidInput(f"friction coefficient must be finite and >= 0, got {mu}")
+    n = np.asarray(normal, dtype=float)
+    nn = np.linalg.norm(n)
+    if n.shape != (3,) or not nn > 0.0 or not np.isfinite(nn):
+        raise InvalidInput(f"normal must be a finite non-zero (3,) vector, got {normal}")
+    n = n / nn
+    t1, t2 = _tangents(n)
+    th = 2.0 * np.pi * np.arange(int(facets)) / int(facets)
+    dirs = np.cos(th)[:, None] * t1 + np.sin(th)[:, None] * t2
+    return dirs - mu * math.cos(math.pi / int(facets)) * n[None, :]
+
+
+def _friction_coefficients(
+    stance: Stance, legs: tuple[int, ...], mu: float | np.ndarray | None, terrain: Terrain | None
+) -> np.ndarray:
+    out = np.full(_N_LEGS, np.nan)
+    if mu is None:
+        if terrain is None:
+            out[list(legs)] = DEFAULT_MU
+        else:
+            vals = np.atleast_1d(terrain.friction_at(stance.feet[list(legs), :2], outside="nan"))
+            if not np.all(np.isfinite(vals)):
+                raise InvalidInput(
+                    "a foot in contact is off the terrain map, so its friction is unknown; "
+                    "pass mu explicitly or a terrain that covers the stance"
+                )
+            out[list(legs)] = vals
+        return out
+    m = np.asarray(mu, dtype=float)
+    if m.ndim == 0:
+        m = np.full(_N_LEGS, float(m))
+    if m.shape != (_N_LEGS,):
+        raise InvalidInput(f"mu must be a number or a (6,) array per foot, got shape {m.shape}")
+    sel = m[list(legs)]
+    if not np.all(np.isfinite(sel)) or np.any(sel < 0.0):
+        raise InvalidInput(f"mu must be finite and >= 0 for the feet in contact, got {sel}")
+    out[list(legs)] = sel
+    return out
+
+
+def _wheel_levers(robot: AthleteModel, q: np.ndarray, legs: tuple[int, ...]) -> np.ndarray:
+    """``(k, 3)`` ``a_w x (p - o_w)``: contact-point velocity per unit wheel rate."""
+    ids = _RobotIds.of(robot)
+    robot.forward(q)
+    data = robot.data
+    out = np.zeros((len(legs), 3))
+    for r, i in enumerate(legs):
+        om = data.oMi[ids.wheel_joint[i]]
+        axis = om.rotation[:, 1]  # wheel joints turn about their local y (see the URDF)
+        p = data.oMf[ids.foot_frame[i]].translation
+        out[r] = _cross(axis, p - om.translation)
+    return out
+
+
+class _ForceQP:
+    """Matrices of the contact-force QP in the scaled variable ``x = f / F0``."""
+
+    def __init__(
+        self,
+        robot: AthleteModel,
+        stance: Stance,
+        q: np.ndarray,
+        legs: tuple[int, ...],
+        mu: np.ndarray,
+        min_normal: float,
+        facets: int,
+        regularization: float,
+    ) -> None:
+        nv = robot.model.nv
+        k = len(legs)
+        self.k = k
+        self.legs = legs
+        self.g = robot.gravity(q)
+        grav = float(np.linalg.norm(robot.model.gravity.linear))
+        self.weight = robot.mass * grav
+        self.f0 = self.weight / k
+        jac = np.zeros((3 * k, nv))
+        for r, i in enumerate(legs):
+            jac[3 * r : 3 * r + 3] = robot.foot_jacobian(q, i)
+        self.jt = jac.T  # (nv, 3k): tau = g - jt f
+        levers = _wheel_levers(robot, q, legs)
+        jw = self.jt.copy()  # with the locked-wheel brake rows
+        self.wheel_v = _RobotIds.of(robot).wheel_v
+        for r, i in enumerate(legs):
+            jw[self.wheel_v[i], 3 * r : 3 * r + 3] = levers[r]
+        self.jw = jw
+        lim = robot.effort_limit
+        self.rows = np.arange(6, nv)  # 36 leg joints + 6 wheels
+        if np.any(lim[self.rows] <= 0.0):
+            raise InvalidInput("the robot model has a joint with a non-positive effort limit")
+        self.lim = lim[self.rows]
+        # utilisation u = a - B x
+        self.a = self.g[self.rows] / self.lim
+        self.B = self.f0 * jw[self.rows] / self.lim[:, None]
+        # equilibrium (base rows), scaled by the weight
+        self.A_eq = self.f0 * self.jt[:6] / self.weight
+        self.b_eq = self.g[:6] / self.weight
+        # friction pyramids and minimum normal force
+        rows_f, rows_n = [], []
+        for r, i in enumerate(legs):
+            n = stance.normals[i]
+            blk = np.zeros((facets, 3 * k))
+            blk[:, 3 * r : 3 * r + 3] = friction_pyramid(n, float(mu[i]), facets)
+            rows_f.append(blk)
+            row = np.zeros(3 * k)
+            row[3 * r : 3 * r + 3] = -n
+            rows_n.append(row)
+        self.G_fric = np.vstack(rows_f)
+        self.h_fric = np.zeros(self.G_fric.shape[0])
+        self.G_norm = np.array(rows_n)
+        self.h_norm = np.full(k, -min_normal / self.f0)
+        self.reg = float(regularization)
+
+    def torque_problem(self) -> Problem:
+        """Min sum u_j^2 + reg |x|^2  s.t. equilibrium, friction, min normal, |u_j| <= 1."""
+        n = 3 * self.k
+        P = 2.0 * (self.B.T @ self.B + self.reg * np.eye(n))
+        qv = -2.0 * self.B.T @ self.a
+        G = np.vstack([self.G_fric, self.G_norm, self.B, -self.B])
+        h = np.concatenate([self.h_fric, self.h_norm, 1.0 + self.a, 1.0 - self.a])
+        return Problem(0.5 * (P + P.T), qv, G, h, self.A_eq, self.b_eq)
+
+    def min_max_problem(self) -> Problem:
+        """Variables ``[x, t]``: min t + reg |x|^2 s.t. equilibrium, friction, |u_j| <= t."""
+        n = 3 * self.k
+        P = np.zeros((n + 1, n + 1))
+        P[:n, :n] = 2.0 * self.reg * np.eye(n)
+        P[n, n] = 2.0e-6
+        qv = np.zeros(n + 1)
+        qv[n] = 1.0
+        m = self.B.shape[0]
+        col = -np.ones((m, 1))
+        fr = np.hstack([self.G_fric, np.zeros((self.G_fric.shape[0], 1))])
+        nr = np.hstack([self.G_norm, np.zeros((self.k, 1))])
+        G = np.vstack([fr, nr, np.hstack([-self.B, col]), np.hstack([self.B, col])])
+        h = np.concatenate([self.h_fric, self.h_norm, -self.a, self.a])
+        A = np.hstack([self.A_eq, np.zeros((6, 1))])
+        return Problem(P, qv, G, h, A, self.b_eq)
+
+    def forces(self, x: np.ndarray) -> np.ndarray:
+        f = np.zeros((_N_LEGS, 3))
+        f[list(self.legs)] = self.f0 * np.asarray(x[: 3 * self.k]).reshape(self.k, 3)
+        return f
+
+
+def _joint_names(robot: AthleteModel) -> list[str]:
+    """Joint name of each velocity index (base rows named ``base``)."""
+    return _RobotIds.of(robot).names
+
+
+def _evaluate(
+    robot: AthleteModel, built: _ForceQP, forces: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, str, float]:
+    """tau, wheel torque, utilisation, max utilisation, worst joint, residual of ``forces``."""
+    fv = forces[list(built.legs)].ravel()
+    tau = built.g - built.jt @ fv
+    full = built.g - built.jw @ fv
+    wheel = np.zeros(_N_LEGS)
+    wheel[:] = full[built.wheel_v]
+    util = np.zeros(robot.model.nv)
+    util[built.rows] = np.abs(full[built.rows]) / built.lim
+    j = int(np.argmax(util))
+    return tau, wheel, util, float(util[j]), _joint_names(robot)[j], float(np.max(np.abs(tau[:6])))
+
+
+def contact_forces(
+    robot: AthleteModel,
+    stance: Stance,
+    mu: float | np.ndarray | None = None,
+    *,
+    terrain: Terrain | None = None,
+    q: np.ndarray | None = None,
+    min_normal: float = 50.0,
+    facets: int = 4,
+    objective: Literal["min_max", "quadratic"] = "min_max",
+    regularization: float = 1e-3,
+    solver: str = "proxqp",
+) -> ForceResult:
+    r"""Contact forces that hold ``stance`` still, within friction and joint torque limits.
+
+    Decision variable: the force ``f_i`` (world frame) the ground exerts on each foot in
+    contact, scaled as ``x_i = f_i / F0`` with ``F0 = m g / k`` (``k`` feet in contact). With
+    ``g(q)`` the generalized gravity and ``J_i(q)`` the foot Jacobians (translational,
+    world-aligned), the generalized forces are ``tau(f) = g - sum_i J_i^T f_i``, and the torque
+    utilisation of joint ``j`` is ``u_j(f) = tau_j(f) / limit_j``. The constraints are
+
+    .. math::
+
+        & \tau_{\text{base}}(f) = 0
+            \quad\text{(6 rows: forces and moments, i.e. whole-body static equilibrium)} \\
+        & F(n_i, \mu_i) f_i \le 0 \quad\text{(inscribed friction pyramid in the frame of
+            the terrain normal } n_i\text{)} \\
+        & n_i^\top f_i \ge f_{\min}
+
+    and the torque rows run over the 36 leg joints (URDF effort limits) and the 6 locked
+    wheels (their brake torque ``wheel_torque``, the moment of the contact force about the
+    axle, within the wheel's effort limit; the foot frame is on the fork, so the foot Jacobian
+    alone would miss it).
+
+    ``objective="min_max"`` (default): one QP over ``(f, t)``,
+
+    .. math:: \min_{f, t}\ t + \epsilon \textstyle\sum_i |f_i / F_0|^2 + 10^{-6} t^2
+              \quad\text{s.t. the constraints above and } |u_j(f)| \le t\ \forall j
+
+    so ``max_utilization`` is the smallest maximum utilisation any force distribution achieves
+    (the robot model's torque facts are stated in these terms): ``OK`` if ``t <= 1``,
+    ``TORQUE_LIMIT`` if ``t > 1`` (equilibrium with friction exists, only the torque limits
+    fail: exactly "infeasible with the torque rows, feasible without"), ``UNSTABLE`` if the
+    QP is infeasible (no force distribution within the friction cones balances gravity).
+
+    ``objective="quadratic"``: ``min sum_j u_j^2 + epsilon sum_i |f_i / F0|^2`` subject to the
+    constraints and ``|u_j| <= 1``: the least-effort distribution (its largest utilisation is
+    in general higher than the min-max one). If infeasible, the min-max QP (no limit on ``t``)
+    decides between ``TORQUE_LIMIT`` (returning its forces) and ``UNSTABLE``.
+
+    Both objectives are strictly convex, so the answer is unique and the same on every backend.
+
+    Args:
+        robot: the robot model.
+        stance: the stance; its ``contacts`` choose the feet that carry load and its
+            ``normals`` orient the friction cones.
+        mu: Coulomb friction coefficient [-], a number or ``(6,)`` per foot. Default: the
+            terrain's friction layer under each foot if ``terrain`` is given, else
+            :data:`DEFAULT_MU` (0.5).
+        terrain: terrain whose friction layer gives ``mu`` (ignored if ``mu`` is given).
+        q: configuration ``(nq,)`` (default ``stance.q``).
+        min_normal: minimum normal force per foot in contact [N], >= 0.
+        facets: facets of each friction pyramid (>= 3; 4 or 8 are usual).
+        objective: ``"min_max"`` (default) or ``"quadratic"``, see above.
+        regularization: ``epsilon`` above [-], > 0.
+        solver: qpsolvers backend name (``"proxqp"``, ``"daqp"``, ``"osqp"``, ``"clarabel"``).
+
+    Returns:
+        A :class:`ForceResult` (never None; a failed solve is a status).
+
+    Raises:
+        InvalidInput: bad ``mu``, ``min_normal``, ``facets``, ``objective``, ``q`` or a stance
+            of another robot.
+        UnknownName: ``solver`` is not an installed backend.
+    """
+    t_build = time.perf_counter()
+    check_solver(solver)
+    if stance.robot.model.nq != robot.model.nq:
+        raise InvalidInput("the stance belongs to a robot with a different model")
+    if objective not in ("min_max", "quadratic"):
+        raise InvalidInput(f"objective must be 'min_max' or 'quadratic', got {objective!r}")
+    if not math.isfinite(min_normal) or min_normal < 0.0:
+        raise InvalidInput(f"min_normal must be finite and >= 0 [N], got {min_normal}")
+    if not (math.isfinite(regularization) and regularization > 0.0):
+        raise InvalidInput(f"regularization must be > 0, got {regularization}")
+    if int(facets) != facets or facets < 3:
+        raise InvalidInput(f"facets must be an integer >= 3, got {facets}")
+    if q is None:
+        qq = stance.q
+    else:
+        qq = np.asarray(q, dtype=float)
+        if qq.shape != (robot.model.nq,) or not np.all(np.isfinite(qq)):
+            raise InvalidInput(f"q must be a finite ({robot.model.nq},) array, got {qq.shape}")
+    legs = stance.contact_legs
+    nv = robot.model.nv
+    if not legs:
+        g = robot.gravity(qq)
+        return ForceResult(
+            Status.UNSTABLE,
+            np.zeros((_N_LEGS, 3)),
+            g,
+            np.zeros(_N_LEGS),
+            np.full(nv, np.nan),
+            math.nan,
+            "",
+            float(np.max(np.abs(g[:6]))),
+            np.full(_N_LEGS, np.nan),
+            stance.contacts.copy(),
+            solver=solver,
+            build_time=time.perf_counter() - t_build,
+            message="no foot is in contact: nothing can balance gravity",
+        )
+    mus = _friction_coefficients(stance, legs, mu, terrain)
+    built = _ForceQP(robot, stance, qq, legs, mus, float(min_normal), int(facets), regularization)
+    problem = built.torque_problem() if objective == "quadratic" else built.min_max_problem()
+    build_time = time.perf_counter() - t_build
+    # proxqp: detect infeasibility fast on the first solve (the torque rows are the usual cause);
+    # a false "infeasible" is caught below when the min-max QP finds the limits feasible.
+    fast = {"primal_infeasibility_solving": False} if solver == "proxqp" else None
+    out = solve_qp_problem(problem, solver, settings=fast if objective == "quadratic" else None)
+    solve_time = out.solve_time
+    relaxed_problem = relaxed_solution = None
+
+    def result(status: Status, x: np.ndarray | None, message: str) -> ForceResult:
+        if x is None:
+            forces = np.zeros((_N_LEGS, 3))
+            tau = built.g.copy()
+            wheel = np.zeros(_N_LEGS)
+            util = np.full(nv, np.nan)
+            umax, worst, res = math.nan, "", float(np.max(np.abs(tau[:6])))
+        else:
+            forces = built.forces(x)
+            tau, wheel, util, umax, worst, res = _evaluate(robot, built, forces)
+        return ForceResult(
+            status,
+            forces,
+            tau,
+            wheel,
+            util,
+            umax,
+            worst,
+            res,
+            mus,
+            stance.contacts.copy(),
+            problem,
+            out.solution,
+            relaxed_problem,
+            relaxed_solution,
+            built.f0,
+            solver,
+            build_time,
+            solve_time,
+            message,
+        )
+
+    if objective == "min_max":
+        if out.status is Status.OK:
+            r = result(Status.OK, out.solution.x, "")
+            if r.max_utilization > 1.0 + 1e-6:
+                r.status = Status.TORQUE_LIMIT
+                r.message = _torque_message(r)
+            return r
+        if out.status is Status.INFEASIBLE:
+            return result(Status.UNSTABLE, None, _unstable_message(legs, mus, out.message))
+        return result(out.status, None, out.message)
+
+    if out.status is Status.OK:
+        return result(Status.OK, out.solution.x, "")
+    if out.status is not Status.INFEASIBLE:
+        return result(out.status, None, out.message)
+    # Infeasible: is it the torque rows (TORQUE_LIMIT) or equilibrium itself (UNSTABLE)?
+    t0 = time.perf_counter()
+    relaxed_problem = built.min_max_problem()
+    build_time += time.perf_counter() - t0
+    rel = solve_qp_problem(relaxed_problem, solver)
+    relaxed_solution = rel.solution
+    solve_time += rel.solve_time
+    if rel.status is Status.OK:
+        r = result(Status.TORQUE_LIMIT, rel.solution.x, "")
+        if r.max_utilization > 1.0 + 1e-6:
+            r.message = _torque_message(r)
+            return r
+        # The limits are feasible after all: the first solve failed numerically. Solve again
+        # with the backend's default (robust) settings.
+        again = solve_qp_problem(problem, solver)
+        solve_time += again.solve_time
+        if again.status is Status.OK:
+            out = again
+            relaxed_problem = relaxed_solution = None
+            return result(Status.OK, again.solution.x, "")
+        r.status = Status.OK
+        r.message = f"first solve failed ({out.message}); forces from the min-max QP"
+        r.solve_time = solve_time
+        return r
+    if rel.status is Status.INFEASIBLE:
+        return result(Status.UNSTABLE, None, _unstable_message(legs, mus, rel.message))
+    return result(rel.status, None, rel.message)
+
+
+def _torque_message(r: ForceResult) -> str:
+    return (
+        f"equilibrium needs {r.max_utilization:.2f} x the effort limit of {r.worst_joint} "
+        "(best distribution); bring the feet closer to the chassis, change its height or "
+        "shift it over the support polygon"
+    )
+
+
+def _unstable_message(legs: tuple[int, ...], mus: np.ndarray, why: str) -> str:
+    return (
+        f"no contact forces on feet {list(legs)} (friction {np.round(mus[list(legs)], 2).tolist()})"
+        f" balance gravity: the CoM is outside the support polygon or the ground is too steep "
+        f"for the friction ({why})"
+    )

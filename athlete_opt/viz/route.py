@@ -1,0 +1,127 @@
+"""Route figures: the cost grid (log colour scale, impassable cells black) and the route on it."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from athlete_opt.route import RoutePlan, RoutePlanner
+from athlete_opt.viz._common import axes
+
+__all__ = ["plot_cost_grid", "plot_route"]
+
+
+def _grid_image(
+    ax: Any, cost: np.ndarray, origin: tuple[float, float], cell: float, colorbar: bool, label: str
+) -> None:
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    finite = np.isfinite(cost)
+    pos = cost[finite & (cost > 0)]
+    lo = float(pos.min()) if pos.size else 1.0
+    hi = float(pos.max()) if pos.size else 1.0
+    if hi <= lo:
+        hi = lo * 1.01
+    base = plt.get_cmap("viridis")
+    cmap = base.with_extremes(bad="black", under=base(0.0))
+    img = np.ma.masked_invalid(np.where(finite, np.maximum(cost, lo), np.nan))
+    rows, cols = cost.shape
+    extent = (
+        origin[0] - 0.5 * cell,
+        origin[0] + (cols - 0.5) * cell,
+        origin[1] - 0.5 * cell,
+        origin[1] + (rows - 0.5) * cell,
+    )
+    im = ax.imshow(
+        img,
+        origin="lower",
+        extent=extent,
+        cmap=cmap,
+        norm=LogNorm(vmin=lo, vmax=hi),
+        interpolation="nearest",
+    )
+    if colorbar:
+        ax.figure.colorbar(im, ax=ax, label=label, shrink=0.8)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal")
+
+
+_UNITS = {"time": "s/m", "distance": "m/m", "energy": "kJ/m"}
+
+
+def plot_cost_grid(
+    planner: RoutePlanner, objective: str = "time", ax: Any = None, colorbar: bool = True
+) -> Any:
+    """Draw a planner's cost grid for ``objective`` (log scale; impassable cells black).
+
+    Returns:
+        The matplotlib Axes.
+    """
+    ax = axes(ax)
+    cost = planner.cost_grid_for(objective)
+    _grid_image(
+        ax,
+        cost,
+        planner.origin,
+        planner.cell_size,
+        colorbar,
+        f"{objective} cost [{_UNITS[objective]}]",
+    )
+    ax.set_title(f"route cost grid ({objective}), {planner.cell_size:g} m cells")
+    return ax
+
+
+def plot_route(
+    plan: RoutePlan,
+    planner: RoutePlanner | None = None,
+    ax: Any = None,
+    colorbar: bool = True,
+    show_cells: bool = False,
+) -> Any:
+    """Draw a route over the cost grid it was planned on.
+
+    The polyline ``plan.xy`` (white), the start (green circle), the goal (red star) and the
+    waypoints (orange squares) are drawn over the plan's cost grid; with ``show_cells`` the
+    route's cell centres are marked too. ``planner`` is only used for the colour-bar label when
+    given.
+
+    Returns:
+        The matplotlib Axes.
+    """
+    ax = axes(ax)
+    cost = plan.cost_grid
+    if cost.size:
+        _grid_image(
+            ax,
+            cost,
+            plan.origin,
+            plan.cell_size,
+            colorbar,
+            f"{plan.objective} cost [{_UNITS.get(plan.objective, '-')}]",
+        )
+    if len(plan.xy):
+        ax.plot(plan.xy[:, 0], plan.xy[:, 1], "-", color="white", lw=2.0, label="route")
+        if show_cells:
+            ax.plot(plan.xy[:, 0], plan.xy[:, 1], ".", color="white", ms=3)
+    ax.plot(*plan.start_xy, "o", color="limegreen", mec="k", ms=9, label="start")
+    ax.plot(*plan.goal_xy, "*", color="red", mec="k", ms=13, label="goal")
+    if len(plan.waypoints):
+        ax.plot(
+            plan.waypoints[:, 0],
+            plan.waypoints[:, 1],
+            "s",
+            color="orange",
+            mec="k",
+            ms=8,
+            label="waypoints",
+        )
+        for i, w in enumerate(plan.waypoints):
+            ax.annotate(str(i), w, xytext=(4, 4), textcoords="offset points", color="orange")
+    cost_txt = f"cost {plan.cost:.4g}" if np.isfinite(plan.cost) else plan.status.value
+    ax.set_title(f"route ({plan.objective}): {cost_txt}, {plan.nodes_expanded} nodes")
+    ax.legend(loc="best", fontsize=8)
+    del planner
+    return ax

@@ -1,0 +1,179 @@
+"""Route planner on a 1000 x 1000 satellite-like grid, against scipy's Dijkstra on the same graph.
+
+The map: 5 km x 5 km at 5 m (one route cell per terrain cell), smooth hills (median slope ~7
+deg), rough patches (stepping cells, ~16 %) and rubble (impassable, ~2 %). The route crosses it
+corner to corner.
+
+Baseline: ``scipy.sparse.csgraph.dijkstra`` from the start cell on the same 8-connected graph
+with the same edge rule ``d (c_a + c_b) / 2``, built from ``cost_grid`` with vectorised numpy
+(padded flat indices, CSR assembled directly: no sorting). Its time is graph build + solve. The
+planner's times are whole ``plan`` calls: "cold" is the first plan of the planner (it builds
+its neighbour table), "warm" a later plan (replanning). Everything is measured in the same run;
+the machine is shared, so the figures move by +-30 % between runs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+
+import numpy as np
+from scipy.ndimage import gaussian_filter
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+import athlete_opt as ao
+from athlete_opt.route import CellClass, RoutePlanner
+
+N = 1000
+RES = 5.0
+
+
+def satellite(n: int = N, res: float = RES, seed: int = 0) -> ao.Terrain:
+    rng = np.random.default_rng(seed)
+
+    def field(sigma: float) -> np.ndarray:
+        f = gaussian_filter(rng.normal(size=(n, n)), sigma, mode="wrap")
+        return (f - f.mean()) / f.std()
+
+    z = 25.0 * field(40) + 4.0 * field(10)
+    rough = field(12)
+    noise = rng.normal(size=(n, n))
+    z += np.where(rough > 1.0, 0.12, 0.0) * noise
+    z += np.where(rough > 2.0, 0.5, 0.0) * noise
+    return ao.Terrain.from_array(z, res, name="satellite")
+
+
+def scipy_baseline(cost: np.ndarray, cell: float, start: tuple, goal: tuple) -> dict:
+    t0 = time.perf_counter()
+    rows, cols = cost.shape
+    pad = np.full((rows + 2, cols + 2), np.inf)
+    pad[1:-1, 1:-1] = cost
+    width = cols + 2
+    n = pad.size
+    flat = pad.ravel()
+    nbrs = [(0, 1, 1.0), (0, -1, 1.0), (1, 0, 1.0), (-1, 0, 1.0)]
+    nbrs += [
+        (1, 1, math.sqrt(2)),
+        (1, -1, math.sqrt(2)),
+        (-1, 1, math.sqrt(2)),
+        (-1, -1, math.sqrt(2)),
+    ]
+    offs = np.array([dr * width + dc for dr, dc, _ in nbrs])
+    dist = np.array([d for _, _, d in nbrs]) * cell
+    inner = np.arange(width + 1, n - width - 1)
+    nb = inner[:, None] + offs[None, :]
+    w = dist[None, :] * 0.5 * (flat[inner][:, None] + flat[nb])
+    ok = np.isfinite(w)
+    count = np.zeros(n, dtype=np.int64)
+    count[inner] = ok.sum(axis=1)
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(count, out=indptr[1:])
+    graph = csr_matrix((w[ok], nb[ok], indptr), shape=(n, n))
+    t1 = time.perf_counter()
+    d = dijkstra(graph, directed=True, indices=(start[0] + 1) * width + start[1] + 1)
+    t2 = time.perf_counter()
+    return {
+        "build_s": t1 - t0,
+        "solve_s": t2 - t1,
+        "total_s": t2 - t0,
+        "edges": int(graph.nnz),
+        "cost": float(d[(goal[0] + 1) * width + goal[1] + 1]),
+    }
+
+
+def rollable(rp: RoutePlanner, xy) -> tuple[float, float]:
+    rows, cols = np.nonzero(rp.cell_class == CellClass.ROLL)
+    c = rp.cell_center(np.stack([rows, cols], axis=1))
+    k = int(np.argmin(np.hypot(*(c - np.asarray(xy)).T)))
+    return float(c[k, 0]), float(c[k, 1])
+
+
+def _setup() -> tuple[RoutePlanner, tuple, tuple, float, float]:
+    t0 = time.perf_counter()
+    terrain = satellite()
+    t_gen = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    rp = RoutePlanner(terrain)
+    t_build = time.perf_counter() - t0
+    start = rollable(rp, (0.05 * N * RES, 0.05 * N * RES))
+    goal = rollable(rp, (0.95 * N * RES, 0.93 * N * RES))
+    return rp, start, goal, t_gen, t_build
+
+
+def cold(which: str) -> dict:
+    """One first call in a fresh process (pays first-touch of its large arrays)."""
+    rp, start, goal, _, _ = _setup()
+    if which == "planner":
+        plan = rp.plan(start, goal)
+        return {"s": plan.solve_time, "cost": plan.cost}
+    r = scipy_baseline(rp.cost_grid, rp.cell_size, rp.cell_of(start), rp.cell_of(goal))
+    return {"s": r["total_s"], "cost": r["cost"], "build_s": r["build_s"], "solve_s": r["solve_s"]}
+
+
+def _cold_subprocess(which: str) -> dict:
+    import subprocess
+
+    out = subprocess.run(
+        [sys.executable, __file__, "--cold", which], capture_output=True, text=True, check=True
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> dict:
+    rp, start, goal, t_gen, t_build = _setup()
+    print(f"[route] planner built in {t_build:.2f} s: {rp}", file=sys.stderr)
+    cold_planner = _cold_subprocess("planner")
+    cold_scipy = _cold_subprocess("scipy")
+    print(
+        f"[route] cold: planner {cold_planner['s']:.3f} s, scipy {cold_scipy['s']:.3f} s",
+        file=sys.stderr,
+    )
+    first = rp.plan(start, goal)  # warm-up of this process
+    warm = [rp.plan(start, goal) for _ in range(3)]
+    warm_t = min(p.solve_time for p in warm)
+    rp.plan(start, goal, engine="python")
+    py = rp.plan(start, goal, engine="python")
+    eu = rp.plan(start, goal, engine="python", heuristic="euclidean")
+    cells = (first.cells[0], first.cells[-1])
+    scipy_baseline(rp.cost_grid, rp.cell_size, *cells)  # warm-up
+    base = [scipy_baseline(rp.cost_grid, rp.cell_size, *cells) for _ in range(3)]
+    b = min(base, key=lambda r: r["total_s"])
+    for cost in (b["cost"], cold_planner["cost"], cold_scipy["cost"], py.cost, eu.cost):
+        assert abs(cost - first.cost) <= 1e-9 * first.cost, (cost, first.cost)
+    counts = np.bincount(rp.cell_class.ravel(), minlength=4)
+    return {
+        "grid": list(rp.shape),
+        "cell_size_m": rp.cell_size,
+        "cells_roll_step_impassable": [int(c) for c in counts[:3]],
+        "terrain_generation_s": round(t_gen, 3),
+        "planner_build_s": round(t_build, 3),
+        "route_cells": len(first.cells),
+        "route_cost_s": round(first.cost, 3),
+        "engine": first.engine,
+        "nodes_expanded": first.nodes_expanded,
+        "plan_cold_s": round(cold_planner["s"], 3),
+        "plan_warm_s": round(warm_t, 3),
+        "scipy_cold_s": round(cold_scipy["s"], 3),
+        "scipy_warm_build_s": round(b["build_s"], 3),
+        "scipy_warm_solve_s": round(b["solve_s"], 3),
+        "scipy_warm_s": round(b["total_s"], 3),
+        "scipy_edges": b["edges"],
+        "ratio_cold": round(cold_planner["s"] / cold_scipy["s"], 3),
+        "ratio_warm": round(warm_t / b["total_s"], 3),
+        "python_engine_s": round(py.solve_time, 3),
+        "python_engine_nodes": py.nodes_expanded,
+        "ratio_python_engine_warm": round(py.solve_time / b["total_s"], 3),
+        "python_euclidean_s": round(eu.solve_time, 3),
+        "python_euclidean_nodes": eu.nodes_expanded,
+        "same_cost_everywhere": True,
+    }
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 3 and sys.argv[1] == "--cold":
+        print(json.dumps(cold(sys.argv[2])))
+    else:
+        print(json.dumps(main()))

@@ -1,0 +1,497 @@
+"""Route planner: cell costs from the terrain, A* optimality against an independent Dijkstra."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.ndimage import gaussian_filter
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+import athlete_opt as ao
+from athlete_opt.errors import InvalidInput, OffMap, UnknownName
+from athlete_opt.route import CellClass, RouteCostModel, RoutePlanner
+
+SQ2 = math.sqrt(2.0)
+
+
+# ------------------------------------------------------------------------------ scenarios
+def satellite(n: int = 80, res: float = 5.0, seed: int = 0) -> ao.Terrain:
+    """Satellite-like map: smooth hills, rough patches (stepping) and rubble (impassable)."""
+    rng = np.random.default_rng(seed)
+
+    def field(sigma: float) -> np.ndarray:
+        f = gaussian_filter(rng.normal(size=(n, n)), sigma, mode="wrap")
+        return (f - f.mean()) / f.std()
+
+    z = 6.0 * field(n / 8) + 0.5 * field(n / 27)
+    rough = field(n / 20)
+    noise = rng.normal(size=(n, n))
+    z += np.where(rough > 0.8, 0.12, 0.0) * noise
+    z += np.where(rough > 1.6, 0.6, 0.0) * noise
+    return ao.Terrain.from_array(z, res, name="satellite")
+
+
+def hill_map(height: float = 20.0, sigma: float = 50.0) -> ao.Terrain:
+    """A 400 x 300 m map at 5 m with one smooth, rollable hill at (200, 150)."""
+    x = np.arange(81) * 5.0
+    y = np.arange(61) * 5.0
+    xx, yy = np.meshgrid(x, y)
+    z = height * np.exp(-((xx - 200.0) ** 2 + (yy - 150.0) ** 2) / (2 * sigma**2))
+    return ao.Terrain.from_array(z, 5.0, name="hill")
+
+
+def ring_map() -> ao.Terrain:
+    """1 m terrain (200 x 200 m) with a closed 2 m high circular wall around (150, 100)."""
+    x = np.arange(201) * 1.0
+    xx, yy = np.meshgrid(x, x)
+    r = np.hypot(xx - 150.0, yy - 100.0)
+    z = np.where(np.abs(r - 25.0) < 1.0, 2.0, 0.0)
+    return ao.Terrain.from_array(z, 1.0, name="ring")
+
+
+@pytest.fixture(scope="module")
+def sat() -> ao.Terrain:
+    return satellite()
+
+
+@pytest.fixture(scope="module")
+def rp(sat) -> RoutePlanner:
+    return RoutePlanner(sat)
+
+
+# ------------------------------------------------------------------------------ independent checks
+def scipy_dijkstra(cost: np.ndarray, cell: float, start: tuple, goal: tuple) -> float:
+    """Optimum of the edge rule d * (c_a + c_b) / 2 on the 8-connected grid, built from scratch."""
+    rows, cols = cost.shape
+    idx = np.arange(rows * cols).reshape(rows, cols)
+    src, dst, w = [], [], []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        r0, r1 = 0, rows - dr
+        c0, c1 = max(0, -dc), cols - max(0, dc)
+        a = idx[r0:r1, c0:c1]
+        b = idx[r0 + dr : r1 + dr, c0 + dc : c1 + dc]
+        d = cell * (SQ2 if dr and dc else 1.0)
+        wt = d * (cost[r0:r1, c0:c1] + cost[r0 + dr : r1 + dr, c0 + dc : c1 + dc]) / 2.0
+        ok = np.isfinite(wt)
+        src += [a[ok], b[ok]]
+        dst += [b[ok], a[ok]]
+        w += [wt[ok], wt[ok]]
+    g = csr_matrix(
+        (np.concatenate(w), (np.concatenate(src), np.concatenate(dst))),
+        shape=(rows * cols, rows * cols),
+    )
+    dist = dijkstra(g, indices=idx[start])
+    return float(dist[idx[goal]])
+
+
+def edge_sum(cost: np.ndarray, cell: float, cells: list) -> float:
+    total = 0.0
+    for (r0, c0), (r1, c1) in zip(cells[:-1], cells[1:], strict=True):
+        assert max(abs(r1 - r0), abs(c1 - c0)) == 1, "cells must be 8-neighbours"
+        d = cell * math.hypot(r1 - r0, c1 - c0)
+        total += d * (cost[r0, c0] + cost[r1, c1]) / 2.0
+    return total
+
+
+def rollable(rp: RoutePlanner, xy) -> tuple[float, float]:
+    """The centre of the rollable cell nearest to ``xy`` (scenario points must be passable)."""
+    rows, cols = np.nonzero(rp.cell_class == CellClass.ROLL)
+    centres = rp.cell_center(np.stack([rows, cols], axis=1))
+    k = int(np.argmin(np.hypot(*(centres - np.asarray(xy)).T)))
+    return (float(centres[k, 0]), float(centres[k, 1]))
+
+
+def line_cells(rp: RoutePlanner, a, b, n: int = 400) -> set:
+    return {rp.cell_of(p) for p in np.linspace(a, b, n)}
+
+
+# ------------------------------------------------------------------------------ grid geometry
+def test_default_cell_size_is_robot_sized_or_the_coarse_resolution():
+    fine = ao.Terrain.flat(size=(40, 40), resolution=0.05)
+    assert RoutePlanner(fine).cell_size == pytest.approx(5.0)
+    assert RoutePlanner(fine).factor == 100
+    coarse = ao.Terrain.flat(size=(400, 400), resolution=10.0)
+    assert RoutePlanner(coarse).cell_size == pytest.approx(10.0)
+    assert RoutePlanner(fine, cell_size=2.0).cell_size == pytest.approx(2.0)
+    with pytest.raises(InvalidInput, match="finer than the terrain resolution"):
+        RoutePlanner(coarse, cell_size=5.0)
+    with pytest.raises(InvalidInput):
+        RoutePlanner(fine, cell_size=-1.0)
+    with pytest.raises(InvalidInput):
+        RoutePlanner(fine, cell_size="big")
+    with pytest.raises(InvalidInput):
+        RoutePlanner(np.zeros((10, 10)))
+    with pytest.raises(InvalidInput, match="leaves a 1 x 1"):
+        RoutePlanner(ao.Terrain.flat(size=(4, 4), resolution=1.0), cell_size=5.0)
+
+
+def test_cell_of_and_cell_center_round_trip(rp, sat):
+    assert rp.cost_grid.shape == sat.shape  # 5 m data used cell for cell
+    for rc in [(0, 0), (3, 7), (79, 79), (40, 12)]:
+        xy = rp.cell_center(rc)
+        assert rp.cell_of(xy) == rc
+        assert xy[0] == pytest.approx(sat.x[rc[1]])  # cols = x
+        assert xy[1] == pytest.approx(sat.y[rc[0]])  # rows = y
+    fine = RoutePlanner(ao.Terrain.flat(size=(40, 40), resolution=0.05))
+    assert fine.cell_of((-20.0, -20.0)) == (0, 0)
+    # route cell 0 spans terrain cells 0..99: x in [-20.025, -15.025) m
+    assert fine.cell_of((-15.03, -20.0)) == (0, 0)
+    assert fine.cell_of((-15.02, -20.0)) == (0, 1)
+    with pytest.raises(OffMap, match="off the map"):
+        rp.cell_of((-10.0, 5.0))
+    with pytest.raises(InvalidInput):
+        rp.cell_of((1.0, 2.0, 3.0))
+
+
+# ------------------------------------------------------------------------------ cell costs
+def test_thresholds_come_from_the_robot(robot):
+    flat = ao.Terrain.flat(size=(40, 40), resolution=0.5)
+    with_robot = RoutePlanner(flat, robot=robot).thresholds
+    default = RoutePlanner(flat).thresholds
+    assert with_robot.source == "robot" and default.source == "default"
+    # half the wheel radius, and the 6/5 x (hip height - ankle-to-ground) climb of reach_limits
+    assert with_robot.roll_height == pytest.approx(0.5 * robot.leg.wheel_radius)
+    climb = 1.2 * (robot.NOMINAL_HIP_HEIGHT - robot.leg.ankle_to_ground)
+    assert with_robot.step_height == pytest.approx(climb)
+    assert 0.8 <= climb <= 1.0
+    for name in ("roll_height", "step_height", "roll_speed", "mass", "max_slope"):
+        assert getattr(default, name) == pytest.approx(getattr(with_robot, name), rel=1e-6), name
+    v = robot.velocity_limit[robot.wheel_v_index(0)] * robot.leg.wheel_radius
+    assert with_robot.roll_speed == pytest.approx(v)
+    assert with_robot.max_slope == pytest.approx(math.radians(35.0))
+
+
+def test_flat_ground_rolls_at_the_rolling_speed():
+    rp = RoutePlanner(ao.Terrain.flat(size=(100, 100), resolution=0.5))
+    assert np.all(rp.cell_class == CellClass.ROLL)
+    assert np.allclose(rp.cost_grid, 1.0 / rp.thresholds.roll_speed)
+    assert np.allclose(rp.cost_grid_for("distance"), 1.0)
+    e = rp.thresholds.mass * 9.81 * 0.15 / 1000.0
+    assert np.allclose(rp.cost_grid_for("energy"), e)
+
+
+@pytest.mark.parametrize(
+    ("height", "expected"),
+    [(0.10, CellClass.ROLL), (0.5, CellClass.STEP), (1.2, CellClass.IMPASSABLE)],
+)
+def test_ledge_cells_are_classed_by_the_rise(height, expected):
+    t = ao.Terrain.ledge(height=height, distance=2.5, size=(40, 20), resolution=0.1)
+    rp = RoutePlanner(t, cell_size=5.0)
+    edge_col = rp.cell_of((2.55, 0.0))[1]
+    assert np.all(rp.cell_class[:, edge_col] == expected)
+    assert np.allclose(rp.features["relief"][:, edge_col], height, rtol=0.05)
+    away = [c for c in range(rp.shape[1]) if abs(c - edge_col) > 1]
+    assert np.all(rp.cell_class[:, away] == CellClass.ROLL)
+    step_cost = rp.cost_grid[0, edge_col] * rp.thresholds.roll_speed
+    if expected is CellClass.STEP:  # an order of magnitude dearer than rolling
+        assert 10.0 <= step_cost <= 20.0
+    if expected is CellClass.IMPASSABLE:
+        assert math.isinf(rp.cost_grid[0, edge_col])
+
+
+@pytest.mark.parametrize(
+    ("deg", "expected"), [(15, CellClass.ROLL), (30, CellClass.STEP), (40, CellClass.IMPASSABLE)]
+)
+def test_ramp_cells_are_classed_by_the_slope(deg, expected):
+    t = ao.Terrain.ramp(math.radians(deg), start=-100.0, size=(40, 40), resolution=0.5)
+    rp = RoutePlanner(t)
+    assert np.allclose(np.degrees(rp.features["slope"]), deg, atol=0.01)
+    assert np.all(rp.cell_class == expected)
+    if expected is CellClass.ROLL:
+        tan = math.tan(math.radians(deg))
+        assert np.allclose(rp.cost_grid, (1 + 0.5 * tan) / rp.thresholds.roll_speed)
+
+
+def test_smooth_hill_on_satellite_data_is_rollable():
+    rp = RoutePlanner(hill_map())
+    assert np.all(rp.cell_class == CellClass.ROLL)
+    assert np.nanmax(rp.features["relief"]) < rp.thresholds.roll_height
+
+
+def test_unknown_cells_follow_the_policy():
+    t = ao.Terrain.flat(size=(100, 50), resolution=1.0)
+    mask = np.zeros(t.shape, dtype=bool)
+    mask[:, 40:61] = True  # a band of missing data across the map
+    t = t.with_unknown(mask)
+    rp = RoutePlanner(t)
+    band = rp.cell_of((0.0, 0.0))
+    assert rp.cell_class[band] == CellClass.UNKNOWN
+    assert rp.cost_grid[band] == pytest.approx(10.0 / rp.thresholds.roll_speed)
+    plan = rp.plan((-45.0, 0.0), (45.0, 0.0))
+    assert plan.status is ao.Status.OK  # crossing unknown ground is dear but allowed
+    closed = RoutePlanner(t, cost_model=RouteCostModel(unknown="impassable"))
+    assert math.isinf(closed.cost_grid[band])
+    blocked = closed.plan((-45.0, 0.0), (45.0, 0.0))
+    assert blocked.status is ao.Status.NO_PATH and blocked.blocked == "goal"
+
+
+def test_cost_model_validation():
+    with pytest.raises(InvalidInput):
+        RouteCostModel(step_factor=0.5)
+    with pytest.raises(InvalidInput):
+        RouteCostModel(max_slope=2.0)
+    with pytest.raises(InvalidInput):
+        RouteCostModel(roll_slope=0.7, max_slope=0.6)
+    with pytest.raises(InvalidInput):
+        RouteCostModel(roll_speed=0.0)
+    with pytest.raises(InvalidInput):
+        RouteCostModel(min_known=1.5)
+    with pytest.raises(InvalidInput):
+        RouteCostModel(roll_height=1.0, step_height=0.5)
+    with pytest.raises(InvalidInput):
+        RouteCostModel(mass=float("nan"))
+    with pytest.raises(UnknownName, match="unknown-cell policy"):
+        RouteCostModel(unknown="maybe")
+    with pytest.raises(InvalidInput):
+        RoutePlanner(ao.Terrain.flat(), cost_model="cheap")
+    with pytest.raises(InvalidInput, match="must exceed roll_height"):
+        RoutePlanner(ao.Terrain.flat(), cost_model=RouteCostModel(step_height=0.1))
+
+
+# ------------------------------------------------------------------------------ optimality
+@pytest.mark.parametrize("engine", ["python", "csgraph"])
+@pytest.mark.parametrize("heuristic", ["octile", "euclidean"])
+def test_cost_is_the_edge_sum_and_the_dijkstra_optimum(rp, engine, heuristic):
+    start, goal = rollable(rp, (12.0, 20.0)), rollable(rp, (380.0, 350.0))
+    plan = rp.plan(start, goal, engine=engine, heuristic=heuristic)
+    assert plan.status is ao.Status.OK and plan.success
+    assert plan.engine == engine
+    cost = rp.cost_grid
+    assert plan.cells[0] == rp.cell_of(start) and plan.cells[-1] == rp.cell_of(goal)
+    assert plan.cost == pytest.approx(edge_sum(cost, rp.cell_size, plan.cells), rel=1e-12)
+    opt = scipy_dijkstra(cost, rp.cell_size, plan.cells[0], plan.cells[-1])
+    assert plan.cost == pytest.approx(opt, rel=1e-9)
+    assert plan.nodes_expanded > 0 and plan.solve_time > 0
+    assert np.allclose(plan.xy[0], start) and np.allclose(plan.xy[-1], goal)
+    assert np.allclose(plan.xy[1:-1], rp.cell_center(np.array(plan.cells[1:-1])))
+    assert plan.cost_grid is cost
+
+
+def test_route_never_crosses_impassable_cells(rp):
+    cost = rp.cost_grid
+    assert np.isinf(cost).any()
+    start, goal = rollable(rp, (20.0, 100.0)), rollable(rp, (380.0, 100.0))
+    straight = line_cells(rp, start, goal)
+    assert any(np.isinf(cost[c]) for c in straight), "the scenario must block the straight line"
+    plan = rp.plan(start, goal)
+    assert plan.status is ao.Status.OK
+    assert all(np.isfinite(cost[c]) for c in plan.cells)
+    assert plan.cost == pytest.approx(
+        scipy_dijkstra(cost, rp.cell_size, *plan.cells[:: len(plan.cells) - 1]), rel=1e-9
+    )
+
+
+def test_waypoints_are_visited_in_order(rp):
+    start, w1, w2, goal = (
+        rollable(rp, p) for p in [(20.0, 20.0), (350.0, 60.0), (60.0, 330.0), (370.0, 370.0)]
+    )
+    plan = rp.plan(start, goal, waypoints=[w1, w2])
+    assert plan.status is ao.Status.OK
+    cells = plan.cells
+    i1 = cells.index(rp.cell_of(w1))
+    i2 = cells.index(rp.cell_of(w2), i1)
+    assert 0 < i1 < i2 < len(cells) - 1
+    legs = [(start, w1), (w1, w2), (w2, goal)]
+    assert len(plan.segment_costs) == 3
+    for (a, b), seg in zip(legs, plan.segment_costs, strict=True):
+        opt = scipy_dijkstra(rp.cost_grid, rp.cell_size, rp.cell_of(a), rp.cell_of(b))
+        assert seg == pytest.approx(opt, rel=1e-9)
+    assert plan.cost == pytest.approx(sum(plan.segment_costs))
+    assert plan.cost == pytest.approx(edge_sum(rp.cost_grid, rp.cell_size, cells), rel=1e-12)
+    direct = rp.plan(start, goal)
+    assert plan.cost > direct.cost
+    assert plan.waypoints.shape == (2, 2)
+
+
+@pytest.mark.parametrize("engine", ["python", "csgraph"])
+def test_start_and_goal_in_the_same_cell(rp, engine):
+    a = rollable(rp, (200.0, 200.0))
+    b = (a[0] + 1.0, a[1] - 1.0)
+    plan = rp.plan(a, b, engine=engine)
+    assert plan.status is ao.Status.OK
+    assert plan.cells == [rp.cell_of(a)] and plan.cost == 0.0
+    assert np.allclose(plan.xy, [a, b])
+
+
+def test_engines_agree(rp):
+    for a, b in [((30.0, 300.0), (300.0, 30.0)), ((200.0, 5.0), (200.0, 390.0))]:
+        a, b = rollable(rp, a), rollable(rp, b)
+        p1 = rp.plan(a, b, engine="python")
+        p2 = rp.plan(a, b, engine="csgraph")
+        assert p1.cost == pytest.approx(p2.cost, rel=1e-9)
+
+
+# ------------------------------------------------------------------------------ objectives
+def test_energy_detours_around_a_hill_that_time_and_distance_cross():
+    t = hill_map()
+    rp = RoutePlanner(t)
+    start, goal = (20.0, 150.0), (380.0, 150.0)
+    z = t.elevation
+    peak = {o: max(z[c] for c in rp.plan(start, goal, objective=o).cells) for o in _OBJ}
+    assert peak["distance"] == pytest.approx(20.0, rel=0.01)  # straight over the summit
+    assert peak["time"] > 15.0  # the slope costs little time: over the hill
+    assert peak["energy"] < 2.0  # climbing costs energy: around it
+    time_plan = rp.plan(start, goal, objective="time")
+    energy_plan = rp.plan(start, goal, objective="energy")
+    assert energy_plan.length > 1.2 * time_plan.length
+    # each plan is optimal for its own objective (by the independent edge rule)
+    e = rp.cost_grid_for("energy")
+    assert edge_sum(e, 5.0, energy_plan.cells) < edge_sum(e, 5.0, time_plan.cells)
+    tc = rp.cost_grid_for("time")
+    assert edge_sum(tc, 5.0, time_plan.cells) < edge_sum(tc, 5.0, energy_plan.cells)
+
+
+_OBJ = ("time", "distance", "energy")
+
+
+def test_time_avoids_a_rough_patch_that_distance_crosses():
+    rng = np.random.default_rng(0)
+    x = np.arange(41) * 5.0
+    xx, yy = np.meshgrid(x, x)
+    z = np.zeros(xx.shape)
+    patch = (np.abs(xx - 100) < 30) & (np.abs(yy - 100) < 60)
+    z[patch] += 0.15 * rng.normal(size=int(patch.sum()))
+    rp = RoutePlanner(ao.Terrain.from_array(z, 5.0))
+    steps = lambda plan: sum(rp.cell_class[c] == CellClass.STEP for c in plan.cells)  # noqa: E731
+    t = rp.plan((10.0, 100.0), (190.0, 100.0), objective="time")
+    d = rp.plan((10.0, 100.0), (190.0, 100.0), objective="distance")
+    assert steps(t) == 0 and steps(d) > 5
+    assert d.cost == pytest.approx(180.0)  # straight: 36 cells of 5 m
+    assert t.length > d.length
+    assert d.objective == "distance"
+
+
+def test_reward_bends_the_route_and_never_goes_below_zero():
+    rp = RoutePlanner(ao.Terrain.flat(size=(200, 200), resolution=5.0, center=(100, 100)))
+    reward = np.zeros(rp.shape)
+    strip = rp.cell_of((100.0, 170.0))[0]
+    reward[strip - 1 : strip + 2, :] = 1.0  # a science corridor 70 m off the direct line
+    cost = rp.cost_grid_for("time", reward)
+    assert np.all(cost >= 0.0)
+    assert np.allclose(cost, np.maximum(rp.cost_grid - reward, 0.0))
+    plain = rp.plan((10.0, 100.0), (190.0, 100.0))
+    bent = rp.plan((10.0, 100.0), (190.0, 100.0), reward=reward)
+    in_strip = lambda plan: sum(abs(r - strip) <= 1 for r, _ in plan.cells)  # noqa: E731
+    assert in_strip(plain) == 0 and in_strip(bent) > 20
+    assert bent.cost < plain.cost
+    assert bent.cost == pytest.approx(edge_sum(cost, rp.cell_size, bent.cells), rel=1e-12)
+    with pytest.raises(InvalidInput, match="shape"):
+        rp.plan((10.0, 100.0), (190.0, 100.0), reward=np.zeros((3, 3)))
+    with pytest.raises(InvalidInput, match=">= 0"):
+        rp.plan((10.0, 100.0), (190.0, 100.0), reward=-reward)
+    # a reward never opens an impassable cell
+    t = ao.Terrain.ledge(
+        height=2.0, distance=100.0, size=(200, 200), resolution=1.0, center=(100, 100)
+    )
+    walled = RoutePlanner(t)
+    wall = np.isinf(walled.cost_grid)
+    assert wall.any()
+    assert np.all(np.isinf(walled.cost_grid_for("time", np.full(walled.shape, 100.0))[wall]))
+
+
+# ------------------------------------------------------------------------------ failures
+@pytest.mark.parametrize("engine", ["python", "csgraph"])
+def test_disconnected_goal_is_no_path(engine):
+    rp = RoutePlanner(ring_map())
+    inside, outside = (150.0, 100.0), (20.0, 20.0)
+    assert rp.cell_class[rp.cell_of(inside)] == CellClass.ROLL
+    plan = rp.plan(outside, inside, engine=engine)
+    assert plan.status is ao.Status.NO_PATH
+    assert plan.blocked == "goal" and "cannot be reached" in plan.message
+    assert plan.cells == [] and math.isinf(plan.cost)
+    back = rp.plan(inside, outside, engine=engine)
+    assert back.status is ao.Status.NO_PATH and back.blocked == "goal"
+    via = rp.plan(outside, (190.0, 190.0), waypoints=[inside], engine=engine)
+    assert via.status is ao.Status.NO_PATH and via.blocked == "waypoint 0"
+
+
+def test_impassable_start_goal_or_waypoint_is_no_path():
+    rp = RoutePlanner(ring_map())
+    wall = (150.0, 125.0)
+    assert math.isinf(rp.cost_grid[rp.cell_of(wall)])
+    for kwargs, who in [
+        ({"start_xy": wall, "goal_xy": (20.0, 20.0)}, "start"),
+        ({"start_xy": (20.0, 20.0), "goal_xy": wall}, "goal"),
+        ({"start_xy": (20.0, 20.0), "goal_xy": (30.0, 20.0), "waypoints": [wall]}, "waypoint 0"),
+    ]:
+        plan = rp.plan(**kwargs)
+        assert plan.status is ao.Status.NO_PATH and plan.blocked == who
+        assert who in plan.message and "impassable" in plan.message
+        assert plan.nodes_expanded == 0
+
+
+def test_off_map_points_raise(rp):
+    with pytest.raises(OffMap, match="start_xy"):
+        rp.plan((-50.0, 10.0), (100.0, 100.0))
+    with pytest.raises(OffMap, match="goal"):
+        rp.plan((10.0, 10.0), (100.0, 1000.0))
+    with pytest.raises(OffMap, match="waypoint 0"):
+        rp.plan((10.0, 10.0), (100.0, 100.0), waypoints=[(1e4, 0.0)])
+
+
+def test_bad_arguments_raise(rp):
+    a, b = (10.0, 10.0), (100.0, 100.0)
+    with pytest.raises(UnknownName, match="objective"):
+        rp.plan(a, b, objective="fun")
+    with pytest.raises(UnknownName, match="heuristic"):
+        rp.plan(a, b, heuristic="manhattan")
+    with pytest.raises(UnknownName, match="engine"):
+        rp.plan(a, b, engine="gpu")
+    with pytest.raises(InvalidInput):
+        rp.plan((1.0,), b)
+    with pytest.raises(InvalidInput):
+        rp.plan((np.nan, 1.0), b)
+    with pytest.raises(InvalidInput):
+        rp.plan("here", b)
+    with pytest.raises(InvalidInput):
+        rp.plan(a, b, waypoints=[(1.0, 2.0, 3.0)])
+    with pytest.raises(InvalidInput, match="max_expansions"):
+        rp.plan(a, b, max_expansions=0)
+    with pytest.raises(InvalidInput, match="time_limit"):
+        rp.plan(a, b, time_limit=-1.0)
+    with pytest.raises(UnknownName):
+        rp.cost_grid_for("fun")
+    with pytest.raises(InvalidInput, match="8-neighbours"):
+        rp.path_cost([(0, 0), (0, 2)])
+
+
+@pytest.mark.parametrize("engine", ["python", "csgraph"])
+def test_budgets_stop_the_search(rp, engine):
+    a, b = rollable(rp, (12.0, 20.0)), rollable(rp, (380.0, 350.0))
+    plan = rp.plan(a, b, engine=engine, max_expansions=50)
+    assert plan.status is ao.Status.NODE_LIMIT
+    assert "max_expansions" in plan.message and not plan.success
+    big = RoutePlanner(satellite(n=200, seed=3))
+    slow = big.plan(
+        rollable(big, (20.0, 20.0)), rollable(big, (980.0, 980.0)), engine=engine, time_limit=1e-6
+    )
+    assert slow.status is ao.Status.TIMEOUT
+
+
+def test_repr_and_features(rp):
+    assert "RoutePlanner(80 x 80 cells of 5 m" in repr(rp)
+    f = rp.features
+    assert set(f) >= {"slope", "relief", "elevation", "known_fraction"}
+    counts = np.bincount(rp.cell_class.ravel(), minlength=4)
+    assert counts[CellClass.ROLL] > counts[CellClass.STEP] > counts[CellClass.IMPASSABLE] > 0
+
+
+def test_plot_route(rp):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from athlete_opt.viz.route import plot_route
+
+    a, b, w = rollable(rp, (12.0, 20.0)), rollable(rp, (380.0, 350.0)), rollable(rp, (300.0, 60.0))
+    plan = rp.plan(a, b, waypoints=[w])
+    ax = plot_route(plan, rp)
+    assert ax.get_title()
+    assert len(ax.lines) >= 1
+    ax2 = plot_route(rp.plan(a, b, objective="energy"))
+    assert ax2 is not None
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
