@@ -17,6 +17,12 @@ from athlete_opt.viz.route import plot_cost_grid, plot_route
 from athlete_opt.viz.sim import animate_side, plot_telemetry
 from athlete_opt.viz.stance import plot_stance, plot_stance_side, plot_stance_top
 from athlete_opt.viz.terrain import plot_terrain
+from athlete_opt.viz.trajectory import (
+    plot_joint_trajectory,
+    plot_step,
+    plot_step_clearance,
+    plot_step_side,
+)
 
 __all__ = sorted(
     [
@@ -26,12 +32,16 @@ __all__ = sorted(
         "plot_contact_forces",
         "plot_cost_grid",
         "plot_foothold",
+        "plot_joint_trajectory",
         "plot_move_plan",
         "plot_route",
         "plot_shift",
         "plot_stance",
         "plot_stance_side",
         "plot_stance_top",
+        "plot_step",
+        "plot_step_clearance",
+        "plot_step_side",
         "plot_telemetry",
         "plot_terrain",
         "plot_utilization",

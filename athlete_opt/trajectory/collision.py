@@ -1,0 +1,623 @@
+"""Collision checking of the robot against the terrain and itself (coal, through Pinocchio).
+
+Geometry: the robot's collision model (``robot.collision_model``: leg links as capsules, the
+wheels and the chassis as cylinders) plus the terrain as a coal height field built from a
+:class:`~athlete_opt.terrain.Terrain`. The height field's rows run from ``+y`` to ``-y`` and it
+is centred on its own origin (STACK_NOTES section 3), so the elevation grid (rows ascending in
+y) is flipped up-down and the field is placed at the centre of the terrain's cell-centre
+rectangle. It is a solid from ``min(z) - 1 m`` up, so a buried link collides.
+
+Unknown (NaN) cells are filled conservatively: with the highest known height within
+``unknown_window`` [m] (a square window) plus ``unknown_clearance`` [m], or, with no known cell
+in the window, the highest known height of the map plus ``unknown_clearance``. An unknown
+patch is thus an obstacle at least as tall as its surroundings.
+
+Collision pairs (built once, selected per query through ``activeCollisionPairs``):
+
+* ``terrain``: every link of every leg (hip, thigh, shin, fork) and the chassis vs the terrain;
+* ``wheel``: each wheel vs the terrain. Wheels in stance are in contact by design, so a wheel
+  is only checked while its leg is lifted (and the caller leaves it out near lift-off and
+  touch-down);
+* ``chassis``: thigh, shin, fork and wheel of each leg vs the chassis;
+* ``neighbour``: every link of leg ``i`` vs every link of legs ``i +- 1``;
+* ``internal``: non-adjacent links of the same leg (hip-shin, hip-fork, hip-wheel, thigh-fork,
+  thigh-wheel, shin-wheel).
+
+Distances to a height field are not implemented in coal, so "closer than a margin" uses
+``CollisionRequest.security_margin`` (:meth:`CollisionChecker.clearance_ok`), and the
+verification (:func:`verify_configurations`) measures clearance against a triangle mesh of the
+terrain.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import coal
+import numpy as np
+import pinocchio as pin
+from scipy.ndimage import maximum_filter
+
+from athlete_opt.errors import InvalidInput
+
+if TYPE_CHECKING:
+    from athlete_opt.robot import AthleteModel
+    from athlete_opt.terrain import Terrain
+
+__all__ = [
+    "LINKS",
+    "CollisionChecker",
+    "CollisionPair",
+    "CollisionReport",
+    "fill_unknown",
+    "terrain_heightfield",
+    "terrain_mesh",
+    "verify_configurations",
+]
+
+#: Link names of one leg's collision geometry, hip to wheel (geometry ``leg{i}_{link}_0``).
+LINKS = ("hip", "thigh", "shin", "fork", "wheel_link")
+_INTERNAL = (
+    ("hip", "shin"),
+    ("hip", "fork"),
+    ("hip", "wheel_link"),
+    ("thigh", "fork"),
+    ("thigh", "wheel_link"),
+    ("shin", "wheel_link"),
+)
+_TERRAIN = "terrain"
+_SLAB = 1.0  # height field solid below min(z) [m]
+
+
+def fill_unknown(
+    terrain: Terrain, unknown_window: float = 0.5, unknown_clearance: float = 0.1
+) -> np.ndarray:
+    """Elevation ``(rows, cols)`` [m] with unknown cells replaced by a conservative height.
+
+    An unknown cell gets the maximum known height within a square window of half side
+    ``unknown_window`` [m] plus ``unknown_clearance`` [m] (the map's maximum known height plus
+    ``unknown_clearance`` if the window holds no known cell). Known cells are unchanged.
+    """
+    z = np.array(terrain.elevation, dtype=float)
+    known = terrain.known
+    if known.all():
+        return z
+    k = 2 * max(1, round(unknown_window / terrain.resolution)) + 1
+    masked = np.where(known, z, -np.inf)
+    near = maximum_filter(masked, size=k, mode="nearest")
+    top = float(np.nanmax(z))
+    fill = np.where(np.isfinite(near), near, top) + float(unknown_clearance)
+    return np.where(known, z, fill)
+
+
+def _grid_of(terrain: Terrain, heights: np.ndarray | None) -> tuple[np.ndarray, float, float]:
+    h = fill_unknown(terrain) if heights is None else np.asarray(heights, dtype=float)
+    if h.shape != terrain.shape or not np.all(np.isfinite(h)):
+        raise InvalidInput(f"heights must be a finite {terrain.shape} array, got {h.shape}")
+    xmin, xmax, ymin, ymax = terrain.bounds
+    return h, 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
+
+
+def terrain_heightfield(
+    terrain: Terrain, bv: str = "AABB", heights: np.ndarray | None = None
+) -> tuple[coal.CollisionGeometry, pin.SE3]:
+    """A coal height field of ``terrain`` and its world placement.
+
+    Args:
+        terrain: the terrain (unknown cells filled by :func:`fill_unknown` unless ``heights``).
+        bv: bounding volume type, ``"AABB"`` (fast, used for checking) or ``"OBBRSS"``.
+        heights: optional ``(rows, cols)`` finite elevation to use instead.
+
+    Returns:
+        ``(height field, placement)``; the field spans the cell-centre rectangle, its rows are
+        ``+y`` first (``np.flipud`` of the elevation), solid from ``min(z) - 1 m`` up.
+
+    Raises:
+        InvalidInput: unknown ``bv``, or bad ``heights``.
+    """
+    h, cx, cy = _grid_of(terrain, heights)
+    rows, cols = terrain.shape
+    xd, yd = (cols - 1) * terrain.resolution, (rows - 1) * terrain.resolution
+    kinds = {"AABB": coal.HeightFieldAABB, "OBBRSS": coal.HeightFieldOBBRSS}
+    if bv not in kinds:
+        raise InvalidInput(f"unknown bounding volume {bv!r}; valid: {', '.join(kinds)}")
+    hf = kinds[bv](xd, yd, np.ascontiguousarray(np.flipud(h)), float(h.min()) - _SLAB)
+    return hf, pin.SE3(np.eye(3), np.array([cx, cy, 0.0]))
+
+
+def terrain_mesh(terrain: Terrain, heights: np.ndarray | None = None) -> coal.BVHModelOBBRSS:
+    """Triangle mesh (world frame) of the terrain surface: two triangles per grid square.
+
+    Used for distances (coal has none for height fields). Crop the terrain first to keep it
+    small (about 2 x 10^4 triangles per 10 m^2 at 5 cm).
+    """
+    h, _, _ = _grid_of(terrain, heights)
+    xx, yy = np.meshgrid(terrain.x, terrain.y)
+    verts = np.column_stack([xx.ravel(), yy.ravel(), h.ravel()])
+    rows, cols = terrain.shape
+    idx = np.arange(rows * cols).reshape(rows, cols)
+    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
+    c, d = idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
+    tris = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    mesh = coal.BVHModelOBBRSS()
+    mesh.beginModel(len(tris), len(verts))
+    mesh.addVertices(verts)
+    mesh.addTriangles(tris.astype(np.int64))
+    mesh.endModel()
+    return mesh
+
+
+@dataclass(frozen=True)
+class CollisionPair:
+    """One checked pair of geometries.
+
+    Attributes:
+        first: geometry name (e.g. ``"leg0_shin_0"``).
+        second: geometry name (``"terrain"`` for the ground).
+        kind: ``"terrain"``, ``"wheel"``, ``"chassis"``, ``"neighbour"`` or ``"internal"``.
+        legs: legs whose links the pair involves.
+    """
+
+    first: str
+    second: str
+    kind: str
+    legs: tuple[int, ...]
+
+
+def _pairs(robot: AthleteModel, with_terrain: bool) -> list[CollisionPair]:
+    names = {go.name for go in robot.collision_model.geometryObjects}
+
+    def g(leg: int, link: str) -> str:
+        return f"leg{leg}_{link}_0"
+
+    for leg, link in itertools.product(range(6), LINKS):
+        if g(leg, link) not in names:
+            raise InvalidInput(f"collision model lacks geometry {g(leg, link)!r}")
+    out: list[CollisionPair] = []
+    if with_terrain:
+        out.append(CollisionPair("chassis_0", _TERRAIN, "terrain", ()))
+        for leg in range(6):
+            for link in LINKS:
+                kind = "wheel" if link == "wheel_link" else "terrain"
+                out.append(CollisionPair(g(leg, link), _TERRAIN, kind, (leg,)))
+    for leg in range(6):
+        for link in LINKS[1:]:
+            out.append(CollisionPair(g(leg, link), "chassis_0", "chassis", (leg,)))
+        for a, b in _INTERNAL:
+            out.append(CollisionPair(g(leg, a), g(leg, b), "internal", (leg,)))
+        nxt = (leg + 1) % 6
+        for a, b in itertools.product(LINKS, LINKS):
+            out.append(CollisionPair(g(leg, a), g(nxt, b), "neighbour", (leg, nxt)))
+    return out
+
+
+def _pair_mask(
+    pairs: Sequence[CollisionPair], legs: Sequence[int] | None, wheels: Sequence[int]
+) -> np.ndarray:
+    """Pairs involving one of ``legs`` (all if None); wheel pairs only for ``wheels``."""
+    legset = set(range(6)) if legs is None else set(legs)
+    wheelset = set(wheels)
+    mask = np.zeros(len(pairs), bool)
+    for k, p in enumerate(pairs):
+        if p.kind == "wheel":
+            mask[k] = p.legs[0] in wheelset and p.legs[0] in legset
+        elif p.legs:
+            mask[k] = bool(legset.intersection(p.legs))
+        else:  # chassis vs terrain
+            mask[k] = legs is None
+    return mask
+
+
+class CollisionChecker:
+    """Fast collision queries of the robot against one terrain and itself.
+
+    Owns a private copy of the robot's ``GeometryModel`` with the terrain height field added, and
+    its own ``pin.Data`` / ``GeometryData``, so the shared robot is never mutated.
+
+    Args:
+        robot: the robot.
+        terrain: the terrain, or None for self-collision only.
+        unknown_window: see :func:`fill_unknown` [m].
+        unknown_clearance: see :func:`fill_unknown` [m].
+
+    Attributes:
+        pairs: the :class:`CollisionPair` list, in the order of ``geometry_model.collisionPairs``.
+        geometry_model / geometry_data: the private coal geometry.
+
+    Example::
+
+        checker = CollisionChecker(robot, terrain)
+        checker.is_valid(q, leg=2)              # only leg 2's pairs (sampling)
+        checker.clearance_ok(q, 0.05, leg=2)    # nothing closer than 5 cm
+        checker.collisions(q)                   # names of every colliding pair
+    """
+
+    def __init__(
+        self,
+        robot: AthleteModel,
+        terrain: Terrain | None,
+        unknown_window: float = 0.5,
+        unknown_clearance: float = 0.1,
+    ) -> None:
+        self.robot = robot
+        self.terrain = terrain
+        self.model = robot.model
+        self.data = robot.model.createData()
+        gm = robot.collision_model.copy()
+        if terrain is not None:
+            heights = fill_unknown(terrain, unknown_window, unknown_clearance)
+            self.heights = heights
+            hf, placement = terrain_heightfield(terrain, "AABB", heights)
+            gm.addGeometryObject(pin.GeometryObject(_TERRAIN, 0, 0, placement, hf))
+        self.pairs = _pairs(robot, terrain is not None)
+        index = {go.name: k for k, go in enumerate(gm.geometryObjects)}
+        for p in self.pairs:
+            gm.addCollisionPair(pin.CollisionPair(index[p.first], index[p.second]))
+        self.geometry_model = gm
+        self.geometry_data = pin.GeometryData(gm)
+        self._masks: dict[tuple, np.ndarray] = {}
+        self._active_key: tuple | None = None
+        self._margin_key: tuple[float, float] = (0.0, 0.0)
+        self._is_terrain = np.array([p.kind in ("terrain", "wheel") for p in self.pairs])
+        self._buffer = np.zeros(robot.model.nq)
+
+    # ------------------------------------------------------------------ pair selection
+    def _key(self, leg: int | None, wheel: bool, lifted: Sequence[int]) -> tuple:
+        if leg is None:
+            return (None, tuple(sorted({self.robot.leg_index(i) for i in lifted})))
+        return (self.robot.leg_index(leg), bool(wheel))
+
+    def pair_mask(
+        self, leg: int | None = None, wheel: bool = True, lifted: Sequence[int] = ()
+    ) -> np.ndarray:
+        """Boolean mask over :attr:`pairs` of the pairs a query selects (see :meth:`is_valid`)."""
+        return self._mask(self._key(leg, wheel, lifted))
+
+    def _mask(self, key: tuple) -> np.ndarray:
+        if key not in self._masks:
+            if key[0] is None:
+                self._masks[key] = _pair_mask(self.pairs, None, key[1])
+            else:
+                self._masks[key] = _pair_mask(self.pairs, (key[0],), (key[0],) if key[1] else ())
+        return self._masks[key]
+
+    def _activate(self, key: tuple) -> None:
+        if key == self._active_key:
+            return
+        active = self.geometry_data.activeCollisionPairs
+        for k, on in enumerate(self._mask(key)):
+            active[k] = bool(on)
+        self._active_key = key
+
+    def _margins(self, margin: float, self_margin: float) -> None:
+        if (margin, self_margin) == self._margin_key:
+            return
+        reqs = self.geometry_data.collisionRequests
+        for k, terr in enumerate(self._is_terrain):
+            reqs[k].security_margin = float(margin if terr else self_margin)
+        self._margin_key = (margin, self_margin)
+
+    def _run(self, q: np.ndarray, stop: bool) -> bool:
+        return bool(
+            pin.computeCollisions(
+                self.model, self.data, self.geometry_model, self.geometry_data, q, stop
+            )
+        )
+
+    # ------------------------------------------------------------------ queries
+    def is_valid(
+        self, q: np.ndarray, leg: int | None = None, wheel: bool = True, lifted: Sequence[int] = ()
+    ) -> bool:
+        """True if no selected pair collides at configuration ``q``.
+
+        Args:
+            q: ``(nq,)`` full configuration.
+            leg: check only the pairs involving this leg (the moving leg; fast), or None for
+                every pair.
+            wheel: with ``leg``: also check that leg's wheel against the terrain.
+            lifted: with ``leg=None``: legs whose wheels are checked against the terrain (the
+                others are in stance contact).
+        """
+        self._activate(self._key(leg, wheel, lifted))
+        self._margins(0.0, 0.0)
+        return not self._run(q, True)
+
+    def clearance_ok(
+        self,
+        q: np.ndarray,
+        margin: float,
+        leg: int | None = None,
+        wheel: bool = True,
+        lifted: Sequence[int] = (),
+        self_margin: float = 0.0,
+    ) -> bool:
+        """True if no selected pair is closer than the margins (coal's security margin).
+
+        ``margin`` [m] applies to the terrain pairs, ``self_margin`` [m] to the robot-robot
+        pairs.
+        """
+        self._activate(self._key(leg, wheel, lifted))
+        self._margins(float(margin), float(self_margin))
+        return not self._run(q, True)
+
+    def collisions(
+        self,
+        q: np.ndarray,
+        leg: int | None = None,
+        wheel: bool = True,
+        lifted: Sequence[int] = (),
+        margin: float = 0.0,
+    ) -> list[CollisionPair]:
+        """Every selected pair in collision (or closer than ``margin`` [m] for terrain pairs)."""
+        key = self._key(leg, wheel, lifted)
+        self._activate(key)
+        self._margins(float(margin), 0.0)
+        self._run(q, False)
+        res = self.geometry_data.collisionResults
+        mask = self._mask(key)
+        return [p for k, p in enumerate(self.pairs) if mask[k] and res[k].isCollision()]
+
+    def leg_validity(
+        self,
+        leg: int,
+        q_full: np.ndarray,
+        wheel: bool = True,
+        min_manipulability: float = 0.0,
+    ):
+        """A fast ``f(q_leg (6,)) -> bool`` for sampling one leg with the rest of ``q_full`` fixed.
+
+        Valid = collision-free (the leg's pairs) and, if ``min_manipulability > 0``, the
+        positioning manipulability (:func:`~athlete_opt.trajectory.seed.manipulability`) above
+        it. Returns a plain Python ``bool`` (OMPL requires it).
+        """
+        i = self.robot.leg_index(leg)
+        buf = np.array(q_full, dtype=float)
+        iq = self.robot.q_indices(i)
+        model, data = self.model, self.data
+        gm, gd = self.geometry_model, self.geometry_data
+        ankle = self.robot.joint_id(f"leg{i}_ankle_pitch")
+        cols = self.robot.v_indices(i)[:3]
+        key = self._key(i, wheel, ())
+        checker = self
+
+        def valid(qleg) -> bool:
+            buf[iq] = qleg
+            checker._activate(key)
+            checker._margins(0.0, 0.0)
+            if pin.computeCollisions(model, data, gm, gd, buf, True):
+                return False
+            if min_manipulability > 0.0:
+                jac = pin.computeJointJacobian(model, data, buf, ankle)[:3, cols]
+                return bool(abs(np.linalg.det(jac)) >= min_manipulability)
+            return True
+
+        return valid
+
+    def __repr__(self) -> str:
+        t = self.terrain.name if self.terrain is not None else None
+        return f"CollisionChecker(terrain={t!r}, pairs={len(self.pairs)})"
+
+
+# ---------------------------------------------------------------------------------------------
+# independent dense verification
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class CollisionReport:
+    """Outcome of :func:`verify_configurations`.
+
+    Attributes:
+        ok: no checked pair collides at any sample.
+        first_index: index of the first colliding sample (-1 if none).
+        first_pair: the colliding pair ``(first, second)`` there (empty if none).
+        n_collisions: number of (sample, pair) collisions.
+        clearance: ``(n,)`` per-sample minimum distance [m] between the moving legs' links
+            (thigh, shin, fork; wheels where checked) and the terrain mesh (``inf`` without
+            terrain).
+        min_clearance: minimum of ``clearance`` [m].
+        n_checks: number of pair queries made.
+    """
+
+    ok: bool
+    first_index: int = -1
+    first_pair: tuple[str, ...] = ()
+    n_collisions: int = 0
+    clearance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    min_clearance: float = float("inf")
+    n_checks: int = 0
+
+
+def _bounding_radius(g: coal.CollisionGeometry) -> float:
+    """Radius of a sphere about the geometry's origin that contains it [m]."""
+    if isinstance(g, coal.Capsule):
+        return float(g.halfLength + g.radius)
+    if isinstance(g, coal.Cylinder):
+        return float(np.hypot(g.halfLength, g.radius))
+    if isinstance(g, coal.Sphere):
+        return float(g.radius)
+    if isinstance(g, coal.Box):
+        return float(np.linalg.norm(g.halfSide))
+    return float("inf")  # unknown shape: never skipped
+
+
+def verify_configurations(
+    robot: AthleteModel,
+    terrain: Terrain | None,
+    qs: np.ndarray,
+    legs: Sequence[int],
+    wheel_check: np.ndarray | None = None,
+    static_check: bool = True,
+    clearance: bool = True,
+    chassis_moves: bool = False,
+    contact_lift: float | None = None,
+) -> CollisionReport:
+    """Dense collision check of configurations, independent of :class:`CollisionChecker`.
+
+    A separate code path: link placements from ``pin.updateGeometryPlacements`` on private
+    data, a freshly built height field of the terrain cropped to the robot, and one direct
+    ``coal.collide`` call per pair and sample (no Pinocchio collision loop, no shared
+    geometry data). Pairs whose bounding spheres are apart (or above the highest terrain point)
+    are skipped, which is exact. The terrain clearance is measured with ``coal.distance``
+    against a triangle mesh of the terrain around the moving legs.
+
+    Args:
+        robot: the robot.
+        terrain: the terrain (None: self-collisions only).
+        qs: ``(n, nq)`` configurations.
+        legs: the moving legs: every pair involving one of them is checked at every sample.
+        wheel_check: ``(n, 6)`` bool, True where leg ``i``'s wheel must clear the terrain at
+            sample ``k`` (default: never; stance wheels are in contact).
+        static_check: also check the pairs not involving a moving leg, at the first sample.
+        clearance: compute the clearance (mesh distances).
+        chassis_moves: check the chassis against the terrain at every sample (shifts, rolls).
+        contact_lift: if given, also check the wheels in contact (of the moving legs, where
+            ``wheel_check`` is False) raised by this height [m]: a rolling wheel may touch the
+            ground but must not run into it (a rock face, a slope steeper than about
+            ``acos(r / (r + contact_lift))`` for wheel radius ``r``).
+
+    Returns:
+        A :class:`CollisionReport`.
+
+    Raises:
+        InvalidInput: bad shapes.
+    """
+    qs = np.atleast_2d(np.asarray(qs, dtype=float))
+    n = qs.shape[0]
+    if qs.shape[1] != robot.model.nq:
+        raise InvalidInput(f"qs must have shape (n, {robot.model.nq}), got {qs.shape}")
+    wc = np.zeros((n, 6), bool) if wheel_check is None else np.asarray(wheel_check, bool)
+    if wc.shape != (n, 6):
+        raise InvalidInput(f"wheel_check must have shape ({n}, 6), got {wc.shape}")
+    gm = robot.collision_model
+    gd = pin.GeometryData(gm)
+    data = robot.model.createData()
+    names = [go.name for go in gm.geometryObjects]
+    index = {name: k for k, name in enumerate(names)}
+    geo = [go.geometry for go in gm.geometryObjects]
+    n_geo = len(geo)
+    moving = {int(i) for i in legs}
+    moves_geo = np.array(
+        [
+            (nm.startswith("leg") and int(nm[3]) in moving) or (nm == "chassis_0" and chassis_moves)
+            for nm in names
+        ]
+    )
+    # placements: every geometry at sample 0, the moving ones at every sample
+    rot = np.zeros((n, n_geo, 3, 3))
+    pos = np.zeros((n, n_geo, 3))
+    mov = [int(g) for g in np.flatnonzero(moves_geo)]
+    for k in range(n):
+        pin.updateGeometryPlacements(robot.model, data, gm, gd, qs[k])
+        ids = range(n_geo) if k == 0 else mov
+        for g in ids:
+            m = gd.oMg[g]
+            rot[k, g] = m.rotation
+            pos[k, g] = m.translation
+        if k > 0:
+            still = ~moves_geo
+            rot[k, still] = rot[0, still]
+            pos[k, still] = pos[0, still]
+    bound = np.array([_bounding_radius(g) for g in geo])
+    pairs = _pairs(robot, terrain is not None)
+    z_top = -np.inf
+    hf = mesh = None
+    hf_tf = ident = coal.Transform3s()
+    dist_ids = [
+        (i, index[f"leg{i}_{link}_0"])
+        for i in sorted(moving)
+        for link in ("thigh", "shin", "fork", "wheel_link")
+    ]
+    if terrain is not None:
+        xmin, xmax, ymin, ymax = terrain.bounds
+
+        def region(points: np.ndarray, pad: float) -> Terrain:
+            lo = np.maximum(points[:, :2].min(0) - pad, (xmin, ymin))
+            hi = np.minimum(points[:, :2].max(0) + pad, (xmax, ymax))
+            half = max(float(0.5 * (hi - lo).max()), terrain.resolution)
+            return terrain.crop(0.5 * (lo + hi), half)
+
+        sub = region(np.concatenate([pos[0], pos[:, mov].reshape(-1, 3)]), 1.5)
+        heights = fill_unknown(sub)
+        z_top = float(heights.max())
+        hf, place = terrain_heightfield(sub, "AABB", heights)
+        hf_tf = coal.Transform3s(place.rotation, place.translation)
+        if clearance and dist_ids:
+            near = region(pos[:, [a for _, a in dist_ids]].reshape(-1, 3), 0.8)
+            mesh = terrain_mesh(near, fill_unknown(near))
+    req, res = coal.CollisionRequest(), coal.CollisionResult()
+    dreq, dres = coal.DistanceRequest(), coal.DistanceResult()
+    report = CollisionReport(ok=True, clearance=np.full(n, np.inf))
+    checks = 0
+    wheel_ids = {index[f"leg{i}_wheel_link_0"] for i in range(6)}
+    if contact_lift is not None and terrain is not None:
+        lift = np.array([0.0, 0.0, float(contact_lift)])
+        for i in sorted(moving):
+            w = index[f"leg{i}_wheel_link_0"]
+            for k in np.flatnonzero(~wc[:, i]):
+                if pos[k, w, 2] - bound[w] > z_top + contact_lift:
+                    continue
+                res.clear()
+                checks += 1
+                raised = coal.Transform3s(rot[k, w], pos[k, w] + lift)
+                if coal.collide(geo[w], raised, hf, hf_tf, req, res) > 0:
+                    report.n_collisions += 1
+                    if report.ok:
+                        report.ok = False
+                        report.first_index = int(k)
+                        report.first_pair = (f"leg{i}_wheel_link_0 (rolling)", _TERRAIN)
+    first = np.array([index[p.first] for p in pairs], dtype=int)
+    second = np.array([-1 if p.second == _TERRAIN else index[p.second] for p in pairs], dtype=int)
+    moves = np.array(
+        [bool(moving.intersection(p.legs)) or (chassis_moves and not p.legs) for p in pairs]
+    )
+    is_wheel = np.array([p.kind == "wheel" for p in pairs])
+    wheel_leg = np.array([p.legs[0] if p.kind == "wheel" else 0 for p in pairs])
+    # which (sample, pair) to query: moving pairs everywhere, static ones at sample 0
+    todo = np.repeat(moves[None, :], n, axis=0)
+    if static_check:
+        todo[0] = True
+    todo &= ~is_wheel[None, :] | wc[:, wheel_leg]
+    # bounding-sphere prefilter (exact: a pair it skips cannot touch)
+    terr = second < 0
+    near = np.zeros((n, len(pairs)), bool)
+    near[:, terr] = pos[:, first[terr], 2] - bound[first[terr]] <= z_top
+    sep = np.linalg.norm(pos[:, first[~terr]] - pos[:, second[~terr]], axis=2)
+    near[:, ~terr] = sep <= bound[first[~terr]] + bound[second[~terr]]
+
+    def tf(k: int, g: int) -> coal.Transform3s:
+        return coal.Transform3s(rot[k, g], pos[k, g])
+
+    for k in range(n):
+        ck = pos[k]
+        for j in np.flatnonzero(todo[k] & near[k]):
+            a, b = int(first[j]), int(second[j])
+            gb, tb = (hf, hf_tf) if b < 0 else (geo[b], tf(k, b))
+            res.clear()
+            checks += 1
+            if coal.collide(geo[a], tf(k, a), gb, tb, req, res) > 0:
+                report.n_collisions += 1
+                if report.ok:
+                    report.ok = False
+                    report.first_index = k
+                    report.first_pair = (pairs[j].first, pairs[j].second)
+        if mesh is not None:
+            cand = sorted(
+                (ck[a, 2] - bound[a] - z_top, a)
+                for i, a in dist_ids
+                if not (a in wheel_ids and not wc[k, i])
+            )
+            best = np.inf
+            for lower, a in cand:
+                if lower >= best:
+                    break
+                dres.clear()
+                best = min(best, float(coal.distance(geo[a], tf(k, a), mesh, ident, dreq, dres)))
+            report.clearance[k] = best
+    report.n_checks = checks
+    finite = report.clearance[np.isfinite(report.clearance)]
+    report.min_clearance = float(finite.min()) if finite.size else float("inf")
+    return report

@@ -1,0 +1,555 @@
+"""``plan_step``: a verified, collision-free, torque-feasible joint trajectory for one step.
+
+Pipeline (each stage timed in the result):
+
+1. **checks** of the target: on the map (else :class:`~athlete_opt.errors.OffMap`), on known
+   ground, not below the surface by more than ``target_tolerance`` (inside a rock:
+   ``INFEASIBLE``), within the leg's reach (``UNREACHABLE``), the wheel and the leg free of the
+   terrain just above it (``COLLISION``); and, when ``athlete_opt.stability`` is available,
+   that the five other legs can hold the robot with this leg lifted (``UNSTABLE`` /
+   ``TORQUE_LIMIT`` with a hint to shift the chassis first);
+2. **seed** (:func:`~athlete_opt.trajectory.seed.plan_seed`): vertical lift-off line, OMPL
+   swing, vertical touch-down line;
+3. **smooth** (:mod:`~athlete_opt.trajectory.smooth`): the CasADi trajectory optimization;
+4. **verify** densely (``samples_per_interval`` samples of the exact piecewise-quadratic motion
+   per interval): collisions on the independent coal check
+   (:func:`~athlete_opt.trajectory.collision.verify_configurations`: the swing leg against the
+   terrain, the chassis, its neighbours and itself; its wheel except within ``touch_zone``
+   above the lift-off and touch-down points), joint position and velocity limits, the swing
+   leg's torques by Pinocchio's RNEA (the chassis and the other legs at rest) within the effort
+   limits, the foot within 5 mm of the target, and the five-leg stance along the swing.
+
+A failed verification re-seeds (``seed + attempt``, the clearance margin raised by 3 cm per
+attempt) up to ``max_retries`` times; a torque excess re-solves with the torque constraint on
+every interval first. Solver failures never raise: they come back as a status and a message
+(``StepTrajectory.log`` keeps why each attempt was rejected).
+
+The torque of the swing leg is its own dynamics only (the chassis rests on the other five
+legs); whether those five can carry the robot (friction, torques) is the contact-force QP of
+``athlete_opt.stability.contact_forces``, solved before the swing and at five samples along
+it. That package is written in parallel: without it the check is skipped (``check_stance=None``,
+noted in the message) or refused (``check_stance=True`` raises ``ImportError``).
+
+The collision checker and the CasADi functions of each leg are cached
+(:func:`get_checker`, :func:`get_kinematics`): the first step on a terrain pays about 0.3 s
+more.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from athlete_opt.errors import AthleteOptError, InvalidInput, UnknownName, Unreachable
+from athlete_opt.status import Status
+from athlete_opt.trajectory.collision import CollisionChecker, verify_configurations
+from athlete_opt.trajectory.kinematics import LegKinematics
+from athlete_opt.trajectory.result import StepTrajectory
+from athlete_opt.trajectory.seed import PLANNERS, SeedPath, plan_seed
+from athlete_opt.trajectory.smooth import SOLVERS, smooth_step
+
+if TYPE_CHECKING:
+    from athlete_opt.robot import AthleteModel
+    from athlete_opt.stance import Stance
+    from athlete_opt.terrain import Terrain
+
+__all__ = ["get_checker", "get_kinematics", "plan_step", "stance_torque_check"]
+
+_CHECKERS: dict[tuple[int, int], tuple[Any, Any, CollisionChecker]] = {}
+_KINEMATICS: dict[tuple[int, int], tuple[Any, LegKinematics]] = {}
+_CACHE_SIZE = 4
+
+
+def get_checker(robot: AthleteModel, terrain: Terrain) -> CollisionChecker:
+    """A :class:`CollisionChecker` of ``robot`` on ``terrain``, cached (the last 4 pairs).
+
+    Terrains and robot models are immutable, so a checker can be reused by every plan on the
+    same terrain (building one costs about 30 ms for a 20 m x 20 m map at 5 cm).
+    """
+    key = (id(robot), id(terrain))
+    hit = _CHECKERS.get(key)
+    if hit is not None and hit[0] is robot and hit[1] is terrain:
+        return hit[2]
+    checker = CollisionChecker(robot, terrain)
+    if len(_CHECKERS) >= _CACHE_SIZE:
+        _CHECKERS.pop(next(iter(_CHECKERS)))
+    _CHECKERS[key] = (robot, terrain, checker)
+    return checker
+
+
+def get_kinematics(robot: AthleteModel, leg: int) -> LegKinematics:
+    """The cached :class:`~athlete_opt.trajectory.kinematics.LegKinematics` of ``leg``.
+
+    Its CasADi functions and their derivatives are reused by every step of that leg.
+    """
+    i = robot.leg_index(leg)
+    key = (id(robot), i)
+    hit = _KINEMATICS.get(key)
+    if hit is not None and hit[0] is robot:
+        return hit[1]
+    kin = LegKinematics(robot, i)
+    _KINEMATICS[key] = (robot, kin)
+    return kin
+
+
+def stance_torque_check(
+    robot: AthleteModel,
+    stance: Stance,
+    required: bool | None = None,
+    terrain: Terrain | None = None,
+) -> tuple[Status | None, float, str]:
+    """Whether the legs in contact of ``stance`` can hold the robot within their torque limits.
+
+    Calls ``athlete_opt.stability.contact_forces(robot, stance, q=stance.q)`` (the contact-force
+    QP with friction and torque limits), written in parallel with this layer.
+
+    Args:
+        robot: the robot.
+        stance: the stance (its ``contacts`` say which feet bear load).
+        required: True: raise if ``athlete_opt.stability`` is missing; None: skip the check
+            then; False: always skip.
+        terrain: gives the friction coefficients under the feet (default: the QP's default).
+
+    Returns:
+        ``(status, max torque ratio, note)``: status None if the check was skipped (the note
+        says why), else the QP's status (``OK``, ``UNSTABLE``, ``TORQUE_LIMIT``, ...).
+
+    Raises:
+        ImportError: ``required=True`` and ``athlete_opt.stability.contact_forces`` is missing.
+    """
+    if required is False:
+        return None, math.nan, "stance torque check disabled"
+    try:
+        from athlete_opt.stability import contact_forces
+    except ImportError as exc:
+        if required:
+            raise ImportError(
+                "the stance torque check needs athlete_opt.stability.contact_forces, which is "
+                f"not available ({exc}); pass check_stance=False to plan without it"
+            ) from exc
+        return None, math.nan, "stance torque check skipped (athlete_opt.stability unavailable)"
+    try:
+        res = contact_forces(robot, stance, terrain=terrain, q=stance.q)
+    except AthleteOptError as exc:
+        return Status.INFEASIBLE, math.nan, f"contact-force QP failed: {exc}"
+    except (TypeError, AttributeError, ValueError) as exc:
+        if required:
+            raise
+        return None, math.nan, f"stance torque check skipped (contact_forces: {exc})"
+    status = getattr(res, "status", None)
+    ratio = float(getattr(res, "max_utilization", math.nan))
+    if not isinstance(status, Status):
+        return None, ratio, "stance torque check skipped (contact_forces returned no Status)"
+    return status, ratio, str(getattr(res, "message", ""))
+
+
+def _check_target(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int,
+    target: np.ndarray,
+    terrain: Terrain,
+    checker: CollisionChecker,
+    tolerance: float,
+    touch_zone: float,
+) -> tuple[Status, str, np.ndarray | None]:
+    z = terrain.height_at(target[:2])  # raises OffMap
+    if not math.isfinite(z):
+        return Status.INFEASIBLE, f"leg {leg}: target {_fmt(target)} m is on unknown terrain", None
+    if target[2] < z - tolerance:
+        return (
+            Status.INFEASIBLE,
+            f"leg {leg}: target {_fmt(target)} m is {z - target[2]:.3f} m below the terrain "
+            f"surface (z = {z:.3f} m): inside the ground or a rock; put it on the surface",
+            None,
+        )
+    try:
+        q_t = robot.leg_ik(leg, stance.chassis, target)
+    except Unreachable as exc:
+        return Status.UNREACHABLE, str(exc), None
+    q = np.array(stance.q, dtype=float)
+    iq = robot.q_indices(leg)
+    q[iq] = q_t
+    bad = checker.collisions(q, leg=leg, wheel=False)
+    if bad:
+        names = ", ".join(f"{p.first}-{p.second}" for p in bad[:3])
+        return Status.COLLISION, f"leg {leg}: the leg collides at the target ({names})", None
+    try:
+        q_up = robot.leg_ik(leg, stance.chassis, target + np.array([0.0, 0.0, touch_zone]))
+    except Unreachable as exc:
+        return Status.UNREACHABLE, f"leg {leg}: cannot approach the target from above: {exc}", None
+    q[iq] = q_up
+    if not checker.is_valid(q, leg=leg, wheel=True):
+        return (
+            Status.COLLISION,
+            f"leg {leg}: the wheel intersects the terrain {touch_zone:.2f} m above the target "
+            f"{_fmt(target)} m (a rock or a slope steeper than the wheel can sit on)",
+            None,
+        )
+    return Status.OK, "", q_t
+
+
+def _fmt(p: np.ndarray) -> str:
+    return "(" + ", ".join(f"{float(x):.3f}" for x in p) + ")"
+
+
+def _dense(t: np.ndarray, q: np.ndarray, v: np.ndarray, a: np.ndarray, m: int):
+    """Samples of the piecewise-quadratic motion, both ends of every interval included."""
+    ts, qs, vs, acc = [], [], [], []
+    for k in range(len(a)):
+        h = t[k + 1] - t[k]
+        tau = np.linspace(0.0, h, m + 1)[:, None]
+        ts.append(t[k] + tau[:, 0])
+        qs.append(q[k] + v[k] * tau + 0.5 * a[k] * tau * tau)
+        vs.append(v[k] + a[k] * tau)
+        acc.append(np.repeat(a[k][None], m + 1, axis=0))
+    return np.concatenate(ts), np.concatenate(qs), np.concatenate(vs), np.concatenate(acc)
+
+
+def plan_step(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int | str,
+    target: np.ndarray,
+    terrain: Terrain,
+    lift_height: float = 0.3,
+    planner: str = "RRTConnect",
+    solver: str = "ipopt",
+    seed: int = 0,
+    max_retries: int = 3,
+    *,
+    knots: int = 16,
+    margin: float = 0.05,
+    planner_time: float = 1.0,
+    min_manipulability: float = 0.05,
+    touch_zone: float = 0.06,
+    target_tolerance: float = 0.02,
+    check_stance: bool | None = None,
+    samples_per_interval: int = 5,
+    checker: CollisionChecker | None = None,
+    smooth_options: dict[str, Any] | None = None,
+) -> StepTrajectory:
+    """Plan, smooth and verify the joint trajectory that steps ``leg`` onto ``target``.
+
+    Args:
+        robot: the robot.
+        stance: the start stance (the chassis and the other five legs stay fixed).
+        leg: the swing leg (index or name).
+        target: ``(3,)`` foot target (wheel contact point), world frame [m].
+        terrain: the terrain.
+        lift_height: swing apex above the higher of start and target [m].
+        planner: OMPL planner name (see :data:`~athlete_opt.trajectory.seed.PLANNERS`).
+        solver: NLP solver, ``"ipopt"`` (default) or ``"fatrop"`` (see the fatrop caveat in
+            :mod:`~athlete_opt.trajectory.smooth`).
+        seed: random seed of the OMPL seeding (attempt ``k`` uses ``seed + k``).
+        max_retries: re-seeds after a failed verification or solve.
+        knots: NLP intervals.
+        margin: clearance margin of the optimization above the terrain interpolant [m]
+            (raised by 3 cm per retry).
+        planner_time: OMPL time budget per attempt [s].
+        min_manipulability: singularity guard of the seed [m^3].
+        touch_zone: height above the lift-off / touch-down points within which the swinging
+            wheel is not checked against the terrain [m].
+        target_tolerance: how far below the terrain surface a target may lie [m].
+        check_stance: check the five-leg stance with ``athlete_opt.stability`` (None: if that
+            package is available; True: required; False: skip).
+        samples_per_interval: dense verification samples per NLP interval.
+        checker: a :class:`CollisionChecker` of ``terrain`` to reuse (default: a cached one).
+        smooth_options: extra keyword arguments of
+            :func:`~athlete_opt.trajectory.smooth.build_step_nlp` (e.g. ``duration_weight``,
+            ``acc_limit``, ``solver_options``).
+
+    Returns:
+        A :class:`~athlete_opt.trajectory.result.StepTrajectory`; on success ``t``, ``q``,
+        ``v``, ``a`` hold the ``knots + 1`` samples and ``as_command()`` gives the
+        ``JointMove``. On failure the status says why (``UNREACHABLE``, ``INFEASIBLE``,
+        ``COLLISION``, ``NO_PATH``, ``TIMEOUT``, ``ITERATION_LIMIT``, ``TORQUE_LIMIT``,
+        ``UNSTABLE``, ``SOLVER_ERROR``) and the message gives the figures.
+
+    Raises:
+        UnknownName: unknown leg, planner or solver.
+        InvalidInput: a malformed target or setting.
+        OffMap: the target is off the terrain map.
+        ImportError: ``check_stance=True`` without ``athlete_opt.stability``.
+    """
+    t_start = time.perf_counter()
+    i = robot.leg_index(leg)
+    if planner not in PLANNERS:
+        raise UnknownName("planner", planner, PLANNERS)
+    if solver not in SOLVERS:
+        raise UnknownName("solver", solver, SOLVERS)
+    p_t = np.asarray(target, dtype=float).reshape(-1)
+    if p_t.shape != (3,) or not np.all(np.isfinite(p_t)):
+        raise InvalidInput(f"target must be 3 finite numbers (x, y, z) [m], got {target!r}")
+    for name, val in (("lift_height", lift_height), ("planner_time", planner_time)):
+        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+            raise InvalidInput(f"{name} must be a positive number, got {val!r}")
+    if not isinstance(max_retries, int) or max_retries < 0:
+        raise InvalidInput(f"max_retries must be an integer >= 0, got {max_retries!r}")
+    if stance.robot is not robot:
+        raise InvalidInput("the stance was computed with another robot model")
+    checker = checker if checker is not None else get_checker(robot, terrain)
+    if checker.terrain is not terrain:
+        raise InvalidInput("checker was built for another terrain")
+    out = StepTrajectory(
+        status=Status.OK,
+        leg=i,
+        target=p_t.copy(),
+        legs=(i,),
+        label=f"step leg {i}",
+        robot=robot,
+        planner=planner,
+        solver=solver,
+        start=stance,
+    )
+
+    def finish(status: Status, message: str) -> StepTrajectory:
+        out.status = status
+        out.message = message
+        out.solve_time = time.perf_counter() - t_start
+        return out
+
+    status, msg, q_target = _check_target(
+        robot, stance, i, p_t, terrain, checker, target_tolerance, touch_zone
+    )
+    if status is not Status.OK:
+        return finish(status, msg)
+    lifted = _with_leg(stance, i, stance.q, contact=False)
+    st_status, st_ratio, note = stance_torque_check(robot, lifted, check_stance, terrain)
+    if st_status is not None and not st_status.success:
+        return finish(
+            st_status,
+            f"leg {i} cannot be lifted: the other five legs cannot hold the robot "
+            f"({st_status.value}, torque ratio {st_ratio:.2f}: {note}); shift the chassis first",
+        )
+    if st_status is not None:
+        note = ""
+    out.stance_torque_ratio = st_ratio
+    kin = get_kinematics(robot, i)
+    options = dict(smooth_options or {})
+    last = (Status.SOLVER_ERROR, "no attempt made")
+    for attempt in range(max_retries + 1):
+        out.attempts = attempt + 1
+        t0 = time.perf_counter()
+        sp: SeedPath = plan_seed(
+            robot,
+            stance,
+            i,
+            p_t,
+            checker,
+            lift_height=lift_height,
+            planner=planner,
+            seed=seed + attempt,
+            time_limit=planner_time,
+            min_manipulability=min_manipulability,
+            touch_zone=touch_zone,
+            q_target=q_target,
+        )
+        out.seed_time += time.perf_counter() - t0
+        if not sp.success:
+            if sp.status in (Status.UNREACHABLE, Status.COLLISION):
+                return finish(sp.status, sp.message)  # deterministic: no retry helps
+            last = (sp.status, sp.message)
+            out.log.append(f"attempt {attempt + 1}: {sp.message}")
+            continue
+        out.seed_path = sp.q
+        t0 = time.perf_counter()
+        opts = dict(options)
+        opts.setdefault("margin", margin + 0.03 * attempt)
+        try:
+            sm = smooth_step(
+                robot, stance, i, sp, terrain, knots=knots, solver=solver, kinematics=kin, **opts
+            )
+        except (RuntimeError, AthleteOptError) as exc:
+            out.smooth_time += time.perf_counter() - t0
+            last = (Status.SOLVER_ERROR, f"smoothing failed: {exc}")
+            continue
+        out.smooth_time += time.perf_counter() - t0
+        if not sm.success:
+            last = (sm.status, f"attempt {attempt + 1}: {sm.message}")
+            out.log.append(last[1])
+            continue
+        t0 = time.perf_counter()
+        verdict = _verify(robot, stance, i, p_t, terrain, sm, touch_zone, samples_per_interval)
+        if verdict["torque_excess"] and opts.get("torque_screen", 0.7) > 0:
+            opts["torque_screen"] = 0.0  # constrain the torques on every interval
+            if solver == "fatrop":  # a fixed, slower timing keeps fatrop's problem tame
+                opts.setdefault("duration", 1.2 * sm.duration)
+            out.verify_time += time.perf_counter() - t0
+            t1 = time.perf_counter()
+            try:
+                sm2 = smooth_step(
+                    robot,
+                    stance,
+                    i,
+                    sp,
+                    terrain,
+                    knots=knots,
+                    solver=solver,
+                    kinematics=kin,
+                    **opts,
+                )
+            except (RuntimeError, AthleteOptError) as exc:
+                sm2 = None
+                out.log.append(f"attempt {attempt + 1}: re-solve with torques failed: {exc}")
+            out.smooth_time += time.perf_counter() - t1
+            t0 = time.perf_counter()
+            if sm2 is not None and sm2.success:
+                sm = sm2
+                verdict = _verify(
+                    robot, stance, i, p_t, terrain, sm, touch_zone, samples_per_interval
+                )
+        out.verify_time += time.perf_counter() - t0
+        if not verdict["ok"]:
+            last = (verdict["status"], f"attempt {attempt + 1}: {verdict['message']}")
+            out.log.append(last[1])
+            continue
+        # five-leg stance along the swing
+        st_msg = note
+        for k in np.linspace(0, len(sm.q) - 1, 5).round().astype(int):
+            qk = _full(stance, i, sm.q[k])
+            st_status, ratio, note_k = stance_torque_check(
+                robot, _with_leg(stance, i, qk, contact=False), check_stance, terrain
+            )
+            if st_status is None:
+                st_msg = note_k
+                break
+            if math.isfinite(ratio):
+                prev = out.stance_torque_ratio
+                out.stance_torque_ratio = ratio if not math.isfinite(prev) else max(prev, ratio)
+            if not st_status.success:
+                return finish(
+                    st_status,
+                    f"leg {i}: the five-leg stance fails during the swing at t = "
+                    f"{sm.t[k]:.2f} s ({st_status.value}); shift the chassis first",
+                )
+        n = len(sm.t)
+        qf = np.array([_full(stance, i, qk) for qk in sm.q])
+        vf = np.zeros((n, robot.model.nv))
+        af = np.zeros((n, robot.model.nv))
+        iv = robot.v_indices(i)
+        vf[:, iv] = sm.v
+        af[:-1, iv] = sm.a
+        af[-1, iv] = sm.a[-1]
+        out.t, out.q, out.v, out.a = sm.t, qf, vf, af
+        out.foot = np.array([robot.foot_position(qk, i) for qk in qf])
+        out.wheel_angles = np.tile([stance.q[robot.wheel_q_index(j)] for j in range(6)], (n, 1))
+        out.min_clearance = verdict["min_clearance"]
+        out.max_torque_ratio = verdict["max_torque_ratio"]
+        out.dense_t = verdict["t"]
+        out.clearance = verdict["clearance"]
+        out.torque_ratio = verdict["torque_ratio"]
+        out.iterations = sm.iterations
+        miss = float(np.linalg.norm(out.foot[-1] - p_t))
+        text = (
+            f"leg {i} step to {_fmt(p_t)} m: {sm.duration:.2f} s, {sm.message}; min clearance "
+            f"{out.min_clearance:.3f} m, max torque ratio {out.max_torque_ratio:.2f}, foot "
+            f"{miss * 1e3:.1f} mm from the target; attempt {attempt + 1}"
+        )
+        if st_msg:
+            text += f"; {st_msg}"
+        return finish(Status.OK, text)
+    return finish(
+        last[0], f"leg {i}: no verified trajectory after {max_retries + 1} attempts: {last[1]}"
+    )
+
+
+def _full(stance: Stance, leg: int, q_leg: np.ndarray) -> np.ndarray:
+    q = np.array(stance.q, dtype=float)
+    q[stance.robot.q_indices(leg)] = q_leg
+    return q
+
+
+def _with_leg(stance: Stance, leg: int, q: np.ndarray, contact: bool) -> Stance:
+    from athlete_opt.stance import Stance
+
+    robot = stance.robot
+    feet = stance.feet.copy()
+    feet[leg] = robot.foot_position(q, leg)
+    contacts = stance.contacts.copy()
+    contacts[leg] = contact
+    return Stance(stance.chassis, feet, contacts, q, robot.com(q), stance.normals, robot)
+
+
+def _verify(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int,
+    target: np.ndarray,
+    terrain: Terrain,
+    sm: Any,
+    touch_zone: float,
+    m: int,
+) -> dict[str, Any]:
+    """Dense verification of a smoothed step (see the module docstring)."""
+    t, ql, vl, al = _dense(sm.t, sm.q, sm.v, sm.a, m)
+    n = len(t)
+    iq, iv = robot.q_indices(leg), robot.v_indices(leg)
+    qs = np.repeat(np.asarray(stance.q, float)[None], n, axis=0)
+    qs[:, iq] = ql
+    model, data = robot.model, robot.model.createData()
+    fid = robot.frame_id(f"leg{leg}_foot")
+    feet = np.zeros((n, 3))
+    for k in range(n):
+        pin.framesForwardKinematics(model, data, qs[k])
+        feet[k] = data.oMf[fid].translation
+    p_s = feet[0]
+    in_zone = (
+        (np.linalg.norm(feet[:, :2] - p_s[:2], axis=1) < 0.02) & (feet[:, 2] - p_s[2] < touch_zone)
+    ) | (
+        (np.linalg.norm(feet[:, :2] - target[:2], axis=1) < 0.02)
+        & (feet[:, 2] - target[2] < touch_zone)
+    )
+    wc = np.zeros((n, 6), bool)
+    wc[:, leg] = ~in_zone
+    rep = verify_configurations(robot, terrain, qs, [leg], wc, static_check=False)
+    lo, hi = robot.leg_limits(leg)
+    vmax = robot.velocity_limit[iv]
+    emax = robot.effort_limit[iv]
+    v = np.zeros(model.nv)
+    a = np.zeros(model.nv)
+    ratios = np.zeros(n)
+    for k in range(n):
+        v[iv], a[iv] = vl[k], al[k]
+        tau = pin.rnea(model, data, qs[k], v, a)[iv]
+        ratios[k] = float(np.max(np.abs(tau) / emax))
+    out: dict[str, Any] = {
+        "ok": True,
+        "status": Status.OK,
+        "message": "",
+        "t": t,
+        "clearance": rep.clearance,
+        "min_clearance": rep.min_clearance,
+        "torque_ratio": ratios,
+        "max_torque_ratio": float(ratios.max()),
+        "torque_excess": bool(ratios.max() > 1.0),
+    }
+    miss = float(np.linalg.norm(feet[-1] - target))
+    if not rep.ok:
+        k = rep.first_index
+        out.update(
+            ok=False,
+            status=Status.COLLISION,
+            message=f"the dense check finds {rep.first_pair[0]} hitting {rep.first_pair[1]} at "
+            f"t = {t[k]:.2f} s (foot at {_fmt(feet[k])} m)",
+        )
+    elif np.any(ql < lo - 1e-6) or np.any(ql > hi + 1e-6):
+        j = int(np.argmax(np.maximum(lo - ql, ql - hi).max(axis=0)))
+        out.update(ok=False, status=Status.INFEASIBLE, message=f"joint {j} leaves its limits")
+    elif np.any(np.abs(vl) > vmax * (1 + 1e-6)):
+        out.update(ok=False, status=Status.INFEASIBLE, message="a joint exceeds its velocity limit")
+    elif out["torque_excess"]:
+        out.update(
+            ok=False,
+            status=Status.TORQUE_LIMIT,
+            message=f"torque ratio {ratios.max():.2f} > 1 at t = {t[int(ratios.argmax())]:.2f} s",
+        )
+    elif miss > 0.005:
+        out.update(
+            ok=False, status=Status.INFEASIBLE, message=f"the foot ends {miss * 1e3:.1f} mm off"
+        )
+    return out
