@@ -309,6 +309,8 @@ class MovePlanner:
             simulator shows ~1.4x the optimum with a leg lifted).
         lookahead: how far [m] a foot that does not block the roll may step ahead of its place
             in the nominal hexagon and still count it as progress.
+        max_shift: largest chassis shift [m] one ShiftChassis may make (a large shift puts a
+            folded leg under the CoM, which then carries most of the load).
         solver: QP backend name for the force and foothold QPs.
     """
 
@@ -326,8 +328,9 @@ class MovePlanner:
         lift_clearance: float = 0.15,
         max_lifted: int = 2,
         belly_clearance: float = 0.15,
-        max_torque_ratio: float = 0.75,
+        max_torque_ratio: float = 0.7,
         lookahead: float = 0.5,
+        max_shift: float = 1.0,
         solver: str = "proxqp",
     ) -> None:
         if not isinstance(robot, AthleteModel):
@@ -357,6 +360,7 @@ class MovePlanner:
             raise InvalidInput(f"max_torque_ratio must be in (0, 1], got {max_torque_ratio}")
         self.max_torque_ratio = float(max_torque_ratio)
         self.lookahead = float(lookahead)
+        self.max_shift = float(max_shift)
         self._force_cache: dict[bytes, bool] = {}
         # sample points of the chassis disc (chassis frame) and its half thickness
         ring = [
@@ -666,12 +670,27 @@ class MovePlanner:
         top = float(np.nanmax(z)) if np.isfinite(z).any() else z0
         return max(z0 + 0.2, top + self.lift_clearance)
 
+    def _excluded(self, c: Command) -> bool:
+        for e in getattr(self, "_exclude", ()):
+            if type(e) is not type(c):
+                continue
+            if isinstance(c, Step) and e.leg == c.leg:
+                if np.linalg.norm(np.asarray(e.target) - np.asarray(c.target)) < 0.15:
+                    return True
+            elif isinstance(c, ShiftChassis):
+                if np.linalg.norm(e.delta - c.delta) < 0.05:
+                    return True
+            elif isinstance(c, Roll):
+                if abs(e.distance - c.distance) < 0.1 and abs(e.heading - c.heading) < 0.05:
+                    return True
+        return False
+
     # ------------------------------------------------------------------ Algorithm 1
     def select_good_moves(self, node: _Node, path: ChassisPath) -> Iterator[_Move]:
         """Algorithm 1: yield the node's moves, most favoured first (roll, then by progress)."""
         s_goal = path.length
         roll = self.max_roll(node.stance, path, node.s, s_goal)
-        if roll.distance > 1e-6 and roll.commands:
+        if roll.distance > 1e-6 and roll.commands and not self._excluded(roll.commands[0]):
             yield _Move(
                 commands=roll.commands,
                 stances=roll.stances,
@@ -724,7 +743,9 @@ class MovePlanner:
                     margin=self.margin,
                     solver=self.solver,
                     mu=self.mu,
-                    max_torque=self.max_torque_ratio,
+                    # a lifted foot may be put down anywhere, even behind: it only helps
+                    min_progress=0.0 if st.contacts[leg] else None,
+                    max_torque=1.0 if not st.contacts[leg] else self.max_torque_ratio,
                 )
             except AthleteOptError:
                 continue
@@ -735,7 +756,10 @@ class MovePlanner:
                 continue
             swing = st.with_contacts([bool(c) and i != leg for i, c in enumerate(st.contacts)])
             swing_margin = _support_margin(swing)
-            if swing_margin < self.margin - 1e-9 or not self._torque_ok(swing):
+            lifted_already = not st.contacts[leg]
+            if not lifted_already and (
+                swing_margin < self.margin - 1e-9 or not self._torque_ok(swing)
+            ):
                 needs_shift.append(leg)
                 continue
             for c in fh.candidates[: self.p]:
@@ -747,6 +771,8 @@ class MovePlanner:
                     # a free leg's step is worth what it catches up on its place in the
                     # hexagon ahead (a foot already ahead gains nothing by stepping on)
                     delta = min(delta, float(lag[leg]) + self.lookahead)
+                if lifted_already:
+                    delta = max(delta, 0.05) + 10.0  # putting a lifted foot down comes first
                 if delta <= 0.02:
                     continue
                 if not self.is_stable(new):
@@ -794,6 +820,7 @@ class MovePlanner:
                         solver=self.solver,
                         mu=self.mu,
                         max_torque=self.max_torque_ratio,
+                        max_shift=self.max_shift,
                     )
                 except AthleteOptError:
                     continue
@@ -826,6 +853,7 @@ class MovePlanner:
                 )
         # Algorithm 1 orders by progress (delta, largest first); ties: steps before shifts,
         # the smallest shift before the forward one (a forward shift stretches the rear legs)
+        moves = [m for m in moves if not self._excluded(m.commands[0])]
         moves.sort(key=lambda m: (-m.delta, m.rank))
         yield from moves[: self.branch]
 
@@ -839,6 +867,7 @@ class MovePlanner:
         max_nodes: int = 100,
         goal_tolerance: float = 0.05,
         backtrack: bool = True,
+        exclude: Sequence[Command] = (),
     ) -> MovePlan:
         """Plan moves from ``stance`` to the end of ``chassis_plan``.
 
@@ -852,6 +881,9 @@ class MovePlanner:
             goal_tolerance: progress [m] short of the end that counts as reached.
             backtrack: False gives the pure greedy planner (always the first move of
                 Algorithm 1, never an alternative) for comparison.
+            exclude: commands not to propose again (a step of the same leg within 0.15 m of
+                the same target, a shift within 0.05 m, a roll within 0.1 m): what failed in
+                execution or what the operator rejected.
 
         Returns:
             A :class:`MovePlan`; when the end is not reached, the deepest-progress plan found
@@ -861,6 +893,7 @@ class MovePlanner:
             InvalidInput: an empty chassis plan, or a start stance that is not stable.
         """
         t0 = time.perf_counter()
+        self._exclude = list(exclude)
         poses = getattr(chassis_plan, "poses", chassis_plan)
         path = ChassisPath(list(poses))
         if not isinstance(stance, Stance):

@@ -168,9 +168,9 @@ def test_bad_input(robot, flat, nominal):
 
 
 def test_backtracking_solves_what_greedy_cannot(robot):
-    # Two tall rocks (too tall to lift a wheel over) beside the path of legs 1 and 2: the greedy
-    # first choices (the roll, then the most progress) lead to a dead end within the budget.
-    rocks = [(5.42, 1.37, 1.01, 1.13), (4.33, 2.09, 0.92, 0.95)]
+    # A rock too tall to lift a wheel over right on leg 0's track, another by leg 5's: the
+    # greedy first choices (the roll, then the most progress) lead to a dead end.
+    rocks = [(2.96, -0.1, 0.78, 1.14), (3.74, -2.4, 0.77, 0.74)]
     t = ao.Terrain.boulders(density=0.0, rocks=rocks, size=(16, 12), center=(3, 0))
     st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), t)
     poses = [ao.Pose2(x, 0.0, 0.0) for x in np.linspace(0.0, 3.0, 7)]

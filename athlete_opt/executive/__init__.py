@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from athlete_opt.executive.executive import Executive, ExecutiveResult, Replan
 from athlete_opt.executive.operator import (
     Action,
     AutoApprove,
@@ -21,8 +22,11 @@ __all__ = sorted(
         "CallbackOperator",
         "ConsoleOperator",
         "Decision",
+        "Executive",
+        "ExecutiveResult",
         "Operator",
         "PlanDatabase",
+        "Replan",
         "ScriptedOperator",
         "Suggestion",
         "TIMELINES",

@@ -201,9 +201,11 @@ class Executive:
         self.stances: list[Stance] = []
         self.max_torque_ratio = 0.0
         self._blocked: list[tuple[float, float, float]] = []  # (x, y, radius) the route avoids
-        self._rejected: list[cmd.Command] = []
         self._cycles = 0
         self._t0_sim = self._now()
+        self._memory: Terrain | None = None
+        self.fill_radius = 6.0
+        self._failed: list[cmd.Command] = []
 
     # ------------------------------------------------------------------ utilities
     def _now(self) -> float:
@@ -326,7 +328,7 @@ class Executive:
         failures = 0
         while True:
             here = self.current_stance().pose2
-            if np.linalg.norm(here.xy - goal) <= self.goal_tolerance:
+            if self._arrived(goal):
                 return
             rplan = self._route_plan(here.xy, goal)
             if not rplan.status.success:
@@ -352,7 +354,12 @@ class Executive:
                 if failures > self.max_retries:
                     raise
                 where = exc.where if exc.where is not None else here.xy
-                self._blocked.append((float(where[0]), float(where[1]), 2.0))
+                radius = 2.0
+                if np.linalg.norm(np.asarray(where) - here.xy) < radius + self._route_cell():
+                    raise _GoalFailed(
+                        f"{exc.reason} (at the robot's own position: nothing to reroute around)"
+                    ) from exc
+                self._blocked.append((float(where[0]), float(where[1]), radius))
                 self._replan(
                     "route",
                     "goal_failed",
@@ -362,6 +369,19 @@ class Executive:
                 goal = exc.goal
                 self.db.update_params(token_id, {"goal": goal.tolist()}, "operator changed goal")
                 self._replan("route", "operator", f"new goal ({goal[0]:.1f}, {goal[1]:.1f})")
+
+    def _arrived(self, xy: Any) -> bool:
+        """Chassis within ``goal_tolerance`` of ``xy`` and all six feet on the ground."""
+        st = self.sim.state()
+        near = float(np.linalg.norm(np.asarray(st.q[:2]) - np.asarray(xy))) <= self.goal_tolerance
+        return near and bool(np.all(st.contacts))
+
+    def _route_cell(self) -> float:
+        """Cell size [m] of the route grid (what a blocked disc is rounded up to)."""
+        from athlete_opt.route import DEFAULT_CELL_SIZE
+
+        cell = self.cell_size or DEFAULT_CELL_SIZE
+        return max(float(cell), float(self.satellite.resolution))
 
     def _horizon_point(self, xy: np.ndarray, here: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """The point of the route polyline ``horizon`` metres ahead of ``here`` (or the goal)."""
@@ -389,7 +409,7 @@ class Executive:
             if self._cycles > self.max_cycles:
                 raise _Budget(f"stopped after {self.max_cycles} planning cycles")
             here = self.current_stance().pose2
-            if np.linalg.norm(here.xy - goal) <= self.goal_tolerance:
+            if self._arrived(goal):
                 return
             target = self._horizon_point(xy, here.xy, goal)
             ctok = self.db.post(
@@ -411,8 +431,16 @@ class Executive:
 
     # ------------------------------------------------------------------ chassis reactor
     def _observe(self) -> Terrain:
+        """New camera terrain fused with what was seen before; small blind spots filled.
+
+        Cells the cameras cannot see now (behind the legs, under the robot) keep their last
+        observed height; unknown holes up to ``fill_radius`` from known ground take the
+        nearest known height (the paper: "fill in some blindspot information").
+        """
         t0 = time.perf_counter()
         local = self.sim.observe_terrain()
+        local = _fuse(local, self._memory, self.fill_radius)
+        self._memory = local
         self.planning_time["cspace"] += time.perf_counter() - t0
         self.db.post(
             "telemetry",
@@ -441,7 +469,7 @@ class Executive:
             if avoid:
                 local = _with_obstacles(local, avoid)
             here = self.current_stance(local)
-            if np.linalg.norm(here.pose2.xy - target) <= self.goal_tolerance:
+            if self._arrived(target):
                 return
             cplan = self._chassis_plan(local, here.pose2, target)
             if not cplan.status.success:
@@ -481,7 +509,7 @@ class Executive:
         while True:
             t0 = time.perf_counter()
             mp = MovePlanner(self.robot, local, margin=self.margin)
-            mplan = mp.plan(stance, poses, max_moves=10)
+            mplan = mp.plan(stance, poses, max_moves=10, exclude=self._failed)
             self.planning_time["move"] += time.perf_counter() - t0
             if not mplan.commands:
                 raise _GoalFailed(
@@ -517,7 +545,7 @@ class Executive:
                     where=np.array(poses[-1].xy),
                 )
             s_here = stance.pose2
-            if np.linalg.norm(s_here.xy - poses[-1].xy) <= self.goal_tolerance:
+            if self._arrived(poses[-1].xy):
                 return
             poses = _from_nearest(poses, s_here)
 
@@ -568,7 +596,8 @@ class Executive:
             status=TokenStatus.ACHIEVED,
         )
         if decision.action is Action.REJECT:
-            self._rejected.extend(mplan.commands[:1])
+            # nothing runs; the planners replan from a fresh observation and ask again (the
+            # operator edits the commands or changes the goal to get something different)
             return ("operator", f"operator rejected: {decision.reason}")
         if decision.action is Action.CHANGE_GOAL:
             raise _GoalChanged(np.asarray(decision.goal["goal_xy"], dtype=float))
@@ -583,7 +612,14 @@ class Executive:
                 if not ok:
                     return ("refused", f"{c.describe()} refused, recalibration did not help")
                 res = self._execute(c, ftok)
+            if res.status is Status.SLIPPED:
+                # the command ran but a wheel slid: replan from the actual state
+                return ("state_changed", f"{c.describe()} slipped: {getattr(res, 'message', '')}")
             if not res.status.success:
+                if k < len(mplan.commands):
+                    self._failed.append(mplan.commands[k])
+                if res.status in (Status.TORQUE_LIMIT, Status.TRACKING_ERROR, Status.FAILED):
+                    self._relax(ftok)
                 return (
                     "command_failed",
                     f"{c.describe()}: {res.status.value} {getattr(res, 'message', '')}",
@@ -594,6 +630,24 @@ class Executive:
                 if why:
                     return ("state_changed", why)
         return "done"
+
+    def _relax(self, ftok: int) -> None:
+        """After an aborted command: servo every leg to where it actually is (1 s).
+
+        An aborted command leaves the servos pushing towards a pose the robot did not reach;
+        moving the references to the measured joints lets the load settle before replanning.
+        """
+        q = np.asarray(self.sim.state().q, dtype=float)
+        legs = tuple(range(6))
+        qq = np.concatenate([q[self.robot.q_indices(i)] for i in legs])
+        relax = cmd.JointMove(
+            legs=legs,
+            t=np.array([0.0, 1.0]),
+            q=np.vstack([qq, qq]),
+            label="relax after an aborted command",
+        )
+        self._replan("cspace", "command_failed", "relax the servos to the measured pose")
+        self._execute(relax, ftok)
 
     def _recalibrate(self, ftok: int) -> bool:
         rc = cmd.Recalibrate()
@@ -744,3 +798,24 @@ def _torque_ratio(robot: AthleteModel, telemetry: Any, state: Any) -> float:
         return 0.0
     arr = np.vstack(taus)
     return float(np.max(np.abs(arr) / np.where(lim > 0, lim, np.inf)))
+
+
+def _fuse(new: Terrain, old: Terrain | None, fill_radius: float) -> Terrain:
+    """``new`` with its unknown cells taken from ``old`` (where known), then small holes filled.
+
+    Holes up to ``fill_radius`` [m] from known ground take the nearest known height.
+    """
+    from scipy import ndimage
+
+    z = np.array(new.elevation, dtype=float)
+    unknown = ~np.isfinite(z)
+    if old is not None and unknown.any():
+        xx, yy = np.meshgrid(new.x, new.y)
+        pts = np.column_stack([xx[unknown], yy[unknown]])
+        z[unknown] = old.height_at(pts, outside="nan")
+        unknown = ~np.isfinite(z)
+    if unknown.any() and (~unknown).any():
+        dist, (ri, ci) = ndimage.distance_transform_edt(unknown, return_indices=True)
+        fill = unknown & (dist * new.resolution <= fill_radius)
+        z[fill] = z[ri[fill], ci[fill]]
+    return new.with_elevation(z)

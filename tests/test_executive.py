@@ -1,0 +1,134 @@
+"""Executive: the closed loop on the simulator, replanning, the operator, the plan log."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import athlete_opt as ao
+from athlete_opt import commands as cmd
+from athlete_opt.executive import (
+    Action,
+    AutoApprove,
+    Decision,
+    Executive,
+    ScriptedOperator,
+    TokenStatus,
+    replay,
+)
+
+
+@pytest.fixture(scope="module")
+def field():
+    return ao.Terrain.flat(size=(30.0, 20.0), center=(5.0, 0.0), resolution=0.05)
+
+
+def make(robot, terrain, tmp_path, operator=None, faults=None, seed=0):
+    sim = ao.sim.Simulator(robot, terrain, seed=seed, faults=faults)
+    sim.reset(robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), terrain))
+    ex = Executive(
+        robot,
+        sim,
+        operator=operator or AutoApprove(),
+        log_path=tmp_path / "plan.json",
+        plan_trajectories=False,
+    )
+    return sim, ex
+
+
+def arrived(sim, goal, tol):
+    return np.linalg.norm(np.asarray(sim.state().q[:2]) - goal) <= tol + 1e-9
+
+
+def test_closed_loop_reaches_the_goal_and_logs(robot, field, tmp_path):
+    sim, ex = make(robot, field, tmp_path)
+    out = ex.run((4.0, 0.0))
+    assert out.status is ao.Status.OK, out.message
+    assert arrived(sim, (4.0, 0.0), ex.goal_tolerance)
+    assert out.commands and all(isinstance(c, cmd.Command) for c in out.commands)
+    assert sim.state().contacts.all()
+    assert out.max_torque_ratio <= 1.0
+    # every executed command is a token on the commands timeline, achieved, with telemetry
+    toks = out.db.tokens(timeline="commands", status=TokenStatus.ACHIEVED)
+    assert len([t for t in toks if t.predicate != "review"]) == len(out.commands)
+    assert len(out.db.tokens(timeline="telemetry", predicate="state")) == len(out.commands)
+    # the route goal is achieved; the log on disk replays to the same database
+    assert out.db.tokens(timeline="route", predicate="goto")[0].status is TokenStatus.ACHIEVED
+    assert replay(out.log_path).snapshot() == out.db.snapshot()
+    summary = out.summary()
+    json.dumps(summary)
+    assert summary["success"] and summary["commands_by_kind"]
+
+
+def test_injected_command_failure_is_recovered(robot, field, tmp_path):
+    sim, ex = make(robot, field, tmp_path)
+    real = sim.execute
+    calls = {"n": 0}
+
+    def flaky(c):
+        calls["n"] += 1
+        sim.faults.failure_probability = 1.0 if calls["n"] == 1 else 0.0
+        return real(c)
+
+    sim.execute = flaky
+    out = ex.run((4.0, 0.0))
+    assert out.status is ao.Status.OK, out.message
+    assert out.results[0].status is ao.Status.FAILED
+    assert any(r.cause == "command_failed" and r.level == "move" for r in out.replans)
+    assert out.db.tokens(timeline="commands", status=TokenStatus.FAILED)
+
+
+def test_sensor_drift_is_recovered_with_recalibrate(robot, field, tmp_path):
+    sim, ex = make(robot, field, tmp_path, faults=ao.sim.Faults())
+    sim.faults.inject_refusal(after_n_commands=0)  # the force sensors have drifted
+    out = ex.run((4.0, 0.0))
+    assert out.status is ao.Status.OK, out.message
+    assert out.results[0].status is ao.Status.REFUSED
+    kinds = [c.kind for c in out.commands]
+    assert "recalibrate" in kinds
+    k = kinds.index("recalibrate")
+    assert out.commands[k + 1] == out.commands[0]  # the refused command, retried
+    assert any(r.cause == "refused" for r in out.replans)
+
+
+def test_operator_rejection_is_respected_and_recorded(robot, field, tmp_path):
+    op = ScriptedOperator([Decision.reject("too close to the rocks")])
+    sim, ex = make(robot, field, tmp_path, operator=op)
+    out = ex.run((4.0, 0.0))
+    assert out.status is ao.Status.OK, out.message
+    # nothing ran before the second review: the rejected suggestion was not executed then
+    assert len(op.seen) >= 2
+    assert any(r.cause == "operator" for r in out.replans)
+    assert out.db.events.index(next(e for e in out.db.events if e.get("predicate") == "review"))
+    reviews = out.db.tokens(timeline="commands", predicate="review")
+    assert reviews[0].params["action"] == Action.REJECT.value
+    assert reviews[0].params["reason"] == "too close to the rocks"
+
+
+def test_operator_edit_is_executed(robot, field, tmp_path):
+    edit = [cmd.Roll(distance=1.0, heading=0.0)]
+    op = ScriptedOperator([Decision.modify(edit, "shorter roll first")])
+    sim, ex = make(robot, field, tmp_path, operator=op)
+    out = ex.run((4.0, 0.0))
+    assert out.status is ao.Status.OK, out.message
+    assert out.commands[0] == edit[0]
+    assert out.db.tokens(timeline="commands", predicate="review")[0].params["action"] == "modify"
+
+
+def test_operator_changes_the_goal(robot, field, tmp_path):
+    op = ScriptedOperator([Decision.change_goal("science target", goal_xy=(0.0, 3.0))])
+    sim, ex = make(robot, field, tmp_path, operator=op)
+    out = ex.run((4.0, 0.0))
+    assert out.status is ao.Status.OK, out.message
+    assert arrived(sim, (0.0, 3.0), ex.goal_tolerance)
+    assert any(r.level == "route" and r.cause == "operator" for r in out.replans)
+
+
+def test_bad_input(robot, field, tmp_path):
+    sim, ex = make(robot, field, tmp_path)
+    with pytest.raises(ao.errors.InvalidInput):
+        ex.run((float("nan"), 0.0))
+    with pytest.raises(ao.errors.InvalidInput):
+        Executive(robot, object())
