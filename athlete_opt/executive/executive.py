@@ -22,6 +22,7 @@ operator like any other command — and retried.
 from __future__ import annotations
 
 import math
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -205,6 +206,7 @@ class Executive:
         self._t0_sim = self._now()
         self._memory: Terrain | None = None
         self.fill_radius = 6.0
+        self.move_timeout = 30.0
         self._failed: list[cmd.Command] = []
 
     # ------------------------------------------------------------------ utilities
@@ -458,6 +460,20 @@ class Executive:
         cp = ChassisPlanner(self.robot, local)
         yaw = start.yaw
         plan = cp.plan(start, Pose2(float(target[0]), float(target[1]), yaw), yaw_tolerance=math.pi)
+        if plan.status.success and len(plan.poses) > 2:
+            # operators prefer the simple motion: keep the straight line to the plan's end when
+            # it is feasible and needs no more foot elevation events than the plan
+            end = plan.poses[-1]
+            n = max(2, int(math.ceil(start.distance(end) / 0.25)) + 1)
+            line = [
+                Pose2(float(x), float(y), float(start.yaw + (end.yaw - start.yaw) * k / (n - 1)))
+                for k, (x, y) in enumerate(
+                    zip(np.linspace(start.x, end.x, n), np.linspace(start.y, end.y, n), strict=True)
+                )
+            ]
+            ev = cp.evaluate(line)
+            if ev.status.success and ev.n_events <= plan.n_events:
+                plan = ev
         self.planning_time["chassis"] += time.perf_counter() - t0
         return plan
 
@@ -509,7 +525,14 @@ class Executive:
         while True:
             t0 = time.perf_counter()
             mp = MovePlanner(self.robot, local, margin=self.margin)
-            mplan = mp.plan(stance, poses, max_moves=10, exclude=self._failed)
+            mplan = mp.plan(
+                stance,
+                poses,
+                max_moves=10,
+                timeout=self.move_timeout,
+                max_nodes=150,
+                exclude=self._failed,
+            )
             self.planning_time["move"] += time.perf_counter() - t0
             if not mplan.commands:
                 raise _GoalFailed(
@@ -619,7 +642,7 @@ class Executive:
                 if k < len(mplan.commands):
                     self._failed.append(mplan.commands[k])
                 if res.status in (Status.TORQUE_LIMIT, Status.TRACKING_ERROR, Status.FAILED):
-                    self._relax(ftok)
+                    self._relax(ftok, getattr(res, "message", ""))
                 return (
                     "command_failed",
                     f"{c.describe()}: {res.status.value} {getattr(res, 'message', '')}",
@@ -631,23 +654,27 @@ class Executive:
                     return ("state_changed", why)
         return "done"
 
-    def _relax(self, ftok: int) -> None:
-        """After an aborted command: servo every leg to where it actually is (1 s).
+    def _relax(self, ftok: int, message: str = "") -> None:
+        """After an aborted command: relieve the strained legs before replanning.
 
-        An aborted command leaves the servos pushing towards a pose the robot did not reach;
-        moving the references to the measured joints lets the load settle before replanning.
+        An aborted command leaves the servos pushing towards a pose the robot did not reach and
+        the wheels holding the tangential load by friction. Each leg named in the failure (or
+        all) is lifted and put down again (``Recalibrate``), which lets its wheel and joints
+        unload, after the references are moved to the measured pose.
         """
         q = np.asarray(self.sim.state().q, dtype=float)
-        legs = tuple(range(6))
-        qq = np.concatenate([q[self.robot.q_indices(i)] for i in legs])
+        legs_all = tuple(range(6))
+        qq = np.concatenate([q[self.robot.q_indices(i)] for i in legs_all])
         relax = cmd.JointMove(
-            legs=legs,
+            legs=legs_all,
             t=np.array([0.0, 1.0]),
             q=np.vstack([qq, qq]),
             label="relax after an aborted command",
         )
-        self._replan("cspace", "command_failed", "relax the servos to the measured pose")
+        self._replan("cspace", "command_failed", "relax the servos and unload the strained legs")
         self._execute(relax, ftok)
+        named = sorted({int(m) for m in re.findall(r"leg(\d)_", message)})
+        self._execute(cmd.Recalibrate(legs=tuple(named) if named else legs_all), ftok)
 
     def _recalibrate(self, ftok: int) -> bool:
         rc = cmd.Recalibrate()
