@@ -42,6 +42,10 @@ def _row(robot, terrain, start, goal, chassis=True, **kw):
     }
 
 
+#: the ledge climb needs ~10-14 commands: a deeper budget than the executive's 10 per cycle
+LEDGE = {"max_moves": 14, "max_nodes": 150, "timeout": 60.0}
+
+
 def main() -> dict:
     robot = ao.AthleteModel.load()
     out: dict[str, object] = {}
