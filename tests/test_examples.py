@@ -1,4 +1,4 @@
-"""The examples run headless and produce their outputs."""
+"""The examples run headless, write their outputs, and match their committed references."""
 
 from __future__ import annotations
 
@@ -8,19 +8,44 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "examples"))
+
+from _common import compare  # noqa: E402
 
 
-def test_ledge_climb_demo_runs(tmp_path):
+def run(script, out, *extra):
     env = dict(os.environ, MPLBACKEND="Agg")
-    proc = subprocess.run(
-        [sys.executable, str(ROOT / "examples" / "ledge_climb.py"), "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=600,
+    return subprocess.run(
+        [sys.executable, str(ROOT / "examples" / script), "--out", str(out), *extra],
+        capture_output=True, text=True, env=env, timeout=1800,
     )
-    assert proc.returncode == 0, proc.stderr
+
+
+def test_ledge_climb_example(tmp_path):
+    proc = run("ledge_climb.py", tmp_path, "--check")
+    assert proc.returncode == 0, proc.stderr[-3000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["robot"]["mass_kg"] == 850.0
-    assert (tmp_path / "stance.png").is_file()
+    assert summary["scenario"] == "ledge"
+    for name in ("plan_log.json", "commands.json", "traverse.png", "final_stance.png"):
+        assert (tmp_path / name).is_file(), name
+    from athlete_opt.executive import replay
+
+    db = replay(tmp_path / "plan_log.json")
+    assert len(db.tokens(timeline="commands")) >= summary["n_commands"]
+
+
+def test_compare_tolerances():
+    ref = {"success": True, "n_commands": 10, "simulated_time_s": 100.0, "min_margin_m": 1.0}
+    assert compare(dict(ref), ref) == []
+    assert compare({**ref, "success": False}, ref)
+    assert compare({**ref, "n_commands": 20}, ref)
+    assert compare({**ref, "min_margin_m": 1.2}, ref) == []
+
+
+@pytest.mark.slow
+def test_boulder_field_example(tmp_path):
+    proc = run("boulder_field.py", tmp_path, "--check")
+    assert proc.returncode == 0, proc.stderr[-3000:]
