@@ -124,14 +124,82 @@ def test_standing_five_seconds(sim, robot, nominal):
     assert np.all(np.abs(res.state.tau[wheels]) <= robot.leg.wheel_radius * f_t * 1.05 + 1.0)
 
 
-def test_joint_sag_is_torque_over_stiffness(sim, robot, nominal):
+def _best_utilisation(robot, state, contacts=None):
+    """Largest joint utilisation of the best force distribution (stability.contact_forces)."""
+    stance = robot.stance_from_q(state.q, state.contacts if contacts is None else contacts)
+    fr = ao.stability.contact_forces(robot, stance, mu=0.5)
+    assert fr.status is Status.OK
+    return fr.max_utilization
+
+
+def _settled_ratio(res, robot, last=0.5):
+    """Largest |tau| / limit over the last ``last`` seconds of a result's telemetry."""
+    tel = res.telemetry
+    late = tel.t > tel.t[-1] - last
+    return float(np.max(np.abs(tel.tau[late, 6:]) / robot.effort_limit[6:]))
+
+
+@pytest.mark.parametrize("lifted", [None, 0])
+def test_legs_share_the_load_as_the_best_distribution(robot, flat, nominal, lifted):
+    stance = nominal if lifted is None else nominal.lifted(lifted, 0.3)
+    best = Simulator(robot, flat, seed=0)
+    best.reset(stance)
+    res = best.hold(2.0)
+    assert res.status is Status.OK
+    # statics: the measured joint torques are those of a force distribution whose largest
+    # utilisation is within 5 % of the optimum of the same (measured) stance ...
+    opt = _best_utilisation(robot, res.state)
+    assert _settled_ratio(res, robot) <= 1.05 * opt
+    assert res.state.contacts.sum() == (6 if lifted is None else 5)
+    # ... while stiff PD servos alone share it as springs do, well above the optimum
+    pd = Simulator(robot, flat, seed=0, limits=Limits(load_distribution=False))
+    pd.reset(stance)
+    res_pd = pd.hold(2.0)
+    assert _settled_ratio(res_pd, robot) >= 1.15 * _best_utilisation(robot, res_pd.state)
+
+
+def test_step_shifts_the_weight_off_the_foot_before_lifting(sim, robot, nominal):
     sim.reset(nominal)
-    st = sim.hold(0.5).state
+    target = nominal.feet[0] + np.array([0.3, 0.2, 0.0])
+    res = sim.execute(Step(0, target))
+    assert res.status is Status.OK, res.message
+    assert any("unloaded" in e for _, e in res.events)
+    tel = res.telemetry
+    z0 = tel.feet[0, 0, 2]
+    up = int(np.argmax(tel.feet[:, 0, 2] > z0 + 0.01))  # first sample 1 cm up
+    assert up > 0
+    # the foot was unloaded before it left the ground: its load just before lift-off was
+    # below the unload force, not its ~1/6 share of the weight (~1390 N)
+    assert tel.contact_forces[up - 1, 0, 2] < sim.limits.unload_force + 50.0
+    # the other five feet carried the weight meanwhile, and no joint needed much more than the
+    # best five-foot distribution while the foot was in the air
+    apex = int(np.argmax(tel.feet[:, 0, 2]))
+    five = np.ones(6, bool)
+    five[0] = False
+    stance5 = robot.stance_from_q(tel.q[apex], five)
+    opt5 = ao.stability.contact_forces(robot, stance5, mu=0.5).max_utilization
+    assert res.max_torque_ratio <= 1.1 * opt5
+    assert tel.contact_forces[apex, 1:, 2].sum() == pytest.approx(robot.mass * G, rel=0.02)
+
+
+def test_joint_sag_is_torque_over_stiffness(sim, robot, flat, nominal):
     gains = ServoGains()
     j = robot.v_indices(0)[1] - 6  # hip pitch of leg 0
-    sag = sim.q_ref[j] - st.q[7 + j]
+    # pure PD servos: a joint carrying tau settles tau / kp short of its reference
+    pd = Simulator(robot, flat, seed=0, limits=Limits(load_distribution=False))
+    pd.reset(nominal)
+    st = pd.hold(0.5).state
+    np.testing.assert_array_equal(pd.tau_ff, 0.0)
+    sag = pd.q_ref[j] - st.q[7 + j]
     assert sag == pytest.approx(st.tau[6 + j] / gains.kp_leg, rel=0.05)
     assert abs(sag) > 1e-3  # the achieved pose differs from the planned one
+    # with the weight-distribution feedforward only the torque *not* fed forward sags
+    sim.reset(nominal)
+    st = sim.hold(0.5).state
+    sag = sim.q_ref[j] - st.q[7 + j]
+    rest = st.tau[6 + j] - sim.tau_ff[j]
+    assert sag == pytest.approx(rest / gains.kp_leg, abs=2e-5)
+    assert abs(sag) < 0.5 * abs(st.tau[6 + j]) / gains.kp_leg  # the feedforward carries the load
 
 
 def test_planned_step_joint_move(sim, robot, nominal):
@@ -385,6 +453,16 @@ def test_roll_with_a_lifted_leg_schedule(sim, nominal):
     assert res.telemetry.feet[:, 0, 2].max() > 0.2
     assert res.state.contacts[0]
     assert any("lift leg 0" in e for _, e in res.events)
+    assert any("leg 0 unloaded" in e for _, e in res.events)  # weight shift before the lift
+    # the roll came to rest (limited deceleration) for the lift and the put-down: the chassis
+    # barely moves at those events, having rolled at up to 0.25 m/s in between
+    tel = res.telemetry
+    speed = np.linalg.norm(np.diff(tel.base_xyz[:, :2], axis=0), axis=1) * tel.rate
+    mid = 0.5 * (tel.t[1:] + tel.t[:-1])
+    assert speed.max() > 0.1
+    for t_ev, text in res.events:
+        if "lift leg 0" in text or "put down leg 0" in text:
+            assert speed[np.argmin(np.abs(mid - t_ev))] < 0.01, text
 
 
 def test_slippery_cells_slip(robot, ramp10):
@@ -587,15 +665,22 @@ def test_result_and_state_types(sim, nominal):
     assert "HOLD" in repr(res) and "RobotState" in repr(st)
 
 
-def test_reset_places_the_stance(sim, robot, nominal):
+def test_reset_places_the_stance(sim, robot, flat, nominal):
     st = sim.reset(nominal)
     assert st.t == 0.0
-    # settled: the contact springs carry the weight (~7 mm compression) and the joints sag
+    # settled: the contact springs carry the weight (~7 mm compression)
     assert 0.0 < nominal.height - st.base.translation[2] < 0.03
     np.testing.assert_allclose(st.feet[:, :2], nominal.feet[:, :2], atol=0.01)
-    # the references are the stance's, but for the outward preload of the feet (1.5 cm)
-    np.testing.assert_allclose(sim.q_ref, nominal.q[7:], atol=0.02)
-    assert np.abs(sim.q_ref - nominal.q[7:]).max() > 1e-3
+    # the references are the stance's joint angles: the weight-distribution feedforward, not
+    # a position preload, sets the loads
+    np.testing.assert_allclose(sim.q_ref, nominal.q[7:], atol=1e-12)
+    # pure PD servos: the loaded feet are preloaded outward by limits.splay (1.5 cm)
+    pd = Simulator(robot, flat, seed=0, limits=Limits(load_distribution=False))
+    st_pd = pd.reset(nominal)
+    np.testing.assert_allclose(pd.q_ref, nominal.q[7:], atol=0.02)
+    assert np.abs(pd.q_ref - nominal.q[7:]).max() > 1e-3
+    # and their joints sag under the load: the chassis stands lower than with the feedforward
+    assert st_pd.base.translation[2] < st.base.translation[2] - 2e-3
 
 
 def test_errors(robot, flat, nominal):
@@ -642,6 +727,14 @@ def test_errors(robot, flat, nominal):
         RealityGap(wheel_radius_error=-0.1)
     with pytest.raises(InvalidInput):
         ServoGains(kp_leg=0.0)
+    with pytest.raises(InvalidInput):
+        Limits(load_gain=0.0)
+    with pytest.raises(InvalidInput):
+        Limits(unload_force=400.0)  # above touch_force: no hysteresis
+    with pytest.raises(InvalidInput):
+        Limits(tilt=-0.1)
+    with pytest.raises(InvalidInput):
+        Limits(load_distribution="yes")
     with pytest.raises(InvalidInput):
         ContactParams(stiffness=-1.0)
     with pytest.raises(InvalidInput):

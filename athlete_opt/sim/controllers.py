@@ -8,13 +8,21 @@ robot's closed-form leg IK only.
 Common conventions:
 
 * Paths are minimum-jerk in time, ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5``, with durations
-  chosen so that every joint stays below ``speed_fraction`` of its velocity limit: a joint path of
-  length ``L`` [rad] takes ``T = 1.875 L / (f v_max)`` (1.875 is the peak of ``ds/dtau``).
-* **Delta IK.** A loaded leg stands ``tau / kp`` short of its reference (joint sag). A controller
-  that recomputed the references from the measured pose would drop that preload and the chassis
+  chosen so that every joint stays below ``speed_fraction`` of its velocity limit: a uniformly
+  sampled joint path of length ``L`` [rad] takes ``T = 1.875 L / (f v_max)`` (1.875 is the peak
+  of ``ds/dtau``; a non-uniform one is timed by its steepest segment).
+* **Delta IK.** A loaded leg stands ``(tau - tau_ff) / kp`` short of its reference (joint sag;
+  with the weight-distribution feedforward only its small residual). A controller that
+  recomputed the references from the measured pose would drop that preload and the chassis
   would sink. So each controller records, at its start, ``offset = q_ref - IK(measured)`` per
   leg and adds it to every IK reference it computes (a leg whose offset exceeds 0.15 rad, i.e. a
   different IK branch, gets none).
+* **Weight distribution.** :class:`LoadDistributor` runs underneath every controller (when
+  ``Limits.load_distribution``): it feeds the torques of the best force distribution forward to
+  the servos. Controllers that lift a foot first *shift the weight* off it (they add the leg to
+  ``LoadDistributor.unload`` and wait until its sensor reads less than ``Limits.unload_force``,
+  at most ``Limits.unload_time``), and the roll comes to rest for every scheduled lift and
+  put-down.
 * Wheels keep their current rolling direction (world heading of the fork's z axis) unless the
   command steers them.
 """
@@ -39,6 +47,7 @@ __all__ = [
     "Controller",
     "HoldController",
     "JointMoveController",
+    "LoadDistributor",
     "RollController",
     "SequenceController",
     "ShiftController",
@@ -57,11 +66,17 @@ def min_jerk(tau: float) -> float:
 
 
 def _duration(path: np.ndarray, vlim: np.ndarray, t_min: float) -> float:
-    """Minimum-jerk duration [s] of a joint path ``(K, n)`` within ``_SPEED_FRACTION * vlim``."""
+    """Minimum-jerk duration [s] of a joint path ``(K, n)`` within ``_SPEED_FRACTION * vlim``.
+
+    The samples are equally spaced in the path parameter ``u``, so a joint moves at
+    ``|dq_k| (K - 1) du/dt`` on segment ``k``; with ``du/dt <= 1.875 / T`` the duration is set
+    by the steepest segment (the total length ``L`` for a uniform path; a path that is fast on
+    a few segments -- a wrist near its singularity -- gets the time it needs there).
+    """
     if len(path) < 2:
         return t_min
-    length = np.abs(np.diff(path, axis=0)).sum(axis=0)
-    return max(t_min, float(np.max(1.875 * length / (_SPEED_FRACTION * vlim))))
+    steep = np.abs(np.diff(path, axis=0)).max(axis=0) * (len(path) - 1)
+    return max(t_min, float(np.max(1.875 * steep / (_SPEED_FRACTION * vlim))))
 
 
 def _interp(u: np.ndarray, qs: np.ndarray, s: float) -> np.ndarray:
@@ -275,13 +290,26 @@ class JointMoveController(Controller):
 
     Between samples: cubic Hermite if the move has velocities, linear otherwise. If the move
     does not start at the current references, a minimum-jerk transition to its first sample is
-    prepended. Ends with a settle period at the last sample.
+    prepended. Ends with a settle period at the last sample. With the weight-distribution
+    controller (``unload`` given) and at least three loaded legs not in the move (so the base
+    stays put), a listed leg that is on the ground and whose foot the move raises by more than
+    2 cm is unloaded first (weight shift, as :class:`StepController`); the
+    move starts when those feet are unloaded (or the wait is over), and the mark is cleared
+    once the foot is 2 cm up.
     """
 
-    def __init__(self, cmd: JointMove, settle: float) -> None:
+    def __init__(
+        self,
+        cmd: JointMove,
+        settle: float,
+        unload: tuple[float, float] | None = None,
+        touch_force: float = 300.0,
+    ) -> None:
         super().__init__()
         self.cmd = cmd
         self.settle = settle
+        self.unload = unload
+        self.touch = touch_force
 
     def start(self, sim: Simulator) -> str | None:
         """Plan from the measured state (see :meth:`Controller.start`)."""
@@ -296,7 +324,30 @@ class JointMoveController(Controller):
             sim.event(f"transition of {gap.max():.3f} rad to the first sample ({self.t0:.2f} s)")
         self.q_start = q0
         self.nominal_duration = self.t0 + cmd.duration + self.settle
+        self.t_shift: float | None = 0.0
+        self.raised: dict[int, float] = {}
+        m = sim.measure()
+        holding = [i for i in range(6) if i not in cmd.legs and m.sensed[i] > self.touch]
+        if self.unload is not None and len(holding) >= 3:  # the base stays where it is
+            for k, leg in enumerate(cmd.legs):
+                if m.sensed[leg] > self.unload[0] and self._rise(sim, leg, k) > 0.02:
+                    self.raised[leg] = float(m.feet[leg, 2])
+                    sim.loads.unload.add(leg)
+            if self.raised:
+                self.t_shift = None
+                self.nominal_duration += self.unload[1]
         return None
+
+    def _rise(self, sim: Simulator, leg: int, k: int) -> float:
+        """Highest rise [m] of ``leg``'s foot along the move (forward kinematics, base fixed)."""
+        q = sim.q.copy()
+        qi = sim.robot.q_indices(leg)
+        z0 = sim.robot.foot_position(q, leg)[2]
+        top = z0
+        for row in self.cmd.q[:, 6 * k : 6 * k + 6]:
+            q[qi] = row
+            top = max(top, float(sim.robot.foot_position(q, leg)[2]))
+        return top - z0
 
     def _sample(self, t: float) -> np.ndarray:
         cmd = self.cmd
@@ -314,7 +365,25 @@ class JointMoveController(Controller):
 
     def update(self, sim: Simulator, t: float) -> np.ndarray | None:
         """The joint references for time ``t`` (see :meth:`Controller.update`)."""
-        if t > self.nominal_duration + 1e-9:
+        if self.t_shift is None:  # the weight shift before the move
+            m = sim.measure()
+            light = all(m.sensed[leg] < self.unload[0] for leg in self.raised)
+            if not light and t < self.unload[1]:
+                return self.ref
+            sim.event(
+                f"leg(s) {sorted(self.raised)} unloaded to "
+                f"{', '.join(f'{m.sensed[leg]:.0f}' for leg in self.raised)} N in {t:.2f} s"
+            )
+            self.t_shift = t
+            self.nominal_duration += t - self.unload[1]
+        if self.raised:
+            feet = sim.measure().feet
+            for leg, z0 in list(self.raised.items()):
+                if feet[leg, 2] > z0 + 0.02:
+                    sim.loads.unload.discard(leg)
+                    del self.raised[leg]
+        t = t - self.t_shift
+        if t > self.t0 + self.cmd.duration + self.settle + 1e-9:
             return None
         if t < self.t0:
             s = min_jerk(t / self.t0)
@@ -330,18 +399,26 @@ class JointMoveController(Controller):
 class StepController(Controller):
     """Lift a foot vertically, move it over, put it down with touch-down detection and loading.
 
-    Phases: *lift* the foot straight up to ``max(start z, target z) + lift_height``; optional
+    Phases: with the weight-distribution controller, *unload* first (weight shift: the leg's
+    desired force is zero, the foot's reference rises ``k_unload`` m/(N s) times the sensed
+    force, until the sensor reads less than the unload force or the wait is over); *lift* the
+    foot straight up to ``max(start z, target z) + lift_height``; optional
     *pause* (``on_apex`` is called then: Recalibrate re-zeroes the force sensor there); *swing*
     horizontally over the target; *descend* to the target height (re-planned from the chassis
     pose measured at the end of the swing, so chassis sway during the swing is compensated);
     *probe* further down at 4 cm/s until the force sensor reads ``touch_force`` (touch-down; if
     the ground is not found within ``search_depth`` the step fails with ``TRACKING_ERROR``); *load*:
-    keep pressing at 3 cm/s until the leg carries ``load_fraction`` of its share of the weight
+    with the weight-distribution controller the foot joins its support set and is loaded by
+    force (the reference only follows the foot down as the ground compresses) until it carries
+    ``load_fraction`` of its desired force (or the unload wait is over); without it, keep
+    pressing at 3 cm/s until the leg carries ``load_fraction`` of its share of the weight
     (:func:`desired_loads`, at most 6 cm past touch-down), the reference moving ``splay``
     outward (radially from the chassis centre) over the first 2 cm: friction holds the foot,
     so this is a tangential preload -- the ground pushes the foot inward, which unloads the
     hip pitch joints as the torque-optimal force distribution does; *settle*.
     """
+
+    k_unload = 2.0e-5
 
     def __init__(
         self,
@@ -355,9 +432,11 @@ class StepController(Controller):
         on_apex: object = None,
         load_fraction: float = 0.9,
         splay: float = 0.0,
+        unload: tuple[float, float] | None = None,
     ) -> None:
         super().__init__()
         self.leg = leg
+        self.unload = unload
         self.target = None if target is None else np.asarray(target, dtype=float)
         self.lift = float(lift_height)
         self.settle = settle
@@ -417,6 +496,15 @@ class StepController(Controller):
         self.t_phase = 0.0
         self.nominal_duration = self.T_lift + self.pause + self.T_swing + 2.0 * self.T_lift + 2.5
         self.nominal_duration += self.settle
+        self.dq_unload = np.zeros(6)
+        self.dz_unload = 0.0
+        if self.unload is not None and m.sensed[leg] > self.unload[0]:
+            # shift the weight off the foot before lifting it
+            sim.loads.unload.add(leg)
+            self.phase = "unload"
+            self.nominal_duration += self.unload[1]
+            self.z_grid_unload = np.linspace(0.0, 0.05, 6)
+            self.q_unload, _ = self._ik(sim, m.base, p0 + np.outer(self.z_grid_unload, [0, 0, 1]))
         return None
 
     def _plan_descent(self, sim: Simulator) -> None:
@@ -448,10 +536,25 @@ class StepController(Controller):
         """The joint references for time ``t`` (see :meth:`Controller.update`)."""
         tau = t - self.t_phase
         cols = self.cols
+        if self.phase == "unload":
+            f = sim.sensed(self.leg)
+            # admittance: the reference rises with the remaining load, which unloads a leg the
+            # servos hold stiffly (near-stretched) faster than the torque feedforward can
+            self.dz_unload = min(0.05, self.dz_unload + self.k_unload * max(f, 0.0) * sim.tick)
+            lifted = _interp(self.z_grid_unload, self.q_unload, self.dz_unload)
+            self.dq_unload = lifted - self.q_lift[0]
+            self.ref[cols] = self.q_lift[0] + self.offset + self.dq_unload
+            if f < self.unload[0] or tau >= self.unload[1]:
+                sim.event(f"leg {self.leg} unloaded to {f:.0f} N in {tau:.2f} s")
+                self._goto("lift", t)
+                tau = 0.0
         if self.phase == "lift":
             s = min_jerk(tau / self.T_lift)
-            self.ref[cols] = _interp(self.u_lift, self.q_lift, s) + (1.0 - s) * self.offset
+            self.ref[cols] = _interp(self.u_lift, self.q_lift, s) + (1.0 - s) * (
+                self.offset + self.dq_unload
+            )
             if tau >= self.T_lift:
+                sim.loads.unload.discard(self.leg)
                 self._goto("pause" if self.pause > 0 else "swing", t)
                 if self.on_apex is not None and self.pause <= 0:
                     self.on_apex(self.leg)
@@ -478,6 +581,20 @@ class StepController(Controller):
                 self._touch(sim, t)
             elif tau >= self.T_down:
                 self._goto("probe", t)
+        elif self.phase == "load" and self.unload is not None:
+            # the weight-distribution controller loads the foot (force feedback); the
+            # reference follows the foot down as the ground compresses (no position preload),
+            # until the foot carries load_fraction of its desired force
+            self.z = max(
+                float(self.z_grid[-1]), min(self.z, float(sim.measure().feet[self.leg, 2]))
+            )
+            self.ref[cols] = self._q_at_z(self.z)
+            f = sim.sensed(self.leg)
+            loads = sim.loads
+            want = float(loads.desired[self.leg, 2]) if self.leg in loads.support else math.inf
+            if f >= self.load_fraction * want or tau >= self.unload[1]:
+                sim.event(f"leg {self.leg} loaded: {f:.0f} N")
+                self._goto("settle", t)
         elif self.phase in ("probe", "load"):
             speed = 0.04 if self.phase == "probe" else 0.03
             self.z -= speed * sim.tick
@@ -585,16 +702,17 @@ class ShiftController(Controller):
                 rows.append(local)
             pts = np.array(rows)
             near = self.ref[sim.servos.leg_slices[leg]]
-            if self.dyaw == 0.0:
-                q, miss, ok = leg_ik(sim, leg, m.base, pts, m.headings[leg], near)
-            else:
-                out = [
-                    leg_ik(sim, leg, m.base, pts[k : k + 1], m.headings[leg] - self.dyaw * s, near)
-                    for k, s in enumerate(self.u)
-                ]
-                q = np.concatenate([o[0] for o in out])
-                miss = np.concatenate([o[1] for o in out])
-                ok = np.concatenate([o[2] for o in out])
+            # sample by sample, each wrist solution next to the previous one (a batch against
+            # the start alone flips the wrist by pi where the other solution gets closer)
+            out = []
+            for k, s in enumerate(self.u):
+                o = leg_ik(sim, leg, m.base, pts[k : k + 1], m.headings[leg] - self.dyaw * s, near)
+                out.append(o)
+                if o[2][0]:
+                    near = o[0][0]
+            q = np.concatenate([o[0] for o in out])
+            miss = np.concatenate([o[1] for o in out])
+            ok = np.concatenate([o[2] for o in out])
             if not ok.all():
                 k = int(np.argmin(ok))
                 return (
@@ -654,6 +772,33 @@ class _Profile:
         return 1.0, 0.0
 
 
+class _Stops:
+    """Trapezoidal speed profiles of ``s`` from stop to stop: ``0 = s_0 < s_1 < ... < 1``.
+
+    The roll comes to rest (zero speed, limited deceleration) at every stop, so pausing it
+    there for a leg that goes up or down does not jerk the robot.
+    """
+
+    def __init__(self, stops: list[float], sdot: float, sddot: float) -> None:
+        self.knots = [0.0, *sorted({s for s in stops if 1e-6 < s < 1.0 - 1e-6}), 1.0]
+        self.parts = []
+        self.t0 = [0.0]
+        for a, b in zip(self.knots[:-1], self.knots[1:], strict=True):
+            prof = _Profile(sdot / (b - a), sddot / (b - a))
+            self.parts.append(prof)
+            self.t0.append(self.t0[-1] + prof.T)
+        self.T = self.t0[-1]
+
+    def at(self, t: float) -> tuple[float, float]:
+        """``(s, ds/dt)`` at time ``t`` [s]."""
+        if t >= self.T:
+            return 1.0, 0.0
+        k = max(0, int(np.searchsorted(self.t0, t, side="right")) - 1)
+        a, b = self.knots[k], self.knots[k + 1]
+        u, udot = self.parts[k].at(t - self.t0[k])
+        return a + (b - a) * u, (b - a) * udot
+
+
 class RollController(Controller):
     """Roll (and/or turn) on the wheels with active compliance.
 
@@ -667,7 +812,9 @@ class RollController(Controller):
     The leg IK runs at ``1 / (ik_every * tick)`` (10 Hz) from the measured chassis x, y and yaw
     (predicted one update ahead), so the legs never fight the wheels for the chassis position.
     With ``active_compliance`` the IK uses a *level* chassis at ``h_nom`` above the mean measured
-    foot height (the chassis stays level and at its height whatever the terrain); each loaded
+    height of the stance feet (the chassis stays level and at its height whatever the terrain;
+    the height follows through a critically damped filter of natural frequency ``z_omega``
+    rad/s, so it rises smoothly when a foot touches down on a ledge); each loaded
     foot is horizontally compliant -- its target is where its wheel actually rolls, pulled back
     by ``pull`` (30 % per update) toward its place in the hexagon, so wheels rolling at slightly
     different speeds (radius errors, slopes, bumps) build no internal forces -- and its height
@@ -677,13 +824,22 @@ class RollController(Controller):
                                                    sum F (p_i - com)_xy = 0
 
     (``F_i`` the sensed normal force; a wheel that lost the ground over a dip is pushed down until
-    it carries its share). Without compliance the legs are rigid in the chassis frame. Scheduled
-    legs are lifted by their event's ``height`` (default 0.3 m; minimum-jerk over
+    it carries its share). With the weight-distribution controller (``unload`` given) that
+    controller sets the loads of the feet on the ground and the admittance only pushes a stance
+    foot that lost the ground down (``F_des = 1.5 touch_force``) and lets a foot being unloaded
+    up (``F_des = 0``). Without compliance the legs are rigid in the chassis frame.
+
+    Scheduled legs are lifted by their event's ``height`` (default 0.3 m; minimum-jerk over
     max(1.5 s, height / 0.25 m/s)) and put down at 8 cm/s until the force sensor detects the
-    ground; the roll waits while a leg goes straight up or down, as the paper's lifts do.
+    ground; the roll waits while a leg goes straight up or down, as the paper's lifts do, and,
+    with the weight-distribution controller, while the weight is shifted off a leg before it is
+    lifted. The speed profile comes to rest at every scheduled event (a trapezoid from stop to
+    stop, :class:`_Stops`), so the roll never stops dead for a leg, and while it is at rest the
+    legs hold the chassis where it stopped instead of following its measured position.
     """
 
     max_speed = 0.25
+    z_omega = 1.5
     max_accel = 0.1
     ik_every = 10
     k_admit = 2.0e-5
@@ -700,8 +856,10 @@ class RollController(Controller):
         compliance: bool = True,
         schedule: tuple = (),
         initially_lifted: tuple[int, ...] = (),
+        unload: tuple[float, float] | None = None,
     ) -> None:
         super().__init__()
+        self.unload = unload
         self.d = float(distance)
         self.h = float(heading)
         self.dyaw = float(dyaw)
@@ -729,10 +887,12 @@ class RollController(Controller):
         zc = m.feet[self.contact, 2] if self.contact else m.feet[:, 2]
         self.h_nom = float(self.c0[2] - np.mean(zc))
         self.z_cmd = float(self.c0[2])
+        self.z_rate = 0.0
         self.rel3 = np.array([m.base.actInv(p) for p in m.feet])
         rates = self._foot_rate(m.feet[:, :2] - self.c0[:2])
         length = float(max(np.max(np.linalg.norm(rates, axis=1)), abs(self.d), 1e-9))
-        self.profile = _Profile(self.max_speed / length, self.max_accel / length)
+        stops = [e.at / self.d for e in self.schedule] if abs(self.d) > 1e-9 else []
+        self.profile = _Stops(stops, self.max_speed / length, self.max_accel / length)
         self.ref = sim.q_ref.copy()
         # steering targets
         self.heading = np.array(m.headings, dtype=float)
@@ -764,6 +924,8 @@ class RollController(Controller):
         self.dz = np.zeros(6)
         self.events = list(self.schedule)
         self.lift_h: dict[int, float] = {}
+        self.unloading: dict[int, float] = {}  # legs being unloaded before a lift: start time
+        self.hold: tuple[np.ndarray, float] | None = None  # chassis xy, yaw held at rest
         self.paused = 0.0  # time [s] the roll waited for legs going straight up or down
         # lifted legs: (mode, t0, z relative to the chassis at t0); modes hold / up / down
         self.lift_state: dict[int, tuple[str, float, float]] = {
@@ -776,6 +938,8 @@ class RollController(Controller):
             max(1.5, (e.height or self.lift_height) / 0.25) if e.action == "lift" else 4.0
             for e in self.schedule
         )
+        if self.unload is not None:
+            waits += self.unload[1] * sum(e.action == "lift" for e in self.schedule)
         self.nominal_duration = self.T_steer + self.profile.T + self.settle + 1.0 + waits
         return None
 
@@ -783,15 +947,26 @@ class RollController(Controller):
     def _ik_update(self, sim: Simulator, t_roll: float, sdot: float) -> None:
         m = sim.measure()
         ahead = self.ik_every * sim.tick
-        yaw = float(m.rpy[2]) + self.dyaw * sdot * ahead
-        xy = m.base.translation[:2] + self.d * sdot * ahead * self.u[:2]
+        if sdot > 0.0 or self.hold is None:
+            yaw = float(m.rpy[2]) + self.dyaw * sdot * ahead
+            xy = m.base.translation[:2] + self.d * sdot * ahead * self.u[:2]
+            # at rest (waiting for a leg, or done) the chassis is held where it stopped
+            self.hold = None if sdot > 0.0 else (xy.copy(), yaw)
+        else:
+            xy, yaw = self.hold
         contact = [i for i in range(6) if i not in self.lifted]
         if self.compliance:
             zf = m.feet[contact, 2] if contact else m.feet[:, 2]
             z_goal = float(np.mean(zf)) + self.h_nom
-            # the chassis height follows the feet through a 1 s first-order filter, so a foot
-            # touching down on a ledge does not jerk the chassis up
-            self.z_cmd += (z_goal - self.z_cmd) * min(1.0, ahead / 1.0)
+            # the chassis height follows the feet through a critically damped second-order
+            # filter (natural frequency z_omega), so a foot touching down on a ledge or lifted
+            # off a lower ground does not jerk the chassis up: the height's rate and
+            # acceleration stay continuous and small (a first-order filter would start moving
+            # at full rate at once)
+            w = self.z_omega
+            acc = w * w * (z_goal - self.z_cmd) - 2.0 * w * self.z_rate
+            self.z_rate += acc * ahead
+            self.z_cmd += self.z_rate * ahead
             z = self.z_cmd
             chassis = pin.SE3(rot_z(yaw), np.array([xy[0], xy[1], z]))
             self._admittance(sim, m, contact, ahead)
@@ -850,6 +1025,19 @@ class RollController(Controller):
         self.spin = -np.sum(rates * axd, axis=1) / sim.wheel_radius
 
     def _admittance(self, sim: Simulator, m: Measurement, contact: list[int], dt: float) -> None:
+        if self.unload is not None:
+            # the weight-distribution controller sets the loads of the feet on the ground; a
+            # stance foot that lost the ground (a dip) is pushed down until it touches again
+            lost = [i for i in contact if not sim.loads.contact[i] and i not in self.unloading]
+            f = m.sensed[lost]
+            push = self.k_admit * (f - 1.5 * self.touch_force) * dt
+            self.dz[lost] = np.clip(self.dz[lost] + push, -0.1, 0.1)
+            # a foot being unloaded before a lift rises with its remaining load (a leg the
+            # servos hold stiffly sheds its load faster so)
+            up = [i for i in contact if i in self.unloading]
+            rise = self.k_admit * np.maximum(m.sensed[up], 0.0) * dt
+            self.dz[up] = np.clip(self.dz[up] + rise, -0.1, 0.1)
+            return
         f_des = desired_loads(
             sim.weight, m.feet[contact, :2], m.com[:2], hip_levers(sim, m, contact)
         )
@@ -869,13 +1057,15 @@ class RollController(Controller):
             rise = max(1.5, h / 0.25)
             if t - t0 >= rise:
                 self.lift_state[i] = ("hold", t, zr + h)
+                sim.loads.unload.discard(i)
             return zc + zr + h * min_jerk((t - t0) / rise)
         z = zc + zr - 0.08 * (t - t0)
         if m.sensed[i] > self.touch_force:
             sim.event(f"leg {i} touch-down while rolling at z = {m.feet[i, 2]:.3f} m")
             self.lifted.discard(i)
             del self.lift_state[i]
-            self.dz[i] = -0.005
+            # press 5 mm to load it (without the weight-distribution controller, which loads it)
+            self.dz[i] = -0.005 if self.unload is None else 0.0
             self.rel3[i] = m.base.actInv(m.feet[i])
         elif t - t0 > (0.6 + self.lift_h.get(i, self.lift_height)) / 0.08:
             self.no_ground = i
@@ -887,14 +1077,32 @@ class RollController(Controller):
             m = sim.measure()
             zr = float(m.feet[e.leg, 2] - m.base.translation[2])
             if e.action == "lift":
-                self.lifted.add(e.leg)
-                self.lift_state[e.leg] = ("up", t, zr)
                 if getattr(e, "height", None) is not None:
                     self.lift_h[e.leg] = float(e.height)
                 sim.event(f"lift leg {e.leg} at {e.at:.2f} m")
+                if self.unload is not None and m.sensed[e.leg] > self.unload[0]:
+                    # shift the weight off the foot first (the leg stays a stance leg)
+                    sim.loads.unload.add(e.leg)
+                    self.unloading[e.leg] = t
+                else:
+                    self.lifted.add(e.leg)
+                    self.lift_state[e.leg] = ("up", t, zr)
             else:
                 self.lift_state[e.leg] = ("down", t, zr)
                 sim.event(f"put down leg {e.leg} at {e.at:.2f} m")
+
+    def _unloaded(self, sim: Simulator, t: float) -> None:
+        """Lift the legs whose weight shift is over (sensed force low, or waited long enough)."""
+        m = sim.measure()
+        for i, t0 in list(self.unloading.items()):
+            if m.sensed[i] < self.unload[0] or t - t0 >= self.unload[1]:
+                del self.unloading[i]
+                sim.event(f"leg {i} unloaded to {m.sensed[i]:.0f} N in {t - t0:.2f} s")
+                self.lifted.add(i)
+                # the lift starts where the unloading admittance left the foot's reference
+                zr = float(m.feet[i, 2] + max(self.dz[i], 0.0) - m.base.translation[2])
+                self.lift_state[i] = ("up", t, zr)
+                self.dz[i] = 0.0
 
     def update(self, sim: Simulator, t: float) -> np.ndarray | None:
         """The joint references for time ``t`` (see :meth:`Controller.update`)."""
@@ -906,8 +1114,13 @@ class RollController(Controller):
                 self.ref[sim.servos.leg_slices[i]] = (1 - s) * self.q_from[i] + s * self.q_to[i]
             self.ik_next = self.ref.copy()
             return self.ref
-        # the roll waits while a leg goes straight up or down (the paper's lifts)
-        moving = any(v[0] in ("up", "down") for v in self.lift_state.values())
+        # the roll waits while a leg is unloaded, goes straight up or down (the paper's lifts)
+        clock = t - self.T_steer  # lifts and put-downs are timed on the unpaused clock
+        if self.unloading:
+            self._unloaded(sim, clock)
+        moving = bool(self.unloading) or any(
+            v[0] in ("up", "down") for v in self.lift_state.values()
+        )
         if moving and self.k_tick > 0:
             self.paused += sim.tick
         tr = t - self.T_steer - self.paused
@@ -916,7 +1129,6 @@ class RollController(Controller):
         s, sdot = self.profile.at(tr)
         if moving:
             sdot = 0.0
-        clock = t - self.T_steer  # lifts and put-downs are timed on the unpaused clock
         self._events(sim, s, clock)
         if self.k_tick % self.ik_every == 0:
             self._ik_update(sim, clock, sdot)
@@ -931,7 +1143,7 @@ class RollController(Controller):
         return self.ref
 
     def _pending(self) -> bool:
-        return any(v[0] == "down" for v in self.lift_state.values())
+        return bool(self.unloading) or any(v[0] == "down" for v in self.lift_state.values())
 
     def finish(self, sim: Simulator) -> tuple[Status, str] | None:
         """Final check (see :meth:`Controller.finish`)."""
@@ -946,3 +1158,315 @@ def support_polygon(points_xy: np.ndarray) -> np.ndarray:
     if len(points_xy) < 3:
         return np.asarray(points_xy, dtype=float).reshape(-1, 2)
     return convex_hull(points_xy)
+
+
+# ----------------------------------------------------------------------------- weight distribution
+
+
+class LoadDistributor:
+    r"""Onboard weight distribution: the legs carry the load as the best force distribution.
+
+    Stiff PD servos alone make a statically indeterminate stance share its load as springs do:
+    with six feet (18 force components, 6 equilibrium equations) the 12 *internal* forces (the
+    self-equilibrated part of the distribution) are set by the servo and contact compliances and
+    by how the joint references happen to fit where the feet stand, not by the torque limits
+    (measured: ~1.25-1.45x the optimum's largest utilisation), and the legs sag by
+    ``tau / kp``. This is the robot's weight-distribution controller, in four parts:
+
+    1. **Desired forces.** On the *measured* stance (joint angles, chassis pose, the local map's
+       ground normals under the feet) with the *support set* ``S`` -- the feet on the ground
+       (``C``: by the force sensors, joining above ``touch_force``, leaving below
+       ``release_force``) minus the legs a controller is unloading (``unload``) -- it solves
+       :func:`athlete_opt.stability.contact_forces` (min-max torque utilisation, friction
+       ``mu``, at least ``min_normal`` per foot) at ``rate`` Hz and whenever ``S`` changes:
+       ``f*``.
+    2. **Commanded distribution.** ``f_c`` follows ``f*`` through a first-order filter,
+       ``f_c <- f_c + alpha (f* - f_c)`` per control tick, with ``alpha = tick / tau_f`` (rows of
+       feet off the ground are zero). A convex combination of equilibrium distributions is one,
+       and the largest utilisation is convex in the forces, so a load transfer between two
+       distributions (a foot unloaded before a lift, loaded after a touch-down) never needs
+       more torque than its end points.
+    3. **Torque feedforward** of that distribution plus a correction ``c`` (below),
+       ``tau_ff = g(q) - sum_i J_i(q)^T (f_c,i + c_i)`` on the 36 leg joints (``J_i`` the foot
+       Jacobian, translational, world-aligned; a leg in the air gets its own gravity torque
+       ``g_i``). The servos then carry the load with no sag: the PD terms only correct errors,
+       and the robot stands where its references are (less the contact compression).
+    4. **Force feedback** through the servos' measured torques ``tau_m`` (the motor currents),
+       for what the feedforward does not realise: references that do not fit the feet exactly
+       (the wheels roll a little under the tangential forces, the ground compresses), the
+       wheel touching off the foot frame, dynamics. On the big joints (hip yaw, hip pitch,
+       knee pitch: they carry the load; the wrist torques also depend on where the rim
+       touches) of the legs in ``C``, with leg columns ``J_i^q`` and base columns ``J_i^b``
+       of ``J_i``, the error ``e_i = tau_m,i - (g_i - J_i^{qT} f_c,i)`` is
+       ``J_i^{qT} (f_c,i - f_i)`` in static equilibrium; its *internal* part is the weighted
+       least squares
+
+       .. math:: d = \arg\min_d \sum_{i \in C} |W_i (J_i^{qT} d_i - e_i)|^2
+                 \quad\text{s.t.}\quad \sum_{i \in C} J_i^{bT} d_i = 0
+
+       (``W = diag(1 / effort limit)``: utilisation units), integrated as ``c <- c + gain d``.
+       ``c`` is a set of *self-equilibrated* forces (world frame, re-projected on
+       ``sum J_i^{bT} c_i = 0`` when ``C`` or the configuration changes): a feedforward
+       ``-J^{qT} c`` moves nothing while the feet stick -- the ground takes it -- so the loop
+       never pushes the chassis (holding the pose is the PD servos' job, so the integrator
+       cannot wind up against it) and the measured distribution converges to ``f_c`` (time
+       constant ``tick / gain``; slower for a leg the servos hold stiffly, near-stretched).
+       Anti-windup: a leg whose feedforward is at an effort limit is not integrated, and
+       ``|c_i|`` stays within half a foot's share of the weight.
+
+    The loop runs at 50 Hz (``update_period``). The servo law stays
+    ``tau = sat(kp (q_ref - q) + kd (v_ref - v) + tau_ff)``: saturation, effort limits and the
+    torque monitor are untouched, and a joint sags by ``(tau - tau_ff) / kp``, the torque
+    *not* fed forward over its stiffness.
+
+    Controllers *shift weight* before lifting a leg by adding it to ``unload``: its desired
+    force is then zero (``f*`` of the other feet) and the filter moves its load to the other
+    feet while it is still on the ground. A marked leg stays in ``C`` (target zero) whatever its
+    sensor reads, its correction fading out once the foot is off the ground, until the
+    controller clears the mark with the leg up: the feedforward does not push the foot down
+    again while the lift starts.
+
+    Args:
+        sim: the simulator (its model, servos, sensors).
+        rate: how often [Hz] ``f*`` is recomputed (and at every change of ``S``).
+        gain: fraction of the internal-force error corrected per control tick (0 < gain <= 1).
+        filter_time: ``tau_f`` [s], time constant of the commanded distribution.
+        mu: friction coefficient of the desired distribution [-] (a conservative estimate,
+            the planner's).
+        min_normal: least normal force [N] of a supporting foot in ``f*``.
+        touch_force: sensed force [N] above which a foot joins the contact set.
+        release_force: sensed force [N] below which it leaves it.
+
+    Attributes:
+        tau_ff: ``(42,)`` torque feedforward [N m] in the order of ``v[6:]`` (0 on the wheels).
+        desired: ``(6, 3)`` desired forces ``f*`` [N] (zero rows outside the support set).
+        forces: ``(6, 3)`` commanded forces ``f_c`` [N].
+        support: the support set of ``desired`` (empty: no valid ``f*``, the targets hold).
+        contact: ``(6,)`` the contact set ``C``.
+        unload: legs to unload.
+        result: the last :class:`~athlete_opt.stability.forces.ForceResult` (or None).
+    """
+
+    update_period = 0.02
+    corr_cap = 1.0
+
+    def __init__(
+        self,
+        sim: Simulator,
+        rate: float,
+        gain: float,
+        filter_time: float,
+        mu: float,
+        min_normal: float,
+        touch_force: float,
+        release_force: float,
+    ) -> None:
+        self.sim = sim
+        self.model = sim._model
+        self.data = self.model.createData()
+        # the loop runs every ``period`` control ticks (50 Hz at the default 100 Hz)
+        self.period = max(1, int(round(self.update_period / sim.tick)))
+        self.every = max(1, int(round(1.0 / (rate * sim.tick * self.period))))
+        alpha = min(1.0, sim.tick / filter_time) if filter_time > 0 else 1.0
+        self.gain = 1.0 - (1.0 - float(gain)) ** self.period
+        self.alpha = 1.0 - (1.0 - alpha) ** self.period
+        self.mu = float(mu)
+        self.min_normal = float(min_normal)
+        self.touch_force = float(touch_force)
+        self.release_force = float(release_force)
+        self.cols = sim.servos.leg_slices  # (6, 6) indices into the joint arrays
+        self.vcols = self.cols + 6  # the same in v
+        self.lim = sim.servos.limit[self.cols]  # (6, 6)
+        self.w2 = 1.0 / self.lim**2  # LS weights
+        self.fids = list(sim._foot_fids)
+        import qpsolvers
+
+        # the same strictly convex QP on any backend; daqp is the fastest here (~1 ms)
+        self.solver = "daqp" if "daqp" in qpsolvers.available_solvers else "proxqp"
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the feedforward, the targets and the contact history."""
+        self.tau_ff = np.zeros(len(self.sim.servos.limit))
+        self.corr = np.zeros((6, 3))
+        self._clipped = np.zeros(6, dtype=bool)
+        self.desired = np.zeros((6, 3))
+        self.forces = np.zeros((6, 3))
+        self.support: tuple[int, ...] = ()
+        self.contact = np.zeros(6, dtype=bool)
+        self.unload: set[int] = set()
+        self.result = None
+        self._age = 1 << 30
+        self._tick = -1
+        self._projected: list[int] = []
+
+    def prime(self, contacts: np.ndarray, normals: np.ndarray) -> None:
+        """Start from the best distribution of the current configuration on ``contacts``.
+
+        Used when the robot is placed in a stance (:meth:`Simulator.reset`): the feet of the
+        stance count as on the ground (ground ``normals`` ``(6, 3)``), and the feedforward
+        carries the weight from the start.
+        """
+        self.reset()
+        self.contact = np.asarray(contacts, dtype=bool).copy()
+        q = self.sim._q
+        self._kinematics(q)
+        support = tuple(int(i) for i in np.flatnonzero(self.contact))
+        if len(support) >= 3:
+            self._solve(q, support, normals)
+            self.forces = self.desired.copy()
+        self._feedforward()
+
+    def target_normals(self, legs: list[int]) -> np.ndarray | None:
+        """Desired normal forces ``(len(legs),)`` [N] of ``legs`` (None without a target)."""
+        if not self.support:
+            return None
+        return self.desired[legs, 2].copy()
+
+    def _kinematics(self, q: np.ndarray) -> None:
+        """Foot Jacobians (base ``jb`` and leg ``jl`` columns, ``(6, 3, 6)``), gravity."""
+        m, d = self.model, self.data
+        pin.computeJointJacobians(m, d, q)
+        pin.updateFramePlacements(m, d)
+        g = pin.computeGeneralizedGravity(m, d, q)
+        jac = [pin.getFrameJacobian(m, d, f, pin.LOCAL_WORLD_ALIGNED)[:3] for f in self.fids]
+        self.jb = np.array([j[:, :6] for j in jac])
+        self.jl = np.array([j[:, c] for j, c in zip(jac, self.vcols, strict=True)])
+        self.gl = g[self.vcols]
+
+    def _feedforward(self) -> None:
+        f = self.forces + self.corr
+        tau = self.gl - (self.jl.transpose(0, 2, 1) @ f[:, :, None])[:, :, 0]
+        self._clipped = np.any(np.abs(tau) > self.lim, axis=1)
+        self.tau_ff[self.cols] = np.clip(tau, -self.lim, self.lim)
+
+    def _wrench_map(self, contact: list[int]) -> np.ndarray:
+        """``(6, 3k)``: net wrench on the base of forces on the feet ``contact``."""
+        return self.jb[contact].transpose(2, 0, 1).reshape(6, -1)
+
+    def _internal(self, contact: list[int]) -> None:
+        """Project the correction on the self-equilibrated forces of the feet in ``contact``."""
+        c = self.corr
+        c[~self.contact] = 0.0
+        if not contact:
+            return
+        a = self._wrench_map(contact)
+        x = c[contact].ravel()
+        try:
+            x = x - a.T @ np.linalg.solve(a @ a.T, a @ x)
+        except np.linalg.LinAlgError:
+            x = np.zeros_like(x)
+        c[contact] = x.reshape(-1, 3)
+
+    def _solve(
+        self, q: np.ndarray, support: tuple[int, ...], normals: np.ndarray | None = None
+    ) -> None:
+        from athlete_opt.errors import AthleteOptError
+        from athlete_opt.stability import contact_forces
+        from athlete_opt.stance import Stance
+
+        sim = self.sim
+        m, d = self.model, self.data
+        mask = np.zeros(6, dtype=bool)
+        mask[list(support)] = True
+        feet = np.array([d.oMf[f].translation for f in self.fids])
+        try:
+            stance = Stance(
+                pin.XYZQUATToSE3(q[:7]),
+                feet,
+                mask,
+                q,
+                pin.centerOfMass(m, d, q, False),
+                sim.ground_normals() if normals is None else normals,
+                sim.robot,
+            )
+            fr = contact_forces(
+                sim.robot, stance, mu=self.mu, min_normal=self.min_normal, solver=self.solver
+            )
+        except AthleteOptError:
+            fr = None
+        self.result = fr
+        if fr is not None and fr.status in (Status.OK, Status.TORQUE_LIMIT):
+            self.desired = np.array(fr.forces)
+            self.support = support
+        else:
+            self.support = ()
+
+    def update(self) -> None:
+        """One control tick: contact set, desired forces, feedforward and its correction."""
+        self._tick += 1
+        if self._tick % self.period:
+            return
+        sim = self.sim
+        q = sim._q
+        sensed = sim.contacts.normal_forces + sim.faults.bias
+        held = np.zeros(6, dtype=bool)
+        held[list(self.unload)] = True  # a leg being unloaded stays a stance leg (target 0)
+        self.contact = np.where(
+            self.contact, (sensed > self.release_force) | held, sensed > self.touch_force
+        )
+        contact = [i for i in range(6) if self.contact[i]]
+        support = tuple(i for i in contact if i not in self.unload)
+        self._kinematics(q)
+        self._age += 1
+        project = contact != self._projected
+        if len(support) >= 3 and (support != self.support or self._age >= self.every):
+            self._solve(q, support)
+            self._age = 0
+            project = True
+        elif len(support) < 3:
+            self.support = ()
+        f = self.forces
+        if self.support:
+            f += self.alpha * (self.desired - f)
+        f[~self.contact] = 0.0
+        for i in self.unload:  # a marked leg off the ground: its correction fades out
+            if self.contact[i] and sensed[i] < self.release_force:
+                self.corr[i] *= 1.0 - self.gain
+                project = True
+        if project:
+            self._internal(contact)
+            self._projected = contact
+        if len(contact) >= 3:
+            self._correct(contact)
+        self._feedforward()
+
+    def _correct(self, contact: list[int]) -> None:
+        """Integrate the internal part of the measured force error into the correction.
+
+        The error is read on the big joints (hip yaw, hip pitch, knee pitch), which carry the
+        load (the wrist torques also depend on where on the rim the wheel touches). The least
+        squares is solved through its Schur complement: with the block-diagonal
+        ``M = diag(J_i^q W_i^2 J_i^{qT} + eps)``, ``r_i = J_i^q W_i^2 e_i`` and the net-wrench
+        map ``A``, ``d = M^-1 (r - A^T l)`` with ``(A M^-1 A^T) l = A M^-1 r``. Anti-windup:
+        a leg whose feedforward is at an effort limit is not integrated, and the correction of
+        a foot stays within half its share of the weight.
+        """
+        jl = self.jl[contact][:, :, :3]  # (k, 3, 3)
+        jt = jl.transpose(0, 2, 1)
+        cols = self.cols[contact][:, :3]
+        e = self.sim._tau_applied[cols] - (
+            self.gl[contact][:, :3] - (jt @ self.forces[contact][:, :, None])[:, :, 0]
+        )
+        jw = jl * self.w2[contact][:, None, :3]
+        m = jw @ jt
+        m += 1e-3 * np.trace(m, axis1=1, axis2=2)[:, None, None] * np.eye(3)
+        try:
+            minv = np.linalg.inv(m)  # (k, 3, 3)
+            x = (minv @ (jw @ e[:, :, None]))[:, :, 0]  # M^-1 r, (k, 3)
+            a = self.jb[contact]  # (k, 3, 6): net wrench = sum_i a_i^T d_i
+            am = a.transpose(0, 2, 1) @ minv  # (k, 6, 3)
+            sc = np.einsum("kij,kjl->il", am, a)  # A M^-1 A^T (6, 6)
+            lam = np.linalg.solve(sc, np.einsum("kij,kj->i", a.transpose(0, 2, 1), x))
+            d = x - (minv @ (a @ lam)[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:
+            return
+        d[self._clipped[contact]] = 0.0
+        c = self.corr
+        c[contact] += self.gain * d
+        cap = self.corr_cap * self.sim.weight / len(contact)
+        norm = np.linalg.norm(c[contact], axis=1)
+        big = norm > cap
+        if big.any() or self._clipped[contact].any():
+            c[contact] *= np.minimum(1.0, cap / np.maximum(norm, 1e-9))[:, None]
+            self._internal(contact)

@@ -1,8 +1,10 @@
 """Joint servos: PD tracking with torque saturation, rate-limited references, implicit in time.
 
-Every joint (the 36 leg joints and the 6 wheels) is a PD servo on the link angle::
+Every joint (the 36 leg joints and the 6 wheels) is a PD servo on the link angle, with a torque
+feedforward ``tau_ff`` (the onboard weight-distribution controller's, see
+:class:`~athlete_opt.sim.controllers.LoadDistributor`; zero when it is off)::
 
-    tau = sat( kp (q_ref - q) + kd (v_ref - v),  +- tau_max )
+    tau = sat( kp (q_ref - q) + kd (v_ref - v) + tau_ff,  +- tau_max )
 
 with ``tau_max`` the URDF effort limit. The references are rate limited to the URDF velocity
 limits (a motor cannot turn faster; the joint follows the limited reference with a few percent
@@ -12,9 +14,11 @@ tracking error. A wheel is the same servo: *locked* (a foot) it holds an angle, 
 feedback (the odometry).
 
 **Joint sag.** The servo has no integral action, so a joint carrying a steady torque ``tau``
-settles ``tau / kp`` short of its reference: with ``kp = 1e5 N m/rad`` on the big joints the
-~500 N m a hip pitch carries in the nominal stance gives 5 mrad, about 1 cm at the foot. That
-is the robot's compliance: the achieved pose differs from the planned one.
+settles ``(tau - tau_ff) / kp`` short of its reference -- the torque *not* fed forward over the
+stiffness. Pure PD (``tau_ff = 0``): with ``kp = 1e5 N m/rad`` on the big joints the ~500 N m a
+hip pitch carries in the nominal stance gives 5 mrad, about 1 cm at the foot, and the achieved
+pose differs from the planned one. The weight-distribution controller feeds the load's torque
+forward, so only its residual (references that do not quite fit where the feet stand) sags.
 
 **Implicit PD.** The stiff gains are integrated implicitly: the torque uses the state at the end
 of the step, ``q + dt v'`` and ``v' = v + dt a``, which is linear in the acceleration ``a``::
@@ -103,14 +107,22 @@ class Servos:
         self.armature = self.kp * dt * dt + self.kd * dt
 
     def torque(
-        self, q: np.ndarray, v: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray, dt: float
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        q_ref: np.ndarray,
+        v_ref: np.ndarray,
+        dt: float,
+        tau_ff: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Explicit part of the implicit PD torque and the saturation mask.
+        """Explicit part of the implicit PD torque (plus ``tau_ff``) and the saturation mask.
 
         Returns:
             ``tau`` ``(nj,)`` [N m] clipped to the limits (add ``-armature * a`` for the joints
             not saturated to get the applied torque) and ``saturated`` ``(nj,)`` bool.
         """
         tau = self.kp * (q_ref - q - dt * v) + self.kd * (v_ref - v)
+        if tau_ff is not None:
+            tau = tau + tau_ff
         sat = np.abs(tau) >= self.limit
         return np.clip(tau, -self.limit, self.limit), sat

@@ -21,13 +21,21 @@ stiction (no creep while standing) and is stable at the step sizes that matter (
   standing, steps, rolls, tipping, slip) at about twice the speed.
 
 **Cost.** One step is ~90 us of Python + Pinocchio (ABA ~15 us, kinematics 2.5 us, the contact
-model ~30 us, servos ~8 us, reading the wheel placements ~15 us): about 8-10x real time at
-``dt = 1 ms`` on this 2-core machine, 15x at 2 ms (``benchmarks/bench_sim.py`` measures it).
+model ~30 us, servos ~8 us, reading the wheel placements ~15 us), plus the weight-distribution
+controller (~100 us at 50 Hz, and a ~1 ms force QP at 5 Hz and on contact changes): about 7-9x
+real time at ``dt = 1 ms`` on this 2-core machine (10-12x without it), 11-15x at 2 ms
+(``benchmarks/bench_sim.py`` measures it).
 
 **Control.** An onboard controller (:mod:`athlete_opt.sim.controllers`) runs at
 ``control_rate`` (100 Hz); it reads the measured state and sets the joint references for the next
 tick, which the servos track with a linear ramp between ticks. The references are rate limited to
-the joint velocity limits.
+the joint velocity limits. Underneath, the weight-distribution controller
+(:class:`~athlete_opt.sim.controllers.LoadDistributor`, ``limits.load_distribution``, 50 Hz)
+feeds the torques of the best contact-force distribution of the measured stance forward to the
+servos and corrects them by force feedback, so the legs share the load as the planners' force
+checks assume (measured: within ~5 % of ``stability.contact_forces``' largest utilisation when
+settled, against 1.25-1.45x for the stiff PD servos alone), and the controllers shift the weight
+off a foot before they lift it.
 
 **Outcome.** Every tick the simulator checks for tipping (chassis tilt beyond ``limits.tilt``,
 the chassis touching the ground, or the centre of mass outside the support polygon of the loaded
@@ -54,7 +62,7 @@ from athlete_opt.commands import (
     ShiftChassis,
     Step,
 )
-from athlete_opt.errors import AthleteOptError, InvalidInput
+from athlete_opt.errors import InvalidInput
 from athlete_opt.geometry import signed_distance
 from athlete_opt.robot import AthleteModel
 from athlete_opt.sim.contacts import ContactParams, HeightField, WheelContacts
@@ -62,6 +70,7 @@ from athlete_opt.sim.controllers import (
     Controller,
     HoldController,
     JointMoveController,
+    LoadDistributor,
     RollController,
     SequenceController,
     ShiftController,
@@ -97,21 +106,38 @@ class Limits:
         final_tracking: joint error [rad] allowed at the end of a command.
         foot: distance [m] from a step's target allowed for the foot at the end.
         touch_force: sensed normal force [N] that means "this foot is on the ground".
-        splay: stance preload [m]: loaded feet are commanded this far radially outward of where
-            they stand (at reset and after every touch-down); friction holds them, so the
-            ground pushes each foot inward by a few hundred newtons -- the internal force of
-            the torque-optimal distribution, which relieves the hip pitch joints (with 1.5 cm
-            the worst joint of the nominal stance drops from 0.47 to ~0.4 of its limit, and
-            from 1.0 to ~0.85 with a leg lifted).
+        splay: stance preload [m], used only without ``load_distribution``: loaded feet are
+            commanded this far radially outward of where they stand (at reset and after every
+            touch-down); friction holds them, so the ground pushes each foot inward by a few
+            hundred newtons -- a crude stand-in for the internal forces of the torque-optimal
+            distribution, which relieve the hip pitch joints. The weight-distribution
+            controller sets those forces itself (and a position preload would fight it).
         settle: time [s] the robot holds still at the end of each command.
         reset_settle: time [s] of the settling phase of :meth:`Simulator.reset`.
-        load_feedforward: fraction (0..1) of the torque of the best contact-force distribution
-            (``stability.contact_forces`` on the measured stance) the onboard controller adds
-            to its servos, so the legs share the load as the planners assume instead of as
-            stiff springs would; 0 turns it off (pure PD: the load settles to the compliant
-            distribution, ~1.4x the best torque with a leg lifted).
-        load_rate: how often [Hz] the onboard force distribution is recomputed (and whenever
-            the set of loaded feet changes).
+        load_distribution: run the onboard weight-distribution controller
+            (:class:`~athlete_opt.sim.controllers.LoadDistributor`): the legs carry the load as
+            the best contact-force distribution (``stability.contact_forces`` on the measured
+            stance, within ~5 % of its largest utilisation when settled) instead of as stiff
+            springs would, through a joint-torque feedforward corrected by force feedback, and
+            the controllers shift the weight off a foot before lifting it. Off: pure PD servos
+            (the load settles to the compliant distribution, ~1.25-1.45x the best torque with a
+            leg lifted, and the joints sag by ``tau / kp``).
+        load_rate: how often [Hz] the desired distribution is recomputed (and whenever the set
+            of feet on the ground changes).
+        load_gain: fraction of the internal-force error the distribution controller corrects
+            per control tick (first-order lag of time constant ``tick / load_gain``).
+        load_filter: time constant [s] with which the commanded distribution follows the
+            desired one (a smooth load transfer when feet join or leave the support).
+        load_mu: friction coefficient [-] the desired distribution assumes (the planner's
+            conservative 0.5 by default).
+        unload_force: sensed force [N] below which a foot leaves the distribution
+            controller's contact set and a foot being unloaded before a lift (weight shift)
+            counts as unloaded; the desired distribution gives every supporting foot at least
+            twice this.
+        unload_time: longest wait [s] for that weight shift before the leg is lifted anyway.
+
+    Raises:
+        InvalidInput: a threshold that is not a finite number of the right sign.
     """
 
     tilt: float = 0.35
@@ -126,8 +152,53 @@ class Limits:
     splay: float = 0.015
     settle: float = 0.5
     reset_settle: float = 1.0
-    load_feedforward: float = 0.0
-    load_rate: float = 10.0
+    load_distribution: bool = True
+    load_rate: float = 5.0
+    load_gain: float = 0.05
+    load_filter: float = 0.2
+    load_mu: float = 0.5
+    unload_force: float = 100.0
+    unload_time: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "tilt",
+            "fall_speed",
+            "slip",
+            "torque_grace",
+            "tracking",
+            "tracking_grace",
+            "final_tracking",
+            "foot",
+            "touch_force",
+            "splay",
+            "settle",
+            "reset_settle",
+            "load_rate",
+            "load_gain",
+            "load_filter",
+            "load_mu",
+            "unload_force",
+            "unload_time",
+        ):
+            v = getattr(self, name)
+            ok = isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+            if not ok or not math.isfinite(float(v)) or float(v) < 0.0:
+                raise InvalidInput(f"Limits.{name} must be a finite number >= 0, got {v!r}")
+        if not isinstance(self.load_distribution, (bool, np.bool_)):
+            raise InvalidInput(
+                f"Limits.load_distribution must be True or False, got {self.load_distribution!r}"
+            )
+        if self.load_rate <= 0.0 or not 0.0 < self.load_gain <= 1.0:
+            raise InvalidInput(
+                f"Limits.load_rate must be > 0 [Hz] and load_gain in (0, 1], got "
+                f"{self.load_rate!r} and {self.load_gain!r}"
+            )
+        if self.unload_force >= self.touch_force:
+            raise InvalidInput(
+                f"Limits.unload_force ({self.unload_force} N) must be below touch_force "
+                f"({self.touch_force} N): the contact set needs the hysteresis"
+            )
 
 
 @dataclass(frozen=True, eq=False)
@@ -163,8 +234,8 @@ class Simulator:
     Args:
         robot: the robot model (the simulator works on its own copy of the Pinocchio model).
         terrain: the ground truth (fully known).
-        dt: integration step [s], in (0, 0.002]; 1 ms (default) runs ~8-10x real time, 2 ms
-            (also stable) ~15x.
+        dt: integration step [s], in (0, 0.002]; 1 ms (default) runs ~7-9x real time, 2 ms
+            (also stable) ~11-15x.
         seed: seed of every random draw (wheel radii, steering errors, sensor drift, command
             failures, camera noise, satellite error); ``None`` is not reproducible.
         faults: force-sensor drift / refusal / random failure settings (the simulator keeps this
@@ -273,6 +344,17 @@ class Simulator:
         self._chassis_pts = np.column_stack(
             [chassis_r * np.cos(ang), chassis_r * np.sin(ang), np.full(12, -0.175)]
         )
+        lim = self.limits
+        self.loads = LoadDistributor(
+            self,
+            rate=lim.load_rate,
+            gain=lim.load_gain,
+            filter_time=lim.load_filter,
+            mu=lim.load_mu,
+            min_normal=2.0 * lim.unload_force,
+            touch_force=lim.touch_force,
+            release_force=lim.unload_force,
+        )
         self._ready = False
         self._events: list[tuple[float, str]] = []
         self._meas: Measurement | None = None
@@ -288,6 +370,17 @@ class Simulator:
     def t(self) -> float:
         """Simulated time [s] since the last reset."""
         return self._t
+
+    @property
+    def tau_ff(self) -> np.ndarray:
+        """Current servo torque feedforward ``(42,)`` [N m] (a copy), in the order of ``v[6:]``.
+
+        The weight-distribution controller's (zero with ``limits.load_distribution`` off). The
+        servos apply ``sat(kp (q_ref - q) + kd (v_ref - v) + tau_ff)``, so a joint stands
+        ``(tau - tau_ff) / kp`` short of its reference.
+        """
+        self._need_reset()
+        return self._tau_ff.copy()
 
     @property
     def q_ref(self) -> np.ndarray:
@@ -367,37 +460,9 @@ class Simulator:
 
     # ------------------------------------------------------------------ physics
     def _update_feedforward(self) -> None:
-        """Onboard weight distribution: feed forward the best contact-force distribution.
-
-        Every ``1 / limits.load_rate`` s (and when the set of loaded feet changes) solve the
-        contact-force QP (whole-body equilibrium, friction, torque limits) on the measured
-        stance and add ``limits.load_feedforward`` x its joint torques ``g - sum J^T f*`` to the
-        servos. With the feedforward the joints are unloaded springs around the planned load
-        state, so the stance settles near ``f*`` instead of the stiff-spring distribution.
-        """
-        beta = self.limits.load_feedforward
-        if beta <= 0.0:
-            return
-        loaded = tuple(bool(f > self.limits.touch_force) for f in self.contacts.normal_forces)
-        every = max(1, int(round(1.0 / (self.limits.load_rate * self.tick))))
-        self._ff_tick += 1
-        if loaded == self._ff_key and self._ff_tick < every:
-            return
-        self._ff_tick = 0
-        self._ff_key = loaded
-        if sum(loaded) < 3:
-            self._tau_ff[:] = 0.0
-            return
-        from athlete_opt.stability import contact_forces
-
-        try:
-            stance = self.robot.stance_from_q(self._q, np.array(loaded))
-            fr = contact_forces(self.robot, stance)
-        except AthleteOptError:
-            return
-        if fr.status in (Status.OK, Status.TORQUE_LIMIT):
-            lim = self.servos.limit
-            self._tau_ff = np.clip(beta * np.asarray(fr.tau[6:], dtype=float), -lim, lim)
+        """One tick of the onboard weight distribution (``limits.load_distribution``)."""
+        if self.limits.load_distribution:
+            self.loads.update()
 
     def _advance(self, qa: np.ndarray, qb: np.ndarray, crane: tuple | None = None) -> None:
         """Integrate one control tick with the references ramping from ``qa`` to ``qb``."""
@@ -476,11 +541,15 @@ class Simulator:
         penetration) and held by a virtual crane on the chassis (a stiff spring-damper on its
         pose) for the first 35 % of ``limits.reset_settle``, while the contacts and servos
         settle; the crane then fades out linearly until 70 %, so the ground takes the weight
-        gently; the loaded feet are then preloaded outward by ``limits.splay`` (until 90 %)
-        and the robot stands free for the rest. The clock then restarts at 0, the servo
-        references are the stance's joint angles (plus the preload) and the fault state is
-        cleared. A stance that cannot stand (its centre of mass outside the support polygon)
-        falls when the crane lets go: the next ``hold`` or command reports ``TIPPED``.
+        gently. With ``limits.load_distribution`` the weight-distribution controller starts
+        from the best force distribution of the stance (its feet that touch the ground) and
+        runs from the moment the crane starts to let go; without it the loaded feet are then
+        preloaded outward by ``limits.splay`` (until 90 %). The robot stands free for the
+        rest. The clock then restarts at 0, the servo references are the stance's joint
+        angles (plus the preload, without the weight-distribution controller) and the fault
+        state is cleared. A stance that cannot stand (its centre of mass outside the support
+        polygon) falls when the crane lets go: the next ``hold`` or command reports
+        ``TIPPED``.
 
         Returns:
             The settled state.
@@ -511,9 +580,7 @@ class Simulator:
         self._tau = np.zeros(self._model.nv)
         self._acc = np.zeros(self._model.nv)
         self._tau_applied = np.zeros(self._model.nv - 6)
-        self._tau_ff = np.zeros(self._model.nv - 6)
-        self._ff_key: tuple = ()
-        self._ff_tick = 0
+        self.loads.reset()
         self._arm = np.zeros(self._model.nv)
         self._arm[6:] = self.servos.armature
         self._model.armature = self._arm
@@ -524,6 +591,9 @@ class Simulator:
         self._slide = np.zeros(6)
         self.contacts.reset()
         self.faults._reset()
+        if self.limits.load_distribution:  # the feet of the stance that touch the ground
+            self.loads.prime(stance.contacts & (pen > -0.02), stance.normals)
+        self._tau_ff = self.loads.tau_ff
         self._t = 0.0
         self._meas = None
         self._tipped = False
@@ -538,6 +608,8 @@ class Simulator:
             strength = min(1.0, max(0.0, 2.0 - 2.85 * (k + 1) / n))  # 1 until 35 %, 0 at 70 %
             w = min(1.0, max(0.0, (k + 1 - 0.7 * n) / (0.2 * n)))  # preload from 70 to 90 %
             qb = (1.0 - w) * q[7:] + w * splayed
+            if strength < 1.0:
+                self._update_feedforward()
             self._advance(self._qref, qb, (p0, r0, strength) if strength > 0 else None)
             self._qref = qb
             if strength < 0.5:
@@ -557,7 +629,7 @@ class Simulator:
         """Joint references of ``stance`` with each contact foot ``limits.splay`` outward."""
         ref = stance.q[7:].copy()
         c = stance.chassis.translation
-        if self.limits.splay <= 0:
+        if self._splay <= 0:
             return ref
         for i in range(6):
             if not stance.contacts[i]:
@@ -565,7 +637,7 @@ class Simulator:
             r = stance.feet[i, :2] - c[:2]
             if np.linalg.norm(r) < 1e-6:
                 continue
-            tgt = stance.feet[i] + np.r_[self.limits.splay * r / np.linalg.norm(r), 0.0]
+            tgt = stance.feet[i] + np.r_[self._splay * r / np.linalg.norm(r), 0.0]
             cols = self.servos.leg_slices[i]
             q, _, ok = leg_ik(self, i, stance.chassis, tgt, self._heading_of(stance, i), ref[cols])
             if ok[0]:
@@ -644,10 +716,16 @@ class Simulator:
     def _controller(self, c: Command) -> Controller:
         lim = self.limits
         if isinstance(c, JointMove):
-            return JointMoveController(c, lim.settle)
+            return JointMoveController(c, lim.settle, self._unload, lim.touch_force)
         if isinstance(c, Step):
             return StepController(
-                c.leg, c.target, c.lift_height, lim.settle, lim.touch_force, splay=lim.splay
+                c.leg,
+                c.target,
+                c.lift_height,
+                lim.settle,
+                lim.touch_force,
+                splay=self._splay,
+                unload=self._unload,
             )
         if isinstance(c, ShiftChassis):
             return ShiftController(c.delta, 0.0, lim.settle, lim.touch_force)
@@ -665,6 +743,7 @@ class Simulator:
                 compliance=c.active_compliance,
                 schedule=c.schedule,
                 initially_lifted=c.initially_lifted,
+                unload=self._unload,
             )
         if isinstance(c, Recalibrate):
             parts: list[Controller] = [
@@ -676,13 +755,25 @@ class Simulator:
                     lim.touch_force,
                     pause=0.5,
                     on_apex=self._recalibrate_leg,
-                    splay=lim.splay,
+                    splay=self._splay,
+                    unload=self._unload,
                 )
                 for leg in c.legs
             ]
             seq = SequenceController(parts)
             return seq
         raise InvalidInput(f"the simulator cannot execute {type(c).__name__} commands")
+
+    @property
+    def _splay(self) -> float:
+        """The stance preload [m] (only without the weight-distribution controller)."""
+        return 0.0 if self.limits.load_distribution else self.limits.splay
+
+    @property
+    def _unload(self) -> tuple[float, float] | None:
+        """(force [N], longest wait [s]) of the weight shift before a lift, or None (off)."""
+        lim = self.limits
+        return (lim.unload_force, lim.unload_time) if lim.load_distribution else None
 
     def _recalibrate_leg(self, leg: int) -> None:
         self.faults._recalibrated((leg,))
@@ -802,6 +893,7 @@ class Simulator:
         self._slide[:] = 0.0
         self._falling = 0.0
         self._meas = None
+        self.loads.unload.clear()
         m0 = self.measure()
         base0, yaw0 = m0.base.translation.copy(), float(m0.rpy[2])
         rows = [self._sample()]
@@ -898,6 +990,7 @@ class Simulator:
                 status, message = bad
         if rows[-1][0] != self._t:
             rows.append(self._sample())
+        self.loads.unload.clear()
         m = self.measure()
         slip = self._slide.copy()
         if status is Status.OK:
