@@ -589,6 +589,7 @@ class Executive:
                 tr = trajectory.plan_step(self.robot, prev, c.leg, np.asarray(c.target), terrain)
                 self.planning_time["cspace"] += time.perf_counter() - t0
                 if not tr.status.success:
+                    self._failed.append(c)  # do not propose this step again
                     raise _CommandFailed(
                         "cspace",
                         f"no trajectory for {c.describe()}: "
