@@ -30,8 +30,9 @@ import numpy as np
 
 from athlete_opt.commands import Command, LegEvent, Roll, Rotate, ShiftChassis, Step
 from athlete_opt.errors import AthleteOptError, InvalidInput, Unreachable
-from athlete_opt.geometry import Pose2, convex_hull, se3_from_pose2, signed_distance, wrap_angle
+from athlete_opt.geometry import Pose2, se3_from_pose2, wrap_angle
 from athlete_opt.robot import AthleteModel
+from athlete_opt.stability.support import support_margin
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
@@ -253,10 +254,10 @@ class MovePlan:
 # stability helpers (independent of the footholds package: convex hull + signed distance)
 # ---------------------------------------------------------------------------------------------
 def _support_margin(stance: Stance) -> float:
-    pts = stance.feet[stance.contacts, :2]
-    if pts.shape[0] < 3:
+    """:func:`athlete_opt.stability.support_margin`, ``-inf`` with fewer than three contacts."""
+    if int(np.count_nonzero(stance.contacts)) < 3:
         return -math.inf
-    return signed_distance(convex_hull(pts), stance.com[:2])
+    return support_margin(stance)
 
 
 @dataclass
