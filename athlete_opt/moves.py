@@ -309,9 +309,16 @@ class MovePlanner:
             legs share the load as their servos and compliance settle, not optimally (the
             simulator shows ~1.4x the optimum with a leg lifted).
         lookahead: how far [m] a foot that does not block the roll may step ahead of its place
-            in the nominal hexagon and still count it as progress.
+            in the nominal hexagon (along the chassis plan, at most to its end) and still
+            count it as progress.
         max_shift: largest chassis shift [m] one ShiftChassis may make (a large shift puts a
             folded leg under the CoM, which then carries most of the load).
+        step_pull: weight [1/m] of the foothold QP's pull towards where a step aims: the
+            foot's hexagon place ``lookahead + 1 / step_pull`` further along the plan (at most
+            its end). The QP pulls to ``aim - direction / step_pull``, so an unconstrained
+            step lands on the aim and a constrained one as near it as reach, support and
+            acceptable terrain allow; a strong pull keeps the stance near the hexagon, which
+            keeps the legs that must be lifted later liftable.
         solver: QP backend name for the force and foothold QPs.
     """
 
@@ -332,6 +339,7 @@ class MovePlanner:
         max_torque_ratio: float = 0.7,
         lookahead: float = 0.5,
         max_shift: float = 1.0,
+        step_pull: float = 2.0,
         solver: str = "proxqp",
     ) -> None:
         if not isinstance(robot, AthleteModel):
@@ -362,7 +370,12 @@ class MovePlanner:
         self.max_torque_ratio = float(max_torque_ratio)
         self.lookahead = float(lookahead)
         self.max_shift = float(max_shift)
+        if not math.isfinite(step_pull) or step_pull <= 0:
+            raise InvalidInput(f"step_pull must be > 0 [1/m], got {step_pull}")
+        self.step_pull = float(step_pull)
         self._force_cache: dict[bytes, bool] = {}
+        self._checker: Any = None
+        self._settle: float | None = None
         # sample points of the chassis disc (chassis frame) and its half thickness
         ring = [
             (rad * math.cos(a), rad * math.sin(a))
@@ -671,6 +684,21 @@ class MovePlanner:
         top = float(np.nanmax(z)) if np.isfinite(z).any() else z0
         return max(z0 + 0.2, top + self.lift_clearance)
 
+    def _step_feasible(self, stance: Stance, leg: int, target: np.ndarray) -> tuple[bool, str]:
+        """The C-space planner's target checks (:func:`trajectory.check_step_target`).
+
+        IK, self-collision and wheel clearance at the target and along the vertical
+        touch-down line: a step that fails them would be refused by the C-space planner.
+        """
+        from athlete_opt import trajectory
+
+        if self._checker is None:
+            self._checker = trajectory.get_checker(self.robot, self.terrain)
+        status, why = trajectory.check_step_target(
+            self.robot, stance, leg, target, self.terrain, self._checker
+        )
+        return status is Status.OK, why
+
     def _excluded(self, c: Command) -> bool:
         for e in getattr(self, "_exclude", ()):
             if type(e) is not type(c):
@@ -728,9 +756,23 @@ class MovePlanner:
         moves: list[_Move] = []
         needs_shift: list[int] = list(roll.impeded_legs)
         blocking = set(roll.impeded_legs)
-        # how far each foot lags behind its nominal hexagon place (positive = behind)
-        nominal = self.robot.nominal_foot_xy(path.pose_at(node.s))
-        lag = (nominal - st.feet[:, :2]) @ direction
+        # a free foot is credited with the progress up to its hexagon place ``lookahead``
+        # further along the plan; a step aims ``1 / step_pull`` beyond that (both at most
+        # the plan's end); the foothold QP pulls to ``aim - d / step_pull``, so that an
+        # unconstrained step lands on the aim
+        credit = self.robot.nominal_foot_xy(path.pose_at(node.s + self.lookahead))
+        aim = self.robot.nominal_foot_xy(
+            path.pose_at(node.s + self.lookahead + 1.0 / self.step_pull)
+        )
+        pull_to = aim - direction[None, :] / self.step_pull
+        ahead = (credit - st.feet[:, :2]) @ direction
+        # at the end of the plan: how far each foot is behind its final place beyond the
+        # settle tolerance (what :meth:`settled` checks)
+        at_end = node.s >= path.length - 1e-6
+        tol = self._settle if self._settle is not None else math.inf
+        end_nominal = self.robot.nominal_foot_xy(path.poses[-1])
+        end_dir = path.direction_at(path.length)
+        excess = np.maximum(0.0, (end_nominal - st.feet[:, :2]) @ end_dir - tol)
         # steps: legs whose foot lags behind the chassis first
         for leg in range(6):
             try:
@@ -744,9 +786,12 @@ class MovePlanner:
                     margin=self.margin,
                     solver=self.solver,
                     mu=self.mu,
-                    # a lifted foot may be put down anywhere, even behind: it only helps
-                    min_progress=0.0 if st.contacts[leg] else None,
+                    # a lifted foot may be put down anywhere, even behind: it only helps;
+                    # so may a foot ahead of its place step back towards it
+                    min_progress=0.0 if st.contacts[leg] and ahead[leg] > 0 else None,
                     max_torque=1.0 if not st.contacts[leg] else self.max_torque_ratio,
+                    nominal=pull_to[leg],
+                    pull=self.step_pull,
                 )
             except AthleteOptError:
                 continue
@@ -769,9 +814,19 @@ class MovePlanner:
                     continue
                 delta = float((c.position[:2] - st.feet[leg, :2]) @ direction)
                 if leg not in blocking:
-                    # a free leg's step is worth what it catches up on its place in the
-                    # hexagon ahead (a foot already ahead gains nothing by stepping on)
-                    delta = min(delta, float(lag[leg]) + self.lookahead)
+                    # a free leg's step is worth what it catches up on its place ahead (a
+                    # foot already there gains nothing by stepping on), or how much nearer
+                    # that place it lands (a recentring step)
+                    settle = float(
+                        np.linalg.norm(st.feet[leg, :2] - credit[leg])
+                        - np.linalg.norm(c.position[:2] - credit[leg])
+                    )
+                    delta = max(min(delta, float(ahead[leg])), settle)
+                    if at_end:
+                        # the chassis is there: only what brings a foot left behind up counts
+                        delta = float(excess[leg]) - max(
+                            0.0, float((end_nominal[leg] - c.position[:2]) @ end_dir) - tol
+                        )
                 if lifted_already:
                     delta = max(delta, 0.05) + 10.0  # putting a lifted foot down comes first
                 if delta <= 0.02:
@@ -779,6 +834,9 @@ class MovePlanner:
                 if not self.is_stable(new):
                     continue
                 pos = np.asarray(c.position, dtype=float)
+                ok, why = self._step_feasible(st, leg, pos)
+                if not ok:
+                    continue
                 moves.append(
                     _Move(
                         commands=[Step(leg=leg, target=pos)],
@@ -869,6 +927,7 @@ class MovePlanner:
         goal_tolerance: float = 0.05,
         backtrack: bool = True,
         exclude: Sequence[Command] = (),
+        settle_tolerance: float | None = 0.6,
     ) -> MovePlan:
         """Plan moves from ``stance`` to the end of ``chassis_plan``.
 
@@ -885,6 +944,11 @@ class MovePlanner:
             exclude: commands not to propose again (a step of the same leg within 0.15 m of
                 the same target, a shift within 0.05 m, a roll within 0.1 m): what failed in
                 execution or what the operator rejected.
+            settle_tolerance: the plan ends only when every foot is in contact and none is
+                more than this distance [m] behind its place in the nominal hexagon of the
+                last chassis pose (along the direction of travel): no leg is left stretched
+                behind, e.g. below a ledge the others have climbed (None: any six-foot stance
+                at the end counts).
 
         Returns:
             A :class:`MovePlan`; when the end is not reached, the deepest-progress plan found
@@ -895,6 +959,7 @@ class MovePlanner:
         """
         t0 = time.perf_counter()
         self._exclude = list(exclude)
+        self._settle = settle_tolerance
         poses = getattr(chassis_plan, "poses", chassis_plan)
         path = ChassisPath(list(poses))
         if not isinstance(stance, Stance):
@@ -953,7 +1018,7 @@ class MovePlanner:
                 and not best.stance.contacts.all()
             ):
                 best = child
-            if child.s >= goal and child.stance.contacts.all():
+            if child.s >= goal and self.settled(child.stance, path, settle_tolerance):
                 found = child
                 status = Status.OK
                 break
@@ -995,6 +1060,21 @@ class MovePlanner:
             start=stance,
             message="" if failed is None else failed,
         )
+
+    def settled(self, stance: Stance, path: ChassisPath, tolerance: float | None) -> bool:
+        """All feet down, none more than ``tolerance`` [m] behind its place at the path's end.
+
+        "Behind" is along the final direction of travel, from the foot's place in the nominal
+        hexagon of the last chassis pose (a foot may end ahead of it or beside it: its place
+        may be on a rock).
+        """
+        if not stance.contacts.all():
+            return False
+        if tolerance is None:
+            return True
+        nominal = self.robot.nominal_foot_xy(path.poses[-1])
+        lag = (nominal - stance.feet[:, :2]) @ path.direction_at(path.length)
+        return bool(np.all(lag <= tolerance))
 
     @staticmethod
     def _key(stance: Stance) -> bytes:

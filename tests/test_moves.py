@@ -168,9 +168,9 @@ def test_bad_input(robot, flat, nominal):
 
 
 def test_backtracking_solves_what_greedy_cannot(robot):
-    # A rock too tall to lift a wheel over right on leg 0's track, another by leg 5's: the
-    # greedy first choices (the roll, then the most progress) lead to a dead end.
-    rocks = [(2.96, -0.1, 0.78, 1.14), (3.74, -2.4, 0.77, 0.74)]
+    # Rocks too tall to roll over on the tracks of legs 1, 4 and 5: the greedy first choices
+    # (the roll, then the most progress) lead to a dead end within six moves.
+    rocks = [(3.82, 1.92, 0.52, 1.11), (1.48, -2.19, 0.58, 0.6), (3.47, -1.99, 0.75, 0.77)]
     t = ao.Terrain.boulders(density=0.0, rocks=rocks, size=(16, 12), center=(3, 0))
     st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), t)
     poses = [ao.Pose2(x, 0.0, 0.0) for x in np.linspace(0.0, 3.0, 7)]

@@ -14,6 +14,7 @@ from athlete_opt.executive.operator import (
     Suggestion,
 )
 from athlete_opt.executive.plandb import TIMELINES, PlanDatabase, Token, TokenStatus, replay
+from athlete_opt.executive.terrain_memory import TerrainMemory, nan_median_filter
 
 __all__ = sorted(
     [
@@ -30,8 +31,10 @@ __all__ = sorted(
         "ScriptedOperator",
         "Suggestion",
         "TIMELINES",
+        "TerrainMemory",
         "Token",
         "TokenStatus",
+        "nan_median_filter",
         "replay",
     ]
 )

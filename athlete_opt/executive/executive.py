@@ -34,6 +34,7 @@ from athlete_opt import commands as cmd
 from athlete_opt.errors import AthleteOptError, InvalidInput
 from athlete_opt.executive.operator import Action, AutoApprove, Operator, Suggestion
 from athlete_opt.executive.plandb import PlanDatabase, TokenStatus
+from athlete_opt.executive.terrain_memory import TerrainMemory
 from athlete_opt.geometry import Pose2, se3_from_pose2
 from athlete_opt.robot import AthleteModel
 from athlete_opt.stance import Stance
@@ -160,6 +161,9 @@ class Executive:
         goal_tolerance: distance [m] to the goal that counts as arrived.
         plan_trajectories: refine every step with the C-space planner before review.
         progress: callable receiving one-line progress messages (e.g. ``print``).
+        memory: the terrain memory fusing camera observations (default
+            :class:`~athlete_opt.executive.terrain_memory.TerrainMemory` with the simulator's
+            stereo noise model).
     """
 
     def __init__(
@@ -176,6 +180,7 @@ class Executive:
         goal_tolerance: float = 0.5,
         plan_trajectories: bool = True,
         progress: Any = None,
+        memory: TerrainMemory | None = None,
     ) -> None:
         if not isinstance(robot, AthleteModel):
             raise InvalidInput("robot must be an AthleteModel")
@@ -204,8 +209,8 @@ class Executive:
         self._blocked: list[tuple[float, float, float]] = []  # (x, y, radius) the route avoids
         self._cycles = 0
         self._t0_sim = self._now()
+        self.memory = memory if memory is not None else TerrainMemory()
         self._memory: Terrain | None = None
-        self.fill_radius = 6.0
         self.move_timeout = 30.0
         self._failed: list[cmd.Command] = []
 
@@ -433,15 +438,17 @@ class Executive:
 
     # ------------------------------------------------------------------ chassis reactor
     def _observe(self) -> Terrain:
-        """New camera terrain fused with what was seen before; small blind spots filled.
+        """New camera terrain fused into the terrain memory; the planners' map of this window.
 
-        Cells the cameras cannot see now (behind the legs, under the robot) keep their last
-        observed height; unknown holes up to ``fill_radius`` from known ground take the
-        nearest known height (the paper: "fill in some blindspot information").
+        See :class:`~athlete_opt.executive.terrain_memory.TerrainMemory`: observations are
+        averaged by their noise, single-cell spikes are median-filtered and blind spots (behind
+        the legs, under the robot) near known ground are filled (the paper: "fill in some
+        blindspot information").
         """
         t0 = time.perf_counter()
         local = self.sim.observe_terrain()
-        local = _fuse(local, self._memory, self.fill_radius)
+        viewpoint = np.asarray(self.sim.state().q[:3], dtype=float)
+        local = self.memory.update(local, viewpoint)
         self._memory = local
         self.planning_time["cspace"] += time.perf_counter() - t0
         self.db.post(
@@ -826,24 +833,3 @@ def _torque_ratio(robot: AthleteModel, telemetry: Any, state: Any) -> float:
         return 0.0
     arr = np.vstack(taus)
     return float(np.max(np.abs(arr) / np.where(lim > 0, lim, np.inf)))
-
-
-def _fuse(new: Terrain, old: Terrain | None, fill_radius: float) -> Terrain:
-    """``new`` with its unknown cells taken from ``old`` (where known), then small holes filled.
-
-    Holes up to ``fill_radius`` [m] from known ground take the nearest known height.
-    """
-    from scipy import ndimage
-
-    z = np.array(new.elevation, dtype=float)
-    unknown = ~np.isfinite(z)
-    if old is not None and unknown.any():
-        xx, yy = np.meshgrid(new.x, new.y)
-        pts = np.column_stack([xx[unknown], yy[unknown]])
-        z[unknown] = old.height_at(pts, outside="nan")
-        unknown = ~np.isfinite(z)
-    if unknown.any() and (~unknown).any():
-        dist, (ri, ci) = ndimage.distance_transform_edt(unknown, return_indices=True)
-        fill = unknown & (dist * new.resolution <= fill_radius)
-        z[fill] = z[ri[fill], ci[fill]]
-    return new.with_elevation(z)

@@ -23,7 +23,9 @@ One QP per region near the leg, decision variable the foot position ``p = (x, y,
 (``p_nom``: the leg's nominal foothold for the current chassis pose, lifted onto the region's
 plane, ``w = pull``; the isotropic pull keeps the QP well conditioned). The region's
 feasible polygon ``X ∩ R ∩ D ∩ S`` is computed first by clipping, so a region that cannot
-contain the foot costs no solve. The optima are ranked by progress (Algorithm 1's "X's") and
+contain the foot costs no solve. The optima are ranked by their objective (Algorithm 1's
+"X's": progress, less the pull, so of two footholds with equal progress the one nearer the
+nominal place comes first; with the default weak pull this is the order of progress) and
 verified in that order until ``p`` pass: the foot is put on the terrain
 (``z = terrain.height_at(xy)``), the leg's IK must succeed, the stance after touch-down must
 keep the CoM margin (exactly, with the CoM of that stance) and be torque-feasible
@@ -128,6 +130,8 @@ class FootholdAttempt:
         reach_polygon: ``(m, 2)`` R at this region's heights.
         position: QP optimum ``(3,)`` (NaN if not solved).
         progress: its progress [m] (NaN if not solved).
+        objective: its QP objective ``-d . p + pull/2 |p - p_nom|^2`` up to a constant
+            (NaN if not solved; lower is better: the verification order).
         problem: the QP (None if not built), ``solution``: its solution.
         message: details of a failure.
     """
@@ -138,6 +142,7 @@ class FootholdAttempt:
     reach_polygon: np.ndarray
     position: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
     progress: float = math.nan
+    objective: float = math.nan
     problem: Problem | None = field(default=None, repr=False)
     solution: Solution | None = field(default=None, repr=False)
     message: str = ""
@@ -154,7 +159,8 @@ class FootholdResult:
             direction); ``UNSTABLE`` (regions in reach, none keeps the margin);
             ``UNREACHABLE`` / ``TORQUE_LIMIT`` (every QP optimum failed that verification);
             ``INFEASIBLE`` / ``SOLVER_ERROR`` (the QPs failed).
-        candidates: up to ``p`` :class:`FootholdCandidate`, most progress first.
+        candidates: up to ``p`` :class:`FootholdCandidate`, best objective first (most
+            progress, ties to the one nearest the nominal foothold).
         leg: the leg.
         stance: the stance the solve started from.
         swing_stance: the stance with the leg lifted (the five-foot stance of the swing).
@@ -358,6 +364,7 @@ def build_foothold_qp(
     min_progress: float | None = 0.0,
     pull: float = 0.2,
     reach_margin: float = 0.05,
+    nominal: Sequence[float] | np.ndarray | None = None,
 ) -> Problem:
     """The foothold QP of ``leg`` on one ``region`` (see the module docstring).
 
@@ -376,6 +383,8 @@ def build_foothold_qp(
         min_progress: D's lower bound [m] on progress (None: no D row).
         pull: weight ``w`` [1/m] of the pull to the nominal foothold, > 0.
         reach_margin: margin of the reach polygon [m].
+        nominal: ``(2,)`` xy [m] the objective pulls to (default: the leg's hexagon place
+            under the current chassis pose).
 
     Returns:
         The ``qpsolvers.Problem``. Its constraints may be infeasible (the region out of
@@ -399,7 +408,7 @@ def build_foothold_qp(
     c = stance.com if com is None else np.asarray(com, dtype=float)
     stable = stable_set(stance.feet[others, :2], c, margin)
     origin = stance.feet[i, :2].copy()
-    nominal = robot.nominal_foot_xy(stance.pose2)[i]
+    nominal = _nominal(robot, stance, i, nominal)
     built = _region_qp(
         robot,
         stance,
@@ -507,6 +516,18 @@ def _swing(
     return swing, m5, fr, ""
 
 
+def _nominal(
+    robot: AthleteModel, stance: Stance, leg: int, nominal: Sequence[float] | np.ndarray | None
+) -> np.ndarray:
+    """The xy the objective pulls to: ``nominal`` checked, else the leg's hexagon place."""
+    if nominal is None:
+        return robot.nominal_foot_xy(stance.pose2)[leg]
+    out = np.asarray(nominal, dtype=float).reshape(-1)
+    if out.shape != (2,) or not np.all(np.isfinite(out)):
+        raise InvalidInput(f"nominal must be a finite (x, y) [m], got {nominal!r}")
+    return out
+
+
 def _foothold(
     robot: AthleteModel,
     stance: Stance,
@@ -527,6 +548,7 @@ def _foothold(
     qp_solve: QPSolve,
     force_solver: str,
     max_torque: float = 1.0,
+    nominal: Sequence[float] | np.ndarray | None = None,
 ) -> FootholdResult:
     t_start = time.perf_counter()
     _check_stance(robot, stance)
@@ -553,7 +575,7 @@ def _foothold(
         raise InvalidInput("regions must be a RegionMap built on the same terrain object")
 
     origin = stance.feet[i, :2].copy()
-    nominal = robot.nominal_foot_xy(stance.pose2)[i]
+    nominal = _nominal(robot, stance, i, nominal)
     common = dict(leg=i, stance=stance, direction=d, origin=origin, nominal=nominal, margin=margin)
     verify_time = 0.0
     t0 = time.perf_counter()
@@ -627,11 +649,12 @@ def _foothold(
         x = np.asarray(out.solution.x, dtype=float)
         att.position = x.copy()
         att.progress = float(d @ (x[:2] - origin))
+        att.objective = float(0.5 * x @ rq.problem.P @ x + rq.problem.q @ x)
         att.stage = "unused"
-        solved.append((att.progress, k))
+        solved.append((-att.objective, k))
     solved = _rank(solved)
 
-    # --- verification, most progress first
+    # --- verification, best objective (most progress, nearest the nominal) first
     t0 = time.perf_counter()
     candidates: list[FootholdCandidate] = []
     contacts_after = stance.contacts.copy()
@@ -746,9 +769,9 @@ def _foothold(
 
 
 def _rank(items: list[tuple[float, int]], tol: float = 1e-6) -> list[tuple[float, int]]:
-    """Sort ``(progress, index)`` pairs by progress, most first, with deterministic ties.
+    """Sort ``(merit, index)`` pairs by merit, most first, with deterministic ties.
 
-    Progress within ``tol`` [m] of the first of a group counts as a tie, broken by the index,
+    Merit within ``tol`` [m] of the first of a group counts as a tie, broken by the index,
     so every backend gives the same order.
     """
     items = sorted(items, key=lambda t: -t[0])
@@ -852,6 +875,7 @@ def solve_foothold(
     reach_margin: float = 0.05,
     force_solver: str | None = None,
     max_torque: float = 1.0,
+    nominal: Sequence[float] | np.ndarray | None = None,
 ) -> FootholdResult:
     """Best ``p`` footholds for ``leg`` from ``stance`` (chassis fixed): paper Fig. 8.
 
@@ -880,6 +904,9 @@ def solve_foothold(
         force_solver: backend of the contact-force QPs (default: ``solver``).
         max_torque: largest accepted torque utilisation [-] of the swing stance and of each
             candidate (1.0: the effort limits; lower keeps a reserve).
+        nominal: ``(2,)`` world xy [m] the objective pulls the foot to (default: the leg's
+            place in the nominal hexagon under the current chassis pose). With a larger
+            ``pull`` it makes a placement step: the foot lands near ``nominal + d / pull``.
 
     Returns:
         A :class:`FootholdResult` (a failure is a status with a message, never an exception).
@@ -908,4 +935,5 @@ def solve_foothold(
         qp_solve=lambda prob: solve_qp_problem(prob, solver),
         force_solver=solver if force_solver is None else force_solver,
         max_torque=max_torque,
+        nominal=nominal,
     )

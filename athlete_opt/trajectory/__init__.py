@@ -38,6 +38,7 @@ from athlete_opt.trajectory.seed import (
     PLANNERS,
     SeedPath,
     cartesian_line,
+    line_collision,
     manipulability,
     plan_seed,
     solve_foot_pose,
@@ -56,6 +57,7 @@ from athlete_opt.trajectory.smooth import (
     solve_step_nlp,
 )
 from athlete_opt.trajectory.step import (
+    check_step_target,
     get_checker,
     get_kinematics,
     plan_step,
@@ -73,6 +75,7 @@ __all__ = sorted(
         "CollisionReport",
         "JointTrajectory",
         "LegKinematics",
+        "check_step_target",
         "RollTrajectory",
         "SeedPath",
         "ShiftTrajectory",
@@ -82,6 +85,7 @@ __all__ = sorted(
         "base_matrix",
         "build_step_nlp",
         "cartesian_line",
+        "line_collision",
         "clearance_points",
         "clearance_violations",
         "fill_unknown",

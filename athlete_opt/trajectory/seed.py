@@ -48,6 +48,7 @@ __all__ = [
     "PLANNERS",
     "SeedPath",
     "cartesian_line",
+    "line_collision",
     "manipulability",
     "plan_seed",
     "solve_foot_pose",
@@ -242,6 +243,35 @@ def _foot_path(robot: AthleteModel, q_full: np.ndarray, leg: int, qs: np.ndarray
     return np.array(out)
 
 
+def line_collision(
+    robot: AthleteModel,
+    q_full: np.ndarray,
+    leg: int,
+    line: np.ndarray,
+    z_contact: float,
+    checker: CollisionChecker,
+    touch_zone: float,
+    step: float,
+) -> str:
+    """Where the leg's joint path ``line`` collides ('' if nowhere), checked every ~``step`` m.
+
+    The wheel is checked against the terrain only where the foot is more than ``touch_zone``
+    above ``z_contact`` (it touches the ground there by design).
+    """
+    iq = robot.q_indices(leg)
+    fine = _refine(line, _foot_path(robot, q_full, leg, line), step)
+    feet = _foot_path(robot, q_full, leg, fine)
+    qf = np.array(q_full, dtype=float)
+    for ql, f in zip(fine, feet, strict=True):
+        qf[iq] = ql
+        wheel = bool(f[2] - z_contact > touch_zone)
+        if not checker.is_valid(qf, leg=leg, wheel=wheel):
+            bad = checker.collisions(qf, leg=leg, wheel=wheel)
+            names = ", ".join(f"{p.first}-{p.second}" for p in bad[:3])
+            return f"at foot {np.round(f, 3).tolist()} m ({names})"
+    return ""
+
+
 def plan_seed(
     robot: AthleteModel,
     stance: Stance,
@@ -328,20 +358,9 @@ def plan_seed(
     up, down = lines[0], lines[1][::-1]
     # validity of the vertical lines, every ~1 cm (the wheel only above the touch zone)
     for line, p_end, name in ((up, p_s, "lift-off"), (down, p_t, "touch-down")):
-        fine = _refine(line, _foot_path(robot, q0, i, line), 0.01)
-        feet = _foot_path(robot, q0, i, fine)
-        qf = q0.copy()
-        for ql, f in zip(fine, feet, strict=True):
-            qf[iq] = ql
-            wheel = bool(f[2] - p_end[2] > touch_zone)
-            if not checker.is_valid(qf, leg=i, wheel=wheel):
-                bad = checker.collisions(qf, leg=i, wheel=wheel)
-                names = ", ".join(f"{p.first}-{p.second}" for p in bad[:3])
-                return fail(
-                    Status.COLLISION,
-                    f"leg {i}: the vertical {name} line collides at foot "
-                    f"{np.round(f, 3).tolist()} m ({names})",
-                )
+        msg = line_collision(robot, q0, i, line, p_end[2], checker, touch_zone, 0.01)
+        if msg:
+            return fail(Status.COLLISION, f"leg {i}: the vertical {name} line collides {msg}")
     valid = checker.leg_validity(i, q0, wheel=True, min_manipulability=min_manipulability)
     for qa, name in ((up[-1], "lift-off"), (down[0], "touch-down")):
         if not valid(qa):

@@ -49,7 +49,13 @@ from athlete_opt.status import Status
 from athlete_opt.trajectory.collision import CollisionChecker, verify_configurations
 from athlete_opt.trajectory.kinematics import LegKinematics
 from athlete_opt.trajectory.result import StepTrajectory
-from athlete_opt.trajectory.seed import PLANNERS, SeedPath, plan_seed
+from athlete_opt.trajectory.seed import (
+    PLANNERS,
+    SeedPath,
+    cartesian_line,
+    line_collision,
+    plan_seed,
+)
 from athlete_opt.trajectory.smooth import SOLVERS, smooth_step
 
 if TYPE_CHECKING:
@@ -57,7 +63,13 @@ if TYPE_CHECKING:
     from athlete_opt.stance import Stance
     from athlete_opt.terrain import Terrain
 
-__all__ = ["get_checker", "get_kinematics", "plan_step", "stance_torque_check"]
+__all__ = [
+    "check_step_target",
+    "get_checker",
+    "get_kinematics",
+    "plan_step",
+    "stance_torque_check",
+]
 
 _CHECKERS: dict[tuple[int, int], tuple[Any, Any, CollisionChecker]] = {}
 _KINEMATICS: dict[tuple[int, int], tuple[Any, LegKinematics]] = {}
@@ -191,6 +203,58 @@ def _check_target(
             None,
         )
     return Status.OK, "", q_t
+
+
+def check_step_target(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int | str,
+    target: np.ndarray,
+    terrain: Terrain,
+    checker: CollisionChecker | None = None,
+    *,
+    lift_height: float = 0.3,
+    touch_zone: float = 0.06,
+    target_tolerance: float = 0.02,
+    line_step: float = 0.03,
+) -> tuple[Status, str]:
+    """Can :func:`plan_step` put ``leg`` down on ``target``? The checks that need no search.
+
+    The foot on the terrain (not below it by more than ``target_tolerance``), the leg's IK at
+    the target, the leg free of itself and of the robot there, the wheel clear of the terrain
+    ``touch_zone`` above it, and the vertical touch-down line from the swing apex collision
+    free (sampled every ``line_step`` m; :func:`plan_step` samples every 1 cm). The move
+    planner calls this on every foothold candidate so that it never proposes a step the
+    C-space planner must refuse.
+
+    Returns:
+        ``(Status.OK, "")`` or the failing status (``INFEASIBLE``, ``UNREACHABLE``,
+        ``COLLISION``) with the reason.
+    """
+    i = robot.leg_index(leg)
+    p_t = np.asarray(target, dtype=float).reshape(3)
+    checker = checker if checker is not None else get_checker(robot, terrain)
+    status, msg, q_t = _check_target(
+        robot, stance, i, p_t, terrain, checker, target_tolerance, touch_zone
+    )
+    if status is not Status.OK:
+        return status, msg
+    q = np.array(stance.q, dtype=float)
+    q[robot.q_indices(i)] = q_t
+    apex = max(float(stance.feet[i, 2]), float(p_t[2])) + lift_height
+    line, why = None, ""
+    for h in (apex - p_t[2], lift_height):
+        try:
+            line = cartesian_line(robot, q, i, np.array([0.0, 0.0, h]), n=4)
+            break
+        except Unreachable as exc:
+            why = str(exc)
+    if line is None:
+        return Status.UNREACHABLE, f"leg {i}: the vertical touch-down line is out of reach: {why}"
+    where = line_collision(robot, q, i, line, float(p_t[2]), checker, touch_zone, line_step)
+    if where:
+        return Status.COLLISION, f"leg {i}: the vertical touch-down line collides {where}"
+    return Status.OK, ""
 
 
 def _fmt(p: np.ndarray) -> str:
