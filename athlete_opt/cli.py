@@ -127,20 +127,21 @@ def _figures(ao: Any, scene: Any, result: Any, sim: Any, out: Path) -> list[str]
     fig.savefig(out / "final_stance.png", dpi=90)
     plt.close(fig)
     files.append(str(out / "final_stance.png"))
-    plot_tel = getattr(ao.viz, "plot_telemetry", None)
-    if plot_tel is not None and result.results:
+    if result.results:
         try:
-            fig = plot_tel(result.results[-1])
+            fig = ao.viz.plot_telemetry(result.results, robot=sim.robot)
             fig.savefig(out / "telemetry.png", dpi=80)
             plt.close(fig)
             files.append(str(out / "telemetry.png"))
         except Exception as exc:  # noqa: BLE001 - a figure must never fail the run
             print(f"telemetry figure skipped: {exc}", file=sys.stderr)
-    animate = getattr(ao.viz, "animate_execution", None)
-    if animate is not None and result.results:
         try:
-            animate(sim.robot, result.results, terrain, out / "climb.gif")
-            files.append(str(out / "climb.gif"))
+            speed = max(4.0, result.simulated_time / 40.0)  # at most ~40 s of animation
+            anim = ao.viz.animate_side(
+                result.results, sim.robot, terrain, out / "execution.gif", fps=5.0, speed=speed
+            )
+            plt.close(anim._fig)
+            files.append(str(out / "execution.gif"))
         except Exception as exc:  # noqa: BLE001
             print(f"animation skipped: {exc}", file=sys.stderr)
     return files

@@ -51,12 +51,21 @@ def main(name: str, doc: str, argv: list[str] | None = None, **scenario_args: An
     ap.add_argument("--check", action="store_true", help="compare with examples/reference/")
     ap.add_argument("--update-reference", action="store_true", help="rewrite the reference")
     ap.add_argument("--no-figures", action="store_true")
-    ap.add_argument("--no-trajectories", action="store_true",
-                    help="skip the C-space refinement of steps (faster)")
+    ap.add_argument(
+        "--no-trajectories",
+        action="store_true",
+        help="skip the C-space refinement of steps (faster)",
+    )
     ap.add_argument("--show", action="store_true", help="open the figures")
     args = ap.parse_args(argv)
-    summary = run_demo(name, args.out, seed=args.seed, trajectories=not args.no_trajectories,
-                       figures=not args.no_figures, **scenario_args)
+    summary = run_demo(
+        name,
+        args.out,
+        seed=args.seed,
+        trajectories=not args.no_trajectories,
+        figures=not args.no_figures,
+        **scenario_args,
+    )
     print(json.dumps(summary, indent=2))
     ref_path = HERE / "reference" / f"{name}.json"
     if args.update_reference:

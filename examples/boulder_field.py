@@ -1,6 +1,6 @@
 """Boulder field: crossed mostly by rolling, the chassis turning so rocks pass between the feet.
 
-    python examples/boulder_field.py --out out/boulders [--check]
+python examples/boulder_field.py --out out/boulders [--check]
 """
 
 from __future__ import annotations

@@ -20,17 +20,20 @@ def run(script, out, *extra):
     env = dict(os.environ, MPLBACKEND="Agg")
     return subprocess.run(
         [sys.executable, str(ROOT / "examples" / script), "--out", str(out), *extra],
-        capture_output=True, text=True, env=env, timeout=1800,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=1800,
     )
 
 
 def test_ledge_climb_example(tmp_path):
-    # --check (the committed reference) is not asserted here: the planners run on wall-time
-    # budgets, so the outcome depends on the machine's load; `make demo` users run it by hand
-    proc = run("ledge_climb.py", tmp_path, "--no-figures")
+    proc = run("ledge_climb.py", tmp_path, "--no-figures", "--check")
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["scenario"] == "ledge"
+    assert summary["scenario"] == "ledge" and summary["success"]
+    assert all(summary["final_contacts"])
+    assert min(summary["final_feet_z"]) > 0.45  # six feet on the 0.5 m ledge
     for name in ("plan_log.json", "commands.json"):
         assert (tmp_path / name).is_file(), name
     from athlete_opt.executive import replay

@@ -134,3 +134,59 @@ def test_bad_input(robot, field, tmp_path):
         ex.run((float("nan"), 0.0))
     with pytest.raises(ao.errors.InvalidInput):
         Executive(robot, object())
+
+
+def test_ledge_climb_end_to_end(robot, tmp_path):
+    # the paper's ledge, closed loop: cameras, all four planners, C-space trajectories, the
+    # Pinocchio simulator; every fact below is read from the simulator's own state and logs
+    from athlete_opt import scenarios
+
+    scene = scenarios.ledge(height=0.5, distance=3.0)
+    sim = ao.sim.Simulator(robot, scene.terrain, seed=0)
+    sim.reset(robot.nominal_stance(scene.start, scene.terrain))
+    ex = Executive(robot, sim, log_path=tmp_path / "ledge.json")
+    out = ex.run(scene.goal_xy, satellite=scene.satellite)
+    assert out.status is ao.Status.OK, out.message
+    st = sim.state()
+    assert st.contacts.all()
+    # all six feet on top of the ledge (edge at x = 3 m, top at z = 0.5 m), wheels on it
+    assert np.all(st.feet[:, 0] > 3.0 + robot.leg.wheel_radius * 0.5), st.feet
+    np.testing.assert_allclose(st.feet[:, 2], 0.5, atol=0.03)
+    # never tipped and never over a joint limit, sample by sample
+    kinds = {c.kind for c in out.commands}
+    assert {"roll", "joint_move"} <= kinds  # rolled and stepped (steps as trajectories)
+    lim = robot.effort_limit[6:]
+    for r in out.results:
+        tel = r.telemetry
+        tilt = np.hypot(tel.base_rpy[:, 0], tel.base_rpy[:, 1])
+        assert np.degrees(tilt).max() < 10.0
+        assert np.all(np.abs(tel.tau[:, 6:]) <= lim * (1.0 + 1e-6)), r.command.describe()
+    # the front leg went first, lifted over the edge during the first roll (as in the paper)
+    first = out.commands[0]
+    assert first.kind == "roll" and first.schedule[0].leg == 0
+    assert first.schedule[0].action == "lift"
+    assert replay(out.log_path).snapshot() == out.db.snapshot()
+
+
+def test_impossible_chassis_goal_reroutes(robot, tmp_path):
+    # a tall rock the satellite map does not show, right where the route's first chassis goal
+    # falls: the chassis planner fails, the failure goes up to the route, which plans around
+    t = ao.Terrain.flat(size=(40.0, 24.0), center=(8.0, 0.0), resolution=0.05)
+    satellite = t.coarsen(10)
+    z = np.array(t.elevation)
+    xx, yy = np.meshgrid(t.x, t.y)
+    z[(xx - 8.0) ** 2 + yy**2 <= 1.6**2] = 2.0
+    rock = t.with_elevation(z)
+    sim, ex = make(robot, rock, tmp_path)
+    out = ex.run((14.0, 0.0), satellite=satellite)
+    assert out.status is ao.Status.OK, out.message
+    assert arrived(sim, (14.0, 0.0), ex.goal_tolerance)
+    reroutes = [r for r in out.replans if r.level == "route" and r.cause == "goal_failed"]
+    assert reroutes and "chassis" in reroutes[0].detail
+    routes = out.db.tokens(timeline="route", predicate="route")
+    assert len(routes) >= 2 and routes[0].status is TokenStatus.FAILED
+    assert out.db.tokens(timeline="chassis", status=TokenStatus.DISALLOWED)
+    # the robot never went over the rock: every executed stance keeps its feet off it
+    for r in out.results:
+        feet = r.telemetry.feet.reshape(-1, 3)
+        assert np.all(np.hypot(feet[:, 0] - 8.0, feet[:, 1]) > 1.6)

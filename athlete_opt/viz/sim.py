@@ -96,8 +96,9 @@ def plot_telemetry(data: Any, robot: AthleteModel | None = None, fig: Any = None
     for t0, text in marks:
         for a in ax:
             a.axvline(t0, color="0.7", lw=0.8)
-        ax[0].annotate(
-            text,
+        label = text if len(text) <= 26 else text[:25] + "…"
+        ann = ax[0].annotate(
+            label,
             (t0, 1.0),
             xycoords=("data", "axes fraction"),
             fontsize=6,
@@ -105,7 +106,10 @@ def plot_telemetry(data: Any, robot: AthleteModel | None = None, fig: Any = None
             va="top",
             ha="right",
             color="0.4",
+            annotation_clip=True,
         )
+        ann.set_in_layout(False)
+        ann.set_clip_on(True)
     fig.tight_layout()
     return fig
 
@@ -177,7 +181,7 @@ def animate_side(
     wheels = [plt.Circle((0, 0), r_w, fill=False, color=LEG_COLORS[i], lw=1.5) for i in range(6)]
     for w in wheels:
         ax.add_patch(w)
-    title = ax.set_title("")
+    title = ax.set_title("", fontsize=9)
     starts = [m[0] for m in marks]
 
     def draw(k: int) -> list[Any]:
@@ -200,6 +204,8 @@ def animate_side(
         for t0, text in zip(starts, [m[1] for m in marks], strict=True):
             if tel.t[k] >= t0 - 1e-9:
                 label = text
+        if len(label) > 60:
+            label = label[:59] + "…"
         title.set_text(f"t = {tel.t[k]:.1f} s  {label}")
         return [ground, chassis, *legs, *wheels, title]
 
