@@ -975,6 +975,25 @@ class RoutePlanner:
         )
         return xy
 
+    def _keep_out_mask(self, discs: Sequence[Sequence[float]]) -> NDArray[np.bool_]:
+        """Cells ``(rows, cols)`` inside any keep-out disc ``(x, y, radius)``."""
+        mask = np.zeros(self.shape, dtype=bool)
+        if len(discs) == 0:
+            return mask
+        try:
+            d = np.asarray(discs, dtype=float).reshape(-1, 3)
+        except (TypeError, ValueError):
+            raise InvalidInput("keep_out must be a sequence of (x, y, radius) [m]") from None
+        if not np.all(np.isfinite(d)) or np.any(d[:, 2] < 0):
+            raise InvalidInput("keep_out discs need finite centres and radii >= 0 [m]")
+        rows, cols = np.indices(self.shape)
+        centres = self.cell_center(np.stack([rows, cols], axis=-1))
+        for x, y, r in d:
+            mask |= np.hypot(centres[..., 0] - x, centres[..., 1] - y) <= r
+            if self._terrain.contains((x, y)):
+                mask[self._cell_of(np.array([x, y]), "keep_out")] = True
+        return mask
+
     def cell_of(self, xy: ArrayLike) -> tuple[int, int]:
         """Route cell ``(row, col)`` containing the point ``xy`` [m].
 
@@ -1020,6 +1039,7 @@ class RoutePlanner:
         engine: str = "auto",
         max_expansions: int | None = None,
         time_limit: float | None = None,
+        keep_out: Sequence[Sequence[float]] = (),
     ) -> RoutePlan:
         """Plan the cheapest route from ``start_xy`` through ``waypoints`` to ``goal_xy``.
 
@@ -1039,6 +1059,9 @@ class RoutePlanner:
             engine: ``"auto"``, ``"python"`` or ``"csgraph"`` (see the module docstring).
             max_expansions: node budget over all legs (None: unlimited) -> ``NODE_LIMIT``.
             time_limit: wall-time budget [s] (None: unlimited) -> ``TIMEOUT``.
+            keep_out: discs ``(x, y, radius)`` [m] the route must avoid (where the lower
+                planners found the way blocked): every cell whose centre lies in a disc, and
+                the cell containing its centre, is impassable.
 
         Returns:
             A :class:`RoutePlan`.
@@ -1075,6 +1098,11 @@ class RoutePlanner:
         points = [start, *wps, goal]
         cells = [self._cell_of(p, "start_xy" if k == 0 else names[k]) for k, p in enumerate(points)]
         grid = self._grid(objective, reward)
+        kept = self._keep_out_mask(keep_out)
+        if kept.any():
+            cost = np.where(kept, math.inf, grid.cost)
+            cost.flags.writeable = False
+            grid = _Grid(cost, self._cell_size)
         if engine == "auto":
             engine = "python" if grid.cost.size <= AUTO_PYTHON_MAX_CELLS else "csgraph"
 
@@ -1099,6 +1127,15 @@ class RoutePlanner:
             return RoutePlan(solve_time=time.perf_counter() - t0, **base)
 
         for name, p, c in zip(names, points, cells, strict=True):
+            if kept[c]:
+                return result(
+                    Status.NO_PATH,
+                    blocked=name,
+                    message=(
+                        f"{name} ({p[0]:.4g}, {p[1]:.4g}) m lies in cell {c}, inside a keep-out "
+                        "disc; remove that disc or move the point"
+                    ),
+                )
             if not np.isfinite(grid.cost[c]):
                 why = CellClass(int(self._classes[c])).name.lower()
                 return result(

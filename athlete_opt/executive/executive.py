@@ -152,8 +152,9 @@ class Executive:
             ``robot``).
         operator: reviews every suggestion (default :class:`AutoApprove`).
         log_path: JSON log of the plan database (default: none).
-        horizon: the cameras' useful range [m]: chassis goals are posted this far along the
-            route.
+        horizon: how far ahead [m] chassis goals are posted along the route (default: the
+            cameras' range, ``sim.cameras.max_range`` or 10 m, less the hexagon's radius, the
+            wheel and 0.5 m, so that the target's feet are in view).
         move_horizon: how much of the chassis plan [m] one move plan covers.
         margin: support margin [m] required of every planned stance.
         max_cycles: budget of move plans.
@@ -172,7 +173,7 @@ class Executive:
         sim: Any,
         operator: Operator | None = None,
         log_path: str | Path | None = None,
-        horizon: float = 8.0,
+        horizon: float | None = None,
         move_horizon: float = 4.0,
         margin: float = 0.1,
         max_cycles: int = 40,
@@ -191,6 +192,12 @@ class Executive:
         self.sim = sim
         self.operator = operator or AutoApprove()
         self.log_path = Path(log_path) if log_path is not None else None
+        if horizon is None:
+            view = float(getattr(getattr(sim, "cameras", None), "max_range", 10.0))
+            reach = robot.NOMINAL_FOOT_RADIUS + robot.leg.wheel_radius + 0.5
+            horizon = max(2.0, view - reach)
+        if not math.isfinite(float(horizon)) or float(horizon) <= 0:
+            raise InvalidInput(f"horizon must be a positive distance [m], got {horizon!r}")
         self.horizon = float(horizon)
         self.move_horizon = float(move_horizon)
         self.margin = float(margin)
@@ -318,16 +325,11 @@ class Executive:
         from athlete_opt.route import RoutePlanner
 
         t0 = time.perf_counter()
-        sat = self.satellite
-        if self._blocked:
-            z = np.array(sat.elevation, dtype=float)
-            xx, yy = np.meshgrid(sat.x, sat.y)
-            for bx, by, br in self._blocked:
-                z[(xx - bx) ** 2 + (yy - by) ** 2 <= br * br] += 50.0  # a cliff: impassable
-            sat = sat.with_elevation(z)
         kw = {} if self.cell_size is None else {"cell_size": self.cell_size}
-        rp = RoutePlanner(sat, **kw)
-        plan = rp.plan(tuple(start), tuple(goal), waypoints=tuple(self.waypoints))
+        rp = RoutePlanner(self.satellite, **kw)
+        plan = rp.plan(
+            tuple(start), tuple(goal), waypoints=tuple(self.waypoints), keep_out=self._blocked
+        )
         self.planning_time["route"] += time.perf_counter() - t0
         return plan
 
@@ -366,6 +368,10 @@ class Executive:
                     raise _GoalFailed(
                         f"{exc.reason} (at the robot's own position: nothing to reroute around)"
                     ) from exc
+                if np.linalg.norm(np.asarray(where) - goal) < radius + self._route_cell():
+                    raise _GoalFailed(
+                        f"{exc.reason} (at the goal itself: no route can avoid it; move the goal)"
+                    ) from exc
                 self._blocked.append((float(where[0]), float(where[1]), radius))
                 self._replan(
                     "route",
@@ -391,14 +397,27 @@ class Executive:
         return max(float(cell), float(self.satellite.resolution))
 
     def _horizon_point(self, xy: np.ndarray, here: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        """The point of the route polyline ``horizon`` metres ahead of ``here`` (or the goal)."""
+        """The route point ``horizon`` metres (straight line) ahead of ``here``, or the goal.
+
+        ``here`` is first projected onto the route polyline; the search runs forward from
+        there, so route points the robot has already passed are never targets again.
+        """
         if np.linalg.norm(goal - here) <= self.horizon:
             return goal
-        pts = np.vstack([here, xy[1:], goal])
-        # the last polyline point within the horizon, then interpolate to the circle
-        for k in range(1, len(pts)):
-            if np.linalg.norm(pts[k] - here) > self.horizon:
-                a, b = pts[k - 1], pts[k]
+        pts = np.vstack([np.asarray(xy, dtype=float).reshape(-1, 2), goal])
+        start, k0 = pts[0], 0
+        best = math.inf
+        for k in range(len(pts) - 1):
+            a, b = pts[k], pts[k + 1]
+            ab = b - a
+            u = float(np.clip((here - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0))
+            d = float(np.linalg.norm(a + u * ab - here))
+            if d < best - 1e-9:
+                best, start, k0 = d, a + u * ab, k
+        rest = np.vstack([start, pts[k0 + 1 :]])
+        for k in range(1, len(rest)):
+            if np.linalg.norm(rest[k] - here) > self.horizon:
+                a, b = rest[k - 1], rest[k]
                 lo, hi = 0.0, 1.0
                 for _ in range(40):
                     mid = 0.5 * (lo + hi)
@@ -468,18 +487,24 @@ class Executive:
         yaw = start.yaw
         plan = cp.plan(start, Pose2(float(target[0]), float(target[1]), yaw), yaw_tolerance=math.pi)
         if plan.status.success and len(plan.poses) > 2:
-            # operators prefer the simple motion: keep the straight line to the plan's end when
-            # it is feasible and needs no more foot elevation events than the plan
+            # operators prefer the simple motion: keep the straight line to the plan's end (a
+            # translation at the start's yaw, then a turn in place to the end's) when it is
+            # feasible and needs no more foot elevation events than the plan
             end = plan.poses[-1]
             n = max(2, int(math.ceil(start.distance(end) / 0.25)) + 1)
             line = [
-                Pose2(float(x), float(y), float(start.yaw + (end.yaw - start.yaw) * k / (n - 1)))
-                for k, (x, y) in enumerate(
-                    zip(np.linspace(start.x, end.x, n), np.linspace(start.y, end.y, n), strict=True)
+                Pose2(float(x), float(y), start.yaw)
+                for x, y in zip(
+                    np.linspace(start.x, end.x, n), np.linspace(start.y, end.y, n), strict=True
                 )
             ]
-            ev = cp.evaluate(line)
-            if ev.status.success and ev.n_events <= plan.n_events:
+            if abs(float(np.angle(np.exp(1j * (end.yaw - start.yaw))))) > 1e-6:
+                line.append(Pose2(end.x, end.y, end.yaw))
+            try:
+                ev = cp.evaluate(line)
+            except AthleteOptError:
+                ev = None
+            if ev is not None and ev.status.success and ev.n_events <= plan.n_events:
                 plan = ev
         self.planning_time["chassis"] += time.perf_counter() - t0
         return plan
