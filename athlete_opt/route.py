@@ -742,6 +742,10 @@ class RoutePlanner:
         cost_model: :class:`RouteCostModel`; default ``RouteCostModel()``.
         robot: the robot the thresholds come from; None uses the shipped robot's geometry
             constants (no model is loaded).
+        edge_margin: cells whose centre is closer than this [m] to the map's edge are
+            impassable (the feet would leave the map); default the robot's footprint radius
+            (nominal foot radius + wheel radius, 2.75 m for the shipped robot). The start and
+            goal cells are exempt.
 
     Raises:
         InvalidInput: ``cell_size`` smaller than the terrain resolution or not finite, a bad
@@ -754,9 +758,20 @@ class RoutePlanner:
         cell_size: float | None = None,
         cost_model: RouteCostModel | None = None,
         robot: AthleteModel | None = None,
+        edge_margin: float | None = None,
     ) -> None:
         if not isinstance(terrain, Terrain):
             raise InvalidInput(f"terrain must be a Terrain, got {type(terrain).__name__}")
+        if edge_margin is None:
+            if robot is not None:
+                edge_margin = robot.NOMINAL_FOOT_RADIUS + robot.leg.wheel_radius
+            else:
+                edge_margin = 2.5 + 0.25  # shipped robot: hexagon radius + wheel radius
+        if not (isinstance(edge_margin, (int, float)) and math.isfinite(edge_margin)) or (
+            edge_margin < 0
+        ):
+            raise InvalidInput(f"edge_margin must be a length >= 0 [m], got {edge_margin!r}")
+        self.edge_margin = float(edge_margin)
         if cost_model is None:
             cost_model = RouteCostModel()
         if not isinstance(cost_model, RouteCostModel):
@@ -975,6 +990,14 @@ class RoutePlanner:
         )
         return xy
 
+    def _edge_mask(self) -> NDArray[np.bool_]:
+        """Cells whose centre is closer than :attr:`edge_margin` to the map's edge."""
+        rows, cols = np.indices(self.shape)
+        c = self.cell_center(np.stack([rows, cols], axis=-1))
+        x0, x1, y0, y1 = self._terrain.bounds
+        d = np.minimum.reduce([c[..., 0] - x0, x1 - c[..., 0], c[..., 1] - y0, y1 - c[..., 1]])
+        return d < self.edge_margin
+
     def _keep_out_mask(self, discs: Sequence[Sequence[float]]) -> NDArray[np.bool_]:
         """Cells ``(rows, cols)`` inside any keep-out disc ``(x, y, radius)``."""
         mask = np.zeros(self.shape, dtype=bool)
@@ -1099,8 +1122,15 @@ class RoutePlanner:
         cells = [self._cell_of(p, "start_xy" if k == 0 else names[k]) for k, p in enumerate(points)]
         grid = self._grid(objective, reward)
         kept = self._keep_out_mask(keep_out)
-        if kept.any():
-            cost = np.where(kept, math.inf, grid.cost)
+        edge = self._edge_mask()
+        for c in (cells[0], cells[-1]):
+            edge[c] = False
+        if edge.any():
+            kept_or_edge = kept | edge
+        else:
+            kept_or_edge = kept
+        if kept_or_edge.any():
+            cost = np.where(kept_or_edge, math.inf, grid.cost)
             cost.flags.writeable = False
             grid = _Grid(cost, self._cell_size)
         if engine == "auto":

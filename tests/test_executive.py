@@ -190,3 +190,32 @@ def test_impossible_chassis_goal_reroutes(robot, tmp_path):
     for r in out.results:
         feet = r.telemetry.feet.reshape(-1, 3)
         assert np.all(np.hypot(feet[:, 0] - 8.0, feet[:, 1]) > 1.6)
+
+
+def test_chassis_goals_lie_ahead_on_the_route_and_in_view(robot, field, tmp_path):
+    sim, ex = make(robot, field, tmp_path)
+    # the default horizon keeps the target's hexagon inside the cameras' range
+    assert ex.horizon + robot.NOMINAL_FOOT_RADIUS + robot.leg.wheel_radius <= (
+        sim.cameras.max_range
+    )
+    route = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 20.0], [30.0, 20.0]])
+    goal = route[-1]
+    for here in ([12.0, 5.0], [9.0, 18.0], [20.0, 19.0], [0.5, 0.5]):
+        here = np.asarray(here)
+        target = ex._horizon_point(route, here, goal)
+        assert np.linalg.norm(target - here) == pytest.approx(ex.horizon, abs=1e-6)
+        # the target is further along the polyline than the point of the route nearest here
+        def arc(p):
+            best, s_best, s = np.inf, 0.0, 0.0
+            for a, b in zip(route[:-1], route[1:], strict=True):
+                ab = b - a
+                u = np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0)
+                d = np.linalg.norm(a + u * ab - p)
+                if d < best:
+                    best, s_best = d, s + u * np.linalg.norm(ab)
+                s += np.linalg.norm(ab)
+            return s_best
+
+        assert arc(target) > arc(here)
+    near = goal - np.array([1.0, 0.0])
+    np.testing.assert_allclose(ex._horizon_point(route, near, goal), goal)

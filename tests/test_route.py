@@ -259,7 +259,18 @@ def test_cost_is_the_edge_sum_and_the_dijkstra_optimum(rp, engine, heuristic):
     plan = rp.plan(start, goal, engine=engine, heuristic=heuristic)
     assert plan.status is ao.Status.OK and plan.success
     assert plan.engine == engine
-    cost = rp.cost_grid
+    # the grid searched: the planner's cost grid with the map's edge ring made impassable
+    cost = plan.cost_grid
+    assert np.all((cost == rp.cost_grid) | np.isinf(cost))
+    rows, cols = np.indices(cost.shape)
+    centres = rp.cell_center(np.stack([rows, cols], axis=-1))
+    x0, x1, y0, y1 = rp.terrain.bounds
+    to_edge = np.minimum.reduce(
+        [centres[..., 0] - x0, x1 - centres[..., 0], centres[..., 1] - y0, y1 - centres[..., 1]]
+    )
+    for c in (plan.cells[0], plan.cells[-1]):  # the start and goal cells are exempt
+        to_edge[c] = np.inf
+    assert np.all(np.isinf(cost[to_edge < rp.edge_margin]))
     assert plan.cells[0] == rp.cell_of(start) and plan.cells[-1] == rp.cell_of(goal)
     assert plan.cost == pytest.approx(edge_sum(cost, rp.cell_size, plan.cells), rel=1e-12)
     opt = scipy_dijkstra(cost, rp.cell_size, plan.cells[0], plan.cells[-1])
@@ -267,7 +278,6 @@ def test_cost_is_the_edge_sum_and_the_dijkstra_optimum(rp, engine, heuristic):
     assert plan.nodes_expanded > 0 and plan.solve_time > 0
     assert np.allclose(plan.xy[0], start) and np.allclose(plan.xy[-1], goal)
     assert np.allclose(plan.xy[1:-1], rp.cell_center(np.array(plan.cells[1:-1])))
-    assert plan.cost_grid is cost
 
 
 def test_route_never_crosses_impassable_cells(rp):
@@ -421,6 +431,30 @@ def test_impassable_start_goal_or_waypoint_is_no_path():
         assert plan.status is ao.Status.NO_PATH and plan.blocked == who
         assert who in plan.message and "impassable" in plan.message
         assert plan.nodes_expanded == 0
+
+
+@pytest.mark.parametrize("engine", ["python", "csgraph"])
+def test_keep_out_discs_are_avoided(engine):
+    # flat ground: the straight route crosses the disc; with keep_out it goes around it, and
+    # no cell of the route has its centre in the disc (checked on the cell centres directly)
+    t = ao.Terrain.flat(size=(100.0, 60.0), center=(50.0, 0.0), resolution=1.0)
+    rp = RoutePlanner(t, cell_size=4.0)
+    start, goal, disc = (2.0, 0.0), (98.0, 0.0), (50.0, 0.0, 9.0)
+    free = rp.plan(start, goal, engine=engine)
+    assert any(np.hypot(*(xy - disc[:2])) <= disc[2] for xy in free.xy)
+    plan = rp.plan(start, goal, engine=engine, keep_out=[disc])
+    assert plan.status is ao.Status.OK
+    centres = rp.cell_center(np.array(plan.cells))
+    assert np.all(np.hypot(centres[:, 0] - disc[0], centres[:, 1] - disc[1]) > disc[2])
+    assert plan.cost > free.cost
+    # a disc over the goal: NO_PATH naming it; a disc smaller than a cell still blocks it
+    over = rp.plan(start, goal, keep_out=[(97.0, 0.5, 0.1)])
+    assert over.status is ao.Status.NO_PATH and over.blocked == "goal"
+    assert "keep-out" in over.message
+    with pytest.raises(InvalidInput):
+        rp.plan(start, goal, keep_out=[(1.0, 2.0, -1.0)])
+    with pytest.raises(InvalidInput):
+        rp.plan(start, goal, keep_out=[("a", 2.0, 1.0)])
 
 
 def test_off_map_points_raise(rp):

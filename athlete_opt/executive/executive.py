@@ -165,6 +165,11 @@ class Executive:
         memory: the terrain memory fusing camera observations (default
             :class:`~athlete_opt.executive.terrain_memory.TerrainMemory` with the simulator's
             stereo noise model).
+        strain_threshold: torque utilisation (|tau| / limit, measured) above which a leg of a
+            six-foot stance counts as strained after a command: rolling on uneven ground
+            builds internal forces between the wheels that the planners' force model does
+            not have, so the strained legs are lifted and put down (``Recalibrate``, offered
+            to the operator) before the next command needs their reserve.
     """
 
     def __init__(
@@ -182,6 +187,7 @@ class Executive:
         plan_trajectories: bool = True,
         progress: Any = None,
         memory: TerrainMemory | None = None,
+        strain_threshold: float = 0.6,
     ) -> None:
         if not isinstance(robot, AthleteModel):
             raise InvalidInput("robot must be an AthleteModel")
@@ -206,6 +212,9 @@ class Executive:
         self.goal_tolerance = float(goal_tolerance)
         self.plan_trajectories = bool(plan_trajectories)
         self.progress = progress or (lambda msg: None)
+        if not 0.0 < float(strain_threshold) <= 1.0:
+            raise InvalidInput(f"strain_threshold must be in (0, 1], got {strain_threshold!r}")
+        self.strain_threshold = float(strain_threshold)
         self.db = PlanDatabase(self.log_path, clock=self._now)
         self.replans: list[Replan] = []
         self.executed: list[cmd.Command] = []
@@ -298,6 +307,9 @@ class Executive:
             self.db.set_status(top.id, TokenStatus.FAILED, message)
         except _Budget as exc:
             status, message = Status.TIMEOUT, str(exc)
+            self.db.set_status(top.id, TokenStatus.FAILED, message)
+        except AthleteOptError as exc:  # e.g. the robot left the map: stop, say why
+            status, message = Status.FAILED, f"{type(exc).__name__}: {exc}"
             self.db.set_status(top.id, TokenStatus.FAILED, message)
         margins = [self._margin(s) for s in self.stances]
         return ExecutiveResult(
@@ -668,6 +680,8 @@ class Executive:
                 if not ok:
                     return ("refused", f"{c.describe()} refused, recalibration did not help")
                 res = self._execute(c, ftok)
+            if res.status.success or res.status is Status.SLIPPED:
+                self._unstrain(ftok, res)
             if res.status is Status.SLIPPED:
                 # the command ran but a wheel slid: replan from the actual state
                 return ("state_changed", f"{c.describe()} slipped: {getattr(res, 'message', '')}")
@@ -708,6 +722,39 @@ class Executive:
         self._execute(relax, ftok)
         named = sorted({int(m) for m in re.findall(r"leg(\d)_", message)})
         self._execute(cmd.Recalibrate(legs=tuple(named) if named else legs_all), ftok)
+
+    def _strained_legs(self, state: Any) -> list[tuple[int, float]]:
+        """Legs of a six-foot stance working above ``strain_threshold``, most strained first."""
+        tau = getattr(state, "tau", None)
+        if tau is None or not np.all(state.contacts):
+            return []
+        lim = np.asarray(self.robot.effort_limit, dtype=float)
+        ratio = np.abs(np.asarray(tau, dtype=float)) / np.where(lim > 0, lim, np.inf)
+        per_leg = [float(ratio[self.robot.v_indices(i)].max()) for i in range(6)]
+        out = [(i, r) for i, r in enumerate(per_leg) if r > self.strain_threshold]
+        return sorted(out, key=lambda t: -t[1])
+
+    def _unstrain(self, ftok: int, res: Any) -> None:
+        """Lift and put down the legs a command left strained (internal forces), if any."""
+        strained = self._strained_legs(res.state)
+        if not strained:
+            return
+        legs = tuple(i for i, _ in strained)
+        what = ", ".join(f"leg {i} at {r:.2f}" for i, r in strained)
+        d = self.operator.review(
+            Suggestion(
+                [cmd.Recalibrate(legs=legs)],
+                [
+                    f"standing legs strained ({what} of their torque limits, internal forces "
+                    "from the last command): lift and put them down to release them"
+                ],
+                level="cspace",
+            )
+        )
+        if d.action is Action.REJECT:
+            return
+        self._replan("cspace", "state_changed", f"release strained legs: {what}")
+        self._execute(cmd.Recalibrate(legs=legs), ftok)
 
     def _recalibrate(self, ftok: int) -> bool:
         rc = cmd.Recalibrate()
