@@ -219,3 +219,27 @@ def test_chassis_goals_lie_ahead_on_the_route_and_in_view(robot, field, tmp_path
         assert arc(target) > arc(here)
     near = goal - np.array([1.0, 0.0])
     np.testing.assert_allclose(ex._horizon_point(route, near, goal), goal)
+
+
+def test_strained_legs_are_released(robot, field, tmp_path):
+    # a stance whose measured torques exceed the threshold on legs 4 and 1 (internal forces
+    # from rolling): those legs, most strained first, are lifted and put down (Recalibrate)
+    from types import SimpleNamespace
+
+    sim, ex = make(robot, field, tmp_path)
+    lim = np.asarray(robot.effort_limit, dtype=float)
+    tau = np.zeros(robot.model.nv)
+    tau[robot.v_indices(4)[1]] = 0.9 * lim[robot.v_indices(4)[1]]
+    tau[robot.v_indices(1)[0]] = -0.7 * lim[robot.v_indices(1)[0]]
+    tau[robot.v_indices(2)[2]] = 0.5 * lim[robot.v_indices(2)[2]]
+    state = SimpleNamespace(tau=tau, contacts=np.ones(6, bool))
+    assert [i for i, _ in ex._strained_legs(state)] == [4, 1]
+    state.contacts = np.array([True] * 5 + [False])  # a leg in the air: not a standing strain
+    assert ex._strained_legs(state) == []
+    tok = ex.db.post("route", "goto", {}, owner="operator")
+    n = len(ex.executed)
+    ex._unstrain(tok.id, SimpleNamespace(state=SimpleNamespace(tau=tau, contacts=np.ones(6, bool))))
+    assert ex.executed[n:] == [cmd.Recalibrate(legs=(4, 1))]
+    assert sim.state().contacts.all()
+    with pytest.raises(ao.errors.InvalidInput):
+        Executive(robot, sim, strain_threshold=0.0)

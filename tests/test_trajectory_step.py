@@ -348,3 +348,23 @@ def test_figures(tmp_path, robot, ledge, ledge_step):
     fig = plot_step(tr, ledge)
     fig.savefig(tmp_path / "step.png")
     assert (tmp_path / "step.png").stat().st_size > 10_000
+
+
+def test_check_step_target_agrees_with_plan_step(robot, ledge, ledge_step):
+    from athlete_opt.trajectory import check_step_target
+
+    st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), ledge)
+    tr, target = ledge_step
+    assert tr.status is Status.OK
+    assert check_step_target(robot, st, 0, target, ledge) == (Status.OK, "")
+    # the wheel against the 0.5 m face: the wheel's disc (radius 0.25 m) reaches past x = 3 m
+    r = robot.leg.wheel_radius
+    wall = np.array([3.0 - 0.6 * r, 0.0, 0.0])
+    status, why = check_step_target(robot, st, 0, wall, ledge)
+    assert status is Status.COLLISION and "terrain" in why
+    assert not plan_step(robot, st, 0, wall, ledge).status.success
+    # out of reach: a clear refusal, and plan_step refuses it too
+    far = np.array([6.5, 0.0, 0.5])
+    status, why = check_step_target(robot, st, 0, far, ledge)
+    assert status is Status.UNREACHABLE
+    assert plan_step(robot, st, 0, far, ledge).status is Status.UNREACHABLE

@@ -374,17 +374,23 @@ class Executive:
                 self.db.set_status(rtok.id, TokenStatus.FAILED, exc.reason)
                 if failures > self.max_retries:
                     raise
+                here = self.current_stance().pose2  # where the robot is now
                 where = exc.where if exc.where is not None else here.xy
-                radius = 2.0
-                if np.linalg.norm(np.asarray(where) - here.xy) < radius + self._route_cell():
+                cell = self._route_cell()
+                dist = float(np.linalg.norm(np.asarray(where) - here.xy))
+                if dist < 0.75 * cell:
                     raise _GoalFailed(
                         f"{exc.reason} (at the robot's own position: nothing to reroute around)"
                     ) from exc
-                if np.linalg.norm(np.asarray(where) - goal) < radius + self._route_cell():
+                if np.linalg.norm(np.asarray(where) - goal) < 0.75 * cell:
                     raise _GoalFailed(
                         f"{exc.reason} (at the goal itself: no route can avoid it; move the goal)"
                     ) from exc
+                # keep out of the failed goal (never over the robot's own cell) and of what
+                # the cameras showed impassable: the satellite map got it wrong
+                radius = min(2.0, max(0.25, dist - cell))
                 self._blocked.append((float(where[0]), float(where[1]), radius))
+                self._blocked.extend(self._observed_keep_out(here.xy))
                 self._replan(
                     "route",
                     "goal_failed",
@@ -394,6 +400,30 @@ class Executive:
                 goal = exc.goal
                 self.db.update_params(token_id, {"goal": goal.tolist()}, "operator changed goal")
                 self._replan("route", "operator", f"new goal ({goal[0]:.1f}, {goal[1]:.1f})")
+
+    def _observed_keep_out(self, here: np.ndarray) -> list[tuple[float, float, float]]:
+        """Route cells the cameras saw impassable, as keep-out discs (not the robot's own).
+
+        The observed terrain is classified the way the route planner classifies the satellite
+        map (:class:`~athlete_opt.route.RoutePlanner` on the camera map, route-sized cells);
+        each impassable cell becomes a disc of half a cell around its centre.
+        """
+        from athlete_opt.route import CellClass, RoutePlanner
+
+        if self._memory is None:
+            return []
+        cell = self._route_cell()
+        try:
+            rp = RoutePlanner(self._memory, cell_size=cell, edge_margin=0.0)
+        except AthleteOptError:
+            return []
+        rows, cols = np.nonzero(rp.cell_class == CellClass.IMPASSABLE)
+        if rows.size == 0:
+            return []
+        centres = rp.cell_center(np.column_stack([rows, cols]))
+        r = 0.5 * rp.cell_size
+        far = np.linalg.norm(centres - np.asarray(here)[None, :], axis=1) > rp.cell_size + r
+        return [(float(x), float(y), r) for x, y in centres[far]]
 
     def _arrived(self, xy: Any) -> bool:
         """Chassis within ``goal_tolerance`` of ``xy`` and all six feet on the ground."""

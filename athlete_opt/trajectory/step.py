@@ -222,8 +222,9 @@ def check_step_target(
 
     The foot on the terrain (not below it by more than ``target_tolerance``), the leg's IK at
     the target, the leg free of itself and of the robot there, the wheel clear of the terrain
-    ``touch_zone`` above it, and the vertical touch-down line from the swing apex collision
-    free (sampled every ``line_step`` m; :func:`plan_step` samples every 1 cm). The move
+    ``touch_zone`` above it, and the vertical lift-off (from the stance foot) and touch-down
+    lines of the swing within reach and collision free (sampled every ``line_step`` m;
+    :func:`plan_step` samples every 1 cm). The move
     planner calls this on every foothold candidate so that it never proposes a step the
     C-space planner must refuse.
 
@@ -241,19 +242,27 @@ def check_step_target(
         return status, msg
     q = np.array(stance.q, dtype=float)
     q[robot.q_indices(i)] = q_t
-    apex = max(float(stance.feet[i, 2]), float(p_t[2])) + lift_height
-    line, why = None, ""
-    for h in (apex - p_t[2], lift_height):
-        try:
-            line = cartesian_line(robot, q, i, np.array([0.0, 0.0, h]), n=4)
-            break
-        except Unreachable as exc:
-            why = str(exc)
-    if line is None:
-        return Status.UNREACHABLE, f"leg {i}: the vertical touch-down line is out of reach: {why}"
-    where = line_collision(robot, q, i, line, float(p_t[2]), checker, touch_zone, line_step)
-    if where:
-        return Status.COLLISION, f"leg {i}: the vertical touch-down line collides {where}"
+    p_s = np.asarray(stance.feet[i], dtype=float)
+    apex = max(float(p_s[2]), float(p_t[2])) + lift_height
+    # the vertical lines plan_step's seed starts and ends with: lift-off (if the foot is down)
+    # from the stance, touch-down onto the target
+    ends = [(q, p_t, "touch-down")]
+    if stance.contacts[i]:
+        ends.insert(0, (np.array(stance.q, dtype=float), p_s, "lift-off"))
+    for q_end, p_end, name in ends:
+        line, why = None, ""
+        for h in (apex - p_end[2], lift_height):
+            try:
+                line = cartesian_line(robot, q_end, i, np.array([0.0, 0.0, h]), n=4)
+                break
+            except Unreachable as exc:
+                why = str(exc)
+        if line is None:
+            return Status.UNREACHABLE, f"leg {i}: the vertical {name} line is out of reach: {why}"
+        z_end = float(p_end[2])
+        where = line_collision(robot, q_end, i, line, z_end, checker, touch_zone, line_step)
+        if where:
+            return Status.COLLISION, f"leg {i}: the vertical {name} line collides {where}"
     return Status.OK, ""
 
 
