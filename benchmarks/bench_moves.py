@@ -43,7 +43,7 @@ def _row(robot, terrain, start, goal, chassis=True, **kw):
 
 
 #: the ledge climb needs ~10-14 commands: a deeper budget than the executive's 10 per cycle
-LEDGE = {"max_moves": 14, "max_nodes": 150, "timeout": 60.0}
+LEDGE = {"max_moves": 16, "max_nodes": 150, "timeout": 60.0}
 
 
 def main() -> dict:
@@ -52,11 +52,11 @@ def main() -> dict:
     for h in (0.3, 0.5, 0.7):
         sc = scenarios.ledge(height=h)
         out[f"ledge_{h:.1f}m"] = _row(
-            robot, sc.terrain, sc.start, ao.Pose2(*sc.goal_xy, 0.0), chassis=False
+            robot, sc.terrain, sc.start, ao.Pose2(*sc.goal_xy, 0.0), chassis=False, **LEDGE
         )
     sc = scenarios.ledge(height=0.5, angle=math.radians(30))
     out["ledge_0.5m_30deg"] = _row(
-        robot, sc.terrain, sc.start, ao.Pose2(*sc.goal_xy, sc.start.yaw), chassis=False
+        robot, sc.terrain, sc.start, ao.Pose2(*sc.goal_xy, sc.start.yaw), chassis=False, **LEDGE
     )
     for seed in (0, 1, 2):
         sc = scenarios.boulder_field(seed=seed, density=0.05, length=10.0)

@@ -52,7 +52,9 @@ def test_compare_tolerances():
     assert compare({**ref, "min_margin_m": 1.2}, ref) == []
 
 
-@pytest.mark.slow
 def test_boulder_field_example(tmp_path):
-    proc = run("boulder_field.py", tmp_path, "--check")
+    proc = run("boulder_field.py", tmp_path, "--check", "--no-figures")
     assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["success"] and all(summary["final_contacts"])
+    assert summary["max_torque_ratio"] <= 1.0
