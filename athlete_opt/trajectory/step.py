@@ -253,7 +253,7 @@ def check_step_target(
         line, why = None, ""
         for h in (apex - p_end[2], lift_height):
             try:
-                line = cartesian_line(robot, q_end, i, np.array([0.0, 0.0, h]), n=4)
+                line = cartesian_line(robot, q_end, i, np.array([0.0, 0.0, h]), n=8)
                 break
             except Unreachable as exc:
                 why = str(exc)
