@@ -204,6 +204,7 @@ def test_chassis_goals_lie_ahead_on_the_route_and_in_view(robot, field, tmp_path
         here = np.asarray(here)
         target = ex._horizon_point(route, here, goal)
         assert np.linalg.norm(target - here) == pytest.approx(ex.horizon, abs=1e-6)
+
         # the target is further along the polyline than the point of the route nearest here
         def arc(p):
             best, s_best, s = np.inf, 0.0, 0.0
