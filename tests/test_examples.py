@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
 
@@ -56,3 +58,15 @@ def test_boulder_field_example(tmp_path):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["success"] and all(summary["final_contacts"])
     assert summary["max_torque_ratio"] <= 1.0
+
+
+@pytest.mark.slow
+def test_base_camp_example_replans_at_the_ridge(tmp_path):
+    # the satellite map misses the rock ridge at x = 60 m: the cameras see it, the chassis
+    # planner fails in front of it, the route planner reroutes, and the robot gets past it
+    proc = run("base_camp.py", tmp_path, "--no-figures")
+    assert proc.returncode in (0, 1), proc.stderr[-3000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["replan_causes"].get("route:goal_failed", 0) >= 1
+    assert summary["final_base_xyz"][0] > 63.0
+    assert all(summary["final_contacts"])
