@@ -684,20 +684,20 @@ class MovePlanner:
         top = float(np.nanmax(z)) if np.isfinite(z).any() else z0
         return max(z0 + 0.2, top + self.lift_clearance)
 
-    def _step_feasible(self, stance: Stance, leg: int, target: np.ndarray) -> tuple[bool, str]:
-        """The C-space planner's target checks (:func:`trajectory.check_step_target`).
+    def _step_feasible(self, stance: Stance, leg: int, target: np.ndarray) -> bool:
+        """The C-space planner's search-free checks (:func:`trajectory.check_step_target`).
 
-        IK, self-collision and wheel clearance at the target and along the vertical
-        touch-down line: a step that fails them would be refused by the C-space planner.
+        IK, self-collision and wheel clearance at the target and along the vertical lift-off
+        and touch-down lines: a step that fails them would be refused by the C-space planner.
         """
         from athlete_opt import trajectory
 
         if self._checker is None:
             self._checker = trajectory.get_checker(self.robot, self.terrain)
-        status, why = trajectory.check_step_target(
+        status, _ = trajectory.check_step_target(
             self.robot, stance, leg, target, self.terrain, self._checker
         )
-        return status is Status.OK, why
+        return status is Status.OK
 
     def _excluded(self, c: Command) -> bool:
         for e in getattr(self, "_exclude", ()):
@@ -770,9 +770,7 @@ class MovePlanner:
         # settle tolerance (what :meth:`settled` checks)
         at_end = node.s >= path.length - 1e-6
         tol = self._settle if self._settle is not None else math.inf
-        end_nominal = self.robot.nominal_foot_xy(path.poses[-1])
-        end_dir = path.direction_at(path.length)
-        excess = np.maximum(0.0, (end_nominal - st.feet[:, :2]) @ end_dir - tol)
+        excess = np.maximum(0.0, self._end_lag(st, path) - tol)
         # steps: legs whose foot lags behind the chassis first
         for leg in range(6):
             try:
@@ -813,7 +811,11 @@ class MovePlanner:
                 if not new.contacts[leg]:
                     continue
                 delta = float((c.position[:2] - st.feet[leg, :2]) @ direction)
-                if leg not in blocking:
+                if leg not in blocking and at_end:
+                    # the chassis is there: only what brings a foot left behind up counts
+                    after = max(0.0, float(self._end_lag(new, path)[leg]) - tol)
+                    delta = float(excess[leg]) - after
+                elif leg not in blocking:
                     # a free leg's step is worth what it catches up on its place ahead (a
                     # foot already there gains nothing by stepping on), or how much nearer
                     # that place it lands (a recentring step)
@@ -822,11 +824,6 @@ class MovePlanner:
                         - np.linalg.norm(c.position[:2] - credit[leg])
                     )
                     delta = max(min(delta, float(ahead[leg])), settle)
-                    if at_end:
-                        # the chassis is there: only what brings a foot left behind up counts
-                        delta = float(excess[leg]) - max(
-                            0.0, float((end_nominal[leg] - c.position[:2]) @ end_dir) - tol
-                        )
                 if lifted_already:
                     delta = max(delta, 0.05) + 10.0  # putting a lifted foot down comes first
                 if delta <= 0.02:
@@ -834,8 +831,7 @@ class MovePlanner:
                 if not self.is_stable(new):
                     continue
                 pos = np.asarray(c.position, dtype=float)
-                ok, why = self._step_feasible(st, leg, pos)
-                if not ok:
+                if not self._step_feasible(st, leg, pos):
                     continue
                 moves.append(
                     _Move(
@@ -1070,11 +1066,12 @@ class MovePlanner:
         """
         if not stance.contacts.all():
             return False
-        if tolerance is None:
-            return True
+        return tolerance is None or bool(np.all(self._end_lag(stance, path) <= tolerance))
+
+    def _end_lag(self, stance: Stance, path: ChassisPath) -> np.ndarray:
+        """``(6,)`` how far [m] each foot is behind its hexagon place at the path's end."""
         nominal = self.robot.nominal_foot_xy(path.poses[-1])
-        lag = (nominal - stance.feet[:, :2]) @ path.direction_at(path.length)
-        return bool(np.all(lag <= tolerance))
+        return (nominal - stance.feet[:, :2]) @ path.direction_at(path.length)
 
     @staticmethod
     def _key(stance: Stance) -> bytes:

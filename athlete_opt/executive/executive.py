@@ -35,7 +35,7 @@ from athlete_opt.errors import AthleteOptError, InvalidInput
 from athlete_opt.executive.operator import Action, AutoApprove, Operator, Suggestion
 from athlete_opt.executive.plandb import PlanDatabase, TokenStatus
 from athlete_opt.executive.terrain_memory import TerrainMemory
-from athlete_opt.geometry import Pose2, se3_from_pose2
+from athlete_opt.geometry import Pose2, se3_from_pose2, wrap_angle
 from athlete_opt.robot import AthleteModel
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
@@ -226,7 +226,7 @@ class Executive:
         self._cycles = 0
         self._t0_sim = self._now()
         self.memory = memory if memory is not None else TerrainMemory()
-        self._memory: Terrain | None = None
+        self._local: Terrain | None = None
         self.move_timeout = 30.0
         self._failed: list[cmd.Command] = []
 
@@ -410,11 +410,11 @@ class Executive:
         """
         from athlete_opt.route import CellClass, RoutePlanner
 
-        if self._memory is None:
+        if self._local is None:
             return []
         cell = self._route_cell()
         try:
-            rp = RoutePlanner(self._memory, cell_size=cell, edge_margin=0.0)
+            rp = RoutePlanner(self._local, cell_size=cell, edge_margin=0.0)
         except AthleteOptError:
             return []
         rows, cols = np.nonzero(rp.cell_class == CellClass.IMPASSABLE)
@@ -510,7 +510,7 @@ class Executive:
         local = self.sim.observe_terrain()
         viewpoint = np.asarray(self.sim.state().q[:3], dtype=float)
         local = self.memory.update(local, viewpoint)
-        self._memory = local
+        self._local = local
         self.planning_time["cspace"] += time.perf_counter() - t0
         self.db.post(
             "telemetry",
@@ -540,7 +540,7 @@ class Executive:
                     np.linspace(start.x, end.x, n), np.linspace(start.y, end.y, n), strict=True
                 )
             ]
-            if abs(float(np.angle(np.exp(1j * (end.yaw - start.yaw))))) > 1e-6:
+            if abs(wrap_angle(end.yaw - start.yaw)) > 1e-6:
                 line.append(Pose2(end.x, end.y, end.yaw))
             try:
                 ev = cp.evaluate(line)
@@ -758,8 +758,7 @@ class Executive:
         tau = getattr(state, "tau", None)
         if tau is None or not np.all(state.contacts):
             return []
-        lim = np.asarray(self.robot.effort_limit, dtype=float)
-        ratio = np.abs(np.asarray(tau, dtype=float)) / np.where(lim > 0, lim, np.inf)
+        ratio = _utilization(self.robot, np.asarray(tau, dtype=float))
         per_leg = [float(ratio[self.robot.v_indices(i)].max()) for i in range(6)]
         out = [(i, r) for i, r in enumerate(per_leg) if r > self.strain_threshold]
         return sorted(out, key=lambda t: -t[1])
@@ -894,7 +893,7 @@ def _prefix(poses: list[Pose2], length: float) -> list[Pose2]:
     out = [poses[0]]
     total = 0.0
     for a, b in zip(poses[:-1], poses[1:], strict=True):
-        total += a.distance(b) + 2.5 * abs(float(np.angle(np.exp(1j * (b.yaw - a.yaw)))))
+        total += a.distance(b) + 2.5 * abs(wrap_angle(b.yaw - a.yaw))
         out.append(b)
         if total >= length:
             break
@@ -922,16 +921,21 @@ def _with_obstacles(t: Terrain, spots: list[np.ndarray], radius: float = 1.0) ->
     return t.with_unknown(mask)
 
 
+def _utilization(robot: AthleteModel, tau: np.ndarray) -> np.ndarray:
+    """``|tau| / effort limit`` per row of ``tau`` (``(..., nv)``); 0 on the base rows."""
+    lim = np.asarray(robot.effort_limit, dtype=float)
+    return np.abs(tau) / np.where(lim > 0, lim, np.inf)
+
+
 def _torque_ratio(robot: AthleteModel, telemetry: Any, state: Any) -> float:
-    lim = robot.effort_limit[6:]
+    """Largest joint torque utilisation in a command's telemetry and its final state."""
     taus = []
     tau_log = getattr(telemetry, "tau", None) if telemetry is not None else None
     if tau_log is not None:
-        taus.append(np.asarray(tau_log, dtype=float).reshape(-1, robot.model.nv)[:, 6:])
+        taus.append(np.asarray(tau_log, dtype=float).reshape(-1, robot.model.nv))
     tau = getattr(state, "tau", None)
     if tau is not None:
-        taus.append(np.asarray(tau, dtype=float).reshape(1, -1)[:, 6:])
+        taus.append(np.asarray(tau, dtype=float).reshape(1, -1))
     if not taus:
         return 0.0
-    arr = np.vstack(taus)
-    return float(np.max(np.abs(arr) / np.where(lim > 0, lim, np.inf)))
+    return float(np.max(_utilization(robot, np.vstack(taus))))

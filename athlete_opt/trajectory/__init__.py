@@ -42,6 +42,7 @@ from athlete_opt.trajectory.seed import (
     manipulability,
     plan_seed,
     solve_foot_pose,
+    vertical_line,
 )
 from athlete_opt.trajectory.shift import min_jerk, plan_shift, track_feet
 from athlete_opt.trajectory.smooth import (
@@ -86,6 +87,7 @@ __all__ = sorted(
         "build_step_nlp",
         "cartesian_line",
         "line_collision",
+        "vertical_line",
         "clearance_points",
         "clearance_violations",
         "fill_unknown",

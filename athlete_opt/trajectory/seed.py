@@ -30,6 +30,7 @@ reports at exit).
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -49,6 +50,7 @@ __all__ = [
     "SeedPath",
     "cartesian_line",
     "line_collision",
+    "vertical_line",
     "manipulability",
     "plan_seed",
     "solve_foot_pose",
@@ -243,6 +245,22 @@ def _foot_path(robot: AthleteModel, q_full: np.ndarray, leg: int, qs: np.ndarray
     return np.array(out)
 
 
+def vertical_line(
+    robot: AthleteModel, q_full: np.ndarray, leg: int, heights: Sequence[float], n: int = 8
+) -> tuple[np.ndarray | None, str]:
+    """The leg's joint path moving its foot straight up by the first reachable of ``heights``.
+
+    Returns ``(path (n, 6), "")``, or ``(None, why)`` when no height is reachable.
+    """
+    why = ""
+    for h in heights:
+        try:
+            return _vertical(robot, q_full, leg, float(h), n), ""
+        except Unreachable as exc:
+            why = str(exc)
+    return None, why
+
+
 def line_collision(
     robot: AthleteModel,
     q_full: np.ndarray,
@@ -342,14 +360,7 @@ def plan_seed(
     apex = max(p_s[2], p_t[2]) + lift_height
     lines = []
     for q_end, p_end, name in ((q0, p_s, "lift-off"), (q_goal_full, p_t, "touch-down")):
-        line = None
-        msg = ""
-        for h in (apex - p_end[2], lift_height):
-            try:
-                line = _vertical(robot, q_end, i, h, line_points)
-                break
-            except Unreachable as exc:
-                msg = str(exc)
+        line, msg = vertical_line(robot, q_end, i, (apex - p_end[2], lift_height), line_points)
         if line is None:
             return fail(
                 Status.UNREACHABLE, f"leg {i}: the vertical {name} line is out of reach: {msg}"

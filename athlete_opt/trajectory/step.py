@@ -52,9 +52,9 @@ from athlete_opt.trajectory.result import StepTrajectory
 from athlete_opt.trajectory.seed import (
     PLANNERS,
     SeedPath,
-    cartesian_line,
     line_collision,
     plan_seed,
+    vertical_line,
 )
 from athlete_opt.trajectory.smooth import SOLVERS, smooth_step
 
@@ -250,13 +250,7 @@ def check_step_target(
     if stance.contacts[i]:
         ends.insert(0, (np.array(stance.q, dtype=float), p_s, "lift-off"))
     for q_end, p_end, name in ends:
-        line, why = None, ""
-        for h in (apex - p_end[2], lift_height):
-            try:
-                line = cartesian_line(robot, q_end, i, np.array([0.0, 0.0, h]), n=8)
-                break
-            except Unreachable as exc:
-                why = str(exc)
+        line, why = vertical_line(robot, q_end, i, (apex - p_end[2], lift_height))
         if line is None:
             return Status.UNREACHABLE, f"leg {i}: the vertical {name} line is out of reach: {why}"
         z_end = float(p_end[2])
