@@ -809,6 +809,7 @@ class RoutePlanner:
         off = 0.5 * (factor - 1) * res
         self._origin = (terrain.origin[0] + off, terrain.origin[1] + off)
         self._classes = self._classify()
+        self._edge = self._edge_mask()  # constant: computed once
         self._grids: dict[str, _Grid] = {}
 
     # ------------------------------------------------------------------ set-up
@@ -990,10 +991,14 @@ class RoutePlanner:
         )
         return xy
 
+    def _cell_centres(self) -> FloatArray:
+        """World ``(x, y)`` of every cell centre, ``(rows, cols, 2)``."""
+        rows, cols = np.indices(self.shape)
+        return self.cell_center(np.stack([rows, cols], axis=-1))
+
     def _edge_mask(self) -> NDArray[np.bool_]:
         """Cells whose centre is closer than :attr:`edge_margin` to the map's edge."""
-        rows, cols = np.indices(self.shape)
-        c = self.cell_center(np.stack([rows, cols], axis=-1))
+        c = self._cell_centres()
         x0, x1, y0, y1 = self._terrain.bounds
         d = np.minimum.reduce([c[..., 0] - x0, x1 - c[..., 0], c[..., 1] - y0, y1 - c[..., 1]])
         return d < self.edge_margin
@@ -1009,8 +1014,7 @@ class RoutePlanner:
             raise InvalidInput("keep_out must be a sequence of (x, y, radius) [m]") from None
         if not np.all(np.isfinite(d)) or np.any(d[:, 2] < 0):
             raise InvalidInput("keep_out discs need finite centres and radii >= 0 [m]")
-        rows, cols = np.indices(self.shape)
-        centres = self.cell_center(np.stack([rows, cols], axis=-1))
+        centres = self._cell_centres()
         for x, y, r in d:
             mask |= np.hypot(centres[..., 0] - x, centres[..., 1] - y) <= r
             if self._terrain.contains((x, y)):
@@ -1122,15 +1126,11 @@ class RoutePlanner:
         cells = [self._cell_of(p, "start_xy" if k == 0 else names[k]) for k, p in enumerate(points)]
         grid = self._grid(objective, reward)
         kept = self._keep_out_mask(keep_out)
-        edge = self._edge_mask()
+        edge = self._edge.copy()
         for c in (cells[0], cells[-1]):
             edge[c] = False
-        if edge.any():
-            kept_or_edge = kept | edge
-        else:
-            kept_or_edge = kept
-        if kept_or_edge.any():
-            cost = np.where(kept_or_edge, math.inf, grid.cost)
+        if (kept | edge).any():
+            cost = np.where(kept | edge, math.inf, grid.cost)
             cost.flags.writeable = False
             grid = _Grid(cost, self._cell_size)
         if engine == "auto":
