@@ -805,9 +805,8 @@ class RollController(Controller):
     The chassis twist is ``distance * (cos h, sin h)`` plus ``dyaw`` spread over a path parameter
     ``s`` in [0, 1] with a trapezoidal profile (foot speeds at most ``max_speed``). Each wheel is
     steered along its own velocity ``d u + dyaw z x r_i`` (tangent to the circle for a rotation in
-    place) by the wrist IK, and spun at ``|v_i| / r_w`` (the *nominal* radius: a wheel of another
-    true radius drifts) by its servo. Phases: *steer* the wheels in place (feet fixed), *roll*,
-    *settle* (wheels locked again).
+    place) by the wrist IK, and spun at ``|v_i| / r_w`` (the *nominal* radius) by its servo.
+    Phases: *steer* the wheels in place (feet fixed), *roll*, *settle* (wheels locked again).
 
     The leg IK runs at ``1 / (ik_every * tick)`` (10 Hz) from the measured chassis x, y and yaw
     (predicted one update ahead), so the legs never fight the wheels for the chassis position.
@@ -816,8 +815,14 @@ class RollController(Controller):
     the height follows through a critically damped filter of natural frequency ``z_omega``
     rad/s, so it rises smoothly when a foot touches down on a ledge); each loaded
     foot is horizontally compliant -- its target is where its wheel actually rolls, pulled back
-    by ``pull`` (30 % per update) toward its place in the hexagon, so wheels rolling at slightly
-    different speeds (radius errors, slopes, bumps) build no internal forces -- and its height
+    by ``pull`` (30 % per update) toward its place ``p_i`` in the hexagon -- and the *wheel*
+    tracks that place: it is steered and spun for the velocity
+    ``v_i = v_ff,i + k_track (p_i - x_i)`` (the steering change at most ``max_track_steer``
+    rad, faded in with speed), so wheels rolling at slightly different speeds (radius errors,
+    slopes, bumps) neither deform the stance nor, roll after roll, build internal forces
+    between the legs (measured on the base-camp terrain: without the wheel term the feet drift
+    ~3 cm per 4 m roll and the largest torque ratio creeps from 0.30 to 0.86 in six rolls; with
+    it the drift is < 2 mm per roll and the ratio stays at 0.32). Its height
     target is its measured height plus an admittance offset ``dz_i`` that balances the loads::
 
         d(dz_i)/dt = k_a (F_i - F_des_i),  F_des = argmin |F|^2 s.t. sum F = m g,
@@ -844,6 +849,8 @@ class RollController(Controller):
     ik_every = 10
     k_admit = 2.0e-5
     pull = 0.3
+    k_track = 0.5
+    max_track_steer = 0.2
     lift_height = 0.3
 
     def __init__(
@@ -921,6 +928,7 @@ class RollController(Controller):
         self.T_steer = 0.0 if np.max(np.abs(wrist)) < 1e-3 else max(0.5, 1.875 * big)
         self.theta = self.ref[sim.servos.wheel].copy()
         self.spin = np.zeros(6)
+        self.spin_track = np.zeros(6)
         self.dz = np.zeros(6)
         self.events = list(self.schedule)
         self.lift_h: dict[int, float] = {}
@@ -975,18 +983,33 @@ class RollController(Controller):
         rz = rot_z(yaw)
         rates = self._foot_rate(m.feet[:, :2] - m.base.translation[:2])
         ref = self.ref.copy()
+        track = np.zeros((6, 3))  # wheel-tracking velocity [m/s], world frame
         for i in range(6):
-            if np.linalg.norm(rates[i, :2]) * sdot > 1e-4 and i not in self.lifted:
-                self.heading[i] = math.atan2(rates[i, 1], rates[i, 0])
             if self.compliance:
                 tgt = chassis.translation + rz @ np.array([self.rel[i, 0], self.rel[i, 1], 0.0])
+            if np.linalg.norm(rates[i, :2]) * sdot > 1e-4 and i not in self.lifted:
+                v_ff = rates[i, :2] * sdot
+                if self.compliance:
+                    # the wheel itself tracks the foot's place in the hexagon: its velocity is
+                    # the feedforward plus k_track times the place error (steered and spun so),
+                    # so the wheels, not the legs, take up rolling-speed differences and the
+                    # stance does not deform roll after roll
+                    err = tgt[:2] - (m.feet[i, :2] + v_ff * ahead)
+                    track[i, :2] = self.k_track * err
+                v = v_ff + track[i, :2]
+                dev = wrap_angle(math.atan2(v[1], v[0]) - math.atan2(v_ff[1], v_ff[0]))
+                # steering corrections fade in with speed (a slow wheel would turn far)
+                cap = self.max_track_steer * min(1.0, float(np.linalg.norm(v_ff)) / self.max_speed)
+                dev = float(np.clip(dev, -cap, cap))
+                self.heading[i] = math.atan2(v_ff[1], v_ff[0]) + dev
+            if self.compliance:
                 if i in self.lifted:
                     tgt[2] = self._lifted_z(sim, m, i, t_roll, chassis.translation[2])
                 else:
                     # horizontally compliant: follow the wheel where it actually rolls, pulled
                     # softly back to its place in the hexagon (no fight between the legs
                     # when wheels roll at slightly different speeds, on slopes or over bumps)
-                    rolled = m.feet[i, :2] + rates[i, :2] * sdot * ahead
+                    rolled = m.feet[i, :2] + (rates[i, :2] * sdot + track[i, :2]) * ahead
                     tgt[:2] = rolled + self.pull * (tgt[:2] - rolled)
                     tgt[2] = m.feet[i, 2] + self.dz[i]
             else:
@@ -1023,6 +1046,8 @@ class RollController(Controller):
             ]
         )
         self.spin = -np.sum(rates * axd, axis=1) / sim.wheel_radius
+        track[:, 2] = -(n[:, 0] * track[:, 0] + n[:, 1] * track[:, 1]) / n[:, 2]
+        self.spin_track = -np.sum(track * axd, axis=1) / sim.wheel_radius
 
     def _admittance(self, sim: Simulator, m: Measurement, contact: list[int], dt: float) -> None:
         if self.unload is not None:
@@ -1138,7 +1163,7 @@ class RollController(Controller):
         if sdot > 0.0:
             # every wheel spins at its ground speed, lifted ones too: a wheel leaves the ground
             # and touches down again rolling, without skidding
-            self.theta += sim.tick * sdot * self.spin
+            self.theta += sim.tick * (sdot * self.spin + self.spin_track)
         self.ref[sim.servos.wheel] = self.theta
         return self.ref
 
