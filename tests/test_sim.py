@@ -753,3 +753,32 @@ def test_limits_are_configurable(robot, flat, nominal):
     res = strict.execute(Step(0, nominal.feet[0] + np.array([0.1, 0.0, 0.0]), lift_height=0.15))
     assert res.status is Status.TRACKING_ERROR  # joint sag alone puts the foot > 0.1 mm off
     assert "from its target" in res.message
+
+
+def test_swing_into_an_unmapped_block_stops_the_move(robot, nominal):
+    """A step planned on flat ground swings into a 0.3 m block the plan did not know about:
+    the collision stop ends the move with the foot against the block, no servo saturates and
+    the other five feet stay loaded (before it, the swing pushed on until a standing leg
+    saturated)."""
+    flat = ao.Terrain.flat(size=(10, 10), resolution=0.05)
+    foot = nominal.feet[1]
+    target = foot + np.array([0.5, 0.0, 0.0])
+    z = np.zeros(flat.shape)
+    xx, yy = np.meshgrid(flat.x, flat.y)
+    z[(np.abs(xx - foot[0] - 0.25) < 0.06) & (np.abs(yy - foot[1]) < 0.4)] = 0.3
+    blocked = flat.with_elevation(z)
+    s = Simulator(robot, blocked, seed=0)
+    s.reset(nominal)
+    res = s.execute(_step_move(robot, nominal, 1, target, lift=0.15))
+    assert res.status is Status.TRACKING_ERROR, res.message
+    assert "struck the terrain" in res.message
+    assert res.max_torque_ratio < 1.0
+    f = res.state.feet[1]
+    assert f[0] < foot[0] + 0.25  # stopped short of the block's far side
+    assert res.state.contacts[[0, 2, 3, 4, 5]].all()
+    assert res.state.tilt < math.radians(3.0)
+    # the same move over flat ground is fine (the guard does not fire on the touch-down)
+    s2 = Simulator(robot, flat, seed=0)
+    s2.reset(nominal)
+    ok = s2.execute(_step_move(robot, nominal, 1, target, lift=0.15))
+    assert ok.status is Status.OK, ok.message

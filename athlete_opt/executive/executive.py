@@ -734,10 +734,12 @@ class Executive:
     def _relax(self, ftok: int, message: str = "") -> None:
         """After an aborted command: relieve the strained legs before replanning.
 
-        An aborted command leaves the servos pushing towards a pose the robot did not reach and
-        the wheels holding the tangential load by friction. Each leg named in the failure (or
-        all) is lifted and put down again (``Recalibrate``), which lets its wheel and joints
-        unload, after the references are moved to the measured pose.
+        An aborted command leaves the servos pushing towards a pose the robot did not reach, the
+        wheels holding the tangential load by friction, and perhaps a foot in the air. The
+        references are moved to the measured pose; then feet left off the ground are put down
+        (``Recalibrate`` lifts a leg and lowers it until it touches), and each standing leg
+        whose joint the failure names (a torque limit) is lifted and put down again, which lets
+        its wheel and joints unload.
         """
         q = np.asarray(self.sim.state().q, dtype=float)
         legs_all = tuple(range(6))
@@ -749,9 +751,15 @@ class Executive:
             label="relax after an aborted command",
         )
         self._replan("cspace", "command_failed", "relax the servos and unload the strained legs")
-        self._execute(relax, ftok)
-        named = sorted({int(m) for m in re.findall(r"leg(\d)_", message)})
-        self._execute(cmd.Recalibrate(legs=tuple(named) if named else legs_all), ftok)
+        res = self._execute(relax, ftok)
+        contacts = np.asarray(res.state.contacts, dtype=bool)
+        named = {int(m) for m in re.findall(r"leg(\d)_", message)}
+        down = tuple(int(i) for i in np.flatnonzero(~contacts))
+        strained = tuple(sorted(i for i in named if contacts[i]))
+        if down:
+            self._execute(cmd.Recalibrate(legs=down), ftok)
+        if strained:
+            self._execute(cmd.Recalibrate(legs=strained), ftok)
 
     def _strained_legs(self, state: Any) -> list[tuple[int, float]]:
         """Legs of a six-foot stance working above ``strain_threshold``, most strained first."""

@@ -296,7 +296,24 @@ class JointMoveController(Controller):
     2 cm is unloaded first (weight shift, as :class:`StepController`); the
     move starts when those feet are unloaded (or the wait is over), and the mark is cleared
     once the foot is 2 cm up.
+
+    A listed leg whose foot the move raises is *guarded*: once it is off the ground, a sensed
+    force above ``bump_factor * touch_force`` while the planned foot is still more than
+    ``bump_clearance`` above its planned end height (forward kinematics of the references,
+    base fixed) means the swing struck terrain the plan did not know about; the move stops
+    there, holding, with ``TRACKING_ERROR`` (a real leg's collision stop) instead of pushing the
+    foot on into the obstacle until a standing leg saturates. A guarded foot that ends the
+    move without carrying ``seek_load * touch_force`` (the ground is lower than the plan's
+    map, or the foot only grazes it) is lowered along the vertical at ``seek_speed`` until it
+    does, at most ``seek_depth`` (a guarded move to contact), so the weight distribution counts
+    it and loads it; the settle period starts after that.
     """
+
+    bump_factor = 1.5
+    bump_clearance = 0.05
+    seek_speed = 0.05
+    seek_depth = 0.10
+    seek_load = 2.0
 
     def __init__(
         self,
@@ -324,9 +341,13 @@ class JointMoveController(Controller):
             sim.event(f"transition of {gap.max():.3f} rad to the first sample ({self.t0:.2f} s)")
         self.q_start = q0
         self.nominal_duration = self.t0 + cmd.duration + self.settle
+        self.seeking: dict[int, tuple[np.ndarray, float]] | None = None
+        self.t_seek_end: float | None = None
         self.t_shift: float | None = 0.0
         self.raised: dict[int, float] = {}
+        sim.roll_shape = None  # the stance changes shape
         m = sim.measure()
+        self._guard(sim, m)
         holding = [i for i in range(6) if i not in cmd.legs and m.sensed[i] > self.touch]
         if self.unload is not None and len(holding) >= 3:  # the base stays where it is
             for k, leg in enumerate(cmd.legs):
@@ -337,6 +358,86 @@ class JointMoveController(Controller):
                 self.t_shift = None
                 self.nominal_duration += self.unload[1]
         return None
+
+    def _guard(self, sim: Simulator, m: Measurement) -> None:
+        """Per raised leg: the samples where the planned foot is above its end height."""
+        self.guarded: dict[int, np.ndarray] = {}  # leg -> bool per sample
+        self.airborne: set[int] = set()
+        self.bump: tuple[int, np.ndarray, float] | None = None
+        self.z0: dict[int, float] = {}  # foot height at the start
+        q = sim.q.copy()
+        for k, leg in enumerate(self.cmd.legs):
+            if m.sensed[leg] <= self.touch:
+                continue  # a leg already in the air: nothing to tell a bump from
+            qi = sim.robot.q_indices(leg)
+            z = np.empty(len(self.cmd.q))
+            for j, row in enumerate(self.cmd.q[:, 6 * k : 6 * k + 6]):
+                q[qi] = row
+                z[j] = sim.robot.foot_position(q, leg)[2]
+            if z.max() - z[0] > 0.02:
+                self.guarded[leg] = z - z[-1] > self.bump_clearance
+                self.z0[leg] = float(m.feet[leg, 2])
+
+    def _seek(self, sim: Simulator, t: float) -> bool:
+        """Lower the guarded feet that did not touch; False once every one touched or gave up."""
+        m = sim.measure()
+        if self.seeking is None:
+            light = [leg for leg in self.guarded if m.sensed[leg] < self.seek_load * self.touch]
+            self.seeking = {leg: (m.feet[leg].copy(), t) for leg in light}
+            self.nominal_duration += self.seek_depth / self.seek_speed
+        for leg, (p0, ts) in list(self.seeking.items()):
+            dz = self.seek_speed * (t - ts)
+            if m.sensed[leg] > self.seek_load * self.touch or dz > self.seek_depth:
+                found = m.sensed[leg] > self.seek_load * self.touch
+                sim.event(
+                    f"leg {leg} {'touched' if found else 'found no ground'} "
+                    f"{dz:.3f} m below its planned end"
+                )
+                del self.seeking[leg]
+                continue
+            cols = sim.servos.leg_slices[leg]
+            q, _, ok = leg_ik(
+                sim, leg, m.base, p0 - np.array([0.0, 0.0, dz]), m.headings[leg], self.ref[cols]
+            )
+            if ok[0]:
+                self.ref[cols] = q[0]
+        if self.seeking:
+            return True
+        self.t_seek_end = t
+        return False
+
+    def _bumped(self, sim: Simulator, tm: float) -> bool:
+        """Whether a guarded swing struck the terrain at move time ``tm``."""
+        if not self.guarded:
+            return False
+        m = sim.measure()
+        k = int(np.clip(np.searchsorted(self.cmd.t, tm, side="right") - 1, 0, len(self.cmd.t) - 1))
+        for leg, above in self.guarded.items():
+            if leg not in self.airborne:
+                if m.feet[leg, 2] > self.z0[leg] + 0.02 and m.sensed[leg] < self.touch:
+                    self.airborne.add(leg)
+                continue
+            late = above[k:]  # still above the end at this sample and the next
+            if (
+                above[k]
+                and late[: min(2, len(late))].all()
+                and (m.sensed[leg] > self.bump_factor * self.touch)
+            ):
+                self.bump = (leg, m.feet[leg].copy(), float(m.sensed[leg]))
+                return True
+        return False
+
+    def finish(self, sim: Simulator) -> tuple[Status, str] | None:
+        """Final check (see :meth:`Controller.finish`)."""
+        if getattr(self, "bump", None) is None:
+            return None
+        leg, p, f = self.bump
+        return (
+            Status.TRACKING_ERROR,
+            f"leg {leg} struck the terrain at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m during its "
+            f"swing ({f:.0f} N sensed): the terrain there is higher than the plan's map; "
+            "the move stopped with the foot on it",
+        )
 
     def _rise(self, sim: Simulator, leg: int, k: int) -> float:
         """Highest rise [m] of ``leg``'s foot along the move (forward kinematics, base fixed)."""
@@ -383,7 +484,14 @@ class JointMoveController(Controller):
                     sim.loads.unload.discard(leg)
                     del self.raised[leg]
         t = t - self.t_shift
-        if t > self.t0 + self.cmd.duration + self.settle + 1e-9:
+        t_end = self.t0 + self.cmd.duration
+        if t > t_end and self.guarded and self.t_seek_end is None:
+            if self._seek(sim, t):
+                return self.ref
+        if t > (self.t_seek_end or t_end) + self.settle + 1e-9:
+            return None
+        if t >= self.t0 and self._bumped(sim, t - self.t0):
+            sim.event(self.finish(sim)[1])
             return None
         if t < self.t0:
             s = min_jerk(t / self.t0)
@@ -455,6 +563,7 @@ class StepController(Controller):
 
     def start(self, sim: Simulator) -> str | None:
         """Plan from the measured state (see :meth:`Controller.start`)."""
+        sim.roll_shape = None  # the stance changes shape
         m = sim.measure()
         leg = self.leg
         p0 = m.feet[leg].copy()
@@ -669,9 +778,10 @@ class StepController(Controller):
 class ShiftController(Controller):
     """Move the chassis by ``delta`` [m] (world) and turn it by ``dyaw`` [rad] about its centre.
 
-    Every loaded foot stays fixed on the ground (IK of each loaded leg along a minimum-jerk
-    chassis path, with ``IK(T C0, p) = IK(C0, T^-1 p)`` for the world transform ``T``); lifted
-    legs ride along unchanged.
+    Every foot on the ground (in the weight distribution's contact set, or sensing more than
+    ``touch_force``) stays fixed there (IK of each such leg along a minimum-jerk chassis path,
+    with ``IK(T C0, p) = IK(C0, T^-1 p)`` for the world transform ``T``); lifted legs ride
+    along unchanged.
     """
 
     def __init__(self, delta: np.ndarray, dyaw: float, settle: float, touch_force: float) -> None:
@@ -685,9 +795,13 @@ class ShiftController(Controller):
 
     def start(self, sim: Simulator) -> str | None:
         """Plan from the measured state (see :meth:`Controller.start`)."""
+        sim.roll_shape = None  # the stance changes shape
         m = sim.measure()
         c0 = m.base.translation.copy()
-        self.legs = [i for i in range(6) if m.sensed[i] > self.touch_force]
+        # the feet on the ground: the weight distribution's contact set (a lightly loaded foot
+        # below touch_force is still on the ground and must stay put), or the force sensors
+        on = sim.loads.contact if sim.limits.load_distribution else np.zeros(6, dtype=bool)
+        self.legs = [i for i in range(6) if on[i] or m.sensed[i] > self.touch_force]
         self.ref = sim.q_ref.copy()
         n = 25
         self.u = np.linspace(0.0, 1.0, n)
@@ -817,9 +931,12 @@ class RollController(Controller):
     foot is horizontally compliant -- its target is where its wheel actually rolls, pulled back
     by ``pull`` (30 % per update) toward its place ``p_i`` in the hexagon -- and the *wheel*
     tracks that place: it is steered and spun for the velocity
-    ``v_i = v_ff,i + k_track (p_i - x_i)`` (the steering change at most ``max_track_steer``
-    rad, faded in with speed), so wheels rolling at slightly different speeds (radius errors,
-    slopes, bumps) neither deform the stance nor, roll after roll, build internal forces
+    ``v_i = v_ff,i + k_track (p_i - x_i)`` (the error clipped to ``max_track_error`` m, the
+    steering change at most ``max_track_steer`` rad, faded in with speed, and no tracking for a
+    wheel lagging its reference by ``max_track_lag`` rad: blocked or skidding; only the
+    stance's deformation is tracked, not its rigid drift, which is the chassis' own), so wheels
+    rolling at slightly different speeds (radius errors, slopes, bumps) neither deform the
+    stance nor, roll after roll, build internal forces
     between the legs (measured on the base-camp terrain: without the wheel term the feet drift
     ~3 cm per 4 m roll and the largest torque ratio creeps from 0.30 to 0.86 in six rolls; with
     it the drift is < 2 mm per roll and the ratio stays at 0.32). Its height
@@ -851,6 +968,9 @@ class RollController(Controller):
     pull = 0.3
     k_track = 0.5
     max_track_steer = 0.2
+    max_track_error = 0.05
+    track_deadband = 0.005
+    max_track_lag = 0.05
     lift_height = 0.3
 
     def __init__(
@@ -889,6 +1009,16 @@ class RollController(Controller):
         self.c0 = m.base.translation.copy()
         yaw0 = float(m.rpy[2])
         self.rel = (m.feet - self.c0) @ rot_z(yaw0)  # foot offsets in the level chassis frame
+        # consecutive rolls keep the shape the first one started with (no slow creep of the
+        # stance, a few mm per roll within the tracking deadband, over many rolls)
+        shape = sim.roll_shape
+        if (
+            shape is not None
+            and not self.lifted0
+            and np.max(np.linalg.norm(shape[:, :2] - self.rel[:, :2], axis=1)) < 0.1
+        ):
+            self.rel[:, :2] = shape[:, :2]
+        sim.roll_shape = None if self.lifted0 else self.rel.copy()
         self.lifted = set(self.lifted0)
         self.contact = [i for i in range(6) if i not in self.lifted]
         zc = m.feet[self.contact, 2] if self.contact else m.feet[:, 2]
@@ -983,19 +1113,14 @@ class RollController(Controller):
         rz = rot_z(yaw)
         rates = self._foot_rate(m.feet[:, :2] - m.base.translation[:2])
         ref = self.ref.copy()
-        track = np.zeros((6, 3))  # wheel-tracking velocity [m/s], world frame
+        track = self._track(m, chassis, rz, rates, sdot, ahead) if self.compliance else None
+        if track is None:
+            track = np.zeros((6, 3))  # wheel-tracking velocity [m/s], world frame
         for i in range(6):
             if self.compliance:
                 tgt = chassis.translation + rz @ np.array([self.rel[i, 0], self.rel[i, 1], 0.0])
             if np.linalg.norm(rates[i, :2]) * sdot > 1e-4 and i not in self.lifted:
                 v_ff = rates[i, :2] * sdot
-                if self.compliance:
-                    # the wheel itself tracks the foot's place in the hexagon: its velocity is
-                    # the feedforward plus k_track times the place error (steered and spun so),
-                    # so the wheels, not the legs, take up rolling-speed differences and the
-                    # stance does not deform roll after roll
-                    err = tgt[:2] - (m.feet[i, :2] + v_ff * ahead)
-                    track[i, :2] = self.k_track * err
                 v = v_ff + track[i, :2]
                 dev = wrap_angle(math.atan2(v[1], v[0]) - math.atan2(v_ff[1], v_ff[0]))
                 # steering corrections fade in with speed (a slow wheel would turn far)
@@ -1048,6 +1173,42 @@ class RollController(Controller):
         self.spin = -np.sum(rates * axd, axis=1) / sim.wheel_radius
         track[:, 2] = -(n[:, 0] * track[:, 0] + n[:, 1] * track[:, 1]) / n[:, 2]
         self.spin_track = -np.sum(track * axd, axis=1) / sim.wheel_radius
+
+    def _track(
+        self,
+        m: Measurement,
+        chassis: pin.SE3,
+        rz: np.ndarray,
+        rates: np.ndarray,
+        sdot: float,
+        ahead: float,
+    ) -> np.ndarray | None:
+        """Wheel-tracking velocities ``(6, 3)`` [m/s] (None: fewer than three wheels rolling).
+
+        ``k_track`` times the *deformation* of the rolling stance: the place errors less their
+        rigid-body part (a translation and a turn about the centroid, the chassis' own drift:
+        the wheels must not push the chassis, only keep the hexagon), less ``track_deadband``,
+        at most ``max_track_error``.
+        """
+        rolling = [
+            i
+            for i in range(6)
+            if i not in self.lifted and np.linalg.norm(rates[i, :2]) * sdot > 1e-4
+        ]
+        if len(rolling) < 3:
+            return None
+        idx = np.array(rolling)
+        place = chassis.translation[:2] + (rz[:2, :2] @ self.rel[idx, :2].T).T
+        err = place - (m.feet[idx, :2] + rates[idx, :2] * sdot * ahead)
+        r = place - place.mean(axis=0)
+        err = err - err.mean(axis=0)
+        w = float(np.sum(r[:, 0] * err[:, 1] - r[:, 1] * err[:, 0]) / max(np.sum(r * r), 1e-9))
+        err = err - w * np.column_stack([-r[:, 1], r[:, 0]])
+        norm = np.maximum(np.linalg.norm(err, axis=1, keepdims=True), 1e-9)
+        err *= np.clip(norm - self.track_deadband, 0.0, self.max_track_error) / norm
+        track = np.zeros((6, 3))
+        track[idx, :2] = self.k_track * err
+        return track
 
     def _admittance(self, sim: Simulator, m: Measurement, contact: list[int], dt: float) -> None:
         if self.unload is not None:
@@ -1163,7 +1324,10 @@ class RollController(Controller):
         if sdot > 0.0:
             # every wheel spins at its ground speed, lifted ones too: a wheel leaves the ground
             # and touches down again rolling, without skidding
-            self.theta += sim.tick * (sdot * self.spin + self.spin_track)
+            # anti-windup: a wheel that does not follow (blocked, skidding) gets no tracking
+            lag = self.theta - sim.q[7:][sim.servos.wheel]
+            follow = (np.abs(lag) < self.max_track_lag) | (lag * self.spin_track < 0.0)
+            self.theta += sim.tick * (sdot * self.spin + np.where(follow, self.spin_track, 0.0))
         self.ref[sim.servos.wheel] = self.theta
         return self.ref
 

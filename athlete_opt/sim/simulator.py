@@ -357,6 +357,8 @@ class Simulator:
         )
         self._ready = False
         self._events: list[tuple[float, str]] = []
+        # the stance shape (foot offsets in the level chassis frame) consecutive rolls keep
+        self.roll_shape: np.ndarray | None = None
         self._meas: Measurement | None = None
 
     # ------------------------------------------------------------------ state
@@ -563,6 +565,7 @@ class Simulator:
         if stance.q.shape != (self._model.nq,):
             raise InvalidInput(f"stance.q has shape {stance.q.shape}, expected ({self._model.nq},)")
         q = np.array(stance.q, dtype=float)
+        self.roll_shape = None
         pin.forwardKinematics(self._model, self._kdata, q)
         hom = np.array([self._kdata.oMi[j].homogeneous for j in self._wheel_jids])
         low = hom[:, :3, 3].copy()
