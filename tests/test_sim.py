@@ -782,3 +782,38 @@ def test_swing_into_an_unmapped_block_stops_the_move(robot, nominal):
     s2.reset(nominal)
     ok = s2.execute(_step_move(robot, nominal, 1, target, lift=0.15))
     assert ok.status is Status.OK, ok.message
+
+
+def test_recalibrate_puts_down_a_foot_left_in_the_air(robot, flat, nominal):
+    """A foot an aborted command left 0.3 m up (beyond a normal recalibration's 12 cm search)
+    is put down by Recalibrate, which searches up to 0.6 m below it."""
+    s = Simulator(robot, flat, seed=0)
+    s.reset(nominal)
+    up = s.execute(JointMove((2,), np.linspace(0.0, 4.0, 11), _lift_path(robot, nominal, 2, 0.3)))
+    assert up.status is Status.OK, up.message
+    assert not up.state.contacts[2] and up.state.feet[2, 2] > 0.25
+    res = s.execute(Recalibrate((2,)))
+    assert res.status is Status.OK, res.message
+    assert res.state.contacts.all()
+    assert abs(res.state.feet[2, 2] - flat.height_at(res.state.feet[2, :2])) < 0.02
+
+
+def test_a_servo_saturated_before_a_command_does_not_abort_the_recovery(robot, flat, nominal):
+    """A hip-yaw push against a pinned foot saturates and is aborted, leaving the servo
+    saturated; the relax that follows (references to the measured angles: it unloads the
+    servo) must run to its end instead of being aborted by the saturation it is removing."""
+    s = Simulator(robot, flat, seed=0, limits=Limits(load_distribution=False))
+    s.reset(nominal)
+    q0 = nominal.q[robot.q_indices(0)].copy()
+    q1 = q0.copy()
+    q1[0] += 0.06
+    push = s.execute(JointMove((0,), [0.0, 0.5, 2.0], np.stack([q0, q1, q1])))
+    assert push.status is Status.TORQUE_LIMIT and "leg0_hip_yaw" in push.message
+    j = s.servos.leg_slices[0][0]
+    assert abs(s.state().tau[6 + j]) >= robot.effort_limit[6 + j] - 1e-6  # still saturated
+    q = s.state().q
+    qq = np.concatenate([q[robot.q_indices(i)] for i in range(6)])
+    relax = s.execute(JointMove(tuple(range(6)), [0.0, 1.0], np.vstack([qq, qq])))
+    assert relax.status is Status.OK, relax.message
+    ratio = np.abs(relax.state.tau[6:]) / robot.effort_limit[6:]
+    assert ratio.max() < 0.9

@@ -100,7 +100,10 @@ class Limits:
         fall_speed: chassis sink rate [m/s] (or tilt rate [rad/s]) that, with the centre of
             mass outside the support polygon, means the robot is falling over.
         slip: distance [m] a loaded wheel may slide during a command before it is ``SLIPPED``.
-        torque_grace: time [s] a servo may stay saturated before the command is aborted.
+        torque_grace: time [s] a servo may stay saturated before the command is aborted. A
+            servo already saturated when the command starts (a load the command did not
+            cause, e.g. a recovery from an aborted step) aborts it only if it yields further,
+            its tracking error growing by more than ``yield_tolerance`` [rad].
         tracking: joint error [rad] that, held for ``tracking_grace`` [s], aborts a command.
         tracking_grace: see ``tracking``.
         final_tracking: joint error [rad] allowed at the end of a command.
@@ -144,6 +147,7 @@ class Limits:
     fall_speed: float = 0.05
     slip: float = 0.03
     torque_grace: float = 0.3
+    yield_tolerance: float = 0.02
     tracking: float = 0.2
     tracking_grace: float = 0.5
     final_tracking: float = 0.05
@@ -166,6 +170,7 @@ class Limits:
             "fall_speed",
             "slip",
             "torque_grace",
+            "yield_tolerance",
             "tracking",
             "tracking_grace",
             "final_tracking",
@@ -680,7 +685,9 @@ class Simulator:
           big yaws).
         * ``Roll``: steer, roll with active compliance, lift/put down legs per the schedule.
         * ``Recalibrate``: lift each listed leg 10 cm in turn, re-zero its force sensor at the
-          top (0.5 s pause), put it down; clears the refusal fault of those legs.
+          top (0.5 s pause), put it down; clears the refusal fault of those legs. A leg that
+          starts in the air searches for the ground up to 0.6 m below (the way to put down a
+          foot an aborted command left up).
 
         Returns:
             The :class:`ExecutionResult`; a refused command (sensor drift) or one the onboard IK
@@ -749,6 +756,9 @@ class Simulator:
                 unload=self._unload,
             )
         if isinstance(c, Recalibrate):
+            # each leg is lifted 10 cm and put back; a leg in the air (left there by an aborted
+            # command) searches for the ground up to 0.6 m below where it was
+            air = {leg: self.sensed(leg) < lim.unload_force for leg in c.legs}
             parts: list[Controller] = [
                 StepController(
                     leg,
@@ -756,6 +766,7 @@ class Simulator:
                     0.1,
                     0.3,
                     lim.touch_force,
+                    search_depth=0.6 if air[leg] else 0.12,
                     pause=0.5,
                     on_apex=self._recalibrate_leg,
                     splay=self._splay,
@@ -912,6 +923,9 @@ class Simulator:
         time_out = ctrl.nominal_duration + 30.0
         aborted = False
         cmd_ref = self._qref
+        # servos saturated before the command: they abort it only if they yield further
+        pre_sat = self._sat_time > 0.0
+        err0 = np.abs(self._qref - self._q[7:])
         while True:
             tc = self._t - t_start
             if t_fail is not None and tc >= t_fail:
@@ -943,8 +957,12 @@ class Simulator:
                 self._tip_reason = f"{why}, at t = {self._t:.2f} s"
                 self.event("tipped: " + why)
                 break
-            if np.max(self._sat_time) > lim.torque_grace:
-                j = int(np.argmax(self._sat_time))
+            over = self._sat_time > lim.torque_grace
+            if over.any() and pre_sat.any():
+                worse = np.abs(self._qref - self._q[7:]) > err0 + lim.yield_tolerance
+                over &= ~pre_sat | worse
+            if over.any():
+                j = int(np.argmax(np.where(over, self._sat_time, -1.0)))
                 name = self._model.names[j + 2]
                 status = Status.TORQUE_LIMIT
                 message = (
