@@ -244,33 +244,3 @@ def test_strained_legs_are_released(robot, field, tmp_path):
     assert sim.state().contacts.all()
     with pytest.raises(ao.errors.InvalidInput):
         Executive(robot, sim, strain_threshold=0.0)
-
-
-def test_intermediate_chassis_goal_moves_off_a_crater(robot, field, tmp_path):
-    """A horizon point in a small crater (bowl 0.7 m deep, 3 m radius: about the hexagon's
-    size) is moved to nearby ground where every foot of the nominal hexagon stands on even
-    ground; a point on flat ground is kept."""
-    xx, yy = np.meshgrid(field.x, field.y)
-    d = np.hypot(xx - 8.0, yy)
-    z = np.where(d < 3.0, -0.7 * (1 - (d / 3.0) ** 2), 0.0)
-    crater = field.with_elevation(z)
-    _, ex = make(robot, field, tmp_path)
-    here = ao.Pose2(1.0, 0.0, 0.0)
-    target = np.array([7.5, 0.0])
-    moved = ex._standable(crater, here, target)
-    assert np.linalg.norm(moved - target) > 0.4
-    # checked independently: the feet of the hexagon at the new goal, and their neighbourhood
-    feet = robot.nominal_foot_xy(ao.Pose2(moved[0], moved[1], 0.0))
-    ring = feet[:, None, :] + np.array([[0, 0], [0.3, 0], [-0.3, 0], [0, 0.3], [0, -0.3]])
-    hz = crater.height_at(ring.reshape(-1, 2)).reshape(6, 5)
-    at_target = robot.nominal_foot_xy(ao.Pose2(target[0], target[1], 0.0))
-    hz0 = crater.height_at(
-        (at_target[:, None, :] + np.array([[0, 0], [0.3, 0], [-0.3, 0], [0, 0.3], [0, -0.3]]))
-        .reshape(-1, 2)
-    ).reshape(6, 5)
-    assert np.ptp(hz0[:, 0]) > 0.3  # the crater under the original goal
-    # the feet stand on more even ground: less spread and less relief under the worst foot
-    assert np.ptp(hz[:, 0]) < np.ptp(hz0[:, 0])
-    assert np.max(np.ptp(hz, axis=1)) < np.max(np.ptp(hz0, axis=1))
-    flat_goal = np.array([4.0, 5.0])
-    np.testing.assert_allclose(ex._standable(crater, here, flat_goal), flat_goal)

@@ -132,10 +132,13 @@ class ExecutiveResult:
 class _GoalFailed(Exception):
     """A reactor's goal could not be achieved (carries the reason upward)."""
 
-    def __init__(self, reason: str, where: np.ndarray | None = None) -> None:
+    def __init__(
+        self, reason: str, where: np.ndarray | None = None, toward: np.ndarray | None = None
+    ) -> None:
         super().__init__(reason)
         self.reason = reason
         self.where = where
+        self.toward = toward  # the goal the robot was heading for when it got stuck
 
 
 class _Tipped(Exception):
@@ -378,6 +381,14 @@ class Executive:
                 where = exc.where if exc.where is not None else here.xy
                 cell = self._route_cell()
                 dist = float(np.linalg.norm(np.asarray(where) - here.xy))
+                if dist < 0.75 * cell and exc.toward is not None:
+                    # stuck where it stands: what blocks it lies ahead, towards the chassis
+                    # goal it could not reach; keep out of the ground just ahead
+                    ahead = np.asarray(exc.toward, dtype=float) - here.xy
+                    reach = float(np.linalg.norm(ahead))
+                    if reach > 1.5 * cell:
+                        where = here.xy + ahead * (min(reach, 2.0 * cell) / reach)
+                        dist = float(np.linalg.norm(where - here.xy))
                 if dist < 0.75 * cell:
                     raise _GoalFailed(
                         f"{exc.reason} (at the robot's own position: nothing to reroute around)"
@@ -484,7 +495,7 @@ class Executive:
                 "chassis", "at", {"xy": np.round(target, 3).tolist()}, owner="route", parent=rtok
             )
             try:
-                self._chassis_reactor(ctok.id, target, final=bool(np.allclose(target, goal)))
+                self._chassis_reactor(ctok.id, target)
                 self.db.set_status(ctok.id, TokenStatus.ACHIEVED, "chassis goal reached")
                 chassis_failures = 0
             except _GoalFailed as exc:
@@ -495,6 +506,7 @@ class Executive:
                 raise _GoalFailed(
                     f"chassis goal ({target[0]:.1f}, {target[1]:.1f}) failed: {exc.reason}",
                     where=exc.where if exc.where is not None else target,
+                    toward=target,
                 ) from exc
 
     # ------------------------------------------------------------------ chassis reactor
@@ -551,73 +563,14 @@ class Executive:
         self.planning_time["chassis"] += time.perf_counter() - t0
         return plan
 
-    def _stance_badness(self, local: Terrain, xy: np.ndarray, yaw: float) -> float:
-        """How badly the nominal hexagon at ``(xy, yaw)`` stands on ``local`` (0: well).
-
-        The sum over the feet of the excess over ``0.1`` m of the ground's relief within
-        ``0.3`` m of the foot, plus the excess over ``0.3`` m of the spread of the feet's
-        heights; infinite if a foot is on unknown or off-map ground.
-        """
-        feet = self.robot.nominal_foot_xy(Pose2(float(xy[0]), float(xy[1]), yaw))
-        ring = np.array([[0.0, 0.0], [0.3, 0.0], [-0.3, 0.0], [0.0, 0.3], [0.0, -0.3]])
-        pts = (feet[:, None, :] + ring[None, :, :]).reshape(-1, 2)
-        z = np.asarray(local.height_at(pts, outside="nan"), dtype=float).reshape(len(feet), -1)
-        if not np.all(np.isfinite(z)):
-            return math.inf
-        relief = z.max(axis=1) - z.min(axis=1)
-        spread = float(np.ptp(z[:, 0]))
-        return float(np.sum(np.maximum(relief - 0.1, 0.0))) + max(spread - 0.3, 0.0)
-
-    def _standable(self, local: Terrain, here: Pose2, target: np.ndarray) -> np.ndarray:
-        """An intermediate chassis goal near ``target`` where the hexagon stands on even ground.
-
-        The horizon point may fall in a crater or on a boulder field that the route's coarse
-        map smoothed away: ending a chassis plan there makes the move planner step every foot
-        onto it. Candidates up to 4 m back along the approach and 2.25 m sideways (nearest
-        first) are scored by :meth:`_stance_badness`; the best one wins (the target itself
-        unless another stands strictly better; the first that stands well ends the search).
-        """
-        d = np.asarray(target, dtype=float) - np.asarray(here.xy, dtype=float)
-        dist = float(np.linalg.norm(d))
-        if dist < 1e-6:
-            return target
-        u = d / dist
-        n = np.array([-u[1], u[0]])
-        cands = [
-            target - back * u + side * n
-            for back in np.arange(0.0, 4.01, 0.5)
-            for side in (0.0, -0.75, 0.75, -1.5, 1.5, -2.25, 2.25)
-            if back < dist - 0.5
-        ]
-        cands.sort(key=lambda c: float(np.linalg.norm(c - target)))
-        best, score = target, self._stance_badness(local, target, here.yaw)
-        for c in cands[1:]:
-            if score <= 0.0:
-                break
-            sc = self._stance_badness(local, c, here.yaw)
-            if sc < score - 1e-9:
-                best, score = c, sc
-        return np.asarray(best, dtype=float)
-
-    def _chassis_reactor(self, ctok: int, target: np.ndarray, final: bool = True) -> None:
+    def _chassis_reactor(self, ctok: int, target: np.ndarray) -> None:
         failures = 0
         avoid: list[np.ndarray] = []
-        first, note = True, ""
         while True:
             local = self._observe()
             if avoid:
                 local = _with_obstacles(local, avoid)
             here = self.current_stance(local)
-            if first and not final:
-                moved = self._standable(local, here.pose2, target)
-                if np.linalg.norm(moved - target) > 1e-9:
-                    self.progress(
-                        f"[chassis] goal ({target[0]:.1f}, {target[1]:.1f}) moved to "
-                        f"({moved[0]:.1f}, {moved[1]:.1f}): the hexagon stands on even ground"
-                    )
-                    note = f", goal moved to {np.round(moved, 2).tolist()} (even ground)"
-                target = moved
-            first = False
             if self._arrived(target):
                 return
             cplan = self._chassis_plan(local, here.pose2, target)
@@ -626,7 +579,7 @@ class Executive:
                     f"chassis planner: {cplan.status.value}: {getattr(cplan, 'message', '')}",
                     where=target,
                 )
-            self.db.set_status(ctok, TokenStatus.PLANNED, f"{len(cplan.poses)} poses{note}")
+            self.db.set_status(ctok, TokenStatus.PLANNED, f"{len(cplan.poses)} poses")
             prefix = _prefix(cplan.poses, self.move_horizon)
             ftok = self.db.post(
                 "frame",
