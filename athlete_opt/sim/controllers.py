@@ -130,6 +130,7 @@ def leg_ik(
     targets: np.ndarray,
     heading: float,
     near: np.ndarray,
+    max_jump: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Leg IK whose wheel orientation is continuous with the joint angles ``near`` ``(6,)``.
 
@@ -138,6 +139,10 @@ def leg_ik(
     crosses the tie (a wheel steered tangentially sits exactly on it). A controller must not do
     that under load, so of the two wrist solutions the one closer to ``near`` is kept (if it is
     within the joint limits).
+
+    With ``max_jump`` [rad] (incremental tracking, where any real motion is small), a solution
+    whose wrist is farther than that from ``near`` -- a +-pi joint wrapped at its limit -- is not
+    ok: the servo would spin the wrist round under load.
 
     Returns:
         ``q (n, 6)``, ``miss (n,)``, ``ok (n,)`` as :meth:`AthleteModel.leg_ik_batch`.
@@ -157,6 +162,8 @@ def leg_ik(
         cand = near[j] + np.asarray(wrap_angle(q[:, j] - near[j]))
         inside = (cand >= lo[j]) & (cand <= hi[j])
         q[:, j] = np.where(inside, cand, q[:, j])
+    if max_jump is not None:
+        ok = ok & (np.max(np.abs(q[:, 3:] - near[3:]), axis=1) <= max_jump)
     return q, miss, ok
 
 
@@ -1143,7 +1150,13 @@ class RollController(Controller):
                     tgt[2] = self._lifted_z(sim, m, i, t_roll, chassis.translation[2])
             cols = sim.servos.leg_slices[i]
             q, _, ok = leg_ik(
-                sim, i, chassis, tgt, self.heading[i] + self.err[i], self.ik_next[cols]
+                sim,
+                i,
+                chassis,
+                tgt,
+                self.heading[i] + self.err[i],
+                self.ik_next[cols],
+                max_jump=0.5,
             )
             if ok[0]:
                 ref[sim.servos.leg_slices[i]] = q[0] + (
