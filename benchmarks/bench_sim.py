@@ -1,7 +1,9 @@
 """Simulator speed: real-time factor standing, stepping and rolling (dt = 1 ms, the default, and
-2 ms); integration steps per second; the cost of one ``observe_terrain()`` and ``satellite_map()``.
+2 ms); integration steps per second; the cost of one ``observe_terrain()`` and ``satellite_map()``;
+the torque ratio after each of six 4 m rolls on the base-camp terrain (the stance must keep its
+shape roll after roll).
 
-Prints one JSON object on the last stdout line (progress on stderr). About 20 s.
+Prints one JSON object on the last stdout line (progress on stderr). About 35 s.
 """
 
 from __future__ import annotations
@@ -75,6 +77,21 @@ def main() -> dict:
         f"dt = 2 ms: {out['dt2ms_standing_rtf']}x / {out['dt2ms_stepping_rtf']}x / "
         f"{out['dt2ms_rolling_rtf']}x"
     )
+
+    # a long traverse: six 4 m rolls on the base-camp terrain; the stance must keep its shape
+    # (the largest torque ratio after each roll, against the planners' ~0.30)
+    from athlete_opt.scenarios import base_camp
+
+    camp = base_camp().terrain
+    long = ao.sim.Simulator(robot, camp, seed=0)
+    long.reset(robot.nominal_stance(ao.Pose2(4.0, 0.0, 0.0), camp))
+    ratios, t0 = [], time.perf_counter()
+    for _ in range(6):
+        r = long.execute(Roll(4.0, 0.0))
+        ratios.append(round(float(np.max(np.abs(r.state.tau[6:]) / robot.effort_limit[6:])), 3))
+    out["six_rolls_end_torque_ratio"] = ratios
+    out["six_rolls_wall_s"] = round(time.perf_counter() - t0, 2)
+    log(f"six 4 m rolls on the base-camp terrain: end torque ratios {ratios}")
 
     t0 = time.perf_counter()
     sim.satellite_map(2.0)
