@@ -368,3 +368,26 @@ def test_check_step_target_agrees_with_plan_step(robot, ledge, ledge_step):
     status, why = check_step_target(robot, st, 0, far, ledge)
     assert status is Status.UNREACHABLE
     assert plan_step(robot, st, 0, far, ledge).status is Status.UNREACHABLE
+
+
+def test_check_step_target_agrees_with_plan_step_for_a_foot_in_the_air(robot, flat, nominal):
+    """A foot a roll left in the air: the move planner's search-free check and the C-space
+    planner agree (both accept it 0.45 m up; both refuse it 0.85 m up, where the seed's
+    further 0.3 m lift-off line is out of reach), so the move planner does not propose steps
+    the C-space planner then refuses."""
+    from athlete_opt.trajectory import check_step_target
+
+    target = nominal.feet[0] + np.array([0.4, 0.0, 0.0])
+    for up, ok in ((0.45, True), (0.85, False)):
+        q = nominal.q.copy()
+        q[robot.q_indices(0)] = robot.leg_ik(0, nominal.chassis, nominal.feet[0] + [0, 0, up])
+        contacts = nominal.contacts.copy()
+        contacts[0] = False
+        lifted = robot.stance_from_q(q, contacts=contacts)
+        status, why = check_step_target(robot, lifted, 0, target, flat)
+        tr = plan_step(robot, lifted, 0, target, flat)
+        assert (status is Status.OK) is ok, why
+        assert tr.status.success is ok, tr.message
+        if ok:
+            np.testing.assert_allclose(tr.q[0], q, atol=1e-6)
+            assert np.linalg.norm(robot.foot_position(tr.q[-1], 0) - target) < 0.01

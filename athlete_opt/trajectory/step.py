@@ -244,11 +244,9 @@ def check_step_target(
     q[robot.q_indices(i)] = q_t
     p_s = np.asarray(stance.feet[i], dtype=float)
     apex = max(float(p_s[2]), float(p_t[2])) + lift_height
-    # the vertical lines plan_step's seed starts and ends with: lift-off (if the foot is down)
-    # from the stance, touch-down onto the target
-    ends = [(q, p_t, "touch-down")]
-    if stance.contacts[i]:
-        ends.insert(0, (np.array(stance.q, dtype=float), p_s, "lift-off"))
+    # the vertical lines plan_step's seed starts and ends with: lift-off from the stance (a foot
+    # already in the air rises from where it is too, as in the seed), touch-down onto the target
+    ends = [(np.array(stance.q, dtype=float), p_s, "lift-off"), (q, p_t, "touch-down")]
     for q_end, p_end, name in ends:
         line, why = vertical_line(robot, q_end, i, (apex - p_end[2], lift_height))
         if line is None:
