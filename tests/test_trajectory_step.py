@@ -372,13 +372,13 @@ def test_check_step_target_agrees_with_plan_step(robot, ledge, ledge_step):
 
 def test_check_step_target_agrees_with_plan_step_for_a_foot_in_the_air(robot, flat, nominal):
     """A foot a roll left in the air: the move planner's search-free check and the C-space
-    planner agree (both accept it 0.45 m up; both refuse it 0.85 m up, where the seed's
-    further 0.3 m lift-off line is out of reach), so the move planner does not propose steps
-    the C-space planner then refuses."""
+    planner agree, 0.45 m up (a further lift-off line) and 0.85 m up (no reach for one: the
+    swing starts where the foot is), so the move planner does not propose steps the C-space
+    planner then refuses."""
     from athlete_opt.trajectory import check_step_target
 
     target = nominal.feet[0] + np.array([0.4, 0.0, 0.0])
-    for up, ok in ((0.45, True), (0.85, False)):
+    for up, ok in ((0.45, True), (0.85, True)):
         q = nominal.q.copy()
         q[robot.q_indices(0)] = robot.leg_ik(0, nominal.chassis, nominal.feet[0] + [0, 0, up])
         contacts = nominal.contacts.copy()

@@ -359,8 +359,12 @@ def plan_seed(
     q_goal_full[iq] = q_t
     apex = max(p_s[2], p_t[2]) + lift_height
     lines = []
+    # a foot already in the air (lifted by a roll) that cannot rise further swings from where
+    # it is (a zero-height "lift-off")
+    airborne = (0.0,) if not stance.contacts[i] else ()
     for q_end, p_end, name in ((q0, p_s, "lift-off"), (q_goal_full, p_t, "touch-down")):
-        line, msg = vertical_line(robot, q_end, i, (apex - p_end[2], lift_height), line_points)
+        heights = (apex - p_end[2], lift_height) + (airborne if name == "lift-off" else ())
+        line, msg = vertical_line(robot, q_end, i, heights, line_points)
         if line is None:
             return fail(
                 Status.UNREACHABLE, f"leg {i}: the vertical {name} line is out of reach: {msg}"

@@ -247,8 +247,10 @@ def check_step_target(
     # the vertical lines plan_step's seed starts and ends with: lift-off from the stance (a foot
     # already in the air rises from where it is too, as in the seed), touch-down onto the target
     ends = [(np.array(stance.q, dtype=float), p_s, "lift-off"), (q, p_t, "touch-down")]
+    airborne = (0.0,) if not stance.contacts[i] else ()  # as the seed: swing from there
     for q_end, p_end, name in ends:
-        line, why = vertical_line(robot, q_end, i, (apex - p_end[2], lift_height))
+        heights = (apex - p_end[2], lift_height) + (airborne if name == "lift-off" else ())
+        line, why = vertical_line(robot, q_end, i, heights)
         if line is None:
             return Status.UNREACHABLE, f"leg {i}: the vertical {name} line is out of reach: {why}"
         z_end = float(p_end[2])
