@@ -357,8 +357,8 @@ class JointMoveController(Controller):
         self._guard(sim, m)
         holding = [i for i in range(6) if i not in cmd.legs and m.sensed[i] > self.touch]
         if self.unload is not None and len(holding) >= 3:  # the base stays where it is
-            for k, leg in enumerate(cmd.legs):
-                if m.sensed[leg] > self.unload[0] and self._rise(sim, leg, k) > 0.02:
+            for leg in cmd.legs:
+                if m.sensed[leg] > self.unload[0] and self._rise(leg) > 0.02:
                     self.raised[leg] = float(m.feet[leg, 2])
                     sim.loads.unload.add(leg)
             if self.raised:
@@ -372,15 +372,21 @@ class JointMoveController(Controller):
         self.airborne: set[int] = set()
         self.bump: tuple[int, np.ndarray, float] | None = None
         self.z0: dict[int, float] = {}  # foot height at the start
+        # per listed leg: the foot height now and at every sample (forward kinematics, base
+        # fixed)
+        self.heights: dict[int, tuple[float, np.ndarray]] = {}
         q = sim.q.copy()
         for k, leg in enumerate(self.cmd.legs):
-            if m.sensed[leg] <= self.touch:
-                continue  # a leg already in the air: nothing to tell a bump from
             qi = sim.robot.q_indices(leg)
+            now = float(sim.robot.foot_position(q, leg)[2])
             z = np.empty(len(self.cmd.q))
             for j, row in enumerate(self.cmd.q[:, 6 * k : 6 * k + 6]):
                 q[qi] = row
                 z[j] = sim.robot.foot_position(q, leg)[2]
+            q[qi] = sim.q[qi]
+            self.heights[leg] = (now, z)
+            if m.sensed[leg] <= self.touch:
+                continue  # a leg already in the air: nothing to tell a bump from
             if z.max() - z[0] > 0.02:
                 self.guarded[leg] = z - z[-1] > self.bump_clearance
                 self.z0[leg] = float(m.feet[leg, 2])
@@ -446,16 +452,10 @@ class JointMoveController(Controller):
             "the move stopped with the foot on it",
         )
 
-    def _rise(self, sim: Simulator, leg: int, k: int) -> float:
+    def _rise(self, leg: int) -> float:
         """Highest rise [m] of ``leg``'s foot along the move (forward kinematics, base fixed)."""
-        q = sim.q.copy()
-        qi = sim.robot.q_indices(leg)
-        z0 = sim.robot.foot_position(q, leg)[2]
-        top = z0
-        for row in self.cmd.q[:, 6 * k : 6 * k + 6]:
-            q[qi] = row
-            top = max(top, float(sim.robot.foot_position(q, leg)[2]))
-        return top - z0
+        now, z = self.heights[leg]
+        return max(float(z.max()), now) - now
 
     def _sample(self, t: float) -> np.ndarray:
         cmd = self.cmd
