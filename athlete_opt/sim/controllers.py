@@ -938,15 +938,18 @@ class RollController(Controller):
     foot is horizontally compliant -- its target is where its wheel actually rolls, pulled back
     by ``pull`` (30 % per update) toward its place ``p_i`` in the hexagon -- and the *wheel*
     tracks that place: it is steered and spun for the velocity
-    ``v_i = v_ff,i + k_track (p_i - x_i)`` (the error clipped to ``max_track_error`` m, the
-    steering change at most ``max_track_steer`` rad, faded in with speed, and no tracking for a
-    wheel lagging its reference by ``max_track_lag`` rad: blocked or skidding; only the
+    ``v_i = v_ff,i + k_track (p_i - x_i)`` (the error less ``track_deadband``, at most
+    ``max_track_error`` m, the steering change at most ``max_track_steer`` rad, faded in with
+    speed, and no tracking for a wheel lagging its reference by ``max_track_lag`` rad: blocked
+    or skidding; only the
     stance's deformation is tracked, not its rigid drift, which is the chassis' own), so wheels
     rolling at slightly different speeds (radius errors, slopes, bumps) neither deform the
     stance nor, roll after roll, build internal forces
     between the legs (measured on the base-camp terrain: without the wheel term the feet drift
     ~3 cm per 4 m roll and the largest torque ratio creeps from 0.30 to 0.86 in six rolls; with
-    it the drift is < 2 mm per roll and the ratio stays at 0.32). Its height
+    it the ratio stays at 0.30-0.31). Consecutive rolls keep the shape the first one started
+    with (``Simulator.roll_shape``; any other command clears it), so the deadband does not let
+    the stance creep roll after roll. Its height
     target is its measured height plus an admittance offset ``dz_i`` that balances the loads::
 
         d(dz_i)/dt = k_a (F_i - F_des_i),  F_des = argmin |F|^2 s.t. sum F = m g,
