@@ -400,8 +400,8 @@ class JointMoveController(Controller):
             self.nominal_duration += self.seek_depth / self.seek_speed
         for leg, (p0, ts) in list(self.seeking.items()):
             dz = self.seek_speed * (t - ts)
-            if m.sensed[leg] > self.seek_load * self.touch or dz > self.seek_depth:
-                found = m.sensed[leg] > self.seek_load * self.touch
+            found = m.sensed[leg] > self.seek_load * self.touch
+            if found or dz > self.seek_depth:
                 sim.event(
                     f"leg {leg} {'touched' if found else 'found no ground'} "
                     f"{dz:.3f} m below its planned end"
@@ -430,19 +430,15 @@ class JointMoveController(Controller):
                 if m.feet[leg, 2] > self.z0[leg] + 0.02 and m.sensed[leg] < self.touch:
                     self.airborne.add(leg)
                 continue
-            late = above[k:]  # still above the end at this sample and the next
-            if (
-                above[k]
-                and late[: min(2, len(late))].all()
-                and (m.sensed[leg] > self.bump_factor * self.touch)
-            ):
+            # still above the end at this sample and the next, and pressing on something
+            if above[k : k + 2].all() and m.sensed[leg] > self.bump_factor * self.touch:
                 self.bump = (leg, m.feet[leg].copy(), float(m.sensed[leg]))
                 return True
         return False
 
     def finish(self, sim: Simulator) -> tuple[Status, str] | None:
         """Final check (see :meth:`Controller.finish`)."""
-        if getattr(self, "bump", None) is None:
+        if self.bump is None:
             return None
         leg, p, f = self.bump
         return (

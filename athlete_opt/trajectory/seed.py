@@ -290,6 +290,56 @@ def line_collision(
     return ""
 
 
+def end_lines(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int,
+    q_goal: np.ndarray,
+    p_s: np.ndarray,
+    p_t: np.ndarray,
+    lift_height: float,
+    checker: CollisionChecker,
+    touch_zone: float,
+    step: float,
+    n: int = 8,
+) -> tuple[np.ndarray | None, np.ndarray | None, Status, str]:
+    """The swing's vertical lift-off and touch-down lines, within reach and collision free.
+
+    The lift-off rises from ``p_s`` (the stance's configuration), the touch-down descends onto
+    ``p_t`` (``q_goal``: the stance with the leg at the target), each to ``apex = max(z_s, z_t)
+    + lift_height`` or, out of reach, by ``lift_height``; a foot already in the air that cannot
+    rise further swings from where it is (a zero-height lift-off). Collisions are checked every
+    ~``step`` m (the wheel only ``touch_zone`` above the contact). Returns ``(up, down, OK, "")``
+    (``down`` ending on the target) or ``(None, None, status, why)``.
+    """
+    q0 = np.array(stance.q, dtype=float)
+    apex = max(float(p_s[2]), float(p_t[2])) + lift_height
+    airborne = (0.0,) if not stance.contacts[leg] else ()
+    lines = []
+    for q_end, p_end, name in ((q0, p_s, "lift-off"), (q_goal, p_t, "touch-down")):
+        heights = (apex - p_end[2], lift_height) + (airborne if name == "lift-off" else ())
+        line, why = vertical_line(robot, q_end, leg, heights, n)
+        if line is None:
+            return (
+                None,
+                None,
+                Status.UNREACHABLE,
+                (f"leg {leg}: the vertical {name} line is out of reach: {why}"),
+            )
+        lines.append(line)
+    up, down = lines[0], lines[1][::-1]
+    for line, p_end, name in ((up, p_s, "lift-off"), (down, p_t, "touch-down")):
+        where = line_collision(robot, q0, leg, line, p_end[2], checker, touch_zone, step)
+        if where:
+            return (
+                None,
+                None,
+                Status.COLLISION,
+                (f"leg {leg}: the vertical {name} line collides {where}"),
+            )
+    return up, down, Status.OK, ""
+
+
 def plan_seed(
     robot: AthleteModel,
     stance: Stance,
@@ -357,25 +407,11 @@ def plan_seed(
         q_t = np.asarray(q_target, dtype=float)
     q_goal_full = q0.copy()
     q_goal_full[iq] = q_t
-    apex = max(p_s[2], p_t[2]) + lift_height
-    lines = []
-    # a foot already in the air (lifted by a roll) that cannot rise further swings from where
-    # it is (a zero-height "lift-off")
-    airborne = (0.0,) if not stance.contacts[i] else ()
-    for q_end, p_end, name in ((q0, p_s, "lift-off"), (q_goal_full, p_t, "touch-down")):
-        heights = (apex - p_end[2], lift_height) + (airborne if name == "lift-off" else ())
-        line, msg = vertical_line(robot, q_end, i, heights, line_points)
-        if line is None:
-            return fail(
-                Status.UNREACHABLE, f"leg {i}: the vertical {name} line is out of reach: {msg}"
-            )
-        lines.append(line)
-    up, down = lines[0], lines[1][::-1]
-    # validity of the vertical lines, every ~1 cm (the wheel only above the touch zone)
-    for line, p_end, name in ((up, p_s, "lift-off"), (down, p_t, "touch-down")):
-        msg = line_collision(robot, q0, i, line, p_end[2], checker, touch_zone, 0.01)
-        if msg:
-            return fail(Status.COLLISION, f"leg {i}: the vertical {name} line collides {msg}")
+    up, down, status, msg = end_lines(
+        robot, stance, i, q_goal_full, p_s, p_t, lift_height, checker, touch_zone, 0.01, line_points
+    )
+    if status is not Status.OK:
+        return fail(status, msg)
     valid = checker.leg_validity(i, q0, wheel=True, min_manipulability=min_manipulability)
     for qa, name in ((up[-1], "lift-off"), (down[0], "touch-down")):
         if not valid(qa):

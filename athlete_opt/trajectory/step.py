@@ -52,9 +52,8 @@ from athlete_opt.trajectory.result import StepTrajectory
 from athlete_opt.trajectory.seed import (
     PLANNERS,
     SeedPath,
-    line_collision,
+    end_lines,
     plan_seed,
-    vertical_line,
 )
 from athlete_opt.trajectory.smooth import SOLVERS, smooth_step
 
@@ -242,21 +241,13 @@ def check_step_target(
         return status, msg
     q = np.array(stance.q, dtype=float)
     q[robot.q_indices(i)] = q_t
+    # the vertical lines plan_step's seed starts and ends with (the same function)
     p_s = np.asarray(stance.feet[i], dtype=float)
-    apex = max(float(p_s[2]), float(p_t[2])) + lift_height
-    # the vertical lines plan_step's seed starts and ends with: lift-off from the stance (a foot
-    # already in the air rises from where it is too, as in the seed), touch-down onto the target
-    ends = [(np.array(stance.q, dtype=float), p_s, "lift-off"), (q, p_t, "touch-down")]
-    airborne = (0.0,) if not stance.contacts[i] else ()  # as the seed: swing from there
-    for q_end, p_end, name in ends:
-        heights = (apex - p_end[2], lift_height) + (airborne if name == "lift-off" else ())
-        line, why = vertical_line(robot, q_end, i, heights)
-        if line is None:
-            return Status.UNREACHABLE, f"leg {i}: the vertical {name} line is out of reach: {why}"
-        z_end = float(p_end[2])
-        where = line_collision(robot, q_end, i, line, z_end, checker, touch_zone, line_step)
-        if where:
-            return Status.COLLISION, f"leg {i}: the vertical {name} line collides {where}"
+    _, _, status, msg = end_lines(
+        robot, stance, i, q, p_s, p_t, lift_height, checker, touch_zone, line_step
+    )
+    if status is not Status.OK:
+        return status, msg
     return Status.OK, ""
 
 
