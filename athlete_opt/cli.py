@@ -96,19 +96,23 @@ def run_demo(
     )
     ao.commands.save(out / "commands.json", result.commands)
     if figures:
-        summary["figures"] = _figures(ao, scene, result, sim, out)
+        summary["figures"] = _figures(ao, scene, result, sim, out, ex.route_map)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     say(f"{'success' if result.success else 'FAILED'}: {result.message}; outputs in {out}/")
     return summary
 
 
-def _figures(ao: Any, scene: Any, result: Any, sim: Any, out: Path) -> list[str]:
+def _figures(
+    ao: Any, scene: Any, result: Any, sim: Any, out: Path, route_map: Any = None
+) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     files = []
+    if route_map is not None:
+        files.append(_route_figure(ao, route_map, result, out))
     fig, ax = plt.subplots(figsize=(9, 6))
     terrain = scene.terrain
     ao.viz.plot_terrain(terrain, ax=ax, contours=10)
@@ -145,6 +149,39 @@ def _figures(ao: Any, scene: Any, result: Any, sim: Any, out: Path) -> list[str]
         except Exception as exc:  # noqa: BLE001
             print(f"animation skipped: {exc}", file=sys.stderr)
     return files
+
+
+def _route_figure(ao: Any, route_map: Any, result: Any, out: Path) -> str:
+    """``route_map.png``: the camera-refined route cost grid, the routes, the executed path."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(10, 5))
+    ao.viz.plot_cost_grid(route_map, ax=ax)
+    mask = np.asarray(route_map.observed_mask, dtype=float)
+    if mask.any():
+        rows, cols = np.indices(mask.shape)
+        c = route_map.cell_center(np.stack([rows, cols], axis=-1))
+        ax.contour(c[..., 0], c[..., 1], mask, levels=[0.5], colors="cyan", linewidths=1.0)
+    routes = result.db.tokens(timeline="route", predicate="route")
+    for k, tok in enumerate(routes):
+        xy = np.asarray(tok.params["xy"], dtype=float)
+        first, last = k == 0, k == len(routes) - 1
+        style = {"color": "white", "lw": 1.5, "ls": "--"} if first else {"lw": 0.6}
+        if last:
+            style = {"color": "lime", "lw": 1.5}
+        label = "satellite route" if first else ("last route" if last else None)
+        ax.plot(xy[:, 0], xy[:, 1], alpha=0.9, label=label, **style)
+    xs = [float(r.state.q[0]) for r in result.results]
+    ys = [float(r.state.q[1]) for r in result.results]
+    if xs:
+        ax.plot(xs, ys, "r-", lw=1.2, label="chassis (executed)")
+    ax.set_title(f"route map refined by the cameras (cyan: observed cells), {len(routes)} routes")
+    ax.legend(loc="upper left", fontsize=7)
+    path = out / "route_map.png"
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return str(path)
 
 
 def _load_terrain(path: str) -> Any:

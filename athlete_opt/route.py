@@ -26,9 +26,11 @@ Thresholds (documented in :class:`RouteThresholds`, derived from the robot where
 
 * rollable: ``relief <= roll_height = wheel_radius / 2`` (a wheel rolls over a bump up to
   about half its radius) and ``slope <= roll_slope`` (25 deg: traction reserve of the wheels).
-* steppable: ``relief <= step_height`` = the highest ledge the legs can climb,
-  :attr:`athlete_opt.chassis.ReachLimits.climb` (0.90 m for the shipped robot: see
-  :func:`athlete_opt.chassis.reach_limits` for the derivation from the leg geometry) and
+* steppable: ``relief <= step_height - step_margin``, where ``step_height`` is the highest
+  ledge the legs can climb, :attr:`athlete_opt.chassis.ReachLimits.climb` (0.90 m for the
+  shipped robot: see :func:`athlete_opt.chassis.reach_limits` for the derivation from the leg
+  geometry) and ``step_margin`` (0.05 m) keeps rises the lower planners take with no margin
+  left out of the route, and
   ``slope <= max_slope`` (35 deg, the design goal) and ``tan(slope) <=`` the lowest friction
   coefficient in the cell (the robot could not stand on steeper ground).
 * impassable otherwise.
@@ -49,6 +51,12 @@ Cost per metre of each objective (``c_roll``, ``c_step``; ``inf`` on impassable 
 * an optional ``reward`` layer (same units as the objective, per cell, >= 0) is subtracted:
   ``c' = max(c - reward, 0)``; it never drives a cost below zero and never opens an impassable
   cell.
+
+Map updates: :meth:`RoutePlanner.refine` takes a finer map of part of the area (a camera
+terrain) and returns a planner on the same grid whose covered cells (at least ``min_known`` of
+them known) are recomputed from the fine samples by the plane fit above; refinements
+accumulate. The executive refines its route map with every camera terrain, so the route stops
+trusting the satellite where the robot has looked.
 
 The search is A* on the 8-connected grid. The edge cost between neighbours ``a`` and ``b`` is::
 
@@ -82,6 +90,7 @@ million cells; the compiled A* does.
 
 from __future__ import annotations
 
+import copy
 import heapq
 import math
 import time
@@ -165,6 +174,9 @@ class RouteCostModel:
         roll_height: largest relief rolled over [m]; default ``wheel_radius / 2``.
         step_height: largest relief (rise) the legs can climb [m]; default
             :attr:`athlete_opt.chassis.ReachLimits.climb`.
+        step_margin: a relief within this of ``step_height`` [m] is impassable too: the
+            chassis planner takes such a rise with no reach margin left, and a measured relief
+            (camera noise, a rock's plane fit) is uncertain by about this much. >= 0.
         unknown: policy for unknown cells: ``"step"``, ``"impassable"`` or ``"roll"``.
         min_known: fraction of a cell's terrain samples that must be known [-], in (0, 1].
         slippery_factor: cost multiplier of cells that are mostly slippery [-], >= 1.
@@ -180,6 +192,7 @@ class RouteCostModel:
     roll_slope: float = math.radians(25.0)
     roll_height: float | None = None
     step_height: float | None = None
+    step_margin: float = 0.05
     unknown: str = "step"
     min_known: float = 0.5
     slippery_factor: float = 2.0
@@ -203,7 +216,7 @@ class RouteCostModel:
 
         for name in ("roll_speed", "step_factor", "roll_height", "step_height", "gravity", "mass"):
             num(name, positive=True)
-        for name in ("slope_time_factor", "rolling_resistance"):
+        for name in ("slope_time_factor", "rolling_resistance", "step_margin"):
             num(name, nonneg=True)
         num("max_slope", positive=True)
         num("roll_slope", nonneg=True)
@@ -310,6 +323,16 @@ class RoutePlan:
     def success(self) -> bool:
         """True when ``status`` is ``OK``."""
         return self.status.success
+
+    def cost_of(self, cells: Sequence[tuple[int, int]]) -> float:
+        """Cost of another cell path on this plan's :attr:`cost_grid` (keep-out discs included).
+
+        Same edge rule as :attr:`cost`; ``inf`` if the path enters an impassable cell.
+
+        Raises:
+            InvalidInput: two consecutive cells are not 8-neighbours.
+        """
+        return _path_cost(self.cost_grid, cells, self.cell_size)
 
     @property
     def length(self) -> float:
@@ -811,6 +834,7 @@ class RoutePlanner:
         self._classes = self._classify()
         self._edge = self._edge_mask()  # constant: computed once
         self._grids: dict[str, _Grid] = {}
+        self._observed = np.zeros(self._classes.shape, dtype=bool)
 
     # ------------------------------------------------------------------ set-up
     @staticmethod
@@ -827,9 +851,10 @@ class RoutePlanner:
             source = "default"
         roll_h = roll_h if model.roll_height is None else float(model.roll_height)
         step_h = climb if model.step_height is None else float(model.step_height)
-        if step_h <= roll_h:
+        if step_h - model.step_margin <= roll_h:
             raise InvalidInput(
-                f"step_height ({step_h:.4g} m) must exceed roll_height ({roll_h:.4g} m)"
+                f"step_height ({step_h:.4g} m) less step_margin ({model.step_margin:.4g} m) "
+                f"must exceed roll_height ({roll_h:.4g} m)"
             )
         return RouteThresholds(
             roll_height=roll_h,
@@ -847,7 +872,7 @@ class RoutePlanner:
         slope, relief = f["slope"], f["relief"]
         unknown = (f["known_fraction"] < self._model.min_known) | ~f["plane_valid"]
         with np.errstate(invalid="ignore"):
-            imp = (slope > t.max_slope) | (relief > t.step_height)
+            imp = (slope > t.max_slope) | (relief > t.step_height - self._model.step_margin)
             imp |= np.tan(np.where(np.isfinite(slope), slope, 0.0)) > f["min_friction"]
             step = (relief > t.roll_height) | (slope > t.roll_slope)
         cls = np.full(slope.shape, CellClass.ROLL, dtype=np.int8)
@@ -911,6 +936,95 @@ class RoutePlanner:
         cost = np.where(np.isfinite(base.cost), np.maximum(base.cost - r, 0.0), math.inf)
         cost.flags.writeable = False
         return _Grid(cost, self._cell_size)
+
+    # ------------------------------------------------------------------ map updates
+    def refine(self, observed: Terrain, keep: Sequence[ArrayLike] = ()) -> RoutePlanner:
+        """A planner on the same grid whose cells ``observed`` covers use its data instead.
+
+        ``observed`` is a finer map of part of the area (a camera terrain: NaN where unseen).
+        Every route cell with at least ``min_known`` of its extent known in ``observed`` gets
+        its features recomputed from the observed samples inside it (plane fit: ``slope``,
+        ``relief``; ``elevation``, ``min_friction``, ``slippery_fraction``) and is classified
+        again; the other cells keep theirs. Refinements accumulate: ``p.refine(a).refine(b)``
+        holds ``b`` where ``b`` covers a cell and ``a`` elsewhere. The grid, the thresholds and
+        the edge mask do not change, so routes and costs of the two planners compare cell for
+        cell.
+
+        Args:
+            observed: the finer terrain (its resolution at most a third of :attr:`cell_size`).
+            keep: points (x, y) [m] whose cells keep their current features (e.g. the cell the
+                robot stands in, which it has shown to be passable).
+
+        Returns:
+            A new :class:`RoutePlanner`; this one is unchanged. :attr:`observed_mask` says
+            which cells have been refined.
+
+        Raises:
+            InvalidInput: ``observed`` is not a :class:`~athlete_opt.terrain.Terrain` or is too
+                coarse to fit a plane in a cell.
+        """
+        if not isinstance(observed, Terrain):
+            raise InvalidInput(f"observed must be a Terrain, got {type(observed).__name__}")
+        res = observed.resolution
+        cs = self._cell_size
+        n_side = int(round(cs / res))
+        if n_side < 3:
+            raise InvalidInput(
+                f"observed resolution {res:g} m is too coarse for {cs:g} m route cells: pass a "
+                f"terrain finer than {cs / 3:.3g} m"
+            )
+        kept = {self._cell_of(_point(k, "keep"), "keep") for k in keep}
+        h = 0.5 * cs
+        x0, x1, y0, y1 = observed.bounds
+        centres = self._cell_centres()
+        touch = (
+            (centres[..., 0] + h > x0)
+            & (centres[..., 0] - h < x1)
+            & (centres[..., 1] + h > y0)
+            & (centres[..., 1] - h < y1)
+        )
+        z = np.where(observed.known, np.asarray(observed.elevation, dtype=float), np.nan)
+        fric = np.asarray(observed.friction, dtype=float)
+        slip = np.asarray(observed.slippery, dtype=bool)
+        xs_all, ys_all = np.asarray(observed.x), np.asarray(observed.y)
+        feats = {k: np.array(v, copy=True) for k, v in self._features.items()}
+        mask = np.array(self._observed, copy=True)
+        min_known = self._model.min_known
+        for r, c in zip(*np.nonzero(touch), strict=True):
+            if (int(r), int(c)) in kept:
+                continue
+            cx, cy = centres[r, c]
+            ix = np.flatnonzero((xs_all >= cx - h) & (xs_all < cx + h))
+            iy = np.flatnonzero((ys_all >= cy - h) & (ys_all < cy + h))
+            if ix.size == 0 or iy.size == 0:
+                continue
+            block = z[np.ix_(iy, ix)]
+            known = np.isfinite(block)
+            if known.sum() < min_known * n_side * n_side:
+                continue
+            lx, ly = np.meshgrid(xs_all[ix] - cx, ys_all[iy] - cy)
+            slope, relief, valid = _plane_fit(block.reshape(-1, 1), lx.reshape(-1), ly.reshape(-1))
+            if not valid[0]:
+                continue
+            feats["slope"][r, c] = slope[0]
+            feats["relief"][r, c] = relief[0]
+            feats["plane_valid"][r, c] = True
+            feats["known_fraction"][r, c] = min(1.0, known.sum() / (n_side * n_side))
+            feats["elevation"][r, c] = float(np.nanmean(block))
+            feats["min_friction"][r, c] = float(fric[np.ix_(iy, ix)][known].min())
+            feats["slippery_fraction"][r, c] = float(slip[np.ix_(iy, ix)][known].mean())
+            mask[r, c] = True
+        out = copy.copy(self)
+        out._features = feats
+        out._observed = mask
+        out._classes = out._classify()
+        out._grids = {}
+        return out
+
+    @property
+    def observed_mask(self) -> NDArray[np.bool_]:
+        """Cells whose features come from :meth:`refine` rather than the original terrain."""
+        return self._observed
 
     # ------------------------------------------------------------------ geometry
     @property

@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,11 +63,31 @@ def test_boulder_field_example(tmp_path):
 
 @pytest.mark.slow
 def test_base_camp_example_replans_at_the_ridge(tmp_path):
-    # the satellite map misses the rock ridge at x = 60 m: the cameras see it, the chassis
-    # planner fails in front of it, the route planner reroutes, and the robot gets past it
-    proc = run("base_camp.py", tmp_path, "--no-figures")
-    assert proc.returncode in (0, 1), proc.stderr[-3000:]
+    # the satellite map misses the rock ridge at x = 60 m: the cameras see it, the refined
+    # route map makes the route across it impassable, the route planner reroutes through the
+    # gap, and the robot reaches the camp
+    from athlete_opt.executive import replay
+    from athlete_opt.scenarios import base_camp
+
+    proc = run("base_camp.py", tmp_path, "--no-figures", "--check")
+    assert proc.returncode == 0, proc.stderr[-3000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["replan_causes"].get("route:goal_failed", 0) >= 1
-    assert summary["final_base_xyz"][0] > 63.0
-    assert all(summary["final_contacts"])
+    assert summary["success"] and all(summary["final_contacts"])
+    info = base_camp().info
+    ridge_x, gap_y = info["ridge_x"], info["ridge_gap_y"]
+
+    def crosses_the_ridge(xy):
+        xy = np.asarray(xy)
+        for a, b in zip(xy[:-1], xy[1:], strict=True):
+            if (a[0] - ridge_x) * (b[0] - ridge_x) <= 0 and a[0] != b[0]:
+                y = a[1] + (ridge_x - a[0]) / (b[0] - a[0]) * (b[1] - a[1])
+                return abs(y - gap_y) > 3.5  # through the rocks, not the gap
+        return False
+
+    db = replay(tmp_path / "plan_log.json")
+    routes = db.tokens(timeline="route", predicate="route")
+    through_rocks = [r for r in routes if crosses_the_ridge(r.params["xy"])]
+    assert routes and crosses_the_ridge(routes[0].params["xy"])  # the satellite's route
+    assert all(r.status.value == "failed" for r in through_rocks)  # all replaced
+    assert not crosses_the_ridge(routes[-1].params["xy"])
+    assert any("costs inf" in r.reason for r in through_rocks)  # the cameras saw the rocks

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -93,6 +94,44 @@ def test_sensor_drift_is_recovered_with_recalibrate(robot, field, tmp_path):
     k = kinds.index("recalibrate")
     assert out.commands[k + 1] == out.commands[0]  # the refused command, retried
     assert any(r.cause == "refused" for r in out.replans)
+    # only the drifted leg is lifted, and its sensor is zeroed again
+    drifted = out.results[0].legs
+    assert len(drifted) == 1 and out.commands[k] == cmd.Recalibrate(legs=drifted)
+    assert abs(sim.faults.bias[drifted[0]]) < sim.faults.refuse_threshold
+
+
+class _StuckLeg:
+    """The real simulator, but recalibration never clears the drift (a leg that cannot be
+    spared): every Recalibrate runs and then reports a tracking error, the sensor re-drifts."""
+
+    def __init__(self, sim):
+        self._sim = sim
+
+    def __getattr__(self, name):
+        return getattr(self._sim, name)
+
+    def execute(self, c):
+        res = self._sim.execute(c)
+        if isinstance(c, cmd.Recalibrate):
+            self._sim.faults.inject_refusal(after_n_commands=0)
+            return dataclasses.replace(
+                res, status=ao.Status.TRACKING_ERROR, message="leg did not come up (test)"
+            )
+        return res
+
+
+def test_recalibration_that_keeps_failing_stops_the_run(robot, field, tmp_path):
+    sim, _ = make(robot, field, tmp_path, faults=ao.sim.Faults())
+    sim.faults.inject_refusal(after_n_commands=0)
+    ex = Executive(robot, _StuckLeg(sim), log_path=tmp_path / "p.json", plan_trajectories=False)
+    out = ex.run((4.0, 0.0))
+    assert out.status is ao.Status.FAILED
+    assert "recalibrate it by hand" in out.message and "RECALIBRATE legs" in out.message
+    recal = [c for c in out.commands if c.kind == "recalibrate"]
+    assert len(recal) == ex.max_retries + 1  # tried, then stopped: no endless loop
+    # nothing but the recalibrations moved the robot, and it never tipped
+    assert {r.status for r in out.results if r.command.kind != "recalibrate"} == {ao.Status.REFUSED}
+    assert ao.Status.TIPPED not in {r.status for r in out.results}
 
 
 def test_operator_rejection_is_respected_and_recorded(robot, field, tmp_path):
@@ -190,6 +229,35 @@ def test_impossible_chassis_goal_reroutes(robot, tmp_path):
     for r in out.results:
         feet = r.telemetry.feet.reshape(-1, 3)
         assert np.all(np.hypot(feet[:, 0] - 8.0, feet[:, 1]) > 1.6)
+
+
+def test_route_replans_when_the_cameras_show_a_wall_the_satellite_missed(robot, tmp_path):
+    # a 2 m wall across the straight route, beyond the first chassis goal: the satellite map
+    # does not show it; the first camera terrain does, the refined route map makes the rest of
+    # the route impassable, and the route reactor reroutes before any lower planner fails
+    t = ao.Terrain.flat(size=(36.0, 36.0), center=(10.0, 0.0), resolution=0.05)
+    satellite = t.coarsen(10)
+    z = np.array(t.elevation)
+    xx, yy = np.meshgrid(t.x, t.y)
+    in_wall = (np.abs(xx - 12.5) < 0.5) & (np.abs(yy) < 5.0)
+    z[in_wall] = 2.0
+    sim, ex = make(robot, t.with_elevation(z), tmp_path)
+    out = ex.run((22.0, 0.0), satellite=satellite)
+    assert out.status is ao.Status.OK, out.message
+    assert arrived(sim, (22.0, 0.0), ex.goal_tolerance)
+    causes = [(r.level, r.cause) for r in out.replans]
+    assert causes.index(("route", "map_changed")) >= 0
+    assert ("chassis", "goal_failed") not in causes and ("route", "goal_failed") not in causes
+    routes = out.db.tokens(timeline="route", predicate="route")
+    assert len(routes) >= 2 and "superseded" in routes[0].reason
+    # the first route crossed the wall, the refined route map says so, the robot kept off it
+    first = np.array(routes[0].params["xy"])
+    assert np.any((np.abs(first[:, 0] - 12.5) < 2.5) & (np.abs(first[:, 1]) < 5.0))
+    assert ex.route_map.observed_mask.any()
+    for r in out.results:
+        feet = r.telemetry.feet.reshape(-1, 3)
+        on_wall = (np.abs(feet[:, 0] - 12.5) < 0.5) & (np.abs(feet[:, 1]) < 5.0)
+        assert not on_wall.any() and feet[:, 2].max() < 0.5, r.command.describe()
 
 
 def test_chassis_goals_lie_ahead_on_the_route_and_in_view(robot, field, tmp_path):

@@ -192,6 +192,20 @@ def test_ledge_cells_are_classed_by_the_rise(height, expected):
         assert math.isinf(rp.cost_grid[0, edge_col])
 
 
+def test_a_rise_at_the_climb_limit_is_impassable_by_the_step_margin():
+    # a ledge 2 cm below the climb limit: the chassis planner could take it only with its
+    # reach exhausted, so the route keeps out of it unless the margin is turned off
+    rp = RoutePlanner(ao.Terrain.flat(size=(40, 20), resolution=0.1), cell_size=5.0)
+    h = rp.thresholds.step_height - 0.02
+    t = ao.Terrain.ledge(height=h, distance=2.5, size=(40, 20), resolution=0.1)
+    edge = RoutePlanner(t, cell_size=5.0).cell_of((2.55, 0.0))[1]
+    assert np.all(RoutePlanner(t, cell_size=5.0).cell_class[:, edge] == CellClass.IMPASSABLE)
+    bare = RoutePlanner(t, cell_size=5.0, cost_model=RouteCostModel(step_margin=0.0))
+    assert np.all(bare.cell_class[:, edge] == CellClass.STEP)
+    with pytest.raises(InvalidInput, match="step_margin"):
+        RouteCostModel(step_margin=-0.1)
+
+
 @pytest.mark.parametrize(
     ("deg", "expected"), [(15, CellClass.ROLL), (30, CellClass.STEP), (40, CellClass.IMPASSABLE)]
 )
@@ -529,3 +543,73 @@ def test_plot_route(rp):
     import matplotlib.pyplot as plt
 
     plt.close("all")
+
+
+# ------------------------------------------------------------------------------ refine
+def _cell_plane(t: ao.Terrain, cx: float, cy: float, cs: float) -> tuple[float, float]:
+    """Slope [rad] and relief [m] of the samples of ``t`` in the cell, by numpy lstsq."""
+    xx, yy = np.meshgrid(t.x, t.y)
+    z = np.asarray(t.elevation)
+    m = (np.abs(xx - cx) <= 0.5 * cs) & (np.abs(yy - cy) <= 0.5 * cs) & np.isfinite(z)
+    m &= (xx < cx + 0.5 * cs) & (yy < cy + 0.5 * cs)
+    a = np.column_stack([np.ones(m.sum()), xx[m] - cx, yy[m] - cy])
+    coef, *_ = np.linalg.lstsq(a, z[m], rcond=None)
+    res = z[m] - a @ coef
+    return math.atan(math.hypot(coef[1], coef[2])), float(res.max() - res.min())
+
+
+def test_refine_takes_the_camera_map_where_it_covers_the_cells():
+    # a flat satellite map; the cameras see a 0.6 m block and a 1.5 m block in two cells it
+    # does not show, and a 15 deg ramp in a third
+    fine = ao.Terrain.flat(size=(40.0, 20.0), center=(10.0, 0.0), resolution=0.1)
+    sat = fine.coarsen(20)  # 2 m cells
+    rp = RoutePlanner(sat, cell_size=4.0, edge_margin=0.0)
+    cs = rp.cell_size
+    xx, yy = np.meshgrid(fine.x, fine.y)
+    c_step, c_wall, c_ramp = (
+        tuple(rp.cell_center(rp.cell_of(p))) for p in [(6, 0), (14, 0), (22, 0)]
+    )
+    z = np.zeros_like(xx)
+    z[(np.abs(xx - c_step[0]) < 0.8) & (np.abs(yy - c_step[1]) < 0.8)] = 0.6
+    z[(np.abs(xx - c_wall[0]) < 0.8) & (np.abs(yy - c_wall[1]) < 0.8)] = 1.5
+    ramp = (np.abs(xx - c_ramp[0]) <= 0.5 * cs) & (np.abs(yy - c_ramp[1]) <= 0.5 * cs)
+    z[ramp] = np.tan(np.radians(15.0)) * (xx[ramp] - c_ramp[0])
+    seen = (np.abs(xx - 14.0) < 10.0) & (np.abs(yy) < 4.0)  # the camera window, NaN outside
+    observed = fine.with_elevation(np.where(seen, z, np.nan))
+    assert np.all(rp.cell_class == CellClass.ROLL)
+    r2 = rp.refine(observed)
+    cls = {p: CellClass(int(r2.cell_class[r2.cell_of(p)])) for p in [c_step, c_wall, c_ramp]}
+    assert cls[c_step] is CellClass.STEP  # relief 0.6 m > roll height 0.125 m
+    assert cls[c_wall] is CellClass.IMPASSABLE  # relief 1.5 m > climb 0.9 m
+    assert cls[c_ramp] is CellClass.ROLL  # a plane: no relief, 15 deg < 25 deg
+    for c in (c_step, c_wall, c_ramp):
+        slope, relief = _cell_plane(observed, c[0], c[1], cs)
+        f = r2.features
+        cell = r2.cell_of(c)
+        assert f["slope"][cell] == pytest.approx(slope, abs=1e-6)
+        assert f["relief"][cell] == pytest.approx(relief, abs=1e-6)
+    # only the cells the window covers (at least min_known of them) changed
+    assert r2.observed_mask.any() and not r2.observed_mask.all()
+    outside = ~r2.observed_mask
+    np.testing.assert_array_equal(r2.cell_class[outside], rp.cell_class[outside])
+    assert not rp.observed_mask.any()  # the original is unchanged
+    # the robot's own cell keeps its class; refinements accumulate
+    kept = rp.refine(observed, keep=[c_wall])
+    assert kept.cell_class[kept.cell_of(c_wall)] == CellClass.ROLL
+    again = kept.refine(fine.with_elevation(np.where(xx > 20.0, z, np.nan)))
+    assert again.cell_class[again.cell_of(c_step)] == CellClass.STEP  # from the first map
+    # a route on the refined map goes around the wall and its cost is the edge sum
+    plan = r2.plan((0.0, 0.0), (28.0, 0.0))
+    assert plan.status is ao.Status.OK
+    assert r2.cell_of(c_wall) not in plan.cells
+    assert plan.cost_of(plan.cells) == pytest.approx(plan.cost)
+    assert plan.cost_of([r2.cell_of(c_wall), r2.cell_of((18.0, 0.0))]) == math.inf
+
+
+def test_refine_rejects_bad_maps():
+    fine = ao.Terrain.flat(size=(40.0, 20.0), center=(10.0, 0.0), resolution=0.1)
+    rp = RoutePlanner(fine.coarsen(20), cell_size=4.0)
+    with pytest.raises(InvalidInput, match="too coarse"):
+        rp.refine(fine.coarsen(20))
+    with pytest.raises(InvalidInput, match="Terrain"):
+        rp.refine(np.zeros((10, 10)))

@@ -11,7 +11,11 @@ Replanning is triggered by
 2. a state change that makes the plan inconsistent: after each command the C-space reactor
    posts the telemetry; the move reactor replans only when the next planned command can no
    longer be achieved from the actual state (the paper: "re-planning is only required when the
-   planned position of the subsequent move can no longer be achieved");
+   planned position of the subsequent move can no longer be achieved"). The route's map is
+   state too: every camera terrain refines the route cells it covers
+   (:meth:`~athlete_opt.route.RoutePlanner.refine`), and before each chassis goal the route
+   reactor replans if the rest of its route now costs clearly more than the best route on the
+   refined map (cause ``map_changed``);
 3. the operator editing a goal (a :class:`~athlete_opt.executive.operator.Decision` with
    ``CHANGE_GOAL``) or rejecting a suggestion.
 
@@ -138,7 +142,7 @@ class _GoalFailed(Exception):
         super().__init__(reason)
         self.reason = reason
         self.where = where
-        self.toward = toward  # the goal the robot was heading for when it got stuck
+        self.toward = toward  # the route point just ahead of the robot when it got stuck
 
 
 class _Tipped(Exception):
@@ -160,7 +164,8 @@ class Executive:
             wheel and 0.5 m, so that the target's feet are in view).
         move_horizon: how much of the chassis plan [m] one move plan covers.
         margin: support margin [m] required of every planned stance.
-        max_cycles: budget of move plans.
+        max_cycles: budget of chassis goals for one run (default: 3 per horizon length of the
+            straight line to the goal, at least 40); beyond it the run stops with ``TIMEOUT``.
         max_retries: replans a reactor attempts before failing its goal upward.
         goal_tolerance: distance [m] to the goal that counts as arrived.
         plan_trajectories: refine every step with the C-space planner before review.
@@ -173,6 +178,12 @@ class Executive:
             builds internal forces between the wheels that the planners' force model does
             not have, so the strained legs are lifted and put down (``Recalibrate``, offered
             to the operator) before the next command needs their reserve.
+        reroute_gain: before each chassis goal the route is replanned on the camera-refined
+            map; the new route replaces the old one when it costs less than ``(1 -
+            reroute_gain)`` times the rest of the old one (hysteresis), in [0, 1).
+        waypoint_tolerance: distance [m] from an intermediate chassis goal (a route point, not
+            the run's goal) that counts as reached when no chassis plan gets within a lattice
+            step of the point itself.
     """
 
     def __init__(
@@ -184,13 +195,15 @@ class Executive:
         horizon: float | None = None,
         move_horizon: float = 4.0,
         margin: float = 0.1,
-        max_cycles: int = 40,
+        max_cycles: int | None = None,
         max_retries: int = 3,
         goal_tolerance: float = 0.5,
         plan_trajectories: bool = True,
         progress: Any = None,
         memory: TerrainMemory | None = None,
         strain_threshold: float = 0.6,
+        reroute_gain: float = 0.1,
+        waypoint_tolerance: float = 1.5,
     ) -> None:
         if not isinstance(robot, AthleteModel):
             raise InvalidInput("robot must be an AthleteModel")
@@ -210,7 +223,10 @@ class Executive:
         self.horizon = float(horizon)
         self.move_horizon = float(move_horizon)
         self.margin = float(margin)
-        self.max_cycles = int(max_cycles)
+        if max_cycles is not None and (isinstance(max_cycles, bool) or int(max_cycles) < 1):
+            raise InvalidInput(f"max_cycles must be a positive integer or None, got {max_cycles!r}")
+        self._max_cycles = None if max_cycles is None else int(max_cycles)
+        self.max_cycles = 40 if max_cycles is None else int(max_cycles)
         self.max_retries = int(max_retries)
         self.goal_tolerance = float(goal_tolerance)
         self.plan_trajectories = bool(plan_trajectories)
@@ -230,8 +246,18 @@ class Executive:
         self._t0_sim = self._now()
         self.memory = memory if memory is not None else TerrainMemory()
         self._local: Terrain | None = None
+        self._route_map: Any = None  # the route planner, refined by every observation
+        if not 0.0 <= float(reroute_gain) < 1.0:
+            raise InvalidInput(f"reroute_gain must be in [0, 1), got {reroute_gain!r}")
+        self.reroute_gain = float(reroute_gain)
+        if not (math.isfinite(float(waypoint_tolerance)) and float(waypoint_tolerance) > 0):
+            raise InvalidInput(
+                f"waypoint_tolerance must be a positive distance [m], got {waypoint_tolerance!r}"
+            )
+        self.waypoint_tolerance = float(waypoint_tolerance)
         self.move_timeout = 30.0
         self._failed: list[cmd.Command] = []
+        self._recal_failures = 0
 
     # ------------------------------------------------------------------ utilities
     def _now(self) -> float:
@@ -293,6 +319,11 @@ class Executive:
         if satellite is None:
             satellite = self.sim.satellite_map()
         self.satellite = satellite
+        self._route_map = None
+        if self._max_cycles is None:
+            here = np.asarray(self.sim.state().q[:2], dtype=float)
+            legs = math.ceil(float(np.linalg.norm(goal - here)) / self.horizon)
+            self.max_cycles = max(40, 3 * legs)
         self.waypoints = [tuple(map(float, w)) for w in waypoints]
         self.cell_size = cell_size
         status, message = Status.OK, "goal reached"
@@ -310,6 +341,9 @@ class Executive:
             self.db.set_status(top.id, TokenStatus.FAILED, message)
         except _Budget as exc:
             status, message = Status.TIMEOUT, str(exc)
+            self.db.set_status(top.id, TokenStatus.FAILED, message)
+        except _Stuck as exc:
+            status, message = Status.FAILED, str(exc)
             self.db.set_status(top.id, TokenStatus.FAILED, message)
         except AthleteOptError as exc:  # e.g. the robot left the map: stop, say why
             status, message = Status.FAILED, f"{type(exc).__name__}: {exc}"
@@ -336,20 +370,79 @@ class Executive:
         return float(support_margin(stance))
 
     # ------------------------------------------------------------------ route reactor
-    def _route_plan(self, start: np.ndarray, goal: np.ndarray) -> Any:
+    @property
+    def route_map(self) -> Any:
+        """The route planner: the satellite map refined by the camera terrains (None before run).
+
+        See :meth:`~athlete_opt.route.RoutePlanner.refine`; ``observed_mask`` says which cells
+        the cameras have replaced.
+        """
+        return self._route_map
+
+    def _route_planner(self) -> Any:
+        """The route planner on the satellite map, refined by what the cameras have seen."""
         from athlete_opt.route import RoutePlanner
 
+        if self._route_map is None:
+            kw = {} if self.cell_size is None else {"cell_size": self.cell_size}
+            self._route_map = RoutePlanner(self.satellite, **kw)
+        return self._route_map
+
+    def _route_plan(self, start: np.ndarray, goal: np.ndarray) -> Any:
         t0 = time.perf_counter()
-        kw = {} if self.cell_size is None else {"cell_size": self.cell_size}
-        rp = RoutePlanner(self.satellite, **kw)
-        plan = rp.plan(
+        plan = self._route_planner().plan(
             tuple(start), tuple(goal), waypoints=tuple(self.waypoints), keep_out=self._blocked
         )
         self.planning_time["route"] += time.perf_counter() - t0
         return plan
 
+    def _refine_route_map(self, local: Terrain, here: np.ndarray) -> None:
+        """Route cells the camera map covers take its data (not the robot's own cell)."""
+        t0 = time.perf_counter()
+        rp = self._route_planner()
+        try:
+            self._route_map = rp.refine(local, keep=[tuple(here)])
+        except AthleteOptError:  # a camera map too coarse for the route cells: keep the old map
+            pass
+        self.planning_time["route"] += time.perf_counter() - t0
+
+    def _check_route(
+        self, cells: list[tuple[int, int]], here: np.ndarray, goal: np.ndarray
+    ) -> None:
+        """Raise :class:`_Reroute` if the refined map makes the rest of the route too dear.
+
+        The rest of the current route (from the robot's cell, joined to the nearest route cell
+        next to it) is priced on the refined map, keep-out discs included; a new route wins if
+        it costs less than ``(1 - reroute_gain)`` times that (hysteresis: no flip-flopping
+        between near-equal routes).
+        """
+        if self._route_map is None or not self._route_map.observed_mask.any() or not cells:
+            return
+        new = self._route_plan(here, goal)
+        if not new.status.success or list(new.cells) == list(cells):
+            return
+        me = self._route_map.cell_of(here)
+        ring = [max(abs(r - me[0]), abs(c - me[1])) for r, c in cells]
+        k = int(np.argmin(ring))
+        if ring[k] > 1:
+            old = math.inf  # the robot is off its route: the route no longer describes it
+        else:
+            rest = list(cells[k:]) if ring[k] == 0 else [me, *cells[k:]]
+            old = new.cost_of(rest) if len(rest) > 1 else 0.0
+        if new.cost < (1.0 - self.reroute_gain) * old:
+            raise _Reroute(
+                f"the cameras changed the route map: the rest of the route costs {old:.0f} s, a "
+                f"new route {new.cost:.0f} s"
+            )
+
     def _route_reactor(self, token_id: int, goal: np.ndarray) -> None:
-        failures = 0
+        """Plan the route, follow it, reroute when a chassis goal fails or the map changes.
+
+        Every failure keeps the route out of the place where it happened, so the reroutes
+        end (the grid is finite); ``max_retries`` bounds the failures within 1.5 route cells
+        of one place, and ``max_cycles`` the chassis goals of the whole run.
+        """
+        failed_at: list[np.ndarray] = []
         while True:
             here = self.current_stance().pose2
             if self._arrived(goal):
@@ -369,26 +462,23 @@ class Executive:
             )
             self.progress(f"[route] {len(rplan.xy)} waypoints, cost {rplan.cost:.1f}")
             try:
-                self._follow_route(rtok.id, np.asarray(rplan.xy, dtype=float), goal)
+                self._follow_route(
+                    rtok.id, np.asarray(rplan.xy, dtype=float), goal, list(rplan.cells)
+                )
                 self.db.set_status(rtok.id, TokenStatus.ACHIEVED, "goal reached")
                 return
             except _GoalFailed as exc:
-                failures += 1
                 self.db.set_status(rtok.id, TokenStatus.FAILED, exc.reason)
-                if failures > self.max_retries:
-                    raise
                 here = self.current_stance().pose2  # where the robot is now
                 where = exc.where if exc.where is not None else here.xy
                 cell = self._route_cell()
                 dist = float(np.linalg.norm(np.asarray(where) - here.xy))
                 if dist < 0.75 * cell and exc.toward is not None:
-                    # stuck where it stands: what blocks it lies ahead, towards the chassis
-                    # goal it could not reach; keep out of the ground just ahead
-                    ahead = np.asarray(exc.toward, dtype=float) - here.xy
-                    reach = float(np.linalg.norm(ahead))
-                    if reach > 1.5 * cell:
-                        where = here.xy + ahead * (min(reach, 2.0 * cell) / reach)
-                        dist = float(np.linalg.norm(where - here.xy))
+                    # stuck where it stands: what blocks it lies ahead on the route; keep out
+                    # of the route cell just ahead
+                    ahead = float(np.linalg.norm(np.asarray(exc.toward) - here.xy))
+                    if ahead >= 0.75 * cell:
+                        where, dist = np.asarray(exc.toward, dtype=float), ahead
                 if dist < 0.75 * cell:
                     raise _GoalFailed(
                         f"{exc.reason} (at the robot's own position: nothing to reroute around)"
@@ -397,6 +487,11 @@ class Executive:
                     raise _GoalFailed(
                         f"{exc.reason} (at the goal itself: no route can avoid it; move the goal)"
                     ) from exc
+                where = np.asarray(where, dtype=float)
+                near = sum(float(np.linalg.norm(w - where)) < 1.5 * cell for w in failed_at)
+                if near >= self.max_retries:
+                    raise
+                failed_at.append(where)
                 # keep out of the failed goal (never over the robot's own cell) and of what
                 # the cameras showed impassable: the satellite map got it wrong
                 radius = min(2.0, max(0.25, dist - cell))
@@ -407,6 +502,9 @@ class Executive:
                     "goal_failed",
                     f"reroute around ({where[0]:.1f}, {where[1]:.1f}): {exc.reason}",
                 )
+            except _Reroute as exc:
+                self.db.set_status(rtok.id, TokenStatus.FAILED, f"superseded: {exc}")
+                self._replan("route", "map_changed", str(exc))
             except _GoalChanged as exc:
                 goal = exc.goal
                 self.db.update_params(token_id, {"goal": goal.tolist()}, "operator changed goal")
@@ -416,8 +514,11 @@ class Executive:
         """Route cells the cameras saw impassable, as keep-out discs (not the robot's own).
 
         The observed terrain is classified the way the route planner classifies the satellite
-        map (:class:`~athlete_opt.route.RoutePlanner` on the camera map, route-sized cells);
-        each impassable cell becomes a disc of half a cell around its centre.
+        map (:class:`~athlete_opt.route.RoutePlanner` on the camera map, route-sized cells, on
+        the camera map's own grid); each impassable cell becomes a disc of half a cell around
+        its centre. The refined route map already excludes those cells; the discs, on a grid
+        offset from the route's, widen them by up to half a cell, so that a route replanned
+        after a failure keeps the robot's footprint (a route cell wide) off the obstacle.
         """
         from athlete_opt.route import CellClass, RoutePlanner
 
@@ -436,26 +537,28 @@ class Executive:
         far = np.linalg.norm(centres - np.asarray(here)[None, :], axis=1) > rp.cell_size + r
         return [(float(x), float(y), r) for x, y in centres[far]]
 
-    def _arrived(self, xy: Any) -> bool:
-        """Chassis within ``goal_tolerance`` of ``xy`` and all six feet on the ground."""
+    def _arrived(self, xy: Any, tolerance: float | None = None) -> bool:
+        """Chassis within ``tolerance`` (default ``goal_tolerance``) of ``xy``, six feet down."""
         st = self.sim.state()
-        near = float(np.linalg.norm(np.asarray(st.q[:2]) - np.asarray(xy))) <= self.goal_tolerance
+        tol = self.goal_tolerance if tolerance is None else tolerance
+        near = float(np.linalg.norm(np.asarray(st.q[:2]) - np.asarray(xy))) <= tol
         return near and bool(np.all(st.contacts))
 
     def _route_cell(self) -> float:
         """Cell size [m] of the route grid (what a blocked disc is rounded up to)."""
-        from athlete_opt.route import DEFAULT_CELL_SIZE
+        return float(self._route_planner().cell_size)
 
-        cell = self.cell_size or DEFAULT_CELL_SIZE
-        return max(float(cell), float(self.satellite.resolution))
+    def _horizon_point(
+        self, xy: np.ndarray, here: np.ndarray, goal: np.ndarray, distance: float | None = None
+    ) -> np.ndarray:
+        """The route point ``distance`` (default ``horizon``) metres ahead of ``here``, or the goal.
 
-    def _horizon_point(self, xy: np.ndarray, here: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        """The route point ``horizon`` metres (straight line) ahead of ``here``, or the goal.
-
-        ``here`` is first projected onto the route polyline; the search runs forward from
-        there, so route points the robot has already passed are never targets again.
+        Straight-line distance. ``here`` is first projected onto the route polyline; the search
+        runs forward from there, so route points the robot has already passed are never
+        targets again.
         """
-        if np.linalg.norm(goal - here) <= self.horizon:
+        horizon = self.horizon if distance is None else float(distance)
+        if np.linalg.norm(goal - here) <= horizon:
             return goal
         pts = np.vstack([np.asarray(xy, dtype=float).reshape(-1, 2), goal])
         start, k0 = pts[0], 0
@@ -469,33 +572,37 @@ class Executive:
                 best, start, k0 = d, a + u * ab, k
         rest = np.vstack([start, pts[k0 + 1 :]])
         for k in range(1, len(rest)):
-            if np.linalg.norm(rest[k] - here) > self.horizon:
+            if np.linalg.norm(rest[k] - here) > horizon:
                 a, b = rest[k - 1], rest[k]
                 lo, hi = 0.0, 1.0
                 for _ in range(40):
                     mid = 0.5 * (lo + hi)
-                    if np.linalg.norm(a + mid * (b - a) - here) > self.horizon:
+                    if np.linalg.norm(a + mid * (b - a) - here) > horizon:
                         hi = mid
                     else:
                         lo = mid
                 return a + lo * (b - a)
         return goal
 
-    def _follow_route(self, rtok: int, xy: np.ndarray, goal: np.ndarray) -> None:
+    def _follow_route(
+        self, rtok: int, xy: np.ndarray, goal: np.ndarray, cells: list[tuple[int, int]]
+    ) -> None:
         chassis_failures = 0
         while True:
-            self._cycles += 1
-            if self._cycles > self.max_cycles:
-                raise _Budget(f"stopped after {self.max_cycles} planning cycles")
             here = self.current_stance().pose2
             if self._arrived(goal):
                 return
+            self._check_route(cells, here.xy, goal)
+            self._cycles += 1
+            if self._cycles > self.max_cycles:
+                raise _Budget(f"stopped after {self.max_cycles} planning cycles")
             target = self._horizon_point(xy, here.xy, goal)
             ctok = self.db.post(
                 "chassis", "at", {"xy": np.round(target, 3).tolist()}, owner="route", parent=rtok
             )
             try:
-                self._chassis_reactor(ctok.id, target)
+                final = bool(np.linalg.norm(target - goal) < 1e-9)
+                self._chassis_reactor(ctok.id, target, final)
                 self.db.set_status(ctok.id, TokenStatus.ACHIEVED, "chassis goal reached")
                 chassis_failures = 0
             except _GoalFailed as exc:
@@ -503,10 +610,11 @@ class Executive:
                 chassis_failures += 1
                 if chassis_failures > self.max_retries:
                     raise
+                now = self.current_stance().pose2.xy
                 raise _GoalFailed(
                     f"chassis goal ({target[0]:.1f}, {target[1]:.1f}) failed: {exc.reason}",
                     where=exc.where if exc.where is not None else target,
-                    toward=target,
+                    toward=self._horizon_point(xy, now, goal, 1.25 * self._route_cell()),
                 ) from exc
 
     # ------------------------------------------------------------------ chassis reactor
@@ -524,6 +632,7 @@ class Executive:
         local = self.memory.update(local, viewpoint)
         self._local = local
         self.planning_time["cspace"] += time.perf_counter() - t0
+        self._refine_route_map(local, viewpoint[:2])
         self.db.post(
             "telemetry",
             "terrain",
@@ -533,13 +642,20 @@ class Executive:
         )
         return local
 
-    def _chassis_plan(self, local: Terrain, start: Pose2, target: np.ndarray) -> Any:
+    def _chassis_plan(
+        self, local: Terrain, start: Pose2, target: np.ndarray, tolerance: float | None = None
+    ) -> Any:
         from athlete_opt.chassis import ChassisPlanner
 
         t0 = time.perf_counter()
         cp = ChassisPlanner(self.robot, local)
         yaw = start.yaw
-        plan = cp.plan(start, Pose2(float(target[0]), float(target[1]), yaw), yaw_tolerance=math.pi)
+        plan = cp.plan(
+            start,
+            Pose2(float(target[0]), float(target[1]), yaw),
+            tolerance=tolerance,
+            yaw_tolerance=math.pi,
+        )
         if plan.status.success and len(plan.poses) > 2:
             # operators prefer the simple motion: keep the straight line to the plan's end (a
             # translation at the start's yaw, then a turn in place to the end's) when it is
@@ -563,17 +679,35 @@ class Executive:
         self.planning_time["chassis"] += time.perf_counter() - t0
         return plan
 
-    def _chassis_reactor(self, ctok: int, target: np.ndarray) -> None:
+    def _chassis_reactor(self, ctok: int, target: np.ndarray, final: bool = True) -> None:
+        """Reach the chassis goal ``target`` (within one lattice step).
+
+        An intermediate goal (not ``final``) is a point on a coarse route: if no plan reaches
+        it, anywhere within ``waypoint_tolerance`` of it will do (the exact point may put a
+        foot on a rock).
+        """
         failures = 0
         avoid: list[np.ndarray] = []
+        tol: float | None = None  # None: the chassis planner's default (one lattice step)
         while True:
             local = self._observe()
             if avoid:
                 local = _with_obstacles(local, avoid)
             here = self.current_stance(local)
-            if self._arrived(target):
+            if self._arrived(target, tol):
                 return
-            cplan = self._chassis_plan(local, here.pose2, target)
+            cplan = self._chassis_plan(local, here.pose2, target, tol)
+            if not cplan.status.success and tol is None and not final:
+                tol = self.waypoint_tolerance
+                self._replan(
+                    "chassis",
+                    "goal_relaxed",
+                    f"no plan to ({target[0]:.1f}, {target[1]:.1f}): {cplan.message}; accepting "
+                    f"any pose within {tol:.1f} m of it",
+                )
+                if self._arrived(target, tol):
+                    return
+                cplan = self._chassis_plan(local, here.pose2, target, tol)
             if not cplan.status.success:
                 raise _GoalFailed(
                     f"chassis planner: {cplan.status.value}: {getattr(cplan, 'message', '')}",
@@ -644,13 +778,15 @@ class Executive:
                 # partial plan executed: continue from the new state towards the frame goal
                 stance = self.current_stance(local)
                 failures += 0 if _advanced(mplan) else 1
+                last = mplan.failed_goal or "a partial plan made no progress"
             else:
                 failures += 1
                 stance = self.current_stance(local)
                 self._replan("move", outcome[0], outcome[1])
+                last = f"{outcome[0]}: {outcome[1]}"
             if failures > self.max_retries:
                 raise _GoalFailed(
-                    f"moves failed {failures} times: {mplan.failed_goal or ''}",
+                    f"moves failed {failures} times, the last: {last}",
                     where=np.array(poses[-1].xy),
                 )
             s_here = stance.pose2
@@ -718,7 +854,7 @@ class Executive:
             if res.status is Status.TIPPED:
                 raise _Tipped(f"the robot tipped executing {c.describe()}")
             if res.status is Status.REFUSED:
-                ok = self._recalibrate(ftok)
+                ok = self._recalibrate(ftok, tuple(getattr(res, "legs", ())))
                 if not ok:
                     return ("refused", f"{c.describe()} refused, recalibration did not help")
                 res = self._execute(c, ftok)
@@ -805,8 +941,15 @@ class Executive:
         self._replan("cspace", "state_changed", f"release strained legs: {what}")
         self._execute(cmd.Recalibrate(legs=legs), ftok)
 
-    def _recalibrate(self, ftok: int) -> bool:
-        rc = cmd.Recalibrate()
+    def _recalibrate(self, ftok: int, legs: tuple[int, ...] = ()) -> bool:
+        """Offer a ``Recalibrate`` of the drifted ``legs`` (all six if the refusal named none).
+
+        Only the named legs are lifted: lifting a sound leg on a stance that can barely spare
+        one is a needless risk. After ``max_retries`` recalibrations in a row that fail, the
+        run stops (:class:`_Stuck`): every command would be refused, and retrying shakes the
+        robot until it tips.
+        """
+        rc = cmd.Recalibrate(legs) if legs else cmd.Recalibrate()
         d = self.operator.review(
             Suggestion(
                 [rc],
@@ -816,9 +959,22 @@ class Executive:
         )
         if d.action is Action.REJECT:
             return False
-        self._replan("cspace", "refused", "recalibrate and retry")
+        self._replan("cspace", "refused", f"recalibrate and retry: {rc.describe()}")
         res = self._execute(rc, ftok)
-        return res.status.success
+        if res.status.success:
+            self._recal_failures = 0
+            return True
+        self._recal_failures += 1
+        if self._recal_failures > self.max_retries:
+            raise _Stuck(
+                f"the motors refuse every command (force-sensor drift) and {rc.describe()} "
+                f"failed {self._recal_failures} times in a row ({res.status.value}: "
+                f"{getattr(res, 'message', '')}); the stance cannot spare the leg: recalibrate "
+                "it by hand or move the robot by hand to easier ground"
+            )
+        if res.status in (Status.TORQUE_LIMIT, Status.TRACKING_ERROR, Status.FAILED):
+            self._relax(ftok, getattr(res, "message", ""))
+        return False
 
     def _execute(self, c: cmd.Command, ftok: int) -> Any:
         tok = self.db.post(
@@ -885,8 +1041,16 @@ class Executive:
         return ""
 
 
+class _Stuck(Exception):
+    """The robot cannot execute anything any more (e.g. recalibration keeps failing)."""
+
+
 class _Budget(Exception):
     pass
+
+
+class _Reroute(Exception):
+    """The refined route map has a clearly cheaper route than the one being followed."""
 
 
 class _GoalChanged(Exception):

@@ -712,6 +712,7 @@ class Simulator:
                 f"{', '.join(map(str, legs))} drifted by "
                 f"{', '.join(f'{self.faults.bias[i]:.0f}' for i in legs)} N (> "
                 f"{self.faults.refuse_threshold:.0f} N); send Recalibrate",
+                legs=legs,
             )
         ctrl = self._controller(command)
         fail_at = None
@@ -793,7 +794,13 @@ class Simulator:
         self.faults._recalibrated((leg,))
         self.event(f"leg {leg} force sensor re-zeroed")
 
-    def _immediate(self, status: Status, command: Command | None, message: str) -> ExecutionResult:
+    def _immediate(
+        self,
+        status: Status,
+        command: Command | None,
+        message: str,
+        legs: tuple[int, ...] = (),
+    ) -> ExecutionResult:
         st = self.state()
         return ExecutionResult(
             status=status,
@@ -808,6 +815,7 @@ class Simulator:
             slip=np.zeros(6),
             max_torque_ratio=float(np.max(np.abs(st.tau[6:]) / self.servos.limit)),
             events=(),
+            legs=tuple(legs),
         )
 
     # ------------------------------------------------------------------ the loop

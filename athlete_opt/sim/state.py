@@ -210,6 +210,8 @@ class ExecutionResult:
         slip: ``(6,)`` distance [m] each wheel slid on the ground during the command.
         max_torque_ratio: largest ``|tau| / limit`` over the joints and the command [-].
         events: ``(t, text)`` of notable events (touch-downs, phase changes, faults).
+        legs: the legs the status is about: for ``REFUSED`` the legs whose force sensors
+            drifted (what to ``Recalibrate``); empty otherwise.
     """
 
     status: Status
@@ -224,6 +226,7 @@ class ExecutionResult:
     slip: np.ndarray
     max_torque_ratio: float
     events: tuple[tuple[float, str], ...] = ()
+    legs: tuple[int, ...] = ()
 
     @property
     def success(self) -> bool:
