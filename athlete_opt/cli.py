@@ -154,33 +154,13 @@ def _figures(
 def _route_figure(ao: Any, route_map: Any, result: Any, out: Path) -> str:
     """``route_map.png``: the camera-refined route cost grid, the routes, the executed path."""
     import matplotlib.pyplot as plt
-    import numpy as np
 
-    fig, ax = plt.subplots(figsize=(10, 5))
-    ao.viz.plot_cost_grid(route_map, ax=ax)
-    mask = np.asarray(route_map.observed_mask, dtype=float)
-    if mask.any():
-        rows, cols = np.indices(mask.shape)
-        c = route_map.cell_center(np.stack([rows, cols], axis=-1))
-        ax.contour(c[..., 0], c[..., 1], mask, levels=[0.5], colors="cyan", linewidths=1.0)
-    routes = result.db.tokens(timeline="route", predicate="route")
-    for k, tok in enumerate(routes):
-        xy = np.asarray(tok.params["xy"], dtype=float)
-        first, last = k == 0, k == len(routes) - 1
-        style = {"color": "white", "lw": 1.5, "ls": "--"} if first else {"lw": 0.6}
-        if last:
-            style = {"color": "lime", "lw": 1.5}
-        label = "satellite route" if first else ("last route" if last else None)
-        ax.plot(xy[:, 0], xy[:, 1], alpha=0.9, label=label, **style)
-    xs = [float(r.state.q[0]) for r in result.results]
-    ys = [float(r.state.q[1]) for r in result.results]
-    if xs:
-        ax.plot(xs, ys, "r-", lw=1.2, label="chassis (executed)")
-    ax.set_title(f"route map refined by the cameras (cyan: observed cells), {len(routes)} routes")
-    ax.legend(loc="upper left", fontsize=7)
+    routes = [t.params["xy"] for t in result.db.tokens(timeline="route", predicate="route")]
+    executed = [r.state.q[:2] for r in result.results]
+    ax = ao.viz.plot_route_history(route_map, routes, executed)
     path = out / "route_map.png"
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    ax.figure.savefig(path, dpi=90)
+    plt.close(ax.figure)
     return str(path)
 
 

@@ -144,6 +144,7 @@ def main() -> dict:
     for cost in (b["cost"], cold_planner["cost"], cold_scipy["cost"], py.cost, eu.cost):
         assert abs(cost - first.cost) <= 1e-9 * first.cost, (cost, first.cost)
     counts = np.bincount(rp.cell_class.ravel(), minlength=4)
+    refine_s, refined = refine_figures()
     return {
         "grid": list(rp.shape),
         "cell_size_m": rp.cell_size,
@@ -169,7 +170,28 @@ def main() -> dict:
         "python_euclidean_s": round(eu.solve_time, 3),
         "python_euclidean_nodes": eu.nodes_expanded,
         "same_cost_everywhere": True,
+        "refine_camera_window_s": round(refine_s, 4),
+        "refine_cells": refined,
     }
+
+
+def refine_figures() -> tuple[float, int]:
+    """``RoutePlanner.refine`` with one camera window (20 m x 20 m at 0.1 m, 4 m route cells).
+
+    The executive does this after every observation; the figure is the best of 5 calls.
+    """
+    fine = ao.Terrain.flat(size=(120.0, 60.0), center=(60.0, 0.0), resolution=0.1)
+    rng = np.random.default_rng(1)
+    z = gaussian_filter(rng.normal(size=fine.shape), 20.0) * 5.0
+    fine = fine.with_elevation(z)
+    rp = RoutePlanner(fine.coarsen(20), cell_size=4.0)
+    window = fine.crop((60.0, 0.0), 10.0)
+    times = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        out = rp.refine(window)
+        times.append(time.perf_counter() - t0)
+    return min(times), int(out.observed_mask.sum())
 
 
 if __name__ == "__main__":

@@ -258,6 +258,22 @@ def test_route_replans_when_the_cameras_show_a_wall_the_satellite_missed(robot, 
         feet = r.telemetry.feet.reshape(-1, 3)
         on_wall = (np.abs(feet[:, 0] - 12.5) < 0.5) & (np.abs(feet[:, 1]) < 5.0)
         assert not on_wall.any() and feet[:, 2].max() < 0.5, r.command.describe()
+    # the figure draws every route the database holds and the executed path
+    import matplotlib
+
+    matplotlib.use("Agg")
+    executed = np.array([r.state.q[:2] for r in out.results])
+    ax = ao.viz.plot_route_history(
+        ex.route_map, [t.params["xy"] for t in routes], executed, colorbar=False
+    )
+    drawn = [np.asarray(line.get_xydata()) for line in ax.get_lines()]
+    for t in routes:
+        assert any(
+            d.shape == np.shape(t.params["xy"]) and np.allclose(d, t.params["xy"]) for d in drawn
+        )
+    assert any(d.shape == executed.shape and np.allclose(d, executed) for d in drawn)
+    ax.figure.savefig(tmp_path / "route_map.png")
+    assert (tmp_path / "route_map.png").stat().st_size > 10_000
 
 
 def test_chassis_goals_lie_ahead_on_the_route_and_in_view(robot, field, tmp_path):

@@ -13,7 +13,7 @@ from athlete_opt.viz.footholds import (
     plot_utilization,
 )
 from athlete_opt.viz.moves import animate_move_plan, plot_move_plan
-from athlete_opt.viz.route import plot_cost_grid, plot_route
+from athlete_opt.viz.route import plot_cost_grid, plot_route, plot_route_history
 from athlete_opt.viz.sim import animate_side, plot_telemetry
 from athlete_opt.viz.stance import plot_stance, plot_stance_side, plot_stance_top
 from athlete_opt.viz.terrain import plot_terrain
@@ -35,6 +35,7 @@ __all__ = sorted(
         "plot_joint_trajectory",
         "plot_move_plan",
         "plot_route",
+        "plot_route_history",
         "plot_shift",
         "plot_stance",
         "plot_stance_side",

@@ -9,7 +9,7 @@ import numpy as np
 from athlete_opt.route import RoutePlan, RoutePlanner
 from athlete_opt.viz._common import axes
 
-__all__ = ["plot_cost_grid", "plot_route"]
+__all__ = ["plot_cost_grid", "plot_route", "plot_route_history"]
 
 
 def _grid_image(
@@ -124,4 +124,46 @@ def plot_route(
     ax.set_title(f"route ({plan.objective}): {cost_txt}, {plan.nodes_expanded} nodes")
     ax.legend(loc="best", fontsize=8)
     del planner
+    return ax
+
+
+def plot_route_history(
+    planner: RoutePlanner,
+    routes: Any,
+    executed: Any = None,
+    ax: Any = None,
+    colorbar: bool = True,
+) -> Any:
+    """Draw the routes of a run over its camera-refined route map.
+
+    ``planner`` is the refined planner (``Executive.route_map``): its time cost grid, with the
+    cells the cameras replaced outlined in cyan. ``routes`` are ``(n, 2)`` polylines [m] in
+    the order they were planned: the first (the satellite's) dashed white, the last solid
+    green, the ones between thin. ``executed`` is the ``(m, 2)`` chassis path [m] (red).
+
+    Returns:
+        The matplotlib Axes.
+    """
+    ax = axes(ax, figsize=(10, 5))
+    plot_cost_grid(planner, ax=ax, colorbar=colorbar)
+    mask = np.asarray(planner.observed_mask, dtype=float)
+    if mask.any() and not mask.all():
+        rows, cols = np.indices(mask.shape)
+        c = planner.cell_center(np.stack([rows, cols], axis=-1))
+        ax.contour(c[..., 0], c[..., 1], mask, levels=[0.5], colors="cyan", linewidths=1.0)
+    routes = [np.asarray(r, dtype=float).reshape(-1, 2) for r in routes]
+    for k, xy in enumerate(routes):
+        if k == len(routes) - 1:
+            style: dict[str, Any] = {"color": "lime", "lw": 1.5, "label": "last route"}
+        elif k == 0:
+            style = {"color": "white", "lw": 1.5, "ls": "--", "label": "first route"}
+        else:
+            style = {"color": "white", "lw": 0.6, "alpha": 0.7}
+        ax.plot(xy[:, 0], xy[:, 1], **style)
+    if executed is not None and len(executed):
+        e = np.asarray(executed, dtype=float).reshape(-1, 2)
+        ax.plot(e[:, 0], e[:, 1], "r-", lw=1.2, label="chassis (executed)")
+    n_obs = int(mask.sum())
+    ax.set_title(f"route map: {n_obs} cells from the cameras (cyan), {len(routes)} routes")
+    ax.legend(loc="upper left", fontsize=7)
     return ax
