@@ -154,9 +154,11 @@ def _figures(
 def _route_figure(ao: Any, route_map: Any, result: Any, out: Path) -> str:
     """``route_map.png``: the camera-refined route cost grid, the routes, the executed path."""
     import matplotlib.pyplot as plt
+    import numpy as np
 
     routes = [t.params["xy"] for t in result.db.tokens(timeline="route", predicate="route")]
-    executed = [r.state.q[:2] for r in result.results]
+    tel = [r.telemetry.base_xyz[:, :2] for r in result.results if len(r.telemetry.t)]
+    executed = np.vstack(tel) if tel else None
     ax = ao.viz.plot_route_history(route_map, routes, executed)
     path = out / "route_map.png"
     ax.figure.savefig(path, dpi=90)
