@@ -587,7 +587,6 @@ class Executive:
     def _follow_route(
         self, rtok: int, xy: np.ndarray, goal: np.ndarray, cells: list[tuple[int, int]]
     ) -> None:
-        chassis_failures = 0
         while True:
             here = self.current_stance().pose2
             if self._arrived(goal):
@@ -604,12 +603,9 @@ class Executive:
                 final = bool(np.linalg.norm(target - goal) < 1e-9)
                 self._chassis_reactor(ctok.id, target, final)
                 self.db.set_status(ctok.id, TokenStatus.ACHIEVED, "chassis goal reached")
-                chassis_failures = 0
             except _GoalFailed as exc:
+                # the chassis reactor has already retried: fail the route upward
                 self.db.set_status(ctok.id, TokenStatus.DISALLOWED, exc.reason)
-                chassis_failures += 1
-                if chassis_failures > self.max_retries:
-                    raise
                 now = self.current_stance().pose2.xy
                 raise _GoalFailed(
                     f"chassis goal ({target[0]:.1f}, {target[1]:.1f}) failed: {exc.reason}",
