@@ -276,6 +276,30 @@ def test_route_replans_when_the_cameras_show_a_wall_the_satellite_missed(robot, 
     assert (tmp_path / "route_map.png").stat().st_size > 10_000
 
 
+def test_a_start_the_chassis_model_rejects_is_left_by_a_lead_in(robot, tmp_path):
+    # the robot stands with its front foot pulled in beside a 1 m block that the nominal
+    # hexagon (the chassis planner's model) puts that foot on: the model rejects the start
+    # itself, so the chassis plan starts from a nearby pose it accepts and the move planner
+    # gets there from the real stance
+    t = ao.Terrain.flat(size=(24.0, 16.0), center=(-3.0, 0.0), resolution=0.05)
+    z = np.array(t.elevation)
+    xx, yy = np.meshgrid(t.x, t.y)
+    z[(np.abs(xx - 2.5) < 0.3) & (np.abs(yy) < 0.3)] = 1.0
+    terrain = t.with_elevation(z)
+    start = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), t).with_foot(0, np.array([1.9, 0, 0]))
+    sim = ao.sim.Simulator(robot, terrain, seed=0)
+    sim.reset(start)
+    ex = Executive(robot, sim, log_path=tmp_path / "p.json", plan_trajectories=False)
+    cp = ao.ChassisPlanner(robot, terrain)
+    assert not cp.check_pose(ao.Pose2(0.0, 0.0, 0.0))["feasible"]  # the premise
+    out = ex.run((-6.0, 0.0), satellite=t.coarsen(10))
+    assert out.status is ao.Status.OK, out.message
+    assert arrived(sim, (-6.0, 0.0), ex.goal_tolerance)
+    assert ("chassis", "start_infeasible") in [(r.level, r.cause) for r in out.replans]
+    for r in out.results:  # no foot ever went onto the block
+        assert r.telemetry.feet[..., 2].max() < 0.3, r.command.describe()
+
+
 def test_chassis_goals_lie_ahead_on_the_route_and_in_view(robot, field, tmp_path):
     sim, ex = make(robot, field, tmp_path)
     # the default horizon keeps the target's hexagon inside the cameras' range

@@ -640,19 +640,37 @@ class Executive:
 
     def _chassis_plan(
         self, local: Terrain, start: Pose2, target: np.ndarray, tolerance: float | None = None
-    ) -> Any:
+    ) -> tuple[Any, list[Pose2]]:
+        """A chassis plan to ``target`` and the poses to follow (the plan's, or see below).
+
+        The chassis planner's model freezes the feet in the nominal hexagon; the robot may
+        stand where that hexagon puts a foot on a rock (after a step), so the model rejects
+        its very start. Then the plan starts from one of the three nearest poses the model
+        accepts (rings of a lattice step out to 1 m, three yaws), and the poses to follow are
+        the actual start and that plan's: the move planner gets from the real stance onto it.
+        """
         from athlete_opt.chassis import ChassisPlanner
 
         t0 = time.perf_counter()
         cp = ChassisPlanner(self.robot, local)
-        yaw = start.yaw
-        plan = cp.plan(
-            start,
-            Pose2(float(target[0]), float(target[1]), yaw),
-            tolerance=tolerance,
-            yaw_tolerance=math.pi,
-        )
-        if plan.status.success and len(plan.poses) > 2:
+        goal = Pose2(float(target[0]), float(target[1]), start.yaw)
+        kw = {"tolerance": tolerance, "yaw_tolerance": math.pi}
+        plan = cp.plan(start, goal, **kw)
+        lead_in: list[Pose2] = []
+        if not plan.status.success and not _feasible(cp, start):
+            candidates = [p for p in _nearby_poses(start, cp.step, cp.yaw_step) if _feasible(cp, p)]
+            for p in candidates[:3]:  # the nearest three: a goal none reaches is the goal's fault
+                alt = cp.plan(p, goal, **kw)
+                if alt.status.success:
+                    self._replan(
+                        "chassis",
+                        "start_infeasible",
+                        f"{plan.message}; planning from ({p.x:.2f}, {p.y:.2f}) m, "
+                        f"{math.degrees(p.yaw):.0f} deg instead",
+                    )
+                    plan, lead_in = alt, [start]
+                    break
+        if plan.status.success and not lead_in and len(plan.poses) > 2:
             # operators prefer the simple motion: keep the straight line to the plan's end (a
             # translation at the start's yaw, then a turn in place to the end's) when it is
             # feasible and needs no more foot elevation events than the plan
@@ -673,7 +691,7 @@ class Executive:
             if ev is not None and ev.status.success and ev.n_events <= plan.n_events:
                 plan = ev
         self.planning_time["chassis"] += time.perf_counter() - t0
-        return plan
+        return plan, [*lead_in, *plan.poses]
 
     def _chassis_reactor(self, ctok: int, target: np.ndarray, final: bool = True) -> None:
         """Reach the chassis goal ``target`` (within one lattice step).
@@ -692,7 +710,7 @@ class Executive:
             here = self.current_stance(local)
             if self._arrived(target, tol):
                 return
-            cplan = self._chassis_plan(local, here.pose2, target, tol)
+            cplan, poses = self._chassis_plan(local, here.pose2, target, tol)
             if not cplan.status.success and tol is None and not final:
                 tol = self.waypoint_tolerance
                 self._replan(
@@ -703,14 +721,14 @@ class Executive:
                 )
                 if self._arrived(target, tol):
                     return
-                cplan = self._chassis_plan(local, here.pose2, target, tol)
+                cplan, poses = self._chassis_plan(local, here.pose2, target, tol)
             if not cplan.status.success:
                 raise _GoalFailed(
                     f"chassis planner: {cplan.status.value}: {getattr(cplan, 'message', '')}",
                     where=target,
                 )
-            self.db.set_status(ctok, TokenStatus.PLANNED, f"{len(cplan.poses)} poses")
-            prefix = _prefix(cplan.poses, self.move_horizon)
+            self.db.set_status(ctok, TokenStatus.PLANNED, f"{len(poses)} poses")
+            prefix = _prefix(poses, self.move_horizon)
             ftok = self.db.post(
                 "frame",
                 "at",
@@ -1090,6 +1108,33 @@ def _from_nearest(poses: list[Pose2], here: Pose2) -> list[Pose2]:
 
 def _advanced(mplan: Any) -> bool:
     return bool(mplan.progress) and mplan.progress[-1] > 0.05
+
+
+def _feasible(cp: Any, pose: Pose2) -> bool:
+    """Whether the chassis planner's model accepts ``pose`` (False off its map)."""
+    try:
+        return bool(cp.check_pose(pose)["feasible"])
+    except AthleteOptError:
+        return False
+
+
+def _nearby_poses(start: Pose2, step: float, yaw_step: float, reach: float = 1.0) -> list[Pose2]:
+    """Poses around ``start``, nearest first.
+
+    Rings of ``step`` out to ``reach`` [m], 8 directions a ring, yaws ``start.yaw`` and
+    ``start.yaw +- yaw_step``.
+    """
+    out = []
+    n_rings = max(1, int(math.floor(reach / step + 1e-9)))
+    for k in range(1, n_rings + 1):
+        r = k * step
+        for j in range(8):
+            a = start.yaw + j * math.pi / 4.0
+            for dyaw in (0.0, yaw_step, -yaw_step):
+                out.append(
+                    Pose2(start.x + r * math.cos(a), start.y + r * math.sin(a), start.yaw + dyaw)
+                )
+    return out
 
 
 def _with_obstacles(t: Terrain, spots: list[np.ndarray], radius: float = 1.0) -> Terrain:
