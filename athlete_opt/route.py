@@ -29,8 +29,8 @@ Thresholds (documented in :class:`RouteThresholds`, derived from the robot where
 * steppable: ``relief <= step_height - step_margin``, where ``step_height`` is the highest
   ledge the legs can climb, :attr:`athlete_opt.chassis.ReachLimits.climb` (0.90 m for the
   shipped robot: see :func:`athlete_opt.chassis.reach_limits` for the derivation from the leg
-  geometry) and ``step_margin`` (default 0) can keep rises the lower planners take with no
-  margin left out of the route, and
+  geometry) and ``step_margin`` (0.05 m) keeps rises the lower planners could take only with
+  no margin left out of the route, and
   ``slope <= max_slope`` (35 deg, the design goal) and ``tan(slope) <=`` the lowest friction
   coefficient in the cell (the robot could not stand on steeper ground).
 * impassable otherwise.
@@ -174,11 +174,11 @@ class RouteCostModel:
         roll_height: largest relief rolled over [m]; default ``wheel_radius / 2``.
         step_height: largest relief (rise) the legs can climb [m]; default
             :attr:`athlete_opt.chassis.ReachLimits.climb`.
-        step_margin: a relief within this of ``step_height`` [m] is impassable too (>= 0,
-            default 0): the chassis planner takes a rise at the limit with no reach margin
-            left, and a measured relief is uncertain by a few centimetres. A margin also closes
-            cells that hold only a piece of such a rise, so narrow gaps (under two cells) can
-            vanish from the grid; the default leaves those rises to the lower planners.
+        step_margin: a relief within this of ``step_height`` [m] is impassable too (>= 0):
+            the chassis planner takes a rise at the limit with no reach margin left, and a
+            measured relief is uncertain by a few centimetres (camera noise, the plane fit).
+            The margin also closes cells that hold only a piece of such a rise, so a gap
+            narrower than two cells between such rises can vanish from the grid.
         unknown: policy for unknown cells: ``"step"``, ``"impassable"`` or ``"roll"``.
         min_known: fraction of a cell's terrain samples that must be known [-], in (0, 1].
         slippery_factor: cost multiplier of cells that are mostly slippery [-], >= 1.
@@ -194,7 +194,7 @@ class RouteCostModel:
     roll_slope: float = math.radians(25.0)
     roll_height: float | None = None
     step_height: float | None = None
-    step_margin: float = 0.0
+    step_margin: float = 0.05
     unknown: str = "step"
     min_known: float = 0.5
     slippery_factor: float = 2.0

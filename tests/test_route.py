@@ -193,14 +193,21 @@ def test_ledge_cells_are_classed_by_the_rise(height, expected):
 
 
 def test_a_rise_at_the_climb_limit_is_impassable_by_the_step_margin():
-    # a ledge 2 cm below the climb limit: steppable by default, impassable with a margin
+    # a ledge 2 cm below the climb limit: the chassis planner could take it only with its
+    # reach exhausted (one foot up: 5/6 of the rise against ReachLimits.rise), so the route
+    # keeps out of it unless the margin is turned off
     rp = RoutePlanner(ao.Terrain.flat(size=(40, 20), resolution=0.1), cell_size=5.0)
     h = rp.thresholds.step_height - 0.02
     t = ao.Terrain.ledge(height=h, distance=2.5, size=(40, 20), resolution=0.1)
     edge = RoutePlanner(t, cell_size=5.0).cell_of((2.55, 0.0))[1]
-    assert np.all(RoutePlanner(t, cell_size=5.0).cell_class[:, edge] == CellClass.STEP)
-    wary = RoutePlanner(t, cell_size=5.0, cost_model=RouteCostModel(step_margin=0.05))
-    assert np.all(wary.cell_class[:, edge] == CellClass.IMPASSABLE)
+    assert np.all(RoutePlanner(t, cell_size=5.0).cell_class[:, edge] == CellClass.IMPASSABLE)
+    bare = RoutePlanner(t, cell_size=5.0, cost_model=RouteCostModel(step_margin=0.0))
+    assert np.all(bare.cell_class[:, edge] == CellClass.STEP)
+    # one foot on the rise and five below: it stands 5/6 of the rise above the mean foot
+    # height, under 2 cm from the chassis planner's reach limit
+    from athlete_opt.chassis import reach_limits
+
+    assert 0.0 <= reach_limits(None).rise - 5.0 * h / 6.0 < 0.02
     with pytest.raises(InvalidInput, match="step_margin"):
         RouteCostModel(step_margin=-0.1)
 
