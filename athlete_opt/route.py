@@ -978,7 +978,15 @@ class RoutePlanner:
         kept = {self._cell_of(_point(k, "keep"), "keep") for k in keep}
         h = 0.5 * cs
         x0, x1, y0, y1 = observed.bounds
-        centres = self._cell_centres()
+        # only the block of cells the observed map's bounds overlap (cheap on a large grid)
+        ox, oy = self._origin
+        rows, cols = self.shape
+        c_lo = max(0, int(math.floor((x0 - ox + h) / cs)))
+        c_hi = min(cols - 1, int(math.ceil((x1 - ox - h) / cs)))
+        r_lo = max(0, int(math.floor((y0 - oy + h) / cs)))
+        r_hi = min(rows - 1, int(math.ceil((y1 - oy - h) / cs)))
+        rr, cc = np.mgrid[r_lo : r_hi + 1, c_lo : c_hi + 1]
+        centres = self.cell_center(np.stack([rr, cc], axis=-1))
         touch = (
             (centres[..., 0] + h > x0)
             & (centres[..., 0] - h < x1)
@@ -992,10 +1000,11 @@ class RoutePlanner:
         feats = {k: np.array(v, copy=True) for k, v in self._features.items()}
         mask = np.array(self._observed, copy=True)
         min_known = self._model.min_known
-        for r, c in zip(*np.nonzero(touch), strict=True):
-            if (int(r), int(c)) in kept:
+        for i, j in zip(*np.nonzero(touch), strict=True):
+            r, c = int(rr[i, j]), int(cc[i, j])
+            if (r, c) in kept:
                 continue
-            cx, cy = centres[r, c]
+            cx, cy = centres[i, j]
             ix = np.flatnonzero((xs_all >= cx - h) & (xs_all < cx + h))
             iy = np.flatnonzero((ys_all >= cy - h) & (ys_all < cy + h))
             if ix.size == 0 or iy.size == 0:
