@@ -255,7 +255,8 @@ class RouteThresholds:
 
     Attributes:
         roll_height: largest relief rolled over [m] (``wheel_radius / 2``).
-        step_height: largest relief climbed [m] (the legs' climbable ledge height).
+        step_height: the legs' climbable ledge height [m]; cells whose relief exceeds
+            ``step_height - RouteCostModel.step_margin`` are impassable.
         roll_slope: steepest slope rolled [rad].
         max_slope: steepest passable slope [rad].
         roll_speed: rolling speed [m/s].
@@ -332,8 +333,13 @@ class RoutePlan:
         Same edge rule as :attr:`cost`; ``inf`` if the path enters an impassable cell.
 
         Raises:
-            InvalidInput: two consecutive cells are not 8-neighbours.
+            InvalidInput: a cell outside the grid, or two consecutive cells that are not
+                8-neighbours.
         """
+        rows, cols = self.cost_grid.shape
+        for r, c in cells:
+            if not (0 <= r < rows and 0 <= c < cols):
+                raise InvalidInput(f"cell {(r, c)} is outside the {rows} x {cols} route grid")
         return _path_cost(self.cost_grid, cells, self.cell_size)
 
     @property
@@ -946,11 +952,12 @@ class RoutePlanner:
         ``observed`` is a finer map of part of the area (a camera terrain: NaN where unseen).
         Every route cell with at least ``min_known`` of its extent known in ``observed`` gets
         its features recomputed from the observed samples inside it (plane fit: ``slope``,
-        ``relief``; ``elevation``, ``min_friction``, ``slippery_fraction``) and is classified
-        again; the other cells keep theirs. Refinements accumulate: ``p.refine(a).refine(b)``
-        holds ``b`` where ``b`` covers a cell and ``a`` elsewhere. The grid, the thresholds and
-        the edge mask do not change, so routes and costs of the two planners compare cell for
-        cell.
+        ``relief``; ``elevation``) and is classified again; ``min_friction`` and
+        ``slippery_fraction`` take the worse of the old value and the observed one (a camera
+        map carries the default friction, not a measurement). The other cells keep theirs.
+        Refinements accumulate: ``p.refine(a).refine(b)`` holds ``b`` where ``b`` covers a cell
+        and ``a`` elsewhere. The grid, the thresholds and the edge mask do not change, so
+        routes and costs of the two planners compare cell for cell.
 
         Args:
             observed: the finer terrain (its resolution at most a third of :attr:`cell_size`).
@@ -1022,8 +1029,13 @@ class RoutePlanner:
             feats["plane_valid"][r, c] = True
             feats["known_fraction"][r, c] = min(1.0, known.sum() / (n_side * n_side))
             feats["elevation"][r, c] = float(np.nanmean(block))
-            feats["min_friction"][r, c] = float(fric[np.ix_(iy, ix)][known].min())
-            feats["slippery_fraction"][r, c] = float(slip[np.ix_(iy, ix)][known].mean())
+            # cameras see shape, not grip: friction and slipperiness only ever get worse
+            seen_mu = float(fric[np.ix_(iy, ix)][known].min())
+            seen_slip = float(slip[np.ix_(iy, ix)][known].mean())
+            feats["min_friction"][r, c] = min(float(feats["min_friction"][r, c]), seen_mu)
+            feats["slippery_fraction"][r, c] = max(
+                float(feats["slippery_fraction"][r, c]), seen_slip
+            )
             mask[r, c] = True
         out = copy.copy(self)
         out._features = feats
@@ -1192,6 +1204,7 @@ class RoutePlanner:
         max_expansions: int | None = None,
         time_limit: float | None = None,
         keep_out: Sequence[Sequence[float]] = (),
+        leave_start: bool = False,
     ) -> RoutePlan:
         """Plan the cheapest route from ``start_xy`` through ``waypoints`` to ``goal_xy``.
 
@@ -1214,6 +1227,9 @@ class RoutePlanner:
             keep_out: discs ``(x, y, radius)`` [m] the route must avoid (where the lower
                 planners found the way blocked): every cell whose centre lies in a disc, and
                 the cell containing its centre, is impassable.
+            leave_start: the robot is in the start cell, so it can leave it: an impassable
+                start cell (not one in a keep-out disc) is priced like the dearest passable
+                cell of the grid instead of making the plan ``NO_PATH``.
 
         Returns:
             A :class:`RoutePlan`.
@@ -1254,8 +1270,13 @@ class RoutePlanner:
         edge = self._edge.copy()
         for c in (cells[0], cells[-1]):
             edge[c] = False
-        if (kept | edge).any():
+        s0 = cells[0]
+        free_start = bool(leave_start and not kept[s0] and not np.isfinite(grid.cost[s0]))
+        if (kept | edge).any() or free_start:
             cost = np.where(kept | edge, math.inf, grid.cost)
+            if free_start:
+                finite = grid.cost[np.isfinite(grid.cost)]
+                cost[s0] = float(finite.max()) if finite.size else 1.0
             cost.flags.writeable = False
             grid = _Grid(cost, self._cell_size)
         if engine == "auto":

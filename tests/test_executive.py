@@ -173,6 +173,32 @@ def test_bad_input(robot, field, tmp_path):
         ex.run((float("nan"), 0.0))
     with pytest.raises(ao.errors.InvalidInput):
         Executive(robot, object())
+    for kw in (
+        {"max_cycles": "x"},
+        {"max_cycles": 2.5},
+        {"max_cycles": 0},
+        {"reroute_gain": "x"},
+        {"reroute_gain": 1.0},
+        {"reroute_gain": None},
+        {"waypoint_tolerance": 0.0},
+        {"waypoint_tolerance": float("inf")},
+    ):
+        with pytest.raises(ao.errors.InvalidInput):
+            Executive(robot, sim, **kw)
+
+
+def test_a_second_run_reports_only_itself(robot, field, tmp_path):
+    sim, ex = make(robot, field, tmp_path)
+    first = ex.run((3.0, 0.0))
+    assert first.status is ao.Status.OK, first.message
+    second = ex.run((6.0, 0.0))
+    assert second.status is ao.Status.OK, second.message
+    assert arrived(sim, (6.0, 0.0), ex.goal_tolerance)
+    assert second.commands and len(second.results) == len(second.commands)
+    end_of_first = first.results[-1].telemetry.t[-1]
+    assert all(r.telemetry.t[0] >= end_of_first - 1e-9 for r in second.results)
+    assert second.simulated_time == pytest.approx(sum(r.duration for r in second.results))
+    assert len(ex.db.tokens(timeline="route", predicate="goto")) == 2  # one database
 
 
 def test_ledge_climb_end_to_end(robot, tmp_path):

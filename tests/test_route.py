@@ -619,3 +619,40 @@ def test_refine_rejects_bad_maps():
         rp.refine(fine.coarsen(20))
     with pytest.raises(InvalidInput, match="Terrain"):
         rp.refine(np.zeros((10, 10)))
+
+
+def test_refine_never_improves_the_friction_the_satellite_knew():
+    # a 20 deg slope on ground of friction 0.3 is impassable (tan 20 deg > 0.3); the camera
+    # map carries the default friction, which must not open it
+    fine = ao.Terrain.ramp(math.radians(20.0), start=14.5, size=(40.0, 20.0), resolution=0.1)
+    xx, _ = np.meshgrid(fine.x, fine.y)
+    fine = fine.with_layers(friction=np.where(xx >= 14.5, 0.3, 0.8))
+    rp = RoutePlanner(fine, cell_size=4.0, edge_margin=0.0)
+    steep = rp.cell_class == CellClass.IMPASSABLE
+    assert steep.any()
+    seen = ao.Terrain.from_array(
+        np.asarray(fine.elevation), resolution=fine.resolution, origin=fine.origin
+    )  # same shape, default friction 0.8
+    r2 = rp.refine(seen)
+    seen_steep = steep & r2.observed_mask
+    assert seen_steep.any()
+    np.testing.assert_array_equal(r2.cell_class[seen_steep], CellClass.IMPASSABLE)
+    assert np.all(r2.features["min_friction"] <= rp.features["min_friction"] + 1e-12)
+
+
+def test_leave_start_plans_out_of_an_impassable_start_cell():
+    t = ao.Terrain.flat(size=(40.0, 20.0), center=(10.0, 0.0), resolution=0.1)
+    z = np.array(t.elevation)
+    xx, yy = np.meshgrid(t.x, t.y)
+    z[(np.abs(xx - 2.0) < 0.5) & (np.abs(yy) < 0.5)] = 2.0  # a rock in the start cell
+    rp = RoutePlanner(t.with_elevation(z), cell_size=4.0, edge_margin=0.0)
+    assert rp.cell_class[rp.cell_of((1.0, 0.0))] == CellClass.IMPASSABLE
+    stuck = rp.plan((1.0, 0.0), (20.0, 0.0))
+    assert stuck.status is ao.Status.NO_PATH and stuck.blocked == "start"
+    out = rp.plan((1.0, 0.0), (20.0, 0.0), leave_start=True)
+    assert out.status is ao.Status.OK and out.cells[0] == rp.cell_of((1.0, 0.0))
+    finite = rp.cost_grid[np.isfinite(rp.cost_grid)]
+    assert out.cost_grid[out.cells[0]] == pytest.approx(finite.max())
+    assert out.cost == pytest.approx(out.cost_of(out.cells))
+    with pytest.raises(InvalidInput, match="outside"):
+        out.cost_of([(0, 0), (-1, 0)])

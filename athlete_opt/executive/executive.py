@@ -223,7 +223,11 @@ class Executive:
         self.horizon = float(horizon)
         self.move_horizon = float(move_horizon)
         self.margin = float(margin)
-        if max_cycles is not None and (isinstance(max_cycles, bool) or int(max_cycles) < 1):
+        if max_cycles is not None and (
+            isinstance(max_cycles, bool)
+            or not isinstance(max_cycles, (int, np.integer))
+            or max_cycles < 1
+        ):
             raise InvalidInput(f"max_cycles must be a positive integer or None, got {max_cycles!r}")
         self._max_cycles = None if max_cycles is None else int(max_cycles)
         self.max_cycles = 40 if max_cycles is None else int(max_cycles)
@@ -235,6 +239,21 @@ class Executive:
             raise InvalidInput(f"strain_threshold must be in (0, 1], got {strain_threshold!r}")
         self.strain_threshold = float(strain_threshold)
         self.db = PlanDatabase(self.log_path, clock=self._now)
+        self.memory = memory if memory is not None else TerrainMemory()
+        self._local: Terrain | None = None
+        self._route_map: Any = None  # the route planner, refined by every observation
+        self.reroute_gain = _number(reroute_gain, "reroute_gain", lo=0.0, hi=1.0, hi_open=True)
+        self.waypoint_tolerance = _number(waypoint_tolerance, "waypoint_tolerance", lo=0.0)
+        if self.waypoint_tolerance <= 0.0:
+            raise InvalidInput("waypoint_tolerance must be a positive distance [m]")
+        self.move_timeout = 30.0
+        self._begin()
+
+    def _begin(self) -> None:
+        """Reset the per-run state: what a run reports and the budgets it spends.
+
+        The plan database and the terrain memory carry over from run to run.
+        """
         self.replans: list[Replan] = []
         self.executed: list[cmd.Command] = []
         self.results: list[Any] = []
@@ -244,20 +263,9 @@ class Executive:
         self._blocked: list[tuple[float, float, float]] = []  # (x, y, radius) the route avoids
         self._cycles = 0
         self._t0_sim = self._now()
-        self.memory = memory if memory is not None else TerrainMemory()
-        self._local: Terrain | None = None
-        self._route_map: Any = None  # the route planner, refined by every observation
-        if not 0.0 <= float(reroute_gain) < 1.0:
-            raise InvalidInput(f"reroute_gain must be in [0, 1), got {reroute_gain!r}")
-        self.reroute_gain = float(reroute_gain)
-        if not (math.isfinite(float(waypoint_tolerance)) and float(waypoint_tolerance) > 0):
-            raise InvalidInput(
-                f"waypoint_tolerance must be a positive distance [m], got {waypoint_tolerance!r}"
-            )
-        self.waypoint_tolerance = float(waypoint_tolerance)
-        self.move_timeout = 30.0
         self._failed: list[cmd.Command] = []
         self._recal_failures = 0
+        self._wp_done = 0  # waypoints visited
 
     # ------------------------------------------------------------------ utilities
     def _now(self) -> float:
@@ -320,6 +328,7 @@ class Executive:
             satellite = self.sim.satellite_map()
         self.satellite = satellite
         self._route_map = None
+        self._begin()
         if self._max_cycles is None:
             here = np.asarray(self.sim.state().q[:2], dtype=float)
             legs = math.ceil(float(np.linalg.norm(goal - here)) / self.horizon)
@@ -391,7 +400,11 @@ class Executive:
     def _route_plan(self, start: np.ndarray, goal: np.ndarray) -> Any:
         t0 = time.perf_counter()
         plan = self._route_planner().plan(
-            tuple(start), tuple(goal), waypoints=tuple(self.waypoints), keep_out=self._blocked
+            tuple(start),
+            tuple(goal),
+            waypoints=tuple(self.waypoints[self._wp_done :]),
+            keep_out=self._blocked,
+            leave_start=True,  # the robot stands in its cell, whatever the map says of it
         )
         self.planning_time["route"] += time.perf_counter() - t0
         return plan
@@ -423,7 +436,7 @@ class Executive:
             return
         me = self._route_map.cell_of(here)
         ring = [max(abs(r - me[0]), abs(c - me[1])) for r, c in cells]
-        k = int(np.argmin(ring))
+        k = len(ring) - 1 - int(np.argmin(ring[::-1]))  # the furthest along of the nearest
         if ring[k] > 1:
             old = math.inf  # the robot is off its route: the route no longer describes it
         else:
@@ -591,6 +604,13 @@ class Executive:
             here = self.current_stance().pose2
             if self._arrived(goal):
                 return
+            # a waypoint within a route cell of the robot is visited: reroutes skip it
+            while (
+                self._wp_done < len(self.waypoints)
+                and float(np.linalg.norm(here.xy - np.asarray(self.waypoints[self._wp_done])))
+                <= self._route_cell()
+            ):
+                self._wp_done += 1
             self._check_route(cells, here.xy, goal)
             self._cycles += 1
             if self._cycles > self.max_cycles:
@@ -959,9 +979,9 @@ class Executive:
         """Offer a ``Recalibrate`` of the drifted ``legs`` (all six if the refusal named none).
 
         Only the named legs are lifted: lifting a sound leg on a stance that can barely spare
-        one is a needless risk. After ``max_retries`` recalibrations in a row that fail, the
-        run stops (:class:`_Stuck`): every command would be refused, and retrying shakes the
-        robot until it tips.
+        one is a needless risk. When ``max_retries + 1`` recalibrations in a row have failed,
+        the run stops (:class:`_Stuck`): every command would be refused, and retrying shakes
+        the robot until it tips.
         """
         rc = cmd.Recalibrate(legs) if legs else cmd.Recalibrate()
         d = self.operator.review(
@@ -1108,6 +1128,24 @@ def _from_nearest(poses: list[Pose2], here: Pose2) -> list[Pose2]:
 
 def _advanced(mplan: Any) -> bool:
     return bool(mplan.progress) and mplan.progress[-1] > 0.05
+
+
+def _number(
+    value: Any, name: str, lo: float = -math.inf, hi: float = math.inf, hi_open: bool = False
+) -> float:
+    """``value`` as a finite float in ``[lo, hi]`` (``[lo, hi)`` if ``hi_open``).
+
+    Raises:
+        InvalidInput: naming ``name``, for anything else.
+    """
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"{name} must be a number, got {value!r}") from None
+    if isinstance(value, bool) or not math.isfinite(v) or v < lo or v > hi or (hi_open and v == hi):
+        bound = f"[{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        raise InvalidInput(f"{name} must be a finite number in {bound}, got {value!r}")
+    return v
 
 
 def _feasible(cp: Any, pose: Pose2) -> bool:

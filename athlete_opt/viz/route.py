@@ -147,7 +147,7 @@ def plot_route_history(
     ax = axes(ax, figsize=(10, 5))
     plot_cost_grid(planner, ax=ax, colorbar=colorbar)
     mask = np.asarray(planner.observed_mask, dtype=float)
-    if mask.any() and not mask.all():
+    if mask.any() and not mask.all() and min(mask.shape) >= 2:  # contour needs a 2-D grid
         rows, cols = np.indices(mask.shape)
         c = planner.cell_center(np.stack([rows, cols], axis=-1))
         ax.contour(c[..., 0], c[..., 1], mask, levels=[0.5], colors="cyan", linewidths=1.0)
