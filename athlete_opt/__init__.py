@@ -30,6 +30,7 @@ _LAZY_MODULES = {
     "executive",
     "footholds",
     "moves",
+    "qp",
     "route",
     "sim",
     "stability",

@@ -170,10 +170,13 @@ def halfspaces(poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p = np.asarray(poly, dtype=float)
     if p.shape[0] < 3:
         raise InvalidInput(f"a polygon needs at least 3 vertices, got {p.shape[0]}")
-    e = np.roll(p, -1, axis=0) - p
-    n = np.stack([e[:, 1], -e[:, 0]], axis=1)
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    return n, np.einsum("ij,ij->i", n, p)
+    n = np.empty((p.shape[0], 2))
+    n[:-1, 0] = p[1:, 1] - p[:-1, 1]  # outward normal (e_y, -e_x) of the edge e = p[k+1] - p[k]
+    n[-1, 0] = p[0, 1] - p[-1, 1]
+    n[:-1, 1] = p[:-1, 0] - p[1:, 0]
+    n[-1, 1] = p[-1, 0] - p[0, 0]
+    n /= np.sqrt(n[:, 0] * n[:, 0] + n[:, 1] * n[:, 1])[:, None]
+    return n, n[:, 0] * p[:, 0] + n[:, 1] * p[:, 1]
 
 
 def signed_distance(poly: np.ndarray, point: np.ndarray) -> float:

@@ -91,6 +91,33 @@ def _rz(a: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], 1)
 
 
+def _check_normal(normal: np.ndarray | None, n: int | None = None) -> np.ndarray | None:
+    """A finite non-zero normal ``(3,)`` (or ``(n, 3)`` when ``n`` is given), unit length."""
+    if normal is None:
+        return None
+    v = np.asarray(normal, dtype=float)
+    ok_shape = v.shape == (3,) or (n is not None and v.shape == (n, 3))
+    if not ok_shape:
+        want = "(3,)" if n is None else f"(3,) or ({n}, 3)"
+        raise InvalidInput(f"normal must have shape {want}, got {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise InvalidInput(f"normal must be finite, got {np.round(v, 3).tolist()}")
+    norm = np.sqrt(np.sum(v * v, axis=-1))
+    if np.any(norm < 1e-9):
+        raise InvalidInput("normal must be non-zero (a unit terrain normal, world frame)")
+    return v / (norm[..., None] if v.ndim == 2 else norm)
+
+
+def _check_heading(heading: float | None) -> float | None:
+    if heading is None:
+        return None
+    if isinstance(heading, bool) or not isinstance(heading, (int, float, np.integer, np.floating)):
+        raise InvalidInput(f"heading must be a number [rad] or None, got {heading!r}")
+    if not math.isfinite(heading):
+        raise InvalidInput(f"heading must be finite [rad], got {heading}")
+    return float(heading)
+
+
 def _as_se3(pose: pin.SE3 | Pose2) -> pin.SE3:
     if isinstance(pose, pin.SE3):
         return pose
@@ -364,17 +391,76 @@ class AthleteModel:
             within every joint limit).
         """
         i = self.leg_index(leg)
-        p_t = np.asarray(targets, dtype=float).reshape(-1, 3)
+        p_t = np.asarray(targets, dtype=float)
+        if p_t.size % 3 or p_t.ndim > 2 or (p_t.ndim == 2 and p_t.shape[1] != 3):
+            raise InvalidInput(f"targets must have shape (n, 3), got {p_t.shape}")
+        p_t = p_t.reshape(-1, 3)
         if not np.all(np.isfinite(p_t)):
             raise InvalidInput("foot targets must be finite")
         n = p_t.shape[0]
-        g = self.leg
-        up = np.broadcast_to(_Z if normal is None else np.asarray(normal, float), (n, 3))
-        up = up / np.linalg.norm(up, axis=1, keepdims=True)
+        nrm = _check_normal(normal, n)
+        heading = _check_heading(heading)
+        if not (math.isfinite(extension_margin)):
+            raise InvalidInput(f"extension_margin must be finite [m], got {extension_margin}")
+        up = np.broadcast_to(_Z if nrm is None else nrm, (n, 3))
         m = self.mount_frame(i, chassis_pose)
-        r_m = m.rotation
+        lo, hi = self.leg_limits(i)
+        return self._ik_core(m.rotation, m.translation, p_t, up, heading, extension_margin, lo, hi)
+
+    def legs_ik_batch(
+        self, chassis_pose: pin.SE3 | Pose2, targets: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`leg_ik_batch` of all six legs at once, wheels upright, radial heading.
+
+        Args:
+            chassis_pose: chassis placement (world frame).
+            targets: ``(6, n, 3)`` foot contact points [m], world frame, ``n`` per leg.
+
+        Returns:
+            ``q`` ``(6, n, 6)``, ``miss`` ``(6, n)`` [m], ``ok`` ``(6, n)`` (as
+            :meth:`leg_ik_batch`, leg by leg).
+
+        Raises:
+            InvalidInput: ``targets`` not ``(6, n, 3)`` or not finite.
+        """
+        p_t = np.asarray(targets, dtype=float)
+        if p_t.ndim != 3 or p_t.shape[0] != N_LEGS or p_t.shape[2] != 3:
+            raise InvalidInput(f"targets must have shape (6, n, 3), got {p_t.shape}")
+        if not np.all(np.isfinite(p_t)):
+            raise InvalidInput("foot targets must be finite")
+        n = p_t.shape[1]
+        frames = [self.mount_frame(i, chassis_pose) for i in range(N_LEGS)]
+        r_m = np.repeat(np.array([f.rotation for f in frames]), n, axis=0)
+        t_m = np.repeat(np.array([f.translation for f in frames]), n, axis=0)
+        lims = [self.leg_limits(i) for i in range(N_LEGS)]
+        lo = np.repeat(np.array([v[0] for v in lims]), n, axis=0)
+        hi = np.repeat(np.array([v[1] for v in lims]), n, axis=0)
+        pts = p_t.reshape(-1, 3)
+        up = np.broadcast_to(_Z, pts.shape)
+        q, miss, ok = self._ik_core(r_m, t_m, pts, up, None, 0.0, lo, hi)
+        return q.reshape(N_LEGS, n, 6), miss.reshape(N_LEGS, n), ok.reshape(N_LEGS, n)
+
+    def _ik_core(
+        self,
+        r_m: np.ndarray,
+        t_m: np.ndarray,
+        p_t: np.ndarray,
+        up: np.ndarray,
+        heading: float | None,
+        extension_margin: float,
+        lo: np.ndarray,
+        hi: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Closed-form IK of :meth:`leg_ik_batch` from mount frames ``(3, 3)`` or ``(n, 3, 3)``."""
+        n = p_t.shape[0]
+        g = self.leg
+        multi = r_m.ndim == 3
+        rm_b = r_m if multi else r_m[None]
         ankle = p_t + g.ankle_to_ground * up
-        p = (ankle - m.translation) @ r_m  # mount frame
+        if multi:
+            p = np.einsum("nj,njk->nk", ankle - t_m, r_m)  # mount frame
+        else:
+            p = (ankle - t_m) @ r_m  # mount frame
         q0 = np.arctan2(p[:, 1], p[:, 0])
         x = np.hypot(p[:, 0], p[:, 1]) - g.hip_offset
         y = -p[:, 2]
@@ -384,11 +470,11 @@ class AthleteModel:
         miss = np.maximum.reduce([np.zeros(n), d - (l1 + l2 - extension_margin), abs(l1 - l2) - d])
         q2 = np.arccos(np.clip(c2, -1.0, 1.0))
         q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
-        r_before = r_m[None] @ _rz(q0) @ _ry(q1 + q2)  # frame just before knee_roll
+        r_before = rm_b @ _rz(q0) @ _ry(q1 + q2)  # frame just before knee_roll
         # desired fork frame: x = -up, z = rolling direction, y = z cross x
         xl = -up
         if heading is None:
-            w = r_m[None] @ np.stack([np.cos(q0), np.sin(q0), np.zeros(n)], -1)[..., None]
+            w = rm_b @ np.stack([np.cos(q0), np.sin(q0), np.zeros(n)], -1)[..., None]
             w = w[..., 0]
         else:
             w = np.broadcast_to(np.array([math.cos(heading), math.sin(heading), 0.0]), (n, 3))
@@ -397,7 +483,7 @@ class AthleteModel:
         # heading along the fork (degenerate): fall back to the chassis x axis
         bad = zn[:, 0] < 1e-6
         if np.any(bad):
-            alt = np.broadcast_to(r_m[:, 0], (n, 3))
+            alt = r_m[:, :, 0] if multi else np.broadcast_to(r_m[:, 0], (n, 3))
             zl[bad] = alt[bad] - np.sum(alt[bad] * xl[bad], 1, keepdims=True) * xl[bad]
             zn = np.linalg.norm(zl, axis=1, keepdims=True)
         zl = zl / zn
@@ -405,7 +491,6 @@ class AthleteModel:
         r_des = np.stack([xl, yl, zl], axis=-1)
         r_w = np.swapaxes(r_before, 1, 2) @ r_des
         best_q = None
-        lo, hi = self.leg_limits(i)
         for flip in (False, True):
             rw = r_w * np.array([1.0, -1.0, -1.0]) if flip else r_w  # R Rx(pi)
             b = np.arcsin(np.clip(rw[:, 0, 2], -1.0, 1.0))
@@ -436,13 +521,18 @@ class AthleteModel:
         """Scalar fast path of :meth:`leg_ik_batch` for one target (same math)."""
         g = self.leg
         if normal is None:
-            up = _Z
+            ux, uy, uz = 0.0, 0.0, 1.0
         else:
             up = np.asarray(normal, dtype=float)
             up = up / math.sqrt(float(up @ up))
+            ux, uy, uz = float(up[0]), float(up[1]), float(up[2])
         m = self.mount_frame(i, chassis_pose)
         r_m = m.rotation
-        p = r_m.T @ (t + g.ankle_to_ground * up - m.translation)
+        a2g = g.ankle_to_ground
+        mt = m.translation
+        p = r_m.T @ np.array(
+            [t[0] + a2g * ux - mt[0], t[1] + a2g * uy - mt[1], t[2] + a2g * uz - mt[2]]
+        )
         q0 = math.atan2(p[1], p[0])
         x = math.hypot(p[0], p[1]) - g.hip_offset
         y = -p[2]
@@ -457,33 +547,39 @@ class AthleteModel:
         r_before = r_m @ np.array(
             [[c0 * c12, -s0, c0 * s12], [s0 * c12, c0, s0 * s12], [-s12, 0.0, c12]]
         )
-        xl = -up
+        xx, xy_, xz = -ux, -uy, -uz
         if heading is None:
             w = r_m @ np.array([c0, s0, 0.0])
+            wx, wy, wz = float(w[0]), float(w[1]), float(w[2])
         else:
-            w = np.array([math.cos(heading), math.sin(heading), 0.0])
-        zl = w - float(w @ xl) * xl
-        zn = math.sqrt(float(zl @ zl))
+            wx, wy, wz = math.cos(heading), math.sin(heading), 0.0
+        dot = wx * xx + wy * xy_ + wz * xz
+        zx, zy, zz = wx - dot * xx, wy - dot * xy_, wz - dot * xz
+        zn = math.sqrt(zx * zx + zy * zy + zz * zz)
         if zn < 1e-6:
-            alt = r_m[:, 0]
-            zl = alt - float(alt @ xl) * xl
-            zn = math.sqrt(float(zl @ zl))
-        zl = zl / zn
-        yl = np.cross(zl, xl)
-        r_w = r_before.T @ np.column_stack([xl, yl, zl])
+            ax_, ay_, az_ = (float(v) for v in r_m[:, 0])
+            dot = ax_ * xx + ay_ * xy_ + az_ * xz
+            zx, zy, zz = ax_ - dot * xx, ay_ - dot * xy_, az_ - dot * xz
+            zn = math.sqrt(zx * zx + zy * zy + zz * zz)
+        zx, zy, zz = zx / zn, zy / zn, zz / zn
+        # y = z cross x
+        yx, yy, yz = zy * xz - zz * xy_, zz * xx - zx * xz, zx * xy_ - zy * xx
+        r_w = r_before.T @ np.array([[xx, yx, zx], [xy_, yy, zy], [xz, yz, zz]])
         lo, hi = self._lo[self._leg_q[i]], self._hi[self._leg_q[i]]
-        best, best_cost = None, math.inf
+        lo_l, hi_l = lo.tolist(), hi.tolist()
+        best, best_cost, best_in = None, math.inf, False
         for flip in (1.0, -1.0):  # wheel heading w or -w: R_w Rx(pi) flips columns 1 and 2
             b = math.asin(min(1.0, max(-1.0, r_w[0, 2] * flip)))
             a = math.atan2(-r_w[1, 2] * flip, r_w[2, 2] * flip)
             c = math.atan2(-r_w[0, 1] * flip, r_w[0, 0])
-            qq = np.array([q0, q1, q2, a, b, c])
-            inside = bool(np.all((qq >= lo - 1e-9) & (qq <= hi + 1e-9)))
+            qq = (q0, q1, q2, a, b, c)
+            inside = all(lo_l[j] - 1e-9 <= qq[j] <= hi_l[j] + 1e-9 for j in range(6))
             cost = abs(a) + abs(c) + (0.0 if inside else 1e3)
             if cost < best_cost:
-                best, best_cost = qq, cost
-        within = bool(np.all((best >= lo - 1e-9) & (best <= hi + 1e-9)))
-        return best, miss, (miss <= 0.0) and within
+                best, best_cost, best_in = qq, cost, inside
+        if best is None:  # NaN everywhere: the checks above make this unreachable
+            raise InvalidInput(f"leg {i}: IK of target {t.tolist()} gave no finite angles")
+        return np.array(best), miss, (miss <= 0.0) and best_in
 
     def leg_ik(
         self,
@@ -509,7 +605,9 @@ class AthleteModel:
             raise InvalidInput(f"foot_target must have shape (3,), got {t.shape}")
         if not np.all(np.isfinite(t)):
             raise InvalidInput("foot target must be finite")
-        q1d, miss1, ok1 = self._ik_one(i, chassis_pose, t, normal, heading)
+        q1d, miss1, ok1 = self._ik_one(
+            i, chassis_pose, t, _check_normal(normal), _check_heading(heading)
+        )
         q, miss, ok = q1d[None], np.array([miss1]), np.array([ok1])
         if ok[0]:
             return q[0]
@@ -626,6 +724,16 @@ class AthleteModel:
         """
         from athlete_opt.stance import Stance
 
+        for name, v in (("hip_height", hip_height), ("radius", radius)):
+            if v is not None and (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float, np.integer, np.floating))
+                or not math.isfinite(v)
+                or v <= 0.0
+            ):
+                raise InvalidInput(f"{name} must be a finite number > 0 [m] or None, got {v!r}")
+        if not isinstance(pose, Pose2):
+            raise InvalidInput(f"pose must be a Pose2, got {type(pose).__name__}")
         xy = self.nominal_foot_xy(pose, radius)
         z = terrain.height_at(xy)
         if not np.all(np.isfinite(z)):
@@ -642,6 +750,12 @@ class AthleteModel:
         from athlete_opt.stance import Stance
 
         q = self._check_q(q)
+        quat_norm = float(np.linalg.norm(q[3:7]))
+        if abs(quat_norm - 1.0) > 1e-3:
+            raise InvalidInput(
+                f"the chassis quaternion q[3:7] (x, y, z, w) must be a unit quaternion, got norm "
+                f"{quat_norm:.4g}; normalize it (pinocchio.integrate keeps it unit)"
+            )
         chassis = pin.XYZQUATToSE3(q[:7])
         c = np.ones(N_LEGS, bool) if contacts is None else np.asarray(contacts, bool)
         return Stance(

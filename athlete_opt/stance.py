@@ -7,6 +7,7 @@ recomputed by closed-form IK, so ``stance.q`` always matches ``stance.feet`` and
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -72,6 +73,36 @@ class Stance:
             raise InvalidInput(f"Stance.normals must have shape (6, 3), got {n.shape}")
         n = n / np.linalg.norm(n, axis=1, keepdims=True)
         object.__setattr__(self, "normals", _frozen(n, (6, 3), "normals"))
+
+    @classmethod
+    def _derived(
+        cls,
+        base: Stance,
+        feet: np.ndarray,
+        contacts: np.ndarray,
+        q: np.ndarray,
+        com: np.ndarray,
+        normals: np.ndarray,
+        chassis: pin.SE3 | None = None,
+    ) -> Stance:
+        """A stance from arrays already checked (fresh, finite, right shapes): no re-validation.
+
+        Used by the ``with_*`` edits, whose inputs are checked where they enter; the arrays are
+        taken over (made read-only), so callers pass new ones.
+        """
+        out = object.__new__(cls)
+        for name, arr in (
+            ("feet", feet),
+            ("contacts", contacts),
+            ("q", q),
+            ("com", com),
+            ("normals", normals),
+        ):
+            arr.flags.writeable = False
+            object.__setattr__(out, name, arr)
+        object.__setattr__(out, "chassis", pin.SE3(base.chassis if chassis is None else chassis))
+        object.__setattr__(out, "robot", base.robot)
+        return out
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -144,7 +175,9 @@ class Stance:
             Unreachable: out of the leg's reach from the current chassis.
         """
         i = self.robot.leg_index(leg)
-        p = np.asarray(xyz, dtype=float)
+        p = np.array(xyz, dtype=float)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise InvalidInput(f"foot position must be a finite (3,) point [m], got {xyz!r}")
         q = self.q.copy()
         q[self.robot.q_indices(i)] = self.robot.leg_ik(i, self.chassis, p)
         feet = self.feet.copy()
@@ -154,11 +187,27 @@ class Stance:
             c[i] = bool(contact)
         n = self.normals.copy()
         if normal is not None:
-            n[i] = normal
-        return Stance(self.chassis, feet, c, q, self.robot.com(q), n, self.robot)
+            v = np.asarray(normal, dtype=float)
+            nn = float(np.sqrt(v @ v)) if v.shape == (3,) else math.nan
+            if not (math.isfinite(nn) and nn > 1e-9):
+                raise InvalidInput(f"normal must be a finite non-zero (3,) vector, got {normal!r}")
+            n[i] = v / nn
+        return Stance._derived(self, feet, c, q, self.robot.com(q), n)
 
     def lifted(self, leg: int, height: float = 0.3) -> Stance:
-        """``leg`` lifted straight up by ``height`` [m] and out of contact."""
+        """``leg`` lifted straight up by ``height`` [m] (finite, >= 0) and out of contact.
+
+        Raises:
+            InvalidInput: ``height`` negative or not finite.
+            Unreachable: the lifted foot is out of reach.
+        """
+        if (
+            isinstance(height, bool)
+            or not isinstance(height, (int, float, np.integer, np.floating))
+            or not math.isfinite(height)
+            or height < 0.0
+        ):
+            raise InvalidInput(f"lift height must be a finite number >= 0 [m], got {height!r}")
         i = self.robot.leg_index(leg)
         return self.with_foot(i, self.feet[i] + np.array([0.0, 0.0, height]), contact=False)
 
@@ -175,20 +224,34 @@ class Stance:
             Unreachable: a foot is out of reach from the new chassis placement.
         """
         if isinstance(chassis, Pose2):
+            if height is not None and not (
+                isinstance(height, (int, float, np.integer, np.floating)) and math.isfinite(height)
+            ):
+                raise InvalidInput(f"height must be a finite number [m], got {height!r}")
             chassis = se3_from_pose2(chassis, self.height if height is None else float(height))
+        if not isinstance(chassis, pin.SE3):
+            raise InvalidInput(f"chassis must be a pinocchio.SE3 or a Pose2, got {chassis!r}")
+        if not (np.all(np.isfinite(chassis.translation)) and np.all(np.isfinite(chassis.rotation))):
+            raise InvalidInput("chassis placement must be finite")
         q = self.q.copy()
         for i in range(6):
             q[self.robot.q_indices(i)] = self.robot.leg_ik(i, chassis, self.feet[i])
         q[:7] = pin.SE3ToXYZQUAT(chassis)
-        return Stance(
-            chassis, self.feet, self.contacts, q, self.robot.com(q), self.normals, self.robot
+        return Stance._derived(
+            self,
+            self.feet.copy(),
+            self.contacts.copy(),
+            q,
+            self.robot.com(q),
+            self.normals.copy(),
+            chassis=chassis,
         )
 
     def shifted(self, delta: np.ndarray) -> Stance:
         """Chassis translated by ``delta`` ``(3,)`` [m] (world), feet fixed."""
         d = np.asarray(delta, dtype=float)
-        if d.shape != (3,):
-            raise InvalidInput(f"shift must have shape (3,), got {d.shape}")
+        if d.shape != (3,) or not np.all(np.isfinite(d)):
+            raise InvalidInput(f"shift must be a finite (3,) vector [m], got {delta!r}")
         return self.with_chassis(pin.SE3(self.chassis.rotation, self.chassis.translation + d))
 
     def __eq__(self, other: object) -> bool:

@@ -232,3 +232,64 @@ def test_scalar_and_batch_ik_agree(robot):
             else:
                 with pytest.raises(Unreachable):
                     robot.leg_ik(leg, CHASSIS, pts[k])
+
+
+# ---------------------------------------------------------------------------------------------
+# bad numbers get a typed error (issue 14): never a raw TypeError
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"normal": np.zeros(3)},
+        {"normal": np.array([np.nan, 0.0, 1.0])},
+        {"normal": np.ones(2)},
+        {"heading": math.nan},
+        {"heading": math.inf},
+        {"heading": "north"},
+    ],
+)
+def test_leg_ik_rejects_bad_normal_and_heading(robot, nominal, kwargs):
+    target = nominal.feet[0]
+    with pytest.raises(InvalidInput):
+        robot.leg_ik(0, nominal.chassis, target, **kwargs)
+    with pytest.raises(InvalidInput):
+        robot.leg_ik_batch(0, nominal.chassis, target[None], **kwargs)
+
+
+def test_leg_ik_of_a_nan_chassis_is_a_typed_error(robot, nominal):
+    bad = pin.SE3(np.eye(3), np.array([np.nan, 0.0, 1.3]))
+    with pytest.raises(InvalidInput):
+        robot.leg_ik(0, bad, nominal.feet[0])
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -1.0, 0.0, "high"])
+def test_nominal_stance_rejects_bad_heights_and_radii(robot, flat, value):
+    with pytest.raises(InvalidInput):
+        robot.nominal_stance(ao.Pose2(0, 0, 0), flat, hip_height=value)
+    with pytest.raises(InvalidInput):
+        robot.nominal_stance(ao.Pose2(0, 0, 0), flat, radius=value)
+
+
+@pytest.mark.parametrize("quat", [[0, 0, 0, 0], [0, 0, 0, 2.0], [0.1, 0, 0, 0.5]])
+def test_stance_from_q_rejects_a_non_unit_quaternion(robot, nominal, quat):
+    q = nominal.q.copy()
+    q[3:7] = quat
+    with pytest.raises(InvalidInput):
+        robot.stance_from_q(q)
+
+
+def test_legs_ik_batch_equals_leg_by_leg(robot, nominal):
+    rng = np.random.default_rng(3)
+    targets = nominal.feet[:, None, :] + rng.normal(scale=0.3, size=(6, 5, 3))
+    q, miss, ok = robot.legs_ik_batch(nominal.chassis, targets)
+    for i in range(6):
+        qi, mi, oki = robot.leg_ik_batch(i, nominal.chassis, targets[i])
+        assert np.allclose(q[i], qi, atol=1e-12)
+        assert np.allclose(miss[i], mi, atol=1e-12)
+        assert np.array_equal(ok[i], oki)
+        for k in np.flatnonzero(ok[i]):  # forward kinematics puts the foot on the target
+            full = nominal.q.copy()
+            full[robot.q_indices(i)] = q[i, k]
+            assert np.allclose(robot.foot_position(full, i), targets[i, k], atol=1e-9)

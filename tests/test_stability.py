@@ -374,3 +374,75 @@ def test_solve_qp_problem_failures_are_statuses():
         assert loose.status is ao.Status.SOLVER_ERROR and "violating" in loose.message
     with pytest.raises(UnknownName):
         solve_qp_problem(small_qp(), "cplex-9000")
+
+
+# ---------------------------------------------------------------------------------------------
+# issue 14: the same status on every backend; bad input a typed error
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("solver", BACKENDS)
+def test_torque_limited_stance_has_the_same_status_on_every_backend(robot, spread_far, solver):
+    fr = contact_forces(robot, spread_far, solver=solver)
+    assert fr.status is ao.Status.TORQUE_LIMIT
+    check_equilibrium(robot, spread_far, fr)
+
+
+def _vertical_tripod_forces(stance, legs):
+    """Independent: vertical forces of three feet holding the CoM (a 3x3 linear solve)."""
+    xy = stance.feet[list(legs), :2]
+    a = np.vstack([np.ones(3), xy.T])  # sum f = W, sum f x = W c_x, sum f y = W c_y
+    w = stance.robot.mass * G
+    return np.linalg.solve(a, w * np.array([1.0, stance.com[0], stance.com[1]]))
+
+
+@pytest.mark.parametrize("solver", BACKENDS)
+def test_frictionless_tripod_is_held_by_vertical_forces_on_every_backend(robot, nominal, solver):
+    legs = (0, 2, 4)
+    tripod = nominal.with_contacts([i in legs for i in range(6)])
+    fz = _vertical_tripod_forces(tripod, legs)
+    assert np.all(fz > 50.0)  # vertical forces alone hold it: never UNSTABLE
+    statuses = {contact_forces(robot, tripod, mu=0.0, solver=solver).status for _ in range(3)}
+    assert len(statuses) == 1 and statuses.pop() in (ao.Status.OK, ao.Status.TORQUE_LIMIT)
+
+
+def test_cantilevered_stance_is_unstable_on_every_backend(robot, nominal):
+    # two neighbouring feet: the CoM is off their segment, no forces can hold it
+    two = nominal.with_contacts([i in (0, 1) for i in range(6)])
+    for solver in BACKENDS:
+        assert contact_forces(robot, two, solver=solver).status is ao.Status.UNSTABLE
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"facets": 5000},
+        {"facets": 2},
+        {"facets": 4.5},
+        {"facets": "4"},
+        {"min_normal": math.nan},
+        {"min_normal": "50"},
+        {"regularization": -1.0},
+        {"mu": math.nan},
+        {"q": np.zeros(3)},
+    ],
+)
+def test_contact_forces_rejects_bad_numbers(robot, nominal, kwargs):
+    with pytest.raises(InvalidInput):
+        contact_forces(robot, nominal, **kwargs)
+
+
+@pytest.mark.parametrize("dz", [0.5, -0.4, 0.06])
+def test_contact_forces_rejects_feet_off_the_terrain(robot, flat, nominal, dz):
+    feet = nominal.feet.copy()
+    feet[2, 2] += dz
+    off = ao.Stance(
+        nominal.chassis, feet, nominal.contacts, nominal.q, nominal.com, nominal.normals, robot
+    )
+    with pytest.raises(InvalidInput, match="above|below"):
+        contact_forces(robot, off, terrain=flat)
+    # the same stance without the terrain (no surface to compare with) is solved
+    assert contact_forces(robot, off, mu=0.5).status is not None
+    # and a foot in the air that is not flagged in contact is fine
+    air = off.with_contacts([i != 2 for i in range(6)])
+    assert contact_forces(robot, air, terrain=flat).success

@@ -102,3 +102,48 @@ def test_nominal_stance_errors(robot, flat):
     tall = ao.Terrain.ledge(height=3.0, distance=1.0)
     with pytest.raises(Unreachable):
         robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), tall)
+
+
+# ---------------------------------------------------------------------------------------------
+# bad numbers get a typed error (issue 14)
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("delta", [[math.nan, 0, 0], [0, math.inf, 0], [0, 0]])
+def test_shifted_rejects_bad_deltas(nominal, delta):
+    with pytest.raises(InvalidInput):
+        nominal.shifted(delta)
+
+
+@pytest.mark.parametrize("height", [-1.0, math.nan, math.inf, "up"])
+def test_lifted_rejects_bad_heights(nominal, height):
+    with pytest.raises(InvalidInput):
+        nominal.lifted(0, height)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"xyz": [math.nan, 0.0, 0.0]},
+        {"xyz": [1.0, 2.0]},
+        {"normal": [0.0, 0.0, 0.0]},
+        {"normal": [math.nan, 0.0, 1.0]},
+    ],
+)
+def test_with_foot_rejects_bad_points_and_normals(nominal, kwargs):
+    args = {"xyz": nominal.feet[0] + [0.0, 0.0, 0.1], **kwargs}
+    with pytest.raises(InvalidInput):
+        nominal.with_foot(0, **args)
+
+
+def test_edits_keep_the_stance_read_only_and_consistent(robot, nominal):
+    new = nominal.with_foot(1, nominal.feet[1] + [0.1, 0.0, 0.2], contact=False, normal=[0, 1, 1])
+    for arr in (new.feet, new.contacts, new.q, new.com, new.normals):
+        assert not arr.flags.writeable
+    assert np.allclose(robot.foot_position(new.q, 1), new.feet[1], atol=1e-9)
+    assert np.allclose(robot.com(new.q), new.com)
+    assert np.allclose(new.normals[1], [0, 1 / math.sqrt(2), 1 / math.sqrt(2)])
+    assert not new.contacts[1] and nominal.contacts[1]
+    moved = nominal.shifted(np.array([0.2, -0.1, 0.05]))
+    assert np.allclose(robot.foot_positions(moved.q), nominal.feet, atol=1e-9)
+    assert np.allclose(moved.chassis.translation, nominal.chassis.translation + [0.2, -0.1, 0.05])

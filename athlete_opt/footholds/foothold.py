@@ -49,11 +49,16 @@ import numpy as np
 from qpsolvers import Problem, Solution
 
 from athlete_opt.errors import InvalidInput, Unreachable
-from athlete_opt.footholds.reach import clip_polygon, reach_halfspaces, reach_polygon_range
+from athlete_opt.footholds.reach import (
+    ReachMemo,
+    clip_polygon,
+    reach_halfspaces,
+    reach_polygon_range,
+)
 from athlete_opt.footholds.regions import Region, RegionMap, acceptable_regions
 from athlete_opt.footholds.stable import StableSet, stable_set
+from athlete_opt.qp import QPOutcome, check_solver, confirm_failure, solve_qp_problem
 from athlete_opt.stability.forces import ForceResult, contact_forces
-from athlete_opt.stability.qp import QPOutcome, check_solver, solve_qp_problem
 from athlete_opt.stability.support import support_margin
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
@@ -253,6 +258,9 @@ def _unit_direction(direction: Sequence[float] | np.ndarray | None) -> np.ndarra
     if d.shape not in ((2,), (3,)) or not np.all(np.isfinite(d)):
         raise InvalidInput(f"direction must be a finite (2,) vector, got {direction!r}")
     d = d[:2]
+    big = float(np.max(np.abs(d)))
+    if big > 1.0:  # scale first: the norm of (1e308, 1e308) overflows to inf
+        d = d / big
     n = float(np.linalg.norm(d))
     if n < 1e-9:
         raise InvalidInput("direction must be non-zero in the ground plane")
@@ -309,21 +317,18 @@ def _region_qp(
     min_progress: float | None,
     pull: float,
     reach_margin: float,
+    memo: ReachMemo | None = None,
 ) -> _RegionQP:
+    if memo is None:
+        memo = ReachMemo(robot, leg, stance.chassis, reach_margin)
     z_lo, z_hi = region.z_range
-    reach = reach_polygon_range(robot, leg, stance.chassis, z_lo, z_hi, reach_margin)
+    reach, a_r, b_r, (rx0, rx1, ry0, ry1) = memo.get(z_lo, z_hi)
     if reach.shape[0] < 3:
         return _RegionQP(None, np.zeros((0, 2)), reach, "reach")
     x0, x1, y0, y1 = region.bbox
-    if (
-        x1 < reach[:, 0].min()
-        or x0 > reach[:, 0].max()
-        or y1 < reach[:, 1].min()
-        or y0 > reach[:, 1].max()
-    ):
+    if x1 < rx0 or x0 > rx1 or y1 < ry0 or y0 > ry1:
         return _RegionQP(None, np.zeros((0, 2)), reach, "reach")
     a_x, b_x = region.halfspaces
-    a_r, b_r = reach_halfspaces(reach)
     poly = clip_polygon(region.polygon, a_r, b_r)
     if poly.shape[0] < 3:
         return _RegionQP(None, poly, reach, "reach")
@@ -621,6 +626,7 @@ def _foothold(
     stable = stable_set(stance.feet[others, :2], com_ref, margin + _COM_ALLOWANCE)
     attempts: list[FootholdAttempt] = []
     built: list[tuple[int, _RegionQP]] = []
+    memo = ReachMemo(robot, i, stance.chassis, reach_margin)
     for k, reg in enumerate(near):
         x0, x1, y0, y1 = reg.bbox
         gap = math.hypot(max(x0 - hip[0], 0.0, hip[0] - x1), max(y0 - hip[1], 0.0, hip[1] - y1))
@@ -628,7 +634,18 @@ def _foothold(
             attempts.append(FootholdAttempt(k, "reach", np.zeros((0, 2)), np.zeros((0, 2))))
             continue
         rq = _region_qp(
-            robot, stance, i, reg, d, origin, nominal, stable, min_progress, pull, reach_margin
+            robot,
+            stance,
+            i,
+            reg,
+            d,
+            origin,
+            nominal,
+            stable,
+            min_progress,
+            pull,
+            reach_margin,
+            memo,
         )
         attempts.append(FootholdAttempt(k, rq.stage, rq.feasible, rq.reach, problem=rq.problem))
         if rq.problem is not None:
@@ -657,14 +674,31 @@ def _foothold(
     # --- verification, best objective (most progress, nearest the nominal) first
     t0 = time.perf_counter()
     candidates: list[FootholdCandidate] = []
-    contacts_after = stance.contacts.copy()
-    contacts_after[i] = True
     order = [k for _, k in solved]
     if order:
+        # one batch of terrain queries and IK for every optimum
         xy = np.array([attempts[k].position[:2] for k in order])
         z = np.atleast_1d(terrain.height_at(xy, outside="nan"))
         targets = np.column_stack([xy, np.where(np.isfinite(z), z, 0.0)])
         _, _, ik_ok = robot.leg_ik_batch(i, stance.chassis, targets)
+        on_map = np.isfinite(z)
+        normals = np.tile([0.0, 0.0, 1.0], (len(order), 1))
+        fric = np.full(len(order), np.nan)
+        if on_map.any():
+            normals[on_map] = terrain.normal_at(xy[on_map]).reshape(-1, 3)
+            if check_torque and mu is None:
+                fric[on_map] = terrain.friction_at(xy[on_map])
+        if check_torque and mu is None:
+            fric_feet = np.atleast_1d(terrain.friction_at(stance.feet[:, :2], outside="nan"))
+
+    def forces_after(after: Stance, foot_mu: float) -> ForceResult:
+        """contact_forces of a stance after touch-down (friction looked up once, in batch)."""
+        if mu is not None:
+            return contact_forces(robot, after, mu, solver=force_solver)
+        mus = fric_feet.copy()
+        mus[i] = foot_mu
+        return contact_forces(robot, after, mus, solver=force_solver)
+
     for n, k in enumerate(order):
         if len(candidates) >= p:
             break
@@ -676,9 +710,10 @@ def _foothold(
             att.stage, att.message = "ik", "leg IK fails at the optimum on the terrain"
             continue
         pos = targets[n]
-        nrm = terrain.normal_at(pos[:2])
+        nrm = normals[n]
+        foot_mu = fric[n]
         try:
-            after = stance.with_foot(i, pos, contact=True, normal=nrm).with_contacts(contacts_after)
+            after = stance.with_foot(i, pos, contact=True, normal=nrm)
         except Unreachable as exc:  # pragma: no cover - ik_ok said reachable
             att.stage, att.message = "ik", str(exc)
             continue
@@ -713,10 +748,12 @@ def _foothold(
             att.progress = float(d @ (pos[:2] - origin))
             nrm = after.normals[i]
             m_after = support_margin(after)
+            if check_torque and mu is None:
+                foot_mu = float(terrain.friction_at(pos[:2]))
         fr = None
         util = math.nan
         if check_torque:
-            fr = contact_forces(robot, after, mu, terrain=terrain, solver=force_solver)
+            fr = forces_after(after, foot_mu)
             util = fr.max_utilization
             if not fr.success or util > max_torque:
                 att.stage = "torque"
@@ -818,13 +855,11 @@ def _retry_region(
     if not math.isfinite(z):
         return None, None, out.solve_time, rq.problem, out.solution
     pos = np.array([xy[0], xy[1], z])
-    contacts = stance.contacts.copy()
-    contacts[leg] = True
     try:
         after = stance.with_foot(leg, pos, contact=True, normal=terrain.normal_at(xy))
     except Unreachable:
         return None, None, out.solve_time, rq.problem, out.solution
-    return after.with_contacts(contacts), pos, out.solve_time, rq.problem, out.solution
+    return after, pos, out.solve_time, rq.problem, out.solution
 
 
 def _failure(attempts: list[FootholdAttempt], near: list[Region], margin: float) -> tuple:
@@ -932,7 +967,7 @@ def solve_foothold(
         check_torque=check_torque,
         regions=regions,
         reach_margin=reach_margin,
-        qp_solve=lambda prob: solve_qp_problem(prob, solver),
+        qp_solve=lambda prob: confirm_failure(prob, solver, solve_qp_problem(prob, solver)),
         force_solver=solver if force_solver is None else force_solver,
         max_torque=max_torque,
         nominal=nominal,

@@ -22,7 +22,13 @@ from athlete_opt.geometry import halfspaces
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
 
-__all__ = ["clip_polygon", "reach_halfspaces", "reach_polygon", "reach_polygon_range"]
+__all__ = [
+    "ReachMemo",
+    "clip_polygon",
+    "reach_halfspaces",
+    "reach_polygon",
+    "reach_polygon_range",
+]
 
 _CACHE: OrderedDict[tuple, tuple[object, np.ndarray]] = OrderedDict()
 _CACHE_SIZE = 4096
@@ -49,31 +55,48 @@ def clip_polygon(poly: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e
         return np.zeros((0, 2))
     slack = b[:, None] - a @ out.T  # (r, m): >= 0 inside
     inside = slack >= -tol
-    if not inside.all(axis=1).all():
-        if np.any(~inside.any(axis=1)):
-            return np.zeros((0, 2))  # every vertex outside one half-plane
-        for r in np.flatnonzero(~inside.all(axis=1)):
-            ai, bi = a[r], b[r]
-            s = bi - out @ ai
-            if np.all(s >= -tol):
-                continue
-            if np.all(s < -tol):
-                return np.zeros((0, 2))
-            pts = []
-            m = out.shape[0]
-            for k in range(m):
-                p, q = out[k], out[(k + 1) % m]
-                sp, sq = s[k], s[(k + 1) % m]
-                if sp >= -tol:
-                    pts.append(p)
-                if (sp >= -tol) != (sq >= -tol):
-                    pts.append(p + (sp / (sp - sq)) * (q - p))
-            if len(pts) < 3:
-                return np.zeros((0, 2))
-            out = np.array(pts)
-    # drop duplicate consecutive vertices
-    keep = np.linalg.norm(out - np.roll(out, -1, axis=0), axis=1) > 1e-12
-    out = out[keep]
+    cut = np.flatnonzero(~inside.all(axis=1))
+    if cut.size == 0:
+        return _dedupe(out)
+    if not inside.any(axis=1).all():
+        return np.zeros((0, 2))  # every vertex outside one half-plane
+    # Sutherland-Hodgman on plain floats (the polygons have a handful of vertices)
+    pts = out.tolist()
+    rows = a.tolist()
+    offs = b.tolist()
+    for r in cut.tolist():
+        ax, ay = rows[r]
+        br = offs[r]
+        s = [br - (ax * x + ay * y) for x, y in pts]
+        keep = [v >= -tol for v in s]
+        if all(keep):
+            continue
+        if not any(keep):
+            return np.zeros((0, 2))
+        m = len(pts)
+        nxt = []
+        for k in range(m):
+            k1 = k + 1 if k + 1 < m else 0
+            if keep[k]:
+                nxt.append(pts[k])
+            if keep[k] != keep[k1]:
+                t = s[k] / (s[k] - s[k1])
+                px, py = pts[k]
+                qx, qy = pts[k1]
+                nxt.append([px + t * (qx - px), py + t * (qy - py)])
+        if len(nxt) < 3:
+            return np.zeros((0, 2))
+        pts = nxt
+    return _dedupe(np.array(pts))
+
+
+def _dedupe(out: np.ndarray) -> np.ndarray:
+    """Drop duplicate consecutive vertices; ``(0, 2)`` if fewer than 3 remain."""
+    d = np.empty_like(out)
+    d[:-1] = out[:-1] - out[1:]
+    d[-1] = out[-1] - out[0]
+    keep = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) > 1e-12
+    out = out[keep]  # a copy: never hand back the caller's array
     return out if out.shape[0] >= 3 else np.zeros((0, 2))
 
 
@@ -141,6 +164,48 @@ def reach_polygon_range(
         return p1
     a, b = halfspaces(p1)
     return clip_polygon(p0, a, b)
+
+
+class ReachMemo:
+    """Reach polygons of one leg from one chassis placement, memoized by height band.
+
+    :func:`reach_polygon_range` of a level chassis depends on the heights only through their
+    1 mm quantization (and on whether they are within half a quantum of each other), so every
+    region of a foothold solve at the same height band shares one polygon, its half-planes
+    and its bounding box. A tilted chassis is memoized on the exact heights.
+    """
+
+    def __init__(self, robot: AthleteModel, leg: int, chassis: pin.SE3, margin: float) -> None:
+        self.robot, self.leg, self.chassis, self.margin = robot, leg, chassis, margin
+        self._level = _level(chassis)
+        self._z = float(chassis.translation[2])
+        self._memo: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, tuple]] = {}
+
+    def get(self, z_lo: float, z_hi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
+        """``(polygon, A, b, (xmin, xmax, ymin, ymax))`` valid on ``[z_lo, z_hi]`` [m].
+
+        ``A``, ``b`` are :func:`reach_halfspaces` of the polygon; the box is empty-safe
+        (``(inf, -inf, inf, -inf)`` for an empty polygon).
+        """
+        if self._level:
+            key = (
+                round((z_lo - self._z) / _HEIGHT_QUANTUM),
+                round((z_hi - self._z) / _HEIGHT_QUANTUM),
+                abs(z_hi - z_lo) < 0.5 * _HEIGHT_QUANTUM,
+            )
+        else:
+            key = (z_lo, z_hi)
+        hit = self._memo.get(key)
+        if hit is None:
+            poly = reach_polygon_range(self.robot, self.leg, self.chassis, z_lo, z_hi, self.margin)
+            a, b = reach_halfspaces(poly)
+            if poly.shape[0]:
+                box = (poly[:, 0].min(), poly[:, 0].max(), poly[:, 1].min(), poly[:, 1].max())
+            else:
+                box = (math.inf, -math.inf, math.inf, -math.inf)
+            hit = (poly, a, b, box)
+            self._memo[key] = hit
+        return hit
 
 
 def reach_halfspaces(poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -50,8 +50,8 @@ from athlete_opt.errors import InvalidInput, Unreachable
 from athlete_opt.footholds.foothold import DEFAULT_LIFT_HEIGHT, _check_stance, _finite
 from athlete_opt.footholds.reach import reach_halfspaces, reach_polygon_range
 from athlete_opt.geometry import convex_hull, halfspaces
+from athlete_opt.qp import QPOutcome, check_solver, confirm_failure, solve_qp_problem
 from athlete_opt.stability.forces import ForceResult, contact_forces
-from athlete_opt.stability.qp import QPOutcome, check_solver, solve_qp_problem
 from athlete_opt.stability.support import support_margin
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
@@ -199,16 +199,13 @@ def _swing_configs(
     n = deltas.shape[0]
     qs = np.tile(stance.q, (n, 1))
     qs[:, :3] += deltas
-    ok = np.ones(n, dtype=bool)
-    lift = stance.contacts[lift_leg]
+    feet = stance.feet.copy()
+    if stance.contacts[lift_leg]:
+        feet[lift_leg, 2] += lift_height
+    q, _, good = robot.legs_ik_batch(stance.chassis, feet[:, None, :] - deltas[None, :, :])
     for i in range(6):
-        f = stance.feet[i].copy()
-        if i == lift_leg and lift:
-            f[2] += lift_height
-        q, _, good = robot.leg_ik_batch(i, stance.chassis, f[None, :] - deltas)
-        qs[:, robot.q_indices(i)] = q
-        ok &= good
-    return qs, ok
+        qs[:, robot.q_indices(i)] = q[i]
+    return qs, good.all(axis=0)
 
 
 def _linearize(
@@ -706,7 +703,7 @@ def solve_shift(
         mu=mu,
         check_torque=check_torque,
         max_iter=max_iter,
-        qp_solve=lambda prob: solve_qp_problem(prob, solver),
+        qp_solve=lambda prob: confirm_failure(prob, solver, solve_qp_problem(prob, solver)),
         force_solver=solver if force_solver is None else force_solver,
         max_torque=max_torque,
     )

@@ -30,7 +30,13 @@ from athlete_opt.errors import InvalidInput
 from athlete_opt.footholds.foothold import FootholdResult, _foothold, solve_foothold
 from athlete_opt.footholds.regions import RegionMap, acceptable_regions
 from athlete_opt.footholds.shift import ShiftResult, _shift, solve_shift
-from athlete_opt.stability.qp import QPOutcome, check_solver, constraint_violation, solve_qp_problem
+from athlete_opt.qp import (
+    QPOutcome,
+    check_solver,
+    confirm_failure,
+    constraint_violation,
+    solve_qp_problem,
+)
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
@@ -215,11 +221,13 @@ class _Backend:
 
     def __call__(self, problem: Problem) -> QPOutcome:
         if self.held is not None:
-            return self.held.solve(problem)
+            return confirm_failure(problem, self.solver, self.held.solve(problem))
         init = (
             self._last if self._last is not None and self._last.shape == problem.q.shape else None
         )
-        out = solve_qp_problem(problem, self.solver, initvals=init)
+        out = confirm_failure(
+            problem, self.solver, solve_qp_problem(problem, self.solver, initvals=init)
+        )
         if out.status is Status.OK:
             self._last = np.asarray(out.solution.x, dtype=float).copy()
         return out

@@ -9,8 +9,8 @@
 
 from __future__ import annotations
 
+from athlete_opt.qp import QPOutcome, solve_qp_problem
 from athlete_opt.stability.forces import DEFAULT_MU, ForceResult, contact_forces, friction_pyramid
-from athlete_opt.stability.qp import QPOutcome, solve_qp_problem
 from athlete_opt.stability.support import hull_margin, support_margin, support_polygon
 
 __all__ = sorted(

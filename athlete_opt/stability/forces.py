@@ -11,10 +11,11 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+import pinocchio as pin
 from qpsolvers import Problem, Solution
 
 from athlete_opt.errors import InvalidInput
-from athlete_opt.stability.qp import check_solver, solve_qp_problem
+from athlete_opt.qp import check_solver, confirm_failure, solve_qp_problem
 from athlete_opt.status import Status
 
 if TYPE_CHECKING:
@@ -28,6 +29,9 @@ __all__ = ["DEFAULT_MU", "ForceResult", "contact_forces", "friction_pyramid"]
 #: value for a locked rubber-tyred wheel on dry regolith or rock (the robot model's torque facts
 #: in ``robot_model/README.md`` are stated for it).
 DEFAULT_MU = 0.5
+#: Most facets of a friction pyramid (the QP grows with them; proxqp aborts the process on
+#: thousands).
+MAX_FACETS = 64
 
 _N_LEGS = 6
 
@@ -145,6 +149,10 @@ class _RobotIds:
             for r in range(jm.idx_v, jm.idx_v + jm.nv):
                 names[r] = robot.model.names[j]
         self.names = names
+        lim = robot.effort_limit
+        self.rows = np.arange(6, robot.model.nv)  # 36 leg joints + 6 wheels
+        self.lim_ok = bool(np.all(lim[self.rows] > 0.0))
+        self.lim = lim[self.rows]
 
     @classmethod
     def of(cls, robot: AthleteModel) -> _RobotIds:
@@ -168,7 +176,7 @@ def friction_pyramid(normal: np.ndarray, mu: float, facets: int = 4) -> np.ndarr
     along the facet normals, 8 facets ``0.92 mu``).
 
     Raises:
-        InvalidInput: ``facets < 3``, ``mu < 0`` or a zero normal.
+        InvalidInput: ``facets < 3`` or ``> MAX_FACETS``, ``mu < 0`` or a zero normal.
     """
     if int(facets) != facets or facets < 3:
         raise InvalidInput(f"facets must be an integer >= 3, got {facets}")
@@ -178,11 +186,38 @@ def friction_pyramid(normal: np.ndarray, mu: float, facets: int = 4) -> np.ndarr
     nn = np.linalg.norm(n)
     if n.shape != (3,) or not nn > 0.0 or not np.isfinite(nn):
         raise InvalidInput(f"normal must be a finite non-zero (3,) vector, got {normal}")
-    n = n / nn
-    t1, t2 = _tangents(n)
-    th = 2.0 * np.pi * np.arange(int(facets)) / int(facets)
-    dirs = np.cos(th)[:, None] * t1 + np.sin(th)[:, None] * t2
-    return dirs - mu * math.cos(math.pi / int(facets)) * n[None, :]
+    if facets > MAX_FACETS:
+        raise InvalidInput(f"facets must be <= {MAX_FACETS}, got {facets}")
+    return _pyramid(n / nn, float(mu), int(facets))
+
+
+_FACET_TRIG: dict[int, tuple[list[float], list[float], float]] = {}
+
+
+def _pyramid(n: np.ndarray, mu: float, facets: int) -> np.ndarray:
+    """:func:`friction_pyramid` of a unit normal, unchecked (plain floats: ~10x faster)."""
+    trig = _FACET_TRIG.get(facets)
+    if trig is None:
+        th = 2.0 * np.pi * np.arange(facets) / facets
+        trig = (np.cos(th).tolist(), np.sin(th).tolist(), math.cos(math.pi / facets))
+        _FACET_TRIG[facets] = trig
+    nx, ny, nz = (float(v) for v in n)
+    # tangents as in _tangents: t1 = ref - (ref . n) n normalised, t2 = n x t1
+    if abs(nx) < 0.9:
+        t1x, t1y, t1z = 1.0 - nx * nx, -nx * ny, -nx * nz
+    else:
+        t1x, t1y, t1z = -ny * nx, 1.0 - ny * ny, -ny * nz
+    inv = 1.0 / math.sqrt(t1x * t1x + t1y * t1y + t1z * t1z)
+    t1x, t1y, t1z = t1x * inv, t1y * inv, t1z * inv
+    t2x, t2y, t2z = ny * t1z - nz * t1y, nz * t1x - nx * t1z, nx * t1y - ny * t1x
+    k = mu * trig[2]
+    cx, cy, cz = k * nx, k * ny, k * nz
+    return np.array(
+        [
+            [c * t1x + s_ * t2x - cx, c * t1y + s_ * t2y - cy, c * t1z + s_ * t2z - cz]
+            for c, s_ in zip(trig[0], trig[1], strict=True)
+        ]
+    )
 
 
 def _friction_coefficients(
@@ -213,20 +248,6 @@ def _friction_coefficients(
     return out
 
 
-def _wheel_levers(robot: AthleteModel, q: np.ndarray, legs: tuple[int, ...]) -> np.ndarray:
-    """``(k, 3)`` ``a_w x (p - o_w)``: contact-point velocity per unit wheel rate."""
-    ids = _RobotIds.of(robot)
-    robot.forward(q)
-    data = robot.data
-    out = np.zeros((len(legs), 3))
-    for r, i in enumerate(legs):
-        om = data.oMi[ids.wheel_joint[i]]
-        axis = om.rotation[:, 1]  # wheel joints turn about their local y (see the URDF)
-        p = data.oMf[ids.foot_frame[i]].translation
-        out[r] = _cross(axis, p - om.translation)
-    return out
-
-
 class _ForceQP:
     """Matrices of the contact-force QP in the scaled variable ``x = f / F0``."""
 
@@ -241,29 +262,39 @@ class _ForceQP:
         facets: int,
         regularization: float,
     ) -> None:
-        nv = robot.model.nv
+        model, data = robot.model, robot.data
+        nv = model.nv
         k = len(legs)
+        ids = _RobotIds.of(robot)
         self.k = k
         self.legs = legs
-        self.g = robot.gravity(q)
-        grav = float(np.linalg.norm(robot.model.gravity.linear))
+        # one kinematics pass: gravity, then every Jacobian, frame and wheel axis from it
+        self.g = pin.computeGeneralizedGravity(model, data, q).copy()
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        grav = float(np.linalg.norm(model.gravity.linear))
         self.weight = robot.mass * grav
         self.f0 = self.weight / k
-        jac = np.zeros((3 * k, nv))
+        jac = np.empty((3 * k, nv))
+        levers = np.empty((k, 3))
         for r, i in enumerate(legs):
-            jac[3 * r : 3 * r + 3] = robot.foot_jacobian(q, i)
+            fid = ids.foot_frame[i]
+            jac[3 * r : 3 * r + 3] = pin.getFrameJacobian(
+                model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            )[:3]
+            om = data.oMi[ids.wheel_joint[i]]
+            # wheel joints turn about their local y (see the URDF)
+            levers[r] = _cross(om.rotation[:, 1], data.oMf[fid].translation - om.translation)
         self.jt = jac.T  # (nv, 3k): tau = g - jt f
-        levers = _wheel_levers(robot, q, legs)
         jw = self.jt.copy()  # with the locked-wheel brake rows
-        self.wheel_v = _RobotIds.of(robot).wheel_v
+        self.wheel_v = ids.wheel_v
         for r, i in enumerate(legs):
             jw[self.wheel_v[i], 3 * r : 3 * r + 3] = levers[r]
         self.jw = jw
-        lim = robot.effort_limit
-        self.rows = np.arange(6, nv)  # 36 leg joints + 6 wheels
-        if np.any(lim[self.rows] <= 0.0):
+        self.rows = ids.rows
+        if not ids.lim_ok:
             raise InvalidInput("the robot model has a joint with a non-positive effort limit")
-        self.lim = lim[self.rows]
+        self.lim = ids.lim
         # utilisation u = a - B x
         self.a = self.g[self.rows] / self.lim
         self.B = self.f0 * jw[self.rows] / self.lim[:, None]
@@ -271,18 +302,15 @@ class _ForceQP:
         self.A_eq = self.f0 * self.jt[:6] / self.weight
         self.b_eq = self.g[:6] / self.weight
         # friction pyramids and minimum normal force
-        rows_f, rows_n = [], []
+        self.G_fric = np.zeros((facets * k, 3 * k))
+        self.G_norm = np.zeros((k, 3 * k))
         for r, i in enumerate(legs):
             n = stance.normals[i]
-            blk = np.zeros((facets, 3 * k))
-            blk[:, 3 * r : 3 * r + 3] = friction_pyramid(n, float(mu[i]), facets)
-            rows_f.append(blk)
-            row = np.zeros(3 * k)
-            row[3 * r : 3 * r + 3] = -n
-            rows_n.append(row)
-        self.G_fric = np.vstack(rows_f)
+            self.G_fric[facets * r : facets * r + facets, 3 * r : 3 * r + 3] = _pyramid(
+                n, float(mu[i]), facets
+            )
+            self.G_norm[r, 3 * r : 3 * r + 3] = -n
         self.h_fric = np.zeros(self.G_fric.shape[0])
-        self.G_norm = np.array(rows_n)
         self.h_norm = np.full(k, -min_normal / self.f0)
         self.reg = float(regularization)
 
@@ -314,7 +342,9 @@ class _ForceQP:
 
     def forces(self, x: np.ndarray) -> np.ndarray:
         f = np.zeros((_N_LEGS, 3))
-        f[list(self.legs)] = self.f0 * np.asarray(x[: 3 * self.k]).reshape(self.k, 3)
+        xs = self.f0 * np.asarray(x[: 3 * self.k]).reshape(self.k, 3)
+        for r, i in enumerate(self.legs):
+            f[i] = xs[r]
         return f
 
 
@@ -350,6 +380,7 @@ def contact_forces(
     objective: Literal["min_max", "quadratic"] = "min_max",
     regularization: float = 1e-3,
     solver: str = "proxqp",
+    surface_tol: float = 0.05,
 ) -> ForceResult:
     r"""Contact forces that hold ``stance`` still, within friction and joint torque limits.
 
@@ -404,33 +435,26 @@ def contact_forces(
         objective: ``"min_max"`` (default) or ``"quadratic"``, see above.
         regularization: ``epsilon`` above [-], > 0.
         solver: qpsolvers backend name (``"proxqp"``, ``"daqp"``, ``"osqp"``, ``"clarabel"``).
+            A failed solve is re-solved by a second backend (:func:`~athlete_opt.qp.
+            confirm_failure`) before ``UNSTABLE`` is reported, so the status does not depend
+            on one backend's convergence.
+        surface_tol: with ``terrain``, largest distance [m] between a foot in contact and the
+            terrain surface under it (``terrain.height_at``).
 
     Returns:
         A :class:`ForceResult` (never None; a failed solve is a status).
 
     Raises:
-        InvalidInput: bad ``mu``, ``min_normal``, ``facets``, ``objective``, ``q`` or a stance
-            of another robot.
+        InvalidInput: bad ``mu``, ``min_normal``, ``facets`` (3 to :data:`MAX_FACETS`),
+            ``objective``, ``q``, a stance of another robot, or (with ``terrain``) a foot in
+            contact more than ``surface_tol`` above or below the terrain.
         UnknownName: ``solver`` is not an installed backend.
     """
     t_build = time.perf_counter()
     check_solver(solver)
-    if stance.robot.model.nq != robot.model.nq:
-        raise InvalidInput("the stance belongs to a robot with a different model")
-    if objective not in ("min_max", "quadratic"):
-        raise InvalidInput(f"objective must be 'min_max' or 'quadratic', got {objective!r}")
-    if not math.isfinite(min_normal) or min_normal < 0.0:
-        raise InvalidInput(f"min_normal must be finite and >= 0 [N], got {min_normal}")
-    if not (math.isfinite(regularization) and regularization > 0.0):
-        raise InvalidInput(f"regularization must be > 0, got {regularization}")
-    if int(facets) != facets or facets < 3:
-        raise InvalidInput(f"facets must be an integer >= 3, got {facets}")
-    if q is None:
-        qq = stance.q
-    else:
-        qq = np.asarray(q, dtype=float)
-        if qq.shape != (robot.model.nq,) or not np.all(np.isfinite(qq)):
-            raise InvalidInput(f"q must be a finite ({robot.model.nq},) array, got {qq.shape}")
+    qq = _check_arguments(
+        robot, stance, q, objective, min_normal, facets, regularization, terrain, surface_tol
+    )
     legs = stance.contact_legs
     nv = robot.model.nv
     if not legs:
@@ -458,6 +482,8 @@ def contact_forces(
     # a false "infeasible" is caught below when the min-max QP finds the limits feasible.
     fast = {"primal_infeasibility_solving": False} if solver == "proxqp" else None
     out = solve_qp_problem(problem, solver, settings=fast if objective == "quadratic" else None)
+    if objective == "min_max":
+        out = confirm_failure(problem, solver, out)
     solve_time = out.solve_time
     relaxed_problem = relaxed_solution = None
 
@@ -512,7 +538,7 @@ def contact_forces(
     t0 = time.perf_counter()
     relaxed_problem = built.min_max_problem()
     build_time += time.perf_counter() - t0
-    rel = solve_qp_problem(relaxed_problem, solver)
+    rel = confirm_failure(relaxed_problem, solver, solve_qp_problem(relaxed_problem, solver))
     relaxed_solution = rel.solution
     solve_time += rel.solve_time
     if rel.status is Status.OK:
@@ -535,6 +561,73 @@ def contact_forces(
     if rel.status is Status.INFEASIBLE:
         return result(Status.UNSTABLE, None, _unstable_message(legs, mus, rel.message))
     return result(rel.status, None, rel.message)
+
+
+def _number(v: object, name: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise InvalidInput(f"{name} must be a number, got {v!r}")
+    if not math.isfinite(v):
+        raise InvalidInput(f"{name} must be finite, got {v}")
+    return float(v)
+
+
+def _check_arguments(
+    robot: AthleteModel,
+    stance: Stance,
+    q: np.ndarray | None,
+    objective: str,
+    min_normal: float,
+    facets: int,
+    regularization: float,
+    terrain: Terrain | None,
+    surface_tol: float,
+) -> np.ndarray:
+    """Validate :func:`contact_forces`' arguments; the configuration to use."""
+    from athlete_opt.stance import Stance
+    from athlete_opt.terrain import Terrain
+
+    if not isinstance(stance, Stance):
+        raise InvalidInput(f"stance must be a Stance, got {type(stance).__name__}")
+    if stance.robot.model.nq != robot.model.nq:
+        raise InvalidInput("the stance belongs to a robot with a different model")
+    if objective not in ("min_max", "quadratic"):
+        raise InvalidInput(f"objective must be 'min_max' or 'quadratic', got {objective!r}")
+    if _number(min_normal, "min_normal [N]") < 0.0:
+        raise InvalidInput(f"min_normal must be >= 0 [N], got {min_normal}")
+    if _number(regularization, "regularization") <= 0.0:
+        raise InvalidInput(f"regularization must be > 0, got {regularization}")
+    if (
+        isinstance(facets, bool)
+        or not isinstance(facets, (int, np.integer))
+        or not 3 <= facets <= MAX_FACETS
+    ):
+        raise InvalidInput(f"facets must be an integer in [3, {MAX_FACETS}], got {facets!r}")
+    if q is None:
+        qq = stance.q
+    else:
+        qq = np.asarray(q, dtype=float)
+        if qq.shape != (robot.model.nq,) or not np.all(np.isfinite(qq)):
+            raise InvalidInput(f"q must be a finite ({robot.model.nq},) array, got {qq.shape}")
+    if terrain is not None:
+        if not isinstance(terrain, Terrain):
+            raise InvalidInput(f"terrain must be a Terrain or None, got {type(terrain).__name__}")
+        if _number(surface_tol, "surface_tol [m]") < 0.0:
+            raise InvalidInput(f"surface_tol must be >= 0 [m], got {surface_tol}")
+        legs = list(stance.contact_legs)
+        if legs:
+            feet = stance.feet[legs]
+            z = np.atleast_1d(terrain.height_at(feet[:, :2], outside="nan"))
+            gap = feet[:, 2] - z
+            bad = np.flatnonzero(np.isfinite(gap) & (np.abs(gap) > surface_tol))
+            if bad.size:
+                r = int(bad[0])
+                where = "above" if gap[r] > 0 else "below"
+                raise InvalidInput(
+                    f"foot {legs[r]} is in contact but {abs(gap[r]):.3f} m {where} the terrain "
+                    f"(surface at z = {z[r]:.3f} m, tolerance {surface_tol:g} m): put it on the "
+                    "surface, clear its contact flag, or pass terrain=None with mu"
+                )
+    return qq
 
 
 def _torque_message(r: ForceResult) -> str:

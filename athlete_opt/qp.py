@@ -1,0 +1,344 @@
+"""QP backends by name: solve a ``qpsolvers.Problem``, reporting a :class:`Status`.
+
+Every QP of :mod:`athlete_opt.stability` and :mod:`athlete_opt.footholds` goes through
+:func:`solve_qp_problem` (``ao.stability.qp`` is an alias of this module): it checks the
+backend name (never falls back to another backend),
+applies our default tolerances for that backend, silences the backends' own warnings, turns a
+backend exception into ``Status.SOLVER_ERROR`` and a failed solve into ``INFEASIBLE`` or
+``ITERATION_LIMIT`` (never ``None``), and checks the returned point against the constraints.
+
+Default settings per backend (override with ``settings=``):
+
+============  =====================================================================
+``proxqp``    ``eps_abs=1e-9, eps_rel=0`` (its own default, 1e-3, is far too loose) and
+              ``primal_infeasibility_solving=True``: measured here, proxqp 0.8 declares some
+              feasible contact-force QPs primal infeasible after 5 iterations; in this mode
+              it returns the closest feasible point instead, which we accept when it
+              satisfies the constraints (so a feasible problem is solved, an infeasible one
+              still reported infeasible); ``max_iter=1000`` outer iterations (in that mode an
+              infeasible 15-variable problem took 7.8 million inner iterations, 115 s, with
+              ``max_iter=20000``, and 37 ms with 1000); ``check_duality_gap=True`` with a
+              1e-9 gap tolerance: the default stopping test (primal and dual residuals only)
+              left foothold and shift optima ~1e-5 m off the active-set backends' answers
+``osqp``      ``eps_abs=1e-9, eps_rel=0, polishing=True, max_iter=50000``
+``daqp``      library defaults (active set: exact up to rounding)
+``clarabel``  library defaults (interior point, gap tolerance 1e-8)
+============  =====================================================================
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import qpsolvers
+from qpsolvers import Problem, Solution
+
+from athlete_opt.errors import UnknownName
+
+try:  # optional backends with a direct fast path
+    import daqp
+except ImportError:  # pragma: no cover - daqp is a dependency
+    daqp = None
+try:
+    from proxsuite import proxqp
+except ImportError:  # pragma: no cover - proxsuite is a dependency
+    proxqp = None
+from athlete_opt.status import Status
+
+__all__ = [
+    "DEFAULT_SETTINGS",
+    "QPOutcome",
+    "check_solver",
+    "confirm_failure",
+    "constraint_violation",
+    "solve_qp_problem",
+]
+
+#: Tolerances passed to each backend unless overridden.
+DEFAULT_SETTINGS: dict[str, dict[str, Any]] = {
+    "proxqp": {
+        "eps_abs": 1e-9,
+        "eps_rel": 0.0,
+        "max_iter": 1000,
+        "primal_infeasibility_solving": True,
+        "check_duality_gap": True,
+        "eps_duality_gap_abs": 1e-9,
+        "eps_duality_gap_rel": 0.0,
+    },
+    "osqp": {"eps_abs": 1e-9, "eps_rel": 0.0, "polishing": True, "max_iter": 50000},
+    "daqp": {},
+    "clarabel": {},
+}
+
+
+@dataclass
+class QPOutcome:
+    """What one backend call gave.
+
+    Attributes:
+        solution: the ``qpsolvers.Solution`` (primal ``x``, duals ``y``, ``z``, ``z_box``);
+            ``solution.found`` is False unless ``status`` is OK.
+        status: ``OK``, ``INFEASIBLE``, ``ITERATION_LIMIT`` or ``SOLVER_ERROR``.
+        message: empty when OK, else what the backend said.
+        solve_time: wall time of the backend call [s].
+        violation: largest constraint violation of ``solution.x`` (in the problem's units).
+    """
+
+    solution: Solution
+    status: Status
+    message: str
+    solve_time: float
+    violation: float = 0.0
+
+
+def check_solver(solver: str) -> str:
+    """Return ``solver`` if qpsolvers has that backend installed.
+
+    Raises:
+        UnknownName: not an installed backend; the message lists the installed ones.
+    """
+    if not isinstance(solver, str) or solver not in qpsolvers.available_solvers:
+        raise UnknownName("solver", solver, sorted(qpsolvers.available_solvers))
+    return solver
+
+
+def constraint_violation(problem: Problem, x: np.ndarray) -> float:
+    """Largest violation of ``problem``'s constraints at ``x``: ``max(Gx - h, |Ax - b|, box)``."""
+    x = np.asarray(x, dtype=float)
+    v = 0.0
+    if problem.G is not None and problem.G.shape[0]:
+        v = max(v, float(np.max(problem.G @ x - problem.h)))
+    if problem.A is not None and problem.A.shape[0]:
+        v = max(v, float(np.max(np.abs(problem.A @ x - problem.b))))
+    if problem.lb is not None:
+        v = max(v, float(np.max(problem.lb - x)))
+    if problem.ub is not None:
+        v = max(v, float(np.max(x - problem.ub)))
+    return max(v, 0.0)
+
+
+def _failure_status(solver: str, solution: Solution) -> tuple[Status, str]:
+    """Map a backend's "not found" to ITERATION_LIMIT or INFEASIBLE, with its own words."""
+    extras = solution.extras or {}
+    text = ""
+    if solver == "proxqp" and "info" in extras:
+        text = str(extras["info"].status)
+    elif solver == "osqp" and "info" in extras:
+        text = str(extras["info"].status)
+    elif solver == "clarabel" and "status" in extras:
+        text = str(extras["status"])
+    elif solver == "daqp" and "exitflag" in extras:
+        text = {-1: "infeasible", -2: "cycling", -3: "unbounded", -4: "iteration limit"}.get(
+            extras["exitflag"], f"exit flag {extras['exitflag']}"
+        )
+    low = text.lower().replace("_", " ")
+    if "iter" in low or "time" in low:
+        return Status.ITERATION_LIMIT, f"{solver} stopped on its iteration budget ({text})"
+    return Status.INFEASIBLE, f"{solver} found no feasible point" + (f" ({text})" if text else "")
+
+
+def _closest_is_feasible(problem: Problem, sol: Solution, tol: float) -> bool:
+    """Proxqp's SOLVED_CLOSEST_PRIMAL_FEASIBLE with a point that satisfies the constraints."""
+    info = (sol.extras or {}).get("info")
+    if info is None or "CLOSEST_PRIMAL_FEASIBLE" not in str(info.status):
+        return False
+    if sol.x is None or not np.all(np.isfinite(sol.x)):
+        return False
+    return constraint_violation(problem, sol.x) <= tol
+
+
+def _dense(problem: Problem) -> tuple:
+    """``P, q, G, h, A, b, lb, ub`` as float arrays (None where absent)."""
+    out = []
+    for name in ("P", "q", "G", "h", "A", "b", "lb", "ub"):
+        v = getattr(problem, name)
+        if v is not None:
+            if hasattr(v, "toarray"):
+                v = v.toarray()
+            v = np.asarray(v, dtype=float)
+            if name in ("G", "A") and v.ndim == 1:
+                v = v.reshape(1, -1)
+            elif name in ("q", "h", "b", "lb", "ub"):
+                v = v.reshape(-1)
+        out.append(v)
+    return tuple(out)
+
+
+def _solve_daqp(problem: Problem, initvals: np.ndarray | None, kw: dict[str, Any]) -> Solution:
+    """``qpsolvers``' daqp call without its conversions (same arguments, same answer)."""
+    H, f, G, h, A, b, lb, ub = _dense(problem)
+    n = f.size
+    meq = A.shape[0] if A is not None else 0
+    mineq = G.shape[0] if G is not None else 0
+    ms = ub.size if ub is not None else (lb.size if lb is not None else 0)
+    mtot = ms + mineq + meq
+    bupper = np.empty(mtot)
+    blower = np.full(mtot, -1e30)
+    if ms:
+        bupper[:ms] = ub if ub is not None else 1e30
+        if lb is not None:
+            blower[:ms] = lb
+    if mineq:
+        bupper[ms : ms + mineq] = h
+    if meq:
+        bupper[ms + mineq :] = b
+    if mineq and meq:
+        a_tot = np.vstack([G, A])
+    elif mineq:
+        a_tot = G
+    elif meq:
+        a_tot = A
+    else:
+        a_tot = np.zeros((0, n))
+    sense = np.zeros(mtot, dtype=np.intc)
+    sense[ms + mineq :] = 5
+    x, obj, exitflag, info = daqp.solve(
+        H, f, np.ascontiguousarray(a_tot), bupper, blower, sense, primal_start=initvals, **kw
+    )
+    sol = Solution(problem)
+    sol.found = exitflag > 0
+    sol.extras = {"exitflag": int(exitflag)}
+    if exitflag > 0:
+        lam = info["lam"]
+        sol.x, sol.obj = x, obj
+        sol.z_box, sol.z, sol.y = lam[:ms], lam[ms : ms + mineq], lam[ms + mineq :]
+    return sol
+
+
+def _solve_proxqp(problem: Problem, initvals: np.ndarray | None, kw: dict[str, Any]) -> Solution:
+    """``qpsolvers``' dense proxqp call without its conversions (same arguments and answer)."""
+    P, q, G, h, A, b, lb, ub = _dense(problem)
+    n = q.shape[0]
+    if lb is None and ub is None:
+        C, u = G, h
+        lo = np.full(h.shape, -np.inf) if h is not None else None
+    else:
+        lo_box = lb if lb is not None else np.full(n, -np.inf)
+        hi_box = ub if ub is not None else np.full(n, np.inf)
+        if G is None:
+            C, u, lo = np.eye(n), hi_box, lo_box
+        else:
+            C = np.vstack((G, np.eye(n)))
+            u = np.concatenate((h, hi_box))
+            lo = np.concatenate((np.full(h.shape, -np.inf), lo_box))
+    if initvals is not None:
+        kw = {**kw, "x": initvals}
+    res = proxqp.dense.solve(P, q, A, b, C, lo, u, verbose=False, **kw)
+    sol = Solution(problem)
+    sol.extras = {"info": res.info}
+    sol.found = res.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
+    sol.x, sol.y = res.x, res.y
+    if lb is not None or ub is not None:
+        sol.z, sol.z_box = res.z[:-n], res.z[-n:]
+    else:
+        sol.z = res.z
+    return sol
+
+
+#: Backends called directly (qpsolvers' conversions cost more than these small QPs).
+_DIRECT: dict[str, Any] = {}
+if daqp is not None:
+    _DIRECT["daqp"] = _solve_daqp
+if proxqp is not None:
+    _DIRECT["proxqp"] = _solve_proxqp
+
+
+def solve_qp_problem(
+    problem: Problem,
+    solver: str = "proxqp",
+    initvals: np.ndarray | None = None,
+    settings: dict[str, Any] | None = None,
+    feasibility_tol: float = 1e-6,
+) -> QPOutcome:
+    """Solve ``problem`` with the backend ``solver`` (a name in ``qpsolvers.available_solvers``).
+
+    Args:
+        problem: the QP ``min 1/2 x'Px + q'x  s.t.  Gx <= h, Ax = b, lb <= x <= ub``.
+        solver: backend name, passed straight to ``qpsolvers.solve_problem``.
+        initvals: primal warm start (used by the backends that accept one).
+        settings: backend settings, merged over :data:`DEFAULT_SETTINGS`.
+        feasibility_tol: a "found" point violating a constraint by more than this (in the
+            problem's units) is reported as ``SOLVER_ERROR``.
+
+    Returns:
+        A :class:`QPOutcome`; never raises for a failed solve.
+
+    Raises:
+        UnknownName: ``solver`` is not installed.
+    """
+    check_solver(solver)
+    kw = dict(DEFAULT_SETTINGS.get(solver, {}))
+    kw.update(settings or {})
+    t0 = time.perf_counter()
+    try:
+        direct = _DIRECT.get(solver)
+        if direct is not None:
+            sol = direct(problem, initvals, kw)
+        else:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                sol = qpsolvers.solve_problem(problem, solver=solver, initvals=initvals, **kw)
+    except Exception as exc:  # backends raise many types; re-raised as our status
+        dt = time.perf_counter() - t0
+        sol = Solution(problem)
+        sol.found = False
+        return QPOutcome(sol, Status.SOLVER_ERROR, f"{solver} failed: {exc}", dt, np.inf)
+    dt = time.perf_counter() - t0
+    if not sol.found and solver == "proxqp" and _closest_is_feasible(problem, sol, feasibility_tol):
+        sol.found = True  # feasible after all (see the module notes)
+    if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
+        sol.found = False
+        status, msg = _failure_status(solver, sol)
+        return QPOutcome(sol, status, msg, dt, np.inf)
+    viol = constraint_violation(problem, sol.x)
+    if viol > feasibility_tol:
+        sol.found = False
+        return QPOutcome(
+            sol,
+            Status.SOLVER_ERROR,
+            f"{solver} returned a point violating a constraint by {viol:.3g} (tolerance "
+            f"{feasibility_tol:g}); try another backend or tighter settings",
+            dt,
+            viol,
+        )
+    return QPOutcome(sol, Status.OK, "", dt, viol)
+
+
+def referee(solver: str) -> str | None:
+    """The second backend that confirms ``solver``'s failures (None if none is installed).
+
+    ``daqp`` (active set: exact, deterministic) for every backend but itself, ``proxqp`` for it.
+    """
+    for other in ("daqp", "proxqp", "clarabel"):
+        if other != solver and other in qpsolvers.available_solvers:
+            return other
+    return None  # pragma: no cover - daqp and proxqp are dependencies
+
+
+def confirm_failure(problem: Problem, solver: str, outcome: QPOutcome) -> QPOutcome:
+    """A failure of ``solver`` on ``problem`` re-solved by :func:`referee` (an OK passes).
+
+    A status such as INFEASIBLE must not depend on one backend's convergence (measured:
+    osqp and proxqp declare some feasible contact-force QPs infeasible). If the referee solves
+    the problem its outcome is returned (its solution, the message naming both); if it fails
+    too, its status stands (it is deterministic) with both messages.
+
+    Returns:
+        A :class:`QPOutcome` whose ``solve_time`` includes both solves.
+    """
+    if outcome.status is Status.OK:
+        return outcome
+    other = referee(solver)
+    if other is None:  # pragma: no cover - see referee
+        return outcome
+    ref = solve_qp_problem(problem, other)
+    ref.solve_time += outcome.solve_time
+    if ref.status is Status.OK:
+        ref.message = ""
+        return ref
+    ref.message = f"{outcome.message}; confirmed by {other}: {ref.message}"
+    return ref
