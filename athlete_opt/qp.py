@@ -271,8 +271,9 @@ def solve_qp_problem(
         UnknownName: ``solver`` is not installed.
     """
     check_solver(solver)
-    kw = dict(DEFAULT_SETTINGS.get(solver, {}))
-    kw.update(settings or {})
+    kw = DEFAULT_SETTINGS.get(solver, {})
+    if settings:
+        kw = {**kw, **settings}
     t0 = time.perf_counter()
     try:
         direct = _DIRECT.get(solver)

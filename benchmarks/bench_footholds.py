@@ -14,7 +14,18 @@ three stances on a 10 deg ramp. For every backend:
 Figures: median and p90 of the wall time per call (``total``) and of the summed QP backend time
 (``qp``) [ms]; the largest deviation of any candidate position / shift from the ``daqp``
 answers [m] against the stated tolerance; how many QP optima on the ledge survive the torque
-check. Prints progress to stderr and ONE JSON object on the last stdout line.
+check.
+
+``qp_ratio`` (issue 14): on ledges up, down and at an angle, each call of ``solve_foothold``,
+``solve_shift`` and ``contact_forces`` against ONE solve of its own QP (``res.problem``) through
+``qpsolvers.solve_problem`` with the same backend, interleaved in the same run; medians of the
+thread CPU time (``time.thread_time``: on a shared machine it is far less noisy than the wall
+clock) and of the wall time, the ratio of each, the targets (40x, 40x, 5x), and the per-phase
+split (build, QP, verify) of the calls [ms]. ``regression``: the 200 recorded cases of
+``tests/data/feasibility_regression.json`` (answers of the implementation before issue 14)
+solved again with proxqp: how many differ.
+
+Prints progress to stderr and ONE JSON object on the last stdout line.
 """
 
 from __future__ import annotations
@@ -24,6 +35,7 @@ import json
 import math
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import qpsolvers
@@ -57,6 +69,108 @@ def problem_set(robot):
     ]
     cases += [(ramp, robot.nominal_stance(ao.Pose2(x, 0.0, 0.0), ramp)) for x in (0.0, 0.3, 0.6)]
     return ledge, ramp, cases
+
+
+RATIO_TARGETS = {"solve_foothold": 40.0, "solve_shift": 40.0, "contact_forces": 5.0}
+RATIO_REPEATS = 15
+
+
+def _timed(f):
+    """Thread CPU time and wall time [s] of one call of ``f`` and its result."""
+    c0, w0 = time.thread_time(), time.perf_counter()
+    r = f()
+    return time.thread_time() - c0, time.perf_counter() - w0, r
+
+
+def qp_ratios(robot) -> dict:
+    """Each call against one qpsolvers solve of its own QP, same backend, interleaved."""
+    terrains = {
+        "ledge_up": ao.Terrain.ledge(0.45, 2.85),
+        "ledge_down": ao.Terrain.ledge(-0.4, 2.85),
+        "ledge_angle": ao.Terrain.ledge(0.4, 2.85, angle=0.4),
+    }
+    out: dict[str, dict] = {}
+    for solver in [s for s in ("proxqp", "daqp") if s in BACKENDS]:
+        kw = {"proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0}}.get(solver, {})
+        per: dict[str, dict] = {}
+        for tname, terrain in terrains.items():
+            st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), terrain)
+            calls = {
+                "solve_foothold": lambda st=st, t=terrain, s=solver: ao.footholds.solve_foothold(
+                    robot, st, 0, t, D, solver=s
+                ),
+                "solve_shift": lambda st=st, t=terrain, s=solver: ao.footholds.solve_shift(
+                    robot, st, 0, t, D, solver=s
+                ),
+                "contact_forces": lambda st=st, t=terrain, s=solver: ao.stability.contact_forces(
+                    robot, st, terrain=t, solver=s
+                ),
+            }
+            for name, call in calls.items():
+                res = call()  # warm the caches (regions, reach polygons)
+                if res.problem is None:
+                    continue
+                cpu, wall, qcpu, qwall, phases = [], [], [], [], []
+                for _ in range(RATIO_REPEATS):
+                    c, w, r = _timed(call)
+                    qc, qw, _ = _timed(
+                        lambda r=r, s=solver, kw=kw: qpsolvers.solve_problem(
+                            r.problem, solver=s, **kw
+                        )
+                    )
+                    cpu.append(c), wall.append(w), qcpu.append(qc), qwall.append(qw)
+                    phases.append([r.build_time, r.solve_time, getattr(r, "verify_time", 0.0)])
+                m = {
+                    k: float(np.median(v))
+                    for k, v in (("cpu", cpu), ("wall", wall), ("qcpu", qcpu), ("qwall", qwall))
+                }
+                ph = np.median(np.asarray(phases), axis=0)
+                per.setdefault(name, {})[tname] = {
+                    "status": res.status.name,
+                    "call_ms": round(1e3 * m["cpu"], 3),
+                    "qp_ms": round(1e3 * m["qcpu"], 4),
+                    "ratio_cpu": round(m["cpu"] / m["qcpu"], 1),
+                    "ratio_wall": round(m["wall"] / m["qwall"], 1),
+                    "phases_ms": {
+                        "build": round(1e3 * ph[0], 3),
+                        "qp": round(1e3 * ph[1], 3),
+                        "verify": round(1e3 * ph[2], 3),
+                    },
+                }
+        for name, rows in per.items():
+            worst = max(v["ratio_cpu"] for v in rows.values())
+            rows["worst_ratio_cpu"] = worst
+            rows["target"] = RATIO_TARGETS[name]
+            rows["within_target"] = bool(worst <= RATIO_TARGETS[name])
+        out[solver] = per
+        log(
+            f"[bench_footholds] ratios {solver}: "
+            + ", ".join(f"{k} {v['worst_ratio_cpu']}x" for k, v in per.items())
+        )
+    return out
+
+
+def regression(robot) -> dict:
+    """The recorded cases (answers before issue 14) solved again with proxqp."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "data"))
+    import make_feasibility_regression as reg
+
+    ref = reg.load()
+    terrains = [reg.build_terrain(s) for s in ref["terrains"]]
+    t0 = time.perf_counter()
+    differ = [
+        n
+        for n, case in enumerate(ref["cases"])
+        if reg.compare(robot, terrains[case["terrain"]], case, "proxqp")
+    ]
+    return {
+        "cases": len(ref["cases"]),
+        "solver": "proxqp",
+        "differ": len(differ),
+        "differing_cases": differ[:10],
+        "tolerance": {"position_m": reg.TOL_M, "margin_m": reg.TOL_M, "force_N": reg.TOL_N},
+        "seconds": round(time.perf_counter() - t0, 1),
+    }
 
 
 def main() -> None:
@@ -133,6 +247,9 @@ def main() -> None:
             "within_tolerance": bool(same_status and dev_f <= TOL_FOOTHOLD and dev_s <= TOL_SHIFT),
         }
     out["backends"] = per_backend
+    out["qp_ratio"] = qp_ratios(robot)
+    log("[bench_footholds] regression set")
+    out["regression"] = regression(robot)
     # how many QP optima survive the torque check on the ledge (all of them verified: p large)
     st0 = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), ledge)  # the standard start
     allc = ao.footholds.solve_foothold(robot, st0, 0, ledge, D, p=1000)

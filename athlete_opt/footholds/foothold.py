@@ -347,8 +347,9 @@ def _region_qp(
             return _RegionQP(None, poly, reach, "stable")
         rows_a.append(stable.A)
         rows_b.append(stable.b)
-    a_xy = np.vstack(rows_a)
-    G = np.hstack([a_xy, np.zeros((a_xy.shape[0], 1))])
+    rows = sum(r.shape[0] for r in rows_a)
+    G = np.zeros((rows, 3))
+    G[:, :2] = np.concatenate(rows_a)
     h = np.concatenate(rows_b)
     P, q = _objective(direction, nominal, region, pull)
     pa, pb, pc = region.plane
@@ -627,11 +628,10 @@ def _foothold(
     attempts: list[FootholdAttempt] = []
     built: list[tuple[int, _RegionQP]] = []
     memo = ReachMemo(robot, i, stance.chassis, reach_margin)
+    outside = _outside_reach(near, hip, reach_r, memo)
     for k, reg in enumerate(near):
-        x0, x1, y0, y1 = reg.bbox
-        gap = math.hypot(max(x0 - hip[0], 0.0, hip[0] - x1), max(y0 - hip[1], 0.0, hip[1] - y1))
-        if gap > reach_r:
-            attempts.append(FootholdAttempt(k, "reach", np.zeros((0, 2)), np.zeros((0, 2))))
+        if outside[k] is not None:  # R cuts it before any clipping
+            attempts.append(FootholdAttempt(k, "reach", np.zeros((0, 2)), outside[k]))
             continue
         rq = _region_qp(
             robot,
@@ -803,6 +803,40 @@ def _foothold(
         message=message,
         **common,
     )
+
+
+def _outside_reach(
+    near: list[Region], hip: np.ndarray, reach_r: float, memo: ReachMemo
+) -> list[np.ndarray | None]:
+    """Per region: its reach polygon if R alone empties it before any clipping, else None.
+
+    A region is cut when its bounding box is farther than ``reach_r`` from the hip (the
+    reach polygon is then ``(0, 2)``), or when every vertex lies outside one half-plane of the
+    reach polygon of its height band (what :func:`clip_polygon` finds first; an empty reach
+    polygon's row ``0 x <= -1`` cuts everything). One vectorized test per height band.
+    """
+    out: list[np.ndarray | None] = [None] * len(near)
+    bands: dict[int, tuple[tuple, list[int]]] = {}
+    hx, hy = float(hip[0]), float(hip[1])
+    for k, reg in enumerate(near):
+        x0, x1, y0, y1 = reg.bbox
+        if math.hypot(max(x0 - hx, 0.0, hx - x1), max(y0 - hy, 0.0, hy - y1)) > reach_r:
+            out[k] = np.zeros((0, 2))
+            continue
+        hit = memo.get(*reg.z_range)
+        bands.setdefault(id(hit), (hit, []))[1].append(k)
+    for (poly, a, b, _), ks in bands.values():
+        m = max(near[k].polygon.shape[0] for k in ks)
+        verts = np.empty((len(ks), m, 2))
+        for n, k in enumerate(ks):
+            v = near[k].polygon
+            verts[n, : v.shape[0]] = v
+            verts[n, v.shape[0] :] = v[0]  # pad with a vertex: the test is over all vertices
+        slack = b[None, :, None] - np.einsum("rj,kmj->krm", a, verts)
+        cut = np.all(slack < -1e-12, axis=2).any(axis=1)
+        for n in np.flatnonzero(cut):
+            out[ks[n]] = poly
+    return out
 
 
 def _rank(items: list[tuple[float, int]], tol: float = 1e-6) -> list[tuple[float, int]]:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
@@ -191,33 +192,64 @@ def friction_pyramid(normal: np.ndarray, mu: float, facets: int = 4) -> np.ndarr
     return _pyramid(n / nn, float(mu), int(facets))
 
 
-_FACET_TRIG: dict[int, tuple[list[float], list[float], float]] = {}
+_FACET_TRIG: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}
 
 
-def _pyramid(n: np.ndarray, mu: float, facets: int) -> np.ndarray:
-    """:func:`friction_pyramid` of a unit normal, unchecked (plain floats: ~10x faster)."""
+def _pyramids(normals: np.ndarray, mu: np.ndarray, facets: int) -> np.ndarray:
+    """:func:`friction_pyramid` rows ``(k, facets, 3)`` of ``k`` unit normals, vectorized."""
     trig = _FACET_TRIG.get(facets)
     if trig is None:
         th = 2.0 * np.pi * np.arange(facets) / facets
-        trig = (np.cos(th).tolist(), np.sin(th).tolist(), math.cos(math.pi / facets))
+        trig = (np.cos(th)[None, :, None], np.sin(th)[None, :, None], math.cos(math.pi / facets))
         _FACET_TRIG[facets] = trig
-    nx, ny, nz = (float(v) for v in n)
-    # tangents as in _tangents: t1 = ref - (ref . n) n normalised, t2 = n x t1
-    if abs(nx) < 0.9:
-        t1x, t1y, t1z = 1.0 - nx * nx, -nx * ny, -nx * nz
-    else:
-        t1x, t1y, t1z = -ny * nx, 1.0 - ny * ny, -ny * nz
-    inv = 1.0 / math.sqrt(t1x * t1x + t1y * t1y + t1z * t1z)
-    t1x, t1y, t1z = t1x * inv, t1y * inv, t1z * inv
-    t2x, t2y, t2z = ny * t1z - nz * t1y, nz * t1x - nx * t1z, nx * t1y - ny * t1x
-    k = mu * trig[2]
-    cx, cy, cz = k * nx, k * ny, k * nz
-    return np.array(
-        [
-            [c * t1x + s_ * t2x - cx, c * t1y + s_ * t2y - cy, c * t1z + s_ * t2z - cz]
-            for c, s_ in zip(trig[0], trig[1], strict=True)
-        ]
-    )
+    n = np.asarray(normals, dtype=float).reshape(-1, 3)
+    # tangents as in _tangents: t1 = ref - (ref . n) n normalised (ref = x, or y if x ~ n)
+    ref = np.zeros_like(n)
+    use_x = np.abs(n[:, 0]) < 0.9
+    ref[use_x, 0] = 1.0
+    ref[~use_x, 1] = 1.0
+    t1 = ref - np.sum(ref * n, axis=1, keepdims=True) * n
+    t1 /= np.sqrt(np.sum(t1 * t1, axis=1, keepdims=True))
+    t2 = np.cross(n, t1)
+    cone = (np.asarray(mu, dtype=float).reshape(-1, 1) * trig[2]) * n
+    return trig[0] * t1[:, None, :] + trig[1] * t2[:, None, :] - cone[:, None, :]
+
+
+_FRICTION_ROWS: OrderedDict[tuple, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+_FRICTION_ROWS_SIZE = 256
+
+
+def _friction_rows(
+    normals: np.ndarray, mu: np.ndarray, facets: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Block-diagonal pyramid rows ``(facets k, 3k)`` and normal rows ``(k, 3k)``, cached.
+
+    Keyed on the exact normals, coefficients and facets (stances of one solve share them);
+    the arrays are read-only.
+    """
+    key = (normals.tobytes(), mu.tobytes(), facets)
+    hit = _FRICTION_ROWS.get(key)
+    if hit is not None:
+        _FRICTION_ROWS.move_to_end(key)
+        return hit
+    k = normals.shape[0]
+    diag = np.arange(k)
+    blocks = np.zeros((k, facets, k, 3))
+    blocks[diag, :, diag, :] = _pyramids(normals, mu, facets)
+    rows_n = np.zeros((k, k, 3))
+    rows_n[diag, diag, :] = -normals
+    hit = (blocks.reshape(k * facets, 3 * k), rows_n.reshape(k, 3 * k))
+    for arr in hit:
+        arr.flags.writeable = False
+    _FRICTION_ROWS[key] = hit
+    if len(_FRICTION_ROWS) > _FRICTION_ROWS_SIZE:
+        _FRICTION_ROWS.popitem(last=False)
+    return hit
+
+
+def _pyramid(n: np.ndarray, mu: float, facets: int) -> np.ndarray:
+    """:func:`friction_pyramid` of one unit normal, unchecked."""
+    return _pyramids(n[None, :], np.array([mu]), facets)[0]
 
 
 def _friction_coefficients(
@@ -302,14 +334,9 @@ class _ForceQP:
         self.A_eq = self.f0 * self.jt[:6] / self.weight
         self.b_eq = self.g[:6] / self.weight
         # friction pyramids and minimum normal force
-        self.G_fric = np.zeros((facets * k, 3 * k))
-        self.G_norm = np.zeros((k, 3 * k))
-        for r, i in enumerate(legs):
-            n = stance.normals[i]
-            self.G_fric[facets * r : facets * r + facets, 3 * r : 3 * r + 3] = _pyramid(
-                n, float(mu[i]), facets
-            )
-            self.G_norm[r, 3 * r : 3 * r + 3] = -n
+        self.G_fric, self.G_norm = _friction_rows(
+            stance.normals[list(legs)], mu[list(legs)], facets
+        )
         self.h_fric = np.zeros(self.G_fric.shape[0])
         self.h_norm = np.full(k, -min_normal / self.f0)
         self.reg = float(regularization)

@@ -176,6 +176,82 @@ def record(robot, terrain, case, solver):
     }
 
 
+TOL_M = 1e-6  # candidates, shifts and margins [m]
+TOL_N = 1e-3  # contact forces [N]
+TOL_UTIL = 1e-6  # torque utilisation [-]
+
+
+def _close(a, b, tol):
+    if a is None or b is None:
+        return a is None and b is None
+    return bool(np.allclose(np.asarray(a, float), np.asarray(b, float), atol=tol, rtol=0.0))
+
+
+def _nan_none(v):
+    return None if v is None or (isinstance(v, float) and math.isnan(v)) else v
+
+
+def compare(robot, terrain, case, solver):
+    """What differs between the current answers to ``case`` and the recorded ones ([] if none)."""
+    want = case["expected"][solver]
+    try:
+        st = stance_of(robot, terrain, case)
+    except ao.errors.AthleteOptError as exc:
+        assert want["stance"] == type(exc).__name__
+        return []
+    assert want["stance"] == "ok"
+    leg, d, m = case["leg"], case["direction"], case["margin"]
+    bad = []
+    fh = ao.footholds.solve_foothold(
+        robot, st, leg, terrain, d, margin=m, solver=solver, swing_margin=case["swing_margin"]
+    )
+    w = want["foothold"]
+    got_pos = [c.position.tolist() for c in fh.candidates]
+    if fh.status.name != w["status"] or len(got_pos) != len(w["positions"]):
+        bad.append(f"foothold {fh.status.name} {len(got_pos)} != {w['status']}")
+    elif not (
+        _close(got_pos, w["positions"], TOL_M)
+        and _close([c.margin for c in fh.candidates], w["margins"], TOL_M)
+        and _close(_nan_none(fh.swing_margin), w["swing_margin"], TOL_M)
+    ):
+        bad.append(f"foothold candidates {got_pos} != {w['positions']}")
+    sh = ao.footholds.solve_shift(
+        robot, st, leg, terrain, d if case["shift_direction"] else None, margin=m, solver=solver
+    )
+    w = want["shift"]
+    if sh.status.name != w["status"]:
+        bad.append(f"shift {sh.status.name} != {w['status']}")
+    elif not (
+        _close(sh.shift, w["shift"], TOL_M) and _close(_nan_none(sh.margin), w["margin"], TOL_M)
+    ):
+        bad.append(f"shift {sh.shift.tolist()} != {w['shift']}")
+    contacts = st.contacts.copy()
+    contacts[leg] = False
+    contacts2 = contacts.copy()
+    contacts2[(leg + case["second_leg"]) % 6] = False
+    frs = [
+        ao.stability.contact_forces(robot, st, terrain=terrain, solver=solver),
+        ao.stability.contact_forces(robot, st.with_contacts(contacts), solver=solver),
+        ao.stability.contact_forces(
+            robot, st.with_contacts(contacts2), mu=case["mu"], solver=solver
+        ),
+    ]
+    for n, (fr, w) in enumerate(zip(frs, want["forces"], strict=True)):
+        if fr.status.name != w["status"]:
+            bad.append(f"forces[{n}] {fr.status.name} != {w['status']}")
+        elif not (
+            _close(fr.forces, w["forces"], TOL_N)
+            and _close(_nan_none(fr.max_utilization), w["max_utilization"], TOL_UTIL)
+        ):
+            bad.append(f"forces[{n}] {fr.max_utilization} != {w['max_utilization']}")
+    return bad
+
+
+def load() -> dict:
+    """The recorded reference: ``{"terrains": [...], "cases": [...]}``."""
+    return json.loads(OUT.read_text())
+
+
 def main() -> None:
     rng = np.random.default_rng(14)
     robot = ao.AthleteModel.load()
