@@ -132,7 +132,7 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     if p.shape[0] == 0:
         return p
-    pts = sorted(set(map(tuple, np.round(p, 12))))
+    pts = sorted(set(map(tuple, np.round(p, 12).tolist())))  # plain floats: fast arithmetic
     if len(pts) <= 2:
         return np.array(pts, dtype=float)
 

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -54,6 +55,7 @@ __all__ = [
     "QPOutcome",
     "check_solver",
     "confirm_failure",
+    "confirmed",
     "constraint_violation",
     "solve_qp_problem",
 ]
@@ -343,3 +345,14 @@ def confirm_failure(problem: Problem, solver: str, outcome: QPOutcome) -> QPOutc
         return ref
     ref.message = f"{outcome.message}; confirmed by {other}: {ref.message}"
     return ref
+
+
+def confirmed(
+    solver: str, qp: Callable[[Problem], QPOutcome] | None = None
+) -> Callable[[Problem], QPOutcome]:
+    """A QP callable whose failures :func:`confirm_failure` re-checks with the referee.
+
+    It solves with ``qp`` (default: :func:`solve_qp_problem` with ``solver``).
+    """
+    solve = qp if qp is not None else (lambda prob: solve_qp_problem(prob, solver))
+    return lambda prob: confirm_failure(prob, solver, solve(prob))

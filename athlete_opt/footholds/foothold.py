@@ -48,16 +48,18 @@ from typing import TYPE_CHECKING
 import numpy as np
 from qpsolvers import Problem, Solution
 
+from athlete_opt._checks import check_stance, finite, unit_direction
 from athlete_opt.errors import InvalidInput, Unreachable
+from athlete_opt.footholds.problem import DEFAULT_LIFT_HEIGHT, FootholdProblem, nominal_xy
 from athlete_opt.footholds.reach import (
     ReachMemo,
     clip_polygon,
     reach_halfspaces,
     reach_polygon_range,
 )
-from athlete_opt.footholds.regions import Region, RegionMap, acceptable_regions
+from athlete_opt.footholds.regions import Region, RegionMap
 from athlete_opt.footholds.stable import StableSet, stable_set
-from athlete_opt.qp import QPOutcome, check_solver, confirm_failure, solve_qp_problem
+from athlete_opt.qp import QPOutcome, check_solver, confirmed
 from athlete_opt.stability.forces import ForceResult, contact_forces
 from athlete_opt.stability.support import support_margin
 from athlete_opt.status import Status
@@ -70,15 +72,15 @@ if TYPE_CHECKING:
 __all__ = [
     "FootholdAttempt",
     "FootholdCandidate",
+    "FootholdProblem",
     "FootholdResult",
     "build_foothold_qp",
     "solve_foothold",
+    "solve_foothold_problem",
 ]
 
 QPSolve = Callable[[Problem], QPOutcome]
 
-#: Height of the foot above its contact point while it swings [m].
-DEFAULT_LIFT_HEIGHT = 0.3
 #: Extra margin [m] S is built with: the CoM moves a little with the leg (verified exactly).
 _COM_ALLOWANCE = 0.02
 
@@ -251,39 +253,6 @@ class FootholdResult:
 # ---------------------------------------------------------------------------------------------
 
 
-def _unit_direction(direction: Sequence[float] | np.ndarray | None) -> np.ndarray:
-    if direction is None:
-        raise InvalidInput("direction must be a (2,) vector, e.g. (1.0, 0.0)")
-    d = np.asarray(direction, dtype=float).ravel()
-    if d.shape not in ((2,), (3,)) or not np.all(np.isfinite(d)):
-        raise InvalidInput(f"direction must be a finite (2,) vector, got {direction!r}")
-    d = d[:2]
-    big = float(np.max(np.abs(d)))
-    if big > 1.0:  # scale first: the norm of (1e308, 1e308) overflows to inf
-        d = d / big
-    n = float(np.linalg.norm(d))
-    if n < 1e-9:
-        raise InvalidInput("direction must be non-zero in the ground plane")
-    return d / n
-
-
-def _finite(v: float, name: str, nonneg: bool = False) -> float:
-    if not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
-        raise InvalidInput(f"{name} must be a finite number, got {v!r}")
-    if nonneg and v < 0.0:
-        raise InvalidInput(f"{name} must be >= 0, got {v}")
-    return float(v)
-
-
-def _check_stance(robot: AthleteModel, stance: Stance) -> None:
-    from athlete_opt.stance import Stance
-
-    if not isinstance(stance, Stance):
-        raise InvalidInput(f"stance must be a Stance, got {type(stance).__name__}")
-    if stance.robot.model.nq != robot.model.nq:
-        raise InvalidInput("the stance belongs to a robot with a different model")
-
-
 # ---------------------------------------------------------------------------------------------
 # the QP of one region
 # ---------------------------------------------------------------------------------------------
@@ -403,18 +372,18 @@ def build_foothold_qp(
     Raises:
         InvalidInput: bad arguments.
     """
-    _check_stance(robot, stance)
+    check_stance(robot, stance)
     i = robot.leg_index(leg)
-    d = _unit_direction(direction)
-    margin = _finite(margin, "margin [m]", nonneg=True)
-    pull = _finite(pull, "pull [1/m]")
-    if pull <= 0.0:
-        raise InvalidInput(f"pull must be > 0 [1/m], got {pull}")
+    d = unit_direction(direction)
+    margin = finite(margin, "margin [m]", nonneg=True)
+    pull = finite(pull, "pull [1/m]", positive=True)
+    if not isinstance(region, Region):
+        raise InvalidInput(f"region must be a Region of a RegionMap, got {type(region).__name__}")
     others = [j for j in stance.contact_legs if j != i]
     c = stance.com if com is None else np.asarray(com, dtype=float)
     stable = stable_set(stance.feet[others, :2], c, margin)
     origin = stance.feet[i, :2].copy()
-    nominal = _nominal(robot, stance, i, nominal)
+    nominal = nominal_xy(robot, stance, i, nominal)
     built = _region_qp(
         robot,
         stance,
@@ -424,7 +393,7 @@ def build_foothold_qp(
         origin,
         nominal,
         stable,
-        None if min_progress is None else _finite(min_progress, "min_progress [m]"),
+        None if min_progress is None else finite(min_progress, "min_progress [m]"),
         pull,
         reach_margin,
     )
@@ -522,66 +491,18 @@ def _swing(
     return swing, m5, fr, ""
 
 
-def _nominal(
-    robot: AthleteModel, stance: Stance, leg: int, nominal: Sequence[float] | np.ndarray | None
-) -> np.ndarray:
-    """The xy the objective pulls to: ``nominal`` checked, else the leg's hexagon place."""
-    if nominal is None:
-        return robot.nominal_foot_xy(stance.pose2)[leg]
-    out = np.asarray(nominal, dtype=float).reshape(-1)
-    if out.shape != (2,) or not np.all(np.isfinite(out)):
-        raise InvalidInput(f"nominal must be a finite (x, y) [m], got {nominal!r}")
-    return out
-
-
 def _foothold(
-    robot: AthleteModel,
-    stance: Stance,
-    leg: int | str,
-    terrain: Terrain,
-    direction: Sequence[float] | np.ndarray,
-    p: int,
-    margin: float,
-    *,
-    swing_margin: float,
-    lift_height: float,
-    min_progress: float | None,
-    pull: float,
-    mu: float | np.ndarray | None,
-    check_torque: bool,
-    regions: RegionMap | None,
-    reach_margin: float,
-    qp_solve: QPSolve,
-    force_solver: str,
-    max_torque: float = 1.0,
-    nominal: Sequence[float] | np.ndarray | None = None,
+    pb: FootholdProblem, qp_solve: QPSolve, force_solver: str, t_start: float
 ) -> FootholdResult:
-    t_start = time.perf_counter()
-    _check_stance(robot, stance)
-    i = robot.leg_index(leg)
-    if not isinstance(terrain, Terrain):
-        raise InvalidInput(f"terrain must be a Terrain, got {type(terrain).__name__}")
-    d = _unit_direction(direction)
-    if isinstance(p, bool) or not isinstance(p, (int, np.integer)) or p < 1:
-        raise InvalidInput(f"p (number of candidates) must be an integer >= 1, got {p!r}")
-    margin = _finite(margin, "margin [m]", nonneg=True)
-    swing_margin = _finite(swing_margin, "swing_margin [m]")
-    lift_height = _finite(lift_height, "lift_height [m]", nonneg=True)
-    pull = _finite(pull, "pull [1/m]")
-    if pull <= 0.0:
-        raise InvalidInput(f"pull must be > 0 [1/m], got {pull}")
-    if min_progress is not None:
-        min_progress = _finite(min_progress, "min_progress [m]")
-    max_torque = _finite(max_torque, "max_torque [-]")
-    if max_torque <= 0.0:
-        raise InvalidInput(f"max_torque must be > 0 (1.0 = the effort limits), got {max_torque}")
+    """The solve of :func:`solve_foothold_problem` (``pb`` already validated)."""
     check_solver(force_solver)
-    rmap = acceptable_regions(terrain) if regions is None else regions
-    if not isinstance(rmap, RegionMap) or rmap.terrain is not terrain:
-        raise InvalidInput("regions must be a RegionMap built on the same terrain object")
+    robot, stance, i, terrain, d = pb.robot, pb.stance, pb.leg, pb.terrain, pb.direction
+    p, margin, swing_margin, lift_height = pb.p, pb.margin, pb.swing_margin, pb.lift_height
+    min_progress, pull, mu, check_torque = pb.min_progress, pb.pull, pb.mu, pb.check_torque
+    rmap, reach_margin, max_torque = pb.regions, pb.reach_margin, pb.max_torque
 
     origin = stance.feet[i, :2].copy()
-    nominal = _nominal(robot, stance, i, nominal)
+    nominal = pb.nominal.copy()
     common = dict(leg=i, stance=stance, direction=d, origin=origin, nominal=nominal, margin=margin)
     verify_time = 0.0
     t0 = time.perf_counter()
@@ -984,8 +905,9 @@ def solve_foothold(
         InvalidInput: bad arguments (a wrong shape, a negative margin, ...).
         UnknownName: unknown leg or solver.
     """
+    t_start = time.perf_counter()
     check_solver(solver)
-    return _foothold(
+    problem = FootholdProblem(
         robot,
         stance,
         leg,
@@ -1001,8 +923,38 @@ def solve_foothold(
         check_torque=check_torque,
         regions=regions,
         reach_margin=reach_margin,
-        qp_solve=lambda prob: confirm_failure(prob, solver, solve_qp_problem(prob, solver)),
-        force_solver=solver if force_solver is None else force_solver,
         max_torque=max_torque,
         nominal=nominal,
     )
+    return _foothold(problem, confirmed(solver), force_solver or solver, t_start)
+
+
+def solve_foothold_problem(
+    problem: FootholdProblem,
+    solver: str = "proxqp",
+    *,
+    force_solver: str | None = None,
+    qp: QPSolve | None = None,
+) -> FootholdResult:
+    """:func:`solve_foothold` of a validated :class:`FootholdProblem`.
+
+    Args:
+        problem: the problem.
+        solver: qpsolvers backend of the foothold QPs.
+        force_solver: backend of the contact-force QPs (default: ``solver``).
+        qp: a callable solving one ``qpsolvers.Problem`` into a
+            :class:`~athlete_opt.qp.QPOutcome` instead of ``solver`` (the warm solvers pass a
+            held QP); its failures are confirmed by :func:`~athlete_opt.qp.confirm_failure`.
+
+    Returns:
+        A :class:`FootholdResult`.
+
+    Raises:
+        InvalidInput: ``problem`` is not a :class:`FootholdProblem`.
+        UnknownName: unknown backend.
+    """
+    t_start = time.perf_counter()
+    if not isinstance(problem, FootholdProblem):
+        raise InvalidInput(f"problem must be a FootholdProblem, got {type(problem).__name__}")
+    check_solver(solver)
+    return _foothold(problem, confirmed(solver, qp), force_solver or solver, t_start)

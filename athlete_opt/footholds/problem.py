@@ -26,7 +26,7 @@ if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
     from athlete_opt.stance import Stance
 
-__all__ = ["DEFAULT_LIFT_HEIGHT", "FootholdProblem", "ShiftProblem"]
+__all__ = ["DEFAULT_LIFT_HEIGHT", "FootholdProblem", "ShiftProblem", "nominal_xy"]
 
 #: Height of the foot above its contact point while it swings [m].
 DEFAULT_LIFT_HEIGHT = 0.3
@@ -41,6 +41,19 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.flags.writeable = False
     return a
+
+
+def nominal_xy(robot: AthleteModel, stance: Stance, leg: int, nominal: Any = None) -> np.ndarray:
+    """The xy [m] a foothold pulls to: ``nominal`` checked, else the leg's hexagon place."""
+    if nominal is None:
+        return robot.nominal_foot_xy(stance.pose2)[leg]
+    try:
+        out = np.asarray(nominal, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        out = np.zeros(0)
+    if out.shape != (2,) or not np.all(np.isfinite(out)):
+        raise InvalidInput(f"nominal must be a finite (x, y) [m], got {nominal!r}")
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,15 +108,7 @@ class FootholdProblem:
         rmap = acceptable_regions(self.terrain) if self.regions is None else self.regions
         if not isinstance(rmap, RegionMap) or rmap.terrain is not self.terrain:
             raise InvalidInput("regions must be a RegionMap built on the same terrain object")
-        if self.nominal is None:
-            nominal = self.robot.nominal_foot_xy(self.stance.pose2)[leg]
-        else:
-            try:
-                nominal = np.asarray(self.nominal, dtype=float).reshape(-1)
-            except (TypeError, ValueError):
-                nominal = np.zeros(0)
-            if nominal.shape != (2,) or not np.all(np.isfinite(nominal)):
-                raise InvalidInput(f"nominal must be a finite (x, y) [m], got {self.nominal!r}")
+        nominal = nominal_xy(self.robot, self.stance, leg, self.nominal)
         _set(
             self,
             leg=leg,

@@ -47,10 +47,10 @@ import pinocchio as pin
 from qpsolvers import Problem, Solution
 
 from athlete_opt.errors import InvalidInput, Unreachable
-from athlete_opt.footholds.foothold import DEFAULT_LIFT_HEIGHT, _check_stance, _finite
+from athlete_opt.footholds.problem import DEFAULT_LIFT_HEIGHT, ShiftProblem
 from athlete_opt.footholds.reach import reach_halfspaces, reach_polygon_range
 from athlete_opt.geometry import convex_hull, halfspaces
-from athlete_opt.qp import QPOutcome, check_solver, confirm_failure, solve_qp_problem
+from athlete_opt.qp import QPOutcome, check_solver, confirmed
 from athlete_opt.stability.forces import ForceResult, contact_forces
 from athlete_opt.stability.support import support_margin
 from athlete_opt.status import Status
@@ -60,7 +60,14 @@ if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
     from athlete_opt.stance import Stance
 
-__all__ = ["ShiftLinearization", "ShiftResult", "build_shift_qp", "solve_shift"]
+__all__ = [
+    "ShiftLinearization",
+    "ShiftProblem",
+    "ShiftResult",
+    "build_shift_qp",
+    "solve_shift",
+    "solve_shift_problem",
+]
 
 QPSolve = Callable[[Problem], QPOutcome]
 _FD_STEP = 0.02  # [m] finite-difference step of the CoM Jacobian
@@ -349,33 +356,13 @@ def build_shift_qp(
     """
     from athlete_opt.errors import Infeasible
 
-    args = _validate(
+    pb = ShiftProblem(
         robot,
         stance,
         lift_leg,
         terrain,
         direction,
         margin,
-        lift_height,
-        clearance,
-        max_shift,
-        max_dz,
-        trust_dz,
-        pull,
-        pull_z,
-    )
-    i, d = args
-    about_v = np.asarray(about, dtype=float).ravel()
-    if about_v.shape != (3,) or not np.all(np.isfinite(about_v)):
-        raise InvalidInput(f"about must be a finite (3,) shift, got {about!r}")
-    prob, _, why = _build(
-        robot,
-        stance,
-        i,
-        terrain,
-        d,
-        margin,
-        about_v,
         lift_height=lift_height,
         clearance=clearance,
         max_shift=max_shift,
@@ -385,99 +372,31 @@ def build_shift_qp(
         pull_z=pull_z,
         reach_margin=reach_margin,
     )
+    i, d = pb.lift_leg, pb.direction
+    about_v = np.asarray(about, dtype=float).ravel()
+    if about_v.shape != (3,) or not np.all(np.isfinite(about_v)):
+        raise InvalidInput(f"about must be a finite (3,) shift, got {about!r}")
+    prob, _, why = _build(robot, stance, i, terrain, d, pb.margin, about_v, **pb.options)
     if prob is None:
         raise Infeasible(why)
     return prob
-
-
-def _validate(
-    robot: AthleteModel,
-    stance: Stance,
-    lift_leg: int | str,
-    terrain: Terrain,
-    direction: Sequence[float] | np.ndarray | None,
-    margin: float,
-    lift_height: float,
-    clearance: float,
-    max_shift: float,
-    max_dz: float,
-    trust_dz: float,
-    pull: float,
-    pull_z: float,
-) -> tuple[int, np.ndarray]:
-    _check_stance(robot, stance)
-    i = robot.leg_index(lift_leg)
-    if not isinstance(terrain, Terrain):
-        raise InvalidInput(f"terrain must be a Terrain, got {type(terrain).__name__}")
-    if direction is None:
-        d = np.zeros(2)
-    else:
-        from athlete_opt.footholds.foothold import _unit_direction
-
-        d = _unit_direction(direction)
-    _finite(margin, "margin [m]", nonneg=True)
-    _finite(lift_height, "lift_height [m]", nonneg=True)
-    _finite(clearance, "clearance [m]", nonneg=True)
-    for name, v in (
-        ("max_shift", max_shift),
-        ("max_dz", max_dz),
-        ("trust_dz", trust_dz),
-        ("pull", pull),
-        ("pull_z", pull_z),
-    ):
-        if _finite(v, name) <= 0.0:
-            raise InvalidInput(f"{name} must be > 0, got {v}")
-    return i, d
 
 
 def _shifted(stance: Stance, d: np.ndarray) -> Stance:
     return stance.with_chassis(pin.SE3(stance.chassis.rotation, stance.chassis.translation + d))
 
 
-def _shift(
-    robot: AthleteModel,
-    stance: Stance,
-    lift_leg: int | str,
-    terrain: Terrain,
-    direction: Sequence[float] | np.ndarray | None,
-    margin: float,
-    *,
-    lift_height: float,
-    clearance: float,
-    max_shift: float,
-    max_dz: float,
-    trust_dz: float,
-    pull: float,
-    pull_z: float,
-    reach_margin: float,
-    mu: float | np.ndarray | None,
-    check_torque: bool,
-    max_iter: int,
-    qp_solve: QPSolve,
-    force_solver: str,
-    max_torque: float = 1.0,
-) -> ShiftResult:
-    t_start = time.perf_counter()
-    i, d = _validate(
-        robot,
-        stance,
-        lift_leg,
-        terrain,
-        direction,
-        margin,
-        lift_height,
-        clearance,
-        max_shift,
-        max_dz,
-        trust_dz,
-        pull,
-        pull_z,
-    )
-    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-        raise InvalidInput(f"max_iter must be an integer >= 1, got {max_iter!r}")
-    if _finite(max_torque, "max_torque [-]") <= 0.0:
-        raise InvalidInput(f"max_torque must be > 0 (1.0 = the effort limits), got {max_torque}")
+def _shift(pb: ShiftProblem, qp_solve: QPSolve, force_solver: str, t_start: float) -> ShiftResult:
+    """The solve of :func:`solve_shift_problem` (``pb`` already validated)."""
     check_solver(force_solver)
+    robot, stance, i, terrain, d = pb.robot, pb.stance, pb.lift_leg, pb.terrain, pb.direction
+    margin, lift_height, clearance, max_shift = (
+        pb.margin,
+        pb.lift_height,
+        pb.clearance,
+        pb.max_shift,
+    )
+    mu, check_torque, max_iter, max_torque = pb.mu, pb.check_torque, pb.max_iter, pb.max_torque
     radius, half = _chassis_shape(robot)
     times = {"build": 0.0, "solve": 0.0, "verify": 0.0}
     about = np.zeros(3)
@@ -486,16 +405,7 @@ def _shift(
     status, message = Status.ITERATION_LIMIT, ""
     others = tuple(j for j in stance.contact_legs if j != i)
     poly5 = convex_hull(stance.feet[list(others), :2])
-    opts = dict(
-        lift_height=lift_height,
-        clearance=clearance,
-        max_shift=max_shift,
-        max_dz=max_dz,
-        trust_dz=trust_dz,
-        pull=pull,
-        pull_z=pull_z,
-        reach_margin=reach_margin,
-    )
+    opts = pb.options
 
     def verify(dv: np.ndarray) -> tuple[Status, str, dict]:
         """Exact checks of the shift ``dv``: reach, clearance, margin, forces."""
@@ -684,8 +594,9 @@ def solve_shift(
         InvalidInput: bad arguments.
         UnknownName: unknown leg or solver.
     """
+    t_start = time.perf_counter()
     check_solver(solver)
-    return _shift(
+    problem = ShiftProblem(
         robot,
         stance,
         lift_leg,
@@ -703,7 +614,37 @@ def solve_shift(
         mu=mu,
         check_torque=check_torque,
         max_iter=max_iter,
-        qp_solve=lambda prob: confirm_failure(prob, solver, solve_qp_problem(prob, solver)),
-        force_solver=solver if force_solver is None else force_solver,
         max_torque=max_torque,
     )
+    return _shift(problem, confirmed(solver), force_solver or solver, t_start)
+
+
+def solve_shift_problem(
+    problem: ShiftProblem,
+    solver: str = "proxqp",
+    *,
+    force_solver: str | None = None,
+    qp: QPSolve | None = None,
+) -> ShiftResult:
+    """:func:`solve_shift` of a validated :class:`ShiftProblem`.
+
+    Args:
+        problem: the problem.
+        solver: qpsolvers backend of the shift QP.
+        force_solver: backend of the contact-force QP (default: ``solver``).
+        qp: a callable solving one ``qpsolvers.Problem`` into a
+            :class:`~athlete_opt.qp.QPOutcome` instead of ``solver`` (the warm solver passes a
+            held QP); its failures are confirmed by :func:`~athlete_opt.qp.confirm_failure`.
+
+    Returns:
+        A :class:`ShiftResult`.
+
+    Raises:
+        InvalidInput: ``problem`` is not a :class:`ShiftProblem`.
+        UnknownName: unknown backend.
+    """
+    t_start = time.perf_counter()
+    if not isinstance(problem, ShiftProblem):
+        raise InvalidInput(f"problem must be a ShiftProblem, got {type(problem).__name__}")
+    check_solver(solver)
+    return _shift(problem, confirmed(solver, qp), force_solver or solver, t_start)

@@ -27,9 +27,10 @@ from proxsuite import proxqp
 from qpsolvers import Problem, Solution
 
 from athlete_opt.errors import InvalidInput
-from athlete_opt.footholds.foothold import FootholdResult, _foothold, solve_foothold
+from athlete_opt.footholds.foothold import FootholdResult, solve_foothold, solve_foothold_problem
+from athlete_opt.footholds.problem import FootholdProblem, ShiftProblem
 from athlete_opt.footholds.regions import RegionMap, acceptable_regions
-from athlete_opt.footholds.shift import ShiftResult, _shift, solve_shift
+from athlete_opt.footholds.shift import ShiftResult, solve_shift, solve_shift_problem
 from athlete_opt.qp import (
     QPOutcome,
     check_solver,
@@ -219,18 +220,20 @@ class _Backend:
         self.held = HeldQP(n, n_eq, n_in, box) if solver == "proxqp" else None
         self._last: np.ndarray | None = None
 
-    def __call__(self, problem: Problem) -> QPOutcome:
+    def raw(self, problem: Problem) -> QPOutcome:
+        """One solve, warm-started (failures are confirmed by the caller)."""
         if self.held is not None:
-            return confirm_failure(problem, self.solver, self.held.solve(problem))
+            return self.held.solve(problem)
         init = (
             self._last if self._last is not None and self._last.shape == problem.q.shape else None
         )
-        out = confirm_failure(
-            problem, self.solver, solve_qp_problem(problem, self.solver, initvals=init)
-        )
+        out = solve_qp_problem(problem, self.solver, initvals=init)
         if out.status is Status.OK:
             self._last = np.asarray(out.solution.x, dtype=float).copy()
         return out
+
+    def __call__(self, problem: Problem) -> QPOutcome:
+        return confirm_failure(problem, self.solver, self.raw(problem))
 
 
 class FootholdSolver:
@@ -298,20 +301,15 @@ class FootholdSolver:
         kw = _defaults(solve_foothold, self._KEYS)
         kw.update(self.defaults)
         kw.update(overrides)
-        p, margin = kw.pop("p"), kw.pop("margin")
         fs = kw.pop("force_solver")
-        return _foothold(
-            self.robot,
-            stance,
-            leg,
-            self.terrain,
-            direction,
-            p,
-            margin,
-            regions=self.regions,
-            qp_solve=self.backend,
-            force_solver=self.backend.solver if fs is None else fs,
-            **kw,
+        problem = FootholdProblem(
+            self.robot, stance, leg, self.terrain, direction, regions=self.regions, **kw
+        )
+        return solve_foothold_problem(
+            problem,
+            self.backend.solver,
+            force_solver=fs,
+            qp=self.backend.raw,
         )
 
 
@@ -365,16 +363,11 @@ class ShiftSolver:
         kw = _defaults(solve_shift, self._KEYS)
         kw.update(self.defaults)
         kw.update(overrides)
-        margin = kw.pop("margin")
         fs = kw.pop("force_solver")
-        return _shift(
-            self.robot,
-            stance,
-            lift_leg,
-            self.terrain,
-            direction,
-            margin,
-            qp_solve=self.backend,
-            force_solver=self.backend.solver if fs is None else fs,
-            **kw,
+        problem = ShiftProblem(self.robot, stance, lift_leg, self.terrain, direction, **kw)
+        return solve_shift_problem(
+            problem,
+            self.backend.solver,
+            force_solver=fs,
+            qp=self.backend.raw,
         )

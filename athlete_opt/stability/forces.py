@@ -17,6 +17,7 @@ from qpsolvers import Problem, Solution
 
 from athlete_opt.errors import InvalidInput
 from athlete_opt.qp import check_solver, confirm_failure, solve_qp_problem
+from athlete_opt.stability.problem import DEFAULT_MU, MAX_FACETS, ContactForceProblem
 from athlete_opt.status import Status
 
 if TYPE_CHECKING:
@@ -24,15 +25,15 @@ if TYPE_CHECKING:
     from athlete_opt.stance import Stance
     from athlete_opt.terrain import Terrain
 
-__all__ = ["DEFAULT_MU", "ForceResult", "contact_forces", "friction_pyramid"]
+__all__ = [
+    "DEFAULT_MU",
+    "ContactForceProblem",
+    "ForceResult",
+    "contact_forces",
+    "friction_pyramid",
+    "solve_contact_forces",
+]
 
-#: Friction coefficient [-] used when neither ``mu`` nor a terrain is given: a conservative
-#: value for a locked rubber-tyred wheel on dry regolith or rock (the robot model's torque facts
-#: in ``robot_model/README.md`` are stated for it).
-DEFAULT_MU = 0.5
-#: Most facets of a friction pyramid (the QP grows with them; proxqp aborts the process on
-#: thousands).
-MAX_FACETS = 64
 
 _N_LEGS = 6
 
@@ -252,34 +253,6 @@ def _pyramid(n: np.ndarray, mu: float, facets: int) -> np.ndarray:
     return _pyramids(n[None, :], np.array([mu]), facets)[0]
 
 
-def _friction_coefficients(
-    stance: Stance, legs: tuple[int, ...], mu: float | np.ndarray | None, terrain: Terrain | None
-) -> np.ndarray:
-    out = np.full(_N_LEGS, np.nan)
-    if mu is None:
-        if terrain is None:
-            out[list(legs)] = DEFAULT_MU
-        else:
-            vals = np.atleast_1d(terrain.friction_at(stance.feet[list(legs), :2], outside="nan"))
-            if not np.all(np.isfinite(vals)):
-                raise InvalidInput(
-                    "a foot in contact is off the terrain map, so its friction is unknown; "
-                    "pass mu explicitly or a terrain that covers the stance"
-                )
-            out[list(legs)] = vals
-        return out
-    m = np.asarray(mu, dtype=float)
-    if m.ndim == 0:
-        m = np.full(_N_LEGS, float(m))
-    if m.shape != (_N_LEGS,):
-        raise InvalidInput(f"mu must be a number or a (6,) array per foot, got shape {m.shape}")
-    sel = m[list(legs)]
-    if not np.all(np.isfinite(sel)) or np.any(sel < 0.0):
-        raise InvalidInput(f"mu must be finite and >= 0 for the feet in contact, got {sel}")
-    out[list(legs)] = sel
-    return out
-
-
 class _ForceQP:
     """Matrices of the contact-force QP in the scaled variable ``x = f / F0``."""
 
@@ -479,10 +452,38 @@ def contact_forces(
     """
     t_build = time.perf_counter()
     check_solver(solver)
-    qq = _check_arguments(
-        robot, stance, q, objective, min_normal, facets, regularization, terrain, surface_tol
+    problem = ContactForceProblem(
+        robot,
+        stance,
+        mu,
+        terrain=terrain,
+        q=q,
+        min_normal=min_normal,
+        facets=facets,
+        objective=objective,
+        regularization=regularization,
+        surface_tol=surface_tol,
     )
-    legs = stance.contact_legs
+    return _solve(problem, solver, t_build)
+
+
+def solve_contact_forces(problem: ContactForceProblem, solver: str = "proxqp") -> ForceResult:
+    """:func:`contact_forces` of a validated :class:`ContactForceProblem`.
+
+    Raises:
+        InvalidInput: ``problem`` is not a :class:`ContactForceProblem`.
+        UnknownName: ``solver`` is not an installed backend.
+    """
+    t_build = time.perf_counter()
+    if not isinstance(problem, ContactForceProblem):
+        raise InvalidInput(f"problem must be a ContactForceProblem, got {type(problem).__name__}")
+    check_solver(solver)
+    return _solve(problem, solver, t_build)
+
+
+def _solve(pb: ContactForceProblem, solver: str, t_build: float) -> ForceResult:
+    robot, stance, qq, legs, mus = pb.robot, pb.stance, pb.config, pb.legs, pb.mus
+    objective = pb.objective
     nv = robot.model.nv
     if not legs:
         g = robot.gravity(qq)
@@ -501,8 +502,7 @@ def contact_forces(
             build_time=time.perf_counter() - t_build,
             message="no foot is in contact: nothing can balance gravity",
         )
-    mus = _friction_coefficients(stance, legs, mu, terrain)
-    built = _ForceQP(robot, stance, qq, legs, mus, float(min_normal), int(facets), regularization)
+    built = _ForceQP(robot, stance, qq, legs, mus, pb.min_normal, pb.facets, pb.regularization)
     problem = built.torque_problem() if objective == "quadratic" else built.min_max_problem()
     build_time = time.perf_counter() - t_build
     # proxqp: detect infeasibility fast on the first solve (the torque rows are the usual cause);
@@ -588,73 +588,6 @@ def contact_forces(
     if rel.status is Status.INFEASIBLE:
         return result(Status.UNSTABLE, None, _unstable_message(legs, mus, rel.message))
     return result(rel.status, None, rel.message)
-
-
-def _number(v: object, name: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-        raise InvalidInput(f"{name} must be a number, got {v!r}")
-    if not math.isfinite(v):
-        raise InvalidInput(f"{name} must be finite, got {v}")
-    return float(v)
-
-
-def _check_arguments(
-    robot: AthleteModel,
-    stance: Stance,
-    q: np.ndarray | None,
-    objective: str,
-    min_normal: float,
-    facets: int,
-    regularization: float,
-    terrain: Terrain | None,
-    surface_tol: float,
-) -> np.ndarray:
-    """Validate :func:`contact_forces`' arguments; the configuration to use."""
-    from athlete_opt.stance import Stance
-    from athlete_opt.terrain import Terrain
-
-    if not isinstance(stance, Stance):
-        raise InvalidInput(f"stance must be a Stance, got {type(stance).__name__}")
-    if stance.robot.model.nq != robot.model.nq:
-        raise InvalidInput("the stance belongs to a robot with a different model")
-    if objective not in ("min_max", "quadratic"):
-        raise InvalidInput(f"objective must be 'min_max' or 'quadratic', got {objective!r}")
-    if _number(min_normal, "min_normal [N]") < 0.0:
-        raise InvalidInput(f"min_normal must be >= 0 [N], got {min_normal}")
-    if _number(regularization, "regularization") <= 0.0:
-        raise InvalidInput(f"regularization must be > 0, got {regularization}")
-    if (
-        isinstance(facets, bool)
-        or not isinstance(facets, (int, np.integer))
-        or not 3 <= facets <= MAX_FACETS
-    ):
-        raise InvalidInput(f"facets must be an integer in [3, {MAX_FACETS}], got {facets!r}")
-    if q is None:
-        qq = stance.q
-    else:
-        qq = np.asarray(q, dtype=float)
-        if qq.shape != (robot.model.nq,) or not np.all(np.isfinite(qq)):
-            raise InvalidInput(f"q must be a finite ({robot.model.nq},) array, got {qq.shape}")
-    if terrain is not None:
-        if not isinstance(terrain, Terrain):
-            raise InvalidInput(f"terrain must be a Terrain or None, got {type(terrain).__name__}")
-        if _number(surface_tol, "surface_tol [m]") < 0.0:
-            raise InvalidInput(f"surface_tol must be >= 0 [m], got {surface_tol}")
-        legs = list(stance.contact_legs)
-        if legs:
-            feet = stance.feet[legs]
-            z = np.atleast_1d(terrain.height_at(feet[:, :2], outside="nan"))
-            gap = feet[:, 2] - z
-            bad = np.flatnonzero(np.isfinite(gap) & (np.abs(gap) > surface_tol))
-            if bad.size:
-                r = int(bad[0])
-                where = "above" if gap[r] > 0 else "below"
-                raise InvalidInput(
-                    f"foot {legs[r]} is in contact but {abs(gap[r]):.3f} m {where} the terrain "
-                    f"(surface at z = {z[r]:.3f} m, tolerance {surface_tol:g} m): put it on the "
-                    "surface, clear its contact flag, or pass terrain=None with mu"
-                )
-    return qq
 
 
 def _torque_message(r: ForceResult) -> str:

@@ -1,0 +1,193 @@
+"""The contact-force problem: a stance and its friction, checked once.
+
+See :class:`ContactForceProblem` and :func:`~athlete_opt.stability.contact_forces`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from athlete_opt.errors import InvalidInput
+
+if TYPE_CHECKING:
+    from athlete_opt.robot import AthleteModel
+    from athlete_opt.stance import Stance
+    from athlete_opt.terrain import Terrain
+
+__all__ = ["DEFAULT_MU", "MAX_FACETS", "ContactForceProblem"]
+
+#: Friction coefficient [-] used when neither ``mu`` nor a terrain is given: a conservative
+#: value for a locked rubber-tyred wheel on dry regolith or rock (the robot model's torque facts
+#: in ``robot_model/README.md`` are stated for it).
+DEFAULT_MU = 0.5
+#: Most facets of a friction pyramid (the QP grows with them; proxqp aborts the process on
+#: thousands).
+MAX_FACETS = 64
+
+_N_LEGS = 6
+
+
+@dataclass(frozen=True, eq=False)
+class ContactForceProblem:
+    """The inputs of :func:`~athlete_opt.stability.contact_forces`, validated once.
+
+    Attributes:
+        robot, stance: the model and the stance (its contacts choose the loaded feet).
+        mu: friction as given (None: the terrain's layer, else :data:`DEFAULT_MU`).
+        terrain: terrain of the friction layer and of the surface check (or None).
+        q: configuration as given (None: ``stance.q``).
+        min_normal: minimum normal force per foot [N], >= 0.
+        facets: facets of each friction pyramid, in [3, :data:`MAX_FACETS`].
+        objective: ``"min_max"`` or ``"quadratic"``.
+        regularization: weight of ``|f / F0|^2`` [-], > 0.
+        surface_tol: with ``terrain``: largest gap [m] between a foot in contact and the surface.
+        legs: (derived) the legs in contact.
+        mus: (derived) ``(6,)`` friction per foot (NaN where not in contact).
+        config: (derived) the ``(nq,)`` configuration used.
+
+    Raises:
+        InvalidInput: a bad number, shape or type; a foot in contact off the terrain surface
+            by more than ``surface_tol``; a foot in contact off the map with ``mu=None``.
+    """
+
+    robot: AthleteModel = field(repr=False)
+    stance: Stance = field(repr=False)
+    mu: Any = None
+    terrain: Terrain | None = field(default=None, repr=False)
+    q: Any = field(default=None, repr=False)
+    min_normal: float = 50.0
+    facets: int = 4
+    objective: str = "min_max"
+    regularization: float = 1e-3
+    surface_tol: float = 0.05
+    legs: tuple[int, ...] = field(init=False, default=())
+    mus: np.ndarray = field(init=False, repr=False, default=None)  # type: ignore[assignment]
+    config: np.ndarray = field(init=False, repr=False, default=None)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        qq = _check_arguments(
+            self.robot,
+            self.stance,
+            self.q,
+            self.objective,
+            self.min_normal,
+            self.facets,
+            self.regularization,
+            self.terrain,
+            self.surface_tol,
+        )
+        legs = self.stance.contact_legs
+        mus = (
+            _friction_coefficients(self.stance, legs, self.mu, self.terrain)
+            if legs
+            else np.full(_N_LEGS, np.nan)
+        )
+        mus.flags.writeable = False
+        for k, v in (
+            ("legs", legs),
+            ("mus", mus),
+            ("config", qq),
+            ("min_normal", float(self.min_normal)),
+            ("facets", int(self.facets)),
+            ("regularization", float(self.regularization)),
+        ):
+            object.__setattr__(self, k, v)
+
+
+def _friction_coefficients(
+    stance: Stance, legs: tuple[int, ...], mu: float | np.ndarray | None, terrain: Terrain | None
+) -> np.ndarray:
+    out = np.full(_N_LEGS, np.nan)
+    if mu is None:
+        if terrain is None:
+            out[list(legs)] = DEFAULT_MU
+        else:
+            vals = np.atleast_1d(terrain.friction_at(stance.feet[list(legs), :2], outside="nan"))
+            if not np.all(np.isfinite(vals)):
+                raise InvalidInput(
+                    "a foot in contact is off the terrain map, so its friction is unknown; "
+                    "pass mu explicitly or a terrain that covers the stance"
+                )
+            out[list(legs)] = vals
+        return out
+    m = np.asarray(mu, dtype=float)
+    if m.ndim == 0:
+        m = np.full(_N_LEGS, float(m))
+    if m.shape != (_N_LEGS,):
+        raise InvalidInput(f"mu must be a number or a (6,) array per foot, got shape {m.shape}")
+    sel = m[list(legs)]
+    if not np.all(np.isfinite(sel)) or np.any(sel < 0.0):
+        raise InvalidInput(f"mu must be finite and >= 0 for the feet in contact, got {sel}")
+    out[list(legs)] = sel
+    return out
+
+
+def _number(v: object, name: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise InvalidInput(f"{name} must be a number, got {v!r}")
+    if not math.isfinite(v):
+        raise InvalidInput(f"{name} must be finite, got {v}")
+    return float(v)
+
+
+def _check_arguments(
+    robot: AthleteModel,
+    stance: Stance,
+    q: np.ndarray | None,
+    objective: str,
+    min_normal: float,
+    facets: int,
+    regularization: float,
+    terrain: Terrain | None,
+    surface_tol: float,
+) -> np.ndarray:
+    """Validate :func:`contact_forces`' arguments; the configuration to use."""
+    from athlete_opt.stance import Stance
+    from athlete_opt.terrain import Terrain
+
+    if not isinstance(stance, Stance):
+        raise InvalidInput(f"stance must be a Stance, got {type(stance).__name__}")
+    if stance.robot.model.nq != robot.model.nq:
+        raise InvalidInput("the stance belongs to a robot with a different model")
+    if objective not in ("min_max", "quadratic"):
+        raise InvalidInput(f"objective must be 'min_max' or 'quadratic', got {objective!r}")
+    if _number(min_normal, "min_normal [N]") < 0.0:
+        raise InvalidInput(f"min_normal must be >= 0 [N], got {min_normal}")
+    if _number(regularization, "regularization") <= 0.0:
+        raise InvalidInput(f"regularization must be > 0, got {regularization}")
+    if (
+        isinstance(facets, bool)
+        or not isinstance(facets, (int, np.integer))
+        or not 3 <= facets <= MAX_FACETS
+    ):
+        raise InvalidInput(f"facets must be an integer in [3, {MAX_FACETS}], got {facets!r}")
+    if q is None:
+        qq = stance.q
+    else:
+        qq = np.asarray(q, dtype=float)
+        if qq.shape != (robot.model.nq,) or not np.all(np.isfinite(qq)):
+            raise InvalidInput(f"q must be a finite ({robot.model.nq},) array, got {qq.shape}")
+    if terrain is not None:
+        if not isinstance(terrain, Terrain):
+            raise InvalidInput(f"terrain must be a Terrain or None, got {type(terrain).__name__}")
+        if _number(surface_tol, "surface_tol [m]") < 0.0:
+            raise InvalidInput(f"surface_tol must be >= 0 [m], got {surface_tol}")
+        legs = list(stance.contact_legs)
+        if legs:
+            feet = stance.feet[legs]
+            z = np.atleast_1d(terrain.height_at(feet[:, :2], outside="nan"))
+            gap = feet[:, 2] - z
+            bad = np.flatnonzero(np.isfinite(gap) & (np.abs(gap) > surface_tol))
+            if bad.size:
+                r = int(bad[0])
+                where = "above" if gap[r] > 0 else "below"
+                raise InvalidInput(
+                    f"foot {legs[r]} is in contact but {abs(gap[r]):.3f} m {where} the terrain "
+                    f"(surface at z = {z[r]:.3f} m, tolerance {surface_tol:g} m): put it on the "
+                    "surface, clear its contact flag, or pass terrain=None with mu"
+                )
+    return qq
