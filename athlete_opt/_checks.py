@@ -18,11 +18,32 @@ if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
     from athlete_opt.stance import Stance
 
-__all__ = ["check_mu", "check_stance", "finite", "positive_int", "unit_direction"]
+#: Largest length [m] a margin, lift, clearance or shift may have (the robot is ~3 m across).
+MAX_LENGTH = 100.0
+#: Largest weight [1/m] or torque ratio [-] accepted.
+MAX_WEIGHT = 1e6
+#: Largest friction coefficient accepted [-].
+MAX_MU = 100.0
+
+__all__ = [
+    "MAX_LENGTH",
+    "MAX_MU",
+    "MAX_WEIGHT",
+    "check_mu",
+    "check_stance",
+    "finite",
+    "positive_int",
+    "unit_direction",
+]
 
 
-def finite(v: Any, name: str, nonneg: bool = False, positive: bool = False) -> float:
-    """``v`` as a float; it must be a real finite number (``>= 0`` / ``> 0`` if asked)."""
+def finite(
+    v: Any, name: str, nonneg: bool = False, positive: bool = False, at_most: float = math.inf
+) -> float:
+    """``v`` as a float; a real finite number (``>= 0`` / ``> 0`` if asked), ``|v| <= at_most``.
+
+    ``at_most`` rejects absurd sizes (a 1e15 m margin): the QPs would be badly scaled.
+    """
     if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
         raise InvalidInput(f"{name} must be a finite number, got {v!r}")
     if not math.isfinite(v):
@@ -31,6 +52,8 @@ def finite(v: Any, name: str, nonneg: bool = False, positive: bool = False) -> f
         raise InvalidInput(f"{name} must be >= 0, got {v}")
     if positive and v <= 0.0:
         raise InvalidInput(f"{name} must be > 0, got {v}")
+    if abs(v) > at_most:
+        raise InvalidInput(f"{name} must be at most {at_most:g} in size, got {v}")
     return float(v)
 
 
@@ -87,9 +110,9 @@ def check_mu(mu: float | np.ndarray | None) -> float | np.ndarray | None:
     except (TypeError, ValueError):
         raise InvalidInput(f"mu must be a number or a (6,) array, got {mu!r}") from None
     if m.ndim == 0:
-        return finite(float(m), "mu (friction coefficient) [-]", nonneg=True)
+        return finite(float(m), "mu (friction coefficient) [-]", nonneg=True, at_most=MAX_MU)
     if m.shape != (6,):
         raise InvalidInput(f"mu must be a number or a (6,) array per foot, got shape {m.shape}")
-    if np.any(m < 0.0) or np.any(np.isinf(m)):
+    if np.any(m < 0.0) or np.any(m > MAX_MU):
         raise InvalidInput(f"mu must be >= 0 and finite per foot (NaN: unused), got {m}")
     return m.copy()

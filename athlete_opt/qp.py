@@ -10,14 +10,14 @@ backend exception into ``Status.SOLVER_ERROR`` and a failed solve into ``INFEASI
 Default settings per backend (override with ``settings=``):
 
 ============  =====================================================================
-``proxqp``    ``eps_abs=1e-9, eps_rel=0`` (its own default, 1e-3, is far too loose) and
-              ``primal_infeasibility_solving=True``: measured here, proxqp 0.8 declares some
-              feasible contact-force QPs primal infeasible after 5 iterations; in this mode
-              it returns the closest feasible point instead, which we accept when it
-              satisfies the constraints (so a feasible problem is solved, an infeasible one
-              still reported infeasible); ``max_iter=1000`` outer iterations (in that mode an
-              infeasible 15-variable problem took 7.8 million inner iterations, 115 s, with
-              ``max_iter=20000``, and 37 ms with 1000); ``check_duality_gap=True`` with a
+``proxqp``    ``eps_abs=1e-9, eps_rel=0`` (its own default, 1e-3, is far too loose);
+              ``primal_infeasibility_solving=False`` and, when that solve says "primal
+              infeasible", a second one with ``primal_infeasibility_solving=True`` and
+              ``max_iter=30`` whose closest feasible point is accepted if it satisfies the
+              constraints: measured here, proxqp 0.8 declares some feasible foothold and
+              contact-force QPs primal infeasible after a few iterations, and with that mode
+              always on it took 81 s to report an infeasible 3-variable shift QP (margin
+              10 m); ``max_iter=1000`` outer iterations; ``check_duality_gap=True`` with a
               1e-9 gap tolerance: the default stopping test (primal and dual residuals only)
               left foothold and shift optima ~1e-5 m off the active-set backends' answers
 ``osqp``      ``eps_abs=1e-9, eps_rel=0, polishing=True, max_iter=50000``
@@ -66,7 +66,7 @@ DEFAULT_SETTINGS: dict[str, dict[str, Any]] = {
         "eps_abs": 1e-9,
         "eps_rel": 0.0,
         "max_iter": 1000,
-        "primal_infeasibility_solving": True,
+        "primal_infeasibility_solving": False,
         "check_duality_gap": True,
         "eps_duality_gap_abs": 1e-9,
         "eps_duality_gap_rel": 0.0,
@@ -75,6 +75,10 @@ DEFAULT_SETTINGS: dict[str, dict[str, Any]] = {
     "daqp": {},
     "clarabel": {},
 }
+
+
+#: proxqp's second look after a "primal infeasible": the closest feasible point, 30 iterations.
+_PROXQP_RETRY = {"primal_infeasibility_solving": True, "max_iter": 30}
 
 
 @dataclass
@@ -290,6 +294,20 @@ def solve_qp_problem(
         sol = Solution(problem)
         sol.found = False
         return QPOutcome(sol, Status.SOLVER_ERROR, f"{solver} failed: {exc}", dt, np.inf)
+    info = (sol.extras or {}).get("info")
+    if (
+        not sol.found
+        and solver == "proxqp"
+        and info is not None
+        and "PRIMAL_INFEASIBLE" in str(info.status)
+        and "primal_infeasibility_solving" not in (settings or {})
+    ):
+        # proxqp declares some feasible QPs infeasible: look again for the closest feasible
+        # point, on a short budget (that mode is slow on truly infeasible problems)
+        try:
+            sol = _solve_proxqp(problem, initvals, {**kw, **_PROXQP_RETRY})
+        except Exception:  # pragma: no cover - the first solve went through
+            pass
     dt = time.perf_counter() - t0
     if not sol.found and solver == "proxqp" and _closest_is_feasible(problem, sol, feasibility_tol):
         sol.found = True  # feasible after all (see the module notes)
@@ -314,9 +332,10 @@ def solve_qp_problem(
 def referee(solver: str) -> str | None:
     """The second backend that confirms ``solver``'s failures (None if none is installed).
 
-    ``daqp`` (active set: exact, deterministic) for every backend but itself, ``proxqp`` for it.
+    ``daqp`` (active set: exact, deterministic) for every backend but itself; for daqp,
+    ``clarabel`` (interior point: a robust infeasibility certificate), else ``proxqp``.
     """
-    for other in ("daqp", "proxqp", "clarabel"):
+    for other in ("daqp", "clarabel", "proxqp"):
         if other != solver and other in qpsolvers.available_solvers:
             return other
     return None  # pragma: no cover - daqp and proxqp are dependencies

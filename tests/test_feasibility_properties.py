@@ -23,7 +23,7 @@ import athlete_opt as ao
 from athlete_opt.errors import AthleteOptError
 
 PROPS = settings(
-    max_examples=12,
+    max_examples=25,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
@@ -148,7 +148,7 @@ def solve_or_typed_error(solve, robot, stance, leg, terrain, direction, margin):
     try:
         return solve(robot, stance, leg, terrain, direction, margin=margin)
     except AthleteOptError:
-        bad = not all(map(math.isfinite, direction)) or not math.isfinite(margin) or margin < 0
+        bad = not all(map(math.isfinite, direction)) or not (0.0 <= margin <= 100.0)
         assert bad or np.hypot(*direction) < 1e-9
         return None
 

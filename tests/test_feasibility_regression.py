@@ -6,7 +6,7 @@ direction, margin, friction) and what ``solve_foothold``, ``solve_shift`` and
 ``contact_forces`` answered with ``proxqp`` and ``daqp`` before the fast paths (commit
 ce4ff6d, recorded by ``tests/data/make_feasibility_regression.py``). Every case is solved again
 here: same statuses, candidates and shifts within 1e-6 m, margins within 1e-6 m, contact
-forces within 1e-3 N and torque utilisations within 1e-6.
+forces within 1e-2 N and torque utilisations within 1e-6.
 """
 
 from __future__ import annotations

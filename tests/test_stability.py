@@ -432,7 +432,7 @@ def test_contact_forces_rejects_bad_numbers(robot, nominal, kwargs):
         contact_forces(robot, nominal, **kwargs)
 
 
-@pytest.mark.parametrize("dz", [0.5, -0.4, 0.06])
+@pytest.mark.parametrize("dz", [0.5, -0.4, 0.25])
 def test_contact_forces_rejects_feet_off_the_terrain(robot, flat, nominal, dz):
     feet = nominal.feet.copy()
     feet[2, 2] += dz

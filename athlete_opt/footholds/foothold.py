@@ -61,6 +61,7 @@ from athlete_opt.footholds.regions import Region, RegionMap
 from athlete_opt.footholds.stable import StableSet, stable_set
 from athlete_opt.qp import QPOutcome, check_solver, confirmed
 from athlete_opt.stability.forces import ForceResult, contact_forces
+from athlete_opt.stability.problem import feet_friction
 from athlete_opt.stability.support import support_margin
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
@@ -467,7 +468,7 @@ def _swing(
         )
     fr = None
     if check_torque:
-        fr = contact_forces(robot, swing, mu, terrain=terrain, solver=force_solver)
+        fr = contact_forces(robot, swing, feet_friction(swing, terrain, mu), solver=force_solver)
         if fr.success and fr.max_utilization > max_torque:
             return (
                 swing,
@@ -610,7 +611,7 @@ def _foothold(
             if check_torque and mu is None:
                 fric[on_map] = terrain.friction_at(xy[on_map])
         if check_torque and mu is None:
-            fric_feet = np.atleast_1d(terrain.friction_at(stance.feet[:, :2], outside="nan"))
+            fric_feet = np.array(feet_friction(stance, terrain), dtype=float)
 
     def forces_after(after: Stance, foot_mu: float) -> ForceResult:
         """contact_forces of a stance after touch-down (friction looked up once, in batch)."""

@@ -17,7 +17,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from athlete_opt._checks import check_mu, check_stance, finite, positive_int, unit_direction
+from athlete_opt._checks import (
+    MAX_LENGTH,
+    MAX_WEIGHT,
+    check_mu,
+    check_stance,
+    finite,
+    positive_int,
+    unit_direction,
+)
 from athlete_opt.errors import InvalidInput
 from athlete_opt.footholds.regions import RegionMap, acceptable_regions
 from athlete_opt.terrain import Terrain
@@ -114,18 +122,27 @@ class FootholdProblem:
             leg=leg,
             direction=_readonly(unit_direction(self.direction)),
             p=positive_int(self.p, "p (number of candidates)"),
-            margin=finite(self.margin, "margin [m]", nonneg=True),
-            swing_margin=finite(self.swing_margin, "swing_margin [m]"),
-            lift_height=finite(self.lift_height, "lift_height [m]", nonneg=True),
+            margin=finite(self.margin, "margin [m]", nonneg=True, at_most=MAX_LENGTH),
+            swing_margin=finite(self.swing_margin, "swing_margin [m]", at_most=MAX_LENGTH),
+            lift_height=finite(
+                self.lift_height, "lift_height [m]", nonneg=True, at_most=MAX_LENGTH
+            ),
             min_progress=None
             if self.min_progress is None
-            else finite(self.min_progress, "min_progress [m]"),
-            pull=finite(self.pull, "pull [1/m]", positive=True),
+            else finite(self.min_progress, "min_progress [m]", at_most=MAX_LENGTH),
+            pull=finite(self.pull, "pull [1/m]", positive=True, at_most=MAX_WEIGHT),
             mu=check_mu(self.mu),
             check_torque=bool(self.check_torque),
             regions=rmap,
-            reach_margin=finite(self.reach_margin, "reach_margin [m]", nonneg=True),
-            max_torque=finite(self.max_torque, "max_torque [-] (1.0 = the limits)", positive=True),
+            reach_margin=finite(
+                self.reach_margin, "reach_margin [m]", nonneg=True, at_most=MAX_LENGTH
+            ),
+            max_torque=finite(
+                self.max_torque,
+                "max_torque [-] (1.0 = the limits)",
+                positive=True,
+                at_most=MAX_WEIGHT,
+            ),
             nominal=_readonly(nominal),
         )
 
@@ -178,19 +195,28 @@ class ShiftProblem:
             self,
             lift_leg=self.robot.leg_index(self.lift_leg),
             direction=_readonly(d),
-            margin=finite(self.margin, "margin [m]", nonneg=True),
-            lift_height=finite(self.lift_height, "lift_height [m]", nonneg=True),
-            clearance=finite(self.clearance, "clearance [m]", nonneg=True),
-            max_shift=finite(self.max_shift, "max_shift [m]", positive=True),
-            max_dz=finite(self.max_dz, "max_dz [m]", positive=True),
-            trust_dz=finite(self.trust_dz, "trust_dz [m]", positive=True),
-            pull=finite(self.pull, "pull [1/m]", positive=True),
-            pull_z=finite(self.pull_z, "pull_z [1/m]", positive=True),
-            reach_margin=finite(self.reach_margin, "reach_margin [m]", nonneg=True),
+            margin=finite(self.margin, "margin [m]", nonneg=True, at_most=MAX_LENGTH),
+            lift_height=finite(
+                self.lift_height, "lift_height [m]", nonneg=True, at_most=MAX_LENGTH
+            ),
+            clearance=finite(self.clearance, "clearance [m]", nonneg=True, at_most=MAX_LENGTH),
+            max_shift=finite(self.max_shift, "max_shift [m]", positive=True, at_most=MAX_LENGTH),
+            max_dz=finite(self.max_dz, "max_dz [m]", positive=True, at_most=MAX_LENGTH),
+            trust_dz=finite(self.trust_dz, "trust_dz [m]", positive=True, at_most=MAX_LENGTH),
+            pull=finite(self.pull, "pull [1/m]", positive=True, at_most=MAX_WEIGHT),
+            pull_z=finite(self.pull_z, "pull_z [1/m]", positive=True, at_most=MAX_WEIGHT),
+            reach_margin=finite(
+                self.reach_margin, "reach_margin [m]", nonneg=True, at_most=MAX_LENGTH
+            ),
             mu=check_mu(self.mu),
             check_torque=bool(self.check_torque),
             max_iter=positive_int(self.max_iter, "max_iter"),
-            max_torque=finite(self.max_torque, "max_torque [-] (1.0 = the limits)", positive=True),
+            max_torque=finite(
+                self.max_torque,
+                "max_torque [-] (1.0 = the limits)",
+                positive=True,
+                at_most=MAX_WEIGHT,
+            ),
         )
 
     @property

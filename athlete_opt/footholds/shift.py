@@ -52,6 +52,7 @@ from athlete_opt.footholds.reach import reach_halfspaces, reach_polygon_range
 from athlete_opt.geometry import convex_hull, halfspaces
 from athlete_opt.qp import QPOutcome, check_solver, confirmed
 from athlete_opt.stability.forces import ForceResult, contact_forces
+from athlete_opt.stability.problem import feet_friction
 from athlete_opt.stability.support import support_margin
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
@@ -398,6 +399,7 @@ def _shift(pb: ShiftProblem, qp_solve: QPSolve, force_solver: str, t_start: floa
     )
     mu, check_torque, max_iter, max_torque = pb.mu, pb.check_torque, pb.max_iter, pb.max_torque
     radius, half = _chassis_shape(robot)
+    mus = feet_friction(stance, terrain, mu)  # the feet stay where they are
     times = {"build": 0.0, "solve": 0.0, "verify": 0.0}
     about = np.zeros(3)
     m_eff = float(margin)
@@ -429,7 +431,7 @@ def _shift(pb: ShiftProblem, qp_solve: QPSolve, force_solver: str, t_start: floa
                 got,
             )
         if check_torque:
-            fr = contact_forces(robot, swing, mu, terrain=terrain, solver=force_solver)
+            fr = contact_forces(robot, swing, mus, solver=force_solver)
             got["forces"] = fr
             if not fr.success:
                 times["verify"] += time.perf_counter() - t0

@@ -72,7 +72,7 @@ class HeldQP:
         n_in: int,
         box: bool = False,
         eps_abs: float = 1e-9,
-        max_iter: int = 1000,
+        max_iter: int = 100,
     ) -> None:
         if n < 1 or n_eq < 0 or n_in < 0:
             raise InvalidInput(f"bad QP sizes n={n}, n_eq={n_eq}, n_in={n_in}")
@@ -89,7 +89,9 @@ class HeldQP:
         s.eps_rel = 0.0
         s.max_iter = self.max_iter
         s.verbose = False
-        s.primal_infeasibility_solving = True  # see athlete_opt.stability.qp
+        # see athlete_opt.qp: proxqp declares some feasible QPs infeasible without this mode;
+        # with it an infeasible QP is slow, so max_iter is 100 (not 1000) here
+        s.primal_infeasibility_solving = True
         # Without the duality-gap test a warm start after update() of the constraints returns
         # the previous point in 0 iterations: the old multipliers still satisfy stationarity
         # and the primal residual is 0, only complementarity is violated (measured, 0.8.0).

@@ -380,7 +380,7 @@ def contact_forces(
     objective: Literal["min_max", "quadratic"] = "min_max",
     regularization: float = 1e-3,
     solver: str = "proxqp",
-    surface_tol: float = 0.05,
+    surface_tol: float = 0.2,
 ) -> ForceResult:
     r"""Contact forces that hold ``stance`` still, within friction and joint torque limits.
 
@@ -439,7 +439,8 @@ def contact_forces(
             confirm_failure`) before ``UNSTABLE`` is reported, so the status does not depend
             on one backend's convergence.
         surface_tol: with ``terrain``, largest distance [m] between a foot in contact and the
-            terrain surface under it (``terrain.height_at``).
+            terrain surface under it (``terrain.height_at``; a wheel on a rock edge touches it
+            off the interpolated surface, so the default is 0.2 m).
 
     Returns:
         A :class:`ForceResult` (never None; a failed solve is a status).

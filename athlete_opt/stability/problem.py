@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from athlete_opt._checks import MAX_MU
 from athlete_opt.errors import InvalidInput
 
 if TYPE_CHECKING:
@@ -18,7 +19,7 @@ if TYPE_CHECKING:
     from athlete_opt.stance import Stance
     from athlete_opt.terrain import Terrain
 
-__all__ = ["DEFAULT_MU", "MAX_FACETS", "ContactForceProblem"]
+__all__ = ["DEFAULT_MU", "MAX_FACETS", "ContactForceProblem", "feet_friction"]
 
 #: Friction coefficient [-] used when neither ``mu`` nor a terrain is given: a conservative
 #: value for a locked rubber-tyred wheel on dry regolith or rock (the robot model's torque facts
@@ -29,6 +30,18 @@ DEFAULT_MU = 0.5
 MAX_FACETS = 64
 
 _N_LEGS = 6
+
+
+def feet_friction(stance: Stance, terrain: Terrain, mu: Any = None) -> Any:
+    """``mu`` if given, else the terrain's friction ``(6,)`` under each foot (NaN off the map).
+
+    What :func:`~athlete_opt.stability.contact_forces` looks up with ``terrain=`` and
+    ``mu=None``, for callers that check stances they built on the terrain themselves (no
+    surface check, one lookup they can reuse).
+    """
+    if mu is not None:
+        return mu
+    return np.atleast_1d(terrain.friction_at(stance.feet[:, :2], outside="nan"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,7 +76,7 @@ class ContactForceProblem:
     facets: int = 4
     objective: str = "min_max"
     regularization: float = 1e-3
-    surface_tol: float = 0.05
+    surface_tol: float = 0.2
     legs: tuple[int, ...] = field(init=False, default=())
     mus: np.ndarray = field(init=False, repr=False, default=None)  # type: ignore[assignment]
     config: np.ndarray = field(init=False, repr=False, default=None)  # type: ignore[assignment]
@@ -120,8 +133,10 @@ def _friction_coefficients(
     if m.shape != (_N_LEGS,):
         raise InvalidInput(f"mu must be a number or a (6,) array per foot, got shape {m.shape}")
     sel = m[list(legs)]
-    if not np.all(np.isfinite(sel)) or np.any(sel < 0.0):
-        raise InvalidInput(f"mu must be finite and >= 0 for the feet in contact, got {sel}")
+    if not np.all(np.isfinite(sel)) or np.any(sel < 0.0) or np.any(sel > MAX_MU):
+        raise InvalidInput(
+            f"mu must be finite, in [0, {MAX_MU:g}], for the feet in contact, got {sel}"
+        )
     out[list(legs)] = sel
     return out
 
@@ -155,10 +170,13 @@ def _check_arguments(
         raise InvalidInput("the stance belongs to a robot with a different model")
     if objective not in ("min_max", "quadratic"):
         raise InvalidInput(f"objective must be 'min_max' or 'quadratic', got {objective!r}")
-    if _number(min_normal, "min_normal [N]") < 0.0:
-        raise InvalidInput(f"min_normal must be >= 0 [N], got {min_normal}")
-    if _number(regularization, "regularization") <= 0.0:
-        raise InvalidInput(f"regularization must be > 0, got {regularization}")
+    weight = robot.mass * float(np.linalg.norm(robot.model.gravity.linear))
+    if not 0.0 <= _number(min_normal, "min_normal [N]") <= weight:
+        raise InvalidInput(
+            f"min_normal must be in [0, {weight:.0f}] N (the robot's weight), got {min_normal}"
+        )
+    if not 0.0 < _number(regularization, "regularization") <= 1e6:
+        raise InvalidInput(f"regularization must be in (0, 1e6], got {regularization}")
     if (
         isinstance(facets, bool)
         or not isinstance(facets, (int, np.integer))

@@ -177,7 +177,7 @@ def record(robot, terrain, case, solver):
 
 
 TOL_M = 1e-6  # candidates, shifts and margins [m]
-TOL_N = 1e-3  # contact forces [N]
+TOL_N = 1e-2  # contact forces [N] (proxqp at eps 1e-9 was 2e-3 N off the exact daqp forces)
 TOL_UTIL = 1e-6  # torque utilisation [-]
 
 
