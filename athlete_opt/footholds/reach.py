@@ -34,6 +34,8 @@ _CACHE: OrderedDict[tuple, tuple[object, np.ndarray]] = OrderedDict()
 _CACHE_SIZE = 4096
 #: Heights relative to the chassis are rounded to this [m] for the cache key.
 _HEIGHT_QUANTUM = 1e-3
+#: Largest ``half-planes x vertices`` :func:`clip_polygon` tests on plain floats.
+_SMALL_CLIP = 512
 
 
 def clip_polygon(poly: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e-12) -> np.ndarray:
@@ -53,18 +55,32 @@ def clip_polygon(poly: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e
     b = np.asarray(b, dtype=float).ravel()
     if out.shape[0] < 3:
         return np.zeros((0, 2))
-    slack = b[:, None] - a @ out.T  # (r, m): >= 0 inside
-    inside = slack >= -tol
-    cut = np.flatnonzero(~inside.all(axis=1))
-    if cut.size == 0:
-        return _dedupe(out)
-    if not inside.any(axis=1).all():
-        return np.zeros((0, 2))  # every vertex outside one half-plane
-    # Sutherland-Hodgman on plain floats (the polygons have a handful of vertices)
     pts = out.tolist()
     rows = a.tolist()
     offs = b.tolist()
-    for r in cut.tolist():
+    if len(rows) * len(pts) <= _SMALL_CLIP:
+        # the foothold QPs' polygons: a few vertices against a few dozen half-planes, where
+        # plain floats beat numpy's per-call overhead several times (same tests, same order)
+        cut_rows: list[int] = []
+        for r, ((ax, ay), br) in enumerate(zip(rows, offs, strict=True)):
+            keep = [br - (ax * x + ay * y) >= -tol for x, y in pts]
+            if not all(keep):
+                if not any(keep):
+                    return np.zeros((0, 2))  # every vertex outside one half-plane
+                cut_rows.append(r)
+        if not cut_rows:
+            return _dedupe_small(pts)
+    else:
+        slack = b[:, None] - a @ out.T  # (r, m): >= 0 inside
+        inside = slack >= -tol
+        cut = np.flatnonzero(~inside.all(axis=1))
+        if cut.size == 0:
+            return _dedupe(out)
+        if not inside.any(axis=1).all():
+            return np.zeros((0, 2))  # every vertex outside one half-plane
+        cut_rows = cut.tolist()
+    # Sutherland-Hodgman on plain floats (the polygons have a handful of vertices)
+    for r in cut_rows:
         ax, ay = rows[r]
         br = offs[r]
         s = [br - (ax * x + ay * y) for x, y in pts]
@@ -87,7 +103,20 @@ def clip_polygon(poly: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e
         if len(nxt) < 3:
             return np.zeros((0, 2))
         pts = nxt
-    return _dedupe(np.array(pts))
+    return _dedupe_small(pts) if len(pts) * len(rows) <= _SMALL_CLIP else _dedupe(np.array(pts))
+
+
+def _dedupe_small(pts: list[list[float]]) -> np.ndarray:
+    """:func:`_dedupe` of a short vertex list of plain floats (same test, no numpy calls)."""
+    m = len(pts)
+    keep = []
+    for k in range(m):
+        px, py = pts[k]
+        qx, qy = pts[k + 1] if k + 1 < m else pts[0]
+        dx, dy = px - qx, py - qy
+        if math.sqrt(dx * dx + dy * dy) > 1e-12:
+            keep.append(pts[k])
+    return np.array(keep, dtype=float) if len(keep) >= 3 else np.zeros((0, 2))
 
 
 def _dedupe(out: np.ndarray) -> np.ndarray:
