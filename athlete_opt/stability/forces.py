@@ -281,15 +281,24 @@ class _ForceQP:
         self.weight = robot.mass * grav
         self.f0 = self.weight / k
         jac = np.empty((3 * k, nv))
-        levers = np.empty((k, 3))
+        axis = np.empty((k, 3))
+        foot = np.empty((k, 3))
+        wheel = np.empty((k, 3))
         for r, i in enumerate(legs):
             fid = ids.foot_frame[i]
             jac[3 * r : 3 * r + 3] = pin.getFrameJacobian(
                 model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
             )[:3]
-            om = data.oMi[ids.wheel_joint[i]]
-            # wheel joints turn about their local y (see the URDF)
-            levers[r] = _cross(om.rotation[:, 1], data.oMf[fid].translation - om.translation)
+            h = data.oMi[ids.wheel_joint[i]].homogeneous
+            axis[r] = h[:3, 1]  # wheel joints turn about their local y (see the URDF)
+            wheel[r] = h[:3, 3]
+            foot[r] = data.oMf[fid].translation
+        # lever of each foot force about its axle: axis x (foot - wheel centre), all legs at once
+        arm = foot - wheel
+        levers = np.empty((k, 3))
+        levers[:, 0] = axis[:, 1] * arm[:, 2] - axis[:, 2] * arm[:, 1]
+        levers[:, 1] = axis[:, 2] * arm[:, 0] - axis[:, 0] * arm[:, 2]
+        levers[:, 2] = axis[:, 0] * arm[:, 1] - axis[:, 1] * arm[:, 0]
         self.jt = jac.T  # (nv, 3k): tau = g - jt f
         jw = self.jt.copy()  # with the locked-wheel brake rows
         self.wheel_v = ids.wheel_v
