@@ -434,12 +434,15 @@ def _swing(
     lift_height: float,
     swing_margin: float,
     check_torque: bool,
-    mu: float | np.ndarray | None,
-    terrain: Terrain,
+    feet_mu: float | np.ndarray | None,
     force_solver: str,
     max_torque: float,
 ) -> tuple[Stance | None, float, ForceResult | None, str]:
-    """Swing stance, its margin, its forces, and why the leg cannot be lifted ('' if it can)."""
+    """Swing stance, its margin, its forces, and why the leg cannot be lifted ('' if it can).
+
+    ``feet_mu``: the friction of the torque check, :func:`feet_friction` of ``stance`` (the
+    swing foot moves straight up, so every foot keeps its xy and its friction).
+    """
     if stance.contacts[leg]:
         try:
             swing = stance.lifted(leg, lift_height)
@@ -468,7 +471,7 @@ def _swing(
         )
     fr = None
     if check_torque:
-        fr = contact_forces(robot, swing, feet_friction(swing, terrain, mu), solver=force_solver)
+        fr = contact_forces(robot, swing, feet_mu, solver=force_solver)
         if fr.success and fr.max_utilization > max_torque:
             return (
                 swing,
@@ -507,6 +510,8 @@ def _foothold(
     common = dict(leg=i, stance=stance, direction=d, origin=origin, nominal=nominal, margin=margin)
     verify_time = 0.0
     t0 = time.perf_counter()
+    # friction under the feet, looked up once: the swing check and every candidate use it
+    feet_mu = feet_friction(stance, terrain, mu) if check_torque else None
     swing, m5, fr5, why = _swing(
         robot,
         stance,
@@ -514,8 +519,7 @@ def _foothold(
         lift_height,
         swing_margin,
         check_torque,
-        mu,
-        terrain,
+        feet_mu,
         force_solver,
         max_torque,
     )
@@ -611,7 +615,7 @@ def _foothold(
             if check_torque and mu is None:
                 fric[on_map] = terrain.friction_at(xy[on_map])
         if check_torque and mu is None:
-            fric_feet = np.array(feet_friction(stance, terrain), dtype=float)
+            fric_feet = np.array(feet_mu, dtype=float)
 
     def forces_after(after: Stance, foot_mu: float) -> ForceResult:
         """contact_forces of a stance after touch-down (friction looked up once, in batch)."""
