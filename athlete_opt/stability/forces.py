@@ -341,12 +341,18 @@ class _ForceQP:
         qv = np.zeros(n + 1)
         qv[n] = 1.0
         m = self.B.shape[0]
-        col = -np.ones((m, 1))
-        fr = np.hstack([self.G_fric, np.zeros((self.G_fric.shape[0], 1))])
-        nr = np.hstack([self.G_norm, np.zeros((self.k, 1))])
-        G = np.vstack([fr, nr, np.hstack([-self.B, col]), np.hstack([self.B, col])])
+        nf = self.G_fric.shape[0]
+        r0 = nf + self.k
+        # rows [friction; min normal; -B x - t <= -a; B x - t <= a], filled in one array
+        G = np.zeros((r0 + 2 * m, n + 1))
+        G[:nf, :n] = self.G_fric
+        G[nf:r0, :n] = self.G_norm
+        G[r0 : r0 + m, :n] = -self.B
+        G[r0 + m :, :n] = self.B
+        G[r0:, n] = -1.0
         h = np.concatenate([self.h_fric, self.h_norm, -self.a, self.a])
-        A = np.hstack([self.A_eq, np.zeros((6, 1))])
+        A = np.zeros((6, n + 1))
+        A[:, :n] = self.A_eq
         return Problem(P, qv, G, h, A, self.b_eq)
 
     def forces(self, x: np.ndarray) -> np.ndarray:
