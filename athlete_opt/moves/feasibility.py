@@ -1,0 +1,159 @@
+"""Memoised feasibility checks of the move planner: stability, torque, footholds, shifts.
+
+Every check is a pure function of the stance (chassis placement, joint configuration, contact
+flags) and the planner's settings, so its answer is kept per stance key (per ``(stance, leg)``
+for the foothold and shift QPs): backtracking re-visits siblings' stances without re-solving.
+Only the failures a QP or an IK is expected to raise (:class:`~athlete_opt.errors.SolveError`)
+read as "infeasible"; anything else is a programming error and propagates.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from athlete_opt import footholds
+from athlete_opt.errors import SolveError
+from athlete_opt.moves.settings import MoveSettings
+from athlete_opt.robot import AthleteModel
+from athlete_opt.stability import contact_forces, support_margin
+from athlete_opt.stance import Stance
+from athlete_opt.status import Status
+from athlete_opt.terrain import Terrain
+
+__all__ = ["Feasibility", "margin_of", "stance_key"]
+
+
+def margin_of(stance: Stance) -> float:
+    """Support margin [m] of ``stance`` (``-inf`` with fewer than three contacts)."""
+    if int(np.count_nonzero(stance.contacts)) < 3:
+        return -math.inf
+    return float(support_margin(stance))
+
+
+def stance_key(stance: Stance) -> bytes:
+    """Exact identity of a stance for memoisation (configuration to 1e-6, contacts)."""
+    return np.round(stance.q, 6).tobytes() + stance.contacts.tobytes()
+
+
+class Feasibility:
+    """The checks one planner makes, memoised per stance (and leg).
+
+    Args:
+        robot: the robot model.
+        terrain: the terrain the feet stand on.
+        settings: the planner's validated settings (margin, mu, torque ratio, solver...).
+    """
+
+    def __init__(self, robot: AthleteModel, terrain: Terrain, settings: MoveSettings) -> None:
+        self.robot = robot
+        self.terrain = terrain
+        self.settings = settings
+        self._torque: dict[bytes, bool] = {}
+        self._step: dict[tuple[bytes, int, bytes], bool] = {}
+        self._foothold: dict[tuple[Any, ...], Any] = {}
+        self._shift: dict[tuple[Any, ...], Any] = {}
+        self._checker: Any = None
+        self.counts = {"force_qp": 0, "foothold_qp": 0, "shift_qp": 0, "step_check": 0}
+
+    def torque_ok(self, stance: Stance, ratio: float | None = None) -> bool:
+        """The contact-force QP finds forces within ``ratio`` x every joint's torque limit."""
+        r = self.settings.max_torque_ratio if ratio is None else ratio
+        key = stance_key(stance) + np.float64(r).tobytes()
+        hit = self._torque.get(key)
+        if hit is None:
+            self.counts["force_qp"] += 1
+            try:
+                fr = contact_forces(
+                    self.robot, stance, mu=self.settings.mu, solver=self.settings.solver
+                )
+                hit = fr.status is Status.OK and fr.max_utilization <= r + 1e-9
+            except SolveError:
+                hit = False
+            self._torque[key] = hit
+        return hit
+
+    def is_stable(self, stance: Stance) -> bool:
+        """Support margin >= ``margin`` and torque utilisation <= ``max_torque_ratio``."""
+        return margin_of(stance) >= self.settings.margin - 1e-9 and self.torque_ok(stance)
+
+    def step_ok(self, stance: Stance, leg: int, target: np.ndarray) -> bool:
+        """The C-space planner's search-free checks (:func:`trajectory.check_step_target`).
+
+        IK, self-collision and wheel clearance at the target and along the vertical lift-off
+        and touch-down lines: a step that fails them would be refused by the C-space planner.
+        """
+        t = np.asarray(target, dtype=float)
+        key = (stance_key(stance), int(leg), np.round(t, 6).tobytes())
+        hit = self._step.get(key)
+        if hit is None:
+            self.counts["step_check"] += 1
+            from athlete_opt import trajectory  # heavy (OMPL, coal): only when a step is checked
+
+            if self._checker is None:
+                self._checker = trajectory.get_checker(self.robot, self.terrain)
+            try:
+                status, _ = trajectory.check_step_target(
+                    self.robot, stance, leg, t, self.terrain, self._checker
+                )
+                hit = status is Status.OK
+            except SolveError:
+                hit = False
+            self._step[key] = hit
+        return hit
+
+    def foothold(self, stance: Stance, leg: int, **kw: Any) -> Any:
+        """:func:`athlete_opt.footholds.solve_foothold`, memoised; None if it raised SolveError."""
+        key = (stance_key(stance), int(leg), _kw_key(kw))
+        if key not in self._foothold:
+            self.counts["foothold_qp"] += 1
+            s = self.settings
+            try:
+                self._foothold[key] = footholds.solve_foothold(
+                    self.robot,
+                    stance,
+                    leg=leg,
+                    terrain=self.terrain,
+                    p=s.p,
+                    margin=s.margin,
+                    solver=s.solver,
+                    mu=s.mu,
+                    **kw,
+                )
+            except SolveError:
+                self._foothold[key] = None
+        return self._foothold[key]
+
+    def shift(self, stance: Stance, leg: int, **kw: Any) -> Any:
+        """:func:`athlete_opt.footholds.solve_shift`, memoised; None if it raised SolveError."""
+        key = (stance_key(stance), int(leg), _kw_key(kw))
+        if key not in self._shift:
+            self.counts["shift_qp"] += 1
+            s = self.settings
+            try:
+                self._shift[key] = footholds.solve_shift(
+                    self.robot,
+                    stance,
+                    lift_leg=leg,
+                    terrain=self.terrain,
+                    margin=s.margin,
+                    solver=s.solver,
+                    mu=s.mu,
+                    max_shift=s.max_shift,
+                    **kw,
+                )
+            except SolveError:
+                self._shift[key] = None
+        return self._shift[key]
+
+
+def _kw_key(kw: dict[str, Any]) -> tuple[Any, ...]:
+    out = []
+    for k in sorted(kw):
+        v = kw[k]
+        if isinstance(v, (np.ndarray, list, tuple)):
+            v = np.round(np.asarray(v, dtype=float), 9).tobytes()
+        out.append((k, v))
+    return tuple(out)

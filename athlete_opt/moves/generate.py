@@ -1,0 +1,328 @@
+"""Move generation: the paper's Algorithm 1 (SELECT-GOOD-MOVES) at one search node.
+
+The roll, if the maximum rollable distance along the chassis plan is positive, comes first;
+then steps (``p`` foothold candidates per leg, from the foothold QP) and chassis shifts (from
+the chassis-shift QP), ordered by the progress they make. The costly checks of a candidate
+(the stability of its end stance and the C-space planner's search-free step checks) run only
+when the search asks for it, in that order, so a node whose first child succeeds pays for one.
+World frame: x forward, y left, z up [m].
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from athlete_opt.commands import Command, Roll, ShiftChassis, Step
+from athlete_opt.moves.feasibility import Feasibility, margin_of
+from athlete_opt.moves.path import ChassisPath
+from athlete_opt.moves.plan import RollOutcome
+from athlete_opt.moves.roll import RollModel
+from athlete_opt.moves.settings import MoveBudget, MoveSettings
+from athlete_opt.robot import AthleteModel
+from athlete_opt.stance import Stance
+from athlete_opt.status import Status
+
+__all__ = ["Move", "MoveGenerator", "end_lag", "excluded"]
+
+
+@dataclass
+class Move:
+    """One branch of a search node: one or more commands and the stances they produce.
+
+    Attributes:
+        commands: the commands (a roll across several plan segments is several).
+        stances: the stance after each command.
+        rationale: why, one line per command.
+        s_after: progress [m] along the chassis plan after the move.
+        delta: the progress Algorithm 1 ranks by [m].
+        margins: smallest support margin [m] during each command.
+        leg: the leg a step moves or a shift frees (-1 for a roll).
+        rank: ties of the ordering: 0 step, 1 smallest shift, 2 forward shift.
+        verified: the end stance's stability (and a step's C-space checks) were checked.
+    """
+
+    commands: list[Command]
+    stances: list[Stance]
+    rationale: list[str]
+    s_after: float
+    delta: float
+    margins: list[float]
+    leg: int = -1
+    rank: int = 0
+    verified: bool = True
+    target: np.ndarray | None = field(default=None, repr=False)
+
+
+def end_lag(robot: AthleteModel, stance: Stance, path: ChassisPath) -> np.ndarray:
+    """``(6,)`` how far [m] each foot is behind its hexagon place at the path's end.
+
+    "Behind" is along the final direction of travel, from the foot's place in the nominal
+    hexagon of the last chassis pose.
+    """
+    nominal = robot.nominal_foot_xy(path.poses[-1])
+    return (nominal - stance.feet[:, :2]) @ path.direction_at(path.length)
+
+
+def excluded(c: Command, exclude: tuple[Command, ...]) -> bool:
+    """True if ``c`` repeats an excluded command.
+
+    A step of the same leg within 0.15 m of the same target, a shift within 0.05 m, a roll
+    within 0.1 m and 0.05 rad of heading.
+    """
+    for e in exclude:
+        if type(e) is not type(c):
+            continue
+        if isinstance(c, Step) and isinstance(e, Step) and e.leg == c.leg:
+            if np.linalg.norm(np.asarray(e.target) - np.asarray(c.target)) < 0.15:
+                return True
+        elif isinstance(c, ShiftChassis) and isinstance(e, ShiftChassis):
+            if np.linalg.norm(e.delta - c.delta) < 0.05:
+                return True
+        elif isinstance(c, Roll) and isinstance(e, Roll):
+            if abs(e.distance - c.distance) < 0.1 and abs(e.heading - c.heading) < 0.05:
+                return True
+    return False
+
+
+class MoveGenerator:
+    """Algorithm 1 over the roll model and the foothold / chassis-shift QPs.
+
+    Args:
+        robot: the robot model.
+        settings: validated planner settings.
+        feasibility: the memoised checks and QPs.
+        roll: the roll model.
+    """
+
+    def __init__(
+        self,
+        robot: AthleteModel,
+        settings: MoveSettings,
+        feasibility: Feasibility,
+        roll: RollModel,
+    ) -> None:
+        self.robot = robot
+        self.settings = settings
+        self.feas = feasibility
+        self.roll = roll
+
+    def select_good_moves(
+        self, stance: Stance, s: float, path: ChassisPath, budget: MoveBudget
+    ) -> Iterator[Move]:
+        """Yield the moves from ``stance`` (at progress ``s``), most favoured first."""
+        roll = self.roll.max_roll(stance, path, s, path.length)
+        if (
+            roll.distance > 1e-6
+            and roll.commands
+            and not excluded(roll.commands[0], budget.exclude)
+        ):
+            yield Move(
+                commands=roll.commands,
+                stances=roll.stances,
+                margins=roll.margins,
+                rationale=self._roll_rationale(roll),
+                s_after=roll.s_end,
+                delta=roll.distance,
+            )
+        moves, needs_shift = self._steps(stance, s, path, roll, budget)
+        moves += self._shifts(stance, s, path, roll, needs_shift)
+        moves = [m for m in moves if not excluded(m.commands[0], budget.exclude)]
+        moves.sort(key=lambda m: (-m.delta, m.rank))
+        yielded = 0
+        for m in moves:
+            if yielded >= self.settings.branch:
+                return
+            if self._verify(stance, m):
+                yielded += 1
+                yield m
+
+    # ------------------------------------------------------------------ checks on demand
+    def _verify(self, stance: Stance, m: Move) -> bool:
+        """The costly checks of a candidate, run only when the search reaches it."""
+        if m.verified:
+            return True
+        new = m.stances[-1]
+        if not self.feas.is_stable(new):
+            return False
+        if m.target is not None and not self.feas.step_ok(stance, m.leg, m.target):
+            return False
+        m.verified = True
+        return True
+
+    def _roll_rationale(self, roll: RollOutcome) -> list[str]:
+        out = []
+        for c, st in zip(roll.commands, roll.stances, strict=True):
+            lifts = ""
+            if isinstance(c, Roll) and c.schedule:
+                lifts = "; " + ", ".join(
+                    f"{e.action.replace('_', ' ')} leg {e.leg} at {e.at:.2f} m" for e in c.schedule
+                )
+            end = f"; then {roll.blocked}" if roll.blocked and c is roll.commands[-1] else ""
+            out.append(
+                f"roll first (Algorithm 1): {c.describe()}{lifts}, margin "
+                f"{margin_of(st):.2f} m{end}"
+            )
+        return out
+
+    # ------------------------------------------------------------------ steps
+    def _steps(
+        self, st: Stance, s: float, path: ChassisPath, roll: RollOutcome, budget: MoveBudget
+    ) -> tuple[list[Move], list[int]]:
+        """Step candidates of every leg (unverified) and the legs that need a shift first."""
+        cfg = self.settings
+        direction = path.direction_at(s)
+        moves: list[Move] = []
+        needs_shift: list[int] = list(roll.impeded_legs)
+        blocking = set(roll.impeded_legs)
+        # a free foot is credited with the progress up to its hexagon place ``lookahead``
+        # further along the plan; a step aims ``1 / step_pull`` beyond that (both at most
+        # the plan's end); the foothold QP pulls to ``aim - d / step_pull``, so that an
+        # unconstrained step lands on the aim
+        credit = self.robot.nominal_foot_xy(path.pose_at(s + cfg.lookahead))
+        aim = self.robot.nominal_foot_xy(path.pose_at(s + cfg.lookahead + 1.0 / cfg.step_pull))
+        pull_to = aim - direction[None, :] / cfg.step_pull
+        ahead = (credit - st.feet[:, :2]) @ direction
+        # at the end of the plan: how far each foot is behind its final place beyond the
+        # settle tolerance (what the goal test checks)
+        at_end = s >= path.length - 1e-6
+        tol = budget.settle_tolerance if budget.settle_tolerance is not None else math.inf
+        excess = np.maximum(0.0, end_lag(self.robot, st, path) - tol)
+        for leg in range(6):
+            fh = self.feas.foothold(
+                st,
+                leg,
+                direction=tuple(float(v) for v in direction),
+                # a lifted foot may be put down anywhere, even behind: it only helps;
+                # so may a foot ahead of its place step back towards it
+                min_progress=0.0 if st.contacts[leg] and ahead[leg] > 0 else None,
+                max_torque=1.0 if not st.contacts[leg] else cfg.max_torque_ratio,
+                nominal=tuple(float(v) for v in pull_to[leg]),
+                pull=cfg.step_pull,
+            )
+            if fh is None:
+                continue
+            if fh.status is Status.NEEDS_SHIFT:
+                needs_shift.append(leg)
+                continue
+            if fh.status is not Status.OK:
+                continue
+            lifted_already = not st.contacts[leg]
+            swing_margin = (
+                margin_of(st)
+                if lifted_already
+                else margin_of(
+                    st.with_contacts([bool(c) and i != leg for i, c in enumerate(st.contacts)])
+                )
+            )
+            if not lifted_already and (
+                swing_margin < cfg.margin - 1e-9
+                or not self.feas.torque_ok(
+                    st.with_contacts([bool(c) and i != leg for i, c in enumerate(st.contacts)])
+                )
+            ):
+                needs_shift.append(leg)
+                continue
+            for c in fh.candidates[: cfg.p]:
+                new = c.stance
+                if not new.contacts[leg]:
+                    continue
+                delta = float((c.position[:2] - st.feet[leg, :2]) @ direction)
+                if leg not in blocking and at_end:
+                    # the chassis is there: only what brings a foot left behind up counts
+                    after = max(0.0, float(end_lag(self.robot, new, path)[leg]) - tol)
+                    delta = float(excess[leg]) - after
+                elif leg not in blocking:
+                    # a free leg's step is worth what it catches up on its place ahead (a
+                    # foot already there gains nothing by stepping on), or how much nearer
+                    # that place it lands (a recentring step)
+                    settle = float(
+                        np.linalg.norm(st.feet[leg, :2] - credit[leg])
+                        - np.linalg.norm(c.position[:2] - credit[leg])
+                    )
+                    delta = max(min(delta, float(ahead[leg])), settle)
+                if lifted_already:
+                    delta = max(delta, 0.05) + 10.0  # putting a lifted foot down comes first
+                if delta <= 0.02:
+                    continue
+                pos = np.asarray(c.position, dtype=float)
+                moves.append(
+                    Move(
+                        commands=[Step(leg=leg, target=pos)],
+                        stances=[new],
+                        rationale=[
+                            f"step leg {leg} {delta:.2f} m forward onto "
+                            f"z={pos[2]:.2f} m (foothold QP candidate), margin "
+                            f"{margin_of(new):.2f} m"
+                            + (f"; {roll.blocked}" if roll.blocked else "")
+                        ],
+                        s_after=s,
+                        delta=delta,
+                        margins=[min(swing_margin, margin_of(new))],
+                        leg=leg,
+                        verified=False,
+                        target=pos,
+                    )
+                )
+        return moves, needs_shift
+
+    # ------------------------------------------------------------------ shifts
+    def _shifts(
+        self,
+        st: Stance,
+        s: float,
+        path: ChassisPath,
+        roll: RollOutcome,
+        needs_shift: list[int],
+    ) -> list[Move]:
+        """Chassis shifts that let a blocked leg be lifted.
+
+        For the roll's impeded legs and the legs whose foothold QP said NEEDS_SHIFT, else one
+        for the most lagging foot.
+        """
+        cfg = self.settings
+        direction = path.direction_at(s)
+        if not needs_shift:
+            lag = (st.feet[:, :2] - st.chassis.translation[:2]) @ direction
+            nominal = (self.robot.nominal_foot_xy(st.pose2) - st.pose2.xy) @ direction
+            order = np.argsort(lag - nominal, kind="stable")
+            needs_shift = [int(i) for i in order if st.contacts[i]][:1]
+        moves: list[Move] = []
+        tried: set[int] = set()
+        for leg in needs_shift:
+            if leg in tried or not st.contacts[leg]:
+                continue
+            tried.add(leg)
+            # two shifts per leg: the one that makes most progress, and the smallest one
+            # (which keeps the rear legs from being stretched behind the chassis)
+            for want in (tuple(float(v) for v in direction), None):
+                sh = self.feas.shift(st, leg, direction=want, max_torque=cfg.max_torque_ratio)
+                if sh is None or sh.status is not Status.OK:
+                    continue
+                d = np.asarray(sh.shift, dtype=float)
+                if float(np.linalg.norm(d)) < 0.01:
+                    continue
+                new = sh.stance
+                s_new = path.project(new.pose2)
+                kind = "forward" if want is not None else "smallest"
+                moves.append(
+                    Move(
+                        commands=[ShiftChassis(float(d[0]), float(d[1]), float(d[2]))],
+                        stances=[new],
+                        rationale=[
+                            f"shift chassis by ({d[0]:.2f}, {d[1]:.2f}, {d[2]:.2f}) m ({kind} "
+                            f"shift) so that leg {leg} can be lifted, margin "
+                            f"{margin_of(new):.2f} m"
+                        ],
+                        s_after=max(s, s_new),
+                        delta=float(d[:2] @ direction),
+                        margins=[min(margin_of(st), margin_of(new))],
+                        leg=leg,
+                        rank=2 if want is not None else 1,
+                        verified=False,
+                    )
+                )
+        return moves

@@ -1,0 +1,137 @@
+"""What the terrain lets a wheel do: roll on, be put down, and how high the belly must ride.
+
+World frame: x forward, y left, z up [m]. Terrain queries go through
+:meth:`~athlete_opt.terrain.Terrain.height_at` / ``slope_at`` / ``slippery_at``; unknown or
+off-map ground is never acceptable.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from athlete_opt.geometry import Pose2
+from athlete_opt.robot import AthleteModel
+from athlete_opt.terrain import Terrain
+
+__all__ = ["GroundModel"]
+
+#: Samples ahead of a rolling wheel, in wheel radii.
+_AHEAD = np.array([0.0, 0.5, 1.0])
+
+
+class GroundModel:
+    """Rolling and put-down tests for the wheels, and the chassis' belly floor.
+
+    Args:
+        robot: the robot model (wheel radius, chassis collision disc).
+        terrain: the terrain.
+        max_step: highest rise or drop [m] a rolling wheel passes.
+        max_slope: steepest terrain [rad] a wheel rolls on or a foot stands on (a face no
+            higher than ``max_step`` is rolled over whatever its slope).
+        belly_clearance: clearance [m] kept between the chassis and the terrain under it.
+    """
+
+    def __init__(
+        self,
+        robot: AthleteModel,
+        terrain: Terrain,
+        max_step: float,
+        max_slope: float,
+        belly_clearance: float,
+    ) -> None:
+        self.terrain = terrain
+        self.r_wheel = float(robot.leg.wheel_radius)
+        self.max_step = float(max_step)
+        self.max_slope = float(max_slope)
+        self.belly_clearance = float(belly_clearance)
+        ring = [
+            (rad * math.cos(a), rad * math.sin(a))
+            for rad in (0.0, 0.6, 1.15)
+            for a in np.linspace(
+                0, 2 * math.pi, 1 if rad == 0 else int(8 * rad) + 4, endpoint=False
+            )
+        ]
+        self._belly_pattern = np.array(ring)
+        self._half_thickness = 0.175
+        for go in robot.collision_model.geometryObjects:
+            if go.name.startswith("chassis"):
+                self._half_thickness = float(go.geometry.halfLength)
+                self._belly_pattern *= float(go.geometry.radius) / 1.15
+
+    def heights(self, xy: np.ndarray) -> np.ndarray:
+        """Terrain height [m] at ``(n, 2)`` points, NaN off the map or unknown."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        z = np.full(xy.shape[0], np.nan)
+        on = np.asarray(self.terrain.contains(xy), dtype=bool)
+        if on.any():
+            z[on] = self.terrain.height_at(xy[on], outside="nan")
+        return z
+
+    def acceptable(self, xy: np.ndarray) -> np.ndarray:
+        """Per point ``(n, 2)``: known, on the map, not slippery, not steeper than max_slope."""
+        t = self.terrain
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        ok = np.asarray(t.contains(xy), dtype=bool)
+        if not ok.any():
+            return ok
+        z = np.asarray(t.height_at(xy[ok], outside="nan"), dtype=float)
+        good = np.isfinite(z)
+        good &= ~np.asarray(t.slippery_at(xy[ok]), dtype=bool)
+        slope = np.asarray(t.slope_at(xy[ok], outside="nan"), dtype=float)
+        good &= np.nan_to_num(slope, nan=np.inf) <= self.max_slope
+        ok[ok] = good
+        return ok
+
+    def blocked(self, xy: np.ndarray, z_ref: np.ndarray, dirs: np.ndarray) -> list[str]:
+        """Why each wheel in contact at ``xy`` ``(n, 2)`` cannot roll on ('' if it can).
+
+        ``z_ref`` is each wheel's ground height, ``dirs`` ``(n, 2)`` its unit motion; the
+        terrain is sampled over one wheel radius ahead.
+        """
+        n = xy.shape[0]
+        f = _AHEAD[None, :, None] * self.r_wheel
+        pts = (xy[:, None, :] + f * dirs[:, None, :]).reshape(-1, 2)
+        ok = self.acceptable(pts).reshape(n, -1)
+        z = self.heights(pts).reshape(n, -1)
+        out = []
+        for k in range(n):
+            zk = z[k][np.isfinite(z[k])]
+            rise = float(np.max(zk) - z_ref[k]) if zk.size else 0.0
+            drop = float(z_ref[k] - np.min(zk)) if zk.size else 0.0
+            if rise > self.max_step:
+                out.append(f"a {rise:.2f} m rise")
+            elif drop > self.max_step:
+                out.append(f"a {drop:.2f} m drop")
+            elif not ok[k].all():
+                out.append("unacceptable terrain (unknown, slippery or steep)")
+            else:
+                out.append("")
+        return out
+
+    def wheel_blocked(self, xy: np.ndarray, z_ref: float, direction: np.ndarray) -> str:
+        """Why one wheel in contact at ``xy`` cannot roll on along ``direction``, or ''."""
+        return self.blocked(xy[None], np.array([z_ref]), np.asarray(direction)[None])[0]
+
+    def put_down_height(self, xy: np.ndarray, direction: np.ndarray) -> float | None:
+        """Ground height where a lifted wheel may be put down and roll on, or None."""
+        span = np.array([xy + f * self.r_wheel * direction for f in (-1.0, -0.5, 0.0, 0.5, 1.0)])
+        if not self.acceptable(span).all():
+            return None
+        z = self.terrain.height_at(span, outside="nan")
+        if float(np.max(z) - np.min(z)) > self.max_step:
+            return None
+        return float(self.terrain.height_at(xy))
+
+    def belly_floor(self, pose: Pose2) -> float:
+        """Lowest hip-plane height [m] keeping the belly ``belly_clearance`` above the ground.
+
+        The terrain is sampled over the chassis disc at ``pose``; unknown cells are
+        ignored.
+        """
+        pts = pose.transform(self._belly_pattern)
+        z = self.heights(pts)
+        if not np.isfinite(z).any():
+            return -math.inf
+        return float(np.nanmax(z)) + self._half_thickness + self.belly_clearance

@@ -1,0 +1,154 @@
+"""The move planner's search: depth-first chronological backtracking over Algorithm 1.
+
+Each node's branches come from :meth:`~athlete_opt.moves.generate.MoveGenerator.
+select_good_moves`, most favoured first. The budget counts: at most ``max_moves`` moves deep
+and ``max_nodes`` expansions, so the same problem gives the same plan on any machine; a
+wall-clock ``timeout`` applies only when the caller sets one. Stances already reached (to
+3 cm / 0.02 rad) are not expanded twice.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from athlete_opt.errors import SolveError
+from athlete_opt.moves.generate import Move, MoveGenerator, end_lag
+from athlete_opt.moves.path import ChassisPath
+from athlete_opt.moves.settings import MoveBudget
+from athlete_opt.robot import AthleteModel
+from athlete_opt.stance import Stance
+from athlete_opt.status import Status
+
+__all__ = ["SearchOutcome", "depth_first", "settled", "visit_key"]
+
+
+@dataclass
+class Node:
+    """A search node: a stance, its progress and the moves that led to it."""
+
+    stance: Stance
+    s: float
+    depth: int
+    commands: list = field(default_factory=list)
+    stances: list = field(default_factory=list)
+    rationale: list = field(default_factory=list)
+    progress: list = field(default_factory=list)
+    margins: list = field(default_factory=list)
+
+    def child(self, mv: Move) -> Node:
+        """The node ``mv`` leads to."""
+        return Node(
+            stance=mv.stances[-1],
+            s=mv.s_after,
+            depth=self.depth + 1,
+            commands=self.commands + mv.commands,
+            stances=self.stances + mv.stances,
+            rationale=self.rationale + mv.rationale,
+            progress=self.progress + [mv.s_after] * len(mv.commands),
+            margins=self.margins + mv.margins,
+        )
+
+
+@dataclass
+class SearchOutcome:
+    """What the search found: the goal node or the best one, and why it stopped.
+
+    ``nodes`` counts the expansions after the root's.
+    """
+
+    node: Node
+    found: bool
+    status: Status
+    nodes: int
+    blocked: str
+
+
+def visit_key(stance: Stance) -> bytes:
+    """The stance to 3 cm (feet, chassis) and 0.02 rad (yaw), with its contacts."""
+    p = stance.pose2
+    a = np.concatenate(
+        [np.round(stance.feet.ravel() / 0.03), np.round([p.x / 0.03, p.y / 0.03, p.yaw / 0.02])]
+    )
+    return a.astype(np.int64).tobytes() + stance.contacts.tobytes()
+
+
+def settled(
+    robot: AthleteModel, stance: Stance, path: ChassisPath, tolerance: float | None
+) -> bool:
+    """All feet down, none more than ``tolerance`` [m] behind its place at the path's end."""
+    if not stance.contacts.all():
+        return False
+    return tolerance is None or bool(np.all(end_lag(robot, stance, path) <= tolerance))
+
+
+def _better(child: Node, best: Node) -> bool:
+    """Deeper progress first, then fewer moves, then all feet down."""
+    if (child.s, -child.depth) > (best.s, -best.depth):
+        return True
+    return (
+        child.s > best.s - 1e-9
+        and bool(child.stance.contacts.all())
+        and not bool(best.stance.contacts.all())
+    )
+
+
+def depth_first(
+    robot: AthleteModel,
+    generator: MoveGenerator,
+    root: Node,
+    path: ChassisPath,
+    budget: MoveBudget,
+) -> SearchOutcome:
+    """Depth-first chronological backtracking from ``root`` to the end of ``path``."""
+    t0 = time.perf_counter()
+    goal = path.length - budget.goal_tolerance
+    tol = budget.settle_tolerance
+    if root.s >= goal and settled(robot, root.stance, path, tol):
+        return SearchOutcome(root, True, Status.OK, 0, "")
+    deadline = math.inf if budget.timeout is None else t0 + budget.timeout
+    best, blocked, nodes = root, "", 0
+    status = Status.NO_PATH
+    visited = {visit_key(root.stance)}
+
+    def expand(n: Node) -> Iterator[Move]:
+        return generator.select_good_moves(n.stance, n.s, path, budget)
+
+    stack: list[tuple[Node, Iterator[Move]]] = [(root, expand(root))]
+    while stack:
+        if time.perf_counter() > deadline:
+            return SearchOutcome(best, False, Status.TIMEOUT, nodes, blocked)
+        node, it = stack[-1]
+        try:
+            mv = next(it)
+        except StopIteration:
+            stack.pop()
+            if not budget.backtrack:
+                break
+            continue
+        except SolveError as exc:  # a QP or IK failed in a way the checks did not catch
+            blocked = blocked or f"move generation failed: {exc}"
+            stack.pop()
+            continue
+        child = node.child(mv)
+        key = visit_key(child.stance)
+        if key in visited:
+            continue
+        if not budget.backtrack:
+            stack.pop()  # greedy: the first move is the only one ever tried
+        visited.add(key)
+        if _better(child, best):
+            best = child
+        if child.s >= goal and settled(robot, child.stance, path, tol):
+            return SearchOutcome(child, True, Status.OK, nodes, "")
+        if child.depth >= budget.max_moves:
+            continue
+        if nodes >= budget.max_nodes:
+            return SearchOutcome(best, False, Status.NODE_LIMIT, nodes, blocked)
+        nodes += 1
+        stack.append((child, expand(child)))
+    return SearchOutcome(best, False, status, nodes, blocked)
