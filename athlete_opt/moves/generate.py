@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from athlete_opt.commands import Command, Roll, ShiftChassis, Step
+from athlete_opt.errors import SolveError
 from athlete_opt.moves.feasibility import Feasibility, margin_of
 from athlete_opt.moves.path import ChassisPath
 from athlete_opt.moves.plan import RollOutcome
@@ -88,6 +89,90 @@ def excluded(c: Command, exclude: tuple[Command, ...]) -> bool:
     return False
 
 
+@dataclass
+class _StepContext:
+    """What every leg's step candidates at one node share (see :meth:`worth`)."""
+
+    stance: Stance
+    s: float
+    path: ChassisPath
+    roll: RollOutcome
+    direction: np.ndarray
+    credit: np.ndarray
+    pull_to: np.ndarray
+    ahead: np.ndarray
+    at_end: bool
+    tol: float
+    excess: np.ndarray
+    blocking: frozenset[int]
+    needs_shift: list[int]
+
+    @classmethod
+    def at(
+        cls,
+        robot: AthleteModel,
+        cfg: MoveSettings,
+        st: Stance,
+        s: float,
+        path: ChassisPath,
+        roll: RollOutcome,
+        budget: MoveBudget,
+    ) -> _StepContext:
+        direction = path.direction_at(s)
+        # a free foot is credited with the progress up to its hexagon place ``lookahead``
+        # further along the plan; a step aims ``1 / step_pull`` beyond that (both at most
+        # the plan's end); the foothold QP pulls to ``aim - d / step_pull``, so that an
+        # unconstrained step lands on the aim
+        credit = robot.nominal_foot_xy(path.pose_at(s + cfg.lookahead))
+        aim = robot.nominal_foot_xy(path.pose_at(s + cfg.lookahead + 1.0 / cfg.step_pull))
+        tol = budget.settle_tolerance if budget.settle_tolerance is not None else math.inf
+        return cls(
+            stance=st,
+            s=s,
+            path=path,
+            roll=roll,
+            direction=direction,
+            credit=credit,
+            pull_to=aim - direction[None, :] / cfg.step_pull,
+            ahead=(credit - st.feet[:, :2]) @ direction,
+            # at the end of the plan: how far each foot is behind its final place beyond
+            # the settle tolerance (what the goal test checks)
+            at_end=s >= path.length - 1e-6,
+            tol=tol,
+            excess=np.maximum(0.0, end_lag(robot, st, path) - tol),
+            blocking=frozenset(roll.impeded_legs),
+            needs_shift=list(roll.impeded_legs),
+        )
+
+    def bound(self, leg: int) -> float:
+        """The most a step of ``leg`` can be worth (what :meth:`worth` can return)."""
+        if not self.stance.contacts[leg] or leg in self.blocking:
+            return math.inf
+        if self.at_end:
+            return float(self.excess[leg])
+        far = float(np.linalg.norm(self.stance.feet[leg, :2] - self.credit[leg]))
+        return max(float(self.ahead[leg]), far)
+
+    def worth(self, leg: int, position: np.ndarray, new: Stance, robot: AthleteModel) -> float:
+        """Progress [m] a step of ``leg`` to ``position`` is ranked by."""
+        st = self.stance
+        delta = float((position[:2] - st.feet[leg, :2]) @ self.direction)
+        if leg in self.blocking:
+            return delta
+        if self.at_end:
+            # the chassis is there: only what brings a foot left behind up counts
+            after = max(0.0, float(end_lag(robot, new, self.path)[leg]) - self.tol)
+            return float(self.excess[leg]) - after
+        # a free leg's step is worth what it catches up on its place ahead (a foot already
+        # there gains nothing by stepping on), or how much nearer that place it lands (a
+        # recentring step)
+        settle = float(
+            np.linalg.norm(st.feet[leg, :2] - self.credit[leg])
+            - np.linalg.norm(position[:2] - self.credit[leg])
+        )
+        return max(min(delta, float(self.ahead[leg])), settle)
+
+
 class MoveGenerator:
     """Algorithm 1 over the roll model and the foothold / chassis-shift QPs.
 
@@ -128,21 +213,65 @@ class MoveGenerator:
                 s_after=roll.s_end,
                 delta=roll.distance,
             )
-        moves, needs_shift = self._steps(stance, s, path, roll, budget)
-        moves += self._shifts(stance, s, path, roll, needs_shift)
-        moves = [m for m in moves if not excluded(m.commands[0], budget.exclude)]
-        moves.sort(key=lambda m: (-m.delta, m.rank))
+        yield from self._ranked(stance, s, path, roll, budget)
+
+    def _ranked(
+        self, st: Stance, s: float, path: ChassisPath, roll: RollOutcome, budget: MoveBudget
+    ) -> Iterator[Move]:
+        """Steps and shifts by decreasing progress, each producer run only when needed.
+
+        A leg's foothold QP runs once no candidate already found beats the most that leg's
+        step could be worth (its upper bound); the shift QPs run once every leg's footholds
+        are known (they decide which legs need a shift) and no step beats the largest
+        progress a shift can make. The order is that of sorting every move up front.
+        """
+        ctx = _StepContext.at(self.robot, self.settings, st, s, path, roll, budget)
+        pending = sorted(range(6), key=lambda leg: -ctx.bound(leg))
+        direction = ctx.direction
+        shift_bound = self.settings.max_shift * float(np.abs(direction).sum())
+        shifts_done = False
+        ready: list[tuple[tuple[float, int, int], Move]] = []
+        seq = 0
         yielded = 0
-        for m in moves:
-            if yielded >= self.settings.branch:
+
+        def add(ms: list[Move]) -> None:
+            nonlocal seq
+            for m in ms:
+                if not excluded(m.commands[0], budget.exclude):
+                    ready.append(((-m.delta, m.rank, seq), m))
+                    seq += 1
+
+        while yielded < self.settings.branch:
+            bound = max((ctx.bound(leg) for leg in pending), default=-math.inf)
+            if not shifts_done:
+                bound = max(bound, shift_bound)
+            ready.sort(key=lambda km: km[0])
+            if ready and -ready[0][0][0] > bound:
+                _, m = ready.pop(0)
+                if self._verify(st, m):
+                    yielded += 1
+                    yield m
+                continue
+            if pending:
+                add(self._leg_steps(ctx, pending.pop(0)))
+            elif not shifts_done:
+                shifts_done = True
+                add(self._shifts(st, s, path, roll, ctx.needs_shift))
+            elif ready:
+                _, m = ready.pop(0)
+                if self._verify(st, m):
+                    yielded += 1
+                    yield m
+            else:
                 return
-            if self._verify(stance, m):
-                yielded += 1
-                yield m
 
     # ------------------------------------------------------------------ checks on demand
     def _verify(self, stance: Stance, m: Move) -> bool:
-        """The costly checks of a candidate, run only when the search reaches it."""
+        """The costly checks of a candidate, run only when the search reaches it.
+
+        The end stance's margin and torque; a step's C-space checks (IK, collisions along the
+        vertical lift-off and touch-down); a shift's half-way stance.
+        """
         if m.verified:
             return True
         new = m.stances[-1]
@@ -150,6 +279,15 @@ class MoveGenerator:
             return False
         if m.target is not None and not self.feas.step_ok(stance, m.leg, m.target):
             return False
+        c = m.commands[0]
+        if isinstance(c, ShiftChassis):
+            # the transition too: the stance half-way (feet fixed, the chassis moving)
+            try:
+                mid = stance.shifted(0.5 * c.delta)
+            except SolveError:
+                return False
+            if not self.feas.is_stable(mid):
+                return False
         m.verified = True
         return True
 
@@ -169,105 +307,65 @@ class MoveGenerator:
         return out
 
     # ------------------------------------------------------------------ steps
-    def _steps(
-        self, st: Stance, s: float, path: ChassisPath, roll: RollOutcome, budget: MoveBudget
-    ) -> tuple[list[Move], list[int]]:
-        """Step candidates of every leg (unverified) and the legs that need a shift first."""
-        cfg = self.settings
-        direction = path.direction_at(s)
-        moves: list[Move] = []
-        needs_shift: list[int] = list(roll.impeded_legs)
-        blocking = set(roll.impeded_legs)
-        # a free foot is credited with the progress up to its hexagon place ``lookahead``
-        # further along the plan; a step aims ``1 / step_pull`` beyond that (both at most
-        # the plan's end); the foothold QP pulls to ``aim - d / step_pull``, so that an
-        # unconstrained step lands on the aim
-        credit = self.robot.nominal_foot_xy(path.pose_at(s + cfg.lookahead))
-        aim = self.robot.nominal_foot_xy(path.pose_at(s + cfg.lookahead + 1.0 / cfg.step_pull))
-        pull_to = aim - direction[None, :] / cfg.step_pull
-        ahead = (credit - st.feet[:, :2]) @ direction
-        # at the end of the plan: how far each foot is behind its final place beyond the
-        # settle tolerance (what the goal test checks)
-        at_end = s >= path.length - 1e-6
-        tol = budget.settle_tolerance if budget.settle_tolerance is not None else math.inf
-        excess = np.maximum(0.0, end_lag(self.robot, st, path) - tol)
-        for leg in range(6):
-            fh = self.feas.foothold(
-                st,
-                leg,
-                direction=tuple(float(v) for v in direction),
-                # a lifted foot may be put down anywhere, even behind: it only helps;
-                # so may a foot ahead of its place step back towards it
-                min_progress=0.0 if st.contacts[leg] and ahead[leg] > 0 else None,
-                max_torque=1.0 if not st.contacts[leg] else cfg.max_torque_ratio,
-                nominal=tuple(float(v) for v in pull_to[leg]),
-                pull=cfg.step_pull,
-            )
-            if fh is None:
+    def _leg_steps(self, ctx: _StepContext, leg: int) -> list[Move]:
+        """Step candidates of ``leg`` (unverified); notes in ``ctx`` if it needs a shift."""
+        cfg, st, direction = self.settings, ctx.stance, ctx.direction
+        fh = self.feas.foothold(
+            st,
+            leg,
+            direction=tuple(float(v) for v in direction),
+            # a lifted foot may be put down anywhere, even behind: it only helps;
+            # so may a foot ahead of its place step back towards it
+            min_progress=0.0 if st.contacts[leg] and ctx.ahead[leg] > 0 else None,
+            max_torque=1.0 if not st.contacts[leg] else cfg.max_torque_ratio,
+            nominal=tuple(float(v) for v in ctx.pull_to[leg]),
+            pull=cfg.step_pull,
+        )
+        if fh is None:
+            return []
+        if fh.status is Status.NEEDS_SHIFT:
+            ctx.needs_shift.append(leg)
+            return []
+        if fh.status is not Status.OK:
+            return []
+        lifted_already = not st.contacts[leg]
+        swing = st.with_contacts([bool(c) and i != leg for i, c in enumerate(st.contacts)])
+        swing_margin = margin_of(st) if lifted_already else margin_of(swing)
+        if not lifted_already and (
+            swing_margin < cfg.margin - 1e-9 or not self.feas.torque_ok(swing)
+        ):
+            ctx.needs_shift.append(leg)
+            return []
+        moves = []
+        for c in fh.candidates[: cfg.p]:
+            new = c.stance
+            if not new.contacts[leg]:
                 continue
-            if fh.status is Status.NEEDS_SHIFT:
-                needs_shift.append(leg)
+            delta = ctx.worth(leg, c.position, new, self.robot)
+            if lifted_already:
+                delta = max(delta, 0.05) + 10.0  # putting a lifted foot down comes first
+            if delta <= 0.02:
                 continue
-            if fh.status is not Status.OK:
-                continue
-            lifted_already = not st.contacts[leg]
-            swing_margin = (
-                margin_of(st)
-                if lifted_already
-                else margin_of(
-                    st.with_contacts([bool(c) and i != leg for i, c in enumerate(st.contacts)])
+            pos = np.asarray(c.position, dtype=float)
+            blocked = ctx.roll.blocked
+            moves.append(
+                Move(
+                    commands=[Step(leg=leg, target=pos)],
+                    stances=[new],
+                    rationale=[
+                        f"step leg {leg} {delta:.2f} m forward onto "
+                        f"z={pos[2]:.2f} m (foothold QP candidate), margin "
+                        f"{margin_of(new):.2f} m" + (f"; {blocked}" if blocked else "")
+                    ],
+                    s_after=ctx.s,
+                    delta=delta,
+                    margins=[min(swing_margin, margin_of(new))],
+                    leg=leg,
+                    verified=False,
+                    target=pos,
                 )
             )
-            if not lifted_already and (
-                swing_margin < cfg.margin - 1e-9
-                or not self.feas.torque_ok(
-                    st.with_contacts([bool(c) and i != leg for i, c in enumerate(st.contacts)])
-                )
-            ):
-                needs_shift.append(leg)
-                continue
-            for c in fh.candidates[: cfg.p]:
-                new = c.stance
-                if not new.contacts[leg]:
-                    continue
-                delta = float((c.position[:2] - st.feet[leg, :2]) @ direction)
-                if leg not in blocking and at_end:
-                    # the chassis is there: only what brings a foot left behind up counts
-                    after = max(0.0, float(end_lag(self.robot, new, path)[leg]) - tol)
-                    delta = float(excess[leg]) - after
-                elif leg not in blocking:
-                    # a free leg's step is worth what it catches up on its place ahead (a
-                    # foot already there gains nothing by stepping on), or how much nearer
-                    # that place it lands (a recentring step)
-                    settle = float(
-                        np.linalg.norm(st.feet[leg, :2] - credit[leg])
-                        - np.linalg.norm(c.position[:2] - credit[leg])
-                    )
-                    delta = max(min(delta, float(ahead[leg])), settle)
-                if lifted_already:
-                    delta = max(delta, 0.05) + 10.0  # putting a lifted foot down comes first
-                if delta <= 0.02:
-                    continue
-                pos = np.asarray(c.position, dtype=float)
-                moves.append(
-                    Move(
-                        commands=[Step(leg=leg, target=pos)],
-                        stances=[new],
-                        rationale=[
-                            f"step leg {leg} {delta:.2f} m forward onto "
-                            f"z={pos[2]:.2f} m (foothold QP candidate), margin "
-                            f"{margin_of(new):.2f} m"
-                            + (f"; {roll.blocked}" if roll.blocked else "")
-                        ],
-                        s_after=s,
-                        delta=delta,
-                        margins=[min(swing_margin, margin_of(new))],
-                        leg=leg,
-                        verified=False,
-                        target=pos,
-                    )
-                )
-        return moves, needs_shift
+        return moves
 
     # ------------------------------------------------------------------ shifts
     def _shifts(
