@@ -48,7 +48,8 @@ def atlas(kind: str = "sample") -> list[tuple[float, float, float]]:
     """The atlas cases ``(signed height [m], distance [m], angle [deg])``.
 
     ``"full"``: every height with every angle, the distance cycling through ``DISTANCES``
-    (44 cases); ``"sample"``: 6 of them spread over the ranges.
+    (44 cases); ``"half"``: every other one of those (22: every height, two angles each);
+    ``"sample"``: 6 spread over the ranges.
     """
     heights = [*UPS, *(-d for d in DOWNS)]
     cases = []
@@ -59,6 +60,9 @@ def atlas(kind: str = "sample") -> list[tuple[float, float, float]]:
             k += 1
     if kind == "full":
         return cases
+    if kind == "half":  # heights alternately at 0 and 30 deg, and at 15 and 45 deg
+        n = len(ANGLES)
+        return [c for i, c in enumerate(cases) if (i % n + i // n) % 2 == 0]
     return [(0.3, 3.4, 0.0), (0.5, 4.9, 30.0), (0.6, 2.8, 45.0), (-0.3, 4.1, 15.0),
             (-0.5, 6.5, 45.0), (0.1, 5.7, 15.0)]  # fmt: skip
 
@@ -207,7 +211,7 @@ def _row(robot, terrain, start, goal, chassis=True, **kw):
 
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--atlas", choices=("none", "sample", "full"), default="sample")
+    ap.add_argument("--atlas", choices=("none", "sample", "half", "full"), default="sample")
     ap.add_argument("--execute", type=int, default=0, help="OK atlas plans to simulate")
     ap.add_argument("--no-boulders", action="store_true")
     ap.add_argument("--cases", type=str, default="", help="'h,d,a;h,d,a' instead of the atlas")

@@ -27,7 +27,11 @@ from athlete_opt.robot import AthleteModel
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 
-__all__ = ["Move", "MoveGenerator", "end_lag", "excluded"]
+__all__ = ["ENABLE_BONUS", "Move", "MoveGenerator", "end_lag", "excluded"]
+
+#: Rank bonus [m] of a shift that lets a leg blocking the roll be lifted (the paper's "shift
+#: before a lift that needs it"): above the steps of the legs that do not block the roll.
+ENABLE_BONUS = 1.0
 
 
 @dataclass
@@ -227,9 +231,13 @@ class MoveGenerator:
         """
         ctx = _StepContext.at(self.robot, self.settings, st, s, path, roll, budget)
         pending = sorted(range(6), key=lambda leg: -ctx.bound(leg))
-        direction = ctx.direction
-        shift_bound = self.settings.max_shift * float(np.abs(direction).sum())
-        shifts_done = False
+        shift_bound = self.settings.max_shift * float(np.abs(ctx.direction).sum())
+        # producers not yet run: "enable" (shifts that let a leg blocking the roll be lifted,
+        # ranked ENABLE_BONUS above their progress), "shifts" (the others; they need every
+        # leg's foothold status)
+        todo = {"shifts": shift_bound}
+        if any(st.contacts[leg] for leg in ctx.blocking):
+            todo["enable"] = ENABLE_BONUS + shift_bound
         ready: list[tuple[tuple[float, int, int], Move]] = []
         seq = 0
         yielded = 0
@@ -242,9 +250,8 @@ class MoveGenerator:
                     seq += 1
 
         while yielded < self.settings.branch:
-            bound = max((ctx.bound(leg) for leg in pending), default=-math.inf)
-            if not shifts_done:
-                bound = max(bound, shift_bound)
+            leg_bound = ctx.bound(pending[0]) if pending else -math.inf
+            bound = max([leg_bound, *todo.values()])
             ready.sort(key=lambda km: km[0])
             if ready and -ready[0][0][0] > bound:
                 _, m = ready.pop(0)
@@ -252,11 +259,18 @@ class MoveGenerator:
                     yielded += 1
                     yield m
                 continue
-            if pending:
+            if "enable" in todo and todo["enable"] >= leg_bound:
+                del todo["enable"]
+                legs = [leg for leg in roll.impeded_legs if st.contacts[leg]]
+                add(self._shifts(st, s, path, legs, ENABLE_BONUS))
+            elif pending:
                 add(self._leg_steps(ctx, pending.pop(0)))
-            elif not shifts_done:
-                shifts_done = True
-                add(self._shifts(st, s, path, roll, ctx.needs_shift))
+            elif "shifts" in todo:
+                del todo["shifts"]
+                legs = [leg for leg in ctx.needs_shift if leg not in ctx.blocking]
+                if not ctx.needs_shift:
+                    legs = self._most_lagging(st, ctx.direction)
+                add(self._shifts(st, s, path, legs, 0.0))
             elif ready:
                 _, m = ready.pop(0)
                 if self._verify(st, m):
@@ -368,34 +382,29 @@ class MoveGenerator:
         return moves
 
     # ------------------------------------------------------------------ shifts
-    def _shifts(
-        self,
-        st: Stance,
-        s: float,
-        path: ChassisPath,
-        roll: RollOutcome,
-        needs_shift: list[int],
-    ) -> list[Move]:
-        """Chassis shifts that let a blocked leg be lifted.
+    def _most_lagging(self, st: Stance, direction: np.ndarray) -> list[int]:
+        """The foot in contact furthest behind its hexagon place (relative to the chassis)."""
+        lag = (st.feet[:, :2] - st.chassis.translation[:2]) @ direction
+        nominal = (self.robot.nominal_foot_xy(st.pose2) - st.pose2.xy) @ direction
+        order = np.argsort(lag - nominal, kind="stable")
+        return [int(i) for i in order if st.contacts[i]][:1]
 
-        For the roll's impeded legs and the legs whose foothold QP said NEEDS_SHIFT, else one
-        for the most lagging foot.
+    def _shifts(
+        self, st: Stance, s: float, path: ChassisPath, legs: list[int], bonus: float
+    ) -> list[Move]:
+        """Chassis shifts that let each of ``legs`` be lifted, ranked ``bonus`` [m] higher.
+
+        Two per leg: the one that makes most progress, and the smallest one (which keeps the
+        rear legs from being stretched behind the chassis).
         """
         cfg = self.settings
         direction = path.direction_at(s)
-        if not needs_shift:
-            lag = (st.feet[:, :2] - st.chassis.translation[:2]) @ direction
-            nominal = (self.robot.nominal_foot_xy(st.pose2) - st.pose2.xy) @ direction
-            order = np.argsort(lag - nominal, kind="stable")
-            needs_shift = [int(i) for i in order if st.contacts[i]][:1]
         moves: list[Move] = []
         tried: set[int] = set()
-        for leg in needs_shift:
+        for leg in legs:
             if leg in tried or not st.contacts[leg]:
                 continue
             tried.add(leg)
-            # two shifts per leg: the one that makes most progress, and the smallest one
-            # (which keeps the rear legs from being stretched behind the chassis)
             for want in (tuple(float(v) for v in direction), None):
                 sh = self.feas.shift(st, leg, direction=want, max_torque=cfg.max_torque_ratio)
                 if sh is None or sh.status is not Status.OK:
@@ -406,17 +415,18 @@ class MoveGenerator:
                 new = sh.stance
                 s_new = path.project(new.pose2)
                 kind = "forward" if want is not None else "smallest"
+                why = " (the roll needs that lift)" if bonus > 0 else ""
                 moves.append(
                     Move(
                         commands=[ShiftChassis(float(d[0]), float(d[1]), float(d[2]))],
                         stances=[new],
                         rationale=[
                             f"shift chassis by ({d[0]:.2f}, {d[1]:.2f}, {d[2]:.2f}) m ({kind} "
-                            f"shift) so that leg {leg} can be lifted, margin "
+                            f"shift) so that leg {leg} can be lifted{why}, margin "
                             f"{margin_of(new):.2f} m"
                         ],
                         s_after=max(s, s_new),
-                        delta=float(d[:2] @ direction),
+                        delta=bonus + float(d[:2] @ direction),
                         margins=[min(margin_of(st), margin_of(new))],
                         leg=leg,
                         rank=2 if want is not None else 1,
