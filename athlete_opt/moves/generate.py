@@ -30,8 +30,10 @@ from athlete_opt.status import Status
 __all__ = ["ENABLE_BONUS", "Move", "MoveGenerator", "end_lag", "excluded"]
 
 #: Rank bonus [m] of a shift that lets a leg blocking the roll be lifted (the paper's "shift
-#: before a lift that needs it"): above the steps of the legs that do not block the roll.
-ENABLE_BONUS = 1.0
+#: before a lift that needs it"). 0: such shifts are ranked by their progress like every move
+#: (they are still generated before the free legs' steps are, when they can rank above them);
+#: 1.0 (above the free legs' steps) turned the 0.5 m ledge's OK plan into a partial one.
+ENABLE_BONUS = 0.0
 
 
 @dataclass
@@ -236,7 +238,7 @@ class MoveGenerator:
         # ranked ENABLE_BONUS above their progress), "shifts" (the others; they need every
         # leg's foothold status)
         todo = {"shifts": shift_bound}
-        if any(st.contacts[leg] for leg in ctx.blocking):
+        if any(st.contacts[leg] for leg in ctx.blocking):  # generated apart, maybe earlier
             todo["enable"] = ENABLE_BONUS + shift_bound
         ready: list[tuple[tuple[float, int, int], Move]] = []
         seq = 0
