@@ -87,7 +87,7 @@ def test_ledge_climb_ends_with_six_feet_on_top(robot, height):
     ledge = ao.Terrain.ledge(height=height, distance=3.0)
     st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), ledge)
     mp = ao.MovePlanner(robot, ledge)
-    plan = mp.plan(st, straight(0.0, 6.0), max_moves=14, max_nodes=150, timeout=300)
+    plan = mp.plan(st, straight(0.0, 6.0), max_moves=14, max_nodes=150)
     assert plan.status is ao.Status.OK, plan.failed_goal
     final = plan.final_stance
     assert final.contacts.all()
@@ -175,9 +175,9 @@ def test_backtracking_solves_what_greedy_cannot(robot):
     st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), t)
     poses = [ao.Pose2(x, 0.0, 0.0) for x in np.linspace(0.0, 3.0, 7)]
     mp = MovePlanner(robot, t)
-    greedy = mp.plan(st, poses, max_moves=6, backtrack=False, timeout=120, max_nodes=50)
+    greedy = mp.plan(st, poses, max_moves=6, backtrack=False, max_nodes=50)
     assert greedy.status is not ao.Status.OK
-    full = mp.plan(st, poses, max_moves=6, timeout=120, max_nodes=50)
+    full = mp.plan(st, poses, max_moves=6, max_nodes=50)
     assert full.status is ao.Status.OK, full.failed_goal
     assert full.nodes_expanded > len(full.commands)  # it did back up
     verify_plan(robot, t, full, mp.margin)
@@ -203,7 +203,7 @@ def test_boulder_field_mostly_rolled(robot, density):
     )
     assert cplan.status is ao.Status.OK
     mp = MovePlanner(robot, t)
-    plan = mp.plan(st, cplan, max_moves=10, timeout=60, max_nodes=60)
+    plan = mp.plan(st, cplan, max_moves=10, max_nodes=60)
     assert plan.status is ao.Status.OK, plan.failed_goal
     verify_plan(robot, t, plan, mp.margin)
     assert plan.rolled_distance >= 0.8 * plan.goal_progress

@@ -36,6 +36,10 @@ __all__ = ["RollModel"]
 
 #: Increments between torque checks of the intermediate stances of a roll.
 _CHECK_EVERY = 4
+#: Roll distance per metre of descent [m/m] a wheel put down while rolling takes to touch down
+#: (the simulator's put-down: ~0.6 m of roll for a 0.5 m descent). Until then the leg does not
+#: carry load: a lift in that stretch is checked with it still in the air.
+TOUCH_DOWN_PER_DESCENT = 1.3
 
 
 @dataclass
@@ -93,6 +97,7 @@ class _Roll:
     stances: list[Stance] = field(default_factory=list)
     margins: list[float] = field(default_factory=list)
     events: list[tuple[int, str, float]] = field(default_factory=list)
+    transit: dict[int, float] = field(default_factory=dict)  # leg -> progress it touches down
 
     def copy(self) -> _Roll:
         return _Roll(
@@ -108,6 +113,7 @@ class _Roll:
             list(self.stances),
             list(self.margins),
             list(self.events),
+            dict(self.transit),
         )
 
 
@@ -301,6 +307,8 @@ class RollModel:
                 continue
             if not self.feas.is_stable(cand):
                 continue
+            descent = max(0.0, float(r.lifted_z[i]) - zg)
+            r.transit[i] = r.s + TOUCH_DOWN_PER_DESCENT * descent
             r.contacts, r.lifted_z, r.cur = c2, lz, cand
             r.seg_min = min(r.seg_min, margin_of(cand))
             r.events.append((i, "put_down", r.s))
@@ -322,8 +330,14 @@ class RollModel:
         c2 = r.contacts.copy()
         for i in impeded:
             c2[i] = False
-        if int((~c2).sum()) > self.settings.max_lifted or c2.sum() < 3:
-            return "too many legs would be lifted"
+        # legs put down a moment ago are still on their way down: no load on them yet
+        landing = [i for i, until in r.transit.items() if until > r.s + 1e-9 and c2[i]]
+        loaded = c2.copy()
+        loaded[landing] = False
+        if int((~loaded).sum()) > self.settings.max_lifted or loaded.sum() < 3:
+            return "too many legs would be lifted" + (
+                f" (leg {landing[0]} is still touching down)" if landing else ""
+            )
         lz = dict(r.lifted_z)
         for i in impeded:
             lz[i] = self.lift_height(track, r.s, s_stop, rel, i)
@@ -331,11 +345,13 @@ class RollModel:
             cand = self.stance_at(r.cur, rel, pose_c, c2, lz, h_body)
         except SolveError as exc:
             return f"the lifted leg cannot reach: {exc}"
-        m = margin_of(cand)
+        check = cand.with_contacts(loaded) if landing else cand
+        m = margin_of(check)
+        still = f" while leg {landing[0]} touches down" if landing else ""
         if m < self.settings.margin:
-            return f"lifting would leave margin {m:.2f} m"
-        if not self.feas.torque_ok(cand):
-            return "lifting would exceed a joint torque"
+            return f"lifting would leave margin {m:.2f} m{still}"
+        if not self.feas.torque_ok(check):
+            return f"lifting would exceed a joint torque{still}"
         ground = {i: float(r.cur.feet[i, 2]) for i in impeded}
         r.contacts, r.lifted_z, r.cur = c2, lz, cand
         r.seg_min = min(r.seg_min, m)

@@ -9,6 +9,7 @@ says what to change.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -30,7 +31,7 @@ def _real(
     unit: str = "",
 ) -> float:
     """``v`` as a finite float with ``lo <= v`` (``lo < v`` if ``lo_open``) and ``v <= hi``."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
+    if isinstance(v, bool) or not isinstance(v, numbers.Real):
         raise InvalidInput(f"{name} must be a number{unit}, got {v!r}")
     x = float(v)
     if not math.isfinite(x):
@@ -44,7 +45,7 @@ def _real(
 
 def _count(name: str, v: Any, lo: int = 1, hi: int | None = None) -> int:
     """``v`` as an int in ``[lo, hi]`` (bools and floats refused)."""
-    if isinstance(v, bool) or not isinstance(v, int):
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral):
         raise InvalidInput(f"{name} must be an integer >= {lo}, got {v!r}")
     if v < lo or (hi is not None and v > hi):
         rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
