@@ -24,6 +24,17 @@ def line(x0, x1, y=0.0, step=0.5):
     return [ao.Pose2(x0 + k * (x1 - x0) / n, y, 0.0) for k in range(n + 1)]
 
 
+def rounded(x):
+    """``x`` (a command's dict) with every number rounded to 1e-6."""
+    if isinstance(x, dict):
+        return {k: rounded(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [rounded(v) for v in x]
+    if isinstance(x, float):
+        return round(x, 6) + 0.0
+    return x
+
+
 def replay(robot, terrain, prev, command):
     """(pose, feet xy, contacts) the command produces from ``prev``, computed here."""
     pose = prev.pose2
@@ -99,7 +110,10 @@ def test_same_plan_under_cpu_load(robot):
         hog.kill()
         hog.wait()
     assert quiet.commands, quiet.failed_goal
-    assert [c.to_dict() for c in busy.commands] == [c.to_dict() for c in quiet.commands]
+    # the same commands, to a micrometre (the QP backends' last bits vary from run to run)
+    assert [rounded(c.to_dict()) for c in busy.commands] == [
+        rounded(c.to_dict()) for c in quiet.commands
+    ]
     assert busy.status is quiet.status and busy.nodes_expanded == quiet.nodes_expanded
     # a wall-clock limit is still there when asked for: a tiny one stops the search
     rushed = MovePlanner(robot, t).plan(st, poses, max_moves=5, max_nodes=8, timeout=1e-6)
