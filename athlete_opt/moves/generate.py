@@ -1,0 +1,438 @@
+"""Move generation: the paper's Algorithm 1 (SELECT-GOOD-MOVES) at one search node.
+
+The roll, if the maximum rollable distance along the chassis plan is positive, comes first;
+then steps (``p`` foothold candidates per leg, from the foothold QP) and chassis shifts (from
+the chassis-shift QP), ordered by the progress they make. The costly checks of a candidate
+(the stability of its end stance and the C-space planner's search-free step checks) run only
+when the search asks for it, in that order, so a node whose first child succeeds pays for one.
+World frame: x forward, y left, z up [m].
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from athlete_opt.commands import Command, Roll, ShiftChassis, Step
+from athlete_opt.errors import SolveError
+from athlete_opt.moves.feasibility import Feasibility, margin_of
+from athlete_opt.moves.path import ChassisPath
+from athlete_opt.moves.plan import RollOutcome
+from athlete_opt.moves.roll import RollModel
+from athlete_opt.moves.settings import MoveBudget, MoveSettings
+from athlete_opt.robot import AthleteModel
+from athlete_opt.stance import Stance
+from athlete_opt.status import Status
+
+__all__ = ["ENABLE_BONUS", "Move", "MoveGenerator", "end_lag", "excluded"]
+
+#: Rank bonus [m] of a shift that lets a leg blocking the roll be lifted (the paper's "shift
+#: before a lift that needs it"). 0: such shifts are ranked by their progress like every move
+#: (they are still generated before the free legs' steps are, when they can rank above them);
+#: 1.0 (above the free legs' steps) turned the 0.5 m ledge's OK plan into a partial one.
+ENABLE_BONUS = 0.0
+
+
+@dataclass
+class Move:
+    """One branch of a search node: one or more commands and the stances they produce.
+
+    Attributes:
+        commands: the commands (a roll across several plan segments is several).
+        stances: the stance after each command.
+        rationale: why, one line per command.
+        s_after: progress [m] along the chassis plan after the move.
+        delta: the progress Algorithm 1 ranks by [m].
+        margins: smallest support margin [m] during each command.
+        leg: the leg a step moves or a shift frees (-1 for a roll).
+        rank: ties of the ordering: 0 step, 1 smallest shift, 2 forward shift.
+        verified: the end stance's stability (and a step's C-space checks) were checked.
+    """
+
+    commands: list[Command]
+    stances: list[Stance]
+    rationale: list[str]
+    s_after: float
+    delta: float
+    margins: list[float]
+    leg: int = -1
+    rank: int = 0
+    verified: bool = True
+    target: np.ndarray | None = field(default=None, repr=False)
+
+
+def end_lag(robot: AthleteModel, stance: Stance, path: ChassisPath) -> np.ndarray:
+    """``(6,)`` how far [m] each foot is behind its hexagon place at the path's end.
+
+    "Behind" is along the final direction of travel, from the foot's place in the nominal
+    hexagon of the last chassis pose.
+    """
+    nominal = robot.nominal_foot_xy(path.poses[-1])
+    return (nominal - stance.feet[:, :2]) @ path.direction_at(path.length)
+
+
+def excluded(c: Command, exclude: tuple[Command, ...]) -> bool:
+    """True if ``c`` repeats an excluded command.
+
+    A step of the same leg within 0.15 m of the same target, a shift within 0.05 m, a roll
+    within 0.1 m and 0.05 rad of heading.
+    """
+    for e in exclude:
+        if type(e) is not type(c):
+            continue
+        if isinstance(c, Step) and isinstance(e, Step) and e.leg == c.leg:
+            if np.linalg.norm(np.asarray(e.target) - np.asarray(c.target)) < 0.15:
+                return True
+        elif isinstance(c, ShiftChassis) and isinstance(e, ShiftChassis):
+            if np.linalg.norm(e.delta - c.delta) < 0.05:
+                return True
+        elif isinstance(c, Roll) and isinstance(e, Roll):
+            if abs(e.distance - c.distance) < 0.1 and abs(e.heading - c.heading) < 0.05:
+                return True
+    return False
+
+
+@dataclass
+class _StepContext:
+    """What every leg's step candidates at one node share (see :meth:`worth`)."""
+
+    stance: Stance
+    s: float
+    path: ChassisPath
+    roll: RollOutcome
+    direction: np.ndarray
+    credit: np.ndarray
+    pull_to: np.ndarray
+    ahead: np.ndarray
+    at_end: bool
+    tol: float
+    excess: np.ndarray
+    blocking: frozenset[int]
+    needs_shift: list[int]
+
+    @classmethod
+    def at(
+        cls,
+        robot: AthleteModel,
+        cfg: MoveSettings,
+        st: Stance,
+        s: float,
+        path: ChassisPath,
+        roll: RollOutcome,
+        budget: MoveBudget,
+    ) -> _StepContext:
+        direction = path.direction_at(s)
+        # a free foot is credited with the progress up to its hexagon place ``lookahead``
+        # further along the plan; a step aims ``1 / step_pull`` beyond that (both at most
+        # the plan's end); the foothold QP pulls to ``aim - d / step_pull``, so that an
+        # unconstrained step lands on the aim
+        credit = robot.nominal_foot_xy(path.pose_at(s + cfg.lookahead))
+        aim = robot.nominal_foot_xy(path.pose_at(s + cfg.lookahead + 1.0 / cfg.step_pull))
+        tol = budget.settle_tolerance if budget.settle_tolerance is not None else math.inf
+        return cls(
+            stance=st,
+            s=s,
+            path=path,
+            roll=roll,
+            direction=direction,
+            credit=credit,
+            pull_to=aim - direction[None, :] / cfg.step_pull,
+            ahead=(credit - st.feet[:, :2]) @ direction,
+            # at the end of the plan: how far each foot is behind its final place beyond
+            # the settle tolerance (what the goal test checks)
+            at_end=s >= path.length - 1e-6,
+            tol=tol,
+            excess=np.maximum(0.0, end_lag(robot, st, path) - tol),
+            blocking=frozenset(roll.impeded_legs),
+            needs_shift=list(roll.impeded_legs),
+        )
+
+    def bound(self, leg: int) -> float:
+        """The most a step of ``leg`` can be worth (what :meth:`worth` can return)."""
+        if not self.stance.contacts[leg] or leg in self.blocking:
+            return math.inf
+        if self.at_end:
+            return float(self.excess[leg])
+        far = float(np.linalg.norm(self.stance.feet[leg, :2] - self.credit[leg]))
+        return max(float(self.ahead[leg]), far)
+
+    def worth(self, leg: int, position: np.ndarray, new: Stance, robot: AthleteModel) -> float:
+        """Progress [m] a step of ``leg`` to ``position`` is ranked by."""
+        st = self.stance
+        delta = float((position[:2] - st.feet[leg, :2]) @ self.direction)
+        if leg in self.blocking:
+            return delta
+        if self.at_end:
+            # the chassis is there: only what brings a foot left behind up counts
+            after = max(0.0, float(end_lag(robot, new, self.path)[leg]) - self.tol)
+            return float(self.excess[leg]) - after
+        # a free leg's step is worth what it catches up on its place ahead (a foot already
+        # there gains nothing by stepping on), or how much nearer that place it lands (a
+        # recentring step)
+        settle = float(
+            np.linalg.norm(st.feet[leg, :2] - self.credit[leg])
+            - np.linalg.norm(position[:2] - self.credit[leg])
+        )
+        return max(min(delta, float(self.ahead[leg])), settle)
+
+
+class MoveGenerator:
+    """Algorithm 1 over the roll model and the foothold / chassis-shift QPs.
+
+    Args:
+        robot: the robot model.
+        settings: validated planner settings.
+        feasibility: the memoised checks and QPs.
+        roll: the roll model.
+    """
+
+    def __init__(
+        self,
+        robot: AthleteModel,
+        settings: MoveSettings,
+        feasibility: Feasibility,
+        roll: RollModel,
+    ) -> None:
+        self.robot = robot
+        self.settings = settings
+        self.feas = feasibility
+        self.roll = roll
+
+    def select_good_moves(
+        self, stance: Stance, s: float, path: ChassisPath, budget: MoveBudget
+    ) -> Iterator[Move]:
+        """Yield the moves from ``stance`` (at progress ``s``), most favoured first."""
+        roll = self.roll.max_roll(stance, path, s, path.length)
+        if (
+            roll.distance > 1e-6
+            and roll.commands
+            and not excluded(roll.commands[0], budget.exclude)
+        ):
+            yield Move(
+                commands=roll.commands,
+                stances=roll.stances,
+                margins=roll.margins,
+                rationale=self._roll_rationale(roll),
+                s_after=roll.s_end,
+                delta=roll.distance,
+            )
+        yield from self._ranked(stance, s, path, roll, budget)
+
+    def _ranked(
+        self, st: Stance, s: float, path: ChassisPath, roll: RollOutcome, budget: MoveBudget
+    ) -> Iterator[Move]:
+        """Steps and shifts by decreasing progress, each producer run only when needed.
+
+        A leg's foothold QP runs once no candidate already found beats the most that leg's
+        step could be worth (its upper bound); the shift QPs run once every leg's footholds
+        are known (they decide which legs need a shift) and no step beats the largest
+        progress a shift can make. The order is that of sorting every move up front.
+        """
+        ctx = _StepContext.at(self.robot, self.settings, st, s, path, roll, budget)
+        pending = sorted(range(6), key=lambda leg: -ctx.bound(leg))
+        shift_bound = self.settings.max_shift * float(np.abs(ctx.direction).sum())
+        # producers not yet run: "enable" (shifts that let a leg blocking the roll be lifted,
+        # ranked ENABLE_BONUS above their progress), "shifts" (the others; they need every
+        # leg's foothold status)
+        todo = {"shifts": shift_bound}
+        if any(st.contacts[leg] for leg in ctx.blocking):  # generated apart, maybe earlier
+            todo["enable"] = ENABLE_BONUS + shift_bound
+        ready: list[tuple[tuple[float, int, int], Move]] = []
+        seq = 0
+        yielded = 0
+
+        def add(ms: list[Move]) -> None:
+            nonlocal seq
+            for m in ms:
+                if not excluded(m.commands[0], budget.exclude):
+                    ready.append(((-m.delta, m.rank, seq), m))
+                    seq += 1
+
+        while yielded < self.settings.branch:
+            leg_bound = ctx.bound(pending[0]) if pending else -math.inf
+            bound = max([leg_bound, *todo.values()])
+            ready.sort(key=lambda km: km[0])
+            if ready and -ready[0][0][0] > bound:
+                _, m = ready.pop(0)
+                if self._verify(st, m):
+                    yielded += 1
+                    yield m
+                continue
+            if "enable" in todo and todo["enable"] >= leg_bound:
+                del todo["enable"]
+                legs = [leg for leg in roll.impeded_legs if st.contacts[leg]]
+                add(self._shifts(st, s, path, legs, ENABLE_BONUS))
+            elif pending:
+                add(self._leg_steps(ctx, pending.pop(0)))
+            elif "shifts" in todo:
+                del todo["shifts"]
+                legs = [leg for leg in ctx.needs_shift if leg not in ctx.blocking]
+                if not ctx.needs_shift:
+                    legs = self._most_lagging(st, ctx.direction)
+                add(self._shifts(st, s, path, legs, 0.0))
+            elif ready:
+                _, m = ready.pop(0)
+                if self._verify(st, m):
+                    yielded += 1
+                    yield m
+            else:
+                return
+
+    # ------------------------------------------------------------------ checks on demand
+    def _verify(self, stance: Stance, m: Move) -> bool:
+        """The costly checks of a candidate, run only when the search reaches it.
+
+        The end stance's margin and torque; a step's C-space checks (IK, collisions along the
+        vertical lift-off and touch-down); a shift's half-way stance.
+        """
+        if m.verified:
+            return True
+        new = m.stances[-1]
+        if not self.feas.is_stable(new):
+            return False
+        if m.target is not None and not self.feas.step_ok(stance, m.leg, m.target):
+            return False
+        c = m.commands[0]
+        if isinstance(c, ShiftChassis):
+            # the transition too: the stance half-way (feet fixed, the chassis moving)
+            try:
+                mid = stance.shifted(0.5 * c.delta)
+            except SolveError:
+                return False
+            if not self.feas.is_stable(mid):
+                return False
+        m.verified = True
+        return True
+
+    def _roll_rationale(self, roll: RollOutcome) -> list[str]:
+        out = []
+        for c, st in zip(roll.commands, roll.stances, strict=True):
+            lifts = ""
+            if isinstance(c, Roll) and c.schedule:
+                lifts = "; " + ", ".join(
+                    f"{e.action.replace('_', ' ')} leg {e.leg} at {e.at:.2f} m" for e in c.schedule
+                )
+            end = f"; then {roll.blocked}" if roll.blocked and c is roll.commands[-1] else ""
+            out.append(
+                f"roll first (Algorithm 1): {c.describe()}{lifts}, margin "
+                f"{margin_of(st):.2f} m{end}"
+            )
+        return out
+
+    # ------------------------------------------------------------------ steps
+    def _leg_steps(self, ctx: _StepContext, leg: int) -> list[Move]:
+        """Step candidates of ``leg`` (unverified); notes in ``ctx`` if it needs a shift."""
+        cfg, st, direction = self.settings, ctx.stance, ctx.direction
+        fh = self.feas.foothold(
+            st,
+            leg,
+            direction=tuple(float(v) for v in direction),
+            # a lifted foot may be put down anywhere, even behind: it only helps;
+            # so may a foot ahead of its place step back towards it
+            min_progress=0.0 if st.contacts[leg] and ctx.ahead[leg] > 0 else None,
+            max_torque=1.0 if not st.contacts[leg] else cfg.max_torque_ratio,
+            nominal=tuple(float(v) for v in ctx.pull_to[leg]),
+            pull=cfg.step_pull,
+        )
+        if fh is None:
+            return []
+        if fh.status is Status.NEEDS_SHIFT:
+            ctx.needs_shift.append(leg)
+            return []
+        if fh.status is not Status.OK:
+            return []
+        lifted_already = not st.contacts[leg]
+        swing = st.with_contacts([bool(c) and i != leg for i, c in enumerate(st.contacts)])
+        swing_margin = margin_of(st) if lifted_already else margin_of(swing)
+        if not lifted_already and (
+            swing_margin < cfg.margin - 1e-9 or not self.feas.torque_ok(swing)
+        ):
+            ctx.needs_shift.append(leg)
+            return []
+        moves = []
+        for c in fh.candidates[: cfg.p]:
+            new = c.stance
+            if not new.contacts[leg]:
+                continue
+            delta = ctx.worth(leg, c.position, new, self.robot)
+            if lifted_already:
+                delta = max(delta, 0.05) + 10.0  # putting a lifted foot down comes first
+            if delta <= 0.02:
+                continue
+            pos = np.asarray(c.position, dtype=float)
+            blocked = ctx.roll.blocked
+            moves.append(
+                Move(
+                    commands=[Step(leg=leg, target=pos)],
+                    stances=[new],
+                    rationale=[
+                        f"step leg {leg} {delta:.2f} m forward onto "
+                        f"z={pos[2]:.2f} m (foothold QP candidate), margin "
+                        f"{margin_of(new):.2f} m" + (f"; {blocked}" if blocked else "")
+                    ],
+                    s_after=ctx.s,
+                    delta=delta,
+                    margins=[min(swing_margin, margin_of(new))],
+                    leg=leg,
+                    verified=False,
+                    target=pos,
+                )
+            )
+        return moves
+
+    # ------------------------------------------------------------------ shifts
+    def _most_lagging(self, st: Stance, direction: np.ndarray) -> list[int]:
+        """The foot in contact furthest behind its hexagon place (relative to the chassis)."""
+        lag = (st.feet[:, :2] - st.chassis.translation[:2]) @ direction
+        nominal = (self.robot.nominal_foot_xy(st.pose2) - st.pose2.xy) @ direction
+        order = np.argsort(lag - nominal, kind="stable")
+        return [int(i) for i in order if st.contacts[i]][:1]
+
+    def _shifts(
+        self, st: Stance, s: float, path: ChassisPath, legs: list[int], bonus: float
+    ) -> list[Move]:
+        """Chassis shifts that let each of ``legs`` be lifted, ranked ``bonus`` [m] higher.
+
+        Two per leg: the one that makes most progress, and the smallest one (which keeps the
+        rear legs from being stretched behind the chassis).
+        """
+        cfg = self.settings
+        direction = path.direction_at(s)
+        moves: list[Move] = []
+        tried: set[int] = set()
+        for leg in legs:
+            if leg in tried or not st.contacts[leg]:
+                continue
+            tried.add(leg)
+            for want in (tuple(float(v) for v in direction), None):
+                sh = self.feas.shift(st, leg, direction=want, max_torque=cfg.max_torque_ratio)
+                if sh is None or sh.status is not Status.OK:
+                    continue
+                d = np.asarray(sh.shift, dtype=float)
+                if float(np.linalg.norm(d)) < 0.01:
+                    continue
+                new = sh.stance
+                s_new = path.project(new.pose2)
+                kind = "forward" if want is not None else "smallest"
+                why = " (the roll needs that lift)" if bonus > 0 else ""
+                moves.append(
+                    Move(
+                        commands=[ShiftChassis(float(d[0]), float(d[1]), float(d[2]))],
+                        stances=[new],
+                        rationale=[
+                            f"shift chassis by ({d[0]:.2f}, {d[1]:.2f}, {d[2]:.2f}) m ({kind} "
+                            f"shift) so that leg {leg} can be lifted{why}, margin "
+                            f"{margin_of(new):.2f} m"
+                        ],
+                        s_after=max(s, s_new),
+                        delta=bonus + float(d[:2] @ direction),
+                        margins=[min(margin_of(st), margin_of(new))],
+                        leg=leg,
+                        rank=2 if want is not None else 1,
+                        verified=False,
+                    )
+                )
+        return moves
