@@ -13,12 +13,14 @@ Typical use::
 Modules: ``simulator`` (the :class:`Simulator`), ``contacts`` (penalty contact + stick-slip
 friction), ``servos`` (implicit PD servos), ``controllers`` (the onboard controllers that turn
 commands into joint references), ``sensing`` (cameras, satellite map), ``faults`` (the reality
-gap), ``state`` (results).
+gap), ``state`` (results), ``dry_run`` (a command list executed in a fresh simulator, per
+command outcomes for an operator to review).
 """
 
 from __future__ import annotations
 
 from athlete_opt.sim.contacts import ContactParams, HeightField, WheelContacts
+from athlete_opt.sim.dry_run import CommandOutcome, DryRunResult, dry_run
 from athlete_opt.sim.faults import Faults, RealityGap
 from athlete_opt.sim.sensing import Cameras, observe_terrain, satellite_map
 from athlete_opt.sim.servos import ServoGains, Servos
@@ -28,7 +30,9 @@ from athlete_opt.sim.state import ExecutionResult, RobotState, Telemetry
 __all__ = sorted(
     [
         "Cameras",
+        "CommandOutcome",
         "ContactParams",
+        "DryRunResult",
         "ExecutionResult",
         "Faults",
         "HeightField",
@@ -41,6 +45,7 @@ __all__ = sorted(
         "Simulator",
         "Telemetry",
         "WheelContacts",
+        "dry_run",
         "observe_terrain",
         "satellite_map",
     ]

@@ -290,8 +290,10 @@ class Simulator:
             raise InvalidInput(
                 f"telemetry_rate {telemetry_rate!r} Hz must divide control_rate {control_rate:g} Hz"
             )
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
-            raise InvalidInput(f"seed must be an integer or None, got {seed!r}")
+        if seed is not None and (
+            isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
+        ):
+            raise InvalidInput(f"seed must be an integer >= 0 or None, got {seed!r}")
         for name, val, typ in (
             ("faults", faults, Faults),
             ("gap", gap, RealityGap),
@@ -361,6 +363,7 @@ class Simulator:
             release_force=lim.unload_force,
         )
         self._ready = False
+        self._ratio = np.zeros(self._model.nv - 6)
         self._events: list[tuple[float, str]] = []
         # the stance shape (foot offsets in the level chassis frame) consecutive rolls keep
         self.roll_shape: np.ndarray | None = None
@@ -394,6 +397,16 @@ class Simulator:
         """Current joint references ``(42,)`` [rad] (a copy), in the order of ``v[6:]``."""
         self._need_reset()
         return self._qref.copy()
+
+    @property
+    def last_torque_ratio(self) -> np.ndarray:
+        """Largest ``|tau| / limit`` ``(42,)`` [-] of each joint over the last command or hold.
+
+        In the order of ``v[6:]`` (``servos.leg_slices`` picks a leg's joints); every control
+        tick counts (``ExecutionResult.max_torque_ratio`` is its maximum). Zeros before the
+        first command.
+        """
+        return self._ratio.copy()
 
     def _need_reset(self) -> None:
         if not self._ready:
@@ -802,6 +815,7 @@ class Simulator:
         legs: tuple[int, ...] = (),
     ) -> ExecutionResult:
         st = self.state()
+        self._ratio = np.abs(st.tau[6:]) / self.servos.limit
         return ExecutionResult(
             status=status,
             state=st,
@@ -923,7 +937,9 @@ class Simulator:
         if err is not None:
             return self._immediate(Status.UNREACHABLE, command, err)
         status, message = Status.OK, ""
-        max_ratio = 0.0
+        ratio = np.zeros(self._model.nv - 6)  # per joint, max |tau| / limit over the command
+        self._ratio = ratio
+        inv_limit = 1.0 / self.servos.limit
         track_time = 0.0
         k = 0
         legs = self.servos.leg_slices.ravel()
@@ -957,7 +973,7 @@ class Simulator:
             k += 1
             if k % self._tele_every == 0:
                 rows.append(self._sample())
-            max_ratio = max(max_ratio, float(np.max(np.abs(self._tau_applied) / self.servos.limit)))
+            np.maximum(ratio, np.abs(self._tau_applied) * inv_limit, out=ratio)
             why = self._tipping(k % self._tip_every == 0)
             if why is not None:
                 status, message = Status.TIPPED, why
@@ -1071,7 +1087,7 @@ class Simulator:
             drift=drift,
             drift_yaw=drift_yaw,
             slip=slip,
-            max_torque_ratio=max_ratio,
+            max_torque_ratio=float(ratio.max()),
             events=tuple(self._events),
         )
 
