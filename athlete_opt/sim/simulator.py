@@ -62,9 +62,16 @@ from athlete_opt.commands import (
     ShiftChassis,
     Step,
 )
-from athlete_opt.errors import InvalidInput
+from athlete_opt.errors import InvalidInput, OffMap
 from athlete_opt.geometry import signed_distance
 from athlete_opt.robot import AthleteModel
+from athlete_opt.sim.bounds import (
+    check_command,
+    check_duration,
+    describe_bounds,
+    off_map,
+    roll_duration,
+)
 from athlete_opt.sim.contacts import ContactParams, HeightField, WheelContacts
 from athlete_opt.sim.controllers import (
     Controller,
@@ -138,6 +145,10 @@ class Limits:
             counts as unloaded; the desired distribution gives every supporting foot at least
             twice this.
         unload_time: longest wait [s] for that weight shift before the leg is lifted anyway.
+        max_duration: cap [s] on the simulated time of one command (its planned duration,
+            settle included) and of one ``hold``: a longer one raises ``InvalidInput`` before
+            anything moves (:mod:`athlete_opt.sim.bounds`), so no call simulates more than
+            this plus the monitor's 30 s time-out.
 
     Raises:
         InvalidInput: a threshold that is not a finite number of the right sign.
@@ -163,6 +174,7 @@ class Limits:
     load_mu: float = 0.5
     unload_force: float = 100.0
     unload_time: float = 2.0
+    max_duration: float = 600.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -185,6 +197,7 @@ class Limits:
             "load_mu",
             "unload_force",
             "unload_time",
+            "max_duration",
         ):
             v = getattr(self, name)
             ok = isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
@@ -577,6 +590,7 @@ class Simulator:
         Raises:
             InvalidInput: ``stance`` is not a Stance of this robot, or a wheel is more than
                 5 cm inside the terrain.
+            OffMap: a wheel or the chassis of ``stance`` is not over the terrain map.
         """
         if not isinstance(stance, Stance):
             raise InvalidInput(f"reset needs a Stance, got {type(stance).__name__}")
@@ -589,6 +603,16 @@ class Simulator:
         low = hom[:, :3, 3].copy()
         low[:, 2] -= self.wheel_radii
         pen = self.ground.height(low[:, 0], low[:, 1]) - low[:, 2]
+        pts = np.vstack([low[:, :2], q[:2]])
+        lost = off_map(self.terrain, pts)
+        if lost.size:
+            i = int(lost[0])
+            what = f"wheel {i}" if i < 6 else "the chassis"
+            raise OffMap(
+                f"{what} of the stance, at {np.round(pts[i], 2).tolist()} m, "
+                f"is off the terrain map ({describe_bounds(self.terrain)}): reset on a stance "
+                "the map covers"
+            )
         if np.max(pen) > 0.05:
             i = int(np.argmax(pen))
             raise InvalidInput(
@@ -675,11 +699,13 @@ class Simulator:
         """Servo to the current joint references for ``duration`` [s] of simulated time.
 
         Raises:
-            InvalidInput: ``duration`` is not a finite number >= 0, or no reset yet.
+            InvalidInput: ``duration`` is not a finite number >= 0, is longer than
+                ``limits.max_duration``, or no reset yet.
         """
         self._need_reset()
         if not isinstance(duration, (int, float)) or not math.isfinite(duration) or duration < 0:
             raise InvalidInput(f"hold duration must be a finite number >= 0 [s], got {duration!r}")
+        check_duration(f"hold({duration:g})", float(duration), self.limits.max_duration)
         if self._tipped:
             return self._immediate(
                 Status.TIPPED, None, f"the robot has tipped over ({self._tip_reason}); reset()"
@@ -702,12 +728,19 @@ class Simulator:
           starts in the air searches for the ground up to 0.6 m below (the way to put down a
           foot an aborted command left up).
 
+        Before anything moves the command is checked (:mod:`athlete_opt.sim.bounds`): joint
+        targets beyond the URDF limits, absurd lengths or yaws, and a planned duration beyond
+        ``limits.max_duration`` raise ``InvalidInput``; a step or roll that would end off the
+        terrain map returns ``UNREACHABLE``. A wheel that leaves the map while the command runs
+        aborts it (``TRACKING_ERROR``).
+
         Returns:
-            The :class:`ExecutionResult`; a refused command (sensor drift) or one the onboard IK
-            cannot follow returns at once without moving.
+            The :class:`ExecutionResult`; a refused command (sensor drift), one the onboard IK
+            cannot follow or one that would end off the map returns at once without moving.
 
         Raises:
-            InvalidInput: not a command, or no reset yet.
+            InvalidInput: not a command, a command refused by the checks above, or no reset
+                yet.
         """
         self._need_reset()
         if not isinstance(command, Command):
@@ -727,6 +760,10 @@ class Simulator:
                 f"{self.faults.refuse_threshold:.0f} N); send Recalibrate",
                 legs=legs,
             )
+        check_command(self.robot, command, self.limits.max_duration)
+        refused = self._refuse_off_map(command)
+        if refused is not None:
+            return self._immediate(Status.UNREACHABLE, command, refused)
         ctrl = self._controller(command)
         fail_at = None
         if self.faults.failure_probability > 0.0 and not isinstance(command, Recalibrate):
@@ -736,6 +773,53 @@ class Simulator:
         if not isinstance(command, Recalibrate) and res.duration > 0.0:
             self.faults._after_command(self._rng_faults, self._drift_signs)
         return res
+
+    def _refuse_off_map(self, c: Command) -> str | None:
+        """Why a step or roll would end off the map (then it does not start), or None."""
+        m = self.measure()
+        if isinstance(c, Step):
+            pts = np.asarray(c.target[:2], dtype=float)[None]
+        elif isinstance(c, Roll):
+            r = m.feet[:, :2] - m.base.translation[:2]
+            cz, sz = math.cos(c.dyaw), math.sin(c.dyaw)
+            r = r @ np.array([[cz, sz], [-sz, cz]])
+            pts = (
+                m.base.translation[:2]
+                + c.distance * np.array([math.cos(c.heading), math.sin(c.heading)])
+                + r
+            )
+        else:
+            if isinstance(c, Rotate):
+                r = float(np.max(np.linalg.norm(m.feet[:, :2] - m.base.translation[:2], axis=1)))
+                t = roll_duration(0.0, c.dyaw, r, RollController.max_speed)
+                check_duration(c.describe(), t, self.limits.max_duration)
+            return None
+        if isinstance(c, Roll):
+            r = float(np.max(np.linalg.norm(m.feet[:, :2] - m.base.translation[:2], axis=1)))
+            t = roll_duration(c.distance, c.dyaw, r, RollController.max_speed)
+            check_duration(c.describe(), t, self.limits.max_duration)
+        lost = off_map(self.terrain, pts)
+        if not lost.size:
+            return None
+        i = int(lost[0])
+        where = np.round(pts[i], 2).tolist()
+        what = "its target" if isinstance(c, Step) else f"wheel {i}"
+        return (
+            f"{c.describe()} would take {what} to {where} m, off the terrain map "
+            f"({describe_bounds(self.terrain)}): nothing moved"
+        )
+
+    def _left_map(self) -> str | None:
+        """Why the robot has left the terrain map (a wheel over no ground), or None."""
+        feet = self.measure().feet
+        lost = off_map(self.terrain, feet[:, :2])
+        if not lost.size:
+            return None
+        i = int(lost[0])
+        return (
+            f"wheel {i} left the terrain map at {np.round(feet[i, :2], 2).tolist()} m "
+            f"({describe_bounds(self.terrain)}; no ground beyond): command aborted"
+        )
 
     def _controller(self, c: Command) -> Controller:
         lim = self.limits
@@ -933,9 +1017,16 @@ class Simulator:
         m0 = self.measure()
         base0, yaw0 = m0.base.translation.copy(), float(m0.rpy[2])
         rows = [self._sample()]
+        shape = self.roll_shape
         err = ctrl.start(self)
         if err is not None:
             return self._immediate(Status.UNREACHABLE, command, err)
+        if ctrl.nominal_duration > lim.max_duration:  # refused: undo what start() planned
+            self.roll_shape = shape
+            self.loads.unload.clear()
+            self._events = []
+            what = command.describe() if command is not None else "hold"
+            check_duration(what, ctrl.nominal_duration, lim.max_duration)
         status, message = Status.OK, ""
         ratio = np.zeros(self._model.nv - 6)  # per joint, max |tau| / limit over the command
         self._ratio = ratio
@@ -974,7 +1065,15 @@ class Simulator:
             if k % self._tele_every == 0:
                 rows.append(self._sample())
             np.maximum(ratio, np.abs(self._tau_applied) * inv_limit, out=ratio)
-            why = self._tipping(k % self._tip_every == 0)
+            full = k % self._tip_every == 0
+            why = self._tipping(full)
+            if why is None and full:
+                lost = self._left_map()
+                if lost is not None:
+                    status, message = Status.TRACKING_ERROR, lost
+                    self.event(lost)
+                    aborted = True
+                    break
             if why is not None:
                 status, message = Status.TIPPED, why
                 self._tipped = True

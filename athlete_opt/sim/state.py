@@ -194,8 +194,10 @@ class ExecutionResult:
             touched the ground, or the centre of mass left the support polygon while the base
             fell), ``TORQUE_LIMIT`` (a servo stayed saturated longer than the grace period: the
             command was aborted), ``SLIPPED`` (a loaded wheel slid farther than the slip limit),
-            ``TRACKING_ERROR`` (joints or a foot did not reach their references, or a foot found
-            no ground), ``UNREACHABLE`` (the onboard IK found no reference: nothing moved),
+            ``TRACKING_ERROR`` (joints or a foot did not reach their references, a foot found
+            no ground, or a wheel left the terrain map: the command was aborted),
+            ``UNREACHABLE`` (the onboard IK found no reference, or a step or roll would end
+            off the terrain map: nothing moved),
             ``REFUSED`` (force-sensor drift: nothing moved; send ``Recalibrate``), ``FAILED``
             (a random command failure: the command stopped part-way).
         state: the robot at the end.

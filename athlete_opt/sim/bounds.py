@@ -1,0 +1,140 @@
+"""What the simulated robot refuses before anything moves: joint limits, absurd values, time caps.
+
+A real robot's onboard software rejects a command it cannot or must not run; the simulator does
+the same, before the first servo reference changes:
+
+* **joint limits** -- a :class:`~athlete_opt.commands.JointMove` sample beyond a joint's URDF
+  position limits raises :class:`~athlete_opt.errors.InvalidInput` naming the joint, the sample,
+  the value and the limits;
+* **absurd values** -- lengths (step targets, lift heights, shifts, roll distances) beyond
+  :data:`MAX_LENGTH` and yaws beyond :data:`MAX_ANGLE` raise ``InvalidInput``;
+* **duration cap** -- every command's planned duration, and every ``hold``, is bounded by
+  ``Limits.max_duration`` (600 s by default): a longer one raises ``InvalidInput``, so no call
+  simulates for more than the cap plus the monitor's 30 s time-out;
+* **the map** -- :func:`off_map` lists the points the terrain map does not cover: ``reset`` on a
+  stance the map does not cover raises :class:`~athlete_opt.errors.OffMap`, a step or roll that
+  would end off the map returns ``UNREACHABLE`` without moving, and a wheel that leaves the map
+  while a command runs aborts it (``TRACKING_ERROR``: no ground there).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from athlete_opt.commands import Command, JointMove, Roll, Rotate, ShiftChassis, Step
+from athlete_opt.errors import InvalidInput
+from athlete_opt.robot import AthleteModel
+from athlete_opt.terrain import Terrain
+
+__all__ = [
+    "JOINT_TOLERANCE",
+    "MAX_ANGLE",
+    "MAX_LENGTH",
+    "check_command",
+    "check_duration",
+    "check_joint_limits",
+    "off_map",
+]
+
+MAX_LENGTH = 1.0e4
+"""Largest length [m] a command may name (10 km: beyond any map the robot works on)."""
+
+MAX_ANGLE = 1.0e3
+"""Largest yaw [rad] a command may name (about 160 turns)."""
+
+JOINT_TOLERANCE = 1.0e-6
+"""How far [rad] past a URDF position limit a JointMove sample may be (rounding)."""
+
+_JOINTS = ("hip_yaw", "hip_pitch", "knee_pitch", "knee_roll", "ankle_pitch", "ankle_roll")
+
+
+def check_duration(what: str, duration: float, cap: float) -> None:
+    """Refuse a simulated ``duration`` [s] beyond ``cap`` [s].
+
+    Raises:
+        InvalidInput: ``duration > cap``; the message says how to split the command.
+    """
+    if duration > cap:
+        raise InvalidInput(
+            f"{what} would take {duration:.4g} s of simulated time, more than the cap of "
+            f"{cap:g} s (Limits.max_duration): split it into shorter commands"
+        )
+
+
+def check_joint_limits(robot: AthleteModel, cmd: JointMove) -> None:
+    """Refuse a JointMove with a sample beyond a joint's URDF position limits.
+
+    Raises:
+        InvalidInput: the first offending joint, sample, value and limits.
+    """
+    for k, leg in enumerate(cmd.legs):
+        lo, hi = robot.leg_limits(leg)
+        q = cmd.q[:, 6 * k : 6 * k + 6]
+        over = (q < lo - JOINT_TOLERANCE) | (q > hi + JOINT_TOLERANCE)
+        if over.any():
+            s, j = (int(i) for i in np.argwhere(over)[0])
+            raise InvalidInput(
+                f"JointMove sample {s} (t = {cmd.t[s]:.3f} s) sets leg{leg}_{_JOINTS[j]} to "
+                f"{q[s, j]:.3f} rad, beyond its limits [{lo[j]:.3f}, {hi[j]:.3f}] rad: "
+                "refused before moving (replan within the joint limits)"
+            )
+
+
+def _length(owner: str, name: str, value: float | np.ndarray) -> None:
+    big = float(np.max(np.abs(value)))
+    if big > MAX_LENGTH:
+        raise InvalidInput(
+            f"{owner}.{name} of {big:.3g} m is absurd (more than {MAX_LENGTH:g} m): refused"
+        )
+
+
+def check_command(robot: AthleteModel, cmd: Command, cap: float) -> None:
+    """The checks that need no simulation: joint limits, absurd values, the duration cap.
+
+    Args:
+        robot: the robot (its joint limits).
+        cmd: the command.
+        cap: the duration cap [s] (``Limits.max_duration``).
+
+    Raises:
+        InvalidInput: the command is refused (the message names the value and the bound).
+    """
+    if isinstance(cmd, JointMove):
+        check_duration(f"JointMove of legs {list(cmd.legs)}", cmd.duration, cap)
+        check_joint_limits(robot, cmd)
+    elif isinstance(cmd, Step):
+        _length("Step", "target", cmd.target)
+        _length("Step", "lift_height", cmd.lift_height)
+    elif isinstance(cmd, ShiftChassis):
+        _length("ShiftChassis", "delta", cmd.delta)
+    elif isinstance(cmd, Roll):
+        _length("Roll", "distance", cmd.distance)
+        for e in cmd.schedule:
+            if e.height is not None:
+                _length("LegEvent", "height", e.height)
+    if isinstance(cmd, (Roll, Rotate)) and abs(cmd.dyaw) > MAX_ANGLE:
+        raise InvalidInput(
+            f"{type(cmd).__name__}.dyaw of {cmd.dyaw:.3g} rad is absurd (more than "
+            f"{MAX_ANGLE:g} rad): refused"
+        )
+
+
+def off_map(terrain: Terrain, xy: np.ndarray) -> np.ndarray:
+    """Indices of the points ``(n, 2)`` (world xy [m]) the terrain map does not cover."""
+    xmin, xmax, ymin, ymax = terrain.bounds
+    p = np.asarray(xy, dtype=float).reshape(-1, 2)
+    bad = ~((p[:, 0] >= xmin) & (p[:, 0] <= xmax) & (p[:, 1] >= ymin) & (p[:, 1] <= ymax))
+    return np.flatnonzero(bad | ~np.isfinite(p).all(axis=1))
+
+
+def describe_bounds(terrain: Terrain) -> str:
+    """``x in [a, b], y in [c, d] m`` of the terrain map."""
+    xmin, xmax, ymin, ymax = terrain.bounds
+    return f"x in [{xmin:.2f}, {xmax:.2f}], y in [{ymin:.2f}, {ymax:.2f}] m"
+
+
+def roll_duration(distance: float, dyaw: float, radius: float, speed: float) -> float:
+    """A lower bound [s] of a roll's duration: its longest wheel path at ``speed`` [m/s]."""
+    return max(abs(distance), abs(dyaw) * radius) / speed if speed > 0 else math.inf
