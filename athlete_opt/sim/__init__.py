@@ -14,7 +14,8 @@ Modules: ``simulator`` (the :class:`Simulator`), ``contacts`` (penalty contact +
 friction), ``servos`` (implicit PD servos), ``controllers`` (the onboard controllers that turn
 commands into joint references), ``sensing`` (cameras, satellite map), ``faults`` (the reality
 gap), ``state`` (results), ``dry_run`` (a command list executed in a fresh simulator, per
-command outcomes for an operator to review).
+command outcomes for an operator to review), ``bounds`` (what the robot refuses before moving),
+``mujoco_model`` (the robot in MuJoCo, the peer oracle of the tests and the benchmark).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from __future__ import annotations
 from athlete_opt.sim.contacts import ContactParams, HeightField, WheelContacts
 from athlete_opt.sim.dry_run import CommandOutcome, DryRunResult, dry_run
 from athlete_opt.sim.faults import Faults, RealityGap
+from athlete_opt.sim.mujoco_model import mujoco_model
 from athlete_opt.sim.sensing import Cameras, observe_terrain, satellite_map
 from athlete_opt.sim.servos import ServoGains, Servos
 from athlete_opt.sim.simulator import Limits, Measurement, Simulator
@@ -46,6 +48,7 @@ __all__ = sorted(
         "Telemetry",
         "WheelContacts",
         "dry_run",
+        "mujoco_model",
         "observe_terrain",
         "satellite_map",
     ]
