@@ -739,12 +739,11 @@ def test_errors(robot, flat, nominal):
         ContactParams(stiffness=-1.0)
     with pytest.raises(InvalidInput):
         Cameras(fov=0.0)
-    # a map that does not reach the chassis (the ground extends flat beyond its border)
+    # a map that does not reach the chassis: the robot cannot be placed there
     beside = ao.Terrain.flat(size=(6.0, 6.0), center=(3.5, 0.0))
     off = Simulator(robot, beside, seed=0)
-    off.reset(nominal)
-    with pytest.raises(OffMap):
-        off.observe_terrain()
+    with pytest.raises(OffMap, match="off the terrain map"):
+        off.reset(nominal)
 
 
 def test_limits_are_configurable(robot, flat, nominal):

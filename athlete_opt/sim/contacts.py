@@ -43,6 +43,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from athlete_opt.errors import InvalidInput
@@ -50,8 +51,10 @@ from athlete_opt.terrain import Terrain
 
 __all__ = ["ContactParams", "HeightField", "WheelContacts"]
 
-_ZERO3 = (0.0, 0.0, 0.0)
-_ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+# columns of the (6, 22) contact state: one row per wheel
+_U, _N, _P, _F = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12)
+_FN, _SLIDE, _SPEED, _MU, _SLIPPERY, _MUX, _MUY = 12, 13, 14, 15, 16, 17, 18
+_STATE = 19
 
 
 @dataclass(frozen=True)
@@ -125,10 +128,8 @@ class HeightField:
         self._res = float(terrain.resolution)
         self._ox, self._oy = (float(v) for v in terrain.origin)
         self._rows, self._cols = terrain.shape
-        # nested lists for fast scalar access in the contact loop
-        self._zl = self._z.tolist()
-        self._mul = self._mu.tolist()
-        self._slipl = self._slip.tolist()
+        self._mu = np.ascontiguousarray(self._mu, dtype=float)
+        self._slipf = self._slip.astype(float)
 
     def _cells(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
         fc = np.clip((x - self._ox) / self._res, 0.0, self._cols - 1.0)
@@ -168,6 +169,122 @@ class HeightField:
         return self._mu[r, c], self._slip[r, c]
 
 
+@numba.njit(cache=True)
+def _contact_step(
+    hom: np.ndarray,
+    vel: np.ndarray,
+    radii: np.ndarray,
+    z: np.ndarray,
+    mu_grid: np.ndarray,
+    slip_grid: np.ndarray,
+    prm: np.ndarray,
+    st: np.ndarray,
+    out: np.ndarray,
+) -> bool:  # pragma: no cover - compiled (the tests run it compiled)
+    """One time step of the six contacts (compiled): see :meth:`WheelContacts.compute`.
+
+    ``prm = [res, ox, oy, cols - 1, rows - 1, K, D, K_t, D_t, dt]``; ``st`` is the ``(6, 19)``
+    state (bristle, normal, point, force, f_n, sliding, slip speed, mu, slippery, mu's xy).
+    """
+    res, ox, oy, cmax, rmax = prm[0], prm[1], prm[2], prm[3], prm[4]
+    k, dmp, kt, dtn, dt = prm[5], prm[6], prm[7], prm[8], prm[9]
+    cols, rows = int(cmax) + 1, int(rmax) + 1
+    any_slide = False
+    for i in range(6):
+        r00, r01, r02, cx = hom[i, 0, 0], hom[i, 0, 1], hom[i, 0, 2], hom[i, 0, 3]
+        r10, r11, r12, cy = hom[i, 1, 0], hom[i, 1, 1], hom[i, 1, 2], hom[i, 1, 3]
+        r20, r21, r22, cz = hom[i, 2, 0], hom[i, 2, 1], hom[i, 2, 2], hom[i, 2, 3]
+        nx, ny, nz = st[i, 3], st[i, 4], st[i, 5]
+        na = nx * r01 + ny * r11 + nz * r21
+        dx, dy, dz = nx - na * r01, ny - na * r11, nz - na * r21
+        dn = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if dn < 1e-9:
+            dx, dy, dz, dn = 0.0, 0.0, 1.0, 1.0
+        sc = -radii[i] / dn
+        ex, ey, ez = sc * dx, sc * dy, sc * dz  # p - c
+        px, py, pz = cx + ex, cy + ey, cz + ez
+        # bilinear height and gradient of the cell under p (border cells extend)
+        fc = (px - ox) / res
+        fr = (py - oy) / res
+        fc = 0.0 if fc < 0.0 else (cmax if fc > cmax else fc)
+        fr = 0.0 if fr < 0.0 else (rmax if fr > rmax else fr)
+        c0 = int(fc)
+        r0 = int(fr)
+        if c0 > cmax - 1.0:
+            c0 -= 1
+        if r0 > rmax - 1.0:
+            r0 -= 1
+        tx, ty = fc - c0, fr - r0
+        z00, z01, z10, z11 = z[r0, c0], z[r0, c0 + 1], z[r0 + 1, c0], z[r0 + 1, c0 + 1]
+        h = (1.0 - ty) * ((1.0 - tx) * z00 + tx * z01) + ty * ((1.0 - tx) * z10 + tx * z11)
+        gx = ((1.0 - ty) * (z01 - z00) + ty * (z11 - z10)) / res
+        gy = ((1.0 - tx) * (z10 - z00) + tx * (z11 - z01)) / res
+        inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
+        nx, ny, nz = -gx * inv, -gy * inv, inv
+        st[i, 3], st[i, 4], st[i, 5] = nx, ny, nz
+        st[i, 6], st[i, 7], st[i, 8] = px, py, pz
+        pen = (h - pz) * nz
+        if pen <= 0.0:
+            if st[i, 12] != 0.0 or st[i, 0] != 0.0 or st[i, 1] != 0.0 or st[i, 2] != 0.0:
+                st[i, 0:3] = 0.0
+                st[i, 9:12] = 0.0
+                st[i, 12] = 0.0
+                st[i, 13] = 0.0
+                st[i, 14] = 0.0
+                out[i, :] = 0.0
+            continue
+        # material-point velocity: R v_l + (R w_l) x (p - c)
+        vl0, vl1, vl2 = vel[i, 0], vel[i, 1], vel[i, 2]
+        wl0, wl1, wl2 = vel[i, 3], vel[i, 4], vel[i, 5]
+        wx = r00 * wl0 + r01 * wl1 + r02 * wl2
+        wy = r10 * wl0 + r11 * wl1 + r12 * wl2
+        wz = r20 * wl0 + r21 * wl1 + r22 * wl2
+        vx = r00 * vl0 + r01 * vl1 + r02 * vl2 + wy * ez - wz * ey
+        vy = r10 * vl0 + r11 * vl1 + r12 * vl2 + wz * ex - wx * ez
+        vz = r20 * vl0 + r21 * vl1 + r22 * vl2 + wx * ey - wy * ex
+        vn = vx * nx + vy * ny + vz * nz
+        tvx, tvy, tvz = vx - vn * nx, vy - vn * ny, vz - vn * nz
+        fn = k * pen - dmp * vn
+        if fn < 0.0:
+            fn = 0.0
+        # friction coefficient of the cell (re-read when the contact moved > 2 cm)
+        if abs(px - st[i, 17]) > 0.02 or abs(py - st[i, 18]) > 0.02:
+            cc = int(round((px - ox) / res))
+            rr = int(round((py - oy) / res))
+            cc = 0 if cc < 0 else (cols - 1 if cc > cols - 1 else cc)
+            rr = 0 if rr < 0 else (rows - 1 if rr > rows - 1 else rr)
+            st[i, 15] = mu_grid[rr, cc]
+            st[i, 16] = slip_grid[rr, cc]
+            st[i, 17], st[i, 18] = px, py
+        ux, uy, uz = st[i, 0] + tvx * dt, st[i, 1] + tvy * dt, st[i, 2] + tvz * dt
+        un = ux * nx + uy * ny + uz * nz
+        ux, uy, uz = ux - un * nx, uy - un * ny, uz - un * nz
+        fx, fy, fz = -kt * ux - dtn * tvx, -kt * uy - dtn * tvy, -kt * uz - dtn * tvz
+        fmag = math.sqrt(fx * fx + fy * fy + fz * fz)
+        cap = st[i, 15] * fn
+        sliding = fmag > cap
+        if sliding:
+            s = cap / fmag
+            fx, fy, fz = fx * s, fy * s, fz * s
+            ux, uy, uz = -fx / kt, -fy / kt, -fz / kt
+            any_slide = True
+        st[i, 0], st[i, 1], st[i, 2] = ux, uy, uz
+        fx, fy, fz = fx + fn * nx, fy + fn * ny, fz + fn * nz
+        st[i, 9], st[i, 10], st[i, 11] = fx, fy, fz
+        st[i, 12] = fn
+        st[i, 13] = 1.0 if sliding else 0.0
+        st[i, 14] = math.sqrt(tvx * tvx + tvy * tvy + tvz * tvz)
+        # torque about c: (p - c) x f; then both to the local frame (R^T)
+        mx, my, mz = ey * fz - ez * fy, ez * fx - ex * fz, ex * fy - ey * fx
+        out[i, 0] = r00 * fx + r10 * fy + r20 * fz
+        out[i, 1] = r01 * fx + r11 * fy + r21 * fz
+        out[i, 2] = r02 * fx + r12 * fy + r22 * fz
+        out[i, 3] = r00 * mx + r10 * my + r20 * mz
+        out[i, 4] = r01 * mx + r11 * my + r21 * mz
+        out[i, 5] = r02 * mx + r12 * my + r22 * mz
+    return any_slide
+
+
 class WheelContacts:
     """Contact state and forces of the six wheels.
 
@@ -176,185 +293,115 @@ class WheelContacts:
         radii: true rolling radius of each wheel ``(6,)`` [m].
         params: the penalty parameters.
 
-    The state is kept in Python lists (see :meth:`compute`); the properties return numpy
-    copies.
+    The state lives in one ``(6, 19)`` array that the compiled step updates in place; the
+    attributes ``u``, ``normal``, ``point``, ``force`` (``(6, 3)``), ``fn``, ``slip_speed``,
+    ``mu`` (``(6,)``) are views of it, ``sliding`` and ``slippery`` are ``(6,)`` bool copies.
+    The properties return copies.
     """
 
     def __init__(self, ground: HeightField, radii: np.ndarray, params: ContactParams) -> None:
         self.ground = ground
-        self.radii = [float(r) for r in np.asarray(radii, dtype=float)]
+        self.radii = np.array(radii, dtype=float)
         self.params = params
-        self._k = params.stiffness
-        self._d = params.damping
-        self._kt = params.tangential_stiffness
-        self._dt = params.tangential_damping
+        self._state = np.zeros((6, _STATE))
+        st = self._state
+        self.u, self.normal, self.point, self.force = st[:, _U], st[:, _N], st[:, _P], st[:, _F]
+        self.fn, self.slip_speed, self.mu = st[:, _FN], st[:, _SPEED], st[:, _MU]
+        g = ground
+        self._prm = np.array(
+            [
+                g._res,
+                g._ox,
+                g._oy,
+                g._cols - 1.0,
+                g._rows - 1.0,
+                params.stiffness,
+                params.damping,
+                params.tangential_stiffness,
+                params.tangential_damping,
+                0.0,
+            ]
+        )
+        self._wrench = np.zeros((6, 6))
         self.reset()
 
     def reset(self) -> None:
         """Release every bristle and forget the last normals."""
-        self.u = [_ZERO3] * 6
-        self.normal = [(0.0, 0.0, 1.0)] * 6
-        self.point = [_ZERO3] * 6
-        self.force = [_ZERO3] * 6
-        self.fn = [0.0] * 6
-        self.sliding = [False] * 6
-        self.slip_speed = [0.0] * 6
-        self.mu = [0.8] * 6
-        self.slippery = [False] * 6
-        self._mu_xy = [(math.inf, math.inf)] * 6
-        self._wrench = [_ZERO6] * 6
+        st = self._state
+        st[:] = 0.0
+        st[:, _N] = (0.0, 0.0, 1.0)
+        st[:, _MU] = 0.8
+        st[:, _MUX] = math.inf
+        st[:, _MUY] = math.inf
+        self._wrench[:] = 0.0
         self.any_sliding = False
+
+    @property
+    def sliding(self) -> np.ndarray:
+        """Whether each wheel slides ``(6,)`` bool."""
+        return self._state[:, _SLIDE] != 0.0
+
+    @property
+    def slippery(self) -> np.ndarray:
+        """Whether each wheel is on a slippery cell ``(6,)`` bool."""
+        return self._state[:, _SLIPPERY] != 0.0
 
     @property
     def forces(self) -> np.ndarray:
         """Ground reaction on each wheel ``(6, 3)`` [N], world frame."""
-        return np.array(self.force)
+        return self.force.copy()
 
     @property
     def normal_forces(self) -> np.ndarray:
         """Normal force on each wheel ``(6,)`` [N]."""
-        return np.array(self.fn)
+        return self.fn.copy()
 
     @property
     def points(self) -> np.ndarray:
         """Contact (lowest rim) point of each wheel ``(6, 3)`` [m]."""
-        return np.array(self.point)
+        return self.point.copy()
 
     @property
     def normals(self) -> np.ndarray:
         """Terrain normal under each wheel ``(6, 3)``."""
-        return np.array(self.normal)
+        return self.normal.copy()
 
     @property
     def bristles(self) -> np.ndarray:
         """Bristle (elastic tangential) displacement of each wheel ``(6, 3)`` [m]."""
-        return np.array(self.u)
+        return self.u.copy()
 
     @property
     def friction(self) -> np.ndarray:
         """Friction coefficient under each wheel ``(6,)`` [-]."""
-        return np.array(self.mu)
+        return self.mu.copy()
 
-    def compute(self, hom: list, vel: list, dt: float) -> np.ndarray:
+    def compute(self, hom: np.ndarray, vel: np.ndarray, dt: float) -> np.ndarray:
         """Contact wrenches for one time step, and advance the bristles by ``dt``.
 
-        Written with Python scalars, wheel by wheel: for six contacts this is about four times
-        faster than the same arithmetic on ``(6, 3)`` numpy arrays (measured: ~25 us vs ~110 us
-        per step), and the contact model is the largest cost of a step after ABA.
+        Compiled (numba): the scalar arithmetic of six contacts costs a few microseconds,
+        against ~25 us in Python scalars and ~110 us on ``(6, 3)`` numpy arrays.
 
         Args:
-            hom: wheel joint placements, six nested lists ``4 x 4`` (homogeneous, world frame).
-            vel: wheel body spatial velocities, six lists ``[v; w]`` in the wheel joint frames.
+            hom: wheel joint placements ``(6, 4, 4)`` (homogeneous, world frame).
+            vel: wheel body spatial velocities ``(6, 6)`` ``[v; w]`` in the wheel joint frames.
             dt: time step [s].
 
         Returns:
             ``(6, 6)`` wrenches ``[f; tau]`` on each wheel body about its joint origin, in the
-            wheel joint's local frame.
+            wheel joint's local frame (the same array every call: copy it to keep it).
         """
+        self._prm[9] = dt
         g = self.ground
-        zg, res, ox, oy = g._zl, g._res, g._ox, g._oy
-        cmax, rmax = g._cols - 1.0, g._rows - 1.0
-        k, dmp, kt, dtn = self._k, self._d, self._kt, self._dt
-        normal, u, point, force = self.normal, self.u, self.point, self.force
-        fn_out, slide_out, speed_out = self.fn, self.sliding, self.slip_speed
-        out = self._wrench
-        any_slide = False
-        for i in range(6):
-            h0, h1, h2 = hom[i][0], hom[i][1], hom[i][2]
-            r00, r01, r02, cx = h0[0], h0[1], h0[2], h0[3]
-            r10, r11, r12, cy = h1[0], h1[1], h1[2], h1[3]
-            r20, r21, r22, cz = h2[0], h2[1], h2[2], h2[3]
-            nx, ny, nz = normal[i]
-            na = nx * r01 + ny * r11 + nz * r21
-            dx, dy, dz = nx - na * r01, ny - na * r11, nz - na * r21
-            dn = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if dn < 1e-9:
-                dx, dy, dz, dn = 0.0, 0.0, 1.0, 1.0
-            sc = -self.radii[i] / dn
-            ex, ey, ez = sc * dx, sc * dy, sc * dz  # p - c
-            px, py, pz = cx + ex, cy + ey, cz + ez
-            # bilinear height and gradient of the cell under p (border cells extend)
-            fc = (px - ox) / res
-            fr = (py - oy) / res
-            fc = 0.0 if fc < 0.0 else (cmax if fc > cmax else fc)
-            fr = 0.0 if fr < 0.0 else (rmax if fr > rmax else fr)
-            c0 = int(fc)
-            r0 = int(fr)
-            if c0 > cmax - 1.0:
-                c0 -= 1
-            if r0 > rmax - 1.0:
-                r0 -= 1
-            tx, ty = fc - c0, fr - r0
-            row0, row1 = zg[r0], zg[r0 + 1]
-            z00, z01, z10, z11 = row0[c0], row0[c0 + 1], row1[c0], row1[c0 + 1]
-            h = (1.0 - ty) * ((1.0 - tx) * z00 + tx * z01) + ty * ((1.0 - tx) * z10 + tx * z11)
-            gx = ((1.0 - ty) * (z01 - z00) + ty * (z11 - z10)) / res
-            gy = ((1.0 - tx) * (z10 - z00) + tx * (z11 - z01)) / res
-            inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
-            nx, ny, nz = -gx * inv, -gy * inv, inv
-            normal[i] = (nx, ny, nz)
-            point[i] = (px, py, pz)
-            pen = (h - pz) * nz
-            if pen <= 0.0:
-                if fn_out[i] != 0.0 or u[i] != _ZERO3:
-                    u[i] = _ZERO3
-                    force[i] = _ZERO3
-                    fn_out[i] = 0.0
-                    slide_out[i] = False
-                    speed_out[i] = 0.0
-                    out[i] = _ZERO6
-                continue
-            # material-point velocity: R v_l + (R w_l) x (p - c)
-            vl0, vl1, vl2, wl0, wl1, wl2 = vel[i]
-            wx = r00 * wl0 + r01 * wl1 + r02 * wl2
-            wy = r10 * wl0 + r11 * wl1 + r12 * wl2
-            wz = r20 * wl0 + r21 * wl1 + r22 * wl2
-            vx = r00 * vl0 + r01 * vl1 + r02 * vl2 + wy * ez - wz * ey
-            vy = r10 * vl0 + r11 * vl1 + r12 * vl2 + wz * ex - wx * ez
-            vz = r20 * vl0 + r21 * vl1 + r22 * vl2 + wx * ey - wy * ex
-            vn = vx * nx + vy * ny + vz * nz
-            tvx, tvy, tvz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-            fn = k * pen - dmp * vn
-            if fn < 0.0:
-                fn = 0.0
-            # friction coefficient of the cell (re-read when the contact moved > 2 cm)
-            mxy = self._mu_xy[i]
-            if abs(px - mxy[0]) > 0.02 or abs(py - mxy[1]) > 0.02:
-                cc = int(round((px - ox) / res))
-                rr = int(round((py - oy) / res))
-                cc = 0 if cc < 0 else (g._cols - 1 if cc > g._cols - 1 else cc)
-                rr = 0 if rr < 0 else (g._rows - 1 if rr > g._rows - 1 else rr)
-                self.mu[i] = g._mul[rr][cc]
-                self.slippery[i] = g._slipl[rr][cc]
-                self._mu_xy[i] = (px, py)
-            ux, uy, uz = u[i]
-            ux, uy, uz = ux + tvx * dt, uy + tvy * dt, uz + tvz * dt
-            un = ux * nx + uy * ny + uz * nz
-            ux, uy, uz = ux - un * nx, uy - un * ny, uz - un * nz
-            fx, fy, fz = -kt * ux - dtn * tvx, -kt * uy - dtn * tvy, -kt * uz - dtn * tvz
-            fmag = math.sqrt(fx * fx + fy * fy + fz * fz)
-            cap = self.mu[i] * fn
-            sliding = fmag > cap
-            if sliding:
-                s = cap / fmag
-                fx, fy, fz = fx * s, fy * s, fz * s
-                ux, uy, uz = -fx / kt, -fy / kt, -fz / kt
-                any_slide = True
-            u[i] = (ux, uy, uz)
-            fx, fy, fz = fx + fn * nx, fy + fn * ny, fz + fn * nz
-            force[i] = (fx, fy, fz)
-            fn_out[i] = fn
-            slide_out[i] = sliding
-            speed_out[i] = math.sqrt(tvx * tvx + tvy * tvy + tvz * tvz)
-            # torque about c: (p - c) x f; then both to the local frame (R^T)
-            mx, my, mz = ey * fz - ez * fy, ez * fx - ex * fz, ex * fy - ey * fx
-            out[i] = (
-                r00 * fx + r10 * fy + r20 * fz,
-                r01 * fx + r11 * fy + r21 * fz,
-                r02 * fx + r12 * fy + r22 * fz,
-                r00 * mx + r10 * my + r20 * mz,
-                r01 * mx + r11 * my + r21 * mz,
-                r02 * mx + r12 * my + r22 * mz,
-            )
-        self.any_sliding = any_slide
-        return out
+        self.any_sliding = _contact_step(
+            hom,
+            vel,
+            self.radii,
+            g._z,
+            g._mu,
+            g._slipf,
+            self._prm,
+            self._state,
+            self._wrench,
+        )
+        return self._wrench

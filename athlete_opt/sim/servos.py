@@ -35,6 +35,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from athlete_opt.errors import InvalidInput
@@ -126,3 +127,40 @@ class Servos:
             tau = tau + tau_ff
         sat = np.abs(tau) >= self.limit
         return np.clip(tau, -self.limit, self.limit), sat
+
+
+@numba.njit(cache=True)
+def servo_step(
+    kp: np.ndarray,
+    kd: np.ndarray,
+    limit: np.ndarray,
+    tau_ff: np.ndarray,
+    q_from: np.ndarray,
+    q_step: np.ndarray,
+    k: float,
+    q: np.ndarray,
+    v: np.ndarray,
+    v_ref: np.ndarray,
+    dt: float,
+    tau: np.ndarray,
+    saturated: np.ndarray,
+) -> bool:  # pragma: no cover - compiled (the tests run it compiled)
+    """The implicit PD law of one physics step, compiled, written into ``tau`` in place.
+
+    With ``q_ref = q_from + k q_step`` (the ramp between control ticks) and the robot's
+    ``(q, v)`` (free flyer first), ``tau[6 + j] = sat(kp (q_ref - q - dt v) + kd (v_ref - v)
+    + tau_ff)`` for each joint ``j`` (the explicit part, see :meth:`Servos.torque`);
+    ``saturated[j]`` says whether it was clipped. Returns whether any joint was.
+    """
+    any_sat = False
+    for j in range(kp.shape[0]):
+        vj = v[6 + j]
+        q_ref = q_from[j] + k * q_step[j]
+        te = kp[j] * (q_ref - q[7 + j] - dt * vj) + kd[j] * (v_ref[j] - vj) + tau_ff[j]
+        sat = abs(te) >= limit[j]
+        saturated[j] = sat
+        if sat:
+            any_sat = True
+            te = limit[j] if te > 0.0 else -limit[j]
+        tau[6 + j] = te
+    return any_sat

@@ -86,8 +86,9 @@ from athlete_opt.sim.controllers import (
     support_polygon,
 )
 from athlete_opt.sim.faults import Faults, RealityGap
+from athlete_opt.sim.onboard import Measurement
 from athlete_opt.sim.sensing import Cameras, observe_terrain, satellite_map
-from athlete_opt.sim.servos import ServoGains, Servos
+from athlete_opt.sim.servos import ServoGains, Servos, servo_step
 from athlete_opt.sim.state import ExecutionResult, RobotState, Telemetry, rpy_of
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
@@ -219,33 +220,6 @@ class Limits:
             )
 
 
-@dataclass(frozen=True, eq=False)
-class Measurement:
-    """What the onboard controller knows at a tick (exact kinematics, drifting force sensors).
-
-    Attributes:
-        base: chassis placement.
-        rpy: chassis roll, pitch, yaw [rad].
-        feet: foot frame positions ``(6, 3)`` [m].
-        headings: world yaw of each wheel's rolling direction ``(6,)`` [rad].
-        axles: wheel axle directions ``(6, 3)``.
-        sensed: force-sensor normal force per leg ``(6,)`` [N] (true + bias).
-        com: centre of mass ``(3,)`` [m].
-        base_velocity: chassis linear velocity, world frame ``(3,)`` [m/s].
-        base_rate: chassis angular velocity, world frame ``(3,)`` [rad/s].
-    """
-
-    base: pin.SE3
-    rpy: np.ndarray
-    feet: np.ndarray
-    headings: np.ndarray
-    axles: np.ndarray
-    sensed: np.ndarray
-    com: np.ndarray
-    base_velocity: np.ndarray
-    base_rate: np.ndarray
-
-
 class Simulator:
     """The ATHLETE robot in simulation: dynamics, contacts, servos, sensing and faults.
 
@@ -327,6 +301,7 @@ class Simulator:
         self.cameras = cameras if cameras is not None else Cameras()
         self.contact_params = contact if contact is not None else ContactParams()
         self.ground = HeightField(terrain, self.gap.slippery_friction)
+        self._bounds = terrain.bounds
         self._substeps = int(round(steps))
         self.tick = self._substeps * self.dt
         self._tele_every = int(round(ticks))
@@ -357,6 +332,13 @@ class Simulator:
         self._fext = pin.StdVec_Force()
         for _ in range(self._model.njoints):
             self._fext.append(pin.Force.Zero())
+        # references into the Pinocchio data the tight loop reads and writes in place
+        self._wheel_m = [self._data.oMi[j] for j in self._wheel_jids]
+        self._wheel_v = [self._data.v[j] for j in self._wheel_jids]
+        self._wheel_f = [self._fext[j] for j in self._wheel_jids]
+        self._hom = np.zeros((6, 4, 4))
+        self._vel = np.zeros((6, 6))
+        self._sat_buf = np.zeros(self._model.nv - 6, dtype=bool)
         self.mass = float(robot.mass)
         self.weight = self.mass * _G
         chassis_r = 1.15
@@ -437,6 +419,19 @@ class Simulator:
         """Force-sensor reading of ``leg`` now [N] (true normal force + drift bias)."""
         return float(self.contacts.fn[leg] + self.faults.bias[leg])
 
+    def sensed_forces(self) -> np.ndarray:
+        """Force-sensor readings ``(6,)`` [N] now (true normal forces + drift biases)."""
+        return self.contacts.normal_forces + self.faults.bias
+
+    def tau_measured(self) -> np.ndarray:
+        """Joint torques ``(42,)`` [N m] the servos applied over the last step (a copy)."""
+        return self._tau_applied.copy()
+
+    @property
+    def load_distribution(self) -> bool:
+        """Whether the weight-distribution controller runs (``limits.load_distribution``)."""
+        return bool(self.limits.load_distribution)
+
     def measure(self) -> Measurement:
         """What the onboard controller measures now (cached within a control tick)."""
         if self._meas is not None:
@@ -498,13 +493,20 @@ class Simulator:
             self.loads.update()
 
     def _advance(self, qa: np.ndarray, qb: np.ndarray, crane: tuple | None = None) -> None:
-        """Integrate one control tick with the references ramping from ``qa`` to ``qb``."""
+        """Integrate one control tick with the references ramping from ``qa`` to ``qb``.
+
+        The tight loop: per physics step one forward kinematics, the six wheel placements
+        and velocities read into preallocated arrays, the compiled contact and servo laws
+        (:meth:`WheelContacts.compute`, :func:`~athlete_opt.sim.servos.servo_step`), the
+        contact wrenches written into the external forces in place, ABA and the
+        semi-implicit Euler step.
+        """
         m, d = self._model, self._data
         dt = self.dt
         n = self._substeps
         q, v = self._q, self._v
-        oMi, dv = d.oMi, d.v
-        wj = self._wheel_jids
+        wheel_m, wheel_v, wheel_f = self._wheel_m, self._wheel_v, self._wheel_f
+        hom, vel = self._hom, self._vel
         fext = self._fext
         srv = self.servos
         kp, kd, lim = srv.kp, srv.kd, srv.limit
@@ -512,29 +514,26 @@ class Simulator:
         vref = (qb - qa) / (n * dt)
         step = (qb - qa) / n
         tau = self._tau
+        tau_ff = self._tau_ff
+        sat = self._sat_buf
         a = self._acc
         for k in range(1, n + 1):
-            qref = qa + k * step
             pin.forwardKinematics(m, d, q, v)
-            hom = [oMi[j].homogeneous.tolist() for j in wj]
-            vel = [dv[j].vector.tolist() for j in wj]
-            wrench = np.array(cont.compute(hom, vel, dt))
-            for i, j in enumerate(wj):
-                fext[j] = pin.Force(wrench[i])
+            for i in range(6):
+                hom[i] = wheel_m[i].homogeneous
+                vel[i] = wheel_v[i].vector
+            wrench = cont.compute(hom, vel, dt)
+            for i in range(6):
+                wheel_f[i].vector = wrench[i]
             if crane is not None:
                 fext[1] = self._crane_wrench(q, v, *crane)
-            qj = q[7:]
-            vj = v[6:]
-            te = kp * (qref - qj - dt * vj) + kd * (vref - vj) + self._tau_ff
-            sat = np.abs(te) >= lim
-            if sat.any() or self._any_sat:
+            any_sat = servo_step(kp, kd, lim, tau_ff, qa, step, k, q, v, vref, dt, tau, sat)
+            if any_sat or self._any_sat:
                 if not np.array_equal(sat, self._sat):
                     self._arm[6:] = np.where(sat, 0.0, srv.armature)
                     m.armature = self._arm
-                    self._sat = sat
-                self._any_sat = bool(sat.any())
-                np.clip(te, -lim, lim, out=te)
-            tau[6:] = te
+                    self._sat = sat.copy()
+                self._any_sat = any_sat
             a = pin.aba(m, d, q, v, tau, fext)
             v = v + dt * a
             q = pin.integrate(m, q, dt * v)
@@ -637,7 +636,7 @@ class Simulator:
         self.contacts.reset()
         self.faults._reset()
         if self.limits.load_distribution:  # the feet of the stance that touch the ground
-            self.loads.prime(stance.contacts & (pen > -0.02), stance.normals)
+            self.loads.prime(q, stance.contacts & (pen > -0.02), stance.normals)
         self._tau_ff = self.loads.tau_ff
         self._t = 0.0
         self._meas = None
@@ -811,13 +810,15 @@ class Simulator:
 
     def _left_map(self) -> str | None:
         """Why the robot has left the terrain map (a wheel over no ground), or None."""
-        feet = self.measure().feet
-        lost = off_map(self.terrain, feet[:, :2])
-        if not lost.size:
+        where = self.contacts.point[:, :2]  # the wheels' lowest rim points
+        xmin, xmax, ymin, ymax = self._bounds
+        x, y = where[:, 0], where[:, 1]
+        if x.min() >= xmin and x.max() <= xmax and y.min() >= ymin and y.max() <= ymax:
             return None
+        lost = off_map(self.terrain, where)
         i = int(lost[0])
         return (
-            f"wheel {i} left the terrain map at {np.round(feet[i, :2], 2).tolist()} m "
+            f"wheel {i} left the terrain map at {np.round(where[i], 2).tolist()} m "
             f"({describe_bounds(self.terrain)}; no ground beyond): command aborted"
         )
 
@@ -970,9 +971,16 @@ class Simulator:
         gap = pts[:, 2] - self.ground.height(pts[:, 0], pts[:, 1])
         if gap.min() < 0.0:
             return f"the chassis hit the ground ({-gap.min():.3f} m deep)"
+        v = self._v
+        sink = float((rot @ v[:3])[2])
+        rate = float(np.linalg.norm((rot @ v[3:6])[:2]))
+        falling = sink < -lim.fall_speed or rate > lim.fall_speed
         fn = self.contacts.fn
         loaded = [i for i in range(6) if fn[i] > self.contact_params.contact_threshold]
         if not loaded:
+            return None
+        if not falling:  # the support margin matters only while the chassis falls
+            self._falling = 0.0
             return None
         com = pin.centerOfMass(self._model, self._kdata, q)[:2]
         pts2 = np.array([self.contacts.point[i][:2] for i in loaded])
@@ -985,10 +993,6 @@ class Simulator:
             margin = -float(np.linalg.norm(com - (a + t * (b - a))))
         else:
             margin = -float(np.linalg.norm(poly[0] - com))
-        v = self._v
-        sink = float((rot @ v[:3])[2])
-        rate = float(np.linalg.norm((rot @ v[3:6])[:2]))
-        falling = sink < -lim.fall_speed or rate > lim.fall_speed
         if margin < -0.02 and falling:
             self._falling += self._tip_every * self.tick
             if self._falling >= 0.1 - 1e-9:
@@ -1036,6 +1040,7 @@ class Simulator:
         legs = self.servos.leg_slices.ravel()
         t_fail = None if fail_at is None else fail_at * ctrl.nominal_duration
         time_out = ctrl.nominal_duration + 30.0
+        ref_step = self.servos.vlim * self.tick
         aborted = False
         cmd_ref = self._qref
         # servos saturated before the command: they abort it only if they yield further
@@ -1056,7 +1061,7 @@ class Simulator:
             if ref is None:
                 break
             qa = self._qref
-            qb = qa + np.clip(ref - qa, -self.servos.vlim * self.tick, self.servos.vlim * self.tick)
+            qb = qa + np.clip(ref - qa, -ref_step, ref_step)
             self._update_feedforward()
             self._advance(qa, qb)
             self._qref = qb

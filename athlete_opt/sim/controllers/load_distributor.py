@@ -1,0 +1,328 @@
+"""The onboard weight-distribution controller (torque feedforward + force feedback)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from athlete_opt.status import Status
+
+if TYPE_CHECKING:
+    from athlete_opt.sim.onboard import Onboard
+
+__all__ = ["LoadDistributor"]
+
+
+class LoadDistributor:
+    r"""Onboard weight distribution: the legs carry the load as the best force distribution.
+
+    Stiff PD servos alone make a statically indeterminate stance share its load as springs do:
+    with six feet (18 force components, 6 equilibrium equations) the 12 *internal* forces (the
+    self-equilibrated part of the distribution) are set by the servo and contact compliances and
+    by how the joint references happen to fit where the feet stand, not by the torque limits
+    (measured: ~1.25-1.45x the optimum's largest utilisation), and the legs sag by
+    ``tau / kp``. This is the robot's weight-distribution controller, in four parts:
+
+    1. **Desired forces.** On the *measured* stance (joint angles, chassis pose, the local map's
+       ground normals under the feet) with the *support set* ``S`` -- the feet on the ground
+       (``C``: by the force sensors, joining above ``touch_force``, leaving below
+       ``release_force``) minus the legs a controller is unloading (``unload``) -- it solves
+       :func:`athlete_opt.stability.contact_forces` (min-max torque utilisation, friction
+       ``mu``, at least ``min_normal`` per foot) at ``rate`` Hz and whenever ``S`` changes:
+       ``f*``.
+    2. **Commanded distribution.** ``f_c`` follows ``f*`` through a first-order filter,
+       ``f_c <- f_c + alpha (f* - f_c)`` per control tick, with ``alpha = tick / tau_f`` (rows of
+       feet off the ground are zero). A convex combination of equilibrium distributions is one,
+       and the largest utilisation is convex in the forces, so a load transfer between two
+       distributions (a foot unloaded before a lift, loaded after a touch-down) never needs
+       more torque than its end points.
+    3. **Torque feedforward** of that distribution plus a correction ``c`` (below),
+       ``tau_ff = g(q) - sum_i J_i(q)^T (f_c,i + c_i)`` on the 36 leg joints (``J_i`` the foot
+       Jacobian, translational, world-aligned; a leg in the air gets its own gravity torque
+       ``g_i``). The servos then carry the load with no sag: the PD terms only correct errors,
+       and the robot stands where its references are (less the contact compression).
+    4. **Force feedback** through the servos' measured torques ``tau_m`` (the motor currents),
+       for what the feedforward does not realise: references that do not fit the feet exactly
+       (the wheels roll a little under the tangential forces, the ground compresses), the
+       wheel touching off the foot frame, dynamics. On the big joints (hip yaw, hip pitch,
+       knee pitch: they carry the load; the wrist torques also depend on where the rim
+       touches) of the legs in ``C``, with leg columns ``J_i^q`` and base columns ``J_i^b``
+       of ``J_i``, the error ``e_i = tau_m,i - (g_i - J_i^{qT} f_c,i)`` is
+       ``J_i^{qT} (f_c,i - f_i)`` in static equilibrium; its *internal* part is the weighted
+       least squares
+
+       .. math:: d = \arg\min_d \sum_{i \in C} |W_i (J_i^{qT} d_i - e_i)|^2
+                 \quad\text{s.t.}\quad \sum_{i \in C} J_i^{bT} d_i = 0
+
+       (``W = diag(1 / effort limit)``: utilisation units), integrated as ``c <- c + gain d``.
+       ``c`` is a set of *self-equilibrated* forces (world frame, re-projected on
+       ``sum J_i^{bT} c_i = 0`` when ``C`` or the configuration changes): a feedforward
+       ``-J^{qT} c`` moves nothing while the feet stick -- the ground takes it -- so the loop
+       never pushes the chassis (holding the pose is the PD servos' job, so the integrator
+       cannot wind up against it) and the measured distribution converges to ``f_c`` (time
+       constant ``tick / gain``; slower for a leg the servos hold stiffly, near-stretched).
+       Anti-windup: a leg whose feedforward is at an effort limit is not integrated, and
+       ``|c_i|`` stays within half a foot's share of the weight.
+
+    The loop runs at 50 Hz (``update_period``). The servo law stays
+    ``tau = sat(kp (q_ref - q) + kd (v_ref - v) + tau_ff)``: saturation, effort limits and the
+    torque monitor are untouched, and a joint sags by ``(tau - tau_ff) / kp``, the torque
+    *not* fed forward over its stiffness.
+
+    Controllers *shift weight* before lifting a leg by adding it to ``unload``: its desired
+    force is then zero (``f*`` of the other feet) and the filter moves its load to the other
+    feet while it is still on the ground. A marked leg stays in ``C`` (target zero) whatever its
+    sensor reads, its correction fading out once the foot is off the ground, until the
+    controller clears the mark with the leg up: the feedforward does not push the foot down
+    again while the lift starts.
+
+    Args:
+        sim: the onboard computer (the robot model, servos, sensors).
+        rate: how often [Hz] ``f*`` is recomputed (and at every change of ``S``).
+        gain: fraction of the internal-force error corrected per control tick (0 < gain <= 1).
+        filter_time: ``tau_f`` [s], time constant of the commanded distribution.
+        mu: friction coefficient of the desired distribution [-] (a conservative estimate,
+            the planner's).
+        min_normal: least normal force [N] of a supporting foot in ``f*``.
+        touch_force: sensed force [N] above which a foot joins the contact set.
+        release_force: sensed force [N] below which it leaves it.
+
+    Attributes:
+        tau_ff: ``(42,)`` torque feedforward [N m] in the order of ``v[6:]`` (0 on the wheels).
+        desired: ``(6, 3)`` desired forces ``f*`` [N] (zero rows outside the support set).
+        forces: ``(6, 3)`` commanded forces ``f_c`` [N].
+        support: the support set of ``desired`` (empty: no valid ``f*``, the targets hold).
+        contact: ``(6,)`` the contact set ``C``.
+        unload: legs to unload.
+        result: the last :class:`~athlete_opt.stability.forces.ForceResult` (or None).
+    """
+
+    update_period = 0.02
+    corr_cap = 1.0
+
+    def __init__(
+        self,
+        sim: Onboard,
+        rate: float,
+        gain: float,
+        filter_time: float,
+        mu: float,
+        min_normal: float,
+        touch_force: float,
+        release_force: float,
+    ) -> None:
+        self.sim = sim
+        self.model = sim.robot.model
+        self.data = self.model.createData()
+        # the loop runs every ``period`` control ticks (50 Hz at the default 100 Hz)
+        self.period = max(1, int(round(self.update_period / sim.tick)))
+        self.every = max(1, int(round(1.0 / (rate * sim.tick * self.period))))
+        alpha = min(1.0, sim.tick / filter_time) if filter_time > 0 else 1.0
+        self.gain = 1.0 - (1.0 - float(gain)) ** self.period
+        self.alpha = 1.0 - (1.0 - alpha) ** self.period
+        self.mu = float(mu)
+        self.min_normal = float(min_normal)
+        self.touch_force = float(touch_force)
+        self.release_force = float(release_force)
+        self.cols = sim.servos.leg_slices  # (6, 6) indices into the joint arrays
+        self.vcols = self.cols + 6  # the same in v
+        self.lim = sim.servos.limit[self.cols]  # (6, 6)
+        self.w2 = 1.0 / self.lim**2  # LS weights
+        self.fids = [sim.robot.frame_id(f"leg{i}_foot") for i in range(6)]
+        import qpsolvers
+
+        # the same strictly convex QP on any backend; daqp is the fastest here (~1 ms)
+        self.solver = "daqp" if "daqp" in qpsolvers.available_solvers else "proxqp"
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the feedforward, the targets and the contact history."""
+        self.tau_ff = np.zeros(len(self.sim.servos.limit))
+        self.corr = np.zeros((6, 3))
+        self._clipped = np.zeros(6, dtype=bool)
+        self.desired = np.zeros((6, 3))
+        self.forces = np.zeros((6, 3))
+        self.support: tuple[int, ...] = ()
+        self.contact = np.zeros(6, dtype=bool)
+        self.unload: set[int] = set()
+        self.result = None
+        self._age = 1 << 30
+        self._tick = -1
+        self._projected: list[int] = []
+
+    def prime(self, q: np.ndarray, contacts: np.ndarray, normals: np.ndarray) -> None:
+        """Start from the best distribution of the current configuration on ``contacts``.
+
+        Used when the robot is placed in a stance (:meth:`Simulator.reset`): the feet of the
+        stance count as on the ground (ground ``normals`` ``(6, 3)``), and the feedforward
+        carries the weight from the start.
+
+        Args:
+            q: the configuration ``(nq,)`` the robot is placed in.
+            contacts: ``(6,)`` the feet on the ground.
+            normals: ``(6, 3)`` the ground normals under them.
+        """
+        self.reset()
+        self.contact = np.asarray(contacts, dtype=bool).copy()
+        self._kinematics(q)
+        support = tuple(int(i) for i in np.flatnonzero(self.contact))
+        if len(support) >= 3:
+            self._solve(q, support, normals)
+            self.forces = self.desired.copy()
+        self._feedforward()
+
+    def target_normals(self, legs: list[int]) -> np.ndarray | None:
+        """Desired normal forces ``(len(legs),)`` [N] of ``legs`` (None without a target)."""
+        if not self.support:
+            return None
+        return self.desired[legs, 2].copy()
+
+    def _kinematics(self, q: np.ndarray) -> None:
+        """Foot Jacobians (base ``jb`` and leg ``jl`` columns, ``(6, 3, 6)``), gravity."""
+        m, d = self.model, self.data
+        pin.computeJointJacobians(m, d, q)
+        pin.updateFramePlacements(m, d)
+        g = pin.computeGeneralizedGravity(m, d, q)
+        jac = [pin.getFrameJacobian(m, d, f, pin.LOCAL_WORLD_ALIGNED)[:3] for f in self.fids]
+        self.jb = np.array([j[:, :6] for j in jac])
+        self.jl = np.array([j[:, c] for j, c in zip(jac, self.vcols, strict=True)])
+        self.gl = g[self.vcols]
+
+    def _feedforward(self) -> None:
+        f = self.forces + self.corr
+        tau = self.gl - (self.jl.transpose(0, 2, 1) @ f[:, :, None])[:, :, 0]
+        self._clipped = np.any(np.abs(tau) > self.lim, axis=1)
+        self.tau_ff[self.cols] = np.clip(tau, -self.lim, self.lim)
+
+    def _wrench_map(self, contact: list[int]) -> np.ndarray:
+        """``(6, 3k)``: net wrench on the base of forces on the feet ``contact``."""
+        return self.jb[contact].transpose(2, 0, 1).reshape(6, -1)
+
+    def _internal(self, contact: list[int]) -> None:
+        """Project the correction on the self-equilibrated forces of the feet in ``contact``."""
+        c = self.corr
+        c[~self.contact] = 0.0
+        if not contact:
+            return
+        a = self._wrench_map(contact)
+        x = c[contact].ravel()
+        try:
+            x = x - a.T @ np.linalg.solve(a @ a.T, a @ x)
+        except np.linalg.LinAlgError:
+            x = np.zeros_like(x)
+        c[contact] = x.reshape(-1, 3)
+
+    def _solve(
+        self, q: np.ndarray, support: tuple[int, ...], normals: np.ndarray | None = None
+    ) -> None:
+        from athlete_opt.errors import AthleteOptError
+        from athlete_opt.stability import contact_forces
+        from athlete_opt.stance import Stance
+
+        sim = self.sim
+        m, d = self.model, self.data
+        mask = np.zeros(6, dtype=bool)
+        mask[list(support)] = True
+        feet = np.array([d.oMf[f].translation for f in self.fids])
+        try:
+            stance = Stance(
+                pin.XYZQUATToSE3(q[:7]),
+                feet,
+                mask,
+                q,
+                pin.centerOfMass(m, d, q, False),
+                sim.ground_normals() if normals is None else normals,
+                sim.robot,
+            )
+            fr = contact_forces(
+                sim.robot, stance, mu=self.mu, min_normal=self.min_normal, solver=self.solver
+            )
+        except AthleteOptError:
+            fr = None
+        self.result = fr
+        if fr is not None and fr.status in (Status.OK, Status.TORQUE_LIMIT):
+            self.desired = np.array(fr.forces)
+            self.support = support
+        else:
+            self.support = ()
+
+    def update(self) -> None:
+        """One control tick: contact set, desired forces, feedforward and its correction."""
+        self._tick += 1
+        if self._tick % self.period:
+            return
+        sim = self.sim
+        q = sim.q
+        sensed = sim.sensed_forces()
+        held = np.zeros(6, dtype=bool)
+        held[list(self.unload)] = True  # a leg being unloaded stays a stance leg (target 0)
+        self.contact = np.where(
+            self.contact, (sensed > self.release_force) | held, sensed > self.touch_force
+        )
+        contact = [i for i in range(6) if self.contact[i]]
+        support = tuple(i for i in contact if i not in self.unload)
+        self._kinematics(q)
+        self._age += 1
+        project = contact != self._projected
+        if len(support) >= 3 and (support != self.support or self._age >= self.every):
+            self._solve(q, support)
+            self._age = 0
+            project = True
+        elif len(support) < 3:
+            self.support = ()
+        f = self.forces
+        if self.support:
+            f += self.alpha * (self.desired - f)
+        f[~self.contact] = 0.0
+        for i in self.unload:  # a marked leg off the ground: its correction fades out
+            if self.contact[i] and sensed[i] < self.release_force:
+                self.corr[i] *= 1.0 - self.gain
+                project = True
+        if project:
+            self._internal(contact)
+            self._projected = contact
+        if len(contact) >= 3:
+            self._correct(contact)
+        self._feedforward()
+
+    def _correct(self, contact: list[int]) -> None:
+        """Integrate the internal part of the measured force error into the correction.
+
+        The error is read on the big joints (hip yaw, hip pitch, knee pitch), which carry the
+        load (the wrist torques also depend on where on the rim the wheel touches). The least
+        squares is solved through its Schur complement: with the block-diagonal
+        ``M = diag(J_i^q W_i^2 J_i^{qT} + eps)``, ``r_i = J_i^q W_i^2 e_i`` and the net-wrench
+        map ``A``, ``d = M^-1 (r - A^T l)`` with ``(A M^-1 A^T) l = A M^-1 r``. Anti-windup:
+        a leg whose feedforward is at an effort limit is not integrated, and the correction of
+        a foot stays within half its share of the weight.
+        """
+        jl = self.jl[contact][:, :, :3]  # (k, 3, 3)
+        jt = jl.transpose(0, 2, 1)
+        cols = self.cols[contact][:, :3]
+        e = self.sim.tau_measured()[cols] - (
+            self.gl[contact][:, :3] - (jt @ self.forces[contact][:, :, None])[:, :, 0]
+        )
+        jw = jl * self.w2[contact][:, None, :3]
+        m = jw @ jt
+        m += 1e-3 * np.trace(m, axis1=1, axis2=2)[:, None, None] * np.eye(3)
+        try:
+            minv = np.linalg.inv(m)  # (k, 3, 3)
+            x = (minv @ (jw @ e[:, :, None]))[:, :, 0]  # M^-1 r, (k, 3)
+            a = self.jb[contact]  # (k, 3, 6): net wrench = sum_i a_i^T d_i
+            am = a.transpose(0, 2, 1) @ minv  # (k, 6, 3)
+            sc = np.einsum("kij,kjl->il", am, a)  # A M^-1 A^T (6, 6)
+            lam = np.linalg.solve(sc, np.einsum("kij,kj->i", a.transpose(0, 2, 1), x))
+            d = x - (minv @ (a @ lam)[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:
+            return
+        d[self._clipped[contact]] = 0.0
+        c = self.corr
+        c[contact] += self.gain * d
+        cap = self.corr_cap * self.sim.weight / len(contact)
+        norm = np.linalg.norm(c[contact], axis=1)
+        big = norm > cap
+        if big.any() or self._clipped[contact].any():
+            c[contact] *= np.minimum(1.0, cap / np.maximum(norm, 1e-9))[:, None]
+            self._internal(contact)
