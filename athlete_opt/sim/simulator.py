@@ -439,9 +439,8 @@ class Simulator:
         m, d = self._model, self._kdata
         q, v = self._q, self._v
         pin.forwardKinematics(m, d, q)
-        pin.updateFramePlacements(m, d)
         base = pin.SE3(d.oMi[1])
-        feet = np.array([d.oMf[f].translation for f in self._foot_fids])
+        feet = np.array([pin.updateFramePlacement(m, d, f).translation for f in self._foot_fids])
         rot = [d.oMi[j].rotation for j in self._ankle_jids]
         headings = np.array([math.atan2(r[1, 2], r[0, 2]) for r in rot])
         axles = np.array([r[:, 1] for r in rot])

@@ -183,7 +183,8 @@ class LoadDistributor:
         """Foot Jacobians (base ``jb`` and leg ``jl`` columns, ``(6, 3, 6)``), gravity."""
         m, d = self.model, self.data
         pin.computeJointJacobians(m, d, q)
-        pin.updateFramePlacements(m, d)
+        for f in self.fids:  # only the feet's frames are read
+            pin.updateFramePlacement(m, d, f)
         g = pin.computeGeneralizedGravity(m, d, q)
         jac = [pin.getFrameJacobian(m, d, f, pin.LOCAL_WORLD_ALIGNED)[:3] for f in self.fids]
         self.jb = np.array([j[:, :6] for j in jac])
