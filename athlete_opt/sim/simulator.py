@@ -20,11 +20,16 @@ stiction (no creep while standing) and is stable at the step sizes that matter (
 * the default is ``dt = 1 ms``; ``dt = 2 ms`` also passes every simulator test (free fall,
   standing, steps, rolls, tipping, slip) at about twice the speed.
 
-**Cost.** One step is ~90 us of Python + Pinocchio (ABA ~15 us, kinematics 2.5 us, the contact
-model ~30 us, servos ~8 us, reading the wheel placements ~15 us), plus the weight-distribution
-controller (~100 us at 50 Hz, and a ~1 ms force QP at 5 Hz and on contact changes): about 7-9x
-real time at ``dt = 1 ms`` on this 2-core machine (10-12x without it), 11-15x at 2 ms
-(``benchmarks/bench_sim.py`` measures it).
+**Cost.** The physics step is a tight loop: one forward kinematics, the six wheel placements and
+velocities read into preallocated arrays, the contact and servo laws compiled with numba
+(:mod:`~athlete_opt.sim.contacts`, :func:`~athlete_opt.sim.servos.servo_step`), the contact
+wrenches written into the external forces in place, ABA and the Euler step. Measured in one run
+against MuJoCo on the same URDF at ``dt = 1 ms`` (``benchmarks/bench_sim.py``, per CPU second
+on the shared 2-core machine): the loop alone reaches ~0.8 of MuJoCo's ``mj_step`` rate; whole
+commands ~0.33, the rest being the onboard controllers (100 Hz), the weight distribution (its
+force QP at 5 Hz, its feedback at 50 Hz), the execution monitor and the telemetry. Before this
+loop (Python contact model, per-step allocations) the commands ran at 0.2-0.26 of MuJoCo; the
+trajectories are bit for bit the same.
 
 **Control.** An onboard controller (:mod:`athlete_opt.sim.controllers`) runs at
 ``control_rate`` (100 Hz); it reads the measured state and sets the joint references for the next
@@ -226,8 +231,8 @@ class Simulator:
     Args:
         robot: the robot model (the simulator works on its own copy of the Pinocchio model).
         terrain: the ground truth (fully known).
-        dt: integration step [s], in (0, 0.002]; 1 ms (default) runs ~7-9x real time, 2 ms
-            (also stable) ~11-15x.
+        dt: integration step [s], in (0, 0.002]; 1 ms (default), 2 ms also stable (about
+            twice the speed).
         seed: seed of every random draw (wheel radii, steering errors, sensor drift, command
             failures, camera noise, satellite error); ``None`` is not reproducible.
         faults: force-sensor drift / refusal / random failure settings (the simulator keeps this
