@@ -43,7 +43,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from athlete_opt.errors import InvalidInput
@@ -55,6 +54,8 @@ __all__ = ["ContactParams", "HeightField", "WheelContacts"]
 _U, _N, _P, _F = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12)
 _FN, _SLIDE, _SPEED, _MU, _SLIPPERY, _MUX, _MUY = 12, 13, 14, 15, 16, 17, 18
 _STATE = 19
+_ZERO3 = (0.0, 0.0, 0.0)
+_ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -169,32 +170,43 @@ class HeightField:
         return self._mu[r, c], self._slip[r, c]
 
 
-@numba.njit(cache=True)
 def _contact_step(
     hom: np.ndarray,
     vel: np.ndarray,
-    radii: np.ndarray,
+    radii: list[float],
     z: np.ndarray,
     mu_grid: np.ndarray,
     slip_grid: np.ndarray,
-    prm: np.ndarray,
+    prm: tuple[float, ...],
     st: np.ndarray,
     out: np.ndarray,
-) -> bool:  # pragma: no cover - compiled (the tests run it compiled)
-    """One time step of the six contacts (compiled): see :meth:`WheelContacts.compute`.
+) -> bool:
+    """One time step of the six contacts: see :meth:`WheelContacts.compute`.
 
-    ``prm = [res, ox, oy, cols - 1, rows - 1, K, D, K_t, D_t, dt]``; ``st`` is the ``(6, 19)``
-    state (bristle, normal, point, force, f_n, sliding, slip speed, mu, slippery, mu's xy).
+    ``prm = (res, ox, oy, cols - 1, rows - 1, K, D, K_t, D_t, dt)``; ``st`` is the ``(6, 19)``
+    state (bristle, normal, point, force, f_n, sliding, slip speed, mu, slippery, mu's xy),
+    updated in place, and ``out`` the ``(6, 6)`` wrenches, written in place.
+
+    Plain Python floats: six contacts are too few for numpy's per-call overhead (a ``(6, 3)``
+    ufunc costs about as much as the whole scalar law of one contact), so the inputs are read
+    once as nested lists, the arithmetic runs on floats and the results go back in two
+    block assignments.
     """
-    res, ox, oy, cmax, rmax = prm[0], prm[1], prm[2], prm[3], prm[4]
-    k, dmp, kt, dtn, dt = prm[5], prm[6], prm[7], prm[8], prm[9]
+    res, ox, oy, cmax, rmax, k, dmp, kt, dtn, dt = prm
     cols, rows = int(cmax) + 1, int(rmax) + 1
+    zi = z.item
     any_slide = False
+    sts = st.tolist()
+    outs = out.tolist()
+    homs = hom.tolist()
+    vels = vel.tolist()
     for i in range(6):
-        r00, r01, r02, cx = hom[i, 0, 0], hom[i, 0, 1], hom[i, 0, 2], hom[i, 0, 3]
-        r10, r11, r12, cy = hom[i, 1, 0], hom[i, 1, 1], hom[i, 1, 2], hom[i, 1, 3]
-        r20, r21, r22, cz = hom[i, 2, 0], hom[i, 2, 1], hom[i, 2, 2], hom[i, 2, 3]
-        nx, ny, nz = st[i, 3], st[i, 4], st[i, 5]
+        s = sts[i]
+        h0, h1, h2 = homs[i][0], homs[i][1], homs[i][2]
+        r00, r01, r02, cx = h0
+        r10, r11, r12, cy = h1
+        r20, r21, r22, cz = h2
+        nx, ny, nz = s[3], s[4], s[5]
         na = nx * r01 + ny * r11 + nz * r21
         dx, dy, dz = nx - na * r01, ny - na * r11, nz - na * r21
         dn = math.sqrt(dx * dx + dy * dy + dz * dz)
@@ -215,27 +227,24 @@ def _contact_step(
         if r0 > rmax - 1.0:
             r0 -= 1
         tx, ty = fc - c0, fr - r0
-        z00, z01, z10, z11 = z[r0, c0], z[r0, c0 + 1], z[r0 + 1, c0], z[r0 + 1, c0 + 1]
+        z00, z01 = zi(r0, c0), zi(r0, c0 + 1)
+        z10, z11 = zi(r0 + 1, c0), zi(r0 + 1, c0 + 1)
         h = (1.0 - ty) * ((1.0 - tx) * z00 + tx * z01) + ty * ((1.0 - tx) * z10 + tx * z11)
         gx = ((1.0 - ty) * (z01 - z00) + ty * (z11 - z10)) / res
         gy = ((1.0 - tx) * (z10 - z00) + tx * (z11 - z01)) / res
         inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
         nx, ny, nz = -gx * inv, -gy * inv, inv
-        st[i, 3], st[i, 4], st[i, 5] = nx, ny, nz
-        st[i, 6], st[i, 7], st[i, 8] = px, py, pz
+        s[3], s[4], s[5] = nx, ny, nz
+        s[6], s[7], s[8] = px, py, pz
         pen = (h - pz) * nz
         if pen <= 0.0:
-            if st[i, 12] != 0.0 or st[i, 0] != 0.0 or st[i, 1] != 0.0 or st[i, 2] != 0.0:
-                st[i, 0:3] = 0.0
-                st[i, 9:12] = 0.0
-                st[i, 12] = 0.0
-                st[i, 13] = 0.0
-                st[i, 14] = 0.0
-                out[i, :] = 0.0
+            if s[12] != 0.0 or s[0] != 0.0 or s[1] != 0.0 or s[2] != 0.0:
+                s[0:3] = _ZERO3
+                s[9:15] = _ZERO6
+                outs[i] = _ZERO6
             continue
         # material-point velocity: R v_l + (R w_l) x (p - c)
-        vl0, vl1, vl2 = vel[i, 0], vel[i, 1], vel[i, 2]
-        wl0, wl1, wl2 = vel[i, 3], vel[i, 4], vel[i, 5]
+        vl0, vl1, vl2, wl0, wl1, wl2 = vels[i]
         wx = r00 * wl0 + r01 * wl1 + r02 * wl2
         wy = r10 * wl0 + r11 * wl1 + r12 * wl2
         wz = r20 * wl0 + r21 * wl1 + r22 * wl2
@@ -248,40 +257,48 @@ def _contact_step(
         if fn < 0.0:
             fn = 0.0
         # friction coefficient of the cell (re-read when the contact moved > 2 cm)
-        if abs(px - st[i, 17]) > 0.02 or abs(py - st[i, 18]) > 0.02:
-            cc = int(round((px - ox) / res))
-            rr = int(round((py - oy) / res))
+        if abs(px - s[17]) > 0.02 or abs(py - s[18]) > 0.02:
+            cc = round((px - ox) / res)
+            rr = round((py - oy) / res)
             cc = 0 if cc < 0 else (cols - 1 if cc > cols - 1 else cc)
             rr = 0 if rr < 0 else (rows - 1 if rr > rows - 1 else rr)
-            st[i, 15] = mu_grid[rr, cc]
-            st[i, 16] = slip_grid[rr, cc]
-            st[i, 17], st[i, 18] = px, py
-        ux, uy, uz = st[i, 0] + tvx * dt, st[i, 1] + tvy * dt, st[i, 2] + tvz * dt
+            s[15] = mu_grid.item(rr, cc)
+            s[16] = slip_grid.item(rr, cc)
+            s[17], s[18] = px, py
+        ux, uy, uz = s[0] + tvx * dt, s[1] + tvy * dt, s[2] + tvz * dt
         un = ux * nx + uy * ny + uz * nz
         ux, uy, uz = ux - un * nx, uy - un * ny, uz - un * nz
         fx, fy, fz = -kt * ux - dtn * tvx, -kt * uy - dtn * tvy, -kt * uz - dtn * tvz
         fmag = math.sqrt(fx * fx + fy * fy + fz * fz)
-        cap = st[i, 15] * fn
+        cap = s[15] * fn
         sliding = fmag > cap
         if sliding:
-            s = cap / fmag
-            fx, fy, fz = fx * s, fy * s, fz * s
+            sl = cap / fmag
+            fx, fy, fz = fx * sl, fy * sl, fz * sl
             ux, uy, uz = -fx / kt, -fy / kt, -fz / kt
             any_slide = True
-        st[i, 0], st[i, 1], st[i, 2] = ux, uy, uz
         fx, fy, fz = fx + fn * nx, fy + fn * ny, fz + fn * nz
-        st[i, 9], st[i, 10], st[i, 11] = fx, fy, fz
-        st[i, 12] = fn
-        st[i, 13] = 1.0 if sliding else 0.0
-        st[i, 14] = math.sqrt(tvx * tvx + tvy * tvy + tvz * tvz)
+        s[0:3] = ux, uy, uz
+        s[9:15] = (
+            fx,
+            fy,
+            fz,
+            fn,
+            1.0 if sliding else 0.0,
+            math.sqrt(tvx * tvx + tvy * tvy + tvz * tvz),
+        )
         # torque about c: (p - c) x f; then both to the local frame (R^T)
         mx, my, mz = ey * fz - ez * fy, ez * fx - ex * fz, ex * fy - ey * fx
-        out[i, 0] = r00 * fx + r10 * fy + r20 * fz
-        out[i, 1] = r01 * fx + r11 * fy + r21 * fz
-        out[i, 2] = r02 * fx + r12 * fy + r22 * fz
-        out[i, 3] = r00 * mx + r10 * my + r20 * mz
-        out[i, 4] = r01 * mx + r11 * my + r21 * mz
-        out[i, 5] = r02 * mx + r12 * my + r22 * mz
+        outs[i] = (
+            r00 * fx + r10 * fy + r20 * fz,
+            r01 * fx + r11 * fy + r21 * fz,
+            r02 * fx + r12 * fy + r22 * fz,
+            r00 * mx + r10 * my + r20 * mz,
+            r01 * mx + r11 * my + r21 * mz,
+            r02 * mx + r12 * my + r22 * mz,
+        )
+    st[:] = sts
+    out[:] = outs
     return any_slide
 
 
@@ -293,7 +310,7 @@ class WheelContacts:
         radii: true rolling radius of each wheel ``(6,)`` [m].
         params: the penalty parameters.
 
-    The state lives in one ``(6, 19)`` array that the compiled step updates in place; the
+    The state lives in one ``(6, 19)`` array that each step updates in place; the
     attributes ``u``, ``normal``, ``point``, ``force`` (``(6, 3)``), ``fn``, ``slip_speed``,
     ``mu`` (``(6,)``) are views of it, ``sliding`` and ``slippery`` are ``(6,)`` bool copies.
     The properties return copies.
@@ -308,19 +325,16 @@ class WheelContacts:
         self.u, self.normal, self.point, self.force = st[:, _U], st[:, _N], st[:, _P], st[:, _F]
         self.fn, self.slip_speed, self.mu = st[:, _FN], st[:, _SPEED], st[:, _MU]
         g = ground
-        self._prm = np.array(
-            [
-                g._res,
-                g._ox,
-                g._oy,
-                g._cols - 1.0,
-                g._rows - 1.0,
-                params.stiffness,
-                params.damping,
-                params.tangential_stiffness,
-                params.tangential_damping,
-                0.0,
-            ]
+        self._prm = (
+            g._res,
+            g._ox,
+            g._oy,
+            g._cols - 1.0,
+            g._rows - 1.0,
+            params.stiffness,
+            params.damping,
+            params.tangential_stiffness,
+            params.tangential_damping,
         )
         self._wrench = np.zeros((6, 6))
         self.reset()
@@ -379,8 +393,8 @@ class WheelContacts:
     def compute(self, hom: np.ndarray, vel: np.ndarray, dt: float) -> np.ndarray:
         """Contact wrenches for one time step, and advance the bristles by ``dt``.
 
-        Compiled (numba): the scalar arithmetic of six contacts costs a few microseconds,
-        against ~25 us in Python scalars and ~110 us on ``(6, 3)`` numpy arrays.
+        The contact law runs on Python floats (about 25 us for the six contacts, against
+        about 110 us on ``(6, 3)`` numpy arrays, where each ufunc call costs a microsecond).
 
         Args:
             hom: wheel joint placements ``(6, 4, 4)`` (homogeneous, world frame).
@@ -391,16 +405,15 @@ class WheelContacts:
             ``(6, 6)`` wrenches ``[f; tau]`` on each wheel body about its joint origin, in the
             wheel joint's local frame (the same array every call: copy it to keep it).
         """
-        self._prm[9] = dt
         g = self.ground
         self.any_sliding = _contact_step(
             hom,
             vel,
-            self.radii,
+            self.radii.tolist(),
             g._z,
             g._mu,
             g._slipf,
-            self._prm,
+            (*self._prm, float(dt)),
             self._state,
             self._wrench,
         )

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from athlete_opt.errors import InvalidInput
@@ -129,7 +128,6 @@ class Servos:
         return np.clip(tau, -self.limit, self.limit), sat
 
 
-@numba.njit(cache=True)
 def servo_step(
     kp: np.ndarray,
     kd: np.ndarray,
@@ -144,23 +142,37 @@ def servo_step(
     dt: float,
     tau: np.ndarray,
     saturated: np.ndarray,
-) -> bool:  # pragma: no cover - compiled (the tests run it compiled)
-    """The implicit PD law of one physics step, compiled, written into ``tau`` in place.
+    work: np.ndarray | None = None,
+) -> bool:
+    """The implicit PD law of one physics step, written into ``tau`` in place.
 
     With ``q_ref = q_from + k q_step`` (the ramp between control ticks) and the robot's
     ``(q, v)`` (free flyer first), ``tau[6 + j] = sat(kp (q_ref - q - dt v) + kd (v_ref - v)
     + tau_ff)`` for each joint ``j`` (the explicit part, see :meth:`Servos.torque`);
     ``saturated[j]`` says whether it was clipped. Returns whether any joint was.
+
+    Vectorized over the joints with ``out=`` arguments, the torque written straight into
+    ``tau[6:]`` and clipped only when a joint saturates; ``work`` is ``(nj,)`` scratch (pass a
+    preallocated one to avoid allocating per call).
     """
-    any_sat = False
-    for j in range(kp.shape[0]):
-        vj = v[6 + j]
-        q_ref = q_from[j] + k * q_step[j]
-        te = kp[j] * (q_ref - q[7 + j] - dt * vj) + kd[j] * (v_ref[j] - vj) + tau_ff[j]
-        sat = abs(te) >= limit[j]
-        saturated[j] = sat
-        if sat:
-            any_sat = True
-            te = limit[j] if te > 0.0 else -limit[j]
-        tau[6 + j] = te
-    return any_sat
+    if work is None:
+        work = np.empty(kp.shape[0])
+    te, vj = tau[6:], v[6:]
+    np.multiply(q_step, k, out=te)
+    te += q_from
+    te -= q[7:]
+    np.multiply(vj, dt, out=work)
+    te -= work
+    te *= kp
+    np.subtract(v_ref, vj, out=work)
+    work *= kd
+    te += work
+    te += tau_ff
+    np.abs(te, out=work)
+    np.greater_equal(work, limit, out=saturated)
+    if not saturated.any():
+        return False
+    np.negative(limit, out=work)
+    np.minimum(te, limit, out=te)
+    np.maximum(te, work, out=te)
+    return True

@@ -21,9 +21,10 @@ stiction (no creep while standing) and is stable at the step sizes that matter (
   standing, steps, rolls, tipping, slip) at about twice the speed.
 
 **Cost.** The physics step is a tight loop: one forward kinematics, the six wheel placements and
-velocities read into preallocated arrays, the contact and servo laws compiled with numba
-(:mod:`~athlete_opt.sim.contacts`, :func:`~athlete_opt.sim.servos.servo_step`), the contact
-wrenches written into the external forces in place, ABA and the Euler step. Measured in one run
+velocities read into preallocated arrays, the contact law on Python floats
+(:mod:`~athlete_opt.sim.contacts`), the servo law vectorized on preallocated arrays
+(:func:`~athlete_opt.sim.servos.servo_step`), the contact wrenches written into the external
+forces in place, ABA and the Euler step. Measured in one run
 against MuJoCo on the same URDF at ``dt = 1 ms`` (``benchmarks/bench_sim.py``, per CPU second
 on the shared 2-core machine): the loop alone reaches ~0.8 of MuJoCo's ``mj_step`` rate; whole
 commands ~0.33, the rest being the onboard controllers (100 Hz), the weight distribution (its
@@ -344,6 +345,7 @@ class Simulator:
         self._hom = np.zeros((6, 4, 4))
         self._vel = np.zeros((6, 6))
         self._sat_buf = np.zeros(self._model.nv - 6, dtype=bool)
+        self._servo_work = np.zeros(self._model.nv - 6)
         self.mass = float(robot.mass)
         self.weight = self.mass * _G
         chassis_r = 1.15
@@ -500,7 +502,7 @@ class Simulator:
         """Integrate one control tick with the references ramping from ``qa`` to ``qb``.
 
         The tight loop: per physics step one forward kinematics, the six wheel placements
-        and velocities read into preallocated arrays, the compiled contact and servo laws
+        and velocities read into preallocated arrays, the contact and servo laws
         (:meth:`WheelContacts.compute`, :func:`~athlete_opt.sim.servos.servo_step`), the
         contact wrenches written into the external forces in place, ABA and the
         semi-implicit Euler step.
@@ -520,6 +522,7 @@ class Simulator:
         tau = self._tau
         tau_ff = self._tau_ff
         sat = self._sat_buf
+        work = self._servo_work
         a = self._acc
         for k in range(1, n + 1):
             pin.forwardKinematics(m, d, q, v)
@@ -531,7 +534,7 @@ class Simulator:
                 wheel_f[i].vector = wrench[i]
             if crane is not None:
                 fext[1] = self._crane_wrench(q, v, *crane)
-            any_sat = servo_step(kp, kd, lim, tau_ff, qa, step, k, q, v, vref, dt, tau, sat)
+            any_sat = servo_step(kp, kd, lim, tau_ff, qa, step, k, q, v, vref, dt, tau, sat, work)
             if any_sat or self._any_sat:
                 if not np.array_equal(sat, self._sat):
                     self._arm[6:] = np.where(sat, 0.0, srv.armature)
