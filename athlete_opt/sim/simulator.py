@@ -24,13 +24,12 @@ stiction (no creep while standing) and is stable at the step sizes that matter (
 velocities read into preallocated arrays, the contact law on Python floats
 (:mod:`~athlete_opt.sim.contacts`), the servo law vectorized on preallocated arrays
 (:func:`~athlete_opt.sim.servos.servo_step`), the contact wrenches written into the external
-forces in place, ABA and the Euler step. Measured in one run
-against MuJoCo on the same URDF at ``dt = 1 ms`` (``benchmarks/bench_sim.py``, per CPU second
-on the shared 2-core machine): the loop alone reaches ~0.8 of MuJoCo's ``mj_step`` rate; whole
-commands ~0.33, the rest being the onboard controllers (100 Hz), the weight distribution (its
-force QP at 5 Hz, its feedback at 50 Hz), the execution monitor and the telemetry. Before this
-loop (Python contact model, per-step allocations) the commands ran at 0.2-0.26 of MuJoCo; the
-trajectories are bit for bit the same.
+forces in place, ABA and the Euler step. Measured in one run against MuJoCo on the same URDF at
+``dt = 1 ms`` (``benchmarks/bench_sim.py``, per CPU second on the shared, heavily loaded 2-core
+machine): the loop alone reaches ~0.28 of MuJoCo's ``mj_step`` rate (the six contacts cost
+~65 us on Python floats, the servo law ~17 us on numpy, about 60 % of the step); whole
+commands 0.19-0.25, the rest being the onboard controllers (100 Hz), the weight distribution
+(its force QP at 5 Hz, its feedback at 50 Hz), the execution monitor and the telemetry.
 
 **Control.** An onboard controller (:mod:`athlete_opt.sim.controllers`) runs at
 ``control_rate`` (100 Hz); it reads the measured state and sets the joint references for the next
