@@ -27,7 +27,7 @@ velocities read into preallocated arrays, the contact law on Python floats
 forces in place, ABA and the Euler step. Measured in one run against MuJoCo on the same URDF at
 ``dt = 1 ms`` (``benchmarks/bench_sim.py``, per CPU second on the shared, heavily loaded 2-core
 machine): the loop alone reaches ~0.28 of MuJoCo's ``mj_step`` rate (the six contacts cost
-~65 us on Python floats, the servo law ~17 us on numpy, about 60 % of the step); whole
+~65 us on Python floats, the servo law ~17 us on numpy, about half the step); whole
 commands 0.19-0.25, the rest being the onboard controllers (100 Hz), the weight distribution
 (its force QP at 5 Hz, its feedback at 50 Hz), the execution monitor and the telemetry.
 
