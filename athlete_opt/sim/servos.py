@@ -126,3 +126,53 @@ class Servos:
             tau = tau + tau_ff
         sat = np.abs(tau) >= self.limit
         return np.clip(tau, -self.limit, self.limit), sat
+
+
+def servo_step(
+    kp: np.ndarray,
+    kd: np.ndarray,
+    limit: np.ndarray,
+    tau_ff: np.ndarray,
+    q_from: np.ndarray,
+    q_step: np.ndarray,
+    k: float,
+    q: np.ndarray,
+    v: np.ndarray,
+    v_ref: np.ndarray,
+    dt: float,
+    tau: np.ndarray,
+    saturated: np.ndarray,
+    work: np.ndarray | None = None,
+) -> bool:
+    """The implicit PD law of one physics step, written into ``tau`` in place.
+
+    With ``q_ref = q_from + k q_step`` (the ramp between control ticks) and the robot's
+    ``(q, v)`` (free flyer first), ``tau[6 + j] = sat(kp (q_ref - q - dt v) + kd (v_ref - v)
+    + tau_ff)`` for each joint ``j`` (the explicit part, see :meth:`Servos.torque`);
+    ``saturated[j]`` says whether it was clipped. Returns whether any joint was.
+
+    Vectorized over the joints with ``out=`` arguments, the torque written straight into
+    ``tau[6:]`` and clipped only when a joint saturates; ``work`` is ``(nj,)`` scratch (pass a
+    preallocated one to avoid allocating per call).
+    """
+    if work is None:
+        work = np.empty(kp.shape[0])
+    te, vj = tau[6:], v[6:]
+    np.multiply(q_step, k, out=te)
+    te += q_from
+    te -= q[7:]
+    np.multiply(vj, dt, out=work)
+    te -= work
+    te *= kp
+    np.subtract(v_ref, vj, out=work)
+    work *= kd
+    te += work
+    te += tau_ff
+    np.abs(te, out=work)
+    np.greater_equal(work, limit, out=saturated)
+    if not saturated.any():
+        return False
+    np.negative(limit, out=work)
+    np.minimum(te, limit, out=te)
+    np.maximum(te, work, out=te)
+    return True

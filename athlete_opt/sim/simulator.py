@@ -20,11 +20,16 @@ stiction (no creep while standing) and is stable at the step sizes that matter (
 * the default is ``dt = 1 ms``; ``dt = 2 ms`` also passes every simulator test (free fall,
   standing, steps, rolls, tipping, slip) at about twice the speed.
 
-**Cost.** One step is ~90 us of Python + Pinocchio (ABA ~15 us, kinematics 2.5 us, the contact
-model ~30 us, servos ~8 us, reading the wheel placements ~15 us), plus the weight-distribution
-controller (~100 us at 50 Hz, and a ~1 ms force QP at 5 Hz and on contact changes): about 7-9x
-real time at ``dt = 1 ms`` on this 2-core machine (10-12x without it), 11-15x at 2 ms
-(``benchmarks/bench_sim.py`` measures it).
+**Cost.** The physics step is a tight loop: one forward kinematics, the six wheel placements and
+velocities read into preallocated arrays, the contact law on Python floats
+(:mod:`~athlete_opt.sim.contacts`), the servo law vectorized on preallocated arrays
+(:func:`~athlete_opt.sim.servos.servo_step`), the contact wrenches written into the external
+forces in place, ABA and the Euler step. Measured in one run against MuJoCo on the same URDF at
+``dt = 1 ms`` (``benchmarks/bench_sim.py``, per CPU second on the shared, heavily loaded 2-core
+machine): the loop alone reaches ~0.28 of MuJoCo's ``mj_step`` rate (the six contacts cost
+~65 us on Python floats, the servo law ~17 us on numpy, about half the step); whole
+commands 0.19-0.25, the rest being the onboard controllers (100 Hz), the weight distribution
+(its force QP at 5 Hz, its feedback at 50 Hz), the execution monitor and the telemetry.
 
 **Control.** An onboard controller (:mod:`athlete_opt.sim.controllers`) runs at
 ``control_rate`` (100 Hz); it reads the measured state and sets the joint references for the next
@@ -62,9 +67,16 @@ from athlete_opt.commands import (
     ShiftChassis,
     Step,
 )
-from athlete_opt.errors import InvalidInput
+from athlete_opt.errors import InvalidInput, OffMap
 from athlete_opt.geometry import signed_distance
 from athlete_opt.robot import AthleteModel
+from athlete_opt.sim.bounds import (
+    check_command,
+    check_duration,
+    describe_bounds,
+    off_map,
+    roll_duration,
+)
 from athlete_opt.sim.contacts import ContactParams, HeightField, WheelContacts
 from athlete_opt.sim.controllers import (
     Controller,
@@ -79,8 +91,9 @@ from athlete_opt.sim.controllers import (
     support_polygon,
 )
 from athlete_opt.sim.faults import Faults, RealityGap
+from athlete_opt.sim.onboard import Measurement
 from athlete_opt.sim.sensing import Cameras, observe_terrain, satellite_map
-from athlete_opt.sim.servos import ServoGains, Servos
+from athlete_opt.sim.servos import ServoGains, Servos, servo_step
 from athlete_opt.sim.state import ExecutionResult, RobotState, Telemetry, rpy_of
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
@@ -138,6 +151,10 @@ class Limits:
             counts as unloaded; the desired distribution gives every supporting foot at least
             twice this.
         unload_time: longest wait [s] for that weight shift before the leg is lifted anyway.
+        max_duration: cap [s] on the simulated time of one command (its planned duration,
+            settle included) and of one ``hold``: a longer one raises ``InvalidInput`` before
+            anything moves (:mod:`athlete_opt.sim.bounds`), so no call simulates more than
+            this plus the monitor's 30 s time-out.
 
     Raises:
         InvalidInput: a threshold that is not a finite number of the right sign.
@@ -163,6 +180,7 @@ class Limits:
     load_mu: float = 0.5
     unload_force: float = 100.0
     unload_time: float = 2.0
+    max_duration: float = 600.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -185,6 +203,7 @@ class Limits:
             "load_mu",
             "unload_force",
             "unload_time",
+            "max_duration",
         ):
             v = getattr(self, name)
             ok = isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
@@ -206,41 +225,14 @@ class Limits:
             )
 
 
-@dataclass(frozen=True, eq=False)
-class Measurement:
-    """What the onboard controller knows at a tick (exact kinematics, drifting force sensors).
-
-    Attributes:
-        base: chassis placement.
-        rpy: chassis roll, pitch, yaw [rad].
-        feet: foot frame positions ``(6, 3)`` [m].
-        headings: world yaw of each wheel's rolling direction ``(6,)`` [rad].
-        axles: wheel axle directions ``(6, 3)``.
-        sensed: force-sensor normal force per leg ``(6,)`` [N] (true + bias).
-        com: centre of mass ``(3,)`` [m].
-        base_velocity: chassis linear velocity, world frame ``(3,)`` [m/s].
-        base_rate: chassis angular velocity, world frame ``(3,)`` [rad/s].
-    """
-
-    base: pin.SE3
-    rpy: np.ndarray
-    feet: np.ndarray
-    headings: np.ndarray
-    axles: np.ndarray
-    sensed: np.ndarray
-    com: np.ndarray
-    base_velocity: np.ndarray
-    base_rate: np.ndarray
-
-
 class Simulator:
     """The ATHLETE robot in simulation: dynamics, contacts, servos, sensing and faults.
 
     Args:
         robot: the robot model (the simulator works on its own copy of the Pinocchio model).
         terrain: the ground truth (fully known).
-        dt: integration step [s], in (0, 0.002]; 1 ms (default) runs ~7-9x real time, 2 ms
-            (also stable) ~11-15x.
+        dt: integration step [s], in (0, 0.002]; 1 ms (default), 2 ms also stable (about
+            twice the speed).
         seed: seed of every random draw (wheel radii, steering errors, sensor drift, command
             failures, camera noise, satellite error); ``None`` is not reproducible.
         faults: force-sensor drift / refusal / random failure settings (the simulator keeps this
@@ -290,8 +282,10 @@ class Simulator:
             raise InvalidInput(
                 f"telemetry_rate {telemetry_rate!r} Hz must divide control_rate {control_rate:g} Hz"
             )
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
-            raise InvalidInput(f"seed must be an integer or None, got {seed!r}")
+        if seed is not None and (
+            isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
+        ):
+            raise InvalidInput(f"seed must be an integer >= 0 or None, got {seed!r}")
         for name, val, typ in (
             ("faults", faults, Faults),
             ("gap", gap, RealityGap),
@@ -312,6 +306,7 @@ class Simulator:
         self.cameras = cameras if cameras is not None else Cameras()
         self.contact_params = contact if contact is not None else ContactParams()
         self.ground = HeightField(terrain, self.gap.slippery_friction)
+        self._bounds = terrain.bounds
         self._substeps = int(round(steps))
         self.tick = self._substeps * self.dt
         self._tele_every = int(round(ticks))
@@ -342,6 +337,14 @@ class Simulator:
         self._fext = pin.StdVec_Force()
         for _ in range(self._model.njoints):
             self._fext.append(pin.Force.Zero())
+        # references into the Pinocchio data the tight loop reads and writes in place
+        self._wheel_m = [self._data.oMi[j] for j in self._wheel_jids]
+        self._wheel_v = [self._data.v[j] for j in self._wheel_jids]
+        self._wheel_f = [self._fext[j] for j in self._wheel_jids]
+        self._hom = np.zeros((6, 4, 4))
+        self._vel = np.zeros((6, 6))
+        self._sat_buf = np.zeros(self._model.nv - 6, dtype=bool)
+        self._servo_work = np.zeros(self._model.nv - 6)
         self.mass = float(robot.mass)
         self.weight = self.mass * _G
         chassis_r = 1.15
@@ -361,6 +364,7 @@ class Simulator:
             release_force=lim.unload_force,
         )
         self._ready = False
+        self._ratio = np.zeros(self._model.nv - 6)
         self._events: list[tuple[float, str]] = []
         # the stance shape (foot offsets in the level chassis frame) consecutive rolls keep
         self.roll_shape: np.ndarray | None = None
@@ -395,6 +399,16 @@ class Simulator:
         self._need_reset()
         return self._qref.copy()
 
+    @property
+    def last_torque_ratio(self) -> np.ndarray:
+        """Largest ``|tau| / limit`` ``(42,)`` [-] of each joint over the last command or hold.
+
+        In the order of ``v[6:]`` (``servos.leg_slices`` picks a leg's joints); every control
+        tick counts (``ExecutionResult.max_torque_ratio`` is its maximum). Zeros before the
+        first command.
+        """
+        return self._ratio.copy()
+
     def _need_reset(self) -> None:
         if not self._ready:
             raise InvalidInput("call Simulator.reset(stance) before running the simulator")
@@ -411,6 +425,19 @@ class Simulator:
         """Force-sensor reading of ``leg`` now [N] (true normal force + drift bias)."""
         return float(self.contacts.fn[leg] + self.faults.bias[leg])
 
+    def sensed_forces(self) -> np.ndarray:
+        """Force-sensor readings ``(6,)`` [N] now (true normal forces + drift biases)."""
+        return self.contacts.normal_forces + self.faults.bias
+
+    def tau_measured(self) -> np.ndarray:
+        """Joint torques ``(42,)`` [N m] the servos applied over the last step (a copy)."""
+        return self._tau_applied.copy()
+
+    @property
+    def load_distribution(self) -> bool:
+        """Whether the weight-distribution controller runs (``limits.load_distribution``)."""
+        return bool(self.limits.load_distribution)
+
     def measure(self) -> Measurement:
         """What the onboard controller measures now (cached within a control tick)."""
         if self._meas is not None:
@@ -418,9 +445,8 @@ class Simulator:
         m, d = self._model, self._kdata
         q, v = self._q, self._v
         pin.forwardKinematics(m, d, q)
-        pin.updateFramePlacements(m, d)
         base = pin.SE3(d.oMi[1])
-        feet = np.array([d.oMf[f].translation for f in self._foot_fids])
+        feet = np.array([pin.updateFramePlacement(m, d, f).translation for f in self._foot_fids])
         rot = [d.oMi[j].rotation for j in self._ankle_jids]
         headings = np.array([math.atan2(r[1, 2], r[0, 2]) for r in rot])
         axles = np.array([r[:, 1] for r in rot])
@@ -472,13 +498,20 @@ class Simulator:
             self.loads.update()
 
     def _advance(self, qa: np.ndarray, qb: np.ndarray, crane: tuple | None = None) -> None:
-        """Integrate one control tick with the references ramping from ``qa`` to ``qb``."""
+        """Integrate one control tick with the references ramping from ``qa`` to ``qb``.
+
+        The tight loop: per physics step one forward kinematics, the six wheel placements
+        and velocities read into preallocated arrays, the contact and servo laws
+        (:meth:`WheelContacts.compute`, :func:`~athlete_opt.sim.servos.servo_step`), the
+        contact wrenches written into the external forces in place, ABA and the
+        semi-implicit Euler step.
+        """
         m, d = self._model, self._data
         dt = self.dt
         n = self._substeps
         q, v = self._q, self._v
-        oMi, dv = d.oMi, d.v
-        wj = self._wheel_jids
+        wheel_m, wheel_v, wheel_f = self._wheel_m, self._wheel_v, self._wheel_f
+        hom, vel = self._hom, self._vel
         fext = self._fext
         srv = self.servos
         kp, kd, lim = srv.kp, srv.kd, srv.limit
@@ -486,29 +519,27 @@ class Simulator:
         vref = (qb - qa) / (n * dt)
         step = (qb - qa) / n
         tau = self._tau
+        tau_ff = self._tau_ff
+        sat = self._sat_buf
+        work = self._servo_work
         a = self._acc
         for k in range(1, n + 1):
-            qref = qa + k * step
             pin.forwardKinematics(m, d, q, v)
-            hom = [oMi[j].homogeneous.tolist() for j in wj]
-            vel = [dv[j].vector.tolist() for j in wj]
-            wrench = np.array(cont.compute(hom, vel, dt))
-            for i, j in enumerate(wj):
-                fext[j] = pin.Force(wrench[i])
+            for i in range(6):
+                hom[i] = wheel_m[i].homogeneous
+                vel[i] = wheel_v[i].vector
+            wrench = cont.compute(hom, vel, dt)
+            for i in range(6):
+                wheel_f[i].vector = wrench[i]
             if crane is not None:
                 fext[1] = self._crane_wrench(q, v, *crane)
-            qj = q[7:]
-            vj = v[6:]
-            te = kp * (qref - qj - dt * vj) + kd * (vref - vj) + self._tau_ff
-            sat = np.abs(te) >= lim
-            if sat.any() or self._any_sat:
+            any_sat = servo_step(kp, kd, lim, tau_ff, qa, step, k, q, v, vref, dt, tau, sat, work)
+            if any_sat or self._any_sat:
                 if not np.array_equal(sat, self._sat):
                     self._arm[6:] = np.where(sat, 0.0, srv.armature)
                     m.armature = self._arm
-                    self._sat = sat
-                self._any_sat = bool(sat.any())
-                np.clip(te, -lim, lim, out=te)
-            tau[6:] = te
+                    self._sat = sat.copy()
+                self._any_sat = any_sat
             a = pin.aba(m, d, q, v, tau, fext)
             v = v + dt * a
             q = pin.integrate(m, q, dt * v)
@@ -564,6 +595,7 @@ class Simulator:
         Raises:
             InvalidInput: ``stance`` is not a Stance of this robot, or a wheel is more than
                 5 cm inside the terrain.
+            OffMap: a wheel or the chassis of ``stance`` is not over the terrain map.
         """
         if not isinstance(stance, Stance):
             raise InvalidInput(f"reset needs a Stance, got {type(stance).__name__}")
@@ -576,6 +608,16 @@ class Simulator:
         low = hom[:, :3, 3].copy()
         low[:, 2] -= self.wheel_radii
         pen = self.ground.height(low[:, 0], low[:, 1]) - low[:, 2]
+        pts = np.vstack([low[:, :2], q[:2]])
+        lost = off_map(self.terrain, pts)
+        if lost.size:
+            i = int(lost[0])
+            what = f"wheel {i}" if i < 6 else "the chassis"
+            raise OffMap(
+                f"{what} of the stance, at {np.round(pts[i], 2).tolist()} m, "
+                f"is off the terrain map ({describe_bounds(self.terrain)}): reset on a stance "
+                "the map covers"
+            )
         if np.max(pen) > 0.05:
             i = int(np.argmax(pen))
             raise InvalidInput(
@@ -600,7 +642,7 @@ class Simulator:
         self.contacts.reset()
         self.faults._reset()
         if self.limits.load_distribution:  # the feet of the stance that touch the ground
-            self.loads.prime(stance.contacts & (pen > -0.02), stance.normals)
+            self.loads.prime(q, stance.contacts & (pen > -0.02), stance.normals)
         self._tau_ff = self.loads.tau_ff
         self._t = 0.0
         self._meas = None
@@ -662,11 +704,13 @@ class Simulator:
         """Servo to the current joint references for ``duration`` [s] of simulated time.
 
         Raises:
-            InvalidInput: ``duration`` is not a finite number >= 0, or no reset yet.
+            InvalidInput: ``duration`` is not a finite number >= 0, is longer than
+                ``limits.max_duration``, or no reset yet.
         """
         self._need_reset()
         if not isinstance(duration, (int, float)) or not math.isfinite(duration) or duration < 0:
             raise InvalidInput(f"hold duration must be a finite number >= 0 [s], got {duration!r}")
+        check_duration(f"hold({duration:g})", float(duration), self.limits.max_duration)
         if self._tipped:
             return self._immediate(
                 Status.TIPPED, None, f"the robot has tipped over ({self._tip_reason}); reset()"
@@ -689,12 +733,19 @@ class Simulator:
           starts in the air searches for the ground up to 0.6 m below (the way to put down a
           foot an aborted command left up).
 
+        Before anything moves the command is checked (:mod:`athlete_opt.sim.bounds`): joint
+        targets beyond the URDF limits, absurd lengths or yaws, and a planned duration beyond
+        ``limits.max_duration`` raise ``InvalidInput``; a step or roll that would end off the
+        terrain map returns ``UNREACHABLE``. A wheel that leaves the map while the command runs
+        aborts it (``TRACKING_ERROR``).
+
         Returns:
-            The :class:`ExecutionResult`; a refused command (sensor drift) or one the onboard IK
-            cannot follow returns at once without moving.
+            The :class:`ExecutionResult`; a refused command (sensor drift), one the onboard IK
+            cannot follow or one that would end off the map returns at once without moving.
 
         Raises:
-            InvalidInput: not a command, or no reset yet.
+            InvalidInput: not a command, a command refused by the checks above, or no reset
+                yet.
         """
         self._need_reset()
         if not isinstance(command, Command):
@@ -714,6 +765,10 @@ class Simulator:
                 f"{self.faults.refuse_threshold:.0f} N); send Recalibrate",
                 legs=legs,
             )
+        check_command(self.robot, command, self.limits.max_duration)
+        refused = self._refuse_off_map(command)
+        if refused is not None:
+            return self._immediate(Status.UNREACHABLE, command, refused)
         ctrl = self._controller(command)
         fail_at = None
         if self.faults.failure_probability > 0.0 and not isinstance(command, Recalibrate):
@@ -723,6 +778,55 @@ class Simulator:
         if not isinstance(command, Recalibrate) and res.duration > 0.0:
             self.faults._after_command(self._rng_faults, self._drift_signs)
         return res
+
+    def _refuse_off_map(self, c: Command) -> str | None:
+        """Why a step or roll would end off the map (then it does not start), or None."""
+        m = self.measure()
+        if isinstance(c, Step):
+            pts = np.asarray(c.target[:2], dtype=float)[None]
+        elif isinstance(c, Roll):
+            r = m.feet[:, :2] - m.base.translation[:2]
+            cz, sz = math.cos(c.dyaw), math.sin(c.dyaw)
+            r = r @ np.array([[cz, sz], [-sz, cz]])
+            pts = (
+                m.base.translation[:2]
+                + c.distance * np.array([math.cos(c.heading), math.sin(c.heading)])
+                + r
+            )
+        else:
+            if isinstance(c, Rotate):
+                r = float(np.max(np.linalg.norm(m.feet[:, :2] - m.base.translation[:2], axis=1)))
+                t = roll_duration(0.0, c.dyaw, r, RollController.max_speed)
+                check_duration(c.describe(), t, self.limits.max_duration)
+            return None
+        if isinstance(c, Roll):
+            r = float(np.max(np.linalg.norm(m.feet[:, :2] - m.base.translation[:2], axis=1)))
+            t = roll_duration(c.distance, c.dyaw, r, RollController.max_speed)
+            check_duration(c.describe(), t, self.limits.max_duration)
+        lost = off_map(self.terrain, pts)
+        if not lost.size:
+            return None
+        i = int(lost[0])
+        where = np.round(pts[i], 2).tolist()
+        what = "its target" if isinstance(c, Step) else f"wheel {i}"
+        return (
+            f"{c.describe()} would take {what} to {where} m, off the terrain map "
+            f"({describe_bounds(self.terrain)}): nothing moved"
+        )
+
+    def _left_map(self) -> str | None:
+        """Why the robot has left the terrain map (a wheel over no ground), or None."""
+        where = self.contacts.point[:, :2]  # the wheels' lowest rim points
+        xmin, xmax, ymin, ymax = self._bounds
+        x, y = where[:, 0], where[:, 1]
+        if x.min() >= xmin and x.max() <= xmax and y.min() >= ymin and y.max() <= ymax:
+            return None
+        lost = off_map(self.terrain, where)
+        i = int(lost[0])
+        return (
+            f"wheel {i} left the terrain map at {np.round(where[i], 2).tolist()} m "
+            f"({describe_bounds(self.terrain)}; no ground beyond): command aborted"
+        )
 
     def _controller(self, c: Command) -> Controller:
         lim = self.limits
@@ -802,6 +906,7 @@ class Simulator:
         legs: tuple[int, ...] = (),
     ) -> ExecutionResult:
         st = self.state()
+        self._ratio = np.abs(st.tau[6:]) / self.servos.limit
         return ExecutionResult(
             status=status,
             state=st,
@@ -872,9 +977,16 @@ class Simulator:
         gap = pts[:, 2] - self.ground.height(pts[:, 0], pts[:, 1])
         if gap.min() < 0.0:
             return f"the chassis hit the ground ({-gap.min():.3f} m deep)"
+        v = self._v
+        sink = float((rot @ v[:3])[2])
+        rate = float(np.linalg.norm((rot @ v[3:6])[:2]))
+        falling = sink < -lim.fall_speed or rate > lim.fall_speed
         fn = self.contacts.fn
         loaded = [i for i in range(6) if fn[i] > self.contact_params.contact_threshold]
         if not loaded:
+            return None
+        if not falling:  # the support margin matters only while the chassis falls
+            self._falling = 0.0
             return None
         com = pin.centerOfMass(self._model, self._kdata, q)[:2]
         pts2 = np.array([self.contacts.point[i][:2] for i in loaded])
@@ -887,10 +999,6 @@ class Simulator:
             margin = -float(np.linalg.norm(com - (a + t * (b - a))))
         else:
             margin = -float(np.linalg.norm(poly[0] - com))
-        v = self._v
-        sink = float((rot @ v[:3])[2])
-        rate = float(np.linalg.norm((rot @ v[3:6])[:2]))
-        falling = sink < -lim.fall_speed or rate > lim.fall_speed
         if margin < -0.02 and falling:
             self._falling += self._tip_every * self.tick
             if self._falling >= 0.1 - 1e-9:
@@ -919,16 +1027,26 @@ class Simulator:
         m0 = self.measure()
         base0, yaw0 = m0.base.translation.copy(), float(m0.rpy[2])
         rows = [self._sample()]
+        shape = self.roll_shape
         err = ctrl.start(self)
         if err is not None:
             return self._immediate(Status.UNREACHABLE, command, err)
+        if ctrl.nominal_duration > lim.max_duration:  # refused: undo what start() planned
+            self.roll_shape = shape
+            self.loads.unload.clear()
+            self._events = []
+            what = command.describe() if command is not None else "hold"
+            check_duration(what, ctrl.nominal_duration, lim.max_duration)
         status, message = Status.OK, ""
-        max_ratio = 0.0
+        ratio = np.zeros(self._model.nv - 6)  # per joint, max |tau| / limit over the command
+        self._ratio = ratio
+        inv_limit = 1.0 / self.servos.limit
         track_time = 0.0
         k = 0
         legs = self.servos.leg_slices.ravel()
         t_fail = None if fail_at is None else fail_at * ctrl.nominal_duration
         time_out = ctrl.nominal_duration + 30.0
+        ref_step = self.servos.vlim * self.tick
         aborted = False
         cmd_ref = self._qref
         # servos saturated before the command: they abort it only if they yield further
@@ -949,7 +1067,7 @@ class Simulator:
             if ref is None:
                 break
             qa = self._qref
-            qb = qa + np.clip(ref - qa, -self.servos.vlim * self.tick, self.servos.vlim * self.tick)
+            qb = qa + np.clip(ref - qa, -ref_step, ref_step)
             self._update_feedforward()
             self._advance(qa, qb)
             self._qref = qb
@@ -957,8 +1075,16 @@ class Simulator:
             k += 1
             if k % self._tele_every == 0:
                 rows.append(self._sample())
-            max_ratio = max(max_ratio, float(np.max(np.abs(self._tau_applied) / self.servos.limit)))
-            why = self._tipping(k % self._tip_every == 0)
+            np.maximum(ratio, np.abs(self._tau_applied) * inv_limit, out=ratio)
+            full = k % self._tip_every == 0
+            why = self._tipping(full)
+            if why is None and full:
+                lost = self._left_map()
+                if lost is not None:
+                    status, message = Status.TRACKING_ERROR, lost
+                    self.event(lost)
+                    aborted = True
+                    break
             if why is not None:
                 status, message = Status.TIPPED, why
                 self._tipped = True
@@ -1071,7 +1197,7 @@ class Simulator:
             drift=drift,
             drift_yaw=drift_yaw,
             slip=slip,
-            max_torque_ratio=max_ratio,
+            max_torque_ratio=float(ratio.max()),
             events=tuple(self._events),
         )
 
