@@ -70,6 +70,8 @@ def run_demo(
     sim = ao.sim.Simulator(robot, scene.terrain, seed=seed)
     start = robot.nominal_stance(scene.start, scene.terrain)
     sim.reset(start)
+    # a demo rewrites its outputs; the plan log refuses to start over an existing log
+    (out / "plan_log.json").unlink(missing_ok=True)
     ex = Executive(
         robot,
         sim,

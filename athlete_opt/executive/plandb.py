@@ -3,26 +3,70 @@
 A *timeline* (``route``, ``chassis``, ``frame``, ``leg0`` … ``leg5``, ``commands``,
 ``telemetry``) holds *tokens*: a predicate with parameters over an interval, and a status that
 moves through ``posted -> planned -> dispatched -> achieved`` or ends ``failed`` /
-``disallowed``. Every change is serialized by one lock and appended to an event log that is
-written atomically (temporary file + ``os.replace``) after the change, so a crashed run loses
-nothing and :func:`replay` rebuilds the same database from the log.
+``disallowed``. Every change is serialized by one lock and appended to the plan log.
+
+The plan log (format version 2) is an audit trail in JSON Lines, one JSON object per line:
+
+- line 1, the header: ``{"format": "athlete-opt plan log", "version": 2, "hash": h0}``;
+- then one event per line: ``{"op": "post" | "status" | "params" | "resume", "t": ...,
+  ..., "hash": h}``.
+
+Each line is canonical JSON (sorted keys, no spaces, ASCII) and strict: NaN and infinities are
+written as ``{"$float": "nan" | "inf" | "-inf"}``, never as the bare ``NaN`` / ``Infinity`` that
+strict parsers reject. ``hash`` chains the lines: ``h_k = sha256(h_{k-1} + line_k)`` in hex,
+where ``line_k`` is the line without its ``hash`` (``h_{-1}`` is the empty string), so changing,
+inserting or deleting a line breaks the chain at that line (the chain is not keyed: it detects
+a hand edit, not a forger who recomputes every later hash; dropping lines from the end is not
+detectable either, by design, since that is what a crash looks like).
+
+Appending costs O(1) per event: one ``write`` of the whole line to the open file, then a flush
+to the operating system (``sync="flush"``, the default: a killed process loses nothing that
+:meth:`PlanDatabase.post` returned; a power cut can lose the last events the OS had not written
+yet). ``sync="fsync"`` also calls ``os.fsync`` after every line (power-cut safe, about a disk
+round trip per event); ``sync="none"`` leaves the flushing to Python's buffer (fastest; a killed
+process loses the buffered tail). :meth:`PlanDatabase.close` always flushes and fsyncs.
+
+:func:`replay` rebuilds a database from a log and checks every event against the rules the live
+API enforces (known timeline, ids issued in order, an existing parent, no change out of a final
+status, well-typed fields, the hash chain); a violation raises :class:`PlanLogError` naming the
+line. A torn last line (a crash in the middle of a write) is dropped with a
+:class:`TornLogWarning`. ``PlanDatabase(path)`` refuses an existing file
+(:class:`PlanLogExists`, the file is left untouched); ``PlanDatabase(path, resume=True)`` loads
+it, drops a torn last line from the file, appends a ``resume`` event and carries on.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import math
 import os
 import threading
 import time
-from collections.abc import Iterable
+import warnings
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from athlete_opt.errors import InvalidInput, UnknownName
 
-__all__ = ["TIMELINES", "PlanDatabase", "Token", "TokenStatus", "replay"]
+__all__ = [
+    "FORMAT",
+    "SYNC_POLICIES",
+    "TIMELINES",
+    "VERSION",
+    "PlanDatabase",
+    "PlanLogError",
+    "PlanLogExists",
+    "Token",
+    "TokenStatus",
+    "TornLogWarning",
+    "replay",
+]
 
 #: The timelines of the ATHLETE plan database and the reactor that owns each.
 TIMELINES: dict[str, str] = {
@@ -33,6 +77,40 @@ TIMELINES: dict[str, str] = {
     "commands": "cspace",
     "telemetry": "cspace",
 }
+
+FORMAT = "athlete-opt plan log"
+VERSION = 2
+#: How each appended line reaches the disk (see the module docstring).
+SYNC_POLICIES = ("flush", "fsync", "none")
+_MAX_ID = 2**53  # ids beyond this are not exact in every JSON reader
+_OPS = ("post", "status", "params", "resume")
+_POST_KEYS = ("timeline", "predicate", "params", "owner", "parent", "start", "end", "status")
+
+
+class PlanLogError(InvalidInput):
+    """A plan log that is not valid: unreadable, malformed, or an event the API forbids.
+
+    Attributes:
+        path: the log file (None for a list of events).
+        line: 1-based line of the offending event (for a list of events: its 1-based index),
+            or None when the file as a whole is at fault.
+    """
+
+    def __init__(self, message: str, path: str | Path | None = None, line: int | None = None):
+        self.path = None if path is None else Path(path)
+        self.line = line
+        where = str(self.path) if self.path is not None else "plan log"
+        if line is not None:
+            where += f" line {line}" if self.path is not None else f" event {line}"
+        super().__init__(f"{where}: {message}")
+
+
+class PlanLogExists(InvalidInput, FileExistsError):
+    """The log file exists and ``resume`` was not asked for (the file is left untouched)."""
+
+
+class TornLogWarning(UserWarning):
+    """The last line of a plan log was cut short (a crash mid-write) and was dropped."""
 
 
 class TokenStatus(StrEnum):
@@ -47,6 +125,7 @@ class TokenStatus(StrEnum):
 
 
 _FINAL = {TokenStatus.ACHIEVED, TokenStatus.FAILED, TokenStatus.DISALLOWED}
+_STATUS_NAMES = [s.value for s in TokenStatus]
 
 
 @dataclass
@@ -85,27 +164,232 @@ class Token:
         d["history"] = [list(h) for h in self.history]
         return d
 
+    @property
+    def final(self) -> bool:
+        """True when the status can no longer change (achieved, failed, disallowed)."""
+        return self.status in _FINAL
 
+
+# ---------------------------------------------------------------------- strict JSON
+def _encode(obj: Any) -> Any:
+    """``obj`` as strict-JSON-native data: non-finite floats become ``{"$float": ...}``.
+
+    numpy scalars and arrays become Python numbers and lists; tuples become lists.
+
+    Raises:
+        InvalidInput: anything JSON cannot hold, a non-string key, the reserved key
+            ``"$float"``, or nesting deeper than Python's recursion limit.
+    """
+    if obj is None or isinstance(obj, (bool, str)):
+        return obj
+    if isinstance(obj, (int, np.integer)) and not isinstance(obj, np.bool_):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        if math.isfinite(v):
+            return v
+        return {"$float": "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")}
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, dict):
+        out = {}
+        for k, v in obj.items():
+            if not isinstance(k, str):
+                raise InvalidInput(f"plan log keys must be strings, got {k!r}")
+            if k == "$float":
+                raise InvalidInput('"$float" is reserved in the plan log (non-finite numbers)')
+            out[k] = _encode(v)
+        return out
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        return [_encode(v) for v in (obj.tolist() if isinstance(obj, np.ndarray) else obj)]
+    raise InvalidInput(f"not JSON-serializable for the plan log: {type(obj).__name__} {obj!r}")
+
+
+_NONFINITE = {"nan": math.nan, "inf": math.inf, "-inf": -math.inf}
+
+
+def _decode(obj: Any) -> Any:
+    """Inverse of :func:`_encode` on parsed JSON.
+
+    Raises:
+        ValueError: a ``{"$float": ...}`` that is not one of nan, inf, -inf.
+    """
+    if isinstance(obj, dict):
+        if "$float" in obj:
+            if len(obj) != 1 or obj["$float"] not in _NONFINITE:
+                raise ValueError(f"bad non-finite number {obj!r}")
+            return _NONFINITE[obj["$float"]]
+        return {k: _decode(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_decode(v) for v in obj]
+    return obj
+
+
+def _canonical(obj: Any) -> str:
+    return json.dumps(
+        obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False
+    )
+
+
+def _chain(prev: str, line: str) -> str:
+    return hashlib.sha256((prev + line).encode("ascii")).hexdigest()
+
+
+def _strict_float(text: str) -> float:
+    raise ValueError(f"non-finite number {text} (strict JSON writes {{'$float': ...}})")
+
+
+def _parse(line: str) -> Any:
+    """One strict-JSON line (``NaN`` / ``Infinity`` refused)."""
+    return json.loads(line, parse_constant=_strict_float)
+
+
+# ---------------------------------------------------------------------- event rules
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _is_id(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and 0 < v < _MAX_ID
+
+
+def _status_of(value: Any) -> TokenStatus:
+    try:
+        return TokenStatus(value)
+    except ValueError:
+        raise UnknownName("token status", value, _STATUS_NAMES) from None
+
+
+def _check_transition(tok: Token, status: TokenStatus) -> None:
+    """The live API's rule: a final status never changes (setting it again is a no-op)."""
+    if tok.status in _FINAL and tok.status is not status:
+        raise InvalidInput(
+            f"token {tok.id} is already {tok.status.value}; post a new token instead"
+        )
+
+
+def _require(cond: bool, message: str) -> None:
+    if not cond:
+        raise InvalidInput(message)
+
+
+def _check_event(ev: Any, tokens: dict[int, Token], next_id: int) -> None:
+    """Raise :class:`InvalidInput` if ``ev`` is not an event the live API could have made."""
+    _require(isinstance(ev, dict), f"an event must be a JSON object, got {type(ev).__name__}")
+    op = ev.get("op")
+    _require(op in _OPS, f"unknown event op {op!r}; valid ops: {', '.join(_OPS)}")
+    _require(_is_number(ev.get("t")), f"event time t must be a number, got {ev.get('t')!r}")
+    if op == "resume":
+        return
+    _require(
+        _is_id(ev.get("id")), f"token id must be an integer in [1, 2**53), got {ev.get('id')!r}"
+    )
+    tid = ev["id"]
+    if op == "post":
+        missing = [k for k in _POST_KEYS if k not in ev]
+        _require(not missing, f"a post event needs {', '.join(missing)}")
+        _require(tid not in tokens, f"token {tid} is posted twice")
+        _require(tid == next_id, f"token id {tid} out of order: the next id is {next_id}")
+        if ev.get("timeline") not in TIMELINES:
+            raise UnknownName("timeline", ev.get("timeline"), list(TIMELINES))
+        for key in ("predicate", "owner"):
+            _require(isinstance(ev.get(key), str), f"{key} must be a string, got {ev.get(key)!r}")
+        _require(isinstance(ev.get("params"), dict), "params must be a JSON object")
+        parent = ev.get("parent")
+        _require(
+            parent is None or (_is_id(parent) and parent in tokens),
+            f"unknown parent token {parent!r}",
+        )
+        for key in ("start", "end"):
+            v = ev.get(key)
+            _require(v is None or _is_number(v), f"{key} must be a number or null, got {v!r}")
+        _status_of(ev.get("status"))
+        return
+    _require(tid in tokens, f"no token with id {tid}")
+    _require(isinstance(ev.get("reason", ""), str), "reason must be a string")
+    if op == "status":
+        _check_transition(tokens[tid], _status_of(ev.get("status")))
+    else:  # params
+        _require(isinstance(ev.get("params"), dict), "params must be a JSON object")
+
+
+# ---------------------------------------------------------------------- the database
 class PlanDatabase:
-    """Timelines of tokens with serialized access and an atomic JSON event log.
+    """Timelines of tokens with serialized access and an append-only JSON Lines log.
 
     Args:
-        log_path: where the log is written after every change (None: in memory only).
+        log_path: the log file (None: in memory only). A new file is created; an existing one
+            is refused unless ``resume``.
         clock: mission clock [s] (defaults to wall time since creation); the executive passes
             the simulator's clock so that a log is reproducible.
+        resume: load an existing log (validated as :func:`replay` does), record a ``resume``
+            event and append to it. A path that does not exist yet starts a new log.
+        sync: ``"flush"`` (default), ``"fsync"`` or ``"none"``: see the module docstring.
+
+    Raises:
+        PlanLogExists: ``log_path`` exists and ``resume`` is False (the file is not touched).
+        PlanLogError: ``resume`` on a file that is not a valid version-2 plan log.
+        InvalidInput: ``log_path`` is a directory or cannot be created; an unknown ``sync``.
     """
 
-    def __init__(self, log_path: str | Path | None = None, clock: Any = None) -> None:
+    def __init__(
+        self,
+        log_path: str | Path | None = None,
+        clock: Callable[[], float] | None = None,
+        resume: bool = False,
+        sync: str = "flush",
+    ) -> None:
+        if sync not in SYNC_POLICIES:
+            raise UnknownName("sync policy", sync, list(SYNC_POLICIES))
         self._lock = threading.RLock()
         self._tokens: dict[int, Token] = {}
         self._events: list[dict[str, Any]] = []
         self._next = 1
+        self._hash = ""
+        self._file: Any = None
+        self.sync = sync
+        self.resumed = False
         self.log_path = Path(log_path) if log_path is not None else None
         t0 = time.monotonic()
         self._clock = clock or (lambda: time.monotonic() - t0)
         if self.log_path is not None:
-            self.log_path.parent.mkdir(parents=True, exist_ok=True)
-            self._flush()
+            self._open(bool(resume))
+
+    def _open(self, resume: bool) -> None:
+        path = self.log_path
+        assert path is not None
+        if path.is_dir():
+            raise InvalidInput(f"log_path {path} is a directory; give a file name inside it")
+        if path.exists() and not resume:
+            raise PlanLogExists(
+                f"plan log {path} exists; pass resume=True to continue it, or choose a new path "
+                "(the file was left untouched)"
+            )
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InvalidInput(f"cannot create the folder of log_path {path}: {exc}") from exc
+        if path.exists():
+            lines, good_bytes = _read_lines(path)
+            self._hash = _load_into(self, lines, path)
+            with open(path, "r+b") as f:
+                if good_bytes < f.seek(0, os.SEEK_END):  # a torn last line: cut it off
+                    f.truncate(good_bytes)
+                f.seek(-1, os.SEEK_END)
+                if f.read(1) != b"\n":  # a complete last line without its newline
+                    f.write(b"\n")
+            self._file = open(path, "a", encoding="ascii")  # noqa: SIM115 - lives with the db
+            self.resumed = True
+            self._append({"op": "resume", "t": self._time(), "events": len(self._events)})
+            return
+        try:
+            self._file = open(path, "x", encoding="ascii")  # noqa: SIM115 - lives with the db
+        except OSError as exc:
+            raise InvalidInput(f"cannot create plan log {path}: {exc}") from exc
+        header = {"format": FORMAT, "version": VERSION}
+        text = _canonical(header)
+        self._hash = _chain("", text)
+        self._write(_canonical({**header, "hash": self._hash}))
 
     # ------------------------------------------------------------------ changes
     def post(
@@ -117,80 +401,102 @@ class PlanDatabase:
         parent: int | None = None,
         start: float | None = None,
         end: float | None = None,
-        status: TokenStatus = TokenStatus.POSTED,
+        status: TokenStatus | str = TokenStatus.POSTED,
     ) -> Token:
         """Add a token; returns it.
 
+        The stored parameters are what the log holds (tuples become lists, numpy numbers
+        Python numbers), so a replayed database equals the live one.
+
         Raises:
-            UnknownName: an unknown timeline.
-            InvalidInput: params not JSON-serializable, or an unknown parent.
+            UnknownName: an unknown timeline or status.
+            InvalidInput: params not JSON-serializable (or nested too deep), an unknown parent,
+                non-numeric start / end.
         """
         if timeline not in TIMELINES:
             raise UnknownName("timeline", timeline, list(TIMELINES))
-        params = dict(params or {})
-        try:
-            json.dumps(params)
-        except TypeError as exc:
-            raise InvalidInput(f"token params must be JSON-serializable: {exc}") from exc
+        status = _status_of(status)
+        if params is not None and not isinstance(params, dict):
+            raise InvalidInput(f"token params must be a dict, got {type(params).__name__}")
+        for key, v in (("start", start), ("end", end)):
+            if v is not None and not _is_number(v):
+                raise InvalidInput(f"{key} must be a number [s] or None, got {v!r}")
         with self._lock:
             if parent is not None and parent not in self._tokens:
                 raise InvalidInput(f"unknown parent token {parent}")
             ev = {
                 "op": "post",
-                "t": self._clock(),
+                "t": self._time(),
                 "id": self._next,
                 "timeline": timeline,
-                "predicate": predicate,
-                "params": params,
-                "owner": owner,
+                "predicate": str(predicate),
+                "params": dict(params or {}),
+                "owner": str(owner),
                 "parent": parent,
-                "start": start,
-                "end": end,
-                "status": TokenStatus(status).value,
+                "start": None if start is None else float(start),
+                "end": None if end is None else float(end),
+                "status": status.value,
             }
-            tok = self._apply(ev)
-            self._record(ev)
-            return tok
+            return self._commit(ev)
 
     def set_status(self, token_id: int, status: TokenStatus | str, reason: str = "") -> Token:
         """Change a token's status (final statuses cannot change again).
 
         Raises:
             InvalidInput: unknown token, or a change out of a final status.
+            UnknownName: an unknown status.
         """
-        status = TokenStatus(status)
+        status = _status_of(status)
         with self._lock:
-            tok = self.get(token_id)
-            if tok.status in _FINAL and tok.status is not status:
-                raise InvalidInput(
-                    f"token {token_id} is already {tok.status.value}; post a new token instead"
-                )
+            _check_transition(self.get(token_id), status)
             ev = {
                 "op": "status",
-                "t": self._clock(),
+                "t": self._time(),
                 "id": token_id,
                 "status": status.value,
-                "reason": reason,
+                "reason": str(reason),
             }
-            self._apply(ev)
-            self._record(ev)
-            return tok
+            return self._commit(ev)
 
     def update_params(self, token_id: int, params: dict[str, Any], reason: str = "") -> Token:
-        """Merge ``params`` into a token's parameters (e.g. an operator's edit)."""
-        json.dumps(params)
+        """Merge ``params`` into a token's parameters (e.g. an operator's edit).
+
+        Raises:
+            InvalidInput: unknown token, params not a JSON-serializable dict.
+        """
+        if not isinstance(params, dict):
+            raise InvalidInput(f"token params must be a dict, got {type(params).__name__}")
         with self._lock:
             self.get(token_id)
             ev = {
                 "op": "params",
-                "t": self._clock(),
+                "t": self._time(),
                 "id": token_id,
-                "params": params,
-                "reason": reason,
+                "params": dict(params),
+                "reason": str(reason),
             }
-            tok = self._apply(ev)
-            self._record(ev)
-            return tok
+            return self._commit(ev)
+
+    def close(self) -> None:
+        """Flush and fsync the log and close it (further changes raise InvalidInput)."""
+        with self._lock:
+            if self._file is not None and not self._file.closed:
+                self._file.flush()
+                os.fsync(self._file.fileno())
+                self._file.close()
+
+    def sync_now(self) -> None:
+        """Flush and fsync the log (e.g. at the end of a run), keeping it open."""
+        with self._lock:
+            if self._file is not None and not self._file.closed:
+                self._file.flush()
+                os.fsync(self._file.fileno())
+
+    def __enter__(self) -> PlanDatabase:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     # ------------------------------------------------------------------ queries
     def get(self, token_id: int) -> Token:
@@ -234,9 +540,14 @@ class PlanDatabase:
 
     @property
     def events(self) -> list[dict[str, Any]]:
-        """The event log (a copy)."""
+        """The event log (a copy; without the hash chain)."""
         with self._lock:
             return [dict(e) for e in self._events]
+
+    @property
+    def head_hash(self) -> str:
+        """The hash of the last line written ('' for a database without a log)."""
+        return self._hash
 
     def snapshot(self) -> dict[str, Any]:
         """JSON-safe state of every token (for comparisons and reports)."""
@@ -247,8 +558,44 @@ class PlanDatabase:
         return len(self._tokens)
 
     # ------------------------------------------------------------------ internals
-    def _apply(self, ev: dict[str, Any]) -> Token:
+    def _time(self) -> float:
+        return float(self._clock())
+
+    def _commit(self, ev: dict[str, Any]) -> Token:
+        """Normalize ``ev`` through the log's JSON, append it, then apply it."""
+        try:
+            text = _canonical(_encode(ev))
+        except RecursionError:
+            raise InvalidInput("token params are nested too deeply for the plan log") from None
+        ev = _decode(json.loads(text))
+        if self.log_path is not None:
+            self._append_text(text)
+        self._events.append(ev)
+        return self._apply(ev)
+
+    def _append(self, ev: dict[str, Any]) -> None:
+        text = _canonical(_encode(ev))
+        self._append_text(text)
+        self._events.append(_decode(json.loads(text)))
+
+    def _append_text(self, text: str) -> None:
+        if self._file is None or self._file.closed:
+            raise InvalidInput(f"the plan log {self.log_path} is closed")
+        self._hash = _chain(self._hash, text)
+        self._write(text[:-1] + f',"hash":"{self._hash}"}}')
+
+    def _write(self, line: str) -> None:
+        self._file.write(line + "\n")
+        if self.sync != "none":
+            self._file.flush()
+        if self.sync == "fsync":
+            os.fsync(self._file.fileno())
+
+    def _apply(self, ev: dict[str, Any]) -> Token | None:
+        """Apply a checked event to the tokens."""
         op = ev["op"]
+        if op == "resume":
+            return None
         if op == "post":
             tok = Token(
                 id=ev["id"],
@@ -268,50 +615,162 @@ class PlanDatabase:
         tok = self._tokens[ev["id"]]
         if op == "status":
             tok.status = TokenStatus(ev["status"])
-            tok.reason = ev["reason"]
-            tok.history.append((ev["t"], ev["status"], ev["reason"]))
-        elif op == "params":
+            tok.reason = ev.get("reason", "")
+            tok.history.append((ev["t"], ev["status"], tok.reason))
+        else:  # params
             tok.params.update(ev["params"])
             tok.history.append((ev["t"], "edited", ev.get("reason", "")))
-        else:
-            raise InvalidInput(f"unknown event op {op!r} in the plan log")
         return tok
 
-    def _record(self, ev: dict[str, Any]) -> None:
-        self._events.append(ev)
-        self._flush()
 
-    def _flush(self) -> None:
-        if self.log_path is None:
-            return
-        tmp = self.log_path.with_name(self.log_path.name + ".tmp")
-        doc = {"format": "athlete-opt plan log", "version": 1, "events": self._events}
-        with open(tmp, "w") as f:
-            json.dump(doc, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, self.log_path)
+# ---------------------------------------------------------------------- reading logs
+def _read_lines(path: Path) -> tuple[list[str], int]:
+    """The complete lines of ``path`` and the byte length they span.
+
+    A last line without its newline (a write cut short) is dropped with a
+    :class:`TornLogWarning` if it does not parse as a complete event.
+
+    Raises:
+        PlanLogError: unreadable, not ASCII text, or empty.
+    """
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise PlanLogError(f"cannot read: {exc}", path) from exc
+    try:
+        text = data.decode("ascii")
+    except UnicodeDecodeError as exc:
+        raise PlanLogError(f"not a plan log (not ASCII text at byte {exc.start})", path) from None
+    lines = text.split("\n")
+    tail = lines.pop()  # '' when the file ends with a newline
+    good = len(data) - len(tail)  # bytes of the complete lines
+    if tail:
+        try:
+            ok = isinstance(_parse(tail), dict) and '"hash":"' in tail
+        except (ValueError, RecursionError):
+            ok = False
+        if ok:  # complete but for the newline: keep it
+            lines.append(tail)
+            good = len(data)
+        else:
+            warnings.warn(
+                f"{path}: the last line (line {len(lines) + 1}, {len(tail)} bytes) was cut short "
+                "(a crash mid-write) and is ignored",
+                TornLogWarning,
+                stacklevel=3,
+            )
+    if not lines:
+        raise PlanLogError("empty: not a plan log", path)
+    return lines, good
+
+
+def _load_into(db: PlanDatabase, lines: list[str], path: Path) -> str:
+    """Check the lines of a version-2 log and apply their events to ``db``; the last hash.
+
+    Raises:
+        PlanLogError: naming the first bad line.
+    """
+    prev = _header(lines[0], path)
+    for n, line in enumerate(lines[1:], start=2):
+        try:
+            obj = _parse(line)
+        except RecursionError:
+            raise PlanLogError("nested too deeply", path, n) from None
+        except ValueError as exc:  # JSONDecodeError, a 5000-digit number, NaN
+            raise PlanLogError(f"not valid strict JSON: {exc}", path, n) from None
+        if not isinstance(obj, dict) or not isinstance(obj.get("hash"), str):
+            raise PlanLogError("not an event line (a JSON object with a hash)", path, n)
+        h = obj.pop("hash")
+        if h != _chain(prev, _canonical(obj)):
+            raise PlanLogError(
+                "hash chain broken: this line (or one before it) was edited, inserted or "
+                "deleted after it was written",
+                path,
+                n,
+            )
+        prev = h
+        _checked_apply(db, obj, path, n)
+    return prev
+
+
+def _header(line: str, path: Path) -> str:
+    try:
+        head = _parse(line)
+    except (ValueError, RecursionError):
+        head = None
+    if not isinstance(head, dict) or head.get("format") != FORMAT:
+        raise PlanLogError(
+            f"not an athlete-opt plan log (line 1 is not the {FORMAT!r} header)", path, 1
+        )
+    if head.get("version") != VERSION:
+        raise PlanLogError(
+            f"plan log version {head.get('version')!r}; this athlete-opt reads version {VERSION}",
+            path,
+            1,
+        )
+    h = head.pop("hash", None)
+    if h != _chain("", _canonical(head)):
+        raise PlanLogError("header hash does not match: the header was edited", path, 1)
+    return h
+
+
+def _checked_apply(db: PlanDatabase, obj: Any, path: Path | None, n: int) -> dict[str, Any]:
+    """Check one event against the live rules and apply it to ``db``; the decoded event."""
+    try:
+        ev = _decode(obj)
+        _check_event(ev, db._tokens, db._next)
+    except InvalidInput as exc:
+        raise PlanLogError(str(exc), path, n) from None
+    except (ValueError, TypeError, RecursionError) as exc:
+        raise PlanLogError(f"malformed event: {exc}", path, n) from None
+    db._apply(ev)
+    db._events.append(ev)
+    return ev
+
+
+def _legacy_events(path: Path) -> list[Any] | None:
+    """The events of a version-1 log (one JSON document), or None if it is not one."""
+    try:
+        doc = json.loads(path.read_text(encoding="ascii"), parse_constant=lambda c: float(c))
+    except (OSError, ValueError, RecursionError):
+        return None
+    if isinstance(doc, dict) and doc.get("format") == FORMAT and doc.get("version") == 1:
+        events = doc.get("events")
+        if not isinstance(events, list):
+            raise PlanLogError("version-1 log without an events list", path)
+        return events
+    return None
 
 
 def replay(log: str | Path | list[dict[str, Any]]) -> PlanDatabase:
-    """Rebuild a database from a log file (or its list of events).
+    """Rebuild a database from a log file (or its list of events), checking every event.
+
+    A version-2 file (JSON Lines) is checked line by line, hash chain included; a version-1
+    file (one JSON document, no hash chain, written by athlete-opt before 0.2) is read with the
+    same event rules. A list of events (e.g. ``db.events``) has no chain to check.
 
     Raises:
-        InvalidInput: the file is not a plan log.
+        PlanLogError: the file is not a plan log, or names the first line (event) that breaks
+            a rule the live API enforces.
+
+    Warns:
+        TornLogWarning: the last line was cut short by a crash and was ignored.
     """
-    if isinstance(log, (str, Path)):
-        try:
-            doc = json.loads(Path(log).read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise InvalidInput(f"cannot read plan log {log}: {exc}") from exc
-        if not isinstance(doc, dict) or "events" not in doc:
-            raise InvalidInput(f"{log} is not an athlete-opt plan log")
-        events = doc["events"]
-    else:
-        events = list(log)
     db = PlanDatabase()
-    with db._lock:
-        for ev in events:
-            db._apply(ev)
-            db._events.append(dict(ev))
+    if isinstance(log, (str, Path)):
+        path = Path(log)
+        if path.is_dir():
+            raise PlanLogError("is a directory, not a plan log", path)
+        legacy = _legacy_events(path) if path.is_file() else None
+        if legacy is None:
+            lines, _ = _read_lines(path)
+            db._hash = _load_into(db, lines, path)
+            return db
+        for n, ev in enumerate(legacy, start=1):
+            _checked_apply(db, ev, path, n)
+        return db
+    if not isinstance(log, (list, tuple)):
+        raise PlanLogError(f"replay takes a path or a list of events, got {type(log).__name__}")
+    for n, ev in enumerate(log, start=1):
+        _checked_apply(db, ev, None, n)
     return db
