@@ -19,6 +19,8 @@ from athlete_opt.executive import (
     TokenStatus,
     replay,
 )
+from athlete_opt.executive.reactors import cspace
+from athlete_opt.executive.reactors import route as route_reactor
 
 
 @pytest.fixture(scope="module")
@@ -182,9 +184,48 @@ def test_bad_input(robot, field, tmp_path):
         {"reroute_gain": None},
         {"waypoint_tolerance": 0.0},
         {"waypoint_tolerance": float("inf")},
+        {"margin": float("nan")},
+        {"margin": -1.0},
+        {"goal_tolerance": float("nan")},
+        {"goal_tolerance": -1.0},
+        {"move_horizon": float("nan")},
+        {"move_horizon": 0.0},
+        {"max_retries": -1},
+        {"max_retries": 1.5},
+        {"horizon": float("inf")},
+        {"plan_trajectories": "yes"},
+        {"progress": "loud"},
+        {"operator": object()},
+        {"memory": "map"},
+        {"resume": True},  # without a log to resume
+        {"resume": "yes", "log_path": tmp_path / "r.jsonl"},
+        {"log_path": 5},
     ):
         with pytest.raises(ao.errors.InvalidInput):
             Executive(robot, sim, **kw)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.json"]  # nothing else written
+    for goal in ("home", (1.0,), (1.0, float("inf")), None):
+        with pytest.raises(ao.errors.InvalidInput, match="goal_xy"):
+            ex.run(goal)
+    with pytest.raises(ao.errors.InvalidInput, match="waypoint"):
+        ex.run((1.0, 0.0), waypoints=[(1.0, float("nan"))])
+    with pytest.raises(ao.errors.InvalidInput, match="cell_size"):
+        ex.run((1.0, 0.0), cell_size=-2.0)
+    with pytest.raises(ao.errors.InvalidInput, match="satellite"):
+        ex.run((1.0, 0.0), satellite="map")
+    # a log path that is a directory: a typed error and no stray file
+    folder = tmp_path / "logs"
+    folder.mkdir()
+    with pytest.raises(ao.errors.InvalidInput, match="directory"):
+        Executive(robot, sim, log_path=folder)
+    assert list(folder.iterdir()) == []
+    # an existing log is refused and left as it was; resume=True opens it
+    before = (tmp_path / "plan.json").read_bytes()
+    with pytest.raises(ao.executive.PlanLogExists):
+        Executive(robot, sim, log_path=tmp_path / "plan.json")
+    assert (tmp_path / "plan.json").read_bytes() == before
+    again = Executive(robot, sim, log_path=tmp_path / "plan.json", resume=True)
+    assert again.db.resumed and (tmp_path / "plan.json").read_bytes().startswith(before)
 
 
 def test_a_second_run_reports_only_itself(robot, field, tmp_path):
@@ -336,7 +377,7 @@ def test_chassis_goals_lie_ahead_on_the_route_and_in_view(robot, field, tmp_path
     goal = route[-1]
     for here in ([12.0, 5.0], [9.0, 18.0], [20.0, 19.0], [0.5, 0.5]):
         here = np.asarray(here)
-        target = ex._horizon_point(route, here, goal)
+        target = route_reactor.horizon_point(route, here, goal, ex.horizon)
         assert np.linalg.norm(target - here) == pytest.approx(ex.horizon, abs=1e-6)
 
         # the target is further along the polyline than the point of the route nearest here
@@ -353,7 +394,7 @@ def test_chassis_goals_lie_ahead_on_the_route_and_in_view(robot, field, tmp_path
 
         assert arc(target) > arc(here)
     near = goal - np.array([1.0, 0.0])
-    np.testing.assert_allclose(ex._horizon_point(route, near, goal), goal)
+    np.testing.assert_allclose(route_reactor.horizon_point(route, near, goal, ex.horizon), goal)
 
 
 def test_strained_legs_are_released(robot, field, tmp_path):
@@ -368,13 +409,14 @@ def test_strained_legs_are_released(robot, field, tmp_path):
     tau[robot.v_indices(1)[0]] = -0.7 * lim[robot.v_indices(1)[0]]
     tau[robot.v_indices(2)[2]] = 0.5 * lim[robot.v_indices(2)[2]]
     state = SimpleNamespace(tau=tau, contacts=np.ones(6, bool))
-    assert [i for i, _ in ex._strained_legs(state)] == [4, 1]
+    assert [i for i, _ in cspace.strained_legs(ex.context, state)] == [4, 1]
     state.contacts = np.array([True] * 5 + [False])  # a leg in the air: not a standing strain
-    assert ex._strained_legs(state) == []
+    assert cspace.strained_legs(ex.context, state) == []
     tok = ex.db.post("route", "goto", {}, owner="operator")
-    n = len(ex.executed)
-    ex._unstrain(tok.id, SimpleNamespace(state=SimpleNamespace(tau=tau, contacts=np.ones(6, bool))))
-    assert ex.executed[n:] == [cmd.Recalibrate(legs=(4, 1))]
+    n = len(ex.context.executed)
+    res = SimpleNamespace(state=SimpleNamespace(tau=tau, contacts=np.ones(6, bool)))
+    cspace.unstrain(ex.context, tok.id, res)
+    assert ex.context.executed[n:] == [cmd.Recalibrate(legs=(4, 1))]
     assert sim.state().contacts.all()
     with pytest.raises(ao.errors.InvalidInput):
         Executive(robot, sim, strain_threshold=0.0)

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from athlete_opt import commands as cmd
-from athlete_opt.errors import InvalidInput
+from athlete_opt.errors import InvalidInput, UnknownName
 from athlete_opt.executive.operator import (
     Action,
     AutoApprove,
@@ -73,3 +73,49 @@ def test_scripted_operator():
     assert op.review(SUG).action is Action.REJECT
     assert op.review(SUG).action is Action.APPROVE
     assert len(op.seen) == 2
+
+
+def test_console_operator_asks_again_on_bad_input():
+    roll = cmd.Roll(distance=1.0, heading=0.0).to_dict()
+    huge = json.dumps([roll]).replace('"distance": 1.0', '"distance": ' + "9" * 400)
+    assert "9" * 400 in huge
+    answers = iter(
+        [
+            "g nan nan",  # not a goal: ask again, do not abort the run
+            "g inf 1",
+            "g 1 2 3",
+            "g one two",
+            "e",
+            "[" * 50_000 + "]" * 50_000,  # nested too deeply
+            "e",
+            huge,  # a 400-digit number
+            "e",
+            '{"kind": "roll"}',  # not a list
+            "e",
+            "[]",
+            "e",
+            "[1, 2]",
+            "e",
+            '[{"kind": "teleport"}]',
+            "g 3 -1",
+        ]
+    )
+    out: list[str] = []
+    op = ConsoleOperator(input_fn=lambda prompt: next(answers), print_fn=out.append)
+    d = op.review(SUG)
+    assert d.action is Action.CHANGE_GOAL and d.goal == {"goal_xy": (3.0, -1.0)}
+    assert sum("usage: g X Y" in line for line in out) == 4
+    assert sum("could not read the commands" in line for line in out) == 6
+    assert next(answers, None) is None  # every answer was read: it asked again each time
+
+
+def test_decisions_that_cannot_run_are_refused():
+    with pytest.raises(UnknownName):
+        Decision("explode")  # type: ignore[arg-type]
+    with pytest.raises(InvalidInput):
+        Decision.modify([{"kind": "roll"}])  # type: ignore[list-item]
+    for bad in ((float("nan"), 0.0), (1.0,), "home", (1.0, float("inf"))):
+        with pytest.raises(InvalidInput):
+            Decision.change_goal("x", goal_xy=bad)
+    with pytest.raises(InvalidInput):
+        Decision.change_goal("x", waypoints=[(1.0, 2.0)])  # no goal_xy

@@ -231,6 +231,44 @@ def _canonical(obj: Any) -> str:
     )
 
 
+_RESERVED = '"$float"'
+
+
+def _numpy_default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"{type(obj).__name__} {obj!r} is not JSON-serializable")
+
+
+def _to_line(ev: dict[str, Any]) -> str:
+    """``ev`` as one canonical strict-JSON line (the fast path when all numbers are finite).
+
+    Raises:
+        InvalidInput: not JSON-serializable, or nested too deeply.
+    """
+    try:
+        try:
+            text = json.dumps(
+                ev,
+                sort_keys=True,
+                separators=(",", ":"),
+                ensure_ascii=True,
+                allow_nan=False,
+                default=_numpy_default,
+            )
+            if _RESERVED not in text:
+                return text
+        except ValueError:  # a non-finite number: the explicit encoding below
+            pass
+        return _canonical(_encode(ev))
+    except TypeError as exc:
+        raise InvalidInput(f"token params must be JSON-serializable: {exc}") from None
+    except RecursionError:
+        raise InvalidInput("token params are nested too deeply for the plan log") from None
+
+
 def _chain(prev: str, line: str) -> str:
     return hashlib.sha256((prev + line).encode("ascii")).hexdigest()
 
@@ -492,6 +530,11 @@ class PlanDatabase:
                 self._file.flush()
                 os.fsync(self._file.fileno())
 
+    def __del__(self) -> None:
+        f = getattr(self, "_file", None)
+        if f is not None and not f.closed:
+            f.close()  # flushed already (unless sync="none", where close flushes)
+
     def __enter__(self) -> PlanDatabase:
         return self
 
@@ -563,18 +606,16 @@ class PlanDatabase:
 
     def _commit(self, ev: dict[str, Any]) -> Token:
         """Normalize ``ev`` through the log's JSON, append it, then apply it."""
-        try:
-            text = _canonical(_encode(ev))
-        except RecursionError:
-            raise InvalidInput("token params are nested too deeply for the plan log") from None
-        ev = _decode(json.loads(text))
+        text = _to_line(ev)
+        parsed = json.loads(text)
+        ev = _decode(parsed) if _RESERVED in text else parsed
         if self.log_path is not None:
             self._append_text(text)
         self._events.append(ev)
         return self._apply(ev)
 
     def _append(self, ev: dict[str, Any]) -> None:
-        text = _canonical(_encode(ev))
+        text = _to_line(ev)
         self._append_text(text)
         self._events.append(_decode(json.loads(text)))
 

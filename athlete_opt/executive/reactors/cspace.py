@@ -1,0 +1,348 @@
+"""The C-space reactor: joint trajectories for the steps, review, execution, state monitoring.
+
+Its goal (:class:`~athlete_opt.executive.reactors.handoff.CommandsGoal`) is a move plan. Every
+step becomes a joint trajectory (:func:`athlete_opt.trajectory.plan_step`); the commands go to
+the operator, then one by one to the robot through the run context. After each command it
+checks that the next one can still be achieved from the actual state (the paper: "re-planning
+is only required when the planned position of the subsequent move can no longer be
+achieved"). A refused command (force-sensor drift) is answered with a ``Recalibrate`` of the
+drifted legs, offered to the operator like any other command, and retried; an aborted command
+is followed by relaxing the servos; legs a command left strained are lifted and put down.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from athlete_opt import commands as cmd
+from athlete_opt.errors import InvalidInput, SolveError
+from athlete_opt.executive.context import RunContext, utilization
+from athlete_opt.executive.link import LinkResult, LinkState
+from athlete_opt.executive.operator import Action, Suggestion, physics_line
+from athlete_opt.executive.plandb import TokenStatus
+from athlete_opt.executive.reactors.handoff import Cause, CommandsGoal, Outcome
+from athlete_opt.executive.signals import GoalChanged, Stuck, Tipped
+from athlete_opt.moves import MovePlan
+from athlete_opt.stance import Stance
+from athlete_opt.status import Status
+from athlete_opt.terrain import Terrain
+
+__all__ = [
+    "achieve",
+    "dry_run_check",
+    "inconsistent",
+    "recalibrate",
+    "refine",
+    "strained_legs",
+    "unstrain",
+]
+
+_ABORTS = (Status.TORQUE_LIMIT, Status.TRACKING_ERROR, Status.FAILED)
+
+
+def achieve(ctx: RunContext, goal: CommandsGoal) -> Outcome:
+    """Refine, review and execute ``goal.plan``; :attr:`Cause.DONE` when every command ran.
+
+    Raises:
+        Tipped: the robot tipped.
+        Stuck: recalibration keeps failing.
+        GoalChanged: the operator changed the route goal.
+    """
+    mplan, ftok = goal.plan, goal.token
+    refined = refine(ctx, mplan.commands, mplan.stances, mplan.start, goal.terrain)
+    if isinstance(refined, Outcome):
+        return refined
+    commands, notes = refined
+    physics: list = []
+    if ctx.settings.dry_run:
+        physics, failed = dry_run_check(ctx, goal, commands)
+        if failed is not None:
+            return failed
+    sugg = Suggestion(
+        commands,
+        list(mplan.rationale),
+        level="move",
+        context={"plan": mplan, "notes": notes},
+        physics=physics,
+    )
+    decision = ctx.review(sugg)
+    ctx.db.post(
+        "commands",
+        "review",
+        {"action": decision.action.value, "reason": decision.reason, "n": len(commands)},
+        owner="cspace",
+        parent=ftok,
+        status=TokenStatus.ACHIEVED,
+    )
+    if decision.action is Action.REJECT:
+        # nothing runs; the planners replan from a fresh observation and ask again (the
+        # operator edits the commands or changes the goal to get something different)
+        return Outcome.failed(f"operator rejected: {decision.reason}", cause=Cause.OPERATOR)
+    if decision.action is Action.CHANGE_GOAL:
+        raise GoalChanged(decision.goal["goal_xy"], decision.goal.get("waypoints"))
+    modified = decision.action is Action.MODIFY
+    to_run = decision.commands if modified else commands
+    planned = [None] * len(to_run) if modified else list(mplan.stances)
+    for k, c in enumerate(to_run):
+        out = _run_one(ctx, ftok, c, mplan, k)
+        if out is not None:
+            return out
+        # state monitoring: does the next planned command still hold from the actual state?
+        if k + 1 < len(to_run) and planned[k] is not None:
+            why = inconsistent(ctx, planned[k], to_run[k + 1], mplan, k + 1)
+            if why:
+                return Outcome.failed(why, cause=Cause.STATE_CHANGED)
+    return Outcome.done()
+
+
+def _run_one(ctx: RunContext, ftok: int, c: cmd.Command, mplan: MovePlan, k: int) -> Outcome | None:
+    """Execute command ``k``; None if it ran, else why the plan stops here."""
+    res = ctx.execute(c, ftok)
+    if res.status is Status.TIPPED:
+        raise Tipped(f"the robot tipped executing {c.describe()}")
+    if res.status is Status.REFUSED:
+        if not recalibrate(ctx, ftok, tuple(getattr(res, "legs", ()))):
+            return Outcome.failed(
+                f"{c.describe()} refused, recalibration did not help", cause=Cause.REFUSED
+            )
+        res = ctx.execute(c, ftok)
+    if res.status.success or res.status is Status.SLIPPED:
+        unstrain(ctx, ftok, res)
+    if res.status is Status.SLIPPED:
+        # the command ran but a wheel slid: replan from the actual state
+        return Outcome.failed(
+            f"{c.describe()} slipped: {getattr(res, 'message', '')}", cause=Cause.STATE_CHANGED
+        )
+    if not res.status.success:
+        if k < len(mplan.commands):
+            ctx.failed.append(mplan.commands[k])
+        if res.status in _ABORTS:
+            relax(ctx, ftok, getattr(res, "message", ""))
+        return Outcome.failed(
+            f"{c.describe()}: {res.status.value} {getattr(res, 'message', '')}",
+            cause=Cause.COMMAND_FAILED,
+        )
+    return None
+
+
+def dry_run_check(
+    ctx: RunContext, goal: CommandsGoal, commands: list[cmd.Command]
+) -> tuple[list, Outcome | None]:
+    """Run ``commands`` in :func:`athlete_opt.sim.dry_run` from the plan's start stance.
+
+    The physics runs on the executive's own terrain knowledge (``goal.terrain``: the fused
+    camera map; cells never seen are given the median known height). Returns the per-command
+    outcomes and None when every command ends OK; else the outcomes so far and the failed
+    outcome (cause ``dry_run_failed``): the failing command is not proposed again, and the
+    suggestion is replanned without the operator seeing it. Each dry run is logged on the
+    commands timeline (predicate ``dry_run``).
+    """
+    from athlete_opt.sim import dry_run
+
+    terrain = _filled(goal.terrain)
+    with ctx.timed("cspace"):
+        try:
+            res = dry_run(ctx.robot, terrain, goal.plan.start, commands, seed=0)
+        except InvalidInput as exc:  # the simulator refuses a command or the stance
+            res = None
+            why = f"the dry run refused the suggestion: {exc}"
+    ctx.dry_runs["suggestions"] += 1
+    outcomes = [] if res is None else list(res.outcomes)
+    ok = res is not None and res.success
+    if res is not None and not ok:
+        bad = res.outcomes[-1]
+        why = f"{bad.command.describe()} fails in the dry run: {physics_line(bad)}: {bad.message}"
+    ctx.db.post(
+        "commands",
+        "dry_run",
+        {
+            "n": len(commands),
+            "run": len(outcomes),
+            "status": "ok" if ok else (res.status.value if res is not None else "refused"),
+            "outcomes": [physics_line(o) for o in outcomes],
+        },
+        owner="cspace",
+        parent=goal.token,
+        status=TokenStatus.ACHIEVED if ok else TokenStatus.FAILED,
+    )
+    if ok:
+        return outcomes, None
+    ctx.dry_runs["failed"] += 1
+    k = max(0, len(outcomes) - 1)
+    if res is not None:
+        ctx.dry_runs["commands_failed"] += 1
+    if k < len(goal.plan.commands):
+        ctx.failed.append(goal.plan.commands[k])  # the move planner must find another way
+    return outcomes, Outcome.failed(why, cause=Cause.DRY_RUN_FAILED)
+
+
+def _filled(t: Terrain) -> Terrain:
+    """``t`` with its unknown cells at the median known height (the dry run needs a floor)."""
+    z = np.asarray(t.elevation, dtype=float)
+    unknown = ~np.isfinite(z)
+    if not unknown.any():
+        return t
+    return t.with_elevation(np.where(unknown, float(np.nanmedian(z)), z))
+
+
+def refine(
+    ctx: RunContext,
+    commands: list[cmd.Command],
+    stances: list[Stance],
+    start: Stance,
+    terrain: Terrain,
+) -> tuple[list[cmd.Command], list[str]] | Outcome:
+    """Joint trajectories for the steps (a ``JointMove`` each); other commands pass through.
+
+    Returns the commands and a note per trajectory, or the failed outcome of the first step
+    with no trajectory (that step is not proposed again).
+    """
+    if not ctx.settings.plan_trajectories:
+        return list(commands), []
+    from athlete_opt import trajectory
+
+    out, notes = [], []
+    prev = start
+    for c, st in zip(commands, stances, strict=True):
+        if isinstance(c, cmd.Step):
+            with ctx.timed("cspace"):
+                tr = trajectory.plan_step(ctx.robot, prev, c.leg, np.asarray(c.target), terrain)
+            if not tr.status.success:
+                ctx.failed.append(c)  # do not propose this step again
+                return Outcome.failed(
+                    f"no trajectory for {c.describe()}: "
+                    f"{tr.status.value} {getattr(tr, 'message', '')}"
+                )
+            out.append(tr.as_command())
+            notes.append(f"{c.describe()} as a {tr.t[-1]:.1f} s joint trajectory")
+        else:
+            out.append(c)
+        prev = st
+    return out, notes
+
+
+def relax(ctx: RunContext, ftok: int, message: str = "") -> None:
+    """After an aborted command: relieve the strained legs before replanning.
+
+    An aborted command leaves the servos pushing towards a pose the robot did not reach, the
+    wheels holding the tangential load by friction, and perhaps a foot in the air. The
+    references are moved to the measured pose; then feet left off the ground are put down
+    (``Recalibrate`` lifts a leg and lowers it until it touches), and each standing leg whose
+    joint the failure names (a torque limit) is lifted and put down again, which lets its
+    wheel and joints unload.
+    """
+    q = np.asarray(ctx.state().q, dtype=float)
+    legs_all = tuple(range(6))
+    qq = np.concatenate([q[ctx.robot.q_indices(i)] for i in legs_all])
+    hold = cmd.JointMove(
+        legs=legs_all,
+        t=np.array([0.0, 1.0]),
+        q=np.vstack([qq, qq]),
+        label="relax after an aborted command",
+    )
+    ctx.replan("cspace", "command_failed", "relax the servos and unload the strained legs")
+    res = ctx.execute(hold, ftok)
+    contacts = np.asarray(res.state.contacts, dtype=bool)
+    named = {int(m) for m in re.findall(r"leg(\d)_", message)}
+    down = tuple(int(i) for i in np.flatnonzero(~contacts))
+    strained = tuple(sorted(i for i in named if contacts[i]))
+    if down:
+        ctx.execute(cmd.Recalibrate(legs=down), ftok)
+    if strained:
+        ctx.execute(cmd.Recalibrate(legs=strained), ftok)
+
+
+def strained_legs(ctx: RunContext, state: LinkState) -> list[tuple[int, float]]:
+    """Legs of a six-foot stance working above ``strain_threshold``, most strained first."""
+    tau = getattr(state, "tau", None)
+    if tau is None or not np.all(state.contacts):
+        return []
+    ratio = utilization(ctx.robot, np.asarray(tau, dtype=float))
+    per_leg = [float(ratio[ctx.robot.v_indices(i)].max()) for i in range(6)]
+    out = [(i, r) for i, r in enumerate(per_leg) if r > ctx.settings.strain_threshold]
+    return sorted(out, key=lambda t: -t[1])
+
+
+def unstrain(ctx: RunContext, ftok: int, res: LinkResult) -> None:
+    """Lift and put down the legs a command left strained (internal forces), if any."""
+    strained = strained_legs(ctx, res.state)
+    if not strained:
+        return
+    legs = tuple(i for i, _ in strained)
+    what = ", ".join(f"leg {i} at {r:.2f}" for i, r in strained)
+    d = ctx.review(
+        Suggestion(
+            [cmd.Recalibrate(legs=legs)],
+            [
+                f"standing legs strained ({what} of their torque limits, internal forces "
+                "from the last command): lift and put them down to release them"
+            ],
+            level="cspace",
+        )
+    )
+    if d.action is Action.REJECT:
+        return
+    ctx.replan("cspace", "state_changed", f"release strained legs: {what}")
+    ctx.execute(cmd.Recalibrate(legs=legs), ftok)
+
+
+def recalibrate(ctx: RunContext, ftok: int, legs: tuple[int, ...] = ()) -> bool:
+    """Offer a ``Recalibrate`` of the drifted ``legs`` (all six if the refusal named none).
+
+    Only the named legs are lifted: lifting a sound leg on a stance that can barely spare one
+    is a needless risk. When ``max_retries + 1`` recalibrations in a row have failed, the run
+    stops (:class:`~athlete_opt.executive.signals.Stuck`): every command would be refused, and
+    retrying shakes the robot until it tips.
+    """
+    rc = cmd.Recalibrate(legs) if legs else cmd.Recalibrate()
+    d = ctx.review(
+        Suggestion(
+            [rc],
+            ["motors refused the command: force sensors drifted; recalibrate and retry"],
+            level="cspace",
+        )
+    )
+    if d.action is Action.REJECT:
+        return False
+    ctx.replan("cspace", "refused", f"recalibrate and retry: {rc.describe()}")
+    res = ctx.execute(rc, ftok)
+    if res.status.success:
+        ctx.recal_failures = 0
+        return True
+    ctx.recal_failures += 1
+    if ctx.recal_failures > ctx.settings.max_retries:
+        raise Stuck(
+            f"the motors refuse every command (force-sensor drift) and {rc.describe()} "
+            f"failed {ctx.recal_failures} times in a row ({res.status.value}: "
+            f"{getattr(res, 'message', '')}); the stance cannot spare the leg: recalibrate "
+            "it by hand or move the robot by hand to easier ground"
+        )
+    if res.status in _ABORTS:
+        relax(ctx, ftok, getattr(res, "message", ""))
+    return False
+
+
+def inconsistent(
+    ctx: RunContext, planned: Stance, nxt: cmd.Command, mplan: MovePlan, k: int
+) -> str:
+    """Why ``nxt`` can no longer be achieved from the actual state ('' if it can)."""
+    actual = ctx.stance()
+    drift = float(np.linalg.norm(actual.chassis.translation - planned.chassis.translation))
+    if isinstance(nxt, (cmd.Step, cmd.JointMove)):
+        leg = nxt.leg if isinstance(nxt, cmd.Step) else nxt.legs[0]
+        target = np.asarray(nxt.target) if isinstance(nxt, cmd.Step) else mplan.stances[k].feet[leg]
+        try:
+            ctx.robot.leg_ik(leg, actual.chassis, target)
+        except SolveError as exc:
+            return f"after drifting {drift:.2f} m the next step is out of reach: {exc}"
+        lifted = actual.with_contacts([c and i != leg for i, c in enumerate(actual.contacts)])
+        if ctx.margin(lifted) < 0.0:
+            return f"after drifting {drift:.2f} m leg {leg} can no longer be lifted"
+        if isinstance(nxt, cmd.JointMove) and drift > 0.05:
+            return f"chassis drifted {drift:.2f} m: the joint trajectory is stale"
+        return ""
+    if drift > 0.3:
+        return f"chassis drifted {drift:.2f} m from the plan"
+    return ""

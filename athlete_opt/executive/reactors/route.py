@@ -1,0 +1,267 @@
+"""The route reactor: a route on the coarse map, chassis goals along it, reroutes.
+
+Its goal (:class:`~athlete_opt.executive.reactors.handoff.RouteGoal`) is the run's goal. It
+plans a route (:class:`athlete_opt.route.RoutePlanner`, on the satellite map refined by the
+cameras), posts chassis goals ``horizon`` metres ahead along it to the chassis reactor, and
+reroutes when a chassis goal fails (keeping out of the place where it failed), when the
+refined map makes the rest of the route clearly dearer than a new one (``map_changed``), or
+when the operator changes the goal.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from athlete_opt.errors import InvalidInput
+from athlete_opt.executive.context import RunContext
+from athlete_opt.executive.plandb import TokenStatus
+from athlete_opt.executive.reactors import chassis
+from athlete_opt.executive.reactors.handoff import ChassisGoal, Outcome, RouteGoal
+from athlete_opt.executive.signals import GoalChanged, OutOfBudget, Reroute
+
+if TYPE_CHECKING:
+    from athlete_opt.route import RoutePlan
+
+__all__ = ["achieve", "horizon_point", "plan_route"]
+
+
+def achieve(ctx: RunContext, goal: RouteGoal) -> Outcome:
+    """Bring the robot to ``goal.xy``; :attr:`Cause.DONE` when it is there.
+
+    Every failure keeps the route out of the place where it happened, so the reroutes end (the
+    grid is finite); ``max_retries`` bounds the failures within 1.5 route cells of one place,
+    and ``max_cycles`` the chassis goals of the whole run.
+
+    Raises:
+        OutOfBudget: ``max_cycles`` chassis goals were spent.
+        the lower reactors' signals (``Tipped``, ``Stuck``).
+    """
+    target = np.asarray(goal.xy, dtype=float)
+    failed_at: list[np.ndarray] = []
+    while True:
+        if ctx.arrived(target):
+            return Outcome.done()
+        rplan = plan_route(ctx, ctx.stance().pose2.xy, target)
+        if not rplan.status.success:
+            return Outcome.failed(
+                f"route planner: {rplan.status.value}: {getattr(rplan, 'message', '')}"
+            )
+        rtok = ctx.db.post(
+            "route",
+            "route",
+            {"xy": np.round(rplan.xy, 3).tolist(), "cost": float(rplan.cost)},
+            owner="route",
+            parent=goal.token,
+            status=TokenStatus.PLANNED,
+        )
+        ctx.progress(f"[route] {len(rplan.xy)} waypoints, cost {rplan.cost:.1f}")
+        try:
+            out = _follow(ctx, rtok.id, rplan, target)
+        except Reroute as exc:
+            ctx.db.set_status(rtok.id, TokenStatus.FAILED, f"superseded: {exc}")
+            ctx.replan("route", "map_changed", str(exc))
+            continue
+        except GoalChanged as exc:
+            ctx.db.set_status(rtok.id, TokenStatus.FAILED, "the operator changed the goal")
+            target = exc.goal
+            edit = {"goal": target.tolist()}
+            if exc.waypoints is not None:
+                ctx.waypoints, ctx.wp_done = list(exc.waypoints), 0
+                edit["waypoints"] = [list(w) for w in ctx.waypoints]
+            ctx.db.update_params(goal.token, edit, "operator changed goal")
+            ctx.replan("route", "operator", f"new goal ({target[0]:.1f}, {target[1]:.1f})")
+            continue
+        if out.achieved:
+            ctx.db.set_status(rtok.id, TokenStatus.ACHIEVED, "goal reached")
+            return out
+        ctx.db.set_status(rtok.id, TokenStatus.FAILED, out.reason)
+        stop = _keep_out(ctx, out, target, failed_at)
+        if stop is not None:
+            return stop
+
+
+def _keep_out(
+    ctx: RunContext, out: Outcome, goal: np.ndarray, failed_at: list[np.ndarray]
+) -> Outcome | None:
+    """Keep the next route out of where ``out`` failed; the run's failure if it cannot."""
+    here = ctx.stance().pose2  # where the robot is now
+    where = out.where if out.where is not None else here.xy
+    cell = ctx.route_cell()
+    dist = float(np.linalg.norm(np.asarray(where) - here.xy))
+    if dist < 0.75 * cell and out.toward is not None:
+        # stuck where it stands: what blocks it lies ahead on the route; keep out of the
+        # route cell just ahead
+        ahead = float(np.linalg.norm(np.asarray(out.toward) - here.xy))
+        if ahead >= 0.75 * cell:
+            where, dist = np.asarray(out.toward, dtype=float), ahead
+    if dist < 0.75 * cell:
+        return Outcome.failed(
+            f"{out.reason} (at the robot's own position: nothing to reroute around)"
+        )
+    if np.linalg.norm(np.asarray(where) - goal) < 0.75 * cell:
+        return Outcome.failed(
+            f"{out.reason} (at the goal itself: no route can avoid it; move the goal)"
+        )
+    where = np.asarray(where, dtype=float)
+    near = sum(float(np.linalg.norm(w - where)) < 1.5 * cell for w in failed_at)
+    if near >= ctx.settings.max_retries:
+        return out
+    failed_at.append(where)
+    # keep out of the failed goal (never over the robot's own cell) and of what the cameras
+    # showed impassable: the satellite map got it wrong
+    radius = min(2.0, max(0.25, dist - cell))
+    ctx.blocked.append((float(where[0]), float(where[1]), radius))
+    ctx.blocked.extend(_observed_keep_out(ctx, here.xy))
+    ctx.replan(
+        "route", "goal_failed", f"reroute around ({where[0]:.1f}, {where[1]:.1f}): {out.reason}"
+    )
+    return None
+
+
+def plan_route(ctx: RunContext, start: np.ndarray, goal: np.ndarray) -> RoutePlan:
+    """A route from ``start`` to ``goal`` on the refined map, around the keep-out discs."""
+    with ctx.timed("route"):
+        return ctx.route_planner().plan(
+            tuple(start),
+            tuple(goal),
+            waypoints=tuple(ctx.waypoints[ctx.wp_done :]),
+            keep_out=ctx.blocked,
+            leave_start=True,  # the robot stands in its cell, whatever the map says of it
+        )
+
+
+def _follow(ctx: RunContext, rtok: int, rplan: RoutePlan, goal: np.ndarray) -> Outcome:
+    """Post chassis goals along the route until the robot is at ``goal`` or one fails.
+
+    Raises:
+        Reroute: the refined map has a clearly cheaper route.
+        OutOfBudget: ``max_cycles`` chassis goals were spent.
+    """
+    xy, cells = np.asarray(rplan.xy, dtype=float), list(rplan.cells)
+    while True:
+        here = ctx.stance().pose2
+        if ctx.arrived(goal):
+            return Outcome.done()
+        # a waypoint within a route cell of the robot is visited: reroutes skip it
+        while (
+            ctx.wp_done < len(ctx.waypoints)
+            and float(np.linalg.norm(here.xy - np.asarray(ctx.waypoints[ctx.wp_done])))
+            <= ctx.route_cell()
+        ):
+            ctx.wp_done += 1
+        _check_route(ctx, cells, here.xy, goal)
+        ctx.cycles += 1
+        if ctx.cycles > ctx.max_cycles:
+            raise OutOfBudget(f"stopped after {ctx.max_cycles} planning cycles")
+        target = horizon_point(xy, here.xy, goal, ctx.settings.horizon)
+        ctok = ctx.db.post(
+            "chassis", "at", {"xy": np.round(target, 3).tolist()}, owner="route", parent=rtok
+        )
+        final = bool(np.linalg.norm(target - goal) < 1e-9)
+        out = chassis.achieve(ctx, ChassisGoal(ctok.id, target, final))
+        if out.achieved:
+            ctx.db.set_status(ctok.id, TokenStatus.ACHIEVED, "chassis goal reached")
+            continue
+        # the chassis reactor has already retried: fail the route upward
+        ctx.db.set_status(ctok.id, TokenStatus.DISALLOWED, out.reason)
+        now = ctx.stance().pose2.xy
+        return Outcome.failed(
+            f"chassis goal ({target[0]:.1f}, {target[1]:.1f}) failed: {out.reason}",
+            where=out.where if out.where is not None else target,
+            toward=horizon_point(xy, now, goal, 1.25 * ctx.route_cell()),
+        )
+
+
+def _check_route(
+    ctx: RunContext, cells: list[tuple[int, int]], here: np.ndarray, goal: np.ndarray
+) -> None:
+    """Raise :class:`Reroute` if the refined map makes the rest of the route too dear.
+
+    The rest of the current route (from the robot's cell, joined to the nearest route cell
+    next to it) is priced on the refined map, keep-out discs included; a new route wins if it
+    costs less than ``(1 - reroute_gain)`` times that (hysteresis: no flip-flopping between
+    near-equal routes).
+    """
+    rmap = ctx.route_map
+    if rmap is None or not rmap.observed_mask.any() or not cells:
+        return
+    new = plan_route(ctx, here, goal)
+    if not new.status.success or list(new.cells) == list(cells):
+        return
+    me = rmap.cell_of(here)
+    ring = [max(abs(r - me[0]), abs(c - me[1])) for r, c in cells]
+    k = len(ring) - 1 - int(np.argmin(ring[::-1]))  # the furthest along of the nearest
+    if ring[k] > 1:
+        old = math.inf  # the robot is off its route: the route no longer describes it
+    else:
+        rest = list(cells[k:]) if ring[k] == 0 else [me, *cells[k:]]
+        old = new.cost_of(rest) if len(rest) > 1 else 0.0
+    if new.cost < (1.0 - ctx.settings.reroute_gain) * old:
+        raise Reroute(
+            f"the cameras changed the route map: the rest of the route costs {old:.0f} s, a "
+            f"new route {new.cost:.0f} s"
+        )
+
+
+def _observed_keep_out(ctx: RunContext, here: np.ndarray) -> list[tuple[float, float, float]]:
+    """Route cells the cameras saw impassable, as keep-out discs (not the robot's own).
+
+    The observed terrain is classified the way the route planner classifies the satellite map
+    (:class:`~athlete_opt.route.RoutePlanner` on the camera map, route-sized cells, on the
+    camera map's own grid); each impassable cell becomes a disc of half a cell around its
+    centre. The refined route map already excludes those cells; the discs, on a grid offset
+    from the route's, widen them by up to half a cell, so that a route replanned after a
+    failure keeps the robot's footprint (a route cell wide) off the obstacle.
+    """
+    from athlete_opt.route import CellClass, RoutePlanner
+
+    if ctx.local is None:
+        return []
+    cell = ctx.route_cell()
+    try:
+        rp = RoutePlanner(ctx.local, cell_size=cell, edge_margin=0.0)
+    except InvalidInput:
+        return []
+    rows, cols = np.nonzero(rp.cell_class == CellClass.IMPASSABLE)
+    if rows.size == 0:
+        return []
+    centres = rp.cell_center(np.column_stack([rows, cols]))
+    r = 0.5 * rp.cell_size
+    far = np.linalg.norm(centres - np.asarray(here)[None, :], axis=1) > rp.cell_size + r
+    return [(float(x), float(y), r) for x, y in centres[far]]
+
+
+def horizon_point(xy: np.ndarray, here: np.ndarray, goal: np.ndarray, horizon: float) -> np.ndarray:
+    """The route point ``horizon`` metres ahead of ``here`` (straight line), or the goal.
+
+    ``here`` is first projected onto the route polyline ``xy`` ``(n, 2)``; the search runs
+    forward from there, so route points the robot has already passed are never targets again.
+    """
+    if np.linalg.norm(goal - here) <= horizon:
+        return goal
+    pts = np.vstack([np.asarray(xy, dtype=float).reshape(-1, 2), goal])
+    start, k0 = pts[0], 0
+    best = math.inf
+    for k in range(len(pts) - 1):
+        a, b = pts[k], pts[k + 1]
+        ab = b - a
+        u = float(np.clip((here - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0))
+        d = float(np.linalg.norm(a + u * ab - here))
+        if d < best - 1e-9:
+            best, start, k0 = d, a + u * ab, k
+    rest = np.vstack([start, pts[k0 + 1 :]])
+    for k in range(1, len(rest)):
+        if np.linalg.norm(rest[k] - here) > horizon:
+            a, b = rest[k - 1], rest[k]
+            lo, hi = 0.0, 1.0
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                if np.linalg.norm(a + mid * (b - a) - here) > horizon:
+                    hi = mid
+                else:
+                    lo = mid
+            return a + lo * (b - a)
+    return goal
