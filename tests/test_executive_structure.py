@@ -36,7 +36,8 @@ def test_each_reactor_imports_only_the_reactor_just_below():
 
 
 def test_the_context_and_lower_modules_import_no_reactor_and_no_executive():
-    for name in ("context", "link", "signals", "settings", "result", "plandb", "operator"):
+    lower = ("context", "link", "signals", "settings", "result", "plandb", "planlog", "operator")
+    for name in lower:
         mods = imports(PKG / f"{name}.py")
         assert not any(m.startswith("athlete_opt.executive.reactors") for m in mods), name
         assert "athlete_opt.executive.executive" not in mods, name

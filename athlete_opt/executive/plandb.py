@@ -37,22 +37,34 @@ it, drops a torn last line from the file, appends a ``resume`` event and carries
 
 from __future__ import annotations
 
-import hashlib
 import json
-import math
 import os
 import threading
 import time
-import warnings
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from athlete_opt.errors import InvalidInput, UnknownName
+from athlete_opt.executive.planlog import (
+    FORMAT,
+    RESERVED,
+    SYNC_POLICIES,
+    VERSION,
+    PlanLogError,
+    PlanLogExists,
+    TornLogWarning,
+    canonical,
+    chain,
+    decode,
+    header_hash,
+    legacy_events,
+    parse,
+    read_lines,
+    to_line,
+)
 
 __all__ = [
     "FORMAT",
@@ -78,39 +90,9 @@ TIMELINES: dict[str, str] = {
     "telemetry": "cspace",
 }
 
-FORMAT = "athlete-opt plan log"
-VERSION = 2
-#: How each appended line reaches the disk (see the module docstring).
-SYNC_POLICIES = ("flush", "fsync", "none")
 _MAX_ID = 2**53  # ids beyond this are not exact in every JSON reader
 _OPS = ("post", "status", "params", "resume")
 _POST_KEYS = ("timeline", "predicate", "params", "owner", "parent", "start", "end", "status")
-
-
-class PlanLogError(InvalidInput):
-    """A plan log that is not valid: unreadable, malformed, or an event the API forbids.
-
-    Attributes:
-        path: the log file (None for a list of events).
-        line: 1-based line of the offending event (for a list of events: its 1-based index),
-            or None when the file as a whole is at fault.
-    """
-
-    def __init__(self, message: str, path: str | Path | None = None, line: int | None = None):
-        self.path = None if path is None else Path(path)
-        self.line = line
-        where = str(self.path) if self.path is not None else "plan log"
-        if line is not None:
-            where += f" line {line}" if self.path is not None else f" event {line}"
-        super().__init__(f"{where}: {message}")
-
-
-class PlanLogExists(InvalidInput, FileExistsError):
-    """The log file exists and ``resume`` was not asked for (the file is left untouched)."""
-
-
-class TornLogWarning(UserWarning):
-    """The last line of a plan log was cut short (a crash mid-write) and was dropped."""
 
 
 class TokenStatus(StrEnum):
@@ -168,118 +150,6 @@ class Token:
     def final(self) -> bool:
         """True when the status can no longer change (achieved, failed, disallowed)."""
         return self.status in _FINAL
-
-
-# ---------------------------------------------------------------------- strict JSON
-def _encode(obj: Any) -> Any:
-    """``obj`` as strict-JSON-native data: non-finite floats become ``{"$float": ...}``.
-
-    numpy scalars and arrays become Python numbers and lists; tuples become lists.
-
-    Raises:
-        InvalidInput: anything JSON cannot hold, a non-string key, the reserved key
-            ``"$float"``, or nesting deeper than Python's recursion limit.
-    """
-    if obj is None or isinstance(obj, (bool, str)):
-        return obj
-    if isinstance(obj, (int, np.integer)) and not isinstance(obj, np.bool_):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        v = float(obj)
-        if math.isfinite(v):
-            return v
-        return {"$float": "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")}
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, dict):
-        out = {}
-        for k, v in obj.items():
-            if not isinstance(k, str):
-                raise InvalidInput(f"plan log keys must be strings, got {k!r}")
-            if k == "$float":
-                raise InvalidInput('"$float" is reserved in the plan log (non-finite numbers)')
-            out[k] = _encode(v)
-        return out
-    if isinstance(obj, (list, tuple, np.ndarray)):
-        return [_encode(v) for v in (obj.tolist() if isinstance(obj, np.ndarray) else obj)]
-    raise InvalidInput(f"not JSON-serializable for the plan log: {type(obj).__name__} {obj!r}")
-
-
-_NONFINITE = {"nan": math.nan, "inf": math.inf, "-inf": -math.inf}
-
-
-def _decode(obj: Any) -> Any:
-    """Inverse of :func:`_encode` on parsed JSON.
-
-    Raises:
-        ValueError: a ``{"$float": ...}`` that is not one of nan, inf, -inf.
-    """
-    if isinstance(obj, dict):
-        if "$float" in obj:
-            if len(obj) != 1 or obj["$float"] not in _NONFINITE:
-                raise ValueError(f"bad non-finite number {obj!r}")
-            return _NONFINITE[obj["$float"]]
-        return {k: _decode(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_decode(v) for v in obj]
-    return obj
-
-
-def _canonical(obj: Any) -> str:
-    return json.dumps(
-        obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False
-    )
-
-
-_RESERVED = '"$float"'
-
-
-def _numpy_default(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(f"{type(obj).__name__} {obj!r} is not JSON-serializable")
-
-
-def _to_line(ev: dict[str, Any]) -> str:
-    """``ev`` as one canonical strict-JSON line (the fast path when all numbers are finite).
-
-    Raises:
-        InvalidInput: not JSON-serializable, or nested too deeply.
-    """
-    try:
-        try:
-            text = json.dumps(
-                ev,
-                sort_keys=True,
-                separators=(",", ":"),
-                ensure_ascii=True,
-                allow_nan=False,
-                default=_numpy_default,
-            )
-            if _RESERVED not in text:
-                return text
-        except ValueError:  # a non-finite number: the explicit encoding below
-            pass
-        return _canonical(_encode(ev))
-    except TypeError as exc:
-        raise InvalidInput(f"token params must be JSON-serializable: {exc}") from None
-    except RecursionError:
-        raise InvalidInput("token params are nested too deeply for the plan log") from None
-
-
-def _chain(prev: str, line: str) -> str:
-    return hashlib.sha256((prev + line).encode("ascii")).hexdigest()
-
-
-def _strict_float(text: str) -> float:
-    raise ValueError(f"non-finite number {text} (strict JSON writes {{'$float': ...}})")
-
-
-def _parse(line: str) -> Any:
-    """One strict-JSON line (``NaN`` / ``Infinity`` refused)."""
-    return json.loads(line, parse_constant=_strict_float)
 
 
 # ---------------------------------------------------------------------- event rules
@@ -408,7 +278,7 @@ class PlanDatabase:
         except OSError as exc:
             raise InvalidInput(f"cannot create the folder of log_path {path}: {exc}") from exc
         if path.exists():
-            lines, good_bytes = _read_lines(path)
+            lines, good_bytes = read_lines(path)
             self._hash = _load_into(self, lines, path)
             with open(path, "r+b") as f:
                 if good_bytes < f.seek(0, os.SEEK_END):  # a torn last line: cut it off
@@ -425,9 +295,9 @@ class PlanDatabase:
         except OSError as exc:
             raise InvalidInput(f"cannot create plan log {path}: {exc}") from exc
         header = {"format": FORMAT, "version": VERSION}
-        text = _canonical(header)
-        self._hash = _chain("", text)
-        self._write(_canonical({**header, "hash": self._hash}))
+        text = canonical(header)
+        self._hash = chain("", text)
+        self._write(canonical({**header, "hash": self._hash}))
 
     # ------------------------------------------------------------------ changes
     def post(
@@ -606,23 +476,23 @@ class PlanDatabase:
 
     def _commit(self, ev: dict[str, Any]) -> Token:
         """Normalize ``ev`` through the log's JSON, append it, then apply it."""
-        text = _to_line(ev)
+        text = to_line(ev)
         parsed = json.loads(text)
-        ev = _decode(parsed) if _RESERVED in text else parsed
+        ev = decode(parsed) if RESERVED in text else parsed
         if self.log_path is not None:
             self._append_text(text)
         self._events.append(ev)
         return self._apply(ev)
 
     def _append(self, ev: dict[str, Any]) -> None:
-        text = _to_line(ev)
+        text = to_line(ev)
         self._append_text(text)
-        self._events.append(_decode(json.loads(text)))
+        self._events.append(decode(json.loads(text)))
 
     def _append_text(self, text: str) -> None:
         if self._file is None or self._file.closed:
             raise InvalidInput(f"the plan log {self.log_path} is closed")
-        self._hash = _chain(self._hash, text)
+        self._hash = chain(self._hash, text)
         self._write(text[:-1] + f',"hash":"{self._hash}"}}')
 
     def _write(self, line: str) -> None:
@@ -665,56 +535,16 @@ class PlanDatabase:
 
 
 # ---------------------------------------------------------------------- reading logs
-def _read_lines(path: Path) -> tuple[list[str], int]:
-    """The complete lines of ``path`` and the byte length they span.
-
-    A last line without its newline (a write cut short) is dropped with a
-    :class:`TornLogWarning` if it does not parse as a complete event.
-
-    Raises:
-        PlanLogError: unreadable, not ASCII text, or empty.
-    """
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise PlanLogError(f"cannot read: {exc}", path) from exc
-    try:
-        text = data.decode("ascii")
-    except UnicodeDecodeError as exc:
-        raise PlanLogError(f"not a plan log (not ASCII text at byte {exc.start})", path) from None
-    lines = text.split("\n")
-    tail = lines.pop()  # '' when the file ends with a newline
-    good = len(data) - len(tail)  # bytes of the complete lines
-    if tail:
-        try:
-            ok = isinstance(_parse(tail), dict) and '"hash":"' in tail
-        except (ValueError, RecursionError):
-            ok = False
-        if ok:  # complete but for the newline: keep it
-            lines.append(tail)
-            good = len(data)
-        else:
-            warnings.warn(
-                f"{path}: the last line (line {len(lines) + 1}, {len(tail)} bytes) was cut short "
-                "(a crash mid-write) and is ignored",
-                TornLogWarning,
-                stacklevel=3,
-            )
-    if not lines:
-        raise PlanLogError("empty: not a plan log", path)
-    return lines, good
-
-
 def _load_into(db: PlanDatabase, lines: list[str], path: Path) -> str:
     """Check the lines of a version-2 log and apply their events to ``db``; the last hash.
 
     Raises:
         PlanLogError: naming the first bad line.
     """
-    prev = _header(lines[0], path)
+    prev = header_hash(lines[0], path)
     for n, line in enumerate(lines[1:], start=2):
         try:
-            obj = _parse(line)
+            obj = parse(line)
         except RecursionError:
             raise PlanLogError("nested too deeply", path, n) from None
         except ValueError as exc:  # JSONDecodeError, a 5000-digit number, NaN
@@ -722,7 +552,7 @@ def _load_into(db: PlanDatabase, lines: list[str], path: Path) -> str:
         if not isinstance(obj, dict) or not isinstance(obj.get("hash"), str):
             raise PlanLogError("not an event line (a JSON object with a hash)", path, n)
         h = obj.pop("hash")
-        if h != _chain(prev, _canonical(obj)):
+        if h != chain(prev, canonical(obj)):
             raise PlanLogError(
                 "hash chain broken: this line (or one before it) was edited, inserted or "
                 "deleted after it was written",
@@ -734,31 +564,10 @@ def _load_into(db: PlanDatabase, lines: list[str], path: Path) -> str:
     return prev
 
 
-def _header(line: str, path: Path) -> str:
-    try:
-        head = _parse(line)
-    except (ValueError, RecursionError):
-        head = None
-    if not isinstance(head, dict) or head.get("format") != FORMAT:
-        raise PlanLogError(
-            f"not an athlete-opt plan log (line 1 is not the {FORMAT!r} header)", path, 1
-        )
-    if head.get("version") != VERSION:
-        raise PlanLogError(
-            f"plan log version {head.get('version')!r}; this athlete-opt reads version {VERSION}",
-            path,
-            1,
-        )
-    h = head.pop("hash", None)
-    if h != _chain("", _canonical(head)):
-        raise PlanLogError("header hash does not match: the header was edited", path, 1)
-    return h
-
-
 def _checked_apply(db: PlanDatabase, obj: Any, path: Path | None, n: int) -> dict[str, Any]:
     """Check one event against the live rules and apply it to ``db``; the decoded event."""
     try:
-        ev = _decode(obj)
+        ev = decode(obj)
         _check_event(ev, db._tokens, db._next)
     except InvalidInput as exc:
         raise PlanLogError(str(exc), path, n) from None
@@ -767,20 +576,6 @@ def _checked_apply(db: PlanDatabase, obj: Any, path: Path | None, n: int) -> dic
     db._apply(ev)
     db._events.append(ev)
     return ev
-
-
-def _legacy_events(path: Path) -> list[Any] | None:
-    """The events of a version-1 log (one JSON document), or None if it is not one."""
-    try:
-        doc = json.loads(path.read_text(encoding="ascii"), parse_constant=lambda c: float(c))
-    except (OSError, ValueError, RecursionError):
-        return None
-    if isinstance(doc, dict) and doc.get("format") == FORMAT and doc.get("version") == 1:
-        events = doc.get("events")
-        if not isinstance(events, list):
-            raise PlanLogError("version-1 log without an events list", path)
-        return events
-    return None
 
 
 def replay(log: str | Path | list[dict[str, Any]]) -> PlanDatabase:
@@ -802,9 +597,9 @@ def replay(log: str | Path | list[dict[str, Any]]) -> PlanDatabase:
         path = Path(log)
         if path.is_dir():
             raise PlanLogError("is a directory, not a plan log", path)
-        legacy = _legacy_events(path) if path.is_file() else None
+        legacy = legacy_events(path) if path.is_file() else None
         if legacy is None:
-            lines, _ = _read_lines(path)
+            lines, _ = read_lines(path)
             db._hash = _load_into(db, lines, path)
             return db
         for n, ev in enumerate(legacy, start=1):
