@@ -97,6 +97,8 @@ class Executive:
             executive's own terrain knowledge before the operator sees it; a plan whose dry
             run fails is replanned (cause ``dry_run_failed``) and never shown.
         move_timeout: wall-clock limit [s] of one move plan.
+        chassis_time_limit: wall-clock limit [s] of one chassis plan (None: the chassis
+            planner's default); the planners' node budgets bound them as well.
         sync: the plan log's sync policy (``"flush"``, ``"fsync"``, ``"none"``; see
             :mod:`athlete_opt.executive.plandb`).
 
@@ -129,6 +131,7 @@ class Executive:
         dry_run: bool = False,
         move_timeout: float = 30.0,
         sync: str = "flush",
+        chassis_time_limit: float | None = None,
     ) -> None:
         if not isinstance(robot, AthleteModel):
             raise InvalidInput(f"robot must be an AthleteModel, got {type(robot).__name__}")
@@ -162,6 +165,7 @@ class Executive:
             reroute_gain=reroute_gain,
             waypoint_tolerance=waypoint_tolerance,
             move_timeout=move_timeout,
+            chassis_time_limit=chassis_time_limit,
             dry_run=dry_run,
         )
         if dry_run:

@@ -91,6 +91,8 @@ class Settings:
         reroute_gain: route hysteresis, in [0, 1).
         waypoint_tolerance: slack on an intermediate chassis goal [m], > 0.
         move_timeout: wall-clock limit of one move plan [s], > 0.
+        chassis_time_limit: wall-clock limit of one chassis plan [s], > 0, or None (the
+            chassis planner's default).
         dry_run: each suggestion is first run in a dry-run simulation.
     """
 
@@ -105,6 +107,7 @@ class Settings:
     reroute_gain: float = 0.1
     waypoint_tolerance: float = 1.5
     move_timeout: float = 30.0
+    chassis_time_limit: float | None = None
     dry_run: bool = False
 
     def __post_init__(self) -> None:
@@ -141,3 +144,6 @@ class Settings:
             check_number(self.waypoint_tolerance, "waypoint_tolerance", unit="m", **pos),
         )
         set_(self, "move_timeout", check_number(self.move_timeout, "move_timeout", unit="s", **pos))
+        if self.chassis_time_limit is not None:
+            limit = check_number(self.chassis_time_limit, "chassis_time_limit", unit="s", **pos)
+            set_(self, "chassis_time_limit", limit)

@@ -106,6 +106,8 @@ def plan_chassis(
         cp = ChassisPlanner(ctx.robot, local)
         goal = Pose2(float(target[0]), float(target[1]), start.yaw)
         kw = {"tolerance": tolerance, "yaw_tolerance": math.pi}
+        if ctx.settings.chassis_time_limit is not None:
+            kw["time_limit"] = ctx.settings.chassis_time_limit
         plan = cp.plan(start, goal, **kw)
         lead_in: list[Pose2] = []
         if not plan.status.success and not _feasible(cp, start):
