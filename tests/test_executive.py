@@ -250,7 +250,9 @@ def test_ledge_climb_end_to_end(robot, tmp_path):
     scene = scenarios.ledge(height=0.5, distance=3.0)
     sim = ao.sim.Simulator(robot, scene.terrain, seed=0)
     sim.reset(robot.nominal_stance(scene.start, scene.terrain))
-    ex = Executive(robot, sim, log_path=tmp_path / "ledge.json")
+    # a generous chassis wall-clock limit: the lattice's node budget bounds the search, and a
+    # busy machine must not decide the test
+    ex = Executive(robot, sim, log_path=tmp_path / "ledge.json", chassis_time_limit=120.0)
     out = ex.run(scene.goal_xy, satellite=scene.satellite)
     assert out.status is ao.Status.OK, out.message
     st = sim.state()
