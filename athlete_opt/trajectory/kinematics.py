@@ -44,7 +44,7 @@ from athlete_opt.errors import InvalidInput, UnknownName
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
 
-__all__ = ["LegKinematics", "base_matrix"]
+__all__ = ["LegKinematics", "base_matrix", "leg_kinematics"]
 
 _AXES = {"RX": (1.0, 0.0, 0.0), "RY": (0.0, 1.0, 0.0), "RZ": (0.0, 0.0, 1.0)}
 
@@ -414,3 +414,21 @@ class LegKinematics:
 
     def __repr__(self) -> str:
         return f"LegKinematics(leg={self.leg}, joints={len(self.joint_ids)}, chain={self._chain})"
+
+
+_KINEMATICS: dict[tuple[int, int], tuple[Any, LegKinematics]] = {}
+
+
+def leg_kinematics(robot: AthleteModel, leg: int | str) -> LegKinematics:
+    """The cached :class:`LegKinematics` of ``leg`` (its CasADi functions are reused).
+
+    Robot models are immutable, so one instance per (robot, leg) serves every plan.
+    """
+    i = robot.leg_index(leg)
+    key = (id(robot), i)
+    hit = _KINEMATICS.get(key)
+    if hit is not None and hit[0] is robot:
+        return hit[1]
+    kin = LegKinematics(robot, i)
+    _KINEMATICS[key] = (robot, kin)
+    return kin

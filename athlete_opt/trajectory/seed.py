@@ -25,6 +25,10 @@ OMPL (2.0, nanobind) is quiet (``LOG_WARN``, restored afterwards), reproducible 
 ``ompl.util.RNG.setSeed(seed + 1)`` before the planner is created, since 0 is rejected), and
 all its objects live inside :func:`plan_seed`, so none outlives the call (no nanobind leak
 reports at exit).
+
+Deterministic by default: the search budget counts validity checks (``budget``, a
+``PlannerTerminationCondition`` on the checker's call count), so the same step gives the same
+path under any machine load. A wall-clock limit (``time_limit``) is added only when asked.
 """
 
 from __future__ import annotations
@@ -46,9 +50,12 @@ if TYPE_CHECKING:
     from athlete_opt.trajectory.collision import CollisionChecker
 
 __all__ = [
+    "DEFAULT_BUDGET",
     "PLANNERS",
     "SeedPath",
     "cartesian_line",
+    "check_budget",
+    "end_lines",
     "line_collision",
     "vertical_line",
     "manipulability",
@@ -72,6 +79,23 @@ PLANNERS = (
 )
 
 LIFT, SWING, TOUCH = 0, 1, 2
+
+#: Default OMPL search budget of a swing [state validity checks] (about 0.5 s of search).
+DEFAULT_BUDGET = 30_000
+
+
+def check_budget(budget: object, time_limit: object) -> None:
+    """Validate an OMPL budget (an int >= 1) and an optional time limit (> 0 s or None).
+
+    Raises:
+        InvalidInput: either is malformed.
+    """
+    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1:
+        raise InvalidInput(f"the OMPL budget must be an integer >= 1 (checks), got {budget!r}")
+    if time_limit is not None and not (
+        isinstance(time_limit, (int, float)) and np.isfinite(time_limit) and time_limit > 0
+    ):
+        raise InvalidInput(f"the OMPL time limit must be None or > 0 s, got {time_limit!r}")
 
 
 def manipulability(robot: AthleteModel, q: np.ndarray, leg: int) -> float:
@@ -174,8 +198,9 @@ class SeedPath:
 
     Attributes:
         status: ``OK``, ``UNREACHABLE`` (an end or a vertical line out of reach), ``COLLISION``
-            (a vertical line or an apex collides), ``NO_PATH`` / ``TIMEOUT`` (OMPL found no
-            exact path in ``time_limit``).
+            (a vertical line or an apex collides), ``ITERATION_LIMIT`` (OMPL found no exact path
+            within its budget of checks), ``TIMEOUT`` (nor within ``time_limit``, if given),
+            ``NO_PATH`` (the planner gave up before either).
         q: ``(M, 6)`` joint waypoints [rad], lift-off, swing and touch-down in order.
         segment: ``(M,)`` int, 0 on the lift-off line, 1 on the swing, 2 on the touch-down.
         foot: ``(M, 3)`` foot positions [m] at the waypoints.
@@ -349,12 +374,13 @@ def plan_seed(
     lift_height: float = 0.3,
     planner: str = "RRTConnect",
     seed: int = 0,
-    time_limit: float = 1.0,
+    time_limit: float | None = None,
     min_manipulability: float = 0.05,
     touch_zone: float = 0.06,
     resolution: float = 0.002,
     line_points: int = 8,
     q_target: np.ndarray | None = None,
+    budget: int = DEFAULT_BUDGET,
 ) -> SeedPath:
     """Plan a seed path for stepping ``leg`` from its stance foot to ``target``.
 
@@ -367,19 +393,22 @@ def plan_seed(
         lift_height: apex clearance above the higher of start and target [m].
         planner: OMPL planner name, one of :data:`PLANNERS`.
         seed: random seed (reproducible paths).
-        time_limit: OMPL time budget [s].
+        time_limit: optional OMPL wall-clock limit [s] on top of ``budget`` (None: none; a
+            clock makes the outcome depend on the machine's load).
         min_manipulability: singularity guard ``w >= min_manipulability`` [m^3].
         touch_zone: height [m] above the contact points within which the wheel is not checked
             against the terrain (it touches it there by design).
         resolution: OMPL validity-checking resolution (fraction of the space's extent).
         line_points: waypoints per vertical line.
         q_target: the leg's joints at the target (default: closed-form IK, upright wheel).
+        budget: OMPL search budget, in state validity checks (about 20 us each).
 
     Returns:
         A :class:`SeedPath` (check its ``status``).
 
     Raises:
         UnknownName: unknown planner name (the message lists the valid ones) or leg.
+        InvalidInput: a bad target, budget or time limit.
     """
     t_start = time.perf_counter()
     i = robot.leg_index(leg)
@@ -388,6 +417,7 @@ def plan_seed(
     p_t = np.asarray(target, dtype=float)
     if p_t.shape != (3,) or not np.all(np.isfinite(p_t)):
         raise InvalidInput(f"target must be 3 finite numbers [m], got {target!r}")
+    check_budget(budget, time_limit)
     q0 = np.array(stance.q, dtype=float)
     iq = robot.q_indices(i)
     p_s = robot.foot_position(q0, i)
@@ -428,7 +458,7 @@ def plan_seed(
             names = ", ".join(f"{p.first}-{p.second}" for p in bad[:3])
             return fail(Status.COLLISION, f"leg {i}: the {name} apex collides ({names})")
     swing, n_states, t_plan, t_simp, status, msg = _ompl_swing(
-        robot, i, up[-1], down[0], valid, planner, seed, time_limit, resolution
+        robot, i, up[-1], down[0], valid, planner, seed, time_limit, resolution, budget
     )
     out.plan_time, out.simplify_time, out.n_swing_states = t_plan, t_simp, n_states
     if status is not Status.OK:
@@ -461,10 +491,14 @@ def _ompl_swing(
     valid,
     planner: str,
     seed: int,
-    time_limit: float,
+    time_limit: float | None,
     resolution: float,
+    budget: int,
 ) -> tuple[np.ndarray, int, float, float, Status, str]:
-    """OMPL joint-space path from ``qa`` to ``qb``; all OMPL objects stay local."""
+    """OMPL joint-space path from ``qa`` to ``qb``; all OMPL objects stay local.
+
+    The search stops after ``budget`` validity checks (or ``time_limit`` seconds, if given).
+    """
     ob, og, ou = _ompl()
     previous = ou.getLogLevel()
     ou.setLogLevel(ou.LOG_NONE)  # re-seeding logs an error line once RNGs exist
@@ -479,7 +513,13 @@ def _ompl_swing(
             bounds.setHigh(j, float(hi[j]))
         space.setBounds(bounds)
         si = ob.SpaceInformation(space)
-        si.setStateValidityChecker(lambda s: valid((s[0], s[1], s[2], s[3], s[4], s[5])))
+        calls = [0]
+
+        def counted(s) -> bool:
+            calls[0] += 1
+            return valid((s[0], s[1], s[2], s[3], s[4], s[5]))
+
+        si.setStateValidityChecker(counted)
         si.setStateValidityCheckingResolution(resolution)
         si.setup()
         start, goal = si.allocState(), si.allocState()
@@ -496,18 +536,30 @@ def _ompl_swing(
         ss = og.SimpleSetup(si)
         ss.setStartAndGoalStates(start, goal)
         ss.setPlanner(getattr(og, planner)(si))
-        st = ss.solve(float(time_limit))
+        limit = calls[0] + int(budget)
+        ptc = ob.PlannerTerminationCondition(lambda: calls[0] >= limit)
+        if time_limit is not None:
+            ptc = ob.plannerOrTerminationCondition(
+                ptc, ob.timedPlannerTerminationCondition(float(time_limit))
+            )
+        st = ss.solve(ptc)
         t_plan = time.perf_counter() - t0
         if not ss.haveExactSolutionPath():
-            status = Status.TIMEOUT if t_plan >= 0.95 * time_limit else Status.NO_PATH
+            if calls[0] >= limit:
+                status, why = Status.ITERATION_LIMIT, f"within its budget of {budget} checks"
+            elif time_limit is not None and t_plan >= 0.95 * time_limit:
+                status, why = Status.TIMEOUT, f"in {time_limit:g} s"
+            else:
+                status, why = Status.NO_PATH, f"({calls[0]} checks)"
+            del ptc
             return (
                 np.zeros((0, 6)),
                 0,
                 t_plan,
                 0.0,
                 status,
-                f"leg {leg}: {planner} found no collision-free swing in {time_limit:g} s "
-                f"(OMPL status: {st})",
+                f"leg {leg}: {planner} found no collision-free swing {why} (OMPL status: "
+                f"{st}); raise planner_budget or move the target",
             )
         path = ss.getSolutionPath()
         t0 = time.perf_counter()
@@ -515,7 +567,7 @@ def _ompl_swing(
         t_simp = time.perf_counter() - t0
         states = np.array([s[0:6] for s in path.getStates()])
         n_states = len(states)
-        del path, ss, start, goal, si, space, bounds
+        del path, ss, ptc, start, goal, si, space, bounds
     finally:
         ou.setLogLevel(previous)
     return _densify(states), n_states, t_plan, t_simp, Status.OK, ""

@@ -84,7 +84,9 @@ __all__ = [
     "build_step_nlp",
     "clearance_points",
     "clearance_violations",
+    "check_smooth_options",
     "seed_timing",
+    "smooth_option_names",
     "terrain_gap_function",
     "smooth_step",
     "solve_step_nlp",
@@ -428,9 +430,9 @@ def build_step_nlp(
         raise UnknownName("solver", solver, SOLVERS)
     if not seed.success or len(seed.q) < 2:
         raise InvalidInput(f"the seed must be a successful path, got status {seed.status.value}")
+    if isinstance(knots, bool) or not isinstance(knots, (int, np.integer)) or knots < 4:
+        raise InvalidInput(f"knots must be an integer >= 4, got {knots!r}")
     n = int(knots)
-    if n < 4:
-        raise InvalidInput(f"knots must be >= 4, got {knots}")
     i = robot.leg_index(leg)
     kin = kinematics if kinematics is not None else LegKinematics(robot, i)
     if kin.leg != i:
@@ -650,6 +652,74 @@ def clearance_violations(nlp: StepNLP, sm: SmoothResult, margin: float) -> np.nd
                 bad &= ~low
             out[k] |= bad
     return out
+
+
+#: ``build_step_nlp`` arguments that ``plan_step`` sets itself (not ``smooth_options``).
+_SET_BY_PLAN_STEP = ("robot", "stance", "leg", "seed", "terrain", "knots", "solver", "kinematics")
+
+
+def smooth_option_names() -> tuple[str, ...]:
+    """The keys ``plan_step(smooth_options=...)`` accepts, sorted.
+
+    The keyword arguments of :func:`build_step_nlp` and :func:`smooth_step`.
+    """
+    import inspect
+
+    names = set(inspect.signature(build_step_nlp).parameters) - set(_SET_BY_PLAN_STEP)
+    names |= {"rounds"}
+    return tuple(sorted(names))
+
+
+def check_smooth_options(options: dict[str, Any] | None) -> dict[str, Any]:
+    """A copy of ``options`` after checking its keys and its simple values.
+
+    Raises:
+        InvalidInput: not a dict, or a numeric option that is not finite (or not positive
+            where it must be).
+        UnknownName: a key that is not an option (the message lists the valid ones).
+    """
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise InvalidInput(f"smooth_options must be a dict, got {type(options).__name__}")
+    valid = smooth_option_names()
+    for key in options:
+        if key not in valid:
+            raise UnknownName("smooth option", str(key), valid)
+    out = dict(options)
+    for key in _POSITIVE:
+        if key in out and out[key] is not None:
+            val = np.asarray(out[key], dtype=float) if _numeric(out[key]) else None
+            if val is None or not np.all(np.isfinite(val)) or np.any(val <= 0):
+                raise InvalidInput(f"smooth option {key} must be > 0, got {out[key]!r}")
+    for key in _NON_NEGATIVE:
+        if key in out and out[key] is not None:
+            val = np.asarray(out[key], dtype=float) if _numeric(out[key]) else None
+            if val is None or not np.all(np.isfinite(val)) or np.any(val < 0):
+                raise InvalidInput(f"smooth option {key} must be >= 0, got {out[key]!r}")
+    if "solver_options" in out and not isinstance(out["solver_options"] or {}, dict):
+        raise InvalidInput("smooth option solver_options must be a dict")
+    return out
+
+
+_POSITIVE = ("acc_limit", "velocity_scale", "effort_scale", "max_iter", "duration")
+_NON_NEGATIVE = (
+    "margin",
+    "duration_weight",
+    "seed_weight",
+    "vertical_height",
+    "active_height",
+    "torque_screen",
+    "rounds",
+)
+
+
+def _numeric(x: Any) -> bool:
+    try:
+        np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return not isinstance(x, (str, bytes, bool))
 
 
 def smooth_step(

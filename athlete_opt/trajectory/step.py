@@ -47,15 +47,17 @@ import pinocchio as pin
 from athlete_opt.errors import AthleteOptError, InvalidInput, UnknownName, Unreachable
 from athlete_opt.status import Status
 from athlete_opt.trajectory.collision import CollisionChecker, verify_configurations
-from athlete_opt.trajectory.kinematics import LegKinematics
+from athlete_opt.trajectory.kinematics import LegKinematics, leg_kinematics
 from athlete_opt.trajectory.result import StepTrajectory
 from athlete_opt.trajectory.seed import (
+    DEFAULT_BUDGET,
     PLANNERS,
     SeedPath,
+    check_budget,
     end_lines,
     plan_seed,
 )
-from athlete_opt.trajectory.smooth import SOLVERS, smooth_step
+from athlete_opt.trajectory.smooth import SOLVERS, check_smooth_options, smooth_step
 
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
@@ -71,7 +73,6 @@ __all__ = [
 ]
 
 _CHECKERS: dict[tuple[int, int], tuple[Any, Any, CollisionChecker]] = {}
-_KINEMATICS: dict[tuple[int, int], tuple[Any, LegKinematics]] = {}
 _CACHE_SIZE = 4
 
 
@@ -97,14 +98,7 @@ def get_kinematics(robot: AthleteModel, leg: int) -> LegKinematics:
 
     Its CasADi functions and their derivatives are reused by every step of that leg.
     """
-    i = robot.leg_index(leg)
-    key = (id(robot), i)
-    hit = _KINEMATICS.get(key)
-    if hit is not None and hit[0] is robot:
-        return hit[1]
-    kin = LegKinematics(robot, i)
-    _KINEMATICS[key] = (robot, kin)
-    return kin
+    return leg_kinematics(robot, leg)
 
 
 def stance_torque_check(
@@ -282,7 +276,8 @@ def plan_step(
     *,
     knots: int = 16,
     margin: float = 0.05,
-    planner_time: float = 1.0,
+    planner_time: float | None = None,
+    planner_budget: int = DEFAULT_BUDGET,
     min_manipulability: float = 0.05,
     touch_zone: float = 0.06,
     target_tolerance: float = 0.02,
@@ -308,7 +303,10 @@ def plan_step(
         knots: NLP intervals.
         margin: clearance margin of the optimization above the terrain interpolant [m]
             (raised by 3 cm per retry).
-        planner_time: OMPL time budget per attempt [s].
+        planner_time: optional OMPL wall-clock limit per attempt [s] (None, the default: the
+            search is bounded by ``planner_budget`` only, so the result does not depend on the
+            machine's load).
+        planner_budget: OMPL search budget per attempt [state validity checks].
         min_manipulability: singularity guard of the seed [m^3].
         touch_zone: height above the lift-off / touch-down points within which the swinging
             wheel is not checked against the terrain [m].
@@ -329,8 +327,9 @@ def plan_step(
         ``UNSTABLE``, ``SOLVER_ERROR``) and the message gives the figures.
 
     Raises:
-        UnknownName: unknown leg, planner or solver.
-        InvalidInput: a malformed target or setting.
+        UnknownName: unknown leg, planner, solver or ``smooth_options`` key (the message lists
+            the valid ones).
+        InvalidInput: a malformed target or setting (``knots < 4``, a budget < 1, ...).
         OffMap: the target is off the terrain map.
         ImportError: ``check_stance=True`` without ``athlete_opt.stability``.
     """
@@ -343,9 +342,20 @@ def plan_step(
     p_t = np.asarray(target, dtype=float).reshape(-1)
     if p_t.shape != (3,) or not np.all(np.isfinite(p_t)):
         raise InvalidInput(f"target must be 3 finite numbers (x, y, z) [m], got {target!r}")
-    for name, val in (("lift_height", lift_height), ("planner_time", planner_time)):
-        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
-            raise InvalidInput(f"{name} must be a positive number, got {val!r}")
+    if not (isinstance(lift_height, (int, float)) and 0 < lift_height < math.inf):
+        raise InvalidInput(f"lift_height must be a positive number [m], got {lift_height!r}")
+    check_budget(planner_budget, planner_time)
+    if isinstance(knots, bool) or not isinstance(knots, (int, np.integer)) or knots < 4:
+        raise InvalidInput(f"knots must be an integer >= 4 (NLP intervals), got {knots!r}")
+    if (
+        isinstance(samples_per_interval, bool)
+        or not isinstance(samples_per_interval, (int, np.integer))
+        or samples_per_interval < 1
+    ):
+        raise InvalidInput(
+            f"samples_per_interval must be an integer >= 1, got {samples_per_interval!r}"
+        )
+    options = check_smooth_options(smooth_options)
     if not isinstance(max_retries, int) or max_retries < 0:
         raise InvalidInput(f"max_retries must be an integer >= 0, got {max_retries!r}")
     if stance.robot is not robot:
@@ -388,7 +398,6 @@ def plan_step(
         note = ""
     out.stance_torque_ratio = st_ratio
     kin = get_kinematics(robot, i)
-    options = dict(smooth_options or {})
     last = (Status.SOLVER_ERROR, "no attempt made")
     for attempt in range(max_retries + 1):
         out.attempts = attempt + 1
@@ -403,6 +412,7 @@ def plan_step(
             planner=planner,
             seed=seed + attempt,
             time_limit=planner_time,
+            budget=planner_budget,
             min_manipulability=min_manipulability,
             touch_zone=touch_zone,
             q_target=q_target,

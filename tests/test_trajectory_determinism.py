@@ -1,0 +1,100 @@
+"""The C-space layer is deterministic (counted OMPL budgets, not clocks) and validates its inputs.
+
+A swing over a rock that the straight joint-space segment cannot make, so OMPL has to search:
+the same seed gives the same path whatever else the machine does, a budget of a few checks runs
+out the same way every time, and malformed settings raise typed errors naming what to change.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+import athlete_opt as ao
+from athlete_opt.errors import InvalidInput, UnknownName
+from athlete_opt.status import Status
+from athlete_opt.trajectory import get_checker, plan_seed, plan_step
+
+ROCK = [(2.9, 0.0, 0.25, 0.2)]
+TARGET = np.array([3.3, 0.0, 0.0])
+
+
+@pytest.fixture(scope="module")
+def rock():
+    return ao.Terrain.boulders(density=0.0, rocks=ROCK, size=(12.0, 12.0))
+
+
+@pytest.fixture(scope="module")
+def rock_stance(robot, rock):
+    return robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), rock)
+
+
+def _busy(stop: threading.Event) -> None:
+    x = 0
+    while not stop.is_set():  # competes for the GIL with OMPL's Python validity checker
+        x = (x * 31 + 7) % 1_000_003
+
+
+def test_seed_is_the_same_under_load(robot, rock, rock_stance):
+    checker = get_checker(robot, rock)
+    quiet = plan_seed(robot, rock_stance, 0, TARGET, checker, lift_height=0.1, seed=11)
+    assert quiet.success and not quiet.direct
+    stop = threading.Event()
+    workers = [threading.Thread(target=_busy, args=(stop,)) for _ in range(2)]
+    for w in workers:
+        w.start()
+    try:
+        loaded = plan_seed(robot, rock_stance, 0, TARGET, checker, lift_height=0.1, seed=11)
+    finally:
+        stop.set()
+        for w in workers:
+            w.join()
+    np.testing.assert_array_equal(quiet.q, loaded.q)
+    assert quiet.n_swing_states == loaded.n_swing_states
+
+
+def test_a_small_budget_runs_out_the_same_way(robot, rock, rock_stance):
+    checker = get_checker(robot, rock)
+    runs = [
+        plan_seed(robot, rock_stance, 0, TARGET, checker, lift_height=0.1, seed=3, budget=1)
+        for _ in range(2)
+    ]
+    for sp in runs:
+        assert sp.status is Status.ITERATION_LIMIT
+        assert "budget of 1 checks" in sp.message
+    assert runs[0].message == runs[1].message
+    tr = plan_step(robot, rock_stance, 0, TARGET, rock, lift_height=0.1, planner_budget=1)
+    assert tr.status is Status.ITERATION_LIMIT
+    assert tr.attempts == 4 and "planner_budget" in tr.message
+
+
+def test_an_optional_time_limit_still_works(robot, rock, rock_stance):
+    checker = get_checker(robot, rock)
+    sp = plan_seed(robot, rock_stance, 0, TARGET, checker, lift_height=0.1, seed=11, time_limit=5.0)
+    assert sp.success
+
+
+def test_validation(robot, rock, rock_stance):
+    st, t = rock_stance, TARGET
+    for knots in (0, 3, 2.5, True):
+        with pytest.raises(InvalidInput, match="knots"):
+            plan_step(robot, st, 0, t, rock, knots=knots)
+    with pytest.raises(UnknownName, match="margin"):  # the message lists the valid options
+        plan_step(robot, st, 0, t, rock, smooth_options={"duraton_weight": 1.0})
+    with pytest.raises(InvalidInput, match="margin"):
+        plan_step(robot, st, 0, t, rock, smooth_options={"margin": -0.1})
+    with pytest.raises(InvalidInput, match="acc_limit"):
+        plan_step(robot, st, 0, t, rock, smooth_options={"acc_limit": "fast"})
+    with pytest.raises(InvalidInput, match="smooth_options"):
+        plan_step(robot, st, 0, t, rock, smooth_options=[("margin", 0.1)])
+    with pytest.raises(InvalidInput, match="budget"):
+        plan_step(robot, st, 0, t, rock, planner_budget=0)
+    with pytest.raises(InvalidInput, match="time limit"):
+        plan_step(robot, st, 0, t, rock, planner_time=-1.0)
+    with pytest.raises(InvalidInput, match="samples_per_interval"):
+        plan_step(robot, st, 0, t, rock, samples_per_interval=0)
+    checker = get_checker(robot, rock)
+    with pytest.raises(InvalidInput, match="budget"):
+        plan_seed(robot, st, 0, t, checker, budget=1.5)
