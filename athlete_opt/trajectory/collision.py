@@ -444,6 +444,41 @@ def _bounding_radius(g: coal.CollisionGeometry) -> float:
     return float("inf")  # unknown shape: never skipped
 
 
+_REGIONS: dict[tuple, tuple[object, tuple]] = {}
+_REGION_SNAP = 2.0  # [m]
+
+
+def _region_model(terrain: Terrain, points: np.ndarray, pad: float, kind: str) -> tuple:
+    """``(cropped terrain, coal model, its transform, top height)`` around ``points``.
+
+    The crop covers the points' bounds padded by ``pad`` [m], rounded outwards to a
+    ``_REGION_SNAP`` grid so that the plans that follow one another in a region share it
+    (cached: the last 8). ``kind``: ``"field"`` (a height field) or ``"mesh"`` (triangles,
+    world frame).
+    """
+    xmin, xmax, ymin, ymax = terrain.bounds
+    lo = np.floor((points[:, :2].min(0) - pad) / _REGION_SNAP) * _REGION_SNAP
+    hi = np.ceil((points[:, :2].max(0) + pad) / _REGION_SNAP) * _REGION_SNAP
+    lo = np.maximum(lo, (xmin, ymin))
+    hi = np.minimum(hi, (xmax, ymax))
+    key = (id(terrain), kind, *np.round(lo, 6).tolist(), *np.round(hi, 6).tolist())
+    hit = _REGIONS.get(key)
+    if hit is not None and hit[0] is terrain:
+        return hit[1]
+    half = max(float(0.5 * (hi - lo).max()), terrain.resolution)
+    sub = terrain.crop(0.5 * (lo + hi), half)
+    heights = fill_unknown(sub)
+    if kind == "field":
+        hf, place = terrain_heightfield(sub, "AABB", heights)
+        model = (sub, hf, coal.Transform3s(place.rotation, place.translation), float(heights.max()))
+    else:
+        model = (sub, terrain_mesh(sub, heights), coal.Transform3s(), float(heights.max()))
+    if len(_REGIONS) >= 8:
+        _REGIONS.pop(next(iter(_REGIONS)))
+    _REGIONS[key] = (terrain, model)
+    return model
+
+
 def verify_configurations(
     robot: AthleteModel,
     terrain: Terrain | None,
@@ -532,22 +567,13 @@ def verify_configurations(
         for link in ("thigh", "shin", "fork", "wheel_link")
     ]
     if terrain is not None:
-        xmin, xmax, ymin, ymax = terrain.bounds
-
-        def region(points: np.ndarray, pad: float) -> Terrain:
-            lo = np.maximum(points[:, :2].min(0) - pad, (xmin, ymin))
-            hi = np.minimum(points[:, :2].max(0) + pad, (xmax, ymax))
-            half = max(float(0.5 * (hi - lo).max()), terrain.resolution)
-            return terrain.crop(0.5 * (lo + hi), half)
-
-        sub = region(np.concatenate([pos[0], pos[:, mov].reshape(-1, 3)]), 1.5)
-        heights = fill_unknown(sub)
-        z_top = float(heights.max())
-        hf, place = terrain_heightfield(sub, "AABB", heights)
-        hf_tf = coal.Transform3s(place.rotation, place.translation)
+        sub, hf, hf_tf, z_top = _region_model(
+            terrain, np.concatenate([pos[0], pos[:, mov].reshape(-1, 3)]), 1.5, "field"
+        )
         if clearance and dist_ids:
-            near = region(pos[:, [a for _, a in dist_ids]].reshape(-1, 3), 0.8)
-            mesh = terrain_mesh(near, fill_unknown(near))
+            mesh = _region_model(
+                terrain, pos[:, [a for _, a in dist_ids]].reshape(-1, 3), 0.8, "mesh"
+            )[1]
     req, res = coal.CollisionRequest(), coal.CollisionResult()
     dreq, dres = coal.DistanceRequest(), coal.DistanceResult()
     report = CollisionReport(ok=True, clearance=np.full(n, np.inf))

@@ -160,6 +160,19 @@ def cartesian_line(
     return np.array(path)
 
 
+_IDS: dict[tuple[int, int], tuple[object, tuple[np.ndarray, np.ndarray, int]]] = {}
+
+
+def _leg_ids(robot: AthleteModel, leg: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """``(q indices, v indices, foot frame id)`` of ``leg`` (cached: the look-ups are slow)."""
+    hit = _IDS.get((id(robot), leg))
+    if hit is not None and hit[0] is robot:
+        return hit[1]
+    ids = (robot.q_indices(leg), robot.v_indices(leg), robot.frame_id(f"leg{leg}_foot"))
+    _IDS[(id(robot), leg)] = (robot, ids)
+    return ids
+
+
 def solve_foot_pose(
     robot: AthleteModel,
     q: np.ndarray,
@@ -179,8 +192,7 @@ def solve_foot_pose(
     i = robot.leg_index(leg)
     model = robot.model
     data = model.createData() if data is None else data
-    iq, iv = robot.q_indices(i), robot.v_indices(i)
-    fid = robot.frame_id(f"leg{i}_foot")
+    iq, iv, fid = _leg_ids(robot, i)
     err = np.full(6, np.inf)
     for _ in range(max_iter):
         pin.framesForwardKinematics(model, data, q)

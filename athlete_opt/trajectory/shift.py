@@ -105,12 +105,14 @@ def track_feet(
     data = robot.model.createData()
     q = np.array(q_start, dtype=float)
     out = np.zeros((len(chassis), robot.model.nq))
+    limits = {i: robot.leg_limits(i) for i in legs}
+    iqs = {i: robot.q_indices(i) for i in legs}
     for k, m in enumerate(chassis):
         q[:7] = pin.SE3ToXYZQUAT(m)
         for i in legs:
             err = solve_foot_pose(robot, q, i, feet[i], data=data, tol=tol)
-            lo, hi = robot.leg_limits(i)
-            ql = q[robot.q_indices(i)]
+            lo, hi = limits[i]
+            ql = q[iqs[i]]
             if err > 1e-6:
                 out[k:] = out[k - 1] if k else q
                 return out, (

@@ -67,9 +67,17 @@ import numpy as np
 
 from athlete_opt.errors import InvalidInput, UnknownName
 from athlete_opt.status import Status
-from athlete_opt.trajectory.collision import fill_unknown
-from athlete_opt.trajectory.kinematics import LegKinematics, base_matrix
+from athlete_opt.trajectory.kinematics import LegKinematics, leg_kinematics
 from athlete_opt.trajectory.seed import LIFT, TOUCH, SeedPath
+from athlete_opt.trajectory.solver import (
+    ClearancePoint,
+    StepSolver,
+    TerrainWindow,
+    clearance_points,
+    get_step_solver,
+    leg_base,
+    terrain_window,
+)
 
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
@@ -84,9 +92,7 @@ __all__ = [
     "build_step_nlp",
     "clearance_points",
     "clearance_violations",
-    "check_smooth_options",
     "seed_timing",
-    "smooth_option_names",
     "terrain_gap_function",
     "smooth_step",
     "solve_step_nlp",
@@ -94,6 +100,8 @@ __all__ = [
 
 #: NLP solvers selectable by name.
 SOLVERS = ("fatrop", "ipopt")
+#: Rows of a stage's foot block, before its clearance rows (see ``solver``).
+_FOOT_ROWS = 3
 
 _IPOPT_STATUS = {
     "Maximum_Iterations_Exceeded": Status.ITERATION_LIMIT,
@@ -103,71 +111,6 @@ _IPOPT_STATUS = {
     "Restoration_Failed": Status.INFEASIBLE,
     "Solved_To_Acceptable_Level": Status.OK,
 }
-
-
-@dataclass(frozen=True)
-class ClearancePoint:
-    """A point fixed to a leg link that must stay above the terrain.
-
-    Attributes:
-        link: ``"thigh"``, ``"shin"``, ``"fork"`` or ``"wheel"``.
-        joint: Pinocchio id of the joint the link hangs on.
-        offset: ``(3,)`` position in that joint's frame [m].
-        radius: clearance to subtract (the capsule radius; 0 on the wheel rim) [m].
-    """
-
-    link: str
-    joint: int
-    offset: tuple[float, float, float]
-    radius: float
-
-
-def clearance_points(
-    robot: AthleteModel,
-    leg: int,
-    thigh_points: int = 3,
-    shin_points: int = 5,
-    wheel_points: int = 7,
-) -> list[ClearancePoint]:
-    """Points that must stay above the terrain, from the robot's collision model.
-
-    Along the capsule axes of the thigh (``thigh_points``), shin (``shin_points``) and fork (its
-    two ends), with the capsule radii; and on the lower half of the wheel's rim (mid-plane,
-    ``wheel_points`` from one side of the fork axis to the other, the middle one being the
-    contact point when the fork points down), attached to the fork (the wheel is axisymmetric,
-    so its spin angle does not matter).
-
-    Raises:
-        InvalidInput: a link is not a capsule, or the wheel is not a cylinder.
-    """
-    import coal
-
-    i = robot.leg_index(leg)
-    gm = robot.collision_model
-    out: list[ClearancePoint] = []
-    for link, count in (("thigh", thigh_points), ("shin", shin_points), ("fork", 2)):
-        go = gm.geometryObjects[gm.getGeometryId(f"leg{i}_{link}_0")]
-        g = go.geometry
-        if not isinstance(g, coal.Capsule):
-            raise InvalidInput(f"leg{i}_{link}_0 must be a capsule, got {type(g).__name__}")
-        for s in np.linspace(-g.halfLength, g.halfLength, count):
-            p = go.placement.rotation @ np.array([0.0, 0.0, s]) + go.placement.translation
-            out.append(ClearancePoint(link, int(go.parentJoint), tuple(p), float(g.radius)))
-    go = gm.geometryObjects[gm.getGeometryId(f"leg{i}_wheel_link_0")]
-    if not isinstance(go.geometry, coal.Cylinder):
-        raise InvalidInput(f"leg{i}_wheel_link_0 must be a cylinder")
-    rad = float(go.geometry.radius)
-    wheel_joint = robot.model.joints[int(go.parentJoint)]
-    fork = robot.joint_id(f"leg{i}_ankle_roll")
-    axle = np.asarray(robot.model.jointPlacements[int(go.parentJoint)].translation, float)
-    if int(
-        robot.model.parents[int(go.parentJoint)]
-    ) != fork or not wheel_joint.shortname().endswith("RY"):
-        raise InvalidInput(f"leg {i}: the wheel must spin about y on the fork")
-    for phi in np.linspace(-0.5 * np.pi, 0.5 * np.pi, wheel_points):
-        p = axle + rad * np.array([np.cos(phi), 0.0, np.sin(phi)])
-        out.append(ClearancePoint("wheel", fork, tuple(p), 0.0))
-    return out
 
 
 def terrain_gap_function(terrain_f: ca.Function) -> ca.Function:
@@ -182,7 +125,9 @@ def terrain_gap_function(terrain_f: ca.Function) -> ca.Function:
     dividing by ``sqrt(1 + |grad h|^2)``, made the NLP about 5x slower in our tests.)
     """
     p = ca.SX.sym("p", 3)
-    return ca.Function("terrain_gap", [p], [p[2] - terrain_f(p[:2])])
+    z = terrain_f(p[:2])
+    z = z[0] if isinstance(z, (tuple, list)) else z  # (z, dz/dx, dz/dy) from terrain_spline
+    return ca.Function("terrain_gap", [p], [p[2] - z])
 
 
 def seed_timing(robot: AthleteModel, leg: int, q: np.ndarray, speed: float = 0.5) -> np.ndarray:
@@ -199,32 +144,33 @@ def seed_timing(robot: AthleteModel, leg: int, q: np.ndarray, speed: float = 0.5
 
 @dataclass
 class StepNLP:
-    """The smoothing problem, built and ready to solve (inspect it, re-solve it by hand).
+    """The smoothing problem of one step, ready to solve (inspect it, re-solve it by hand).
+
+    The generated solver (:class:`~athlete_opt.trajectory.solver.StepSolver`) is shared by
+    every step of the same leg shape on the same terrain; this object holds the numbers of one
+    step: ``solver.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)`` solves it.
 
     Attributes:
-        opti: the ``casadi.Opti`` problem.
-        X: state variables ``x_k = (q_k, v_k, T)`` ``(13,)``, k = 0..N.
-        U: control variables ``a_k`` ``(6,)``, k = 0..N-1.
+        problem: the :class:`~athlete_opt.trajectory.solver.StepSolver`.
         knots: ``N``.
         solver: solver name.
         guess: initial guess ``{"q": (N+1, 6), "v": (N+1, 6), "a": (N, 6), "T": float}``.
         vertical: ``(N+1,)`` int: 1 where the foot xy is held at the start, 2 at the target.
         points: the :class:`ClearancePoint` list.
         margins: ``(N+1, P)`` clearance bounds [m] (``-inf`` = not constrained).
-        window: ``(xmin, xmax, ymin, ymax)`` [m] of the terrain interpolant.
-        n_constraints: number of scalar constraints.
-        build_time: [s].
-        terrain_function: the terrain B-spline ``casadi.Function`` ((x, y) -> z).
+        window: ``(xmin, xmax, ymin, ymax)`` [m] of the terrain the seed's points sweep over.
+        n_constraints: number of scalar constraints with a finite bound.
+        build_time: time to set the numbers up (and to generate the solver, the first time) [s].
+        terrain: the :class:`~athlete_opt.trajectory.solver.TerrainWindow` the solver sees.
         points_function: ``Function(q, base) -> (3, P)`` clearance point positions.
         torque_intervals: intervals with torque constraints.
         max_iter: the solver's iteration limit.
-        base: ``(4, 4)`` chassis placement.
-        distance_function: :func:`terrain_gap_function` of the interpolant.
+        base: ``(4, 4)`` placement of the leg's root frame given to the solver (see
+            :func:`~athlete_opt.trajectory.solver.leg_base`).
+        x0, lbx, ubx, lbg, ubg, p: the solver's inputs.
     """
 
-    opti: ca.Opti
-    X: list[Any]
-    U: list[Any]
+    problem: StepSolver
     knots: int
     solver: str
     guess: dict[str, Any]
@@ -234,12 +180,17 @@ class StepNLP:
     window: tuple[float, float, float, float]
     n_constraints: int
     build_time: float
-    terrain_function: Any = None
+    terrain: TerrainWindow | None = None
     points_function: Any = None
     torque_intervals: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     max_iter: int = 200
     base: np.ndarray = field(default_factory=lambda: np.eye(4))
-    distance_function: Any = None
+    x0: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    lbx: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    ubx: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    lbg: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    ubg: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    p: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass
@@ -260,6 +211,7 @@ class SmoothResult:
         solve_time: solver time [s].
         message: what happened.
         nlp: the :class:`StepNLP`.
+        w: the solver's primal solution (all variables, stage by stage).
     """
 
     status: Status
@@ -275,6 +227,7 @@ class SmoothResult:
     solve_time: float = 0.0
     message: str = ""
     nlp: StepNLP | None = None
+    w: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
 
     @property
     def success(self) -> bool:
@@ -310,51 +263,52 @@ def _vertical_knots(
     return vertical, z_min
 
 
-def _window(terrain: Terrain, xy: np.ndarray, pad: float) -> Terrain:
-    xmin, xmax, ymin, ymax = terrain.bounds
-    lo = np.maximum(xy.min(0) - pad, (xmin, ymin))
-    hi = np.minimum(xy.max(0) + pad, (xmax, ymax))
-    if np.any(hi <= lo):
-        raise InvalidInput("the swing leg is off the terrain map; extend the map")
-    half = max(float(0.5 * (hi - lo).max()), 2.0 * terrain.resolution)
-    return terrain.crop(0.5 * (lo + hi), half)
+def _swept_bounds(
+    terrain: Terrain, xy: np.ndarray, pad: float
+) -> tuple[float, float, float, float]:
+    """Bounds of the points ``xy`` ``(k, 2)`` padded by ``pad`` [m].
 
-
-def _stage_functions(kin: LegKinematics, n: int, amax: np.ndarray) -> dict[str, ca.Function]:
-    """SX stage functions of leg ``kin`` on ``n`` intervals, cached on ``kin``.
-
-    Their derivatives, generated by the solvers, are cached with them.
+    Raises:
+        InvalidInput: a point is off the map.
     """
-    key = ("smooth-stage", n, tuple(np.round(amax, 12)))
-    cache = kin._functions
-    if key in cache:
-        return cache[key]
-    xs, us, b = ca.SX.sym("x", 13), ca.SX.sym("u", 6), ca.SX.sym("base", 4, 4)
-    q, v, t = xs[:6], xs[6:12], xs[12]
-    h = t / n
-    q1 = q + h * v + 0.5 * h * h * us
-    v1 = v + h * us
-    fns = {
-        "step": ca.Function("step", [xs, us], [ca.vertcat(q1, v1, t)]),
-        "torques": ca.Function(
-            "torques", [xs, us, b], [ca.vertcat(kin.rnea(q, v, us, b), kin.rnea(q1, v1, us, b))]
-        ),
-        "cost": ca.Function("cost", [xs, us], [h * ca.sumsqr(us / ca.DM(amax))]),
-        "foot": ca.Function("foot", [q, b], [kin.frame_position(q, b, f"leg{kin.leg}_foot")]),
-        "midpoint": ca.Function("midpoint", [xs, us], [q + 0.5 * h * v + 0.125 * h * h * us]),
-    }
-    cache[key] = fns
-    return fns
-
-
-def _points_function(kin: LegKinematics, pts: list[ClearancePoint]) -> ca.Function:
-    key = ("smooth-points", tuple(pts))
-    if key not in kin._functions:
-        q, b = ca.SX.sym("q", 6), ca.SX.sym("base", 4, 4)
-        kin._functions[key] = ca.Function(
-            "points", [q, b], [kin.joint_points(q, b, [(p.joint, p.offset) for p in pts])]
+    xmin, xmax, ymin, ymax = terrain.bounds
+    lo, hi = xy.min(0), xy.max(0)
+    if lo[0] < xmin or lo[1] < ymin or hi[0] > xmax or hi[1] > ymax:
+        raise InvalidInput(
+            f"the swing leg leaves the terrain map (x {lo[0]:.2f}..{hi[0]:.2f} m, y "
+            f"{lo[1]:.2f}..{hi[1]:.2f} m; the map spans x {xmin:.2f}..{xmax:.2f}, y "
+            f"{ymin:.2f}..{ymax:.2f} m); extend the map"
         )
-    return kin._functions[key]
+    return (lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad)
+
+
+def _solver_options(
+    solver: str, max_iter: int, solver_options: dict[str, Any] | None
+) -> dict[str, Any]:
+    extra = dict(solver_options or {})
+    if solver == "ipopt":
+        inner = {
+            "print_level": 0,
+            "sb": "yes",
+            "max_iter": int(max_iter),
+            "mu_strategy": "monotone",
+            "mu_init": 1e-2,
+        }
+        inner.update(extra.pop("ipopt", {}))
+        opts: dict[str, Any] = {"print_time": False, "ipopt": inner}
+    else:
+        inner = {"print_level": 0, "max_iter": int(max_iter)}
+        inner.update(extra.pop("fatrop", {}))
+        opts = {
+            "print_time": False,
+            "structure_detection": "auto",
+            "debug": False,
+            "fatrop": inner,
+        }
+    extra.pop("ipopt", None)
+    extra.pop("fatrop", None)
+    opts.update(extra)
+    return opts
 
 
 def build_step_nlp(
@@ -434,10 +388,9 @@ def build_step_nlp(
         raise InvalidInput(f"knots must be an integer >= 4, got {knots!r}")
     n = int(knots)
     i = robot.leg_index(leg)
-    kin = kinematics if kinematics is not None else LegKinematics(robot, i)
+    kin = kinematics if kinematics is not None else leg_kinematics(robot, i)
     if kin.leg != i:
         raise InvalidInput(f"kinematics are of leg {kin.leg}, not of leg {i}")
-    base = ca.DM(base_matrix(stance.chassis))
     lo, hi = robot.leg_limits(i)
     iv = robot.v_indices(i)
     vmax = velocity_scale * robot.velocity_limit[iv]
@@ -445,7 +398,10 @@ def build_step_nlp(
     amax = np.broadcast_to(np.asarray(acc_limit, dtype=float), (6,)).copy()
     if np.any(amax <= 0) or np.any(vmax <= 0) or np.any(tmax <= 0):
         raise InvalidInput("acceleration, velocity and effort limits must be > 0")
-    fns = _stage_functions(kin, n, amax)
+    pts = clearance_points(robot, i)
+    opts = _solver_options(solver, max_iter, solver_options)
+    values, template = get_step_solver(robot, kin, pts, n, solver, opts, torques=False)
+    base = leg_base(robot, kin, template, stance.chassis)
 
     # ---- initial guess: the seed, timed from the velocity limits, resampled on N intervals
     tau = seed_timing(robot, i, seed.q)
@@ -461,196 +417,116 @@ def build_step_nlp(
     foot_init = np.stack([np.interp(tk, tau, seed.foot[:, j]) for j in range(3)], axis=1)
     p_s, p_t = seed.foot[0], seed.foot[-1]
     vertical, z_min = _vertical_knots(seg, foot_init, p_s, p_t, vertical_height)
+    x_init = np.concatenate([q_init, v_init, np.full((n + 1, 1), t_seed)], axis=1)
 
-    # ---- clearance points and the terrain window
-    pts = clearance_points(robot, i)
-    pf = _points_function(kin, pts)
-    world = np.array([pf(q, base).full() for q in q_init])  # (N+1, 3, P)
-    grid = _window(terrain, world[:, :2, :].transpose(0, 2, 1).reshape(-1, 2), 0.5)
-    heights = fill_unknown(grid)
-    tf = ca.interpolant("terrain", "bspline", [grid.x, grid.y], heights.T.ravel(order="F"))
-    dist_f = terrain_gap_function(tf)
+    # ---- the terrain window around the seed's points, the seed's clearances and torques (the
+    # solver's own path rows, numerically)
+    npt = len(pts)
+    pf = _points_function(template, clearance_points(robot, template.leg))
+    # (3, P, N+1): point j at knot k in world[:, j, k]
+    world = np.asarray(pf.map(n + 1)(q_init.T, base).full()).reshape(3, npt, n + 1, order="F")
+    tw = terrain_window(terrain, _swept_bounds(terrain, world[:2].reshape(2, -1).T, 0.5))
+    top = tw.top
+    rows = values.values(x_init, a_init, base, tw)  # (rows, N)
     radius = np.array([p.radius for p in pts])
-    seed_clear = np.array([dist_f(world[k]).full().ravel() - radius for k in range(n + 1)])
+    seed_clear = np.full((n + 1, npt), np.inf)
+    seed_clear[:n] = rows[_FOOT_ROWS : _FOOT_ROWS + npt].T
+    seed_clear[n] = world[2, :, n] - tw.height(world[:2, :, n].T) - radius
     # height of each point over the highest ground of the window, at the knot and its
     # neighbours: a point far above every obstacle cannot reach one, one below may cut a corner
-    over = world[:, 2, :] - radius[None, :] - float(heights.max())
+    over = world[2].T - radius[None, :] - top
     near = over.copy()
     near[1:] = np.minimum(near[1:], over[:-1])
     near[:-1] = np.minimum(near[:-1], over[1:])
-    margins = np.full((n + 1, len(pts)), -np.inf)
-    force = np.zeros((n + 1, len(pts)), bool) if activate is None else np.asarray(activate, bool)
+    margins = np.full((n + 1, npt), -np.inf)
+    force = np.zeros((n + 1, npt), bool) if activate is None else np.asarray(activate, bool)
+    low = np.array([p.link in ("fork", "wheel") for p in pts])
     for k in range(1, n):
-        for j, p in enumerate(pts):
-            low = p.link in ("fork", "wheel")
-            if vertical[k] and low:
-                continue
-            if low or near[k, j] < active_height or force[k, j]:
-                margins[k, j] = min(margin, seed_clear[k, j] - 0.01)
-    cols = np.flatnonzero(np.isfinite(margins).any(axis=0))
+        on = (low | (near[k] < active_height) | force[k]) & ~(low & bool(vertical[k]))
+        margins[k, on] = np.minimum(margin, seed_clear[k, on] - 0.01)
     margins_mid = np.minimum(margins[:-1], margins[1:])  # -inf next to an unconstrained knot
-
-    # ---- torque screening on the seed
-    tfun = fns["torques"]
     tlim = np.concatenate([tmax, tmax])
-    ratios = np.array(
-        [
-            np.abs(tfun(np.concatenate([q_init[k], v_init[k], [t_seed]]), a_init[k], base).full())
-            .ravel()
-            .__truediv__(tlim)
-            .max()
-            for k in range(n)
-        ]
-    )
+    torque_rows = rows[_FOOT_ROWS + 2 * npt :]
+    ratios = (np.abs(torque_rows) / tlim[:, None]).max(axis=0)
     torque_on = ratios >= torque_screen if torque_screen > 0 else np.ones(n, bool)
+    problem = values
+    if torque_on.any():
+        problem, _ = get_step_solver(robot, kin, pts, n, solver, opts, torques=True)
+    lay = problem.layout
 
-    # ---- one SX path function per stage kind (with / without the torque rows)
-    xs, us = ca.SX.sym("x", 13), ca.SX.sym("u", 6)
-    qs_, vs_ = xs[:6], xs[6:12]
-    w_k = pf(qs_, base)[:, cols.tolist()]
-    w_m = pf(fns["midpoint"](xs, us), base)[:, cols.tolist()]
-    rad_c = ca.DM(radius[cols])
-    rows = [
-        xs[12:13],
-        qs_,
-        vs_,
-        us,
-        fns["foot"](qs_, base),
-        ca.vec(dist_f(w_k)) - rad_c,
-        ca.vec(dist_f(w_m)) - rad_c,
-    ]
-    path_free = ca.Function("path", [xs, us], [ca.vertcat(*rows)])
-    path_tau = ca.Function("path_tau", [xs, us], [ca.vertcat(*rows, tfun(xs, us, base))])
-    qref = ca.SX.sym("qref", 6)
-    cost_f = ca.Function(
-        "stage_cost", [xs, us, qref], [fns["cost"](xs, us) + seed_weight * ca.sumsqr(qs_ - qref)]
-    )
-    inf6, pc = np.full(6, np.inf), len(cols)
-
-    # ---- the NLP, stage by stage (X0, U0, X1, ..., XN)
-    opti = ca.Opti()
-    X = [opti.variable(13)]
-    U = []
-    for _ in range(n):
-        U.append(opti.variable(6))
-        X.append(opti.variable(13))
-    x0 = np.concatenate([seed.q[0], np.zeros(6)])
-    xn = np.concatenate([seed.q[-1], np.zeros(6)])
-    t_lo, t_hi = 0.25 * t_seed, 4.0 * t_seed
-    cost = 0
+    # ---- bounds
+    lbx, ubx = np.empty(lay.n_w), np.empty(lay.n_w)
+    t_lo, t_hi = (0.25 * t_seed, 4.0 * t_seed) if duration is None else (duration, duration)
+    x_lo = np.concatenate([lo, -vmax, [t_lo]])
+    x_hi = np.concatenate([hi, vmax, [t_hi]])
+    for k in range(n + 1):
+        lbx[lay.x(k)], ubx[lay.x(k)] = x_lo, x_hi
     for k in range(n):
-        xk, uk = X[k], U[k]
-        opti.subject_to(X[k + 1] == fns["step"](xk, uk))
-        if k == 0:
-            opti.subject_to(xk[:12] == x0)
-        if k == 0 and duration is not None:
-            tb = (float(duration), float(duration))
-        elif duration is None:
-            tb = (t_lo, t_hi)
-        else:
-            tb = (-np.inf, np.inf)
-        fixed = k == 0
+        lbx[lay.u(k)], ubx[lay.u(k)] = -amax, amax
+    for k, qe in ((0, seed.q[0]), (n, seed.q[-1])):  # fixed ends, at rest
+        lbx[lay.x(k)][:12] = ubx[lay.x(k)][:12] = np.concatenate([qe, np.zeros(6)])
+    lbg, ubg = np.full(lay.n_g, -np.inf), np.full(lay.n_g, np.inf)
+    for k in range(n):
+        r = lay.rows(k)
+        lbg[r["dyn"]] = ubg[r["dyn"]] = 0.0
         if vertical[k]:
             fxy = p_s[:2] if vertical[k] == 1 else p_t[:2]
-            fl, fu = np.append(fxy, z_min[k]), np.append(fxy, np.inf)
-        else:
-            fl, fu = np.full(3, -np.inf), np.full(3, np.inf)
-        mk = margins[k, cols] if pc else np.zeros(0)
-        mm = margins_mid[k, cols] if (pc and midpoints) else np.full(pc, -np.inf)
-        lbg = [
-            [tb[0]],
-            -inf6 if fixed else lo,
-            -inf6 if fixed else -vmax,
-            -amax,
-            fl,
-            mk,
-            mm,
-        ]
-        ubg = [[tb[1]], inf6 if fixed else hi, inf6 if fixed else vmax, amax, fu]
-        ubg += [np.full(pc, np.inf), np.full(pc, np.inf)]
-        if torque_on[k]:
-            lbg.append(-tlim)
-            ubg.append(tlim)
-        lb = np.concatenate([np.asarray(v, float) for v in lbg])
-        ub = np.concatenate([np.asarray(v, float) for v in ubg])
-        keep = np.flatnonzero(np.isfinite(lb) | np.isfinite(ub)).tolist()
-        g = (path_tau if torque_on[k] else path_free)(xk, uk)
-        opti.subject_to(opti.bounded(lb[keep], g[keep], ub[keep]))
-        cost = cost + cost_f(xk, uk, q_init[k])
-    opti.subject_to(X[n][:12] == xn)
-    opti.minimize(cost + duration_weight * X[0][12])
+            lbg[r["foot"]] = np.append(fxy, z_min[k])
+            ubg[r["foot"]][:2] = fxy
+        lbg[r["knot"]] = margins[k]
+        if midpoints:
+            lbg[r["mid"]] = margins_mid[k]
+        if torque_on[k]:  # (there are torque rows)
+            lbg[r["torque"]], ubg[r["torque"]] = -tlim, tlim
+    x0 = np.empty(lay.n_w)
     for k in range(n + 1):
-        opti.set_initial(X[k], np.concatenate([q_init[k], v_init[k], [t_seed]]))
+        x0[lay.x(k)] = x_init[k]
     for k in range(n):
-        opti.set_initial(U[k], a_init[k])
-    extra = dict(solver_options or {})
-    if solver == "ipopt":
-        inner = {
-            "print_level": 0,
-            "sb": "yes",
-            "max_iter": int(max_iter),
-            "mu_strategy": "adaptive",
-            "hessian_approximation": "limited-memory",
-        }
-        inner.update(extra.pop("ipopt", {}))
-        opts: dict[str, Any] = {"expand": True, "print_time": False, "ipopt": inner}
-    else:
-        inner = {"print_level": 0, "max_iter": int(max_iter)}
-        inner.update(extra.pop("fatrop", {}))
-        opts = {
-            "expand": True,
-            "print_time": False,
-            "structure_detection": "auto",
-            "debug": False,
-            "fatrop": inner,
-        }
-    extra.pop("ipopt", None)
-    extra.pop("fatrop", None)
-    opts.update(extra)
-    opti.solver(solver, opts)
+        x0[lay.u(k)] = a_init[k]
+    x0 = np.clip(x0, lbx, ubx)
+    p = problem.parameters(base, q_init, amax, seed_weight, duration_weight, tw)
+    n_con = int(np.count_nonzero(np.isfinite(lbg) | np.isfinite(ubg)))
     return StepNLP(
-        opti=opti,
-        X=X,
-        U=U,
+        problem=problem,
         knots=n,
         solver=solver,
         guess={"q": q_init, "v": v_init, "a": a_init, "T": t_seed},
         vertical=vertical,
         points=pts,
         margins=margins,
-        window=grid.bounds,
-        n_constraints=int(opti.ng),
+        window=tw.bounds,
+        n_constraints=n_con,
         build_time=time.perf_counter() - t0,
-        terrain_function=tf,
+        terrain=tw,
         points_function=pf,
-        distance_function=dist_f,
-        base=np.asarray(base_matrix(stance.chassis)),
+        base=np.asarray(base),
         torque_intervals=np.flatnonzero(torque_on),
         max_iter=int(max_iter),
+        x0=x0,
+        lbx=lbx,
+        ubx=ubx,
+        lbg=lbg,
+        ubg=ubg,
+        p=p,
     )
 
 
 def clearance_violations(nlp: StepNLP, sm: SmoothResult, margin: float) -> np.ndarray:
     """``(N+1, P)`` bool: unconstrained (knot, point) pairs closer than ``margin``.
 
-    The clearance above the NLP's terrain interpolant, at the knot or at the middle of the next
+    The clearance above the NLP's terrain spline, at the knot or at the middle of the next
     interval, in the solution ``sm`` (the fork and wheel on vertical knots excluded).
     """
-    base = ca.DM(nlp.base)
-    radius = np.array([p.radius for p in nlp.points])
+    n, npt = nlp.knots, len(nlp.points)
+    x = np.concatenate([sm.q, sm.v, np.full((n + 1, 1), sm.duration)], axis=1)
+    rows = nlp.problem.values(x, sm.a, nlp.base, nlp.terrain)
+    knot = rows[_FOOT_ROWS : _FOOT_ROWS + npt].T  # (N, P)
+    mid = rows[_FOOT_ROWS + npt : _FOOT_ROWS + 2 * npt].T
     low = np.array([p.link in ("fork", "wheel") for p in nlp.points])
-    n = nlp.knots
-    out = np.zeros((n + 1, len(nlp.points)), bool)
-    for k in range(1, n):
-        h = sm.duration / n
-        qs = [sm.q[k], sm.q[k] + 0.5 * h * sm.v[k] + 0.125 * h * h * sm.a[k]]
-        for qv in qs:
-            w = nlp.points_function(qv, base).full()
-            c = nlp.distance_function(w).full().ravel() - radius
-            bad = (c < margin) & ~np.isfinite(nlp.margins[k])
-            if nlp.vertical[k]:
-                bad &= ~low
-            out[k] |= bad
+    out = np.zeros((n + 1, npt), bool)
+    free = ~np.isfinite(nlp.margins[1:n])
+    free &= ~(low[None, :] & (nlp.vertical[1:n, None] > 0))
+    out[1:n] = ((knot[1:] < margin) | (mid[1:] < margin)) & free
     return out
 
 
@@ -734,7 +610,8 @@ def smooth_step(
     """Build and solve the NLP, adding clearance constraints the solution needs.
 
     If the solution brings an unconstrained point closer to the terrain than the margin, that
-    point is constrained and the NLP re-solved (up to ``rounds`` more times).
+    point is constrained and the NLP re-solved from that solution (up to ``rounds`` more
+    times; only bounds change, the generated solver is reused).
 
     ``options`` go to :func:`build_step_nlp`. Never raises on a solver failure.
     """
@@ -742,8 +619,11 @@ def smooth_step(
     activate = options.pop("activate", None)
     build = solve = 0.0
     sm = None
-    for _ in range(rounds + 1):
+    warm = None
+    for _ in range(int(rounds) + 1):
         nlp = build_step_nlp(robot, stance, leg, seed, terrain, activate=activate, **options)
+        if warm is not None:
+            nlp.x0 = np.clip(warm, nlp.lbx, nlp.ubx)
         sm = solve_step_nlp(nlp)
         build += nlp.build_time
         solve += sm.solve_time
@@ -753,6 +633,7 @@ def smooth_step(
         if not bad.any():
             break
         activate = bad if activate is None else (activate | bad)
+        warm = sm.w
     sm.build_time, sm.solve_time = build, solve
     return sm
 
@@ -760,37 +641,32 @@ def smooth_step(
 def solve_step_nlp(nlp: StepNLP) -> SmoothResult:
     """Solve a :class:`StepNLP`; a solver failure is reported in ``status``, never raised."""
     t0 = time.perf_counter()
-    opti = nlp.opti
     raised = ""
     try:
-        sol = opti.solve()
-        value = sol.value
+        w, stats = nlp.problem.solve(nlp.x0, nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg, nlp.p)
     except RuntimeError as exc:
         text = str(exc).strip()
         raised = text.splitlines()[-1] if text else "solver failed"
-        value = opti.debug.value
+        w, stats = np.array(nlp.x0, float), dict(nlp.problem.solver.stats())
     solve_time = time.perf_counter() - t0
-    stats = opti.stats()
     raw = stats.get("return_status", "")
     iters = int(stats.get("iter_count", 0) or 0)
     if bool(stats.get("success", False)) and not raised:
         status = Status.OK
     elif nlp.solver == "ipopt":
         status = _IPOPT_STATUS.get(str(raw), Status.SOLVER_ERROR)
-        if status is Status.OK:  # "acceptable" but Opti raised
+        if status is Status.OK and raised:
             status = Status.SOLVER_ERROR
     else:
         status = Status.ITERATION_LIMIT if iters >= nlp.max_iter else Status.SOLVER_ERROR
-    try:
-        xs = np.array([np.asarray(value(x), dtype=float).ravel() for x in nlp.X])
-        us = np.array([np.asarray(value(u), dtype=float).ravel() for u in nlp.U])
-    except RuntimeError:  # no iterate at all
-        xs = np.zeros((nlp.knots + 1, 13))
-        us = np.zeros((nlp.knots, 6))
+    lay = nlp.problem.layout
+    n = nlp.knots
+    xs = np.array([w[lay.x(k)] for k in range(n + 1)])
+    us = np.array([w[lay.u(k)] for k in range(n)])
     duration = float(xs[0, 12])
     out = SmoothResult(
         status=status,
-        t=np.linspace(0.0, duration, nlp.knots + 1),
+        t=np.linspace(0.0, duration, n + 1),
         q=xs[:, :6],
         v=xs[:, 6:12],
         a=us,
@@ -801,9 +677,21 @@ def solve_step_nlp(nlp: StepNLP) -> SmoothResult:
         build_time=nlp.build_time,
         solve_time=solve_time,
         nlp=nlp,
+        w=w,
     )
     if status is Status.OK:
         out.message = f"{nlp.solver}: converged in {iters} iterations, T = {duration:.2f} s"
     else:
         out.message = f"{nlp.solver} did not converge ({raw or raised}) after {iters} iterations"
     return out
+
+
+def _points_function(kin: LegKinematics, pts: list[ClearancePoint]) -> ca.Function:
+    """``Function(q, base) -> (3, P)`` world positions of the clearance points (cached)."""
+    key = ("smooth-points", tuple(pts))
+    if key not in kin._functions:
+        q, b = ca.SX.sym("q", 6), ca.SX.sym("base", 4, 4)
+        kin._functions[key] = ca.Function(
+            "points", [q, b], [kin.joint_points(q, b, [(p.joint, p.offset) for p in pts])]
+        )
+    return kin._functions[key]

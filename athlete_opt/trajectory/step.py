@@ -476,9 +476,9 @@ def plan_step(
             last = (verdict["status"], f"attempt {attempt + 1}: {verdict['message']}")
             out.log.append(last[1])
             continue
-        # five-leg stance along the swing
+        # five-leg stance along the swing (its start, the stance checked above, excluded)
         st_msg = note
-        for k in np.linspace(0, len(sm.q) - 1, 5).round().astype(int):
+        for k in np.linspace(0, len(sm.q) - 1, 5).round().astype(int)[1:]:
             qk = _full(stance, i, sm.q[k])
             st_status, ratio, note_k = stance_torque_check(
                 robot, _with_leg(stance, i, qk, contact=False), check_stance, terrain

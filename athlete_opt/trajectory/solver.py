@@ -1,0 +1,595 @@
+r"""The step NLP, generated once and reused: one parametric ``nlpsol`` per leg shape.
+
+Building an NLP and letting CasADi generate its derivatives cost more than solving it (about
+0.3 s against 0.2 s for one step, with ipopt's limited-memory Hessian). Here everything that
+changes from one step to the next enters one generated solver as a number:
+
+* the chassis placement and the leg's mounting on it: the parameter ``base`` (a ``4 x 4``
+  placement, see :func:`leg_base`), so the six identical legs of the robot share one solver
+  (a leg with another link geometry gets its own);
+* the terrain: a window of ``W x W`` B-spline control points around the swing
+  (:func:`terrain_window`), with its origin and cell size, all parameters, so one solver
+  serves every terrain;
+* the seed the cost pulls towards, the acceleration scaling and the cost weights: parameters;
+* the start and goal, joint, velocity and acceleration limits and the duration's range (or its
+  fixed value): variable bounds;
+* which clearance constraints are imposed and with which margin, the vertical lift-off and
+  touch-down knots and the intervals with torque limits: constraint bounds, infinite where a
+  constraint is off.
+
+**Terrain model.** A uniform bicubic B-spline with a knot every cell (de Boor, "A Practical
+Guide to Splines", 1978). On the cell ``[x_i, x_{i+1}] x [y_j, y_{j+1}]`` with local
+coordinates ``(u, v)`` in ``[0, 1]``::
+
+    z = sum_{a, b = 0..3} B_a(u) B_b(v) C[j - 1 + b, i - 1 + a]
+
+with ``B_0 = (1 - u)^3 / 6``, ``B_1 = (3u^3 - 6u^2 + 4) / 6``, ``B_2 = (-3u^3 + 3u^2 + 3u + 1)
+/ 6``, ``B_3 = u^3 / 6``. The control points ``C`` are the terrain heights (unknown cells filled
+by :func:`~athlete_opt.trajectory.collision.fill_unknown`) through a 3 x 3 maximum filter, so
+the spline lies on or above the bilinear interpolation of the grid everywhere (on a cell, the
+weights of the two nearer control points of each axis dominate the linear weights, and each
+control point is at least the height of the grid nodes next to it): a clearance constraint on
+it is conservative, and it does not ring at a ledge's edge as an interpolating spline does.
+Unlike ``casadi.interpolant("bspline")`` it needs no fit (5 s for a 14 m x 10 m map at 5 cm).
+The 16 control points of a cell come from one table look-up (a parametric ``"linear"``
+``casadi.interpolant`` evaluated at the cell's integer indices returns the stored values
+exactly), the polynomial is plain SX.
+
+**Derivatives.** A clearance row is ``c = z(q) - h(x(q), y(q)) - r``; its Jacobian row is
+formed as ``dz - h_x dx - h_y dy`` with the spline's slope in closed form, so automatic
+differentiation never runs through the look-up. The Hessian of the Lagrangian is exact for the
+cost, the dynamics and the foot rows and includes the clearance rows' kinematic curvature
+(``d2z - h_x d2x - h_y d2y``); it leaves out the terrain's own curvature and that of the torque
+rows (a Gauss-Newton-like approximation; the RNEA's Hessian would cost more than the rest of
+the solve). All derivatives are generated for one stage and assembled (MX) for the ``N``
+stages.
+
+**Layout** (stage-wise): ``w = (X_0, U_0, X_1, U_1, ..., X_N)`` with ``X_k = (q_k, v_k, T)``
+(13) and ``U_k = a_k`` (6); stage ``k < N`` holds the gap-closing constraint ``X_{k+1} -
+F(X_k, U_k) = 0`` first, then its path rows: the foot position (3), the clearances of the
+``P`` points at the knot and at the middle of the interval (``2 P``), and, in the solver
+variant with torque rows, the joint torques at both ends of the interval (12).
+
+The generated solvers are kept per process (:func:`get_step_solver`); the first costs about a
+second.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+import numpy as np
+from scipy.ndimage import maximum_filter
+
+from athlete_opt.errors import InvalidInput
+from athlete_opt.robot import N_LEGS
+from athlete_opt.trajectory.collision import fill_unknown
+from athlete_opt.trajectory.kinematics import LegKinematics, base_matrix, leg_kinematics
+
+if TYPE_CHECKING:
+    from athlete_opt.robot import AthleteModel
+    from athlete_opt.terrain import Terrain
+
+__all__ = [
+    "NU",
+    "NX",
+    "WINDOW",
+    "ClearancePoint",
+    "StepSolver",
+    "TerrainWindow",
+    "clearance_points",
+    "get_step_solver",
+    "leg_base",
+    "terrain_heights",
+    "terrain_window",
+]
+
+#: Size of a stage's state ``(q, v, T)`` and control ``a``.
+NX, NU = 13, 6
+#: Nodes per side of the terrain window the solver sees.
+WINDOW = 96
+#: Rows of a stage's foot and torque blocks.
+_FOOT, _TORQUE = 3, 12
+_CELLS = (WINDOW - 1) * (WINDOW - 1) * 16
+
+_POINTS: dict[tuple, tuple[Any, tuple[ClearancePoint, ...]]] = {}
+_HEIGHTS: dict[int, tuple[Any, np.ndarray, np.ndarray]] = {}
+_SOLVERS: dict[tuple, tuple[Any, StepSolver]] = {}
+_CACHE = 4
+
+
+@dataclass(frozen=True)
+class ClearancePoint:
+    """A point fixed to a leg link that must stay above the terrain.
+
+    Attributes:
+        link: ``"thigh"``, ``"shin"``, ``"fork"`` or ``"wheel"``.
+        joint: Pinocchio id of the joint the link hangs on.
+        offset: ``(3,)`` position in that joint's frame [m].
+        radius: clearance to subtract (the capsule radius; 0 on the wheel rim) [m].
+    """
+
+    link: str
+    joint: int
+    offset: tuple[float, float, float]
+    radius: float
+
+
+def clearance_points(
+    robot: AthleteModel,
+    leg: int,
+    thigh_points: int = 3,
+    shin_points: int = 5,
+    wheel_points: int = 7,
+) -> list[ClearancePoint]:
+    """Points that must stay above the terrain, from the robot's collision model.
+
+    Along the capsule axes of the thigh (``thigh_points``), shin (``shin_points``) and fork (its
+    two ends), with the capsule radii; and on the lower half of the wheel's rim (mid-plane,
+    ``wheel_points`` from one side of the fork axis to the other, the middle one being the
+    contact point when the fork points down), attached to the fork (the wheel is axisymmetric,
+    so its spin angle does not matter).
+
+    Raises:
+        InvalidInput: a link is not a capsule, or the wheel is not a cylinder.
+    """
+    import coal
+
+    i = robot.leg_index(leg)
+    key = (id(robot), i, int(thigh_points), int(shin_points), int(wheel_points))
+    hit = _POINTS.get(key)
+    if hit is not None and hit[0] is robot:
+        return list(hit[1])
+    gm = robot.collision_model
+    out: list[ClearancePoint] = []
+    for link, count in (("thigh", thigh_points), ("shin", shin_points), ("fork", 2)):
+        go = gm.geometryObjects[gm.getGeometryId(f"leg{i}_{link}_0")]
+        g = go.geometry
+        if not isinstance(g, coal.Capsule):
+            raise InvalidInput(f"leg{i}_{link}_0 must be a capsule, got {type(g).__name__}")
+        for s in np.linspace(-g.halfLength, g.halfLength, count):
+            p = go.placement.rotation @ np.array([0.0, 0.0, s]) + go.placement.translation
+            out.append(ClearancePoint(link, int(go.parentJoint), tuple(p), float(g.radius)))
+    go = gm.geometryObjects[gm.getGeometryId(f"leg{i}_wheel_link_0")]
+    if not isinstance(go.geometry, coal.Cylinder):
+        raise InvalidInput(f"leg{i}_wheel_link_0 must be a cylinder")
+    rad = float(go.geometry.radius)
+    wheel_joint = robot.model.joints[int(go.parentJoint)]
+    fork = robot.joint_id(f"leg{i}_ankle_roll")
+    axle = np.asarray(robot.model.jointPlacements[int(go.parentJoint)].translation, float)
+    if int(
+        robot.model.parents[int(go.parentJoint)]
+    ) != fork or not wheel_joint.shortname().endswith("RY"):
+        raise InvalidInput(f"leg {i}: the wheel must spin about y on the fork")
+    for phi in np.linspace(-0.5 * np.pi, 0.5 * np.pi, wheel_points):
+        p = axle + rad * np.array([np.cos(phi), 0.0, np.sin(phi)])
+        out.append(ClearancePoint("wheel", fork, tuple(p), 0.0))
+    _POINTS[key] = (robot, tuple(out))
+    return out
+
+
+def terrain_heights(terrain: Terrain) -> tuple[np.ndarray, np.ndarray]:
+    """The filled heights of ``terrain`` and its B-spline control points (cached, last 4).
+
+    Returns ``(heights (rows, cols), control (rows + 2, cols + 2))``: ``control[j + 1, i + 1]``
+    belongs to the grid node ``(x_i, y_j)``; it is the 3 x 3 maximum of the filled heights, the
+    border repeated one node outwards.
+    """
+    hit = _HEIGHTS.get(id(terrain))
+    if hit is not None and hit[0] is terrain:
+        return hit[1], hit[2]
+    heights = fill_unknown(terrain)
+    ctrl = np.pad(maximum_filter(heights, size=3, mode="nearest"), 1, mode="edge")
+    if len(_HEIGHTS) >= _CACHE:
+        _HEIGHTS.pop(next(iter(_HEIGHTS)))
+    _HEIGHTS[id(terrain)] = (terrain, heights, ctrl)
+    return heights, ctrl
+
+
+@dataclass(frozen=True)
+class TerrainWindow:
+    """The terrain as the solver sees it: ``WINDOW x WINDOW`` nodes of B-spline control points.
+
+    Attributes:
+        origin: ``(x, y)`` of node ``(0, 0)`` [m], world frame.
+        cell: node spacing [m] (the terrain's resolution, or a multiple of it for a wide swing).
+        table: ``((WINDOW - 1)^2 * 16,)``: the 16 control points of each cell, cell ``(i, j)``
+            at ``16 (i + (WINDOW - 1) j)``, control point ``(a, b)`` at ``4 b + a``.
+        top: the highest control point [m].
+    """
+
+    origin: tuple[float, float]
+    cell: float
+    table: np.ndarray
+    top: float
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """``(xmin, xmax, ymin, ymax)`` [m] of the window."""
+        span = (WINDOW - 1) * self.cell
+        x0, y0 = self.origin
+        return (x0, x0 + span, y0, y0 + span)
+
+    def height(self, xy: np.ndarray) -> np.ndarray:
+        """Spline heights ``(k,)`` [m] at points ``(k, 2)`` (numpy; the solver's model)."""
+        xy = np.atleast_2d(np.asarray(xy, float))
+        s = (xy - np.asarray(self.origin)) / self.cell
+        c = np.clip(np.floor(s), 0, WINDOW - 2).astype(int)
+        u, v = (s - c).T
+        cells = self.table.reshape(WINDOW - 1, WINDOW - 1, 4, 4)[c[:, 1], c[:, 0]]  # [b, a]
+        bu, bv = np.array(_basis(u)), np.array(_basis(v))  # (4, k)
+        return np.einsum("ak,bk,kba->k", bu, bv, cells)
+
+
+def terrain_window(terrain: Terrain, bounds: tuple[float, float, float, float]) -> TerrainWindow:
+    """The :class:`TerrainWindow` covering ``bounds`` = ``(xmin, xmax, ymin, ymax)`` [m].
+
+    At the terrain's resolution when ``WINDOW`` nodes span the bounds; else every ``f``-th node
+    with control points ``3 x 3``-maxima of the ``(2 f + 1) x (2 f + 1)``-maxima of the heights
+    (still on or above the terrain). Nodes off the map repeat its border.
+    """
+    heights, ctrl = terrain_heights(terrain)
+    r = float(terrain.resolution)
+    xmin, xmax, ymin, ymax = bounds
+    span = max(xmax - xmin, ymax - ymin)
+    f = max(1, math.ceil(span / ((WINDOW - 3) * r) - 1e-9))
+    if f > 1:
+        coarse = maximum_filter(heights, size=2 * f + 1, mode="nearest")[::f, ::f]
+        ctrl = np.pad(maximum_filter(coarse, size=3, mode="nearest"), 1, mode="edge")
+    x_first, y_first = float(terrain.x[0]), float(terrain.y[0])
+    cell = f * r
+    cx, cy = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
+    half = 0.5 * (WINDOW - 1) * cell
+    i0 = int(round((cx - half - x_first) / cell))  # node index of the window's first node
+    j0 = int(round((cy - half - y_first) / cell))
+    # control nodes -1 .. WINDOW of the window, padded index = node index + 1, clamped
+    ii = np.clip(np.arange(i0 - 1, i0 + WINDOW + 1) + 1, 0, ctrl.shape[1] - 1)
+    jj = np.clip(np.arange(j0 - 1, j0 + WINDOW + 1) + 1, 0, ctrl.shape[0] - 1)
+    block = ctrl[np.ix_(jj, ii)]
+    win = np.lib.stride_tricks.sliding_window_view(block, (4, 4))  # (W-1, W-1, 4, 4) [b, a]
+    table = np.ascontiguousarray(win[: WINDOW - 1, : WINDOW - 1]).reshape(-1)
+    return TerrainWindow(
+        origin=(x_first + i0 * cell, y_first + j0 * cell),
+        cell=cell,
+        table=table,
+        top=float(block.max()),
+    )
+
+
+def _basis(u: Any) -> list[Any]:
+    """The uniform cubic B-spline basis on ``[0, 1]`` (numpy or CasADi)."""
+    u2 = u * u
+    u3 = u2 * u
+    return [
+        (1 - u) * (1 - u) * (1 - u) / 6,
+        (3 * u3 - 6 * u2 + 4) / 6,
+        (-3 * u3 + 3 * u2 + 3 * u + 1) / 6,
+        u3 / 6,
+    ]
+
+
+def _dbasis(u: Any) -> list[Any]:
+    """Derivatives of :func:`_basis`."""
+    u2 = u * u
+    return [-(1 - u) * (1 - u) / 2, (9 * u2 - 12 * u) / 6, (-9 * u2 + 6 * u + 3) / 6, u2 / 2]
+
+
+def _terrain_functions() -> tuple[ca.Function, ca.Function]:
+    """``look(ij (2, k), table) -> (16, k)`` and ``poly(uv (2, 1), c (16, 1)) -> (z, z_u, z_v)``."""
+    grid = np.arange(WINDOW - 1, dtype=float)
+    look = ca.interpolant(
+        "terrain_cells", "linear", [grid, grid], 16, {"lookup_mode": ["exact", "exact"]}
+    )
+    uv, c = ca.SX.sym("uv", 2), ca.SX.sym("c", 16)
+    bu, bv, du, dv = _basis(uv[0]), _basis(uv[1]), _dbasis(uv[0]), _dbasis(uv[1])
+    z = zu = zv = 0
+    for b in range(4):
+        row = sum(bu[a] * c[4 * b + a] for a in range(4))
+        drow = sum(du[a] * c[4 * b + a] for a in range(4))
+        z, zu, zv = z + bv[b] * row, zu + bv[b] * drow, zv + dv[b] * row
+    poly = ca.Function("terrain_poly", [uv, c], [ca.vertcat(z, zu, zv)])
+    return look, poly
+
+
+def leg_base(
+    robot: AthleteModel, kin: LegKinematics, template: LegKinematics, chassis: Any
+) -> np.ndarray:
+    """``(4, 4)`` base placement that makes ``template``'s chain sit where ``kin``'s leg is.
+
+    ``B_eff = B_chassis P_leg P_template^{-1}``, ``P`` the root joint's placement on the chassis.
+    """
+    b = base_matrix(chassis)
+    if kin is template:
+        return b
+    return b @ _placement(kin) @ np.linalg.inv(_placement(template))
+
+
+def _placement(kin: LegKinematics) -> np.ndarray:
+    r, p = kin._placement[kin._chain[0]]
+    m = np.eye(4)
+    m[:3, :3], m[:3, 3] = r, p
+    return m
+
+
+def _signature(kin: LegKinematics, points: list[ClearancePoint]) -> tuple:
+    """What makes two legs' NLPs the same, up to the root placement (rounded to 1e-9)."""
+
+    def rnd(a: Any) -> tuple:
+        return tuple(np.round(np.asarray(a, float).ravel(), 9).tolist())
+
+    chain = kin._chain
+    pos = {j: k for k, j in enumerate(chain)}
+    parts: list[Any] = []
+    for k, j in enumerate(chain):
+        parts.append((k, pos.get(kin._parent[j], -1), kin._axis[j], j in kin._slot))
+        if k > 0:
+            parts.append(rnd(kin._placement[j][0]) + rnd(kin._placement[j][1]))
+        m, c, ic = kin._inertia[j]
+        parts.append((round(m, 9),) + rnd(c) + rnd(ic))
+    foot = kin._frames[f"leg{kin.leg}_foot"]
+    parts.append((pos[foot[0]],) + rnd(foot[1]) + rnd(foot[2]))
+    for p in points:
+        parts.append((p.link, pos[p.joint]) + rnd(p.offset) + (round(p.radius, 9),))
+    parts.append(rnd(kin.gravity_vector))
+    return tuple(parts)
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where each stage's variables and constraint blocks are in ``w`` and ``g``."""
+
+    knots: int
+    points: int
+    torques: bool = True
+
+    @property
+    def stage_rows(self) -> int:
+        return NX + _FOOT + 2 * self.points + (_TORQUE if self.torques else 0)
+
+    def x(self, k: int) -> slice:
+        s = k * (NX + NU)
+        return slice(s, s + NX)
+
+    def u(self, k: int) -> slice:
+        s = k * (NX + NU) + NX
+        return slice(s, s + NU)
+
+    @property
+    def n_w(self) -> int:
+        return self.knots * (NX + NU) + NX
+
+    @property
+    def n_g(self) -> int:
+        return self.knots * self.stage_rows
+
+    def rows(self, k: int) -> dict[str, slice]:
+        s = k * self.stage_rows
+        p = self.points
+        return {
+            "dyn": slice(s, s + NX),
+            "foot": slice(s + NX, s + NX + _FOOT),
+            "knot": slice(s + NX + _FOOT, s + NX + _FOOT + p),
+            "mid": slice(s + NX + _FOOT + p, s + NX + _FOOT + 2 * p),
+            "torque": slice(s + NX + _FOOT + 2 * p, s + self.stage_rows),
+        }
+
+
+class StepSolver:
+    """The generated step NLP of one leg shape (see the module docstring).
+
+    Args:
+        kin: the :class:`LegKinematics` whose chain the expressions use (the template).
+        points: the template leg's clearance points.
+        knots: ``N``.
+        solver: ``"ipopt"`` or ``"fatrop"`` (fatrop generates its own exact derivatives).
+        options: the CasADi plugin options (with the solver's own under its name).
+        torques: with torque rows (else the solver has none, and is cheaper).
+
+    Attributes:
+        layout: the variable and constraint layout.
+        solver: the ``casadi.nlpsol``.
+        build_time: generation time [s].
+        stage_values: ``Function(X (13, N+1), U (6, N), base, window, table) -> (3 + 2 P + 12,
+            N)``: the path rows of every stage (foot, clearances and torques, whether or not
+            the solver has torque rows), numerically.
+    """
+
+    def __init__(
+        self,
+        kin: LegKinematics,
+        points: list[ClearancePoint],
+        knots: int,
+        solver: str,
+        options: dict[str, Any],
+        torques: bool = True,
+    ) -> None:
+        t0 = time.perf_counter()
+        n, npt = int(knots), len(points)
+        self.kin, self.name = kin, solver
+        self.layout = lay = _Layout(n, npt, bool(torques))
+        look, poly = _terrain_functions()
+        # ---- one stage, SX: x_k, u_k, x_{k+1}, base
+        xs, us, x1 = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("x1", NX)
+        b = ca.SX.sym("base", 4, 4)
+        q, v, t = xs[:6], xs[6:12], xs[12]
+        h = t / n
+        q1 = q + h * v + 0.5 * h * h * us
+        v1 = v + h * us
+        qm = q + 0.5 * h * v + 0.125 * h * h * us
+        offsets = [(p.joint, p.offset) for p in points]
+        radius = ca.DM(np.tile([p.radius for p in points], 2))
+        foot = kin.frame_position(q, b, f"leg{kin.leg}_foot")
+        pw = ca.horzcat(kin.joint_points(q, b, offsets), kin.joint_points(qm, b, offsets))
+        tau = ca.vertcat(kin.rnea(q, v, us, b), kin.rnea(q1, v1, us, b))
+        dyn = x1 - ca.vertcat(q1, v1, t)
+        z = pw[2, :].T
+        hz, gx, gy = ca.SX.sym("h", 2 * npt), ca.SX.sym("gx", 2 * npt), ca.SX.sym("gy", 2 * npt)
+        rows = [dyn, foot, z - hz - radius] + ([tau] if torques else [])
+        lin = [dyn, foot, z - gx * pw[0, :].T - gy * pw[1, :].T - radius]
+        lin += [tau] if torques else []
+        zvar = ca.vertcat(xs, us, x1)
+        pts_f = ca.Function("stage_points", [xs, us, b], [pw[:2, :]])
+        g_f = ca.Function("stage_g", [xs, us, x1, b, hz], [ca.vertcat(*rows)])
+        j_f = ca.Function(
+            "stage_jac", [xs, us, x1, b, gx, gy], [ca.jacobian(ca.vertcat(*lin), zvar)]
+        )
+        values_f = ca.Function(
+            "stage_values", [xs, us, b, hz], [ca.vertcat(foot, z - hz - radius, tau)]
+        )
+        # cost and Hessian of the stage Lagrangian (no torque curvature, no terrain curvature)
+        qref, ainv, wts = ca.SX.sym("qref", 6), ca.SX.sym("ainv", 6), ca.SX.sym("wts", 2)
+        cost = h * ca.sumsqr(us * ainv) + wts[0] * ca.sumsqr(q - qref)
+        cost_f = ca.Function("stage_cost", [xs, us, qref, ainv, wts], [cost])
+        lam_f = ca.SX.sym("lam_f")
+        lam = ca.SX.sym("lam", NX + _FOOT + 2 * npt)
+        lag = lam_f * cost + ca.dot(lam, ca.vertcat(*lin[:3]))
+        xu = ca.vertcat(xs, us)
+        h_f = ca.Function(
+            "stage_hess",
+            [xs, us, x1, b, gx, gy, qref, ainv, wts, lam_f, lam],
+            [ca.triu(ca.hessian(lag, xu)[0])],
+        )
+        # ---- the N stages, MX
+        w = ca.MX.sym("w", lay.n_w)
+        pb = ca.MX.sym("p_base", 16)
+        pq = ca.MX.sym("p_qref", 6 * n)
+        pa = ca.MX.sym("p_ainv", 6)
+        pws = ca.MX.sym("p_weights", 2)  # (w_s, w_T)
+        pt = ca.MX.sym("p_window", 3)  # origin x, y [m], cell [m]
+        ptab = ca.MX.sym("p_table", _CELLS)
+        p = ca.vertcat(pb, pq, pa, pws, pt, ptab)
+        base = ca.reshape(pb, 4, 4)
+
+        def terrain(xy: Any) -> tuple[Any, Any, Any]:
+            s = (xy - ca.repmat(pt[:2], 1, xy.shape[1])) / pt[2]
+            c = ca.fmin(ca.fmax(ca.floor(s), 0), WINDOW - 2)
+            cells = look(c, ptab)  # (16, k)
+            zz = poly.map(xy.shape[1])(s - c, cells)  # (3, k)
+            return zz[0, :].T, zz[1, :].T / pt[2], zz[2, :].T / pt[2]
+
+        g_all, j_all, h_all, f = [], [], [], 0
+        lam_f_mx, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", lay.n_g)
+        for k in range(n):
+            xk, uk, xk1 = w[lay.x(k)], w[lay.u(k)], w[lay.x(k + 1)]
+            hk, gxk, gyk = terrain(pts_f(xk, uk, base))
+            g_all.append(g_f(xk, uk, xk1, base, hk))
+            jk = j_f(xk, uk, xk1, base, gxk, gyk)
+            c0 = lay.x(k).start
+            j_all.append(
+                ca.horzcat(ca.MX(jk.shape[0], c0), jk, ca.MX(jk.shape[0], lay.n_w - c0 - 32))
+            )
+            qk = pq[6 * k : 6 * k + 6]
+            f = f + cost_f(xk, uk, qk, pa, pws)
+            r = lay.rows(k)
+            lk = lam_g[r["dyn"].start : r["mid"].stop]
+            h_all.append(h_f(xk, uk, xk1, base, gxk, gyk, qk, pa, pws, lam_f_mx, lk))
+        f = f + pws[1] * w[lay.x(0)][12]
+        g = ca.vertcat(*g_all)
+        h_all.append(ca.MX(NX, NX))
+        nlp = {"x": w, "p": p, "f": f, "g": g}
+        opts = dict(options)
+        # the multipliers are not used; their gradient function (through the terrain table)
+        # would cost more to generate than the rest of the solver
+        opts.setdefault("calc_lam_p", False)
+        opts.setdefault("calc_lam_x", False)
+        if solver == "ipopt":
+            opts["jac_g"] = ca.Function(
+                "jac_g", [w, p], [g, ca.vertcat(*j_all)], ["x", "p"], ["g", "jac_g_x"]
+            )
+            opts["hess_lag"] = ca.Function(
+                "hess_lag",
+                [w, p, lam_f_mx, lam_g],
+                [ca.diagcat(*h_all)],
+                ["x", "p", "lam_f", "lam_g"],
+                ["triu_hess_gamma_x_x"],
+            )
+            opts.setdefault("ipopt", {}).setdefault("hessian_approximation", "exact")
+        else:
+            eq = np.zeros(lay.n_g, bool)
+            for k in range(n):
+                eq[lay.rows(k)["dyn"]] = True
+            opts["equality"] = eq.tolist()
+        self.solver = ca.nlpsol("step_nlp", solver, nlp, opts)
+        self.n_p = int(p.numel())
+        # numeric path rows of every stage
+        xm, um = ca.MX.sym("X", NX, n + 1), ca.MX.sym("U", NU, n)
+        cols = []
+        for k in range(n):
+            hk, _, _ = terrain(pts_f(xm[:, k], um[:, k], base))
+            cols.append(values_f(xm[:, k], um[:, k], base, hk))
+        self.stage_values = ca.Function("stage_values", [xm, um, pb, pt, ptab], [ca.horzcat(*cols)])
+        self.build_time = time.perf_counter() - t0
+
+    def parameters(
+        self,
+        base: np.ndarray,
+        qref: np.ndarray,
+        amax: np.ndarray,
+        ws: float,
+        wt: float,
+        window: TerrainWindow,
+    ) -> np.ndarray:
+        """The parameter vector: base, seed ``(N, 6)``, limits ``(6,)``, weights, terrain."""
+        return np.concatenate(
+            [
+                np.asarray(base, float).ravel(order="F"),
+                np.asarray(qref, float)[: self.layout.knots].ravel(),
+                1.0 / np.asarray(amax, float),
+                [float(ws), float(wt)],
+                [window.origin[0], window.origin[1], window.cell],
+                window.table,
+            ]
+        )
+
+    def values(
+        self, x: np.ndarray, u: np.ndarray, base: np.ndarray, window: TerrainWindow
+    ) -> np.ndarray:
+        """The path rows ``(3 + 2 P + 12, N)`` at states ``x`` ``(N+1, 13)``, controls ``u``."""
+        wv = [window.origin[0], window.origin[1], window.cell]
+        out = self.stage_values(
+            x.T, u.T, np.asarray(base, float).ravel(order="F"), wv, window.table
+        )
+        return np.asarray(out.full())
+
+    def solve(self, x0, lbx, ubx, lbg, ubg, p) -> tuple[np.ndarray, dict[str, Any]]:
+        """Run the solver; returns the primal solution ``w`` and the solver's stats."""
+        sol = self.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
+        return np.asarray(sol["x"], float).ravel(), dict(self.solver.stats())
+
+
+def get_step_solver(
+    robot: AthleteModel,
+    kin: LegKinematics,
+    points: list[ClearancePoint],
+    knots: int,
+    solver: str,
+    options: dict[str, Any],
+    torques: bool = True,
+) -> tuple[StepSolver, LegKinematics]:
+    """The cached :class:`StepSolver` of ``kin``'s leg shape (the last 4 kept).
+
+    Returns ``(solver, template)``: ``template`` is the leg whose chain the solver's expressions
+    use; pass :func:`leg_base` of it as the ``base`` parameter.
+    """
+    sig = _signature(kin, points)
+    template = kin
+    for j in range(N_LEGS):
+        other = leg_kinematics(robot, j)
+        if other is kin or _signature(other, clearance_points(robot, j)) == sig:
+            template = other
+            break
+    key = (id(robot), sig, int(knots), solver, bool(torques), repr(sorted(options.items())))
+    hit = _SOLVERS.get(key)
+    if hit is not None and hit[0] is robot:
+        return hit[1], template
+    built = StepSolver(
+        template, clearance_points(robot, template.leg), knots, solver, options, torques
+    )
+    if len(_SOLVERS) >= _CACHE:
+        _SOLVERS.pop(next(iter(_SOLVERS)))
+    _SOLVERS[key] = (robot, built)
+    return built, template
