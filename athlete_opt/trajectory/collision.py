@@ -444,27 +444,26 @@ def _bounding_radius(g: coal.CollisionGeometry) -> float:
     return float("inf")  # unknown shape: never skipped
 
 
-_REGIONS: dict[tuple, tuple[object, tuple]] = {}
-_REGION_SNAP = 2.0  # [m]
+_REGIONS: list[tuple[object, str, np.ndarray, np.ndarray, tuple]] = []
+_REGION_PAD = 1.0  # [m] beyond what a query needs, so that the next plans nearby reuse it
 
 
 def _region_model(terrain: Terrain, points: np.ndarray, pad: float, kind: str) -> tuple:
     """``(cropped terrain, coal model, its transform, top height)`` around ``points``.
 
-    The crop covers the points' bounds padded by ``pad`` [m], rounded outwards to a
-    ``_REGION_SNAP`` grid so that the plans that follow one another in a region share it
-    (cached: the last 8). ``kind``: ``"field"`` (a height field) or ``"mesh"`` (triangles,
-    world frame).
+    The crop covers the points' bounds padded by ``pad`` [m]; a cached crop that covers them
+    is reused (the last 8 are kept; a new one is made ``_REGION_PAD`` wider all round, so that
+    the plans that follow one another in a region share it). ``kind``: ``"field"`` (a height
+    field) or ``"mesh"`` (triangles, world frame).
     """
     xmin, xmax, ymin, ymax = terrain.bounds
-    lo = np.floor((points[:, :2].min(0) - pad) / _REGION_SNAP) * _REGION_SNAP
-    hi = np.ceil((points[:, :2].max(0) + pad) / _REGION_SNAP) * _REGION_SNAP
-    lo = np.maximum(lo, (xmin, ymin))
-    hi = np.minimum(hi, (xmax, ymax))
-    key = (id(terrain), kind, *np.round(lo, 6).tolist(), *np.round(hi, 6).tolist())
-    hit = _REGIONS.get(key)
-    if hit is not None and hit[0] is terrain:
-        return hit[1]
+    lo = np.maximum(points[:, :2].min(0) - pad, (xmin, ymin))
+    hi = np.minimum(points[:, :2].max(0) + pad, (xmax, ymax))
+    for t, k, clo, chi, model in _REGIONS:
+        if t is terrain and k == kind and np.all(clo <= lo) and np.all(chi >= hi):
+            return model
+    lo = np.maximum(lo - _REGION_PAD, (xmin, ymin))
+    hi = np.minimum(hi + _REGION_PAD, (xmax, ymax))
     half = max(float(0.5 * (hi - lo).max()), terrain.resolution)
     sub = terrain.crop(0.5 * (lo + hi), half)
     heights = fill_unknown(sub)
@@ -473,10 +472,36 @@ def _region_model(terrain: Terrain, points: np.ndarray, pad: float, kind: str) -
         model = (sub, hf, coal.Transform3s(place.rotation, place.translation), float(heights.max()))
     else:
         model = (sub, terrain_mesh(sub, heights), coal.Transform3s(), float(heights.max()))
+    sx0, sx1, sy0, sy1 = sub.bounds
     if len(_REGIONS) >= 8:
-        _REGIONS.pop(next(iter(_REGIONS)))
-    _REGIONS[key] = (terrain, model)
+        _REGIONS.pop(0)
+    _REGIONS.append((terrain, kind, np.array([sx0, sy0]), np.array([sx1, sy1]), model))
     return model
+
+
+_TABLES: dict[tuple[int, bool], tuple[object, tuple]] = {}
+
+
+def _robot_tables(robot: AthleteModel, with_terrain: bool) -> tuple:
+    """The verification's static data of ``robot`` (cached).
+
+    Geometry names, their index, shapes and bounding radii, the checked pairs and their
+    geometry indices (-1: the terrain).
+    """
+    hit = _TABLES.get((id(robot), with_terrain))
+    if hit is not None and hit[0] is robot:
+        return hit[1]
+    gm = robot.collision_model
+    names = [go.name for go in gm.geometryObjects]
+    index = {name: k for k, name in enumerate(names)}
+    geo = [go.geometry for go in gm.geometryObjects]
+    bound = np.array([_bounding_radius(g) for g in geo])
+    pairs = _pairs(robot, with_terrain)
+    first = np.array([index[p.first] for p in pairs], dtype=int)
+    second = np.array([-1 if p.second == _TERRAIN else index[p.second] for p in pairs], dtype=int)
+    out = (names, index, geo, bound, pairs, first, second)
+    _TABLES[(id(robot), with_terrain)] = (robot, out)
+    return out
 
 
 def verify_configurations(
@@ -530,9 +555,7 @@ def verify_configurations(
     gm = robot.collision_model
     gd = pin.GeometryData(gm)
     data = robot.model.createData()
-    names = [go.name for go in gm.geometryObjects]
-    index = {name: k for k, name in enumerate(names)}
-    geo = [go.geometry for go in gm.geometryObjects]
+    names, index, geo, bound, pairs, first, second = _robot_tables(robot, terrain is not None)
     n_geo = len(geo)
     moving = {int(i) for i in legs}
     moves_geo = np.array(
@@ -556,8 +579,6 @@ def verify_configurations(
             still = ~moves_geo
             rot[k, still] = rot[0, still]
             pos[k, still] = pos[0, still]
-    bound = np.array([_bounding_radius(g) for g in geo])
-    pairs = _pairs(robot, terrain is not None)
     z_top = -np.inf
     hf = mesh = None
     hf_tf = ident = coal.Transform3s()
@@ -595,8 +616,6 @@ def verify_configurations(
                         report.ok = False
                         report.first_index = int(k)
                         report.first_pair = (f"leg{i}_wheel_link_0 (rolling)", _TERRAIN)
-    first = np.array([index[p.first] for p in pairs], dtype=int)
-    second = np.array([-1 if p.second == _TERRAIN else index[p.second] for p in pairs], dtype=int)
     moves = np.array(
         [bool(moving.intersection(p.legs)) or (chassis_moves and not p.legs) for p in pairs]
     )

@@ -393,9 +393,8 @@ class StepSolver:
         layout: the variable and constraint layout.
         solver: the ``casadi.nlpsol``.
         build_time: generation time [s].
-        stage_values: ``Function(X (13, N+1), U (6, N), base, window, table) -> (3 + 2 P + 12,
-            N)``: the path rows of every stage (foot, clearances and torques, whether or not
-            the solver has torque rows), numerically.
+        stage_geometry: ``Function(X (13, N), U (6, N), base) -> (foot (3, N), points (3, 2 P
+            N), torques (12, N))``: the geometry of every stage (see :meth:`values`).
     """
 
     def __init__(
@@ -437,9 +436,7 @@ class StepSolver:
         j_f = ca.Function(
             "stage_jac", [xs, us, x1, b, gx, gy], [ca.jacobian(ca.vertcat(*lin), zvar)]
         )
-        values_f = ca.Function(
-            "stage_values", [xs, us, b, hz], [ca.vertcat(foot, z - hz - radius, tau)]
-        )
+        geo_f = ca.Function("stage_geometry", [xs, us, b], [foot, pw, tau])
         # cost and Hessian of the stage Lagrangian (no torque curvature, no terrain curvature)
         qref, ainv, wts = ca.SX.sym("qref", 6), ca.SX.sym("ainv", 6), ca.SX.sym("wts", 2)
         cost = h * ca.sumsqr(us * ainv) + wts[0] * ca.sumsqr(q - qref)
@@ -515,13 +512,9 @@ class StepSolver:
             opts["equality"] = eq.tolist()
         self.solver = ca.nlpsol("step_nlp", solver, nlp, opts)
         self.n_p = int(p.numel())
-        # numeric path rows of every stage
-        xm, um = ca.MX.sym("X", NX, n + 1), ca.MX.sym("U", NU, n)
-        cols = []
-        for k in range(n):
-            hk, _, _ = terrain(pts_f(xm[:, k], um[:, k], base))
-            cols.append(values_f(xm[:, k], um[:, k], base, hk))
-        self.stage_values = ca.Function("stage_values", [xm, um, pb, pt, ptab], [ca.horzcat(*cols)])
+        # numeric geometry of every stage (the terrain is added in numpy)
+        self.stage_geometry = geo_f.map(n)
+        self._radius = np.tile([p.radius for p in points], 2)
         self.build_time = time.perf_counter() - t0
 
     def parameters(
@@ -549,11 +542,12 @@ class StepSolver:
         self, x: np.ndarray, u: np.ndarray, base: np.ndarray, window: TerrainWindow
     ) -> np.ndarray:
         """The path rows ``(3 + 2 P + 12, N)`` at states ``x`` ``(N+1, 13)``, controls ``u``."""
-        wv = [window.origin[0], window.origin[1], window.cell]
-        out = self.stage_values(
-            x.T, u.T, np.asarray(base, float).ravel(order="F"), wv, window.table
-        )
-        return np.asarray(out.full())
+        n, npt = self.layout.knots, self.layout.points
+        foot, pw, tau = self.stage_geometry(x[:n].T, u.T, np.asarray(base, float))
+        pw = np.asarray(pw.full()).reshape(3, 2 * npt, n, order="F").transpose(0, 2, 1)
+        ground = window.height(pw[:2].reshape(2, -1).T).reshape(n, 2 * npt)
+        clear = pw[2] - ground - self._radius[None, :]  # (N, 2P)
+        return np.concatenate([np.asarray(foot.full()), clear.T, np.asarray(tau.full())])
 
     def solve(self, x0, lbx, ubx, lbg, ubg, p) -> tuple[np.ndarray, dict[str, Any]]:
         """Run the solver; returns the primal solution ``w`` and the solver's stats."""
