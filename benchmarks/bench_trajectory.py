@@ -12,7 +12,11 @@
   six cycles advance 2.70 m and a last shift moves the chassis the remaining 5 cm.
   Every move's trajectory is planned (and verified); the total planning time is compared with
   the 26 minutes Hauser, Bretl and Latombe (2006) needed for one body length on irregular
-  ground. The first solve (CasADi function generation, collision model) is included.
+  ground. The first solve (CasADi function generation, collision model) is included. Reported
+  per phase (seed, smooth, verify, the rest of ``plan_step``: target and stance checks; shifts),
+  in wall-clock and in process CPU time (less sensitive to a shared machine), with the quality
+  figures (smallest clearance, largest swing-leg torque ratio) next to those of the
+  implementation before issue 21 (``BEFORE``: the same benchmark at commit ce4ff6d).
 
 Prints progress to stderr and one JSON object on the last stdout line.
 """
@@ -30,6 +34,16 @@ import athlete_opt as ao
 from athlete_opt import trajectory as tj
 
 HAUSER_S = 26 * 60.0
+#: body_length before issue 21 (commit ce4ff6d): the issue's idle-machine figures [s] and the
+#: quality figures of its trajectories (the same terrain and sequence, so the same steps).
+BEFORE = {
+    "total_planning_s": 14.6,
+    "smooth_s": 9.4,
+    "verify_s": 2.4,
+    "seed_s": 0.6,
+    "min_clearance_m": 0.0168,
+    "max_torque_ratio": 0.431,
+}
 STEP = 0.45
 ADVANCE = 2.75
 FRONT, REAR = (0, 1, 5), (2, 3, 4)
@@ -100,8 +114,11 @@ def body_length(robot) -> dict:
         density=0.12, sizes=(0.2, 0.6), seed=7, size=(14.0, 10.0), center=(2.5, 0.0)
     )
     t_start = time.perf_counter()
+    c_start = time.process_time()
     stance = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), terrain)
     x0 = stance.chassis.translation[0]
+    max_torque = 0.0
+    first_step = None
     steps = shifts = failed_targets = 0
     step_times: list[float] = []
     shift_times: list[float] = []
@@ -116,6 +133,7 @@ def body_length(robot) -> dict:
                 done = False
                 for tgt in _targets(stance.feet[leg], terrain):
                     tr = tj.plan_step(robot, stance, leg, tgt, terrain, seed=steps)
+                    first_step = tr.solve_time if first_step is None else first_step
                     seed_t += tr.seed_time
                     smooth_t += tr.smooth_time
                     verify_t += tr.verify_time
@@ -124,6 +142,7 @@ def body_length(robot) -> dict:
                         stance = tr.final_stance
                         steps += 1
                         min_clear = min(min_clear, tr.min_clearance)
+                        max_torque = max(max_torque, float(tr.max_torque_ratio))
                         done = True
                         break
                     failed_targets += 1
@@ -156,7 +175,10 @@ def body_length(robot) -> dict:
         _log(f"final shift failed: {sh.message}")
         n_fail += 1
     total = time.perf_counter() - t_start
+    cpu = time.process_time() - c_start
     advanced = float(stance.chassis.translation[0] - x0)
+    step_total = sum(step_times)
+    before_torque = BEFORE["max_torque_ratio"]
     return {
         "terrain": "boulders density 0.12/m^2, 0.2-0.6 m, seed 7",
         "advance_m": round(advanced, 3),
@@ -170,12 +192,19 @@ def body_length(robot) -> dict:
         "seed_s": round(seed_t, 3),
         "smooth_s": round(smooth_t, 3),
         "verify_s": round(verify_t, 3),
-        "mean_step_s": round(sum(step_times) / max(1, len(step_times)), 4),
+        "step_checks_s": round(step_total - seed_t - smooth_t - verify_t, 3),
+        "first_step_s": round(float(first_step or 0.0), 3),
+        "cpu_s": round(cpu, 3),
+        "mean_step_s": round(step_total / max(1, len(step_times)), 4),
         "min_clearance_m": round(float(min_clear), 4),
+        "max_torque_ratio": round(max_torque, 3),
+        "before": BEFORE,
+        "clearance_not_worse": bool(min_clear >= BEFORE["min_clearance_m"] - 5e-5),
+        "torque_not_worse": bool(before_torque is None or max_torque <= before_torque + 1e-3),
         "hauser_2006_s": HAUSER_S,
         "speedup_vs_hauser": round(HAUSER_S / total, 1),
-        "target_s": 10.0,
-        "under_target": bool(total < 10.0),
+        "target_s": 3.0,
+        "under_target": bool(total < 3.0),
     }
 
 

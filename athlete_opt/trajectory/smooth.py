@@ -27,9 +27,9 @@ subject to
   limit);
 * clearance ``z_p(q) - r_p - h(x_p(q), y_p(q)) >= m_kp`` at the knots and at the middle of
   every interval, for points ``p`` along the thigh, shin and fork axes (``r_p`` their capsule
-  radii) and on the lower half of the wheel rim, where ``h`` is a cubic B-spline interpolant
-  (``casadi.interpolant('bspline')``) of the terrain cropped to a window around the leg (a
-  vertical gap, see :func:`terrain_gap_function`). ``m_kp`` is ``margin``, relaxed to the
+  radii) and on the lower half of the wheel rim, where ``h`` is a bicubic B-spline on or above
+  the terrain (:class:`~athlete_opt.trajectory.solver.TerrainWindow`, a window around the
+  swing; a vertical gap). ``m_kp`` is ``margin``, relaxed to the
   seed's own clearance minus 1 cm where the seed is closer (lift-off, touch-down, spline
   overshoot), so that the start is feasible. The fork and wheel points are constrained at
   every knot but the vertical ones (the seed's vertical lines are checked every centimetre);
@@ -44,13 +44,20 @@ subject to
 as ``w_T^{-1/4}``); the velocity limits usually bind first. Joint acceleration limits are not in
 the URDF; ``acc_limit`` (default 1 rad/s^2) is an assumption of this layer.
 
-Solvers by name: ``"ipopt"`` (default; MUMPS, ``mu_strategy=adaptive``, limited-memory Hessian:
-about 25 % faster here than the exact one, whose symbolic construction dominates a solve) or
-``"fatrop"`` (exact Hessian, ``structure_detection='auto'``). Variables are declared stage by
-stage (``X0, U0, X1, ...``) and, within stage ``k``, the gap-closing constraint comes first
-(STACK_NOTES section 5); each stage's path constraints are one call of an SX function (the
-problem is expanded to SX). Both are silenced (``print_level 0``, ``sb yes``, ``print_time
-False``). Override any solver option with ``solver_options={"ipopt": {...}}``.
+The NLP is generated once per leg shape and reused by every step
+(:mod:`~athlete_opt.trajectory.solver`: the terrain, the chassis, the seed and every bound are
+numbers given to one ``casadi.nlpsol``); :func:`build_step_nlp` only computes those numbers
+(about 20 ms), :func:`solve_step_nlp` runs the solver. Unconstrained rows get infinite
+bounds; the solver has torque rows only in its variant for the steps that need them.
+
+Solvers by name: ``"ipopt"`` (default; MUMPS, ``mu_strategy=monotone`` from ``mu_init=0.01``,
+the exact Hessian of the cost, dynamics and kinematics with the terrain's slope: 10 to 15
+iterations a step, against 20 to 28 with the limited-memory Hessian) or ``"fatrop"``
+(``structure_detection='auto'``; it generates its own exact derivatives, through the terrain
+look-up, so it is slower). Variables are stage by stage (``X0, U0, X1, ...``) and, within stage
+``k``, the gap-closing constraint comes first (STACK_NOTES section 5). Both are silenced
+(``print_level 0``, ``sb yes``, ``print_time False``). Override any solver option with
+``solver_options={"ipopt": {...}}``.
 
 Caveat (measured): fatrop 1.1.8 can loop forever inside its linear solver on some problems
 (we saw it with a free duration and the torque constraints on every interval); ipopt has not.

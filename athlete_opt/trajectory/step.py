@@ -30,9 +30,15 @@ legs); whether those five can carry the robot (friction, torques) is the contact
 it. That package is written in parallel: without it the check is skipped (``check_stance=None``,
 noted in the message) or refused (``check_stance=True`` raises ``ImportError``).
 
-The collision checker and the CasADi functions of each leg are cached
-(:func:`get_checker`, :func:`get_kinematics`): the first step on a terrain pays about 0.3 s
-more.
+The collision checker of each terrain, the CasADi functions of each leg and the generated
+smoothing NLP of each leg shape are cached (:func:`get_checker`, :func:`get_kinematics`,
+:func:`~athlete_opt.trajectory.solver.get_step_solver`): the first step of a process pays about
+1 s more (0.1 s more on a new terrain).
+
+Deterministic: the OMPL search is bounded by a count of validity checks (``planner_budget``),
+not by a clock (``planner_time`` adds one only when given), and ipopt starts from the seed of
+the same step, never from an earlier plan, so the same step gives the same arrays under any
+load.
 """
 
 from __future__ import annotations
