@@ -10,6 +10,7 @@ Typical use::
 Modules: :mod:`.collision` (coal models against the terrain height field and the robot
 itself), :mod:`.kinematics` (CasADi FK / Jacobians / gravity / RNEA from the Pinocchio model),
 :mod:`.seed` (OMPL seeding of a swing), :mod:`.smooth` (CasADi trajectory optimization),
+:mod:`.solver` (its NLP, generated once per leg shape and reused),
 :mod:`.step` (:func:`plan_step`), :mod:`.shift` (:func:`plan_shift`), :mod:`.roll`
 (:func:`plan_roll`), :mod:`.result` (the trajectory dataclasses).
 """
@@ -51,12 +52,14 @@ from athlete_opt.trajectory.smooth import (
     SmoothResult,
     StepNLP,
     build_step_nlp,
+    check_smooth_options,
     clearance_points,
     clearance_violations,
     seed_timing,
     smooth_step,
     solve_step_nlp,
 )
+from athlete_opt.trajectory.solver import StepSolver, TerrainWindow, get_step_solver, terrain_window
 from athlete_opt.trajectory.step import (
     check_step_target,
     get_checker,
@@ -82,9 +85,12 @@ __all__ = sorted(
         "ShiftTrajectory",
         "SmoothResult",
         "StepNLP",
+        "StepSolver",
         "StepTrajectory",
+        "TerrainWindow",
         "base_matrix",
         "build_step_nlp",
+        "check_smooth_options",
         "cartesian_line",
         "line_collision",
         "vertical_line",
@@ -93,6 +99,7 @@ __all__ = sorted(
         "fill_unknown",
         "get_checker",
         "get_kinematics",
+        "get_step_solver",
         "manipulability",
         "min_jerk",
         "plan_roll",
@@ -106,6 +113,7 @@ __all__ = sorted(
         "stance_torque_check",
         "terrain_heightfield",
         "terrain_mesh",
+        "terrain_window",
         "track_feet",
         "verify_configurations",
     ]
