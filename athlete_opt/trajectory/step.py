@@ -30,9 +30,15 @@ legs); whether those five can carry the robot (friction, torques) is the contact
 it. That package is written in parallel: without it the check is skipped (``check_stance=None``,
 noted in the message) or refused (``check_stance=True`` raises ``ImportError``).
 
-The collision checker and the CasADi functions of each leg are cached
-(:func:`get_checker`, :func:`get_kinematics`): the first step on a terrain pays about 0.3 s
-more.
+The collision checker of each terrain, the CasADi functions of each leg and the generated
+smoothing NLP of each leg shape are cached (:func:`get_checker`, :func:`get_kinematics`,
+:func:`~athlete_opt.trajectory.solver.get_step_solver`): the first step of a process pays about
+1 s more (0.1 s more on a new terrain).
+
+Deterministic: the OMPL search is bounded by a count of validity checks (``planner_budget``),
+not by a clock (``planner_time`` adds one only when given), and ipopt starts from the seed of
+the same step, never from an earlier plan, so the same step gives the same arrays under any
+load.
 """
 
 from __future__ import annotations
@@ -47,15 +53,17 @@ import pinocchio as pin
 from athlete_opt.errors import AthleteOptError, InvalidInput, UnknownName, Unreachable
 from athlete_opt.status import Status
 from athlete_opt.trajectory.collision import CollisionChecker, verify_configurations
-from athlete_opt.trajectory.kinematics import LegKinematics
+from athlete_opt.trajectory.kinematics import LegKinematics, leg_kinematics
 from athlete_opt.trajectory.result import StepTrajectory
 from athlete_opt.trajectory.seed import (
+    DEFAULT_BUDGET,
     PLANNERS,
     SeedPath,
+    check_budget,
     end_lines,
     plan_seed,
 )
-from athlete_opt.trajectory.smooth import SOLVERS, smooth_step
+from athlete_opt.trajectory.smooth import SOLVERS, check_smooth_options, smooth_step
 
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
@@ -71,7 +79,6 @@ __all__ = [
 ]
 
 _CHECKERS: dict[tuple[int, int], tuple[Any, Any, CollisionChecker]] = {}
-_KINEMATICS: dict[tuple[int, int], tuple[Any, LegKinematics]] = {}
 _CACHE_SIZE = 4
 
 
@@ -97,14 +104,7 @@ def get_kinematics(robot: AthleteModel, leg: int) -> LegKinematics:
 
     Its CasADi functions and their derivatives are reused by every step of that leg.
     """
-    i = robot.leg_index(leg)
-    key = (id(robot), i)
-    hit = _KINEMATICS.get(key)
-    if hit is not None and hit[0] is robot:
-        return hit[1]
-    kin = LegKinematics(robot, i)
-    _KINEMATICS[key] = (robot, kin)
-    return kin
+    return leg_kinematics(robot, leg)
 
 
 def stance_torque_check(
@@ -282,7 +282,8 @@ def plan_step(
     *,
     knots: int = 16,
     margin: float = 0.05,
-    planner_time: float = 1.0,
+    planner_time: float | None = None,
+    planner_budget: int = DEFAULT_BUDGET,
     min_manipulability: float = 0.05,
     touch_zone: float = 0.06,
     target_tolerance: float = 0.02,
@@ -308,7 +309,10 @@ def plan_step(
         knots: NLP intervals.
         margin: clearance margin of the optimization above the terrain interpolant [m]
             (raised by 3 cm per retry).
-        planner_time: OMPL time budget per attempt [s].
+        planner_time: optional OMPL wall-clock limit per attempt [s] (None, the default: the
+            search is bounded by ``planner_budget`` only, so the result does not depend on the
+            machine's load).
+        planner_budget: OMPL search budget per attempt [state validity checks].
         min_manipulability: singularity guard of the seed [m^3].
         touch_zone: height above the lift-off / touch-down points within which the swinging
             wheel is not checked against the terrain [m].
@@ -329,8 +333,9 @@ def plan_step(
         ``UNSTABLE``, ``SOLVER_ERROR``) and the message gives the figures.
 
     Raises:
-        UnknownName: unknown leg, planner or solver.
-        InvalidInput: a malformed target or setting.
+        UnknownName: unknown leg, planner, solver or ``smooth_options`` key (the message lists
+            the valid ones).
+        InvalidInput: a malformed target or setting (``knots < 4``, a budget < 1, ...).
         OffMap: the target is off the terrain map.
         ImportError: ``check_stance=True`` without ``athlete_opt.stability``.
     """
@@ -343,9 +348,20 @@ def plan_step(
     p_t = np.asarray(target, dtype=float).reshape(-1)
     if p_t.shape != (3,) or not np.all(np.isfinite(p_t)):
         raise InvalidInput(f"target must be 3 finite numbers (x, y, z) [m], got {target!r}")
-    for name, val in (("lift_height", lift_height), ("planner_time", planner_time)):
-        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
-            raise InvalidInput(f"{name} must be a positive number, got {val!r}")
+    if not (isinstance(lift_height, (int, float)) and 0 < lift_height < math.inf):
+        raise InvalidInput(f"lift_height must be a positive number [m], got {lift_height!r}")
+    check_budget(planner_budget, planner_time)
+    if isinstance(knots, bool) or not isinstance(knots, (int, np.integer)) or knots < 4:
+        raise InvalidInput(f"knots must be an integer >= 4 (NLP intervals), got {knots!r}")
+    if (
+        isinstance(samples_per_interval, bool)
+        or not isinstance(samples_per_interval, (int, np.integer))
+        or samples_per_interval < 1
+    ):
+        raise InvalidInput(
+            f"samples_per_interval must be an integer >= 1, got {samples_per_interval!r}"
+        )
+    options = check_smooth_options(smooth_options)
     if not isinstance(max_retries, int) or max_retries < 0:
         raise InvalidInput(f"max_retries must be an integer >= 0, got {max_retries!r}")
     if stance.robot is not robot:
@@ -388,7 +404,6 @@ def plan_step(
         note = ""
     out.stance_torque_ratio = st_ratio
     kin = get_kinematics(robot, i)
-    options = dict(smooth_options or {})
     last = (Status.SOLVER_ERROR, "no attempt made")
     for attempt in range(max_retries + 1):
         out.attempts = attempt + 1
@@ -403,6 +418,7 @@ def plan_step(
             planner=planner,
             seed=seed + attempt,
             time_limit=planner_time,
+            budget=planner_budget,
             min_manipulability=min_manipulability,
             touch_zone=touch_zone,
             q_target=q_target,
@@ -466,9 +482,9 @@ def plan_step(
             last = (verdict["status"], f"attempt {attempt + 1}: {verdict['message']}")
             out.log.append(last[1])
             continue
-        # five-leg stance along the swing
+        # five-leg stance along the swing (its start, the stance checked above, excluded)
         st_msg = note
-        for k in np.linspace(0, len(sm.q) - 1, 5).round().astype(int):
+        for k in np.linspace(0, len(sm.q) - 1, 5).round().astype(int)[1:]:
             qk = _full(stance, i, sm.q[k])
             st_status, ratio, note_k = stance_torque_check(
                 robot, _with_leg(stance, i, qk, contact=False), check_stance, terrain
