@@ -7,8 +7,8 @@ Typical use::
     terrain = ao.Terrain.ledge(height=0.5, distance=3.0)
     stance = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), terrain)
 
-Subpackages (``stability``, ``footholds``, ``trajectory``, ``sim``, ``executive``, ``viz``) and
-the planners are imported on first access, so ``import athlete_opt`` stays cheap.
+Subpackages (``stability``, ``footholds``, ``trajectory``, ``sim``, ``executive``, ``campaign``,
+``viz``) and the planners are imported on first access, so ``import athlete_opt`` stays cheap.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
 _LAZY_MODULES = {
+    "campaign",
     "chassis",
     "executive",
     "footholds",

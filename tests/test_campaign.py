@@ -287,6 +287,7 @@ def test_campaign_on_ray_rows_parallelism_and_resume(ray_local, tmp_path, flat_n
     # each run in its own worker process, and the two real runs overlapped in time
     assert len({r["pid"] for r in rows}) == 3 and os.getpid() not in {r["pid"] for r in rows}
     real = [by["boulders 2 m"], by["flat 1.8 m"]]
+    assert max(r["started_at"] for r in real) < min(r["ended_at"] for r in real)  # overlapped
     assert res.wall_time < 0.85 * sum(r["wall_time_s"] for r in real), (
         res.wall_time,
         [r["wall_time_s"] for r in real],
@@ -340,15 +341,78 @@ def test_a_worker_that_dies_is_retried_once_then_recorded(ray_local, tmp_path):
 
 
 def test_python_dash_m_entry_point_runs_the_cli(tmp_path):
-    import subprocess
-
     spec = tmp_path / "bad.json"
     spec.write_text("{not json")
-    proc = subprocess.run(
-        [sys.executable, "-m", "athlete_opt.campaign", str(spec)],
-        capture_output=True,
+    proc = _cli(spec)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 2 and "not valid JSON" in err
+
+
+def test_missing_ray_says_how_to_install_it(tmp_path, capsys, monkeypatch):
+    spec = tmp_path / "s.json"
+    spec.write_text(json.dumps({"scenarios": [INVALID], "seeds": [0]}))
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` now fails as if not installed
+    rc = campaign_cli.main([str(spec), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "pip install 'athlete-opt[campaign]'" in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_campaign_is_a_lazy_subpackage_with_sorted_names():
+    import athlete_opt.campaign as camp
+
+    assert "campaign" in ao.__all__ and ao.campaign is camp
+    assert list(camp.__all__) == sorted(camp.__all__)
+    assert all(hasattr(camp, n) for n in camp.__all__)
+
+
+def _cli(*argv):
+    import subprocess
+
+    return subprocess.Popen(
+        [sys.executable, "-m", "athlete_opt.campaign", *map(str, argv)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
         text=True,
-        timeout=120,
         env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
     )
-    assert proc.returncode == 2 and "not valid JSON" in proc.stderr
+
+
+def test_cli_joins_a_running_cluster_with_address(ray_local, tmp_path):
+    # the module's Ray is "the cluster"; the command is another driver that joins it
+    address = ray_local.get_runtime_context().gcs_address
+    spec = tmp_path / "spec.json"
+    spec.write_text(json.dumps({"scenarios": [INVALID], "seeds": [0, 1], **FAST}))
+    proc = _cli(spec, "--out", tmp_path / "out", "--address", address, "--quiet", "--no-figure")
+    stdout, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err[-2000:]
+    summary = json.loads(stdout)
+    assert summary["overall"]["runs"] == 2 and summary["overall"]["errors"] == 2
+    assert "Started a local Ray instance" not in err  # it joined, it did not start one
+    assert len(read_rows(tmp_path / "out" / "results.jsonl")) == 2
+
+
+@pytest.mark.slow
+def test_cli_interrupted_then_resumed(ray_local, tmp_path):
+    # a real interruption: Ctrl-C to the command while runs are in flight, then the same
+    # campaign again: the finished rows are kept, only the others run
+    import signal
+
+    spec = tmp_path / "spec.json"
+    spec.write_text(json.dumps({"scenarios": [SHORT], "seeds": [0, 1, 2], **FAST}))
+    out = tmp_path / "out"
+    proc = _cli(spec, "--out", out, "--num-cpus", 2, "--quiet")
+    deadline = time.monotonic() + 600
+    while not read_rows(out / "results.jsonl") and time.monotonic() < deadline:
+        time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "to resume" in err, err[-2000:]
+    first = read_rows(out / "results.jsonl")
+    assert 1 <= len(first) < 3
+    again = run_campaign(spec, out=out, progress=False)
+    assert again.skipped == len(first) and again.ran == 3 - len(first)
+    kept = {r["run_id"]: r for r in again.rows}
+    assert all(kept[r["run_id"]] == r for r in first)
+    assert sorted(r["seed"] for r in again.rows) == [0, 1, 2]
+    assert all(r["success"] for r in again.rows), [r["message"] for r in again.rows]

@@ -44,6 +44,8 @@ ROW_FIELDS = (
     "min_margin_m",
     "max_torque_ratio",
     "distance_to_goal_m",
+    "started_at",
+    "ended_at",
     "host",
     "pid",
 )
@@ -61,8 +63,11 @@ def _base_row(run: RunSpec) -> dict[str, Any]:
     }
 
 
-def error_row(run: RunSpec, status: str, error: str, wall_time: float = 0.0) -> dict[str, Any]:
+def error_row(
+    run: RunSpec, status: str, error: str, wall_time: float = 0.0, started_at: float | None = None
+) -> dict[str, Any]:
     """The row of a run that produced no result (``success: false`` with its error)."""
+    now = time.time()
     row = _base_row(run)
     row.update(
         {
@@ -80,6 +85,8 @@ def error_row(run: RunSpec, status: str, error: str, wall_time: float = 0.0) -> 
             "min_margin_m": None,
             "max_torque_ratio": None,
             "distance_to_goal_m": None,
+            "started_at": round(now - wall_time if started_at is None else started_at, 3),
+            "ended_at": round(now, 3),
         }
     )
     return {k: row[k] for k in ROW_FIELDS}
@@ -163,19 +170,28 @@ def execute_run(run: RunSpec, terrain: Any = None, satellite: Any = None) -> dic
         satellite: likewise for ``params.satellite``.
 
     Returns:
-        The row (keys :data:`ROW_FIELDS`): ``success``/``status``/``message`` from the
-        executive, or ``success: false``, ``status: "error"`` and ``error`` (the typed error's
-        message; for any other exception its type, message and traceback) when the run raised.
+        The row (keys :data:`ROW_FIELDS`; ``started_at`` / ``ended_at`` in UNIX seconds,
+        ``wall_time_s`` without the worker's first imports): ``success``, ``status`` and
+        ``message`` from the executive, or ``success: false``, ``status: "error"`` and
+        ``error`` (the typed error's message; for any other exception its type, message and
+        traceback, status ``"crashed"``) when the run raised.
     """
-    t0 = time.perf_counter()
+    # the modules first: a fresh worker's imports are not the run's wall time
+    import athlete_opt.executive  # noqa: F401
+    import athlete_opt.sim  # noqa: F401
+
+    started, t0 = time.time(), time.perf_counter()
     try:
         measured = _closed_loop(run, terrain, satellite)
     except AthleteOptError as exc:
-        return error_row(run, "error", f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
+        text = f"{type(exc).__name__}: {exc}"
+        return error_row(run, "error", text, time.perf_counter() - t0, started)
     except Exception as exc:  # noqa: BLE001 - a bug in one run must not stop the campaign
         text = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}"
-        return error_row(run, "crashed", text, time.perf_counter() - t0)
+        return error_row(run, "crashed", text, time.perf_counter() - t0, started)
     row = _base_row(run)
     row.update(measured)
     row["wall_time_s"] = round(time.perf_counter() - t0, 3)
+    row["started_at"] = round(started, 3)
+    row["ended_at"] = round(time.time(), 3)
     return {k: row[k] for k in ROW_FIELDS}

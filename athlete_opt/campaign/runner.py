@@ -117,13 +117,11 @@ def _terrain_refs(ray: Any, runs: list[RunSpec]) -> dict[str, tuple[Any, Any]]:
 
 
 def _stream(
-    ray: Any,
-    todo: list[RunSpec],
-    on_row: Any,
-    fn: Any = execute_run,
+    ray: Any, todo: list[RunSpec], on_row: Any, fn: Any = execute_run, fresh_workers: bool = True
 ) -> None:
     """Submit one task per run and hand each row to ``on_row`` as it finishes."""
-    remote = ray.remote(num_cpus=1, max_retries=1, max_calls=1)(fn)
+    calls = 1 if fresh_workers else 0  # 0: Ray's default, a worker process serves many tasks
+    remote = ray.remote(num_cpus=1, max_retries=1, max_calls=calls)(fn)
     terrains = _terrain_refs(ray, todo)
     pending = {}
     for run in todo:
@@ -156,6 +154,7 @@ def run_campaign(
     address: str | None = None,
     progress: bool | TextIO = True,
     figure: bool = True,
+    fresh_workers: bool = True,
 ) -> CampaignResult:
     """Run every (scenario, seed) of ``spec`` closed loop on Ray and collect the rows.
 
@@ -168,6 +167,9 @@ def run_campaign(
         address: a Ray cluster to join instead (``"auto"``, ``"ray://host:10001"``).
         progress: show a progress bar on stderr (or on the given stream); False for none.
         figure: write ``summary.png`` into ``out``.
+        fresh_workers: every run in a new worker process (the default: a row never depends
+            on what the process ran before); False lets a worker serve several runs, which
+            saves its start-up and imports (seconds) per run.
 
     Returns:
         The :class:`CampaignResult` (its ``rows`` cover every run of the spec with a row in
@@ -201,7 +203,7 @@ def run_campaign(
     if todo:
         started = _start_ray(ray, num_cpus, address)
         try:
-            _stream(ray, todo, on_row)
+            _stream(ray, todo, on_row, fresh_workers=fresh_workers)
         finally:
             if started:
                 ray.shutdown()
