@@ -3,7 +3,7 @@
 Reference, measured in the same run: the runs executed sequentially in this process
 (``execute_run``). Figures: Ray's start time, the campaign's wall time, the speed-up over the
 sequential reference and the parallel efficiency (speed-up / CPUs), the per-run overhead of a
-fresh worker process (campaign run time minus the in-process time of the same run).
+fresh worker process (the CPU time per run spent outside the run itself).
 
     python benchmarks/bench_campaign.py                    # the figures above (JSON)
     python benchmarks/bench_campaign.py --spec examples/campaigns/base_camp_seeds.json \\
@@ -18,7 +18,7 @@ import statistics
 import sys
 import time
 
-from athlete_opt.campaign import CampaignSpec, execute_run, run_campaign
+from athlete_opt.campaign import CampaignSpec, execute_run, run_campaign, start_ray
 
 CPUS = 2
 SPEC = {
@@ -38,16 +38,16 @@ def figures() -> dict:
     seq = [execute_run(r) for r in spec.runs()]
     t_seq = time.perf_counter() - t0
     t0 = time.perf_counter()
-    ray.init(num_cpus=CPUS, include_dashboard=False, log_to_driver=False)
+    start_ray(num_cpus=CPUS)
     t_ray = time.perf_counter() - t0
     try:
         res = run_campaign(spec, out=None, progress=False, figure=False)
     finally:
         ray.shutdown()
     par = {r["run_id"]: r for r in res.rows}
-    overhead = [par[r["run_id"]]["wall_time_s"] - r["wall_time_s"] for r in seq]
-    speedup = t_seq / res.wall_time
     on_ray = [float(r["wall_time_s"]) for r in par.values()]
+    in_proc = [float(r["wall_time_s"]) for r in seq]
+    speedup = t_seq / res.wall_time
     return {
         "runs": len(seq),
         "cpus": CPUS,
@@ -58,11 +58,10 @@ def figures() -> dict:
         "campaign_s": round(res.wall_time, 2),
         "speedup_vs_sequential": round(speedup, 3),
         "parallel_efficiency": round(speedup / CPUS, 3),
-        "run_wall_median_in_process_s": round(statistics.median(r["wall_time_s"] for r in seq), 2),
-        "run_wall_median_on_ray_s": round(
-            statistics.median(r["wall_time_s"] for r in par.values()), 2
-        ),
-        "worker_overhead_median_s": round(statistics.median(overhead), 2),
+        "run_wall_mean_in_process_s": round(statistics.fmean(in_proc), 2),
+        "run_wall_mean_on_ray_s": round(statistics.fmean(on_ray), 2),
+        # CPU-slot time per run spent outside the run: worker start, imports, scheduling
+        "per_run_overhead_s": round((res.wall_time * CPUS - sum(on_ray)) / len(on_ray), 2),
         "success_rate": res.success_rate,
     }
 

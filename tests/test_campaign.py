@@ -20,6 +20,7 @@ from athlete_opt.campaign import (
     plot_campaign,
     read_rows,
     run_campaign,
+    start_ray,
     summarize,
     wilson_interval,
 )
@@ -45,9 +46,7 @@ def flat_npz(tmp_path_factory):
 @pytest.fixture(scope="module")
 def ray_local():
     ray = pytest.importorskip("ray")
-    started = not ray.is_initialized()
-    if started:
-        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    started = start_ray(num_cpus=2)
     yield ray
     if started:
         ray.shutdown()
@@ -356,6 +355,13 @@ def test_missing_ray_says_how_to_install_it(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err
     assert rc == 2 and "pip install 'athlete-opt[campaign]'" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_bad_ray_arguments_are_typed_errors():
+    with pytest.raises(InvalidInput, match="local Ray"):
+        start_ray(num_cpus=2, address="auto")
+    with pytest.raises(InvalidInput, match=">= 1"):
+        start_ray(num_cpus=0)
 
 
 def test_campaign_is_a_lazy_subpackage_with_sorted_names():

@@ -19,7 +19,7 @@ from athlete_opt.campaign.compare import Comparison, compare_campaigns, compare_
 from athlete_opt.campaign.figure import plot_campaign
 from athlete_opt.campaign.result import CampaignResult, load_campaign, read_rows
 from athlete_opt.campaign.run import ROW_FIELDS, execute_run
-from athlete_opt.campaign.runner import RayNotInstalled, run_campaign
+from athlete_opt.campaign.runner import RayNotInstalled, RayStartFailed, run_campaign, start_ray
 from athlete_opt.campaign.spec import CampaignSpec, RunSpec, ScenarioSpec, load_spec
 from athlete_opt.campaign.summary import summarize, wilson_interval
 
@@ -30,6 +30,7 @@ __all__ = sorted(
         "Comparison",
         "ROW_FIELDS",
         "RayNotInstalled",
+        "RayStartFailed",
         "RunSpec",
         "ScenarioSpec",
         "compare_campaigns",
@@ -40,6 +41,7 @@ __all__ = sorted(
         "plot_campaign",
         "read_rows",
         "run_campaign",
+        "start_ray",
         "summarize",
         "wilson_interval",
     ]

@@ -43,7 +43,7 @@ def plot_campaign(summary: dict[str, Any], title: str | None = None) -> Any:
     names = list(groups)
     ys = list(range(len(names)))
     fig, (a1, a2, a3) = plt.subplots(
-        1, 3, figsize=(13, 1.2 + 0.55 * len(names)), sharey=True, constrained_layout=True
+        1, 3, figsize=(13, 1.6 + 0.55 * len(names)), sharey=True, constrained_layout=True
     )
     for y, name in zip(ys, names, strict=True):
         g = groups[name]
@@ -65,7 +65,10 @@ def plot_campaign(summary: dict[str, Any], title: str | None = None) -> Any:
                 capsize=3,
             )
         left = 0.0
-        for level, st in (g.get("planning_time_s") or {}).items():
+        times = g.get("planning_time_s") or {}
+        order = [k for k in _LEVEL_COLORS if k in times] + sorted(set(times) - set(_LEVEL_COLORS))
+        for level in order:
+            st = times[level]
             if not st:
                 continue
             c = _LEVEL_COLORS.get(level, "0.6")
@@ -78,7 +81,7 @@ def plot_campaign(summary: dict[str, Any], title: str | None = None) -> Any:
     a2.set_xlabel("commands per metre (successful runs)")
     a3.set_xlabel("planning time per run [s], by level")
     if a3.get_legend_handles_labels()[0]:
-        a3.legend(fontsize=8, loc="lower right")
+        a3.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=4)
     for ax in (a1, a2, a3):
         ax.grid(axis="x", alpha=0.3)
     n = summary["overall"]["runs"]

@@ -34,13 +34,17 @@ from athlete_opt.campaign.run import error_row, execute_run
 from athlete_opt.campaign.spec import TERRAIN, CampaignSpec, RunSpec, load_spec
 from athlete_opt.errors import AthleteOptError, InvalidInput
 
-__all__ = ["RayNotInstalled", "run_campaign"]
+__all__ = ["RayNotInstalled", "RayStartFailed", "import_ray", "run_campaign", "start_ray"]
 
 INSTALL_HINT = "pip install 'athlete-opt[campaign]'  (or: pip install 'ray[default]')"
 
 
 class RayNotInstalled(AthleteOptError, ImportError):
     """Ray, the campaign engine, is not installed (the message says how to install it)."""
+
+
+class RayStartFailed(AthleteOptError, RuntimeError):
+    """Ray could not be started or joined (the message says what Ray said and what to try)."""
 
 
 def import_ray() -> Any:
@@ -82,21 +86,48 @@ def _prepare_out(spec: CampaignSpec, out: Path) -> list[dict[str, Any]]:
     return read_rows(out / RESULTS)
 
 
-def _start_ray(ray: Any, num_cpus: int | None, address: str | None) -> bool:
-    """Start (or join) Ray unless this process already did; True when we started it."""
-    if ray.is_initialized():
-        return False
+def start_ray(num_cpus: int | None = None, address: str | None = None, attempts: int = 2) -> bool:
+    """Start a local Ray (or join ``address``) unless this process already has one.
+
+    Local: ``ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)``. On a
+    busy machine Ray's node can miss its fixed 30 s start-up deadline; it is tried
+    ``attempts`` times.
+
+    Returns:
+        True when this call started (or joined) Ray, so the caller shuts it down.
+
+    Raises:
+        InvalidInput: ``num_cpus`` < 1, or given together with ``address``.
+        RayNotInstalled: Ray is missing.
+        RayStartFailed: Ray did not start (or the cluster could not be joined).
+    """
     if address is not None and num_cpus is not None:
         raise InvalidInput("num_cpus applies to a local Ray; a cluster (address) has its own CPUs")
-    if num_cpus is not None and (isinstance(num_cpus, bool) or int(num_cpus) < 1):
-        raise InvalidInput(f"num_cpus must be >= 1, got {num_cpus!r}")
+    if num_cpus is not None and (
+        isinstance(num_cpus, bool) or not isinstance(num_cpus, int) or num_cpus < 1
+    ):
+        raise InvalidInput(f"num_cpus must be an integer >= 1, got {num_cpus!r}")
+    ray = import_ray()
+    if ray.is_initialized():
+        return False
     kwargs: dict[str, Any] = {"log_to_driver": False}
     if address is None:
         kwargs.update(num_cpus=num_cpus, include_dashboard=False)
     else:
         kwargs["address"] = address
-    ray.init(**kwargs)
-    return True
+    why = ""
+    for _ in range(max(1, attempts)):
+        try:
+            ray.init(**kwargs)
+            return True
+        except Exception as exc:  # noqa: BLE001 - Ray raises bare Exception/ConnectionError
+            why = f"{type(exc).__name__}: {exc}".strip().splitlines()[0]
+            ray.shutdown()
+    where = f"join the cluster at {address!r}" if address else "start a local Ray"
+    raise RayStartFailed(
+        f"could not {where} ({why}); on a busy machine start one with `ray start --head "
+        "--num-cpus N` and pass --address auto"
+    )
 
 
 def _terrain_refs(ray: Any, runs: list[RunSpec]) -> dict[str, tuple[Any, Any]]:
@@ -179,6 +210,7 @@ def run_campaign(
         InvalidInput: the spec is invalid (nothing ran), or ``out`` holds a campaign with
             other executive / simulator options.
         RayNotInstalled: Ray is missing (the message says how to install it).
+        RayStartFailed: Ray could not be started or joined.
     """
     spec = _as_spec(spec)
     ray = import_ray()
@@ -201,7 +233,7 @@ def run_campaign(
         bar.update(row)
 
     if todo:
-        started = _start_ray(ray, num_cpus, address)
+        started = start_ray(num_cpus, address)
         try:
             _stream(ray, todo, on_row, fresh_workers=fresh_workers)
         finally:
