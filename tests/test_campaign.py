@@ -15,6 +15,7 @@ from athlete_opt.campaign import (
     CampaignSpec,
     compare_campaigns,
     compare_rows,
+    format_table,
     load_campaign,
     load_spec,
     plot_campaign,
@@ -237,6 +238,8 @@ def test_summary_counts_every_run_and_groups_by_scenario():
     assert s["scenarios"]["x"]["ci95"] == pytest.approx(wilson_interval(2, 3), abs=1e-4)
     assert s["scenarios"]["x"]["commands_per_m"]["mean"] == pytest.approx(2.0)
     assert s["overall"]["replans"] == {"move:goal_failed": 5}
+    table = format_table(s).splitlines()
+    assert len(table) == 2 + 3 and table[2].startswith("| x | 3 | 2 | 0.21-0.94 | 2.00 |")
     fig = plot_campaign(s)
     rate_ax = fig.axes[0]
     widths = sorted(round(p.get_width(), 4) for p in rate_ax.patches)

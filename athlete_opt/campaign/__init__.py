@@ -21,7 +21,7 @@ from athlete_opt.campaign.result import CampaignResult, load_campaign, read_rows
 from athlete_opt.campaign.run import ROW_FIELDS, execute_run
 from athlete_opt.campaign.runner import RayNotInstalled, RayStartFailed, run_campaign, start_ray
 from athlete_opt.campaign.spec import CampaignSpec, RunSpec, ScenarioSpec, load_spec
-from athlete_opt.campaign.summary import summarize, wilson_interval
+from athlete_opt.campaign.summary import format_table, summarize, wilson_interval
 
 __all__ = sorted(
     [
@@ -36,6 +36,7 @@ __all__ = sorted(
         "compare_campaigns",
         "compare_rows",
         "execute_run",
+        "format_table",
         "load_campaign",
         "load_spec",
         "plot_campaign",

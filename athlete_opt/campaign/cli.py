@@ -67,6 +67,7 @@ def _compare(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from athlete_opt.campaign.runner import run_campaign
     from athlete_opt.campaign.spec import load_spec
+    from athlete_opt.campaign.summary import format_table
 
     spec = load_spec(args.spec)
     out = Path(args.out) if args.out else Path("out") / "campaign" / Path(args.spec).stem
@@ -88,6 +89,7 @@ def _run(args: argparse.Namespace) -> int:
         return 130
     summary = result.summary()
     print(json.dumps(summary, indent=2))
+    print(format_table(summary), file=sys.stderr)
     o = summary["overall"]
     print(
         f"{o['successes']}/{o['runs']} runs reached their goal "

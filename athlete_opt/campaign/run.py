@@ -141,19 +141,24 @@ def _closed_loop(run: RunSpec, terrain: Any, satellite: Any) -> dict[str, Any]:
     ex = Executive(robot, sim, operator=AutoApprove(), log_path=None, **run.executive)
     result = ex.run(scene.goal_xy, satellite=scene.satellite)
     final_xy = np.asarray(sim.state().q[:2], dtype=float)
-    summary = result.summary()
+    kinds: dict[str, int] = {}
+    for c in result.commands:
+        kinds[c.kind] = kinds.get(c.kind, 0) + 1
+    causes: dict[str, int] = {}
+    for r in result.replans:
+        causes[f"{r.level}:{r.cause}"] = causes.get(f"{r.level}:{r.cause}", 0) + 1
     margin = result.min_margin
     return {
         "success": bool(result.success),
         "status": result.status.value,
         "message": result.message,
         "error": None,
-        "commands": summary["commands_by_kind"],
+        "commands": kinds,
         "n_commands": len(result.commands),
         "distance_m": round(_path_length(start_xy, result.results), 4),
         "simulated_time_s": round(float(result.simulated_time), 3),
         "planning_time_s": {k: round(float(v), 4) for k, v in result.planning_time.items()},
-        "replans": summary["replan_causes"],
+        "replans": causes,
         "min_margin_m": round(float(margin), 4) if math.isfinite(margin) else None,
         "max_torque_ratio": round(float(result.max_torque_ratio), 4),
         "distance_to_goal_m": round(float(np.linalg.norm(final_xy - scene.goal_xy)), 4),

@@ -12,7 +12,7 @@ import math
 import statistics
 from typing import Any
 
-__all__ = ["Z95", "summarize", "wilson_interval"]
+__all__ = ["Z95", "format_table", "summarize", "wilson_interval"]
 
 #: two-sided 95 % quantile of the standard normal
 Z95 = 1.959963984540054
@@ -116,3 +116,31 @@ def summarize(rows: list[dict[str, Any]], name: str = "campaign") -> dict[str, A
         "overall": _group(rows),
         "scenarios": {k: _group(v) for k, v in scenarios.items()},
     }
+
+
+def format_table(summary: dict[str, Any]) -> str:
+    """The summary as a Markdown table: one line per scenario, then the overall line."""
+    head = (
+        "| scenario | runs | reached goal | 95 % interval | commands/m | planning s/run "
+        "| wall s/run |\n|---|---|---|---|---|---|---|"
+    )
+    lines = [head]
+    groups = dict(summary["scenarios"])
+    if len(groups) > 1:
+        groups["overall"] = summary["overall"]
+    for name, g in groups.items():
+        cpm = g.get("commands_per_m")
+        plan = g.get("planning_time_total_s")
+        wall = g.get("wall_time_s")
+        lo, hi = g["ci95"]
+        cells = [
+            name,
+            str(g["runs"]),
+            str(g["successes"]),
+            f"{lo:.2f}-{hi:.2f}",
+            f"{cpm['mean']:.2f}" if cpm else "-",
+            f"{plan['mean']:.1f}" if plan else "-",
+            f"{wall['mean']:.0f}" if wall else "-",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
