@@ -149,15 +149,17 @@ def test_cli_rejects_a_bad_spec_before_anything_runs(tmp_path, capsys):
     assert campaign_cli.main([]) == 2
 
 
-def test_cli_registers_into_a_parent_parser():
+def test_cli_registers_into_a_parent_parser(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     import argparse
 
     p = argparse.ArgumentParser(prog="athlete-opt")
     campaign_cli.register(p.add_subparsers(dest="command"))
     args = p.parse_args(["campaign", "s.json", "--out", "d", "--num-cpus", "2"])
     assert args.fn is campaign_cli.main and args.num_cpus == 2 and args.spec == "s.json"
+    assert args.fn(args) == 2  # what `athlete-opt` main does: s.json does not exist
     args = p.parse_args(["campaign", "--compare", "a", "b"])
-    assert args.compare == ["a", "b"]
+    assert args.compare == ["a", "b"] and args.fn(args) == 2  # no campaign in a, b
 
 
 # --- statistics, independently checked -------------------------------------------------------

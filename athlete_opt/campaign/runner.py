@@ -75,7 +75,10 @@ def _prepare_out(spec: CampaignSpec, out: Path) -> list[dict[str, Any]]:
     out.mkdir(parents=True, exist_ok=True)
     spec_path = out / SPEC
     if spec_path.is_file():
-        old = json.loads(spec_path.read_text())
+        try:
+            old = json.loads(spec_path.read_text())
+        except json.JSONDecodeError:
+            raise InvalidInput(f"{spec_path} is not a campaign spec: give another --out") from None
         for key in ("executive", "sim"):
             if old.get(key, {}) != getattr(spec, key):
                 raise InvalidInput(
