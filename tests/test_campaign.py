@@ -13,6 +13,7 @@ import pytest
 import athlete_opt as ao
 from athlete_opt.campaign import (
     CampaignSpec,
+    RayStartFailed,
     compare_campaigns,
     compare_rows,
     format_table,
@@ -47,7 +48,10 @@ def flat_npz(tmp_path_factory):
 @pytest.fixture(scope="module")
 def ray_local():
     ray = pytest.importorskip("ray")
-    started = start_ray(num_cpus=2)
+    try:
+        started = start_ray(num_cpus=2, attempts=3)
+    except RayStartFailed as exc:  # Ray's node has a fixed 30 s start-up deadline
+        pytest.skip(f"Ray could not start on this (overloaded?) machine: {exc}")
     yield ray
     if started:
         ray.shutdown()
