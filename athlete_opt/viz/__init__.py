@@ -1,6 +1,17 @@
-"""Matplotlib figures of every layer. Each function returns the ``Axes`` (or ``Figure``) it drew.
+"""Figures of every layer (matplotlib) and a 3D viewer in the browser (viser).
+
+Each ``plot_*`` function returns what it drew into: an ``Axes`` for the single-panel figures
+(``plot_terrain``, ``plot_route``, ``plot_route_history``, ``plot_cost_grid``,
+``plot_chassis_plan``, ``plot_foothold``, ``plot_shift``, ``plot_stance_top``,
+``plot_stance_side``, ``plot_step_side``, ...; its figure is ``ax.figure``) and a ``Figure``
+for the multi-panel ones (``plot_stance``, ``plot_telemetry``, ``plot_move_plan``,
+``plot_contact_forces``, ...); each docstring's ``Returns`` says which. ``animate_*`` return a
+``matplotlib.animation.FuncAnimation`` and write a GIF when given a path. :class:`Viewer`
+(``ao.viz.Viewer(robot, terrain)``) serves a 3D scene; it needs the ``viser`` package (the
+``viewer`` extra) and is imported on first use.
 
 Imported lazily by ``athlete_opt`` (``ao.viz``) so that matplotlib is not loaded at import time.
+``dir(ao.viz)`` lists the public names only (the submodules stay importable).
 """
 
 from __future__ import annotations
@@ -26,6 +37,7 @@ from athlete_opt.viz.trajectory import (
 
 __all__ = sorted(
     [
+        "Viewer",
         "animate_move_plan",
         "animate_side",
         "plot_chassis_plan",
@@ -48,3 +60,15 @@ __all__ = sorted(
         "plot_utilization",
     ]
 )
+
+
+def __getattr__(name: str):
+    if name == "Viewer":  # viser is imported only when the viewer is used
+        from athlete_opt.viz.viewer import Viewer
+
+        return Viewer
+    raise AttributeError(f"module 'athlete_opt.viz' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return list(__all__)

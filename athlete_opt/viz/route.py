@@ -127,6 +127,30 @@ def plot_route(
     return ax
 
 
+def _cell_outline(mask: np.ndarray, origin: tuple[float, float], cell: float) -> np.ndarray:
+    """Segments ``(k, 2, 2)`` [m] along the cell edges between ``mask`` and not-``mask``.
+
+    Cell ``(row, col)`` is the square of side ``cell`` centred at ``origin + (col, row) * cell``;
+    the map's border counts as outside.
+    """
+    m = np.pad(np.asarray(mask, dtype=bool), 1)
+    x0, y0 = origin[0] - 0.5 * cell, origin[1] - 0.5 * cell
+    segs = []
+    # vertical edges: between columns c-1 and c (padded indices), rows r
+    r, c = np.nonzero(m[1:-1, 1:] != m[1:-1, :-1])
+    x = x0 + c * cell
+    segs.append(
+        np.stack([np.stack([x, y0 + r * cell], -1), np.stack([x, y0 + (r + 1) * cell], -1)], 1)
+    )
+    # horizontal edges: between rows r-1 and r, columns c
+    r, c = np.nonzero(m[1:, 1:-1] != m[:-1, 1:-1])
+    y = y0 + r * cell
+    segs.append(
+        np.stack([np.stack([x0 + c * cell, y], -1), np.stack([x0 + (c + 1) * cell, y], -1)], 1)
+    )
+    return np.concatenate(segs).reshape(-1, 2, 2)
+
+
 def plot_route_history(
     planner: RoutePlanner,
     routes: Any,
@@ -137,33 +161,53 @@ def plot_route_history(
     """Draw the routes of a run over its camera-refined route map.
 
     ``planner`` is the refined planner (``Executive.route_map``): its time cost grid, with the
-    cells the cameras replaced outlined in cyan. ``routes`` are ``(n, 2)`` polylines [m] in
-    the order they were planned: the first (the satellite's) dashed white, the last solid
-    green, the ones between thin. ``executed`` is the ``(m, 2)`` chassis path [m] (red).
+    cells the cameras replaced tinted and outlined in cyan (cell edges, not a contour). ``routes``
+    are ``(n, 2)`` polylines [m] in the order they were planned: the first (the satellite's)
+    dashed white, the last a wide green band, the ones between thin white. ``executed`` is the
+    ``(m, 2)`` chassis path [m], a thin red line drawn on top of the green band so both show.
 
     Returns:
-        The matplotlib Axes.
+        The matplotlib Axes (the title counts the camera cells and the routes).
     """
+    from matplotlib.collections import LineCollection
+
     ax = axes(ax, figsize=(10, 5))
     plot_cost_grid(planner, ax=ax, colorbar=colorbar)
-    mask = np.asarray(planner.observed_mask, dtype=float)
-    if mask.any() and not mask.all() and min(mask.shape) >= 2:  # contour needs a 2-D grid
-        rows, cols = np.indices(mask.shape)
-        c = planner.cell_center(np.stack([rows, cols], axis=-1))
-        ax.contour(c[..., 0], c[..., 1], mask, levels=[0.5], colors="cyan", linewidths=1.0)
+    mask = np.asarray(planner.observed_mask, dtype=bool)
+    cs = planner.cell_size
+    n_obs = int(mask.sum())
+    if n_obs:
+        rows, cols = mask.shape
+        ox, oy = planner.origin
+        tint = np.zeros((rows, cols, 4))
+        tint[mask] = (0.0, 1.0, 1.0, 0.35)
+        ax.imshow(
+            tint,
+            origin="lower",
+            extent=(ox - 0.5 * cs, ox + (cols - 0.5) * cs, oy - 0.5 * cs, oy + (rows - 0.5) * cs),
+            interpolation="nearest",
+            zorder=2,
+        )
+        outline = LineCollection(
+            _cell_outline(mask, planner.origin, cs), colors="cyan", linewidths=1.2, zorder=3
+        )
+        outline.set_label("camera cells")
+        ax.add_collection(outline)
     routes = [np.asarray(r, dtype=float).reshape(-1, 2) for r in routes]
     for k, xy in enumerate(routes):
         if k == len(routes) - 1:
-            style: dict[str, Any] = {"color": "lime", "lw": 1.5, "label": "last route"}
+            style: dict[str, Any] = {"color": "lime", "lw": 5.0, "alpha": 0.8, "zorder": 4}
+            style["label"] = "last route" if len(routes) > 1 else "route"
+            style["solid_capstyle"] = "round"
         elif k == 0:
-            style = {"color": "white", "lw": 1.5, "ls": "--", "label": "first route"}
+            style = {"color": "white", "lw": 1.5, "ls": "--", "label": "first route", "zorder": 4}
         else:
-            style = {"color": "white", "lw": 0.6, "alpha": 0.7}
+            style = {"color": "white", "lw": 0.6, "alpha": 0.7, "zorder": 4}
         ax.plot(xy[:, 0], xy[:, 1], **style)
     if executed is not None and len(executed):
         e = np.asarray(executed, dtype=float).reshape(-1, 2)
-        ax.plot(e[:, 0], e[:, 1], "r-", lw=1.2, label="chassis (executed)")
-    n_obs = int(mask.sum())
-    ax.set_title(f"route map: {n_obs} cells from the cameras (cyan), {len(routes)} routes")
+        ax.plot(e[:, 0], e[:, 1], "-", color="red", lw=1.2, label="chassis (executed)", zorder=5)
+    cells = f"{n_obs} cell{'s' if n_obs != 1 else ''} from the cameras (cyan)"
+    ax.set_title(f"route map: {cells}, {len(routes)} route{'s' if len(routes) != 1 else ''}")
     ax.legend(loc="upper left", fontsize=7)
     return ax

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,22 @@ __all__ = ["animate_side", "plot_telemetry"]
 _G = 9.81
 
 
-def _telemetry(data: Any) -> tuple[Telemetry, list[tuple[float, str]]]:
+@dataclass(frozen=True)
+class _Mark:
+    """One executed command on the time axis: its interval [s], text and outcome."""
+
+    t0: float
+    t1: float
+    what: str
+    status: str
+
+    @property
+    def short(self) -> str:
+        """A label of at most ~24 characters: the command's kind and its first figures."""
+        return self.what if len(self.what) <= 24 else self.what[:23] + "…"
+
+
+def _telemetry(data: Any) -> tuple[Telemetry, list[_Mark]]:
     """A single log (and the command boundaries) from a result, a log or a list of either."""
     if isinstance(data, Telemetry):
         return data, []
@@ -36,7 +52,8 @@ def _telemetry(data: Any) -> tuple[Telemetry, list[tuple[float, str]]]:
             if isinstance(d, ExecutionResult):
                 logs.append(d.telemetry)
                 what = d.command.describe() if d.command is not None else "HOLD"
-                marks.append((float(d.telemetry.t[0]), f"{what} [{d.status.name}]"))
+                t = d.telemetry.t
+                marks.append(_Mark(float(t[0]), float(t[-1]), what, d.status.value))
             else:
                 logs.append(d)
         return Telemetry.concat(logs), marks
@@ -66,8 +83,9 @@ def plot_telemetry(data: Any, robot: AthleteModel | None = None, fig: Any = None
         InvalidInput: ``data`` is not a result or log.
     """
     tel, marks = _telemetry(data)
+    key = _command_key(marks)
     if fig is None:
-        fig = plt.figure(figsize=(9, 8))
+        fig = plt.figure(figsize=(9, 8 + 0.14 * len(key)))
     ax = fig.subplots(3, 1, sharex=True)
     t = tel.t
     ax[0].plot(t, tel.base_xyz[:, 2], "k-", label="chassis z")
@@ -93,25 +111,82 @@ def plot_telemetry(data: Any, robot: AthleteModel | None = None, fig: Any = None
     ax[2].set_ylabel("normal force [N]")
     ax[2].set_xlabel("time [s]")
     ax[2].legend(ncol=4, fontsize=7, loc="upper left")
-    for t0, text in marks:
-        for a in ax:
-            a.axvline(t0, color="0.7", lw=0.8)
-        label = text if len(text) <= 26 else text[:25] + "…"
-        ann = ax[0].annotate(
-            label,
-            (t0, 1.0),
-            xycoords=("data", "axes fraction"),
-            fontsize=6,
-            rotation=90,
-            va="top",
-            ha="right",
-            color="0.4",
-            annotation_clip=True,
-        )
-        ann.set_in_layout(False)
-        ann.set_clip_on(True)
-    fig.tight_layout()
+    _mark_commands(ax, marks)
+    bottom = 0.0
+    if key:
+        h = fig.get_figheight()
+        bottom = (0.25 + 0.14 * len(key)) / h
+        fig.text(0.01, bottom - 0.1 / h, "\n".join(key), fontsize=7, family="monospace", va="top")
+    fig.tight_layout(rect=(0.0, bottom, 1.0, 0.98))
     return fig
+
+
+def _mark_commands(ax: Any, marks: list[_Mark]) -> None:
+    """Command boundaries on every panel and their numbers above the top one.
+
+    Each command's number is written horizontally at the start of its interval (skipped when
+    it would overlap the previous label); commands whose outcome is not OK are numbered in red.
+    """
+    if not marks:
+        return
+    top = ax[0]
+    span = max(marks[-1].t1 - marks[0].t0, 1e-9)
+    min_gap = 0.025 * span  # about the width of a 2-digit label at the figure's width
+    last_label = -np.inf
+    for k, m in enumerate(marks):
+        for a in ax:
+            a.axvline(m.t0, color="0.75", lw=0.7, zorder=0)
+        if m.t0 - last_label < min_gap:
+            continue
+        last_label = m.t0
+        top.annotate(
+            str(k + 1),
+            (m.t0, 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(2, 2),
+            textcoords="offset points",
+            fontsize=8,
+            ha="left",
+            va="bottom",
+            color="0.2" if m.status == "ok" else "tab:red",
+            annotation_clip=False,
+        )
+
+
+def _command_key(marks: list[_Mark], ncol: int = 3) -> list[str]:
+    """Rows of the key to the numbered commands (``k: text [status]``), at most 12 entries."""
+    if not marks:
+        return []
+    shown = marks if len(marks) <= 12 else marks[:11]
+    cells = [
+        f"{k + 1:>2}: {m.short}" + ("" if m.status == "ok" else f" [{m.status}]")
+        for k, m in enumerate(shown)
+    ]
+    if len(marks) > len(shown):
+        cells.append(f"… and {len(marks) - len(shown)} more")
+    rows = [
+        "   ".join(f"{c:<36}" for c in cells[i : i + ncol]).rstrip()
+        for i in range(0, len(cells), ncol)
+    ]
+    rows[0] = "commands  " + rows[0]
+    return [rows[0], *("          " + r for r in rows[1:])]
+
+
+def _frames(
+    t: np.ndarray, marks: list[_Mark], dt: float
+) -> tuple[list[tuple[int, bool]], dict[int, int]]:
+    """Sample indices every ``dt`` [s] plus each command's last sample (its outcome frame).
+
+    Returns the frames ``(index, False)`` in time order and ``{last sample index: command}``.
+    """
+    idx = set(np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, dt)).tolist())
+    ends: dict[int, int] = {}
+    for c, m in enumerate(marks):
+        k = int(np.searchsorted(t, m.t1 + 1e-9, side="right")) - 1
+        if 0 <= k < len(t):
+            ends[k] = c
+            idx.add(k)
+    return [(k, False) for k in sorted(i for i in idx if i < len(t))], ends
 
 
 def _leg_points(robot: AthleteModel, data: pin.Data, q: np.ndarray) -> list[np.ndarray]:
@@ -134,10 +209,15 @@ def animate_side(
     fps: float = 10.0,
     speed: float = 4.0,
     axis: str = "x",
+    outcome: str | None = None,
 ) -> Any:
     """Side-view animation of executed commands (``matplotlib.animation.FuncAnimation``).
 
-    Legs, wheels, chassis and the terrain profile under the chassis, frame by frame.
+    Legs, wheels, chassis and the terrain profile under the chassis, frame by frame, with a
+    legend of the legs' colours. The title names the command being executed (``[k/n] text``);
+    on the last frame of a command whose outcome was not OK, the outcome is added (``->
+    slipped``). With ``outcome``, the animation ends on a held frame that says it (e.g.
+    ``"goal reached"``), so a run that recovered from a slip does not end on the slip.
 
     Args:
         data: an ``ExecutionResult``, a ``Telemetry``, or a list of them (a command sequence).
@@ -147,6 +227,7 @@ def animate_side(
         fps: frames per second of the animation.
         speed: simulated seconds per second of animation.
         axis: ``"x"`` (view from the side, x horizontal) or ``"y"`` (from the front).
+        outcome: what the whole run achieved, shown on the final frames (optional).
 
     Returns:
         The animation (its figure is ``anim._fig``).
@@ -162,14 +243,13 @@ def animate_side(
         raise InvalidInput("fps and speed must be > 0")
     tel, marks = _telemetry(data)
     h = 0 if axis == "x" else 1
-    dt = speed / fps
-    frames = np.unique(np.searchsorted(tel.t, np.arange(tel.t[0], tel.t[-1] + 1e-9, dt)))
-    frames = frames[frames < len(tel)]
+    frames, ends = _frames(tel.t, marks, speed / fps)
+    hold = [(len(tel) - 1, True)] * (int(np.ceil(1.5 * fps)) if outcome else 0)
     kin = robot.model.createData()
     r_w = robot.leg.wheel_radius
     lo = float(tel.base_xyz[:, h].min()) - 4.0
     hi = float(tel.base_xyz[:, h].max()) + 4.0
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = plt.subplots(figsize=(8, 4.2))
     ax.set_aspect("equal")
     ax.set_xlim(lo, hi)
     ax.set_ylim(-0.6, 2.6)
@@ -177,14 +257,19 @@ def animate_side(
     ax.set_ylabel("z [m]")
     (ground,) = ax.plot([], [], "-", color="saddlebrown", lw=1.5)
     (chassis,) = ax.plot([], [], "-", color="0.25", lw=6, solid_capstyle="butt")
-    legs = [ax.plot([], [], "-o", color=LEG_COLORS[i], lw=2, ms=3)[0] for i in range(6)]
+    legs = [
+        ax.plot([], [], "-o", color=LEG_COLORS[i], lw=2, ms=3, label=f"leg {i}")[0]
+        for i in range(6)
+    ]
     wheels = [plt.Circle((0, 0), r_w, fill=False, color=LEG_COLORS[i], lw=1.5) for i in range(6)]
     for w in wheels:
         ax.add_patch(w)
+    ax.legend(handles=legs, loc="upper center", ncol=6, fontsize=7, frameon=False)
     title = ax.set_title("", fontsize=9)
-    starts = [m[0] for m in marks]
+    starts = np.array([m.t0 for m in marks])
 
-    def draw(k: int) -> list[Any]:
+    def draw(frame: tuple[int, bool]) -> list[Any]:
+        k, final = frame
         q = tel.q[k]
         pts = _leg_points(robot, kin, q)
         hips = np.array([p[0] for p in pts])
@@ -201,15 +286,20 @@ def animate_side(
         else:
             ground.set_data([lo, hi], [0.0, 0.0])
         label = ""
-        for t0, text in zip(starts, [m[1] for m in marks], strict=True):
-            if tel.t[k] >= t0 - 1e-9:
-                label = text
-        if len(label) > 60:
-            label = label[:59] + "…"
+        if final:
+            label = str(outcome)
+        elif marks:
+            c = ends.get(k, int(np.searchsorted(starts, tel.t[k] + 1e-9, side="right")) - 1)
+            m = marks[max(c, 0)]
+            label = f"[{max(c, 0) + 1}/{len(marks)}] {m.what}"
+            if len(label) > 58:
+                label = label[:57] + "…"
+            if k in ends and m.status != "ok":
+                label += f" -> {m.status}"
         title.set_text(f"t = {tel.t[k]:.1f} s  {label}")
         return [ground, chassis, *legs, *wheels, title]
 
-    anim = FuncAnimation(fig, draw, frames=list(frames), interval=1000.0 / fps, blit=False)
+    anim = FuncAnimation(fig, draw, frames=frames + hold, interval=1000.0 / fps, blit=False)
     if path is not None:
         anim.save(str(path), writer=PillowWriter(fps=fps))
     return anim

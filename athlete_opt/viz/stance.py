@@ -13,6 +13,11 @@ from athlete_opt.viz._common import LEG_COLORS, axes, plt
 from athlete_opt.viz.terrain import plot_terrain
 
 
+def _legend_below(ax: Any) -> None:
+    """The legend under the axes, outside the drawing, so it covers no leg."""
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=4, fontsize=7, frameon=False)
+
+
 def _leg_points(stance: Stance) -> list[np.ndarray]:
     """World positions of each leg's joints: hip, hip pitch, knee, ankle, axle, foot."""
     robot = stance.robot
@@ -37,6 +42,9 @@ def plot_stance_top(
     Args:
         terrain: drawn underneath if given (cropped around the robot).
         margin: if given, the support polygon shrunk by this distance [m] is drawn dashed.
+
+    Returns:
+        The Axes (its legend sits under the drawing).
     """
     ax = axes(ax)
     if terrain is not None:
@@ -84,14 +92,18 @@ def plot_stance_top(
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.legend(loc="upper right", fontsize=7)
+    _legend_below(ax)
     return ax
 
 
 def plot_stance_side(
     stance: Stance, terrain: Terrain | None = None, ax: Any = None, axis: str = "x"
 ) -> Any:
-    """Side view (world ``axis`` horizontal, z vertical) of the legs, wheels and terrain."""
+    """Side view (world ``axis`` horizontal, z vertical) of the legs, wheels and terrain.
+
+    Returns:
+        The Axes (its legend sits under the drawing).
+    """
     ax = axes(ax)
     k = 0 if axis == "x" else 1
     legs = _leg_points(stance)
@@ -132,12 +144,16 @@ def plot_stance_side(
     ax.set_aspect("equal")
     ax.set_xlabel(f"{axis} [m]")
     ax.set_ylabel("z [m]")
-    ax.legend(loc="upper right", fontsize=7)
+    _legend_below(ax)
     return ax
 
 
 def plot_stance(stance: Stance, terrain: Terrain | None = None, margin: float | None = None):
-    """Top and side views side by side; returns the Figure."""
+    """Top and side views side by side.
+
+    Returns:
+        The Figure (two Axes: top, side).
+    """
     fig, (a, b) = plt.subplots(1, 2, figsize=(12, 5))
     plot_stance_top(stance, terrain, ax=a, margin=margin)
     plot_stance_side(stance, terrain, ax=b)

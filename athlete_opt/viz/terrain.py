@@ -10,6 +10,23 @@ from matplotlib.colors import LightSource
 from athlete_opt.terrain import Terrain
 from athlete_opt.viz._common import axes
 
+#: the part of a colour map the elevations use: the low end of "terrain" is sea blue, drawn
+#: nearly black under the hill shade, so low ground starts at its green
+_CMAP_START = 0.26
+
+
+def elevation_cmap(name: str = "terrain") -> Any:
+    """The colour map of elevations: ``name`` without its lowest :data:`_CMAP_START` part.
+
+    The lowest elevation of a map gets the colour at ``_CMAP_START`` of ``name``, the highest
+    the colour at 1; the colour bar of :func:`plot_terrain` spans exactly the map's range.
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+
+    base = plt.get_cmap(name)
+    return ListedColormap(base(np.linspace(_CMAP_START, 1.0, 256)), name=f"{name}_elevation")
+
 
 def plot_terrain(
     terrain: Terrain,
@@ -20,7 +37,8 @@ def plot_terrain(
 ) -> Any:
     """Draw ``terrain`` from above: hill-shaded elevation [m] with contour lines.
 
-    Unknown (NaN) cells are drawn grey. Axes are world x, y [m] with equal scale.
+    Unknown (NaN) cells are drawn grey. Axes are world x, y [m] with equal scale. The colours
+    (:func:`elevation_cmap`) and the colour bar span the known elevations, lowest to highest.
 
     Returns:
         The matplotlib Axes.
@@ -36,24 +54,23 @@ def plot_terrain(
     if hi - lo < 1e-9:
         hi = lo + 1.0
     ls = LightSource(azdeg=315, altdeg=45)
-    import matplotlib.pyplot as plt
-
-    # the colour scale starts below the lowest point so that low ground is not drawn black
-    vmin = lo - 0.35 * (hi - lo)
+    colors = elevation_cmap(cmap)
     rgb = ls.shade(
         zf,
-        cmap=plt.get_cmap(cmap),
+        cmap=colors,
         vert_exag=1.0,
         dx=terrain.resolution,
         dy=terrain.resolution,
         blend_mode="soft",
-        vmin=vmin,
+        vmin=lo,
         vmax=hi,
     )
     rgb[~known] = (0.6, 0.6, 0.6, 1.0)
     ax.imshow(rgb, origin="lower", extent=extent, interpolation="nearest")
     if colorbar:
-        sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(vmin, hi))
+        import matplotlib.pyplot as plt
+
+        sm = plt.cm.ScalarMappable(cmap=colors, norm=plt.Normalize(lo, hi))
         ax.figure.colorbar(sm, ax=ax, label="elevation [m]", shrink=0.8)
     if contours and hi - lo > 1e-6 and known.any():
         ax.contour(
