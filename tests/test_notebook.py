@@ -52,5 +52,22 @@ def test_notebook_executes(monkeypatch):
     assert not [o for o in outputs if o.get("output_type") == "error"]
     assert "foothold leg 0: OK" in text
     assert "shift for leg 0: OK" in text
+    # every candidate foothold the notebook prints lies on the terrain
+    on = [ln for ln in text.splitlines() if "on terrain:" in ln]
+    assert on and all("on terrain: True" in ln for ln in on)
+    # the solver table splits each call into build, QP and verification for all four calls
+    table = text.split("median [ms]", 1)[1].splitlines()[1:5]
+    assert [ln.split()[0] for ln in table] == [
+        "solve_foothold",
+        "FootholdSolver",
+        "solve_shift",
+        "ShiftSolver",
+    ]
+    for ln in table:
+        total, build, qp, verify = (float(v) for v in ln.split()[1:])
+        assert build + qp + verify <= total * 1.05 + 0.5  # the parts fit in the call
+    assert "shift QP: cold" in text
+    pytest.importorskip("viser")
+    assert "viewer at http://127.0.0.1:" in text
     images = [o for o in outputs if "image/png" in o.get("data", {})]
     assert len(images) >= 4  # forces, Fig. 8 (twice), shift

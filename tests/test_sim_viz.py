@@ -46,3 +46,42 @@ def test_animate_side_writes_a_gif(results, robot, flat, tmp_path):
         assert im.n_frames >= 3
     with pytest.raises(InvalidInput):
         animate_side(results, robot, axis="z")
+
+
+def test_telemetry_command_labels_are_readable(results, robot, tmp_path):
+    fig = plot_telemetry(results, robot=robot)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    page = fig.bbox
+    labels = [t for t in fig.axes[0].texts if t.get_text().strip().isdigit()]
+    assert [t.get_text() for t in labels] == ["1", "2"]  # numbered, one per command
+    for t in labels:
+        assert t.get_rotation() == 0 and t.get_fontsize() >= 7  # horizontal, not tiny
+        box = t.get_window_extent(renderer)
+        assert page.x0 <= box.x0 and box.x1 <= page.x1 and box.y1 <= page.y1  # not cut off
+    key = "\n".join(t.get_text() for t in fig.texts)
+    assert "1: HOLD" in key and "2: SHIFT chassis" in key  # the key says what each number is
+    fig.savefig(tmp_path / "telemetry.png")
+
+
+def test_animation_ends_on_the_outcome_with_a_leg_legend(results, robot, flat, tmp_path):
+    anim = animate_side(
+        results,
+        robot,
+        terrain=flat,
+        path=tmp_path / "a.gif",
+        fps=5,
+        speed=2.0,
+        outcome="goal reached",
+    )
+    ax = anim._fig.axes[0]
+    assert ax.get_title().endswith("goal reached")  # the last frame drawn
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert legend == [f"leg {i}" for i in range(6)]
+    anim2 = animate_side(results, robot, terrain=flat, fps=5, speed=2.0)
+    anim2._func(list(anim2.new_frame_seq())[-1])  # the last frame: the end of the shift
+    assert "[2/2] SHIFT chassis" in anim2._fig.axes[0].get_title()
+    import matplotlib.pyplot as plt
+
+    plt.close(anim._fig)
+    plt.close(anim2._fig)

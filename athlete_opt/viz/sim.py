@@ -32,8 +32,8 @@ class _Mark:
 
     @property
     def short(self) -> str:
-        """A label of at most ~24 characters: the command's kind and its first figures."""
-        return self.what if len(self.what) <= 24 else self.what[:23] + "…"
+        """A label of at most 44 characters: the command's kind and its first figures."""
+        return self.what if len(self.what) <= 44 else self.what[:43] + "…"
 
 
 def _telemetry(data: Any) -> tuple[Telemetry, list[_Mark]]:
@@ -165,7 +165,7 @@ def _command_key(marks: list[_Mark], ncol: int = 3) -> list[str]:
     if len(marks) > len(shown):
         cells.append(f"… and {len(marks) - len(shown)} more")
     rows = [
-        "   ".join(f"{c:<36}" for c in cells[i : i + ncol]).rstrip()
+        "   ".join(f"{c:<50}" for c in cells[i : i + ncol]).rstrip()
         for i in range(0, len(cells), ncol)
     ]
     rows[0] = "commands  " + rows[0]
