@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv demo test test-all bench lint urdf clean
+.PHONY: venv demo view test test-all bench lint urdf clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -16,6 +16,10 @@ venv: $(STAMP)
 
 demo: $(STAMP)
 	MPLBACKEND=Agg $(PY) examples/ledge_climb.py --out out/demo
+
+# the demo's run in 3D in the browser (http://127.0.0.1:8080; Ctrl-C stops)
+view: $(STAMP)
+	$(VENV)/bin/athlete-opt view out/demo
 
 test: $(STAMP)
 	MPLBACKEND=Agg $(PY) -m pytest -q -m "not slow"

@@ -410,7 +410,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     import athlete_opt as ao
 
     robot = ao.AthleteModel.load()
-    viewer = Viewer(robot, run.terrain, port=args.port, host=args.host)
+    viewer = Viewer(robot, run.terrain, port=args.port, host=args.host, environment=args.lighting)
     viewer.show_run(run)
     print(f"athlete-opt view: open http://{args.host}:{viewer.port} (Ctrl-C stops)", flush=True)
     try:
@@ -520,6 +520,13 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--host", default="127.0.0.1", help="address to serve on (0.0.0.0: all)")
     v.add_argument(
         "--seconds", type=float, default=None, help="stop after this long (default: until Ctrl-C)"
+    )
+    v.add_argument(
+        "--lighting",
+        default=None,
+        choices=["warehouse", "city", "studio", "sunset"],
+        help="an environment map for image-based lighting (best with a GPU; default: a sky "
+        "light, quick with software WebGL)",
     )
     _quiet_arg(v)
     v.set_defaults(fn=_cmd_view)

@@ -57,6 +57,9 @@ def main(name: str, doc: str, argv: list[str] | None = None, **scenario_args: An
         help="skip the C-space refinement of steps (faster)",
     )
     ap.add_argument("--show", action="store_true", help="open the figures")
+    ap.add_argument(
+        "--view", action="store_true", help="then serve the run in 3D in the browser (Ctrl-C stops)"
+    )
     args = ap.parse_args(argv)
     summary = run_demo(
         name,
@@ -90,4 +93,8 @@ def main(name: str, doc: str, argv: list[str] | None = None, **scenario_args: An
         plt.show()
     if not summary["success"]:
         print(f"the run did not reach its goal: {summary['message']}", file=sys.stderr)
+    if args.view:
+        from athlete_opt.cli import main as cli_main
+
+        return cli_main(["view", str(args.out)])
     return 0

@@ -119,6 +119,8 @@ def test_show_plan_and_play(robot, ledge):
 
 
 def test_load_run_reads_a_demo_output(run_dir):
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["wall_time_s"] >= summary["run_time_s"] > 0  # the total includes the run
     run = load_run(run_dir)
     commands = json.loads((run_dir / "commands.json").read_text())
     assert len(run.commands) == len(commands) >= 1
@@ -233,7 +235,7 @@ def _classify(img: np.ndarray) -> dict[str, float]:
     # the elevation colours: greens, yellows, browns (hue 20-160 deg, some saturation)
     terrain = (hue > 20) & (hue < 160) & (s > 0.15) & (v > 0.3)
     # the chassis: a dark blue-grey, lit
-    chassis = (hue > 200) & (hue < 280) & (s > 0.06) & (s < 0.3) & (v > 0.3) & (v < 0.75)
+    chassis = (hue > 200) & (hue < 280) & (s > 0.05) & (s < 0.3) & (v > 0.15) & (v < 0.75)
     legs, robot = {}, chassis.copy()
     for k, rgb in enumerate(LEG_RGB):
         hk, sk, _ = colorsys.rgb_to_hsv(*(np.array(rgb) / 255.0))

@@ -245,6 +245,8 @@ class Viewer:
         terrain: drawn as a mesh if given (also :meth:`show_terrain`).
         port: HTTP port; the next free one is used if it is taken (see :attr:`port`).
         host: address to serve on (``"0.0.0.0"`` for every interface).
+        environment: a viser environment map for image-based lighting (``"warehouse"``,
+            ``"city"``, ...; looks best on a GPU), or None: a sky light, quick everywhere.
 
     Example::
 
@@ -259,7 +261,12 @@ class Viewer:
     """
 
     def __init__(
-        self, robot: Any, terrain: Any = None, port: int = 8080, host: str = "127.0.0.1"
+        self,
+        robot: Any,
+        terrain: Any = None,
+        port: int = 8080,
+        host: str = "127.0.0.1",
+        environment: str | None = None,
     ) -> None:
         import pinocchio as pin
 
@@ -271,8 +278,17 @@ class Viewer:
         with contextlib.redirect_stdout(io.StringIO()):  # viser prints a banner regardless
             self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.port: int = int(self.server.get_port())
-        # no shadow maps: the scene stays light for software WebGL (headless, remote desktops)
+        # no shadow maps and no environment map by default: with software WebGL (headless
+        # browsers, remote desktops) prefiltering an environment map takes minutes
         self.server.scene.configure_default_lights(True, cast_shadow=False)
+        self.server.scene.configure_environment_map(environment)
+        if environment is None:
+            self.server.scene.add_light_hemisphere(
+                "/lights/sky",
+                sky_color=(255, 255, 255),
+                ground_color=(150, 140, 130),
+                intensity=1.6,
+            )
         self.host = host
         self._pin = pin
         self._visual = pin.buildGeomFromUrdf(
@@ -295,13 +311,17 @@ class Viewer:
     # ------------------------------------------------------------------ scene building
     def _nominal_q(self) -> np.ndarray:
         from athlete_opt.geometry import Pose2
+        from athlete_opt.terrain import Terrain
 
         t = self.terrain
-        if t is None:
-            from athlete_opt.terrain import Terrain
-
-            t = Terrain.flat(size=(8.0, 8.0), resolution=0.1)
-        return self.robot.nominal_stance(Pose2(0.0, 0.0, 0.0), t).q
+        if t is not None:
+            x0, x1, y0, y1 = t.bounds
+            try:  # at the origin if the map holds it, else at its centre
+                xy = (0.0, 0.0) if t.contains((0.0, 0.0)) else ((x0 + x1) / 2, (y0 + y1) / 2)
+                return self.robot.nominal_stance(Pose2(*xy, 0.0), t).q
+            except InvalidInput:  # e.g. unknown ground there: stand on a flat patch instead
+                pass
+        return self.robot.nominal_stance(Pose2(0.0, 0.0, 0.0), Terrain.flat(size=(8.0, 8.0))).q
 
     def _add_robot(self) -> list[tuple[int, Any]]:
         import trimesh
@@ -548,6 +568,8 @@ class Viewer:
             speed: simulated seconds per second of playback.
             start: start playing now.
 
+        Each call adds its own slider and command list to the panel.
+
         Raises:
             InvalidInput: ``data`` has no samples or ``speed`` <= 0.
         """
@@ -643,8 +665,9 @@ class Viewer:
     def show_run(self, run: RunData, play: bool = False) -> None:
         """Everything a run folder holds: terrain, routes, chassis goals, telemetry, commands.
 
-        The first route is dashed-looking grey (the satellite's), the last green; the robot
-        starts at the first telemetry sample (the run's start).
+        The routes are drawn in planning order, the earlier ones grey, the last green; the
+        robot starts at the first telemetry sample (the run's start), and ``play`` starts the
+        playback at once.
         """
         if run.terrain is not None and run.terrain is not self.terrain:
             self.show_terrain(run.terrain)
