@@ -230,3 +230,12 @@ def test_the_installed_entry_point_prints_one_line(tmp_path):
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     assert "no such file" in proc.stderr
+
+
+def test_view_of_a_missing_or_empty_run_is_a_one_line_error(capsys, files):
+    rc, _, err = run(capsys, "view", str(files / "nowhere"))
+    one_line_error(rc, err, "athlete-opt view: error:", "no such folder")
+    rc, _, err = run(capsys, "view", str(files / "folder"))
+    one_line_error(rc, err, "no plan_log.json", "athlete-opt demo")
+    rc, _, err = run(capsys, "view", str(files / "bad.json"))
+    one_line_error(rc, err, "damaged or not a plan log")

@@ -320,3 +320,21 @@ def test_athlete_opt_view_draws_the_terrain_and_the_robot_in_chromium(run_dir, t
             browser.close()
         view.terminate()
         view.wait(timeout=20)
+
+
+def test_run_footholds_are_where_lifted_feet_came_down():
+    from athlete_opt.viz.viewer import run_footholds
+
+    n = 10
+    feet = np.zeros((2 * n, 6, 3))
+    feet[:, :, 0] = np.arange(6)  # six feet along x
+    contacts = np.ones((2 * n, 6), dtype=bool)
+    # command 0: leg 2 lifts, swings 0.5 m along y and comes down 0.2 m higher
+    contacts[3:7, 2] = False
+    feet[3:n, 2] += np.linspace(0, 1, n - 3)[:, None] * [0.0, 0.5, 0.2]
+    # command 1: a roll: every foot moves 1 m but none is lifted
+    feet[n:] = feet[n - 1] + np.linspace(0, 1, n)[:, None, None] * [1.0, 0.0, 0.0]
+    tel = {"feet": feet, "contacts": contacts, "command": np.repeat([0, 1], n)}
+    points, legs = run_footholds(tel)
+    assert legs == [2]
+    np.testing.assert_allclose(points[0], [2.0, 0.5, 0.2])

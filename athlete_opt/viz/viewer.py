@@ -30,7 +30,7 @@ import numpy as np
 
 from athlete_opt.errors import InvalidInput
 
-__all__ = ["RunData", "Viewer", "load_run", "terrain_mesh"]
+__all__ = ["RunData", "Viewer", "load_run", "run_footholds", "terrain_mesh"]
 
 #: RGB of each leg (matplotlib's tab colours, as in every figure)
 LEG_RGB = (
@@ -519,19 +519,25 @@ class Viewer:
                     legs.append(int(leg))
         if feet:
             self.show_footholds(np.array(feet), legs, name="plan")
-        if regions and feet and self.terrain is not None:
-            from athlete_opt.footholds import acceptable_regions
-
-            rmap = acceptable_regions(self.terrain)
-            near: dict[int, Any] = {}
-            for f in feet:
-                for r in rmap.regions_near(f, 0.8):
-                    near[r.index] = r
-            self.show_regions(list(near.values()), name="plan_regions")
+        if regions and feet:
+            self._regions_around(np.array(feet), name="plan_regions")
         texts = ["start", *(c.describe() for c in plan.commands)]
         why = ["the stance the plan starts from", *plan.rationale]
         self._stance_list("plan", stances, texts, why)
         self.show_stance(stances[0])
+
+    def _regions_around(self, feet: np.ndarray, name: str = "regions", radius: float = 0.8) -> None:
+        """Outline the acceptable regions within ``radius`` [m] of each foothold."""
+        if self.terrain is None:
+            return
+        from athlete_opt.footholds import acceptable_regions
+
+        rmap = acceptable_regions(self.terrain)
+        near: dict[int, Any] = {}
+        for f in np.asarray(feet, dtype=float).reshape(-1, 3):
+            for r in rmap.regions_near(f, radius):
+                near[r.index] = r
+        self.show_regions(list(near.values()), name=name)
 
     def _stance_list(self, name: str, stances: list[Any], texts: list[str], why: list[str]) -> None:
         gui = self.server.gui
@@ -677,6 +683,11 @@ class Viewer:
         if run.chassis_goals:
             self.show_chassis_plan(run.chassis_goals, name="chassis_goals")
         if run.telemetry is not None:
+            feet, legs = run_footholds(run.telemetry)
+            if len(feet):
+                self.show_footholds(feet, legs, name="executed")
+                self._regions_around(feet)
+        if run.telemetry is not None:
             self.play(run.telemetry, run.commands, run.rationale, start=play)
             with self.server.gui.add_folder("run"):
                 s = run.summary
@@ -698,6 +709,30 @@ class Viewer:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def run_footholds(tel: dict[str, np.ndarray], moved: float = 0.05) -> tuple[np.ndarray, list[int]]:
+    """Footholds of an execution: where a lifted foot came down during a command.
+
+    A foothold is the position at the end of command ``c`` of a foot that was out of contact
+    at some sample of ``c``, is in contact at its end, and lies more than ``moved`` [m] from
+    where it was at the start of ``c``.
+
+    Returns:
+        ``(n, 3)`` positions [m] (world frame) and the leg of each.
+    """
+    feet, legs = [], []
+    cmd = np.asarray(tel["command"])
+    for c in np.unique(cmd):
+        k = np.nonzero(cmd == c)[0]
+        k0, k1 = int(k[0]), int(k[-1])
+        on = np.asarray(tel["contacts"][k0 : k1 + 1], dtype=bool)
+        for leg in range(6):
+            shift = np.linalg.norm(tel["feet"][k1, leg] - tel["feet"][k0, leg])
+            if not on[:, leg].all() and on[-1, leg] and shift > moved:
+                feet.append(np.asarray(tel["feet"][k1, leg], dtype=float))
+                legs.append(leg)
+    return (np.array(feet) if feet else np.zeros((0, 3))), legs
 
 
 def _as_playback(
