@@ -39,8 +39,8 @@ PLUGINS: tuple[str, ...] = ()
 SCENARIOS = ("ledge", "boulders", "basecamp")
 
 _TERRAIN_HINT = (
-    "a terrain file is a .npz written by Terrain.save (make one with "
-    "'athlete-opt terrain ledge FILE.npz'; format in the README)"
+    "a .npz written by Terrain.save; make one with 'athlete-opt terrain ledge FILE.npz' "
+    "(format: README)"
 )
 
 
@@ -183,9 +183,9 @@ def _existing_file(path: str, what: str, hint: str) -> Path:
 
     p = Path(path)
     if not p.exists():
-        raise InvalidInput(f"{path}: no such file; give {what} ({hint})")
+        raise InvalidInput(f"{path}: no such file; give {what}: {hint}")
     if not p.is_file():
-        raise InvalidInput(f"{path} is a folder, not a file; give {what} ({hint})")
+        raise InvalidInput(f"{path} is a folder, not a file; give {what}: {hint}")
     return p
 
 
@@ -194,12 +194,14 @@ def _load_terrain(path: str) -> Any:
 
     p = _existing_file(path, "a terrain file", _TERRAIN_HINT)
     if p.suffix != ".npz":
-        raise ao.errors.InvalidInput(f"{path}: not a .npz file; {_TERRAIN_HINT}")
+        raise ao.errors.InvalidInput(
+            f"{path}: not a .npz file; give a terrain file: {_TERRAIN_HINT}"
+        )
     try:
         return ao.Terrain.load(p)
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
         raise ao.errors.InvalidInput(
-            f"{path} is damaged or not a terrain file ({_one_line(exc)}); {_TERRAIN_HINT}"
+            f"{path} is damaged or not a terrain file ({_one_line(exc)}); give {_TERRAIN_HINT}"
         ) from None
 
 
@@ -431,7 +433,12 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
-    """Help with defaults, descriptions kept as written."""
+    """Help with defaults (when there is one to show), descriptions kept as written."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.required or action.default is None or action.default is False:
+            return action.help
+        return super()._get_help_string(action)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -549,7 +556,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.set_defaults(fn=_cmd_terrain)
 
     r = add("route", "route over a low-resolution terrain (.npz); prints JSON")
-    r.add_argument("terrain", help=_TERRAIN_HINT)
+    r.add_argument("terrain", help=f"terrain file: {_TERRAIN_HINT}")
     r.add_argument("--start", nargs=2, type=float, required=True, metavar=("X", "Y"), help="[m]")
     r.add_argument("--goal", nargs=2, type=float, required=True, metavar=("X", "Y"), help="[m]")
     r.add_argument("--cell", type=float, default=None, help="cell size [m] (default: planner's)")
@@ -563,7 +570,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(fn=_cmd_route)
 
     pl = add("plan", "chassis + move plan on a local terrain (.npz)")
-    pl.add_argument("terrain", help=_TERRAIN_HINT)
+    pl.add_argument("terrain", help=f"terrain file: {_TERRAIN_HINT}")
     _start_arg(pl)
     pl.add_argument(
         "--goal", nargs=2, type=float, required=True, metavar=("X", "Y"), help="goal [m]"
@@ -574,7 +581,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.set_defaults(fn=_cmd_plan)
 
     s = add("simulate", "execute a saved command list in the simulator")
-    s.add_argument("terrain", help=_TERRAIN_HINT)
+    s.add_argument("terrain", help=f"terrain file: {_TERRAIN_HINT}")
     s.add_argument("commands", help="JSON command list ('athlete-opt plan ... --save FILE')")
     _start_arg(s)
     s.add_argument("--seed", type=int, default=0, help="seed of the simulator's noise and faults")

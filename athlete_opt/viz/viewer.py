@@ -302,6 +302,7 @@ class Viewer:
         self._playing = threading.Event()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._polygon: Any = None
         self._robot_nodes = self._add_robot()
         self.server.on_client_connect(self._aim)
         if terrain is not None:
@@ -402,9 +403,11 @@ class Viewer:
             )
             pts = np.column_stack([hull, zs + 0.02])
             segs = np.stack([pts, np.roll(pts, -1, axis=0)], axis=1)
-            self.server.scene.add_line_segments(
+            self._polygon = self.server.scene.add_line_segments(
                 "/support/polygon", segs, colors=SUPPORT_RGB, thickness=0.03
             )
+        elif self._polygon is not None:  # fewer than three feet down: no polygon
+            self._polygon.visible = False
         self.server.scene.add_icosphere(
             "/support/com", radius=0.09, color=COM_RGB, position=tuple(com)
         )
