@@ -59,6 +59,9 @@ def test_telemetry_command_labels_are_readable(results, robot, tmp_path):
         assert t.get_rotation() == 0 and t.get_fontsize() >= 7  # horizontal, not tiny
         box = t.get_window_extent(renderer)
         assert page.x0 <= box.x0 and box.x1 <= page.x1 and box.y1 <= page.y1  # not cut off
+    for t in fig.texts:  # the key is on the page too
+        box = t.get_window_extent(renderer)
+        assert page.x0 <= box.x0 and box.x1 <= page.x1 and page.y0 <= box.y0
     key = "\n".join(t.get_text() for t in fig.texts)
     assert "1: HOLD" in key and "2: SHIFT chassis" in key  # the key says what each number is
     fig.savefig(tmp_path / "telemetry.png")

@@ -114,6 +114,9 @@ def test_stance_legend_covers_no_foot(robot, ledge):
         feet = st.feet[:, [0, 1]] if ax is fig.axes[0] else st.feet[:, [0, 2]]  # top, side
         for p in ax.transData.transform(feet):
             assert not box.contains(*p)
+        label = ax.xaxis.label.get_window_extent(renderer)
+        assert not box.overlaps(label)  # nor the axis label
+        assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1  # and it is on the page
 
 
 def test_viz_lists_functions_not_modules():

@@ -153,7 +153,7 @@ def _mark_commands(ax: Any, marks: list[_Mark]) -> None:
         )
 
 
-def _command_key(marks: list[_Mark], ncol: int = 3) -> list[str]:
+def _command_key(marks: list[_Mark], ncol: int = 2) -> list[str]:
     """Rows of the key to the numbered commands (``k: text [status]``), at most 12 entries."""
     if not marks:
         return []

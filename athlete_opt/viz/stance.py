@@ -13,9 +13,9 @@ from athlete_opt.viz._common import LEG_COLORS, axes, plt
 from athlete_opt.viz.terrain import plot_terrain
 
 
-def _legend_below(ax: Any) -> None:
-    """The legend under the axes, outside the drawing, so it covers no leg."""
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=4, fontsize=7, frameon=False)
+def _legend_beside(ax: Any) -> None:
+    """The legend right of the axes, outside the drawing, so it covers no leg and no label."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
 
 
 def _leg_points(stance: Stance) -> list[np.ndarray]:
@@ -44,7 +44,7 @@ def plot_stance_top(
         margin: if given, the support polygon shrunk by this distance [m] is drawn dashed.
 
     Returns:
-        The Axes (its legend sits under the drawing).
+        The Axes (its legend sits beside the drawing).
     """
     ax = axes(ax)
     if terrain is not None:
@@ -92,7 +92,7 @@ def plot_stance_top(
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    _legend_below(ax)
+    _legend_beside(ax)
     return ax
 
 
@@ -102,7 +102,7 @@ def plot_stance_side(
     """Side view (world ``axis`` horizontal, z vertical) of the legs, wheels and terrain.
 
     Returns:
-        The Axes (its legend sits under the drawing).
+        The Axes (its legend sits beside the drawing).
     """
     ax = axes(ax)
     k = 0 if axis == "x" else 1
@@ -144,7 +144,7 @@ def plot_stance_side(
     ax.set_aspect("equal")
     ax.set_xlabel(f"{axis} [m]")
     ax.set_ylabel("z [m]")
-    _legend_below(ax)
+    _legend_beside(ax)
     return ax
 
 
