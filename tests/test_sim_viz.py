@@ -79,7 +79,8 @@ def test_animation_ends_on_the_outcome_with_a_leg_legend(results, robot, flat, t
     )
     ax = anim._fig.axes[0]
     assert ax.get_title().endswith("goal reached")  # the last frame drawn
-    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    (key,) = anim._fig.legends
+    legend = [t.get_text() for t in key.get_texts()]
     assert legend == [f"leg {i}" for i in range(6)]
     anim2 = animate_side(results, robot, terrain=flat, fps=5, speed=2.0)
     anim2._func(list(anim2.new_frame_seq())[-1])  # the last frame: the end of the shift

@@ -264,7 +264,8 @@ def animate_side(
     wheels = [plt.Circle((0, 0), r_w, fill=False, color=LEG_COLORS[i], lw=1.5) for i in range(6)]
     for w in wheels:
         ax.add_patch(w)
-    ax.legend(handles=legs, loc="upper center", ncol=6, fontsize=7, frameon=False)
+    # the legs' key along the bottom of the figure, clear of the robot
+    fig.legend(handles=legs, loc="lower center", ncol=6, fontsize=7, frameon=False)
     title = ax.set_title("", fontsize=9)
     starts = np.array([m.t0 for m in marks])
 
