@@ -18,17 +18,15 @@ from __future__ import annotations
 
 import contextlib
 import io
-import json
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from athlete_opt.errors import InvalidInput
+from athlete_opt.viz.run import RunData, load_run, run_footholds
 
 __all__ = ["RunData", "Viewer", "load_run", "run_footholds", "terrain_mesh"]
 
@@ -110,131 +108,6 @@ def terrain_mesh(
     faces = np.concatenate([np.column_stack([a, b, d]), np.column_stack([a, d, c])])
     colors = np.round(rgb.reshape(-1, 3) * 255).astype(np.uint8)
     return verts, faces, colors
-
-
-@dataclass
-class RunData:
-    """What a closed-loop run left on disk (see :func:`load_run`).
-
-    Attributes:
-        path: the run folder.
-        terrain: the true terrain (``terrain.npz``), or None.
-        telemetry: the arrays of ``telemetry.npz`` (``t``, ``q``, ``feet``, ``contacts``,
-            ``com``, ``command``), or None.
-        commands: the executed commands' descriptions, in order.
-        status: each executed command's outcome (``"ok"``, ``"slipped"``, ...).
-        t_start, t_end: each command's interval [s] in the telemetry.
-        rationale: why each command was chosen (the move planner's line; "" if unknown).
-        routes: the planned routes, ``(n, 2)`` polylines [m], in planning order.
-        chassis_goals: the chassis poses ``(x, y, yaw)`` the move planner was sent to.
-        summary: ``summary.json`` (empty if absent).
-    """
-
-    path: Path
-    terrain: Any = None
-    telemetry: dict[str, np.ndarray] | None = None
-    commands: list[str] = field(default_factory=list)
-    status: list[str] = field(default_factory=list)
-    t_start: list[float] = field(default_factory=list)
-    t_end: list[float] = field(default_factory=list)
-    rationale: list[str] = field(default_factory=list)
-    routes: list[np.ndarray] = field(default_factory=list)
-    chassis_goals: list[tuple[float, float, float]] = field(default_factory=list)
-    summary: dict[str, Any] = field(default_factory=dict)
-
-    def describe(self) -> str:
-        """One line: what the run folder holds."""
-        parts = [f"{self.path}: {len(self.commands)} commands", f"{len(self.routes)} routes"]
-        if self.telemetry is not None:
-            t = self.telemetry["t"]
-            parts.append(f"{len(t)} telemetry samples over {t[-1] - t[0]:.1f} s" if len(t) else "")
-        if self.terrain is None:
-            parts.append("no terrain.npz")
-        return ", ".join(p for p in parts if p)
-
-
-def _rationale_from_log(events: list[dict[str, Any]]) -> tuple[list[str], list[str]]:
-    """Executed command texts and their move-planner rationale, from plan-log events.
-
-    The move planner posts its commands (``describe``, ``why``) on the frame and leg timelines,
-    then the operator's review goes on the commands timeline, then each executed command; the
-    k-th executed command after a review is the k-th posted move of that plan.
-    """
-    executed: list[str] = []
-    why: list[str] = []
-    pending: list[str] = []
-    batch: list[str] = []
-    k = 0
-    for ev in events:
-        if ev.get("op") != "post":
-            continue
-        tl, params = ev.get("timeline", ""), ev.get("params") or {}
-        if tl == "frame" or tl.startswith("leg"):
-            if "why" in params:
-                pending.append(str(params["why"]))
-        elif tl == "commands" and ev.get("predicate") == "review":
-            batch, pending, k = pending, [], 0
-        elif tl == "commands" and "describe" in params:
-            executed.append(str(params["describe"]))
-            why.append(batch[k] if k < len(batch) else "")
-            k += 1
-    return executed, why
-
-
-def load_run(path: str | Path) -> RunData:
-    """Read a run folder written by ``athlete-opt demo`` (or the path of its plan log).
-
-    Reads ``plan_log.json`` (routes, chassis goals, commands and their rationale) and, when
-    present beside it, ``terrain.npz``, ``telemetry.npz`` and ``summary.json``.
-
-    Raises:
-        InvalidInput: no such folder or file, or a file is damaged (the message says which).
-    """
-    from athlete_opt.terrain import Terrain
-
-    p = Path(path)
-    if not p.exists():
-        raise InvalidInput(
-            f"{path}: no such folder or file; give a folder 'athlete-opt demo' wrote"
-        )
-    folder = p if p.is_dir() else p.parent
-    log = p if p.is_file() else folder / "plan_log.json"
-    run = RunData(path=folder)
-    if not log.is_file():
-        raise InvalidInput(f"{folder} has no plan_log.json; give a folder 'athlete-opt demo' wrote")
-    try:
-        doc = json.loads(log.read_text(encoding="utf-8"))
-        events = list(doc["events"])
-        run.commands, run.rationale = _rationale_from_log(events)
-        for ev in events:
-            if ev.get("op") != "post":
-                continue
-            params = ev.get("params") or {}
-            if ev.get("timeline") == "route" and ev.get("predicate") == "route":
-                run.routes.append(np.asarray(params["xy"], dtype=float).reshape(-1, 2))
-            elif ev.get("timeline") == "frame" and ev.get("predicate") == "at":
-                run.chassis_goals.append(tuple(float(v) for v in params["pose"]))
-    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
-        raise InvalidInput(f"{log} is damaged or not a plan log: {exc}") from None
-    run.status = ["?"] * len(run.commands)
-    try:
-        if (folder / "terrain.npz").is_file():
-            run.terrain = Terrain.load(folder / "terrain.npz")
-        if (folder / "telemetry.npz").is_file():
-            with np.load(folder / "telemetry.npz", allow_pickle=False) as data:
-                tel = {k: data[k] for k in data.files}
-            if len(tel.get("t", ())):
-                run.telemetry = tel
-            run.commands = [str(s) for s in tel["describe"]]
-            run.status = [str(s) for s in tel["status"]]
-            run.t_start = [float(v) for v in tel["t_start"]]
-            run.t_end = [float(v) for v in tel["t_end"]]
-            run.rationale = (run.rationale + [""] * len(run.commands))[: len(run.commands)]
-        if (folder / "summary.json").is_file():
-            run.summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError, KeyError) as exc:
-        raise InvalidInput(f"{folder}: a run file is damaged: {exc}") from None
-    return run
 
 
 class Viewer:
@@ -712,30 +585,6 @@ class Viewer:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def run_footholds(tel: dict[str, np.ndarray], moved: float = 0.05) -> tuple[np.ndarray, list[int]]:
-    """Footholds of an execution: where a lifted foot came down during a command.
-
-    A foothold is the position at the end of command ``c`` of a foot that was out of contact
-    at some sample of ``c``, is in contact at its end, and lies more than ``moved`` [m] from
-    where it was at the start of ``c``.
-
-    Returns:
-        ``(n, 3)`` positions [m] (world frame) and the leg of each.
-    """
-    feet, legs = [], []
-    cmd = np.asarray(tel["command"])
-    for c in np.unique(cmd):
-        k = np.nonzero(cmd == c)[0]
-        k0, k1 = int(k[0]), int(k[-1])
-        on = np.asarray(tel["contacts"][k0 : k1 + 1], dtype=bool)
-        for leg in range(6):
-            shift = np.linalg.norm(tel["feet"][k1, leg] - tel["feet"][k0, leg])
-            if not on[:, leg].all() and on[-1, leg] and shift > moved:
-                feet.append(np.asarray(tel["feet"][k1, leg], dtype=float))
-                legs.append(leg)
-    return (np.array(feet) if feet else np.zeros((0, 3))), legs
 
 
 def _as_playback(
