@@ -232,8 +232,8 @@ def _classify(img: np.ndarray) -> dict[str, float]:
     flat = view.reshape(-1, 3)
     hsv = np.array([colorsys.rgb_to_hsv(*p) for p in flat[::3]])  # every 3rd pixel: enough
     hue, s, v = hsv[:, 0] * 360, hsv[:, 1], hsv[:, 2]
-    # the elevation colours: greens, yellows, browns (hue 20-160 deg, some saturation)
-    terrain = (hue > 20) & (hue < 160) & (s > 0.15) & (v > 0.3)
+    # the elevation colours: greens, yellows, browns (hue 20-175 deg, some saturation)
+    terrain = (hue > 20) & (hue < 175) & (s > 0.15) & (v > 0.3)
     # the chassis: a dark blue-grey, lit
     chassis = (hue > 200) & (hue < 280) & (s > 0.05) & (s < 0.3) & (v > 0.15) & (v < 0.75)
     legs, robot = {}, chassis.copy()
