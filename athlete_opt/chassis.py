@@ -905,8 +905,10 @@ class ChassisPlanner:
         limits: :class:`ReachLimits`; default :func:`reach_limits` of the robot.
         search_margin: margin [m] around the box spanned by the start and the goal region
             that the search may use (a detour wider than this is not found).
-        max_expansions: default expansion budget of :meth:`plan`.
-        time_limit: default wall-time budget of :meth:`plan` [s].
+        max_expansions: default expansion budget of :meth:`plan` (counted: the same input gives
+            the same plan on any machine).
+        time_limit: default wall-time budget of :meth:`plan` [s]; None (default): no clock,
+            the expansion budget alone bounds the search.
 
     Raises:
         InvalidInput: a parameter is out of range.
@@ -924,7 +926,7 @@ class ChassisPlanner:
         limits: ReachLimits | None = None,
         search_margin: float = 6.0,
         max_expansions: int = 300_000,
-        time_limit: float = 10.0,
+        time_limit: float | None = None,
     ) -> None:
         if isinstance(robot, Terrain) and terrain is None:
             robot, terrain = None, robot
@@ -949,7 +951,7 @@ class ChassisPlanner:
         self._directions = int(directions)
         self._margin = _positive(search_margin, "search_margin [m]", allow_zero=True)
         self._max_expansions = _budget_int(max_expansions, "max_expansions")
-        self._time_limit = _positive(time_limit, "time_limit [s]")
+        self._time_limit = None if time_limit is None else _positive(time_limit, "time_limit [s]")
         self._robot = robot
         if robot is not None:
             rf, hh = robot.NOMINAL_FOOT_RADIUS, robot.NOMINAL_HIP_HEIGHT
@@ -1347,7 +1349,8 @@ class ChassisPlanner:
             terrain: plan on this terrain instead of the planner's (replanning).
             allow_rotation: False forbids rotations (a fixed-orientation plan).
             max_expansions: expansion budget (default the planner's) -> ``NODE_LIMIT``.
-            time_limit: wall-time budget [s] (default the planner's) -> ``TIMEOUT``.
+            time_limit: wall-time budget [s] (default the planner's, none unless set) ->
+                ``TIMEOUT``.
 
         Returns:
             A :class:`ChassisPlan`.
@@ -1500,7 +1503,7 @@ class _Search:
         terrain: Terrain,
         allow_rotation: bool,
         budget: int,
-        time_limit: float,
+        time_limit: float | None,
         t0: float,
     ) -> None:
         self.p = planner
@@ -1509,7 +1512,7 @@ class _Search:
         self.goal = goal
         self.allow_rotation = allow_rotation
         self.budget = budget
-        self.deadline = t0 + time_limit
+        self.deadline = math.inf if time_limit is None else t0 + time_limit
         self.tile_time = 0.0
         self.n_tiles = 0
         s = planner._step

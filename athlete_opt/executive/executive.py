@@ -96,7 +96,8 @@ class Executive:
         dry_run: run each suggested move plan in :func:`athlete_opt.sim.dry_run` on the
             executive's own terrain knowledge before the operator sees it; a plan whose dry
             run fails is replanned (cause ``dry_run_failed``) and never shown.
-        move_timeout: wall-clock limit [s] of one move plan.
+        move_timeout: wall-clock limit [s] of one move plan (None, the default: only the move
+            planner's counted budget, so the same run gives the same plans under any load).
         chassis_time_limit: wall-clock limit [s] of one chassis plan (None: the chassis
             planner's default); the planners' node budgets bound them as well.
         sync: the plan log's sync policy (``"flush"``, ``"fsync"``, ``"none"``; see
@@ -129,7 +130,7 @@ class Executive:
         waypoint_tolerance: float = 1.5,
         resume: bool = False,
         dry_run: bool = False,
-        move_timeout: float = 30.0,
+        move_timeout: float | None = None,
         sync: str = "flush",
         chassis_time_limit: float | None = None,
     ) -> None:

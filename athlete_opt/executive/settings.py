@@ -90,7 +90,9 @@ class Settings:
         strain_threshold: torque utilisation that counts as strained, in (0, 1].
         reroute_gain: route hysteresis, in [0, 1).
         waypoint_tolerance: slack on an intermediate chassis goal [m], > 0.
-        move_timeout: wall-clock limit of one move plan [s], > 0.
+        move_timeout: wall-clock limit of one move plan [s], > 0, or None (the default: the
+            move planner's counted budget, 150 expansions, alone bounds it, so a run does
+            not depend on the machine's load).
         chassis_time_limit: wall-clock limit of one chassis plan [s], > 0, or None (the
             chassis planner's default).
         dry_run: each suggestion is first run in a dry-run simulation.
@@ -106,7 +108,7 @@ class Settings:
     strain_threshold: float = 0.6
     reroute_gain: float = 0.1
     waypoint_tolerance: float = 1.5
-    move_timeout: float = 30.0
+    move_timeout: float | None = None
     chassis_time_limit: float | None = None
     dry_run: bool = False
 
@@ -143,7 +145,9 @@ class Settings:
             "waypoint_tolerance",
             check_number(self.waypoint_tolerance, "waypoint_tolerance", unit="m", **pos),
         )
-        set_(self, "move_timeout", check_number(self.move_timeout, "move_timeout", unit="s", **pos))
+        if self.move_timeout is not None:
+            limit = check_number(self.move_timeout, "move_timeout", unit="s", **pos)
+            set_(self, "move_timeout", limit)
         if self.chassis_time_limit is not None:
             limit = check_number(self.chassis_time_limit, "chassis_time_limit", unit="s", **pos)
             set_(self, "chassis_time_limit", limit)
