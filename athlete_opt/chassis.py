@@ -1426,7 +1426,7 @@ class ChassisPlanner:
                 Status.NO_PATH: "the goal cannot be reached: every path violates a constraint or"
                 " leaves the search area",
                 Status.NODE_LIMIT: f"expansion budget {budget} exhausted",
-                Status.TIMEOUT: f"time budget {tlim:g} s exhausted",
+                Status.TIMEOUT: f"time budget {tlim} s exhausted",
             }[status]
             best = search.best_path()
             plan = self._assemble(best, t, goal) if status is not Status.NO_PATH else None

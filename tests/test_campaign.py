@@ -296,10 +296,8 @@ def test_campaign_on_ray_rows_parallelism_and_resume(ray_local, tmp_path, flat_n
     assert len({r["pid"] for r in rows}) == 3 and os.getpid() not in {r["pid"] for r in rows}
     real = [by["boulders 2 m"], by["flat 1.8 m"]]
     assert max(r["started_at"] for r in real) < min(r["ended_at"] for r in real)  # overlapped
-    assert res.wall_time < 0.85 * sum(r["wall_time_s"] for r in real), (
-        res.wall_time,
-        [r["wall_time_s"] for r in real],
-    )
+    # (the wall-time speed-up is a timing: bench_campaign measures it, a test must not depend
+    # on the machine's load; the overlap of the two runs' intervals is the parallelism fact)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["overall"]["runs"] == 3 and summary["overall"]["successes"] == 2
     assert (out / "summary.png").stat().st_size > 10_000

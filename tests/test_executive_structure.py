@@ -43,8 +43,11 @@ def test_the_context_and_lower_modules_import_no_reactor_and_no_executive():
         assert "athlete_opt.executive.executive" not in mods, name
     # nothing below the executive imports it (DESIGN: imports point down the list)
     root = PKG.parent
-    for sub in ("sim", "moves.py", "chassis.py", "route.py", "trajectory", "stability"):
-        paths = [root / sub] if sub.endswith(".py") else sorted((root / sub).rglob("*.py"))
+    for sub in ("sim", "moves", "chassis", "route", "trajectory", "stability", "footholds"):
+        # a module or a package of that name, whichever the tree holds
+        single = root / f"{sub}.py"
+        paths = [single] if single.is_file() else sorted((root / sub).rglob("*.py"))
+        assert paths, sub
         for p in paths:
             assert not any(m.startswith("athlete_opt.executive") for m in imports(p)), p
 

@@ -271,9 +271,16 @@ def load_run(path: str | Path) -> RunData:
     run = RunData(path=folder)
     if not log.is_file():
         raise InvalidInput(f"{folder} has no plan_log.json; give a folder 'athlete-opt demo' wrote")
+    from athlete_opt.executive.plandb import replay
+    from athlete_opt.executive.planlog import PlanLogError
+
     try:
-        doc = json.loads(log.read_text(encoding="utf-8"))
-        events = list(doc["events"])
+        # the plan log (JSON Lines with a hash chain, or a version-1 document), every event
+        # checked by the database's own rules
+        try:
+            events = replay(log).events
+        except PlanLogError as exc:
+            raise ValueError(str(exc)) from None
         run.commands, run.rationale = _rationale_from_log(events)
         for ev in events:
             if ev.get("op") != "post":
