@@ -7,8 +7,8 @@ executed, aborted commands (an execution that ended ``TORQUE_LIMIT``, ``TRACKING
 ``SLIPPED``, ``UNREACHABLE``, ``FAILED`` or ``TIPPED``), suggestions dry-run and how many of
 them failed there, success, and the wall time (the reference is the run without the dry run,
 measured in the same process). Scenes: the ledge climb and the boulder field of the demos, and
-a denser boulder field (seed 3, 0.06 rocks/m^2, 10 m). The planners get wall-clock limits of
-``LIMIT`` (the node budgets bound them): a busy machine must not decide. Pass scene names;
+a denser boulder field (seed 3, 0.06 rocks/m^2, 10 m). The planners run on their counted
+budgets (the executive's default): a busy machine does not decide. Pass scene names;
 ``--quick`` skips C-space trajectories (faster, fewer steps as joint trajectories).
 """
 
@@ -31,9 +31,6 @@ ABORTS = {
     Status.FAILED,
     Status.TIPPED,
 }
-#: planners' wall-clock limits [s]: large, so that a busy machine does not decide the runs (their
-#: node budgets still bound them)
-LIMIT = 300.0
 SCENES = {
     "ledge": lambda: scenarios.ledge(height=0.5, distance=3.0),
     "boulders": lambda: scenarios.boulder_field(seed=0),
@@ -49,8 +46,6 @@ def run(robot, scene, dry_run: bool, trajectories: bool) -> dict:
         sim,
         dry_run=dry_run,
         plan_trajectories=trajectories,
-        chassis_time_limit=LIMIT,
-        move_timeout=LIMIT,
     )
     t0 = time.perf_counter()
     out = ex.run(scene.goal_xy, satellite=scene.satellite)

@@ -637,6 +637,10 @@ def _foothold(
             continue
         pos = targets[n]
         nrm = normals[n]
+        if not np.all(np.isfinite(nrm)):
+            # a known height beside unknown cells (a camera map's edge): no surface normal
+            att.stage, att.message = "terrain", "terrain normal unknown at the optimum"
+            continue
         foot_mu = fric[n]
         try:
             after = stance.with_foot(i, pos, contact=True, normal=nrm)
@@ -815,8 +819,11 @@ def _retry_region(
     if not math.isfinite(z):
         return None, None, out.solve_time, rq.problem, out.solution
     pos = np.array([xy[0], xy[1], z])
+    nrm = terrain.normal_at(xy)
+    if not np.all(np.isfinite(nrm)):
+        return None, None, out.solve_time, rq.problem, out.solution
     try:
-        after = stance.with_foot(leg, pos, contact=True, normal=terrain.normal_at(xy))
+        after = stance.with_foot(leg, pos, contact=True, normal=nrm)
     except Unreachable:
         return None, None, out.solve_time, rq.problem, out.solution
     return after, pos, out.solve_time, rq.problem, out.solution
