@@ -272,15 +272,11 @@ def load_run(path: str | Path) -> RunData:
     if not log.is_file():
         raise InvalidInput(f"{folder} has no plan_log.json; give a folder 'athlete-opt demo' wrote")
     from athlete_opt.executive.plandb import replay
-    from athlete_opt.executive.planlog import PlanLogError
 
     try:
         # the plan log (JSON Lines with a hash chain, or a version-1 document), every event
-        # checked by the database's own rules
-        try:
-            events = replay(log).events
-        except PlanLogError as exc:
-            raise ValueError(str(exc)) from None
+        # checked by the database's own rules; its PlanLogError is a ValueError, caught below
+        events = replay(log).events
         run.commands, run.rationale = _rationale_from_log(events)
         for ev in events:
             if ev.get("op") != "post":
