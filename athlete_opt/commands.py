@@ -768,8 +768,14 @@ def from_json(s: str) -> list[Command]:
     """
     try:
         data = json.loads(s)
-    except (TypeError, json.JSONDecodeError) as e:
+    except (TypeError, ValueError) as e:
+        # ValueError covers JSONDecodeError and integers past Python's digit limit
         raise InvalidInput(f"not valid JSON command text: {e}") from None
+    except RecursionError:
+        raise InvalidInput(
+            "not valid JSON command text: nested too deeply (a command list is an array of "
+            "flat objects)"
+        ) from None
     if not isinstance(data, list):
         raise InvalidInput(f"command JSON must be an array, got {type(data).__name__}")
     out: list[Command] = []
@@ -808,9 +814,13 @@ def load(path: str | os.PathLike[str]) -> list[Command]:
         The commands, in order.
 
     Raises:
-        InvalidInput: the file is not a valid command list.
+        InvalidInput: the file is not a valid command list (or not UTF-8 text).
         UnknownName: a command has an unknown kind.
         OSError: the file cannot be read.
     """
     with open(path, encoding="utf-8") as f:
-        return from_json(f.read())
+        try:
+            text = f.read()
+        except UnicodeDecodeError as e:
+            raise InvalidInput(f"{os.fspath(path)!s}: not UTF-8 JSON text ({e})") from None
+    return from_json(text)

@@ -579,3 +579,24 @@ def test_lift_height_round_trip_and_describe() -> None:
 
     with pytest.raises(InvalidInput):
         LegEvent(0, "lift", 0.2, height=-0.1)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "[" * 100_000 + "]" * 100_000,  # deeper than Python's recursion limit
+        "[" + "9" * 5000 + "]",  # past Python's integer digit limit
+        '[{"kind": "roll", "distance": ' + "1" * 5000 + "}]",
+    ],
+    ids=["deep-nesting", "huge-int", "huge-int-field"],
+)
+def test_hostile_json_is_invalid_input_not_a_crash(text: str) -> None:
+    with pytest.raises(InvalidInput, match="not valid JSON"):
+        from_json(text)
+
+
+def test_binary_file_is_invalid_input(tmp_path) -> None:
+    p = tmp_path / "plan.json"
+    p.write_bytes(b"\xff\xfe\x00garbage\x80")
+    with pytest.raises(InvalidInput, match="not UTF-8"):
+        cm.load(p)
