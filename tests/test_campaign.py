@@ -292,12 +292,14 @@ def test_campaign_on_ray_rows_parallelism_and_resume(ray_local, tmp_path, flat_n
         assert 1 <= r["n_commands"] == sum(r["commands"].values())
         assert r["simulated_time_s"] > 0 and r["max_torque_ratio"] < 1.0
         assert set(r["planning_time_s"]) >= {"route", "chassis", "move"}
-    # each run in its own worker process, and the two real runs overlapped in time
-    assert len({r["pid"] for r in rows}) == 3 and os.getpid() not in {r["pid"] for r in rows}
+    # two warm workers (one per CPU, not the driver) served the three runs: one served two
+    pids = [r["pid"] for r in rows]
+    assert len(set(pids)) == 2 and os.getpid() not in pids
+    # the two real runs overlapped in time, and the campaign (worker start-up included) took
+    # clearly less wall time than its runs one after another would have
     real = [by["boulders 2 m"], by["flat 1.8 m"]]
-    assert max(r["started_at"] for r in real) < min(r["ended_at"] for r in real)  # overlapped
-    # (the wall-time speed-up is a timing: bench_campaign measures it, a test must not depend
-    # on the machine's load; the overlap of the two runs' intervals is the parallelism fact)
+    assert max(r["started_at"] for r in real) < min(r["ended_at"] for r in real)
+    assert res.wall_time < 0.85 * res.run_wall_time
     summary = json.loads((out / "summary.json").read_text())
     assert summary["overall"]["runs"] == 3 and summary["overall"]["successes"] == 2
     assert (out / "summary.png").stat().st_size > 10_000
@@ -324,7 +326,19 @@ def test_campaign_on_ray_rows_parallelism_and_resume(ray_local, tmp_path, flat_n
     assert cmp.better is None and cmp.overall["test"] == "mcnemar_exact"
 
 
-def test_a_worker_that_dies_is_retried_once_then_recorded(ray_local, tmp_path):
+def test_fresh_workers_give_every_run_its_own_process(ray_local):
+    # runs that fail at once (invalid scenario values): only the processes are looked at
+    spec = {"scenarios": [INVALID], "seeds": [0, 1, 2], **FAST}
+    fresh = run_campaign(spec, progress=False, fresh_workers=True).rows
+    warm = run_campaign(spec, progress=False).rows
+    assert len({r["pid"] for r in fresh}) == 3  # a new worker process per run
+    assert len({r["pid"] for r in warm}) <= 2  # one warm worker per CPU, reused
+    assert [r["error"] for r in fresh] == [r["error"] for r in warm]
+    assert all(r["error"].startswith("InvalidInput: density") for r in warm)
+
+
+@pytest.mark.parametrize("fresh", [False, True], ids=["warm", "fresh"])
+def test_a_worker_that_dies_is_retried_once_then_recorded(ray_local, tmp_path, fresh):
     from athlete_opt.campaign.runner import _stream
 
     spec = CampaignSpec.from_dict({"scenarios": [INVALID], "seeds": [0, 1], **FAST})
@@ -338,12 +352,14 @@ def test_a_worker_that_dies_is_retried_once_then_recorded(ray_local, tmp_path):
         return execute_run(run, *args)
 
     rows: list[dict] = []
-    _stream(ray_local, spec.runs(), rows.append, fn=dies_on_seed_1)
+    _stream(ray_local, spec.runs(), rows.append, fn=dies_on_seed_1, fresh_workers=fresh)
     by = {r["seed"]: r for r in rows}
     assert by[0]["status"] == "error"  # the other run went on
     assert by[1]["status"] == "worker_died" and "retried once" in by[1]["error"]
     assert by[1]["success"] is False
-    assert len([p for p in attempts.iterdir() if p.name.startswith("1-")]) == 2
+    tries = [p.name for p in attempts.iterdir() if p.name.startswith("1-")]
+    assert len(tries) == 2  # tried twice, in two processes (the first one died)
+    assert by[0]["pid"] != os.getpid()
 
 
 def test_python_dash_m_entry_point_runs_the_cli(tmp_path):

@@ -1,6 +1,6 @@
 """``athlete-opt campaign``: run a campaign, or compare two.
 
-    athlete-opt campaign SPEC.json --out DIR [--num-cpus N] [--address ADDR]
+    athlete-opt campaign SPEC.json --out DIR [--num-cpus N] [--address ADDR] [--fresh-workers]
     athlete-opt campaign --compare DIR_A DIR_B
 
 :func:`register` adds the subcommand to the ``athlete-opt`` parser; ``python -m
@@ -37,6 +37,11 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
         help="compare two campaign folders (which is better, and is it more than noise)",
     )
     p.add_argument("--alpha", type=float, default=0.05, help="significance level of --compare")
+    p.add_argument(
+        "--fresh-workers",
+        action="store_true",
+        help="every run in a new worker process (isolation) instead of warm reused workers",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-figure", action="store_true", help="do not write summary.png")
 
@@ -79,6 +84,7 @@ def _run(args: argparse.Namespace) -> int:
             address=args.address,
             progress=not args.quiet,
             figure=not args.no_figure,
+            fresh_workers=args.fresh_workers,
         )
     except KeyboardInterrupt:
         print(

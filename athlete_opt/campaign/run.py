@@ -129,12 +129,11 @@ def _path_length(start_xy: np.ndarray, results: list[Any]) -> float:
     return float(sum(np.linalg.norm(b - a) for a, b in zip(pts[:-1], pts[1:], strict=True)))
 
 
-def _closed_loop(run: RunSpec, terrain: Any, satellite: Any) -> dict[str, Any]:
+def _closed_loop(run: RunSpec, terrain: Any, satellite: Any, robot: Any) -> dict[str, Any]:
     import athlete_opt as ao
     from athlete_opt.executive import AutoApprove, Executive
 
     scene = _build(run, terrain, satellite)
-    robot = ao.AthleteModel.load()
     sim = ao.sim.Simulator(robot, scene.terrain, seed=run.seed, **run.sim)
     sim.reset(robot.nominal_stance(scene.start, scene.terrain))
     start_xy = np.asarray(sim.state().q[:2], dtype=float)
@@ -165,7 +164,9 @@ def _closed_loop(run: RunSpec, terrain: Any, satellite: Any) -> dict[str, Any]:
     }
 
 
-def execute_run(run: RunSpec, terrain: Any = None, satellite: Any = None) -> dict[str, Any]:
+def execute_run(
+    run: RunSpec, terrain: Any = None, satellite: Any = None, robot: Any = None
+) -> dict[str, Any]:
     """Run ``run`` closed loop (AutoApprove operator) and return its row.
 
     Args:
@@ -173,21 +174,29 @@ def execute_run(run: RunSpec, terrain: Any = None, satellite: Any = None) -> dic
         terrain: for a ``terrain`` scenario, its terrain already loaded (else read from
             ``params.path``).
         satellite: likewise for ``params.satellite``.
+        robot: the :class:`~athlete_opt.robot.AthleteModel` to use (a warm worker's, loaded
+            once); None loads it.
 
     Returns:
         The row (keys :data:`ROW_FIELDS`; ``started_at`` / ``ended_at`` in UNIX seconds,
-        ``wall_time_s`` without the worker's first imports): ``success``, ``status`` and
+        ``wall_time_s`` of the run itself, without the worker's imports and robot load):
+        ``success``, ``status`` and
         ``message`` from the executive, or ``success: false``, ``status: "error"`` and
         ``error`` (the typed error's message; for any other exception its type, message and
         traceback, status ``"crashed"``) when the run raised.
     """
-    # the modules first: a fresh worker's imports are not the run's wall time
+    # the modules and the robot first: a fresh worker's set-up is not the run's wall time
     import athlete_opt.executive  # noqa: F401
     import athlete_opt.sim  # noqa: F401
 
     started, t0 = time.time(), time.perf_counter()
     try:
-        measured = _closed_loop(run, terrain, satellite)
+        if robot is None:
+            from athlete_opt.robot import AthleteModel
+
+            robot = AthleteModel.load()
+            started, t0 = time.time(), time.perf_counter()
+        measured = _closed_loop(run, terrain, satellite, robot)
     except AthleteOptError as exc:
         text = f"{type(exc).__name__}: {exc}"
         return error_row(run, "error", text, time.perf_counter() - t0, started)

@@ -1,11 +1,13 @@
-"""Running a campaign on Ray: one task per run, rows streamed back as runs finish.
+"""Running a campaign on Ray: runs spread over warm workers, rows streamed back as they finish.
 
 Local Ray by default (``ray.init(num_cpus=...)``, no dashboard); ``address`` joins a running
 cluster (``"auto"`` or ``"ray://head:10001"``), and the same code then spreads the runs over its
-nodes. Every run is a Ray task in its own worker process (``max_calls=1``: a fresh process per
-run, so that a row never depends on which runs the process did before), with its own seed. A
-worker that dies (segfault, out of memory, node lost) is retried once by Ray; if it dies again
-the run gets a row saying so, and the other runs go on. Rows are appended to
+nodes. By default the runs go to one warm worker per CPU (:mod:`athlete_opt.campaign.pool`: a
+long-lived Ray actor that imports athlete-opt and loads the robot once and then serves run after
+run, each with its own seed). ``fresh_workers=True`` runs every run as a Ray task in a new worker
+process instead (``max_calls=1``), for isolation, at the price of the process start and imports
+per run. Either way a worker that dies (segfault, out of memory, node lost) is retried once;
+if it dies again the run gets a row saying so, and the other runs go on. Rows are appended to
 ``out/results.jsonl`` as they arrive; a rerun with the same ``out`` skips the runs that already
 have a row.
 """
@@ -19,6 +21,7 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
+from athlete_opt.campaign.pool import DIED, first_line, stream_warm
 from athlete_opt.campaign.progress import ProgressBar
 from athlete_opt.campaign.result import (
     FIGURE,
@@ -151,12 +154,22 @@ def _terrain_refs(ray: Any, runs: list[RunSpec]) -> dict[str, tuple[Any, Any]]:
 
 
 def _stream(
-    ray: Any, todo: list[RunSpec], on_row: Any, fn: Any = execute_run, fresh_workers: bool = True
+    ray: Any,
+    todo: list[RunSpec],
+    on_row: Any,
+    fn: Any = execute_run,
+    fresh_workers: bool = False,
 ) -> None:
-    """Submit one task per run and hand each row to ``on_row`` as it finishes."""
-    calls = 1 if fresh_workers else 0  # 0: Ray's default, a worker process serves many tasks
-    remote = ray.remote(num_cpus=1, max_retries=1, max_calls=calls)(fn)
+    """Run ``todo`` and hand each row to ``on_row`` as it finishes.
+
+    ``fresh_workers``: one Ray task per run, each in a new worker process (``max_calls=1``);
+    otherwise a pool of warm workers (:func:`~athlete_opt.campaign.pool.stream_warm`).
+    """
     terrains = _terrain_refs(ray, todo)
+    if not fresh_workers:
+        stream_warm(ray, todo, on_row, terrains, fn=fn)
+        return
+    remote = ray.remote(num_cpus=1, max_retries=1, max_calls=1)(fn)
     pending = {}
     for run in todo:
         args = terrains.get(run.scenario.key, (None, None))
@@ -168,13 +181,10 @@ def _stream(
                 run = pending.pop(ref)
                 try:
                     row = ray.get(ref)
-                except ray.exceptions.RayError as exc:
-                    first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-                    row = error_row(
-                        run,
-                        "worker_died",
-                        f"{type(exc).__name__}: the worker died twice (retried once): {first}",
-                    )
+                except ray.exceptions.RayTaskError as exc:  # the run function raised
+                    row = error_row(run, "crashed", first_line(exc))
+                except ray.exceptions.RayError as exc:  # the worker process died (twice)
+                    row = error_row(run, "worker_died", f"{DIED}: {first_line(exc)}")
                 on_row(row)
     finally:
         for ref in pending:
@@ -188,7 +198,7 @@ def run_campaign(
     address: str | None = None,
     progress: bool | TextIO = True,
     figure: bool = True,
-    fresh_workers: bool = True,
+    fresh_workers: bool = False,
 ) -> CampaignResult:
     """Run every (scenario, seed) of ``spec`` closed loop on Ray and collect the rows.
 
@@ -201,9 +211,10 @@ def run_campaign(
         address: a Ray cluster to join instead (``"auto"``, ``"ray://host:10001"``).
         progress: show a progress bar on stderr (or on the given stream); False for none.
         figure: write ``summary.png`` into ``out``.
-        fresh_workers: every run in a new worker process (the default: a row never depends
-            on what the process ran before); False lets a worker serve several runs, which
-            saves its start-up and imports (seconds) per run.
+        fresh_workers: every run in a new worker process (isolation: nothing of an earlier
+            run can survive in the process) instead of the default warm workers, one per CPU,
+            that import athlete-opt and load the robot once and serve run after run (which
+            saves a process start, the imports and the planners' caches per run).
 
     Returns:
         The :class:`CampaignResult` (its ``rows`` cover every run of the spec with a row in
