@@ -341,7 +341,7 @@ def test_fresh_workers_give_every_run_its_own_process(ray_local):
 def test_a_worker_that_dies_is_retried_once_then_recorded(ray_local, tmp_path, fresh):
     from athlete_opt.campaign.runner import _stream
 
-    spec = CampaignSpec.from_dict({"scenarios": [INVALID], "seeds": [0, 1], **FAST})
+    spec = CampaignSpec.from_dict({"scenarios": [INVALID], "seeds": [0, 1, 2], **FAST})
     attempts = tmp_path / "attempts"
     attempts.mkdir()
 
@@ -349,16 +349,21 @@ def test_a_worker_that_dies_is_retried_once_then_recorded(ray_local, tmp_path, f
         (attempts / f"{run.seed}-{os.getpid()}").touch()
         if run.seed == 1:
             os._exit(1)  # the worker process dies (as a segfault or the OOM killer would)
+        if run.seed == 2:
+            raise RuntimeError("a bug outside execute_run")  # the process lives on
         return execute_run(run, *args)
 
     rows: list[dict] = []
     _stream(ray_local, spec.runs(), rows.append, fn=dies_on_seed_1, fresh_workers=fresh)
     by = {r["seed"]: r for r in rows}
-    assert by[0]["status"] == "error"  # the other run went on
+    assert len(rows) == 3 and by[0]["status"] == "error"  # the other runs went on
     assert by[1]["status"] == "worker_died" and "retried once" in by[1]["error"]
     assert by[1]["success"] is False
     tries = [p.name for p in attempts.iterdir() if p.name.startswith("1-")]
     assert len(tries) == 2  # tried twice, in two processes (the first one died)
+    assert by[2]["status"] == "crashed" and by[2]["success"] is False
+    assert by[2]["error"] == "RuntimeError: a bug outside execute_run"
+    assert len([p for p in attempts.iterdir() if p.name.startswith("2-")]) == 1  # not retried
     assert by[0]["pid"] != os.getpid()
 
 

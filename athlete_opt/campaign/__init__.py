@@ -9,6 +9,8 @@ Typical use::
     res.summary()["overall"]["success_rate"]
     ao.campaign.compare_campaigns("out/field", "out/field_tuned").verdict
 
+The runs go to warm workers (one Ray actor per CPU that imports athlete-opt and loads the robot
+once, :mod:`athlete_opt.campaign.pool`); ``fresh_workers=True`` gives every run a new process.
 Ray is an optional dependency (``pip install 'athlete-opt[campaign]'``); it is imported only
 when a campaign runs, so the spec, summaries, comparisons and figures work without it.
 """

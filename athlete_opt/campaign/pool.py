@@ -131,7 +131,7 @@ def stream_warm(
                 else:
                     row = error_row(run, "worker_died", f"{DIED}: {first_line(exc)}")
             except ray.exceptions.RayError as exc:  # the run function raised, the worker lives
-                row = error_row(run, "crashed", first_line(exc))
+                row = error_row(run, "crashed", first_line(getattr(exc, "cause", None) or exc))
             if row is not None:
                 on_row(row)
             if queue:

@@ -182,7 +182,7 @@ def _stream(
                 try:
                     row = ray.get(ref)
                 except ray.exceptions.RayTaskError as exc:  # the run function raised
-                    row = error_row(run, "crashed", first_line(exc))
+                    row = error_row(run, "crashed", first_line(getattr(exc, "cause", None) or exc))
                 except ray.exceptions.RayError as exc:  # the worker process died (twice)
                     row = error_row(run, "worker_died", f"{DIED}: {first_line(exc)}")
                 on_row(row)
