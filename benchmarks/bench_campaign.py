@@ -10,7 +10,7 @@ the rows agree with the reference's (same outcomes, same commands). Ray's start 
 
     python benchmarks/bench_campaign.py                  # the figures above (JSON)
     python benchmarks/bench_campaign.py --spec benchmarks/campaigns/ledge_atlas.json \\
-        --out out/campaign/ledge_atlas --num-cpus 2      # a campaign; prints its summary
+        --out out/campaign/ledge_atlas --num-cpus 2      # a campaign: summary JSON + table
     python benchmarks/bench_campaign.py --spec benchmarks/campaigns/base_camp_seeds.json \\
         --seeds 0 --out out/campaign/bc0                 # a subset of it (resumable: --out)
 """
@@ -24,7 +24,14 @@ import sys
 import time
 from pathlib import Path
 
-from athlete_opt.campaign import CampaignSpec, execute_run, load_spec, run_campaign, start_ray
+from athlete_opt.campaign import (
+    CampaignSpec,
+    execute_run,
+    format_table,
+    load_spec,
+    run_campaign,
+    start_ray,
+)
 
 CPUS = 2
 SPEC = {
@@ -117,6 +124,7 @@ def main(argv: list[str]) -> int:
             spec, out=args.out, num_cpus=args.num_cpus, fresh_workers=args.fresh_workers
         )
         print(json.dumps(res.summary()))
+        print(format_table(res.summary()), file=sys.stderr)
         return 0
     print(json.dumps(figures(tuple(args.modes.split(",")))))
     return 0
