@@ -32,6 +32,7 @@ from athlete_opt.campaign import (
     run_campaign,
     start_ray,
 )
+from athlete_opt.errors import InvalidInput
 
 CPUS = 2
 SPEC = {
@@ -100,10 +101,14 @@ def subset(spec: CampaignSpec, seeds: str | None, scenarios: str | None) -> Camp
     data = spec.to_dict()
     if seeds:
         want = {int(s) for s in seeds.split(",")}
+        if not want <= set(spec.seeds):
+            raise InvalidInput(f"--seeds {sorted(want - set(spec.seeds))}: not in {spec.seeds}")
         data["seeds"] = [s for s in data["seeds"] if s in want]
     if scenarios:
         want_s = set(scenarios.split(","))
         keys = [s.key for s in spec.scenarios]
+        if not want_s <= set(keys):
+            raise InvalidInput(f"--scenarios {sorted(want_s - set(keys))}: not in {keys}")
         data["scenarios"] = [d for d, k in zip(data["scenarios"], keys, strict=True) if k in want_s]
     return CampaignSpec.from_dict(data)
 
@@ -119,7 +124,11 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--modes", default="warm,fresh", help="figures: warm,fresh")
     args = ap.parse_args(argv)
     if args.spec:
-        spec = subset(load_spec(Path(args.spec)), args.seeds, args.scenarios)
+        try:
+            spec = subset(load_spec(Path(args.spec)), args.seeds, args.scenarios)
+        except InvalidInput as exc:
+            print(f"bench_campaign: error: {exc}", file=sys.stderr)
+            return 2
         res = run_campaign(
             spec, out=args.out, num_cpus=args.num_cpus, fresh_workers=args.fresh_workers
         )
