@@ -34,7 +34,7 @@ DIED = "the worker died twice (retried once)"
 def first_line(exc: BaseException) -> str:
     """``Type: first line of the message`` of an exception."""
     text = str(exc).strip()
-    return f"{type(exc).__name__}: {text.splitlines()[0] if text else ''}".rstrip(": ")
+    return f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
 
 
 class WarmWorker:
@@ -121,7 +121,9 @@ def stream_warm(
             row = None
             try:
                 row = ray.get(ready[0])
-            except ray.exceptions.RayActorError as exc:  # the worker process died
+            except ray.exceptions.RayTaskError as exc:  # the run function raised, worker alive
+                row = error_row(run, "crashed", first_line(getattr(exc, "cause", None) or exc))
+            except ray.exceptions.RayError as exc:  # the worker died (crash, OOM kill, node lost)
                 workers.remove(w)
                 ray.kill(w)
                 w = None
@@ -130,8 +132,6 @@ def stream_warm(
                     queue.appendleft(run)
                 else:
                     row = error_row(run, "worker_died", f"{DIED}: {first_line(exc)}")
-            except ray.exceptions.RayError as exc:  # the run function raised, the worker lives
-                row = error_row(run, "crashed", first_line(getattr(exc, "cause", None) or exc))
             if row is not None:
                 on_row(row)
             if queue:
