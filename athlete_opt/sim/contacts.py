@@ -170,46 +170,45 @@ class HeightField:
         return self._mu[r, c], self._slip[r, c]
 
 
-def _contact_step(
-    hom: np.ndarray,
-    vel: np.ndarray,
+def _contact_law(
+    homs: list,
+    vels: list,
     radii: list[float],
     z: np.ndarray,
     mu_grid: np.ndarray,
     slip_grid: np.ndarray,
     prm: tuple[float, ...],
-    st: np.ndarray,
-    out: np.ndarray,
+    sts: list[list[float]],
+    outs: list,
 ) -> bool:
     """One time step of the six contacts: see :meth:`WheelContacts.compute`.
 
-    ``prm = (res, ox, oy, cols - 1, rows - 1, K, D, K_t, D_t, dt)``; ``st`` is the ``(6, 19)``
-    state (bristle, normal, point, force, f_n, sliding, slip speed, mu, slippery, mu's xy),
-    updated in place, and ``out`` the ``(6, 6)`` wrenches, written in place.
+    ``homs[i]`` is wheel ``i``'s placement as nested lists (at least the rows 0-2 of its
+    homogeneous matrix), ``vels[i]`` its local spatial velocity ``[v; w]`` as a list;
+    ``prm = (res, ox, oy, cols - 1, rows - 1, K, D, K_t, D_t, dt)``; ``sts`` is the per-wheel
+    state (19 floats: bristle, normal, point, force, f_n, sliding, slip speed, mu, slippery,
+    mu's xy), updated in place; ``outs[i]`` gets the wheel's local wrench as a 6-tuple, or
+    ``None`` when it is out of contact and already had no force. Returns whether a wheel slides.
 
-    Plain Python floats: six contacts are too few for numpy's per-call overhead (a ``(6, 3)``
-    ufunc costs about as much as the whole scalar law of one contact), so the inputs are read
-    once as nested lists, the arithmetic runs on floats and the results go back in two
-    block assignments.
+    Plain Python floats on lists that live across steps: six contacts are too few for numpy's
+    per-call overhead (a ``(6, 3)`` ufunc costs about as much as the whole scalar law of one
+    contact), and converting the state to and from arrays every step would cost as much again.
     """
     res, ox, oy, cmax, rmax, k, dmp, kt, dtn, dt = prm
     cols, rows = int(cmax) + 1, int(rmax) + 1
     zi = z.item
+    sqrt = math.sqrt
     any_slide = False
-    sts = st.tolist()
-    outs = out.tolist()
-    homs = hom.tolist()
-    vels = vel.tolist()
     for i in range(6):
         s = sts[i]
         h0, h1, h2 = homs[i][0], homs[i][1], homs[i][2]
-        r00, r01, r02, cx = h0
-        r10, r11, r12, cy = h1
-        r20, r21, r22, cz = h2
+        r00, r01, r02, cx = h0[0], h0[1], h0[2], h0[3]
+        r10, r11, r12, cy = h1[0], h1[1], h1[2], h1[3]
+        r20, r21, r22, cz = h2[0], h2[1], h2[2], h2[3]
         nx, ny, nz = s[3], s[4], s[5]
         na = nx * r01 + ny * r11 + nz * r21
         dx, dy, dz = nx - na * r01, ny - na * r11, nz - na * r21
-        dn = math.sqrt(dx * dx + dy * dy + dz * dz)
+        dn = sqrt(dx * dx + dy * dy + dz * dz)
         if dn < 1e-9:
             dx, dy, dz, dn = 0.0, 0.0, 1.0, 1.0
         sc = -radii[i] / dn
@@ -232,16 +231,22 @@ def _contact_step(
         h = (1.0 - ty) * ((1.0 - tx) * z00 + tx * z01) + ty * ((1.0 - tx) * z10 + tx * z11)
         gx = ((1.0 - ty) * (z01 - z00) + ty * (z11 - z10)) / res
         gy = ((1.0 - tx) * (z10 - z00) + tx * (z11 - z01)) / res
-        inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
+        inv = 1.0 / sqrt(1.0 + gx * gx + gy * gy)
         nx, ny, nz = -gx * inv, -gy * inv, inv
-        s[3], s[4], s[5] = nx, ny, nz
-        s[6], s[7], s[8] = px, py, pz
+        s[3] = nx
+        s[4] = ny
+        s[5] = nz
+        s[6] = px
+        s[7] = py
+        s[8] = pz
         pen = (h - pz) * nz
         if pen <= 0.0:
             if s[12] != 0.0 or s[0] != 0.0 or s[1] != 0.0 or s[2] != 0.0:
                 s[0:3] = _ZERO3
                 s[9:15] = _ZERO6
                 outs[i] = _ZERO6
+            else:
+                outs[i] = None
             continue
         # material-point velocity: R v_l + (R w_l) x (p - c)
         vl0, vl1, vl2, wl0, wl1, wl2 = vels[i]
@@ -264,29 +269,31 @@ def _contact_step(
             rr = 0 if rr < 0 else (rows - 1 if rr > rows - 1 else rr)
             s[15] = mu_grid.item(rr, cc)
             s[16] = slip_grid.item(rr, cc)
-            s[17], s[18] = px, py
+            s[17] = px
+            s[18] = py
         ux, uy, uz = s[0] + tvx * dt, s[1] + tvy * dt, s[2] + tvz * dt
         un = ux * nx + uy * ny + uz * nz
         ux, uy, uz = ux - un * nx, uy - un * ny, uz - un * nz
         fx, fy, fz = -kt * ux - dtn * tvx, -kt * uy - dtn * tvy, -kt * uz - dtn * tvz
-        fmag = math.sqrt(fx * fx + fy * fy + fz * fz)
+        fmag = sqrt(fx * fx + fy * fy + fz * fz)
         cap = s[15] * fn
-        sliding = fmag > cap
-        if sliding:
+        if fmag > cap:
             sl = cap / fmag
             fx, fy, fz = fx * sl, fy * sl, fz * sl
             ux, uy, uz = -fx / kt, -fy / kt, -fz / kt
             any_slide = True
+            s[13] = 1.0
+        else:
+            s[13] = 0.0
         fx, fy, fz = fx + fn * nx, fy + fn * ny, fz + fn * nz
-        s[0:3] = ux, uy, uz
-        s[9:15] = (
-            fx,
-            fy,
-            fz,
-            fn,
-            1.0 if sliding else 0.0,
-            math.sqrt(tvx * tvx + tvy * tvy + tvz * tvz),
-        )
+        s[0] = ux
+        s[1] = uy
+        s[2] = uz
+        s[9] = fx
+        s[10] = fy
+        s[11] = fz
+        s[12] = fn
+        s[14] = sqrt(tvx * tvx + tvy * tvy + tvz * tvz)
         # torque about c: (p - c) x f; then both to the local frame (R^T)
         mx, my, mz = ey * fz - ez * fy, ez * fx - ex * fz, ex * fy - ey * fx
         outs[i] = (
@@ -297,8 +304,6 @@ def _contact_step(
             r01 * mx + r11 * my + r21 * mz,
             r02 * mx + r12 * my + r22 * mz,
         )
-    st[:] = sts
-    out[:] = outs
     return any_slide
 
 
@@ -310,20 +315,17 @@ class WheelContacts:
         radii: true rolling radius of each wheel ``(6,)`` [m].
         params: the penalty parameters.
 
-    The state lives in one ``(6, 19)`` array that each step updates in place; the
-    attributes ``u``, ``normal``, ``point``, ``force`` (``(6, 3)``), ``fn``, ``slip_speed``,
-    ``mu`` (``(6,)``) are views of it, ``sliding`` and ``slippery`` are ``(6,)`` bool copies.
-    The properties return copies.
+    The state lives in six lists of 19 Python floats that each step updates in place (the
+    contact law runs on floats); the attributes ``u``, ``normal``, ``point``, ``force``
+    (``(6, 3)``), ``fn``, ``slip_speed``, ``mu``, ``sliding`` and ``slippery`` (``(6,)``) are
+    arrays built from it when read.
     """
 
     def __init__(self, ground: HeightField, radii: np.ndarray, params: ContactParams) -> None:
         self.ground = ground
         self.radii = np.array(radii, dtype=float)
+        self._radii = self.radii.tolist()
         self.params = params
-        self._state = np.zeros((6, _STATE))
-        st = self._state
-        self.u, self.normal, self.point, self.force = st[:, _U], st[:, _N], st[:, _P], st[:, _F]
-        self.fn, self.slip_speed, self.mu = st[:, _FN], st[:, _SPEED], st[:, _MU]
         g = ground
         self._prm = (
             g._res,
@@ -336,65 +338,154 @@ class WheelContacts:
             params.tangential_stiffness,
             params.tangential_damping,
         )
+        self._prm_dt: tuple[float, ...] = ()
+        self._outs: list = [None] * 6
         self._wrench = np.zeros((6, 6))
         self.reset()
 
     def reset(self) -> None:
         """Release every bristle and forget the last normals."""
-        st = self._state
-        st[:] = 0.0
-        st[:, _N] = (0.0, 0.0, 1.0)
-        st[:, _MU] = 0.8
-        st[:, _MUX] = math.inf
-        st[:, _MUY] = math.inf
+        row = [0.0] * _STATE
+        row[5] = 1.0  # normal (0, 0, 1)
+        row[_MU] = 0.8
+        row[_MUX] = math.inf
+        row[_MUY] = math.inf
+        self._s = [list(row) for _ in range(6)]
         self._wrench[:] = 0.0
+        self._outs[:] = [None] * 6
         self.any_sliding = False
+
+    def _cols(self, cols: slice | int) -> np.ndarray:
+        return np.array(self._s)[:, cols]
+
+    @property
+    def u(self) -> np.ndarray:
+        """Bristle displacements ``(6, 3)`` [m], world frame (a new array)."""
+        return self._cols(_U)
+
+    @property
+    def normal(self) -> np.ndarray:
+        """Terrain normals under the wheels ``(6, 3)`` (a new array)."""
+        return self._cols(_N)
+
+    @property
+    def point(self) -> np.ndarray:
+        """Contact points ``(6, 3)`` [m] (a new array)."""
+        return self._cols(_P)
+
+    @property
+    def force(self) -> np.ndarray:
+        """Ground reactions ``(6, 3)`` [N], world frame (a new array)."""
+        return self._cols(_F)
+
+    @property
+    def fn(self) -> np.ndarray:
+        """Normal forces ``(6,)`` [N] (a new array)."""
+        return np.array([s[_FN] for s in self._s])
+
+    @property
+    def slip_speed(self) -> np.ndarray:
+        """Tangential speed of each contact's material point ``(6,)`` [m/s] (a new array)."""
+        return np.array([s[_SPEED] for s in self._s])
+
+    @property
+    def mu(self) -> np.ndarray:
+        """Friction coefficient under each wheel ``(6,)`` [-] (a new array)."""
+        return np.array([s[_MU] for s in self._s])
+
+    def normal_force(self, leg: int) -> float:
+        """Normal force on wheel ``leg`` [N]."""
+        return self._s[leg][_FN]
+
+    def add_slide(self, slide: list[float], dt: float) -> None:
+        """Add ``slip speed * dt`` to ``slide[i]`` for every sliding wheel ``i``."""
+        for i, s in enumerate(self._s):
+            if s[_SLIDE] != 0.0:
+                slide[i] += s[_SPEED] * dt
 
     @property
     def sliding(self) -> np.ndarray:
         """Whether each wheel slides ``(6,)`` bool."""
-        return self._state[:, _SLIDE] != 0.0
+        return np.array([s[_SLIDE] != 0.0 for s in self._s])
 
     @property
     def slippery(self) -> np.ndarray:
         """Whether each wheel is on a slippery cell ``(6,)`` bool."""
-        return self._state[:, _SLIPPERY] != 0.0
+        return np.array([s[_SLIPPERY] != 0.0 for s in self._s])
 
     @property
     def forces(self) -> np.ndarray:
         """Ground reaction on each wheel ``(6, 3)`` [N], world frame."""
-        return self.force.copy()
+        return self.force
 
     @property
     def normal_forces(self) -> np.ndarray:
         """Normal force on each wheel ``(6,)`` [N]."""
-        return self.fn.copy()
+        return self.fn
 
     @property
     def points(self) -> np.ndarray:
         """Contact (lowest rim) point of each wheel ``(6, 3)`` [m]."""
-        return self.point.copy()
+        return self.point
 
     @property
     def normals(self) -> np.ndarray:
         """Terrain normal under each wheel ``(6, 3)``."""
-        return self.normal.copy()
+        return self.normal
 
     @property
     def bristles(self) -> np.ndarray:
         """Bristle (elastic tangential) displacement of each wheel ``(6, 3)`` [m]."""
-        return self.u.copy()
+        return self.u
 
     @property
     def friction(self) -> np.ndarray:
         """Friction coefficient under each wheel ``(6,)`` [-]."""
-        return self.mu.copy()
+        return self.mu
+
+    def set_dt(self, dt: float) -> None:
+        """The time step [s] :meth:`step` integrates the bristles over."""
+        self._prm_dt = (*self._prm, float(dt))
+
+    def step(self, placements: list, velocities: list, wrenches: list) -> None:
+        """One physics step on Pinocchio objects: the simulator's tight loop.
+
+        Args:
+            placements: the six wheel joint placements (``pinocchio.SE3`` references into the
+                forward-kinematics data, world frame).
+            velocities: the six wheel body velocities (``pinocchio.Motion`` references, local).
+            wrenches: the six external forces (``pinocchio.Force`` references) ABA reads: set
+                to the contact wrenches in the wheel joints' local frames (left untouched for
+                a wheel that had and has no force).
+
+        The bristles advance by the time step of :meth:`set_dt`.
+        """
+        g = self.ground
+        outs = self._outs
+        self.any_sliding = _contact_law(
+            [m.np.tolist() for m in placements],
+            [w.np.tolist() for w in velocities],
+            self._radii,
+            g._z,
+            g._mu,
+            g._slipf,
+            self._prm_dt,
+            self._s,
+            outs,
+        )
+        wrench = self._wrench
+        for i in range(6):
+            o = outs[i]
+            if o is not None:
+                wrench[i] = o
+                wrenches[i].vector = wrench[i]
 
     def compute(self, hom: np.ndarray, vel: np.ndarray, dt: float) -> np.ndarray:
         """Contact wrenches for one time step, and advance the bristles by ``dt``.
 
-        The contact law runs on Python floats (about 25 us for the six contacts, against
-        about 110 us on ``(6, 3)`` numpy arrays, where each ufunc call costs a microsecond).
+        The same law as :meth:`step`, on arrays: the contact law runs on Python floats
+        (about 25 us for the six contacts, against about 110 us on ``(6, 3)`` numpy arrays,
+        where each ufunc call costs a microsecond).
 
         Args:
             hom: wheel joint placements ``(6, 4, 4)`` (homogeneous, world frame).
@@ -406,15 +497,19 @@ class WheelContacts:
             wheel joint's local frame (the same array every call: copy it to keep it).
         """
         g = self.ground
-        self.any_sliding = _contact_step(
-            hom,
-            vel,
-            self.radii.tolist(),
+        outs = self._outs
+        self.any_sliding = _contact_law(
+            np.asarray(hom, dtype=float).tolist(),
+            np.asarray(vel, dtype=float).tolist(),
+            self._radii,
             g._z,
             g._mu,
             g._slipf,
             (*self._prm, float(dt)),
-            self._state,
-            self._wrench,
+            self._s,
+            outs,
         )
+        for i in range(6):
+            if outs[i] is not None:
+                self._wrench[i] = outs[i]
         return self._wrench

@@ -331,6 +331,7 @@ class Simulator:
         self._kdata = self._model.createData()
         self.servos = Servos(robot, gains if gains is not None else ServoGains(), self.dt)
         self.contacts = WheelContacts(self.ground, self.wheel_radii, self.contact_params)
+        self.contacts.set_dt(self.dt)
         self._wheel_jids = [robot.joint_id(f"leg{i}_wheel") for i in range(6)]
         self._ankle_jids = [robot.joint_id(f"leg{i}_ankle_roll") for i in range(6)]
         self._foot_fids = [robot.frame_id(f"leg{i}_foot") for i in range(6)]
@@ -341,8 +342,6 @@ class Simulator:
         self._wheel_m = [self._data.oMi[j] for j in self._wheel_jids]
         self._wheel_v = [self._data.v[j] for j in self._wheel_jids]
         self._wheel_f = [self._fext[j] for j in self._wheel_jids]
-        self._hom = np.zeros((6, 4, 4))
-        self._vel = np.zeros((6, 6))
         self._sat_buf = np.zeros(self._model.nv - 6, dtype=bool)
         self._servo_work = np.zeros(self._model.nv - 6)
         self.mass = float(robot.mass)
@@ -423,7 +422,7 @@ class Simulator:
 
     def sensed(self, leg: int) -> float:
         """Force-sensor reading of ``leg`` now [N] (true normal force + drift bias)."""
-        return float(self.contacts.fn[leg] + self.faults.bias[leg])
+        return float(self.contacts.normal_force(leg) + self.faults.bias[leg])
 
     def sensed_forces(self) -> np.ndarray:
         """Force-sensor readings ``(6,)`` [N] now (true normal forces + drift biases)."""
@@ -511,11 +510,12 @@ class Simulator:
         n = self._substeps
         q, v = self._q, self._v
         wheel_m, wheel_v, wheel_f = self._wheel_m, self._wheel_v, self._wheel_f
-        hom, vel = self._hom, self._vel
         fext = self._fext
         srv = self.servos
         kp, kd, lim = srv.kp, srv.kd, srv.limit
         cont = self.contacts
+        contact_step = cont.step
+        fk, aba, integrate = pin.forwardKinematics, pin.aba, pin.integrate
         vref = (qb - qa) / (n * dt)
         step = (qb - qa) / n
         tau = self._tau
@@ -524,13 +524,8 @@ class Simulator:
         work = self._servo_work
         a = self._acc
         for k in range(1, n + 1):
-            pin.forwardKinematics(m, d, q, v)
-            for i in range(6):
-                hom[i] = wheel_m[i].homogeneous
-                vel[i] = wheel_v[i].vector
-            wrench = cont.compute(hom, vel, dt)
-            for i in range(6):
-                wheel_f[i].vector = wrench[i]
+            fk(m, d, q, v)
+            contact_step(wheel_m, wheel_v, wheel_f)
             if crane is not None:
                 fext[1] = self._crane_wrench(q, v, *crane)
             any_sat = servo_step(kp, kd, lim, tau_ff, qa, step, k, q, v, vref, dt, tau, sat, work)
@@ -540,17 +535,14 @@ class Simulator:
                     m.armature = self._arm
                     self._sat = sat.copy()
                 self._any_sat = any_sat
-            a = pin.aba(m, d, q, v, tau, fext)
+            a = aba(m, d, q, v, tau, fext)
             v = v + dt * a
-            q = pin.integrate(m, q, dt * v)
+            q = integrate(m, q, dt * v)
             if self._any_sat or self._sat_time_any:
                 self._sat_time = (self._sat_time + dt) * sat
                 self._sat_time_any = self._any_sat
             if cont.any_sliding:
-                slide, sl, sp = self._slide, cont.sliding, cont.slip_speed
-                for i in range(6):
-                    if sl[i]:
-                        slide[i] += sp[i] * dt
+                cont.add_slide(self._slide, dt)
         if crane is not None:
             fext[1] = pin.Force.Zero()
         self._tau_applied = np.clip(tau[6:] - self._arm[6:] * a[6:], -lim, lim)
@@ -640,6 +632,8 @@ class Simulator:
         self._sat_time_any = False
         self._slide = np.zeros(6)
         self.contacts.reset()
+        for f in self._wheel_f:
+            f.setZero()
         self.faults._reset()
         if self.limits.load_distribution:  # the feet of the stance that touch the ground
             self.loads.prime(q, stance.contacts & (pen > -0.02), stance.normals)
