@@ -171,28 +171,32 @@ class HeightField:
 
 
 def _contact_law(
-    homs: list,
-    vels: list,
+    rots: list[np.ndarray],
+    centres: list[np.ndarray],
+    vels: list[np.ndarray],
     radii: list[float],
     z: np.ndarray,
     mu_grid: np.ndarray,
     slip_grid: np.ndarray,
     prm: tuple[float, ...],
     sts: list[list[float]],
-    outs: list,
+    outs: list[np.ndarray],
 ) -> bool:
     """One time step of the six contacts: see :meth:`WheelContacts.compute`.
 
-    ``homs[i]`` is wheel ``i``'s placement as nested lists (at least the rows 0-2 of its
-    homogeneous matrix), ``vels[i]`` its local spatial velocity ``[v; w]`` as a list;
+    ``rots[i]`` ``(3, 3)`` and ``centres[i]`` ``(3,)`` are wheel ``i``'s joint placement (world
+    frame), ``vels[i]`` ``(6,)`` its body velocity ``[v; w]`` in its joint frame (read only when
+    the wheel touches the ground) -- views into Pinocchio's data in the simulator's loop;
     ``prm = (res, ox, oy, cols - 1, rows - 1, K, D, K_t, D_t, dt)``; ``sts`` is the per-wheel
     state (19 floats: bristle, normal, point, force, f_n, sliding, slip speed, mu, slippery,
-    mu's xy), updated in place; ``outs[i]`` gets the wheel's local wrench as a 6-tuple, or
-    ``None`` when it is out of contact and already had no force. Returns whether a wheel slides.
+    mu's xy), updated in place; ``outs[i]`` ``(6,)`` gets the wheel's wrench in its joint frame
+    (left at zero while the wheel has no force). Returns whether a wheel slides.
 
     Plain Python floats on lists that live across steps: six contacts are too few for numpy's
     per-call overhead (a ``(6, 3)`` ufunc costs about as much as the whole scalar law of one
-    contact), and converting the state to and from arrays every step would cost as much again.
+    contact). The rim geometry, the material-point velocity and the wrench are worked out in the
+    wheel frame, where the axle is ``e_y`` (fewer products than in the world frame); the
+    terrain, the normal force and the bristle in the world frame.
     """
     res, ox, oy, cmax, rmax, k, dmp, kt, dtn, dt = prm
     cols, rows = int(cmax) + 1, int(rmax) + 1
@@ -201,18 +205,23 @@ def _contact_law(
     any_slide = False
     for i in range(6):
         s = sts[i]
-        h0, h1, h2 = homs[i][0], homs[i][1], homs[i][2]
-        r00, r01, r02, cx = h0[0], h0[1], h0[2], h0[3]
-        r10, r11, r12, cy = h1[0], h1[1], h1[2], h1[3]
-        r20, r21, r22, cz = h2[0], h2[1], h2[2], h2[3]
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rots[i].tolist()
+        cx, cy, cz = centres[i].tolist()
+        # the last normal in the wheel frame: the rim point is along -(its part off the axle)
         nx, ny, nz = s[3], s[4], s[5]
-        na = nx * r01 + ny * r11 + nz * r21
-        dx, dy, dz = nx - na * r01, ny - na * r11, nz - na * r21
-        dn = sqrt(dx * dx + dy * dy + dz * dz)
-        if dn < 1e-9:
-            dx, dy, dz, dn = 0.0, 0.0, 1.0, 1.0
-        sc = -radii[i] / dn
-        ex, ey, ez = sc * dx, sc * dy, sc * dz  # p - c
+        lx = r00 * nx + r10 * ny + r20 * nz
+        lz = r02 * nx + r12 * ny + r22 * nz
+        dn = sqrt(lx * lx + lz * lz)
+        rad = radii[i]
+        if dn < 1e-9:  # the axle along the normal (wheel flat on the ground): straight down
+            exl, eyl, ezl = r20 * -rad, r21 * -rad, r22 * -rad
+            ex, ey, ez = 0.0, 0.0, -rad
+        else:
+            sc = -rad / dn
+            exl, eyl, ezl = sc * lx, 0.0, sc * lz  # p - c, wheel frame
+            ex = r00 * exl + r02 * ezl
+            ey = r10 * exl + r12 * ezl
+            ez = r20 * exl + r22 * ezl
         px, py, pz = cx + ex, cy + ey, cz + ez
         # bilinear height and gradient of the cell under p (border cells extend)
         fc = (px - ox) / res
@@ -244,18 +253,16 @@ def _contact_law(
             if s[12] != 0.0 or s[0] != 0.0 or s[1] != 0.0 or s[2] != 0.0:
                 s[0:3] = _ZERO3
                 s[9:15] = _ZERO6
-                outs[i] = _ZERO6
-            else:
-                outs[i] = None
+                outs[i][:] = 0.0
             continue
-        # material-point velocity: R v_l + (R w_l) x (p - c)
-        vl0, vl1, vl2, wl0, wl1, wl2 = vels[i]
-        wx = r00 * wl0 + r01 * wl1 + r02 * wl2
-        wy = r10 * wl0 + r11 * wl1 + r12 * wl2
-        wz = r20 * wl0 + r21 * wl1 + r22 * wl2
-        vx = r00 * vl0 + r01 * vl1 + r02 * vl2 + wy * ez - wz * ey
-        vy = r10 * vl0 + r11 * vl1 + r12 * vl2 + wz * ex - wx * ez
-        vz = r20 * vl0 + r21 * vl1 + r22 * vl2 + wx * ey - wy * ex
+        # material-point velocity R (v_l + w_l x e_l)
+        vl0, vl1, vl2, wl0, wl1, wl2 = vels[i].tolist()
+        a0 = vl0 + wl1 * ezl - wl2 * eyl
+        a1 = vl1 + wl2 * exl - wl0 * ezl
+        a2 = vl2 + wl0 * eyl - wl1 * exl
+        vx = r00 * a0 + r01 * a1 + r02 * a2
+        vy = r10 * a0 + r11 * a1 + r12 * a2
+        vz = r20 * a0 + r21 * a1 + r22 * a2
         vn = vx * nx + vy * ny + vz * nz
         tvx, tvy, tvz = vx - vn * nx, vy - vn * ny, vz - vn * nz
         fn = k * pen - dmp * vn
@@ -294,15 +301,17 @@ def _contact_law(
         s[11] = fz
         s[12] = fn
         s[14] = sqrt(tvx * tvx + tvy * tvy + tvz * tvz)
-        # torque about c: (p - c) x f; then both to the local frame (R^T)
-        mx, my, mz = ey * fz - ez * fy, ez * fx - ex * fz, ex * fy - ey * fx
-        outs[i] = (
-            r00 * fx + r10 * fy + r20 * fz,
-            r01 * fx + r11 * fy + r21 * fz,
-            r02 * fx + r12 * fy + r22 * fz,
-            r00 * mx + r10 * my + r20 * mz,
-            r01 * mx + r11 * my + r21 * mz,
-            r02 * mx + r12 * my + r22 * mz,
+        # the wrench in the wheel frame: R^T f and e_l x R^T f
+        gx = r00 * fx + r10 * fy + r20 * fz
+        gy = r01 * fx + r11 * fy + r21 * fz
+        gz = r02 * fx + r12 * fy + r22 * fz
+        outs[i][:] = (
+            gx,
+            gy,
+            gz,
+            eyl * gz - ezl * gy,
+            ezl * gx - exl * gz,
+            exl * gy - eyl * gx,
         )
     return any_slide
 
@@ -339,7 +348,6 @@ class WheelContacts:
             params.tangential_damping,
         )
         self._prm_dt: tuple[float, ...] = ()
-        self._outs: list = [None] * 6
         self._wrench = np.zeros((6, 6))
         self.reset()
 
@@ -352,7 +360,6 @@ class WheelContacts:
         row[_MUY] = math.inf
         self._s = [list(row) for _ in range(6)]
         self._wrench[:] = 0.0
-        self._outs[:] = [None] * 6
         self.any_sliding = False
 
     def _cols(self, cols: slice | int) -> np.ndarray:
@@ -447,45 +454,51 @@ class WheelContacts:
         """The time step [s] :meth:`step` integrates the bristles over."""
         self._prm_dt = (*self._prm, float(dt))
 
-    def step(self, placements: list, velocities: list, wrenches: list) -> None:
-        """One physics step on Pinocchio objects: the simulator's tight loop.
+    def bind(self, placements: list, velocities: list, wrenches: list) -> None:
+        """Tie :meth:`step` to Pinocchio objects: the simulator's tight loop.
 
         Args:
             placements: the six wheel joint placements (``pinocchio.SE3`` references into the
                 forward-kinematics data, world frame).
             velocities: the six wheel body velocities (``pinocchio.Motion`` references, local).
-            wrenches: the six external forces (``pinocchio.Force`` references) ABA reads: set
-                to the contact wrenches in the wheel joints' local frames (left untouched for
-                a wheel that had and has no force).
+            wrenches: the six external forces (``pinocchio.Force`` references) ABA reads.
 
-        The bristles advance by the time step of :meth:`set_dt`.
+        The law reads and writes them through numpy views of their memory (no conversion per
+        step), so the references must stay valid (the same Pinocchio ``Data``).
+        """
+        self._rots = [m.rotation for m in placements]
+        self._centres = [m.translation for m in placements]
+        self._vels = [w.vector for w in velocities]
+        self._outs = [f.vector for f in wrenches]
+        for f in self._outs:
+            f[:] = 0.0
+
+    def step(self) -> None:
+        """One physics step on the objects of :meth:`bind`.
+
+        Their contact wrenches are set (in the wheel joints' local frames) and the bristles
+        advance by the step of :meth:`set_dt`.
         """
         g = self.ground
-        outs = self._outs
         self.any_sliding = _contact_law(
-            [m.np.tolist() for m in placements],
-            [w.np.tolist() for w in velocities],
+            self._rots,
+            self._centres,
+            self._vels,
             self._radii,
             g._z,
             g._mu,
             g._slipf,
             self._prm_dt,
             self._s,
-            outs,
+            self._outs,
         )
-        wrench = self._wrench
-        for i in range(6):
-            o = outs[i]
-            if o is not None:
-                wrench[i] = o
-                wrenches[i].vector = wrench[i]
 
     def compute(self, hom: np.ndarray, vel: np.ndarray, dt: float) -> np.ndarray:
         """Contact wrenches for one time step, and advance the bristles by ``dt``.
 
-        The same law as :meth:`step`, on arrays: the contact law runs on Python floats
-        (about 25 us for the six contacts, against about 110 us on ``(6, 3)`` numpy arrays,
-        where each ufunc call costs a microsecond).
+        The same law as :meth:`step`, on arrays. It runs on Python floats (about 25 us for
+        the six contacts, against about 110 us on ``(6, 3)`` numpy arrays, where each ufunc
+        call costs a microsecond).
 
         Args:
             hom: wheel joint placements ``(6, 4, 4)`` (homogeneous, world frame).
@@ -497,19 +510,19 @@ class WheelContacts:
             wheel joint's local frame (the same array every call: copy it to keep it).
         """
         g = self.ground
-        outs = self._outs
+        hom = np.asarray(hom, dtype=float)
+        vel = np.asarray(vel, dtype=float)
+        w = self._wrench
         self.any_sliding = _contact_law(
-            np.asarray(hom, dtype=float).tolist(),
-            np.asarray(vel, dtype=float).tolist(),
+            [hom[i, :3, :3] for i in range(6)],
+            [hom[i, :3, 3] for i in range(6)],
+            [vel[i] for i in range(6)],
             self._radii,
             g._z,
             g._mu,
             g._slipf,
             (*self._prm, float(dt)),
             self._s,
-            outs,
+            [w[i] for i in range(6)],
         )
-        for i in range(6):
-            if outs[i] is not None:
-                self._wrench[i] = outs[i]
-        return self._wrench
+        return w

@@ -342,6 +342,7 @@ class Simulator:
         self._wheel_m = [self._data.oMi[j] for j in self._wheel_jids]
         self._wheel_v = [self._data.v[j] for j in self._wheel_jids]
         self._wheel_f = [self._fext[j] for j in self._wheel_jids]
+        self.contacts.bind(self._wheel_m, self._wheel_v, self._wheel_f)
         self._sat_buf = np.zeros(self._model.nv - 6, dtype=bool)
         self._servo_work = np.zeros(self._model.nv - 6)
         self.mass = float(robot.mass)
@@ -509,13 +510,13 @@ class Simulator:
         dt = self.dt
         n = self._substeps
         q, v = self._q, self._v
-        wheel_m, wheel_v, wheel_f = self._wheel_m, self._wheel_v, self._wheel_f
         fext = self._fext
         srv = self.servos
         kp, kd, lim = srv.kp, srv.kd, srv.limit
         cont = self.contacts
         contact_step = cont.step
         fk, aba, integrate = pin.forwardKinematics, pin.aba, pin.integrate
+        world = pin.Convention.WORLD
         vref = (qb - qa) / (n * dt)
         step = (qb - qa) / n
         tau = self._tau
@@ -525,7 +526,7 @@ class Simulator:
         a = self._acc
         for k in range(1, n + 1):
             fk(m, d, q, v)
-            contact_step(wheel_m, wheel_v, wheel_f)
+            contact_step()
             if crane is not None:
                 fext[1] = self._crane_wrench(q, v, *crane)
             any_sat = servo_step(kp, kd, lim, tau_ff, qa, step, k, q, v, vref, dt, tau, sat, work)
@@ -535,7 +536,7 @@ class Simulator:
                     m.armature = self._arm
                     self._sat = sat.copy()
                 self._any_sat = any_sat
-            a = aba(m, d, q, v, tau, fext)
+            a = aba(m, d, q, v, tau, fext, world)
             v = v + dt * a
             q = integrate(m, q, dt * v)
             if self._any_sat or self._sat_time_any:
@@ -633,7 +634,7 @@ class Simulator:
         self._slide = np.zeros(6)
         self.contacts.reset()
         for f in self._wheel_f:
-            f.setZero()
+            f.vector[:] = 0.0
         self.faults._reset()
         if self.limits.load_distribution:  # the feet of the stance that touch the ground
             self.loads.prime(q, stance.contacts & (pen > -0.02), stance.normals)
