@@ -131,6 +131,25 @@ class HeightField:
         self._rows, self._cols = terrain.shape
         self._mu = np.ascontiguousarray(self._mu, dtype=float)
         self._slipf = self._slip.astype(float)
+        # the highest ground of each block of cells, for quick "nothing can touch" checks
+        b = self._block = 8
+        nr, nc = -(-self._rows // b), -(-self._cols // b)
+        pad = np.full((nr * b, nc * b), -np.inf)
+        pad[: self._rows, : self._cols] = self._z
+        self._block_max = pad.reshape(nr, b, nc, b).max(axis=(1, 3))
+
+    def max_height_near(self, x: float, y: float, radius: float) -> float:
+        """An upper bound [m] of the ground height within ``radius`` [m] of ``(x, y)``.
+
+        The highest cell of the blocks of 8 x 8 cells the disc touches (border cells extend:
+        a disc off the map sees the border's blocks).
+        """
+        res, b = self._res, self._block
+        c0 = int(min(max((x - radius - self._ox) / res, 0.0), self._cols - 1.0)) // b
+        c1 = int(min(max((x + radius - self._ox) / res + 1.0, 0.0), self._cols - 1.0)) // b
+        r0 = int(min(max((y - radius - self._oy) / res, 0.0), self._rows - 1.0)) // b
+        r1 = int(min(max((y + radius - self._oy) / res + 1.0, 0.0), self._rows - 1.0)) // b
+        return float(self._block_max[r0 : r1 + 1, c0 : c1 + 1].max())
 
     def _cells(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
         fc = np.clip((x - self._ox) / self._res, 0.0, self._cols - 1.0)
@@ -399,6 +418,10 @@ class WheelContacts:
     def mu(self) -> np.ndarray:
         """Friction coefficient under each wheel ``(6,)`` [-] (a new array)."""
         return np.array([s[_MU] for s in self._s])
+
+    def any_loaded(self, threshold: float) -> bool:
+        """Whether a wheel's normal force exceeds ``threshold`` [N]."""
+        return any(s[_FN] > threshold for s in self._s)
 
     def normal_force(self, leg: int) -> float:
         """Normal force on wheel ``leg`` [N]."""

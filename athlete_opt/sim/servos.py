@@ -40,7 +40,7 @@ import numpy as np
 from athlete_opt.errors import InvalidInput
 from athlete_opt.robot import AthleteModel
 
-__all__ = ["ServoGains", "Servos"]
+__all__ = ["ServoGains", "ServoTick", "Servos", "servo_step"]
 
 
 @dataclass(frozen=True)
@@ -176,3 +176,68 @@ def servo_step(
     np.minimum(te, limit, out=te)
     np.maximum(te, work, out=te)
     return True
+
+
+class ServoTick:
+    """The implicit PD law of the physics steps of one control tick, on preallocated arrays.
+
+    Between two control ticks the reference ramps, ``q_ref = q_from + k q_step`` at physics step
+    ``k``, with a constant ``v_ref`` and ``tau_ff``, so :func:`servo_step`'s law regroups as::
+
+        tau = c0 + k c1 - kp q - (kp dt + kd) v,
+        c0 = kp q_from + kd v_ref + tau_ff,      c1 = kp q_step
+
+    with ``c0`` and ``c1`` set once per tick (:meth:`start`): five ufunc calls per step instead
+    of eleven, the same torque to rounding.
+
+    Args:
+        servos: the servos (gains and limits).
+        dt: physics step [s].
+        tau: the ``(nv,)`` torque array the steps write (its rows ``6:``), kept.
+    """
+
+    def __init__(self, servos: Servos, dt: float, tau: np.ndarray) -> None:
+        nj = servos.kp.shape[0]
+        self.kp = servos.kp
+        self.kd = servos.kd
+        self.limit = servos.limit
+        self._neg_limit = -servos.limit
+        self._kdd = servos.kp * dt + servos.kd
+        self._c0 = np.zeros(nj)
+        self._c1 = np.zeros(nj)
+        self._work = np.zeros(nj)
+        self._te = tau[6:]
+        self.saturated = np.zeros(nj, dtype=bool)
+
+    def start(
+        self, q_from: np.ndarray, q_step: np.ndarray, v_ref: np.ndarray, tau_ff: np.ndarray
+    ) -> None:
+        """Set the tick's ramp: references ``q_from + k q_step``, rates ``v_ref``, ``tau_ff``."""
+        c0 = self._c0
+        np.multiply(self.kp, q_from, out=c0)
+        np.multiply(self.kd, v_ref, out=self._work)
+        c0 += self._work
+        c0 += tau_ff
+        np.multiply(self.kp, q_step, out=self._c1)
+
+    def torque(self, k: float, q: np.ndarray, v: np.ndarray) -> bool:
+        """Write step ``k``'s clipped torque into ``tau[6:]``; whether a joint saturated.
+
+        ``q``, ``v``: the robot's configuration and velocity (free flyer first). The mask is
+        :attr:`saturated`.
+        """
+        te, work = self._te, self._work
+        np.multiply(self._c1, k, out=te)
+        te += self._c0
+        np.multiply(self.kp, q[7:], out=work)
+        te -= work
+        np.multiply(self._kdd, v[6:], out=work)
+        te -= work
+        np.abs(te, out=work)
+        sat = self.saturated
+        np.greater_equal(work, self.limit, out=sat)
+        if not sat.any():
+            return False
+        np.minimum(te, self.limit, out=te)
+        np.maximum(te, self._neg_limit, out=te)
+        return True

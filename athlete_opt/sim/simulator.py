@@ -93,7 +93,7 @@ from athlete_opt.sim.controllers import (
 from athlete_opt.sim.faults import Faults, RealityGap
 from athlete_opt.sim.onboard import Measurement
 from athlete_opt.sim.sensing import Cameras, observe_terrain, satellite_map
-from athlete_opt.sim.servos import ServoGains, Servos, servo_step
+from athlete_opt.sim.servos import ServoGains, Servos, ServoTick
 from athlete_opt.sim.state import ExecutionResult, RobotState, Telemetry, rpy_of
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
@@ -343,11 +343,11 @@ class Simulator:
         self._wheel_v = [self._data.v[j] for j in self._wheel_jids]
         self._wheel_f = [self._fext[j] for j in self._wheel_jids]
         self.contacts.bind(self._wheel_m, self._wheel_v, self._wheel_f)
-        self._sat_buf = np.zeros(self._model.nv - 6, dtype=bool)
-        self._servo_work = np.zeros(self._model.nv - 6)
+        self._tau = np.zeros(self._model.nv)
+        self._servo_tick = ServoTick(self.servos, self.dt, self._tau)
         self.mass = float(robot.mass)
         self.weight = self.mass * _G
-        chassis_r = 1.15
+        chassis_r = self._chassis_r = 1.15
         ang = np.linspace(0.0, 2.0 * math.pi, 12, endpoint=False)
         self._chassis_pts = np.column_stack(
             [chassis_r * np.cos(ang), chassis_r * np.sin(ang), np.full(12, -0.175)]
@@ -500,11 +500,11 @@ class Simulator:
     def _advance(self, qa: np.ndarray, qb: np.ndarray, crane: tuple | None = None) -> None:
         """Integrate one control tick with the references ramping from ``qa`` to ``qb``.
 
-        The tight loop: per physics step one forward kinematics, the six wheel placements
-        and velocities read into preallocated arrays, the contact and servo laws
-        (:meth:`WheelContacts.compute`, :func:`~athlete_opt.sim.servos.servo_step`), the
-        contact wrenches written into the external forces in place, ABA and the
-        semi-implicit Euler step.
+        The tight loop: per physics step one forward kinematics, the contact law on numpy
+        views of the wheels' placements, velocities and external forces in Pinocchio's data
+        (:meth:`WheelContacts.step`), the servo law on preallocated arrays with its per-tick
+        part set once (:class:`~athlete_opt.sim.servos.ServoTick`), ABA (world convention)
+        and the semi-implicit Euler step.
         """
         m, d = self._model, self._data
         dt = self.dt
@@ -512,24 +512,23 @@ class Simulator:
         q, v = self._q, self._v
         fext = self._fext
         srv = self.servos
-        kp, kd, lim = srv.kp, srv.kd, srv.limit
+        lim = srv.limit
         cont = self.contacts
         contact_step = cont.step
         fk, aba, integrate = pin.forwardKinematics, pin.aba, pin.integrate
         world = pin.Convention.WORLD
-        vref = (qb - qa) / (n * dt)
-        step = (qb - qa) / n
+        servo = self._servo_tick
+        servo.start(qa, (qb - qa) / n, (qb - qa) / (n * dt), self._tau_ff)
+        torque = servo.torque
+        sat = servo.saturated
         tau = self._tau
-        tau_ff = self._tau_ff
-        sat = self._sat_buf
-        work = self._servo_work
         a = self._acc
         for k in range(1, n + 1):
             fk(m, d, q, v)
             contact_step()
             if crane is not None:
                 fext[1] = self._crane_wrench(q, v, *crane)
-            any_sat = servo_step(kp, kd, lim, tau_ff, qa, step, k, q, v, vref, dt, tau, sat, work)
+            any_sat = torque(k, q, v)
             if any_sat or self._any_sat:
                 if not np.array_equal(sat, self._sat):
                     self._arm[6:] = np.where(sat, 0.0, srv.armature)
@@ -539,9 +538,9 @@ class Simulator:
             a = aba(m, d, q, v, tau, fext, world)
             v = v + dt * a
             q = integrate(m, q, dt * v)
-            if self._any_sat or self._sat_time_any:
+            if any_sat or self._sat_time_any:
                 self._sat_time = (self._sat_time + dt) * sat
-                self._sat_time_any = self._any_sat
+                self._sat_time_any = any_sat
             if cont.any_sliding:
                 cont.add_slide(self._slide, dt)
         if crane is not None:
@@ -620,7 +619,7 @@ class Simulator:
         self._q = q
         self._v = np.zeros(self._model.nv)
         self._qref = q[7:].copy()
-        self._tau = np.zeros(self._model.nv)
+        self._tau[:] = 0.0
         self._acc = np.zeros(self._model.nv)
         self._tau_applied = np.zeros(self._model.nv - 6)
         self.loads.reset()
@@ -960,29 +959,46 @@ class Simulator:
         """
         lim = self.limits
         q = self._q
-        qx, qy = q[3], q[4]
+        x, y, z, qx, qy, qz, qw = q[:7].tolist()
         cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
         tilt = math.acos(min(1.0, max(-1.0, cos_tilt)))
         if tilt > lim.tilt:
             return f"chassis tilted {math.degrees(tilt):.1f} deg (> {math.degrees(lim.tilt):.0f})"
         if not full:
             return None
-        rot = pin.Quaternion(q[3:7]).matrix()
-        pts = self._chassis_pts @ rot.T + q[:3]
-        gap = pts[:, 2] - self.ground.height(pts[:, 0], pts[:, 1])
-        if gap.min() < 0.0:
-            return f"the chassis hit the ground ({-gap.min():.3f} m deep)"
-        v = self._v
-        sink = float((rot @ v[:3])[2])
-        rate = float(np.linalg.norm((rot @ v[3:6])[:2]))
-        falling = sink < -lim.fall_speed or rate > lim.fall_speed
-        fn = self.contacts.fn
-        loaded = [i for i in range(6) if fn[i] > self.contact_params.contact_threshold]
-        if not loaded:
+        # the chassis rotation's last row (world z of the chassis axes); the rim points lie on
+        # a circle of radius r at height h in the chassis frame: none is lower than ``low``
+        r20, r21, r22 = 2.0 * (qx * qz - qy * qw), 2.0 * (qy * qz + qx * qw), cos_tilt
+        r, h = self._chassis_r, self._chassis_pts[0, 2]
+        low = z + r22 * h - r * math.hypot(r20, r21)
+        if low < self.ground.max_height_near(x, y, r - h):  # near the ground: the points
+            rot = pin.Quaternion(q[3:7]).matrix()
+            pts = self._chassis_pts @ rot.T + q[:3]
+            gap = pts[:, 2] - self.ground.height(pts[:, 0], pts[:, 1])
+            if gap.min() < 0.0:
+                return f"the chassis hit the ground ({-gap.min():.3f} m deep)"
+        thr = self.contact_params.contact_threshold
+        if not self.contacts.any_loaded(thr):
             return None
+        v0, v1, v2, w0, w1, w2 = self._v[:6].tolist()
+        sink = r20 * v0 + r21 * v1 + r22 * v2
+        r00, r01, r02 = (
+            1.0 - 2.0 * (qy * qy + qz * qz),
+            2.0 * (qx * qy - qz * qw),
+            2.0 * (qx * qz + qy * qw),
+        )
+        r10, r11, r12 = (
+            2.0 * (qx * qy + qz * qw),
+            1.0 - 2.0 * (qx * qx + qz * qz),
+            2.0 * (qy * qz - qx * qw),
+        )
+        rate = math.hypot(r00 * w0 + r01 * w1 + r02 * w2, r10 * w0 + r11 * w1 + r12 * w2)
+        falling = sink < -lim.fall_speed or rate > lim.fall_speed
         if not falling:  # the support margin matters only while the chassis falls
             self._falling = 0.0
             return None
+        fn = self.contacts.fn
+        loaded = [i for i in range(6) if fn[i] > thr]
         com = pin.centerOfMass(self._model, self._kdata, q)[:2]
         pts2 = np.array([self.contacts.point[i][:2] for i in loaded])
         poly = support_polygon(pts2)
