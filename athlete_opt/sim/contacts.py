@@ -53,7 +53,7 @@ __all__ = ["ContactParams", "HeightField", "WheelContacts"]
 # columns of the (6, 22) contact state: one row per wheel
 _U, _N, _P, _F = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12)
 _FN, _SLIDE, _SPEED, _MU, _SLIPPERY, _MUX, _MUY = 12, 13, 14, 15, 16, 17, 18
-_STATE = 19
+_STATE = 25  # + the cached cell (col, row) and its bilinear form (z00, dx, dy, dxy)
 _ZERO3 = (0.0, 0.0, 0.0)
 _ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
@@ -207,9 +207,10 @@ def _contact_law(
     frame), ``vels[i]`` ``(6,)`` its body velocity ``[v; w]`` in its joint frame (read only when
     the wheel touches the ground) -- views into Pinocchio's data in the simulator's loop;
     ``prm = (res, ox, oy, cols - 1, rows - 1, K, D, K_t, D_t, dt)``; ``sts`` is the per-wheel
-    state (19 floats: bristle, normal, point, force, f_n, sliding, slip speed, mu, slippery,
-    mu's xy), updated in place; ``outs[i]`` ``(6,)`` gets the wheel's wrench in its joint frame
-    (left at zero while the wheel has no force). Returns whether a wheel slides.
+    state (25 numbers: bristle, normal, point, force, f_n, sliding, slip speed, mu, slippery,
+    mu's xy, the cell under the wheel and its bilinear form), updated in place; ``outs[i]``
+    ``(6,)`` gets the wheel's wrench in its joint frame (left at zero while the wheel has no
+    force). Returns whether a wheel slides.
 
     Plain Python floats on lists that live across steps: six contacts are too few for numpy's
     per-call overhead (a ``(6, 3)`` ufunc costs about as much as the whole scalar law of one
@@ -254,11 +255,21 @@ def _contact_law(
         if r0 > rmax - 1.0:
             r0 -= 1
         tx, ty = fc - c0, fr - r0
-        z00, z01 = zi(r0, c0), zi(r0, c0 + 1)
-        z10, z11 = zi(r0 + 1, c0), zi(r0 + 1, c0 + 1)
-        h = (1.0 - ty) * ((1.0 - tx) * z00 + tx * z01) + ty * ((1.0 - tx) * z10 + tx * z11)
-        gx = ((1.0 - ty) * (z01 - z00) + ty * (z11 - z10)) / res
-        gy = ((1.0 - tx) * (z10 - z00) + tx * (z11 - z01)) / res
+        if c0 != s[19] or r0 != s[20]:  # a new cell: its corner heights as a bilinear form
+            z00, z01 = zi(r0, c0), zi(r0, c0 + 1)
+            z10, z11 = zi(r0 + 1, c0), zi(r0 + 1, c0 + 1)
+            s[19:25] = (
+                c0,
+                r0,
+                z00,
+                z01 - z00,
+                z10 - z00,
+                z11 - z10 - z01 + z00,
+            )
+        bz, bx, by, bxy = s[21], s[22], s[23], s[24]
+        h = bz + tx * bx + ty * by + tx * ty * bxy
+        gx = (bx + ty * bxy) / res
+        gy = (by + tx * bxy) / res
         inv = 1.0 / sqrt(1.0 + gx * gx + gy * gy)
         nx, ny, nz = -gx * inv, -gy * inv, inv
         s[3] = nx
@@ -343,7 +354,7 @@ class WheelContacts:
         radii: true rolling radius of each wheel ``(6,)`` [m].
         params: the penalty parameters.
 
-    The state lives in six lists of 19 Python floats that each step updates in place (the
+    The state lives in six lists of 25 Python numbers that each step updates in place (the
     contact law runs on floats); the attributes ``u``, ``normal``, ``point``, ``force``
     (``(6, 3)``), ``fn``, ``slip_speed``, ``mu``, ``sliding`` and ``slippery`` (``(6,)``) are
     arrays built from it when read.
@@ -377,6 +388,7 @@ class WheelContacts:
         row[_MU] = 0.8
         row[_MUX] = math.inf
         row[_MUY] = math.inf
+        row[19] = row[20] = -1  # no cell cached
         self._s = [list(row) for _ in range(6)]
         self._wrench[:] = 0.0
         self.any_sliding = False
