@@ -32,6 +32,7 @@ class Status(StrEnum):
     TRACKING_ERROR = "tracking_error"  # execution: joints did not follow the command
     REFUSED = "refused"  # execution: the motors refused the command (sensor drift)
     FAILED = "failed"  # execution: a random command failure
+    OFF_MAP = "off_map"  # execution: the command would take (or took) a wheel off the map
 
     @property
     def success(self) -> bool:

@@ -117,11 +117,11 @@ def test_a_roll_off_the_map_is_a_status_not_ok(ready, flat):
     xmax = flat.bounds[1]
     q_before = ready.q
     res = ready.execute(Roll(50.0, 0.0))  # 50 m on a 20 m map
-    assert res.status is Status.UNREACHABLE
+    assert res.status is Status.OFF_MAP and not res.success
     assert "off the terrain map" in res.message and f"{xmax:.2f}" in res.message
     assert res.duration == 0.0 and _unmoved(ready, q_before)
     res = ready.execute(Step(1, [30.0, 0.0, 0.0]))
-    assert res.status is Status.UNREACHABLE and _unmoved(ready, q_before)
+    assert res.status is Status.OFF_MAP and _unmoved(ready, q_before)
 
 
 def test_a_wheel_leaving_the_map_aborts_the_command(robot):
@@ -134,7 +134,7 @@ def test_a_wheel_leaving_the_map_aborts_the_command(robot):
     sim = Simulator(robot, narrow, seed=0, dt=2e-3)
     sim.reset(stance)
     res = sim.execute(Rotate(math.radians(60.0)))
-    assert res.status is Status.TRACKING_ERROR
+    assert res.status is Status.OFF_MAP
     assert "left the terrain map" in res.message
     # it stopped as the first wheel crossed the edge, not at the end of the turn
     assert abs(res.state.base_rpy[2]) < math.radians(45.0)

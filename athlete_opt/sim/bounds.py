@@ -13,8 +13,8 @@ the same, before the first servo reference changes:
   simulates for more than the cap plus the monitor's 30 s time-out;
 * **the map** -- :func:`off_map` lists the points the terrain map does not cover: ``reset`` on a
   stance the map does not cover raises :class:`~athlete_opt.errors.OffMap`, a step or roll that
-  would end off the map returns ``UNREACHABLE`` without moving, and a wheel that leaves the map
-  while a command runs aborts it (``TRACKING_ERROR``: no ground there).
+  would end off the map returns ``Status.OFF_MAP`` without moving, and a wheel that leaves the
+  map while a command runs aborts it (``Status.OFF_MAP``: no ground there).
 """
 
 from __future__ import annotations

@@ -730,8 +730,8 @@ class Simulator:
         Before anything moves the command is checked (:mod:`athlete_opt.sim.bounds`): joint
         targets beyond the URDF limits, absurd lengths or yaws, and a planned duration beyond
         ``limits.max_duration`` raise ``InvalidInput``; a step or roll that would end off the
-        terrain map returns ``UNREACHABLE``. A wheel that leaves the map while the command runs
-        aborts it (``TRACKING_ERROR``).
+        terrain map returns ``OFF_MAP`` without moving. A wheel that leaves the map while the
+        command runs aborts it (``OFF_MAP``, after the settle period).
 
         Returns:
             The :class:`ExecutionResult`; a refused command (sensor drift), one the onboard IK
@@ -762,7 +762,7 @@ class Simulator:
         check_command(self.robot, command, self.limits.max_duration)
         refused = self._refuse_off_map(command)
         if refused is not None:
-            return self._immediate(Status.UNREACHABLE, command, refused)
+            return self._immediate(Status.OFF_MAP, command, refused)
         ctrl = self._controller(command)
         fail_at = None
         if self.faults.failure_probability > 0.0 and not isinstance(command, Recalibrate):
@@ -1092,7 +1092,7 @@ class Simulator:
             if why is None and full:
                 lost = self._left_map()
                 if lost is not None:
-                    status, message = Status.TRACKING_ERROR, lost
+                    status, message = Status.OFF_MAP, lost
                     self.event(lost)
                     aborted = True
                     break
