@@ -545,7 +545,9 @@ class Simulator:
                 cont.add_slide(self._slide, dt)
         if crane is not None:
             fext[1] = pin.Force.Zero()
-        self._tau_applied = np.clip(tau[6:] - self._arm[6:] * a[6:], -lim, lim)
+        applied = tau[6:] - self._arm[6:] * a[6:]
+        np.minimum(applied, lim, out=applied)
+        self._tau_applied = np.maximum(applied, -lim, out=applied)
         self._acc = a
         self._q, self._v = q, v
         self._t += n * dt
@@ -1058,6 +1060,7 @@ class Simulator:
         t_fail = None if fail_at is None else fail_at * ctrl.nominal_duration
         time_out = ctrl.nominal_duration + 30.0
         ref_step = self.servos.vlim * self.tick
+        neg_step = -ref_step
         aborted = False
         cmd_ref = self._qref
         # servos saturated before the command: they abort it only if they yield further
@@ -1078,7 +1081,10 @@ class Simulator:
             if ref is None:
                 break
             qa = self._qref
-            qb = qa + np.clip(ref - qa, -ref_step, ref_step)
+            qb = ref - qa
+            np.minimum(qb, ref_step, out=qb)
+            np.maximum(qb, neg_step, out=qb)
+            qb += qa
             self._update_feedforward()
             self._advance(qa, qb)
             self._qref = qb

@@ -12,6 +12,8 @@ from athlete_opt.status import Status
 if TYPE_CHECKING:
     from athlete_opt.sim.onboard import Onboard
 
+_ARANGE6 = np.arange(6)
+
 __all__ = ["LoadDistributor"]
 
 
@@ -293,9 +295,10 @@ class LoadDistributor:
 
         The error is read on the big joints (hip yaw, hip pitch, knee pitch), which carry the
         load (the wrist torques also depend on where on the rim the wheel touches). The least
-        squares is solved through its Schur complement: with the block-diagonal
-        ``M = diag(J_i^q W_i^2 J_i^{qT} + eps)``, ``r_i = J_i^q W_i^2 e_i`` and the net-wrench
-        map ``A``, ``d = M^-1 (r - A^T l)`` with ``(A M^-1 A^T) l = A M^-1 r``. Anti-windup:
+        squares ``min sum_i |W_i (J_i^{qT} d_i - e_i)|^2`` over self-equilibrated ``d``
+        (``A d = 0``, ``A`` the net-wrench map) is one KKT solve: with the block-diagonal
+        ``M = diag(J_i^q W_i^2 J_i^{qT} + eps)`` and ``r_i = J_i^q W_i^2 e_i``,
+        ``M d + A^T l = r``, ``A d = 0``. Anti-windup:
         a leg whose feedforward is at an effort limit is not integrated, and the correction of
         a foot stays within half its share of the weight.
         """
@@ -308,14 +311,18 @@ class LoadDistributor:
         jw = jl * self.w2[contact][:, None, :3]
         m = jw @ jt
         m += 1e-3 * np.trace(m, axis1=1, axis2=2)[:, None, None] * np.eye(3)
+        # the equality-constrained least squares as one KKT system [M A^T; A 0] [d; l] = [r; 0]
+        k = len(contact)
+        n = 3 * k
+        kkt = np.zeros((n + 6, n + 6))
+        kkt[:n, :n].reshape(k, 3, k, 3)[_ARANGE6[:k], :, _ARANGE6[:k], :] = m
+        at = self.jb[contact].reshape(n, 6)  # rows: the feet's force components
+        kkt[:n, n:] = at
+        kkt[n:, :n] = at.T
+        rhs = np.zeros(n + 6)
+        rhs[:n] = (jw @ e[:, :, None]).ravel()
         try:
-            minv = np.linalg.inv(m)  # (k, 3, 3)
-            x = (minv @ (jw @ e[:, :, None]))[:, :, 0]  # M^-1 r, (k, 3)
-            a = self.jb[contact]  # (k, 3, 6): net wrench = sum_i a_i^T d_i
-            am = a.transpose(0, 2, 1) @ minv  # (k, 6, 3)
-            sc = np.einsum("kij,kjl->il", am, a)  # A M^-1 A^T (6, 6)
-            lam = np.linalg.solve(sc, np.einsum("kij,kj->i", a.transpose(0, 2, 1), x))
-            d = x - (minv @ (a @ lam)[:, :, None])[:, :, 0]
+            d = np.linalg.solve(kkt, rhs)[:n].reshape(k, 3)
         except np.linalg.LinAlgError:
             return
         d[self._clipped[contact]] = 0.0
