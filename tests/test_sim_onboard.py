@@ -61,3 +61,23 @@ def test_the_simulator_is_an_onboard_computer(robot, flat, nominal):
     assert sim.sensed_forces().sum() == np.float64(sim.state().contact_forces[:, 2].sum())
     assert sim.tau_measured().shape == (42,)
     assert sim.q.shape == (robot.model.nq,)
+
+
+def test_the_one_target_ik_picks_the_wrist_as_the_batch_does(robot, flat, nominal):
+    # leg_ik has a float path for one target (the controllers' case); the batch path of the
+    # same target must give the same joints, reach and verdict, whatever ``near`` is
+    from athlete_opt.sim.controllers import leg_ik
+
+    sim = Simulator(robot, flat, seed=0, dt=2e-3)
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        leg = int(rng.integers(6))
+        tgt = nominal.feet[leg] + rng.normal(0.0, 0.15, 3)
+        near = nominal.q[7 + 6 * leg : 13 + 6 * leg] + rng.normal(0.0, 0.3, 6)
+        near[3:] += rng.choice([0.0, np.pi, -np.pi], 3)  # either wrist solution, wrapped
+        heading = float(rng.uniform(-np.pi, np.pi))
+        jump = float(rng.choice([0.5, 10.0]))
+        one = leg_ik(sim, leg, nominal.chassis, tgt, heading, near, max_jump=jump)
+        two = leg_ik(sim, leg, nominal.chassis, np.array([tgt, tgt]), heading, near, jump)
+        np.testing.assert_allclose(one[0][0], two[0][0], rtol=0.0, atol=1e-12)
+        assert one[1][0] == two[1][0] and bool(one[2][0]) == bool(two[2][0])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -124,6 +125,8 @@ def leg_ik(
     """
     pts = np.asarray(targets, dtype=float).reshape(-1, 3)
     q, miss, ok = sim.robot.leg_ik_batch(leg, chassis, pts, heading=heading)
+    if len(pts) == 1:  # the controllers' case: the same on floats (no numpy per-call cost)
+        return _pick_wrist_one(sim, leg, q, miss, ok, near, max_jump)
     alt = flip_wrist(q)
     lo, hi = sim.robot.leg_limits(leg)
     alt_ok = np.all((alt >= lo - 1e-9) & (alt <= hi + 1e-9), axis=1) & (miss <= 0.0)
@@ -140,6 +143,55 @@ def leg_ik(
     if max_jump is not None:
         ok = ok & (np.max(np.abs(q[:, 3:] - near[3:]), axis=1) <= max_jump)
     return q, miss, ok
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _pick_wrist_one(
+    sim: Onboard,
+    leg: int,
+    q: np.ndarray,
+    miss: np.ndarray,
+    ok: np.ndarray,
+    near: np.ndarray,
+    max_jump: float | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`leg_ik`'s choice of wrist for one target, on Python floats."""
+    lo, hi = sim.robot.leg_limits(leg)
+    lo_l, hi_l, nr = lo.tolist(), hi.tolist(), near.tolist()
+    qs = q[0].tolist()
+    a, b, c = qs[3], qs[4], qs[5]
+    ca, sa, cb, sb, cc, sc = (
+        math.cos(a),
+        math.sin(a),
+        math.cos(b),
+        math.sin(b),
+        math.cos(c),
+        (math.sin(c)),
+    )
+    # flip_wrist on floats
+    alt = qs[:3] + [
+        math.atan2(-sa * cb, -(ca * cb)),
+        math.asin(min(1.0, max(-1.0, -sb))),
+        math.atan2(-cb * sc, cb * cc),
+    ]
+    good = bool(ok[0])
+    alt_ok = float(miss[0]) <= 0.0 and all(
+        lo_l[j] - 1e-9 <= alt[j] <= hi_l[j] + 1e-9 for j in range(6)
+    )
+    d1 = max(abs(_wrap(qs[j] - nr[j])) for j in (3, 4, 5))
+    d2 = max(abs(_wrap(alt[j] - nr[j])) for j in (3, 4, 5))
+    if alt_ok and (d2 < d1 or not good):
+        qs, good = alt, True
+    for j in (3, 5):  # unwrap the +-pi wrist joints next to ``near`` when the limits allow
+        cand = nr[j] + _wrap(qs[j] - nr[j])
+        if lo_l[j] <= cand <= hi_l[j]:
+            qs[j] = cand
+    if max_jump is not None:
+        good = good and max(abs(qs[j] - nr[j]) for j in (3, 4, 5)) <= max_jump
+    return np.array([qs]), miss, np.array([good])
 
 
 def desired_loads(
