@@ -531,9 +531,9 @@ class WheelContacts:
     def compute(self, hom: np.ndarray, vel: np.ndarray, dt: float) -> np.ndarray:
         """Contact wrenches for one time step, and advance the bristles by ``dt``.
 
-        The same law as :meth:`step`, on arrays. It runs on Python floats (about 25 us for
-        the six contacts, against about 110 us on ``(6, 3)`` numpy arrays, where each ufunc
-        call costs a microsecond).
+        The same law as :meth:`step`, on arrays (copies: the simulator's loop uses
+        :meth:`bind` and :meth:`step`). It runs on Python floats: six contacts are too few for
+        numpy, where each ufunc call costs about a microsecond.
 
         Args:
             hom: wheel joint placements ``(6, 4, 4)`` (homogeneous, world frame).

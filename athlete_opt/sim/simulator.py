@@ -20,16 +20,19 @@ stiction (no creep while standing) and is stable at the step sizes that matter (
 * the default is ``dt = 1 ms``; ``dt = 2 ms`` also passes every simulator test (free fall,
   standing, steps, rolls, tipping, slip) at about twice the speed.
 
-**Cost.** The physics step is a tight loop: one forward kinematics, the six wheel placements and
-velocities read into preallocated arrays, the contact law on Python floats
-(:mod:`~athlete_opt.sim.contacts`), the servo law vectorized on preallocated arrays
-(:func:`~athlete_opt.sim.servos.servo_step`), the contact wrenches written into the external
-forces in place, ABA and the Euler step. Measured in one run against MuJoCo on the same URDF at
-``dt = 1 ms`` (``benchmarks/bench_sim.py``, per CPU second on the shared, heavily loaded 2-core
-machine): the loop alone reaches ~0.28 of MuJoCo's ``mj_step`` rate (the six contacts cost
-~65 us on Python floats, the servo law ~17 us on numpy, about half the step); whole
-commands 0.19-0.25, the rest being the onboard controllers (100 Hz), the weight distribution
-(its force QP at 5 Hz, its feedback at 50 Hz), the execution monitor and the telemetry.
+**Cost.** The physics step is a tight loop: one forward kinematics; the contact law of the
+six wheels on Python floats, reading the wheels' placements and velocities and writing their
+contact wrenches through numpy *views* of Pinocchio's data and external forces (no conversion
+per step; :meth:`~athlete_opt.sim.contacts.WheelContacts.step`); the servo law on preallocated
+arrays, its per-tick part set once (:class:`~athlete_opt.sim.servos.ServoTick`); ABA (world
+convention) and the Euler step. Measured in one run against MuJoCo on the same URDF at
+``dt = 1 ms`` (``benchmarks/bench_sim.py``; the shared 2-core machine is loaded, so only the
+in-run ratios mean something): the loop alone runs at ~0.45-0.5 of MuJoCo's ``mj_step`` rate
+per CPU second (it was ~0.28: the contact law ~40 us of the ~90 us step, ABA ~17 us, the
+servos ~10 us), whole commands at ~0.3-0.4 (they were 0.19-0.25), the rest being the onboard
+controllers (100 Hz; the roll's per-leg IK), the weight distribution (its force QP at 5 Hz,
+its feedback at 50 Hz), the execution monitor and the telemetry. The trajectories of the
+existing scenes agree with the earlier loop's to ~1e-8 m (rounding; same contact model).
 
 **Control.** An onboard controller (:mod:`athlete_opt.sim.controllers`) runs at
 ``control_rate`` (100 Hz); it reads the measured state and sets the joint references for the next

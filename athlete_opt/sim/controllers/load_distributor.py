@@ -130,6 +130,7 @@ class LoadDistributor:
         self.release_force = float(release_force)
         self.cols = sim.servos.leg_slices  # (6, 6) indices into the joint arrays
         self.vcols = self.cols + 6  # the same in v
+        self._vcols3 = np.repeat(self.vcols[:, None, :], 3, axis=1)  # (6, 3, 6)
         self.lim = sim.servos.limit[self.cols]  # (6, 6)
         self.w2 = 1.0 / self.lim**2  # LS weights
         self.fids = [sim.robot.frame_id(f"leg{i}_foot") for i in range(6)]
@@ -188,9 +189,10 @@ class LoadDistributor:
         for f in self.fids:  # only the feet's frames are read
             pin.updateFramePlacement(m, d, f)
         g = pin.computeGeneralizedGravity(m, d, q)
-        jac = [pin.getFrameJacobian(m, d, f, pin.LOCAL_WORLD_ALIGNED)[:3] for f in self.fids]
-        self.jb = np.array([j[:, :6] for j in jac])
-        self.jl = np.array([j[:, c] for j, c in zip(jac, self.vcols, strict=True)])
+        lwa = pin.LOCAL_WORLD_ALIGNED
+        jac = np.array([pin.getFrameJacobian(m, d, f, lwa)[:3] for f in self.fids])  # (6, 3, nv)
+        self.jb = jac[:, :, :6]
+        self.jl = np.take_along_axis(jac, self._vcols3, axis=2)
         self.gl = g[self.vcols]
 
     def _feedforward(self) -> None:
