@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dgesv
 
 from athlete_opt.status import Status
 
@@ -13,6 +14,7 @@ if TYPE_CHECKING:
     from athlete_opt.sim.onboard import Onboard
 
 _ARANGE6 = np.arange(6)
+_EYE3 = np.eye(3)
 
 __all__ = ["LoadDistributor"]
 
@@ -131,6 +133,7 @@ class LoadDistributor:
         self.cols = sim.servos.leg_slices  # (6, 6) indices into the joint arrays
         self.vcols = self.cols + 6  # the same in v
         self._vcols3 = np.repeat(self.vcols[:, None, :], 3, axis=1)  # (6, 3, 6)
+        self._big = self.cols[:, :3].copy()  # the big joints' columns (6, 3)
         self.lim = sim.servos.limit[self.cols]  # (6, 6)
         self.w2 = 1.0 / self.lim**2  # LS weights
         self.fids = [sim.robot.frame_id(f"leg{i}_foot") for i in range(6)]
@@ -304,35 +307,44 @@ class LoadDistributor:
         a leg whose feedforward is at an effort limit is not integrated, and the correction of
         a foot stays within half its share of the weight.
         """
-        jl = self.jl[contact][:, :, :3]  # (k, 3, 3)
-        jt = jl.transpose(0, 2, 1)
-        cols = self.cols[contact][:, :3]
-        e = self.sim.tau_measured()[cols] - (
-            self.gl[contact][:, :3] - (jt @ self.forces[contact][:, :, None])[:, :, 0]
-        )
-        jw = jl * self.w2[contact][:, None, :3]
-        m = jw @ jt
-        m += 1e-3 * np.trace(m, axis1=1, axis2=2)[:, None, None] * np.eye(3)
-        # the equality-constrained least squares as one KKT system [M A^T; A 0] [d; l] = [r; 0]
         k = len(contact)
         n = 3 * k
-        kkt = np.zeros((n + 6, n + 6))
+        if k == 6:  # all feet: views, no gathers
+            jl, gl, fo, jb = self.jl[:, :, :3], self.gl[:, :3], self.forces, self.jb
+            w2, tm = self.w2[:, None, :3], self.sim.tau_measured()[self._big]
+        else:
+            jl, gl, fo, jb = (
+                self.jl[contact][:, :, :3],
+                self.gl[contact][:, :3],
+                self.forces[contact],
+                self.jb[contact],
+            )
+            w2, tm = self.w2[contact][:, None, :3], self.sim.tau_measured()[self._big[contact]]
+        jt = jl.transpose(0, 2, 1)  # (k, 3, 3)
+        e = tm - gl + (jt @ fo[:, :, None])[:, :, 0]  # measured - (gravity - J^T f)
+        jw = jl * w2
+        m = jw @ jt
+        m += (1e-3 * (m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]))[:, None, None] * _EYE3
+        # the equality-constrained least squares as one KKT system [M A^T; A 0] [d; l] = [r; 0]
+        # (its right side in the last column), solved by LAPACK's gesv
+        kkt = np.zeros((n + 6, n + 7))
         kkt[:n, :n].reshape(k, 3, k, 3)[_ARANGE6[:k], :, _ARANGE6[:k], :] = m
-        at = self.jb[contact].reshape(n, 6)  # rows: the feet's force components
-        kkt[:n, n:] = at
+        at = jb.reshape(n, 6)  # rows: the feet's force components
+        kkt[:n, n : n + 6] = at
         kkt[n:, :n] = at.T
-        rhs = np.zeros(n + 6)
-        rhs[:n] = (jw @ e[:, :, None]).ravel()
-        try:
-            d = np.linalg.solve(kkt, rhs)[:n].reshape(k, 3)
-        except np.linalg.LinAlgError:
+        kkt[:n, n + 6] = (jw @ e[:, :, None]).ravel()
+        _, _, x, info = dgesv(kkt[:, : n + 6], kkt[:, n + 6])
+        if info != 0:
             return
-        d[self._clipped[contact]] = 0.0
+        d = x[:n].reshape(k, 3)
+        clipped = self._clipped[contact]
+        if clipped.any():
+            d[clipped] = 0.0
         c = self.corr
         c[contact] += self.gain * d
         cap = self.corr_cap * self.sim.weight / len(contact)
-        norm = np.linalg.norm(c[contact], axis=1)
-        big = norm > cap
-        if big.any() or self._clipped[contact].any():
+        cc = c[contact]
+        norm = np.sqrt((cc * cc).sum(axis=1))
+        if (norm > cap).any() or clipped.any():
             c[contact] *= np.minimum(1.0, cap / np.maximum(norm, 1e-9))[:, None]
             self._internal(contact)
