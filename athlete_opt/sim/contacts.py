@@ -431,6 +431,10 @@ class WheelContacts:
         """Friction coefficient under each wheel ``(6,)`` [-] (a new array)."""
         return np.array([s[_MU] for s in self._s])
 
+    def inside(self, xmin: float, xmax: float, ymin: float, ymax: float) -> bool:
+        """Whether every contact point lies in the box ``[xmin, xmax] x [ymin, ymax]`` [m]."""
+        return all(xmin <= s[6] <= xmax and ymin <= s[7] <= ymax for s in self._s)
+
     def any_loaded(self, threshold: float) -> bool:
         """Whether a wheel's normal force exceeds ``threshold`` [N]."""
         return any(s[_FN] > threshold for s in self._s)

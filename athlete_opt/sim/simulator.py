@@ -342,6 +342,10 @@ class Simulator:
         for _ in range(self._model.njoints):
             self._fext.append(pin.Force.Zero())
         # references into the Pinocchio data the tight loop reads and writes in place
+        # views into the measurement data (``_kdata``) that measure() reads after its kinematics
+        self._k_base = self._kdata.oMi[1]
+        self._k_feet = [self._kdata.oMf[f].translation for f in self._foot_fids]
+        self._k_ankles = [self._kdata.oMi[j].rotation for j in self._ankle_jids]
         self._wheel_m = [self._data.oMi[j] for j in self._wheel_jids]
         self._wheel_v = [self._data.v[j] for j in self._wheel_jids]
         self._wheel_f = [self._fext[j] for j in self._wheel_jids]
@@ -448,11 +452,14 @@ class Simulator:
         m, d = self._model, self._kdata
         q, v = self._q, self._v
         pin.forwardKinematics(m, d, q)
-        base = pin.SE3(d.oMi[1])
-        feet = np.array([pin.updateFramePlacement(m, d, f).translation for f in self._foot_fids])
-        rot = [d.oMi[j].rotation for j in self._ankle_jids]
-        headings = np.array([math.atan2(r[1, 2], r[0, 2]) for r in rot])
-        axles = np.array([r[:, 1] for r in rot])
+        base = pin.SE3(self._k_base)
+        update = pin.updateFramePlacement
+        for f in self._foot_fids:
+            update(m, d, f)
+        feet = np.array(self._k_feet)  # views of the six foot frames' translations
+        rot = [r.tolist() for r in self._k_ankles]  # and of the ankles' rotations
+        headings = np.array([math.atan2(r[1][2], r[0][2]) for r in rot])
+        axles = np.array([[r[0][1], r[1][1], r[2][1]] for r in rot])
         com = pin.centerOfMass(m, d, q)
         sensed = self.contacts.normal_forces + self.faults.bias
         self._meas = Measurement(
@@ -815,11 +822,10 @@ class Simulator:
 
     def _left_map(self) -> str | None:
         """Why the robot has left the terrain map (a wheel over no ground), or None."""
-        where = self.contacts.point[:, :2]  # the wheels' lowest rim points
         xmin, xmax, ymin, ymax = self._bounds
-        x, y = where[:, 0], where[:, 1]
-        if x.min() >= xmin and x.max() <= xmax and y.min() >= ymin and y.max() <= ymax:
+        if self.contacts.inside(xmin, xmax, ymin, ymax):  # the wheels' lowest rim points
             return None
+        where = self.contacts.point[:, :2]
         lost = off_map(self.terrain, where)
         i = int(lost[0])
         return (
