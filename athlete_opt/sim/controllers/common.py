@@ -11,6 +11,7 @@ import pinocchio as pin
 from athlete_opt.geometry import convex_hull, wrap_angle
 
 if TYPE_CHECKING:
+    from athlete_opt.robot import AthleteModel
     from athlete_opt.sim.onboard import Measurement, Onboard
 
 __all__ = [
@@ -21,6 +22,7 @@ __all__ = [
     "hip_levers",
     "interp",
     "leg_ik",
+    "leg_ik_floats",
     "min_jerk",
     "path_duration",
     "sag_offset",
@@ -124,9 +126,15 @@ def leg_ik(
         ``q (n, 6)``, ``miss (n,)``, ``ok (n,)`` as :meth:`AthleteModel.leg_ik_batch`.
     """
     pts = np.asarray(targets, dtype=float).reshape(-1, 3)
+    if len(pts) == 1 and isinstance(heading, (int, float)):
+        tgt = pts[0].tolist()
+        if all(map(math.isfinite, tgt)) and math.isfinite(heading):
+            # the controllers' case: the same on floats (no numpy per-call cost)
+            qs, miss1, ok1 = leg_ik_floats(sim.robot, leg, chassis, tgt, float(heading))
+            return _pick_wrist_one(sim, leg, qs, miss1, ok1, near, max_jump)
     q, miss, ok = sim.robot.leg_ik_batch(leg, chassis, pts, heading=heading)
-    if len(pts) == 1:  # the controllers' case: the same on floats (no numpy per-call cost)
-        return _pick_wrist_one(sim, leg, q, miss, ok, near, max_jump)
+    if len(pts) == 1:
+        return _pick_wrist_one(sim, leg, q[0].tolist(), float(miss[0]), bool(ok[0]), near, max_jump)
     alt = flip_wrist(q)
     lo, hi = sim.robot.leg_limits(leg)
     alt_ok = np.all((alt >= lo - 1e-9) & (alt <= hi + 1e-9), axis=1) & (miss <= 0.0)
@@ -149,19 +157,106 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def leg_ik_floats(
+    robot: AthleteModel, leg: int, chassis: pin.SE3, target: list[float], heading: float
+) -> tuple[list[float], float, bool]:
+    """``robot.leg_ik_batch(leg, chassis, [target], heading=heading)`` for one target, on floats.
+
+    The same closed form (wheel upright: fork along world ``-z``, rolling direction the world
+    yaw ``heading`` [rad] projected orthogonal to it; knee up; of the two wrist solutions the
+    one with the smaller ``|knee_roll| + |ankle_roll|`` among those within the limits) on Python
+    floats: the batch's ~50 numpy calls cost ~100x the arithmetic for one target. The
+    controllers' per-leg IK runs here (equal to the batch to rounding, tested).
+
+    Args:
+        robot: the robot.
+        leg: leg index.
+        chassis: chassis placement (world frame).
+        target: foot contact point ``[x, y, z]`` [m], world frame (finite).
+        heading: wheel rolling direction, world yaw [rad] (finite).
+
+    Returns:
+        ``q`` (6 floats, rad), ``miss`` [m], ``ok`` as the batch's first row.
+    """
+    g = robot.leg
+    mf = robot.mount_frame(leg, chassis)
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = mf.rotation.tolist()
+    tx, ty, tz = mf.translation.tolist()
+    ax = target[0] - tx
+    ay = target[1] - ty
+    az = target[2] + g.ankle_to_ground - tz  # the ankle, upright wheel
+    p0 = ax * m00 + ay * m10 + az * m20  # mount frame
+    p1 = ax * m01 + ay * m11 + az * m21
+    p2 = ax * m02 + ay * m12 + az * m22
+    q0 = math.atan2(p1, p0)
+    x = math.hypot(p0, p1) - g.hip_offset
+    y = -p2
+    d = math.hypot(x, y)
+    l1, l2 = g.thigh, g.shin
+    c2 = (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    miss = max(0.0, d - (l1 + l2), abs(l1 - l2) - d)
+    q2 = math.acos(min(1.0, max(-1.0, c2)))
+    q1 = math.atan2(y, x) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2))
+    c0, s0 = math.cos(q0), math.sin(q0)
+    cb, sb = math.cos(q1 + q2), math.sin(q1 + q2)
+    # R_b = R_m Rz(q0) Ry(q1 + q2): the frame just before knee_roll
+    k00, k01, k02 = c0 * cb, -s0, c0 * sb
+    k10, k11, k12 = s0 * cb, c0, s0 * sb
+    k20, k21, k22 = -sb, 0.0, cb
+    b00 = m00 * k00 + m01 * k10 + m02 * k20
+    b01 = m00 * k01 + m01 * k11 + m02 * k21
+    b02 = m00 * k02 + m01 * k12 + m02 * k22
+    b10 = m10 * k00 + m11 * k10 + m12 * k20
+    b11 = m10 * k01 + m11 * k11 + m12 * k21
+    b12 = m10 * k02 + m11 * k12 + m12 * k22
+    b20 = m20 * k00 + m21 * k10 + m22 * k20
+    b21 = m20 * k01 + m21 * k11 + m22 * k21
+    b22 = m20 * k02 + m21 * k12 + m22 * k22
+    # desired fork frame: x = -up = -e_z, z = the heading orthogonal to x, y = z cross x
+    wx, wy, wz = math.cos(heading), math.sin(heading), 0.0
+    dot = -wz
+    zx, zy, zz = wx, wy, wz + dot
+    zn = math.sqrt(zx * zx + zy * zy + zz * zz)
+    if zn < 1e-6:  # heading along the fork (degenerate): the chassis x axis
+        zx, zy, zz = m00, m10, m20 + (-m20)
+        zn = math.sqrt(zx * zx + zy * zy + zz * zz)
+    zx, zy, zz = zx / zn, zy / zn, zz / zn
+    yx, yy, yz = -zy, zx, 0.0  # z x (0, 0, -1)
+    # R_w = R_b^T [x y z]: the entries the wrist angles need
+    w00 = -b20
+    w01 = b00 * yx + b10 * yy + b20 * yz
+    w02 = b00 * zx + b10 * zy + b20 * zz
+    w12 = b01 * zx + b11 * zy + b21 * zz
+    w22 = b02 * zx + b12 * zy + b22 * zz
+    lo, hi = robot.leg_limits(leg)
+    lo_l, hi_l = lo.tolist(), hi.tolist()
+    best: list[float] | None = None
+    best_cost, best_in = math.inf, False
+    for f in (1.0, -1.0):  # heading w or -w: R_w Rx(pi) flips columns 1 and 2
+        b = math.asin(min(1.0, max(-1.0, w02 * f)))
+        a = math.atan2(-w12 * f, w22 * f)
+        c = math.atan2(-w01 * f, w00)
+        qq = [q0, q1, q2, a, b, c]
+        inside = all(lo_l[j] - 1e-9 <= qq[j] <= hi_l[j] + 1e-9 for j in range(6))
+        cost = abs(a) + abs(c) + (0.0 if inside else 1e3)
+        if best is None or cost < best_cost:
+            best, best_cost, best_in = qq, cost, inside
+    assert best is not None
+    return best, miss, miss <= 0.0 and best_in
+
+
 def _pick_wrist_one(
     sim: Onboard,
     leg: int,
-    q: np.ndarray,
-    miss: np.ndarray,
-    ok: np.ndarray,
+    qs: list[float],
+    miss: float,
+    good: bool,
     near: np.ndarray,
     max_jump: float | None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`leg_ik`'s choice of wrist for one target, on Python floats."""
+    """:func:`leg_ik`'s choice of wrist for one target (the IK's ``qs``), on Python floats."""
     lo, hi = sim.robot.leg_limits(leg)
     lo_l, hi_l, nr = lo.tolist(), hi.tolist(), near.tolist()
-    qs = q[0].tolist()
     a, b, c = qs[3], qs[4], qs[5]
     ca, sa, cb, sb, cc, sc = (
         math.cos(a),
@@ -177,10 +272,7 @@ def _pick_wrist_one(
         math.asin(min(1.0, max(-1.0, -sb))),
         math.atan2(-cb * sc, cb * cc),
     ]
-    good = bool(ok[0])
-    alt_ok = float(miss[0]) <= 0.0 and all(
-        lo_l[j] - 1e-9 <= alt[j] <= hi_l[j] + 1e-9 for j in range(6)
-    )
+    alt_ok = miss <= 0.0 and all(lo_l[j] - 1e-9 <= alt[j] <= hi_l[j] + 1e-9 for j in range(6))
     d1 = max(abs(_wrap(qs[j] - nr[j])) for j in (3, 4, 5))
     d2 = max(abs(_wrap(alt[j] - nr[j])) for j in (3, 4, 5))
     if alt_ok and (d2 < d1 or not good):
@@ -191,7 +283,7 @@ def _pick_wrist_one(
             qs[j] = cand
     if max_jump is not None:
         good = good and max(abs(qs[j] - nr[j]) for j in (3, 4, 5)) <= max_jump
-    return np.array([qs]), miss, np.array([good])
+    return np.array([qs]), np.array([miss]), np.array([good])
 
 
 def desired_loads(
