@@ -31,14 +31,14 @@ in-run ratios mean something): the loop alone runs at ~0.45-0.5 of MuJoCo's ``mj
 per CPU second (it was ~0.28: the contact law ~40 us of the ~90 us step, ABA ~17 us, the
 servos ~10 us), whole commands at ~0.3-0.4 (they were 0.19-0.25), the rest being the onboard
 controllers (100 Hz; the roll's per-leg IK), the weight distribution (its force QP at 5 Hz,
-its feedback at 50 Hz), the execution monitor and the telemetry. The trajectories of the
+its feedback at 25 Hz), the execution monitor and the telemetry. The trajectories of the
 existing scenes agree with the earlier loop's to ~1e-8 m (rounding; same contact model).
 
 **Control.** An onboard controller (:mod:`athlete_opt.sim.controllers`) runs at
 ``control_rate`` (100 Hz); it reads the measured state and sets the joint references for the next
 tick, which the servos track with a linear ramp between ticks. The references are rate limited to
 the joint velocity limits. Underneath, the weight-distribution controller
-(:class:`~athlete_opt.sim.controllers.LoadDistributor`, ``limits.load_distribution``, 50 Hz)
+(:class:`~athlete_opt.sim.controllers.LoadDistributor`, ``limits.load_distribution``, 25 Hz)
 feeds the torques of the best contact-force distribution of the measured stance forward to the
 servos and corrects them by force feedback, so the legs share the load as the planners' force
 checks assume (measured: within ~5 % of ``stability.contact_forces``' largest utilisation when
