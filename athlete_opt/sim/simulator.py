@@ -28,11 +28,17 @@ arrays, its per-tick part set once (:class:`~athlete_opt.sim.servos.ServoTick`);
 convention) and the Euler step. Measured in one run against MuJoCo on the same URDF at
 ``dt = 1 ms`` (``benchmarks/bench_sim.py``; the shared 2-core machine is loaded, so only the
 in-run ratios mean something): the loop alone runs at ~0.45-0.5 of MuJoCo's ``mj_step`` rate
-per CPU second (it was ~0.28: the contact law ~40 us of the ~90 us step, ABA ~17 us, the
-servos ~10 us), whole commands at ~0.3-0.4 (they were 0.19-0.25), the rest being the onboard
-controllers (100 Hz; the roll's per-leg IK), the weight distribution (its force QP at 5 Hz,
-its feedback at 25 Hz), the execution monitor and the telemetry. The trajectories of the
-existing scenes agree with the earlier loop's to ~1e-8 m (rounding; same contact model).
+per CPU second (it was ~0.28: the contact law ~40 us of the ~80-90 us step, ABA ~17 us, the
+servos ~10 us), whole commands at ~0.38-0.42 (they were 0.19-0.25, then 0.30-0.38 after the
+loop rewrite). The rest is the onboard side, each part at its own rate: the controllers at
+``control_rate`` (100 Hz; the roll's per-leg IK at 10 Hz, on Python floats:
+:func:`~athlete_opt.sim.controllers.common.leg_ik_floats`), the weight distribution (its
+force QP at 5 Hz, its feedback at 25 Hz), the execution monitor (tilt every tick, support
+polygon, clearance and map every 20 ms) and the telemetry (20 Hz). What is left to reach MuJoCo's
+pace is the physics step itself, whose contact law (Python floats) is half of it. The
+trajectories of the existing scenes agree with the earlier loop's to ~1e-8 m (rounding; same
+contact model); the slower weight-distribution feedback (it ran at 50 Hz) moves the feet by at
+most ~5 mm and the torque ratios by ~1 % (``tests/test_sim_rates.py``).
 
 **Control.** An onboard controller (:mod:`athlete_opt.sim.controllers`) runs at
 ``control_rate`` (100 Hz); it reads the measured state and sets the joint references for the next
