@@ -16,7 +16,7 @@ servos, ABA; no controllers) against MuJoCo.
 * stepping: ``execute(Step(...))`` (weight shift, lift, swing, touch-down, load) / MuJoCo
   lifting leg 0's foot 0.3 m and putting it back down by its servo targets, for as long.
 
-The project's figures include its onboard controllers (100 Hz), weight distribution (25 Hz),
+The project's figures include its onboard controllers (100 Hz), weight distribution (50 Hz),
 execution monitor and telemetry; MuJoCo's only the physics. Also: the cost of one
 ``observe_terrain()`` and ``satellite_map()``, the real-time factors at ``dt`` = 2 ms, and the
 torque ratio after each of six 4 m rolls on the base-camp terrain (the stance keeps its shape).

@@ -29,22 +29,21 @@ convention) and the Euler step. Measured in one run against MuJoCo on the same U
 ``dt = 1 ms`` (``benchmarks/bench_sim.py``; the shared 2-core machine is loaded, so only the
 in-run ratios mean something): the loop alone runs at ~0.45-0.5 of MuJoCo's ``mj_step`` rate
 per CPU second (it was ~0.28: the contact law ~40 us of the ~80-90 us step, ABA ~17 us, the
-servos ~10 us), whole commands at ~0.38-0.42 (they were 0.19-0.25, then 0.30-0.38 after the
-loop rewrite). The rest is the onboard side, each part at its own rate: the controllers at
-``control_rate`` (100 Hz; the roll's per-leg IK at 10 Hz, on Python floats:
+servos ~10 us), whole commands at ~0.33-0.4 (they were 0.19-0.25). The rest is the onboard
+side, each part at its own rate: the controllers at ``control_rate`` (100 Hz; the roll's
+per-leg IK at 10 Hz, on Python floats:
 :func:`~athlete_opt.sim.controllers.common.leg_ik_floats`), the weight distribution (its
-force QP at 5 Hz, its feedback at 25 Hz), the execution monitor (tilt every tick, support
-polygon, clearance and map every 20 ms) and the telemetry (20 Hz). What is left to reach MuJoCo's
-pace is the physics step itself, whose contact law (Python floats) is half of it. The
-trajectories of the existing scenes agree with the earlier loop's to ~1e-8 m (rounding; same
-contact model); the slower weight-distribution feedback (it ran at 50 Hz) moves the feet by at
-most ~5 mm and the torque ratios by ~1 % (``tests/test_sim_rates.py``).
+force QP at 5 Hz, its feedback at 50 Hz: at 25 Hz a step ended with its feet loaded 280 /
+1950 N instead of ~1400 N each), the execution monitor (tilt every tick; support polygon,
+clearance and map every 20 ms) and the telemetry (20 Hz). What is left to reach MuJoCo's pace
+is the physics step itself, whose contact law (Python floats) is half of it. The trajectories
+of the existing scenes agree with the earlier loop's to ~1e-8 m (rounding; same contact model).
 
 **Control.** An onboard controller (:mod:`athlete_opt.sim.controllers`) runs at
 ``control_rate`` (100 Hz); it reads the measured state and sets the joint references for the next
 tick, which the servos track with a linear ramp between ticks. The references are rate limited to
 the joint velocity limits. Underneath, the weight-distribution controller
-(:class:`~athlete_opt.sim.controllers.LoadDistributor`, ``limits.load_distribution``, 25 Hz)
+(:class:`~athlete_opt.sim.controllers.LoadDistributor`, ``limits.load_distribution``, 50 Hz)
 feeds the torques of the best contact-force distribution of the measured stance forward to the
 servos and corrects them by force feedback, so the legs share the load as the planners' force
 checks assume (measured: within ~5 % of ``stability.contact_forces``' largest utilisation when

@@ -70,13 +70,7 @@ class LoadDistributor:
        Anti-windup: a leg whose feedforward is at an effort limit is not integrated, and
        ``|c_i|`` stays within half a foot's share of the weight.
 
-    The loop runs at 25 Hz (``update_period`` = 40 ms; it ran at 50 Hz until the simulator was
-    tuned for speed: the same scenes end in the same statuses, feet within ~5 mm, torque ratios
-    within ~1 %, ``tests/test_sim_rates.py``). Its own dynamics are slow -- the correction's time
-    constant ``tick / load_gain`` and the command filter's ``load_filter`` are both 0.2 s by
-    default, a bandwidth below 1 Hz -- so 25 Hz samples it some 30 times faster; the per-tick
-    ``gain`` and filter ``alpha`` are rescaled to the period, keeping those time constants. The
-    servo law stays
+    The loop runs at 50 Hz (``update_period``). The servo law stays
     ``tau = sat(kp (q_ref - q) + kd (v_ref - v) + tau_ff)``: saturation, effort limits and the
     torque monitor are untouched, and a joint sags by ``(tau - tau_ff) / kp``, the torque
     *not* fed forward over its stiffness.
@@ -109,7 +103,7 @@ class LoadDistributor:
         result: the last :class:`~athlete_opt.stability.forces.ForceResult` (or None).
     """
 
-    update_period = 0.04
+    update_period = 0.02
     corr_cap = 1.0
 
     def __init__(
@@ -126,7 +120,7 @@ class LoadDistributor:
         self.sim = sim
         self.model = sim.robot.model
         self.data = self.model.createData()
-        # the loop runs every ``period`` control ticks (25 Hz at the default 100 Hz)
+        # the loop runs every ``period`` control ticks (50 Hz at the default 100 Hz)
         self.period = max(1, int(round(self.update_period / sim.tick)))
         self.every = max(1, int(round(1.0 / (rate * sim.tick * self.period))))
         alpha = min(1.0, sim.tick / filter_time) if filter_time > 0 else 1.0
