@@ -53,7 +53,7 @@ __all__ = ["ContactParams", "HeightField", "WheelContacts"]
 # columns of the (6, 22) contact state: one row per wheel
 _U, _N, _P, _F = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12)
 _FN, _SLIDE, _SPEED, _MU, _SLIPPERY, _MUX, _MUY = 12, 13, 14, 15, 16, 17, 18
-_STATE = 19
+_STATE = 25  # + the cached cell (col, row) and its bilinear form (z00, dx, dy, dxy)
 _ZERO3 = (0.0, 0.0, 0.0)
 _ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
@@ -131,6 +131,25 @@ class HeightField:
         self._rows, self._cols = terrain.shape
         self._mu = np.ascontiguousarray(self._mu, dtype=float)
         self._slipf = self._slip.astype(float)
+        # the highest ground of each block of cells, for quick "nothing can touch" checks
+        b = self._block = 8
+        nr, nc = -(-self._rows // b), -(-self._cols // b)
+        pad = np.full((nr * b, nc * b), -np.inf)
+        pad[: self._rows, : self._cols] = self._z
+        self._block_max = pad.reshape(nr, b, nc, b).max(axis=(1, 3))
+
+    def max_height_near(self, x: float, y: float, radius: float) -> float:
+        """An upper bound [m] of the ground height within ``radius`` [m] of ``(x, y)``.
+
+        The highest cell of the blocks of 8 x 8 cells the disc touches (border cells extend:
+        a disc off the map sees the border's blocks).
+        """
+        res, b = self._res, self._block
+        c0 = int(min(max((x - radius - self._ox) / res, 0.0), self._cols - 1.0)) // b
+        c1 = int(min(max((x + radius - self._ox) / res + 1.0, 0.0), self._cols - 1.0)) // b
+        r0 = int(min(max((y - radius - self._oy) / res, 0.0), self._rows - 1.0)) // b
+        r1 = int(min(max((y + radius - self._oy) / res + 1.0, 0.0), self._rows - 1.0)) // b
+        return float(self._block_max[r0 : r1 + 1, c0 : c1 + 1].max())
 
     def _cells(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
         fc = np.clip((x - self._ox) / self._res, 0.0, self._cols - 1.0)
@@ -170,50 +189,59 @@ class HeightField:
         return self._mu[r, c], self._slip[r, c]
 
 
-def _contact_step(
-    hom: np.ndarray,
-    vel: np.ndarray,
+def _contact_law(
+    rots: list[np.ndarray],
+    centres: list[np.ndarray],
+    vels: list[np.ndarray],
     radii: list[float],
     z: np.ndarray,
     mu_grid: np.ndarray,
     slip_grid: np.ndarray,
     prm: tuple[float, ...],
-    st: np.ndarray,
-    out: np.ndarray,
+    sts: list[list[float]],
+    outs: list[np.ndarray],
 ) -> bool:
     """One time step of the six contacts: see :meth:`WheelContacts.compute`.
 
-    ``prm = (res, ox, oy, cols - 1, rows - 1, K, D, K_t, D_t, dt)``; ``st`` is the ``(6, 19)``
-    state (bristle, normal, point, force, f_n, sliding, slip speed, mu, slippery, mu's xy),
-    updated in place, and ``out`` the ``(6, 6)`` wrenches, written in place.
+    ``rots[i]`` ``(3, 3)`` and ``centres[i]`` ``(3,)`` are wheel ``i``'s joint placement (world
+    frame), ``vels[i]`` ``(6,)`` its body velocity ``[v; w]`` in its joint frame (read only when
+    the wheel touches the ground) -- views into Pinocchio's data in the simulator's loop;
+    ``prm = (res, ox, oy, cols - 1, rows - 1, K, D, K_t, D_t, dt)``; ``sts`` is the per-wheel
+    state (25 numbers: bristle, normal, point, force, f_n, sliding, slip speed, mu, slippery,
+    mu's xy, the cell under the wheel and its bilinear form), updated in place; ``outs[i]``
+    ``(6,)`` gets the wheel's wrench in its joint frame (left at zero while the wheel has no
+    force). Returns whether a wheel slides.
 
-    Plain Python floats: six contacts are too few for numpy's per-call overhead (a ``(6, 3)``
-    ufunc costs about as much as the whole scalar law of one contact), so the inputs are read
-    once as nested lists, the arithmetic runs on floats and the results go back in two
-    block assignments.
+    Plain Python floats on lists that live across steps: six contacts are too few for numpy's
+    per-call overhead (a ``(6, 3)`` ufunc costs about as much as the whole scalar law of one
+    contact). The rim geometry, the material-point velocity and the wrench are worked out in the
+    wheel frame, where the axle is ``e_y`` (fewer products than in the world frame); the
+    terrain, the normal force and the bristle in the world frame.
     """
     res, ox, oy, cmax, rmax, k, dmp, kt, dtn, dt = prm
     cols, rows = int(cmax) + 1, int(rmax) + 1
     zi = z.item
+    sqrt = math.sqrt
     any_slide = False
-    sts = st.tolist()
-    outs = out.tolist()
-    homs = hom.tolist()
-    vels = vel.tolist()
     for i in range(6):
         s = sts[i]
-        h0, h1, h2 = homs[i][0], homs[i][1], homs[i][2]
-        r00, r01, r02, cx = h0
-        r10, r11, r12, cy = h1
-        r20, r21, r22, cz = h2
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rots[i].tolist()
+        cx, cy, cz = centres[i].tolist()
+        # the last normal in the wheel frame: the rim point is along -(its part off the axle)
         nx, ny, nz = s[3], s[4], s[5]
-        na = nx * r01 + ny * r11 + nz * r21
-        dx, dy, dz = nx - na * r01, ny - na * r11, nz - na * r21
-        dn = math.sqrt(dx * dx + dy * dy + dz * dz)
-        if dn < 1e-9:
-            dx, dy, dz, dn = 0.0, 0.0, 1.0, 1.0
-        sc = -radii[i] / dn
-        ex, ey, ez = sc * dx, sc * dy, sc * dz  # p - c
+        lx = r00 * nx + r10 * ny + r20 * nz
+        lz = r02 * nx + r12 * ny + r22 * nz
+        dn = sqrt(lx * lx + lz * lz)
+        rad = radii[i]
+        if dn < 1e-9:  # the axle along the normal (wheel flat on the ground): straight down
+            exl, eyl, ezl = r20 * -rad, r21 * -rad, r22 * -rad
+            ex, ey, ez = 0.0, 0.0, -rad
+        else:
+            sc = -rad / dn
+            exl, eyl, ezl = sc * lx, 0.0, sc * lz  # p - c, wheel frame
+            ex = r00 * exl + r02 * ezl
+            ey = r10 * exl + r12 * ezl
+            ez = r20 * exl + r22 * ezl
         px, py, pz = cx + ex, cy + ey, cz + ez
         # bilinear height and gradient of the cell under p (border cells extend)
         fc = (px - ox) / res
@@ -227,30 +255,44 @@ def _contact_step(
         if r0 > rmax - 1.0:
             r0 -= 1
         tx, ty = fc - c0, fr - r0
-        z00, z01 = zi(r0, c0), zi(r0, c0 + 1)
-        z10, z11 = zi(r0 + 1, c0), zi(r0 + 1, c0 + 1)
-        h = (1.0 - ty) * ((1.0 - tx) * z00 + tx * z01) + ty * ((1.0 - tx) * z10 + tx * z11)
-        gx = ((1.0 - ty) * (z01 - z00) + ty * (z11 - z10)) / res
-        gy = ((1.0 - tx) * (z10 - z00) + tx * (z11 - z01)) / res
-        inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
+        if c0 != s[19] or r0 != s[20]:  # a new cell: its corner heights as a bilinear form
+            z00, z01 = zi(r0, c0), zi(r0, c0 + 1)
+            z10, z11 = zi(r0 + 1, c0), zi(r0 + 1, c0 + 1)
+            s[19:25] = (
+                c0,
+                r0,
+                z00,
+                z01 - z00,
+                z10 - z00,
+                z11 - z10 - z01 + z00,
+            )
+        bz, bx, by, bxy = s[21], s[22], s[23], s[24]
+        h = bz + tx * bx + ty * by + tx * ty * bxy
+        gx = (bx + ty * bxy) / res
+        gy = (by + tx * bxy) / res
+        inv = 1.0 / sqrt(1.0 + gx * gx + gy * gy)
         nx, ny, nz = -gx * inv, -gy * inv, inv
-        s[3], s[4], s[5] = nx, ny, nz
-        s[6], s[7], s[8] = px, py, pz
+        s[3] = nx
+        s[4] = ny
+        s[5] = nz
+        s[6] = px
+        s[7] = py
+        s[8] = pz
         pen = (h - pz) * nz
         if pen <= 0.0:
             if s[12] != 0.0 or s[0] != 0.0 or s[1] != 0.0 or s[2] != 0.0:
                 s[0:3] = _ZERO3
                 s[9:15] = _ZERO6
-                outs[i] = _ZERO6
+                outs[i][:] = 0.0
             continue
-        # material-point velocity: R v_l + (R w_l) x (p - c)
-        vl0, vl1, vl2, wl0, wl1, wl2 = vels[i]
-        wx = r00 * wl0 + r01 * wl1 + r02 * wl2
-        wy = r10 * wl0 + r11 * wl1 + r12 * wl2
-        wz = r20 * wl0 + r21 * wl1 + r22 * wl2
-        vx = r00 * vl0 + r01 * vl1 + r02 * vl2 + wy * ez - wz * ey
-        vy = r10 * vl0 + r11 * vl1 + r12 * vl2 + wz * ex - wx * ez
-        vz = r20 * vl0 + r21 * vl1 + r22 * vl2 + wx * ey - wy * ex
+        # material-point velocity R (v_l + w_l x e_l)
+        vl0, vl1, vl2, wl0, wl1, wl2 = vels[i].tolist()
+        a0 = vl0 + wl1 * ezl - wl2 * eyl
+        a1 = vl1 + wl2 * exl - wl0 * ezl
+        a2 = vl2 + wl0 * eyl - wl1 * exl
+        vx = r00 * a0 + r01 * a1 + r02 * a2
+        vy = r10 * a0 + r11 * a1 + r12 * a2
+        vz = r20 * a0 + r21 * a1 + r22 * a2
         vn = vx * nx + vy * ny + vz * nz
         tvx, tvy, tvz = vx - vn * nx, vy - vn * ny, vz - vn * nz
         fn = k * pen - dmp * vn
@@ -264,41 +306,43 @@ def _contact_step(
             rr = 0 if rr < 0 else (rows - 1 if rr > rows - 1 else rr)
             s[15] = mu_grid.item(rr, cc)
             s[16] = slip_grid.item(rr, cc)
-            s[17], s[18] = px, py
+            s[17] = px
+            s[18] = py
         ux, uy, uz = s[0] + tvx * dt, s[1] + tvy * dt, s[2] + tvz * dt
         un = ux * nx + uy * ny + uz * nz
         ux, uy, uz = ux - un * nx, uy - un * ny, uz - un * nz
         fx, fy, fz = -kt * ux - dtn * tvx, -kt * uy - dtn * tvy, -kt * uz - dtn * tvz
-        fmag = math.sqrt(fx * fx + fy * fy + fz * fz)
+        fmag = sqrt(fx * fx + fy * fy + fz * fz)
         cap = s[15] * fn
-        sliding = fmag > cap
-        if sliding:
+        if fmag > cap:
             sl = cap / fmag
             fx, fy, fz = fx * sl, fy * sl, fz * sl
             ux, uy, uz = -fx / kt, -fy / kt, -fz / kt
             any_slide = True
+            s[13] = 1.0
+        else:
+            s[13] = 0.0
         fx, fy, fz = fx + fn * nx, fy + fn * ny, fz + fn * nz
-        s[0:3] = ux, uy, uz
-        s[9:15] = (
-            fx,
-            fy,
-            fz,
-            fn,
-            1.0 if sliding else 0.0,
-            math.sqrt(tvx * tvx + tvy * tvy + tvz * tvz),
+        s[0] = ux
+        s[1] = uy
+        s[2] = uz
+        s[9] = fx
+        s[10] = fy
+        s[11] = fz
+        s[12] = fn
+        s[14] = sqrt(tvx * tvx + tvy * tvy + tvz * tvz)
+        # the wrench in the wheel frame: R^T f and e_l x R^T f
+        gx = r00 * fx + r10 * fy + r20 * fz
+        gy = r01 * fx + r11 * fy + r21 * fz
+        gz = r02 * fx + r12 * fy + r22 * fz
+        outs[i][:] = (
+            gx,
+            gy,
+            gz,
+            eyl * gz - ezl * gy,
+            ezl * gx - exl * gz,
+            exl * gy - eyl * gx,
         )
-        # torque about c: (p - c) x f; then both to the local frame (R^T)
-        mx, my, mz = ey * fz - ez * fy, ez * fx - ex * fz, ex * fy - ey * fx
-        outs[i] = (
-            r00 * fx + r10 * fy + r20 * fz,
-            r01 * fx + r11 * fy + r21 * fz,
-            r02 * fx + r12 * fy + r22 * fz,
-            r00 * mx + r10 * my + r20 * mz,
-            r01 * mx + r11 * my + r21 * mz,
-            r02 * mx + r12 * my + r22 * mz,
-        )
-    st[:] = sts
-    out[:] = outs
     return any_slide
 
 
@@ -310,20 +354,17 @@ class WheelContacts:
         radii: true rolling radius of each wheel ``(6,)`` [m].
         params: the penalty parameters.
 
-    The state lives in one ``(6, 19)`` array that each step updates in place; the
-    attributes ``u``, ``normal``, ``point``, ``force`` (``(6, 3)``), ``fn``, ``slip_speed``,
-    ``mu`` (``(6,)``) are views of it, ``sliding`` and ``slippery`` are ``(6,)`` bool copies.
-    The properties return copies.
+    The state lives in six lists of 25 Python numbers that each step updates in place (the
+    contact law runs on floats); the attributes ``u``, ``normal``, ``point``, ``force``
+    (``(6, 3)``), ``fn``, ``slip_speed``, ``mu``, ``sliding`` and ``slippery`` (``(6,)``) are
+    arrays built from it when read.
     """
 
     def __init__(self, ground: HeightField, radii: np.ndarray, params: ContactParams) -> None:
         self.ground = ground
         self.radii = np.array(radii, dtype=float)
+        self._radii = self.radii.tolist()
         self.params = params
-        self._state = np.zeros((6, _STATE))
-        st = self._state
-        self.u, self.normal, self.point, self.force = st[:, _U], st[:, _N], st[:, _P], st[:, _F]
-        self.fn, self.slip_speed, self.mu = st[:, _FN], st[:, _SPEED], st[:, _MU]
         g = ground
         self._prm = (
             g._res,
@@ -336,65 +377,167 @@ class WheelContacts:
             params.tangential_stiffness,
             params.tangential_damping,
         )
+        self._prm_dt: tuple[float, ...] = ()
         self._wrench = np.zeros((6, 6))
         self.reset()
 
     def reset(self) -> None:
         """Release every bristle and forget the last normals."""
-        st = self._state
-        st[:] = 0.0
-        st[:, _N] = (0.0, 0.0, 1.0)
-        st[:, _MU] = 0.8
-        st[:, _MUX] = math.inf
-        st[:, _MUY] = math.inf
+        row = [0.0] * _STATE
+        row[5] = 1.0  # normal (0, 0, 1)
+        row[_MU] = 0.8
+        row[_MUX] = math.inf
+        row[_MUY] = math.inf
+        row[19] = row[20] = -1  # no cell cached
+        self._s = [list(row) for _ in range(6)]
         self._wrench[:] = 0.0
         self.any_sliding = False
+
+    def _cols(self, cols: slice | int) -> np.ndarray:
+        return np.array(self._s)[:, cols]
+
+    @property
+    def u(self) -> np.ndarray:
+        """Bristle displacements ``(6, 3)`` [m], world frame (a new array)."""
+        return self._cols(_U)
+
+    @property
+    def normal(self) -> np.ndarray:
+        """Terrain normals under the wheels ``(6, 3)`` (a new array)."""
+        return self._cols(_N)
+
+    @property
+    def point(self) -> np.ndarray:
+        """Contact points ``(6, 3)`` [m] (a new array)."""
+        return self._cols(_P)
+
+    @property
+    def force(self) -> np.ndarray:
+        """Ground reactions ``(6, 3)`` [N], world frame (a new array)."""
+        return self._cols(_F)
+
+    @property
+    def fn(self) -> np.ndarray:
+        """Normal forces ``(6,)`` [N] (a new array)."""
+        return np.array([s[_FN] for s in self._s])
+
+    @property
+    def slip_speed(self) -> np.ndarray:
+        """Tangential speed of each contact's material point ``(6,)`` [m/s] (a new array)."""
+        return np.array([s[_SPEED] for s in self._s])
+
+    @property
+    def mu(self) -> np.ndarray:
+        """Friction coefficient under each wheel ``(6,)`` [-] (a new array)."""
+        return np.array([s[_MU] for s in self._s])
+
+    def inside(self, xmin: float, xmax: float, ymin: float, ymax: float) -> bool:
+        """Whether every contact point lies in the box ``[xmin, xmax] x [ymin, ymax]`` [m]."""
+        return all(xmin <= s[6] <= xmax and ymin <= s[7] <= ymax for s in self._s)
+
+    def any_loaded(self, threshold: float) -> bool:
+        """Whether a wheel's normal force exceeds ``threshold`` [N]."""
+        return any(s[_FN] > threshold for s in self._s)
+
+    def normal_force(self, leg: int) -> float:
+        """Normal force on wheel ``leg`` [N]."""
+        return self._s[leg][_FN]
+
+    def add_slide(self, slide: list[float], dt: float) -> None:
+        """Add ``slip speed * dt`` to ``slide[i]`` for every sliding wheel ``i``."""
+        for i, s in enumerate(self._s):
+            if s[_SLIDE] != 0.0:
+                slide[i] += s[_SPEED] * dt
 
     @property
     def sliding(self) -> np.ndarray:
         """Whether each wheel slides ``(6,)`` bool."""
-        return self._state[:, _SLIDE] != 0.0
+        return np.array([s[_SLIDE] != 0.0 for s in self._s])
 
     @property
     def slippery(self) -> np.ndarray:
         """Whether each wheel is on a slippery cell ``(6,)`` bool."""
-        return self._state[:, _SLIPPERY] != 0.0
+        return np.array([s[_SLIPPERY] != 0.0 for s in self._s])
 
     @property
     def forces(self) -> np.ndarray:
         """Ground reaction on each wheel ``(6, 3)`` [N], world frame."""
-        return self.force.copy()
+        return self.force
 
     @property
     def normal_forces(self) -> np.ndarray:
         """Normal force on each wheel ``(6,)`` [N]."""
-        return self.fn.copy()
+        return self.fn
 
     @property
     def points(self) -> np.ndarray:
         """Contact (lowest rim) point of each wheel ``(6, 3)`` [m]."""
-        return self.point.copy()
+        return self.point
 
     @property
     def normals(self) -> np.ndarray:
         """Terrain normal under each wheel ``(6, 3)``."""
-        return self.normal.copy()
+        return self.normal
 
     @property
     def bristles(self) -> np.ndarray:
         """Bristle (elastic tangential) displacement of each wheel ``(6, 3)`` [m]."""
-        return self.u.copy()
+        return self.u
 
     @property
     def friction(self) -> np.ndarray:
         """Friction coefficient under each wheel ``(6,)`` [-]."""
-        return self.mu.copy()
+        return self.mu
+
+    def set_dt(self, dt: float) -> None:
+        """The time step [s] :meth:`step` integrates the bristles over."""
+        self._prm_dt = (*self._prm, float(dt))
+
+    def bind(self, placements: list, velocities: list, wrenches: list) -> None:
+        """Tie :meth:`step` to Pinocchio objects: the simulator's tight loop.
+
+        Args:
+            placements: the six wheel joint placements (``pinocchio.SE3`` references into the
+                forward-kinematics data, world frame).
+            velocities: the six wheel body velocities (``pinocchio.Motion`` references, local).
+            wrenches: the six external forces (``pinocchio.Force`` references) ABA reads.
+
+        The law reads and writes them through numpy views of their memory (no conversion per
+        step), so the references must stay valid (the same Pinocchio ``Data``).
+        """
+        self._rots = [m.rotation for m in placements]
+        self._centres = [m.translation for m in placements]
+        self._vels = [w.vector for w in velocities]
+        self._outs = [f.vector for f in wrenches]
+        for f in self._outs:
+            f[:] = 0.0
+
+    def step(self) -> None:
+        """One physics step on the objects of :meth:`bind`.
+
+        Their contact wrenches are set (in the wheel joints' local frames) and the bristles
+        advance by the step of :meth:`set_dt`.
+        """
+        g = self.ground
+        self.any_sliding = _contact_law(
+            self._rots,
+            self._centres,
+            self._vels,
+            self._radii,
+            g._z,
+            g._mu,
+            g._slipf,
+            self._prm_dt,
+            self._s,
+            self._outs,
+        )
 
     def compute(self, hom: np.ndarray, vel: np.ndarray, dt: float) -> np.ndarray:
         """Contact wrenches for one time step, and advance the bristles by ``dt``.
 
-        The contact law runs on Python floats (about 25 us for the six contacts, against
-        about 110 us on ``(6, 3)`` numpy arrays, where each ufunc call costs a microsecond).
+        The same law as :meth:`step`, on arrays (copies: the simulator's loop uses
+        :meth:`bind` and :meth:`step`). It runs on Python floats: six contacts are too few for
+        numpy, where each ufunc call costs about a microsecond.
 
         Args:
             hom: wheel joint placements ``(6, 4, 4)`` (homogeneous, world frame).
@@ -406,15 +549,19 @@ class WheelContacts:
             wheel joint's local frame (the same array every call: copy it to keep it).
         """
         g = self.ground
-        self.any_sliding = _contact_step(
-            hom,
-            vel,
-            self.radii.tolist(),
+        hom = np.asarray(hom, dtype=float)
+        vel = np.asarray(vel, dtype=float)
+        w = self._wrench
+        self.any_sliding = _contact_law(
+            [hom[i, :3, :3] for i in range(6)],
+            [hom[i, :3, 3] for i in range(6)],
+            [vel[i] for i in range(6)],
+            self._radii,
             g._z,
             g._mu,
             g._slipf,
             (*self._prm, float(dt)),
-            self._state,
-            self._wrench,
+            self._s,
+            [w[i] for i in range(6)],
         )
-        return self._wrench
+        return w

@@ -20,16 +20,24 @@ stiction (no creep while standing) and is stable at the step sizes that matter (
 * the default is ``dt = 1 ms``; ``dt = 2 ms`` also passes every simulator test (free fall,
   standing, steps, rolls, tipping, slip) at about twice the speed.
 
-**Cost.** The physics step is a tight loop: one forward kinematics, the six wheel placements and
-velocities read into preallocated arrays, the contact law on Python floats
-(:mod:`~athlete_opt.sim.contacts`), the servo law vectorized on preallocated arrays
-(:func:`~athlete_opt.sim.servos.servo_step`), the contact wrenches written into the external
-forces in place, ABA and the Euler step. Measured in one run against MuJoCo on the same URDF at
-``dt = 1 ms`` (``benchmarks/bench_sim.py``, per CPU second on the shared, heavily loaded 2-core
-machine): the loop alone reaches ~0.28 of MuJoCo's ``mj_step`` rate (the six contacts cost
-~65 us on Python floats, the servo law ~17 us on numpy, about half the step); whole
-commands 0.19-0.25, the rest being the onboard controllers (100 Hz), the weight distribution
-(its force QP at 5 Hz, its feedback at 50 Hz), the execution monitor and the telemetry.
+**Cost.** The physics step is a tight loop: one forward kinematics; the contact law of the
+six wheels on Python floats, reading the wheels' placements and velocities and writing their
+contact wrenches through numpy *views* of Pinocchio's data and external forces (no conversion
+per step; :meth:`~athlete_opt.sim.contacts.WheelContacts.step`); the servo law on preallocated
+arrays, its per-tick part set once (:class:`~athlete_opt.sim.servos.ServoTick`); ABA (world
+convention) and the Euler step. Measured in one run against MuJoCo on the same URDF at
+``dt = 1 ms`` (``benchmarks/bench_sim.py``; the shared 2-core machine is loaded, so only the
+in-run ratios mean something): the loop alone runs at ~0.45-0.5 of MuJoCo's ``mj_step`` rate
+per CPU second (it was ~0.28: the contact law ~40 us of the ~80-90 us step, ABA ~17 us, the
+servos ~10 us), whole commands at ~0.33-0.4 (they were 0.19-0.25). The rest is the onboard
+side, each part at its own rate: the controllers at ``control_rate`` (100 Hz; the roll's
+per-leg IK at 10 Hz, on Python floats:
+:func:`~athlete_opt.sim.controllers.common.leg_ik_floats`), the weight distribution (its
+force QP at 5 Hz, its feedback at 50 Hz: at 25 Hz a step ended with its feet loaded 280 /
+1950 N instead of ~1400 N each), the execution monitor (tilt every tick; support polygon,
+clearance and map every 20 ms) and the telemetry (20 Hz). What is left to reach MuJoCo's pace
+is the physics step itself, whose contact law (Python floats) is half of it. The trajectories
+of the existing scenes agree with the earlier loop's to ~1e-8 m (rounding; same contact model).
 
 **Control.** An onboard controller (:mod:`athlete_opt.sim.controllers`) runs at
 ``control_rate`` (100 Hz); it reads the measured state and sets the joint references for the next
@@ -93,7 +101,7 @@ from athlete_opt.sim.controllers import (
 from athlete_opt.sim.faults import Faults, RealityGap
 from athlete_opt.sim.onboard import Measurement
 from athlete_opt.sim.sensing import Cameras, observe_terrain, satellite_map
-from athlete_opt.sim.servos import ServoGains, Servos, servo_step
+from athlete_opt.sim.servos import ServoGains, Servos, ServoTick
 from athlete_opt.sim.state import ExecutionResult, RobotState, Telemetry, rpy_of
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
@@ -331,6 +339,7 @@ class Simulator:
         self._kdata = self._model.createData()
         self.servos = Servos(robot, gains if gains is not None else ServoGains(), self.dt)
         self.contacts = WheelContacts(self.ground, self.wheel_radii, self.contact_params)
+        self.contacts.set_dt(self.dt)
         self._wheel_jids = [robot.joint_id(f"leg{i}_wheel") for i in range(6)]
         self._ankle_jids = [robot.joint_id(f"leg{i}_ankle_roll") for i in range(6)]
         self._foot_fids = [robot.frame_id(f"leg{i}_foot") for i in range(6)]
@@ -338,16 +347,19 @@ class Simulator:
         for _ in range(self._model.njoints):
             self._fext.append(pin.Force.Zero())
         # references into the Pinocchio data the tight loop reads and writes in place
+        # views into the measurement data (``_kdata``) that measure() reads after its kinematics
+        self._k_base = self._kdata.oMi[1]
+        self._k_feet = [self._kdata.oMf[f].translation for f in self._foot_fids]
+        self._k_ankles = [self._kdata.oMi[j].rotation for j in self._ankle_jids]
         self._wheel_m = [self._data.oMi[j] for j in self._wheel_jids]
         self._wheel_v = [self._data.v[j] for j in self._wheel_jids]
         self._wheel_f = [self._fext[j] for j in self._wheel_jids]
-        self._hom = np.zeros((6, 4, 4))
-        self._vel = np.zeros((6, 6))
-        self._sat_buf = np.zeros(self._model.nv - 6, dtype=bool)
-        self._servo_work = np.zeros(self._model.nv - 6)
+        self.contacts.bind(self._wheel_m, self._wheel_v, self._wheel_f)
+        self._tau = np.zeros(self._model.nv)
+        self._servo_tick = ServoTick(self.servos, self.dt, self._tau)
         self.mass = float(robot.mass)
         self.weight = self.mass * _G
-        chassis_r = 1.15
+        chassis_r = self._chassis_r = 1.15
         ang = np.linspace(0.0, 2.0 * math.pi, 12, endpoint=False)
         self._chassis_pts = np.column_stack(
             [chassis_r * np.cos(ang), chassis_r * np.sin(ang), np.full(12, -0.175)]
@@ -423,7 +435,7 @@ class Simulator:
 
     def sensed(self, leg: int) -> float:
         """Force-sensor reading of ``leg`` now [N] (true normal force + drift bias)."""
-        return float(self.contacts.fn[leg] + self.faults.bias[leg])
+        return float(self.contacts.normal_force(leg) + self.faults.bias[leg])
 
     def sensed_forces(self) -> np.ndarray:
         """Force-sensor readings ``(6,)`` [N] now (true normal forces + drift biases)."""
@@ -445,11 +457,14 @@ class Simulator:
         m, d = self._model, self._kdata
         q, v = self._q, self._v
         pin.forwardKinematics(m, d, q)
-        base = pin.SE3(d.oMi[1])
-        feet = np.array([pin.updateFramePlacement(m, d, f).translation for f in self._foot_fids])
-        rot = [d.oMi[j].rotation for j in self._ankle_jids]
-        headings = np.array([math.atan2(r[1, 2], r[0, 2]) for r in rot])
-        axles = np.array([r[:, 1] for r in rot])
+        base = pin.SE3(self._k_base)
+        update = pin.updateFramePlacement
+        for f in self._foot_fids:
+            update(m, d, f)
+        feet = np.array(self._k_feet)  # views of the six foot frames' translations
+        rot = [r.tolist() for r in self._k_ankles]  # and of the ankles' rotations
+        headings = np.array([math.atan2(r[1][2], r[0][2]) for r in rot])
+        axles = np.array([[r[0][1], r[1][1], r[2][1]] for r in rot])
         com = pin.centerOfMass(m, d, q)
         sensed = self.contacts.normal_forces + self.faults.bias
         self._meas = Measurement(
@@ -500,60 +515,54 @@ class Simulator:
     def _advance(self, qa: np.ndarray, qb: np.ndarray, crane: tuple | None = None) -> None:
         """Integrate one control tick with the references ramping from ``qa`` to ``qb``.
 
-        The tight loop: per physics step one forward kinematics, the six wheel placements
-        and velocities read into preallocated arrays, the contact and servo laws
-        (:meth:`WheelContacts.compute`, :func:`~athlete_opt.sim.servos.servo_step`), the
-        contact wrenches written into the external forces in place, ABA and the
-        semi-implicit Euler step.
+        The tight loop: per physics step one forward kinematics, the contact law on numpy
+        views of the wheels' placements, velocities and external forces in Pinocchio's data
+        (:meth:`WheelContacts.step`), the servo law on preallocated arrays with its per-tick
+        part set once (:class:`~athlete_opt.sim.servos.ServoTick`), ABA (world convention)
+        and the semi-implicit Euler step.
         """
         m, d = self._model, self._data
         dt = self.dt
         n = self._substeps
         q, v = self._q, self._v
-        wheel_m, wheel_v, wheel_f = self._wheel_m, self._wheel_v, self._wheel_f
-        hom, vel = self._hom, self._vel
         fext = self._fext
         srv = self.servos
-        kp, kd, lim = srv.kp, srv.kd, srv.limit
+        lim = srv.limit
         cont = self.contacts
-        vref = (qb - qa) / (n * dt)
-        step = (qb - qa) / n
+        contact_step = cont.step
+        fk, aba, integrate = pin.forwardKinematics, pin.aba, pin.integrate
+        world = pin.Convention.WORLD
+        servo = self._servo_tick
+        servo.start(qa, (qb - qa) / n, (qb - qa) / (n * dt), self._tau_ff)
+        torque = servo.torque
+        sat = servo.saturated
         tau = self._tau
-        tau_ff = self._tau_ff
-        sat = self._sat_buf
-        work = self._servo_work
         a = self._acc
         for k in range(1, n + 1):
-            pin.forwardKinematics(m, d, q, v)
-            for i in range(6):
-                hom[i] = wheel_m[i].homogeneous
-                vel[i] = wheel_v[i].vector
-            wrench = cont.compute(hom, vel, dt)
-            for i in range(6):
-                wheel_f[i].vector = wrench[i]
+            fk(m, d, q, v)
+            contact_step()
             if crane is not None:
                 fext[1] = self._crane_wrench(q, v, *crane)
-            any_sat = servo_step(kp, kd, lim, tau_ff, qa, step, k, q, v, vref, dt, tau, sat, work)
+            any_sat = torque(k, q, v)
             if any_sat or self._any_sat:
                 if not np.array_equal(sat, self._sat):
                     self._arm[6:] = np.where(sat, 0.0, srv.armature)
                     m.armature = self._arm
                     self._sat = sat.copy()
                 self._any_sat = any_sat
-            a = pin.aba(m, d, q, v, tau, fext)
+            a = aba(m, d, q, v, tau, fext, world)
             v = v + dt * a
-            q = pin.integrate(m, q, dt * v)
-            if self._any_sat or self._sat_time_any:
+            q = integrate(m, q, dt * v)
+            if any_sat or self._sat_time_any:
                 self._sat_time = (self._sat_time + dt) * sat
-                self._sat_time_any = self._any_sat
+                self._sat_time_any = any_sat
             if cont.any_sliding:
-                slide, sl, sp = self._slide, cont.sliding, cont.slip_speed
-                for i in range(6):
-                    if sl[i]:
-                        slide[i] += sp[i] * dt
+                cont.add_slide(self._slide, dt)
         if crane is not None:
             fext[1] = pin.Force.Zero()
-        self._tau_applied = np.clip(tau[6:] - self._arm[6:] * a[6:], -lim, lim)
+        applied = tau[6:] - self._arm[6:] * a[6:]
+        np.minimum(applied, lim, out=applied)
+        self._tau_applied = np.maximum(applied, -lim, out=applied)
         self._acc = a
         self._q, self._v = q, v
         self._t += n * dt
@@ -627,7 +636,7 @@ class Simulator:
         self._q = q
         self._v = np.zeros(self._model.nv)
         self._qref = q[7:].copy()
-        self._tau = np.zeros(self._model.nv)
+        self._tau[:] = 0.0
         self._acc = np.zeros(self._model.nv)
         self._tau_applied = np.zeros(self._model.nv - 6)
         self.loads.reset()
@@ -640,6 +649,8 @@ class Simulator:
         self._sat_time_any = False
         self._slide = np.zeros(6)
         self.contacts.reset()
+        for f in self._wheel_f:
+            f.vector[:] = 0.0
         self.faults._reset()
         if self.limits.load_distribution:  # the feet of the stance that touch the ground
             self.loads.prime(q, stance.contacts & (pen > -0.02), stance.normals)
@@ -736,8 +747,8 @@ class Simulator:
         Before anything moves the command is checked (:mod:`athlete_opt.sim.bounds`): joint
         targets beyond the URDF limits, absurd lengths or yaws, and a planned duration beyond
         ``limits.max_duration`` raise ``InvalidInput``; a step or roll that would end off the
-        terrain map returns ``UNREACHABLE``. A wheel that leaves the map while the command runs
-        aborts it (``TRACKING_ERROR``).
+        terrain map returns ``OFF_MAP`` without moving. A wheel that leaves the map while the
+        command runs aborts it (``OFF_MAP``, after the settle period).
 
         Returns:
             The :class:`ExecutionResult`; a refused command (sensor drift), one the onboard IK
@@ -768,7 +779,7 @@ class Simulator:
         check_command(self.robot, command, self.limits.max_duration)
         refused = self._refuse_off_map(command)
         if refused is not None:
-            return self._immediate(Status.UNREACHABLE, command, refused)
+            return self._immediate(Status.OFF_MAP, command, refused)
         ctrl = self._controller(command)
         fail_at = None
         if self.faults.failure_probability > 0.0 and not isinstance(command, Recalibrate):
@@ -816,11 +827,10 @@ class Simulator:
 
     def _left_map(self) -> str | None:
         """Why the robot has left the terrain map (a wheel over no ground), or None."""
-        where = self.contacts.point[:, :2]  # the wheels' lowest rim points
         xmin, xmax, ymin, ymax = self._bounds
-        x, y = where[:, 0], where[:, 1]
-        if x.min() >= xmin and x.max() <= xmax and y.min() >= ymin and y.max() <= ymax:
+        if self.contacts.inside(xmin, xmax, ymin, ymax):  # the wheels' lowest rim points
             return None
+        where = self.contacts.point[:, :2]
         lost = off_map(self.terrain, where)
         i = int(lost[0])
         return (
@@ -965,29 +975,46 @@ class Simulator:
         """
         lim = self.limits
         q = self._q
-        qx, qy = q[3], q[4]
+        x, y, z, qx, qy, qz, qw = q[:7].tolist()
         cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
         tilt = math.acos(min(1.0, max(-1.0, cos_tilt)))
         if tilt > lim.tilt:
             return f"chassis tilted {math.degrees(tilt):.1f} deg (> {math.degrees(lim.tilt):.0f})"
         if not full:
             return None
-        rot = pin.Quaternion(q[3:7]).matrix()
-        pts = self._chassis_pts @ rot.T + q[:3]
-        gap = pts[:, 2] - self.ground.height(pts[:, 0], pts[:, 1])
-        if gap.min() < 0.0:
-            return f"the chassis hit the ground ({-gap.min():.3f} m deep)"
-        v = self._v
-        sink = float((rot @ v[:3])[2])
-        rate = float(np.linalg.norm((rot @ v[3:6])[:2]))
-        falling = sink < -lim.fall_speed or rate > lim.fall_speed
-        fn = self.contacts.fn
-        loaded = [i for i in range(6) if fn[i] > self.contact_params.contact_threshold]
-        if not loaded:
+        # the chassis rotation's last row (world z of the chassis axes); the rim points lie on
+        # a circle of radius r at height h in the chassis frame: none is lower than ``low``
+        r20, r21, r22 = 2.0 * (qx * qz - qy * qw), 2.0 * (qy * qz + qx * qw), cos_tilt
+        r, h = self._chassis_r, self._chassis_pts[0, 2]
+        low = z + r22 * h - r * math.hypot(r20, r21)
+        if low < self.ground.max_height_near(x, y, r - h):  # near the ground: the points
+            rot = pin.Quaternion(q[3:7]).matrix()
+            pts = self._chassis_pts @ rot.T + q[:3]
+            gap = pts[:, 2] - self.ground.height(pts[:, 0], pts[:, 1])
+            if gap.min() < 0.0:
+                return f"the chassis hit the ground ({-gap.min():.3f} m deep)"
+        thr = self.contact_params.contact_threshold
+        if not self.contacts.any_loaded(thr):
             return None
+        v0, v1, v2, w0, w1, w2 = self._v[:6].tolist()
+        sink = r20 * v0 + r21 * v1 + r22 * v2
+        r00, r01, r02 = (
+            1.0 - 2.0 * (qy * qy + qz * qz),
+            2.0 * (qx * qy - qz * qw),
+            2.0 * (qx * qz + qy * qw),
+        )
+        r10, r11, r12 = (
+            2.0 * (qx * qy + qz * qw),
+            1.0 - 2.0 * (qx * qx + qz * qz),
+            2.0 * (qy * qz - qx * qw),
+        )
+        rate = math.hypot(r00 * w0 + r01 * w1 + r02 * w2, r10 * w0 + r11 * w1 + r12 * w2)
+        falling = sink < -lim.fall_speed or rate > lim.fall_speed
         if not falling:  # the support margin matters only while the chassis falls
             self._falling = 0.0
             return None
+        fn = self.contacts.fn
+        loaded = [i for i in range(6) if fn[i] > thr]
         com = pin.centerOfMass(self._model, self._kdata, q)[:2]
         pts2 = np.array([self.contacts.point[i][:2] for i in loaded])
         poly = support_polygon(pts2)
@@ -1047,6 +1074,7 @@ class Simulator:
         t_fail = None if fail_at is None else fail_at * ctrl.nominal_duration
         time_out = ctrl.nominal_duration + 30.0
         ref_step = self.servos.vlim * self.tick
+        neg_step = -ref_step
         aborted = False
         cmd_ref = self._qref
         # servos saturated before the command: they abort it only if they yield further
@@ -1067,7 +1095,10 @@ class Simulator:
             if ref is None:
                 break
             qa = self._qref
-            qb = qa + np.clip(ref - qa, -ref_step, ref_step)
+            qb = ref - qa
+            np.minimum(qb, ref_step, out=qb)
+            np.maximum(qb, neg_step, out=qb)
+            qb += qa
             self._update_feedforward()
             self._advance(qa, qb)
             self._qref = qb
@@ -1081,7 +1112,7 @@ class Simulator:
             if why is None and full:
                 lost = self._left_map()
                 if lost is not None:
-                    status, message = Status.TRACKING_ERROR, lost
+                    status, message = Status.OFF_MAP, lost
                     self.event(lost)
                     aborted = True
                     break
