@@ -247,3 +247,26 @@ def test_errors(robot, flat, nominal):
         verify_configurations(robot, flat, nominal.q[None], [0], np.ones((2, 6), bool))
     with pytest.raises(ao.errors.UnknownName):
         CollisionChecker(robot, flat).is_valid(nominal.q, leg=9)
+
+
+def test_verify_clearance_exact_below_threshold(robot):
+    # a leg swinging low over a boulder field: the bounded clearance equals the exact one where
+    # that is below the threshold, and is never above the exact one
+    field = ao.Terrain.boulders(density=0.3, sizes=(0.2, 0.5), seed=3, clear=[(0.0, 0.0, 2.0)])
+    st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), field)
+    iq = robot.q_indices(0)
+    qs = np.repeat(st.q[None], 40, axis=0)
+    lo, hi = robot.leg_limits(0)
+    rng = np.random.default_rng(0)
+    qs[:, iq] += rng.uniform(-0.4, 0.4, (40, 6))
+    qs[:, iq] = np.clip(qs[:, iq], lo, hi)
+    wc = np.zeros((40, 6), bool)
+    wc[:, 0] = True
+    exact = verify_configurations(robot, field, qs, [0], wc).clearance
+    bounded = verify_configurations(robot, field, qs, [0], wc, exact_below=0.1).clearance
+    near = exact < 0.1
+    assert near.any() and (~near).any()
+    np.testing.assert_allclose(bounded[near], exact[near], atol=1e-12)
+    far = bounded[~near]  # exact (a link was near enough to query) or the bound 0.1
+    assert np.all(np.isclose(far, exact[~near], atol=1e-12) | (far == 0.1))
+    assert np.all(far <= exact[~near] + 1e-12)

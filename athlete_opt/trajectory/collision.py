@@ -417,7 +417,8 @@ class CollisionReport:
         n_collisions: number of (sample, pair) collisions.
         clearance: ``(n,)`` per-sample minimum distance [m] between the moving legs' links
             (thigh, shin, fork; wheels where checked) and the terrain mesh (``inf`` without
-            terrain).
+            terrain); exact below ``verify_configurations(exact_below=...)``, that value where
+            the links are provably farther.
         min_clearance: minimum of ``clearance`` [m].
         n_checks: number of pair queries made.
     """
@@ -449,7 +450,7 @@ _REGION_PAD = 1.0  # [m] beyond what a query needs, so that the next plans nearb
 
 
 def _region_model(terrain: Terrain, points: np.ndarray, pad: float, kind: str) -> tuple:
-    """``(cropped terrain, coal model, its transform, top height)`` around ``points``.
+    """``(cropped terrain, coal model, its transform, top height, heights)`` around ``points``.
 
     The crop covers the points' bounds padded by ``pad`` [m]; a cached crop that covers them
     is reused (the last 8 are kept; a new one is made ``_REGION_PAD`` wider all round, so that
@@ -469,14 +470,65 @@ def _region_model(terrain: Terrain, points: np.ndarray, pad: float, kind: str) -
     heights = fill_unknown(sub)
     if kind == "field":
         hf, place = terrain_heightfield(sub, "AABB", heights)
-        model = (sub, hf, coal.Transform3s(place.rotation, place.translation), float(heights.max()))
+        tf = coal.Transform3s(place.rotation, place.translation)
+        model = (sub, hf, tf, float(heights.max()), heights)
     else:
-        model = (sub, terrain_mesh(sub, heights), coal.Transform3s(), float(heights.max()))
+        model = (sub, terrain_mesh(sub, heights), coal.Transform3s(), float(heights.max()), heights)
     sx0, sx1, sy0, sy1 = sub.bounds
     if len(_REGIONS) >= 8:
         _REGIONS.pop(0)
     _REGIONS.append((terrain, kind, np.array([sx0, sy0]), np.array([sx1, sy1]), model))
     return model
+
+
+def _clearance_floor(
+    sub: Terrain,
+    heights: np.ndarray,
+    geoms: Sequence[coal.CollisionGeometry],
+    rot: np.ndarray,
+    pos: np.ndarray,
+    reach: float,
+) -> np.ndarray:
+    """``(n, g)`` lower bounds [m] of the distance of geometries to the terrain surface.
+
+    For geometry ``j`` at sample ``k`` (rotation ``rot[k, j]``, position ``pos[k, j]``): its
+    axis-aligned extent ``e_i = l |u_i| + r s_i`` (axis ``u``, half length ``l``, radius ``r``;
+    ``s_i = 1`` for a capsule, ``sqrt(1 - u_i^2)`` for a cylinder; a bounding sphere
+    otherwise) gives its lowest point ``z_low`` and its footprint. A surface point closer than
+    ``reach`` lies above the footprint grown by ``reach``, so at most ``H``, the highest grid
+    node of the cells under it, high (a triangle lies within its corners' heights):
+    ``distance >= min(reach, z_low - H)``. Exact, whatever the grid.
+    """
+    n, g = pos.shape[:2]
+    ext = np.zeros((n, g, 3))
+    for j, geom in enumerate(geoms):
+        u = np.abs(rot[:, j, :, 2])  # (n, 3) axis direction
+        if isinstance(geom, coal.Capsule):
+            ext[:, j] = geom.halfLength * u + geom.radius
+        elif isinstance(geom, coal.Cylinder):
+            side = np.sqrt(np.clip(1.0 - u * u, 0.0, 1.0))
+            ext[:, j] = geom.halfLength * u + geom.radius * side
+        else:
+            ext[:, j] = _bounding_radius(geom)
+    z_low = pos[..., 2] - ext[..., 2]
+    grow = min(float(reach), 1e3)
+    res = float(sub.resolution)
+    x0, y0 = float(sub.x[0]), float(sub.y[0])
+    rows, cols = heights.shape
+    i_lo = np.floor((pos[..., 0] - ext[..., 0] - grow - x0) / res).astype(int)
+    i_hi = np.ceil((pos[..., 0] + ext[..., 0] + grow - x0) / res).astype(int)
+    j_lo = np.floor((pos[..., 1] - ext[..., 1] - grow - y0) / res).astype(int)
+    j_hi = np.ceil((pos[..., 1] + ext[..., 1] + grow - y0) / res).astype(int)
+    out = np.full((n, g), float(reach))
+    for k in range(n):
+        for j in range(g):
+            a, b = max(i_lo[k, j], 0), min(i_hi[k, j], cols - 1)
+            c, d = max(j_lo[k, j], 0), min(j_hi[k, j], rows - 1)
+            if a > b or c > d:
+                continue  # no terrain of the crop within reach
+            top = float(heights[c : d + 1, a : b + 1].max())
+            out[k, j] = min(float(reach), z_low[k, j] - top)
+    return out
 
 
 _TABLES: dict[tuple[int, bool], tuple[object, tuple]] = {}
@@ -514,6 +566,7 @@ def verify_configurations(
     clearance: bool = True,
     chassis_moves: bool = False,
     contact_lift: float | None = None,
+    exact_below: float = float("inf"),
 ) -> CollisionReport:
     """Dense collision check of configurations, independent of :class:`CollisionChecker`.
 
@@ -538,6 +591,10 @@ def verify_configurations(
             ``wheel_check`` is False) raised by this height [m]: a rolling wheel may touch the
             ground but must not run into it (a rock face, a slope steeper than about
             ``acos(r / (r + contact_lift))`` for wheel radius ``r``).
+        exact_below: the clearance is exact where it is below this [m]; a sample whose links
+            are all provably at least this far from the terrain (a bound from the highest grid
+            node under each link's footprint, :func:`_clearance_floor`) gets this value (a
+            lower bound) without a mesh query. Default: exact everywhere.
 
     Returns:
         A :class:`CollisionReport`.
@@ -588,13 +645,17 @@ def verify_configurations(
         for link in ("thigh", "shin", "fork", "wheel_link")
     ]
     if terrain is not None:
-        sub, hf, hf_tf, z_top = _region_model(
+        sub, hf, hf_tf, z_top, _ = _region_model(
             terrain, np.concatenate([pos[0], pos[:, mov].reshape(-1, 3)]), 1.5, "field"
         )
         if clearance and dist_ids:
-            mesh = _region_model(
+            mesh_sub, mesh, _, _, mesh_h = _region_model(
                 terrain, pos[:, [a for _, a in dist_ids]].reshape(-1, 3), 0.8, "mesh"
-            )[1]
+            )
+            ids = [a for _, a in dist_ids]
+            floor = _clearance_floor(
+                mesh_sub, mesh_h, [geo[a] for a in ids], rot[:, ids], pos[:, ids], exact_below
+            )
     req, res = coal.CollisionRequest(), coal.CollisionResult()
     dreq, dres = coal.DistanceRequest(), coal.DistanceResult()
     report = CollisionReport(ok=True, clearance=np.full(n, np.inf))
@@ -637,7 +698,6 @@ def verify_configurations(
         return coal.Transform3s(rot[k, g], pos[k, g])
 
     for k in range(n):
-        ck = pos[k]
         for j in np.flatnonzero(todo[k] & near[k]):
             a, b = int(first[j]), int(second[j])
             gb, tb = (hf, hf_tf) if b < 0 else (geo[b], tf(k, b))
@@ -651,16 +711,18 @@ def verify_configurations(
                     report.first_pair = (pairs[j].first, pairs[j].second)
         if mesh is not None:
             cand = sorted(
-                (ck[a, 2] - bound[a] - z_top, a)
-                for i, a in dist_ids
+                (floor[k, j], a)
+                for j, (i, a) in enumerate(dist_ids)
                 if not (a in wheel_ids and not wc[k, i])
             )
             best = np.inf
             for lower, a in cand:
-                if lower >= best:
+                if lower >= min(best, exact_below):
                     break
                 dres.clear()
                 best = min(best, float(coal.distance(geo[a], tf(k, a), mesh, ident, dreq, dres)))
+            if cand and not np.isfinite(best):  # every link at least exact_below away
+                best = float(exact_below)
             report.clearance[k] = best
     report.n_checks = checks
     finite = report.clearance[np.isfinite(report.clearance)]

@@ -78,6 +78,10 @@ __all__ = [
     "stance_torque_check",
 ]
 
+#: The dense check's clearance is exact below this [m]; farther samples get this value (a
+#: lower bound, see :func:`~athlete_opt.trajectory.collision.verify_configurations`).
+CLEARANCE_EXACT_BELOW = 0.1
+
 _CHECKERS: dict[tuple[int, int], tuple[Any, Any, CollisionChecker]] = {}
 _CACHE_SIZE = 4
 
@@ -580,7 +584,9 @@ def _verify(
     )
     wc = np.zeros((n, 6), bool)
     wc[:, leg] = ~in_zone
-    rep = verify_configurations(robot, terrain, qs, [leg], wc, static_check=False)
+    rep = verify_configurations(
+        robot, terrain, qs, [leg], wc, static_check=False, exact_below=CLEARANCE_EXACT_BELOW
+    )
     lo, hi = robot.leg_limits(leg)
     vmax = robot.velocity_limit[iv]
     emax = robot.effort_limit[iv]
