@@ -650,7 +650,9 @@ def solve_step_nlp(nlp: StepNLP) -> SmoothResult:
     t0 = time.perf_counter()
     raised = ""
     try:
-        w, stats = nlp.problem.solve(nlp.x0, nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg, nlp.p)
+        w, stats = nlp.problem.solve(
+            nlp.x0, nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg, nlp.p, window=nlp.terrain
+        )
     except RuntimeError as exc:
         text = str(exc).strip()
         raised = text.splitlines()[-1] if text else "solver failed"

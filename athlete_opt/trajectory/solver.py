@@ -224,6 +224,109 @@ class TerrainWindow:
         bu, bv = np.array(_basis(u)), np.array(_basis(v))  # (4, k)
         return np.einsum("ak,bk,kba->k", bu, bv, cells)
 
+    def height_slope(self, xy: np.ndarray, curvature: bool = False) -> np.ndarray:
+        """``(3, k)``: spline heights [m] and slopes ``dz/dx``, ``dz/dy`` at points ``(2, k)``.
+
+        The numbers the generated ipopt solver reads through its terrain callback. With
+        ``curvature``, ``(6, k)``: the second derivatives ``z_xx, z_xy, z_yy`` [1/m] follow.
+        """
+        s = (np.asarray(xy, float).T - np.asarray(self.origin)) / self.cell
+        c = np.clip(np.floor(s), 0, WINDOW - 2).astype(int)
+        u, v = (s - c).T
+        cells = self.table.reshape(WINDOW - 1, WINDOW - 1, 4, 4)[c[:, 1], c[:, 0]]  # [b, a]
+        bu, bv = np.array(_basis(u)), np.array(_basis(v))
+        du, dv = np.array(_dbasis(u)), np.array(_dbasis(v))
+        z = np.einsum("ak,bk,kba->k", bu, bv, cells)
+        zx = np.einsum("ak,bk,kba->k", du, bv, cells) / self.cell
+        zy = np.einsum("ak,bk,kba->k", bu, dv, cells) / self.cell
+        if not curvature:
+            return np.stack([z, zx, zy])
+        ddu, ddv = np.array(_ddbasis(u)), np.array(_ddbasis(v))
+        c2 = self.cell * self.cell
+        zxx = np.einsum("ak,bk,kba->k", ddu, bv, cells) / c2
+        zxy = np.einsum("ak,bk,kba->k", du, dv, cells) / c2
+        zyy = np.einsum("ak,bk,kba->k", bu, ddv, cells) / c2
+        return np.stack([z, zx, zy, zxx, zxy, zyy])
+
+
+class _TerrainCallback(ca.Callback):
+    """``(2, k) xy -> (3, k)`` heights and slopes of the current :class:`TerrainWindow`.
+
+    The generated ipopt solver reads the terrain through this (one call per function
+    evaluation, every stage at once), so the window is not a parameter vector of ``~1.4 x
+    10^5`` numbers copied at every evaluation; :meth:`StepSolver.solve` sets ``window`` first.
+    """
+
+    def __init__(self, name: str, k: int) -> None:
+        ca.Callback.__init__(self)
+        self.k = int(k)
+        self.window: TerrainWindow | None = None
+        self.construct(name, {"enable_fd": False})
+
+    def get_n_in(self) -> int:
+        return 1
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(2, self.k)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(3, self.k)
+
+    def eval(self, arg: list) -> list:
+        return [self._window().height_slope(np.asarray(arg[0]))]
+
+    def _window(self) -> TerrainWindow:
+        if self.window is None:
+            raise RuntimeError("StepSolver: no terrain window set (call StepSolver.solve)")
+        return self.window
+
+    def has_jacobian(self) -> bool:
+        return True
+
+    def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> ca.Function:
+        # CasADi asks for it when it forms the Lagrangian's gradient (nlp_grad), which the
+        # solver does not use (calc_lam_x / calc_lam_p are off); it is exact all the same
+        self._jac = _TerrainJacobian(name, self)
+        return self._jac
+
+
+class _TerrainJacobian(ca.Callback):
+    """Jacobian ``(3 k, 2 k)`` of :class:`_TerrainCallback` (a point's rows on its columns)."""
+
+    def __init__(self, name: str, parent: _TerrainCallback) -> None:
+        ca.Callback.__init__(self)
+        self.parent = parent
+        k = parent.k
+        p = np.repeat(np.arange(k), 6)
+        self._rows = (3 * p + np.tile([0, 0, 1, 1, 2, 2], k)).tolist()
+        self._cols = (2 * p + np.tile([0, 1, 0, 1, 0, 1], k)).tolist()
+        self._sp = ca.Sparsity.triplet(3 * k, 2 * k, self._rows, self._cols)
+        self.construct(name, {"enable_fd": False})
+
+    def get_n_in(self) -> int:
+        return 2
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return (
+            ca.Sparsity.dense(2, self.parent.k) if i == 0 else ca.Sparsity.dense(3, self.parent.k)
+        )
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return self._sp
+
+    def eval(self, arg: list) -> list:
+        z = self.parent._window().height_slope(np.asarray(arg[0]), curvature=True)
+        # d(z, z_x, z_y) / d(x, y) per point: (z_x, z_y), (z_xx, z_xy), (z_xy, z_yy)
+        vals = np.stack([z[1], z[2], z[3], z[4], z[4], z[5]], axis=1).ravel()
+        n, m = 3 * self.parent.k, 2 * self.parent.k
+        return [ca.DM.triplet(self._rows, self._cols, ca.DM(vals), n, m)]
+
 
 def terrain_window(terrain: Terrain, bounds: tuple[float, float, float, float]) -> TerrainWindow:
     """The :class:`TerrainWindow` covering ``bounds`` = ``(xmin, xmax, ymin, ymax)`` [m].
@@ -276,6 +379,11 @@ def _dbasis(u: Any) -> list[Any]:
     """Derivatives of :func:`_basis`."""
     u2 = u * u
     return [-(1 - u) * (1 - u) / 2, (9 * u2 - 12 * u) / 6, (-9 * u2 + 6 * u + 3) / 6, u2 / 2]
+
+
+def _ddbasis(u: Any) -> list[Any]:
+    """Second derivatives of :func:`_basis`."""
+    return [1 - u, 3 * u - 2, -3 * u + 1, u]
 
 
 def _terrain_functions() -> tuple[ca.Function, ca.Function]:
@@ -451,41 +559,70 @@ class StepSolver:
             [ca.triu(ca.hessian(lag, xu)[0])],
         )
         # ---- the N stages, MX
+        self._table = solver != "ipopt"  # fatrop differentiates the terrain look-up itself
         w = ca.MX.sym("w", lay.n_w)
         pb = ca.MX.sym("p_base", 16)
         pq = ca.MX.sym("p_qref", 6 * n)
         pa = ca.MX.sym("p_ainv", 6)
         pws = ca.MX.sym("p_weights", 2)  # (w_s, w_T)
-        pt = ca.MX.sym("p_window", 3)  # origin x, y [m], cell [m]
-        ptab = ca.MX.sym("p_table", _CELLS)
-        p = ca.vertcat(pb, pq, pa, pws, pt, ptab)
         base = ca.reshape(pb, 4, 4)
-
-        def terrain(xy: Any) -> tuple[Any, Any, Any]:
-            s = (xy - ca.repmat(pt[:2], 1, xy.shape[1])) / pt[2]
-            c = ca.fmin(ca.fmax(ca.floor(s), 0), WINDOW - 2)
-            cells = look(c, ptab)  # (16, k)
-            zz = poly.map(xy.shape[1])(s - c, cells)  # (3, k)
-            return zz[0, :].T, zz[1, :].T / pt[2], zz[2, :].T / pt[2]
-
-        g_all, j_all, h_all, f = [], [], [], 0
+        if self._table:
+            pt = ca.MX.sym("p_window", 3)  # origin x, y [m], cell [m]
+            ptab = ca.MX.sym("p_table", _CELLS)
+            p = ca.vertcat(pb, pq, pa, pws, pt, ptab)
+        else:
+            p = ca.vertcat(pb, pq, pa, pws)
         lam_f_mx, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", lay.n_g)
-        for k in range(n):
-            xk, uk, xk1 = w[lay.x(k)], w[lay.u(k)], w[lay.x(k + 1)]
-            hk, gxk, gyk = terrain(pts_f(xk, uk, base))
-            g_all.append(g_f(xk, uk, xk1, base, hk))
-            jk = j_f(xk, uk, xk1, base, gxk, gyk)
-            c0 = lay.x(k).start
-            j_all.append(
-                ca.horzcat(ca.MX(jk.shape[0], c0), jk, ca.MX(jk.shape[0], lay.n_w - c0 - 32))
-            )
-            qk = pq[6 * k : 6 * k + 6]
-            f = f + cost_f(xk, uk, qk, pa, pws)
-            r = lay.rows(k)
-            lk = lam_g[r["dyn"].start : r["mid"].stop]
-            h_all.append(h_f(xk, uk, xk1, base, gxk, gyk, qk, pa, pws, lam_f_mx, lk))
-        f = f + pws[1] * w[lay.x(0)][12]
-        g = ca.vertcat(*g_all)
+        f = pws[1] * w[lay.x(0)][12]
+        if self._table:
+
+            def terrain(xy: Any) -> tuple[Any, Any, Any]:
+                s = (xy - ca.repmat(pt[:2], 1, xy.shape[1])) / pt[2]
+                c = ca.fmin(ca.fmax(ca.floor(s), 0), WINDOW - 2)
+                cells = look(c, ptab)  # (16, k)
+                zz = poly.map(xy.shape[1])(s - c, cells)  # (3, k)
+                return zz[0, :].T, zz[1, :].T / pt[2], zz[2, :].T / pt[2]
+
+            g_all, j_all, h_all = [], [], []
+            for k in range(n):
+                xk, uk, xk1 = w[lay.x(k)], w[lay.u(k)], w[lay.x(k + 1)]
+                hk, gxk, gyk = terrain(pts_f(xk, uk, base))
+                g_all.append(g_f(xk, uk, xk1, base, hk))
+                jk = j_f(xk, uk, xk1, base, gxk, gyk)
+                c0 = lay.x(k).start
+                j_all.append(
+                    ca.horzcat(ca.MX(jk.shape[0], c0), jk, ca.MX(jk.shape[0], lay.n_w - c0 - 32))
+                )
+                qk = pq[6 * k : 6 * k + 6]
+                f = f + cost_f(xk, uk, qk, pa, pws)
+                r = lay.rows(k)
+                lk = lam_g[r["dyn"].start : r["mid"].stop]
+                h_all.append(h_f(xk, uk, xk1, base, gxk, gyk, qk, pa, pws, lam_f_mx, lk))
+            g = ca.vertcat(*g_all)
+            jac = ca.vertcat(*j_all)
+        else:
+            # every stage at once: mapped stage functions, one terrain call per evaluation
+            m = 2 * npt
+            self._terrain = _TerrainCallback("terrain_window", m * n)
+            stages = ca.reshape(w[: n * (NX + NU)], NX + NU, n)
+            xk, uk = stages[:NX, :], stages[NX:, :]
+            xk1 = ca.horzcat(xk[:, 1:], w[n * (NX + NU) :])
+            qk = ca.reshape(pq, 6, n)
+            hz = self._terrain(pts_f.map(n)(xk, uk, base))  # (3, 2 P N), stage k at m k ..
+            hk, gxk, gyk = (ca.reshape(hz[i, :], m, n) for i in range(3))
+            rows_k = lay.stage_rows
+            g = ca.reshape(g_f.map(n)(xk, uk, xk1, base, hk), rows_k * n, 1)
+            jm = j_f.map(n)(xk, uk, xk1, base, gxk, gyk)  # (rows, 32 N)
+            j_all = []
+            for k in range(n):
+                c0 = lay.x(k).start
+                jk = jm[:, 32 * k : 32 * k + 32]
+                j_all.append(ca.horzcat(ca.MX(rows_k, c0), jk, ca.MX(rows_k, lay.n_w - c0 - 32)))
+            jac = ca.vertcat(*j_all)
+            f = f + ca.sum2(cost_f.map(n)(xk, uk, qk, pa, pws))
+            lam_st = ca.reshape(lam_g, lay.stage_rows, n)[: NX + _FOOT + m, :]
+            hm = h_f.map(n)(xk, uk, xk1, base, gxk, gyk, qk, pa, pws, lam_f_mx, lam_st)
+            h_all = [hm[:, (NX + NU) * k : (NX + NU) * (k + 1)] for k in range(n)]
         h_all.append(ca.MX(NX, NX))
         nlp = {"x": w, "p": p, "f": f, "g": g}
         opts = dict(options)
@@ -494,9 +631,7 @@ class StepSolver:
         opts.setdefault("calc_lam_p", False)
         opts.setdefault("calc_lam_x", False)
         if solver == "ipopt":
-            opts["jac_g"] = ca.Function(
-                "jac_g", [w, p], [g, ca.vertcat(*j_all)], ["x", "p"], ["g", "jac_g_x"]
-            )
+            opts["jac_g"] = ca.Function("jac_g", [w, p], [g, jac], ["x", "p"], ["g", "jac_g_x"])
             opts["hess_lag"] = ca.Function(
                 "hess_lag",
                 [w, p, lam_f_mx, lam_g],
@@ -526,17 +661,19 @@ class StepSolver:
         wt: float,
         window: TerrainWindow,
     ) -> np.ndarray:
-        """The parameter vector: base, seed ``(N, 6)``, limits ``(6,)``, weights, terrain."""
-        return np.concatenate(
-            [
-                np.asarray(base, float).ravel(order="F"),
-                np.asarray(qref, float)[: self.layout.knots].ravel(),
-                1.0 / np.asarray(amax, float),
-                [float(ws), float(wt)],
-                [window.origin[0], window.origin[1], window.cell],
-                window.table,
-            ]
-        )
+        """The parameter vector: base, seed ``(N, 6)``, limits ``(6,)``, weights.
+
+        For fatrop the terrain window too; ipopt reads it through a callback (:meth:`solve`).
+        """
+        parts = [
+            np.asarray(base, float).ravel(order="F"),
+            np.asarray(qref, float)[: self.layout.knots].ravel(),
+            1.0 / np.asarray(amax, float),
+            [float(ws), float(wt)],
+        ]
+        if self._table:
+            parts += [[window.origin[0], window.origin[1], window.cell], window.table]
+        return np.concatenate(parts)
 
     def values(
         self, x: np.ndarray, u: np.ndarray, base: np.ndarray, window: TerrainWindow
@@ -549,9 +686,22 @@ class StepSolver:
         clear = pw[2] - ground - self._radius[None, :]  # (N, 2P)
         return np.concatenate([np.asarray(foot.full()), clear.T, np.asarray(tau.full())])
 
-    def solve(self, x0, lbx, ubx, lbg, ubg, p) -> tuple[np.ndarray, dict[str, Any]]:
-        """Run the solver; returns the primal solution ``w`` and the solver's stats."""
-        sol = self.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
+    def solve(
+        self, x0, lbx, ubx, lbg, ubg, p, window: TerrainWindow | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Run the solver; returns the primal solution ``w`` and the solver's stats.
+
+        ``window``: the terrain, required by the ipopt variant (fatrop's is in ``p``).
+        """
+        if not self._table:
+            if window is None:
+                raise InvalidInput("the ipopt step solver needs the terrain window")
+            self._terrain.window = window
+        try:
+            sol = self.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
+        finally:
+            if not self._table:
+                self._terrain.window = None
         return np.asarray(sol["x"], float).ravel(), dict(self.solver.stats())
 
 
