@@ -230,23 +230,32 @@ class TerrainWindow:
         The numbers the generated ipopt solver reads through its terrain callback. With
         ``curvature``, ``(6, k)``: the second derivatives ``z_xx, z_xy, z_yy`` [1/m] follow.
         """
-        s = (np.asarray(xy, float).T - np.asarray(self.origin)) / self.cell
+        return self._height_slope(np.asarray(xy, float).T, curvature).T
+
+    def _height_slope(self, pts: np.ndarray, curvature: bool = False) -> np.ndarray:
+        """:meth:`height_slope` of points ``(k, 2)``, as ``(k, 3)`` (or ``(k, 6)``)."""
+        s = (pts - np.asarray(self.origin)) / self.cell
         c = np.clip(np.floor(s), 0, WINDOW - 2).astype(int)
         u, v = (s - c).T
-        cells = self.table.reshape(WINDOW - 1, WINDOW - 1, 4, 4)[c[:, 1], c[:, 0]]  # [b, a]
-        bu, bv = np.array(_basis(u)), np.array(_basis(v))
-        du, dv = np.array(_dbasis(u)), np.array(_dbasis(v))
-        z = np.einsum("ak,bk,kba->k", bu, bv, cells)
-        zx = np.einsum("ak,bk,kba->k", du, bv, cells) / self.cell
-        zy = np.einsum("ak,bk,kba->k", bu, dv, cells) / self.cell
-        if not curvature:
-            return np.stack([z, zx, zy])
-        ddu, ddv = np.array(_ddbasis(u)), np.array(_ddbasis(v))
-        c2 = self.cell * self.cell
-        zxx = np.einsum("ak,bk,kba->k", ddu, bv, cells) / c2
-        zxy = np.einsum("ak,bk,kba->k", du, dv, cells) / c2
-        zyy = np.einsum("ak,bk,kba->k", bu, ddv, cells) / c2
-        return np.stack([z, zx, zy, zxx, zxy, zyy])
+        cells = self.table.reshape(-1, 4, 4)[c[:, 0] + (WINDOW - 1) * c[:, 1]]  # (k, b, a)
+        bu, du = np.array(_basis(u)).T, np.array(_dbasis(u)).T  # (k, 4)
+        bv, dv = np.array(_basis(v)).T, np.array(_dbasis(v)).T
+        row = np.einsum("kba,ka->kb", cells, bu)  # the u-polynomial of each row b
+        drow = np.einsum("kba,ka->kb", cells, du)
+        cols = [
+            np.einsum("kb,kb->k", row, bv),
+            np.einsum("kb,kb->k", drow, bv) / self.cell,
+            np.einsum("kb,kb->k", row, dv) / self.cell,
+        ]
+        if curvature:
+            c2 = self.cell * self.cell
+            ddrow = np.einsum("kba,ka->kb", cells, np.array(_ddbasis(u)).T)
+            cols += [
+                np.einsum("kb,kb->k", ddrow, bv) / c2,
+                np.einsum("kb,kb->k", drow, dv) / c2,
+                np.einsum("kb,kb->k", row, np.array(_ddbasis(v)).T) / c2,
+            ]
+        return np.stack(cols, axis=1)
 
 
 class _TerrainCallback(ca.Callback):
@@ -261,6 +270,7 @@ class _TerrainCallback(ca.Callback):
         ca.Callback.__init__(self)
         self.k = int(k)
         self.window: TerrainWindow | None = None
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
         self.construct(name, {"enable_fd": False})
 
     def get_n_in(self) -> int:
@@ -275,8 +285,18 @@ class _TerrainCallback(ca.Callback):
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
         return ca.Sparsity.dense(3, self.k)
 
-    def eval(self, arg: list) -> list:
-        return [self._window().height_slope(np.asarray(arg[0]))]
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arg: list, res: list) -> int:
+        # column-major (2, k) in, (3, k) out: point-major rows (k, 2) -> (k, 3), no copies.
+        # ipopt evaluates g, its Jacobian and the Hessian at the same point: keep the last
+        xy = np.frombuffer(arg[0], dtype=np.float64)
+        out = np.frombuffer(res[0], dtype=np.float64)
+        if self._last is None or not np.array_equal(xy, self._last[0]):
+            self._last = (xy.copy(), self._window()._height_slope(xy.reshape(-1, 2)).ravel())
+        out[:] = self._last[1]
+        return 0
 
     def _window(self) -> TerrainWindow:
         if self.window is None:
@@ -696,12 +716,12 @@ class StepSolver:
         if not self._table:
             if window is None:
                 raise InvalidInput("the ipopt step solver needs the terrain window")
-            self._terrain.window = window
+            self._terrain.window, self._terrain._last = window, None
         try:
             sol = self.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
         finally:
             if not self._table:
-                self._terrain.window = None
+                self._terrain.window, self._terrain._last = None, None
         return np.asarray(sol["x"], float).ravel(), dict(self.solver.stats())
 
 
