@@ -123,6 +123,7 @@ def body_length(robot) -> dict:
     step_times: list[float] = []
     shift_times: list[float] = []
     seed_t = smooth_t = verify_t = 0.0
+    cpu = {"step": 0.0, "shift": 0.0, "seed": 0.0, "smooth": 0.0, "verify": 0.0}
     min_clear = np.inf
     n_fail = 0
     cycle = 0
@@ -138,6 +139,10 @@ def body_length(robot) -> dict:
                     smooth_t += tr.smooth_time
                     verify_t += tr.verify_time
                     step_times.append(tr.solve_time)
+                    cpu["step"] += tr.cpu_time
+                    cpu["seed"] += tr.seed_cpu_time
+                    cpu["smooth"] += tr.smooth_cpu_time
+                    cpu["verify"] += tr.verify_cpu_time
                     if tr.success:
                         stance = tr.final_stance
                         steps += 1
@@ -153,6 +158,7 @@ def body_length(robot) -> dict:
             goal = np.array([c[0], c[1], c[2] + robot.NOMINAL_HIP_HEIGHT])
             sh = tj.plan_shift(robot, stance, goal, terrain)
             shift_times.append(sh.solve_time)
+            cpu["shift"] += sh.cpu_time
             if sh.success:
                 stance = sh.end
                 shifts += 1
@@ -168,6 +174,7 @@ def body_length(robot) -> dict:
     goal[0] = x0 + ADVANCE
     sh = tj.plan_shift(robot, stance, goal, terrain)
     shift_times.append(sh.solve_time)
+    cpu["shift"] += sh.cpu_time
     if sh.success:
         stance = sh.end
         shifts += 1
@@ -175,7 +182,7 @@ def body_length(robot) -> dict:
         _log(f"final shift failed: {sh.message}")
         n_fail += 1
     total = time.perf_counter() - t_start
-    cpu = time.process_time() - c_start
+    cpu_total = time.process_time() - c_start
     advanced = float(stance.chassis.translation[0] - x0)
     step_total = sum(step_times)
     before_torque = BEFORE["max_torque_ratio"]
@@ -194,7 +201,15 @@ def body_length(robot) -> dict:
         "verify_s": round(verify_t, 3),
         "step_checks_s": round(step_total - seed_t - smooth_t - verify_t, 3),
         "first_step_s": round(float(first_step or 0.0), 3),
-        "cpu_s": round(cpu, 3),
+        "cpu_s": round(cpu_total, 3),
+        "cpu_phases_s": {
+            "step_planning": round(cpu["step"], 3),
+            "shift_planning": round(cpu["shift"], 3),
+            "seed": round(cpu["seed"], 3),
+            "smooth": round(cpu["smooth"], 3),
+            "verify": round(cpu["verify"], 3),
+            "step_checks": round(cpu["step"] - cpu["seed"] - cpu["smooth"] - cpu["verify"], 3),
+        },
         "mean_step_s": round(step_total / max(1, len(step_times)), 4),
         "min_clearance_m": round(float(min_clear), 4),
         "max_torque_ratio": round(max_torque, 3),
@@ -205,6 +220,7 @@ def body_length(robot) -> dict:
         "speedup_vs_hauser": round(HAUSER_S / total, 1),
         "target_s": 3.0,
         "under_target": bool(total < 3.0),
+        "cpu_under_target": bool(cpu_total < 3.0),
     }
 
 

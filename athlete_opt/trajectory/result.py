@@ -41,7 +41,9 @@ class JointTrajectory:
         v: ``(N, nv)`` full velocities (base twist in the base frame first).
         legs: the legs whose joints the trajectory moves (the ``JointMove`` columns).
         wheel_angles: ``(N, 6)`` wheel joint angles [rad].
-        solve_time: total planning time [s].
+        solve_time: total planning time [s] (wall clock).
+        cpu_time: the process CPU time of the planning [s] (less sensitive to a shared
+            machine than ``solve_time``).
         message: what happened (figures and units).
         label: text for the ``JointMove``.
         robot: the robot (needed by :meth:`as_command`).
@@ -54,6 +56,7 @@ class JointTrajectory:
     legs: tuple[int, ...] = ()
     wheel_angles: np.ndarray = field(default_factory=lambda: _empty(6))
     solve_time: float = 0.0
+    cpu_time: float = 0.0
     message: str = ""
     label: str = ""
     robot: Any = field(default=None, repr=False)
@@ -112,6 +115,8 @@ class StepTrajectory(JointTrajectory):
         seed_time: OMPL seeding time [s] (all attempts).
         smooth_time: NLP build and solve time [s] (all attempts).
         verify_time: dense verification time [s] (all attempts).
+        seed_cpu_time / smooth_cpu_time / verify_cpu_time: the same phases in process CPU
+            time [s].
         min_clearance: smallest distance [m] between the swing leg's links (and its wheel,
             away from lift-off and touch-down) and the terrain, on the dense check.
         max_torque_ratio: largest ``|tau_j| / tau_max_j`` of the swing leg along the
@@ -120,7 +125,9 @@ class StepTrajectory(JointTrajectory):
             ``athlete_opt.stability``), NaN if that check was skipped.
         seed_path: ``(M, 6)`` the seed joint path of the final attempt [rad].
         dense_t / clearance / torque_ratio: the dense check's times [s], clearance [m] and
-            torque ratios, for plots.
+            torque ratios, for plots. The clearance is exact below
+            ``trajectory.step.CLEARANCE_EXACT_BELOW`` (0.1 m); a sample whose links are all
+            provably farther holds that value (a lower bound).
         attempts: seeds tried.
         log: why each failed attempt was rejected.
         planner / solver: the backends used.
@@ -135,6 +142,9 @@ class StepTrajectory(JointTrajectory):
     seed_time: float = 0.0
     smooth_time: float = 0.0
     verify_time: float = 0.0
+    seed_cpu_time: float = 0.0
+    smooth_cpu_time: float = 0.0
+    verify_cpu_time: float = 0.0
     min_clearance: float = float("nan")
     max_torque_ratio: float = float("nan")
     stance_torque_ratio: float = float("nan")

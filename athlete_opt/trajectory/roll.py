@@ -244,7 +244,7 @@ def plan_roll(
     """
     from athlete_opt.trajectory.step import stance_torque_check
 
-    t_start = time.perf_counter()
+    t_start, c_start = time.perf_counter(), time.process_time()
     if not isinstance(roll_command, Roll):
         raise InvalidInput(
             f"roll_command must be a commands.Roll, got {type(roll_command).__name__}"
@@ -276,6 +276,7 @@ def plan_roll(
     def finish(status: Status, message: str) -> RollTrajectory:
         out.status, out.message = status, message
         out.solve_time = time.perf_counter() - t_start
+        out.cpu_time = time.process_time() - c_start
         return out
 
     max_climb = float(max_climb_angle)

@@ -33,6 +33,7 @@ path under any machine load. A wall-clock limit (``time_limit``) is added only w
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -193,15 +194,21 @@ def solve_foot_pose(
     model = robot.model
     data = model.createData() if data is None else data
     iq, iv, fid = _leg_ids(robot, i)
-    err = np.full(6, np.inf)
+    norm = math.inf
     for _ in range(max_iter):
         pin.framesForwardKinematics(model, data, q)
         err = pin.log6(data.oMf[fid].actInv(goal)).vector
-        if np.linalg.norm(err) < tol:
+        norm = math.sqrt(float(err @ err))
+        if norm < tol:
             break
         jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)[:, iv]
-        q[iq] += np.linalg.solve(jac.T @ jac + 1e-10 * np.eye(6), jac.T @ err)
-    return float(np.linalg.norm(err))
+        jt = jac.T
+        q[iq] += np.linalg.solve(jt @ jac + _DAMPING, jt @ err)
+    return norm
+
+
+#: Damping of the Newton steps of :func:`solve_foot_pose` (a tiny Levenberg-Marquardt term).
+_DAMPING = 1e-10 * np.eye(6)
 
 
 @dataclass

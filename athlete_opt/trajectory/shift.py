@@ -93,10 +93,12 @@ def track_feet(
     feet: list[pin.SE3],
     legs: tuple[int, ...] = tuple(range(6)),
     tol: float = 1e-8,
+    guess: np.ndarray | None = None,
 ) -> tuple[np.ndarray, str]:
     """Configurations ``(n, nq)`` along a chassis path with the feet of ``legs`` held still.
 
-    Each foot keeps its world placement ``feet[i]`` (Newton continuation from ``q_start``).
+    Each foot keeps its world placement ``feet[i]`` (Newton continuation from ``q_start``, or
+    from ``guess[k]`` ``(n, nq)`` at sample ``k`` when given: a close guess saves iterations).
 
     Returns:
         ``(qs, error)``: ``error`` is empty on success, else says which leg failed where (the
@@ -109,6 +111,9 @@ def track_feet(
     iqs = {i: robot.q_indices(i) for i in legs}
     for k, m in enumerate(chassis):
         q[:7] = pin.SE3ToXYZQUAT(m)
+        if guess is not None and k > 0:
+            for i in legs:
+                q[iqs[i]] = guess[k, iqs[i]]
         for i in legs:
             err = solve_foot_pose(robot, q, i, feet[i], data=data, tol=tol)
             lo, hi = limits[i]
@@ -181,7 +186,7 @@ def plan_shift(
     """
     from athlete_opt.trajectory.step import stance_torque_check
 
-    t_start = time.perf_counter()
+    t_start, c_start = time.perf_counter(), time.process_time()
     if not (0.0 < speed <= 1.0) or max_chassis_speed <= 0 or sample_step <= 0 or time_step <= 0:
         raise InvalidInput("speed must be in (0, 1]; max_chassis_speed, sample_step, time_step > 0")
     if stance.robot is not robot:
@@ -197,6 +202,7 @@ def plan_shift(
     def finish(status: Status, message: str) -> ShiftTrajectory:
         out.status, out.message = status, message
         out.solve_time = time.perf_counter() - t_start
+        out.cpu_time = time.process_time() - c_start
         return out
 
     feet = _feet_placements(robot, stance.q)
@@ -217,7 +223,11 @@ def plan_shift(
     s, dsdu = min_jerk(t / duration)
     sdot = dsdu / duration
     chassis, _ = _chassis_path(m0, m1, s)
-    qs, err = track_feet(robot, stance.q, chassis, feet)
+    # start each sample's Newton iterations from the fine pass, interpolated
+    guess = np.repeat(np.asarray(stance.q, float)[None], n, axis=0)
+    for j in qj:
+        guess[:, j] = np.interp(s, s_pass, qs_pass[:, j])
+    qs, err = track_feet(robot, stance.q, chassis, feet, guess=guess)
     if err:
         return finish(Status.UNREACHABLE, f"shift: {err}")
     # velocities: dq/ds on a fine grid, times ds/dt

@@ -299,7 +299,10 @@ def _solver_options(
             "sb": "yes",
             "max_iter": int(max_iter),
             "mu_strategy": "monotone",
-            "mu_init": 1e-2,
+            "mu_init": 1e-3,
+            "tol": 1e-4,
+            "constr_viol_tol": 1e-6,
+            "compl_inf_tol": 1e-4,
         }
         inner.update(extra.pop("ipopt", {}))
         opts: dict[str, Any] = {"print_time": False, "ipopt": inner}

@@ -12,12 +12,17 @@ Pipeline (each stage timed in the result):
    swing, vertical touch-down line;
 3. **smooth** (:mod:`~athlete_opt.trajectory.smooth`): the CasADi trajectory optimization;
 4. **verify** densely (``samples_per_interval`` samples of the exact piecewise-quadratic motion
-   per interval): collisions on the independent coal check
+   per interval, both ends included; a knot, the end of one interval and the start of the
+   next, is checked once for collisions and twice for torques): collisions on the independent
+   coal check
    (:func:`~athlete_opt.trajectory.collision.verify_configurations`: the swing leg against the
    terrain, the chassis, its neighbours and itself; its wheel except within ``touch_zone``
    above the lift-off and touch-down points), joint position and velocity limits, the swing
    leg's torques by Pinocchio's RNEA (the chassis and the other legs at rest) within the effort
-   limits, the foot within 5 mm of the target, and the five-leg stance along the swing.
+   limits, the foot within 5 mm of the target, and the five-leg stance along the swing. The
+   clearance to the terrain is exact below :data:`CLEARANCE_EXACT_BELOW` (0.1 m); a sample
+   whose links are provably farther (the highest terrain under their footprint) skips the mesh
+   distance query and records that bound.
 
 A failed verification re-seeds (``seed + attempt``, the clearance margin raised by 3 cm per
 attempt) up to ``max_retries`` times; a torque excess re-solves with the torque constraint on
@@ -343,7 +348,7 @@ def plan_step(
         OffMap: the target is off the terrain map.
         ImportError: ``check_stance=True`` without ``athlete_opt.stability``.
     """
-    t_start = time.perf_counter()
+    t_start, c_start = time.perf_counter(), time.process_time()
     i = robot.leg_index(leg)
     if planner not in PLANNERS:
         raise UnknownName("planner", planner, PLANNERS)
@@ -389,6 +394,7 @@ def plan_step(
         out.status = status
         out.message = message
         out.solve_time = time.perf_counter() - t_start
+        out.cpu_time = time.process_time() - c_start
         return out
 
     status, msg, q_target = _check_target(
@@ -411,7 +417,7 @@ def plan_step(
     last = (Status.SOLVER_ERROR, "no attempt made")
     for attempt in range(max_retries + 1):
         out.attempts = attempt + 1
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sp: SeedPath = plan_seed(
             robot,
             stance,
@@ -428,6 +434,7 @@ def plan_step(
             q_target=q_target,
         )
         out.seed_time += time.perf_counter() - t0
+        out.seed_cpu_time += time.process_time() - c0
         if not sp.success:
             if sp.status in (Status.UNREACHABLE, Status.COLLISION):
                 return finish(sp.status, sp.message)  # deterministic: no retry helps
@@ -435,7 +442,7 @@ def plan_step(
             out.log.append(f"attempt {attempt + 1}: {sp.message}")
             continue
         out.seed_path = sp.q
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         opts = dict(options)
         opts.setdefault("margin", margin + 0.03 * attempt)
         try:
@@ -444,21 +451,24 @@ def plan_step(
             )
         except (RuntimeError, AthleteOptError) as exc:
             out.smooth_time += time.perf_counter() - t0
+            out.smooth_cpu_time += time.process_time() - c0
             last = (Status.SOLVER_ERROR, f"smoothing failed: {exc}")
             continue
         out.smooth_time += time.perf_counter() - t0
+        out.smooth_cpu_time += time.process_time() - c0
         if not sm.success:
             last = (sm.status, f"attempt {attempt + 1}: {sm.message}")
             out.log.append(last[1])
             continue
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         verdict = _verify(robot, stance, i, p_t, terrain, sm, touch_zone, samples_per_interval)
         if verdict["torque_excess"] and opts.get("torque_screen", 0.7) > 0:
             opts["torque_screen"] = 0.0  # constrain the torques on every interval
             if solver == "fatrop":  # a fixed, slower timing keeps fatrop's problem tame
                 opts.setdefault("duration", 1.2 * sm.duration)
             out.verify_time += time.perf_counter() - t0
-            t1 = time.perf_counter()
+            out.verify_cpu_time += time.process_time() - c0
+            t1, c1 = time.perf_counter(), time.process_time()
             try:
                 sm2 = smooth_step(
                     robot,
@@ -475,13 +485,15 @@ def plan_step(
                 sm2 = None
                 out.log.append(f"attempt {attempt + 1}: re-solve with torques failed: {exc}")
             out.smooth_time += time.perf_counter() - t1
-            t0 = time.perf_counter()
+            out.smooth_cpu_time += time.process_time() - c1
+            t0, c0 = time.perf_counter(), time.process_time()
             if sm2 is not None and sm2.success:
                 sm = sm2
                 verdict = _verify(
                     robot, stance, i, p_t, terrain, sm, touch_zone, samples_per_interval
                 )
         out.verify_time += time.perf_counter() - t0
+        out.verify_cpu_time += time.process_time() - c0
         if not verdict["ok"]:
             last = (verdict["status"], f"attempt {attempt + 1}: {verdict['message']}")
             out.log.append(last[1])
@@ -584,9 +596,24 @@ def _verify(
     )
     wc = np.zeros((n, 6), bool)
     wc[:, leg] = ~in_zone
+    # the first sample of an interval is the last of the one before (the knot, to the NLP's
+    # tolerance): both are kept for the torques (the acceleration jumps there), one is
+    # checked for collisions
+    keep = (np.arange(n) % (m + 1) != 0) | (np.arange(n) == 0)
     rep = verify_configurations(
-        robot, terrain, qs, [leg], wc, static_check=False, exact_below=CLEARANCE_EXACT_BELOW
+        robot,
+        terrain,
+        qs[keep],
+        [leg],
+        wc[keep],
+        static_check=False,
+        exact_below=CLEARANCE_EXACT_BELOW,
     )
+    kept = np.flatnonzero(keep)
+    clearance = np.empty(n)
+    clearance[keep] = rep.clearance
+    for k in np.flatnonzero(~keep):
+        clearance[k] = clearance[k - 1]
     lo, hi = robot.leg_limits(leg)
     vmax = robot.velocity_limit[iv]
     emax = robot.effort_limit[iv]
@@ -602,7 +629,7 @@ def _verify(
         "status": Status.OK,
         "message": "",
         "t": t,
-        "clearance": rep.clearance,
+        "clearance": clearance,
         "min_clearance": rep.min_clearance,
         "torque_ratio": ratios,
         "max_torque_ratio": float(ratios.max()),
@@ -610,7 +637,7 @@ def _verify(
     }
     miss = float(np.linalg.norm(feet[-1] - target))
     if not rep.ok:
-        k = rep.first_index
+        k = int(kept[rep.first_index])
         out.update(
             ok=False,
             status=Status.COLLISION,
