@@ -251,7 +251,7 @@ def test_errors(robot, flat, nominal):
 
 def test_verify_clearance_exact_below_threshold(robot):
     # a leg swinging low over a boulder field: the bounded clearance equals the exact one where
-    # that is below the threshold, and is never above the exact one
+    # that is below the threshold, and is the threshold elsewhere
     field = ao.Terrain.boulders(density=0.3, sizes=(0.2, 0.5), seed=3, clear=[(0.0, 0.0, 2.0)])
     st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), field)
     iq = robot.q_indices(0)
@@ -264,9 +264,10 @@ def test_verify_clearance_exact_below_threshold(robot):
     wc[:, 0] = True
     exact = verify_configurations(robot, field, qs, [0], wc).clearance
     bounded = verify_configurations(robot, field, qs, [0], wc, exact_below=0.1).clearance
-    near = exact < 0.1
-    assert near.any() and (~near).any()
+    near = (exact >= 0.0) & (exact < 0.1)
+    inside = exact < 0.0  # a link in a boulder: a penetration depth, crop-dependent
+    assert near.any() and (exact >= 0.1).any()
     np.testing.assert_allclose(bounded[near], exact[near], atol=1e-12)
-    far = bounded[~near]  # exact (a link was near enough to query) or the bound 0.1
-    assert np.all(np.isclose(far, exact[~near], atol=1e-12) | (far == 0.1))
-    assert np.all(far <= exact[~near] + 1e-12)
+    assert np.all(bounded[inside] < 0.0)
+    near |= inside
+    np.testing.assert_array_equal(bounded[~near], 0.1)  # a lower bound there

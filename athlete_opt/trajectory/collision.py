@@ -34,7 +34,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import coal
 import numpy as np
@@ -135,9 +135,14 @@ def terrain_mesh(terrain: Terrain, heights: np.ndarray | None = None) -> coal.BV
     small (about 2 x 10^4 triangles per 10 m^2 at 5 cm).
     """
     h, _, _ = _grid_of(terrain, heights)
-    xx, yy = np.meshgrid(terrain.x, terrain.y)
+    return _grid_mesh(np.asarray(terrain.x, float), np.asarray(terrain.y, float), h)
+
+
+def _grid_mesh(x: np.ndarray, y: np.ndarray, h: np.ndarray) -> coal.BVHModelOBBRSS:
+    """The triangle mesh of :func:`terrain_mesh` over nodes ``x`` ``(cols,)``, ``y`` ``(rows,)``."""
+    xx, yy = np.meshgrid(x, y)
     verts = np.column_stack([xx.ravel(), yy.ravel(), h.ravel()])
-    rows, cols = terrain.shape
+    rows, cols = h.shape
     idx = np.arange(rows * cols).reshape(rows, cols)
     a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
     c, d = idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
@@ -417,8 +422,8 @@ class CollisionReport:
         n_collisions: number of (sample, pair) collisions.
         clearance: ``(n,)`` per-sample minimum distance [m] between the moving legs' links
             (thigh, shin, fork; wheels where checked) and the terrain mesh (``inf`` without
-            terrain); exact below ``verify_configurations(exact_below=...)``, that value where
-            the links are provably farther.
+            terrain); exact below ``verify_configurations(exact_below=...)``, that value
+            elsewhere.
         min_clearance: minimum of ``clearance`` [m].
         n_checks: number of pair queries made.
     """
@@ -488,7 +493,8 @@ def _clearance_floor(
     rot: np.ndarray,
     pos: np.ndarray,
     reach: float,
-) -> np.ndarray:
+    cells: bool = False,
+) -> Any:
     """``(n, g)`` lower bounds [m] of the distance of geometries to the terrain surface.
 
     For geometry ``j`` at sample ``k`` (rotation ``rot[k, j]``, position ``pos[k, j]``): its
@@ -498,6 +504,9 @@ def _clearance_floor(
     ``reach`` lies above the footprint grown by ``reach``, so at most ``H``, the highest grid
     node of the cells under it, high (a triangle lies within its corners' heights):
     ``distance >= min(reach, z_low - H)``. Exact, whatever the grid.
+
+    With ``cells``, returns ``(bounds, (i_lo, i_hi, j_lo, j_hi))``: also the node index ranges
+    (``(n, g)`` each, clipped to the grid) of those footprints.
     """
     n, g = pos.shape[:2]
     ext = np.zeros((n, g, 3))
@@ -528,6 +537,13 @@ def _clearance_floor(
                 continue  # no terrain of the crop within reach
             top = float(heights[c : d + 1, a : b + 1].max())
             out[k, j] = min(float(reach), z_low[k, j] - top)
+    if cells:
+        return out, (
+            np.clip(i_lo, 0, cols - 1),
+            np.clip(i_hi, 0, cols - 1),
+            np.clip(j_lo, 0, rows - 1),
+            np.clip(j_hi, 0, rows - 1),
+        )
     return out
 
 
@@ -591,10 +607,11 @@ def verify_configurations(
             ``wheel_check`` is False) raised by this height [m]: a rolling wheel may touch the
             ground but must not run into it (a rock face, a slope steeper than about
             ``acos(r / (r + contact_lift))`` for wheel radius ``r``).
-        exact_below: the clearance is exact where it is below this [m]; a sample whose links
-            are all provably at least this far from the terrain (a bound from the highest grid
-            node under each link's footprint, :func:`_clearance_floor`) gets this value (a
-            lower bound) without a mesh query. Default: exact everywhere.
+        exact_below: the clearance is exact where it is below this [m], and this value (a
+            lower bound) elsewhere. Links provably at least this far from the terrain (a bound
+            from the highest grid node under their footprint, :func:`_clearance_floor`) need no
+            mesh query, and the mesh covers only the footprints of the others. Default: exact
+            everywhere.
 
     Returns:
         A :class:`CollisionReport`.
@@ -645,10 +662,28 @@ def verify_configurations(
         for link in ("thigh", "shin", "fork", "wheel_link")
     ]
     if terrain is not None:
-        sub, hf, hf_tf, z_top, _ = _region_model(
+        sub, hf, hf_tf, z_top, field_h = _region_model(
             terrain, np.concatenate([pos[0], pos[:, mov].reshape(-1, 3)]), 1.5, "field"
         )
-        if clearance and dist_ids:
+        if clearance and dist_ids and np.isfinite(exact_below):
+            # a mesh of the field's own grid under the links that may come within exact_below
+            ids = [a for _, a in dist_ids]
+            geoms = [geo[a] for a in ids]
+            floor, cells = _clearance_floor(
+                sub, field_h, geoms, rot[:, ids], pos[:, ids], exact_below, cells=True
+            )
+            need = floor < exact_below
+            if need.any():
+                rows, cols = field_h.shape
+                i0, j0 = int(cells[0][need].min()), int(cells[2][need].min())
+                i0, j0 = min(i0, cols - 2), min(j0, rows - 2)
+                i1 = max(int(cells[1][need].max()), i0 + 1)
+                j1 = max(int(cells[3][need].max()), j0 + 1)
+                xs, ys = np.asarray(sub.x, float), np.asarray(sub.y, float)
+                mesh = _grid_mesh(
+                    xs[i0 : i1 + 1], ys[j0 : j1 + 1], field_h[j0 : j1 + 1, i0 : i1 + 1]
+                )
+        elif clearance and dist_ids:
             mesh_sub, mesh, _, _, mesh_h = _region_model(
                 terrain, pos[:, [a for _, a in dist_ids]].reshape(-1, 3), 0.8, "mesh"
             )
@@ -721,8 +756,8 @@ def verify_configurations(
                     break
                 dres.clear()
                 best = min(best, float(coal.distance(geo[a], tf(k, a), mesh, ident, dreq, dres)))
-            if cand and not np.isfinite(best):  # every link at least exact_below away
-                best = float(exact_below)
+            if cand:  # exact below exact_below, that value (a lower bound) above it
+                best = min(best, float(exact_below))
             report.clearance[k] = best
     report.n_checks = checks
     finite = report.clearance[np.isfinite(report.clearance)]
