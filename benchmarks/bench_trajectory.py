@@ -12,7 +12,9 @@
   six cycles advance 2.70 m and a last shift moves the chassis the remaining 5 cm.
   Every move's trajectory is planned (and verified); the total planning time is compared with
   the 26 minutes Hauser, Bretl and Latombe (2006) needed for one body length on irregular
-  ground. The first solve (CasADi function generation, collision model) is included. Reported
+  ground. The first solve (CasADi function generation, collision model; on a machine's first
+  run, the one-time compilation of the NLP's derivative blocks, ``compiler_cpu_s``, see
+  ``athlete_opt.trajectory.compiled``) is included. Reported
   per phase (seed, smooth, verify, the rest of ``plan_step``: target and stance checks; shifts),
   in wall-clock and in process CPU time (less sensitive to a shared machine), with the quality
   figures (smallest clearance, largest swing-leg torque ratio) next to those of the
@@ -24,6 +26,7 @@ Prints progress to stderr and one JSON object on the last stdout line.
 from __future__ import annotations
 
 import json
+import os
 import statistics
 import sys
 import time
@@ -32,6 +35,7 @@ import numpy as np
 
 import athlete_opt as ao
 from athlete_opt import trajectory as tj
+from athlete_opt.trajectory import solver as tj_solver
 
 HAUSER_S = 26 * 60.0
 #: body_length before issue 21 (commit ce4ff6d): the issue's idle-machine figures [s] and the
@@ -115,6 +119,7 @@ def body_length(robot) -> dict:
     )
     t_start = time.perf_counter()
     c_start = time.process_time()
+    k_start = os.times()
     stance = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), terrain)
     x0 = stance.chassis.translation[0]
     max_torque = 0.0
@@ -183,6 +188,10 @@ def body_length(robot) -> dict:
         n_fail += 1
     total = time.perf_counter() - t_start
     cpu_total = time.process_time() - c_start
+    k_end = os.times()  # the C compiler's CPU time, if it ran (a cold cache)
+    compile_cpu = k_end.children_user + k_end.children_system
+    compile_cpu -= k_start.children_user + k_start.children_system
+    solvers = [entry[1] for entry in tj_solver._SOLVERS.values()]
     advanced = float(stance.chassis.translation[0] - x0)
     step_total = sum(step_times)
     before_torque = BEFORE["max_torque_ratio"]
@@ -202,6 +211,8 @@ def body_length(robot) -> dict:
         "step_checks_s": round(step_total - seed_t - smooth_t - verify_t, 3),
         "first_step_s": round(float(first_step or 0.0), 3),
         "cpu_s": round(cpu_total, 3),
+        "compiled_stage_functions": sorted({sv.compile_note for sv in solvers}),
+        "compiler_cpu_s": round(compile_cpu, 3),
         "cpu_phases_s": {
             "step_planning": round(cpu["step"], 3),
             "shift_planning": round(cpu["shift"], 3),

@@ -98,3 +98,43 @@ def test_validation(robot, rock, rock_stance):
     checker = get_checker(robot, rock)
     with pytest.raises(InvalidInput, match="budget"):
         plan_seed(robot, st, 0, t, checker, budget=1.5)
+
+
+def test_compiled_blocks_equal_the_virtual_machine(robot, rock, monkeypatch):
+    # the NLP's Jacobian and Hessian blocks compiled to machine code give the very numbers of
+    # CasADi's virtual machine, so compiling changes the speed, never a trajectory
+    from athlete_opt.trajectory.kinematics import base_matrix, leg_kinematics
+    from athlete_opt.trajectory.smooth import _solver_options
+    from athlete_opt.trajectory.solver import StepSolver, clearance_points, terrain_window
+
+    kin, pts = leg_kinematics(robot, 0), clearance_points(robot, 0)
+    opts = _solver_options("ipopt", 200, None)
+    fast = StepSolver(kin, pts, 16, "ipopt", opts, torques=False)
+    if not fast.compiled:
+        pytest.skip(f"no compiled blocks here: {fast.compile_note}")
+    monkeypatch.setenv("ATHLETE_OPT_COMPILE", "0")
+    slow = StepSolver(kin, pts, 16, "ipopt", opts, torques=False)
+    assert not slow.compiled
+    tw = terrain_window(rock, (1.5, 4.0, -1.2, 1.2))
+    rng = np.random.default_rng(1)
+    stance = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), rock)
+    q0 = stance.q[robot.q_indices(0)]
+    base = base_matrix(stance.chassis)
+    p = fast.parameters(base, np.tile(q0, (17, 1)), np.ones(6), 1e-2, 1.0, tw)
+    lam = rng.normal(size=fast.layout.n_g)
+    for _ in range(3):
+        w = np.zeros(fast.layout.n_w)
+        for k in range(17):
+            q = q0 + rng.uniform(-0.3, 0.3, 6)
+            w[fast.layout.x(k)] = np.concatenate([q, rng.normal(size=6), [2.0]])
+        for k in range(16):
+            w[fast.layout.u(k)] = rng.normal(size=6)
+        out = []
+        for sv in (fast, slow):
+            sv._terrain.window = tw
+            jac = sv.solver.get_function("nlp_jac_g")(w, p)[1]
+            hess = sv.solver.get_function("nlp_hess_l")(w, p, 1.0, lam)
+            sv._terrain.window = None
+            out.append((jac.full(), hess.full()))
+        np.testing.assert_array_equal(out[0][0], out[1][0])
+        np.testing.assert_array_equal(out[0][1], out[1][1])

@@ -67,7 +67,9 @@ from scipy.ndimage import maximum_filter
 
 from athlete_opt.errors import InvalidInput
 from athlete_opt.robot import N_LEGS
+from athlete_opt.trajectory import compiled
 from athlete_opt.trajectory.collision import fill_unknown
+from athlete_opt.trajectory.compiled import compiled_functions
 from athlete_opt.trajectory.kinematics import LegKinematics, base_matrix, leg_kinematics
 
 if TYPE_CHECKING:
@@ -520,7 +522,11 @@ class StepSolver:
     Attributes:
         layout: the variable and constraint layout.
         solver: the ``casadi.nlpsol``.
-        build_time: generation time [s].
+        build_time: generation time [s] (with the one-time compilation, when it happens).
+        compiled: True if the Jacobian and Hessian blocks run as machine code
+            (:mod:`~athlete_opt.trajectory.compiled`; ipopt only), False if in CasADi's
+            virtual machine (the same arithmetic).
+        compile_note: why not, or ``"compiled"``.
         stage_geometry: ``Function(X (13, N), U (6, N), base) -> (foot (3, N), points (3, 2 P
             N), torques (12, N))``: the geometry of every stage (see :meth:`values`).
     """
@@ -580,6 +586,14 @@ class StepSolver:
         )
         # ---- the N stages, MX
         self._table = solver != "ipopt"  # fatrop differentiates the terrain look-up itself
+        self.compiled, self.compile_note = False, "fatrop: not compiled"
+        if not self._table:  # machine code for the derivative blocks, if a compiler is there
+            # (g itself stays differentiable: CasADi forms the Lagrangian's gradient from it)
+            done = compiled_functions([j_f, h_f])
+            self.compile_note = compiled.LAST_ERROR or "compiled"
+            if done is not None:
+                j_f, h_f = done
+                self.compiled = True
         w = ca.MX.sym("w", lay.n_w)
         pb = ca.MX.sym("p_base", 16)
         pq = ca.MX.sym("p_qref", 6 * n)
