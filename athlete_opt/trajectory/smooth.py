@@ -50,9 +50,10 @@ numbers given to one ``casadi.nlpsol``); :func:`build_step_nlp` only computes th
 (about 20 ms), :func:`solve_step_nlp` runs the solver. Unconstrained rows get infinite
 bounds; the solver has torque rows only in its variant for the steps that need them.
 
-Solvers by name: ``"ipopt"`` (default; MUMPS, ``mu_strategy=monotone`` from ``mu_init=0.01``,
-the exact Hessian of the cost, dynamics and kinematics with the terrain's slope: 10 to 15
-iterations a step, against 20 to 28 with the limited-memory Hessian) or ``"fatrop"``
+Solvers by name: ``"ipopt"`` (default; MUMPS without its matrix scalings,
+``mu_strategy=monotone`` from ``mu_init=1e-3``, to ``tol=1e-4`` with the constraints to
+``1e-6``; the exact Hessian of the cost, dynamics and kinematics with the terrain's slope: 8 to
+10 iterations a step, against 20 to 28 with the limited-memory Hessian) or ``"fatrop"``
 (``structure_detection='auto'``; it generates its own exact derivatives, through the terrain
 look-up, so it is slower). Variables are stage by stage (``X0, U0, X1, ...``) and, within stage
 ``k``, the gap-closing constraint comes first (STACK_NOTES section 5). Both are silenced
@@ -303,6 +304,9 @@ def _solver_options(
             "tol": 1e-4,
             "constr_viol_tol": 1e-6,
             "compl_inf_tol": 1e-4,
+            # MUMPS' matrix scalings cost ~15% of a solve here and change nothing (1e-13)
+            "mumps_permuting_scaling": 0,
+            "mumps_scaling": 0,
         }
         inner.update(extra.pop("ipopt", {}))
         opts: dict[str, Any] = {"print_time": False, "ipopt": inner}

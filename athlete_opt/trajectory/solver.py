@@ -739,6 +739,30 @@ class StepSolver:
         return np.asarray(sol["x"], float).ravel(), dict(self.solver.stats())
 
 
+_TEMPLATES: dict[tuple, tuple[Any, LegKinematics, tuple, LegKinematics]] = {}
+
+
+def _template(
+    robot: AthleteModel, kin: LegKinematics, points: list[ClearancePoint]
+) -> tuple[tuple, LegKinematics]:
+    """``(signature, template leg)`` of ``kin`` with ``points`` (cached per robot and leg)."""
+    key = (id(robot), id(kin), tuple(points))
+    hit = _TEMPLATES.get(key)
+    if hit is not None and hit[0] is robot and hit[1] is kin:
+        return hit[2], hit[3]
+    sig = _signature(kin, points)
+    template = kin
+    for j in range(N_LEGS):
+        other = leg_kinematics(robot, j)
+        if other is kin or _signature(other, clearance_points(robot, j)) == sig:
+            template = other
+            break
+    if len(_TEMPLATES) >= 4 * N_LEGS:
+        _TEMPLATES.pop(next(iter(_TEMPLATES)))
+    _TEMPLATES[key] = (robot, kin, sig, template)
+    return sig, template
+
+
 def get_step_solver(
     robot: AthleteModel,
     kin: LegKinematics,
@@ -753,13 +777,7 @@ def get_step_solver(
     Returns ``(solver, template)``: ``template`` is the leg whose chain the solver's expressions
     use; pass :func:`leg_base` of it as the ``base`` parameter.
     """
-    sig = _signature(kin, points)
-    template = kin
-    for j in range(N_LEGS):
-        other = leg_kinematics(robot, j)
-        if other is kin or _signature(other, clearance_points(robot, j)) == sig:
-            template = other
-            break
+    sig, template = _template(robot, kin, points)
     key = (id(robot), sig, int(knots), solver, bool(torques), repr(sorted(options.items())))
     hit = _SOLVERS.get(key)
     if hit is not None and hit[0] is robot:
