@@ -42,6 +42,7 @@ import pinocchio as pin
 from scipy.ndimage import maximum_filter
 
 from athlete_opt.errors import InvalidInput
+from athlete_opt.trajectory.kinematics import scratch_data
 
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
@@ -628,7 +629,7 @@ def verify_configurations(
         raise InvalidInput(f"wheel_check must have shape ({n}, 6), got {wc.shape}")
     gm = robot.collision_model
     gd = pin.GeometryData(gm)
-    data = robot.model.createData()
+    data = scratch_data(robot, "collision.verify")
     names, index, geo, bound, pairs, first, second = _robot_tables(robot, terrain is not None)
     n_geo = len(geo)
     moving = {int(i) for i in legs}

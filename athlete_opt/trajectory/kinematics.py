@@ -32,6 +32,7 @@ Joints of the leg's subtree that are not among its six (the wheel) are held at a
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -44,7 +45,30 @@ from athlete_opt.errors import InvalidInput, UnknownName
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
 
-__all__ = ["LegKinematics", "base_matrix", "leg_kinematics"]
+__all__ = ["LegKinematics", "base_matrix", "leg_kinematics", "scratch_data"]
+
+_SCRATCH = threading.local()
+
+
+def scratch_data(robot: Any, site: str) -> pin.Data:
+    """A ``pin.Data`` of ``robot.model`` kept for one call site (``site``), per thread.
+
+    ``model.createData()`` costs about 1 ms; the planners call it several times a step. Every
+    Pinocchio algorithm recomputes what it reads from ``q``, so a site may reuse its own data
+    from one call to the next; distinct sites never share one (a caller's results survive the
+    functions it calls).
+    """
+    cache = getattr(_SCRATCH, "data", None)
+    if cache is None:
+        cache = _SCRATCH.data = {}
+    key = (id(robot.model), site)
+    hit = cache.get(key)
+    if hit is None or hit[0] is not robot.model:
+        if len(cache) > 64:
+            cache.clear()
+        hit = cache[key] = (robot.model, robot.model.createData())
+    return hit[1]
+
 
 _AXES = {"RX": (1.0, 0.0, 0.0), "RY": (0.0, 1.0, 0.0), "RZ": (0.0, 0.0, 1.0)}
 

@@ -44,6 +44,7 @@ import pinocchio as pin
 
 from athlete_opt.errors import InvalidInput, UnknownName, Unreachable
 from athlete_opt.status import Status
+from athlete_opt.trajectory.kinematics import scratch_data
 
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
@@ -107,7 +108,7 @@ def manipulability(robot: AthleteModel, q: np.ndarray, leg: int) -> float:
     """
     i = robot.leg_index(leg)
     jid = robot.joint_id(f"leg{i}_ankle_pitch")
-    data = robot.model.createData()
+    data = scratch_data(robot, "seed.manipulability")
     jac = pin.computeJointJacobian(robot.model, data, np.asarray(q, float), jid)
     return float(abs(np.linalg.det(jac[:3, robot.v_indices(i)[:3]])))
 
@@ -132,7 +133,7 @@ def cartesian_line(
     """
     i = robot.leg_index(leg)
     model = robot.model
-    data = model.createData()
+    data = scratch_data(robot, "seed.cartesian_line")
     q = np.array(q_full, dtype=float)
     iq = robot.q_indices(i)
     fid = robot.frame_id(f"leg{i}_foot")

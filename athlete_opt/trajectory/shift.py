@@ -33,6 +33,7 @@ from athlete_opt.errors import InvalidInput
 from athlete_opt.geometry import Pose2, se3_from_pose2
 from athlete_opt.status import Status
 from athlete_opt.trajectory.collision import verify_configurations
+from athlete_opt.trajectory.kinematics import scratch_data
 from athlete_opt.trajectory.result import ShiftTrajectory
 from athlete_opt.trajectory.seed import solve_foot_pose
 
@@ -81,7 +82,7 @@ def _chassis_path(m0: pin.SE3, m1: pin.SE3, s: np.ndarray) -> tuple[list[pin.SE3
 
 
 def _feet_placements(robot: AthleteModel, q: np.ndarray) -> list[pin.SE3]:
-    data = robot.model.createData()
+    data = scratch_data(robot, "shift.feet")
     pin.framesForwardKinematics(robot.model, data, q)
     return [pin.SE3(data.oMf[robot.frame_id(f"leg{i}_foot")]) for i in range(6)]
 
@@ -104,7 +105,7 @@ def track_feet(
         ``(qs, error)``: ``error`` is empty on success, else says which leg failed where (the
         rows from there on are copies of the last good one).
     """
-    data = robot.model.createData()
+    data = scratch_data(robot, "shift.track_feet")
     q = np.array(q_start, dtype=float)
     out = np.zeros((len(chassis), robot.model.nq))
     limits = {i: robot.leg_limits(i) for i in legs}

@@ -8,8 +8,11 @@ changes from one step to the next enters one generated solver as a number:
   placement, see :func:`leg_base`), so the six identical legs of the robot share one solver
   (a leg with another link geometry gets its own);
 * the terrain: a window of ``W x W`` B-spline control points around the swing
-  (:func:`terrain_window`), with its origin and cell size, all parameters, so one solver
-  serves every terrain;
+  (:func:`terrain_window`), so one solver serves every terrain. The ipopt solver reads it
+  through a callback (:class:`_TerrainCallback`: heights and slopes of every stage's points in
+  one numpy call per evaluation, the last one kept, since ipopt evaluates the constraints, their
+  Jacobian and the Hessian at the same point); fatrop, which differentiates the look-up itself,
+  gets the window's ``1.4 x 10^5`` numbers as parameters;
 * the seed the cost pulls towards, the acceleration scaling and the cost weights: parameters;
 * the start and goal, joint, velocity and acceleration limits and the duration's range (or its
   fixed value): variable bounds;
@@ -50,8 +53,12 @@ F(X_k, U_k) = 0`` first, then its path rows: the foot position (3), the clearanc
 ``P`` points at the knot and at the middle of the interval (``2 P``), and, in the solver
 variant with torque rows, the joint torques at both ends of the interval (12).
 
-The generated solvers are kept per process (:func:`get_step_solver`); the first costs about a
-second.
+The stage functions are mapped over the ``N`` stages (ipopt). Their Jacobian and Hessian blocks
+(about 6700 operations each) are compiled to machine code once per machine when a C compiler is
+there (:mod:`~athlete_opt.trajectory.compiled`; the same numbers, bitwise), about ten times
+faster than CasADi's virtual machine. The generated solvers are kept per process
+(:func:`get_step_solver`); the first costs about 0.15 s (plus, once per machine, the
+compilation: about 12 s of CPU for the two variants, with and without torque rows).
 """
 
 from __future__ import annotations

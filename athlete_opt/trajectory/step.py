@@ -38,7 +38,8 @@ noted in the message) or refused (``check_stance=True`` raises ``ImportError``).
 The collision checker of each terrain, the CasADi functions of each leg and the generated
 smoothing NLP of each leg shape are cached (:func:`get_checker`, :func:`get_kinematics`,
 :func:`~athlete_opt.trajectory.solver.get_step_solver`): the first step of a process pays about
-1 s more (0.1 s more on a new terrain).
+0.5 s more of CPU (0.05 s more on a new terrain), and the first on a machine the one-time
+compilation of the NLP's derivative blocks (:mod:`~athlete_opt.trajectory.compiled`).
 
 Deterministic: the OMPL search is bounded by a count of validity checks (``planner_budget``),
 not by a clock (``planner_time`` adds one only when given), and ipopt starts from the seed of
@@ -58,7 +59,7 @@ import pinocchio as pin
 from athlete_opt.errors import AthleteOptError, InvalidInput, UnknownName, Unreachable
 from athlete_opt.status import Status
 from athlete_opt.trajectory.collision import CollisionChecker, verify_configurations
-from athlete_opt.trajectory.kinematics import LegKinematics, leg_kinematics
+from athlete_opt.trajectory.kinematics import LegKinematics, leg_kinematics, scratch_data
 from athlete_opt.trajectory.result import StepTrajectory
 from athlete_opt.trajectory.seed import (
     DEFAULT_BUDGET,
@@ -586,7 +587,7 @@ def _verify(
     iq, iv = robot.q_indices(leg), robot.v_indices(leg)
     qs = np.repeat(np.asarray(stance.q, float)[None], n, axis=0)
     qs[:, iq] = ql
-    model, data = robot.model, robot.model.createData()
+    model, data = robot.model, scratch_data(robot, "step.verify")
     fid = robot.frame_id(f"leg{leg}_foot")
     feet = np.zeros((n, 3))
     for k in range(n):
