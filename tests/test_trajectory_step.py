@@ -168,6 +168,8 @@ def test_flat_step_is_verified(robot, flat, flat_step):
     assert 0.0 < tr.max_torque_ratio < 1.0
     assert tr.seed_time > 0 and tr.smooth_time > 0 and tr.verify_time > 0
     assert tr.solve_time >= tr.seed_time + tr.smooth_time + tr.verify_time - 1e-6
+    phases_cpu = tr.seed_cpu_time + tr.smooth_cpu_time + tr.verify_cpu_time
+    assert 0.0 < phases_cpu <= tr.cpu_time + 1e-6  # CPU time per phase, parts of the whole
     assert tr.seed_path.shape[1] == 6
 
 
