@@ -64,6 +64,7 @@ compilation: about 12 s of CPU for the two variants, with and without torque row
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -687,6 +688,7 @@ class StepSolver:
                 eq[lay.rows(k)["dyn"]] = True
             opts["equality"] = eq.tolist()
         self.solver = ca.nlpsol("step_nlp", solver, nlp, opts)
+        self._lock = threading.Lock()
         self.n_p = int(p.numel())
         # numeric geometry of every stage (the terrain is added in numpy)
         self.stage_geometry = geo_f.map(n)
@@ -734,16 +736,17 @@ class StepSolver:
 
         ``window``: the terrain, required by the ipopt variant (fatrop's is in ``p``).
         """
-        if not self._table:
-            if window is None:
-                raise InvalidInput("the ipopt step solver needs the terrain window")
-            self._terrain.window, self._terrain._last = window, None
-        try:
-            sol = self.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
-        finally:
+        if not self._table and window is None:
+            raise InvalidInput("the ipopt step solver needs the terrain window")
+        with self._lock:  # one solve at a time: the callback holds this solve's window
             if not self._table:
-                self._terrain.window, self._terrain._last = None, None
-        return np.asarray(sol["x"], float).ravel(), dict(self.solver.stats())
+                self._terrain.window, self._terrain._last = window, None
+            try:
+                sol = self.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
+            finally:
+                if not self._table:
+                    self._terrain.window, self._terrain._last = None, None
+            return np.asarray(sol["x"], float).ravel(), dict(self.solver.stats())
 
 
 _TEMPLATES: dict[tuple, tuple[Any, LegKinematics, tuple, LegKinematics]] = {}
