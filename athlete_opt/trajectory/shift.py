@@ -98,8 +98,9 @@ def track_feet(
 ) -> tuple[np.ndarray, str]:
     """Configurations ``(n, nq)`` along a chassis path with the feet of ``legs`` held still.
 
-    Each foot keeps its world placement ``feet[i]`` (Newton continuation from ``q_start``, or
-    from ``guess[k]`` ``(n, nq)`` at sample ``k`` when given: a close guess saves iterations).
+    Each foot keeps its world placement ``feet[i]`` (Newton iterations from ``guess[k]``
+    ``(n, nq)`` at sample ``k`` when given, else from the linear extrapolation of the two
+    samples before; a close start saves iterations).
 
     Returns:
         ``(qs, error)``: ``error`` is empty on success, else says which leg failed where (the
@@ -115,6 +116,9 @@ def track_feet(
         if guess is not None and k > 0:
             for i in legs:
                 q[iqs[i]] = guess[k, iqs[i]]
+        elif k > 1:  # linear extrapolation of the last two samples: a closer start
+            for i in legs:
+                q[iqs[i]] = 2.0 * out[k - 1, iqs[i]] - out[k - 2, iqs[i]]
         for i in legs:
             err = solve_foot_pose(robot, q, i, feet[i], data=data, tol=tol)
             lo, hi = limits[i]
