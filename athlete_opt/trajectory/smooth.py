@@ -155,8 +155,9 @@ class StepNLP:
     """The smoothing problem of one step, ready to solve (inspect it, re-solve it by hand).
 
     The generated solver (:class:`~athlete_opt.trajectory.solver.StepSolver`) is shared by
-    every step of the same leg shape on the same terrain; this object holds the numbers of one
-    step: ``solver.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)`` solves it.
+    every step of the same leg shape (on any terrain); this object holds the numbers of one
+    step: ``problem.solve(x0, lbx, ubx, lbg, ubg, p, window=terrain)`` solves it (ipopt reads
+    the terrain window through a callback, so ``p`` holds no terrain for it).
 
     Attributes:
         problem: the :class:`~athlete_opt.trajectory.solver.StepSolver`.
