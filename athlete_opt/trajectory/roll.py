@@ -230,7 +230,7 @@ def plan_roll(
         max_climb_angle: a wheel in contact rolls over a bump only if the contact that lifts it
             is within this angle [rad] of the vertical (55 deg: about the move planner's
             ``0.4 r`` step); otherwise ``COLLISION`` (lift that leg).
-        check_stance: contact-force QP (None: if ``athlete_opt.stability`` is available).
+        check_stance: contact-force QP (None or True: check; False: skip).
         stance_samples: QP samples per phase.
 
     Returns:
@@ -240,7 +240,6 @@ def plan_roll(
     Raises:
         InvalidInput: not a ``Roll``, contacts inconsistent with ``initially_lifted``, or bad
             settings.
-        ImportError: ``check_stance=True`` without ``athlete_opt.stability``.
     """
     from athlete_opt.trajectory.step import stance_torque_check
 

@@ -178,7 +178,7 @@ def plan_shift(
         max_chassis_speed: peak chassis speed [m/s].
         sample_step: path resolution for the feasibility pass [m of chassis motion, or rad].
         time_step: largest time between output samples [s].
-        check_stance: contact-force QP along the shift (None: if available; True: required).
+        check_stance: contact-force QP along the shift (None or True: check; False: skip).
         stance_samples: samples at which the QP is solved.
 
     Returns:
@@ -187,7 +187,6 @@ def plan_shift(
 
     Raises:
         InvalidInput: bad pose or settings.
-        ImportError: ``check_stance=True`` without ``athlete_opt.stability``.
     """
     from athlete_opt.trajectory.step import stance_torque_check
 

@@ -73,7 +73,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from athlete_opt.errors import InvalidInput, UnknownName
+from athlete_opt.errors import InvalidInput, OffMap, UnknownName
 from athlete_opt.status import Status
 from athlete_opt.trajectory.kinematics import LegKinematics, leg_kinematics
 from athlete_opt.trajectory.seed import LIFT, TOUCH, SeedPath
@@ -278,12 +278,12 @@ def _swept_bounds(
     """Bounds of the points ``xy`` ``(k, 2)`` padded by ``pad`` [m].
 
     Raises:
-        InvalidInput: a point is off the map.
+        OffMap: a point is off the map.
     """
     xmin, xmax, ymin, ymax = terrain.bounds
     lo, hi = xy.min(0), xy.max(0)
     if lo[0] < xmin or lo[1] < ymin or hi[0] > xmax or hi[1] > ymax:
-        raise InvalidInput(
+        raise OffMap(
             f"the swing leg leaves the terrain map (x {lo[0]:.2f}..{hi[0]:.2f} m, y "
             f"{lo[1]:.2f}..{hi[1]:.2f} m; the map spans x {xmin:.2f}..{xmax:.2f}, y "
             f"{ymin:.2f}..{ymax:.2f} m); extend the map"

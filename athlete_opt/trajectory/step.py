@@ -32,8 +32,7 @@ every interval first. Solver failures never raise: they come back as a status an
 The torque of the swing leg is its own dynamics only (the chassis rests on the other five
 legs); whether those five can carry the robot (friction, torques) is the contact-force QP of
 ``athlete_opt.stability.contact_forces``, solved before the swing and at five samples along
-it. That package is written in parallel: without it the check is skipped (``check_stance=None``,
-noted in the message) or refused (``check_stance=True`` raises ``ImportError``).
+it (``check_stance=False`` skips it, noted in the message).
 
 The collision checker of each terrain, the CasADi functions of each leg and the generated
 smoothing NLP of each leg shape are cached (:func:`get_checker`, :func:`get_kinematics`,
@@ -56,7 +55,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from athlete_opt.errors import AthleteOptError, InvalidInput, UnknownName, Unreachable
+from athlete_opt.errors import InvalidInput, OffMap, UnknownName, Unreachable
+from athlete_opt.stability import contact_forces
 from athlete_opt.status import Status
 from athlete_opt.trajectory.collision import CollisionChecker, verify_configurations
 from athlete_opt.trajectory.kinematics import LegKinematics, leg_kinematics, scratch_data
@@ -130,47 +130,27 @@ def stance_torque_check(
     """Whether the legs in contact of ``stance`` can hold the robot within their torque limits.
 
     Calls ``athlete_opt.stability.contact_forces(robot, stance, q=stance.q)`` (the contact-force
-    QP with friction and torque limits, solved by :data:`STANCE_QP_SOLVER`), written in
-    parallel with this layer.
+    QP with friction and torque limits, solved by :data:`STANCE_QP_SOLVER`). A stance the QP
+    refuses (``InvalidInput``: a foot in contact off the terrain surface) is ``INFEASIBLE``;
+    any other exception propagates.
 
     Args:
         robot: the robot.
         stance: the stance (its ``contacts`` say which feet bear load).
-        required: True: raise if ``athlete_opt.stability`` is missing; None: skip the check
-            then; False: always skip.
+        required: True or None: check; False: skip (the note says so).
         terrain: gives the friction coefficients under the feet (default: the QP's default).
 
     Returns:
-        ``(status, max torque ratio, note)``: status None if the check was skipped (the note
-        says why), else the QP's status (``OK``, ``UNSTABLE``, ``TORQUE_LIMIT``, ...).
-
-    Raises:
-        ImportError: ``required=True`` and ``athlete_opt.stability.contact_forces`` is missing.
+        ``(status, max torque ratio, note)``: status None if the check was disabled, else the
+        QP's status (``OK``, ``UNSTABLE``, ``TORQUE_LIMIT``, ``INFEASIBLE``, ...).
     """
     if required is False:
         return None, math.nan, "stance torque check disabled"
     try:
-        from athlete_opt.stability import contact_forces
-    except ImportError as exc:
-        if required:
-            raise ImportError(
-                "the stance torque check needs athlete_opt.stability.contact_forces, which is "
-                f"not available ({exc}); pass check_stance=False to plan without it"
-            ) from exc
-        return None, math.nan, "stance torque check skipped (athlete_opt.stability unavailable)"
-    try:
         res = contact_forces(robot, stance, terrain=terrain, q=stance.q, solver=STANCE_QP_SOLVER)
-    except AthleteOptError as exc:
-        return Status.INFEASIBLE, math.nan, f"contact-force QP failed: {exc}"
-    except (TypeError, AttributeError, ValueError) as exc:
-        if required:
-            raise
-        return None, math.nan, f"stance torque check skipped (contact_forces: {exc})"
-    status = getattr(res, "status", None)
-    ratio = float(getattr(res, "max_utilization", math.nan))
-    if not isinstance(status, Status):
-        return None, ratio, "stance torque check skipped (contact_forces returned no Status)"
-    return status, ratio, str(getattr(res, "message", ""))
+    except InvalidInput as exc:  # e.g. a foot in contact off the terrain surface
+        return Status.INFEASIBLE, math.nan, f"contact-force QP refused the stance: {exc}"
+    return res.status, float(res.max_utilization), res.message
 
 
 def _check_target(
@@ -332,8 +312,8 @@ def plan_step(
         touch_zone: height above the lift-off / touch-down points within which the swinging
             wheel is not checked against the terrain [m].
         target_tolerance: how far below the terrain surface a target may lie [m].
-        check_stance: check the five-leg stance with ``athlete_opt.stability`` (None: if that
-            package is available; True: required; False: skip).
+        check_stance: check the five-leg stance with ``athlete_opt.stability`` (None or True:
+            check; False: skip).
         samples_per_interval: dense verification samples per NLP interval.
         checker: a :class:`CollisionChecker` of ``terrain`` to reuse (default: a cached one).
         smooth_options: extra keyword arguments of
@@ -352,7 +332,6 @@ def plan_step(
             the valid ones).
         InvalidInput: a malformed target or setting (``knots < 4``, a budget < 1, ...).
         OffMap: the target is off the terrain map.
-        ImportError: ``check_stance=True`` without ``athlete_opt.stability``.
     """
     t_start, c_start = time.perf_counter(), time.process_time()
     i = robot.leg_index(leg)
@@ -455,7 +434,7 @@ def plan_step(
             sm = smooth_step(
                 robot, stance, i, sp, terrain, knots=knots, solver=solver, kinematics=kin, **opts
             )
-        except (RuntimeError, AthleteOptError) as exc:
+        except (RuntimeError, OffMap) as exc:  # casadi failed / the swing leaves the map
             out.smooth_time += time.perf_counter() - t0
             out.smooth_cpu_time += time.process_time() - c0
             last = (Status.SOLVER_ERROR, f"smoothing failed: {exc}")
@@ -487,7 +466,7 @@ def plan_step(
                     kinematics=kin,
                     **opts,
                 )
-            except (RuntimeError, AthleteOptError) as exc:
+            except (RuntimeError, OffMap) as exc:  # casadi failed / the swing leaves the map
                 sm2 = None
                 out.log.append(f"attempt {attempt + 1}: re-solve with torques failed: {exc}")
             out.smooth_time += time.perf_counter() - t1
