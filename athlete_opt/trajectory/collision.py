@@ -639,21 +639,20 @@ def verify_configurations(
             for nm in names
         ]
     )
-    # placements: every geometry at sample 0, the moving ones at every sample
-    rot = np.zeros((n, n_geo, 3, 3))
-    pos = np.zeros((n, n_geo, 3))
+    # placements: every geometry at sample 0, the moving ones at every sample (as 4x4
+    # homogeneous matrices: one copy per geometry), the others repeated from sample 0
     mov = [int(g) for g in np.flatnonzero(moves_geo)]
+    hom = np.zeros((n, n_geo, 4, 4))
+    omg = gd.oMg
     for k in range(n):
         pin.updateGeometryPlacements(robot.model, data, gm, gd, qs[k])
-        ids = range(n_geo) if k == 0 else mov
-        for g in ids:
-            m = gd.oMg[g]
-            rot[k, g] = m.rotation
-            pos[k, g] = m.translation
-        if k > 0:
-            still = ~moves_geo
-            rot[k, still] = rot[0, still]
-            pos[k, still] = pos[0, still]
+        for g in range(n_geo) if k == 0 else mov:
+            hom[k, g] = omg[g].homogeneous
+    if n > 1:
+        still = ~moves_geo
+        hom[1:, still] = hom[0, still]
+    rot = np.ascontiguousarray(hom[:, :, :3, :3])
+    pos = np.ascontiguousarray(hom[:, :, :3, 3])
     z_top = -np.inf
     hf = mesh = None
     hf_tf = ident = coal.Transform3s()
