@@ -280,14 +280,21 @@ def _refine(qs: np.ndarray, feet: np.ndarray, step: float) -> np.ndarray:
     return np.array(out)
 
 
-def _foot_path(robot: AthleteModel, q_full: np.ndarray, leg: int, qs: np.ndarray) -> np.ndarray:
+def foot_path(robot: AthleteModel, q_full: np.ndarray, leg: int, qs: np.ndarray) -> np.ndarray:
+    """Foot positions ``(len(qs), 3)`` [m] of ``leg`` at joint rows ``qs`` (the rest ``q_full``).
+
+    The same kinematics as ``robot.foot_position``, on this site's own data, without its
+    per-call input check (every row here comes from this module).
+    """
     q = np.array(q_full, dtype=float)
-    iq = robot.q_indices(leg)
-    out = []
-    for ql in qs:
+    iq, _, fid = _leg_ids(robot, leg)
+    model, data = robot.model, scratch_data(robot, "seed.foot_path")
+    out = np.empty((len(qs), 3))
+    for k, ql in enumerate(qs):
         q[iq] = ql
-        out.append(robot.foot_position(q, leg))
-    return np.array(out)
+        pin.framesForwardKinematics(model, data, q)
+        out[k] = data.oMf[fid].translation
+    return out
 
 
 def vertical_line(
@@ -322,8 +329,8 @@ def line_collision(
     above ``z_contact`` (it touches the ground there by design).
     """
     iq = robot.q_indices(leg)
-    fine = _refine(line, _foot_path(robot, q_full, leg, line), step)
-    feet = _foot_path(robot, q_full, leg, fine)
+    fine = _refine(line, foot_path(robot, q_full, leg, line), step)
+    feet = foot_path(robot, q_full, leg, fine)
     qf = np.array(q_full, dtype=float)
     for ql, f in zip(fine, feet, strict=True):
         qf[iq] = ql
@@ -488,7 +495,7 @@ def plan_seed(
         [np.full(len(up), LIFT), np.full(len(swing) - 2, SWING), np.full(len(down), TOUCH)]
     )
     out.q, out.segment = q, seg
-    out.foot = _foot_path(robot, q0, i, q)
+    out.foot = foot_path(robot, q0, i, q)
     out.apex = np.array([out.foot[len(up) - 1], out.foot[len(up) + len(swing) - 2]])
     out.direct = msg == "direct"
     if out.direct:

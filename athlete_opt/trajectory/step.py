@@ -67,6 +67,7 @@ from athlete_opt.trajectory.seed import (
     SeedPath,
     check_budget,
     end_lines,
+    foot_path,
     plan_seed,
 )
 from athlete_opt.trajectory.smooth import SOLVERS, check_smooth_options, smooth_step
@@ -511,7 +512,7 @@ def plan_step(
         af[:-1, iv] = sm.a
         af[-1, iv] = sm.a[-1]
         out.t, out.q, out.v, out.a = sm.t, qf, vf, af
-        out.foot = np.array([robot.foot_position(qk, i) for qk in qf])
+        out.foot = foot_path(robot, stance.q, i, sm.q)
         out.wheel_angles = np.tile([stance.q[robot.wheel_q_index(j)] for j in range(6)], (n, 1))
         out.min_clearance = verdict["min_clearance"]
         out.max_torque_ratio = verdict["max_torque_ratio"]
@@ -604,11 +605,11 @@ def _verify(
     emax = robot.effort_limit[iv]
     v = np.zeros(model.nv)
     a = np.zeros(model.nv)
-    ratios = np.zeros(n)
+    tau = np.empty((n, len(iv)))
     for k in range(n):
         v[iv], a[iv] = vl[k], al[k]
-        tau = pin.rnea(model, data, qs[k], v, a)[iv]
-        ratios[k] = float(np.max(np.abs(tau) / emax))
+        tau[k] = pin.rnea(model, data, qs[k], v, a)[iv]
+    ratios = np.max(np.abs(tau) / emax, axis=1)
     out: dict[str, Any] = {
         "ok": True,
         "status": Status.OK,
