@@ -393,3 +393,19 @@ def test_check_step_target_agrees_with_plan_step_for_a_foot_in_the_air(robot, fl
         if ok:
             np.testing.assert_allclose(tr.q[0], q, atol=1e-6)
             assert np.linalg.norm(robot.foot_position(tr.q[-1], 0) - target) < 0.01
+
+
+def test_stance_check_reports_and_never_skips_silently(robot, flat, nominal):
+    from athlete_opt.trajectory.step import stance_torque_check
+
+    # six feet on flat ground hold the nominal stance well within the torque limits
+    status, ratio, _ = stance_torque_check(robot, nominal, None, flat)
+    assert status is Status.OK and 0.0 < ratio < 1.0
+    # the same stance on ground 0.5 m higher: the feet "in contact" are inside it, which the
+    # contact-force QP refuses (surface_tol 0.2 m): a failed check, not a skipped one
+    raised = ao.Terrain.flat(size=(20.0, 20.0), resolution=0.05, height=0.5)
+    status, _, note = stance_torque_check(robot, nominal, None, raised)
+    assert status is Status.INFEASIBLE and "refused" in note
+    assert stance_torque_check(robot, nominal, False, flat)[0] is None  # disabled on request
+    with pytest.raises(InvalidInput, match="Stance"):  # a wrong argument surfaces
+        stance_torque_check(robot, "not a stance", None, flat)

@@ -55,6 +55,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from athlete_opt._checks import check_stance as valid_stance
 from athlete_opt.errors import InvalidInput, OffMap, UnknownName, Unreachable
 from athlete_opt.stability import contact_forces
 from athlete_opt.status import Status
@@ -144,9 +145,13 @@ def stance_torque_check(
     Returns:
         ``(status, max torque ratio, note)``: status None if the check was disabled, else the
         QP's status (``OK``, ``UNSTABLE``, ``TORQUE_LIMIT``, ``INFEASIBLE``, ...).
+
+    Raises:
+        InvalidInput: ``robot`` or ``stance`` is not an ``AthleteModel`` / a ``Stance`` of it.
     """
     if required is False:
         return None, math.nan, "stance torque check disabled"
+    valid_stance(robot, stance)  # a wrong argument raises here, not as a failed check
     try:
         res = contact_forces(robot, stance, terrain=terrain, q=stance.q, solver=STANCE_QP_SOLVER)
     except InvalidInput as exc:  # e.g. a foot in contact off the terrain surface
