@@ -230,7 +230,7 @@ def plan_roll(
         max_climb_angle: a wheel in contact rolls over a bump only if the contact that lifts it
             is within this angle [rad] of the vertical (55 deg: about the move planner's
             ``0.4 r`` step); otherwise ``COLLISION`` (lift that leg).
-        check_stance: contact-force QP (None: if ``athlete_opt.stability`` is available).
+        check_stance: contact-force QP (None or True: check; False: skip).
         stance_samples: QP samples per phase.
 
     Returns:
@@ -240,11 +240,10 @@ def plan_roll(
     Raises:
         InvalidInput: not a ``Roll``, contacts inconsistent with ``initially_lifted``, or bad
             settings.
-        ImportError: ``check_stance=True`` without ``athlete_opt.stability``.
     """
     from athlete_opt.trajectory.step import stance_torque_check
 
-    t_start = time.perf_counter()
+    t_start, c_start = time.perf_counter(), time.process_time()
     if not isinstance(roll_command, Roll):
         raise InvalidInput(
             f"roll_command must be a commands.Roll, got {type(roll_command).__name__}"
@@ -276,6 +275,7 @@ def plan_roll(
     def finish(status: Status, message: str) -> RollTrajectory:
         out.status, out.message = status, message
         out.solve_time = time.perf_counter() - t_start
+        out.cpu_time = time.process_time() - c_start
         return out
 
     max_climb = float(max_climb_angle)

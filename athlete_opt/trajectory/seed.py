@@ -33,6 +33,7 @@ path under any machine load. A wall-clock limit (``time_limit``) is added only w
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -43,6 +44,7 @@ import pinocchio as pin
 
 from athlete_opt.errors import InvalidInput, UnknownName, Unreachable
 from athlete_opt.status import Status
+from athlete_opt.trajectory.kinematics import scratch_data
 
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
@@ -106,7 +108,7 @@ def manipulability(robot: AthleteModel, q: np.ndarray, leg: int) -> float:
     """
     i = robot.leg_index(leg)
     jid = robot.joint_id(f"leg{i}_ankle_pitch")
-    data = robot.model.createData()
+    data = scratch_data(robot, "seed.manipulability")
     jac = pin.computeJointJacobian(robot.model, data, np.asarray(q, float), jid)
     return float(abs(np.linalg.det(jac[:3, robot.v_indices(i)[:3]])))
 
@@ -131,7 +133,7 @@ def cartesian_line(
     """
     i = robot.leg_index(leg)
     model = robot.model
-    data = model.createData()
+    data = scratch_data(robot, "seed.cartesian_line")
     q = np.array(q_full, dtype=float)
     iq = robot.q_indices(i)
     fid = robot.frame_id(f"leg{i}_foot")
@@ -193,15 +195,21 @@ def solve_foot_pose(
     model = robot.model
     data = model.createData() if data is None else data
     iq, iv, fid = _leg_ids(robot, i)
-    err = np.full(6, np.inf)
+    norm = math.inf
     for _ in range(max_iter):
         pin.framesForwardKinematics(model, data, q)
         err = pin.log6(data.oMf[fid].actInv(goal)).vector
-        if np.linalg.norm(err) < tol:
+        norm = math.sqrt(float(err @ err))
+        if norm < tol:
             break
         jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)[:, iv]
-        q[iq] += np.linalg.solve(jac.T @ jac + 1e-10 * np.eye(6), jac.T @ err)
-    return float(np.linalg.norm(err))
+        jt = jac.T
+        q[iq] += np.linalg.solve(jt @ jac + _DAMPING, jt @ err)
+    return norm
+
+
+#: Damping of the Newton steps of :func:`solve_foot_pose` (a tiny Levenberg-Marquardt term).
+_DAMPING = 1e-10 * np.eye(6)
 
 
 @dataclass
@@ -272,14 +280,21 @@ def _refine(qs: np.ndarray, feet: np.ndarray, step: float) -> np.ndarray:
     return np.array(out)
 
 
-def _foot_path(robot: AthleteModel, q_full: np.ndarray, leg: int, qs: np.ndarray) -> np.ndarray:
+def foot_path(robot: AthleteModel, q_full: np.ndarray, leg: int, qs: np.ndarray) -> np.ndarray:
+    """Foot positions ``(len(qs), 3)`` [m] of ``leg`` at joint rows ``qs`` (the rest ``q_full``).
+
+    The same kinematics as ``robot.foot_position``, on this site's own data, without its
+    per-call input check (every row here comes from this module).
+    """
     q = np.array(q_full, dtype=float)
-    iq = robot.q_indices(leg)
-    out = []
-    for ql in qs:
+    iq, _, fid = _leg_ids(robot, leg)
+    model, data = robot.model, scratch_data(robot, "seed.foot_path")
+    out = np.empty((len(qs), 3))
+    for k, ql in enumerate(qs):
         q[iq] = ql
-        out.append(robot.foot_position(q, leg))
-    return np.array(out)
+        pin.framesForwardKinematics(model, data, q)
+        out[k] = data.oMf[fid].translation
+    return out
 
 
 def vertical_line(
@@ -314,8 +329,8 @@ def line_collision(
     above ``z_contact`` (it touches the ground there by design).
     """
     iq = robot.q_indices(leg)
-    fine = _refine(line, _foot_path(robot, q_full, leg, line), step)
-    feet = _foot_path(robot, q_full, leg, fine)
+    fine = _refine(line, foot_path(robot, q_full, leg, line), step)
+    feet = foot_path(robot, q_full, leg, fine)
     qf = np.array(q_full, dtype=float)
     for ql, f in zip(fine, feet, strict=True):
         qf[iq] = ql
@@ -480,7 +495,7 @@ def plan_seed(
         [np.full(len(up), LIFT), np.full(len(swing) - 2, SWING), np.full(len(down), TOUCH)]
     )
     out.q, out.segment = q, seg
-    out.foot = _foot_path(robot, q0, i, q)
+    out.foot = foot_path(robot, q0, i, q)
     out.apex = np.array([out.foot[len(up) - 1], out.foot[len(up) + len(swing) - 2]])
     out.direct = msg == "direct"
     if out.direct:

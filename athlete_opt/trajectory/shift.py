@@ -33,6 +33,7 @@ from athlete_opt.errors import InvalidInput
 from athlete_opt.geometry import Pose2, se3_from_pose2
 from athlete_opt.status import Status
 from athlete_opt.trajectory.collision import verify_configurations
+from athlete_opt.trajectory.kinematics import scratch_data
 from athlete_opt.trajectory.result import ShiftTrajectory
 from athlete_opt.trajectory.seed import solve_foot_pose
 
@@ -81,7 +82,7 @@ def _chassis_path(m0: pin.SE3, m1: pin.SE3, s: np.ndarray) -> tuple[list[pin.SE3
 
 
 def _feet_placements(robot: AthleteModel, q: np.ndarray) -> list[pin.SE3]:
-    data = robot.model.createData()
+    data = scratch_data(robot, "shift.feet")
     pin.framesForwardKinematics(robot.model, data, q)
     return [pin.SE3(data.oMf[robot.frame_id(f"leg{i}_foot")]) for i in range(6)]
 
@@ -93,22 +94,31 @@ def track_feet(
     feet: list[pin.SE3],
     legs: tuple[int, ...] = tuple(range(6)),
     tol: float = 1e-8,
+    guess: np.ndarray | None = None,
 ) -> tuple[np.ndarray, str]:
     """Configurations ``(n, nq)`` along a chassis path with the feet of ``legs`` held still.
 
-    Each foot keeps its world placement ``feet[i]`` (Newton continuation from ``q_start``).
+    Each foot keeps its world placement ``feet[i]`` (Newton iterations from ``guess[k]``
+    ``(n, nq)`` at sample ``k`` when given, else from the linear extrapolation of the two
+    samples before; a close start saves iterations).
 
     Returns:
         ``(qs, error)``: ``error`` is empty on success, else says which leg failed where (the
         rows from there on are copies of the last good one).
     """
-    data = robot.model.createData()
+    data = scratch_data(robot, "shift.track_feet")
     q = np.array(q_start, dtype=float)
     out = np.zeros((len(chassis), robot.model.nq))
     limits = {i: robot.leg_limits(i) for i in legs}
     iqs = {i: robot.q_indices(i) for i in legs}
     for k, m in enumerate(chassis):
         q[:7] = pin.SE3ToXYZQUAT(m)
+        if guess is not None and k > 0:
+            for i in legs:
+                q[iqs[i]] = guess[k, iqs[i]]
+        elif k > 1:  # linear extrapolation of the last two samples: a closer start
+            for i in legs:
+                q[iqs[i]] = 2.0 * out[k - 1, iqs[i]] - out[k - 2, iqs[i]]
         for i in legs:
             err = solve_foot_pose(robot, q, i, feet[i], data=data, tol=tol)
             lo, hi = limits[i]
@@ -168,7 +178,7 @@ def plan_shift(
         max_chassis_speed: peak chassis speed [m/s].
         sample_step: path resolution for the feasibility pass [m of chassis motion, or rad].
         time_step: largest time between output samples [s].
-        check_stance: contact-force QP along the shift (None: if available; True: required).
+        check_stance: contact-force QP along the shift (None or True: check; False: skip).
         stance_samples: samples at which the QP is solved.
 
     Returns:
@@ -177,11 +187,10 @@ def plan_shift(
 
     Raises:
         InvalidInput: bad pose or settings.
-        ImportError: ``check_stance=True`` without ``athlete_opt.stability``.
     """
     from athlete_opt.trajectory.step import stance_torque_check
 
-    t_start = time.perf_counter()
+    t_start, c_start = time.perf_counter(), time.process_time()
     if not (0.0 < speed <= 1.0) or max_chassis_speed <= 0 or sample_step <= 0 or time_step <= 0:
         raise InvalidInput("speed must be in (0, 1]; max_chassis_speed, sample_step, time_step > 0")
     if stance.robot is not robot:
@@ -197,6 +206,7 @@ def plan_shift(
     def finish(status: Status, message: str) -> ShiftTrajectory:
         out.status, out.message = status, message
         out.solve_time = time.perf_counter() - t_start
+        out.cpu_time = time.process_time() - c_start
         return out
 
     feet = _feet_placements(robot, stance.q)
@@ -217,7 +227,11 @@ def plan_shift(
     s, dsdu = min_jerk(t / duration)
     sdot = dsdu / duration
     chassis, _ = _chassis_path(m0, m1, s)
-    qs, err = track_feet(robot, stance.q, chassis, feet)
+    # start each sample's Newton iterations from the fine pass, interpolated
+    guess = np.repeat(np.asarray(stance.q, float)[None], n, axis=0)
+    for j in qj:
+        guess[:, j] = np.interp(s, s_pass, qs_pass[:, j])
+    qs, err = track_feet(robot, stance.q, chassis, feet, guess=guess)
     if err:
         return finish(Status.UNREACHABLE, f"shift: {err}")
     # velocities: dq/ds on a fine grid, times ds/dt

@@ -50,9 +50,10 @@ numbers given to one ``casadi.nlpsol``); :func:`build_step_nlp` only computes th
 (about 20 ms), :func:`solve_step_nlp` runs the solver. Unconstrained rows get infinite
 bounds; the solver has torque rows only in its variant for the steps that need them.
 
-Solvers by name: ``"ipopt"`` (default; MUMPS, ``mu_strategy=monotone`` from ``mu_init=0.01``,
-the exact Hessian of the cost, dynamics and kinematics with the terrain's slope: 10 to 15
-iterations a step, against 20 to 28 with the limited-memory Hessian) or ``"fatrop"``
+Solvers by name: ``"ipopt"`` (default; MUMPS without its matrix scalings,
+``mu_strategy=monotone`` from ``mu_init=1e-3``, to ``tol=1e-4`` with the constraints to
+``1e-6``; the exact Hessian of the cost, dynamics and kinematics with the terrain's slope: 8 to
+10 iterations a step, against 20 to 28 with the limited-memory Hessian) or ``"fatrop"``
 (``structure_detection='auto'``; it generates its own exact derivatives, through the terrain
 look-up, so it is slower). Variables are stage by stage (``X0, U0, X1, ...``) and, within stage
 ``k``, the gap-closing constraint comes first (STACK_NOTES section 5). Both are silenced
@@ -72,7 +73,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from athlete_opt.errors import InvalidInput, UnknownName
+from athlete_opt.errors import InvalidInput, OffMap, UnknownName
 from athlete_opt.status import Status
 from athlete_opt.trajectory.kinematics import LegKinematics, leg_kinematics
 from athlete_opt.trajectory.seed import LIFT, TOUCH, SeedPath
@@ -154,8 +155,9 @@ class StepNLP:
     """The smoothing problem of one step, ready to solve (inspect it, re-solve it by hand).
 
     The generated solver (:class:`~athlete_opt.trajectory.solver.StepSolver`) is shared by
-    every step of the same leg shape on the same terrain; this object holds the numbers of one
-    step: ``solver.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)`` solves it.
+    every step of the same leg shape (on any terrain); this object holds the numbers of one
+    step: ``problem.solve(x0, lbx, ubx, lbg, ubg, p, window=terrain)`` solves it (ipopt reads
+    the terrain window through a callback, so ``p`` holds no terrain for it).
 
     Attributes:
         problem: the :class:`~athlete_opt.trajectory.solver.StepSolver`.
@@ -276,12 +278,12 @@ def _swept_bounds(
     """Bounds of the points ``xy`` ``(k, 2)`` padded by ``pad`` [m].
 
     Raises:
-        InvalidInput: a point is off the map.
+        OffMap: a point is off the map.
     """
     xmin, xmax, ymin, ymax = terrain.bounds
     lo, hi = xy.min(0), xy.max(0)
     if lo[0] < xmin or lo[1] < ymin or hi[0] > xmax or hi[1] > ymax:
-        raise InvalidInput(
+        raise OffMap(
             f"the swing leg leaves the terrain map (x {lo[0]:.2f}..{hi[0]:.2f} m, y "
             f"{lo[1]:.2f}..{hi[1]:.2f} m; the map spans x {xmin:.2f}..{xmax:.2f}, y "
             f"{ymin:.2f}..{ymax:.2f} m); extend the map"
@@ -299,7 +301,13 @@ def _solver_options(
             "sb": "yes",
             "max_iter": int(max_iter),
             "mu_strategy": "monotone",
-            "mu_init": 1e-2,
+            "mu_init": 1e-3,
+            "tol": 1e-4,
+            "constr_viol_tol": 1e-6,
+            "compl_inf_tol": 1e-4,
+            # MUMPS' matrix scalings cost ~15% of a solve here and change nothing (1e-13)
+            "mumps_permuting_scaling": 0,
+            "mumps_scaling": 0,
         }
         inner.update(extra.pop("ipopt", {}))
         opts: dict[str, Any] = {"print_time": False, "ipopt": inner}
@@ -650,7 +658,9 @@ def solve_step_nlp(nlp: StepNLP) -> SmoothResult:
     t0 = time.perf_counter()
     raised = ""
     try:
-        w, stats = nlp.problem.solve(nlp.x0, nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg, nlp.p)
+        w, stats = nlp.problem.solve(
+            nlp.x0, nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg, nlp.p, window=nlp.terrain
+        )
     except RuntimeError as exc:
         text = str(exc).strip()
         raised = text.splitlines()[-1] if text else "solver failed"

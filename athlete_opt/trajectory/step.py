@@ -12,12 +12,17 @@ Pipeline (each stage timed in the result):
    swing, vertical touch-down line;
 3. **smooth** (:mod:`~athlete_opt.trajectory.smooth`): the CasADi trajectory optimization;
 4. **verify** densely (``samples_per_interval`` samples of the exact piecewise-quadratic motion
-   per interval): collisions on the independent coal check
+   per interval, both ends included; a knot, the end of one interval and the start of the
+   next, is checked once for collisions and twice for torques): collisions on the independent
+   coal check
    (:func:`~athlete_opt.trajectory.collision.verify_configurations`: the swing leg against the
    terrain, the chassis, its neighbours and itself; its wheel except within ``touch_zone``
    above the lift-off and touch-down points), joint position and velocity limits, the swing
    leg's torques by Pinocchio's RNEA (the chassis and the other legs at rest) within the effort
-   limits, the foot within 5 mm of the target, and the five-leg stance along the swing.
+   limits, the foot within 5 mm of the target, and the five-leg stance along the swing. The
+   clearance to the terrain is exact below :data:`CLEARANCE_EXACT_BELOW` (0.1 m); a sample
+   whose links are provably farther (the highest terrain under their footprint) skips the mesh
+   distance query and records that bound.
 
 A failed verification re-seeds (``seed + attempt``, the clearance margin raised by 3 cm per
 attempt) up to ``max_retries`` times; a torque excess re-solves with the torque constraint on
@@ -27,13 +32,13 @@ every interval first. Solver failures never raise: they come back as a status an
 The torque of the swing leg is its own dynamics only (the chassis rests on the other five
 legs); whether those five can carry the robot (friction, torques) is the contact-force QP of
 ``athlete_opt.stability.contact_forces``, solved before the swing and at five samples along
-it. That package is written in parallel: without it the check is skipped (``check_stance=None``,
-noted in the message) or refused (``check_stance=True`` raises ``ImportError``).
+it (``check_stance=False`` skips it, noted in the message).
 
 The collision checker of each terrain, the CasADi functions of each leg and the generated
 smoothing NLP of each leg shape are cached (:func:`get_checker`, :func:`get_kinematics`,
 :func:`~athlete_opt.trajectory.solver.get_step_solver`): the first step of a process pays about
-1 s more (0.1 s more on a new terrain).
+0.5 s more of CPU (0.05 s more on a new terrain), and the first on a machine the one-time
+compilation of the NLP's derivative blocks (:mod:`~athlete_opt.trajectory.compiled`).
 
 Deterministic: the OMPL search is bounded by a count of validity checks (``planner_budget``),
 not by a clock (``planner_time`` adds one only when given), and ipopt starts from the seed of
@@ -50,10 +55,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from athlete_opt.errors import AthleteOptError, InvalidInput, UnknownName, Unreachable
+from athlete_opt._checks import check_stance as valid_stance
+from athlete_opt.errors import InvalidInput, OffMap, UnknownName, Unreachable
+from athlete_opt.stability import contact_forces
 from athlete_opt.status import Status
 from athlete_opt.trajectory.collision import CollisionChecker, verify_configurations
-from athlete_opt.trajectory.kinematics import LegKinematics, leg_kinematics
+from athlete_opt.trajectory.kinematics import LegKinematics, leg_kinematics, scratch_data
 from athlete_opt.trajectory.result import StepTrajectory
 from athlete_opt.trajectory.seed import (
     DEFAULT_BUDGET,
@@ -61,6 +68,7 @@ from athlete_opt.trajectory.seed import (
     SeedPath,
     check_budget,
     end_lines,
+    foot_path,
     plan_seed,
 )
 from athlete_opt.trajectory.smooth import SOLVERS, check_smooth_options, smooth_step
@@ -77,6 +85,14 @@ __all__ = [
     "plan_step",
     "stance_torque_check",
 ]
+
+#: QP backend of the stance check (:func:`stance_torque_check`): the dual active-set daqp,
+#: about twice as fast here as proxqp on this small QP, the same answer (the QP is strictly
+#: convex; the two agree to 1e-8).
+STANCE_QP_SOLVER = "daqp"
+#: The dense check's clearance is exact below this [m]; farther samples get this value (a
+#: lower bound, see :func:`~athlete_opt.trajectory.collision.verify_configurations`).
+CLEARANCE_EXACT_BELOW = 0.1
 
 _CHECKERS: dict[tuple[int, int], tuple[Any, Any, CollisionChecker]] = {}
 _CACHE_SIZE = 4
@@ -116,46 +132,31 @@ def stance_torque_check(
     """Whether the legs in contact of ``stance`` can hold the robot within their torque limits.
 
     Calls ``athlete_opt.stability.contact_forces(robot, stance, q=stance.q)`` (the contact-force
-    QP with friction and torque limits), written in parallel with this layer.
+    QP with friction and torque limits, solved by :data:`STANCE_QP_SOLVER`). A stance the QP
+    refuses (``InvalidInput``: a foot in contact off the terrain surface) is ``INFEASIBLE``;
+    any other exception propagates.
 
     Args:
         robot: the robot.
         stance: the stance (its ``contacts`` say which feet bear load).
-        required: True: raise if ``athlete_opt.stability`` is missing; None: skip the check
-            then; False: always skip.
+        required: True or None: check; False: skip (the note says so).
         terrain: gives the friction coefficients under the feet (default: the QP's default).
 
     Returns:
-        ``(status, max torque ratio, note)``: status None if the check was skipped (the note
-        says why), else the QP's status (``OK``, ``UNSTABLE``, ``TORQUE_LIMIT``, ...).
+        ``(status, max torque ratio, note)``: status None if the check was disabled, else the
+        QP's status (``OK``, ``UNSTABLE``, ``TORQUE_LIMIT``, ``INFEASIBLE``, ...).
 
     Raises:
-        ImportError: ``required=True`` and ``athlete_opt.stability.contact_forces`` is missing.
+        InvalidInput: ``robot`` or ``stance`` is not an ``AthleteModel`` / a ``Stance`` of it.
     """
     if required is False:
         return None, math.nan, "stance torque check disabled"
+    valid_stance(robot, stance)  # a wrong argument raises here, not as a failed check
     try:
-        from athlete_opt.stability import contact_forces
-    except ImportError as exc:
-        if required:
-            raise ImportError(
-                "the stance torque check needs athlete_opt.stability.contact_forces, which is "
-                f"not available ({exc}); pass check_stance=False to plan without it"
-            ) from exc
-        return None, math.nan, "stance torque check skipped (athlete_opt.stability unavailable)"
-    try:
-        res = contact_forces(robot, stance, terrain=terrain, q=stance.q)
-    except AthleteOptError as exc:
-        return Status.INFEASIBLE, math.nan, f"contact-force QP failed: {exc}"
-    except (TypeError, AttributeError, ValueError) as exc:
-        if required:
-            raise
-        return None, math.nan, f"stance torque check skipped (contact_forces: {exc})"
-    status = getattr(res, "status", None)
-    ratio = float(getattr(res, "max_utilization", math.nan))
-    if not isinstance(status, Status):
-        return None, ratio, "stance torque check skipped (contact_forces returned no Status)"
-    return status, ratio, str(getattr(res, "message", ""))
+        res = contact_forces(robot, stance, terrain=terrain, q=stance.q, solver=STANCE_QP_SOLVER)
+    except InvalidInput as exc:  # e.g. a foot in contact off the terrain surface
+        return Status.INFEASIBLE, math.nan, f"contact-force QP refused the stance: {exc}"
+    return res.status, float(res.max_utilization), res.message
 
 
 def _check_target(
@@ -317,8 +318,8 @@ def plan_step(
         touch_zone: height above the lift-off / touch-down points within which the swinging
             wheel is not checked against the terrain [m].
         target_tolerance: how far below the terrain surface a target may lie [m].
-        check_stance: check the five-leg stance with ``athlete_opt.stability`` (None: if that
-            package is available; True: required; False: skip).
+        check_stance: check the five-leg stance with ``athlete_opt.stability`` (None or True:
+            check; False: skip).
         samples_per_interval: dense verification samples per NLP interval.
         checker: a :class:`CollisionChecker` of ``terrain`` to reuse (default: a cached one).
         smooth_options: extra keyword arguments of
@@ -337,9 +338,8 @@ def plan_step(
             the valid ones).
         InvalidInput: a malformed target or setting (``knots < 4``, a budget < 1, ...).
         OffMap: the target is off the terrain map.
-        ImportError: ``check_stance=True`` without ``athlete_opt.stability``.
     """
-    t_start = time.perf_counter()
+    t_start, c_start = time.perf_counter(), time.process_time()
     i = robot.leg_index(leg)
     if planner not in PLANNERS:
         raise UnknownName("planner", planner, PLANNERS)
@@ -385,6 +385,7 @@ def plan_step(
         out.status = status
         out.message = message
         out.solve_time = time.perf_counter() - t_start
+        out.cpu_time = time.process_time() - c_start
         return out
 
     status, msg, q_target = _check_target(
@@ -407,7 +408,7 @@ def plan_step(
     last = (Status.SOLVER_ERROR, "no attempt made")
     for attempt in range(max_retries + 1):
         out.attempts = attempt + 1
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sp: SeedPath = plan_seed(
             robot,
             stance,
@@ -424,6 +425,7 @@ def plan_step(
             q_target=q_target,
         )
         out.seed_time += time.perf_counter() - t0
+        out.seed_cpu_time += time.process_time() - c0
         if not sp.success:
             if sp.status in (Status.UNREACHABLE, Status.COLLISION):
                 return finish(sp.status, sp.message)  # deterministic: no retry helps
@@ -431,30 +433,33 @@ def plan_step(
             out.log.append(f"attempt {attempt + 1}: {sp.message}")
             continue
         out.seed_path = sp.q
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         opts = dict(options)
         opts.setdefault("margin", margin + 0.03 * attempt)
         try:
             sm = smooth_step(
                 robot, stance, i, sp, terrain, knots=knots, solver=solver, kinematics=kin, **opts
             )
-        except (RuntimeError, AthleteOptError) as exc:
+        except (RuntimeError, OffMap) as exc:  # casadi failed / the swing leaves the map
             out.smooth_time += time.perf_counter() - t0
+            out.smooth_cpu_time += time.process_time() - c0
             last = (Status.SOLVER_ERROR, f"smoothing failed: {exc}")
             continue
         out.smooth_time += time.perf_counter() - t0
+        out.smooth_cpu_time += time.process_time() - c0
         if not sm.success:
             last = (sm.status, f"attempt {attempt + 1}: {sm.message}")
             out.log.append(last[1])
             continue
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         verdict = _verify(robot, stance, i, p_t, terrain, sm, touch_zone, samples_per_interval)
         if verdict["torque_excess"] and opts.get("torque_screen", 0.7) > 0:
             opts["torque_screen"] = 0.0  # constrain the torques on every interval
             if solver == "fatrop":  # a fixed, slower timing keeps fatrop's problem tame
                 opts.setdefault("duration", 1.2 * sm.duration)
             out.verify_time += time.perf_counter() - t0
-            t1 = time.perf_counter()
+            out.verify_cpu_time += time.process_time() - c0
+            t1, c1 = time.perf_counter(), time.process_time()
             try:
                 sm2 = smooth_step(
                     robot,
@@ -467,17 +472,19 @@ def plan_step(
                     kinematics=kin,
                     **opts,
                 )
-            except (RuntimeError, AthleteOptError) as exc:
+            except (RuntimeError, OffMap) as exc:  # casadi failed / the swing leaves the map
                 sm2 = None
                 out.log.append(f"attempt {attempt + 1}: re-solve with torques failed: {exc}")
             out.smooth_time += time.perf_counter() - t1
-            t0 = time.perf_counter()
+            out.smooth_cpu_time += time.process_time() - c1
+            t0, c0 = time.perf_counter(), time.process_time()
             if sm2 is not None and sm2.success:
                 sm = sm2
                 verdict = _verify(
                     robot, stance, i, p_t, terrain, sm, touch_zone, samples_per_interval
                 )
         out.verify_time += time.perf_counter() - t0
+        out.verify_cpu_time += time.process_time() - c0
         if not verdict["ok"]:
             last = (verdict["status"], f"attempt {attempt + 1}: {verdict['message']}")
             out.log.append(last[1])
@@ -510,7 +517,7 @@ def plan_step(
         af[:-1, iv] = sm.a
         af[-1, iv] = sm.a[-1]
         out.t, out.q, out.v, out.a = sm.t, qf, vf, af
-        out.foot = np.array([robot.foot_position(qk, i) for qk in qf])
+        out.foot = foot_path(robot, stance.q, i, sm.q)
         out.wheel_angles = np.tile([stance.q[robot.wheel_q_index(j)] for j in range(6)], (n, 1))
         out.min_clearance = verdict["min_clearance"]
         out.max_torque_ratio = verdict["max_torque_ratio"]
@@ -565,7 +572,7 @@ def _verify(
     iq, iv = robot.q_indices(leg), robot.v_indices(leg)
     qs = np.repeat(np.asarray(stance.q, float)[None], n, axis=0)
     qs[:, iq] = ql
-    model, data = robot.model, robot.model.createData()
+    model, data = robot.model, scratch_data(robot, "step.verify")
     fid = robot.frame_id(f"leg{leg}_foot")
     feet = np.zeros((n, 3))
     for k in range(n):
@@ -580,23 +587,40 @@ def _verify(
     )
     wc = np.zeros((n, 6), bool)
     wc[:, leg] = ~in_zone
-    rep = verify_configurations(robot, terrain, qs, [leg], wc, static_check=False)
+    # the first sample of an interval is the last of the one before (the knot, to the NLP's
+    # tolerance): both are kept for the torques (the acceleration jumps there), one is
+    # checked for collisions
+    keep = (np.arange(n) % (m + 1) != 0) | (np.arange(n) == 0)
+    rep = verify_configurations(
+        robot,
+        terrain,
+        qs[keep],
+        [leg],
+        wc[keep],
+        static_check=False,
+        exact_below=CLEARANCE_EXACT_BELOW,
+    )
+    kept = np.flatnonzero(keep)
+    clearance = np.empty(n)
+    clearance[keep] = rep.clearance
+    for k in np.flatnonzero(~keep):
+        clearance[k] = clearance[k - 1]
     lo, hi = robot.leg_limits(leg)
     vmax = robot.velocity_limit[iv]
     emax = robot.effort_limit[iv]
     v = np.zeros(model.nv)
     a = np.zeros(model.nv)
-    ratios = np.zeros(n)
+    tau = np.empty((n, len(iv)))
     for k in range(n):
         v[iv], a[iv] = vl[k], al[k]
-        tau = pin.rnea(model, data, qs[k], v, a)[iv]
-        ratios[k] = float(np.max(np.abs(tau) / emax))
+        tau[k] = pin.rnea(model, data, qs[k], v, a)[iv]
+    ratios = np.max(np.abs(tau) / emax, axis=1)
     out: dict[str, Any] = {
         "ok": True,
         "status": Status.OK,
         "message": "",
         "t": t,
-        "clearance": rep.clearance,
+        "clearance": clearance,
         "min_clearance": rep.min_clearance,
         "torque_ratio": ratios,
         "max_torque_ratio": float(ratios.max()),
@@ -604,7 +628,7 @@ def _verify(
     }
     miss = float(np.linalg.norm(feet[-1] - target))
     if not rep.ok:
-        k = rep.first_index
+        k = int(kept[rep.first_index])
         out.update(
             ok=False,
             status=Status.COLLISION,
