@@ -39,7 +39,7 @@ __all__ = [
     "unstrain",
 ]
 
-_ABORTS = (Status.TORQUE_LIMIT, Status.TRACKING_ERROR, Status.FAILED)
+_ABORTS = (Status.TORQUE_LIMIT, Status.TRACKING_ERROR, Status.OFF_MAP, Status.FAILED)
 
 
 def achieve(ctx: RunContext, goal: CommandsGoal) -> Outcome:
