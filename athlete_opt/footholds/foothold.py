@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -133,7 +133,9 @@ class FootholdAttempt:
             ``"stable"`` (S cut it), ``"qp"`` (the solve failed), ``"ik"``, ``"terrain"`` (no
             height there), ``"margin"``, ``"torque"`` (failed that verification),
             ``"candidate"`` (accepted), ``"unused"`` (solved, not needed: ``p`` were accepted
-            with more progress).
+            with more progress), ``"skipped"`` (not examined: ``p`` were accepted before a
+            lower bound of its objective could beat theirs, so it was neither clipped nor
+            solved).
         feasible_polygon: ``(k, 2)`` X ∩ R ∩ D ∩ S for this region (empty if cut).
         reach_polygon: ``(m, 2)`` R at this region's heights.
         position: QP optimum ``(3,)`` (NaN if not solved).
@@ -495,36 +497,71 @@ def _swing(
     return swing, m5, fr, ""
 
 
+@dataclass
+class _Timing:
+    """Time spent per phase of one foothold solve [s]."""
+
+    build: float = 0.0
+    solve: float = 0.0
+    verify: float = 0.0
+
+
+@dataclass
+class _Context:
+    """What every phase of one foothold solve shares (all validated by FootholdProblem)."""
+
+    pb: FootholdProblem
+    qp_solve: QPSolve
+    force_solver: str
+    origin: np.ndarray
+    nominal: np.ndarray
+    near: list[Region]
+    others: list[int]
+    stable: StableSet
+    memo: ReachMemo
+    attempts: list[FootholdAttempt]
+    timing: _Timing
+    feet_mu: float | np.ndarray | None
+
+
 def _foothold(
     pb: FootholdProblem, qp_solve: QPSolve, force_solver: str, t_start: float
 ) -> FootholdResult:
-    """The solve of :func:`solve_foothold_problem` (``pb`` already validated)."""
-    check_solver(force_solver)
-    robot, stance, i, terrain, d = pb.robot, pb.stance, pb.leg, pb.terrain, pb.direction
-    p, margin, swing_margin, lift_height = pb.p, pb.margin, pb.swing_margin, pb.lift_height
-    min_progress, pull, mu, check_torque = pb.min_progress, pb.pull, pb.mu, pb.check_torque
-    rmap, reach_margin, max_torque = pb.regions, pb.reach_margin, pb.max_torque
+    """The solve of :func:`solve_foothold_problem` (``pb`` already validated).
 
+    Four steps: the swing check (:func:`_swing`), the build (regions near the leg, R's cheap
+    cuts and a lower bound of each remaining region's QP objective), the lazy solve
+    (:func:`_ranked_optima`: regions clipped and their QPs solved in the order of the bound,
+    only as far as the verification needs) and the verification (:func:`_verify`).
+    """
+    check_solver(force_solver)
+    robot, stance, i = pb.robot, pb.stance, pb.leg
     origin = stance.feet[i, :2].copy()
     nominal = pb.nominal.copy()
-    common = dict(leg=i, stance=stance, direction=d, origin=origin, nominal=nominal, margin=margin)
-    verify_time = 0.0
+    common = dict(
+        leg=i,
+        stance=stance,
+        direction=pb.direction,
+        origin=origin,
+        nominal=nominal,
+        margin=pb.margin,
+    )
+    timing = _Timing()
     t0 = time.perf_counter()
     # friction under the feet, looked up once: the swing check and every candidate use it
-    feet_mu = feet_friction(stance, terrain, mu) if check_torque else None
+    feet_mu = feet_friction(stance, pb.terrain, pb.mu) if pb.check_torque else None
     swing, m5, fr5, why = _swing(
         robot,
         stance,
         i,
-        lift_height,
-        swing_margin,
-        check_torque,
+        pb.lift_height,
+        pb.swing_margin,
+        pb.check_torque,
         feet_mu,
         force_solver,
-        max_torque,
+        pb.max_torque,
     )
-    verify_time += time.perf_counter() - t0
-    foot_z = float(stance.feet[i, 2])
+    timing.verify += time.perf_counter() - t0
     if why:
         return FootholdResult(
             Status.NEEDS_SHIFT,
@@ -536,202 +573,305 @@ def _foothold(
             attempts=[],
             reach_polygon=np.zeros((0, 2)),
             stable=None,
-            verify_time=verify_time,
+            verify_time=timing.verify,
             total_time=time.perf_counter() - t_start,
             message=why,
             **common,
         )
-
-    # --- regions near the leg, S, and one QP per region whose feasible polygon is not empty
-    t0 = time.perf_counter()
-    g = robot.leg
-    hip = robot.hip_position(i, stance.chassis)
-    reach_r = g.hip_offset + g.thigh + g.shin
-    near = rmap.regions_near(hip[:2], reach_r)
-    others = [j for j in stance.contact_legs if j != i]
-    com_ref = stance.com  # CoM with the foot where it is now; verified exactly below
-    stable = stable_set(stance.feet[others, :2], com_ref, margin + _COM_ALLOWANCE)
-    attempts: list[FootholdAttempt] = []
-    built: list[tuple[int, _RegionQP]] = []
-    memo = ReachMemo(robot, i, stance.chassis, reach_margin)
-    outside = _outside_reach(near, hip, reach_r, memo)
-    for k, reg in enumerate(near):
-        if outside[k] is not None:  # R cuts it before any clipping
-            attempts.append(FootholdAttempt(k, "reach", np.zeros((0, 2)), outside[k]))
-            continue
-        rq = _region_qp(
-            robot,
-            stance,
-            i,
-            reg,
-            d,
-            origin,
-            nominal,
-            stable,
-            min_progress,
-            pull,
-            reach_margin,
-            memo,
-        )
-        attempts.append(FootholdAttempt(k, rq.stage, rq.feasible, rq.reach, problem=rq.problem))
-        if rq.problem is not None:
-            built.append((k, rq))
-    build_time = time.perf_counter() - t0
-
-    solve_time = 0.0
-    solved: list[tuple[float, int]] = []
-    for k, rq in built:
-        out = qp_solve(rq.problem)
-        solve_time += out.solve_time
-        att = attempts[k]
-        att.solution = out.solution
-        if out.status is not Status.OK:
-            att.stage = "qp"
-            att.message = out.message
-            continue
-        x = np.asarray(out.solution.x, dtype=float)
-        att.position = x.copy()
-        att.progress = float(d @ (x[:2] - origin))
-        att.objective = float(0.5 * x @ rq.problem.P @ x + rq.problem.q @ x)
-        att.stage = "unused"
-        solved.append((-att.objective, k))
-    solved = _rank(solved)
-
-    # --- verification, best objective (most progress, nearest the nominal) first
-    t0 = time.perf_counter()
-    candidates: list[FootholdCandidate] = []
-    order = [k for _, k in solved]
-    if order:
-        # one batch of terrain queries and IK for every optimum
-        xy = np.array([attempts[k].position[:2] for k in order])
-        z = np.atleast_1d(terrain.height_at(xy, outside="nan"))
-        targets = np.column_stack([xy, np.where(np.isfinite(z), z, 0.0)])
-        _, _, ik_ok = robot.leg_ik_batch(i, stance.chassis, targets)
-        on_map = np.isfinite(z)
-        normals = np.tile([0.0, 0.0, 1.0], (len(order), 1))
-        fric = np.full(len(order), np.nan)
-        if on_map.any():
-            normals[on_map] = terrain.normal_at(xy[on_map]).reshape(-1, 3)
-            if check_torque and mu is None:
-                fric[on_map] = terrain.friction_at(xy[on_map])
-        if check_torque and mu is None:
-            fric_feet = np.array(feet_mu, dtype=float)
-
-    def forces_after(after: Stance, foot_mu: float) -> ForceResult:
-        """contact_forces of a stance after touch-down (friction looked up once, in batch)."""
-        if mu is not None:
-            return contact_forces(robot, after, mu, solver=force_solver)
-        mus = fric_feet.copy()
-        mus[i] = foot_mu
-        return contact_forces(robot, after, mus, solver=force_solver)
-
-    for n, k in enumerate(order):
-        if len(candidates) >= p:
-            break
-        att = attempts[k]
-        if not np.isfinite(z[n]):
-            att.stage, att.message = "terrain", "terrain height unknown at the optimum"
-            continue
-        if not ik_ok[n]:
-            att.stage, att.message = "ik", "leg IK fails at the optimum on the terrain"
-            continue
-        pos = targets[n]
-        nrm = normals[n]
-        if not np.all(np.isfinite(nrm)):
-            # a known height beside unknown cells (a camera map's edge): no surface normal
-            att.stage, att.message = "terrain", "terrain normal unknown at the optimum"
-            continue
-        foot_mu = fric[n]
-        try:
-            after = stance.with_foot(i, pos, contact=True, normal=nrm)
-        except Unreachable as exc:  # pragma: no cover - ik_ok said reachable
-            att.stage, att.message = "ik", str(exc)
-            continue
-        m_after = support_margin(after)
-        if m_after < margin - 1e-9:
-            # The CoM moved with the leg: rebuild S at the CoM of this stance and retry once.
-            after2, pos2, dt, prob2, sol2 = _retry_region(
-                robot,
-                stance,
-                i,
-                near[k],
-                d,
-                origin,
-                nominal,
-                others,
-                after.com,
-                margin + (margin - m_after) + _COM_ALLOWANCE,
-                min_progress,
-                pull,
-                reach_margin,
-                qp_solve,
-                terrain,
-            )
-            solve_time += dt
-            if after2 is None or support_margin(after2) < margin - 1e-9:
-                att.stage = "margin"
-                att.message = f"margin after touch-down {m_after:.3f} m < {margin:.3f} m"
-                continue
-            after, pos = after2, pos2
-            att.problem, att.solution = prob2, sol2
-            att.position = pos.copy()
-            att.progress = float(d @ (pos[:2] - origin))
-            nrm = after.normals[i]
-            m_after = support_margin(after)
-            if check_torque and mu is None:
-                foot_mu = float(terrain.friction_at(pos[:2]))
-        fr = None
-        util = math.nan
-        if check_torque:
-            fr = forces_after(after, foot_mu)
-            util = fr.max_utilization
-            if not fr.success or util > max_torque:
-                att.stage = "torque"
-                att.message = f"{fr.status.name} (utilisation {util:.2f}): {fr.message}"
-                continue
-        att.stage = "candidate"
-        candidates.append(
-            FootholdCandidate(
-                pos.copy(),
-                after,
-                m_after,
-                att.progress,
-                k,
-                util,
-                np.asarray(nrm, float),
-                fr,
-                att.problem,
-                att.solution,
-            )
-        )
-    order_c = _rank([(c.progress, n) for n, c in enumerate(candidates)])
-    candidates = [candidates[n] for _, n in order_c]
-    verify_time += time.perf_counter() - t0
-
+    ctx, pending = _build(pb, qp_solve, force_solver, origin, nominal, timing, feet_mu)
+    candidates = _verify(ctx, _ranked_optima(ctx, pending))
     if candidates:
         best_z = float(candidates[0].position[2])
         status, message = Status.OK, ""
     else:
-        best_z = foot_z
-        status, message = _failure(attempts, near, margin)
-    reach_now = reach_polygon_range(robot, i, stance.chassis, best_z, best_z, reach_margin)
+        best_z = float(stance.feet[i, 2])
+        status, message = _failure(ctx.attempts, ctx.near, pb.margin)
+    reach_now = reach_polygon_range(robot, i, stance.chassis, best_z, best_z, pb.reach_margin)
     return FootholdResult(
         status,
         candidates,
         swing_stance=swing,
         swing_margin=m5,
         swing_forces=fr5,
-        regions=near,
-        attempts=attempts,
+        regions=ctx.near,
+        attempts=ctx.attempts,
         reach_polygon=reach_now,
-        stable=stable,
+        stable=ctx.stable,
         problem=candidates[0].problem if candidates else None,
-        build_time=build_time,
-        solve_time=solve_time,
-        verify_time=verify_time,
+        build_time=timing.build,
+        solve_time=timing.solve,
+        verify_time=timing.verify,
         total_time=time.perf_counter() - t_start,
         message=message,
         **common,
+    )
+
+
+def _build(
+    pb: FootholdProblem,
+    qp_solve: QPSolve,
+    force_solver: str,
+    origin: np.ndarray,
+    nominal: np.ndarray,
+    timing: _Timing,
+    feet_mu: float | np.ndarray | None,
+) -> tuple[_Context, list[tuple[float, int]]]:
+    """Regions near the leg, S, R's cheap cuts; ``(bound, k)`` of the regions left, sorted.
+
+    Every region gets its :class:`FootholdAttempt` here, as ``"skipped"`` until it is
+    examined (``"reach"`` at once when R's distance or bounding-box test cuts it).
+    """
+    t0 = time.perf_counter()
+    robot, stance, i, d = pb.robot, pb.stance, pb.leg, pb.direction
+    g = robot.leg
+    hip = robot.hip_position(i, stance.chassis)
+    reach_r = g.hip_offset + g.thigh + g.shin
+    near = pb.regions.regions_near(hip[:2], reach_r)
+    others = [j for j in stance.contact_legs if j != i]
+    # S at the CoM with the foot where it is now (+ an allowance); verified exactly below
+    stable = stable_set(stance.feet[others, :2], stance.com, pb.margin + _COM_ALLOWANCE)
+    memo = ReachMemo(robot, i, stance.chassis, pb.reach_margin)
+    outside = _outside_reach(near, hip, reach_r, memo)
+    attempts: list[FootholdAttempt] = []
+    pending: list[tuple[float, int]] = []
+    for k, reg in enumerate(near):
+        if outside[k] is not None:  # R cuts it before any clipping
+            attempts.append(FootholdAttempt(k, "reach", np.zeros((0, 2)), outside[k]))
+            continue
+        reach, _, _, rbox = memo.get(*reg.z_range)
+        x0, x1, y0, y1 = reg.bbox
+        if reach.shape[0] < 3 or x1 < rbox[0] or x0 > rbox[1] or y1 < rbox[2] or y0 > rbox[3]:
+            attempts.append(FootholdAttempt(k, "reach", np.zeros((0, 2)), reach))
+            continue
+        attempts.append(FootholdAttempt(k, "skipped", np.zeros((0, 2)), reach))
+        pending.append((_objective_bound(reg, rbox, d, nominal, pb.pull), k))
+    pending.sort()
+    ctx = _Context(
+        pb,
+        qp_solve,
+        force_solver,
+        origin,
+        nominal,
+        near,
+        others,
+        stable,
+        memo,
+        attempts,
+        timing,
+        feet_mu,
+    )
+    timing.build += time.perf_counter() - t0
+    return ctx, pending
+
+
+def _objective_bound(
+    region: Region, reach_box: tuple, d: np.ndarray, nominal: np.ndarray, pull: float
+) -> float:
+    r"""A lower bound of the region's QP objective (no clipping, no solve).
+
+    The objective is ``-d . p_xy + w/2 |p - p_nom|^2 - w/2 |p_nom|^2`` (``p_nom`` on the
+    region's plane), and the feasible set lies in the region and in R's bounding box ``B``:
+    so it is at least ``max(min_v -d . v, min_B -d . x) + w/2 dist(p_nom_xy, B ∩ box)^2 -
+    w/2 |p_nom|^2`` (``v`` the region's vertices), less a rounding allowance.
+    """
+    x0, x1, y0, y1 = region.bbox
+    bx0, bx1 = max(x0, reach_box[0]), min(x1, reach_box[1])
+    by0, by1 = max(y0, reach_box[2]), min(y1, reach_box[3])
+    dx, dy = float(d[0]), float(d[1])
+    lin_box = -(dx * (bx1 if dx > 0.0 else bx0) + dy * (by1 if dy > 0.0 else by0))
+    v = region.polygon
+    lin_poly = -float((v[:, 0] * dx + v[:, 1] * dy).max())
+    nx, ny = float(nominal[0]), float(nominal[1])
+    ex = max(bx0 - nx, 0.0, nx - bx1)
+    ey = max(by0 - ny, 0.0, ny - by1)
+    nz = float(region.height(nominal))
+    lb = max(lin_box, lin_poly) + 0.5 * pull * (ex * ex + ey * ey - nx * nx - ny * ny - nz * nz)
+    return lb - 1e-9 * (1.0 + abs(lb))
+
+
+def _examine(ctx: _Context, k: int) -> float | None:
+    """Clip region ``k`` and solve its QP; its objective (None if empty or failed)."""
+    pb, att = ctx.pb, ctx.attempts[k]
+    t0 = time.perf_counter()
+    rq = _region_qp(
+        pb.robot,
+        pb.stance,
+        pb.leg,
+        ctx.near[k],
+        pb.direction,
+        ctx.origin,
+        ctx.nominal,
+        ctx.stable,
+        pb.min_progress,
+        pb.pull,
+        pb.reach_margin,
+        ctx.memo,
+    )
+    ctx.timing.build += time.perf_counter() - t0
+    att.stage, att.feasible_polygon, att.reach_polygon = rq.stage, rq.feasible, rq.reach
+    att.problem = rq.problem
+    if rq.problem is None:
+        return None
+    out = ctx.qp_solve(rq.problem)
+    ctx.timing.solve += out.solve_time
+    att.solution = out.solution
+    if out.status is not Status.OK:
+        att.stage, att.message = "qp", out.message
+        return None
+    x = np.asarray(out.solution.x, dtype=float)
+    att.position = x.copy()
+    att.progress = float(pb.direction @ (x[:2] - ctx.origin))
+    att.objective = float(0.5 * x @ rq.problem.P @ x + rq.problem.q @ x)
+    att.stage = "unused"
+    return att.objective
+
+
+def _ranked_optima(
+    ctx: _Context, pending: list[tuple[float, int]], tol: float = 1e-6
+) -> Iterator[int]:
+    """Regions with a QP optimum, best objective first, examined only as far as needed.
+
+    The order is :func:`_rank`'s over every region (objective within ``tol`` of the best of a
+    group: a tie, broken by the region index), so the answers are those of solving every
+    region; a region is examined only when its bound (:func:`_objective_bound`) could beat
+    the best optimum not yet handed out.
+    """
+    solved: list[tuple[float, int]] = []  # (objective, k), not yet handed out
+    n = 0
+    while True:
+        while n < len(pending) and (not solved or pending[n][0] <= min(o for o, _ in solved) + tol):
+            obj = _examine(ctx, pending[n][1])
+            n += 1
+            if obj is not None:
+                solved.append((obj, pending[n - 1][1]))
+        if not solved:
+            return
+        best = min(o for o, _ in solved)
+        group = sorted(k for o, k in solved if o - best <= tol)
+        solved = [(o, k) for o, k in solved if o - best > tol]
+        yield from group
+
+
+def _verify(ctx: _Context, ranked: Iterator[int]) -> list[FootholdCandidate]:
+    """Verify the optima in ``ranked`` order until ``p`` pass; the candidates, by progress."""
+    pb = ctx.pb
+    timing = ctx.timing
+    candidates: list[FootholdCandidate] = []
+    looked: dict[int, tuple[float, np.ndarray, float]] = {}  # k -> (z, normal, friction)
+    while len(candidates) < pb.p:
+        t0 = time.perf_counter()
+        other0 = timing.build + timing.solve
+        k = next(ranked, None)  # may examine more regions (build and solve time)
+        if k is not None:
+            if k not in looked:
+                _look_up(ctx, looked)
+            cand = _verify_one(ctx, k, *looked[k])
+            if cand is not None:
+                candidates.append(cand)
+        timing.verify += time.perf_counter() - t0 - (timing.build + timing.solve - other0)
+        if k is None:
+            break
+    order_c = _rank([(c.progress, n) for n, c in enumerate(candidates)])
+    return [candidates[n] for _, n in order_c]
+
+
+def _look_up(ctx: _Context, looked: dict[int, tuple[float, np.ndarray, float]]) -> None:
+    """Terrain height, normal and friction at every solved optimum not looked up yet, batched."""
+    pb = ctx.pb
+    ks = [
+        a.region_index for a in ctx.attempts if a.stage == "unused" and a.region_index not in looked
+    ]
+    xy = np.array([ctx.attempts[k].position[:2] for k in ks])
+    z = np.atleast_1d(pb.terrain.height_at(xy, outside="nan"))
+    on_map = np.isfinite(z)
+    normals = np.tile([0.0, 0.0, 1.0], (len(ks), 1))
+    fric = np.full(len(ks), np.nan)
+    if on_map.any():
+        normals[on_map] = pb.terrain.normal_at(xy[on_map]).reshape(-1, 3)
+        if pb.check_torque and pb.mu is None:
+            fric[on_map] = pb.terrain.friction_at(xy[on_map])
+    for n, k in enumerate(ks):
+        looked[k] = (float(z[n]), normals[n], float(fric[n]))
+
+
+def _verify_one(
+    ctx: _Context, k: int, z: float, nrm: np.ndarray, foot_mu: float
+) -> FootholdCandidate | None:
+    """Put region ``k``'s optimum on the terrain and check IK, margin and torques."""
+    pb, att = ctx.pb, ctx.attempts[k]
+    robot, stance, i = pb.robot, pb.stance, pb.leg
+    if not math.isfinite(z):
+        att.stage, att.message = "terrain", "terrain height unknown at the optimum"
+        return None
+    pos = np.array([att.position[0], att.position[1], z])
+    if not (math.isfinite(nrm[0]) and math.isfinite(nrm[1]) and math.isfinite(nrm[2])):
+        # a known height beside unknown cells (a camera map's edge): no surface normal
+        att.stage, att.message = "terrain", "terrain normal unknown at the optimum"
+        return None
+    try:
+        after = stance.with_foot(i, pos, contact=True, normal=nrm)
+    except Unreachable as exc:
+        att.stage, att.message = "ik", f"leg IK fails at the optimum on the terrain: {exc}"
+        return None
+    m_after = support_margin(after)
+    if m_after < pb.margin - 1e-9:
+        # The CoM moved with the leg: rebuild S at the CoM of this stance and retry once.
+        after2, pos2, dt, prob2, sol2 = _retry_region(
+            robot,
+            stance,
+            i,
+            ctx.near[k],
+            pb.direction,
+            ctx.origin,
+            ctx.nominal,
+            ctx.others,
+            after.com,
+            pb.margin + (pb.margin - m_after) + _COM_ALLOWANCE,
+            pb.min_progress,
+            pb.pull,
+            pb.reach_margin,
+            ctx.qp_solve,
+            pb.terrain,
+        )
+        ctx.timing.solve += dt
+        if after2 is None or support_margin(after2) < pb.margin - 1e-9:
+            att.stage = "margin"
+            att.message = f"margin after touch-down {m_after:.3f} m < {pb.margin:.3f} m"
+            return None
+        after, pos = after2, pos2
+        att.problem, att.solution = prob2, sol2
+        att.position = pos.copy()
+        att.progress = float(pb.direction @ (pos[:2] - ctx.origin))
+        nrm = after.normals[i]
+        m_after = support_margin(after)
+        if pb.check_torque and pb.mu is None:
+            foot_mu = float(pb.terrain.friction_at(pos[:2]))
+    fr = None
+    util = math.nan
+    if pb.check_torque:
+        if pb.mu is not None:
+            fr = contact_forces(pb.robot, after, pb.mu, solver=ctx.force_solver)
+        else:
+            mus = np.array(ctx.feet_mu, dtype=float)
+            mus[i] = foot_mu
+            fr = contact_forces(pb.robot, after, mus, solver=ctx.force_solver)
+        util = fr.max_utilization
+        if not fr.success or util > pb.max_torque:
+            att.stage = "torque"
+            att.message = f"{fr.status.name} (utilisation {util:.2f}): {fr.message}"
+            return None
+    att.stage = "candidate"
+    return FootholdCandidate(
+        pos.copy(),
+        after,
+        m_after,
+        att.progress,
+        k,
+        util,
+        np.asarray(nrm, float),
+        fr,
+        att.problem,
+        att.solution,
     )
 
 
