@@ -116,15 +116,16 @@ def constraint_violation(problem: Problem, x: np.ndarray) -> float:
     """Largest violation of ``problem``'s constraints at ``x``: ``max(Gx - h, |Ax - b|, box)``."""
     x = np.asarray(x, dtype=float)
     v = 0.0
-    if problem.G is not None and problem.G.shape[0]:
-        v = max(v, float(np.max(problem.G @ x - problem.h)))
-    if problem.A is not None and problem.A.shape[0]:
-        v = max(v, float(np.max(np.abs(problem.A @ x - problem.b))))
+    G, A = problem.G, problem.A
+    if G is not None and G.shape[0]:
+        v = max(v, float((G @ x - problem.h).max()))
+    if A is not None and A.shape[0]:
+        v = max(v, float(np.abs(A @ x - problem.b).max()))
     if problem.lb is not None:
-        v = max(v, float(np.max(problem.lb - x)))
+        v = max(v, float((problem.lb - x).max()))
     if problem.ub is not None:
-        v = max(v, float(np.max(x - problem.ub)))
-    return max(v, 0.0)
+        v = max(v, float((x - problem.ub).max()))
+    return v
 
 
 def _failure_status(solver: str, solution: Solution) -> tuple[Status, str]:
@@ -157,18 +158,23 @@ def _closest_is_feasible(problem: Problem, sol: Solution, tol: float) -> bool:
     return constraint_violation(problem, sol.x) <= tol
 
 
+_MATRICES = ("P", "G", "A")
+
+
 def _dense(problem: Problem) -> tuple:
     """``P, q, G, h, A, b, lb, ub`` as float arrays (None where absent)."""
     out = []
     for name in ("P", "q", "G", "h", "A", "b", "lb", "ub"):
         v = getattr(problem, name)
         if v is not None:
-            if hasattr(v, "toarray"):
-                v = v.toarray()
-            v = np.asarray(v, dtype=float)
-            if name in ("G", "A") and v.ndim == 1:
-                v = v.reshape(1, -1)
-            elif name in ("q", "h", "b", "lb", "ub"):
+            if type(v) is not np.ndarray or v.dtype != np.float64:
+                if hasattr(v, "toarray"):
+                    v = v.toarray()
+                v = np.asarray(v, dtype=float)
+            if name in _MATRICES:
+                if v.ndim == 1:
+                    v = v.reshape(1, -1)
+            elif v.ndim != 1:
                 v = v.reshape(-1)
         out.append(v)
     return tuple(out)

@@ -60,8 +60,8 @@ from athlete_opt.footholds.reach import (
 from athlete_opt.footholds.regions import Region, RegionMap
 from athlete_opt.footholds.stable import StableSet, stable_set
 from athlete_opt.qp import QPOutcome, check_solver, confirmed
-from athlete_opt.stability.forces import ForceResult, contact_forces
-from athlete_opt.stability.problem import feet_friction
+from athlete_opt.stability.forces import ForceResult, solve_contact_forces
+from athlete_opt.stability.problem import ContactForceProblem, feet_friction
 from athlete_opt.stability.support import support_margin
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
@@ -81,6 +81,12 @@ __all__ = [
 ]
 
 QPSolve = Callable[[Problem], QPOutcome]
+
+#: Default position of an attempt not solved (read-only, shared; solved ones get their own).
+_NAN3 = np.full(3, np.nan)
+_NAN3.flags.writeable = False
+_EMPTY2 = np.zeros((0, 2))
+_EMPTY2.flags.writeable = False
 
 #: Extra margin [m] S is built with: the CoM moves a little with the leg (verified exactly).
 _COM_ALLOWANCE = 0.02
@@ -150,7 +156,7 @@ class FootholdAttempt:
     stage: str
     feasible_polygon: np.ndarray
     reach_polygon: np.ndarray
-    position: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    position: np.ndarray = field(default_factory=lambda: _NAN3)
     progress: float = math.nan
     objective: float = math.nan
     problem: Problem | None = field(default=None, repr=False)
@@ -429,6 +435,13 @@ def build_foothold_qp(
 # ---------------------------------------------------------------------------------------------
 
 
+def _forces(
+    robot: AthleteModel, stance: Stance, mu: float | np.ndarray, solver: str
+) -> ForceResult:
+    """:func:`~athlete_opt.stability.contact_forces` of a stance derived from the validated one."""
+    return solve_contact_forces(ContactForceProblem.from_checked(robot, stance, mu), solver)
+
+
 def _swing(
     robot: AthleteModel,
     stance: Stance,
@@ -473,7 +486,7 @@ def _swing(
         )
     fr = None
     if check_torque:
-        fr = contact_forces(robot, swing, feet_mu, solver=force_solver)
+        fr = _forces(robot, swing, feet_mu, force_solver)
         if fr.success and fr.max_utilization > max_torque:
             return (
                 swing,
@@ -631,20 +644,7 @@ def _build(
     # S at the CoM with the foot where it is now (+ an allowance); verified exactly below
     stable = stable_set(stance.feet[others, :2], stance.com, pb.margin + _COM_ALLOWANCE)
     memo = ReachMemo(robot, i, stance.chassis, pb.reach_margin)
-    outside = _outside_reach(near, hip, reach_r, memo)
-    attempts: list[FootholdAttempt] = []
-    pending: list[tuple[float, int]] = []
-    for k, reg in enumerate(near):
-        if outside[k] is not None:  # R cuts it before any clipping
-            attempts.append(FootholdAttempt(k, "reach", np.zeros((0, 2)), outside[k]))
-            continue
-        reach, _, _, rbox = memo.get(*reg.z_range)
-        x0, x1, y0, y1 = reg.bbox
-        if reach.shape[0] < 3 or x1 < rbox[0] or x0 > rbox[1] or y1 < rbox[2] or y0 > rbox[3]:
-            attempts.append(FootholdAttempt(k, "reach", np.zeros((0, 2)), reach))
-            continue
-        attempts.append(FootholdAttempt(k, "skipped", np.zeros((0, 2)), reach))
-        pending.append((_objective_bound(reg, rbox, d, nominal, pb.pull), k))
+    attempts, pending = _screen(near, hip, reach_r, memo, d, nominal, pb.pull)
     pending.sort()
     ctx = _Context(
         pb,
@@ -662,31 +662,6 @@ def _build(
     )
     timing.build += time.perf_counter() - t0
     return ctx, pending
-
-
-def _objective_bound(
-    region: Region, reach_box: tuple, d: np.ndarray, nominal: np.ndarray, pull: float
-) -> float:
-    r"""A lower bound of the region's QP objective (no clipping, no solve).
-
-    The objective is ``-d . p_xy + w/2 |p - p_nom|^2 - w/2 |p_nom|^2`` (``p_nom`` on the
-    region's plane), and the feasible set lies in the region and in R's bounding box ``B``:
-    so it is at least ``max(min_v -d . v, min_B -d . x) + w/2 dist(p_nom_xy, B ∩ box)^2 -
-    w/2 |p_nom|^2`` (``v`` the region's vertices), less a rounding allowance.
-    """
-    x0, x1, y0, y1 = region.bbox
-    bx0, bx1 = max(x0, reach_box[0]), min(x1, reach_box[1])
-    by0, by1 = max(y0, reach_box[2]), min(y1, reach_box[3])
-    dx, dy = float(d[0]), float(d[1])
-    lin_box = -(dx * (bx1 if dx > 0.0 else bx0) + dy * (by1 if dy > 0.0 else by0))
-    v = region.polygon
-    lin_poly = -float((v[:, 0] * dx + v[:, 1] * dy).max())
-    nx, ny = float(nominal[0]), float(nominal[1])
-    ex = max(bx0 - nx, 0.0, nx - bx1)
-    ey = max(by0 - ny, 0.0, ny - by1)
-    nz = float(region.height(nominal))
-    lb = max(lin_box, lin_poly) + 0.5 * pull * (ex * ex + ey * ey - nx * nx - ny * ny - nz * nz)
-    return lb - 1e-9 * (1.0 + abs(lb))
 
 
 def _examine(ctx: _Context, k: int) -> float | None:
@@ -850,11 +825,11 @@ def _verify_one(
     util = math.nan
     if pb.check_torque:
         if pb.mu is not None:
-            fr = contact_forces(pb.robot, after, pb.mu, solver=ctx.force_solver)
+            fr = _forces(pb.robot, after, pb.mu, ctx.force_solver)
         else:
             mus = np.array(ctx.feet_mu, dtype=float)
             mus[i] = foot_mu
-            fr = contact_forces(pb.robot, after, mus, solver=ctx.force_solver)
+            fr = _forces(pb.robot, after, mus, ctx.force_solver)
         util = fr.max_utilization
         if not fr.success or util > pb.max_torque:
             att.stage = "torque"
@@ -875,38 +850,88 @@ def _verify_one(
     )
 
 
-def _outside_reach(
-    near: list[Region], hip: np.ndarray, reach_r: float, memo: ReachMemo
-) -> list[np.ndarray | None]:
-    """Per region: its reach polygon if R alone empties it before any clipping, else None.
+def _screen(
+    near: list[Region],
+    hip: np.ndarray,
+    reach_r: float,
+    memo: ReachMemo,
+    d: np.ndarray,
+    nominal: np.ndarray,
+    pull: float,
+) -> tuple[list[FootholdAttempt], list[tuple[float, int]]]:
+    r"""R's cheap cuts of every region near the leg, and a bound of the others' QP objective.
 
-    A region is cut when its bounding box is farther than ``reach_r`` from the hip (the
-    reach polygon is then ``(0, 2)``), or when every vertex lies outside one half-plane of the
-    reach polygon of its height band (what :func:`clip_polygon` finds first; an empty reach
-    polygon's row ``0 x <= -1`` cuts everything). One vectorized test per height band.
+    A region is cut (stage ``"reach"``, before any clipping) when its bounding box is farther
+    than ``reach_r`` from the hip (its reach polygon is then ``(0, 2)``), when every vertex
+    lies outside one half-plane of the reach polygon of its height band (what
+    :func:`clip_polygon` finds first; an empty reach polygon's row ``0 x <= -1`` cuts
+    everything), or when its bounding box misses the reach polygon's. The others are
+    ``"skipped"`` until examined, with a lower bound of their QP objective
+    ``-d . p_xy + w/2 |p - p_nom|^2 - w/2 |p_nom|^2`` (``p_nom`` on the region's plane): the
+    feasible set lies in the region and in R's box ``B``, so the objective is at least
+    ``max(min_v -d . v, min_B -d . x) + w/2 dist(p_nom_xy, B ∩ box)^2 - w/2 |p_nom|^2``
+    (``v`` the region's vertices), less a rounding allowance. One vectorized pass per height
+    band.
+
+    Returns:
+        The attempts (one per region, in order) and ``(bound, k)`` of the regions left.
     """
-    out: list[np.ndarray | None] = [None] * len(near)
-    bands: dict[int, tuple[tuple, list[int]]] = {}
+    n = len(near)
+    attempts: list[FootholdAttempt | None] = [None] * n
+    pending: list[tuple[float, int]] = []
+    if not n:
+        return [], pending
+    boxes = np.array([r.bbox for r in near])
     hx, hy = float(hip[0]), float(hip[1])
-    for k, reg in enumerate(near):
-        x0, x1, y0, y1 = reg.bbox
-        if math.hypot(max(x0 - hx, 0.0, hx - x1), max(y0 - hy, 0.0, hy - y1)) > reach_r:
-            out[k] = np.zeros((0, 2))
-            continue
-        hit = memo.get(*reg.z_range)
-        bands.setdefault(id(hit), (hit, []))[1].append(k)
-    for (poly, a, b, _), ks in bands.values():
-        m = max(near[k].polygon.shape[0] for k in ks)
-        verts = np.empty((len(ks), m, 2))
-        for n, k in enumerate(ks):
-            v = near[k].polygon
-            verts[n, : v.shape[0]] = v
-            verts[n, v.shape[0] :] = v[0]  # pad with a vertex: the test is over all vertices
-        slack = b[None, :, None] - np.einsum("rj,kmj->krm", a, verts)
-        cut = np.all(slack < -1e-12, axis=2).any(axis=1)
-        for n in np.flatnonzero(cut):
-            out[ks[n]] = poly
-    return out
+    ex = np.maximum(np.maximum(boxes[:, 0] - hx, 0.0), hx - boxes[:, 1])
+    ey = np.maximum(np.maximum(boxes[:, 2] - hy, 0.0), hy - boxes[:, 3])
+    far = np.hypot(ex, ey) > reach_r
+    bands: dict[tuple[float, float], list[int]] = {}
+    for k in range(n):
+        if far[k]:
+            attempts[k] = FootholdAttempt(k, "reach", _EMPTY2, np.zeros((0, 2)))
+        else:
+            bands.setdefault(near[k].z_range, []).append(k)
+    dx, dy = float(d[0]), float(d[1])
+    nx, ny = float(nominal[0]), float(nominal[1])
+    for zr, ks in bands.items():
+        poly, a, b, rbox = memo.get(*zr)
+        polys = [near[k].polygon for k in ks]
+        verts = np.concatenate(polys)
+        starts = np.cumsum([0] + [p.shape[0] for p in polys[:-1]])
+        outside = (verts @ a.T) - b[None, :] > 1e-12  # (vertices, rows)
+        cut = np.logical_and.reduceat(outside, starts, axis=0).any(axis=1)
+        bx = boxes[ks]
+        miss = (
+            (bx[:, 1] < rbox[0])
+            | (bx[:, 0] > rbox[1])
+            | (bx[:, 3] < rbox[2])
+            | (bx[:, 2] > rbox[3])
+        )
+        if poly.shape[0] < 3:
+            miss[:] = True
+        # the bound (see above), for every region of the band at once
+        bx0, bx1 = np.maximum(bx[:, 0], rbox[0]), np.minimum(bx[:, 1], rbox[1])
+        by0, by1 = np.maximum(bx[:, 2], rbox[2]), np.minimum(bx[:, 3], rbox[3])
+        lin_box = -((dx * (bx1 if dx > 0.0 else bx0)) + dy * (by1 if dy > 0.0 else by0))
+        lin_poly = -np.maximum.reduceat(verts[:, 0] * dx + verts[:, 1] * dy, starts)
+        qx = np.maximum(np.maximum(bx0 - nx, 0.0), nx - bx1)
+        qy = np.maximum(np.maximum(by0 - ny, 0.0), ny - by1)
+        planes = np.array([near[k].plane for k in ks])
+        nz = planes[:, 0] * nx + planes[:, 1] * ny + planes[:, 2]
+        lb = np.maximum(lin_box, lin_poly) + 0.5 * pull * (
+            qx * qx + qy * qy - nx * nx - ny * ny - nz * nz
+        )
+        lb -= 1e-9 * (1.0 + np.abs(lb))
+        for n_, k in enumerate(ks):
+            if cut[n_]:
+                attempts[k] = FootholdAttempt(k, "reach", _EMPTY2, poly)
+            elif miss[n_]:
+                attempts[k] = FootholdAttempt(k, "reach", _EMPTY2, poly)
+            else:
+                attempts[k] = FootholdAttempt(k, "skipped", _EMPTY2, poly)
+                pending.append((float(lb[n_]), k))
+    return attempts, pending  # type: ignore[return-value]
 
 
 def _rank(items: list[tuple[float, int]], tol: float = 1e-6) -> list[tuple[float, int]]:

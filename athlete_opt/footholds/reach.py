@@ -185,6 +185,43 @@ def reach_polygon_range(
     ``sqrt(L^2 - dz^2)`` is concave in the height, so its minimum over the interval is at an
     end; the IK check of the final answer is the arbiter.
     """
+    if _level(chassis) and math.isfinite(z_lo) and math.isfinite(z_hi):
+        # level chassis: the intersection moves rigidly with it, cached in the chassis frame
+        i = robot.leg_index(leg)
+        t = chassis.translation
+        key = (
+            id(robot.model),
+            i,
+            round((z_lo - float(t[2])) / _HEIGHT_QUANTUM),
+            round((z_hi - float(t[2])) / _HEIGHT_QUANTUM),
+            abs(z_hi - z_lo) < 0.5 * _HEIGHT_QUANTUM,
+            round(margin, 6),
+        )
+        hit = _RANGE_CACHE.get(key)
+        if hit is None or hit[0] is not robot.model:
+            local = pin.SE3(np.eye(3), np.array([0.0, 0.0, float(t[2])]))
+            poly = np.array(_range(robot, i, local, z_lo, z_hi, margin), dtype=float)
+            poly.flags.writeable = False
+            hit = (robot.model, poly)
+            _RANGE_CACHE[key] = hit
+            if len(_RANGE_CACHE) > _CACHE_SIZE:
+                _RANGE_CACHE.popitem(last=False)
+        else:
+            _RANGE_CACHE.move_to_end(key)
+        local_poly = hit[1]
+        if local_poly.shape[0] == 0:
+            return np.zeros((0, 2))
+        return local_poly @ chassis.rotation[:2, :2].T + t[:2]
+    return _range(robot, leg, chassis, z_lo, z_hi, margin)
+
+
+_RANGE_CACHE: OrderedDict[tuple, tuple[object, np.ndarray]] = OrderedDict()
+
+
+def _range(
+    robot: AthleteModel, leg: int, chassis: pin.SE3, z_lo: float, z_hi: float, margin: float
+) -> np.ndarray:
+    """:func:`reach_polygon_range` computed (not cached)."""
     p0 = reach_polygon(robot, leg, chassis, z_lo, margin)
     if abs(z_hi - z_lo) < 0.5 * _HEIGHT_QUANTUM or p0.shape[0] == 0:
         return p0

@@ -51,8 +51,8 @@ from athlete_opt.footholds.problem import DEFAULT_LIFT_HEIGHT, ShiftProblem
 from athlete_opt.footholds.reach import reach_halfspaces, reach_polygon_range
 from athlete_opt.geometry import convex_hull, halfspaces
 from athlete_opt.qp import QPOutcome, check_solver, confirmed
-from athlete_opt.stability.forces import ForceResult, contact_forces
-from athlete_opt.stability.problem import feet_friction
+from athlete_opt.stability.forces import ForceResult, solve_contact_forces
+from athlete_opt.stability.problem import ContactForceProblem, feet_friction
 from athlete_opt.stability.support import support_margin
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
@@ -431,7 +431,9 @@ def _shift(pb: ShiftProblem, qp_solve: QPSolve, force_solver: str, t_start: floa
                 got,
             )
         if check_torque:
-            fr = contact_forces(robot, swing, mus, solver=force_solver)
+            fr = solve_contact_forces(
+                ContactForceProblem.from_checked(robot, swing, mus), force_solver
+            )
             got["forces"] = fr
             if not fr.success:
                 times["verify"] += time.perf_counter() - t0

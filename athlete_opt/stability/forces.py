@@ -155,6 +155,8 @@ class _RobotIds:
         self.rows = np.arange(6, robot.model.nv)  # 36 leg joints + 6 wheels
         self.lim_ok = bool(np.all(lim[self.rows] > 0.0))
         self.lim = lim[self.rows]
+        self.inv_lim = 1.0 / self.lim if self.lim_ok else np.zeros_like(self.lim)
+        self.weight = robot.mass * float(np.linalg.norm(robot.model.gravity.linear))
 
     @classmethod
     def of(cls, robot: AthleteModel) -> _RobotIds:
@@ -271,57 +273,59 @@ class _ForceQP:
         nv = model.nv
         k = len(legs)
         ids = _RobotIds.of(robot)
+        if not ids.lim_ok:
+            raise InvalidInput("the robot model has a joint with a non-positive effort limit")
         self.k = k
         self.legs = legs
         # one kinematics pass: gravity, then every Jacobian, frame and wheel axis from it
-        self.g = pin.computeGeneralizedGravity(model, data, q).copy()
+        self.g = g = pin.computeGeneralizedGravity(model, data, q).copy()
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
-        grav = float(np.linalg.norm(model.gravity.linear))
-        self.weight = robot.mass * grav
-        self.f0 = self.weight / k
-        jac = np.empty((3 * k, nv))
-        axis = np.empty((k, 3))
-        foot = np.empty((k, 3))
-        wheel = np.empty((k, 3))
+        self.weight = ids.weight
+        self.f0 = f0 = ids.weight / k
+        jt = np.empty((nv, 3 * k))  # tau = g - jt f
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        oMi, oMf = data.oMi, data.oMf
+        wheel = [oMi[ids.wheel_joint[i]] for i in legs]
         for r, i in enumerate(legs):
-            fid = ids.foot_frame[i]
-            jac[3 * r : 3 * r + 3] = pin.getFrameJacobian(
-                model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-            )[:3]
-            h = data.oMi[ids.wheel_joint[i]].homogeneous
-            axis[r] = h[:3, 1]  # wheel joints turn about their local y (see the URDF)
-            wheel[r] = h[:3, 3]
-            foot[r] = data.oMf[fid].translation
+            jt[:, 3 * r : 3 * r + 3] = pin.getFrameJacobian(model, data, ids.foot_frame[i], lwa)[
+                :3
+            ].T
+        # wheel joints turn about their local y (see the URDF)
+        axis = np.array([w.rotation[:, 1] for w in wheel])
+        arm = np.array([oMf[ids.foot_frame[i]].translation for i in legs]) - np.array(
+            [w.translation for w in wheel]
+        )
         # lever of each foot force about its axle: axis x (foot - wheel centre), all legs at once
-        arm = foot - wheel
         levers = np.empty((k, 3))
         levers[:, 0] = axis[:, 1] * arm[:, 2] - axis[:, 2] * arm[:, 1]
         levers[:, 1] = axis[:, 2] * arm[:, 0] - axis[:, 0] * arm[:, 2]
         levers[:, 2] = axis[:, 0] * arm[:, 1] - axis[:, 1] * arm[:, 0]
-        self.jt = jac.T  # (nv, 3k): tau = g - jt f
-        jw = self.jt.copy()  # with the locked-wheel brake rows
+        self.jt = jt
+        jw = jt.copy()  # with the locked-wheel brake rows
         self.wheel_v = ids.wheel_v
-        for r, i in enumerate(legs):
-            jw[self.wheel_v[i], 3 * r : 3 * r + 3] = levers[r]
+        cols = np.arange(3 * k).reshape(k, 3)
+        jw[ids.wheel_v[list(legs)][:, None], cols] = levers
         self.jw = jw
         self.rows = ids.rows
-        if not ids.lim_ok:
-            raise InvalidInput("the robot model has a joint with a non-positive effort limit")
         self.lim = ids.lim
-        # utilisation u = a - B x
-        self.a = self.g[self.rows] / self.lim
-        self.B = self.f0 * jw[self.rows] / self.lim[:, None]
+        self.inv_lim = ids.inv_lim
+        # utilisation u = a - B x over the non-base rows (6..nv-1)
+        self.a = g[6:] * ids.inv_lim
+        self.B = jw[6:] * (f0 * ids.inv_lim)[:, None]
         # equilibrium (base rows), scaled by the weight
-        self.A_eq = self.f0 * self.jt[:6] / self.weight
-        self.b_eq = self.g[:6] / self.weight
+        self.A_eq = jt[:6] * (f0 / ids.weight)
+        self.b_eq = g[:6] / ids.weight
         # friction pyramids and minimum normal force
-        self.G_fric, self.G_norm = _friction_rows(
-            stance.normals[list(legs)], mu[list(legs)], facets
-        )
-        self.h_fric = np.zeros(self.G_fric.shape[0])
-        self.h_norm = np.full(k, -min_normal / self.f0)
+        sel = list(legs)
+        self.G_fric, self.G_norm = _friction_rows(stance.normals[sel], mu[sel], facets)
+        self.h_norm = np.full(k, -min_normal / f0)
         self.reg = float(regularization)
+
+    @property
+    def h_fric(self) -> np.ndarray:
+        """Right-hand side of the friction rows (zeros)."""
+        return np.zeros(self.G_fric.shape[0])
 
     def torque_problem(self) -> Problem:
         """Min sum u_j^2 + reg |x|^2  s.t. equilibrium, friction, min normal, |u_j| <= 1."""
@@ -350,7 +354,11 @@ class _ForceQP:
         G[r0 : r0 + m, :n] = -self.B
         G[r0 + m :, :n] = self.B
         G[r0:, n] = -1.0
-        h = np.concatenate([self.h_fric, self.h_norm, -self.a, self.a])
+        h = np.empty(r0 + 2 * m)
+        h[:nf] = 0.0
+        h[nf:r0] = self.h_norm
+        h[r0 : r0 + m] = -self.a
+        h[r0 + m :] = self.a
         A = np.zeros((6, n + 1))
         A[:, :n] = self.A_eq
         return Problem(P, qv, G, h, A, self.b_eq)
@@ -375,12 +383,11 @@ def _evaluate(
     fv = forces[list(built.legs)].ravel()
     tau = built.g - built.jt @ fv
     full = built.g - built.jw @ fv
-    wheel = np.zeros(_N_LEGS)
-    wheel[:] = full[built.wheel_v]
+    wheel = full[built.wheel_v]
     util = np.zeros(robot.model.nv)
-    util[built.rows] = np.abs(full[built.rows]) / built.lim
-    j = int(np.argmax(util))
-    return tau, wheel, util, float(util[j]), _joint_names(robot)[j], float(np.max(np.abs(tau[:6])))
+    util[6:] = np.abs(full[6:]) * built.inv_lim
+    j = int(util.argmax())
+    return tau, wheel, util, float(util[j]), _joint_names(robot)[j], float(np.abs(tau[:6]).max())
 
 
 def contact_forces(

@@ -6,7 +6,7 @@ See :class:`ContactForceProblem` and :func:`~athlete_opt.stability.contact_force
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -109,6 +109,53 @@ class ContactForceProblem:
             ("regularization", float(self.regularization)),
         ):
             object.__setattr__(self, k, v)
+
+    @classmethod
+    def from_checked(
+        cls, robot: AthleteModel, stance: Stance, mu: float | np.ndarray
+    ) -> ContactForceProblem:
+        """The default problem of a stance a caller built from checked inputs (no re-validation).
+
+        For the feasibility core, which checks stances derived from a validated one
+        (``with_foot``, ``lifted``, ``with_chassis``) with a friction it already validated or
+        looked up: the stance's robot, shapes and finiteness hold by construction, so only the
+        friction of the feet in contact is checked (finite, in ``[0, MAX_MU]``); anything else
+        goes through the full validation (and its error messages).
+
+        Args:
+            robot: the model ``stance`` was built with.
+            stance: the stance.
+            mu: a number or ``(6,)`` per foot.
+        """
+        legs = stance.contact_legs
+        m = np.asarray(mu, dtype=float)
+        sel = list(legs)
+        mus = np.full(_N_LEGS, np.nan)
+        if m.ndim == 0:
+            mus[sel] = float(m)
+        elif m.shape == (_N_LEGS,):
+            mus[sel] = m[sel]
+        else:
+            return cls(robot, stance, mu)
+        v = mus[sel]
+        if stance.robot is not robot or not (
+            np.isfinite(v).all() and (v >= 0.0).all() and (v <= MAX_MU).all()
+        ):
+            return cls(robot, stance, mu)  # raises with the full message
+        mus.flags.writeable = False
+        out = object.__new__(cls)
+        for f in fields(cls):  # the defaults of every other field
+            object.__setattr__(out, f.name, f.default)
+        for k, val in (
+            ("robot", robot),
+            ("stance", stance),
+            ("mu", mu),
+            ("legs", legs),
+            ("mus", mus),
+            ("config", stance.q),
+        ):
+            object.__setattr__(out, k, val)
+        return out
 
 
 def _friction_coefficients(
