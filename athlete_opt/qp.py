@@ -251,12 +251,17 @@ def _solve_proxqp(problem: Problem, initvals: np.ndarray | None, kw: dict[str, A
     return sol
 
 
+#: Settings of a backend without defaults (never mutated).
+_NO_SETTINGS: dict[str, Any] = {}
+
 #: Backends called directly (qpsolvers' conversions cost more than these small QPs).
 _DIRECT: dict[str, Any] = {}
 if daqp is not None:
     _DIRECT["daqp"] = _solve_daqp
 if proxqp is not None:
     _DIRECT["proxqp"] = _solve_proxqp
+#: Direct backends known to be installed (others go through check_solver on every call).
+_CHECKED = frozenset(s for s in _DIRECT if s in qpsolvers.available_solvers)
 
 
 def solve_qp_problem(
@@ -282,8 +287,9 @@ def solve_qp_problem(
     Raises:
         UnknownName: ``solver`` is not installed.
     """
-    check_solver(solver)
-    kw = DEFAULT_SETTINGS.get(solver, {})
+    if solver not in _CHECKED:
+        check_solver(solver)
+    kw = DEFAULT_SETTINGS.get(solver, _NO_SETTINGS)
     if settings:
         kw = {**kw, **settings}
     t0 = time.perf_counter()
@@ -300,11 +306,10 @@ def solve_qp_problem(
         sol = Solution(problem)
         sol.found = False
         return QPOutcome(sol, Status.SOLVER_ERROR, f"{solver} failed: {exc}", dt, np.inf)
-    info = (sol.extras or {}).get("info")
     if (
         not sol.found
         and solver == "proxqp"
-        and info is not None
+        and (info := (sol.extras or {}).get("info")) is not None
         and "PRIMAL_INFEASIBLE" in str(info.status)
         and "primal_infeasibility_solving" not in (settings or {})
     ):
@@ -317,7 +322,7 @@ def solve_qp_problem(
     dt = time.perf_counter() - t0
     if not sol.found and solver == "proxqp" and _closest_is_feasible(problem, sol, feasibility_tol):
         sol.found = True  # feasible after all (see the module notes)
-    if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
+    if not sol.found or sol.x is None or not np.isfinite(sol.x).all():
         sol.found = False
         status, msg = _failure_status(solver, sol)
         return QPOutcome(sol, status, msg, dt, np.inf)

@@ -870,8 +870,8 @@ def _screen(
     ``-d . p_xy + w/2 |p - p_nom|^2 - w/2 |p_nom|^2`` (``p_nom`` on the region's plane): the
     feasible set lies in the region and in R's box ``B``, so the objective is at least
     ``max(min_v -d . v, min_B -d . x) + w/2 dist(p_nom_xy, B ∩ box)^2 - w/2 |p_nom|^2``
-    (``v`` the region's vertices), less a rounding allowance. One vectorized pass per height
-    band.
+    (``v`` the region's vertices), less a rounding allowance. One vectorized pass over all
+    regions (the reach polygons of their height bands padded to one array).
 
     Returns:
         The attempts (one per region, in order) and ``(bound, k)`` of the regions left.
@@ -886,51 +886,74 @@ def _screen(
     ex = np.maximum(np.maximum(boxes[:, 0] - hx, 0.0), hx - boxes[:, 1])
     ey = np.maximum(np.maximum(boxes[:, 2] - hy, 0.0), hy - boxes[:, 3])
     far = np.hypot(ex, ey) > reach_r
-    bands: dict[tuple[float, float], list[int]] = {}
-    for k in range(n):
-        if far[k]:
-            attempts[k] = FootholdAttempt(k, "reach", _EMPTY2, np.zeros((0, 2)))
-        else:
-            bands.setdefault(near[k].z_range, []).append(k)
+    # reach polygon of each region's height band (memoized), as padded arrays per band
+    hits: dict[tuple[float, float], tuple] = {}
+    band_of: dict[int, int] = {}
+    bands: list[tuple] = []
+    ks = np.flatnonzero(~far)
+    band = np.empty(ks.size, dtype=np.intp)
+    for n_, k in enumerate(ks):
+        zr = near[k].z_range
+        hit = hits.get(zr)
+        if hit is None:
+            hit = hits[zr] = memo.get(*zr)
+        b_ = band_of.get(id(hit))
+        if b_ is None:
+            b_ = band_of[id(hit)] = len(bands)
+            bands.append(hit)
+        band[n_] = b_
+    for k in np.flatnonzero(far):
+        attempts[k] = FootholdAttempt(int(k), "reach", _EMPTY2, np.zeros((0, 2)))
+    if not ks.size:
+        return attempts, pending  # type: ignore[return-value]
+    rmax = max(h[1].shape[0] for h in bands)
+    a_all = np.zeros((len(bands), rmax, 2))
+    b_all = np.ones((len(bands), rmax))  # padding rows 0 x <= 1 cut nothing
+    rboxes = np.empty((len(bands), 4))
+    for n_, (_, a, b, rbox) in enumerate(bands):
+        a_all[n_, : a.shape[0]] = a
+        b_all[n_, : b.shape[0]] = b
+        rboxes[n_] = rbox
+    polys = [near[k].polygon for k in ks]
+    counts = [p.shape[0] for p in polys]
+    verts = np.concatenate(polys)
+    starts = np.cumsum([0] + counts[:-1])
+    vband = np.repeat(band, counts)
+    # every vertex outside one half-plane of the band's reach polygon
+    outside = np.einsum("vrj,vj->vr", a_all[vband], verts) - b_all[vband] > 1e-12
+    cut = np.logical_and.reduceat(outside, starts, axis=0).any(axis=1)
+    bx, rb = boxes[ks], rboxes[band]
+    miss = (
+        (bx[:, 1] < rb[:, 0])
+        | (bx[:, 0] > rb[:, 1])
+        | (bx[:, 3] < rb[:, 2])
+        | (bx[:, 2] > rb[:, 3])
+    )
+    miss |= np.array([bands[b_][0].shape[0] < 3 for b_ in band])
+    # the objective bound (see above), for every region at once
     dx, dy = float(d[0]), float(d[1])
     nx, ny = float(nominal[0]), float(nominal[1])
-    for zr, ks in bands.items():
-        poly, a, b, rbox = memo.get(*zr)
-        polys = [near[k].polygon for k in ks]
-        verts = np.concatenate(polys)
-        starts = np.cumsum([0] + [p.shape[0] for p in polys[:-1]])
-        outside = (verts @ a.T) - b[None, :] > 1e-12  # (vertices, rows)
-        cut = np.logical_and.reduceat(outside, starts, axis=0).any(axis=1)
-        bx = boxes[ks]
-        miss = (
-            (bx[:, 1] < rbox[0])
-            | (bx[:, 0] > rbox[1])
-            | (bx[:, 3] < rbox[2])
-            | (bx[:, 2] > rbox[3])
-        )
-        if poly.shape[0] < 3:
-            miss[:] = True
-        # the bound (see above), for every region of the band at once
-        bx0, bx1 = np.maximum(bx[:, 0], rbox[0]), np.minimum(bx[:, 1], rbox[1])
-        by0, by1 = np.maximum(bx[:, 2], rbox[2]), np.minimum(bx[:, 3], rbox[3])
-        lin_box = -((dx * (bx1 if dx > 0.0 else bx0)) + dy * (by1 if dy > 0.0 else by0))
-        lin_poly = -np.maximum.reduceat(verts[:, 0] * dx + verts[:, 1] * dy, starts)
-        qx = np.maximum(np.maximum(bx0 - nx, 0.0), nx - bx1)
-        qy = np.maximum(np.maximum(by0 - ny, 0.0), ny - by1)
-        planes = np.array([near[k].plane for k in ks])
-        nz = planes[:, 0] * nx + planes[:, 1] * ny + planes[:, 2]
-        lb = np.maximum(lin_box, lin_poly) + 0.5 * pull * (
-            qx * qx + qy * qy - nx * nx - ny * ny - nz * nz
-        )
-        lb -= 1e-9 * (1.0 + np.abs(lb))
-        for n_, k in enumerate(ks):
-            if cut[n_]:
-                attempts[k] = FootholdAttempt(k, "reach", _EMPTY2, poly)
-            elif miss[n_]:
-                attempts[k] = FootholdAttempt(k, "reach", _EMPTY2, poly)
-            else:
-                attempts[k] = FootholdAttempt(k, "skipped", _EMPTY2, poly)
-                pending.append((float(lb[n_]), k))
+    bx0, bx1 = np.maximum(bx[:, 0], rb[:, 0]), np.minimum(bx[:, 1], rb[:, 1])
+    by0, by1 = np.maximum(bx[:, 2], rb[:, 2]), np.minimum(bx[:, 3], rb[:, 3])
+    lin_box = -((dx * (bx1 if dx > 0.0 else bx0)) + dy * (by1 if dy > 0.0 else by0))
+    lin_poly = -np.maximum.reduceat(verts[:, 0] * dx + verts[:, 1] * dy, starts)
+    qx = np.maximum(np.maximum(bx0 - nx, 0.0), nx - bx1)
+    qy = np.maximum(np.maximum(by0 - ny, 0.0), ny - by1)
+    planes = np.array([near[k].plane for k in ks])
+    nz = planes[:, 0] * nx + planes[:, 1] * ny + planes[:, 2]
+    lb = np.maximum(lin_box, lin_poly) + 0.5 * pull * (
+        qx * qx + qy * qy - nx * nx - ny * ny - nz * nz
+    )
+    lb -= 1e-9 * (1.0 + np.abs(lb))
+    keep = ~(cut | miss)
+    lbl = lb.tolist()
+    for n_, k in enumerate(ks.tolist()):
+        poly = bands[band[n_]][0]
+        if keep[n_]:
+            attempts[k] = FootholdAttempt(k, "skipped", _EMPTY2, poly)
+            pending.append((lbl[n_], k))
+        else:
+            attempts[k] = FootholdAttempt(k, "reach", _EMPTY2, poly)
     return attempts, pending  # type: ignore[return-value]
 
 

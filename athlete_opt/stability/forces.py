@@ -157,6 +157,14 @@ class _RobotIds:
         self.lim = lim[self.rows]
         self.inv_lim = 1.0 / self.lim if self.lim_ok else np.zeros_like(self.lim)
         self.weight = robot.mass * float(np.linalg.norm(robot.model.gravity.linear))
+        # columns of the joints supporting each foot frame (the base and that leg's joints)
+        model = robot.model
+        self.support = np.zeros((_N_LEGS, model.nv))
+        for i, fid in enumerate(self.foot_frame):
+            for j in model.supports[model.frames[fid].parentJoint]:
+                if j > 0:
+                    jm = model.joints[j]
+                    self.support[i, jm.idx_v : jm.idx_v + jm.nv] = 1.0
 
     @classmethod
     def of(cls, robot: AthleteModel) -> _RobotIds:
@@ -283,24 +291,22 @@ class _ForceQP:
         pin.updateFramePlacements(model, data)
         self.weight = ids.weight
         self.f0 = f0 = ids.weight / k
-        jt = np.empty((nv, 3 * k))  # tau = g - jt f
-        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        oMi, oMf = data.oMi, data.oMf
-        wheel = [oMi[ids.wheel_joint[i]] for i in legs]
-        for r, i in enumerate(legs):
-            jt[:, 3 * r : 3 * r + 3] = pin.getFrameJacobian(model, data, ids.foot_frame[i], lwa)[
-                :3
-            ].T
-        # wheel joints turn about their local y (see the URDF)
-        axis = np.array([w.rotation[:, 1] for w in wheel])
-        arm = np.array([oMf[ids.foot_frame[i]].translation for i in legs]) - np.array(
-            [w.translation for w in wheel]
-        )
-        # lever of each foot force about its axle: axis x (foot - wheel centre), all legs at once
-        levers = np.empty((k, 3))
-        levers[:, 0] = axis[:, 1] * arm[:, 2] - axis[:, 2] * arm[:, 1]
-        levers[:, 1] = axis[:, 2] * arm[:, 0] - axis[:, 0] * arm[:, 2]
-        levers[:, 2] = axis[:, 0] * arm[:, 1] - axis[:, 1] * arm[:, 0]
+        # Foot Jacobians (translational, world-aligned) from the joint Jacobians in one pass:
+        # the linear velocity of foot point p due to joint column c is v_c + w_c x p (world),
+        # over the joints supporting the foot frame; for the wheel column (not supporting the
+        # fork-fixed foot frame) the same expression is the brake lever a_w x (p - o_w).
+        jj = data.J  # (6, nv) world-frame joint Jacobians
+        p = np.array([data.oMf[ids.foot_frame[i]].translation for i in legs])  # (k, 3)
+        vx, vy, vz, wx, wy, wz = jj
+        px, py, pz = p[:, 0:1], p[:, 1:2], p[:, 2:3]
+        lin = np.empty((k, nv, 3))
+        lin[:, :, 0] = vx + (wy * pz - wz * py)
+        lin[:, :, 1] = vy + (wz * px - wx * pz)
+        lin[:, :, 2] = vz + (wx * py - wy * px)
+        rows = np.arange(k)
+        levers = lin[rows, ids.wheel_v[list(legs)]]  # (k, 3)
+        lin *= ids.support[list(legs)][:, :, None]
+        jt = lin.transpose(1, 0, 2).reshape(nv, 3 * k)  # tau = g - jt f
         self.jt = jt
         jw = jt.copy()  # with the locked-wheel brake rows
         self.wheel_v = ids.wheel_v
@@ -340,7 +346,7 @@ class _ForceQP:
         """Variables ``[x, t]``: min t + reg |x|^2 s.t. equilibrium, friction, |u_j| <= t."""
         n = 3 * self.k
         P = np.zeros((n + 1, n + 1))
-        P[:n, :n] = 2.0 * self.reg * np.eye(n)
+        P.flat[:: n + 2] = 2.0 * self.reg
         P[n, n] = 2.0e-6
         qv = np.zeros(n + 1)
         qv[n] = 1.0
@@ -348,26 +354,26 @@ class _ForceQP:
         nf = self.G_fric.shape[0]
         r0 = nf + self.k
         # rows [friction; min normal; -B x - t <= -a; B x - t <= a], filled in one array
-        G = np.zeros((r0 + 2 * m, n + 1))
+        G = np.empty((r0 + 2 * m, n + 1))
         G[:nf, :n] = self.G_fric
         G[nf:r0, :n] = self.G_norm
-        G[r0 : r0 + m, :n] = -self.B
+        G[:r0, n] = 0.0
+        np.negative(self.B, out=G[r0 : r0 + m, :n])
         G[r0 + m :, :n] = self.B
         G[r0:, n] = -1.0
         h = np.empty(r0 + 2 * m)
         h[:nf] = 0.0
         h[nf:r0] = self.h_norm
-        h[r0 : r0 + m] = -self.a
+        np.negative(self.a, out=h[r0 : r0 + m])
         h[r0 + m :] = self.a
-        A = np.zeros((6, n + 1))
+        A = np.empty((6, n + 1))
         A[:, :n] = self.A_eq
+        A[:, n] = 0.0
         return Problem(P, qv, G, h, A, self.b_eq)
 
     def forces(self, x: np.ndarray) -> np.ndarray:
         f = np.zeros((_N_LEGS, 3))
-        xs = self.f0 * np.asarray(x[: 3 * self.k]).reshape(self.k, 3)
-        for r, i in enumerate(self.legs):
-            f[i] = xs[r]
+        f[list(self.legs)] = self.f0 * np.asarray(x[: 3 * self.k]).reshape(self.k, 3)
         return f
 
 

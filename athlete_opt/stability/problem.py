@@ -6,7 +6,7 @@ See :class:`ContactForceProblem` and :func:`~athlete_opt.stability.contact_force
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -127,35 +127,32 @@ class ContactForceProblem:
             stance: the stance.
             mu: a number or ``(6,)`` per foot.
         """
-        legs = stance.contact_legs
-        m = np.asarray(mu, dtype=float)
-        sel = list(legs)
-        mus = np.full(_N_LEGS, np.nan)
-        if m.ndim == 0:
-            mus[sel] = float(m)
-        elif m.shape == (_N_LEGS,):
-            mus[sel] = m[sel]
+        c = stance.contacts.tolist()
+        legs = tuple(i for i in range(_N_LEGS) if c[i])
+        if isinstance(mu, (float, int)) and not isinstance(mu, bool):
+            vals = [float(mu)] * len(legs)
+        elif isinstance(mu, np.ndarray) and mu.shape == (_N_LEGS,):
+            ml = mu.tolist()
+            vals = [float(ml[i]) for i in legs]
         else:
             return cls(robot, stance, mu)
-        v = mus[sel]
-        if stance.robot is not robot or not (
-            np.isfinite(v).all() and (v >= 0.0).all() and (v <= MAX_MU).all()
-        ):
-            return cls(robot, stance, mu)  # raises with the full message
+        if stance.robot is not robot or not all(0.0 <= v <= MAX_MU for v in vals):
+            return cls(robot, stance, mu)  # raises with the full message (NaN fails the test)
+        mus = np.full(_N_LEGS, np.nan)
+        mus[list(legs)] = vals
         mus.flags.writeable = False
         out = object.__new__(cls)
-        for f in fields(cls):  # the defaults of every other field
-            object.__setattr__(out, f.name, f.default)
-        for k, val in (
-            ("robot", robot),
-            ("stance", stance),
-            ("mu", mu),
-            ("legs", legs),
-            ("mus", mus),
-            ("config", stance.q),
-        ):
-            object.__setattr__(out, k, val)
+        d = out.__dict__
+        d.update(_DEFAULTS)
+        d.update(robot=robot, stance=stance, mu=mu, legs=legs, mus=mus, config=stance.q)
         return out
+
+
+_DEFAULTS = {
+    f.name: f.default
+    for f in fields(ContactForceProblem)
+    if f.default is not MISSING  # robot, stance: set by from_checked
+}
 
 
 def _friction_coefficients(
