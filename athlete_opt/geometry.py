@@ -19,6 +19,7 @@ __all__ = [
     "Pose2",
     "convex_hull",
     "halfspaces",
+    "hull_signed_distance",
     "point_in_polygon",
     "polygon_area",
     "rot_z",
@@ -132,9 +133,14 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     if p.shape[0] == 0:
         return p
+    return np.array(_hull(p), dtype=float)
+
+
+def _hull(p: np.ndarray) -> list[tuple[float, float]]:
+    """:func:`convex_hull` of ``(n, 2)`` points (n >= 1) as a list of plain-float tuples."""
     pts = sorted(set(map(tuple, np.round(p, 12).tolist())))  # plain floats: fast arithmetic
     if len(pts) <= 2:
-        return np.array(pts, dtype=float)
+        return pts
 
     def cross(o: tuple, a: tuple, b: tuple) -> float:
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
@@ -149,7 +155,43 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
         while len(upper) >= 2 and cross(upper[-2], upper[-1], q) <= 1e-12:
             upper.pop()
         upper.append(q)
-    return np.array(lower[:-1] + upper[:-1], dtype=float)
+    return lower[:-1] + upper[:-1]
+
+
+def hull_signed_distance(points: np.ndarray, point: tuple[float, float]) -> float:
+    """:func:`signed_distance` from ``point`` to ``convex_hull(points)``, on plain floats.
+
+    The same tests and formulas as the two functions it stands for (``points`` ``(n, 2)``,
+    n >= 1), without their numpy calls: the support polygons of a stance have at most six
+    vertices, where numpy's per-call overhead dominates.
+    """
+    hull = _hull(points)
+    x, y = float(point[0]), float(point[1])
+    m = len(hull)
+    if m >= 3:
+        best = math.inf
+        for k in range(m):
+            px, py = hull[k]
+            qx, qy = hull[k + 1] if k + 1 < m else hull[0]
+            nx, ny = qy - py, px - qx  # outward normal of the CCW edge, as halfspaces()
+            nn = math.sqrt(nx * nx + ny * ny)
+            nx, ny = nx / nn, ny / nn
+            slack = (nx * px + ny * py) - (nx * x + ny * y)
+            if slack < 0.0:
+                break
+            best = min(best, slack)
+        else:
+            return best
+    best = math.inf
+    for k in range(m):
+        ax, ay = hull[k]
+        bx, by = hull[k + 1] if k + 1 < m else hull[0]
+        dx, dy = bx - ax, by - ay
+        dd = dx * dx + dy * dy
+        t = 0.0 if dd == 0.0 else min(1.0, max(0.0, ((x - ax) * dx + (y - ay) * dy) / dd))
+        ex, ey = x - (ax + t * dx), y - (ay + t * dy)
+        best = min(best, math.sqrt(ex * ex + ey * ey))
+    return -best
 
 
 def polygon_area(poly: np.ndarray) -> float:

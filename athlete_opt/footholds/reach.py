@@ -58,19 +58,7 @@ def clip_polygon(poly: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e
     pts = out.tolist()
     rows = a.tolist()
     offs = b.tolist()
-    if len(rows) * len(pts) <= _SMALL_CLIP:
-        # the foothold QPs' polygons: a few vertices against a few dozen half-planes, where
-        # plain floats beat numpy's per-call overhead several times (same tests, same order)
-        cut_rows: list[int] = []
-        for r, ((ax, ay), br) in enumerate(zip(rows, offs, strict=True)):
-            keep = [br - (ax * x + ay * y) >= -tol for x, y in pts]
-            if not all(keep):
-                if not any(keep):
-                    return np.zeros((0, 2))  # every vertex outside one half-plane
-                cut_rows.append(r)
-        if not cut_rows:
-            return _dedupe_small(pts)
-    else:
+    if len(rows) * len(pts) > _SMALL_CLIP:
         slack = b[:, None] - a @ out.T  # (r, m): >= 0 inside
         inside = slack >= -tol
         cut = np.flatnonzero(~inside.all(axis=1))
@@ -78,17 +66,22 @@ def clip_polygon(poly: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e
             return _dedupe(out)
         if not inside.any(axis=1).all():
             return np.zeros((0, 2))  # every vertex outside one half-plane
-        cut_rows = cut.tolist()
-    # Sutherland-Hodgman on plain floats (the polygons have a handful of vertices)
-    for r in cut_rows:
+        order = cut.tolist()
+    else:
+        order = range(len(rows))
+    # Sutherland-Hodgman on plain floats (the polygons have a handful of vertices): a
+    # half-plane that keeps every vertex is skipped, one that keeps none empties the polygon
+    # (a clipped polygon lies inside the original, so this is the same as testing the original
+    # vertices first)
+    for r in order:
         ax, ay = rows[r]
         br = offs[r]
         s = [br - (ax * x + ay * y) for x, y in pts]
-        keep = [v >= -tol for v in s]
-        if all(keep):
+        if min(s) >= -tol:
             continue
-        if not any(keep):
+        if max(s) < -tol:
             return np.zeros((0, 2))
+        keep = [v >= -tol for v in s]
         m = len(pts)
         nxt = []
         for k in range(m):

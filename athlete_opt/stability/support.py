@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from athlete_opt.errors import InvalidInput
-from athlete_opt.geometry import convex_hull, signed_distance
+from athlete_opt.geometry import convex_hull, hull_signed_distance
 
 if TYPE_CHECKING:
     from athlete_opt.stance import Stance
@@ -48,7 +48,7 @@ def hull_margin(points: np.ndarray, point: np.ndarray) -> float:
         raise InvalidInput(f"point must be a finite (2,) or (3,) array, got {c}")
     if p.shape[0] == 0:
         return -np.inf
-    return signed_distance(convex_hull(p[:, :2]), c[:2])
+    return hull_signed_distance(p[:, :2], c[:2])
 
 
 def support_margin(stance: Stance, com: np.ndarray | None = None) -> float:
