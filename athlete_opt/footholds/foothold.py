@@ -436,10 +436,14 @@ def build_foothold_qp(
 
 
 def _forces(
-    robot: AthleteModel, stance: Stance, mu: float | np.ndarray, solver: str
+    robot: AthleteModel,
+    stance: Stance,
+    mu: float | np.ndarray,
+    solver: str,
+    qp: QPSolve | None = None,
 ) -> ForceResult:
     """:func:`~athlete_opt.stability.contact_forces` of a stance derived from the validated one."""
-    return solve_contact_forces(ContactForceProblem.from_checked(robot, stance, mu), solver)
+    return solve_contact_forces(ContactForceProblem.from_checked(robot, stance, mu), solver, qp=qp)
 
 
 def _swing(
@@ -452,6 +456,7 @@ def _swing(
     feet_mu: float | np.ndarray | None,
     force_solver: str,
     max_torque: float,
+    force_qp: QPSolve | None = None,
 ) -> tuple[Stance | None, float, ForceResult | None, str]:
     """Swing stance, its margin, its forces, and why the leg cannot be lifted ('' if it can).
 
@@ -486,7 +491,7 @@ def _swing(
         )
     fr = None
     if check_torque:
-        fr = _forces(robot, swing, feet_mu, force_solver)
+        fr = _forces(robot, swing, feet_mu, force_solver, force_qp)
         if fr.success and fr.max_utilization > max_torque:
             return (
                 swing,
@@ -535,10 +540,15 @@ class _Context:
     attempts: list[FootholdAttempt]
     timing: _Timing
     feet_mu: float | np.ndarray | None
+    force_qp: QPSolve | None = None
 
 
 def _foothold(
-    pb: FootholdProblem, qp_solve: QPSolve, force_solver: str, t_start: float
+    pb: FootholdProblem,
+    qp_solve: QPSolve,
+    force_solver: str,
+    t_start: float,
+    force_qp: QPSolve | None = None,
 ) -> FootholdResult:
     """The solve of :func:`solve_foothold_problem` (``pb`` already validated).
 
@@ -573,6 +583,7 @@ def _foothold(
         feet_mu,
         force_solver,
         pb.max_torque,
+        force_qp,
     )
     timing.verify += time.perf_counter() - t0
     if why:
@@ -592,6 +603,7 @@ def _foothold(
             **common,
         )
     ctx, pending = _build(pb, qp_solve, force_solver, origin, nominal, timing, feet_mu)
+    ctx.force_qp = force_qp
     candidates = _verify(ctx, _ranked_optima(ctx, pending))
     if candidates:
         best_z = float(candidates[0].position[2])
@@ -825,11 +837,11 @@ def _verify_one(
     util = math.nan
     if pb.check_torque:
         if pb.mu is not None:
-            fr = _forces(pb.robot, after, pb.mu, ctx.force_solver)
+            fr = _forces(pb.robot, after, pb.mu, ctx.force_solver, ctx.force_qp)
         else:
             mus = np.array(ctx.feet_mu, dtype=float)
             mus[i] = foot_mu
-            fr = _forces(pb.robot, after, mus, ctx.force_solver)
+            fr = _forces(pb.robot, after, mus, ctx.force_solver, ctx.force_qp)
         util = fr.max_utilization
         if not fr.success or util > pb.max_torque:
             att.stage = "torque"
@@ -1135,6 +1147,7 @@ def solve_foothold_problem(
     *,
     force_solver: str | None = None,
     qp: QPSolve | None = None,
+    force_qp: QPSolve | None = None,
 ) -> FootholdResult:
     """:func:`solve_foothold` of a validated :class:`FootholdProblem`.
 
@@ -1145,6 +1158,7 @@ def solve_foothold_problem(
         qp: a callable solving one ``qpsolvers.Problem`` into a
             :class:`~athlete_opt.qp.QPOutcome` instead of ``solver`` (the warm solvers pass a
             held QP); its failures are confirmed by :func:`~athlete_opt.qp.confirm_failure`.
+        force_qp: the same for the contact-force (min-max) QPs instead of ``force_solver``.
 
     Returns:
         A :class:`FootholdResult`.
@@ -1157,4 +1171,4 @@ def solve_foothold_problem(
     if not isinstance(problem, FootholdProblem):
         raise InvalidInput(f"problem must be a FootholdProblem, got {type(problem).__name__}")
     check_solver(solver)
-    return _foothold(problem, confirmed(solver, qp), force_solver or solver, t_start)
+    return _foothold(problem, confirmed(solver, qp), force_solver or solver, t_start, force_qp)

@@ -387,7 +387,13 @@ def _shifted(stance: Stance, d: np.ndarray) -> Stance:
     return stance.with_chassis(pin.SE3(stance.chassis.rotation, stance.chassis.translation + d))
 
 
-def _shift(pb: ShiftProblem, qp_solve: QPSolve, force_solver: str, t_start: float) -> ShiftResult:
+def _shift(
+    pb: ShiftProblem,
+    qp_solve: QPSolve,
+    force_solver: str,
+    t_start: float,
+    force_qp: QPSolve | None = None,
+) -> ShiftResult:
     """The solve of :func:`solve_shift_problem` (``pb`` already validated)."""
     check_solver(force_solver)
     robot, stance, i, terrain, d = pb.robot, pb.stance, pb.lift_leg, pb.terrain, pb.direction
@@ -432,7 +438,7 @@ def _shift(pb: ShiftProblem, qp_solve: QPSolve, force_solver: str, t_start: floa
             )
         if check_torque:
             fr = solve_contact_forces(
-                ContactForceProblem.from_checked(robot, swing, mus), force_solver
+                ContactForceProblem.from_checked(robot, swing, mus), force_solver, qp=force_qp
             )
             got["forces"] = fr
             if not fr.success:
@@ -629,6 +635,7 @@ def solve_shift_problem(
     *,
     force_solver: str | None = None,
     qp: QPSolve | None = None,
+    force_qp: QPSolve | None = None,
 ) -> ShiftResult:
     """:func:`solve_shift` of a validated :class:`ShiftProblem`.
 
@@ -639,6 +646,7 @@ def solve_shift_problem(
         qp: a callable solving one ``qpsolvers.Problem`` into a
             :class:`~athlete_opt.qp.QPOutcome` instead of ``solver`` (the warm solver passes a
             held QP); its failures are confirmed by :func:`~athlete_opt.qp.confirm_failure`.
+        force_qp: the same for the contact-force (min-max) QP instead of ``force_solver``.
 
     Returns:
         A :class:`ShiftResult`.
@@ -651,4 +659,4 @@ def solve_shift_problem(
     if not isinstance(problem, ShiftProblem):
         raise InvalidInput(f"problem must be a ShiftProblem, got {type(problem).__name__}")
     check_solver(solver)
-    return _shift(problem, confirmed(solver, qp), force_solver or solver, t_start)
+    return _shift(problem, confirmed(solver, qp), force_solver or solver, t_start, force_qp)

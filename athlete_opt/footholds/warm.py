@@ -238,6 +238,49 @@ class _Backend:
         return confirm_failure(problem, self.solver, self.raw(problem))
 
 
+class _ForceBackend:
+    """Contact-force QPs of a solver object: one warm-started backend per problem shape.
+
+    The min-max QP's size depends only on the number of feet in contact (and the facets), so
+    the swing stances (five feet) and the stances after touch-down (six) each keep one held
+    proxsuite QP (or, for the other backends, the previous primal solution as a warm start).
+    """
+
+    def __init__(self, solver: str) -> None:
+        self.solver = check_solver(solver)
+        self._by_shape: dict[tuple[int, int, int], _Backend] = {}
+
+    def __call__(self, problem: Problem) -> QPOutcome:
+        """One solve, warm-started from the last problem of the same shape (unconfirmed)."""
+        n, n_eq, n_in = problem.q.shape[0], problem.A.shape[0], problem.G.shape[0]
+        key = (n, n_eq, n_in)
+        backend = self._by_shape.get(key)
+        if backend is None:
+            backend = self._by_shape[key] = _Backend(self.solver, n, n_eq, n_in, False)
+        return backend.raw(problem)
+
+
+class _Bound:
+    """The keyword defaults a solver object applies, read once from the functional API."""
+
+    def __init__(self, func: Any, keys: tuple[str, ...], defaults: dict[str, Any]) -> None:
+        bad = sorted(set(defaults) - set(keys))
+        if bad:
+            raise InvalidInput(f"unknown options {bad}; valid: {list(keys)}")
+        self.keys = keys
+        self.kw = _defaults(func, keys)
+        self.kw.update(defaults)
+
+    def merged(self, overrides: dict[str, Any]) -> dict[str, Any]:
+        """The defaults with ``overrides`` applied (checked against the valid names)."""
+        bad = sorted(set(overrides) - set(self.keys))
+        if bad:
+            raise InvalidInput(f"unknown options {bad}; valid: {list(self.keys)}")
+        kw = dict(self.kw)
+        kw.update(overrides)
+        return kw
+
+
 class FootholdSolver:
     """:func:`solve_foothold` on one terrain with held, warm-started QPs (for loops).
 
@@ -280,14 +323,13 @@ class FootholdSolver:
     ) -> None:
         if not isinstance(terrain, Terrain):
             raise InvalidInput(f"terrain must be a Terrain, got {type(terrain).__name__}")
-        bad = sorted(set(defaults) - set(self._KEYS))
-        if bad:
-            raise InvalidInput(f"unknown options {bad}; valid: {list(self._KEYS)}")
+        self._bound = _Bound(solve_foothold, self._KEYS, defaults)
         self.robot = robot
         self.terrain = terrain
         self.regions = acceptable_regions(terrain) if regions is None else regions
         self.backend = _Backend(solver, 3, 1, 48, False)
         self.defaults = defaults
+        self._forces: dict[str, _ForceBackend] = {}
 
     def solve(
         self,
@@ -297,13 +339,8 @@ class FootholdSolver:
         **overrides: Any,
     ) -> FootholdResult:
         """Same as :func:`solve_foothold` (with this object's robot, terrain and defaults)."""
-        bad = sorted(set(overrides) - set(self._KEYS))
-        if bad:
-            raise InvalidInput(f"unknown options {bad}; valid: {list(self._KEYS)}")
-        kw = _defaults(solve_foothold, self._KEYS)
-        kw.update(self.defaults)
-        kw.update(overrides)
-        fs = kw.pop("force_solver")
+        kw = self._bound.merged(overrides)
+        fs = kw.pop("force_solver") or self.backend.solver
         problem = FootholdProblem(
             self.robot, stance, leg, self.terrain, direction, regions=self.regions, **kw
         )
@@ -312,6 +349,7 @@ class FootholdSolver:
             self.backend.solver,
             force_solver=fs,
             qp=self.backend.raw,
+            force_qp=_force_backend(self._forces, fs),
         )
 
 
@@ -347,29 +385,32 @@ class ShiftSolver:
     ) -> None:
         if not isinstance(terrain, Terrain):
             raise InvalidInput(f"terrain must be a Terrain, got {type(terrain).__name__}")
-        bad = sorted(set(defaults) - set(self._KEYS))
-        if bad:
-            raise InvalidInput(f"unknown options {bad}; valid: {list(self._KEYS)}")
+        self._bound = _Bound(solve_shift, self._KEYS, defaults)
         self.robot = robot
         self.terrain = terrain
         self.backend = _Backend(solver, 3, 0, 160, True)
         self.defaults = defaults
+        self._forces: dict[str, _ForceBackend] = {}
 
     def solve(
         self, stance: Stance, lift_leg: int | str, direction: Any = None, **overrides: Any
     ) -> ShiftResult:
         """Same as :func:`solve_shift` (with this object's robot, terrain and defaults)."""
-        bad = sorted(set(overrides) - set(self._KEYS))
-        if bad:
-            raise InvalidInput(f"unknown options {bad}; valid: {list(self._KEYS)}")
-        kw = _defaults(solve_shift, self._KEYS)
-        kw.update(self.defaults)
-        kw.update(overrides)
-        fs = kw.pop("force_solver")
+        kw = self._bound.merged(overrides)
+        fs = kw.pop("force_solver") or self.backend.solver
         problem = ShiftProblem(self.robot, stance, lift_leg, self.terrain, direction, **kw)
         return solve_shift_problem(
             problem,
             self.backend.solver,
             force_solver=fs,
             qp=self.backend.raw,
+            force_qp=_force_backend(self._forces, fs),
         )
+
+
+def _force_backend(held: dict[str, _ForceBackend], solver: str) -> _ForceBackend:
+    """The warm-started contact-force backend ``solver`` of a solver object (made once)."""
+    hit = held.get(solver)
+    if hit is None:
+        hit = held[solver] = _ForceBackend(solver)
+    return hit

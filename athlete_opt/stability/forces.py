@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import time
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
@@ -16,7 +17,7 @@ import pinocchio as pin
 from qpsolvers import Problem, Solution
 
 from athlete_opt.errors import InvalidInput
-from athlete_opt.qp import check_solver, confirm_failure, solve_qp_problem
+from athlete_opt.qp import QPOutcome, check_solver, confirm_failure, solve_qp_problem
 from athlete_opt.stability.problem import DEFAULT_MU, MAX_FACETS, ContactForceProblem
 from athlete_opt.status import Status
 
@@ -496,8 +497,21 @@ def contact_forces(
     return _solve(problem, solver, t_build)
 
 
-def solve_contact_forces(problem: ContactForceProblem, solver: str = "proxqp") -> ForceResult:
+def solve_contact_forces(
+    problem: ContactForceProblem,
+    solver: str = "proxqp",
+    *,
+    qp: Callable[[Problem], QPOutcome] | None = None,
+) -> ForceResult:
     """:func:`contact_forces` of a validated :class:`ContactForceProblem`.
+
+    Args:
+        problem: the problem.
+        solver: backend name.
+        qp: a callable solving the min-max QP (``objective="min_max"``) into a
+            :class:`~athlete_opt.qp.QPOutcome` instead of ``solver`` (the warm solver objects
+            pass a held, warm-started QP); its failures are re-solved by the referee backend
+            (:func:`~athlete_opt.qp.confirm_failure`) as usual.
 
     Raises:
         InvalidInput: ``problem`` is not a :class:`ContactForceProblem`.
@@ -507,10 +521,15 @@ def solve_contact_forces(problem: ContactForceProblem, solver: str = "proxqp") -
     if not isinstance(problem, ContactForceProblem):
         raise InvalidInput(f"problem must be a ContactForceProblem, got {type(problem).__name__}")
     check_solver(solver)
-    return _solve(problem, solver, t_build)
+    return _solve(problem, solver, t_build, qp)
 
 
-def _solve(pb: ContactForceProblem, solver: str, t_build: float) -> ForceResult:
+def _solve(
+    pb: ContactForceProblem,
+    solver: str,
+    t_build: float,
+    qp: Callable[[Problem], QPOutcome] | None = None,
+) -> ForceResult:
     robot, stance, qq, legs, mus = pb.robot, pb.stance, pb.config, pb.legs, pb.mus
     objective = pb.objective
     nv = robot.model.nv
@@ -537,7 +556,10 @@ def _solve(pb: ContactForceProblem, solver: str, t_build: float) -> ForceResult:
     # proxqp: detect infeasibility fast on the first solve (the torque rows are the usual cause);
     # a false "infeasible" is caught below when the min-max QP finds the limits feasible.
     fast = {"primal_infeasibility_solving": False} if solver == "proxqp" else None
-    out = solve_qp_problem(problem, solver, settings=fast if objective == "quadratic" else None)
+    if qp is not None and objective == "min_max":
+        out = qp(problem)
+    else:
+        out = solve_qp_problem(problem, solver, settings=fast if objective == "quadratic" else None)
     if objective == "min_max":
         out = confirm_failure(problem, solver, out)
     solve_time = out.solve_time
