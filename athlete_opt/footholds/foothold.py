@@ -57,7 +57,7 @@ from athlete_opt.footholds.reach import (
     reach_halfspaces,
     reach_polygon_range,
 )
-from athlete_opt.footholds.regions import Region, RegionMap
+from athlete_opt.footholds.regions import Region, RegionArrays, RegionMap
 from athlete_opt.footholds.stable import StableSet, stable_set
 from athlete_opt.qp import QPOutcome, check_solver, confirmed
 from athlete_opt.stability.forces import ForceResult, solve_contact_forces
@@ -656,7 +656,7 @@ def _build(
     # S at the CoM with the foot where it is now (+ an allowance); verified exactly below
     stable = stable_set(stance.feet[others, :2], stance.com, pb.margin + _COM_ALLOWANCE)
     memo = ReachMemo(robot, i, stance.chassis, pb.reach_margin)
-    attempts, pending = _screen(near, hip, reach_r, memo, d, nominal, pb.pull)
+    attempts, pending = _screen(near, pb.regions.arrays(), hip, reach_r, memo, d, nominal, pb.pull)
     pending.sort()
     ctx = _Context(
         pb,
@@ -864,6 +864,7 @@ def _verify_one(
 
 def _screen(
     near: list[Region],
+    arrays: RegionArrays,
     hip: np.ndarray,
     reach_r: float,
     memo: ReachMemo,
@@ -893,47 +894,47 @@ def _screen(
     pending: list[tuple[float, int]] = []
     if not n:
         return [], pending
-    boxes = np.array([r.bbox for r in near])
+    idx = np.array([r.index for r in near])
+    boxes = arrays.bbox[idx]
     hx, hy = float(hip[0]), float(hip[1])
     ex = np.maximum(np.maximum(boxes[:, 0] - hx, 0.0), hx - boxes[:, 1])
     ey = np.maximum(np.maximum(boxes[:, 2] - hy, 0.0), hy - boxes[:, 3])
     far = np.hypot(ex, ey) > reach_r
-    # reach polygon of each region's height band (memoized), as padded arrays per band
-    hits: dict[tuple[float, float], tuple] = {}
-    band_of: dict[int, int] = {}
-    bands: list[tuple] = []
+    for k in np.flatnonzero(far).tolist():
+        attempts[k] = FootholdAttempt(k, "reach", _EMPTY2, np.zeros((0, 2)))
     ks = np.flatnonzero(~far)
-    band = np.empty(ks.size, dtype=np.intp)
-    for n_, k in enumerate(ks):
-        zr = near[k].z_range
-        hit = hits.get(zr)
-        if hit is None:
-            hit = hits[zr] = memo.get(*zr)
-        b_ = band_of.get(id(hit))
-        if b_ is None:
-            b_ = band_of[id(hit)] = len(bands)
-            bands.append(hit)
-        band[n_] = b_
-    for k in np.flatnonzero(far):
-        attempts[k] = FootholdAttempt(int(k), "reach", _EMPTY2, np.zeros((0, 2)))
     if not ks.size:
         return attempts, pending  # type: ignore[return-value]
+    # reach polygon of each region's height band (memoized), as padded arrays per band
+    hits: dict[tuple[float, float], int] = {}
+    band_of: dict[int, int] = {}
+    bands: list[tuple] = []
+    band_l = []
+    for z_lo, z_hi in arrays.z_range[idx[ks]].tolist():
+        b_ = hits.get((z_lo, z_hi))
+        if b_ is None:
+            hit = memo.get(z_lo, z_hi)
+            b_ = band_of.get(id(hit))
+            if b_ is None:
+                b_ = band_of[id(hit)] = len(bands)
+                bands.append(hit)
+            hits[(z_lo, z_hi)] = b_
+        band_l.append(b_)
+    band = np.array(band_l, dtype=np.intp)
     rmax = max(h[1].shape[0] for h in bands)
     a_all = np.zeros((len(bands), rmax, 2))
     b_all = np.ones((len(bands), rmax))  # padding rows 0 x <= 1 cut nothing
     rboxes = np.empty((len(bands), 4))
-    for n_, (_, a, b, rbox) in enumerate(bands):
+    empty = np.empty(len(bands), dtype=bool)
+    for n_, (poly, a, b, rbox) in enumerate(bands):
         a_all[n_, : a.shape[0]] = a
         b_all[n_, : b.shape[0]] = b
         rboxes[n_] = rbox
-    polys = [near[k].polygon for k in ks]
-    counts = [p.shape[0] for p in polys]
-    verts = np.concatenate(polys)
-    starts = np.cumsum([0] + counts[:-1])
-    vband = np.repeat(band, counts)
+        empty[n_] = poly.shape[0] < 3
+    verts = arrays.vertices[idx[ks]]  # (k, M, 2), padded with a repeated vertex
     # every vertex outside one half-plane of the band's reach polygon
-    outside = np.einsum("vrj,vj->vr", a_all[vband], verts) - b_all[vband] > 1e-12
-    cut = np.logical_and.reduceat(outside, starts, axis=0).any(axis=1)
+    outside = np.einsum("krj,kmj->krm", a_all[band], verts) - b_all[band][:, :, None] > 1e-12
+    cut = outside.all(axis=2).any(axis=1)
     bx, rb = boxes[ks], rboxes[band]
     miss = (
         (bx[:, 1] < rb[:, 0])
@@ -941,26 +942,26 @@ def _screen(
         | (bx[:, 3] < rb[:, 2])
         | (bx[:, 2] > rb[:, 3])
     )
-    miss |= np.array([bands[b_][0].shape[0] < 3 for b_ in band])
+    miss |= empty[band]
     # the objective bound (see above), for every region at once
     dx, dy = float(d[0]), float(d[1])
     nx, ny = float(nominal[0]), float(nominal[1])
     bx0, bx1 = np.maximum(bx[:, 0], rb[:, 0]), np.minimum(bx[:, 1], rb[:, 1])
     by0, by1 = np.maximum(bx[:, 2], rb[:, 2]), np.minimum(bx[:, 3], rb[:, 3])
     lin_box = -((dx * (bx1 if dx > 0.0 else bx0)) + dy * (by1 if dy > 0.0 else by0))
-    lin_poly = -np.maximum.reduceat(verts[:, 0] * dx + verts[:, 1] * dy, starts)
+    lin_poly = -(verts[:, :, 0] * dx + verts[:, :, 1] * dy).max(axis=1)
     qx = np.maximum(np.maximum(bx0 - nx, 0.0), nx - bx1)
     qy = np.maximum(np.maximum(by0 - ny, 0.0), ny - by1)
-    planes = np.array([near[k].plane for k in ks])
+    planes = arrays.plane[idx[ks]]
     nz = planes[:, 0] * nx + planes[:, 1] * ny + planes[:, 2]
     lb = np.maximum(lin_box, lin_poly) + 0.5 * pull * (
         qx * qx + qy * qy - nx * nx - ny * ny - nz * nz
     )
     lb -= 1e-9 * (1.0 + np.abs(lb))
-    keep = ~(cut | miss)
+    keep = (~(cut | miss)).tolist()
     lbl = lb.tolist()
     for n_, k in enumerate(ks.tolist()):
-        poly = bands[band[n_]][0]
+        poly = bands[band_l[n_]][0]
         if keep[n_]:
             attempts[k] = FootholdAttempt(k, "skipped", _EMPTY2, poly)
             pending.append((lbl[n_], k))

@@ -42,6 +42,7 @@ __all__ = [
     "DEFAULT_MAX_ROUGHNESS",
     "DEFAULT_MAX_SLOPE",
     "Region",
+    "RegionArrays",
     "RegionMap",
     "acceptable_regions",
 ]
@@ -220,6 +221,7 @@ class RegionMap:
         self._blocks: dict[tuple[int, int], list[Region]] = {}
         self._acceptable: dict[tuple[int, int], np.ndarray] = {}
         self._regions: list[Region] = []
+        self._arrays: RegionArrays | None = None
 
     # ------------------------------------------------------------------ cells
     def _slope_grid(self) -> np.ndarray:
@@ -433,6 +435,13 @@ class RegionMap:
         cx, cy = np.asarray(center, dtype=float).ravel()[:2]
         return self.regions_in((cx - radius, cx + radius, cy - radius, cy + radius))
 
+    def arrays(self) -> RegionArrays:
+        """:class:`RegionArrays` of every region computed so far (rebuilt when more are)."""
+        arr = self._arrays
+        if arr is None or arr.count != len(self._regions):
+            arr = self._arrays = RegionArrays(self._regions)
+        return arr
+
     @property
     def regions(self) -> list[Region]:
         """The regions computed so far (all of them after :meth:`compute_all`)."""
@@ -448,6 +457,37 @@ class RegionMap:
             f"{math.degrees(self.max_slope):.0f} deg, max_roughness={self.max_roughness:g} m, "
             f"{len(self.regions)} regions in {len(self._blocks)} blocks computed)"
         )
+
+
+class RegionArrays:
+    """Per-region data of a :class:`RegionMap` as arrays indexed by :attr:`Region.index`.
+
+    For vectorized tests over many regions (the foothold solve screens every region near a
+    leg at once). All arrays are read-only.
+
+    Attributes:
+        count: number of regions.
+        bbox: ``(N, 4)`` ``(xmin, xmax, ymin, ymax)`` [m].
+        z_range: ``(N, 2)`` lowest and highest plane height [m].
+        plane: ``(N, 3)`` ``(a, b, c)`` of ``z = a x + b y + c``.
+        vertices: ``(N, M, 2)`` polygon vertices [m], each padded to the largest count ``M``
+            by repeating its first vertex (tests over all vertices and maxima are unchanged).
+    """
+
+    def __init__(self, regions: list[Region]) -> None:
+        self.count = len(regions)
+        n = self.count
+        m = max((r.polygon.shape[0] for r in regions), default=3)
+        self.bbox = np.array([r.bbox for r in regions], dtype=float).reshape(n, 4)
+        self.z_range = np.array([r.z_range for r in regions], dtype=float).reshape(n, 2)
+        self.plane = np.array([r.plane for r in regions], dtype=float).reshape(n, 3)
+        self.vertices = np.empty((n, m, 2))
+        for k, r in enumerate(regions):
+            v = r.polygon
+            self.vertices[k, : v.shape[0]] = v
+            self.vertices[k, v.shape[0] :] = v[0]
+        for a in (self.bbox, self.z_range, self.plane, self.vertices):
+            a.flags.writeable = False
 
 
 _MAPS: OrderedDict[tuple, tuple[Terrain, RegionMap]] = OrderedDict()
