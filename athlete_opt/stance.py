@@ -234,11 +234,10 @@ class Stance:
         if not (np.all(np.isfinite(chassis.translation)) and np.all(np.isfinite(chassis.rotation))):
             raise InvalidInput("chassis placement must be finite")
         q = self.q.copy()
-        legs_q, _, ok = self.robot.legs_ik_batch(chassis, self.feet[:, None, :])
         for i in range(6):
-            # all six in one batch; a foot out of reach goes through leg_ik for its message
-            qi = legs_q[i, 0] if ok[i, 0] else self.robot.leg_ik(i, chassis, self.feet[i])
-            q[self.robot.q_indices(i)] = qi
+            # one closed-form IK per leg (six scalar solves beat one batch of six); a foot out
+            # of reach raises Unreachable with its message
+            q[self.robot.q_indices(i)] = self.robot.leg_ik(i, chassis, self.feet[i])
         q[:7] = pin.SE3ToXYZQUAT(chassis)
         return Stance._derived(
             self,

@@ -165,25 +165,47 @@ class ShiftLinearization:
     margin: float
 
 
+_SHAPES: dict[int, tuple[object, tuple[float, float]]] = {}
+
+
 def _chassis_shape(robot: AthleteModel) -> tuple[float, float]:
-    """Radius and half height [m] of the chassis collision cylinder."""
+    """Radius and half height [m] of the chassis collision cylinder (looked up once per model)."""
+    hit = _SHAPES.get(id(robot.collision_model))
+    if hit is not None and hit[0] is robot.collision_model:
+        return hit[1]
+    shape = (robot.leg.hip_radius, 0.175)  # the shipped model has the cylinder
     for g in robot.collision_model.geometryObjects:
         if g.name.startswith("chassis") and hasattr(g.geometry, "halfLength"):
-            return float(g.geometry.radius), float(g.geometry.halfLength)
-    return robot.leg.hip_radius, 0.175  # pragma: no cover - the shipped model has the cylinder
+            shape = (float(g.geometry.radius), float(g.geometry.halfLength))
+            break
+    _SHAPES[id(robot.collision_model)] = (robot.collision_model, shape)
+    return shape
 
 
 def _ground_under(terrain: Terrain, xy: np.ndarray, radius: float) -> float:
-    """Highest known terrain [m] within ``radius`` of ``xy`` (-inf if none known there)."""
+    """Highest known terrain [m] within ``radius`` of ``xy`` (-inf if none known there).
+
+    Only the cells of the bounding square (one cell of slack each side) are tested, with the
+    cell centres computed as :attr:`Terrain.x` / :attr:`Terrain.y` do.
+    """
     t = terrain
-    x, y = t.x, t.y
+    ox, oy = t.origin
+    res = t.resolution
+    rows_n, cols_n = t.shape
+    c0 = max(0, int(math.floor((xy[0] - radius - ox) / res)) - 1)
+    c1 = min(cols_n, int(math.ceil((xy[0] + radius - ox) / res)) + 2)
+    r0 = max(0, int(math.floor((xy[1] - radius - oy) / res)) - 1)
+    r1 = min(rows_n, int(math.ceil((xy[1] + radius - oy) / res)) + 2)
+    if c0 >= c1 or r0 >= r1:
+        return -math.inf
+    x = ox + np.arange(c0, c1) * res
+    y = oy + np.arange(r0, r1) * res
     cols = np.flatnonzero(np.abs(x - xy[0]) <= radius)
     rows = np.flatnonzero(np.abs(y - xy[1]) <= radius)
     if cols.size == 0 or rows.size == 0:
         return -math.inf
-    z = t.elevation[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]
-    xx, yy = np.meshgrid(x[cols], y[rows])
-    inside = (xx - xy[0]) ** 2 + (yy - xy[1]) ** 2 <= radius * radius
+    z = t.elevation[r0 + rows[0] : r0 + rows[-1] + 1, c0 + cols[0] : c0 + cols[-1] + 1]
+    inside = (x[cols] - xy[0])[None, :] ** 2 + (y[rows] - xy[1])[:, None] ** 2 <= radius * radius
     vals = z[inside & np.isfinite(z)]
     return float(vals.max()) if vals.size else -math.inf
 
