@@ -279,8 +279,14 @@ def _objective(
     direction: np.ndarray, nominal: np.ndarray, region: Region, pull: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """``P, q`` of ``-d . p_xy + pull/2 |p - p_nom|^2`` with ``p_nom`` on the region's plane."""
-    nom = np.array([nominal[0], nominal[1], region.height(nominal)])
-    return pull * np.eye(3), -np.array([direction[0], direction[1], 0.0]) - pull * nom
+    a, b, c = region.plane.tolist()
+    nx, ny = float(nominal[0]), float(nominal[1])
+    nz = a * nx + b * ny + c  # region.height(nominal)
+    P = np.zeros((3, 3))
+    P[0, 0] = P[1, 1] = P[2, 2] = pull
+    return P, np.array(
+        [-float(direction[0]) - pull * nx, -float(direction[1]) - pull * ny, -pull * nz]
+    )
 
 
 def _region_qp(
@@ -327,10 +333,14 @@ def _region_qp(
         rows_b.append(stable.b)
     rows = sum(r.shape[0] for r in rows_a)
     G = np.zeros((rows, 3))
-    G[:, :2] = np.concatenate(rows_a)
-    h = np.concatenate(rows_b)
+    h = np.empty(rows)
+    r0 = 0
+    for ra, rb in zip(rows_a, rows_b, strict=True):
+        G[r0 : r0 + ra.shape[0], :2] = ra
+        h[r0 : r0 + ra.shape[0]] = rb
+        r0 += ra.shape[0]
     P, q = _objective(direction, nominal, region, pull)
-    pa, pb, pc = region.plane
+    pa, pb, pc = region.plane.tolist()
     A = np.array([[pa, pb, -1.0]])
     b = np.array([-pc])
     return _RegionQP(Problem(P, q, G, h, A, b), poly, reach, "ok")

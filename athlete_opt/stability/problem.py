@@ -185,6 +185,18 @@ def _friction_coefficients(
     return out
 
 
+_WEIGHTS: dict[int, tuple[object, float]] = {}
+
+
+def _weight(robot: AthleteModel) -> float:
+    """``m g`` [N] of the robot model (computed once per model)."""
+    hit = _WEIGHTS.get(id(robot.model))
+    if hit is None or hit[0] is not robot.model:
+        w = robot.mass * float(np.linalg.norm(robot.model.gravity.linear))
+        hit = _WEIGHTS[id(robot.model)] = (robot.model, w)
+    return hit[1]
+
+
 def _number(v: object, name: str) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
         raise InvalidInput(f"{name} must be a number, got {v!r}")
@@ -214,7 +226,7 @@ def _check_arguments(
         raise InvalidInput("the stance belongs to a robot with a different model")
     if objective not in ("min_max", "quadratic"):
         raise InvalidInput(f"objective must be 'min_max' or 'quadratic', got {objective!r}")
-    weight = robot.mass * float(np.linalg.norm(robot.model.gravity.linear))
+    weight = _weight(robot)
     if not 0.0 <= _number(min_normal, "min_normal [N]") <= weight:
         raise InvalidInput(
             f"min_normal must be in [0, {weight:.0f}] N (the robot's weight), got {min_normal}"
@@ -241,11 +253,11 @@ def _check_arguments(
         legs = list(stance.contact_legs)
         if legs:
             feet = stance.feet[legs]
-            z = np.atleast_1d(terrain.height_at(feet[:, :2], outside="nan"))
-            gap = feet[:, 2] - z
-            bad = np.flatnonzero(np.isfinite(gap) & (np.abs(gap) > surface_tol))
-            if bad.size:
-                r = int(bad[0])
+            z = np.atleast_1d(terrain.height_at(feet[:, :2], outside="nan")).tolist()
+            gap = [f - h for f, h in zip(feet[:, 2].tolist(), z, strict=True)]
+            bad = [n for n, v in enumerate(gap) if math.isfinite(v) and abs(v) > surface_tol]
+            if bad:
+                r = bad[0]
                 where = "above" if gap[r] > 0 else "below"
                 raise InvalidInput(
                     f"foot {legs[r]} is in contact but {abs(gap[r]):.3f} m {where} the terrain "
