@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -145,23 +146,36 @@ def reach_polygon(
         raise InvalidInput(f"foot_height must be finite, got {foot_height}")
     if not _level(chassis):
         return robot.reach_polygon(i, chassis, foot_height, margin=margin)
-    t = chassis.translation
-    rel = round((foot_height - float(t[2])) / _HEIGHT_QUANTUM)
-    key = (id(robot.model), i, rel, round(margin, 6))
-    hit = _CACHE.get(key)
-    if hit is None or hit[0] is not robot.model:
-        local = robot.reach_polygon(i, pin.SE3.Identity(), rel * _HEIGHT_QUANTUM, margin=margin)
-        hit = (robot.model, local)
-        _CACHE[key] = hit
-        if len(_CACHE) > _CACHE_SIZE:
-            _CACHE.popitem(last=False)
+    rel = round((foot_height - float(chassis.translation[2])) / _HEIGHT_QUANTUM)
+    local = _memo(
+        _CACHE,
+        (id(robot.model), i, rel, round(margin, 6)),
+        robot.model,
+        lambda: robot.reach_polygon(i, pin.SE3.Identity(), rel * _HEIGHT_QUANTUM, margin=margin),
+    )
+    return _placed(local, chassis)
+
+
+def _memo(
+    cache: OrderedDict, key: tuple, model: object, compute: Callable[[], np.ndarray]
+) -> np.ndarray:
+    """``cache[key]`` (an LRU of :data:`_CACHE_SIZE` entries for ``model``), computed if absent."""
+    hit = cache.get(key)
+    if hit is None or hit[0] is not model:
+        hit = (model, compute())
+        cache[key] = hit
+        if len(cache) > _CACHE_SIZE:
+            cache.popitem(last=False)
     else:
-        _CACHE.move_to_end(key)
-    local = hit[1]
+        cache.move_to_end(key)
+    return hit[1]
+
+
+def _placed(local: np.ndarray, chassis: pin.SE3) -> np.ndarray:
+    """A polygon of the chassis frame (level chassis) in world xy (a new array)."""
     if local.shape[0] == 0:
-        return local.copy()
-    r = chassis.rotation[:2, :2]
-    return local @ r.T + t[:2]
+        return np.zeros((0, 2))
+    return local @ chassis.rotation[:2, :2].T + chassis.translation[:2]
 
 
 def reach_polygon_range(
@@ -190,21 +204,14 @@ def reach_polygon_range(
             abs(z_hi - z_lo) < 0.5 * _HEIGHT_QUANTUM,
             round(margin, 6),
         )
-        hit = _RANGE_CACHE.get(key)
-        if hit is None or hit[0] is not robot.model:
+
+        def compute() -> np.ndarray:
             local = pin.SE3(np.eye(3), np.array([0.0, 0.0, float(t[2])]))
             poly = np.array(_range(robot, i, local, z_lo, z_hi, margin), dtype=float)
             poly.flags.writeable = False
-            hit = (robot.model, poly)
-            _RANGE_CACHE[key] = hit
-            if len(_RANGE_CACHE) > _CACHE_SIZE:
-                _RANGE_CACHE.popitem(last=False)
-        else:
-            _RANGE_CACHE.move_to_end(key)
-        local_poly = hit[1]
-        if local_poly.shape[0] == 0:
-            return np.zeros((0, 2))
-        return local_poly @ chassis.rotation[:2, :2].T + t[:2]
+            return poly
+
+        return _placed(_memo(_RANGE_CACHE, key, robot.model, compute), chassis)
     return _range(robot, leg, chassis, z_lo, z_hi, margin)
 
 
