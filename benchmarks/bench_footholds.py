@@ -21,7 +21,8 @@ check.
 ``qpsolvers.solve_problem`` with the same backend, interleaved in the same run; medians of the
 thread CPU time (``time.thread_time``: on a shared machine it is far less noisy than the wall
 clock) and of the wall time, the ratio of each, the targets (40x, 40x, 5x), and the per-phase
-split (build, QP, verify) of the calls [ms]. ``regression``: the 200 recorded cases of
+split (build, QP, verify) of the calls [ms] (wall clock, as the results time themselves) and
+the shares of the three. ``regression``: the 200 recorded cases of
 ``tests/data/feasibility_regression.json`` (answers of the implementation before issue 14)
 solved again with proxqp: how many differ.
 
@@ -135,6 +136,12 @@ def qp_ratios(robot) -> dict:
                         "build": round(1e3 * ph[0], 3),
                         "qp": round(1e3 * ph[1], 3),
                         "verify": round(1e3 * ph[2], 3),
+                    },
+                    # the phases are wall-clock (the results' own timers): on a loaded machine
+                    # their shares of the call are the comparable figure
+                    "phases_share": {
+                        k: round(float(v / max(ph.sum(), 1e-12)), 3)
+                        for k, v in zip(("build", "qp", "verify"), ph, strict=True)
                     },
                 }
         for name, rows in per.items():

@@ -23,10 +23,14 @@ One QP per region near the leg, decision variable the foot position ``p = (x, y,
 (``p_nom``: the leg's nominal foothold for the current chassis pose, lifted onto the region's
 plane, ``w = pull``; the isotropic pull keeps the QP well conditioned). The region's
 feasible polygon ``X ∩ R ∩ D ∩ S`` is computed first by clipping, so a region that cannot
-contain the foot costs no solve. The optima are ranked by their objective (Algorithm 1's
-"X's": progress, less the pull, so of two footholds with equal progress the one nearer the
-nominal place comes first; with the default weak pull this is the order of progress) and
-verified in that order until ``p`` pass: the foot is put on the terrain
+contain the foot costs no solve. Regions are examined lazily: R's cheap tests (distance,
+vertices, bounding boxes) run on all of them at once, each remaining region gets a lower
+bound of its objective, and a region is clipped and solved only while its bound could still
+beat the optima handed to the verification; so the ranking below is that of solving every
+region, and the regions never needed keep the stage ``"skipped"``. The optima are ranked by
+their objective (Algorithm 1's "X's": progress, less the pull, so of two footholds with equal
+progress the one nearer the nominal place comes first; with the default weak pull this is the
+order of progress) and verified in that order until ``p`` pass: the foot is put on the terrain
 (``z = terrain.height_at(xy)``), the leg's IK must succeed, the stance after touch-down must
 keep the CoM margin (exactly, with the CoM of that stance) and be torque-feasible
 (:func:`~athlete_opt.stability.contact_forces`).
