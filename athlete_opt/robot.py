@@ -526,12 +526,21 @@ class AthleteModel:
             up = np.asarray(normal, dtype=float)
             up = up / math.sqrt(float(up @ up))
             ux, uy, uz = float(up[0]), float(up[1]), float(up[2])
-        m = self.mount_frame(i, chassis_pose)
-        r_m = m.rotation
+        # mount frame (chassis * mount) on plain floats: R = Rc Rm, t = Rc tm + tc
+        c = _as_se3(chassis_pose)
+        rc = c.rotation
+        r_m = (rc @ self._mount[i][0]).tolist()
+        mt = (rc @ self._mount[i][1] + c.translation).tolist()
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r_m
         a2g = g.ankle_to_ground
-        mt = m.translation
-        p = r_m.T @ np.array(
-            [t[0] + a2g * ux - mt[0], t[1] + a2g * uy - mt[1], t[2] + a2g * uz - mt[2]]
+        tx, ty, tz = (float(v) for v in t)
+        vx = tx + a2g * ux - mt[0]
+        vy = ty + a2g * uy - mt[1]
+        vz = tz + a2g * uz - mt[2]
+        p = (  # r_m^T v: the ankle in the mount frame
+            r00 * vx + r10 * vy + r20 * vz,
+            r01 * vx + r11 * vy + r21 * vz,
+            r02 * vx + r12 * vy + r22 * vz,
         )
         q0 = math.atan2(p[1], p[0])
         x = math.hypot(p[0], p[1]) - g.hip_offset
@@ -544,34 +553,44 @@ class AthleteModel:
         q1 = math.atan2(y, x) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2))
         c0, s0 = math.cos(q0), math.sin(q0)
         c12, s12 = math.cos(q1 + q2), math.sin(q1 + q2)
-        r_before = r_m @ np.array(
-            [[c0 * c12, -s0, c0 * s12], [s0 * c12, c0, s0 * s12], [-s12, 0.0, c12]]
-        )
+        # r_before = r_m K, K = [[c0 c12, -s0, c0 s12], [s0 c12, c0, s0 s12], [-s12, 0, c12]]
+        k0 = (c0 * c12, s0 * c12, -s12)  # columns of K
+        k1 = (-s0, c0, 0.0)
+        k2 = (c0 * s12, s0 * s12, c12)
+        rb = [[row[0] * k[0] + row[1] * k[1] + row[2] * k[2] for k in (k0, k1, k2)] for row in r_m]
         xx, xy_, xz = -ux, -uy, -uz
         if heading is None:
-            w = r_m @ np.array([c0, s0, 0.0])
-            wx, wy, wz = float(w[0]), float(w[1]), float(w[2])
+            wx = r00 * c0 + r01 * s0
+            wy = r10 * c0 + r11 * s0
+            wz = r20 * c0 + r21 * s0
         else:
             wx, wy, wz = math.cos(heading), math.sin(heading), 0.0
         dot = wx * xx + wy * xy_ + wz * xz
         zx, zy, zz = wx - dot * xx, wy - dot * xy_, wz - dot * xz
         zn = math.sqrt(zx * zx + zy * zy + zz * zz)
         if zn < 1e-6:
-            ax_, ay_, az_ = (float(v) for v in r_m[:, 0])
+            ax_, ay_, az_ = r00, r10, r20
             dot = ax_ * xx + ay_ * xy_ + az_ * xz
             zx, zy, zz = ax_ - dot * xx, ay_ - dot * xy_, az_ - dot * xz
             zn = math.sqrt(zx * zx + zy * zy + zz * zz)
         zx, zy, zz = zx / zn, zy / zn, zz / zn
         # y = z cross x
         yx, yy, yz = zy * xz - zz * xy_, zz * xx - zx * xz, zx * xy_ - zy * xx
-        r_w = r_before.T @ np.array([[xx, yx, zx], [xy_, yy, zy], [xz, yz, zz]])
+        # r_w = r_before^T [x y z]: the entries the wrist angles need (columns of r_before
+        # dotted with the desired fork axes)
+        (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = rb
+        rw00 = b00 * xx + b10 * xy_ + b20 * xz
+        rw01 = b00 * yx + b10 * yy + b20 * yz
+        rw02 = b00 * zx + b10 * zy + b20 * zz
+        rw12 = b01 * zx + b11 * zy + b21 * zz
+        rw22 = b02 * zx + b12 * zy + b22 * zz
         lo, hi = self._lo[self._leg_q[i]], self._hi[self._leg_q[i]]
         lo_l, hi_l = lo.tolist(), hi.tolist()
         best, best_cost, best_in = None, math.inf, False
         for flip in (1.0, -1.0):  # wheel heading w or -w: R_w Rx(pi) flips columns 1 and 2
-            b = math.asin(min(1.0, max(-1.0, r_w[0, 2] * flip)))
-            a = math.atan2(-r_w[1, 2] * flip, r_w[2, 2] * flip)
-            c = math.atan2(-r_w[0, 1] * flip, r_w[0, 0])
+            b = math.asin(min(1.0, max(-1.0, rw02 * flip)))
+            a = math.atan2(-rw12 * flip, rw22 * flip)
+            c = math.atan2(-rw01 * flip, rw00)
             qq = (q0, q1, q2, a, b, c)
             inside = all(lo_l[j] - 1e-9 <= qq[j] <= hi_l[j] + 1e-9 for j in range(6))
             cost = abs(a) + abs(c) + (0.0 if inside else 1e3)
