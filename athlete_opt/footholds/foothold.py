@@ -237,7 +237,7 @@ class FootholdResult:
 
     @property
     def problems(self) -> list[Problem]:
-        """Every QP that was built (one per region whose feasible polygon was not empty)."""
+        """Every QP built: one per examined region with a non-empty feasible polygon."""
         return [a.problem for a in self.attempts if a.problem is not None]
 
     @property
