@@ -158,6 +158,7 @@ class _RobotIds:
         self.lim = lim[self.rows]
         self.inv_lim = 1.0 / self.lim if self.lim_ok else np.zeros_like(self.lim)
         self.weight = robot.mass * float(np.linalg.norm(robot.model.gravity.linear))
+        self._legs: dict[tuple[int, ...], tuple[np.ndarray, ...]] = {}
         # columns of the joints supporting each foot frame (the base and that leg's joints)
         model = robot.model
         self.support = np.zeros((_N_LEGS, model.nv))
@@ -166,6 +167,26 @@ class _RobotIds:
                 if j > 0:
                     jm = model.joints[j]
                     self.support[i, jm.idx_v : jm.idx_v + jm.nv] = 1.0
+
+    def of_legs(self, legs: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+        """Index arrays of a contact set (made once per set).
+
+        Returns:
+            The support mask ``(k, nv, 1)``, the wheel velocity rows ``(k, 1)``, the force
+            columns ``(k, 3)`` and ``arange(k)``.
+        """
+        hit = self._legs.get(legs)
+        if hit is None:
+            sel = list(legs)
+            k = len(legs)
+            hit = (
+                self.support[sel][:, :, None],
+                self.wheel_v[sel][:, None],
+                np.arange(3 * k).reshape(k, 3),
+                np.arange(k),
+            )
+            self._legs[legs] = hit
+        return hit
 
     @classmethod
     def of(cls, robot: AthleteModel) -> _RobotIds:
@@ -304,15 +325,14 @@ class _ForceQP:
         lin[:, :, 0] = vx + (wy * pz - wz * py)
         lin[:, :, 1] = vy + (wz * px - wx * pz)
         lin[:, :, 2] = vz + (wx * py - wy * px)
-        rows = np.arange(k)
-        levers = lin[rows, ids.wheel_v[list(legs)]]  # (k, 3)
-        lin *= ids.support[list(legs)][:, :, None]
+        support, wheel_rows, cols, rows = ids.of_legs(legs)
+        levers = lin[rows, wheel_rows[:, 0]]  # (k, 3)
+        lin *= support
         jt = lin.transpose(1, 0, 2).reshape(nv, 3 * k)  # tau = g - jt f
         self.jt = jt
         jw = jt.copy()  # with the locked-wheel brake rows
         self.wheel_v = ids.wheel_v
-        cols = np.arange(3 * k).reshape(k, 3)
-        jw[ids.wheel_v[list(legs)][:, None], cols] = levers
+        jw[wheel_rows, cols] = levers
         self.jw = jw
         self.rows = ids.rows
         self.lim = ids.lim
