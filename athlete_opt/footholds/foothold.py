@@ -65,6 +65,7 @@ from athlete_opt.footholds.regions import Region, RegionArrays, RegionMap
 from athlete_opt.footholds.stable import StableSet, stable_set
 from athlete_opt.qp import QPOutcome, check_solver, confirmed
 from athlete_opt.stability.forces import ForceResult, solve_contact_forces
+from athlete_opt.stability.lookup import GridLookup
 from athlete_opt.stability.problem import ContactForceProblem, feet_friction
 from athlete_opt.stability.support import support_margin
 from athlete_opt.status import Status
@@ -782,17 +783,17 @@ def _look_up(ctx: _Context, looked: dict[int, tuple[float, np.ndarray, float]]) 
     ks = [
         a.region_index for a in ctx.attempts if a.stage == "unused" and a.region_index not in looked
     ]
-    xy = np.array([ctx.attempts[k].position[:2] for k in ks])
-    z = np.atleast_1d(pb.terrain.height_at(xy, outside="nan"))
-    on_map = np.isfinite(z)
-    normals = np.tile([0.0, 0.0, 1.0], (len(ks), 1))
-    fric = np.full(len(ks), np.nan)
-    if on_map.any():
-        normals[on_map] = pb.terrain.normal_at(xy[on_map]).reshape(-1, 3)
-        if pb.check_torque and pb.mu is None:
-            fric[on_map] = pb.terrain.friction_at(xy[on_map])
-    for n, k in enumerate(ks):
-        looked[k] = (float(z[n]), normals[n], float(fric[n]))
+    grid = GridLookup(pb.terrain)  # bitwise Terrain.height_at / normal_at / friction_at
+    want_mu = pb.check_torque and pb.mu is None
+    for k in ks:
+        x, y = ctx.attempts[k].position[:2].tolist()
+        z = grid.height(x, y)
+        if math.isfinite(z):
+            nrm = np.array(grid.normal(x, y))
+            mu = grid.friction(x, y) if want_mu else math.nan
+        else:
+            nrm, mu = np.array([0.0, 0.0, 1.0]), math.nan
+        looked[k] = (z, nrm, mu)
 
 
 def _verify_one(
@@ -846,7 +847,7 @@ def _verify_one(
         nrm = after.normals[i]
         m_after = support_margin(after)
         if pb.check_torque and pb.mu is None:
-            foot_mu = float(pb.terrain.friction_at(pos[:2]))
+            foot_mu = GridLookup(pb.terrain).friction(float(pos[0]), float(pos[1]))
     fr = None
     util = math.nan
     if pb.check_torque:
@@ -1030,11 +1031,12 @@ def _retry_region(
     if out.status is not Status.OK:
         return None, None, out.solve_time, rq.problem, out.solution
     xy = np.asarray(out.solution.x[:2], dtype=float)
-    z = terrain.height_at(xy, outside="nan")
+    grid = GridLookup(terrain)
+    z = grid.height(float(xy[0]), float(xy[1]))
     if not math.isfinite(z):
         return None, None, out.solve_time, rq.problem, out.solution
     pos = np.array([xy[0], xy[1], z])
-    nrm = terrain.normal_at(xy)
+    nrm = np.array(grid.normal(float(xy[0]), float(xy[1])))
     if not np.all(np.isfinite(nrm)):
         return None, None, out.solve_time, rq.problem, out.solution
     try:

@@ -13,6 +13,7 @@ import numpy as np
 
 from athlete_opt._checks import MAX_MU
 from athlete_opt.errors import InvalidInput
+from athlete_opt.stability.lookup import GridLookup
 
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
@@ -41,7 +42,7 @@ def feet_friction(stance: Stance, terrain: Terrain, mu: Any = None) -> Any:
     """
     if mu is not None:
         return mu
-    return np.atleast_1d(terrain.friction_at(stance.feet[:, :2], outside="nan"))
+    return GridLookup(terrain).frictions(stance.feet[:, :2])
 
 
 @dataclass(frozen=True, eq=False)
@@ -163,7 +164,7 @@ def _friction_coefficients(
         if terrain is None:
             out[list(legs)] = DEFAULT_MU
         else:
-            vals = np.atleast_1d(terrain.friction_at(stance.feet[list(legs), :2], outside="nan"))
+            vals = GridLookup(terrain).frictions(stance.feet[list(legs), :2])
             if not np.all(np.isfinite(vals)):
                 raise InvalidInput(
                     "a foot in contact is off the terrain map, so its friction is unknown; "
@@ -253,7 +254,7 @@ def _check_arguments(
         legs = list(stance.contact_legs)
         if legs:
             feet = stance.feet[legs]
-            z = np.atleast_1d(terrain.height_at(feet[:, :2], outside="nan")).tolist()
+            z = GridLookup(terrain).heights(feet[:, :2])  # bitwise terrain.height_at
             gap = [f - h for f, h in zip(feet[:, 2].tolist(), z, strict=True)]
             bad = [n for n, v in enumerate(gap) if math.isfinite(v) and abs(v) > surface_tol]
             if bad:
