@@ -195,27 +195,39 @@ def reach_polygon_range(
     if _level(chassis) and math.isfinite(z_lo) and math.isfinite(z_hi):
         # level chassis: the intersection moves rigidly with it, cached in the chassis frame
         i = robot.leg_index(leg)
-        t = chassis.translation
-        key = (
-            id(robot.model),
-            i,
-            round((z_lo - float(t[2])) / _HEIGHT_QUANTUM),
-            round((z_hi - float(t[2])) / _HEIGHT_QUANTUM),
-            abs(z_hi - z_lo) < 0.5 * _HEIGHT_QUANTUM,
-            round(margin, 6),
-        )
-
-        def compute() -> np.ndarray:
-            local = pin.SE3(np.eye(3), np.array([0.0, 0.0, float(t[2])]))
-            poly = np.array(_range(robot, i, local, z_lo, z_hi, margin), dtype=float)
-            poly.flags.writeable = False
-            return poly
-
-        return _placed(_memo(_RANGE_CACHE, key, robot.model, compute), chassis)
+        local = _range_local(robot, i, float(chassis.translation[2]), z_lo, z_hi, margin)[0]
+        return _placed(local, chassis)
     return _range(robot, leg, chassis, z_lo, z_hi, margin)
 
 
-_RANGE_CACHE: OrderedDict[tuple, tuple[object, np.ndarray]] = OrderedDict()
+_RANGE_CACHE: OrderedDict[tuple, tuple[object, tuple]] = OrderedDict()
+
+
+def _range_local(
+    robot: AthleteModel, i: int, chassis_z: float, z_lo: float, z_hi: float, margin: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Chassis-frame :func:`reach_polygon_range` and its :func:`reach_halfspaces`, cached.
+
+    The frame is that of a level chassis at height ``chassis_z`` [m]; the arrays are read-only.
+    """
+    key = (
+        id(robot.model),
+        i,
+        round((z_lo - chassis_z) / _HEIGHT_QUANTUM),
+        round((z_hi - chassis_z) / _HEIGHT_QUANTUM),
+        abs(z_hi - z_lo) < 0.5 * _HEIGHT_QUANTUM,
+        round(margin, 6),
+    )
+
+    def compute() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        local = pin.SE3(np.eye(3), np.array([0.0, 0.0, chassis_z]))
+        poly = np.array(_range(robot, i, local, z_lo, z_hi, margin), dtype=float)
+        out = (poly, *reach_halfspaces(poly))
+        for arr in out:
+            arr.flags.writeable = False
+        return out
+
+    return _memo(_RANGE_CACHE, key, robot.model, compute)
 
 
 def _range(
@@ -245,6 +257,8 @@ class ReachMemo:
         self.robot, self.leg, self.chassis, self.margin = robot, leg, chassis, margin
         self._level = _level(chassis)
         self._z = float(chassis.translation[2])
+        self._rt = chassis.rotation[:2, :2].T  # world xy = local xy @ rt + t (as _placed)
+        self._t = chassis.translation[:2]
         self._memo: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, tuple]] = {}
 
     def get(self, z_lo: float, z_hi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
@@ -263,10 +277,23 @@ class ReachMemo:
             key = (z_lo, z_hi)
         hit = self._memo.get(key)
         if hit is None:
-            poly = reach_polygon_range(self.robot, self.leg, self.chassis, z_lo, z_hi, self.margin)
-            a, b = reach_halfspaces(poly)
+            if self._level and math.isfinite(z_lo) and math.isfinite(z_hi):
+                # the cached chassis-frame polygon and half-planes, moved rigidly (a rotation
+                # keeps the rows unit; b shifts by A t)
+                local, a_l, b_l = _range_local(
+                    self.robot, self.leg, self._z, z_lo, z_hi, self.margin
+                )
+                poly = local @ self._rt + self._t if local.shape[0] else np.zeros((0, 2))
+                a = a_l @ self._rt
+                b = b_l + a @ self._t
+            else:
+                poly = reach_polygon_range(
+                    self.robot, self.leg, self.chassis, z_lo, z_hi, self.margin
+                )
+                a, b = reach_halfspaces(poly)
             if poly.shape[0]:
-                box = (poly[:, 0].min(), poly[:, 0].max(), poly[:, 1].min(), poly[:, 1].max())
+                lo, hi = poly.min(axis=0).tolist(), poly.max(axis=0).tolist()
+                box = (lo[0], hi[0], lo[1], hi[1])
             else:
                 box = (math.inf, -math.inf, math.inf, -math.inf)
             hit = (poly, a, b, box)
