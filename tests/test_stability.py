@@ -446,3 +446,43 @@ def test_contact_forces_rejects_feet_off_the_terrain(robot, flat, nominal, dz):
     # and a foot in the air that is not flagged in contact is fine
     air = off.with_contacts([i != 2 for i in range(6)])
     assert contact_forces(robot, air, terrain=flat).success
+
+
+def _same(u: float, v: float) -> bool:
+    return u == v or (math.isnan(u) and math.isnan(v))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_grid_lookup_is_bitwise_the_terrains_point_queries(seed):
+    """GridLookup (plain floats) gives exactly Terrain.height_at / normal_at / friction_at."""
+    from athlete_opt.stability.lookup import GridLookup
+
+    rng = np.random.default_rng(seed)
+    base = ao.Terrain.ledge(0.4, 2.85, angle=0.4)
+    unknown = np.zeros(base.shape, bool)
+    unknown[40:55, 60:80] = True
+    friction = rng.uniform(0.2, 0.9, base.shape)
+    terrains = [
+        base,
+        ao.Terrain.ramp(math.radians(12.0), start=1.0),
+        base.with_unknown(unknown).with_layers(friction=friction),
+    ]
+    for t in terrains:
+        grid = GridLookup(t)
+        xmin, xmax, ymin, ymax = t.bounds
+        n = 600
+        xy = np.column_stack(
+            [rng.uniform(xmin - 0.3, xmax + 0.3, n), rng.uniform(ymin - 0.3, ymax + 0.3, n)]
+        )
+        r = t.resolution
+        xy[:40] = np.round(xy[:40] / r) * r  # on cell centres
+        xy[40:80] = (np.floor(xy[40:80] / r) + 0.5) * r  # half-way (rounding ties)
+        xy[80:90, 0], xy[90:100, 0], xy[100:110, 1] = xmin, xmax, ymax  # on the border
+        h = t.height_at(xy, outside="nan")
+        nrm = t.normal_at(xy, outside="nan")
+        mu = t.friction_at(xy, outside="nan")
+        assert np.isnan(h).any() and np.isfinite(h).any()
+        for k, (x, y) in enumerate(xy.tolist()):
+            assert _same(grid.height(x, y), h[k])
+            assert all(_same(a, b) for a, b in zip(grid.normal(x, y), nrm[k], strict=True))
+            assert _same(grid.friction(x, y), mu[k])
