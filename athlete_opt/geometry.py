@@ -18,6 +18,7 @@ from athlete_opt.errors import InvalidInput
 __all__ = [
     "Pose2",
     "convex_hull",
+    "convex_hull_points",
     "halfspaces",
     "hull_signed_distance",
     "point_in_polygon",
@@ -134,6 +135,11 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     if p.shape[0] == 0:
         return p
     return np.array(_hull(p), dtype=float)
+
+
+def convex_hull_points(points: np.ndarray) -> list[tuple[float, float]]:
+    """:func:`convex_hull` of ``(n, 2)`` points (n >= 1) as a list of plain-float tuples."""
+    return _hull(points)
 
 
 def _hull(p: np.ndarray) -> list[tuple[float, float]]:

@@ -333,6 +333,10 @@ class AthleteModel:
         """Whole-robot centre of mass ``(3,)`` [m], world frame."""
         return pin.centerOfMass(self.model, self.data, self._check_q(q)).copy()
 
+    def _com_trusted(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`com` of a configuration built inside the library (finite, ``(nq,)`` floats)."""
+        return pin.centerOfMass(self.model, self.data, q).copy()
+
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalized gravity ``g(q)`` ``(nv,)`` [N, N m]: what holds ``q`` without contacts."""
         return pin.computeGeneralizedGravity(self.model, self.data, self._check_q(q)).copy()
@@ -533,7 +537,7 @@ class AthleteModel:
         mt = (rc @ self._mount[i][1] + c.translation).tolist()
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r_m
         a2g = g.ankle_to_ground
-        tx, ty, tz = (float(v) for v in t)
+        tx, ty, tz = t.tolist()
         vx = tx + a2g * ux - mt[0]
         vy = ty + a2g * uy - mt[1]
         vz = tz + a2g * uz - mt[2]
@@ -592,7 +596,11 @@ class AthleteModel:
             a = math.atan2(-rw12 * flip, rw22 * flip)
             c = math.atan2(-rw01 * flip, rw00)
             qq = (q0, q1, q2, a, b, c)
-            inside = all(lo_l[j] - 1e-9 <= qq[j] <= hi_l[j] + 1e-9 for j in range(6))
+            inside = True
+            for j in range(6):
+                if not (lo_l[j] - 1e-9 <= qq[j] <= hi_l[j] + 1e-9):
+                    inside = False
+                    break
             cost = abs(a) + abs(c) + (0.0 if inside else 1e3)
             if cost < best_cost:
                 best, best_cost, best_in = qq, cost, inside

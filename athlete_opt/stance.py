@@ -192,7 +192,7 @@ class Stance:
             if not (math.isfinite(nn) and nn > 1e-9):
                 raise InvalidInput(f"normal must be a finite non-zero (3,) vector, got {normal!r}")
             n[i] = v / nn
-        return Stance._derived(self, feet, c, q, self.robot.com(q), n)
+        return Stance._derived(self, feet, c, q, self.robot._com_trusted(q), n)
 
     def lifted(self, leg: int, height: float = 0.3) -> Stance:
         """``leg`` lifted straight up by ``height`` [m] (finite, >= 0) and out of contact.
@@ -244,7 +244,7 @@ class Stance:
             self.feet.copy(),
             self.contacts.copy(),
             q,
-            self.robot.com(q),
+            self.robot._com_trusted(q),
             self.normals.copy(),
             chassis=chassis,
         )

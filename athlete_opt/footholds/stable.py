@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from athlete_opt.errors import InvalidInput
-from athlete_opt.geometry import convex_hull
+from athlete_opt.geometry import convex_hull_points
 
 __all__ = ["StableSet", "stable_set"]
 
@@ -101,8 +101,8 @@ def stable_set(others: np.ndarray, com: np.ndarray, margin: float) -> StableSet:
         raise InvalidInput(f"margin must be finite and >= 0 [m], got {margin}")
     empty = (np.zeros((0, 2)), np.zeros(0))
     bad_rows = (np.zeros((1, 2)), np.array([-1.0]))
-    hull = convex_hull(o[:, :2])
-    k = hull.shape[0]
+    pts = convex_hull_points(o[:, :2]) if o.shape[0] else []
+    k = len(pts)
     if k < 2:
         return StableSet(
             True,
@@ -113,13 +113,20 @@ def stable_set(others: np.ndarray, com: np.ndarray, margin: float) -> StableSet:
             -math.inf,
             message=f"only {k} distinct other foot: one more foot cannot make a polygon",
         )
-    nxt = np.roll(hull, -1, axis=0)
-    edges = nxt - hull
-    lengths = np.linalg.norm(edges, axis=1)
-    dist = (edges[:, 0] * (c[1] - hull[:, 1]) - edges[:, 1] * (c[0] - hull[:, 0])) / lengths
-    others_margin = float(dist.min()) if k >= 3 else -float(np.min(np.abs(dist)))
-    if k >= 3 and np.all(dist >= margin):
+    # signed distance of the CoM to each edge's line, on plain floats (the formulas of
+    # edges = roll(hull, -1) - hull, |edges|, cross(edge, c - hull) / |edge|, in that order)
+    cx, cy = float(c[0]), float(c[1])
+    dl = []
+    for j in range(k):
+        hx, hy = pts[j]
+        nx_, ny_ = pts[j + 1] if j + 1 < k else pts[0]
+        ex, ey = nx_ - hx, ny_ - hy
+        dl.append((ex * (cy - hy) - ey * (cx - hx)) / math.sqrt(ex * ex + ey * ey))
+    others_margin = min(dl) if k >= 3 else -min(abs(v) for v in dl)
+    if k >= 3 and min(dl) >= margin:
         return StableSet(False, True, *empty, c, margin, others_margin)
+    hull = np.array(pts, dtype=float)
+    dist = np.array(dl)
     good = dist >= margin
     if k == 2:
         good[:] = False
