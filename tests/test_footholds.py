@@ -504,3 +504,26 @@ def test_figures(robot, start, ledge, fh, sh):
     import matplotlib.pyplot as plt
 
     plt.close("all")
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.7, -2.4])
+def test_reach_memo_moves_the_cached_half_planes_with_the_chassis(robot, yaw):
+    """The memo's half-planes (cached in the chassis frame, moved rigidly) bound its polygon.
+
+    Checked against the H-representation computed from scratch from the placed polygon
+    (:func:`ao.geometry.halfspaces`), and the box against the polygon's own extremes.
+    """
+    from athlete_opt.footholds.reach import ReachMemo, reach_polygon_range
+
+    chassis = ao.geometry.se3_from_pose2(ao.Pose2(1.3, -0.4, yaw), 0.9)
+    memo = ReachMemo(robot, 2, chassis, 0.05)
+    for z_lo, z_hi in [(0.0, 0.0), (0.1, 0.25), (-0.3, 0.05), (0.5, 0.5)]:
+        poly, a, b, box = memo.get(z_lo, z_hi)
+        ref = reach_polygon_range(robot, 2, chassis, z_lo, z_hi, 0.05)
+        np.testing.assert_array_equal(poly, ref)
+        assert poly.shape[0] >= 3
+        a_ref, b_ref = ao.geometry.halfspaces(ref)
+        np.testing.assert_allclose(a, a_ref, atol=1e-12)
+        np.testing.assert_allclose(b, b_ref, atol=1e-12)
+        np.testing.assert_allclose(np.linalg.norm(a, axis=1), 1.0, atol=1e-12)
+        assert box == (ref[:, 0].min(), ref[:, 0].max(), ref[:, 1].min(), ref[:, 1].max())
