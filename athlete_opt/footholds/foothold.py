@@ -948,7 +948,10 @@ def _screen(
         empty[n_] = poly.shape[0] < 3
     verts = arrays.vertices[idx[ks]]  # (k, M, 2), padded with a repeated vertex
     # every vertex outside one half-plane of the band's reach polygon
-    outside = np.einsum("krj,kmj->krm", a_all[band], verts) - b_all[band][:, :, None] > 1e-12
+    # (a . v on plain products: bitwise einsum("krj,kmj->krm"), at a third of its cost)
+    ab = a_all[band]
+    dots = ab[:, :, 0:1] * verts[:, None, :, 0] + ab[:, :, 1:2] * verts[:, None, :, 1]
+    outside = dots - b_all[band][:, :, None] > 1e-12
     cut = outside.all(axis=2).any(axis=1)
     bx, rb = boxes[ks], rboxes[band]
     miss = (
