@@ -29,6 +29,7 @@ __all__ = [
     "reach_halfspaces",
     "reach_polygon",
     "reach_polygon_range",
+    "reach_range_halfspaces",
 ]
 
 _CACHE: OrderedDict[tuple, tuple[object, np.ndarray]] = OrderedDict()
@@ -203,6 +204,32 @@ def reach_polygon_range(
 _RANGE_CACHE: OrderedDict[tuple, tuple[object, tuple]] = OrderedDict()
 
 
+def reach_range_halfspaces(
+    robot: AthleteModel,
+    leg: int,
+    chassis: pin.SE3,
+    z_lo: float,
+    z_hi: float,
+    margin: float = 0.05,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`reach_polygon_range` and its :func:`reach_halfspaces` ``(polygon, A, b)``.
+
+    For a level chassis the half-planes are cached in the chassis frame with the polygon and
+    moved rigidly (``A R^T``, ``b + A t``: the same rows up to rounding), so none are
+    recomputed per call.
+    """
+    if _level(chassis) and math.isfinite(z_lo) and math.isfinite(z_hi):
+        i = robot.leg_index(leg)
+        local, a_l, b_l = _range_local(robot, i, float(chassis.translation[2]), z_lo, z_hi, margin)
+        rt = chassis.rotation[:2, :2].T
+        t = chassis.translation[:2]
+        poly = local @ rt + t if local.shape[0] else np.zeros((0, 2))
+        a = a_l @ rt
+        return poly, a, b_l + a @ t
+    poly = reach_polygon_range(robot, leg, chassis, z_lo, z_hi, margin)
+    return (poly, *reach_halfspaces(poly))
+
+
 def _range_local(
     robot: AthleteModel, i: int, chassis_z: float, z_lo: float, z_hi: float, margin: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -257,8 +284,6 @@ class ReachMemo:
         self.robot, self.leg, self.chassis, self.margin = robot, leg, chassis, margin
         self._level = _level(chassis)
         self._z = float(chassis.translation[2])
-        self._rt = chassis.rotation[:2, :2].T  # world xy = local xy @ rt + t (as _placed)
-        self._t = chassis.translation[:2]
         self._memo: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, tuple]] = {}
 
     def get(self, z_lo: float, z_hi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
@@ -277,20 +302,9 @@ class ReachMemo:
             key = (z_lo, z_hi)
         hit = self._memo.get(key)
         if hit is None:
-            if self._level and math.isfinite(z_lo) and math.isfinite(z_hi):
-                # the cached chassis-frame polygon and half-planes, moved rigidly (a rotation
-                # keeps the rows unit; b shifts by A t)
-                local, a_l, b_l = _range_local(
-                    self.robot, self.leg, self._z, z_lo, z_hi, self.margin
-                )
-                poly = local @ self._rt + self._t if local.shape[0] else np.zeros((0, 2))
-                a = a_l @ self._rt
-                b = b_l + a @ self._t
-            else:
-                poly = reach_polygon_range(
-                    self.robot, self.leg, self.chassis, z_lo, z_hi, self.margin
-                )
-                a, b = reach_halfspaces(poly)
+            poly, a, b = reach_range_halfspaces(
+                self.robot, self.leg, self.chassis, z_lo, z_hi, self.margin
+            )
             if poly.shape[0]:
                 lo, hi = poly.min(axis=0).tolist(), poly.max(axis=0).tolist()
                 box = (lo[0], hi[0], lo[1], hi[1])

@@ -48,7 +48,7 @@ from qpsolvers import Problem, Solution
 
 from athlete_opt.errors import InvalidInput, Unreachable
 from athlete_opt.footholds.problem import DEFAULT_LIFT_HEIGHT, ShiftProblem
-from athlete_opt.footholds.reach import reach_halfspaces, reach_polygon_range
+from athlete_opt.footholds.reach import reach_range_halfspaces
 from athlete_opt.geometry import convex_hull, halfspaces
 from athlete_opt.qp import QPOutcome, check_solver, confirmed
 from athlete_opt.stability.forces import ForceResult, solve_contact_forces
@@ -305,7 +305,7 @@ def _build(
     for i, pts in _targets(stance, lift_leg, lift_height).items():
         polys = []
         for f in pts:
-            r = reach_polygon_range(
+            r, ar, br = reach_range_halfspaces(
                 robot, i, stance.chassis, float(f[2]) - hi, float(f[2]) - lo, reach_margin
             )
             if r.shape[0] < 3:
@@ -317,7 +317,6 @@ def _build(
                         f"[{lo:.3f}, {hi:.3f}] m"
                     ),
                 )
-            ar, br = reach_halfspaces(r)
             rows_a.append(np.hstack([-ar, np.zeros((ar.shape[0], 1))]))
             rows_b.append(br - ar @ f[:2])
             polys.append(r)
