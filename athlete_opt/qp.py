@@ -58,6 +58,7 @@ __all__ = [
     "confirmed",
     "constraint_violation",
     "solve_qp_problem",
+    "solve_stacked",
 ]
 
 #: Tolerances passed to each backend unless overridden.
@@ -338,6 +339,107 @@ def solve_qp_problem(
             viol,
         )
     return QPOutcome(sol, Status.OK, "", dt, viol)
+
+
+#: Lower bounds of ``n`` one-sided rows (private: never handed out; the backends do not write).
+_NEG_INF: dict[tuple[str, int], np.ndarray] = {}
+
+
+def _lower(kind: str, n: int) -> np.ndarray:
+    hit = _NEG_INF.get((kind, n))
+    if hit is None:
+        hit = np.full(n, -1e30 if kind == "daqp" else -np.inf)
+        _NEG_INF[(kind, n)] = hit
+    return hit
+
+
+_SENSE: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _sense(m: int, n_ineq: int) -> np.ndarray:
+    """Constraint types for daqp: ``n_ineq`` one-sided rows, then equalities (a fresh copy)."""
+    hit = _SENSE.get((m, n_ineq))
+    if hit is None:
+        hit = np.zeros(m, dtype=np.intc)
+        hit[n_ineq:] = 5
+        _SENSE[(m, n_ineq)] = hit
+    return hit.copy()
+
+
+def solve_stacked(
+    solver: str,
+    P: np.ndarray,
+    q: np.ndarray,
+    M: np.ndarray,
+    bound: np.ndarray,
+    n_ineq: int,
+    feasibility_tol: float = 1e-6,
+) -> Solution | None:
+    """A QP built internally, solved by a direct daqp / proxqp call when that succeeds cleanly.
+
+    The problem is ``min 1/2 x'Px + q'x  s.t.  M[:n_ineq] x <= bound[:n_ineq],
+    M[n_ineq:] x = bound[n_ineq:]`` with float C-contiguous arrays (no conversion, no check).
+    The backend gets exactly the arguments :func:`solve_qp_problem` would pass it for the
+    ``qpsolvers.Problem`` of these blocks (same default settings), so the answer is the same.
+
+    Returns:
+        The solution (``problem`` unset: the caller builds it if it keeps one) when the backend
+        reports solved with a finite point within ``feasibility_tol`` of the constraints; None
+        otherwise (any failure, or a backend without a direct call): the caller then solves
+        the ``Problem`` with :func:`solve_qp_problem`, which handles every failure mode.
+    """
+    m = bound.shape[0]
+    try:
+        if solver == "daqp" and daqp is not None:
+            # daqp reads but does not write its buffers (which must be writable)
+            x, obj, exitflag, info = daqp.solve(
+                P if P.flags.writeable else P.copy(),
+                q if q.flags.writeable else q.copy(),
+                M,
+                bound,
+                _lower("daqp", m),
+                _sense(m, n_ineq),
+                primal_start=None,
+            )
+            if exitflag <= 0:
+                return None
+            lam = info["lam"]
+            sol = Solution(None)
+            sol.extras = {"exitflag": int(exitflag)}
+            sol.x, sol.obj = x, obj
+            sol.z_box, sol.z, sol.y = lam[:0], lam[:n_ineq], lam[n_ineq:]
+        elif solver == "proxqp" and proxqp is not None:
+            res = proxqp.dense.solve(
+                P,
+                q,
+                M[n_ineq:],
+                bound[n_ineq:],
+                M[:n_ineq],
+                _lower("proxqp", n_ineq),
+                bound[:n_ineq],
+                verbose=False,
+                **DEFAULT_SETTINGS["proxqp"],
+            )
+            if res.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
+                return None
+            sol = Solution(None)
+            sol.extras = {"info": res.info}
+            sol.x, sol.y, sol.z = res.x, res.y, res.z
+            x = res.x
+        else:
+            return None
+    except Exception:  # noqa: BLE001 - the caller's full path reports the backend's error
+        return None
+    sol.found = True
+    if not np.isfinite(x).all():
+        return None
+    r = M @ x - bound
+    viol = float(r[:n_ineq].max()) if n_ineq else 0.0
+    if m > n_ineq:
+        viol = max(viol, float(np.abs(r[n_ineq:]).max()))
+    if viol > feasibility_tol:
+        return None
+    return sol
 
 
 def referee(solver: str) -> str | None:

@@ -17,7 +17,13 @@ import pinocchio as pin
 from qpsolvers import Problem, Solution
 
 from athlete_opt.errors import InvalidInput
-from athlete_opt.qp import QPOutcome, check_solver, confirm_failure, solve_qp_problem
+from athlete_opt.qp import (
+    QPOutcome,
+    check_solver,
+    confirm_failure,
+    solve_qp_problem,
+    solve_stacked,
+)
 from athlete_opt.stability.problem import DEFAULT_MU, MAX_FACETS, ContactForceProblem
 from athlete_opt.status import Status
 
@@ -159,6 +165,7 @@ class _RobotIds:
         self.inv_lim = 1.0 / self.lim if self.lim_ok else np.zeros_like(self.lim)
         self.weight = robot.mass * float(np.linalg.norm(robot.model.gravity.linear))
         self._legs: dict[tuple[int, ...], tuple[np.ndarray, ...]] = {}
+        self._gather: dict[tuple[int, ...], tuple] = {}
         # columns of the joints supporting each foot frame (the base and that leg's joints)
         model = robot.model
         self.support = np.zeros((_N_LEGS, model.nv))
@@ -186,6 +193,32 @@ class _RobotIds:
                 np.arange(k),
             )
             self._legs[legs] = hit
+        return hit
+
+    def gather(self, legs: tuple[int, ...]) -> tuple:
+        """Where the foot Jacobian entries of a contact set live (made once per set).
+
+        Returns:
+            The foot frames, the number ``M`` of (foot, supporting column) pairs, the index
+            arrays of :func:`_point_jacobians` over those pairs followed by the ``k`` (foot,
+            wheel column) pairs, and the flat indices ``(3, M)`` / ``(3, k)`` of both sets in
+            the ``(nv, 3k)`` matrix ``J^T``.
+        """
+        hit = self._gather.get(legs)
+        if hit is None:
+            k = len(legs)
+            pos, col = np.nonzero(self.support[list(legs)])
+            wheel = self.wheel_v[list(legs)]
+            at = np.concatenate([pos, np.arange(k)])
+            cols = np.concatenate([col, wheel])[None, :]
+            xyz = np.arange(3)[:, None]
+            # v + (w_a p_a - w_b p_b): (a, b) = (y, z), (z, x), (x, y) for the x, y, z rows
+            a_idx, b_idx = np.array([[1], [2], [0]]), np.array([[2], [0], [1]])
+            index = (cols, xyz, 3 + a_idx, 3 + b_idx, (b_idx, at[None, :]), (a_idx, at[None, :]))
+            flat = cols * (3 * k) + 3 * at[None, :] + xyz
+            m = pos.shape[0]
+            hit = ([self.foot_frame[i] for i in legs], m, index, flat[:, :m], flat[:, m:])
+            self._gather[legs] = hit
         return hit
 
     @classmethod
@@ -285,6 +318,29 @@ def _pyramid(n: np.ndarray, mu: float, facets: int) -> np.ndarray:
     return _pyramids(n[None, :], np.array([mu]), facets)[0]
 
 
+#: ``P, q`` of the min-max QP per (variables, regularization) (never written).
+_MIN_MAX_COST: dict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = {}
+#: Backends :func:`~athlete_opt.qp.solve_stacked` calls directly.
+_STACKED = frozenset(("daqp", "proxqp"))
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """A read-only view of a shared array."""
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
+def _point_jacobians(jj: np.ndarray, pt: np.ndarray, gather: tuple) -> np.ndarray:
+    """``v_c + w_c x p_i`` ``(3, M)`` of the joint Jacobian columns and points of ``gather``.
+
+    ``jj``: ``(6, nv)`` joint Jacobians (linear rows first); ``pt``: ``(3, k)`` points.
+    """
+    cols, rv, ra, rb, pa, pb = gather
+    v = jj[rv, cols]
+    return v + (jj[ra, cols] * pt[pa] - jj[rb, cols] * pt[pb])
+
+
 class _ForceQP:
     """Matrices of the contact-force QP in the scaled variable ``x = f / F0``."""
 
@@ -318,21 +374,16 @@ class _ForceQP:
         # over the joints supporting the foot frame; for the wheel column (not supporting the
         # fork-fixed foot frame) the same expression is the brake lever a_w x (p - o_w).
         jj = data.J  # (6, nv) world-frame joint Jacobians
-        p = np.array([data.oMf[ids.foot_frame[i]].translation for i in legs])  # (k, 3)
-        vx, vy, vz, wx, wy, wz = jj
-        px, py, pz = p[:, 0:1], p[:, 1:2], p[:, 2:3]
-        lin = np.empty((k, nv, 3))
-        lin[:, :, 0] = vx + (wy * pz - wz * py)
-        lin[:, :, 1] = vy + (wz * px - wx * pz)
-        lin[:, :, 2] = vz + (wx * py - wy * px)
-        support, wheel_rows, cols, rows = ids.of_legs(legs)
-        levers = lin[rows, wheel_rows[:, 0]]  # (k, 3)
-        lin *= support
-        jt = lin.transpose(1, 0, 2).reshape(nv, 3 * k)  # tau = g - jt f
-        self.jt = jt
+        frames, m, index, flat, flat_w = ids.gather(legs)
+        omf = data.oMf
+        pt = np.array([omf[f].translation for f in frames]).T  # (3, k)
+        vals = _point_jacobians(jj, pt, index)
+        jt = np.zeros((nv, 3 * k))  # tau = g - jt f (only the supporting columns are non-zero)
+        jt.flat[flat] = vals[:, :m]
         jw = jt.copy()  # with the locked-wheel brake rows
+        jw.flat[flat_w] = vals[:, m:]
+        self.jt = jt
         self.wheel_v = ids.wheel_v
-        jw[wheel_rows, cols] = levers
         self.jw = jw
         self.rows = ids.rows
         self.lim = ids.lim
@@ -391,6 +442,44 @@ class _ForceQP:
         A[:, :n] = self.A_eq
         A[:, n] = 0.0
         return Problem(P, qv, G, h, A, self.b_eq)
+
+    def min_max_stacked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+        """:meth:`min_max_problem` as ``P, q`` and the stacked rows ``[G; A]``, ``[h; b]``.
+
+        The same numbers (the inequality rows first, then the 6 equilibrium rows), in the
+        layout :func:`~athlete_opt.qp.solve_stacked` passes to the backend; also the number
+        of inequality rows.
+        """
+        n = 3 * self.k
+        key = (n, self.reg)
+        hit = _MIN_MAX_COST.get(key)
+        if hit is None:
+            P = np.zeros((n + 1, n + 1))
+            P.flat[:: n + 2] = 2.0 * self.reg
+            P[n, n] = 2.0e-6
+            qv = np.zeros(n + 1)
+            qv[n] = 1.0
+            hit = _MIN_MAX_COST[key] = (P, qv)  # private: results get read-only views
+        m = self.B.shape[0]
+        nf = self.G_fric.shape[0]
+        r0 = nf + self.k
+        r1 = r0 + 2 * m
+        M = np.empty((r1 + 6, n + 1))
+        M[:nf, :n] = self.G_fric
+        M[nf:r0, :n] = self.G_norm
+        M[:r0, n] = 0.0
+        np.negative(self.B, out=M[r0 : r0 + m, :n])
+        M[r0 + m : r1, :n] = self.B
+        M[r0:r1, n] = -1.0
+        M[r1:, :n] = self.A_eq
+        M[r1:, n] = 0.0
+        bound = np.empty(r1 + 6)
+        bound[:nf] = 0.0
+        bound[nf:r0] = self.h_norm
+        np.negative(self.a, out=bound[r0 : r0 + m])
+        bound[r0 + m : r1] = self.a
+        bound[r1:] = self.b_eq
+        return hit[0], hit[1], M, bound, r1
 
     def forces(self, x: np.ndarray) -> np.ndarray:
         f = np.zeros((_N_LEGS, 3))
@@ -571,6 +660,47 @@ def _solve(
             message="no foot is in contact: nothing can balance gravity",
         )
     built = _ForceQP(robot, stance, qq, legs, mus, pb.min_normal, pb.facets, pb.regularization)
+    if qp is None and objective == "min_max" and solver in _STACKED:
+        # the min-max QP in the backend's own stacked layout, solved directly; anything but a
+        # clean solve goes the full way below (same problem, same backend: the same answer)
+        P, qv, M, bound, n_ineq = built.min_max_stacked()
+        build_time = time.perf_counter() - t_build
+        t0 = time.perf_counter()
+        sol = solve_stacked(solver, P, qv, M, bound, n_ineq)
+        if sol is not None:
+            solve_time = time.perf_counter() - t0
+            sol.problem = Problem(
+                _read_only(P),
+                _read_only(qv),
+                M[:n_ineq],
+                bound[:n_ineq],
+                M[n_ineq:],
+                bound[n_ineq:],
+            )
+            forces = built.forces(sol.x)
+            tau, wheel, util, umax, worst, res = _evaluate(robot, built, forces)
+            r = ForceResult(
+                Status.OK,
+                forces,
+                tau,
+                wheel,
+                util,
+                umax,
+                worst,
+                res,
+                mus,
+                stance.contacts.copy(),
+                sol.problem,
+                sol,
+                force_scale=built.f0,
+                solver=solver,
+                build_time=build_time,
+                solve_time=solve_time,
+            )
+            if umax > 1.0 + 1e-6:
+                r.status = Status.TORQUE_LIMIT
+                r.message = _torque_message(r)
+            return r
     problem = built.torque_problem() if objective == "quadratic" else built.min_max_problem()
     build_time = time.perf_counter() - t_build
     # proxqp: detect infeasibility fast on the first solve (the torque rows are the usual cause);
