@@ -189,6 +189,18 @@ def _solve_daqp(problem: Problem, initvals: np.ndarray | None, kw: dict[str, Any
     mineq = G.shape[0] if G is not None else 0
     ms = ub.size if ub is not None else (lb.size if lb is not None else 0)
     mtot = ms + mineq + meq
+    if not ms and mineq and meq:  # the usual case: the same arrays, from cached parts
+        x, obj, exitflag, info = daqp.solve(
+            H,
+            f,
+            np.vstack([G, A]),  # C-contiguous
+            np.concatenate([h, b]),
+            _lower("daqp", mtot),
+            _sense(mtot, mineq),
+            primal_start=initvals,
+            **kw,
+        )
+        return _daqp_solution(problem, x, obj, exitflag, info, ms, mineq)
     bupper = np.empty(mtot)
     blower = np.full(mtot, -1e30)
     if ms:
@@ -212,6 +224,19 @@ def _solve_daqp(problem: Problem, initvals: np.ndarray | None, kw: dict[str, Any
     x, obj, exitflag, info = daqp.solve(
         H, f, np.ascontiguousarray(a_tot), bupper, blower, sense, primal_start=initvals, **kw
     )
+    return _daqp_solution(problem, x, obj, exitflag, info, ms, mineq)
+
+
+def _daqp_solution(
+    problem: Problem | None,
+    x: np.ndarray,
+    obj: float,
+    exitflag: int,
+    info: dict,
+    ms: int,
+    mineq: int,
+) -> Solution:
+    """The ``qpsolvers.Solution`` of a daqp call (``ms`` box rows, then ``mineq`` one-sided)."""
     sol = Solution(problem)
     sol.found = exitflag > 0
     sol.extras = {"exitflag": int(exitflag)}
@@ -403,11 +428,7 @@ def solve_stacked(
             )
             if exitflag <= 0:
                 return None
-            lam = info["lam"]
-            sol = Solution(None)
-            sol.extras = {"exitflag": int(exitflag)}
-            sol.x, sol.obj = x, obj
-            sol.z_box, sol.z, sol.y = lam[:0], lam[:n_ineq], lam[n_ineq:]
+            sol = _daqp_solution(None, x, obj, exitflag, info, 0, n_ineq)
         elif solver == "proxqp" and proxqp is not None:
             res = proxqp.dense.solve(
                 P,

@@ -84,3 +84,27 @@ def test_stability_qp_is_an_alias_and_names_are_checked():
     assert ao.stability.qp.solve_qp_problem is ao.qp.solve_qp_problem
     with pytest.raises(UnknownName, match="daqp"):
         solve_qp_problem(random_qp(0), "gurobi-not-here")
+
+
+@pytest.mark.parametrize("solver", DIRECT)
+@pytest.mark.parametrize("seed", range(4))
+def test_stacked_solve_is_the_problem_solve_and_leaves_its_inputs(solver, seed):
+    from athlete_opt.qp import solve_stacked
+
+    prob = random_qp(seed, box=False, eq=True)
+    M = np.vstack([prob.G, prob.A])
+    bound = np.concatenate([prob.h, prob.b])
+    before = [a.copy() for a in (prob.P, prob.q, M, bound)]
+    sol = solve_stacked(solver, prob.P, prob.q, M, bound, prob.G.shape[0])
+    assert sol is not None and sol.found
+    ref = qpsolvers.solve_problem(prob, solver="clarabel")
+    assert np.allclose(sol.x, ref.x, atol=1e-6)
+    assert kkt_residual(prob, sol.x) < 1e-6
+    for a, b in zip(before, (prob.P, prob.q, M, bound), strict=True):
+        assert np.array_equal(a, b)  # the backend read its buffers only
+    # an infeasible stack is not solved here (the caller's full path reports why)
+    bad, M_bad = bound.copy(), M.copy()
+    M_bad[:2] = 0.0
+    M_bad[0, 0], M_bad[1, 0] = 1.0, -1.0  # x0 <= -1 and x0 >= 1
+    bad[:2] = -1.0
+    assert solve_stacked(solver, prob.P, prob.q, M_bad, bad, prob.G.shape[0]) is None

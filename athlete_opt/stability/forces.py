@@ -493,10 +493,13 @@ def _joint_names(robot: AthleteModel) -> list[str]:
 
 
 def _evaluate(
-    robot: AthleteModel, built: _ForceQP, forces: np.ndarray
+    robot: AthleteModel, built: _ForceQP, forces: np.ndarray, x: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, str, float]:
-    """tau, wheel torque, utilisation, max utilisation, worst joint, residual of ``forces``."""
-    fv = forces[list(built.legs)].ravel()
+    """tau, wheel torque, utilisation, max utilisation, worst joint, residual of ``forces``.
+
+    ``x``: the scaled QP solution ``forces`` come from (the same products, no gather).
+    """
+    fv = forces[list(built.legs)].ravel() if x is None else built.f0 * x[: 3 * built.k]
     tau = built.g - built.jt @ fv
     full = built.g - built.jw @ fv
     wheel = full[built.wheel_v]
@@ -660,6 +663,7 @@ def _solve(
             message="no foot is in contact: nothing can balance gravity",
         )
     built = _ForceQP(robot, stance, qq, legs, mus, pb.min_normal, pb.facets, pb.regularization)
+    out = None
     if qp is None and objective == "min_max" and solver in _STACKED:
         # the min-max QP in the backend's own stacked layout, solved directly; anything but a
         # clean solve goes the full way below (same problem, same backend: the same answer)
@@ -668,8 +672,8 @@ def _solve(
         t0 = time.perf_counter()
         sol = solve_stacked(solver, P, qv, M, bound, n_ineq)
         if sol is not None:
-            solve_time = time.perf_counter() - t0
-            sol.problem = Problem(
+            dt = time.perf_counter() - t0
+            problem = sol.problem = Problem(
                 _read_only(P),
                 _read_only(qv),
                 M[:n_ineq],
@@ -677,41 +681,11 @@ def _solve(
                 M[n_ineq:],
                 bound[n_ineq:],
             )
-            forces = built.forces(sol.x)
-            tau, wheel, util, umax, worst, res = _evaluate(robot, built, forces)
-            r = ForceResult(
-                Status.OK,
-                forces,
-                tau,
-                wheel,
-                util,
-                umax,
-                worst,
-                res,
-                mus,
-                stance.contacts.copy(),
-                sol.problem,
-                sol,
-                force_scale=built.f0,
-                solver=solver,
-                build_time=build_time,
-                solve_time=solve_time,
-            )
-            if umax > 1.0 + 1e-6:
-                r.status = Status.TORQUE_LIMIT
-                r.message = _torque_message(r)
-            return r
-    problem = built.torque_problem() if objective == "quadratic" else built.min_max_problem()
-    build_time = time.perf_counter() - t_build
-    # proxqp: detect infeasibility fast on the first solve (the torque rows are the usual cause);
-    # a false "infeasible" is caught below when the min-max QP finds the limits feasible.
-    fast = {"primal_infeasibility_solving": False} if solver == "proxqp" else None
-    if qp is not None and objective == "min_max":
-        out = qp(problem)
-    else:
-        out = solve_qp_problem(problem, solver, settings=fast if objective == "quadratic" else None)
-    if objective == "min_max":
-        out = confirm_failure(problem, solver, out)
+            out = QPOutcome(sol, Status.OK, "", dt)
+    if out is None:
+        problem = built.torque_problem() if objective == "quadratic" else built.min_max_problem()
+        build_time = time.perf_counter() - t_build
+        out = _first_solve(problem, solver, objective, qp)
     solve_time = out.solve_time
     relaxed_problem = relaxed_solution = None
 
@@ -724,7 +698,7 @@ def _solve(
             umax, worst, res = math.nan, "", float(np.max(np.abs(tau[:6])))
         else:
             forces = built.forces(x)
-            tau, wheel, util, umax, worst, res = _evaluate(robot, built, forces)
+            tau, wheel, util, umax, worst, res = _evaluate(robot, built, forces, x)
         return ForceResult(
             status,
             forces,
@@ -789,6 +763,25 @@ def _solve(
     if rel.status is Status.INFEASIBLE:
         return result(Status.UNSTABLE, None, _unstable_message(legs, mus, rel.message))
     return result(rel.status, None, rel.message)
+
+
+def _first_solve(
+    problem: Problem,
+    solver: str,
+    objective: str,
+    qp: Callable[[Problem], QPOutcome] | None,
+) -> QPOutcome:
+    """The first solve of the contact-force QP (a min-max failure confirmed by the referee)."""
+    # proxqp: detect infeasibility fast on the first solve (the torque rows are the usual cause);
+    # a false "infeasible" is caught later when the min-max QP finds the limits feasible.
+    fast = {"primal_infeasibility_solving": False} if solver == "proxqp" else None
+    if qp is not None and objective == "min_max":
+        out = qp(problem)
+    else:
+        out = solve_qp_problem(problem, solver, settings=fast if objective == "quadratic" else None)
+    if objective == "min_max":
+        out = confirm_failure(problem, solver, out)
+    return out
 
 
 def _torque_message(r: ForceResult) -> str:
