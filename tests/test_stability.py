@@ -303,6 +303,14 @@ def test_problem_is_kept_and_can_be_resolved(robot, nominal):
     out = solve_qp_problem(prob, BACKENDS[-1])
     assert out.status is ao.Status.OK
     np.testing.assert_allclose(out.solution.x[:-1] * fr.force_scale, fr.forces.ravel(), atol=0.5)
+    # the kept problem of the direct (stacked) path goes through qpsolvers' own wrappers too
+    for solver in [s for s in ("daqp", "proxqp") if s in qpsolvers.available_solvers]:
+        fs = contact_forces(robot, nominal, solver=solver)
+        sol = qpsolvers.solve_problem(fs.problem, solver=solver)
+        assert sol.found
+        np.testing.assert_allclose(sol.x[:-1] * fs.force_scale, fs.forces.ravel(), atol=0.5)
+        again = contact_forces(robot, nominal, solver=solver)  # shared parts left intact
+        np.testing.assert_array_equal(again.forces, fs.forces)
 
 
 def test_bad_inputs(robot, nominal):

@@ -318,17 +318,10 @@ def _pyramid(n: np.ndarray, mu: float, facets: int) -> np.ndarray:
     return _pyramids(n[None, :], np.array([mu]), facets)[0]
 
 
-#: ``P, q`` of the min-max QP per (variables, regularization) (never written).
+#: ``P, q`` of the min-max QP per (variables, regularization) (private: handed out as copies).
 _MIN_MAX_COST: dict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = {}
 #: Backends :func:`~athlete_opt.qp.solve_stacked` calls directly.
 _STACKED = frozenset(("daqp", "proxqp"))
-
-
-def _read_only(a: np.ndarray) -> np.ndarray:
-    """A read-only view of a shared array."""
-    v = a.view()
-    v.flags.writeable = False
-    return v
 
 
 def _point_jacobians(jj: np.ndarray, pt: np.ndarray, gather: tuple) -> np.ndarray:
@@ -459,7 +452,7 @@ class _ForceQP:
             P[n, n] = 2.0e-6
             qv = np.zeros(n + 1)
             qv[n] = 1.0
-            hit = _MIN_MAX_COST[key] = (P, qv)  # private: results get read-only views
+            hit = _MIN_MAX_COST[key] = (P, qv)
         m = self.B.shape[0]
         nf = self.G_fric.shape[0]
         r0 = nf + self.k
@@ -479,7 +472,8 @@ class _ForceQP:
         np.negative(self.a, out=bound[r0 : r0 + m])
         bound[r0 + m : r1] = self.a
         bound[r1:] = self.b_eq
-        return hit[0], hit[1], M, bound, r1
+        # copies: the problem is handed out (and qpsolvers' daqp wants writable arrays)
+        return hit[0].copy(), hit[1].copy(), M, bound, r1
 
     def forces(self, x: np.ndarray) -> np.ndarray:
         f = np.zeros((_N_LEGS, 3))
@@ -674,8 +668,8 @@ def _solve(
         if sol is not None:
             dt = time.perf_counter() - t0
             problem = sol.problem = Problem(
-                _read_only(P),
-                _read_only(qv),
+                P,
+                qv,
                 M[:n_ineq],
                 bound[:n_ineq],
                 M[n_ineq:],
