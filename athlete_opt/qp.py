@@ -58,6 +58,7 @@ __all__ = [
     "confirmed",
     "constraint_violation",
     "solve_qp_problem",
+    "solve_stacked",
 ]
 
 #: Tolerances passed to each backend unless overridden.
@@ -116,15 +117,16 @@ def constraint_violation(problem: Problem, x: np.ndarray) -> float:
     """Largest violation of ``problem``'s constraints at ``x``: ``max(Gx - h, |Ax - b|, box)``."""
     x = np.asarray(x, dtype=float)
     v = 0.0
-    if problem.G is not None and problem.G.shape[0]:
-        v = max(v, float(np.max(problem.G @ x - problem.h)))
-    if problem.A is not None and problem.A.shape[0]:
-        v = max(v, float(np.max(np.abs(problem.A @ x - problem.b))))
+    G, A = problem.G, problem.A
+    if G is not None and G.shape[0]:
+        v = max(v, float((G @ x - problem.h).max()))
+    if A is not None and A.shape[0]:
+        v = max(v, float(np.abs(A @ x - problem.b).max()))
     if problem.lb is not None:
-        v = max(v, float(np.max(problem.lb - x)))
+        v = max(v, float((problem.lb - x).max()))
     if problem.ub is not None:
-        v = max(v, float(np.max(x - problem.ub)))
-    return max(v, 0.0)
+        v = max(v, float((x - problem.ub).max()))
+    return v
 
 
 def _failure_status(solver: str, solution: Solution) -> tuple[Status, str]:
@@ -157,18 +159,23 @@ def _closest_is_feasible(problem: Problem, sol: Solution, tol: float) -> bool:
     return constraint_violation(problem, sol.x) <= tol
 
 
+_MATRICES = ("P", "G", "A")
+
+
 def _dense(problem: Problem) -> tuple:
     """``P, q, G, h, A, b, lb, ub`` as float arrays (None where absent)."""
     out = []
     for name in ("P", "q", "G", "h", "A", "b", "lb", "ub"):
         v = getattr(problem, name)
         if v is not None:
-            if hasattr(v, "toarray"):
-                v = v.toarray()
-            v = np.asarray(v, dtype=float)
-            if name in ("G", "A") and v.ndim == 1:
-                v = v.reshape(1, -1)
-            elif name in ("q", "h", "b", "lb", "ub"):
+            if type(v) is not np.ndarray or v.dtype != np.float64:
+                if hasattr(v, "toarray"):
+                    v = v.toarray()
+                v = np.asarray(v, dtype=float)
+            if name in _MATRICES:
+                if v.ndim == 1:
+                    v = v.reshape(1, -1)
+            elif v.ndim != 1:
                 v = v.reshape(-1)
         out.append(v)
     return tuple(out)
@@ -182,6 +189,18 @@ def _solve_daqp(problem: Problem, initvals: np.ndarray | None, kw: dict[str, Any
     mineq = G.shape[0] if G is not None else 0
     ms = ub.size if ub is not None else (lb.size if lb is not None else 0)
     mtot = ms + mineq + meq
+    if not ms and mineq and meq:  # the usual case: the same arrays, from cached parts
+        x, obj, exitflag, info = daqp.solve(
+            H,
+            f,
+            np.vstack([G, A]),  # C-contiguous
+            np.concatenate([h, b]),
+            _lower("daqp", mtot),
+            _sense(mtot, mineq),
+            primal_start=initvals,
+            **kw,
+        )
+        return _daqp_solution(problem, x, obj, exitflag, info, ms, mineq)
     bupper = np.empty(mtot)
     blower = np.full(mtot, -1e30)
     if ms:
@@ -205,6 +224,19 @@ def _solve_daqp(problem: Problem, initvals: np.ndarray | None, kw: dict[str, Any
     x, obj, exitflag, info = daqp.solve(
         H, f, np.ascontiguousarray(a_tot), bupper, blower, sense, primal_start=initvals, **kw
     )
+    return _daqp_solution(problem, x, obj, exitflag, info, ms, mineq)
+
+
+def _daqp_solution(
+    problem: Problem | None,
+    x: np.ndarray,
+    obj: float,
+    exitflag: int,
+    info: dict,
+    ms: int,
+    mineq: int,
+) -> Solution:
+    """The ``qpsolvers.Solution`` of a daqp call (``ms`` box rows, then ``mineq`` one-sided)."""
     sol = Solution(problem)
     sol.found = exitflag > 0
     sol.extras = {"exitflag": int(exitflag)}
@@ -245,12 +277,17 @@ def _solve_proxqp(problem: Problem, initvals: np.ndarray | None, kw: dict[str, A
     return sol
 
 
+#: Settings of a backend without defaults (never mutated).
+_NO_SETTINGS: dict[str, Any] = {}
+
 #: Backends called directly (qpsolvers' conversions cost more than these small QPs).
 _DIRECT: dict[str, Any] = {}
 if daqp is not None:
     _DIRECT["daqp"] = _solve_daqp
 if proxqp is not None:
     _DIRECT["proxqp"] = _solve_proxqp
+#: Direct backends known to be installed (others go through check_solver on every call).
+_CHECKED = frozenset(s for s in _DIRECT if s in qpsolvers.available_solvers)
 
 
 def solve_qp_problem(
@@ -276,8 +313,9 @@ def solve_qp_problem(
     Raises:
         UnknownName: ``solver`` is not installed.
     """
-    check_solver(solver)
-    kw = DEFAULT_SETTINGS.get(solver, {})
+    if solver not in _CHECKED:
+        check_solver(solver)
+    kw = DEFAULT_SETTINGS.get(solver, _NO_SETTINGS)
     if settings:
         kw = {**kw, **settings}
     t0 = time.perf_counter()
@@ -294,11 +332,10 @@ def solve_qp_problem(
         sol = Solution(problem)
         sol.found = False
         return QPOutcome(sol, Status.SOLVER_ERROR, f"{solver} failed: {exc}", dt, np.inf)
-    info = (sol.extras or {}).get("info")
     if (
         not sol.found
         and solver == "proxqp"
-        and info is not None
+        and (info := (sol.extras or {}).get("info")) is not None
         and "PRIMAL_INFEASIBLE" in str(info.status)
         and "primal_infeasibility_solving" not in (settings or {})
     ):
@@ -311,7 +348,7 @@ def solve_qp_problem(
     dt = time.perf_counter() - t0
     if not sol.found and solver == "proxqp" and _closest_is_feasible(problem, sol, feasibility_tol):
         sol.found = True  # feasible after all (see the module notes)
-    if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
+    if not sol.found or sol.x is None or not np.isfinite(sol.x).all():
         sol.found = False
         status, msg = _failure_status(solver, sol)
         return QPOutcome(sol, status, msg, dt, np.inf)
@@ -327,6 +364,103 @@ def solve_qp_problem(
             viol,
         )
     return QPOutcome(sol, Status.OK, "", dt, viol)
+
+
+#: Lower bounds of ``n`` one-sided rows (private: never handed out; the backends do not write).
+_NEG_INF: dict[tuple[str, int], np.ndarray] = {}
+
+
+def _lower(kind: str, n: int) -> np.ndarray:
+    hit = _NEG_INF.get((kind, n))
+    if hit is None:
+        hit = np.full(n, -1e30 if kind == "daqp" else -np.inf)
+        _NEG_INF[(kind, n)] = hit
+    return hit
+
+
+_SENSE: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _sense(m: int, n_ineq: int) -> np.ndarray:
+    """Constraint types for daqp: ``n_ineq`` one-sided rows, then equalities (a fresh copy)."""
+    hit = _SENSE.get((m, n_ineq))
+    if hit is None:
+        hit = np.zeros(m, dtype=np.intc)
+        hit[n_ineq:] = 5
+        _SENSE[(m, n_ineq)] = hit
+    return hit.copy()
+
+
+def solve_stacked(
+    solver: str,
+    P: np.ndarray,
+    q: np.ndarray,
+    M: np.ndarray,
+    bound: np.ndarray,
+    n_ineq: int,
+    feasibility_tol: float = 1e-6,
+) -> Solution | None:
+    """A QP built internally, solved by a direct daqp / proxqp call when that succeeds cleanly.
+
+    The problem is ``min 1/2 x'Px + q'x  s.t.  M[:n_ineq] x <= bound[:n_ineq],
+    M[n_ineq:] x = bound[n_ineq:]`` with float C-contiguous arrays (no conversion, no check).
+    The backend gets exactly the arguments :func:`solve_qp_problem` would pass it for the
+    ``qpsolvers.Problem`` of these blocks (same default settings), so the answer is the same.
+
+    Returns:
+        The solution (``problem`` unset: the caller builds it if it keeps one) when the backend
+        reports solved with a finite point within ``feasibility_tol`` of the constraints; None
+        otherwise (any failure, or a backend without a direct call): the caller then solves
+        the ``Problem`` with :func:`solve_qp_problem`, which handles every failure mode.
+    """
+    m = bound.shape[0]
+    try:
+        if solver == "daqp" and daqp is not None:
+            # daqp reads but does not write its buffers (which must be writable)
+            x, obj, exitflag, info = daqp.solve(
+                P if P.flags.writeable else P.copy(),
+                q if q.flags.writeable else q.copy(),
+                M,
+                bound,
+                _lower("daqp", m),
+                _sense(m, n_ineq),
+                primal_start=None,
+            )
+            if exitflag <= 0:
+                return None
+            sol = _daqp_solution(None, x, obj, exitflag, info, 0, n_ineq)
+        elif solver == "proxqp" and proxqp is not None:
+            res = proxqp.dense.solve(
+                P,
+                q,
+                M[n_ineq:],
+                bound[n_ineq:],
+                M[:n_ineq],
+                _lower("proxqp", n_ineq),
+                bound[:n_ineq],
+                verbose=False,
+                **DEFAULT_SETTINGS["proxqp"],
+            )
+            if res.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
+                return None
+            sol = Solution(None)
+            sol.extras = {"info": res.info}
+            sol.x, sol.y, sol.z = res.x, res.y, res.z
+            x = res.x
+        else:
+            return None
+    except Exception:  # noqa: BLE001 - the caller's full path reports the backend's error
+        return None
+    sol.found = True
+    if not np.isfinite(x).all():
+        return None
+    r = M @ x - bound
+    viol = float(r[:n_ineq].max()) if n_ineq else 0.0
+    if m > n_ineq:
+        viol = max(viol, float(np.abs(r[n_ineq:]).max()))
+    if viol > feasibility_tol:
+        return None
+    return sol
 
 
 def referee(solver: str) -> str | None:

@@ -23,10 +23,14 @@ One QP per region near the leg, decision variable the foot position ``p = (x, y,
 (``p_nom``: the leg's nominal foothold for the current chassis pose, lifted onto the region's
 plane, ``w = pull``; the isotropic pull keeps the QP well conditioned). The region's
 feasible polygon ``X ∩ R ∩ D ∩ S`` is computed first by clipping, so a region that cannot
-contain the foot costs no solve. The optima are ranked by their objective (Algorithm 1's
-"X's": progress, less the pull, so of two footholds with equal progress the one nearer the
-nominal place comes first; with the default weak pull this is the order of progress) and
-verified in that order until ``p`` pass: the foot is put on the terrain
+contain the foot costs no solve. Regions are examined lazily: R's cheap tests (distance,
+vertices, bounding boxes) run on all of them at once, each remaining region gets a lower
+bound of its objective, and a region is clipped and solved only while its bound could still
+beat the optima handed to the verification; so the ranking below is that of solving every
+region, and the regions never needed keep the stage ``"skipped"``. The optima are ranked by
+their objective (Algorithm 1's "X's": progress, less the pull, so of two footholds with equal
+progress the one nearer the nominal place comes first; with the default weak pull this is the
+order of progress) and verified in that order until ``p`` pass: the foot is put on the terrain
 (``z = terrain.height_at(xy)``), the leg's IK must succeed, the stance after touch-down must
 keep the CoM margin (exactly, with the CoM of that stance) and be torque-feasible
 (:func:`~athlete_opt.stability.contact_forces`).
@@ -41,7 +45,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -57,11 +61,12 @@ from athlete_opt.footholds.reach import (
     reach_halfspaces,
     reach_polygon_range,
 )
-from athlete_opt.footholds.regions import Region, RegionMap
+from athlete_opt.footholds.regions import Region, RegionArrays, RegionMap
 from athlete_opt.footholds.stable import StableSet, stable_set
 from athlete_opt.qp import QPOutcome, check_solver, confirmed
-from athlete_opt.stability.forces import ForceResult, contact_forces
-from athlete_opt.stability.problem import feet_friction
+from athlete_opt.stability.forces import ForceResult, solve_contact_forces
+from athlete_opt.stability.lookup import GridLookup
+from athlete_opt.stability.problem import ContactForceProblem, feet_friction
 from athlete_opt.stability.support import support_margin
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
@@ -81,6 +86,12 @@ __all__ = [
 ]
 
 QPSolve = Callable[[Problem], QPOutcome]
+
+#: Default position of an attempt not solved (read-only, shared; solved ones get their own).
+_NAN3 = np.full(3, np.nan)
+_NAN3.flags.writeable = False
+_EMPTY2 = np.zeros((0, 2))
+_EMPTY2.flags.writeable = False
 
 #: Extra margin [m] S is built with: the CoM moves a little with the leg (verified exactly).
 _COM_ALLOWANCE = 0.02
@@ -133,7 +144,9 @@ class FootholdAttempt:
             ``"stable"`` (S cut it), ``"qp"`` (the solve failed), ``"ik"``, ``"terrain"`` (no
             height there), ``"margin"``, ``"torque"`` (failed that verification),
             ``"candidate"`` (accepted), ``"unused"`` (solved, not needed: ``p`` were accepted
-            with more progress).
+            with more progress), ``"skipped"`` (not examined: ``p`` were accepted before a
+            lower bound of its objective could beat theirs, so it was neither clipped nor
+            solved).
         feasible_polygon: ``(k, 2)`` X ∩ R ∩ D ∩ S for this region (empty if cut).
         reach_polygon: ``(m, 2)`` R at this region's heights.
         position: QP optimum ``(3,)`` (NaN if not solved).
@@ -148,7 +161,7 @@ class FootholdAttempt:
     stage: str
     feasible_polygon: np.ndarray
     reach_polygon: np.ndarray
-    position: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    position: np.ndarray = field(default_factory=lambda: _NAN3)
     progress: float = math.nan
     objective: float = math.nan
     problem: Problem | None = field(default=None, repr=False)
@@ -225,7 +238,7 @@ class FootholdResult:
 
     @property
     def problems(self) -> list[Problem]:
-        """Every QP that was built (one per region whose feasible polygon was not empty)."""
+        """Every QP built: one per examined region with a non-empty feasible polygon."""
         return [a.problem for a in self.attempts if a.problem is not None]
 
     @property
@@ -271,8 +284,14 @@ def _objective(
     direction: np.ndarray, nominal: np.ndarray, region: Region, pull: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """``P, q`` of ``-d . p_xy + pull/2 |p - p_nom|^2`` with ``p_nom`` on the region's plane."""
-    nom = np.array([nominal[0], nominal[1], region.height(nominal)])
-    return pull * np.eye(3), -np.array([direction[0], direction[1], 0.0]) - pull * nom
+    a, b, c = region.plane.tolist()
+    nx, ny = float(nominal[0]), float(nominal[1])
+    nz = a * nx + b * ny + c  # region.height(nominal)
+    P = np.zeros((3, 3))
+    P[0, 0] = P[1, 1] = P[2, 2] = pull
+    return P, np.array(
+        [-float(direction[0]) - pull * nx, -float(direction[1]) - pull * ny, -pull * nz]
+    )
 
 
 def _region_qp(
@@ -319,10 +338,14 @@ def _region_qp(
         rows_b.append(stable.b)
     rows = sum(r.shape[0] for r in rows_a)
     G = np.zeros((rows, 3))
-    G[:, :2] = np.concatenate(rows_a)
-    h = np.concatenate(rows_b)
+    h = np.empty(rows)
+    r0 = 0
+    for ra, rb in zip(rows_a, rows_b, strict=True):
+        G[r0 : r0 + ra.shape[0], :2] = ra
+        h[r0 : r0 + ra.shape[0]] = rb
+        r0 += ra.shape[0]
     P, q = _objective(direction, nominal, region, pull)
-    pa, pb, pc = region.plane
+    pa, pb, pc = region.plane.tolist()
     A = np.array([[pa, pb, -1.0]])
     b = np.array([-pc])
     return _RegionQP(Problem(P, q, G, h, A, b), poly, reach, "ok")
@@ -427,6 +450,17 @@ def build_foothold_qp(
 # ---------------------------------------------------------------------------------------------
 
 
+def _forces(
+    robot: AthleteModel,
+    stance: Stance,
+    mu: float | np.ndarray,
+    solver: str,
+    qp: QPSolve | None = None,
+) -> ForceResult:
+    """:func:`~athlete_opt.stability.contact_forces` of a stance derived from the validated one."""
+    return solve_contact_forces(ContactForceProblem.from_checked(robot, stance, mu), solver, qp=qp)
+
+
 def _swing(
     robot: AthleteModel,
     stance: Stance,
@@ -437,6 +471,7 @@ def _swing(
     feet_mu: float | np.ndarray | None,
     force_solver: str,
     max_torque: float,
+    force_qp: QPSolve | None = None,
 ) -> tuple[Stance | None, float, ForceResult | None, str]:
     """Swing stance, its margin, its forces, and why the leg cannot be lifted ('' if it can).
 
@@ -471,7 +506,7 @@ def _swing(
         )
     fr = None
     if check_torque:
-        fr = contact_forces(robot, swing, feet_mu, solver=force_solver)
+        fr = _forces(robot, swing, feet_mu, force_solver, force_qp)
         if fr.success and fr.max_utilization > max_torque:
             return (
                 swing,
@@ -495,36 +530,77 @@ def _swing(
     return swing, m5, fr, ""
 
 
-def _foothold(
-    pb: FootholdProblem, qp_solve: QPSolve, force_solver: str, t_start: float
-) -> FootholdResult:
-    """The solve of :func:`solve_foothold_problem` (``pb`` already validated)."""
-    check_solver(force_solver)
-    robot, stance, i, terrain, d = pb.robot, pb.stance, pb.leg, pb.terrain, pb.direction
-    p, margin, swing_margin, lift_height = pb.p, pb.margin, pb.swing_margin, pb.lift_height
-    min_progress, pull, mu, check_torque = pb.min_progress, pb.pull, pb.mu, pb.check_torque
-    rmap, reach_margin, max_torque = pb.regions, pb.reach_margin, pb.max_torque
+@dataclass
+class _Timing:
+    """Time spent per phase of one foothold solve [s]."""
 
+    build: float = 0.0
+    solve: float = 0.0
+    verify: float = 0.0
+
+
+@dataclass
+class _Context:
+    """What every phase of one foothold solve shares (all validated by FootholdProblem)."""
+
+    pb: FootholdProblem
+    qp_solve: QPSolve
+    force_solver: str
+    origin: np.ndarray
+    nominal: np.ndarray
+    near: list[Region]
+    others: list[int]
+    stable: StableSet
+    memo: ReachMemo
+    attempts: list[FootholdAttempt]
+    timing: _Timing
+    feet_mu: float | np.ndarray | None
+    force_qp: QPSolve | None = None
+
+
+def _foothold(
+    pb: FootholdProblem,
+    qp_solve: QPSolve,
+    force_solver: str,
+    t_start: float,
+    force_qp: QPSolve | None = None,
+) -> FootholdResult:
+    """The solve of :func:`solve_foothold_problem` (``pb`` already validated).
+
+    Four steps: the swing check (:func:`_swing`), the build (regions near the leg, R's cheap
+    cuts and a lower bound of each remaining region's QP objective), the lazy solve
+    (:func:`_ranked_optima`: regions clipped and their QPs solved in the order of the bound,
+    only as far as the verification needs) and the verification (:func:`_verify`).
+    """
+    check_solver(force_solver)
+    robot, stance, i = pb.robot, pb.stance, pb.leg
     origin = stance.feet[i, :2].copy()
     nominal = pb.nominal.copy()
-    common = dict(leg=i, stance=stance, direction=d, origin=origin, nominal=nominal, margin=margin)
-    verify_time = 0.0
+    common = dict(
+        leg=i,
+        stance=stance,
+        direction=pb.direction,
+        origin=origin,
+        nominal=nominal,
+        margin=pb.margin,
+    )
+    timing = _Timing()
     t0 = time.perf_counter()
     # friction under the feet, looked up once: the swing check and every candidate use it
-    feet_mu = feet_friction(stance, terrain, mu) if check_torque else None
+    feet_mu = feet_friction(stance, pb.terrain, pb.mu) if pb.check_torque else None
     swing, m5, fr5, why = _swing(
         robot,
         stance,
         i,
-        lift_height,
-        swing_margin,
-        check_torque,
+        pb.lift_height,
+        pb.swing_margin,
+        pb.check_torque,
         feet_mu,
         force_solver,
-        max_torque,
+        pb.max_torque,
+        force_qp,
     )
-    verify_time += time.perf_counter() - t0
-    foot_z = float(stance.feet[i, 2])
+    timing.verify += time.perf_counter() - t0
     if why:
         return FootholdResult(
             Status.NEEDS_SHIFT,
@@ -536,237 +612,380 @@ def _foothold(
             attempts=[],
             reach_polygon=np.zeros((0, 2)),
             stable=None,
-            verify_time=verify_time,
+            verify_time=timing.verify,
             total_time=time.perf_counter() - t_start,
             message=why,
             **common,
         )
-
-    # --- regions near the leg, S, and one QP per region whose feasible polygon is not empty
-    t0 = time.perf_counter()
-    g = robot.leg
-    hip = robot.hip_position(i, stance.chassis)
-    reach_r = g.hip_offset + g.thigh + g.shin
-    near = rmap.regions_near(hip[:2], reach_r)
-    others = [j for j in stance.contact_legs if j != i]
-    com_ref = stance.com  # CoM with the foot where it is now; verified exactly below
-    stable = stable_set(stance.feet[others, :2], com_ref, margin + _COM_ALLOWANCE)
-    attempts: list[FootholdAttempt] = []
-    built: list[tuple[int, _RegionQP]] = []
-    memo = ReachMemo(robot, i, stance.chassis, reach_margin)
-    outside = _outside_reach(near, hip, reach_r, memo)
-    for k, reg in enumerate(near):
-        if outside[k] is not None:  # R cuts it before any clipping
-            attempts.append(FootholdAttempt(k, "reach", np.zeros((0, 2)), outside[k]))
-            continue
-        rq = _region_qp(
-            robot,
-            stance,
-            i,
-            reg,
-            d,
-            origin,
-            nominal,
-            stable,
-            min_progress,
-            pull,
-            reach_margin,
-            memo,
-        )
-        attempts.append(FootholdAttempt(k, rq.stage, rq.feasible, rq.reach, problem=rq.problem))
-        if rq.problem is not None:
-            built.append((k, rq))
-    build_time = time.perf_counter() - t0
-
-    solve_time = 0.0
-    solved: list[tuple[float, int]] = []
-    for k, rq in built:
-        out = qp_solve(rq.problem)
-        solve_time += out.solve_time
-        att = attempts[k]
-        att.solution = out.solution
-        if out.status is not Status.OK:
-            att.stage = "qp"
-            att.message = out.message
-            continue
-        x = np.asarray(out.solution.x, dtype=float)
-        att.position = x.copy()
-        att.progress = float(d @ (x[:2] - origin))
-        att.objective = float(0.5 * x @ rq.problem.P @ x + rq.problem.q @ x)
-        att.stage = "unused"
-        solved.append((-att.objective, k))
-    solved = _rank(solved)
-
-    # --- verification, best objective (most progress, nearest the nominal) first
-    t0 = time.perf_counter()
-    candidates: list[FootholdCandidate] = []
-    order = [k for _, k in solved]
-    if order:
-        # one batch of terrain queries and IK for every optimum
-        xy = np.array([attempts[k].position[:2] for k in order])
-        z = np.atleast_1d(terrain.height_at(xy, outside="nan"))
-        targets = np.column_stack([xy, np.where(np.isfinite(z), z, 0.0)])
-        _, _, ik_ok = robot.leg_ik_batch(i, stance.chassis, targets)
-        on_map = np.isfinite(z)
-        normals = np.tile([0.0, 0.0, 1.0], (len(order), 1))
-        fric = np.full(len(order), np.nan)
-        if on_map.any():
-            normals[on_map] = terrain.normal_at(xy[on_map]).reshape(-1, 3)
-            if check_torque and mu is None:
-                fric[on_map] = terrain.friction_at(xy[on_map])
-        if check_torque and mu is None:
-            fric_feet = np.array(feet_mu, dtype=float)
-
-    def forces_after(after: Stance, foot_mu: float) -> ForceResult:
-        """contact_forces of a stance after touch-down (friction looked up once, in batch)."""
-        if mu is not None:
-            return contact_forces(robot, after, mu, solver=force_solver)
-        mus = fric_feet.copy()
-        mus[i] = foot_mu
-        return contact_forces(robot, after, mus, solver=force_solver)
-
-    for n, k in enumerate(order):
-        if len(candidates) >= p:
-            break
-        att = attempts[k]
-        if not np.isfinite(z[n]):
-            att.stage, att.message = "terrain", "terrain height unknown at the optimum"
-            continue
-        if not ik_ok[n]:
-            att.stage, att.message = "ik", "leg IK fails at the optimum on the terrain"
-            continue
-        pos = targets[n]
-        nrm = normals[n]
-        if not np.all(np.isfinite(nrm)):
-            # a known height beside unknown cells (a camera map's edge): no surface normal
-            att.stage, att.message = "terrain", "terrain normal unknown at the optimum"
-            continue
-        foot_mu = fric[n]
-        try:
-            after = stance.with_foot(i, pos, contact=True, normal=nrm)
-        except Unreachable as exc:  # pragma: no cover - ik_ok said reachable
-            att.stage, att.message = "ik", str(exc)
-            continue
-        m_after = support_margin(after)
-        if m_after < margin - 1e-9:
-            # The CoM moved with the leg: rebuild S at the CoM of this stance and retry once.
-            after2, pos2, dt, prob2, sol2 = _retry_region(
-                robot,
-                stance,
-                i,
-                near[k],
-                d,
-                origin,
-                nominal,
-                others,
-                after.com,
-                margin + (margin - m_after) + _COM_ALLOWANCE,
-                min_progress,
-                pull,
-                reach_margin,
-                qp_solve,
-                terrain,
-            )
-            solve_time += dt
-            if after2 is None or support_margin(after2) < margin - 1e-9:
-                att.stage = "margin"
-                att.message = f"margin after touch-down {m_after:.3f} m < {margin:.3f} m"
-                continue
-            after, pos = after2, pos2
-            att.problem, att.solution = prob2, sol2
-            att.position = pos.copy()
-            att.progress = float(d @ (pos[:2] - origin))
-            nrm = after.normals[i]
-            m_after = support_margin(after)
-            if check_torque and mu is None:
-                foot_mu = float(terrain.friction_at(pos[:2]))
-        fr = None
-        util = math.nan
-        if check_torque:
-            fr = forces_after(after, foot_mu)
-            util = fr.max_utilization
-            if not fr.success or util > max_torque:
-                att.stage = "torque"
-                att.message = f"{fr.status.name} (utilisation {util:.2f}): {fr.message}"
-                continue
-        att.stage = "candidate"
-        candidates.append(
-            FootholdCandidate(
-                pos.copy(),
-                after,
-                m_after,
-                att.progress,
-                k,
-                util,
-                np.asarray(nrm, float),
-                fr,
-                att.problem,
-                att.solution,
-            )
-        )
-    order_c = _rank([(c.progress, n) for n, c in enumerate(candidates)])
-    candidates = [candidates[n] for _, n in order_c]
-    verify_time += time.perf_counter() - t0
-
+    ctx, pending = _build(pb, qp_solve, force_solver, origin, nominal, timing, feet_mu)
+    ctx.force_qp = force_qp
+    candidates = _verify(ctx, _ranked_optima(ctx, pending))
     if candidates:
         best_z = float(candidates[0].position[2])
         status, message = Status.OK, ""
     else:
-        best_z = foot_z
-        status, message = _failure(attempts, near, margin)
-    reach_now = reach_polygon_range(robot, i, stance.chassis, best_z, best_z, reach_margin)
+        best_z = float(stance.feet[i, 2])
+        status, message = _failure(ctx.attempts, ctx.near, pb.margin)
+    reach_now = reach_polygon_range(robot, i, stance.chassis, best_z, best_z, pb.reach_margin)
     return FootholdResult(
         status,
         candidates,
         swing_stance=swing,
         swing_margin=m5,
         swing_forces=fr5,
-        regions=near,
-        attempts=attempts,
+        regions=ctx.near,
+        attempts=ctx.attempts,
         reach_polygon=reach_now,
-        stable=stable,
+        stable=ctx.stable,
         problem=candidates[0].problem if candidates else None,
-        build_time=build_time,
-        solve_time=solve_time,
-        verify_time=verify_time,
+        build_time=timing.build,
+        solve_time=timing.solve,
+        verify_time=timing.verify,
         total_time=time.perf_counter() - t_start,
         message=message,
         **common,
     )
 
 
-def _outside_reach(
-    near: list[Region], hip: np.ndarray, reach_r: float, memo: ReachMemo
-) -> list[np.ndarray | None]:
-    """Per region: its reach polygon if R alone empties it before any clipping, else None.
+def _build(
+    pb: FootholdProblem,
+    qp_solve: QPSolve,
+    force_solver: str,
+    origin: np.ndarray,
+    nominal: np.ndarray,
+    timing: _Timing,
+    feet_mu: float | np.ndarray | None,
+) -> tuple[_Context, list[tuple[float, int]]]:
+    """Regions near the leg, S, R's cheap cuts; ``(bound, k)`` of the regions left, sorted.
 
-    A region is cut when its bounding box is farther than ``reach_r`` from the hip (the
-    reach polygon is then ``(0, 2)``), or when every vertex lies outside one half-plane of the
-    reach polygon of its height band (what :func:`clip_polygon` finds first; an empty reach
-    polygon's row ``0 x <= -1`` cuts everything). One vectorized test per height band.
+    Every region gets its :class:`FootholdAttempt` here, as ``"skipped"`` until it is
+    examined (``"reach"`` at once when R's distance or bounding-box test cuts it).
     """
-    out: list[np.ndarray | None] = [None] * len(near)
-    bands: dict[int, tuple[tuple, list[int]]] = {}
+    t0 = time.perf_counter()
+    robot, stance, i, d = pb.robot, pb.stance, pb.leg, pb.direction
+    g = robot.leg
+    hip = robot.hip_position(i, stance.chassis)
+    reach_r = g.hip_offset + g.thigh + g.shin
+    near = pb.regions.regions_near(hip[:2], reach_r)
+    others = [j for j in stance.contact_legs if j != i]
+    # S at the CoM with the foot where it is now (+ an allowance); verified exactly below
+    stable = stable_set(stance.feet[others, :2], stance.com, pb.margin + _COM_ALLOWANCE)
+    memo = ReachMemo(robot, i, stance.chassis, pb.reach_margin)
+    attempts, pending = _screen(near, pb.regions.arrays(), hip, reach_r, memo, d, nominal, pb.pull)
+    pending.sort()
+    ctx = _Context(
+        pb,
+        qp_solve,
+        force_solver,
+        origin,
+        nominal,
+        near,
+        others,
+        stable,
+        memo,
+        attempts,
+        timing,
+        feet_mu,
+    )
+    timing.build += time.perf_counter() - t0
+    return ctx, pending
+
+
+def _examine(ctx: _Context, k: int) -> float | None:
+    """Clip region ``k`` and solve its QP; its objective (None if empty or failed)."""
+    pb, att = ctx.pb, ctx.attempts[k]
+    t0 = time.perf_counter()
+    rq = _region_qp(
+        pb.robot,
+        pb.stance,
+        pb.leg,
+        ctx.near[k],
+        pb.direction,
+        ctx.origin,
+        ctx.nominal,
+        ctx.stable,
+        pb.min_progress,
+        pb.pull,
+        pb.reach_margin,
+        ctx.memo,
+    )
+    ctx.timing.build += time.perf_counter() - t0
+    att.stage, att.feasible_polygon, att.reach_polygon = rq.stage, rq.feasible, rq.reach
+    att.problem = rq.problem
+    if rq.problem is None:
+        return None
+    out = ctx.qp_solve(rq.problem)
+    ctx.timing.solve += out.solve_time
+    att.solution = out.solution
+    if out.status is not Status.OK:
+        att.stage, att.message = "qp", out.message
+        return None
+    x = np.asarray(out.solution.x, dtype=float)
+    att.position = x.copy()
+    att.progress = float(pb.direction @ (x[:2] - ctx.origin))
+    att.objective = float(0.5 * x @ rq.problem.P @ x + rq.problem.q @ x)
+    att.stage = "unused"
+    return att.objective
+
+
+def _ranked_optima(
+    ctx: _Context, pending: list[tuple[float, int]], tol: float = 1e-6
+) -> Iterator[int]:
+    """Regions with a QP optimum, best objective first, examined only as far as needed.
+
+    The order is :func:`_rank`'s over every region (objective within ``tol`` of the best of a
+    group: a tie, broken by the region index), so the answers are those of solving every
+    region; a region is examined only when its bound (:func:`_objective_bound`) could beat
+    the best optimum not yet handed out.
+    """
+    solved: list[tuple[float, int]] = []  # (objective, k), not yet handed out
+    n = 0
+    while True:
+        while n < len(pending) and (not solved or pending[n][0] <= min(o for o, _ in solved) + tol):
+            obj = _examine(ctx, pending[n][1])
+            n += 1
+            if obj is not None:
+                solved.append((obj, pending[n - 1][1]))
+        if not solved:
+            return
+        best = min(o for o, _ in solved)
+        group = sorted(k for o, k in solved if o - best <= tol)
+        solved = [(o, k) for o, k in solved if o - best > tol]
+        yield from group
+
+
+def _verify(ctx: _Context, ranked: Iterator[int]) -> list[FootholdCandidate]:
+    """Verify the optima in ``ranked`` order until ``p`` pass; the candidates, by progress."""
+    pb = ctx.pb
+    timing = ctx.timing
+    candidates: list[FootholdCandidate] = []
+    looked: dict[int, tuple[float, np.ndarray, float]] = {}  # k -> (z, normal, friction)
+    while len(candidates) < pb.p:
+        t0 = time.perf_counter()
+        other0 = timing.build + timing.solve
+        k = next(ranked, None)  # may examine more regions (build and solve time)
+        if k is not None:
+            if k not in looked:
+                _look_up(ctx, looked)
+            cand = _verify_one(ctx, k, *looked[k])
+            if cand is not None:
+                candidates.append(cand)
+        timing.verify += time.perf_counter() - t0 - (timing.build + timing.solve - other0)
+        if k is None:
+            break
+    order_c = _rank([(c.progress, n) for n, c in enumerate(candidates)])
+    return [candidates[n] for _, n in order_c]
+
+
+def _look_up(ctx: _Context, looked: dict[int, tuple[float, np.ndarray, float]]) -> None:
+    """Terrain height, normal and friction at every solved optimum not looked up yet, batched."""
+    pb = ctx.pb
+    ks = [
+        a.region_index for a in ctx.attempts if a.stage == "unused" and a.region_index not in looked
+    ]
+    grid = GridLookup(pb.terrain)  # bitwise Terrain.height_at / normal_at / friction_at
+    want_mu = pb.check_torque and pb.mu is None
+    for k in ks:
+        x, y = ctx.attempts[k].position[:2].tolist()
+        z = grid.height(x, y)
+        if math.isfinite(z):
+            nrm = np.array(grid.normal(x, y))
+            mu = grid.friction(x, y) if want_mu else math.nan
+        else:
+            nrm, mu = np.array([0.0, 0.0, 1.0]), math.nan
+        looked[k] = (z, nrm, mu)
+
+
+def _verify_one(
+    ctx: _Context, k: int, z: float, nrm: np.ndarray, foot_mu: float
+) -> FootholdCandidate | None:
+    """Put region ``k``'s optimum on the terrain and check IK, margin and torques."""
+    pb, att = ctx.pb, ctx.attempts[k]
+    robot, stance, i = pb.robot, pb.stance, pb.leg
+    if not math.isfinite(z):
+        att.stage, att.message = "terrain", "terrain height unknown at the optimum"
+        return None
+    pos = np.array([att.position[0], att.position[1], z])
+    if not (math.isfinite(nrm[0]) and math.isfinite(nrm[1]) and math.isfinite(nrm[2])):
+        # a known height beside unknown cells (a camera map's edge): no surface normal
+        att.stage, att.message = "terrain", "terrain normal unknown at the optimum"
+        return None
+    try:
+        after = stance.with_foot(i, pos, contact=True, normal=nrm)
+    except Unreachable as exc:
+        att.stage, att.message = "ik", f"leg IK fails at the optimum on the terrain: {exc}"
+        return None
+    m_after = support_margin(after)
+    if m_after < pb.margin - 1e-9:
+        # The CoM moved with the leg: rebuild S at the CoM of this stance and retry once.
+        after2, pos2, dt, prob2, sol2 = _retry_region(
+            robot,
+            stance,
+            i,
+            ctx.near[k],
+            pb.direction,
+            ctx.origin,
+            ctx.nominal,
+            ctx.others,
+            after.com,
+            pb.margin + (pb.margin - m_after) + _COM_ALLOWANCE,
+            pb.min_progress,
+            pb.pull,
+            pb.reach_margin,
+            ctx.qp_solve,
+            pb.terrain,
+        )
+        ctx.timing.solve += dt
+        if after2 is None or support_margin(after2) < pb.margin - 1e-9:
+            att.stage = "margin"
+            att.message = f"margin after touch-down {m_after:.3f} m < {pb.margin:.3f} m"
+            return None
+        after, pos = after2, pos2
+        att.problem, att.solution = prob2, sol2
+        att.position = pos.copy()
+        att.progress = float(pb.direction @ (pos[:2] - ctx.origin))
+        nrm = after.normals[i]
+        m_after = support_margin(after)
+        if pb.check_torque and pb.mu is None:
+            foot_mu = GridLookup(pb.terrain).friction(float(pos[0]), float(pos[1]))
+    fr = None
+    util = math.nan
+    if pb.check_torque:
+        if pb.mu is not None:
+            fr = _forces(pb.robot, after, pb.mu, ctx.force_solver, ctx.force_qp)
+        else:
+            mus = np.array(ctx.feet_mu, dtype=float)
+            mus[i] = foot_mu
+            fr = _forces(pb.robot, after, mus, ctx.force_solver, ctx.force_qp)
+        util = fr.max_utilization
+        if not fr.success or util > pb.max_torque:
+            att.stage = "torque"
+            att.message = f"{fr.status.name} (utilisation {util:.2f}): {fr.message}"
+            return None
+    att.stage = "candidate"
+    return FootholdCandidate(
+        pos.copy(),
+        after,
+        m_after,
+        att.progress,
+        k,
+        util,
+        np.asarray(nrm, float),
+        fr,
+        att.problem,
+        att.solution,
+    )
+
+
+def _screen(
+    near: list[Region],
+    arrays: RegionArrays,
+    hip: np.ndarray,
+    reach_r: float,
+    memo: ReachMemo,
+    d: np.ndarray,
+    nominal: np.ndarray,
+    pull: float,
+) -> tuple[list[FootholdAttempt], list[tuple[float, int]]]:
+    r"""R's cheap cuts of every region near the leg, and a bound of the others' QP objective.
+
+    A region is cut (stage ``"reach"``, before any clipping) when its bounding box is farther
+    than ``reach_r`` from the hip (its reach polygon is then ``(0, 2)``), when every vertex
+    lies outside one half-plane of the reach polygon of its height band (what
+    :func:`clip_polygon` finds first; an empty reach polygon's row ``0 x <= -1`` cuts
+    everything), or when its bounding box misses the reach polygon's. The others are
+    ``"skipped"`` until examined, with a lower bound of their QP objective
+    ``-d . p_xy + w/2 |p - p_nom|^2 - w/2 |p_nom|^2`` (``p_nom`` on the region's plane): the
+    feasible set lies in the region and in R's box ``B``, so the objective is at least
+    ``max(min_v -d . v, min_B -d . x) + w/2 dist(p_nom_xy, B ∩ box)^2 - w/2 |p_nom|^2``
+    (``v`` the region's vertices), less a rounding allowance. One vectorized pass over all
+    regions (the reach polygons of their height bands padded to one array).
+
+    Returns:
+        The attempts (one per region, in order) and ``(bound, k)`` of the regions left.
+    """
+    n = len(near)
+    attempts: list[FootholdAttempt | None] = [None] * n
+    pending: list[tuple[float, int]] = []
+    if not n:
+        return [], pending
+    idx = np.array([r.index for r in near])
+    boxes = arrays.bbox[idx]
     hx, hy = float(hip[0]), float(hip[1])
-    for k, reg in enumerate(near):
-        x0, x1, y0, y1 = reg.bbox
-        if math.hypot(max(x0 - hx, 0.0, hx - x1), max(y0 - hy, 0.0, hy - y1)) > reach_r:
-            out[k] = np.zeros((0, 2))
-            continue
-        hit = memo.get(*reg.z_range)
-        bands.setdefault(id(hit), (hit, []))[1].append(k)
-    for (poly, a, b, _), ks in bands.values():
-        m = max(near[k].polygon.shape[0] for k in ks)
-        verts = np.empty((len(ks), m, 2))
-        for n, k in enumerate(ks):
-            v = near[k].polygon
-            verts[n, : v.shape[0]] = v
-            verts[n, v.shape[0] :] = v[0]  # pad with a vertex: the test is over all vertices
-        slack = b[None, :, None] - np.einsum("rj,kmj->krm", a, verts)
-        cut = np.all(slack < -1e-12, axis=2).any(axis=1)
-        for n in np.flatnonzero(cut):
-            out[ks[n]] = poly
-    return out
+    ex = np.maximum(np.maximum(boxes[:, 0] - hx, 0.0), hx - boxes[:, 1])
+    ey = np.maximum(np.maximum(boxes[:, 2] - hy, 0.0), hy - boxes[:, 3])
+    far = np.hypot(ex, ey) > reach_r
+    for k in np.flatnonzero(far).tolist():
+        attempts[k] = FootholdAttempt(k, "reach", _EMPTY2, np.zeros((0, 2)))
+    ks = np.flatnonzero(~far)
+    if not ks.size:
+        return attempts, pending  # type: ignore[return-value]
+    # reach polygon of each region's height band (memoized), as padded arrays per band
+    hits: dict[tuple[float, float], int] = {}
+    band_of: dict[int, int] = {}
+    bands: list[tuple] = []
+    band_l = []
+    for z_lo, z_hi in arrays.z_range[idx[ks]].tolist():
+        b_ = hits.get((z_lo, z_hi))
+        if b_ is None:
+            hit = memo.get(z_lo, z_hi)
+            b_ = band_of.get(id(hit))
+            if b_ is None:
+                b_ = band_of[id(hit)] = len(bands)
+                bands.append(hit)
+            hits[(z_lo, z_hi)] = b_
+        band_l.append(b_)
+    band = np.array(band_l, dtype=np.intp)
+    rmax = max(h[1].shape[0] for h in bands)
+    a_all = np.zeros((len(bands), rmax, 2))
+    b_all = np.ones((len(bands), rmax))  # padding rows 0 x <= 1 cut nothing
+    rboxes = np.empty((len(bands), 4))
+    empty = np.empty(len(bands), dtype=bool)
+    for n_, (poly, a, b, rbox) in enumerate(bands):
+        a_all[n_, : a.shape[0]] = a
+        b_all[n_, : b.shape[0]] = b
+        rboxes[n_] = rbox
+        empty[n_] = poly.shape[0] < 3
+    verts = arrays.vertices[idx[ks]]  # (k, M, 2), padded with a repeated vertex
+    # every vertex outside one half-plane of the band's reach polygon
+    # (a . v on plain products: bitwise einsum("krj,kmj->krm"), at a third of its cost)
+    ab = a_all[band]
+    dots = ab[:, :, 0:1] * verts[:, None, :, 0] + ab[:, :, 1:2] * verts[:, None, :, 1]
+    outside = dots - b_all[band][:, :, None] > 1e-12
+    cut = outside.all(axis=2).any(axis=1)
+    bx, rb = boxes[ks], rboxes[band]
+    miss = (
+        (bx[:, 1] < rb[:, 0])
+        | (bx[:, 0] > rb[:, 1])
+        | (bx[:, 3] < rb[:, 2])
+        | (bx[:, 2] > rb[:, 3])
+    )
+    miss |= empty[band]
+    # the objective bound (see above), for every region at once
+    dx, dy = float(d[0]), float(d[1])
+    nx, ny = float(nominal[0]), float(nominal[1])
+    bx0, bx1 = np.maximum(bx[:, 0], rb[:, 0]), np.minimum(bx[:, 1], rb[:, 1])
+    by0, by1 = np.maximum(bx[:, 2], rb[:, 2]), np.minimum(bx[:, 3], rb[:, 3])
+    lin_box = -((dx * (bx1 if dx > 0.0 else bx0)) + dy * (by1 if dy > 0.0 else by0))
+    lin_poly = -(verts[:, :, 0] * dx + verts[:, :, 1] * dy).max(axis=1)
+    qx = np.maximum(np.maximum(bx0 - nx, 0.0), nx - bx1)
+    qy = np.maximum(np.maximum(by0 - ny, 0.0), ny - by1)
+    planes = arrays.plane[idx[ks]]
+    nz = planes[:, 0] * nx + planes[:, 1] * ny + planes[:, 2]
+    lb = np.maximum(lin_box, lin_poly) + 0.5 * pull * (
+        qx * qx + qy * qy - nx * nx - ny * ny - nz * nz
+    )
+    lb -= 1e-9 * (1.0 + np.abs(lb))
+    keep = (~(cut | miss)).tolist()
+    lbl = lb.tolist()
+    for n_, k in enumerate(ks.tolist()):
+        poly = bands[band_l[n_]][0]
+        if keep[n_]:
+            attempts[k] = FootholdAttempt(k, "skipped", _EMPTY2, poly)
+            pending.append((lbl[n_], k))
+        else:
+            attempts[k] = FootholdAttempt(k, "reach", _EMPTY2, poly)
+    return attempts, pending  # type: ignore[return-value]
 
 
 def _rank(items: list[tuple[float, int]], tol: float = 1e-6) -> list[tuple[float, int]]:
@@ -815,11 +1034,12 @@ def _retry_region(
     if out.status is not Status.OK:
         return None, None, out.solve_time, rq.problem, out.solution
     xy = np.asarray(out.solution.x[:2], dtype=float)
-    z = terrain.height_at(xy, outside="nan")
+    grid = GridLookup(terrain)
+    z = grid.height(float(xy[0]), float(xy[1]))
     if not math.isfinite(z):
         return None, None, out.solve_time, rq.problem, out.solution
     pos = np.array([xy[0], xy[1], z])
-    nrm = terrain.normal_at(xy)
+    nrm = np.array(grid.normal(float(xy[0]), float(xy[1])))
     if not np.all(np.isfinite(nrm)):
         return None, None, out.solve_time, rq.problem, out.solution
     try:
@@ -947,6 +1167,7 @@ def solve_foothold_problem(
     *,
     force_solver: str | None = None,
     qp: QPSolve | None = None,
+    force_qp: QPSolve | None = None,
 ) -> FootholdResult:
     """:func:`solve_foothold` of a validated :class:`FootholdProblem`.
 
@@ -957,6 +1178,7 @@ def solve_foothold_problem(
         qp: a callable solving one ``qpsolvers.Problem`` into a
             :class:`~athlete_opt.qp.QPOutcome` instead of ``solver`` (the warm solvers pass a
             held QP); its failures are confirmed by :func:`~athlete_opt.qp.confirm_failure`.
+        force_qp: the same for the contact-force (min-max) QPs instead of ``force_solver``.
 
     Returns:
         A :class:`FootholdResult`.
@@ -969,4 +1191,4 @@ def solve_foothold_problem(
     if not isinstance(problem, FootholdProblem):
         raise InvalidInput(f"problem must be a FootholdProblem, got {type(problem).__name__}")
     check_solver(solver)
-    return _foothold(problem, confirmed(solver, qp), force_solver or solver, t_start)
+    return _foothold(problem, confirmed(solver, qp), force_solver or solver, t_start, force_qp)

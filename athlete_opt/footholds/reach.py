@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -28,6 +29,7 @@ __all__ = [
     "reach_halfspaces",
     "reach_polygon",
     "reach_polygon_range",
+    "reach_range_halfspaces",
 ]
 
 _CACHE: OrderedDict[tuple, tuple[object, np.ndarray]] = OrderedDict()
@@ -58,19 +60,7 @@ def clip_polygon(poly: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e
     pts = out.tolist()
     rows = a.tolist()
     offs = b.tolist()
-    if len(rows) * len(pts) <= _SMALL_CLIP:
-        # the foothold QPs' polygons: a few vertices against a few dozen half-planes, where
-        # plain floats beat numpy's per-call overhead several times (same tests, same order)
-        cut_rows: list[int] = []
-        for r, ((ax, ay), br) in enumerate(zip(rows, offs, strict=True)):
-            keep = [br - (ax * x + ay * y) >= -tol for x, y in pts]
-            if not all(keep):
-                if not any(keep):
-                    return np.zeros((0, 2))  # every vertex outside one half-plane
-                cut_rows.append(r)
-        if not cut_rows:
-            return _dedupe_small(pts)
-    else:
+    if len(rows) * len(pts) > _SMALL_CLIP:
         slack = b[:, None] - a @ out.T  # (r, m): >= 0 inside
         inside = slack >= -tol
         cut = np.flatnonzero(~inside.all(axis=1))
@@ -78,17 +68,22 @@ def clip_polygon(poly: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e
             return _dedupe(out)
         if not inside.any(axis=1).all():
             return np.zeros((0, 2))  # every vertex outside one half-plane
-        cut_rows = cut.tolist()
-    # Sutherland-Hodgman on plain floats (the polygons have a handful of vertices)
-    for r in cut_rows:
+        order = cut.tolist()
+    else:
+        order = range(len(rows))
+    # Sutherland-Hodgman on plain floats (the polygons have a handful of vertices): a
+    # half-plane that keeps every vertex is skipped, one that keeps none empties the polygon
+    # (a clipped polygon lies inside the original, so this is the same as testing the original
+    # vertices first)
+    for r in order:
         ax, ay = rows[r]
         br = offs[r]
         s = [br - (ax * x + ay * y) for x, y in pts]
-        keep = [v >= -tol for v in s]
-        if all(keep):
+        if min(s) >= -tol:
             continue
-        if not any(keep):
+        if max(s) < -tol:
             return np.zeros((0, 2))
+        keep = [v >= -tol for v in s]
         m = len(pts)
         nxt = []
         for k in range(m):
@@ -152,23 +147,36 @@ def reach_polygon(
         raise InvalidInput(f"foot_height must be finite, got {foot_height}")
     if not _level(chassis):
         return robot.reach_polygon(i, chassis, foot_height, margin=margin)
-    t = chassis.translation
-    rel = round((foot_height - float(t[2])) / _HEIGHT_QUANTUM)
-    key = (id(robot.model), i, rel, round(margin, 6))
-    hit = _CACHE.get(key)
-    if hit is None or hit[0] is not robot.model:
-        local = robot.reach_polygon(i, pin.SE3.Identity(), rel * _HEIGHT_QUANTUM, margin=margin)
-        hit = (robot.model, local)
-        _CACHE[key] = hit
-        if len(_CACHE) > _CACHE_SIZE:
-            _CACHE.popitem(last=False)
+    rel = round((foot_height - float(chassis.translation[2])) / _HEIGHT_QUANTUM)
+    local = _memo(
+        _CACHE,
+        (id(robot.model), i, rel, round(margin, 6)),
+        robot.model,
+        lambda: robot.reach_polygon(i, pin.SE3.Identity(), rel * _HEIGHT_QUANTUM, margin=margin),
+    )
+    return _placed(local, chassis)
+
+
+def _memo(
+    cache: OrderedDict, key: tuple, model: object, compute: Callable[[], np.ndarray]
+) -> np.ndarray:
+    """``cache[key]`` (an LRU of :data:`_CACHE_SIZE` entries for ``model``), computed if absent."""
+    hit = cache.get(key)
+    if hit is None or hit[0] is not model:
+        hit = (model, compute())
+        cache[key] = hit
+        if len(cache) > _CACHE_SIZE:
+            cache.popitem(last=False)
     else:
-        _CACHE.move_to_end(key)
-    local = hit[1]
+        cache.move_to_end(key)
+    return hit[1]
+
+
+def _placed(local: np.ndarray, chassis: pin.SE3) -> np.ndarray:
+    """A polygon of the chassis frame (level chassis) in world xy (a new array)."""
     if local.shape[0] == 0:
-        return local.copy()
-    r = chassis.rotation[:2, :2]
-    return local @ r.T + t[:2]
+        return np.zeros((0, 2))
+    return local @ chassis.rotation[:2, :2].T + chassis.translation[:2]
 
 
 def reach_polygon_range(
@@ -185,6 +193,74 @@ def reach_polygon_range(
     ``sqrt(L^2 - dz^2)`` is concave in the height, so its minimum over the interval is at an
     end; the IK check of the final answer is the arbiter.
     """
+    if _level(chassis) and math.isfinite(z_lo) and math.isfinite(z_hi):
+        # level chassis: the intersection moves rigidly with it, cached in the chassis frame
+        i = robot.leg_index(leg)
+        local = _range_local(robot, i, float(chassis.translation[2]), z_lo, z_hi, margin)[0]
+        return _placed(local, chassis)
+    return _range(robot, leg, chassis, z_lo, z_hi, margin)
+
+
+_RANGE_CACHE: OrderedDict[tuple, tuple[object, tuple]] = OrderedDict()
+
+
+def reach_range_halfspaces(
+    robot: AthleteModel,
+    leg: int,
+    chassis: pin.SE3,
+    z_lo: float,
+    z_hi: float,
+    margin: float = 0.05,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`reach_polygon_range` and its :func:`reach_halfspaces` ``(polygon, A, b)``.
+
+    For a level chassis the half-planes are cached in the chassis frame with the polygon and
+    moved rigidly (``A R^T``, ``b + A t``: the same rows up to rounding), so none are
+    recomputed per call.
+    """
+    if _level(chassis) and math.isfinite(z_lo) and math.isfinite(z_hi):
+        i = robot.leg_index(leg)
+        local, a_l, b_l = _range_local(robot, i, float(chassis.translation[2]), z_lo, z_hi, margin)
+        rt = chassis.rotation[:2, :2].T
+        t = chassis.translation[:2]
+        poly = local @ rt + t if local.shape[0] else np.zeros((0, 2))
+        a = a_l @ rt
+        return poly, a, b_l + a @ t
+    poly = reach_polygon_range(robot, leg, chassis, z_lo, z_hi, margin)
+    return (poly, *reach_halfspaces(poly))
+
+
+def _range_local(
+    robot: AthleteModel, i: int, chassis_z: float, z_lo: float, z_hi: float, margin: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Chassis-frame :func:`reach_polygon_range` and its :func:`reach_halfspaces`, cached.
+
+    The frame is that of a level chassis at height ``chassis_z`` [m]; the arrays are read-only.
+    """
+    key = (
+        id(robot.model),
+        i,
+        round((z_lo - chassis_z) / _HEIGHT_QUANTUM),
+        round((z_hi - chassis_z) / _HEIGHT_QUANTUM),
+        abs(z_hi - z_lo) < 0.5 * _HEIGHT_QUANTUM,
+        round(margin, 6),
+    )
+
+    def compute() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        local = pin.SE3(np.eye(3), np.array([0.0, 0.0, chassis_z]))
+        poly = np.array(_range(robot, i, local, z_lo, z_hi, margin), dtype=float)
+        out = (poly, *reach_halfspaces(poly))
+        for arr in out:
+            arr.flags.writeable = False
+        return out
+
+    return _memo(_RANGE_CACHE, key, robot.model, compute)
+
+
+def _range(
+    robot: AthleteModel, leg: int, chassis: pin.SE3, z_lo: float, z_hi: float, margin: float
+) -> np.ndarray:
+    """:func:`reach_polygon_range` computed (not cached)."""
     p0 = reach_polygon(robot, leg, chassis, z_lo, margin)
     if abs(z_hi - z_lo) < 0.5 * _HEIGHT_QUANTUM or p0.shape[0] == 0:
         return p0
@@ -226,10 +302,12 @@ class ReachMemo:
             key = (z_lo, z_hi)
         hit = self._memo.get(key)
         if hit is None:
-            poly = reach_polygon_range(self.robot, self.leg, self.chassis, z_lo, z_hi, self.margin)
-            a, b = reach_halfspaces(poly)
+            poly, a, b = reach_range_halfspaces(
+                self.robot, self.leg, self.chassis, z_lo, z_hi, self.margin
+            )
             if poly.shape[0]:
-                box = (poly[:, 0].min(), poly[:, 0].max(), poly[:, 1].min(), poly[:, 1].max())
+                lo, hi = poly.min(axis=0).tolist(), poly.max(axis=0).tolist()
+                box = (lo[0], hi[0], lo[1], hi[1])
             else:
                 box = (math.inf, -math.inf, math.inf, -math.inf)
             hit = (poly, a, b, box)

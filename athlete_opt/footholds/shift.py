@@ -48,11 +48,11 @@ from qpsolvers import Problem, Solution
 
 from athlete_opt.errors import InvalidInput, Unreachable
 from athlete_opt.footholds.problem import DEFAULT_LIFT_HEIGHT, ShiftProblem
-from athlete_opt.footholds.reach import reach_halfspaces, reach_polygon_range
+from athlete_opt.footholds.reach import reach_range_halfspaces
 from athlete_opt.geometry import convex_hull, halfspaces
 from athlete_opt.qp import QPOutcome, check_solver, confirmed
-from athlete_opt.stability.forces import ForceResult, contact_forces
-from athlete_opt.stability.problem import feet_friction
+from athlete_opt.stability.forces import ForceResult, solve_contact_forces
+from athlete_opt.stability.problem import ContactForceProblem, feet_friction
 from athlete_opt.stability.support import support_margin
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
@@ -165,25 +165,47 @@ class ShiftLinearization:
     margin: float
 
 
+_SHAPES: dict[int, tuple[object, tuple[float, float]]] = {}
+
+
 def _chassis_shape(robot: AthleteModel) -> tuple[float, float]:
-    """Radius and half height [m] of the chassis collision cylinder."""
+    """Radius and half height [m] of the chassis collision cylinder (looked up once per model)."""
+    hit = _SHAPES.get(id(robot.collision_model))
+    if hit is not None and hit[0] is robot.collision_model:
+        return hit[1]
+    shape = (robot.leg.hip_radius, 0.175)  # the shipped model has the cylinder
     for g in robot.collision_model.geometryObjects:
         if g.name.startswith("chassis") and hasattr(g.geometry, "halfLength"):
-            return float(g.geometry.radius), float(g.geometry.halfLength)
-    return robot.leg.hip_radius, 0.175  # pragma: no cover - the shipped model has the cylinder
+            shape = (float(g.geometry.radius), float(g.geometry.halfLength))
+            break
+    _SHAPES[id(robot.collision_model)] = (robot.collision_model, shape)
+    return shape
 
 
 def _ground_under(terrain: Terrain, xy: np.ndarray, radius: float) -> float:
-    """Highest known terrain [m] within ``radius`` of ``xy`` (-inf if none known there)."""
+    """Highest known terrain [m] within ``radius`` of ``xy`` (-inf if none known there).
+
+    Only the cells of the bounding square (one cell of slack each side) are tested, with the
+    cell centres computed as :attr:`Terrain.x` / :attr:`Terrain.y` do.
+    """
     t = terrain
-    x, y = t.x, t.y
+    ox, oy = t.origin
+    res = t.resolution
+    rows_n, cols_n = t.shape
+    c0 = max(0, int(math.floor((xy[0] - radius - ox) / res)) - 1)
+    c1 = min(cols_n, int(math.ceil((xy[0] + radius - ox) / res)) + 2)
+    r0 = max(0, int(math.floor((xy[1] - radius - oy) / res)) - 1)
+    r1 = min(rows_n, int(math.ceil((xy[1] + radius - oy) / res)) + 2)
+    if c0 >= c1 or r0 >= r1:
+        return -math.inf
+    x = ox + np.arange(c0, c1) * res
+    y = oy + np.arange(r0, r1) * res
     cols = np.flatnonzero(np.abs(x - xy[0]) <= radius)
     rows = np.flatnonzero(np.abs(y - xy[1]) <= radius)
     if cols.size == 0 or rows.size == 0:
         return -math.inf
-    z = t.elevation[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]
-    xx, yy = np.meshgrid(x[cols], y[rows])
-    inside = (xx - xy[0]) ** 2 + (yy - xy[1]) ** 2 <= radius * radius
+    z = t.elevation[r0 + rows[0] : r0 + rows[-1] + 1, c0 + cols[0] : c0 + cols[-1] + 1]
+    inside = (x[cols] - xy[0])[None, :] ** 2 + (y[rows] - xy[1])[:, None] ** 2 <= radius * radius
     vals = z[inside & np.isfinite(z)]
     return float(vals.max()) if vals.size else -math.inf
 
@@ -283,7 +305,7 @@ def _build(
     for i, pts in _targets(stance, lift_leg, lift_height).items():
         polys = []
         for f in pts:
-            r = reach_polygon_range(
+            r, ar, br = reach_range_halfspaces(
                 robot, i, stance.chassis, float(f[2]) - hi, float(f[2]) - lo, reach_margin
             )
             if r.shape[0] < 3:
@@ -295,7 +317,6 @@ def _build(
                         f"[{lo:.3f}, {hi:.3f}] m"
                     ),
                 )
-            ar, br = reach_halfspaces(r)
             rows_a.append(np.hstack([-ar, np.zeros((ar.shape[0], 1))]))
             rows_b.append(br - ar @ f[:2])
             polys.append(r)
@@ -387,7 +408,13 @@ def _shifted(stance: Stance, d: np.ndarray) -> Stance:
     return stance.with_chassis(pin.SE3(stance.chassis.rotation, stance.chassis.translation + d))
 
 
-def _shift(pb: ShiftProblem, qp_solve: QPSolve, force_solver: str, t_start: float) -> ShiftResult:
+def _shift(
+    pb: ShiftProblem,
+    qp_solve: QPSolve,
+    force_solver: str,
+    t_start: float,
+    force_qp: QPSolve | None = None,
+) -> ShiftResult:
     """The solve of :func:`solve_shift_problem` (``pb`` already validated)."""
     check_solver(force_solver)
     robot, stance, i, terrain, d = pb.robot, pb.stance, pb.lift_leg, pb.terrain, pb.direction
@@ -431,7 +458,9 @@ def _shift(pb: ShiftProblem, qp_solve: QPSolve, force_solver: str, t_start: floa
                 got,
             )
         if check_torque:
-            fr = contact_forces(robot, swing, mus, solver=force_solver)
+            fr = solve_contact_forces(
+                ContactForceProblem.from_checked(robot, swing, mus), force_solver, qp=force_qp
+            )
             got["forces"] = fr
             if not fr.success:
                 times["verify"] += time.perf_counter() - t0
@@ -627,6 +656,7 @@ def solve_shift_problem(
     *,
     force_solver: str | None = None,
     qp: QPSolve | None = None,
+    force_qp: QPSolve | None = None,
 ) -> ShiftResult:
     """:func:`solve_shift` of a validated :class:`ShiftProblem`.
 
@@ -637,6 +667,7 @@ def solve_shift_problem(
         qp: a callable solving one ``qpsolvers.Problem`` into a
             :class:`~athlete_opt.qp.QPOutcome` instead of ``solver`` (the warm solver passes a
             held QP); its failures are confirmed by :func:`~athlete_opt.qp.confirm_failure`.
+        force_qp: the same for the contact-force (min-max) QP instead of ``force_solver``.
 
     Returns:
         A :class:`ShiftResult`.
@@ -649,4 +680,4 @@ def solve_shift_problem(
     if not isinstance(problem, ShiftProblem):
         raise InvalidInput(f"problem must be a ShiftProblem, got {type(problem).__name__}")
     check_solver(solver)
-    return _shift(problem, confirmed(solver, qp), force_solver or solver, t_start)
+    return _shift(problem, confirmed(solver, qp), force_solver or solver, t_start, force_qp)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import time
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
@@ -16,7 +17,13 @@ import pinocchio as pin
 from qpsolvers import Problem, Solution
 
 from athlete_opt.errors import InvalidInput
-from athlete_opt.qp import check_solver, confirm_failure, solve_qp_problem
+from athlete_opt.qp import (
+    QPOutcome,
+    check_solver,
+    confirm_failure,
+    solve_qp_problem,
+    solve_stacked,
+)
 from athlete_opt.stability.problem import DEFAULT_MU, MAX_FACETS, ContactForceProblem
 from athlete_opt.status import Status
 
@@ -155,6 +162,64 @@ class _RobotIds:
         self.rows = np.arange(6, robot.model.nv)  # 36 leg joints + 6 wheels
         self.lim_ok = bool(np.all(lim[self.rows] > 0.0))
         self.lim = lim[self.rows]
+        self.inv_lim = 1.0 / self.lim if self.lim_ok else np.zeros_like(self.lim)
+        self.weight = robot.mass * float(np.linalg.norm(robot.model.gravity.linear))
+        self._legs: dict[tuple[int, ...], tuple[np.ndarray, ...]] = {}
+        self._gather: dict[tuple[int, ...], tuple] = {}
+        # columns of the joints supporting each foot frame (the base and that leg's joints)
+        model = robot.model
+        self.support = np.zeros((_N_LEGS, model.nv))
+        for i, fid in enumerate(self.foot_frame):
+            for j in model.supports[model.frames[fid].parentJoint]:
+                if j > 0:
+                    jm = model.joints[j]
+                    self.support[i, jm.idx_v : jm.idx_v + jm.nv] = 1.0
+
+    def of_legs(self, legs: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+        """Index arrays of a contact set (made once per set).
+
+        Returns:
+            The support mask ``(k, nv, 1)``, the wheel velocity rows ``(k, 1)``, the force
+            columns ``(k, 3)`` and ``arange(k)``.
+        """
+        hit = self._legs.get(legs)
+        if hit is None:
+            sel = list(legs)
+            k = len(legs)
+            hit = (
+                self.support[sel][:, :, None],
+                self.wheel_v[sel][:, None],
+                np.arange(3 * k).reshape(k, 3),
+                np.arange(k),
+            )
+            self._legs[legs] = hit
+        return hit
+
+    def gather(self, legs: tuple[int, ...]) -> tuple:
+        """Where the foot Jacobian entries of a contact set live (made once per set).
+
+        Returns:
+            The foot frames, the number ``M`` of (foot, supporting column) pairs, the index
+            arrays of :func:`_point_jacobians` over those pairs followed by the ``k`` (foot,
+            wheel column) pairs, and the flat indices ``(3, M)`` / ``(3, k)`` of both sets in
+            the ``(nv, 3k)`` matrix ``J^T``.
+        """
+        hit = self._gather.get(legs)
+        if hit is None:
+            k = len(legs)
+            pos, col = np.nonzero(self.support[list(legs)])
+            wheel = self.wheel_v[list(legs)]
+            at = np.concatenate([pos, np.arange(k)])
+            cols = np.concatenate([col, wheel])[None, :]
+            xyz = np.arange(3)[:, None]
+            # v + (w_a p_a - w_b p_b): (a, b) = (y, z), (z, x), (x, y) for the x, y, z rows
+            a_idx, b_idx = np.array([[1], [2], [0]]), np.array([[2], [0], [1]])
+            index = (cols, xyz, 3 + a_idx, 3 + b_idx, (b_idx, at[None, :]), (a_idx, at[None, :]))
+            flat = cols * (3 * k) + 3 * at[None, :] + xyz
+            m = pos.shape[0]
+            hit = ([self.foot_frame[i] for i in legs], m, index, flat[:, :m], flat[:, m:])
+            self._gather[legs] = hit
+        return hit
 
     @classmethod
     def of(cls, robot: AthleteModel) -> _RobotIds:
@@ -253,6 +318,22 @@ def _pyramid(n: np.ndarray, mu: float, facets: int) -> np.ndarray:
     return _pyramids(n[None, :], np.array([mu]), facets)[0]
 
 
+#: ``P, q`` of the min-max QP per (variables, regularization) (private: handed out as copies).
+_MIN_MAX_COST: dict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = {}
+#: Backends :func:`~athlete_opt.qp.solve_stacked` calls directly.
+_STACKED = frozenset(("daqp", "proxqp"))
+
+
+def _point_jacobians(jj: np.ndarray, pt: np.ndarray, gather: tuple) -> np.ndarray:
+    """``v_c + w_c x p_i`` ``(3, M)`` of the joint Jacobian columns and points of ``gather``.
+
+    ``jj``: ``(6, nv)`` joint Jacobians (linear rows first); ``pt``: ``(3, k)`` points.
+    """
+    cols, rv, ra, rb, pa, pb = gather
+    v = jj[rv, cols]
+    return v + (jj[ra, cols] * pt[pa] - jj[rb, cols] * pt[pb])
+
+
 class _ForceQP:
     """Matrices of the contact-force QP in the scaled variable ``x = f / F0``."""
 
@@ -271,57 +352,51 @@ class _ForceQP:
         nv = model.nv
         k = len(legs)
         ids = _RobotIds.of(robot)
+        if not ids.lim_ok:
+            raise InvalidInput("the robot model has a joint with a non-positive effort limit")
         self.k = k
         self.legs = legs
         # one kinematics pass: gravity, then every Jacobian, frame and wheel axis from it
-        self.g = pin.computeGeneralizedGravity(model, data, q).copy()
+        self.g = g = pin.computeGeneralizedGravity(model, data, q).copy()
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
-        grav = float(np.linalg.norm(model.gravity.linear))
-        self.weight = robot.mass * grav
-        self.f0 = self.weight / k
-        jac = np.empty((3 * k, nv))
-        axis = np.empty((k, 3))
-        foot = np.empty((k, 3))
-        wheel = np.empty((k, 3))
-        for r, i in enumerate(legs):
-            fid = ids.foot_frame[i]
-            jac[3 * r : 3 * r + 3] = pin.getFrameJacobian(
-                model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-            )[:3]
-            h = data.oMi[ids.wheel_joint[i]].homogeneous
-            axis[r] = h[:3, 1]  # wheel joints turn about their local y (see the URDF)
-            wheel[r] = h[:3, 3]
-            foot[r] = data.oMf[fid].translation
-        # lever of each foot force about its axle: axis x (foot - wheel centre), all legs at once
-        arm = foot - wheel
-        levers = np.empty((k, 3))
-        levers[:, 0] = axis[:, 1] * arm[:, 2] - axis[:, 2] * arm[:, 1]
-        levers[:, 1] = axis[:, 2] * arm[:, 0] - axis[:, 0] * arm[:, 2]
-        levers[:, 2] = axis[:, 0] * arm[:, 1] - axis[:, 1] * arm[:, 0]
-        self.jt = jac.T  # (nv, 3k): tau = g - jt f
-        jw = self.jt.copy()  # with the locked-wheel brake rows
+        self.weight = ids.weight
+        self.f0 = f0 = ids.weight / k
+        # Foot Jacobians (translational, world-aligned) from the joint Jacobians in one pass:
+        # the linear velocity of foot point p due to joint column c is v_c + w_c x p (world),
+        # over the joints supporting the foot frame; for the wheel column (not supporting the
+        # fork-fixed foot frame) the same expression is the brake lever a_w x (p - o_w).
+        jj = data.J  # (6, nv) world-frame joint Jacobians
+        frames, m, index, flat, flat_w = ids.gather(legs)
+        omf = data.oMf
+        pt = np.array([omf[f].translation for f in frames]).T  # (3, k)
+        vals = _point_jacobians(jj, pt, index)
+        jt = np.zeros((nv, 3 * k))  # tau = g - jt f (only the supporting columns are non-zero)
+        jt.flat[flat] = vals[:, :m]
+        jw = jt.copy()  # with the locked-wheel brake rows
+        jw.flat[flat_w] = vals[:, m:]
+        self.jt = jt
         self.wheel_v = ids.wheel_v
-        for r, i in enumerate(legs):
-            jw[self.wheel_v[i], 3 * r : 3 * r + 3] = levers[r]
         self.jw = jw
         self.rows = ids.rows
-        if not ids.lim_ok:
-            raise InvalidInput("the robot model has a joint with a non-positive effort limit")
         self.lim = ids.lim
-        # utilisation u = a - B x
-        self.a = self.g[self.rows] / self.lim
-        self.B = self.f0 * jw[self.rows] / self.lim[:, None]
+        self.inv_lim = ids.inv_lim
+        # utilisation u = a - B x over the non-base rows (6..nv-1)
+        self.a = g[6:] * ids.inv_lim
+        self.B = jw[6:] * (f0 * ids.inv_lim)[:, None]
         # equilibrium (base rows), scaled by the weight
-        self.A_eq = self.f0 * self.jt[:6] / self.weight
-        self.b_eq = self.g[:6] / self.weight
+        self.A_eq = jt[:6] * (f0 / ids.weight)
+        self.b_eq = g[:6] / ids.weight
         # friction pyramids and minimum normal force
-        self.G_fric, self.G_norm = _friction_rows(
-            stance.normals[list(legs)], mu[list(legs)], facets
-        )
-        self.h_fric = np.zeros(self.G_fric.shape[0])
-        self.h_norm = np.full(k, -min_normal / self.f0)
+        sel = list(legs)
+        self.G_fric, self.G_norm = _friction_rows(stance.normals[sel], mu[sel], facets)
+        self.h_norm = np.full(k, -min_normal / f0)
         self.reg = float(regularization)
+
+    @property
+    def h_fric(self) -> np.ndarray:
+        """Right-hand side of the friction rows (zeros)."""
+        return np.zeros(self.G_fric.shape[0])
 
     def torque_problem(self) -> Problem:
         """Min sum u_j^2 + reg |x|^2  s.t. equilibrium, friction, min normal, |u_j| <= 1."""
@@ -336,7 +411,7 @@ class _ForceQP:
         """Variables ``[x, t]``: min t + reg |x|^2 s.t. equilibrium, friction, |u_j| <= t."""
         n = 3 * self.k
         P = np.zeros((n + 1, n + 1))
-        P[:n, :n] = 2.0 * self.reg * np.eye(n)
+        P.flat[:: n + 2] = 2.0 * self.reg
         P[n, n] = 2.0e-6
         qv = np.zeros(n + 1)
         qv[n] = 1.0
@@ -344,22 +419,65 @@ class _ForceQP:
         nf = self.G_fric.shape[0]
         r0 = nf + self.k
         # rows [friction; min normal; -B x - t <= -a; B x - t <= a], filled in one array
-        G = np.zeros((r0 + 2 * m, n + 1))
+        G = np.empty((r0 + 2 * m, n + 1))
         G[:nf, :n] = self.G_fric
         G[nf:r0, :n] = self.G_norm
-        G[r0 : r0 + m, :n] = -self.B
+        G[:r0, n] = 0.0
+        np.negative(self.B, out=G[r0 : r0 + m, :n])
         G[r0 + m :, :n] = self.B
         G[r0:, n] = -1.0
-        h = np.concatenate([self.h_fric, self.h_norm, -self.a, self.a])
-        A = np.zeros((6, n + 1))
+        h = np.empty(r0 + 2 * m)
+        h[:nf] = 0.0
+        h[nf:r0] = self.h_norm
+        np.negative(self.a, out=h[r0 : r0 + m])
+        h[r0 + m :] = self.a
+        A = np.empty((6, n + 1))
         A[:, :n] = self.A_eq
+        A[:, n] = 0.0
         return Problem(P, qv, G, h, A, self.b_eq)
+
+    def min_max_stacked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+        """:meth:`min_max_problem` as ``P, q`` and the stacked rows ``[G; A]``, ``[h; b]``.
+
+        The same numbers (the inequality rows first, then the 6 equilibrium rows), in the
+        layout :func:`~athlete_opt.qp.solve_stacked` passes to the backend; also the number
+        of inequality rows.
+        """
+        n = 3 * self.k
+        key = (n, self.reg)
+        hit = _MIN_MAX_COST.get(key)
+        if hit is None:
+            P = np.zeros((n + 1, n + 1))
+            P.flat[:: n + 2] = 2.0 * self.reg
+            P[n, n] = 2.0e-6
+            qv = np.zeros(n + 1)
+            qv[n] = 1.0
+            hit = _MIN_MAX_COST[key] = (P, qv)
+        m = self.B.shape[0]
+        nf = self.G_fric.shape[0]
+        r0 = nf + self.k
+        r1 = r0 + 2 * m
+        M = np.empty((r1 + 6, n + 1))
+        M[:nf, :n] = self.G_fric
+        M[nf:r0, :n] = self.G_norm
+        M[:r0, n] = 0.0
+        np.negative(self.B, out=M[r0 : r0 + m, :n])
+        M[r0 + m : r1, :n] = self.B
+        M[r0:r1, n] = -1.0
+        M[r1:, :n] = self.A_eq
+        M[r1:, n] = 0.0
+        bound = np.empty(r1 + 6)
+        bound[:nf] = 0.0
+        bound[nf:r0] = self.h_norm
+        np.negative(self.a, out=bound[r0 : r0 + m])
+        bound[r0 + m : r1] = self.a
+        bound[r1:] = self.b_eq
+        # copies: the problem is handed out (and qpsolvers' daqp wants writable arrays)
+        return hit[0].copy(), hit[1].copy(), M, bound, r1
 
     def forces(self, x: np.ndarray) -> np.ndarray:
         f = np.zeros((_N_LEGS, 3))
-        xs = self.f0 * np.asarray(x[: 3 * self.k]).reshape(self.k, 3)
-        for r, i in enumerate(self.legs):
-            f[i] = xs[r]
+        f[list(self.legs)] = self.f0 * np.asarray(x[: 3 * self.k]).reshape(self.k, 3)
         return f
 
 
@@ -369,18 +487,20 @@ def _joint_names(robot: AthleteModel) -> list[str]:
 
 
 def _evaluate(
-    robot: AthleteModel, built: _ForceQP, forces: np.ndarray
+    robot: AthleteModel, built: _ForceQP, forces: np.ndarray, x: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, str, float]:
-    """tau, wheel torque, utilisation, max utilisation, worst joint, residual of ``forces``."""
-    fv = forces[list(built.legs)].ravel()
+    """tau, wheel torque, utilisation, max utilisation, worst joint, residual of ``forces``.
+
+    ``x``: the scaled QP solution ``forces`` come from (the same products, no gather).
+    """
+    fv = forces[list(built.legs)].ravel() if x is None else built.f0 * x[: 3 * built.k]
     tau = built.g - built.jt @ fv
     full = built.g - built.jw @ fv
-    wheel = np.zeros(_N_LEGS)
-    wheel[:] = full[built.wheel_v]
+    wheel = full[built.wheel_v]
     util = np.zeros(robot.model.nv)
-    util[built.rows] = np.abs(full[built.rows]) / built.lim
-    j = int(np.argmax(util))
-    return tau, wheel, util, float(util[j]), _joint_names(robot)[j], float(np.max(np.abs(tau[:6])))
+    util[6:] = np.abs(full[6:]) * built.inv_lim
+    j = int(util.argmax())
+    return tau, wheel, util, float(util[j]), _joint_names(robot)[j], float(np.abs(tau[:6]).max())
 
 
 def contact_forces(
@@ -483,8 +603,21 @@ def contact_forces(
     return _solve(problem, solver, t_build)
 
 
-def solve_contact_forces(problem: ContactForceProblem, solver: str = "proxqp") -> ForceResult:
+def solve_contact_forces(
+    problem: ContactForceProblem,
+    solver: str = "proxqp",
+    *,
+    qp: Callable[[Problem], QPOutcome] | None = None,
+) -> ForceResult:
     """:func:`contact_forces` of a validated :class:`ContactForceProblem`.
+
+    Args:
+        problem: the problem.
+        solver: backend name.
+        qp: a callable solving the min-max QP (``objective="min_max"``) into a
+            :class:`~athlete_opt.qp.QPOutcome` instead of ``solver`` (the warm solver objects
+            pass a held, warm-started QP); its failures are re-solved by the referee backend
+            (:func:`~athlete_opt.qp.confirm_failure`) as usual.
 
     Raises:
         InvalidInput: ``problem`` is not a :class:`ContactForceProblem`.
@@ -494,10 +627,15 @@ def solve_contact_forces(problem: ContactForceProblem, solver: str = "proxqp") -
     if not isinstance(problem, ContactForceProblem):
         raise InvalidInput(f"problem must be a ContactForceProblem, got {type(problem).__name__}")
     check_solver(solver)
-    return _solve(problem, solver, t_build)
+    return _solve(problem, solver, t_build, qp)
 
 
-def _solve(pb: ContactForceProblem, solver: str, t_build: float) -> ForceResult:
+def _solve(
+    pb: ContactForceProblem,
+    solver: str,
+    t_build: float,
+    qp: Callable[[Problem], QPOutcome] | None = None,
+) -> ForceResult:
     robot, stance, qq, legs, mus = pb.robot, pb.stance, pb.config, pb.legs, pb.mus
     objective = pb.objective
     nv = robot.model.nv
@@ -519,14 +657,29 @@ def _solve(pb: ContactForceProblem, solver: str, t_build: float) -> ForceResult:
             message="no foot is in contact: nothing can balance gravity",
         )
     built = _ForceQP(robot, stance, qq, legs, mus, pb.min_normal, pb.facets, pb.regularization)
-    problem = built.torque_problem() if objective == "quadratic" else built.min_max_problem()
-    build_time = time.perf_counter() - t_build
-    # proxqp: detect infeasibility fast on the first solve (the torque rows are the usual cause);
-    # a false "infeasible" is caught below when the min-max QP finds the limits feasible.
-    fast = {"primal_infeasibility_solving": False} if solver == "proxqp" else None
-    out = solve_qp_problem(problem, solver, settings=fast if objective == "quadratic" else None)
-    if objective == "min_max":
-        out = confirm_failure(problem, solver, out)
+    out = None
+    if qp is None and objective == "min_max" and solver in _STACKED:
+        # the min-max QP in the backend's own stacked layout, solved directly; anything but a
+        # clean solve goes the full way below (same problem, same backend: the same answer)
+        P, qv, M, bound, n_ineq = built.min_max_stacked()
+        build_time = time.perf_counter() - t_build
+        t0 = time.perf_counter()
+        sol = solve_stacked(solver, P, qv, M, bound, n_ineq)
+        if sol is not None:
+            dt = time.perf_counter() - t0
+            problem = sol.problem = Problem(
+                P,
+                qv,
+                M[:n_ineq],
+                bound[:n_ineq],
+                M[n_ineq:],
+                bound[n_ineq:],
+            )
+            out = QPOutcome(sol, Status.OK, "", dt)
+    if out is None:
+        problem = built.torque_problem() if objective == "quadratic" else built.min_max_problem()
+        build_time = time.perf_counter() - t_build
+        out = _first_solve(problem, solver, objective, qp)
     solve_time = out.solve_time
     relaxed_problem = relaxed_solution = None
 
@@ -539,7 +692,7 @@ def _solve(pb: ContactForceProblem, solver: str, t_build: float) -> ForceResult:
             umax, worst, res = math.nan, "", float(np.max(np.abs(tau[:6])))
         else:
             forces = built.forces(x)
-            tau, wheel, util, umax, worst, res = _evaluate(robot, built, forces)
+            tau, wheel, util, umax, worst, res = _evaluate(robot, built, forces, x)
         return ForceResult(
             status,
             forces,
@@ -604,6 +757,25 @@ def _solve(pb: ContactForceProblem, solver: str, t_build: float) -> ForceResult:
     if rel.status is Status.INFEASIBLE:
         return result(Status.UNSTABLE, None, _unstable_message(legs, mus, rel.message))
     return result(rel.status, None, rel.message)
+
+
+def _first_solve(
+    problem: Problem,
+    solver: str,
+    objective: str,
+    qp: Callable[[Problem], QPOutcome] | None,
+) -> QPOutcome:
+    """The first solve of the contact-force QP (a min-max failure confirmed by the referee)."""
+    # proxqp: detect infeasibility fast on the first solve (the torque rows are the usual cause);
+    # a false "infeasible" is caught later when the min-max QP finds the limits feasible.
+    fast = {"primal_infeasibility_solving": False} if solver == "proxqp" else None
+    if qp is not None and objective == "min_max":
+        out = qp(problem)
+    else:
+        out = solve_qp_problem(problem, solver, settings=fast if objective == "quadratic" else None)
+    if objective == "min_max":
+        out = confirm_failure(problem, solver, out)
+    return out
 
 
 def _torque_message(r: ForceResult) -> str:

@@ -6,13 +6,14 @@ See :class:`ContactForceProblem` and :func:`~athlete_opt.stability.contact_force
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from athlete_opt._checks import MAX_MU
 from athlete_opt.errors import InvalidInput
+from athlete_opt.stability.lookup import GridLookup
 
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
@@ -41,7 +42,7 @@ def feet_friction(stance: Stance, terrain: Terrain, mu: Any = None) -> Any:
     """
     if mu is not None:
         return mu
-    return np.atleast_1d(terrain.friction_at(stance.feet[:, :2], outside="nan"))
+    return GridLookup(terrain).frictions(stance.feet[:, :2])
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,6 +111,50 @@ class ContactForceProblem:
         ):
             object.__setattr__(self, k, v)
 
+    @classmethod
+    def from_checked(
+        cls, robot: AthleteModel, stance: Stance, mu: float | np.ndarray
+    ) -> ContactForceProblem:
+        """The default problem of a stance a caller built from checked inputs (no re-validation).
+
+        For the feasibility core, which checks stances derived from a validated one
+        (``with_foot``, ``lifted``, ``with_chassis``) with a friction it already validated or
+        looked up: the stance's robot, shapes and finiteness hold by construction, so only the
+        friction of the feet in contact is checked (finite, in ``[0, MAX_MU]``); anything else
+        goes through the full validation (and its error messages).
+
+        Args:
+            robot: the model ``stance`` was built with.
+            stance: the stance.
+            mu: a number or ``(6,)`` per foot.
+        """
+        c = stance.contacts.tolist()
+        legs = tuple(i for i in range(_N_LEGS) if c[i])
+        if isinstance(mu, (float, int)) and not isinstance(mu, bool):
+            vals = [float(mu)] * len(legs)
+        elif isinstance(mu, np.ndarray) and mu.shape == (_N_LEGS,):
+            ml = mu.tolist()
+            vals = [float(ml[i]) for i in legs]
+        else:
+            return cls(robot, stance, mu)
+        if stance.robot is not robot or not all(0.0 <= v <= MAX_MU for v in vals):
+            return cls(robot, stance, mu)  # raises with the full message (NaN fails the test)
+        mus = np.full(_N_LEGS, np.nan)
+        mus[list(legs)] = vals
+        mus.flags.writeable = False
+        out = object.__new__(cls)
+        d = out.__dict__
+        d.update(_DEFAULTS)
+        d.update(robot=robot, stance=stance, mu=mu, legs=legs, mus=mus, config=stance.q)
+        return out
+
+
+_DEFAULTS = {
+    f.name: f.default
+    for f in fields(ContactForceProblem)
+    if f.default is not MISSING  # robot, stance: set by from_checked
+}
+
 
 def _friction_coefficients(
     stance: Stance, legs: tuple[int, ...], mu: float | np.ndarray | None, terrain: Terrain | None
@@ -119,7 +164,7 @@ def _friction_coefficients(
         if terrain is None:
             out[list(legs)] = DEFAULT_MU
         else:
-            vals = np.atleast_1d(terrain.friction_at(stance.feet[list(legs), :2], outside="nan"))
+            vals = GridLookup(terrain).frictions(stance.feet[list(legs), :2])
             if not np.all(np.isfinite(vals)):
                 raise InvalidInput(
                     "a foot in contact is off the terrain map, so its friction is unknown; "
@@ -139,6 +184,18 @@ def _friction_coefficients(
         )
     out[list(legs)] = sel
     return out
+
+
+_WEIGHTS: dict[int, tuple[object, float]] = {}
+
+
+def _weight(robot: AthleteModel) -> float:
+    """``m g`` [N] of the robot model (computed once per model)."""
+    hit = _WEIGHTS.get(id(robot.model))
+    if hit is None or hit[0] is not robot.model:
+        w = robot.mass * float(np.linalg.norm(robot.model.gravity.linear))
+        hit = _WEIGHTS[id(robot.model)] = (robot.model, w)
+    return hit[1]
 
 
 def _number(v: object, name: str) -> float:
@@ -170,7 +227,7 @@ def _check_arguments(
         raise InvalidInput("the stance belongs to a robot with a different model")
     if objective not in ("min_max", "quadratic"):
         raise InvalidInput(f"objective must be 'min_max' or 'quadratic', got {objective!r}")
-    weight = robot.mass * float(np.linalg.norm(robot.model.gravity.linear))
+    weight = _weight(robot)
     if not 0.0 <= _number(min_normal, "min_normal [N]") <= weight:
         raise InvalidInput(
             f"min_normal must be in [0, {weight:.0f}] N (the robot's weight), got {min_normal}"
@@ -197,11 +254,11 @@ def _check_arguments(
         legs = list(stance.contact_legs)
         if legs:
             feet = stance.feet[legs]
-            z = np.atleast_1d(terrain.height_at(feet[:, :2], outside="nan"))
-            gap = feet[:, 2] - z
-            bad = np.flatnonzero(np.isfinite(gap) & (np.abs(gap) > surface_tol))
-            if bad.size:
-                r = int(bad[0])
+            z = GridLookup(terrain).heights(feet[:, :2])  # bitwise terrain.height_at
+            gap = [f - h for f, h in zip(feet[:, 2].tolist(), z, strict=True)]
+            bad = [n for n, v in enumerate(gap) if math.isfinite(v) and abs(v) > surface_tol]
+            if bad:
+                r = bad[0]
                 where = "above" if gap[r] > 0 else "below"
                 raise InvalidInput(
                     f"foot {legs[r]} is in contact but {abs(gap[r]):.3f} m {where} the terrain "
