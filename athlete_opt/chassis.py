@@ -491,12 +491,18 @@ class ChassisCostModel:
 
     All penalties are in metres of foot travel. ``None`` fields are derived from the robot.
 
+    The penalties are charged per length of foot track, so a straight run costs the same
+    whatever the primitives it is cut into (short king moves or long knight moves): nothing but
+    the terrain and the distance makes a plan turn or weave.
+
     Attributes:
         elevation_weight: weight of a foot's elevation change [m/m].
-        event_penalty: per foot and primitive meeting an elevation event [m] (a lift).
-        adjacent_penalty: per pair of adjacent feet both meeting an event in one primitive [m]
-            (lifting two neighbours at once is hard to keep stable).
-        terrain_penalty: per foot entering undesirable terrain in a primitive [m].
+        event_penalty: per ``event_window`` of foot track that ends a steep sample pair [m]
+            (a lift: a sharp ledge crossed head-on is about one window + the face).
+        adjacent_penalty: per ``event_window`` of track over which two adjacent feet are
+            both lifted at the same sample [m] (lifting two neighbours at once is hard to keep
+            stable).
+        terrain_penalty: per metre of foot track in undesirable terrain [m/m].
         undesirable_slope: slope above which terrain is undesirable [rad].
         event_height: rise the wheel rolls over [m]; default half the wheel radius.
         event_window: horizontal span over which a rise counts [m]; default the wheel diameter.
@@ -507,9 +513,9 @@ class ChassisCostModel:
     """
 
     elevation_weight: float = 1.0
-    event_penalty: float = 5.0
-    adjacent_penalty: float = 5.0
-    terrain_penalty: float = 2.0
+    event_penalty: float = 10.0
+    adjacent_penalty: float = 10.0
+    terrain_penalty: float = 8.0
     undesirable_slope: float = math.radians(20.0)
     event_height: float | None = None
     event_window: float | None = None
@@ -610,6 +616,9 @@ class ChassisPlan:
         setup_time: time spent building terrain maps and primitive tiles [s].
         tiles: number of primitive tiles computed.
         yaw_symmetric: whether the search merged yaws 60 deg apart.
+        lattice_heading: direction [rad] (world) of the lattice's first axis: from the start
+            towards the goal (0 for :meth:`ChassisPlanner.evaluate`); translations are
+            lattice moves in that frame.
         terrain: the terrain planned on (for plots).
         foot_radius: nominal foot radius [m] (for plots).
     """
@@ -629,6 +638,7 @@ class ChassisPlan:
     setup_time: float = 0.0
     tiles: int = 0
     yaw_symmetric: bool = False
+    lattice_heading: float = 0.0
     terrain: Terrain | None = field(default=None, repr=False)
     foot_radius: float = _DEFAULT_FOOT_RADIUS
 
@@ -798,9 +808,10 @@ def _kernel(
     Args:
         maps: the terrain's lookup tables.
         prm: the planner's numbers.
-        px, py: ``(6, n_ext + Q, N)`` foot samples [m]: ``n_ext`` samples of each track's
-            backward extension (for elevation events only), then ``Q >= 2`` samples from the
-            primitive's start to its end, evenly spaced.
+        px, py: ``(6, n_ext + Q + n_ext, N)`` foot samples [m], evenly spaced: ``n_ext``
+            samples of each track's backward extension, ``Q >= 2`` samples from the
+            primitive's start to its end, ``n_ext`` of its forward extension (the extensions
+            serve the elevation events only).
         cx, cy: ``(Q, N)`` chassis centre samples [m].
         length: distance travelled by each foot [m] (the same for all six).
         n_ext: number of extension samples.
@@ -810,8 +821,9 @@ def _kernel(
         ``{"cost": (N,), "feasible": (N,)}`` (+ details when ``full``).
     """
     h_all, near_all = maps.lookup(px, py)
-    h = h_all[:, n_ext:]
-    near = near_all[:, n_ext:]
+    total = h_all.shape[1]
+    h = h_all[:, n_ext : total - n_ext]
+    near = near_all[:, n_ext : total - n_ext]
     q = h.shape[1]
     delta = length / (q - 1)
     cnear = maps.nearest(cx, cy)
@@ -819,22 +831,14 @@ def _kernel(
     off = (flags & 1).any(axis=(0, 1)) | np.take(maps.off, cnear).any(axis=0)
     # elevation change (total variation; unknown samples contribute nothing)
     tv = np.fmax(np.abs(h[:, 1:] - h[:, :-1]), 0.0).sum(axis=1)  # (6, N)
-    # elevation events: steep pairs ending inside the primitive (after its first sample)
-    n_lag = max(1, int(math.floor(prm.event_window / delta + 1e-9))) if delta > 0 else 1
-    steep = np.zeros(tv.shape, dtype=bool)
-    rise = np.zeros(tv.shape) if full else None
-    total = h_all.shape[1]
-    for lag in range(1, n_lag + 1):
-        lo_i = max(0, n_ext + 1 - lag)
-        if lo_i + lag >= total:
-            break
-        d = np.abs(h_all[:, lo_i + lag :] - h_all[:, lo_i : total - lag])
-        ex = np.greater(d, prm.event_height + lag * delta * prm.tan_roll)  # NaN -> False
-        steep |= ex.any(axis=1)
-        if full:
-            rise = np.maximum(rise, np.where(ex, d, 0.0).max(axis=1))
-    und = (flags[:, 1:] & 2).any(axis=1)  # (6, N)
+    shares = _event_shares(h_all, n_ext, delta, prm) if delta > 0 else np.zeros(tv.shape)
+    steep = shares > 1e-9  # (6, N)
+    n_onset = shares.sum(axis=0)
     adj = (steep & np.roll(steep, -1, axis=0)).sum(axis=0)
+    adj_share = np.minimum(shares, np.roll(shares, -1, axis=0)).sum(axis=0)
+    und_q = (flags[:, 1:] & 2).astype(bool)  # (6, Q - 1, N)
+    und = und_q.any(axis=1)
+    und_len = und_q.sum(axis=(0, 1)) * delta  # [m] of foot track in undesirable terrain
     # constraints on each foot's envelope over the whole primitive
     env = np.take(maps.env, near, axis=0)  # (6, Q, N, 2)
     hi = env[..., 0].max(axis=1)  # (6, N)
@@ -856,21 +860,21 @@ def _kernel(
     belly_ok = ~(np.greater(need, prm.belly_limit) & (cnt > 0))
     feasible = ~off & reach_ok & spread_ok & belly_ok
     cm = prm.cost
+    c_events = cm.event_penalty * n_onset
+    c_adjacent = cm.adjacent_penalty * adj_share
+    c_terrain = cm.terrain_penalty * und_len
     cost = _N_LEGS * length + cm.elevation_weight * tv.sum(axis=0)
-    if cm.event_penalty:
-        cost += cm.event_penalty * steep.sum(axis=0)
-    if cm.terrain_penalty:
-        cost += cm.terrain_penalty * und.sum(axis=0)
-    if cm.adjacent_penalty:
-        cost += cm.adjacent_penalty * adj
+    cost = cost + c_events + c_adjacent + c_terrain
     cost = np.where(feasible, cost, np.inf)
     out: dict[str, Any] = {"cost": cost, "feasible": feasible}
     if full:
         out.update(
             h=h,
             tv=tv,
+            c_events=c_events,
+            c_adjacent=c_adjacent,
+            c_terrain=c_terrain,
             steep=steep,
-            rise=rise,
             und=und,
             adj=adj,
             on=~off,
@@ -878,6 +882,71 @@ def _kernel(
             spread_ok=spread_ok,
             belly_ok=belly_ok,
         )
+    return out
+
+
+def _event_shares(h_all: FloatArray, n_ext: int, delta: float, prm: _Params) -> FloatArray:
+    """The share of elevation events each primitive's own track holds, per foot: ``(6, N)``.
+
+    A face is a run of steep intervals of the track: intervals inside a steep sample pair (at
+    most ``event_window`` apart, rising more than ``event_height + gap tan(roll_slope)``) and
+    themselves steeper than ``roll_slope`` (a steep pair's mean slope is), gaps of up to two
+    intervals closed. Each face counts as one event, shared between the primitives that
+    cross it in proportion to the rise ``sum |dh|`` of the face each one holds; the face is
+    seen on the primitive's track extended by ``n_ext`` samples on either side.
+
+    So a straight run pays exactly one event per face however it is cut into primitives
+    (short king moves or long knight moves, a face across a boundary or not), and a turn
+    cannot hide a face: the two primitives' shares add up to one whenever the track beyond
+    each of them climbs the rest of the face (a ledge), whatever the directions.
+    """
+    total, n_all = h_all.shape[1], h_all.shape[2]
+    n_lag = max(1, int(math.floor(prm.event_window / delta + 1e-9)))
+    pairs = []
+    hit = np.zeros(n_all, dtype=bool)
+    for lag in range(1, min(n_lag, total - 1) + 1):
+        d = np.abs(h_all[:, lag:] - h_all[:, :-lag])  # pairs (i, i + lag)
+        ex = np.greater(d, prm.event_height + lag * delta * prm.tan_roll)  # NaN -> False
+        pairs.append(ex)
+        hit |= ex.any(axis=(0, 1))
+    out = np.zeros((h_all.shape[0], n_all))
+    cols = np.flatnonzero(hit)
+    if cols.size == 0:
+        return out
+    h_all = h_all[..., cols]  # only the primitives with a steep pair go on
+    dh = np.nan_to_num(np.abs(np.diff(h_all, axis=1)), nan=0.0)  # (6, T - 1, n)
+    covered = np.zeros(dh.shape, dtype=bool)
+    kk = np.arange(total - 1)
+    for lag, ex in enumerate(pairs, start=1):
+        ex = ex[..., cols]
+        # the pair (i, i + lag) covers the intervals i .. i + lag - 1: interval k is covered
+        # when a steep pair starts in [k - lag + 1, k]
+        c = np.concatenate([np.zeros_like(ex[:, :1], dtype=np.int32), np.cumsum(ex, axis=1)], 1)
+        top = np.minimum(kk, total - 1 - lag) + 1
+        bottom = np.maximum(kk - lag + 1, 0)
+        covered |= (c[:, top] - c[:, bottom]) > 0
+    steep = covered & (dh > delta * prm.tan_roll)
+    face = steep.copy()
+    face[:, 1:-1] |= steep[:, :-2] & steep[:, 2:]  # close one-interval gaps
+    face[:, 1:-2] |= steep[:, :-3] & steep[:, 3:]  # and two-interval gaps
+    face[:, 2:-1] |= steep[:, :-3] & steep[:, 3:]
+    w = np.where(face, dh, 0.0)
+    m = w.shape[1]
+    k = np.arange(m)[None, :, None]
+    first = face & ~np.concatenate([np.zeros_like(face[:, :1]), face[:, :-1]], axis=1)
+    last = face & ~np.concatenate([face[:, 1:], np.zeros_like(face[:, :1])], axis=1)
+    lo = np.maximum.accumulate(np.where(first, k, 0), axis=1)
+    hi = np.minimum.accumulate(np.where(last, k, m - 1)[:, ::-1], axis=1)[:, ::-1]
+    cs = np.concatenate([np.zeros_like(w[:, :1]), np.cumsum(w, axis=1)], axis=1)
+    run = np.take_along_axis(cs, hi + 1, axis=1) - np.take_along_axis(cs, lo, axis=1)
+    # a face's size: its net height, or half its total rise (a narrow rock: up, then down)
+    hz = np.nan_to_num(h_all, nan=0.0)
+    net = np.abs(np.take_along_axis(hz, hi + 1, axis=1) - np.take_along_axis(hz, lo, axis=1))
+    run = np.maximum(net, 0.5 * run)
+    own = slice(n_ext, total - 1 - n_ext)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        share = np.where(face[:, own], w[:, own] / run[:, own], 0.0)
+    out[:, cols] = share.sum(axis=1)
     return out
 
 
@@ -906,7 +975,13 @@ class ChassisPlanner:
         search_margin: margin [m] around the box spanned by the start and the goal region
             that the search may use (a detour wider than this is not found).
         max_expansions: default expansion budget of :meth:`plan`.
-        time_limit: default wall-time budget of :meth:`plan` [s].
+        time_limit: default wall-time budget of :meth:`plan` [s]; None (default): none, the
+            expansion budget alone bounds a plan (the same answer on any machine).
+        straight_tolerance: a straight plan (one lattice line from the start towards the goal,
+            turns in place at one end) is returned instead of the optimum when it costs at
+            most this fraction more (>= 0; 0 keeps the optimum). The grid makes terrain that
+            is uniform across the travel direction (a ledge at an angle) vary by a few
+            percent from one lattice line to the next; that is no reason to weave.
 
     Raises:
         InvalidInput: a parameter is out of range.
@@ -924,7 +999,8 @@ class ChassisPlanner:
         limits: ReachLimits | None = None,
         search_margin: float = 6.0,
         max_expansions: int = 300_000,
-        time_limit: float = 10.0,
+        time_limit: float | None = None,
+        straight_tolerance: float = 0.05,
     ) -> None:
         if isinstance(robot, Terrain) and terrain is None:
             robot, terrain = None, robot
@@ -949,7 +1025,10 @@ class ChassisPlanner:
         self._directions = int(directions)
         self._margin = _positive(search_margin, "search_margin [m]", allow_zero=True)
         self._max_expansions = _budget_int(max_expansions, "max_expansions")
-        self._time_limit = _positive(time_limit, "time_limit [s]")
+        self._time_limit = None if time_limit is None else _positive(time_limit, "time_limit [s]")
+        self._straight_tol = _positive(
+            straight_tolerance, "straight_tolerance [fraction]", allow_zero=True
+        )
         self._robot = robot
         if robot is not None:
             rf, hh = robot.NOMINAL_FOOT_RADIUS, robot.NOMINAL_HIP_HEIGHT
@@ -1061,7 +1140,7 @@ class ChassisPlanner:
                 self.sample_spacing(terrain),
                 self._prm.chassis_radius,
                 self._prm.cost.undesirable_slope,
-                self._prm.foot_radius + self._prm.event_window + self._step,
+                self._prm.foot_radius + 2.0 * self._prm.event_window + 2.3 * self._step,
             )
             if len(self._maps_cache) >= 4:
                 self._maps_cache.pop(next(iter(self._maps_cache)))
@@ -1147,17 +1226,17 @@ class ChassisPlanner:
         if abs(dyaw) <= 1e-12:
             length = math.hypot(dx, dy)
             n, n_ext = _n_samples(length, delta, self._prm.event_window)
-            tq = np.arange(-n_ext, n + 1) / n
+            tq = np.arange(-n_ext, n + 1 + n_ext) / n
             feet = self.foot_xy(a)
             px = feet[:, 0:1] + tq[None, :] * dx
             py = feet[:, 1:2] + tq[None, :] * dy
-            cx = a.x + tq[n_ext:] * dx
-            cy = a.y + tq[n_ext:] * dy
+            cx = a.x + tq[n_ext : n_ext + n + 1] * dx
+            cy = a.y + tq[n_ext : n_ext + n + 1] * dy
             return px, py, cx, cy, length, n_ext, "translate"
         if math.hypot(dx, dy) <= 1e-9:
             length = rf * abs(dyaw)
             n, n_ext = _n_samples(length, delta, self._prm.event_window)
-            tq = np.arange(-n_ext, n + 1) / n
+            tq = np.arange(-n_ext, n + 1 + n_ext) / n
             base = np.arctan2(self._hex0[:, 1], self._hex0[:, 0])
             ang = a.yaw + base[:, None] + tq[None, :] * dyaw
             px = a.x + rf * np.cos(ang)
@@ -1177,7 +1256,6 @@ class ChassisPlanner:
         tracks_x, tracks_y, tracks_h, cxs, cys, prim_of = [], [], [], [], [], []
         terms = dict.fromkeys(("distance", "elevation", "events", "adjacent", "terrain"), 0.0)
         infeasible = []
-        cm = prm.cost
         for p in poses:
             if not terrain.contains(p.xy):
                 raise OffMap(f"pose {p} is off the terrain map (bounds {terrain.bounds} m)")
@@ -1195,7 +1273,7 @@ class ChassisPlanner:
                 True,
             )
             out = {key: np.asarray(val)[..., 0] for key, val in out.items()}
-            px, py = px[:, n_ext:], py[:, n_ext:]
+            px, py = px[:, n_ext : px.shape[1] - n_ext], py[:, n_ext : py.shape[1] - n_ext]
             steep, und = out["steep"], out["und"]
             if not out["feasible"]:
                 infeasible.append(k)
@@ -1215,10 +1293,10 @@ class ChassisPlanner:
                 )
             )
             terms["distance"] += _N_LEGS * length
-            terms["elevation"] += cm.elevation_weight * float(out["tv"].sum())
-            terms["events"] += cm.event_penalty * int(steep.sum())
-            terms["adjacent"] += cm.adjacent_penalty * int(out["adj"])
-            terms["terrain"] += cm.terrain_penalty * int(und.sum())
+            terms["elevation"] += prm.cost.elevation_weight * float(out["tv"].sum())
+            terms["events"] += float(out["c_events"])
+            terms["adjacent"] += float(out["c_adjacent"])
+            terms["terrain"] += float(out["c_terrain"])
             s = 0 if k == 0 else 1
             tracks_x.append(px[:, s:])
             tracks_y.append(py[:, s:])
@@ -1347,7 +1425,8 @@ class ChassisPlanner:
             terrain: plan on this terrain instead of the planner's (replanning).
             allow_rotation: False forbids rotations (a fixed-orientation plan).
             max_expansions: expansion budget (default the planner's) -> ``NODE_LIMIT``.
-            time_limit: wall-time budget [s] (default the planner's) -> ``TIMEOUT``.
+            time_limit: wall-time budget [s] (default the planner's, none unless set) ->
+                ``TIMEOUT``.
 
         Returns:
             A :class:`ChassisPlan`.
@@ -1423,7 +1502,7 @@ class ChassisPlanner:
                 Status.NO_PATH: "the goal cannot be reached: every path violates a constraint or"
                 " leaves the search area",
                 Status.NODE_LIMIT: f"expansion budget {budget} exhausted",
-                Status.TIMEOUT: f"time budget {tlim:g} s exhausted",
+                Status.TIMEOUT: f"time budget {tlim} s exhausted",
             }[status]
             best = search.best_path()
             plan = self._assemble(best, t, goal) if status is not Status.NO_PATH else None
@@ -1439,12 +1518,78 @@ class ChassisPlanner:
                 f"{len(path) - 1} primitives, {plan.n_events} elevation events on legs "
                 f"{list(plan.legs_with_events)}"
             )
+            line = self._straight(search, path, t, goal)
+            if line is not None and line.cost <= plan.cost * (1.0 + self._straight_tol) + 1e-9:
+                line.message = (
+                    f"straight: {len(line.poses) - 1} primitives, cost {line.cost:.2f} m within "
+                    f"{100 * self._straight_tol:g}% of the optimum {plan.cost:.2f} m; "
+                    f"{line.n_events} elevation events on legs {list(line.legs_with_events)}"
+                )
+                plan = line
         plan.expansions = expansions
         plan.setup_time = setup
         plan.tiles = search.n_tiles
         plan.yaw_symmetric = search.symmetric
+        plan.lattice_heading = search.heading
         plan.solve_time = time.perf_counter() - t0
         return plan
+
+    def _straight(
+        self, search: _Search, path: list[Pose2], terrain: Terrain, goal: Any
+    ) -> ChassisPlan | None:
+        """The cheapest feasible straight lattice plan to the goal, or None.
+
+        Translations along the lattice's first axis from the start until the goal accepts the
+        centre, with the optimum's net rotation done in place before or after them (or none,
+        when the goal accepts the start's yaw). Only when the optimum itself is not straight.
+        """
+        start = path[0]
+        turns = round((path[-1].yaw - start.yaw) / search.dth)
+        if len(path) <= 2:
+            return None
+        s = search.s
+        tx, ty = _goal_point(goal)
+        n_max = int(math.ceil((math.hypot(tx - start.x, ty - start.y) + goal.tolerance) / s)) + 2
+        k = np.arange(n_max + 1)
+        xs = start.x + k * s * search.cph
+        ys = start.y + k * s * search.sph
+        if search.heading == 0.0:
+            xs, ys = start.x + k * s, np.full(len(k), start.y)
+        inside = goal.contains_xy(xs, ys)
+        if not inside.any():
+            return None
+        n = int(np.argmax(inside))
+        if n == 0:
+            return None
+        candidates = []
+        spins = {turns}
+        if goal.yaw_free or bool(goal.accepts_yaw(start.yaw)):
+            spins.add(0)
+        for spin in sorted(spins, key=abs):
+            yaw_end = start.yaw + spin * search.dth
+            turn = [start.yaw + q * search.dth * np.sign(spin) for q in range(1, abs(spin) + 1)]
+            for first in (True, False) if spin else (True,):
+                yaw_line = start.yaw if first else yaw_end
+                line = [
+                    Pose2(float(x), float(y), yaw_line)
+                    for x, y in zip(xs[: n + 1], ys[: n + 1], strict=True)
+                ]
+                if not first:
+                    poses = [start] + [Pose2(start.x, start.y, float(a)) for a in turn] + line[1:]
+                else:
+                    poses = line + [Pose2(line[-1].x, line[-1].y, float(a)) for a in turn]
+                if poses == path or not goal.contains(poses[-1]):
+                    continue
+                candidates.append(poses)
+        best = None
+        for poses in candidates:
+            try:
+                plan = self._assemble(poses, terrain, goal)
+            except OffMap:
+                continue
+            if plan.status is Status.OK and (best is None or plan.cost < best.cost):
+                best = plan
+        return best
 
     def _empty(
         self, start: Pose2, terrain: Terrain, goal: Any, status: Status, msg: str
@@ -1463,11 +1608,33 @@ class ChassisPlanner:
 
 
 def _n_samples(length: float, delta: float, window: float) -> tuple[int, int]:
-    """Intervals ``n`` along a track of ``length`` and backward-extension samples ``n_ext``."""
+    """Intervals ``n`` along a track of ``length`` and extension samples ``n_ext`` (each end)."""
     n = max(1, math.ceil(length / delta - 1e-9))
     step = length / n
     n_lag = max(1, int(math.floor(window / step + 1e-9))) if step > 0 else 1
-    return n, n_lag - 1
+    return n, n_lag
+
+
+def _goal_point(goal: Any) -> tuple[float, float]:
+    """The goal's pose, or the middle of its horizon arc [m]."""
+    if isinstance(goal, PoseGoal):
+        return goal.pose.x, goal.pose.y
+    cx, cy = goal.center_xy
+    return cx + goal.radius * math.cos(goal.heading), cy + goal.radius * math.sin(goal.heading)
+
+
+def _lattice_heading(start: Pose2, goal: Any) -> float:
+    """Direction [rad] of the lattice's first axis: from ``start`` towards the goal region.
+
+    The straight line to a goal straight ahead is then a lattice line (a plan on terrain that
+    is uniform across the travel direction has no reason to leave it). 0 when the start is (as
+    good as) on the goal.
+    """
+    tx, ty = _goal_point(goal)
+    dx, dy = tx - start.x, ty - start.y
+    if math.hypot(dx, dy) <= 1e-6:
+        return 0.0
+    return math.atan2(dy, dx)
 
 
 def _budget_int(value: Any, name: str) -> int:
@@ -1500,7 +1667,7 @@ class _Search:
         terrain: Terrain,
         allow_rotation: bool,
         budget: int,
-        time_limit: float,
+        time_limit: float | None,
         t0: float,
     ) -> None:
         self.p = planner
@@ -1509,7 +1676,7 @@ class _Search:
         self.goal = goal
         self.allow_rotation = allow_rotation
         self.budget = budget
-        self.deadline = t0 + time_limit
+        self.deadline = math.inf if time_limit is None else t0 + time_limit
         self.tile_time = 0.0
         self.n_tiles = 0
         s = planner._step
@@ -1519,30 +1686,50 @@ class _Search:
         self.symmetric = bool(goal.yaw_free or goal.symmetric)
         self.n_states = self.n_cls if self.symmetric else n_yaw
         self.dth = 2.0 * math.pi / n_yaw
-        # search box: start and goal region plus the margin, within the feet-on-map area
+        # the lattice's axes: u along the heading to the goal, v to its left
+        phi = _lattice_heading(start, goal)
+        self.heading = phi
+        cph, sph = math.cos(phi), math.sin(phi)
+        self.cph, self.sph = cph, sph
+        # search box (lattice frame): start and goal region plus the margin
         xmin, xmax, ymin, ymax = terrain.bounds
         inr = planner._prm.foot_radius * math.cos(math.pi / 6.0) * (1 - 1e-9)
+        self.inset = (xmin + inr, xmax - inr, ymin + inr, ymax - inr)
         gx0, gx1, gy0, gy1 = goal.bbox()
         m = planner._margin
-        bx0 = max(xmin + inr, min(start.x, gx0) - m)
-        bx1 = min(xmax - inr, max(start.x, gx1) + m)
-        by0 = max(ymin + inr, min(start.y, gy0) - m)
-        by1 = min(ymax - inr, max(start.y, gy1) + m)
-        i0 = math.ceil((bx0 - start.x) / s - 1e-9)
-        i1 = math.floor((bx1 - start.x) / s + 1e-9)
-        j0 = math.ceil((by0 - start.y) / s - 1e-9)
-        j1 = math.floor((by1 - start.y) / s + 1e-9)
+        gxs = np.array([gx0, gx1, gx0, gx1, xmin + inr, xmax - inr, xmin + inr, xmax - inr])
+        gys = np.array([gy0, gy0, gy1, gy1, ymin + inr, ymin + inr, ymax - inr, ymax - inr])
+        gu = cph * (gxs - start.x) + sph * (gys - start.y)
+        gv = -sph * (gxs - start.x) + cph * (gys - start.y)
+        bu0 = max(float(gu[4:].min()), min(0.0, float(gu[:4].min())) - m)
+        bu1 = min(float(gu[4:].max()), max(0.0, float(gu[:4].max())) + m)
+        bv0 = max(float(gv[4:].min()), min(0.0, float(gv[:4].min())) - m)
+        bv1 = min(float(gv[4:].max()), max(0.0, float(gv[:4].max())) + m)
+        i0 = math.ceil(bu0 / s - 1e-9)
+        i1 = math.floor(bu1 / s + 1e-9)
+        j0 = math.ceil(bv0 / s - 1e-9)
+        j1 = math.floor(bv1 / s + 1e-9)
         i0, j0 = min(i0, 0), min(j0, 0)
         i1, j1 = max(i1, 0), max(j1, 0)
         self.ni, self.nj = i1 - i0 + 1, j1 - j0 + 1
         self.i_start, self.j_start = -i0, -j0
         self.nij = self.ni * self.nj
-        xs = start.x + (np.arange(self.ni) - self.i_start) * s
-        ys = start.y + (np.arange(self.nj) - self.j_start) * s
-        self.xs, self.ys = xs, ys
-        gxx, gyy = np.meshgrid(xs, ys)
+        uu, vv = np.meshgrid(
+            (np.arange(self.ni) - self.i_start) * s, (np.arange(self.nj) - self.j_start) * s
+        )
+        gxx = start.x + cph * uu - sph * vv  # (nj, ni) world centres of the lattice states
+        gyy = start.y + sph * uu + cph * vv
+        self.gxx, self.gyy = gxx, gyy
+        # states whose feet are on the map (the others are never entered)
+        self.inside = (
+            (gxx >= self.inset[0] - 1e-9)
+            & (gxx <= self.inset[1] + 1e-9)
+            & (gyy >= self.inset[2] - 1e-9)
+            & (gyy <= self.inset[3] + 1e-9)
+        )
+        self.inside[self.j_start, self.i_start] = True
         self.h = (6.0 * goal.distance_xy(gxx, gyy)).ravel().tolist()
-        goal_xy = goal.contains_xy(gxx, gyy).ravel()
+        goal_xy = (goal.contains_xy(gxx, gyy) & self.inside).ravel()
         yaws = start.yaw + np.arange(self.n_states) * self.dth
         self.goal_yaw = [bool(v) for v in goal.accepts_yaw(yaws)]
         self.goal_xy = bytearray(goal_xy.astype(np.uint8).tobytes())
@@ -1578,8 +1765,11 @@ class _Search:
         ii = np.arange(i_lo, i_hi)
         jj = np.arange(j_lo, j_hi)
         nti, ntj = len(ii), len(jj)
-        cx0 = np.broadcast_to(self.xs[ii][None, :], (ntj, nti))
-        cy0 = np.broadcast_to(self.ys[jj][:, None], (ntj, nti))
+        x_lo, x_hi, y_lo, y_hi = self.inset
+        # states off the map are clipped onto it for the lookups, then never entered
+        cx0 = np.clip(self.gxx[j_lo:j_hi, i_lo:i_hi], x_lo, x_hi)
+        cy0 = np.clip(self.gyy[j_lo:j_hi, i_lo:i_hi], y_lo, y_hi)
+        inside = self.inside[j_lo:j_hi, i_lo:i_hi]
         rf = prm.foot_radius
         ang = self.ang[kc]  # (6,)
         costs = np.full((ntj, nti, self.n_prim), np.inf)
@@ -1590,16 +1780,19 @@ class _Search:
         for l2, ks in self.groups:
             length = s * math.sqrt(l2)
             n, n_ext = _n_samples(length, self.delta, window)
-            tq = np.arange(-n_ext, n + 1) / n
-            d = np.array([self.moves[k] for k in ks], dtype=float) * s  # (G, 2)
+            tq = np.arange(-n_ext, n + 1 + n_ext) / n
+            m = np.array([self.moves[k] for k in ks], dtype=float) * s  # (G, 2) lattice frame
+            d = np.column_stack(
+                [self.cph * m[:, 0] - self.sph * m[:, 1], self.sph * m[:, 0] + self.cph * m[:, 1]]
+            )  # world frame
             ng = len(ks)
             # (6, Q, G, tj, ti) -> (6, Q, N)
             stx = tq[:, None] * d[None, :, 0]  # (Q, G)
             sty = tq[:, None] * d[None, :, 1]
             px = (cos_a + stx[None, :, :, None, None]) + cx0[None, None, None]
             py = (sin_a + sty[None, :, :, None, None]) + cy0[None, None, None]
-            ccx = stx[n_ext:, :, None, None] + cx0[None, None]
-            ccy = sty[n_ext:, :, None, None] + cy0[None, None]
+            ccx = stx[n_ext : n_ext + n + 1, :, None, None] + cx0[None, None]
+            ccy = sty[n_ext : n_ext + n + 1, :, None, None] + cy0[None, None]
             qt = len(tq)
             c = _kernel(
                 self.maps,
@@ -1613,13 +1806,16 @@ class _Search:
             )["cost"].reshape(ng, ntj, nti)
             for g, k in enumerate(ks):
                 a, b = self.moves[k]
-                bad_i = (ii + a < 0) | (ii + a >= self.ni)
-                bad_j = (jj + b < 0) | (jj + b >= self.nj)
-                costs[..., k] = np.where(bad_i[None, :] | bad_j[:, None], np.inf, c[g])
+                ia, jb = ii + a, jj + b
+                bad_i = (ia < 0) | (ia >= self.ni)
+                bad_j = (jb < 0) | (jb >= self.nj)
+                bad = bad_i[None, :] | bad_j[:, None] | ~inside
+                dest = self.inside[np.clip(jb, 0, self.nj - 1)][:, np.clip(ia, 0, self.ni - 1)]
+                costs[..., k] = np.where(bad | ~dest, np.inf, c[g])
         if self.allow_rotation:
             length = rf * self.dth
             n, n_ext = _n_samples(length, self.delta, window)
-            tq = np.arange(-n_ext, n + 1) / n
+            tq = np.arange(-n_ext, n + 1 + n_ext) / n
             qt = len(tq)
             sgn = np.array([1.0, -1.0])
             a = ang[:, None, None] + self.dth * tq[None, :, None] * sgn[None, None, :]  # (6, Q, 2)
@@ -1637,8 +1833,8 @@ class _Search:
                 length,
                 n_ext,
             )["cost"].reshape(2, ntj, nti)
-            costs[..., self.n_trans] = c[0]
-            costs[..., self.n_trans + 1] = c[1]
+            costs[..., self.n_trans] = np.where(inside, c[0], np.inf)
+            costs[..., self.n_trans + 1] = np.where(inside, c[1], np.inf)
         full = np.full((_TILE, _TILE, self.n_prim), np.inf)
         full[:ntj, :nti] = costs
         tile = full.reshape(_TILE * _TILE, self.n_prim).tolist()
@@ -1749,13 +1945,12 @@ class _Search:
             turns += self.turn[b]
             rb = b % self.nij
             jb, ib = divmod(rb, self.ni)
-            poses.append(
-                Pose2(
-                    self.start.x + (ib - self.i_start) * self.s,
-                    self.start.y + (jb - self.j_start) * self.s,
-                    self.start.yaw + turns * self.dth,
-                )
-            )
+            if self.heading == 0.0:  # exact lattice coordinates in the world frame
+                x = self.start.x + (ib - self.i_start) * self.s
+                y = self.start.y + (jb - self.j_start) * self.s
+            else:
+                x, y = float(self.gxx[jb, ib]), float(self.gyy[jb, ib])
+            poses.append(Pose2(x, y, self.start.yaw + turns * self.dth))
         return poses
 
     def best_path(self) -> list[Pose2]:

@@ -194,9 +194,11 @@ def assert_lattice_path(planner, plan) -> None:
     """Start first; consecutive poses one primitive apart (lattice translation or rotation)."""
     s = planner.step
     moves = {(a, b) for a in range(-2, 3) for b in range(-2, 3) if 0 < a * a + b * b <= 5}
+    c, sn = math.cos(plan.lattice_heading), math.sin(plan.lattice_heading)
     for a, b in zip(plan.poses[:-1], plan.poses[1:], strict=True):
         if a.yaw == b.yaw:
-            key = (round((b.x - a.x) / s, 9), round((b.y - a.y) / s, 9))
+            dx, dy = b.x - a.x, b.y - a.y  # in the lattice frame (u towards the goal)
+            key = (round((c * dx + sn * dy) / s, 9), round((-sn * dx + c * dy) / s, 9))
             assert key in {(float(m), float(n)) for m, n in moves}, (a, b)
         else:
             assert a.x == pytest.approx(b.x, abs=1e-12) and a.y == pytest.approx(b.y, abs=1e-12)
@@ -323,6 +325,56 @@ def test_figure7_plans_respect_the_constraints(cp_ridge, ridge, fig7):
         assert_lattice_path(cp_ridge, plan)
         assert constraint_violations(cp_ridge, ridge, plan.poses) == []
         assert max(abs(p.y) for p in plan.poses) <= 0.5  # the walls hold the robot in
+
+
+# ------------------------------------------------------------------------------ straight
+@pytest.mark.parametrize(
+    ("height", "angle_deg", "yaw_deg"),
+    [(0.5, 30.0, 41.0), (-0.6, 90.0, 90.0), (0.7, -50.0, -50.0)],
+)
+def test_terrain_uniform_across_the_travel_direction_gives_a_straight_plan(
+    robot, height, angle_deg, yaw_deg
+):
+    """A ledge (up or down) crossed head-on: nothing says turn aside, so the plan does not.
+
+    The ledge is the same all along its edge; the goal lies straight across it. Every pose
+    stays within 5 cm of the start-goal line (the grid's staircase along an edge at an angle
+    is no reason to weave), each foot meets the edge once (sampled independently) and the
+    plan keeps the reach and belly constraints.
+    """
+    a = angle_deg * DEG
+    t = ao.Terrain.ledge(height=height, distance=3.0, angle=a, size=(22, 22), resolution=0.1)
+    cp = ChassisPlanner(robot, t)
+    start = ao.Pose2(0.0, 0.0, yaw_deg * DEG)
+    goal = ao.Pose2(6.1 * math.cos(a), 6.1 * math.sin(a), 0.0)
+    plan = cp.plan(start, goal, yaw_tolerance=math.pi)
+    assert plan.status is ao.Status.OK
+    across = np.array([-math.sin(a), math.cos(a)])
+    lateral = [abs(float(np.dot(p.xy, across))) for p in plan.poses]
+    assert max(lateral) <= 0.05
+    assert plan.poses[-1].distance(goal) <= cp.step + 1e-9
+    assert [len(e) for e in foot_events(robot, t, plan.poses)] == [1] * 6
+    assert constraint_violations(cp, t, plan.poses) == []
+    assert_lattice_path(cp, plan)
+
+
+def test_a_straight_run_pays_once_per_face_however_it_is_cut(robot):
+    """King moves (0.25 m) or long knight-direction moves: the same elevation-event cost.
+
+    Along a lattice line the six feet cross a sharp 0.5 m ledge once each; the planner's
+    event term is one event_penalty per foot crossing, whether the line is cut into 0.25 m
+    translations or into translations of four times that (evaluated pose sequences).
+    """
+    t = ao.Terrain.ledge(height=0.5, distance=3.0, size=(22, 22), resolution=0.05)
+    cp = ChassisPlanner(robot, t)
+    pen = cp.cost_model.event_penalty
+    for step in (0.25, 0.5, 1.0):
+        n = int(round(6.0 / step))
+        line = [ao.Pose2(step * k, 0.3, 0.2) for k in range(n + 1)]
+        ev = cp.evaluate(line)
+        assert ev.status is ao.Status.OK
+        assert ev.cost_terms["events"] == pytest.approx(6 * pen, rel=1e-6), step
+        assert ev.n_events == 6
 
 
 # ------------------------------------------------------------------------------ boulder field
