@@ -182,6 +182,14 @@ class RouteCostModel:
         unknown: policy for unknown cells: ``"step"``, ``"impassable"`` or ``"roll"``.
         min_known: fraction of a cell's terrain samples that must be known [-], in (0, 1].
         slippery_factor: cost multiplier of cells that are mostly slippery [-], >= 1.
+        bowl_height: footprint-scale depression [m] (fine terrain only, see
+            :func:`_fine_layers`) above which the robot sits in a bowl it must climb out of;
+            default ``roll_height``.
+        bowl_factor: a bowl costs this many times a stepping rise of the same depth [-], >= 1
+            (a rock is one foot's step, a bowl is work for all six).
+        corridor_margin: lateral clearance [m] (in total) a swept corridor keeps beyond the
+            footprint's diameter: on fine terrain a gap is passable when it is at least
+            ``2 footprint_radius + corridor_margin`` wide, wherever it lies on the grid.
         rolling_resistance: ``c_rr`` of the energy objective [-].
         gravity: gravitational acceleration of the energy objective [m/s^2].
         mass: robot mass of the energy objective [kg]; default the model's (850 kg).
@@ -198,6 +206,9 @@ class RouteCostModel:
     unknown: str = "step"
     min_known: float = 0.5
     slippery_factor: float = 2.0
+    bowl_height: float | None = None
+    bowl_factor: float = 3.0
+    corridor_margin: float = 0.5
     rolling_resistance: float = 0.15
     gravity: float = 9.81
     mass: float | None = None
@@ -218,7 +229,11 @@ class RouteCostModel:
 
         for name in ("roll_speed", "step_factor", "roll_height", "step_height", "gravity", "mass"):
             num(name, positive=True)
-        for name in ("slope_time_factor", "rolling_resistance", "step_margin"):
+        num("bowl_height", positive=True)
+        num("bowl_factor", positive=True)
+        if self.bowl_factor < 1.0:
+            raise InvalidInput(f"bowl_factor must be >= 1, got {self.bowl_factor}")
+        for name in ("slope_time_factor", "rolling_resistance", "step_margin", "corridor_margin"):
             num(name, nonneg=True)
         num("max_slope", positive=True)
         num("roll_slope", nonneg=True)
@@ -302,6 +317,9 @@ class RoutePlan:
         cost_grid: the cost grid searched (rows = y, cols = x; read-only).
         cell_size: route cell side [m].
         origin: world ``(x, y)`` [m] of the centre of cell ``(0, 0)``.
+        edge_costs: ``(rows, cols, 8)`` cost of each directed edge searched, to the
+            neighbour ``(dr, dc)`` in the order E, W, N, S, NE, NW, SE, SW (rows = y): on
+            fine terrain the footprint's swept corridor, else the cell rule.
     """
 
     status: Status
@@ -321,6 +339,7 @@ class RoutePlan:
     cost_grid: FloatArray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
     cell_size: float = 0.0
     origin: tuple[float, float] = (0.0, 0.0)
+    edge_costs: FloatArray = field(default_factory=lambda: np.zeros((0, 0, 8)), repr=False)
 
     @property
     def success(self) -> bool:
@@ -330,7 +349,8 @@ class RoutePlan:
     def cost_of(self, cells: Sequence[tuple[int, int]]) -> float:
         """Cost of another cell path on this plan's :attr:`cost_grid` (keep-out discs included).
 
-        Same edge rule as :attr:`cost`; ``inf`` if the path enters an impassable cell.
+        The same edge costs as :attr:`cost` (:attr:`edge_costs`); ``inf`` if the path takes
+        an impassable edge.
 
         Raises:
             InvalidInput: a cell outside the grid, or two consecutive cells that are not
@@ -340,6 +360,8 @@ class RoutePlan:
         for r, c in cells:
             if not (0 <= r < rows and 0 <= c < cols):
                 raise InvalidInput(f"cell {(r, c)} is outside the {rows} x {cols} route grid")
+        if self.edge_costs.shape[:2] == (rows, cols):
+            return _edge_path_cost(self.edge_costs, cells)
         return _path_cost(self.cost_grid, cells, self.cell_size)
 
     @property
@@ -525,22 +547,225 @@ def _default_reach_climb(robot: AthleteModel | None) -> tuple[float, float]:
 
 
 # ---------------------------------------------------------------------------------------------
+# swept corridors (directional edge costs on fine terrain)
+# ---------------------------------------------------------------------------------------------
+
+_RISE_RADIUS = 0.5
+"""Half-side [m] of the window over which a terrain sample's local rise is measured (about a
+wheel diameter: what one step of a leg has to climb)."""
+
+_FINE_RESOLUTION = 0.25
+"""Terrain at this resolution [m] or finer (and cells of 3 samples or more) is swept: edge
+costs come from the footprint's corridor rather than the cells' classes."""
+
+# the 4 undirected edge directions (d_row, d_col); direction k and its reverse share k's data
+_HALF_DIRS = ((0, 1), (1, 0), (1, 1), (1, -1))
+_DIR_OF = {(dr, dc): k for k, (dr, dc) in enumerate(_HALF_DIRS)} | {
+    (-dr, -dc): k for k, (dr, dc) in enumerate(_HALF_DIRS)
+}
+
+
+@dataclass
+class _Corridors:
+    """Per undirected edge ``(rows, cols, 4)``: what the footprint sweeps from cell to cell.
+
+    Edge ``(r, c, k)`` joins cell ``(r, c)`` to ``(r + dr_k, c + dc_k)``. For lateral offsets
+    ``s`` of the centre line within half a cell, the footprint (radius ``R``) swept along the
+    segment between the two cell centres shifted by ``s`` is checked: ``blocked`` where a
+    terrain sample within ``R + margin / 2`` of the line rises more than the climb limit,
+    ``relief`` the largest local rise within ``R`` of it, ``bowl`` the deepest footprint-scale
+    depression along it. The offset with the cheapest class (then the smallest ``|s|``) is kept.
+    """
+
+    relief: FloatArray  # [m], inf: blocked at every offset
+    bowl: FloatArray  # [m]
+    offset: FloatArray  # [m], along the edge's left normal
+    known: NDArray[np.bool_]  # computed (both cells inside the fine map)
+
+
+def _fine_layers(
+    terrain: Terrain, footprint: float, obstacle: float, roll_tan: float
+) -> dict[str, FloatArray]:
+    """Per terrain sample: distance to the nearest obstacle, footprint relief and bowl depth.
+
+    * ``rise``: the largest ``|z_q - z_p| - (|q - p| - res) tan(roll_slope)`` over the samples
+      ``q`` within ``_RISE_RADIUS`` of ``p`` along the 8 grid directions (a slope rises about
+      nothing, a ledge its height);
+    * obstacle: ``rise > obstacle`` (the climb limit less the step margin); ``clear`` is the
+      distance [m] from each sample to the nearest obstacle sample (inf without any);
+    * ``relief``: the largest ``rise`` within ``footprint`` (square window);
+    * ``bowl`` [m]: the mean height over the square of side ``4 footprint`` minus that over
+      the square of side ``2 footprint`` around the sample: exactly 0 on any plane (the linear
+      terms cancel in centred windows), ``D R^2 / (2 r^2)`` at the bottom of a paraboloid bowl
+      of depth ``D`` and radius ``r >= R``, negative on a rock. A bowl is ground the footprint
+      sits in (all six feet work to get out), a rock is ground one foot steps over.
+    """
+    from scipy.ndimage import distance_transform_edt, maximum_filter, uniform_filter
+
+    z = np.asarray(terrain.elevation, dtype=float)
+    known = np.isfinite(z)
+    res = terrain.resolution
+    # rise: the largest height difference to a sample within the window, less what a wheel
+    # rolls up over that distance (a slope is not a rise; a ledge or a rock is)
+    n = max(1, int(round(_RISE_RADIUS / res)))
+    zp = np.pad(np.where(known, z, np.nan), n, mode="edge")
+    rows, cols = z.shape
+    rise = np.zeros(z.shape)
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        for q in range(1, n + 1):
+            sh = zp[n + q * dr : n + q * dr + rows, n + q * dc : n + q * dc + cols]
+            # (the first sample spacing is the face of a ledge on the grid, not a slope)
+            d = np.abs(sh - z) - (q - 1) * res * math.hypot(dr, dc) * roll_tan
+            np.fmax(rise, np.nan_to_num(d, nan=0.0), out=rise)
+    obst = rise > obstacle
+    clear = distance_transform_edt(~obst) * res if obst.any() else np.full(z.shape, np.inf)
+    kf = max(1, 2 * int(round(footprint / res)) + 1)
+    relief = maximum_filter(rise, size=kf, mode="nearest")
+    w = known.astype(float)
+    zf = np.where(known, z, 0.0)
+
+    def box_mean(size: int) -> FloatArray:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return uniform_filter(zf, size, mode="nearest") / uniform_filter(
+                w, size, mode="nearest"
+            )
+
+    with np.errstate(invalid="ignore"):
+        bowl = np.nan_to_num(box_mean(2 * kf - 1) - box_mean(kf), nan=0.0)
+    return {"clear": clear, "relief": relief, "bowl": bowl}
+
+
+def _corridors(
+    terrain: Terrain,
+    origin: tuple[float, float],
+    cell_size: float,
+    shape: tuple[int, int],
+    footprint: float,
+    margin: float,
+    obstacle: float,
+    roll_slope: float,
+    price: Any,
+    cells: NDArray[np.bool_] | None = None,
+) -> _Corridors:
+    """Sweep the footprint along every edge whose two cells lie on ``terrain`` (see above).
+
+    Args:
+        terrain: the fine map (resolution a third of a cell or finer).
+        origin, cell_size, shape: the route grid.
+        footprint: the robot's footprint radius ``R`` [m].
+        margin: lateral clearance kept beyond the footprint on either side, in total [m].
+        obstacle: rise [m] a leg cannot climb.
+        roll_slope: slope [rad] a wheel rolls up (not a rise).
+        price: ``price(relief, bowl) -> cost multiplier`` (``inf`` for none), to rank offsets.
+        cells: only edges between these cells (None: all).
+    """
+    layers = _fine_layers(terrain, footprint, obstacle, math.tan(roll_slope))
+    res = terrain.resolution
+    tx0, ty0 = terrain.origin
+    nrow, ncol = layers["clear"].shape
+    rows, cols = shape
+    out_r = np.full((rows, cols, 4), np.inf)
+    out_b = np.zeros((rows, cols, 4))
+    out_s = np.zeros((rows, cols, 4))
+    done = np.zeros((rows, cols, 4), dtype=bool)
+    x0, x1, y0, y1 = terrain.bounds
+    rr, cc = np.indices(shape)
+    cx = origin[0] + cc * cell_size
+    cy = origin[1] + rr * cell_size
+    h = 0.5 * cell_size
+    inside = (cx - h >= x0 - 0.5 * res) & (cx + h <= x1 + 0.5 * res)
+    inside &= (cy - h >= y0 - 0.5 * res) & (cy + h <= y1 + 0.5 * res)
+    if cells is not None:
+        inside &= cells
+    spacing = max(res, cell_size / 24.0)
+    n_off = int(math.floor(h / spacing + 1e-9))
+    offs = np.arange(-n_off, n_off + 1) * spacing
+    offs = offs[np.argsort(np.abs(offs), kind="stable")]  # the smallest |s| wins ties
+    half_width = footprint + 0.5 * margin
+    clear, relief, bowl = layers["clear"], layers["relief"], layers["bowl"]
+    for k, (dr, dc) in enumerate(_HALF_DIRS):
+        r2, c2 = rr + dr, cc + dc
+        ok = inside & (r2 >= 0) & (r2 < rows) & (c2 >= 0) & (c2 < cols)
+        ok[ok] &= inside[r2[ok], c2[ok]]
+        er, ec = np.nonzero(ok)
+        if er.size == 0:
+            continue
+        length = cell_size * math.hypot(dr, dc)
+        n_t = max(2, int(math.ceil(length / spacing)) + 1)
+        t = np.linspace(0.0, 1.0, n_t)
+        ux, uy = dc / math.hypot(dr, dc), dr / math.hypot(dr, dc)
+        nx, ny = -uy, ux  # left normal
+        for a in range(0, er.size, 256):
+            sl = slice(a, min(er.size, a + 256))
+            ax = cx[er[sl], ec[sl]][:, None, None]
+            ay = cy[er[sl], ec[sl]][:, None, None]
+            px = ax + t[None, None, :] * (dc * cell_size) + offs[None, :, None] * nx
+            py = ay + t[None, None, :] * (dr * cell_size) + offs[None, :, None] * ny
+            ic = np.clip(np.rint((px - tx0) / res).astype(np.intp), 0, ncol - 1)
+            ir = np.clip(np.rint((py - ty0) / res).astype(np.intp), 0, nrow - 1)
+            blocked = (clear[ir, ic] < half_width).any(axis=2)
+            rel = np.where(blocked, np.inf, relief[ir, ic].max(axis=2))
+            bw = bowl[ir, ic].max(axis=2)
+            mult = np.where(blocked, np.inf, price(rel, bw))
+            best = np.argmin(mult, axis=1)  # first minimum: the smallest |s|
+            idx = np.arange(best.size)
+            out_r[er[sl], ec[sl], k] = rel[idx, best]
+            out_b[er[sl], ec[sl], k] = np.where(np.isfinite(rel[idx, best]), bw[idx, best], 0.0)
+            out_s[er[sl], ec[sl], k] = offs[best]
+            done[er[sl], ec[sl], k] = True
+    return _Corridors(relief=out_r, bowl=out_b, offset=out_s, known=done)
+
+
+# ---------------------------------------------------------------------------------------------
 # search engines
 # ---------------------------------------------------------------------------------------------
 
 
-class _Grid:
-    """One cost grid prepared for both engines (lazily)."""
+def _at_neighbours(a: np.ndarray, fill: Any) -> np.ndarray:
+    """``(rows, cols, 8)``: the value of ``a`` at neighbour ``_NEIGHBOURS[k]`` (``fill`` off it)."""
+    rows, cols = a.shape
+    pad = np.full((rows + 2, cols + 2), fill, dtype=a.dtype)
+    pad[1:-1, 1:-1] = a
+    return np.stack(
+        [pad[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols] for dr, dc, _ in _NEIGHBOURS], axis=-1
+    )
 
-    def __init__(self, cost: FloatArray, cell_size: float) -> None:
+
+def _cell_edges(cost: FloatArray, cell_size: float) -> FloatArray:
+    """Edge costs ``(rows, cols, 8)`` of the cell rule ``|c_a - c_b| (cost[a] + cost[b]) / 2``.
+
+    Neighbour ``k`` is ``_NEIGHBOURS[k]``; edges leaving the grid are ``inf``.
+    """
+    rows, cols = cost.shape
+    pad = np.full((rows + 2, cols + 2), np.inf)
+    pad[1:-1, 1:-1] = cost
+    out = np.empty((rows, cols, 8))
+    for k, (dr, dc, d) in enumerate(_NEIGHBOURS):
+        nb = pad[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+        out[..., k] = d * cell_size * 0.5 * (cost + nb)
+    return out
+
+
+class _Grid:
+    """One cost grid prepared for both engines (lazily).
+
+    ``cost`` is the per-metre cell cost (what plots and messages show); ``edges`` ``(rows,
+    cols, 8)`` the cost of each directed edge to neighbour ``_NEIGHBOURS[k]`` (default the
+    cell rule of :func:`_cell_edges`), which is what the search adds up.
+    """
+
+    def __init__(self, cost: FloatArray, cell_size: float, edges: FloatArray | None = None) -> None:
         self.cost = cost
         self.rows, self.cols = cost.shape
         self.width = self.cols + 2  # padded with an inf border
         self.cell_size = cell_size
-        finite = cost[np.isfinite(cost)]
+        self.edges = _cell_edges(cost, cell_size) if edges is None else edges
+        lengths = np.array([d for _, _, d in _NEIGHBOURS]) * cell_size
+        per_m = self.edges / lengths
+        finite = per_m[np.isfinite(per_m)]
         self.cmin = float(finite.min()) if finite.size else math.inf
-        self._half: list[float] | None = None
-        self._padded: FloatArray | None = None
+        self._ecost: list[float] | None = None
+        self._padded_edges: FloatArray | None = None
         self._struct: tuple[np.ndarray, np.ndarray] | None = None
 
     def pindex(self, rc: tuple[int, int]) -> int:
@@ -551,18 +776,23 @@ class _Grid:
         return (r - 1, c - 1)
 
     @property
-    def padded(self) -> FloatArray:
-        if self._padded is None:
-            pad = np.full((self.rows + 2, self.width), np.inf)
-            pad[1:-1, 1:-1] = self.cost
-            self._padded = pad.ravel()
-        return self._padded
+    def padded_edges(self) -> FloatArray:
+        """``(N, 8)`` edge costs over the padded grid (``inf`` on and into the border)."""
+        if self._padded_edges is None:
+            pad = np.full((self.rows + 2, self.width, 8), np.inf)
+            pad[1:-1, 1:-1] = self.edges
+            self._padded_edges = pad.reshape(-1, 8)
+        return self._padded_edges
 
     @property
-    def half(self) -> list[float]:
-        if self._half is None:
-            self._half = (0.5 * self.padded).tolist()
-        return self._half
+    def size(self) -> int:
+        return (self.rows + 2) * self.width
+
+    @property
+    def ecost(self) -> list[float]:
+        if self._ecost is None:
+            self._ecost = self.padded_edges.ravel().tolist()
+        return self._ecost
 
     @property
     def struct(self) -> tuple[np.ndarray, np.ndarray]:
@@ -572,7 +802,7 @@ class _Grid:
         reused by every plan.
         """
         if self._struct is None:
-            n = self.padded.size
+            n = self.size
             offs = np.array([dr * self.width + dc for dr, dc, _ in _NEIGHBOURS], dtype=np.int32)
             nb = np.arange(n, dtype=np.int32)[:, None] + offs[None, :]
             edge = self.width + 1  # only the first and last rows can leave [0, n)
@@ -611,9 +841,9 @@ def _astar_python(
     """
     cs = grid.cell_size
     width = grid.width
-    half = grid.half
-    neighbours = tuple((dr * width + dc, d * cs) for dr, dc, d in _NEIGHBOURS)
-    n = len(half)
+    ecost = grid.ecost
+    neighbours = tuple((dr * width + dc, k) for k, (dr, dc, _) in enumerate(_NEIGHBOURS))
+    n = grid.size
     inf = math.inf
     g = [inf] * n
     closed = bytearray(n)
@@ -643,11 +873,11 @@ def _astar_python(
         if not expanded & 1023 and time.perf_counter() > deadline:
             return None, expanded, Status.TIMEOUT
         gu = g[u]
-        hu = half[u]
-        for off, d in neighbours:
+        base = 8 * u
+        for off, k in neighbours:
             v = u + off
             # closed nodes already hold their optimal g (consistent h): the test below fails
-            ng = gu + d * (hu + half[v])
+            ng = gu + ecost[base + k]
             if ng < g[v]:
                 g[v] = ng
                 parent[v] = u
@@ -684,7 +914,7 @@ def _astar_csgraph(
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
 
-    n = grid.padded.size
+    n = grid.size
     share = _Budget(None, None)
     share.left = min(budget.left, max(20_000, n // 20))
     share.deadline = budget.deadline
@@ -696,15 +926,12 @@ def _astar_csgraph(
         return None, expanded, status
     nb, red = grid.struct
     h = grid.heuristic_array(goal, heuristic)
-    c = grid.padded
     cs = grid.cell_size
-    # w(u, v) - h(u) + h(v) = (d cs c_u / 2 - h_u) + (d cs c_v / 2 + h_v); inf at impassable ends
-    ax, dg = (0.5 * cs) * c, (0.5 * _SQRT2 * cs) * c
-    tail_ax, tail_dg, head_ax, head_dg = ax - h, dg - h, ax + h, dg + h
+    w = grid.padded_edges
+    # reduced costs w(u, v) - h(u) + h(v); inf where there is no edge
     for a in range(0, n, _CHUNK):
         b = min(n, a + _CHUNK)
-        red[a:b, :4] = tail_ax[a:b, None] + head_ax[nb[a:b, :4]]
-        red[a:b, 4:] = tail_dg[a:b, None] + head_dg[nb[a:b, 4:]]
+        red[a:b] = w[a:b] - h[a:b, None] + h[nb[a:b]]
     np.maximum(red, 0.0, out=red)  # rounding: reduced costs are >= 0 in exact arithmetic
     indptr = np.arange(0, 8 * n + 1, 8, dtype=np.int32)
     graph = csr_matrix((red.ravel(), nb.ravel(), indptr), shape=(n, n))
@@ -741,7 +968,7 @@ def _astar_csgraph(
 
 
 def _padded_path_cost(grid: _Grid, path: list[int]) -> float:
-    return _path_cost(grid.cost, [grid.unpindex(p) for p in path], grid.cell_size)
+    return _edge_path_cost(grid.edges, [grid.unpindex(p) for p in path])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -839,6 +1066,13 @@ class RoutePlanner:
             )
         off = 0.5 * (factor - 1) * res
         self._origin = (terrain.origin[0] + off, terrain.origin[1] + off)
+        if robot is not None:
+            self.footprint_radius = float(robot.NOMINAL_FOOT_RADIUS + robot.leg.wheel_radius)
+        else:
+            self.footprint_radius = 2.5 + 0.25
+        self._corr: _Corridors | None = None
+        if factor >= 3 and res <= _FINE_RESOLUTION:
+            self._corr = self._sweep(terrain)
         self._classes = self._classify()
         self._edge = self._edge_mask()  # constant: computed once
         self._grids: dict[str, _Grid] = {}
@@ -874,7 +1108,88 @@ class RoutePlanner:
             source=source,
         )
 
+    def _sweep(self, fine: Terrain, cells: NDArray[np.bool_] | None = None) -> _Corridors:
+        """The corridors of the edges between ``cells`` (None: all) that ``fine`` covers."""
+        t = self._thresholds
+        return _corridors(
+            fine,
+            self._origin,
+            self._cell_size,
+            self._features["slope"].shape,
+            self.footprint_radius,
+            self._model.corridor_margin,
+            t.step_height - self._model.step_margin,
+            t.roll_slope,
+            self._price,
+            cells,
+        )
+
+    def _price(self, relief: FloatArray, bowl: FloatArray) -> FloatArray:
+        """Cost multiplier of a corridor: step over its ``relief``, climb out of its ``bowl``.
+
+        ``step_factor (1 + clip((relief - roll_height) / (step_height - roll_height), 0, 1))``
+        once the relief needs a step, ``bowl_factor`` times that for a bowl deeper than
+        ``bowl_height`` (``inf`` when blocked), the larger of the two; 1 when it rolls.
+        """
+        t, m = self._thresholds, self._model
+        span = t.step_height - t.roll_height
+        with np.errstate(invalid="ignore"):
+            step = np.where(
+                relief <= t.roll_height,
+                1.0,
+                m.step_factor * (1.0 + np.clip((relief - t.roll_height) / span, 0.0, 1.0)),
+            )
+            bh = t.roll_height if m.bowl_height is None else float(m.bowl_height)
+            bowl_m = np.where(
+                bowl <= bh,
+                1.0,
+                m.step_factor * m.bowl_factor * (1.0 + np.clip((bowl - bh) / span, 0.0, 1.0)),
+            )
+        return np.where(np.isfinite(relief), np.maximum(step, bowl_m), np.inf)
+
+    def _directed(self, arr: FloatArray, fill: Any) -> FloatArray:
+        """Per-undirected-edge ``(rows, cols, 4)`` data as per-directed-edge ``(rows, cols, 8)``."""
+        rows, cols = arr.shape[:2]
+        out = np.full((rows, cols, 8), fill, dtype=arr.dtype)
+        for k, (dr, dc, _) in enumerate(_NEIGHBOURS):
+            j = _DIR_OF[(dr, dc)]
+            if (dr, dc) in _HALF_DIRS:
+                out[..., k] = arr[..., j]
+            else:  # the edge is stored at the other end
+                r0, r1 = max(0, -dr), rows - max(0, dr)
+                c0, c1 = max(0, -dc), cols - max(0, dc)
+                out[r0:r1, c0:c1, k] = arr[r0 + dr : r1 + dr, c0 + dc : c1 + dc, j]
+        return out
+
+    def _corridor_mult(self) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """Directed corridor multipliers ``(rows, cols, 8)`` and where they are known."""
+        c = self._corr
+        assert c is not None
+        mult = self._directed(self._price(c.relief, c.bowl), np.inf)
+        known = self._directed(c.known, False)
+        return mult, known
+
     def _classify(self) -> NDArray[np.int8]:
+        cls = self._classify_cells()
+        if self._corr is None or not self._corr.known.any():
+            return cls
+        # on fine terrain a cell is what its best swept corridor is: a piece of a ridge in a
+        # cell does not close it when the robot's width fits past it
+        mult, known = self._corridor_mult()
+        has = known.any(axis=2) & (cls != CellClass.UNKNOWN)
+        slope = self._features["slope"]
+        t = self._thresholds
+        with np.errstate(invalid="ignore"):
+            steep = (slope > t.max_slope) | (
+                np.tan(np.where(np.isfinite(slope), slope, 0.0)) > self._features["min_friction"]
+            )
+            best = np.where(known, mult, np.inf).min(axis=2)
+            step = (best > 1.0) | (slope > t.roll_slope)
+        new = np.where(step, CellClass.STEP, CellClass.ROLL).astype(np.int8)
+        new[~np.isfinite(best) | steep] = CellClass.IMPASSABLE
+        return np.where(has, new, cls).astype(np.int8)
+
+    def _classify_cells(self) -> NDArray[np.int8]:
         f = self._features
         t = self._thresholds
         slope, relief = f["slope"], f["relief"]
@@ -889,7 +1204,7 @@ class RoutePlanner:
         cls[unknown] = CellClass.UNKNOWN
         return cls
 
-    def _objective_grid(self, objective: str) -> FloatArray:
+    def _objective_grid(self, objective: str) -> tuple[FloatArray, FloatArray]:
         f = self._features
         t = self._thresholds
         m = self._model
@@ -914,19 +1229,48 @@ class RoutePlanner:
             unknown_cost = 1.0 if m.unknown in ("step", "roll") else math.inf
             step_mult = np.ones_like(slope)
             slip = np.ones_like(slope)
-        cost = base * slip
-        cost = np.where(cls == CellClass.STEP, cost * step_mult, cost)
+        roll_cost = base * slip
+        cost = np.where(cls == CellClass.STEP, roll_cost * step_mult, roll_cost)
         cost = np.where(cls == CellClass.IMPASSABLE, math.inf, cost)
         cost = np.where(cls == CellClass.UNKNOWN, unknown_cost, cost)
+        corridor = None
+        if self._corr is not None and self._corr.known.any():
+            mult, known = self._corridor_mult()
+            with np.errstate(invalid="ignore"):
+                slope_step = np.where(f["slope"] > t.roll_slope, m.step_factor, 1.0)
+                steep = (f["slope"] > t.max_slope) | (np.tan(slope) > f["min_friction"])
+            if objective == "distance":
+                mult = np.where(np.isfinite(mult), 1.0, math.inf)
+                slope_step = np.ones_like(slope_step)
+            unknown = cls == CellClass.UNKNOWN
+            has = known.any(axis=2) & ~unknown
+            best = np.where(known, mult, np.inf).min(axis=2)
+            cell_mult = np.maximum(best, slope_step)
+            cost = np.where(has & (cls != CellClass.IMPASSABLE), roll_cost * cell_mult, cost)
+            corridor = (mult, known, np.where(steep, math.inf, roll_cost), slope_step, unknown)
         cost = np.ascontiguousarray(cost, dtype=float)
         cost.flags.writeable = False
-        return cost
+        edges = _cell_edges(cost, self._cell_size)
+        if corridor is not None:
+            mult, known, b, sm, unknown = corridor
+            nb_b = _at_neighbours(b, math.inf)
+            nb_sm = _at_neighbours(sm, 1.0)
+            nb_unknown = _at_neighbours(unknown, True)
+            lengths = np.array([d for _, _, d in _NEIGHBOURS]) * self._cell_size
+            with np.errstate(invalid="ignore"):
+                e = lengths * 0.5 * (b[..., None] + nb_b)
+                e = e * np.maximum(mult, 0.5 * (sm[..., None] + nb_sm))
+            use = known & ~unknown[..., None] & ~nb_unknown
+            edges = np.where(use, e, edges)
+        edges.flags.writeable = False
+        return cost, edges
 
     def _grid(self, objective: str, reward: ArrayLike | None) -> _Grid:
         if objective not in _OBJECTIVES:
             raise UnknownName("objective", objective, _OBJECTIVES)
         if objective not in self._grids:
-            self._grids[objective] = _Grid(self._objective_grid(objective), self._cell_size)
+            cost, edges = self._objective_grid(objective)
+            self._grids[objective] = _Grid(cost, self._cell_size, edges)
         base = self._grids[objective]
         if reward is None:
             return base
@@ -943,7 +1287,13 @@ class RoutePlanner:
             raise InvalidInput("reward must be finite and >= 0 in every cell")
         cost = np.where(np.isfinite(base.cost), np.maximum(base.cost - r, 0.0), math.inf)
         cost.flags.writeable = False
-        return _Grid(cost, self._cell_size)
+        if self._corr is None or not self._corr.known.any():
+            return _Grid(cost, self._cell_size)  # the cell rule on the rewarded cells
+        # a swept edge loses the mean reward of its two cells per metre, never below zero
+        lengths = np.array([d for _, _, d in _NEIGHBOURS]) * self._cell_size
+        rr = lengths * 0.5 * (r[..., None] + _at_neighbours(r, 0.0))
+        edges = np.where(np.isfinite(base.edges), np.maximum(base.edges - rr, 0.0), math.inf)
+        return _Grid(cost, self._cell_size, edges)
 
     # ------------------------------------------------------------------ map updates
     def refine(self, observed: Terrain, keep: Sequence[ArrayLike] = ()) -> RoutePlanner:
@@ -1006,6 +1356,7 @@ class RoutePlanner:
         xs_all, ys_all = np.asarray(observed.x), np.asarray(observed.y)
         feats = {k: np.array(v, copy=True) for k, v in self._features.items()}
         mask = np.array(self._observed, copy=True)
+        updated = np.zeros(self.shape, dtype=bool)
         min_known = self._model.min_known
         for i, j in zip(*np.nonzero(touch), strict=True):
             r, c = int(rr[i, j]), int(cc[i, j])
@@ -1037,9 +1388,29 @@ class RoutePlanner:
                 float(feats["slippery_fraction"][r, c]), seen_slip
             )
             mask[r, c] = True
+            updated[r, c] = True
         out = copy.copy(self)
         out._features = feats
         out._observed = mask
+        if res <= _FINE_RESOLUTION and updated.any():
+            # the corridors between cells the cameras now cover are swept on the camera map
+            new = out._sweep(observed, updated)
+            old = self._corr
+            if old is None:
+                shape = (*self.shape, 4)
+                old = _Corridors(
+                    relief=np.full(shape, np.inf),
+                    bowl=np.zeros(shape),
+                    offset=np.zeros(shape),
+                    known=np.zeros(shape, dtype=bool),
+                )
+            k = new.known
+            out._corr = _Corridors(
+                relief=np.where(k, new.relief, old.relief),
+                bowl=np.where(k, new.bowl, old.bowl),
+                offset=np.where(k, new.offset, old.offset),
+                known=k | old.known,
+            )
         out._classes = out._classify()
         out._grids = {}
         return out
@@ -1183,12 +1554,26 @@ class RoutePlanner:
         return (min(max(row, 0), rows - 1), min(max(col, 0), cols - 1))
 
     def path_cost(self, cells: Sequence[tuple[int, int]], objective: str = "time") -> float:
-        """Cost of a cell path by the edge rule ``|c_a - c_b| (cost[a] + cost[b]) / 2``.
+        """Cost of a cell path: the sum of its edge costs (:meth:`edge_costs`).
 
         Raises:
             InvalidInput: two consecutive cells are not 8-neighbours.
         """
-        return _path_cost(self._grid(objective, None).cost, cells, self._cell_size)
+        return _edge_path_cost(self._grid(objective, None).edges, cells)
+
+    def edge_costs(self, objective: str = "time") -> FloatArray:
+        """Cost of every directed edge ``(rows, cols, 8)`` in the objective's units.
+
+        Edge ``k`` of cell ``(r, c)`` goes to ``(r + dr, c + dc)`` for ``(dr, dc)`` in the
+        order E, W, N, S, NE, NW, SE, SW (``(0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1),
+        (-1, 1), (-1, -1)``; rows = y). On fine terrain the cost of the footprint's swept
+        corridor (``length x mean roll cost of the two cells x the corridor's multiplier``),
+        else the cell rule ``length (cost[a] + cost[b]) / 2``; ``inf`` = no edge.
+
+        Raises:
+            UnknownName: unknown objective.
+        """
+        return self._grid(objective, None).edges
 
     # ------------------------------------------------------------------ planning
     def plan(
@@ -1271,14 +1656,30 @@ class RoutePlanner:
         for c in (cells[0], cells[-1]):
             edge[c] = False
         s0 = cells[0]
-        free_start = bool(leave_start and not kept[s0] and not np.isfinite(grid.cost[s0]))
+        free_start = bool(
+            leave_start
+            and not kept[s0]
+            and (not np.isfinite(grid.cost[s0]) or not np.isfinite(grid.edges[s0]).any())
+        )
         if (kept | edge).any() or free_start:
-            cost = np.where(kept | edge, math.inf, grid.cost)
+            bad = kept | edge
+            cost = np.where(bad, math.inf, grid.cost)
+            edges = np.array(grid.edges, copy=True)
+            edges[bad] = math.inf
+            edges[_at_neighbours(bad, False)] = math.inf
             if free_start:
                 finite = grid.cost[np.isfinite(grid.cost)]
                 cost[s0] = float(finite.max()) if finite.size else 1.0
+                # out of (and back into) the start cell by the cell rule
+                r0, c0 = s0
+                for k, (dr, dc, d) in enumerate(_NEIGHBOURS):
+                    r1, c1 = r0 + dr, c0 + dc
+                    if 0 <= r1 < cost.shape[0] and 0 <= c1 < cost.shape[1]:
+                        w = d * self._cell_size * 0.5 * (cost[s0] + cost[r1, c1])
+                        edges[r0, c0, k] = w
+                        edges[r1, c1, _K_OF[(-dr, -dc)]] = w
             cost.flags.writeable = False
-            grid = _Grid(cost, self._cell_size)
+            grid = _Grid(cost, self._cell_size, edges)
         if engine == "auto":
             engine = "python" if grid.cost.size <= AUTO_PYTHON_MAX_CELLS else "csgraph"
 
@@ -1298,6 +1699,7 @@ class RoutePlanner:
                 "cost_grid": grid.cost,
                 "cell_size": self._cell_size,
                 "origin": self._origin,
+                "edge_costs": grid.edges,
             }
             base.update(kw)
             return RoutePlan(solve_time=time.perf_counter() - t0, **base)
@@ -1348,9 +1750,9 @@ class RoutePlanner:
                 )
                 return result(status, message=msg, nodes_expanded=expanded)
             leg = [grid.unpindex(p) for p in path]
-            seg_costs.append(_path_cost(grid.cost, leg, self._cell_size))
+            seg_costs.append(_edge_path_cost(grid.edges, leg))
             path_cells.extend(leg[1:])
-        xy = self.cell_center(np.array(path_cells))
+        xy = self.cell_center(np.array(path_cells)) + self._corridor_shifts(path_cells)
         xy[0] = start
         if len(xy) > 1:
             xy[-1] = goal
@@ -1366,6 +1768,31 @@ class RoutePlanner:
             message=f"route of {len(path_cells)} cells, cost {sum(seg_costs):.6g}",
         )
 
+    def _corridor_shifts(self, cells: list[tuple[int, int]]) -> FloatArray:
+        """``(n, 2)`` [m]: where the swept corridors put the route through each cell.
+
+        A corridor's centre line is offset from the cell centres' line (a gap off the grid);
+        a cell's vertex takes the mean offset of the corridors in and out of it.
+        """
+        out = np.zeros((len(cells), 2))
+        c = self._corr
+        if c is None or len(cells) < 2:
+            return out
+        shifts = []
+        for (r0, c0), (r1, c1) in zip(cells[:-1], cells[1:], strict=True):
+            dr, dc = r1 - r0, c1 - c0
+            k = _DIR_OF[(dr, dc)]
+            hr, hc = _HALF_DIRS[k]
+            r, cc = (r0, c0) if (dr, dc) == (hr, hc) else (r1, c1)
+            s = float(c.offset[r, cc, k]) if c.known[r, cc, k] else 0.0
+            norm = math.hypot(hr, hc)
+            shifts.append(np.array([-hr / norm, hc / norm]) * s)  # the left normal (x, y)
+        out[0] = shifts[0]
+        out[-1] = shifts[-1]
+        for i in range(1, len(cells) - 1):
+            out[i] = 0.5 * (shifts[i - 1] + shifts[i])
+        return out
+
     def __repr__(self) -> str:
         rows, cols = self.shape
         counts = np.bincount(self._classes.ravel(), minlength=4)
@@ -1373,6 +1800,20 @@ class RoutePlanner:
             f"RoutePlanner({rows} x {cols} cells of {self._cell_size:g} m, roll {counts[0]}, "
             f"step {counts[1]}, impassable {counts[2]}, unknown {counts[3]})"
         )
+
+
+_K_OF = {(dr, dc): k for k, (dr, dc, _) in enumerate(_NEIGHBOURS)}
+
+
+def _edge_path_cost(edges: FloatArray, cells: Sequence[tuple[int, int]]) -> float:
+    """Sum of the directed edge costs ``edges[a][k(a -> b)]`` along a cell path."""
+    total = 0.0
+    for (r0, c0), (r1, c1) in zip(cells[:-1], cells[1:], strict=True):
+        k = _K_OF.get((r1 - r0, c1 - c0))
+        if k is None:
+            raise InvalidInput(f"cells {(r0, c0)} and {(r1, c1)} are not 8-neighbours")
+        total += float(edges[r0, c0, k])
+    return total
 
 
 def _path_cost(cost: FloatArray, cells: Sequence[tuple[int, int]], cell_size: float) -> float:

@@ -578,8 +578,10 @@ def test_refine_takes_the_camera_map_where_it_covers_the_cells():
     z = np.zeros_like(xx)
     z[(np.abs(xx - c_step[0]) < 0.8) & (np.abs(yy - c_step[1]) < 0.8)] = 0.6
     z[(np.abs(xx - c_wall[0]) < 0.8) & (np.abs(yy - c_wall[1]) < 0.8)] = 1.5
-    ramp = (np.abs(xx - c_ramp[0]) <= 0.5 * cs) & (np.abs(yy - c_ramp[1]) <= 0.5 * cs)
-    z[ramp] = np.tan(np.radians(15.0)) * (xx[ramp] - c_ramp[0])
+    # the ramp runs across the whole window, level beyond its cell (a slope, not a step)
+    ramp = xx > c_ramp[0] - 0.5 * cs
+    lo, hi = c_ramp[0] - 0.5 * cs, c_ramp[0] + 0.5 * cs
+    z[ramp] = np.tan(np.radians(15.0)) * (np.clip(xx[ramp], lo, hi) - lo)
     seen = (np.abs(xx - 14.0) < 10.0) & (np.abs(yy) < 4.0)  # the camera window, NaN outside
     observed = fine.with_elevation(np.where(seen, z, np.nan))
     assert np.all(rp.cell_class == CellClass.ROLL)
@@ -644,7 +646,8 @@ def test_leave_start_plans_out_of_an_impassable_start_cell():
     t = ao.Terrain.flat(size=(40.0, 20.0), center=(10.0, 0.0), resolution=0.1)
     z = np.array(t.elevation)
     xx, yy = np.meshgrid(t.x, t.y)
-    z[(np.abs(xx - 2.0) < 0.5) & (np.abs(yy) < 0.5)] = 2.0  # a rock in the start cell
+    # a rock in the start cell: no corridor as wide as the robot passes it in that cell
+    z[(np.abs(xx - 0.5) < 1.5) & (np.abs(yy) < 1.5)] = 2.0
     rp = RoutePlanner(t.with_elevation(z), cell_size=4.0, edge_margin=0.0)
     assert rp.cell_class[rp.cell_of((1.0, 0.0))] == CellClass.IMPASSABLE
     stuck = rp.plan((1.0, 0.0), (20.0, 0.0))
@@ -656,3 +659,128 @@ def test_leave_start_plans_out_of_an_impassable_start_cell():
     assert out.cost == pytest.approx(out.cost_of(out.cells))
     with pytest.raises(InvalidInput, match="outside"):
         out.cost_of([(0, 0), (-1, 0)])
+
+
+# ------------------------------------------------------------------------------ swept corridors
+def ridge_map(gap_y: float, gap: float, height: float = 0.9) -> ao.Terrain:
+    """40 x 40 m at 0.1 m: a ``height`` rock ridge 1.2 m thick across x = 0, one gap."""
+    t = ao.Terrain.flat(size=(40.0, 40.0), resolution=0.1)
+    xx, yy = np.meshgrid(t.x, t.y)
+    z = np.where((np.abs(xx) < 0.6) & (np.abs(yy - gap_y) > 0.5 * gap), height, 0.0)
+    return t.with_elevation(z)
+
+
+def crossing(plan, x: float = 0.0) -> float:
+    """y [m] where the route polyline crosses the line x = ``x``."""
+    xy = plan.xy
+    k = int(np.flatnonzero(np.diff(np.sign(xy[:, 0] - x)) != 0)[0])
+    a, b = xy[k], xy[k + 1]
+    return float(a[1] + (b[1] - a[1]) * (x - a[0]) / (b[0] - a[0]))
+
+
+def edge_dijkstra(edges: np.ndarray, start: tuple, goal: tuple) -> float:
+    """Optimum over the directed edge costs ``edges[r, c, k]`` (to neighbour k), from scratch."""
+    rows, cols, _ = edges.shape
+    nbrs = [(0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+    src, dst, w = [], [], []
+    for r in range(rows):
+        for c in range(cols):
+            for k, (dr, dc) in enumerate(nbrs):
+                if 0 <= r + dr < rows and 0 <= c + dc < cols and np.isfinite(edges[r, c, k]):
+                    src.append(r * cols + c)
+                    dst.append((r + dr) * cols + c + dc)
+                    w.append(edges[r, c, k])
+    g = csr_matrix((w, (src, dst)), shape=(rows * cols, rows * cols))
+    return float(dijkstra(g, indices=start[0] * cols + start[1])[goal[0] * cols + goal[1]])
+
+
+@pytest.mark.parametrize("gap_y", [0.0, 2.5, -4.9, 6.1])  # on a cell centre, a boundary, off both
+def test_a_gap_as_wide_as_the_robot_is_found_wherever_it_falls_on_the_grid(gap_y):
+    """The footprint (radius 2.75 m, + 0.25 m each side) sweeps through a 7.5 m gap.
+
+    The cells are 5 m: a gap on a cell boundary holds ridge rock in both cells, and the
+    whole-cell class closed it. The route crosses the ridge where a disc of the footprint's
+    radius clears every ridge sample (checked on the terrain), and its cost is the optimum
+    of the planner's own edge costs (an independent Dijkstra).
+    """
+    t = ridge_map(gap_y, 7.5)
+    rp = RoutePlanner(t)
+    plan = rp.plan((-15.0, 0.0), (15.0, 0.0))
+    assert plan.status is ao.Status.OK
+    y = crossing(plan)
+    xx, yy = np.meshgrid(t.x, t.y)
+    rock = np.asarray(t.elevation) > 0.5
+    clearance = np.hypot(xx[rock], yy[rock] - y).min()
+    assert clearance >= rp.footprint_radius
+    edges = rp.edge_costs()
+    assert plan.cost == pytest.approx(edge_dijkstra(edges, plan.cells[0], plan.cells[-1]), rel=1e-9)
+    assert plan.cost == pytest.approx(plan.cost_of(plan.cells), rel=1e-12)
+    for engine in ("python", "csgraph"):
+        assert rp.plan((-15.0, 0.0), (15.0, 0.0), engine=engine).cost == pytest.approx(plan.cost)
+
+
+@pytest.mark.parametrize("gap_y", [0.0, 2.5, -4.9])
+def test_a_gap_narrower_than_the_robot_is_not_routed_through(gap_y):
+    rp = RoutePlanner(ridge_map(gap_y, 5.0))  # the robot is 5.5 m wide
+    plan = rp.plan((-15.0, 0.0), (15.0, 0.0))
+    assert plan.status is ao.Status.NO_PATH and plan.blocked == "goal"
+    # a ridge the legs can climb (0.6 m) is a step, not a wall: the route crosses it anywhere
+    low = RoutePlanner(ridge_map(gap_y, 5.0, height=0.6)).plan((-15.0, 0.0), (15.0, 0.0))
+    assert low.status is ao.Status.OK
+
+
+def test_refine_sweeps_the_camera_map_and_opens_the_gap():
+    """The satellite (2 m) does not show the ridge; the cameras do, with its gap off-grid."""
+    truth = ridge_map(2.5, 7.5)
+    sat = truth.coarsen(20)
+    rp = RoutePlanner(sat, cell_size=4.0)
+    seen = RoutePlanner(sat, cell_size=4.0).refine(truth)
+    assert seen.observed_mask.all() and not rp.observed_mask.any()
+    plan = seen.plan((-15.0, 0.0), (15.0, 0.0))
+    assert plan.status is ao.Status.OK
+    xx, yy = np.meshgrid(truth.x, truth.y)
+    rock = np.asarray(truth.elevation) > 0.5
+    assert np.hypot(xx[rock], yy[rock] - crossing(plan)).min() >= seen.footprint_radius
+    assert plan.cost == pytest.approx(
+        edge_dijkstra(seen.edge_costs(), plan.cells[0], plan.cells[-1]), rel=1e-9
+    )
+    closed = RoutePlanner(sat, cell_size=4.0).refine(ridge_map(2.5, 5.0))
+    assert closed.plan((-15.0, 0.0), (15.0, 0.0)).status is ao.Status.NO_PATH
+
+
+def crater_map() -> ao.Terrain:
+    """A 2 m wall across x = 0 with two 9 m openings.
+
+    Opening A (|y| < 4.5, on the straight line) holds a robot-sized crater: a paraboloid bowl
+    3.5 m in radius and 0.8 m deep. Opening B (centred at y = 13 m) holds a 0.6 m rock.
+    """
+    t = ao.Terrain.flat(size=(40.0, 44.0), resolution=0.1, center=(0.0, 4.0))
+    xx, yy = np.meshgrid(t.x, t.y)
+    openings = (np.abs(yy) < 4.5) | (np.abs(yy - 13.0) < 4.5)
+    z = np.where((np.abs(xx) < 0.6) & ~openings, 2.0, 0.0)
+    d = np.hypot(xx, yy)
+    z = z + np.where(d < 3.5, -0.8 * (1.0 - (d / 3.5) ** 2), 0.0)
+    z = np.where((np.abs(xx) < 0.4) & (np.abs(yy - 13.0) < 0.4), 0.6, z)
+    return t.with_elevation(z)
+
+
+def test_a_crater_is_priced_as_a_bowl_not_as_a_rock():
+    """The route takes the longer way through the rock's opening, round the crater.
+
+    Priced like a rock of its depth (``bowl_factor=1``), the crater's opening is the cheaper
+    way: the bowl price is what sends the route round it.
+    """
+    t = crater_map()
+    rp = RoutePlanner(t)
+    plan = rp.plan((-15.0, 0.0), (15.0, 0.0))
+    assert plan.status is ao.Status.OK
+    assert 8.5 < crossing(plan) < 17.5  # through opening B
+    assert np.hypot(*plan.xy.T).min() > 3.5  # never over the crater
+    as_rock = RoutePlanner(t, cost_model=RouteCostModel(bowl_factor=1.0))
+    direct = as_rock.plan((-15.0, 0.0), (15.0, 0.0))
+    assert abs(crossing(direct)) < 4.5  # through the crater's opening A
+    assert direct.length < plan.length  # A is the shorter way
+    # on the bowl-priced map the direct way costs more than the way round
+    assert rp.path_cost(direct.cells) > plan.cost
+    with pytest.raises(InvalidInput):
+        RouteCostModel(bowl_factor=0.5)
