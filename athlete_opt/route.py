@@ -27,9 +27,9 @@ Thresholds (documented in :class:`RouteThresholds`, derived from the robot where
 * rollable: ``relief <= roll_height = wheel_radius / 2`` (a wheel rolls over a bump up to
   about half its radius) and ``slope <= roll_slope`` (25 deg: traction reserve of the wheels).
 * steppable: ``relief <= step_height - step_margin``, where ``step_height`` is the highest
-  ledge the legs can climb, :attr:`athlete_opt.chassis.ReachLimits.climb` (0.90 m for the
-  shipped robot: see :func:`athlete_opt.chassis.reach_limits` for the derivation from the leg
-  geometry) and ``step_margin`` (0.05 m) keeps rises the lower planners could take only with
+  ledge the legs can climb, :attr:`athlete_opt.reach_limits.ReachLimits.climb` (0.90 m for the
+  shipped robot: see :func:`athlete_opt.reach_limits.reach_limits` for the derivation from
+  the leg geometry) and ``step_margin`` (0.05 m) keeps rises the lower planners could take only with
   no margin left out of the route, and
   ``slope <= max_slope`` (35 deg, the design goal) and ``tan(slope) <=`` the lowest friction
   coefficient in the cell (the robot could not stand on steeper ground).
@@ -91,7 +91,6 @@ million cells; the compiled A* does.
 from __future__ import annotations
 
 import copy
-import heapq
 import math
 import time
 from collections.abc import Sequence
@@ -103,6 +102,18 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from athlete_opt.errors import InvalidInput, OffMap, UnknownName
+from athlete_opt.reach_limits import reach_limits
+from athlete_opt.search import (
+    K_OF,
+    NEIGHBOURS,
+    Budget,
+    GridGraph,
+    astar_csgraph,
+    astar_grid,
+    at_neighbours,
+    cell_edges,
+    edge_path_cost,
+)
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
@@ -134,17 +145,6 @@ _OBJECTIVES = ("time", "distance", "energy")
 _HEURISTICS = ("octile", "euclidean")
 _ENGINES = ("auto", "python", "csgraph")
 _UNKNOWN_POLICIES = ("step", "impassable", "roll")
-# the 8 neighbour offsets (d_row, d_col) and their length in cells
-_NEIGHBOURS = (
-    (0, 1, 1.0),
-    (0, -1, 1.0),
-    (1, 0, 1.0),
-    (-1, 0, 1.0),
-    (1, 1, _SQRT2),
-    (1, -1, _SQRT2),
-    (-1, 1, _SQRT2),
-    (-1, -1, _SQRT2),
-)
 
 
 class CellClass(IntEnum):
@@ -173,7 +173,7 @@ class RouteCostModel:
         roll_slope: steepest slope rolled without stepping [rad].
         roll_height: largest relief rolled over [m]; default ``wheel_radius / 2``.
         step_height: largest relief (rise) the legs can climb [m]; default
-            :attr:`athlete_opt.chassis.ReachLimits.climb`.
+            :attr:`athlete_opt.reach_limits.ReachLimits.climb`.
         step_margin: a relief within this of ``step_height`` [m] is impassable too (>= 0):
             the chassis planner takes a rise at the limit with no reach margin left, and a
             measured relief is uncertain by a few centimetres (camera noise, the plane fit).
@@ -361,7 +361,7 @@ class RoutePlan:
             if not (0 <= r < rows and 0 <= c < cols):
                 raise InvalidInput(f"cell {(r, c)} is outside the {rows} x {cols} route grid")
         if self.edge_costs.shape[:2] == (rows, cols):
-            return _edge_path_cost(self.edge_costs, cells)
+            return edge_path_cost(self.edge_costs, cells)
         return _path_cost(self.cost_grid, cells, self.cell_size)
 
     @property
@@ -540,8 +540,6 @@ def _cell_features(terrain: Terrain, factor: int) -> dict[str, FloatArray]:
 
 def _default_reach_climb(robot: AthleteModel | None) -> tuple[float, float]:
     """``(roll_height, climb)`` [m] from the robot (or the shipped robot's constants)."""
-    from athlete_opt.chassis import reach_limits
-
     lim = reach_limits(robot)
     return lim.roll_height, lim.climb
 
@@ -717,261 +715,6 @@ def _corridors(
 
 
 # ---------------------------------------------------------------------------------------------
-# search engines
-# ---------------------------------------------------------------------------------------------
-
-
-def _at_neighbours(a: np.ndarray, fill: Any) -> np.ndarray:
-    """``(rows, cols, 8)``: the value of ``a`` at neighbour ``_NEIGHBOURS[k]`` (``fill`` off it)."""
-    rows, cols = a.shape
-    pad = np.full((rows + 2, cols + 2), fill, dtype=a.dtype)
-    pad[1:-1, 1:-1] = a
-    return np.stack(
-        [pad[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols] for dr, dc, _ in _NEIGHBOURS], axis=-1
-    )
-
-
-def _cell_edges(cost: FloatArray, cell_size: float) -> FloatArray:
-    """Edge costs ``(rows, cols, 8)`` of the cell rule ``|c_a - c_b| (cost[a] + cost[b]) / 2``.
-
-    Neighbour ``k`` is ``_NEIGHBOURS[k]``; edges leaving the grid are ``inf``.
-    """
-    rows, cols = cost.shape
-    pad = np.full((rows + 2, cols + 2), np.inf)
-    pad[1:-1, 1:-1] = cost
-    out = np.empty((rows, cols, 8))
-    for k, (dr, dc, d) in enumerate(_NEIGHBOURS):
-        nb = pad[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
-        out[..., k] = d * cell_size * 0.5 * (cost + nb)
-    return out
-
-
-class _Grid:
-    """One cost grid prepared for both engines (lazily).
-
-    ``cost`` is the per-metre cell cost (what plots and messages show); ``edges`` ``(rows,
-    cols, 8)`` the cost of each directed edge to neighbour ``_NEIGHBOURS[k]`` (default the
-    cell rule of :func:`_cell_edges`), which is what the search adds up.
-    """
-
-    def __init__(self, cost: FloatArray, cell_size: float, edges: FloatArray | None = None) -> None:
-        self.cost = cost
-        self.rows, self.cols = cost.shape
-        self.width = self.cols + 2  # padded with an inf border
-        self.cell_size = cell_size
-        self.edges = _cell_edges(cost, cell_size) if edges is None else edges
-        lengths = np.array([d for _, _, d in _NEIGHBOURS]) * cell_size
-        per_m = self.edges / lengths
-        finite = per_m[np.isfinite(per_m)]
-        self.cmin = float(finite.min()) if finite.size else math.inf
-        self._ecost: list[float] | None = None
-        self._padded_edges: FloatArray | None = None
-        self._struct: tuple[np.ndarray, np.ndarray] | None = None
-
-    def pindex(self, rc: tuple[int, int]) -> int:
-        return (rc[0] + 1) * self.width + rc[1] + 1
-
-    def unpindex(self, p: int) -> tuple[int, int]:
-        r, c = divmod(p, self.width)
-        return (r - 1, c - 1)
-
-    @property
-    def padded_edges(self) -> FloatArray:
-        """``(N, 8)`` edge costs over the padded grid (``inf`` on and into the border)."""
-        if self._padded_edges is None:
-            pad = np.full((self.rows + 2, self.width, 8), np.inf)
-            pad[1:-1, 1:-1] = self.edges
-            self._padded_edges = pad.reshape(-1, 8)
-        return self._padded_edges
-
-    @property
-    def size(self) -> int:
-        return (self.rows + 2) * self.width
-
-    @property
-    def ecost(self) -> list[float]:
-        if self._ecost is None:
-            self._ecost = self.padded_edges.ravel().tolist()
-        return self._ecost
-
-    @property
-    def struct(self) -> tuple[np.ndarray, np.ndarray]:
-        """Neighbour table ``(N, 8)`` int32 and the reduced-cost buffer ``(N, 8)``.
-
-        The table is clipped at the border (those edges are ``inf`` anyway); the buffer is
-        reused by every plan.
-        """
-        if self._struct is None:
-            n = self.size
-            offs = np.array([dr * self.width + dc for dr, dc, _ in _NEIGHBOURS], dtype=np.int32)
-            nb = np.arange(n, dtype=np.int32)[:, None] + offs[None, :]
-            edge = self.width + 1  # only the first and last rows can leave [0, n)
-            np.clip(nb[:edge], 0, n - 1, out=nb[:edge])
-            np.clip(nb[-edge:], 0, n - 1, out=nb[-edge:])
-            self._struct = (nb, np.empty((n, 8)))
-        return self._struct
-
-    def heuristic_array(self, goal: int, heuristic: str) -> FloatArray:
-        """``h`` [cost units] over the padded grid for goal padded index ``goal``."""
-        gr, gc = divmod(goal, self.width)
-        dr = np.abs(np.arange(self.rows + 2, dtype=float) - gr)[:, None]
-        dc = np.abs(np.arange(self.width, dtype=float) - gc)[None, :]
-        if heuristic == "octile":
-            d = (dr + dc) + (_SQRT2 - 2.0) * np.minimum(dr, dc)
-        else:
-            d = np.hypot(dr, dc)
-        return (d * (self.cmin * self.cell_size)).ravel()
-
-
-class _Budget:
-    """Expansion and time limits shared by the legs of one plan."""
-
-    def __init__(self, max_expansions: int | None, time_limit: float | None) -> None:
-        self.left = math.inf if max_expansions is None else int(max_expansions)
-        self.deadline = math.inf if time_limit is None else time.perf_counter() + time_limit
-
-
-def _astar_python(
-    grid: _Grid, start: int, goal: int, heuristic: str, budget: _Budget, weight: float = 1.0
-) -> tuple[list[int] | None, int, Status]:
-    """Pure-Python A*; returns (padded path or None, expansions, status).
-
-    ``weight > 1`` inflates the heuristic (weighted A*: a valid, possibly suboptimal path, used
-    for the upper bound of the compiled engine); closed nodes are never re-opened.
-    """
-    cs = grid.cell_size
-    width = grid.width
-    ecost = grid.ecost
-    neighbours = tuple((dr * width + dc, k) for k, (dr, dc, _) in enumerate(_NEIGHBOURS))
-    n = grid.size
-    inf = math.inf
-    g = [inf] * n
-    closed = bytearray(n)
-    parent: dict[int, int] = {}
-    gr, gc = divmod(goal, width)
-    scale = grid.cmin * cs * weight
-    octile = heuristic == "octile"
-    k2 = (_SQRT2 - 2.0) * scale
-    hypot = math.hypot
-    push, pop = heapq.heappush, heapq.heappop
-    g[start] = 0.0
-    heap: list[tuple[float, int]] = [(0.0, start)]
-    expanded = 0
-    left = budget.left
-    deadline = budget.deadline
-    while heap:
-        _, u = pop(heap)
-        if closed[u]:
-            continue
-        closed[u] = 1
-        expanded += 1
-        if u == goal:
-            break
-        if expanded > left:
-            budget.left = 0
-            return None, expanded, Status.NODE_LIMIT
-        if not expanded & 1023 and time.perf_counter() > deadline:
-            return None, expanded, Status.TIMEOUT
-        gu = g[u]
-        base = 8 * u
-        for off, k in neighbours:
-            v = u + off
-            # closed nodes already hold their optimal g (consistent h): the test below fails
-            ng = gu + ecost[base + k]
-            if ng < g[v]:
-                g[v] = ng
-                parent[v] = u
-                r, c = divmod(v, width)
-                dr = r - gr if r > gr else gr - r
-                dc = c - gc if c > gc else gc - c
-                if octile:
-                    h = scale * (dr + dc) + k2 * (dr if dr < dc else dc)
-                else:
-                    h = scale * hypot(dr, dc)
-                push(heap, (ng + h, v))
-    else:
-        budget.left -= expanded
-        return None, expanded, Status.NO_PATH
-    budget.left -= expanded
-    path = [goal]
-    while path[-1] != start:
-        path.append(parent[path[-1]])
-    path.reverse()
-    return path, expanded, Status.OK
-
-
-def _astar_csgraph(
-    grid: _Grid, start: int, goal: int, heuristic: str, budget: _Budget
-) -> tuple[list[int] | None, int, Status]:
-    """A* as Dijkstra on reduced costs ``w - h(u) + h(v)``, compiled (scipy).
-
-    A weighted A* (``weight = 1.5``, a few thousand expansions on open terrain) first gives a
-    path of cost ``UB >= C*``; one bounded Dijkstra with ``limit = UB - h(start)`` then
-    settles exactly the nodes with ``g + h <= UB``, which contain every optimal path. If the
-    weighted search runs out of its share of the budget, the limit doubles from a small value
-    until the goal is settled (disconnection: no finite edge leaves the settled set).
-    """
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import dijkstra
-
-    n = grid.size
-    share = _Budget(None, None)
-    share.left = min(budget.left, max(20_000, n // 20))
-    share.deadline = budget.deadline
-    ub_path, expanded, status = _astar_python(grid, start, goal, heuristic, share, weight=1.5)
-    if status is Status.TIMEOUT:
-        return None, expanded, status
-    if status is Status.NO_PATH:  # exhausted the start's component: disconnected
-        budget.left -= expanded
-        return None, expanded, status
-    nb, red = grid.struct
-    h = grid.heuristic_array(goal, heuristic)
-    cs = grid.cell_size
-    w = grid.padded_edges
-    # reduced costs w(u, v) - h(u) + h(v); inf where there is no edge
-    for a in range(0, n, _CHUNK):
-        b = min(n, a + _CHUNK)
-        red[a:b] = w[a:b] - h[a:b, None] + h[nb[a:b]]
-    np.maximum(red, 0.0, out=red)  # rounding: reduced costs are >= 0 in exact arithmetic
-    indptr = np.arange(0, 8 * n + 1, 8, dtype=np.int32)
-    graph = csr_matrix((red.ravel(), nb.ravel(), indptr), shape=(n, n))
-    if ub_path is not None:
-        ub = _padded_path_cost(grid, ub_path)
-        limit = (ub - h[start]) * (1.0 + 1e-9) + 1e-9 * ub
-    else:
-        limit = max(0.05 * h[start], grid.cmin * cs, 1e-9)
-    while True:
-        if time.perf_counter() > budget.deadline:
-            return None, expanded, Status.TIMEOUT
-        dist, pred = dijkstra(
-            graph, directed=True, indices=start, limit=limit, return_predecessors=True
-        )
-        settled = np.isfinite(dist)
-        n_settled = int(np.count_nonzero(settled))
-        if settled[goal]:
-            break
-        if expanded + n_settled > budget.left:
-            budget.left = 0
-            return None, expanded + n_settled, Status.NODE_LIMIT
-        rows = np.flatnonzero(settled)
-        if not bool((np.isfinite(red[rows]) & ~settled[nb[rows]]).any()):
-            budget.left -= expanded + n_settled
-            return None, expanded + n_settled, Status.NO_PATH
-        limit *= 2.0
-    expanded += n_settled
-    budget.left -= expanded
-    path = [goal]
-    while path[-1] != start:
-        path.append(int(pred[path[-1]]))
-    path.reverse()
-    return path, expanded, Status.OK
-
-
-def _padded_path_cost(grid: _Grid, path: list[int]) -> float:
-    return _edge_path_cost(grid.edges, [grid.unpindex(p) for p in path])
-
-
-# ---------------------------------------------------------------------------------------------
 # the planner
 # ---------------------------------------------------------------------------------------------
 
@@ -1075,7 +818,7 @@ class RoutePlanner:
             self._corr = self._sweep(terrain)
         self._classes = self._classify()
         self._edge = self._edge_mask()  # constant: computed once
-        self._grids: dict[str, _Grid] = {}
+        self._grids: dict[str, GridGraph] = {}
         self._observed = np.zeros(self._classes.shape, dtype=bool)
 
     # ------------------------------------------------------------------ set-up
@@ -1151,7 +894,7 @@ class RoutePlanner:
         """Per-undirected-edge ``(rows, cols, 4)`` data as per-directed-edge ``(rows, cols, 8)``."""
         rows, cols = arr.shape[:2]
         out = np.full((rows, cols, 8), fill, dtype=arr.dtype)
-        for k, (dr, dc, _) in enumerate(_NEIGHBOURS):
+        for k, (dr, dc, _) in enumerate(NEIGHBOURS):
             j = _DIR_OF[(dr, dc)]
             if (dr, dc) in _HALF_DIRS:
                 out[..., k] = arr[..., j]
@@ -1250,13 +993,13 @@ class RoutePlanner:
             corridor = (mult, known, np.where(steep, math.inf, roll_cost), slope_step, unknown)
         cost = np.ascontiguousarray(cost, dtype=float)
         cost.flags.writeable = False
-        edges = _cell_edges(cost, self._cell_size)
+        edges = cell_edges(cost, self._cell_size)
         if corridor is not None:
             mult, known, b, sm, unknown = corridor
-            nb_b = _at_neighbours(b, math.inf)
-            nb_sm = _at_neighbours(sm, 1.0)
-            nb_unknown = _at_neighbours(unknown, True)
-            lengths = np.array([d for _, _, d in _NEIGHBOURS]) * self._cell_size
+            nb_b = at_neighbours(b, math.inf)
+            nb_sm = at_neighbours(sm, 1.0)
+            nb_unknown = at_neighbours(unknown, True)
+            lengths = np.array([d for _, _, d in NEIGHBOURS]) * self._cell_size
             with np.errstate(invalid="ignore"):
                 e = lengths * 0.5 * (b[..., None] + nb_b)
                 e = e * np.maximum(mult, 0.5 * (sm[..., None] + nb_sm))
@@ -1265,12 +1008,12 @@ class RoutePlanner:
         edges.flags.writeable = False
         return cost, edges
 
-    def _grid(self, objective: str, reward: ArrayLike | None) -> _Grid:
+    def _grid(self, objective: str, reward: ArrayLike | None) -> GridGraph:
         if objective not in _OBJECTIVES:
             raise UnknownName("objective", objective, _OBJECTIVES)
         if objective not in self._grids:
             cost, edges = self._objective_grid(objective)
-            self._grids[objective] = _Grid(cost, self._cell_size, edges)
+            self._grids[objective] = GridGraph(cost, self._cell_size, edges)
         base = self._grids[objective]
         if reward is None:
             return base
@@ -1288,12 +1031,12 @@ class RoutePlanner:
         cost = np.where(np.isfinite(base.cost), np.maximum(base.cost - r, 0.0), math.inf)
         cost.flags.writeable = False
         if self._corr is None or not self._corr.known.any():
-            return _Grid(cost, self._cell_size)  # the cell rule on the rewarded cells
+            return GridGraph(cost, self._cell_size)  # the cell rule on the rewarded cells
         # a swept edge loses the mean reward of its two cells per metre, never below zero
-        lengths = np.array([d for _, _, d in _NEIGHBOURS]) * self._cell_size
-        rr = lengths * 0.5 * (r[..., None] + _at_neighbours(r, 0.0))
+        lengths = np.array([d for _, _, d in NEIGHBOURS]) * self._cell_size
+        rr = lengths * 0.5 * (r[..., None] + at_neighbours(r, 0.0))
         edges = np.where(np.isfinite(base.edges), np.maximum(base.edges - rr, 0.0), math.inf)
-        return _Grid(cost, self._cell_size, edges)
+        return GridGraph(cost, self._cell_size, edges)
 
     # ------------------------------------------------------------------ map updates
     def refine(self, observed: Terrain, keep: Sequence[ArrayLike] = ()) -> RoutePlanner:
@@ -1559,7 +1302,7 @@ class RoutePlanner:
         Raises:
             InvalidInput: two consecutive cells are not 8-neighbours.
         """
-        return _edge_path_cost(self._grid(objective, None).edges, cells)
+        return edge_path_cost(self._grid(objective, None).edges, cells)
 
     def edge_costs(self, objective: str = "time") -> FloatArray:
         """Cost of every directed edge ``(rows, cols, 8)`` in the objective's units.
@@ -1666,20 +1409,20 @@ class RoutePlanner:
             cost = np.where(bad, math.inf, grid.cost)
             edges = np.array(grid.edges, copy=True)
             edges[bad] = math.inf
-            edges[_at_neighbours(bad, False)] = math.inf
+            edges[at_neighbours(bad, False)] = math.inf
             if free_start:
                 finite = grid.cost[np.isfinite(grid.cost)]
                 cost[s0] = float(finite.max()) if finite.size else 1.0
                 # out of (and back into) the start cell by the cell rule
                 r0, c0 = s0
-                for k, (dr, dc, d) in enumerate(_NEIGHBOURS):
+                for k, (dr, dc, d) in enumerate(NEIGHBOURS):
                     r1, c1 = r0 + dr, c0 + dc
                     if 0 <= r1 < cost.shape[0] and 0 <= c1 < cost.shape[1]:
                         w = d * self._cell_size * 0.5 * (cost[s0] + cost[r1, c1])
                         edges[r0, c0, k] = w
-                        edges[r1, c1, _K_OF[(-dr, -dc)]] = w
+                        edges[r1, c1, K_OF[(-dr, -dc)]] = w
             cost.flags.writeable = False
-            grid = _Grid(cost, self._cell_size, edges)
+            grid = GridGraph(cost, self._cell_size, edges)
         if engine == "auto":
             engine = "python" if grid.cost.size <= AUTO_PYTHON_MAX_CELLS else "csgraph"
 
@@ -1725,8 +1468,8 @@ class RoutePlanner:
                         f"relief {self._features['relief'][c]:.3g} m); move it to a passable cell"
                     ),
                 )
-        budget = _Budget(max_expansions, time_limit)
-        search = _astar_python if engine == "python" else _astar_csgraph
+        budget = Budget(max_expansions, time_limit)
+        search = astar_grid if engine == "python" else astar_csgraph
         path_cells: list[tuple[int, int]] = [cells[0]]
         seg_costs: list[float] = []
         expanded = 0
@@ -1750,7 +1493,7 @@ class RoutePlanner:
                 )
                 return result(status, message=msg, nodes_expanded=expanded)
             leg = [grid.unpindex(p) for p in path]
-            seg_costs.append(_edge_path_cost(grid.edges, leg))
+            seg_costs.append(edge_path_cost(grid.edges, leg))
             path_cells.extend(leg[1:])
         xy = self.cell_center(np.array(path_cells)) + self._corridor_shifts(path_cells)
         xy[0] = start
@@ -1800,20 +1543,6 @@ class RoutePlanner:
             f"RoutePlanner({rows} x {cols} cells of {self._cell_size:g} m, roll {counts[0]}, "
             f"step {counts[1]}, impassable {counts[2]}, unknown {counts[3]})"
         )
-
-
-_K_OF = {(dr, dc): k for k, (dr, dc, _) in enumerate(_NEIGHBOURS)}
-
-
-def _edge_path_cost(edges: FloatArray, cells: Sequence[tuple[int, int]]) -> float:
-    """Sum of the directed edge costs ``edges[a][k(a -> b)]`` along a cell path."""
-    total = 0.0
-    for (r0, c0), (r1, c1) in zip(cells[:-1], cells[1:], strict=True):
-        k = _K_OF.get((r1 - r0, c1 - c0))
-        if k is None:
-            raise InvalidInput(f"cells {(r0, c0)} and {(r1, c1)} are not 8-neighbours")
-        total += float(edges[r0, c0, k])
-    return total
 
 
 def _path_cost(cost: FloatArray, cells: Sequence[tuple[int, int]], cell_size: float) -> float:

@@ -7,6 +7,8 @@ the horizon arc 10 m ahead within +-20 deg (any final yaw). "cold" is the first 
 terrain (it builds the terrain maps), "warm" a replan on the same terrain, "replan" a plan from
 the middle of the first plan (the executive's cycle). The straight baseline is the
 fixed-orientation line to the arc's middle, evaluated with the planner's own cost and events.
+"straight_across_ledges": ledges (up and down, at angles to the grid) crossed head-on, uniform
+across the travel direction: the plan's largest lateral deviation from the start-goal line.
 """
 
 from __future__ import annotations
@@ -81,6 +83,27 @@ def main() -> dict:
     s30 = ao.Pose2(-5.0, 0.0, 30 * DEG)
     free = cr.plan(s30, ao.Pose2(5.0, 0.0, 0.0), yaw_tolerance=math.pi)
     fixed = cr.plan(s30, ao.Pose2(5.0, 0.0, 0.0), yaw_tolerance=math.pi, allow_rotation=False)
+    straight = []
+    for height, deg in ((0.5, 0.0), (0.5, 30.0), (-0.6, -50.0)):
+        a = math.radians(deg)
+        t = ao.Terrain.ledge(height=height, distance=3.0, angle=a, size=(22, 22), resolution=0.1)
+        cl = ChassisPlanner(robot, t)
+        p = cl.plan(
+            ao.Pose2(0.0, 0.0, a),
+            ao.Pose2(6.1 * math.cos(a), 6.1 * math.sin(a), 0.0),
+            yaw_tolerance=math.pi,
+        )
+        n = np.array([-math.sin(a), math.cos(a)])
+        straight.append(
+            {
+                "ledge_m": height,
+                "angle_deg": deg,
+                "status": p.status.value,
+                "lateral_max_m": round(max(abs(float(q.xy @ n)) for q in p.poses), 3),
+                "events": p.n_events,
+                "s": round(p.solve_time, 2),
+            }
+        )
     cold = [r["cold_s"] for r in runs]
     warm = [r["warm_s"] for r in runs]
     return {
@@ -102,6 +125,8 @@ def main() -> dict:
         "figure7_fixed_yaw30_legs": list(fixed.legs_with_events),
         "figure7_free_s": round(free.solve_time, 3),
         "figure7_expansions": free.expansions,
+        "straight_across_ledges": straight,
+        "straight_lateral_max_m": max(r["lateral_max_m"] for r in straight),
     }
 
 

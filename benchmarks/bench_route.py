@@ -172,6 +172,42 @@ def main() -> dict:
         "same_cost_everywhere": True,
         "refine_camera_window_s": round(refine_s, 4),
         "refine_cells": refined,
+        **gap_figures(),
+    }
+
+
+def gap_figures() -> dict:
+    """Swept corridors: a 0.9 m ridge across a 60 x 40 m map at 0.1 m, one gap, 5 m cells.
+
+    Gaps of 7.5 m (the robot is 5.5 m wide, the corridor 6.0 m) at positions on, between and
+    off the cell centres must be found; 5.0 m gaps must not. Reference in the same run: the
+    plane-fit cell features of the same terrain (what the planner computed before it swept
+    corridors), so ``sweep_ratio`` is the planner's construction time over that.
+    """
+    from athlete_opt.route import _cell_features
+
+    found, blocked, build = [], [], []
+    positions = [0.0, 1.3, 2.5, 3.7, -4.9, 6.1, -7.4, 8.8]
+    for gap, out in ((7.5, found), (5.0, blocked)):
+        for gy in positions:
+            t = ao.Terrain.flat(size=(60.0, 40.0), resolution=0.1)
+            xx, yy = np.meshgrid(t.x, t.y)
+            t = t.with_elevation(
+                np.where((np.abs(xx) < 0.6) & (np.abs(yy - gy) > gap / 2), 0.9, 0.0)
+            )
+            t0 = time.perf_counter()
+            rp = RoutePlanner(t)
+            build.append(time.perf_counter() - t0)
+            out.append(rp.plan((-20.0, 0.0), (20.0, 0.0)).success)
+    t0 = time.perf_counter()
+    _cell_features(t, 50)
+    ref = time.perf_counter() - t0
+    return {
+        "gap_7_5m_found": f"{sum(found)}/{len(found)}",
+        "gap_5_0m_routed": f"{sum(blocked)}/{len(blocked)}",
+        "corridor_build_s_mean": round(float(np.mean(build)), 3),
+        "cell_features_s": round(ref, 3),
+        "sweep_ratio": round(float(np.mean(build)) / ref, 1) if ref > 0 else None,
     }
 
 

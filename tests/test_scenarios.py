@@ -41,3 +41,32 @@ def test_base_camp_satellite_misses_the_ridge():
     assert sc.satellite.resolution == pytest.approx(2.0)
     with pytest.raises(ao.errors.InvalidInput):
         scenarios.ledge(height=float("nan"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 4])
+def test_base_camp_seeds_that_used_to_fail_reach_the_camp(robot, seed):
+    """Seed 1: the ridge's 7 m gap straddles two route cells; seed 4: it is entered off-centre.
+
+    The closed loop (satellite route, camera refinement, chassis and move planners, the
+    simulator) reaches the camp with six feet down, and the last route crosses the ridge
+    through its gap (a footprint's half-width of the gap's centre), not over the rocks.
+    Minutes of wall time per seed (``benchmarks/bench_basecamp.py`` runs seeds 0-9).
+    """
+    from athlete_opt.executive import AutoApprove, Executive
+
+    sc = scenarios.base_camp(seed=seed)
+    sim = ao.sim.Simulator(robot, sc.terrain, seed=seed)
+    sim.reset(robot.nominal_stance(sc.start, sc.terrain))
+    ex = Executive(robot, sim, operator=AutoApprove(), plan_trajectories=False)
+    result = ex.run(sc.goal_xy, satellite=sc.satellite)
+    assert result.success, result.message
+    state = sim.state()
+    assert np.linalg.norm(state.q[:2] - np.asarray(sc.goal_xy)) < 1.0 and all(state.contacts)
+    routes = [t for t in ex.db.tokens(timeline="route") if "xy" in (t.params or {})]
+    xy = np.asarray(routes[-1].params["xy"], dtype=float)
+    x = sc.info["ridge_x"]
+    k = int(np.flatnonzero(np.diff(np.sign(xy[:, 0] - x)) != 0)[0])
+    a, b = xy[k], xy[k + 1]
+    y = a[1] + (x - a[0]) / (b[0] - a[0]) * (b[1] - a[1])
+    assert abs(y - sc.info["ridge_gap_y"]) < 3.5

@@ -1,0 +1,365 @@
+"""The chassis primitive cost: terrain lookup tables, the vectorised kernel, elevation events."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from athlete_opt.chassis.plan import N_LEGS
+from athlete_opt.errors import InvalidInput
+from athlete_opt.reach_limits import ReachLimits, positive
+from athlete_opt.terrain import Terrain
+
+__all__ = [
+    "ChassisCostModel",
+    "PlannerParams",
+    "TerrainMaps",
+    "event_shares",
+    "n_samples",
+    "primitive_kernel",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ChassisCostModel:
+    """Weights and thresholds of the chassis primitive cost (see the module docstring).
+
+    All penalties are in metres of foot travel. ``None`` fields are derived from the robot.
+
+    The penalties are charged per length of foot track, so a straight run costs the same
+    whatever the primitives it is cut into (short king moves or long knight moves): nothing but
+    the terrain and the distance makes a plan turn or weave.
+
+    Attributes:
+        elevation_weight: weight of a foot's elevation change [m/m].
+        event_penalty: per ``event_window`` of foot track that ends a steep sample pair [m]
+            (a lift: a sharp ledge crossed head-on is about one window + the face).
+        adjacent_penalty: per ``event_window`` of track over which two adjacent feet are
+            both lifted at the same sample [m] (lifting two neighbours at once is hard to keep
+            stable).
+        terrain_penalty: per metre of foot track in undesirable terrain [m/m].
+        undesirable_slope: slope above which terrain is undesirable [rad].
+        event_height: rise the wheel rolls over [m]; default half the wheel radius.
+        event_window: horizontal span over which a rise counts [m]; default the wheel diameter.
+        roll_slope: ramp rolled without an event [rad].
+        merge_distance: events of one foot closer than this along its track are one event
+            [m] (one lift carries the wheel over a rock); default four wheel radii.
+        belly_margin: clearance kept below the chassis belly [m].
+    """
+
+    elevation_weight: float = 1.0
+    event_penalty: float = 10.0
+    adjacent_penalty: float = 10.0
+    terrain_penalty: float = 8.0
+    undesirable_slope: float = math.radians(20.0)
+    event_height: float | None = None
+    event_window: float | None = None
+    roll_slope: float = math.radians(25.0)
+    merge_distance: float | None = None
+    belly_margin: float = 0.10
+
+    def __post_init__(self) -> None:
+        for name in (
+            "elevation_weight",
+            "event_penalty",
+            "adjacent_penalty",
+            "terrain_penalty",
+            "belly_margin",
+            "roll_slope",
+        ):
+            positive(getattr(self, name), f"ChassisCostModel.{name}", allow_zero=True)
+        for name in ("event_height", "event_window", "merge_distance"):
+            if getattr(self, name) is not None:
+                positive(getattr(self, name), f"ChassisCostModel.{name}")
+        s = positive(self.undesirable_slope, "ChassisCostModel.undesirable_slope")
+        if s >= 0.5 * math.pi or self.roll_slope >= 0.5 * math.pi:
+            raise InvalidInput("undesirable_slope and roll_slope must be < pi/2 rad")
+
+
+class TerrainMaps:
+    """Per-terrain lookup tables: flat arrays over the terrain grid padded by ``pad`` cells.
+
+    The padding (edge-replicated heights, flagged off-map) lets every foot sample of a chassis
+    whose centre is on the map be looked up without bounds checks.
+    """
+
+    def __init__(
+        self,
+        terrain: Terrain,
+        delta: float,
+        chassis_radius: float,
+        undesirable_slope: float,
+        reach: float,
+    ) -> None:
+        from scipy.ndimage import maximum_filter, maximum_filter1d, minimum_filter
+
+        z = np.asarray(terrain.elevation, dtype=float)
+        known = np.asarray(terrain.known, dtype=bool)
+        res = terrain.resolution
+        self.terrain = terrain
+        pad = int(math.ceil(reach / res)) + 3
+        self.pad = pad
+        rows, cols = z.shape
+        self.rows, self.cols = rows + 2 * pad, cols + 2 * pad
+        self.res = res
+        self.inv = 1.0 / res
+        # world position of padded cell [0, 0]
+        self.ox = terrain.origin[0] - pad * res
+        self.oy = terrain.origin[1] - pad * res
+        zp = np.pad(z, pad, mode="edge").ravel()
+        self.z = zp
+        # the four bilinear corners of every cell, packed for one gather per sample
+        nc = self.cols
+        self.z4 = np.stack(
+            [zp, np.roll(zp, -1), np.roll(zp, -nc), np.roll(zp, -nc - 1)], axis=1
+        ).copy()
+        kp = np.pad(known, pad, mode="constant", constant_values=False)
+        # off-map: the padding and the map's outermost ring (so an "on" nearest cell implies a
+        # point inside the map's cell-centre rectangle)
+        off = np.ones((self.rows, self.cols), dtype=bool)
+        off[pad + 1 : pad + rows - 1, pad + 1 : pad + cols - 1] = False
+        self.off = off.ravel()
+        e = int(math.floor(1.5 + delta / res + 1e-9))
+        self.envelope_cells = e
+        zhi = np.where(kp, np.pad(np.where(known, z, 0.0), pad, mode="edge"), -np.inf)
+        zlo = np.where(kp, zhi, np.inf)
+        self.env_hi = maximum_filter(zhi, size=2 * e + 1, mode="nearest").ravel()
+        self.env_lo = minimum_filter(zlo, size=2 * e + 1, mode="nearest").ravel()
+        self.env = np.stack([self.env_hi, self.env_lo], axis=1).copy()
+        # belly: max over a disk, as the max of 1-D max filters over the disk's rows
+        self.belly_radius = chassis_radius + 0.5 * delta + res * (math.sqrt(2.0) + math.sqrt(0.5))
+        rc = self.belly_radius / res
+        k = int(math.floor(rc))
+        out = np.full(zhi.shape, -np.inf)
+        cache: dict[int, FloatArray] = {}
+        nr = self.rows
+        for dy in range(-k, k + 1):
+            w = int(math.floor(math.sqrt(max(rc * rc - dy * dy, 0.0))))
+            if w not in cache:
+                cache[w] = maximum_filter1d(
+                    zhi, size=2 * w + 1, axis=1, mode="constant", cval=-np.inf
+                )
+            m = cache[w]
+            if dy >= 0:
+                np.maximum(out[: nr - dy], m[dy:], out=out[: nr - dy])
+            else:
+                np.maximum(out[-dy:], m[: nr + dy], out=out[-dy:])
+        self.belly = out.ravel()
+        with np.errstate(invalid="ignore"):
+            slope = terrain.slope_grid()
+            und = ~known | np.asarray(terrain.slippery, dtype=bool) | ~(slope <= undesirable_slope)
+        self.undesirable = np.pad(und, pad, mode="constant", constant_values=True).ravel()
+        # bit 0: off the map, bit 1: undesirable
+        self.flags = (self.off.astype(np.uint8) | (self.undesirable.astype(np.uint8) << 1)).copy()
+
+    def lookup(self, px: FloatArray, py: FloatArray) -> tuple[FloatArray, NDArray[np.intp]]:
+        """Bilinear heights (as :meth:`Terrain.height_at`) and nearest padded cell of points."""
+        fc = (px - self.ox) * self.inv
+        fr = (py - self.oy) * self.inv
+        c0 = fc.astype(np.int32)
+        r0 = fr.astype(np.int32)
+        tx = fc - c0
+        ty = fr - r0
+        i00 = r0 * self.cols + c0
+        q = np.moveaxis(np.take(self.z4, i00, axis=0), -1, 0)
+        bottom = q[0] + tx * (q[1] - q[0])
+        top = q[2] + tx * (q[3] - q[2])
+        h = bottom + ty * (top - bottom)
+        nearest = i00 + (tx >= 0.5) + self.cols * (ty >= 0.5)
+        return h, nearest
+
+    def nearest(self, px: FloatArray, py: FloatArray) -> NDArray[np.intp]:
+        """Nearest padded cell (flat index) of points."""
+        c = np.rint((px - self.ox) * self.inv).astype(np.intp)
+        r = np.rint((py - self.oy) * self.inv).astype(np.intp)
+        return r * self.cols + c
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Resolved numbers of a planner."""
+
+    foot_radius: float
+    hip_height: float
+    chassis_radius: float
+    chassis_half_thickness: float
+    wheel_radius: float
+    limits: ReachLimits
+    belly_limit: float
+    event_height: float
+    event_window: float
+    merge_distance: float
+    tan_roll: float
+    cost: ChassisCostModel
+
+
+def primitive_kernel(
+    maps: TerrainMaps,
+    prm: PlannerParams,
+    px: FloatArray,
+    py: FloatArray,
+    cx: FloatArray,
+    cy: FloatArray,
+    length: float,
+    n_ext: int,
+    full: bool = False,
+) -> dict[str, Any]:
+    """Cost and feasibility of ``N`` primitives from their sampled tracks.
+
+    Args:
+        maps: the terrain's lookup tables.
+        prm: the planner's numbers.
+        px, py: ``(6, n_ext + Q + n_ext, N)`` foot samples [m], evenly spaced: ``n_ext``
+            samples of each track's backward extension, ``Q >= 2`` samples from the
+            primitive's start to its end, ``n_ext`` of its forward extension (the extensions
+            serve the elevation events only).
+        cx, cy: ``(Q, N)`` chassis centre samples [m].
+        length: distance travelled by each foot [m] (the same for all six).
+        n_ext: number of extension samples.
+        full: also return per-foot arrays ``(6, N)`` for reports.
+
+    Returns:
+        ``{"cost": (N,), "feasible": (N,)}`` (+ details when ``full``).
+    """
+    h_all, near_all = maps.lookup(px, py)
+    total = h_all.shape[1]
+    h = h_all[:, n_ext : total - n_ext]
+    near = near_all[:, n_ext : total - n_ext]
+    q = h.shape[1]
+    delta = length / (q - 1)
+    cnear = maps.nearest(cx, cy)
+    flags = np.take(maps.flags, near)
+    off = (flags & 1).any(axis=(0, 1)) | np.take(maps.off, cnear).any(axis=0)
+    # elevation change (total variation; unknown samples contribute nothing)
+    tv = np.fmax(np.abs(h[:, 1:] - h[:, :-1]), 0.0).sum(axis=1)  # (6, N)
+    shares = event_shares(h_all, n_ext, delta, prm) if delta > 0 else np.zeros(tv.shape)
+    steep = shares > 1e-9  # (6, N)
+    n_onset = shares.sum(axis=0)
+    adj = (steep & np.roll(steep, -1, axis=0)).sum(axis=0)
+    adj_share = np.minimum(shares, np.roll(shares, -1, axis=0)).sum(axis=0)
+    und_q = (flags[:, 1:] & 2).astype(bool)  # (6, Q - 1, N)
+    und = und_q.any(axis=1)
+    und_len = und_q.sum(axis=(0, 1)) * delta  # [m] of foot track in undesirable terrain
+    # constraints on each foot's envelope over the whole primitive
+    env = np.take(maps.env, near, axis=0)  # (6, Q, N, 2)
+    hi = env[..., 0].max(axis=1)  # (6, N)
+    lo = env[..., 1].min(axis=1)
+    kf = hi > -np.inf
+    cnt = kf.sum(axis=0)
+    cnt1 = np.maximum(cnt, 1)
+    hi0 = np.where(kf, hi, 0.0)
+    lo0 = np.where(kf, lo, 0.0)
+    s_lo = lo0.sum(axis=0)
+    s_hi = hi0.sum(axis=0)
+    lim = prm.limits
+    up = hi0 - (s_lo - lo0 + hi0) / cnt1
+    dn = lo0 - (s_hi - hi0 + lo0) / cnt1
+    reach_ok = (~kf | ((up <= lim.rise) & (dn >= lim.drop))).all(axis=0)
+    spread = np.where(kf, hi, -np.inf).max(axis=0) - np.where(kf, lo, np.inf).min(axis=0)
+    spread_ok = ~np.greater(spread, lim.spread)
+    need = np.take(maps.belly, cnear).max(axis=0) - s_lo / cnt1
+    belly_ok = ~(np.greater(need, prm.belly_limit) & (cnt > 0))
+    feasible = ~off & reach_ok & spread_ok & belly_ok
+    cm = prm.cost
+    c_events = cm.event_penalty * n_onset
+    c_adjacent = cm.adjacent_penalty * adj_share
+    c_terrain = cm.terrain_penalty * und_len
+    cost = N_LEGS * length + cm.elevation_weight * tv.sum(axis=0)
+    cost = cost + c_events + c_adjacent + c_terrain
+    cost = np.where(feasible, cost, np.inf)
+    out: dict[str, Any] = {"cost": cost, "feasible": feasible}
+    if full:
+        out.update(
+            h=h,
+            tv=tv,
+            c_events=c_events,
+            c_adjacent=c_adjacent,
+            c_terrain=c_terrain,
+            steep=steep,
+            und=und,
+            adj=adj,
+            on=~off,
+            reach_ok=reach_ok,
+            spread_ok=spread_ok,
+            belly_ok=belly_ok,
+        )
+    return out
+
+
+def event_shares(h_all: FloatArray, n_ext: int, delta: float, prm: PlannerParams) -> FloatArray:
+    """The share of elevation events each primitive's own track holds, per foot: ``(6, N)``.
+
+    A face is a run of steep intervals of the track: intervals inside a steep sample pair (at
+    most ``event_window`` apart, rising more than ``event_height + gap tan(roll_slope)``) and
+    themselves steeper than ``roll_slope`` (a steep pair's mean slope is), gaps of up to two
+    intervals closed. Each face counts as one event, shared between the primitives that
+    cross it in proportion to the rise ``sum |dh|`` of the face each one holds; the face is
+    seen on the primitive's track extended by ``n_ext`` samples on either side.
+
+    So a straight run pays exactly one event per face however it is cut into primitives
+    (short king moves or long knight moves, a face across a boundary or not), and a turn
+    cannot hide a face: the two primitives' shares add up to one whenever the track beyond
+    each of them climbs the rest of the face (a ledge), whatever the directions.
+    """
+    total, n_all = h_all.shape[1], h_all.shape[2]
+    n_lag = max(1, int(math.floor(prm.event_window / delta + 1e-9)))
+    pairs = []
+    hit = np.zeros(n_all, dtype=bool)
+    for lag in range(1, min(n_lag, total - 1) + 1):
+        d = np.abs(h_all[:, lag:] - h_all[:, :-lag])  # pairs (i, i + lag)
+        ex = np.greater(d, prm.event_height + lag * delta * prm.tan_roll)  # NaN -> False
+        pairs.append(ex)
+        hit |= ex.any(axis=(0, 1))
+    out = np.zeros((h_all.shape[0], n_all))
+    cols = np.flatnonzero(hit)
+    if cols.size == 0:
+        return out
+    h_all = h_all[..., cols]  # only the primitives with a steep pair go on
+    dh = np.nan_to_num(np.abs(np.diff(h_all, axis=1)), nan=0.0)  # (6, T - 1, n)
+    covered = np.zeros(dh.shape, dtype=bool)
+    kk = np.arange(total - 1)
+    for lag, ex in enumerate(pairs, start=1):
+        ex = ex[..., cols]
+        # the pair (i, i + lag) covers the intervals i .. i + lag - 1: interval k is covered
+        # when a steep pair starts in [k - lag + 1, k]
+        c = np.concatenate([np.zeros_like(ex[:, :1], dtype=np.int32), np.cumsum(ex, axis=1)], 1)
+        top = np.minimum(kk, total - 1 - lag) + 1
+        bottom = np.maximum(kk - lag + 1, 0)
+        covered |= (c[:, top] - c[:, bottom]) > 0
+    steep = covered & (dh > delta * prm.tan_roll)
+    face = steep.copy()
+    face[:, 1:-1] |= steep[:, :-2] & steep[:, 2:]  # close one-interval gaps
+    face[:, 1:-2] |= steep[:, :-3] & steep[:, 3:]  # and two-interval gaps
+    face[:, 2:-1] |= steep[:, :-3] & steep[:, 3:]
+    w = np.where(face, dh, 0.0)
+    m = w.shape[1]
+    k = np.arange(m)[None, :, None]
+    first = face & ~np.concatenate([np.zeros_like(face[:, :1]), face[:, :-1]], axis=1)
+    last = face & ~np.concatenate([face[:, 1:], np.zeros_like(face[:, :1])], axis=1)
+    lo = np.maximum.accumulate(np.where(first, k, 0), axis=1)
+    hi = np.minimum.accumulate(np.where(last, k, m - 1)[:, ::-1], axis=1)[:, ::-1]
+    cs = np.concatenate([np.zeros_like(w[:, :1]), np.cumsum(w, axis=1)], axis=1)
+    run = np.take_along_axis(cs, hi + 1, axis=1) - np.take_along_axis(cs, lo, axis=1)
+    # a face's size: its net height, or half its total rise (a narrow rock: up, then down)
+    hz = np.nan_to_num(h_all, nan=0.0)
+    net = np.abs(np.take_along_axis(hz, hi + 1, axis=1) - np.take_along_axis(hz, lo, axis=1))
+    run = np.maximum(net, 0.5 * run)
+    own = slice(n_ext, total - 1 - n_ext)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        share = np.where(face[:, own], w[:, own] / run[:, own], 0.0)
+    out[:, cols] = share.sum(axis=1)
+    return out
+
+
+def n_samples(length: float, delta: float, window: float) -> tuple[int, int]:
+    """Intervals ``n`` along a track of ``length`` and extension samples ``n_ext`` (each end)."""
+    n = max(1, math.ceil(length / delta - 1e-9))
+    step = length / n
+    n_lag = max(1, int(math.floor(window / step + 1e-9))) if step > 0 else 1
+    return n, n_lag
