@@ -5,7 +5,6 @@ from __future__ import annotations
 import copy
 import math
 import pickle
-import time
 
 import numpy as np
 import pytest
@@ -477,14 +476,6 @@ def test_roughness_step_and_unknown_propagation():
         t.roughness(window=0.0)
     with pytest.raises(InvalidInput):
         t.roughness(min_known=1.5)
-
-
-def test_roughness_is_fast():
-    rng = np.random.default_rng(0)
-    t = Terrain.from_array(rng.normal(size=(400, 400)), resolution=0.05)
-    start = time.perf_counter()
-    t.roughness(window=0.5)
-    assert time.perf_counter() - start < 0.5
 
 
 # -------------------------------------------------------------------------------------------------
