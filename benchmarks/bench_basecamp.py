@@ -2,7 +2,9 @@
 
 Each seed is a 120 m traverse (satellite route, camera refinement, chassis, moves, the
 Pinocchio simulator) and takes minutes of wall time: run it alone, niced. The default is seeds
-0-9 (the issue's goal is 10/10); ``python benchmarks/bench_basecamp.py 1 4`` runs some.
+0-9 (the issue's goal is 10/10); ``python benchmarks/bench_basecamp.py 1 4`` runs some, and
+``--route-only`` only the route planner on each seed's true terrain (seconds per seed: does the
+route cross the ridge through its gap?).
 Steps are not refined by the C-space planner (``plan_trajectories=False``: the move plans are
 what decides reaching the camp; the refinement only smooths the executed joint paths).
 
@@ -34,6 +36,26 @@ def ridge_crossing(xy: np.ndarray, ridge_x: float) -> float | None:
     return None
 
 
+def route_on_truth(seed: int) -> dict:
+    """The route planner on the true terrain (0.1 m, 4 m cells: as the camera-refined map
+    would be): does the route cross the ridge through its gap? Seconds per seed."""
+    from athlete_opt.route import RoutePlanner
+
+    scene = scenarios.base_camp(seed=seed)
+    t0 = time.perf_counter()
+    plan = RoutePlanner(scene.terrain, cell_size=4.0).plan(scene.start.xy, scene.goal_xy)
+    y = ridge_crossing(plan.xy, scene.info["ridge_x"]) if plan.success else None
+    gap = scene.info["ridge_gap_y"]
+    return {
+        "seed": seed,
+        "status": plan.status.value,
+        "ridge_gap_y": round(gap, 2),
+        "crosses_at_y": None if y is None else round(y, 2),
+        "through_gap": y is not None and abs(y - gap) < 3.5,
+        "s": round(time.perf_counter() - t0, 2),
+    }
+
+
 def run_seed(robot: ao.AthleteModel, seed: int) -> dict:
     scene = scenarios.base_camp(seed=seed)
     sim = ao.sim.Simulator(robot, scene.terrain, seed=seed)
@@ -59,7 +81,13 @@ def run_seed(robot: ao.AthleteModel, seed: int) -> dict:
     }
 
 
-def main(seeds: list[int]) -> dict:
+def main(seeds: list[int], closed_loop: bool = True) -> dict:
+    routes = [route_on_truth(seed) for seed in seeds]
+    for r in routes:
+        print(f"[basecamp route] {r}", file=sys.stderr, flush=True)
+    through = sum(r["through_gap"] for r in routes)
+    if not closed_loop:
+        return {"seeds": seeds, "route_through_gap": f"{through}/{len(seeds)}", "routes": routes}
     robot = ao.AthleteModel.load()
     runs = []
     for seed in seeds:
@@ -75,10 +103,14 @@ def main(seeds: list[int]) -> dict:
         "success_rate": round(ok / len(runs), 3) if runs else None,
         "failed_seeds": [r["seed"] for r in runs if not r["success"]],
         "reference": f"wall time of seed {seeds[0]}" if seeds else None,
+        "route_through_gap": f"{through}/{len(seeds)}",
+        "routes": routes,
         "runs": runs,
     }
 
 
 if __name__ == "__main__":
-    chosen = [int(a) for a in sys.argv[1:]] or list(range(10))
-    print(json.dumps(main(chosen)))
+    args = sys.argv[1:]
+    route_only = "--route-only" in args
+    chosen = [int(a) for a in args if a != "--route-only"] or list(range(10))
+    print(json.dumps(main(chosen, closed_loop=not route_only)))
