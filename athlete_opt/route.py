@@ -27,9 +27,9 @@ Thresholds (documented in :class:`RouteThresholds`, derived from the robot where
 * rollable: ``relief <= roll_height = wheel_radius / 2`` (a wheel rolls over a bump up to
   about half its radius) and ``slope <= roll_slope`` (25 deg: traction reserve of the wheels).
 * steppable: ``relief <= step_height - step_margin``, where ``step_height`` is the highest
-  ledge the legs can climb, :attr:`athlete_opt.chassis.ReachLimits.climb` (0.90 m for the
-  shipped robot: see :func:`athlete_opt.chassis.reach_limits` for the derivation from the leg
-  geometry) and ``step_margin`` (0.05 m) keeps rises the lower planners could take only with
+  ledge the legs can climb, :attr:`athlete_opt.reach_limits.ReachLimits.climb` (0.90 m for the
+  shipped robot: see :func:`athlete_opt.reach_limits.reach_limits` for the derivation from
+  the leg geometry) and ``step_margin`` (0.05 m) keeps rises the lower planners could take only with
   no margin left out of the route, and
   ``slope <= max_slope`` (35 deg, the design goal) and ``tan(slope) <=`` the lowest friction
   coefficient in the cell (the robot could not stand on steeper ground).
@@ -91,7 +91,6 @@ million cells; the compiled A* does.
 from __future__ import annotations
 
 import copy
-import heapq
 import math
 import time
 from collections.abc import Sequence
@@ -103,6 +102,18 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from athlete_opt.errors import InvalidInput, OffMap, UnknownName
+from athlete_opt.reach_limits import reach_limits
+from athlete_opt.search import (
+    K_OF,
+    NEIGHBOURS,
+    Budget,
+    GridGraph,
+    astar_csgraph,
+    astar_grid,
+    at_neighbours,
+    cell_edges,
+    edge_path_cost,
+)
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
@@ -134,17 +145,6 @@ _OBJECTIVES = ("time", "distance", "energy")
 _HEURISTICS = ("octile", "euclidean")
 _ENGINES = ("auto", "python", "csgraph")
 _UNKNOWN_POLICIES = ("step", "impassable", "roll")
-# the 8 neighbour offsets (d_row, d_col) and their length in cells
-_NEIGHBOURS = (
-    (0, 1, 1.0),
-    (0, -1, 1.0),
-    (1, 0, 1.0),
-    (-1, 0, 1.0),
-    (1, 1, _SQRT2),
-    (1, -1, _SQRT2),
-    (-1, 1, _SQRT2),
-    (-1, -1, _SQRT2),
-)
 
 
 class CellClass(IntEnum):
@@ -173,7 +173,7 @@ class RouteCostModel:
         roll_slope: steepest slope rolled without stepping [rad].
         roll_height: largest relief rolled over [m]; default ``wheel_radius / 2``.
         step_height: largest relief (rise) the legs can climb [m]; default
-            :attr:`athlete_opt.chassis.ReachLimits.climb`.
+            :attr:`athlete_opt.reach_limits.ReachLimits.climb`.
         step_margin: a relief within this of ``step_height`` [m] is impassable too (>= 0):
             the chassis planner takes a rise at the limit with no reach margin left, and a
             measured relief is uncertain by a few centimetres (camera noise, the plane fit).
@@ -182,6 +182,14 @@ class RouteCostModel:
         unknown: policy for unknown cells: ``"step"``, ``"impassable"`` or ``"roll"``.
         min_known: fraction of a cell's terrain samples that must be known [-], in (0, 1].
         slippery_factor: cost multiplier of cells that are mostly slippery [-], >= 1.
+        bowl_height: footprint-scale depression [m] (fine terrain only, see
+            :func:`_fine_layers`) above which the robot sits in a bowl it must climb out of;
+            default ``roll_height``.
+        bowl_factor: a bowl costs this many times a stepping rise of the same depth [-], >= 1
+            (a rock is one foot's step, a bowl is work for all six).
+        corridor_margin: lateral clearance [m] (in total) a swept corridor keeps beyond the
+            footprint's diameter: on fine terrain a gap is passable when it is at least
+            ``2 footprint_radius + corridor_margin`` wide, wherever it lies on the grid.
         rolling_resistance: ``c_rr`` of the energy objective [-].
         gravity: gravitational acceleration of the energy objective [m/s^2].
         mass: robot mass of the energy objective [kg]; default the model's (850 kg).
@@ -198,6 +206,9 @@ class RouteCostModel:
     unknown: str = "step"
     min_known: float = 0.5
     slippery_factor: float = 2.0
+    bowl_height: float | None = None
+    bowl_factor: float = 3.0
+    corridor_margin: float = 0.5
     rolling_resistance: float = 0.15
     gravity: float = 9.81
     mass: float | None = None
@@ -218,7 +229,11 @@ class RouteCostModel:
 
         for name in ("roll_speed", "step_factor", "roll_height", "step_height", "gravity", "mass"):
             num(name, positive=True)
-        for name in ("slope_time_factor", "rolling_resistance", "step_margin"):
+        num("bowl_height", positive=True)
+        num("bowl_factor", positive=True)
+        if self.bowl_factor < 1.0:
+            raise InvalidInput(f"bowl_factor must be >= 1, got {self.bowl_factor}")
+        for name in ("slope_time_factor", "rolling_resistance", "step_margin", "corridor_margin"):
             num(name, nonneg=True)
         num("max_slope", positive=True)
         num("roll_slope", nonneg=True)
@@ -302,6 +317,9 @@ class RoutePlan:
         cost_grid: the cost grid searched (rows = y, cols = x; read-only).
         cell_size: route cell side [m].
         origin: world ``(x, y)`` [m] of the centre of cell ``(0, 0)``.
+        edge_costs: ``(rows, cols, 8)`` cost of each directed edge searched, to the
+            neighbour ``(dr, dc)`` in the order E, W, N, S, NE, NW, SE, SW (rows = y): on
+            fine terrain the footprint's swept corridor, else the cell rule.
     """
 
     status: Status
@@ -321,6 +339,7 @@ class RoutePlan:
     cost_grid: FloatArray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
     cell_size: float = 0.0
     origin: tuple[float, float] = (0.0, 0.0)
+    edge_costs: FloatArray = field(default_factory=lambda: np.zeros((0, 0, 8)), repr=False)
 
     @property
     def success(self) -> bool:
@@ -330,7 +349,8 @@ class RoutePlan:
     def cost_of(self, cells: Sequence[tuple[int, int]]) -> float:
         """Cost of another cell path on this plan's :attr:`cost_grid` (keep-out discs included).
 
-        Same edge rule as :attr:`cost`; ``inf`` if the path enters an impassable cell.
+        The same edge costs as :attr:`cost` (:attr:`edge_costs`); ``inf`` if the path takes
+        an impassable edge.
 
         Raises:
             InvalidInput: a cell outside the grid, or two consecutive cells that are not
@@ -340,6 +360,8 @@ class RoutePlan:
         for r, c in cells:
             if not (0 <= r < rows and 0 <= c < cols):
                 raise InvalidInput(f"cell {(r, c)} is outside the {rows} x {cols} route grid")
+        if self.edge_costs.shape[:2] == (rows, cols):
+            return edge_path_cost(self.edge_costs, cells)
         return _path_cost(self.cost_grid, cells, self.cell_size)
 
     @property
@@ -518,230 +540,178 @@ def _cell_features(terrain: Terrain, factor: int) -> dict[str, FloatArray]:
 
 def _default_reach_climb(robot: AthleteModel | None) -> tuple[float, float]:
     """``(roll_height, climb)`` [m] from the robot (or the shipped robot's constants)."""
-    from athlete_opt.chassis import reach_limits
-
     lim = reach_limits(robot)
     return lim.roll_height, lim.climb
 
 
 # ---------------------------------------------------------------------------------------------
-# search engines
+# swept corridors (directional edge costs on fine terrain)
 # ---------------------------------------------------------------------------------------------
 
+_RISE_RADIUS = 0.5
+"""Half-side [m] of the window over which a terrain sample's local rise is measured (about a
+wheel diameter: what one step of a leg has to climb)."""
 
-class _Grid:
-    """One cost grid prepared for both engines (lazily)."""
+_FINE_RESOLUTION = 0.25
+"""Terrain at this resolution [m] or finer (and cells of 3 samples or more) is swept: edge
+costs come from the footprint's corridor rather than the cells' classes."""
 
-    def __init__(self, cost: FloatArray, cell_size: float) -> None:
-        self.cost = cost
-        self.rows, self.cols = cost.shape
-        self.width = self.cols + 2  # padded with an inf border
-        self.cell_size = cell_size
-        finite = cost[np.isfinite(cost)]
-        self.cmin = float(finite.min()) if finite.size else math.inf
-        self._half: list[float] | None = None
-        self._padded: FloatArray | None = None
-        self._struct: tuple[np.ndarray, np.ndarray] | None = None
-
-    def pindex(self, rc: tuple[int, int]) -> int:
-        return (rc[0] + 1) * self.width + rc[1] + 1
-
-    def unpindex(self, p: int) -> tuple[int, int]:
-        r, c = divmod(p, self.width)
-        return (r - 1, c - 1)
-
-    @property
-    def padded(self) -> FloatArray:
-        if self._padded is None:
-            pad = np.full((self.rows + 2, self.width), np.inf)
-            pad[1:-1, 1:-1] = self.cost
-            self._padded = pad.ravel()
-        return self._padded
-
-    @property
-    def half(self) -> list[float]:
-        if self._half is None:
-            self._half = (0.5 * self.padded).tolist()
-        return self._half
-
-    @property
-    def struct(self) -> tuple[np.ndarray, np.ndarray]:
-        """Neighbour table ``(N, 8)`` int32 and the reduced-cost buffer ``(N, 8)``.
-
-        The table is clipped at the border (those edges are ``inf`` anyway); the buffer is
-        reused by every plan.
-        """
-        if self._struct is None:
-            n = self.padded.size
-            offs = np.array([dr * self.width + dc for dr, dc, _ in _NEIGHBOURS], dtype=np.int32)
-            nb = np.arange(n, dtype=np.int32)[:, None] + offs[None, :]
-            edge = self.width + 1  # only the first and last rows can leave [0, n)
-            np.clip(nb[:edge], 0, n - 1, out=nb[:edge])
-            np.clip(nb[-edge:], 0, n - 1, out=nb[-edge:])
-            self._struct = (nb, np.empty((n, 8)))
-        return self._struct
-
-    def heuristic_array(self, goal: int, heuristic: str) -> FloatArray:
-        """``h`` [cost units] over the padded grid for goal padded index ``goal``."""
-        gr, gc = divmod(goal, self.width)
-        dr = np.abs(np.arange(self.rows + 2, dtype=float) - gr)[:, None]
-        dc = np.abs(np.arange(self.width, dtype=float) - gc)[None, :]
-        if heuristic == "octile":
-            d = (dr + dc) + (_SQRT2 - 2.0) * np.minimum(dr, dc)
-        else:
-            d = np.hypot(dr, dc)
-        return (d * (self.cmin * self.cell_size)).ravel()
+# the 4 undirected edge directions (d_row, d_col); direction k and its reverse share k's data
+_HALF_DIRS = ((0, 1), (1, 0), (1, 1), (1, -1))
+_DIR_OF = {(dr, dc): k for k, (dr, dc) in enumerate(_HALF_DIRS)} | {
+    (-dr, -dc): k for k, (dr, dc) in enumerate(_HALF_DIRS)
+}
 
 
-class _Budget:
-    """Expansion and time limits shared by the legs of one plan."""
+@dataclass
+class _Corridors:
+    """Per undirected edge ``(rows, cols, 4)``: what the footprint sweeps from cell to cell.
 
-    def __init__(self, max_expansions: int | None, time_limit: float | None) -> None:
-        self.left = math.inf if max_expansions is None else int(max_expansions)
-        self.deadline = math.inf if time_limit is None else time.perf_counter() + time_limit
-
-
-def _astar_python(
-    grid: _Grid, start: int, goal: int, heuristic: str, budget: _Budget, weight: float = 1.0
-) -> tuple[list[int] | None, int, Status]:
-    """Pure-Python A*; returns (padded path or None, expansions, status).
-
-    ``weight > 1`` inflates the heuristic (weighted A*: a valid, possibly suboptimal path, used
-    for the upper bound of the compiled engine); closed nodes are never re-opened.
+    Edge ``(r, c, k)`` joins cell ``(r, c)`` to ``(r + dr_k, c + dc_k)``. For lateral offsets
+    ``s`` of the centre line within half a cell, the footprint (radius ``R``) swept along the
+    segment between the two cell centres shifted by ``s`` is checked: ``blocked`` where a
+    terrain sample within ``R + margin / 2`` of the line rises more than the climb limit,
+    ``relief`` the largest local rise within ``R`` of it, ``bowl`` the deepest footprint-scale
+    depression along it. The offset with the cheapest class (then the smallest ``|s|``) is kept.
     """
-    cs = grid.cell_size
-    width = grid.width
-    half = grid.half
-    neighbours = tuple((dr * width + dc, d * cs) for dr, dc, d in _NEIGHBOURS)
-    n = len(half)
-    inf = math.inf
-    g = [inf] * n
-    closed = bytearray(n)
-    parent: dict[int, int] = {}
-    gr, gc = divmod(goal, width)
-    scale = grid.cmin * cs * weight
-    octile = heuristic == "octile"
-    k2 = (_SQRT2 - 2.0) * scale
-    hypot = math.hypot
-    push, pop = heapq.heappush, heapq.heappop
-    g[start] = 0.0
-    heap: list[tuple[float, int]] = [(0.0, start)]
-    expanded = 0
-    left = budget.left
-    deadline = budget.deadline
-    while heap:
-        _, u = pop(heap)
-        if closed[u]:
+
+    relief: FloatArray  # [m], inf: blocked at every offset
+    bowl: FloatArray  # [m]
+    offset: FloatArray  # [m], along the edge's left normal
+    known: NDArray[np.bool_]  # computed (both cells inside the fine map)
+
+
+def _fine_layers(
+    terrain: Terrain, footprint: float, obstacle: float, roll_tan: float
+) -> dict[str, FloatArray]:
+    """Per terrain sample: distance to the nearest obstacle, footprint relief and bowl depth.
+
+    * ``rise``: the largest ``|z_q - z_p| - (|q - p| - res) tan(roll_slope)`` over the samples
+      ``q`` within ``_RISE_RADIUS`` of ``p`` along the 8 grid directions (a slope rises about
+      nothing, a ledge its height);
+    * obstacle: ``rise > obstacle`` (the climb limit less the step margin); ``clear`` is the
+      distance [m] from each sample to the nearest obstacle sample (inf without any);
+    * ``relief``: the largest ``rise`` within ``footprint`` (square window);
+    * ``bowl`` [m]: the mean height over the square of side ``4 footprint`` minus that over
+      the square of side ``2 footprint`` around the sample: exactly 0 on any plane (the linear
+      terms cancel in centred windows), ``D R^2 / (2 r^2)`` at the bottom of a paraboloid bowl
+      of depth ``D`` and radius ``r >= R``, negative on a rock. A bowl is ground the footprint
+      sits in (all six feet work to get out), a rock is ground one foot steps over.
+    """
+    from scipy.ndimage import distance_transform_edt, maximum_filter, uniform_filter
+
+    z = np.asarray(terrain.elevation, dtype=float)
+    known = np.isfinite(z)
+    res = terrain.resolution
+    # rise: the largest height difference to a sample within the window, less what a wheel
+    # rolls up over that distance (a slope is not a rise; a ledge or a rock is)
+    n = max(1, int(round(_RISE_RADIUS / res)))
+    zp = np.pad(np.where(known, z, np.nan), n, mode="edge")
+    rows, cols = z.shape
+    rise = np.zeros(z.shape)
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        for q in range(1, n + 1):
+            sh = zp[n + q * dr : n + q * dr + rows, n + q * dc : n + q * dc + cols]
+            # (the first sample spacing is the face of a ledge on the grid, not a slope)
+            d = np.abs(sh - z) - (q - 1) * res * math.hypot(dr, dc) * roll_tan
+            np.fmax(rise, np.nan_to_num(d, nan=0.0), out=rise)
+    obst = rise > obstacle
+    clear = distance_transform_edt(~obst) * res if obst.any() else np.full(z.shape, np.inf)
+    kf = max(1, 2 * int(round(footprint / res)) + 1)
+    relief = maximum_filter(rise, size=kf, mode="nearest")
+    w = known.astype(float)
+    zf = np.where(known, z, 0.0)
+
+    def box_mean(size: int) -> FloatArray:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return uniform_filter(zf, size, mode="nearest") / uniform_filter(
+                w, size, mode="nearest"
+            )
+
+    with np.errstate(invalid="ignore"):
+        bowl = np.nan_to_num(box_mean(2 * kf - 1) - box_mean(kf), nan=0.0)
+    return {"clear": clear, "relief": relief, "bowl": bowl}
+
+
+def _corridors(
+    terrain: Terrain,
+    origin: tuple[float, float],
+    cell_size: float,
+    shape: tuple[int, int],
+    footprint: float,
+    margin: float,
+    obstacle: float,
+    roll_slope: float,
+    price: Any,
+    cells: NDArray[np.bool_] | None = None,
+) -> _Corridors:
+    """Sweep the footprint along every edge whose two cells lie on ``terrain`` (see above).
+
+    Args:
+        terrain: the fine map (resolution a third of a cell or finer).
+        origin, cell_size, shape: the route grid.
+        footprint: the robot's footprint radius ``R`` [m].
+        margin: lateral clearance kept beyond the footprint on either side, in total [m].
+        obstacle: rise [m] a leg cannot climb.
+        roll_slope: slope [rad] a wheel rolls up (not a rise).
+        price: ``price(relief, bowl) -> cost multiplier`` (``inf`` for none), to rank offsets.
+        cells: only edges between these cells (None: all).
+    """
+    layers = _fine_layers(terrain, footprint, obstacle, math.tan(roll_slope))
+    res = terrain.resolution
+    tx0, ty0 = terrain.origin
+    nrow, ncol = layers["clear"].shape
+    rows, cols = shape
+    out_r = np.full((rows, cols, 4), np.inf)
+    out_b = np.zeros((rows, cols, 4))
+    out_s = np.zeros((rows, cols, 4))
+    done = np.zeros((rows, cols, 4), dtype=bool)
+    x0, x1, y0, y1 = terrain.bounds
+    rr, cc = np.indices(shape)
+    cx = origin[0] + cc * cell_size
+    cy = origin[1] + rr * cell_size
+    h = 0.5 * cell_size
+    inside = (cx - h >= x0 - 0.5 * res) & (cx + h <= x1 + 0.5 * res)
+    inside &= (cy - h >= y0 - 0.5 * res) & (cy + h <= y1 + 0.5 * res)
+    if cells is not None:
+        inside &= cells
+    spacing = max(res, cell_size / 24.0)
+    n_off = int(math.floor(h / spacing + 1e-9))
+    offs = np.arange(-n_off, n_off + 1) * spacing
+    offs = offs[np.argsort(np.abs(offs), kind="stable")]  # the smallest |s| wins ties
+    half_width = footprint + 0.5 * margin
+    clear, relief, bowl = layers["clear"], layers["relief"], layers["bowl"]
+    for k, (dr, dc) in enumerate(_HALF_DIRS):
+        r2, c2 = rr + dr, cc + dc
+        ok = inside & (r2 >= 0) & (r2 < rows) & (c2 >= 0) & (c2 < cols)
+        ok[ok] &= inside[r2[ok], c2[ok]]
+        er, ec = np.nonzero(ok)
+        if er.size == 0:
             continue
-        closed[u] = 1
-        expanded += 1
-        if u == goal:
-            break
-        if expanded > left:
-            budget.left = 0
-            return None, expanded, Status.NODE_LIMIT
-        if not expanded & 1023 and time.perf_counter() > deadline:
-            return None, expanded, Status.TIMEOUT
-        gu = g[u]
-        hu = half[u]
-        for off, d in neighbours:
-            v = u + off
-            # closed nodes already hold their optimal g (consistent h): the test below fails
-            ng = gu + d * (hu + half[v])
-            if ng < g[v]:
-                g[v] = ng
-                parent[v] = u
-                r, c = divmod(v, width)
-                dr = r - gr if r > gr else gr - r
-                dc = c - gc if c > gc else gc - c
-                if octile:
-                    h = scale * (dr + dc) + k2 * (dr if dr < dc else dc)
-                else:
-                    h = scale * hypot(dr, dc)
-                push(heap, (ng + h, v))
-    else:
-        budget.left -= expanded
-        return None, expanded, Status.NO_PATH
-    budget.left -= expanded
-    path = [goal]
-    while path[-1] != start:
-        path.append(parent[path[-1]])
-    path.reverse()
-    return path, expanded, Status.OK
-
-
-def _astar_csgraph(
-    grid: _Grid, start: int, goal: int, heuristic: str, budget: _Budget
-) -> tuple[list[int] | None, int, Status]:
-    """A* as Dijkstra on reduced costs ``w - h(u) + h(v)``, compiled (scipy).
-
-    A weighted A* (``weight = 1.5``, a few thousand expansions on open terrain) first gives a
-    path of cost ``UB >= C*``; one bounded Dijkstra with ``limit = UB - h(start)`` then
-    settles exactly the nodes with ``g + h <= UB``, which contain every optimal path. If the
-    weighted search runs out of its share of the budget, the limit doubles from a small value
-    until the goal is settled (disconnection: no finite edge leaves the settled set).
-    """
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import dijkstra
-
-    n = grid.padded.size
-    share = _Budget(None, None)
-    share.left = min(budget.left, max(20_000, n // 20))
-    share.deadline = budget.deadline
-    ub_path, expanded, status = _astar_python(grid, start, goal, heuristic, share, weight=1.5)
-    if status is Status.TIMEOUT:
-        return None, expanded, status
-    if status is Status.NO_PATH:  # exhausted the start's component: disconnected
-        budget.left -= expanded
-        return None, expanded, status
-    nb, red = grid.struct
-    h = grid.heuristic_array(goal, heuristic)
-    c = grid.padded
-    cs = grid.cell_size
-    # w(u, v) - h(u) + h(v) = (d cs c_u / 2 - h_u) + (d cs c_v / 2 + h_v); inf at impassable ends
-    ax, dg = (0.5 * cs) * c, (0.5 * _SQRT2 * cs) * c
-    tail_ax, tail_dg, head_ax, head_dg = ax - h, dg - h, ax + h, dg + h
-    for a in range(0, n, _CHUNK):
-        b = min(n, a + _CHUNK)
-        red[a:b, :4] = tail_ax[a:b, None] + head_ax[nb[a:b, :4]]
-        red[a:b, 4:] = tail_dg[a:b, None] + head_dg[nb[a:b, 4:]]
-    np.maximum(red, 0.0, out=red)  # rounding: reduced costs are >= 0 in exact arithmetic
-    indptr = np.arange(0, 8 * n + 1, 8, dtype=np.int32)
-    graph = csr_matrix((red.ravel(), nb.ravel(), indptr), shape=(n, n))
-    if ub_path is not None:
-        ub = _padded_path_cost(grid, ub_path)
-        limit = (ub - h[start]) * (1.0 + 1e-9) + 1e-9 * ub
-    else:
-        limit = max(0.05 * h[start], grid.cmin * cs, 1e-9)
-    while True:
-        if time.perf_counter() > budget.deadline:
-            return None, expanded, Status.TIMEOUT
-        dist, pred = dijkstra(
-            graph, directed=True, indices=start, limit=limit, return_predecessors=True
-        )
-        settled = np.isfinite(dist)
-        n_settled = int(np.count_nonzero(settled))
-        if settled[goal]:
-            break
-        if expanded + n_settled > budget.left:
-            budget.left = 0
-            return None, expanded + n_settled, Status.NODE_LIMIT
-        rows = np.flatnonzero(settled)
-        if not bool((np.isfinite(red[rows]) & ~settled[nb[rows]]).any()):
-            budget.left -= expanded + n_settled
-            return None, expanded + n_settled, Status.NO_PATH
-        limit *= 2.0
-    expanded += n_settled
-    budget.left -= expanded
-    path = [goal]
-    while path[-1] != start:
-        path.append(int(pred[path[-1]]))
-    path.reverse()
-    return path, expanded, Status.OK
-
-
-def _padded_path_cost(grid: _Grid, path: list[int]) -> float:
-    return _path_cost(grid.cost, [grid.unpindex(p) for p in path], grid.cell_size)
+        length = cell_size * math.hypot(dr, dc)
+        n_t = max(2, int(math.ceil(length / spacing)) + 1)
+        t = np.linspace(0.0, 1.0, n_t)
+        ux, uy = dc / math.hypot(dr, dc), dr / math.hypot(dr, dc)
+        nx, ny = -uy, ux  # left normal
+        for a in range(0, er.size, 256):
+            sl = slice(a, min(er.size, a + 256))
+            ax = cx[er[sl], ec[sl]][:, None, None]
+            ay = cy[er[sl], ec[sl]][:, None, None]
+            px = ax + t[None, None, :] * (dc * cell_size) + offs[None, :, None] * nx
+            py = ay + t[None, None, :] * (dr * cell_size) + offs[None, :, None] * ny
+            ic = np.clip(np.rint((px - tx0) / res).astype(np.intp), 0, ncol - 1)
+            ir = np.clip(np.rint((py - ty0) / res).astype(np.intp), 0, nrow - 1)
+            blocked = (clear[ir, ic] < half_width).any(axis=2)
+            rel = np.where(blocked, np.inf, relief[ir, ic].max(axis=2))
+            bw = bowl[ir, ic].max(axis=2)
+            mult = np.where(blocked, np.inf, price(rel, bw))
+            best = np.argmin(mult, axis=1)  # first minimum: the smallest |s|
+            idx = np.arange(best.size)
+            out_r[er[sl], ec[sl], k] = rel[idx, best]
+            out_b[er[sl], ec[sl], k] = np.where(np.isfinite(rel[idx, best]), bw[idx, best], 0.0)
+            out_s[er[sl], ec[sl], k] = offs[best]
+            done[er[sl], ec[sl], k] = True
+    return _Corridors(relief=out_r, bowl=out_b, offset=out_s, known=done)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -839,9 +809,16 @@ class RoutePlanner:
             )
         off = 0.5 * (factor - 1) * res
         self._origin = (terrain.origin[0] + off, terrain.origin[1] + off)
+        if robot is not None:
+            self.footprint_radius = float(robot.NOMINAL_FOOT_RADIUS + robot.leg.wheel_radius)
+        else:
+            self.footprint_radius = 2.5 + 0.25
+        self._corr: _Corridors | None = None
+        if factor >= 3 and res <= _FINE_RESOLUTION:
+            self._corr = self._sweep(terrain)
         self._classes = self._classify()
         self._edge = self._edge_mask()  # constant: computed once
-        self._grids: dict[str, _Grid] = {}
+        self._grids: dict[str, GridGraph] = {}
         self._observed = np.zeros(self._classes.shape, dtype=bool)
 
     # ------------------------------------------------------------------ set-up
@@ -874,7 +851,88 @@ class RoutePlanner:
             source=source,
         )
 
+    def _sweep(self, fine: Terrain, cells: NDArray[np.bool_] | None = None) -> _Corridors:
+        """The corridors of the edges between ``cells`` (None: all) that ``fine`` covers."""
+        t = self._thresholds
+        return _corridors(
+            fine,
+            self._origin,
+            self._cell_size,
+            self._features["slope"].shape,
+            self.footprint_radius,
+            self._model.corridor_margin,
+            t.step_height - self._model.step_margin,
+            t.roll_slope,
+            self._price,
+            cells,
+        )
+
+    def _price(self, relief: FloatArray, bowl: FloatArray) -> FloatArray:
+        """Cost multiplier of a corridor: step over its ``relief``, climb out of its ``bowl``.
+
+        ``step_factor (1 + clip((relief - roll_height) / (step_height - roll_height), 0, 1))``
+        once the relief needs a step, ``bowl_factor`` times that for a bowl deeper than
+        ``bowl_height`` (``inf`` when blocked), the larger of the two; 1 when it rolls.
+        """
+        t, m = self._thresholds, self._model
+        span = t.step_height - t.roll_height
+        with np.errstate(invalid="ignore"):
+            step = np.where(
+                relief <= t.roll_height,
+                1.0,
+                m.step_factor * (1.0 + np.clip((relief - t.roll_height) / span, 0.0, 1.0)),
+            )
+            bh = t.roll_height if m.bowl_height is None else float(m.bowl_height)
+            bowl_m = np.where(
+                bowl <= bh,
+                1.0,
+                m.step_factor * m.bowl_factor * (1.0 + np.clip((bowl - bh) / span, 0.0, 1.0)),
+            )
+        return np.where(np.isfinite(relief), np.maximum(step, bowl_m), np.inf)
+
+    def _directed(self, arr: FloatArray, fill: Any) -> FloatArray:
+        """Per-undirected-edge ``(rows, cols, 4)`` data as per-directed-edge ``(rows, cols, 8)``."""
+        rows, cols = arr.shape[:2]
+        out = np.full((rows, cols, 8), fill, dtype=arr.dtype)
+        for k, (dr, dc, _) in enumerate(NEIGHBOURS):
+            j = _DIR_OF[(dr, dc)]
+            if (dr, dc) in _HALF_DIRS:
+                out[..., k] = arr[..., j]
+            else:  # the edge is stored at the other end
+                r0, r1 = max(0, -dr), rows - max(0, dr)
+                c0, c1 = max(0, -dc), cols - max(0, dc)
+                out[r0:r1, c0:c1, k] = arr[r0 + dr : r1 + dr, c0 + dc : c1 + dc, j]
+        return out
+
+    def _corridor_mult(self) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """Directed corridor multipliers ``(rows, cols, 8)`` and where they are known."""
+        c = self._corr
+        assert c is not None
+        mult = self._directed(self._price(c.relief, c.bowl), np.inf)
+        known = self._directed(c.known, False)
+        return mult, known
+
     def _classify(self) -> NDArray[np.int8]:
+        cls = self._classify_cells()
+        if self._corr is None or not self._corr.known.any():
+            return cls
+        # on fine terrain a cell is what its best swept corridor is: a piece of a ridge in a
+        # cell does not close it when the robot's width fits past it
+        mult, known = self._corridor_mult()
+        has = known.any(axis=2) & (cls != CellClass.UNKNOWN)
+        slope = self._features["slope"]
+        t = self._thresholds
+        with np.errstate(invalid="ignore"):
+            steep = (slope > t.max_slope) | (
+                np.tan(np.where(np.isfinite(slope), slope, 0.0)) > self._features["min_friction"]
+            )
+            best = np.where(known, mult, np.inf).min(axis=2)
+            step = (best > 1.0) | (slope > t.roll_slope)
+        new = np.where(step, CellClass.STEP, CellClass.ROLL).astype(np.int8)
+        new[~np.isfinite(best) | steep] = CellClass.IMPASSABLE
+        return np.where(has, new, cls).astype(np.int8)
+
+    def _classify_cells(self) -> NDArray[np.int8]:
         f = self._features
         t = self._thresholds
         slope, relief = f["slope"], f["relief"]
@@ -889,7 +947,7 @@ class RoutePlanner:
         cls[unknown] = CellClass.UNKNOWN
         return cls
 
-    def _objective_grid(self, objective: str) -> FloatArray:
+    def _objective_grid(self, objective: str) -> tuple[FloatArray, FloatArray]:
         f = self._features
         t = self._thresholds
         m = self._model
@@ -914,19 +972,48 @@ class RoutePlanner:
             unknown_cost = 1.0 if m.unknown in ("step", "roll") else math.inf
             step_mult = np.ones_like(slope)
             slip = np.ones_like(slope)
-        cost = base * slip
-        cost = np.where(cls == CellClass.STEP, cost * step_mult, cost)
+        roll_cost = base * slip
+        cost = np.where(cls == CellClass.STEP, roll_cost * step_mult, roll_cost)
         cost = np.where(cls == CellClass.IMPASSABLE, math.inf, cost)
         cost = np.where(cls == CellClass.UNKNOWN, unknown_cost, cost)
+        corridor = None
+        if self._corr is not None and self._corr.known.any():
+            mult, known = self._corridor_mult()
+            with np.errstate(invalid="ignore"):
+                slope_step = np.where(f["slope"] > t.roll_slope, m.step_factor, 1.0)
+                steep = (f["slope"] > t.max_slope) | (np.tan(slope) > f["min_friction"])
+            if objective == "distance":
+                mult = np.where(np.isfinite(mult), 1.0, math.inf)
+                slope_step = np.ones_like(slope_step)
+            unknown = cls == CellClass.UNKNOWN
+            has = known.any(axis=2) & ~unknown
+            best = np.where(known, mult, np.inf).min(axis=2)
+            cell_mult = np.maximum(best, slope_step)
+            cost = np.where(has & (cls != CellClass.IMPASSABLE), roll_cost * cell_mult, cost)
+            corridor = (mult, known, np.where(steep, math.inf, roll_cost), slope_step, unknown)
         cost = np.ascontiguousarray(cost, dtype=float)
         cost.flags.writeable = False
-        return cost
+        edges = cell_edges(cost, self._cell_size)
+        if corridor is not None:
+            mult, known, b, sm, unknown = corridor
+            nb_b = at_neighbours(b, math.inf)
+            nb_sm = at_neighbours(sm, 1.0)
+            nb_unknown = at_neighbours(unknown, True)
+            lengths = np.array([d for _, _, d in NEIGHBOURS]) * self._cell_size
+            with np.errstate(invalid="ignore"):
+                e = lengths * 0.5 * (b[..., None] + nb_b)
+                e = e * np.maximum(mult, 0.5 * (sm[..., None] + nb_sm))
+            use = known & ~unknown[..., None] & ~nb_unknown
+            edges = np.where(use, e, edges)
+        edges.flags.writeable = False
+        return cost, edges
 
-    def _grid(self, objective: str, reward: ArrayLike | None) -> _Grid:
+    def _grid(self, objective: str, reward: ArrayLike | None) -> GridGraph:
         if objective not in _OBJECTIVES:
             raise UnknownName("objective", objective, _OBJECTIVES)
         if objective not in self._grids:
-            self._grids[objective] = _Grid(self._objective_grid(objective), self._cell_size)
+            cost, edges = self._objective_grid(objective)
+            self._grids[objective] = GridGraph(cost, self._cell_size, edges)
         base = self._grids[objective]
         if reward is None:
             return base
@@ -943,7 +1030,13 @@ class RoutePlanner:
             raise InvalidInput("reward must be finite and >= 0 in every cell")
         cost = np.where(np.isfinite(base.cost), np.maximum(base.cost - r, 0.0), math.inf)
         cost.flags.writeable = False
-        return _Grid(cost, self._cell_size)
+        if self._corr is None or not self._corr.known.any():
+            return GridGraph(cost, self._cell_size)  # the cell rule on the rewarded cells
+        # a swept edge loses the mean reward of its two cells per metre, never below zero
+        lengths = np.array([d for _, _, d in NEIGHBOURS]) * self._cell_size
+        rr = lengths * 0.5 * (r[..., None] + at_neighbours(r, 0.0))
+        edges = np.where(np.isfinite(base.edges), np.maximum(base.edges - rr, 0.0), math.inf)
+        return GridGraph(cost, self._cell_size, edges)
 
     # ------------------------------------------------------------------ map updates
     def refine(self, observed: Terrain, keep: Sequence[ArrayLike] = ()) -> RoutePlanner:
@@ -1006,6 +1099,7 @@ class RoutePlanner:
         xs_all, ys_all = np.asarray(observed.x), np.asarray(observed.y)
         feats = {k: np.array(v, copy=True) for k, v in self._features.items()}
         mask = np.array(self._observed, copy=True)
+        updated = np.zeros(self.shape, dtype=bool)
         min_known = self._model.min_known
         for i, j in zip(*np.nonzero(touch), strict=True):
             r, c = int(rr[i, j]), int(cc[i, j])
@@ -1037,9 +1131,29 @@ class RoutePlanner:
                 float(feats["slippery_fraction"][r, c]), seen_slip
             )
             mask[r, c] = True
+            updated[r, c] = True
         out = copy.copy(self)
         out._features = feats
         out._observed = mask
+        if res <= _FINE_RESOLUTION and updated.any():
+            # the corridors between cells the cameras now cover are swept on the camera map
+            new = out._sweep(observed, updated)
+            old = self._corr
+            if old is None:
+                shape = (*self.shape, 4)
+                old = _Corridors(
+                    relief=np.full(shape, np.inf),
+                    bowl=np.zeros(shape),
+                    offset=np.zeros(shape),
+                    known=np.zeros(shape, dtype=bool),
+                )
+            k = new.known
+            out._corr = _Corridors(
+                relief=np.where(k, new.relief, old.relief),
+                bowl=np.where(k, new.bowl, old.bowl),
+                offset=np.where(k, new.offset, old.offset),
+                known=k | old.known,
+            )
         out._classes = out._classify()
         out._grids = {}
         return out
@@ -1183,12 +1297,26 @@ class RoutePlanner:
         return (min(max(row, 0), rows - 1), min(max(col, 0), cols - 1))
 
     def path_cost(self, cells: Sequence[tuple[int, int]], objective: str = "time") -> float:
-        """Cost of a cell path by the edge rule ``|c_a - c_b| (cost[a] + cost[b]) / 2``.
+        """Cost of a cell path: the sum of its edge costs (:meth:`edge_costs`).
 
         Raises:
             InvalidInput: two consecutive cells are not 8-neighbours.
         """
-        return _path_cost(self._grid(objective, None).cost, cells, self._cell_size)
+        return edge_path_cost(self._grid(objective, None).edges, cells)
+
+    def edge_costs(self, objective: str = "time") -> FloatArray:
+        """Cost of every directed edge ``(rows, cols, 8)`` in the objective's units.
+
+        Edge ``k`` of cell ``(r, c)`` goes to ``(r + dr, c + dc)`` for ``(dr, dc)`` in the
+        order E, W, N, S, NE, NW, SE, SW (``(0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1),
+        (-1, 1), (-1, -1)``; rows = y). On fine terrain the cost of the footprint's swept
+        corridor (``length x mean roll cost of the two cells x the corridor's multiplier``),
+        else the cell rule ``length (cost[a] + cost[b]) / 2``; ``inf`` = no edge.
+
+        Raises:
+            UnknownName: unknown objective.
+        """
+        return self._grid(objective, None).edges
 
     # ------------------------------------------------------------------ planning
     def plan(
@@ -1271,14 +1399,30 @@ class RoutePlanner:
         for c in (cells[0], cells[-1]):
             edge[c] = False
         s0 = cells[0]
-        free_start = bool(leave_start and not kept[s0] and not np.isfinite(grid.cost[s0]))
+        free_start = bool(
+            leave_start
+            and not kept[s0]
+            and (not np.isfinite(grid.cost[s0]) or not np.isfinite(grid.edges[s0]).any())
+        )
         if (kept | edge).any() or free_start:
-            cost = np.where(kept | edge, math.inf, grid.cost)
+            bad = kept | edge
+            cost = np.where(bad, math.inf, grid.cost)
+            edges = np.array(grid.edges, copy=True)
+            edges[bad] = math.inf
+            edges[at_neighbours(bad, False)] = math.inf
             if free_start:
                 finite = grid.cost[np.isfinite(grid.cost)]
                 cost[s0] = float(finite.max()) if finite.size else 1.0
+                # out of (and back into) the start cell by the cell rule
+                r0, c0 = s0
+                for k, (dr, dc, d) in enumerate(NEIGHBOURS):
+                    r1, c1 = r0 + dr, c0 + dc
+                    if 0 <= r1 < cost.shape[0] and 0 <= c1 < cost.shape[1]:
+                        w = d * self._cell_size * 0.5 * (cost[s0] + cost[r1, c1])
+                        edges[r0, c0, k] = w
+                        edges[r1, c1, K_OF[(-dr, -dc)]] = w
             cost.flags.writeable = False
-            grid = _Grid(cost, self._cell_size)
+            grid = GridGraph(cost, self._cell_size, edges)
         if engine == "auto":
             engine = "python" if grid.cost.size <= AUTO_PYTHON_MAX_CELLS else "csgraph"
 
@@ -1298,6 +1442,7 @@ class RoutePlanner:
                 "cost_grid": grid.cost,
                 "cell_size": self._cell_size,
                 "origin": self._origin,
+                "edge_costs": grid.edges,
             }
             base.update(kw)
             return RoutePlan(solve_time=time.perf_counter() - t0, **base)
@@ -1323,8 +1468,8 @@ class RoutePlanner:
                         f"relief {self._features['relief'][c]:.3g} m); move it to a passable cell"
                     ),
                 )
-        budget = _Budget(max_expansions, time_limit)
-        search = _astar_python if engine == "python" else _astar_csgraph
+        budget = Budget(max_expansions, time_limit)
+        search = astar_grid if engine == "python" else astar_csgraph
         path_cells: list[tuple[int, int]] = [cells[0]]
         seg_costs: list[float] = []
         expanded = 0
@@ -1348,9 +1493,9 @@ class RoutePlanner:
                 )
                 return result(status, message=msg, nodes_expanded=expanded)
             leg = [grid.unpindex(p) for p in path]
-            seg_costs.append(_path_cost(grid.cost, leg, self._cell_size))
+            seg_costs.append(edge_path_cost(grid.edges, leg))
             path_cells.extend(leg[1:])
-        xy = self.cell_center(np.array(path_cells))
+        xy = self.cell_center(np.array(path_cells)) + self._corridor_shifts(path_cells)
         xy[0] = start
         if len(xy) > 1:
             xy[-1] = goal
@@ -1365,6 +1510,31 @@ class RoutePlanner:
             nodes_expanded=expanded,
             message=f"route of {len(path_cells)} cells, cost {sum(seg_costs):.6g}",
         )
+
+    def _corridor_shifts(self, cells: list[tuple[int, int]]) -> FloatArray:
+        """``(n, 2)`` [m]: where the swept corridors put the route through each cell.
+
+        A corridor's centre line is offset from the cell centres' line (a gap off the grid);
+        a cell's vertex takes the mean offset of the corridors in and out of it.
+        """
+        out = np.zeros((len(cells), 2))
+        c = self._corr
+        if c is None or len(cells) < 2:
+            return out
+        shifts = []
+        for (r0, c0), (r1, c1) in zip(cells[:-1], cells[1:], strict=True):
+            dr, dc = r1 - r0, c1 - c0
+            k = _DIR_OF[(dr, dc)]
+            hr, hc = _HALF_DIRS[k]
+            r, cc = (r0, c0) if (dr, dc) == (hr, hc) else (r1, c1)
+            s = float(c.offset[r, cc, k]) if c.known[r, cc, k] else 0.0
+            norm = math.hypot(hr, hc)
+            shifts.append(np.array([-hr / norm, hc / norm]) * s)  # the left normal (x, y)
+        out[0] = shifts[0]
+        out[-1] = shifts[-1]
+        for i in range(1, len(cells) - 1):
+            out[i] = 0.5 * (shifts[i - 1] + shifts[i])
+        return out
 
     def __repr__(self) -> str:
         rows, cols = self.shape
