@@ -103,6 +103,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from athlete_opt.errors import InvalidInput, OffMap, UnknownName
 from athlete_opt.reach_limits import reach_limits
+from athlete_opt.route_clearance import ClearanceLayer, keep_clear
 from athlete_opt.search import (
     K_OF,
     NEIGHBOURS,
@@ -630,7 +631,7 @@ def _fine_layers(
 
     with np.errstate(invalid="ignore"):
         bowl = np.nan_to_num(box_mean(2 * kf - 1) - box_mean(kf), nan=0.0)
-    return {"clear": clear, "relief": relief, "bowl": bowl}
+    return {"clear": clear, "relief": relief, "bowl": bowl, "obstacle": obst, "known": known}
 
 
 def _corridors(
@@ -644,6 +645,7 @@ def _corridors(
     roll_slope: float,
     price: Any,
     cells: NDArray[np.bool_] | None = None,
+    layers: dict[str, FloatArray] | None = None,
 ) -> _Corridors:
     """Sweep the footprint along every edge whose two cells lie on ``terrain`` (see above).
 
@@ -656,8 +658,10 @@ def _corridors(
         roll_slope: slope [rad] a wheel rolls up (not a rise).
         price: ``price(relief, bowl) -> cost multiplier`` (``inf`` for none), to rank offsets.
         cells: only edges between these cells (None: all).
+        layers: :func:`_fine_layers` of ``terrain`` if already computed.
     """
-    layers = _fine_layers(terrain, footprint, obstacle, math.tan(roll_slope))
+    if layers is None:
+        layers = _fine_layers(terrain, footprint, obstacle, math.tan(roll_slope))
     res = terrain.resolution
     tx0, ty0 = terrain.origin
     nrow, ncol = layers["clear"].shape
@@ -814,8 +818,13 @@ class RoutePlanner:
         else:
             self.footprint_radius = 2.5 + 0.25
         self._corr: _Corridors | None = None
-        if factor >= 3 and res <= _FINE_RESOLUTION:
-            self._corr = self._sweep(terrain)
+        self._clearance: ClearanceLayer | None = None
+        if res <= _FINE_RESOLUTION:
+            layers = self._layers(terrain)
+            if factor >= 3:
+                self._corr = self._sweep(terrain, layers=layers)
+            self._clearance = ClearanceLayer.over_grid(self._origin, self._cell_size, shape)
+            self._clearance.update(layers["obstacle"], layers["known"], terrain.origin, res)
         self._classes = self._classify()
         self._edge = self._edge_mask()  # constant: computed once
         self._grids: dict[str, GridGraph] = {}
@@ -851,7 +860,22 @@ class RoutePlanner:
             source=source,
         )
 
-    def _sweep(self, fine: Terrain, cells: NDArray[np.bool_] | None = None) -> _Corridors:
+    def _layers(self, fine: Terrain) -> dict[str, FloatArray]:
+        """:func:`_fine_layers` of ``fine`` with the planner's footprint and climb limit."""
+        t = self._thresholds
+        return _fine_layers(
+            fine,
+            self.footprint_radius,
+            t.step_height - self._model.step_margin,
+            math.tan(t.roll_slope),
+        )
+
+    def _sweep(
+        self,
+        fine: Terrain,
+        cells: NDArray[np.bool_] | None = None,
+        layers: dict[str, FloatArray] | None = None,
+    ) -> _Corridors:
         """The corridors of the edges between ``cells`` (None: all) that ``fine`` covers."""
         t = self._thresholds
         return _corridors(
@@ -865,6 +889,7 @@ class RoutePlanner:
             t.roll_slope,
             self._price,
             cells,
+            layers,
         )
 
     def _price(self, relief: FloatArray, bowl: FloatArray) -> FloatArray:
@@ -1136,8 +1161,23 @@ class RoutePlanner:
         out._features = feats
         out._observed = mask
         if res <= _FINE_RESOLUTION and updated.any():
-            # the corridors between cells the cameras now cover are swept on the camera map
-            new = out._sweep(observed, updated)
+            # the corridors between cells the cameras now cover are swept on the camera map,
+            # and the obstacles the cameras saw in those cells replace the layer's
+            layers = out._layers(observed)
+            new = out._sweep(observed, updated, layers)
+            lay = (
+                ClearanceLayer.over_grid(self._origin, cs, self.shape)
+                if self._clearance is None
+                else self._clearance.copy()
+            )
+            lay.update(
+                layers["obstacle"],
+                layers["known"],
+                observed.origin,
+                res,
+                region=lay.region_of_cells(updated),
+            )
+            out._clearance = lay
             old = self._corr
             if old is None:
                 shape = (*self.shape, 4)
@@ -1495,12 +1535,10 @@ class RoutePlanner:
             leg = [grid.unpindex(p) for p in path]
             seg_costs.append(edge_path_cost(grid.edges, leg))
             path_cells.extend(leg[1:])
-        xy = self.cell_center(np.array(path_cells)) + self._corridor_shifts(path_cells)
-        xy[0] = start
-        if len(xy) > 1:
-            xy[-1] = goal
-        else:
-            xy = np.stack([start, goal])
+        xy = self._route_points(path_cells, start, goal)
+        if self._clearance is not None:
+            need = self.footprint_radius + 0.5 * self._model.corridor_margin
+            xy = keep_clear(xy, self._clearance, need, 0.5 * self._cell_size)
         return result(
             Status.OK,
             cells=path_cells,
@@ -1511,30 +1549,49 @@ class RoutePlanner:
             message=f"route of {len(path_cells)} cells, cost {sum(seg_costs):.6g}",
         )
 
-    def _corridor_shifts(self, cells: list[tuple[int, int]]) -> FloatArray:
-        """``(n, 2)`` [m]: where the swept corridors put the route through each cell.
+    def _route_points(
+        self, cells: list[tuple[int, int]], start: FloatArray, goal: FloatArray
+    ) -> FloatArray:
+        """The route polyline ``(n, 2)`` [m]: each edge along its own swept corridor.
 
-        A corridor's centre line is offset from the cell centres' line (a gap off the grid);
-        a cell's vertex takes the mean offset of the corridors in and out of it.
+        An edge whose corridor is offset from the cell centres' line (a gap off the grid) runs
+        along that corridor's centre line, the line the footprint was swept along. Two
+        consecutive corridors meet where their centre lines cross, if that is inside their
+        shared cell, else halfway between their ends there (:func:`keep_clear` then keeps the
+        joint off obstacles). Without corridors the points are the cell centres. The first and
+        last points are ``start`` and ``goal``.
         """
-        out = np.zeros((len(cells), 2))
+        if len(cells) < 2:
+            return np.stack([start, goal])
+        centres = self.cell_center(np.array(cells)).reshape(-1, 2)
         c = self._corr
-        if c is None or len(cells) < 2:
-            return out
-        shifts = []
-        for (r0, c0), (r1, c1) in zip(cells[:-1], cells[1:], strict=True):
+        shifts = np.zeros((len(cells) - 1, 2))
+        for i, ((r0, c0), (r1, c1)) in enumerate(zip(cells[:-1], cells[1:], strict=True)):
+            if c is None:
+                break
             dr, dc = r1 - r0, c1 - c0
             k = _DIR_OF[(dr, dc)]
             hr, hc = _HALF_DIRS[k]
             r, cc = (r0, c0) if (dr, dc) == (hr, hc) else (r1, c1)
-            s = float(c.offset[r, cc, k]) if c.known[r, cc, k] else 0.0
-            norm = math.hypot(hr, hc)
-            shifts.append(np.array([-hr / norm, hc / norm]) * s)  # the left normal (x, y)
-        out[0] = shifts[0]
-        out[-1] = shifts[-1]
+            if c.known[r, cc, k]:
+                norm = math.hypot(hr, hc)
+                shifts[i] = np.array([-hr / norm, hc / norm]) * float(c.offset[r, cc, k])
+        pts = [start]
+        h = 0.5 * self._cell_size
         for i in range(1, len(cells) - 1):
-            out[i] = 0.5 * (shifts[i - 1] + shifts[i])
-        return out
+            centre = centres[i]
+            end, begin = centre + shifts[i - 1], centre + shifts[i]
+            u, w = centre - centres[i - 1], centres[i + 1] - centre
+            cross = float(u[0] * w[1] - u[1] * w[0])
+            joint = 0.5 * (end + begin)
+            if abs(cross) > 1e-9:
+                d = begin - end
+                x = end + u * float(d[0] * w[1] - d[1] * w[0]) / cross
+                if np.abs(x - centre).max() <= h:
+                    joint = x
+            pts.append(joint)
+        pts.append(goal)
+        return np.array(pts, dtype=float)
 
     def __repr__(self) -> str:
         rows, cols = self.shape

@@ -51,6 +51,10 @@ class ChassisCostModel:
         merge_distance: events of one foot closer than this along its track are one event
             [m] (one lift carries the wheel over a rock); default four wheel radii.
         belly_margin: clearance kept below the chassis belly [m].
+        wall_clearance: horizontal clearance [m] kept between a wheel's tyre and a face higher
+            than the robot can climb (``ReachLimits.climb`` above the wheel's ground): the
+            ground within ``wheel_radius + wall_clearance`` of a foot must not rise more than
+            that (0 switches the check off).
     """
 
     elevation_weight: float = 1.0
@@ -63,6 +67,7 @@ class ChassisCostModel:
     roll_slope: float = math.radians(25.0)
     merge_distance: float | None = None
     belly_margin: float = 0.10
+    wall_clearance: float = 0.15
 
     def __post_init__(self) -> None:
         for name in (
@@ -71,6 +76,7 @@ class ChassisCostModel:
             "adjacent_penalty",
             "terrain_penalty",
             "belly_margin",
+            "wall_clearance",
             "roll_slope",
         ):
             positive(getattr(self, name), f"ChassisCostModel.{name}", allow_zero=True)
@@ -82,11 +88,35 @@ class ChassisCostModel:
             raise InvalidInput("undesirable_slope and roll_slope must be < pi/2 rad")
 
 
+def _disc_max(a: FloatArray, rc: float) -> FloatArray:
+    """Max of ``a`` over a disc of ``rc`` samples around each sample (-inf outside the array).
+
+    The max of 1-D max filters over the disc's rows.
+    """
+    from scipy.ndimage import maximum_filter1d
+
+    k = int(math.floor(rc))
+    out = np.full(a.shape, -np.inf)
+    cache: dict[int, FloatArray] = {}
+    nr = a.shape[0]
+    for dy in range(-k, k + 1):
+        w = int(math.floor(math.sqrt(max(rc * rc - dy * dy, 0.0))))
+        if w not in cache:
+            cache[w] = maximum_filter1d(a, size=2 * w + 1, axis=1, mode="constant", cval=-np.inf)
+        m = cache[w]
+        if dy >= 0:
+            np.maximum(out[: nr - dy], m[dy:], out=out[: nr - dy])
+        else:
+            np.maximum(out[-dy:], m[: nr + dy], out=out[-dy:])
+    return out
+
+
 class TerrainMaps:
     """Per-terrain lookup tables: flat arrays over the terrain grid padded by ``pad`` cells.
 
     The padding (edge-replicated heights, flagged off-map) lets every foot sample of a chassis
-    whose centre is on the map be looked up without bounds checks.
+    whose centre is on the map be looked up without bounds checks. ``tall`` holds, per cell,
+    how far the ground within ``wall_radius`` [m] rises above the cell's own (lowest) ground.
     """
 
     def __init__(
@@ -96,8 +126,9 @@ class TerrainMaps:
         chassis_radius: float,
         undesirable_slope: float,
         reach: float,
+        wall_radius: float = 0.0,
     ) -> None:
-        from scipy.ndimage import maximum_filter, maximum_filter1d, minimum_filter
+        from scipy.ndimage import maximum_filter, minimum_filter
 
         z = np.asarray(terrain.elevation, dtype=float)
         known = np.asarray(terrain.known, dtype=bool)
@@ -132,25 +163,17 @@ class TerrainMaps:
         self.env_hi = maximum_filter(zhi, size=2 * e + 1, mode="nearest").ravel()
         self.env_lo = minimum_filter(zlo, size=2 * e + 1, mode="nearest").ravel()
         self.env = np.stack([self.env_hi, self.env_lo], axis=1).copy()
-        # belly: max over a disk, as the max of 1-D max filters over the disk's rows
+        # belly: the highest ground under the chassis disc
         self.belly_radius = chassis_radius + 0.5 * delta + res * (math.sqrt(2.0) + math.sqrt(0.5))
-        rc = self.belly_radius / res
-        k = int(math.floor(rc))
-        out = np.full(zhi.shape, -np.inf)
-        cache: dict[int, FloatArray] = {}
-        nr = self.rows
-        for dy in range(-k, k + 1):
-            w = int(math.floor(math.sqrt(max(rc * rc - dy * dy, 0.0))))
-            if w not in cache:
-                cache[w] = maximum_filter1d(
-                    zhi, size=2 * w + 1, axis=1, mode="constant", cval=-np.inf
-                )
-            m = cache[w]
-            if dy >= 0:
-                np.maximum(out[: nr - dy], m[dy:], out=out[: nr - dy])
-            else:
-                np.maximum(out[-dy:], m[: nr + dy], out=out[-dy:])
-        self.belly = out.ravel()
+        self.belly = _disc_max(zhi, self.belly_radius / res).ravel()
+        # walls: how far the ground within wall_radius of a foot rises above the foot's own
+        # ground (a wheel beside a face it cannot climb strikes it with its tyre or fork)
+        self.wall_radius = wall_radius
+        if wall_radius > 0:
+            tall = _disc_max(zhi, wall_radius / res + 0.5) - np.where(kp, zlo, np.inf)
+            self.tall = np.where(np.isfinite(tall), tall, -np.inf).ravel()
+        else:
+            self.tall = np.full(zhi.size, -np.inf)
         with np.errstate(invalid="ignore"):
             slope = terrain.slope_grid()
             und = ~known | np.asarray(terrain.slippery, dtype=bool) | ~(slope <= undesirable_slope)
@@ -197,6 +220,8 @@ class PlannerParams:
     merge_distance: float
     tan_roll: float
     cost: ChassisCostModel
+    wall_height: float = math.inf
+    wall_radius: float = 0.0
 
 
 def primitive_kernel(
@@ -265,7 +290,9 @@ def primitive_kernel(
     spread_ok = ~np.greater(spread, lim.spread)
     need = np.take(maps.belly, cnear).max(axis=0) - s_lo / cnt1
     belly_ok = ~(np.greater(need, prm.belly_limit) & (cnt > 0))
-    feasible = ~off & reach_ok & spread_ok & belly_ok
+    # no wheel beside a face the robot cannot climb (a wall): it would strike it
+    wall_ok = ~np.greater(np.take(maps.tall, near).max(axis=1), prm.wall_height).any(axis=0)
+    feasible = ~off & reach_ok & spread_ok & belly_ok & wall_ok
     cm = prm.cost
     c_events = cm.event_penalty * n_onset
     c_adjacent = cm.adjacent_penalty * adj_share
@@ -288,6 +315,7 @@ def primitive_kernel(
             reach_ok=reach_ok,
             spread_ok=spread_ok,
             belly_ok=belly_ok,
+            wall_ok=wall_ok,
         )
     return out
 

@@ -139,6 +139,8 @@ class ChassisPlanner:
             merge_distance=4.0 * wheel if cm.merge_distance is None else cm.merge_distance,
             tan_roll=math.tan(cm.roll_slope),
             cost=cm,
+            wall_height=lim.climb if cm.wall_clearance > 0 else math.inf,
+            wall_radius=wheel + cm.wall_clearance if cm.wall_clearance > 0 else 0.0,
         )
         self._terrain = terrain
         self._maps_cache: dict[int, TerrainMaps] = {}
@@ -227,6 +229,7 @@ class ChassisPlanner:
                 self._prm.chassis_radius,
                 self._prm.cost.undesirable_slope,
                 self._prm.foot_radius + 2.0 * self._prm.event_window + 2.3 * self._step,
+                self._prm.wall_radius,
             )
             if len(self._maps_cache) >= 4:
                 self._maps_cache.pop(next(iter(self._maps_cache)))
@@ -280,6 +283,11 @@ class ChassisPlanner:
             v.append("the feet's height spread exceeds ReachLimits.spread")
         if not out["belly_ok"]:
             v.append("terrain under the chassis is too high for the belly clearance")
+        if not out["wall_ok"]:
+            v.append(
+                "a wheel is beside a face higher than the robot climbs "
+                "(ChassisCostModel.wall_clearance)"
+            )
         return {"feasible": bool(out["feasible"][0]), "violations": v, "feet_z": out["h"][:, 0, 0]}
 
     def evaluate(self, poses: Sequence[Pose2], terrain: Terrain | None = None) -> ChassisPlan:
