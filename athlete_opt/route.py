@@ -573,7 +573,9 @@ class _Corridors:
     segment between the two cell centres shifted by ``s`` is checked: ``blocked`` where a
     terrain sample within ``R + margin / 2`` of the line rises more than the climb limit,
     ``relief`` the largest local rise within ``R`` of it, ``bowl`` the deepest footprint-scale
-    depression along it. The offset with the cheapest class (then the smallest ``|s|``) is kept.
+    depression along it. The offset with the cheapest class is kept; among those, the one with
+    the most room (the distance from the line to the nearest obstacle, counted up to a metre
+    beyond ``R + margin / 2``: the middle of a gap), then the smallest ``|s|``.
     """
 
     relief: FloatArray  # [m], inf: blocked at every offset
@@ -705,11 +707,16 @@ def _corridors(
             py = ay + t[None, None, :] * (dr * cell_size) + offs[None, :, None] * ny
             ic = np.clip(np.rint((px - tx0) / res).astype(np.intp), 0, ncol - 1)
             ir = np.clip(np.rint((py - ty0) / res).astype(np.intp), 0, nrow - 1)
-            blocked = (clear[ir, ic] < half_width).any(axis=2)
+            room = clear[ir, ic].min(axis=2)
+            blocked = room < half_width
             rel = np.where(blocked, np.inf, relief[ir, ic].max(axis=2))
             bw = bowl[ir, ic].max(axis=2)
             mult = np.where(blocked, np.inf, price(rel, bw))
-            best = np.argmin(mult, axis=1)  # first minimum: the smallest |s|
+            # the cheapest offsets, then the most room (up to a metre beyond the half width:
+            # the middle of a gap, not its side), then the first: the smallest |s|
+            cheapest = mult <= mult.min(axis=1, keepdims=True) * (1.0 + 1e-9)
+            room = np.where(cheapest, np.minimum(room, half_width + 1.0), -np.inf)
+            best = np.argmax(room, axis=1)
             idx = np.arange(best.size)
             out_r[er[sl], ec[sl], k] = rel[idx, best]
             out_b[er[sl], ec[sl], k] = np.where(np.isfinite(rel[idx, best]), bw[idx, best], 0.0)
@@ -1162,7 +1169,7 @@ class RoutePlanner:
         out._observed = mask
         if res <= _FINE_RESOLUTION and updated.any():
             # the corridors between cells the cameras now cover are swept on the camera map,
-            # and the obstacles the cameras saw in those cells replace the layer's
+            # and the obstacles the cameras saw replace the clearance layer's there
             layers = out._layers(observed)
             new = out._sweep(observed, updated, layers)
             lay = (
@@ -1170,13 +1177,7 @@ class RoutePlanner:
                 if self._clearance is None
                 else self._clearance.copy()
             )
-            lay.update(
-                layers["obstacle"],
-                layers["known"],
-                observed.origin,
-                res,
-                region=lay.region_of_cells(updated),
-            )
+            lay.update(layers["obstacle"], layers["known"], observed.origin, res)
             out._clearance = lay
             old = self._corr
             if old is None:

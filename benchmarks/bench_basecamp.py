@@ -1,17 +1,19 @@
 """Base camp at scale: the closed loop on ``scenarios.base_camp`` seeds, success rate.
 
 Each seed is a 120 m traverse (satellite route, camera refinement, chassis, moves, the
-Pinocchio simulator) and takes minutes of wall time: run it alone, niced. The default is seeds
-0-9 (the issue's goal is 10/10); ``python benchmarks/bench_basecamp.py 1 4`` runs some, and
-``--route-only`` only the route planner on each seed's true terrain (seconds per seed: does the
-route cross the ridge through its gap?).
-Steps are not refined by the C-space planner (``plan_trajectories=False``: the move plans are
-what decides reaching the camp; the refinement only smooths the executed joint paths).
+Pinocchio simulator) and takes minutes of wall time. The closed loops run as one campaign
+(:func:`athlete_opt.campaign.run_campaign`, Ray, two runs at a time by default); the default
+is seeds 0-9 (the issue's goal is 10/10); ``python benchmarks/bench_basecamp.py 1 4`` runs
+some, ``--cpus N`` sets the parallel runs, ``--out DIR`` keeps the campaign's rows (a rerun
+with the same folder skips the seeds already run), and ``--route-only`` runs only the route
+planner on each seed's true terrain (seconds per seed: does the route cross the ridge through
+its gap?). Steps are not refined by the C-space planner (``plan_trajectories=False``: the move
+plans decide reaching the camp; the refinement only smooths the executed joint paths).
 
 Per seed: whether the robot reached the camp, the executive's message, commands executed,
-simulated and wall time, where the ridge's gap is and where the last route crossed the ridge.
-The reference measured in the same run is the wall time of seed 0's (or the first seed's)
-run: ``wall_ratio`` compares each seed with it.
+simulated and wall time, the distance left to the camp. The reference measured in the same
+run is the route planner's time on seed 0's true terrain (``route_s`` of the first seed):
+``wall_ratio`` is each closed loop's wall time over it.
 """
 
 from __future__ import annotations
@@ -24,7 +26,6 @@ import numpy as np
 
 import athlete_opt as ao
 from athlete_opt import scenarios
-from athlete_opt.executive import AutoApprove, Executive
 
 
 def ridge_crossing(xy: np.ndarray, ridge_x: float) -> float | None:
@@ -56,53 +57,52 @@ def route_on_truth(seed: int) -> dict:
     }
 
 
-def run_seed(robot: ao.AthleteModel, seed: int) -> dict:
-    scene = scenarios.base_camp(seed=seed)
-    sim = ao.sim.Simulator(robot, scene.terrain, seed=seed)
-    sim.reset(robot.nominal_stance(scene.start, scene.terrain))
-    ex = Executive(robot, sim, operator=AutoApprove(), plan_trajectories=False)
-    t0 = time.perf_counter()
-    result = ex.run(scene.goal_xy, satellite=scene.satellite)
-    wall = time.perf_counter() - t0
-    summary = result.summary()
-    routes = [t for t in ex.db.tokens(timeline="route") if "xy" in (t.params or {})]
-    last = routes[-1].params["xy"] if routes else None
-    cross = ridge_crossing(last, scene.info["ridge_x"]) if last is not None else None
-    return {
-        "seed": seed,
-        "success": bool(summary["success"]),
-        "message": str(summary.get("message", ""))[:300],
-        "replan_causes": summary.get("replan_causes"),
-        "n_commands": summary.get("n_commands"),
-        "simulated_time_s": summary.get("simulated_time_s"),
-        "wall_s": round(wall, 1),
-        "ridge_gap_y": round(scene.info["ridge_gap_y"], 2),
-        "last_route_crosses_ridge_at_y": None if cross is None else round(cross, 2),
+def closed_loop(seeds: list[int], cpus: int, out: str | None) -> list[dict]:
+    """The closed loop of every seed, as one campaign; one row per seed (the spec's order)."""
+    spec = {
+        "name": "bench_basecamp",
+        "scenarios": [{"name": "base_camp", "label": "base camp 120 m"}],
+        "seeds": seeds,
+        "executive": {"plan_trajectories": False},
     }
+    res = ao.campaign.run_campaign(spec, out=out, num_cpus=cpus, figure=False)
+    rows = []
+    for row in res.rows:
+        rows.append(
+            {
+                "seed": row["seed"],
+                "success": bool(row["success"]),
+                "status": row["status"],
+                "message": str(row.get("message") or row.get("error") or "")[:300],
+                "n_commands": row["n_commands"],
+                "simulated_time_s": row["simulated_time_s"],
+                "wall_s": row["wall_time_s"],
+                "distance_to_goal_m": row["distance_to_goal_m"],
+                "replans": row["replans"],
+            }
+        )
+    return rows
 
 
-def main(seeds: list[int], closed_loop: bool = True) -> dict:
+def main(seeds: list[int], closed_loop_runs: bool = True, cpus: int = 2, out: str | None = None):
+    """The routes on the true terrains, then (unless route-only) the closed loops."""
     routes = [route_on_truth(seed) for seed in seeds]
     for r in routes:
         print(f"[basecamp route] {r}", file=sys.stderr, flush=True)
     through = sum(r["through_gap"] for r in routes)
-    if not closed_loop:
+    if not closed_loop_runs:
         return {"seeds": seeds, "route_through_gap": f"{through}/{len(seeds)}", "routes": routes}
-    robot = ao.AthleteModel.load()
-    runs = []
-    for seed in seeds:
-        runs.append(run_seed(robot, seed))
-        print(f"[basecamp] {runs[-1]}", file=sys.stderr, flush=True)
-    ref = runs[0]["wall_s"] if runs else 0.0
+    runs = closed_loop(seeds, cpus, out)
+    ref = routes[0]["s"] if routes else 0.0
     for r in runs:
-        r["wall_ratio"] = round(r["wall_s"] / ref, 2) if ref else None
+        r["wall_ratio"] = round(r["wall_s"] / ref, 1) if ref and r["wall_s"] else None
     ok = sum(r["success"] for r in runs)
     return {
         "seeds": seeds,
         "reached": ok,
         "success_rate": round(ok / len(runs), 3) if runs else None,
         "failed_seeds": [r["seed"] for r in runs if not r["success"]],
-        "reference": f"wall time of seed {seeds[0]}" if seeds else None,
+        "reference": f"route planner on seed {seeds[0]}'s true terrain: {ref} s" if seeds else None,
         "route_through_gap": f"{through}/{len(seeds)}",
         "routes": routes,
         "runs": runs,
@@ -110,7 +110,13 @@ def main(seeds: list[int], closed_loop: bool = True) -> dict:
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    route_only = "--route-only" in args
-    chosen = [int(a) for a in args if a != "--route-only"] or list(range(10))
-    print(json.dumps(main(chosen, closed_loop=not route_only)))
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("seeds", nargs="*", type=int, help="seeds (default 0-9)")
+    ap.add_argument("--route-only", action="store_true", help="only the route on the truth")
+    ap.add_argument("--cpus", type=int, default=2, help="closed loops run in parallel")
+    ap.add_argument("--out", default=None, help="campaign folder (rows kept, reruns resume)")
+    args = ap.parse_args()
+    chosen = args.seeds or list(range(10))
+    print(json.dumps(main(chosen, not args.route_only, args.cpus, args.out)))

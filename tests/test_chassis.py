@@ -606,3 +606,22 @@ def test_plot_chassis_plan(fig7):
     assert "elevation events" in ax.get_title()
     assert len(ax.lines) >= 7  # centre + six foot tracks (+ hexagons and events)
     plt.close("all")
+
+
+@pytest.mark.parametrize("height, wall", [(2.0, True), (0.5, False)])
+def test_a_wheel_keeps_clear_of_a_face_the_robot_cannot_climb(robot, height, wall):
+    """A foot within wheel radius + wall_clearance of a 2 m face is infeasible; 0.5 m is not.
+
+    The face runs along y = 0 beyond the front foot's reach, the robot stands beside it
+    (yaw 0, so foot 0 is at x + 2.5 m). ``height`` above ReachLimits.climb (0.9 m) is a wall.
+    """
+    t = ao.Terrain.flat(size=(16.0, 16.0), resolution=0.05)
+    xx, _ = np.meshgrid(t.x, t.y)
+    terrain = t.with_elevation(np.where(xx > 3.0, height, 0.0))
+    cp = ChassisPlanner(robot, terrain)
+    reach = robot.leg.wheel_radius + cp.cost_model.wall_clearance
+    near = cp.check_pose(ao.Pose2(3.0 - 2.5 - reach + 0.1, 0.0, 0.0))  # foot 0 inside it
+    far = cp.check_pose(ao.Pose2(3.0 - 2.5 - reach - 0.1, 0.0, 0.0))
+    assert far["feasible"]
+    assert near["feasible"] is (not wall)
+    assert any("wall_clearance" in v for v in near["violations"]) is wall

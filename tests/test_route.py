@@ -784,3 +784,49 @@ def test_a_crater_is_priced_as_a_bowl_not_as_a_rock():
     assert rp.path_cost(direct.cells) > plan.cost
     with pytest.raises(InvalidInput):
         RouteCostModel(bowl_factor=0.5)
+
+
+def wall_map(res: float = 0.1) -> ao.Terrain:
+    """36 x 36 m flat, a 2 m wall 1 m thick across the straight line: x in [12, 13], |y| < 5."""
+    t = ao.Terrain.flat(size=(36.0, 36.0), center=(10.0, 0.0), resolution=res)
+    xx, yy = np.meshgrid(t.x, t.y)
+    return t.with_elevation(np.where((np.abs(xx - 12.5) < 0.5) & (np.abs(yy) < 5.0), 2.0, 0.0))
+
+
+def wall_distance(p: np.ndarray) -> np.ndarray:
+    """Distance [m] from points ``(n, 2)`` to the wall's rectangle (exact geometry)."""
+    dx = np.maximum(np.abs(p[:, 0] - 12.5) - 0.5, 0.0)
+    dy = np.maximum(np.abs(p[:, 1]) - 5.0, 0.0)
+    return np.hypot(dx, dy)
+
+
+def dense(xy: np.ndarray, ds: float = 0.05) -> np.ndarray:
+    out = [xy[0]]
+    for a, b in zip(xy[:-1], xy[1:], strict=True):
+        n = max(1, int(np.ceil(np.hypot(*(b - a)) / ds)))
+        out.extend(a + (b - a) * t for t in np.linspace(0.0, 1.0, n + 1)[1:])
+    return np.array(out)
+
+
+@pytest.mark.parametrize("refined", [False, True])
+def test_route_points_keep_the_footprint_clear_of_a_wall(refined):
+    """Every point of the route polyline keeps the footprint's half width from the wall.
+
+    ``refined``: the satellite map (0.5 m) misses the wall and the camera map shows it, so the
+    route's edges past the wall's corner are priced by the cell rule (5 m cells, the robot as
+    a point); the polyline still wraps round the corner at the footprint's clearance.
+    """
+    t = wall_map()
+    start = (6.5, -0.5) if refined else (0.0, 0.0)
+    if refined:  # the cameras' view from the start: the wall and the cells beside it
+        sat = ao.Terrain.flat(size=(36.0, 36.0), center=(10.0, 0.0), resolution=0.5)
+        rp = RoutePlanner(sat).refine(t.crop(start, 7.0))
+    else:
+        rp = RoutePlanner(t)
+    plan = rp.plan(start, (22.0, 0.0), leave_start=True)
+    assert plan.status is ao.Status.OK
+    need = rp.footprint_radius + 0.5 * rp.cost_model.corridor_margin
+    d = wall_distance(dense(plan.xy))
+    assert d.min() >= need - 0.15, d.min()  # the clearance layer's 0.25 m samples
+    # and the polyline ends where the plan says
+    assert np.allclose(plan.xy[0], start) and np.allclose(plan.xy[-1], (22.0, 0.0))
