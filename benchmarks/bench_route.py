@@ -9,7 +9,8 @@ with the same edge rule ``d (c_a + c_b) / 2``, built from ``cost_grid`` with vec
 (padded flat indices, CSR assembled directly: no sorting). Its time is graph build + solve. The
 planner's times are whole ``plan`` calls: "cold" is the first plan of the planner (it builds
 its neighbour table), "warm" a later plan (replanning). Everything is measured in the same run;
-the machine is shared, so the figures move by +-30 % between runs.
+the machine is shared, so the figures move by +-30 % between runs. ``--fine-only`` prints only
+the fine-terrain figures (swept gaps, route clearance past a wall): seconds.
 """
 
 from __future__ import annotations
@@ -173,6 +174,7 @@ def main() -> dict:
         "refine_camera_window_s": round(refine_s, 4),
         "refine_cells": refined,
         **gap_figures(),
+        **wall_figures(),
     }
 
 
@@ -211,6 +213,44 @@ def gap_figures() -> dict:
     }
 
 
+def wall_figures() -> dict:
+    """Route points past a wall the satellite missed (the executive's wall test, on its own).
+
+    A 2 m wall 1 m thick across the straight line (x in [12, 13], |y| < 5) on flat ground; the
+    satellite map (0.5 m) is flat, one camera view (7 m around the robot at (6.5, -0.5))
+    shows the wall, the route's edges past its corner are priced by the cell rule. Figures:
+    the smallest distance from the route polyline to the wall (exact geometry) against what
+    the footprint needs (radius + half the corridor margin), and, as the reference in the same
+    run, that of the polyline through the route cells' centres (the points before they kept
+    the clearance).
+    """
+    t = ao.Terrain.flat(size=(36.0, 36.0), center=(10.0, 0.0), resolution=0.1)
+    xx, yy = np.meshgrid(t.x, t.y)
+    t = t.with_elevation(np.where((np.abs(xx - 12.5) < 0.5) & (np.abs(yy) < 5.0), 2.0, 0.0))
+    sat = ao.Terrain.flat(size=(36.0, 36.0), center=(10.0, 0.0), resolution=0.5)
+    start, goal = np.array([6.5, -0.5]), np.array([22.0, 0.0])
+    rp = RoutePlanner(sat).refine(t.crop(tuple(start), 7.0))
+    plan = rp.plan(start, goal, leave_start=True)
+
+    def clearance(xy: np.ndarray) -> float:
+        pts = [xy[0]]
+        for a, b in zip(xy[:-1], xy[1:], strict=True):
+            n = max(1, int(math.ceil(float(np.hypot(*(b - a))) / 0.05)))
+            pts.extend(a + (b - a) * k / n for k in range(1, n + 1))
+        p = np.array(pts)
+        dx = np.maximum(np.abs(p[:, 0] - 12.5) - 0.5, 0.0)
+        dy = np.maximum(np.abs(p[:, 1]) - 5.0, 0.0)
+        return float(np.hypot(dx, dy).min())
+
+    centres = rp.cell_center(np.array(plan.cells))
+    centres[0], centres[-1] = start, goal
+    return {
+        "wall_route_clearance_m": round(clearance(plan.xy), 3),
+        "wall_cell_centres_clearance_m": round(clearance(centres), 3),
+        "wall_clearance_needed_m": rp.footprint_radius + 0.5 * rp.cost_model.corridor_margin,
+    }
+
+
 def refine_figures() -> tuple[float, int]:
     """``RoutePlanner.refine`` with one camera window (20 m x 20 m at 0.1 m, 4 m route cells).
 
@@ -233,5 +273,7 @@ def refine_figures() -> tuple[float, int]:
 if __name__ == "__main__":
     if len(sys.argv) == 3 and sys.argv[1] == "--cold":
         print(json.dumps(cold(sys.argv[2])))
+    elif sys.argv[1:] == ["--fine-only"]:  # the fine-terrain figures alone (seconds)
+        print(json.dumps({**gap_figures(), **wall_figures()}))
     else:
         print(json.dumps(main()))
