@@ -299,8 +299,11 @@ class RoutePlan:
             ``blocked``), ``NODE_LIMIT`` or ``TIMEOUT``.
         cells: ``[(row, col), ...]`` from the start cell to the goal cell, through the
             waypoints' cells in order (empty unless ``OK``).
-        xy: ``(n, 2)`` polyline [m]: the cells' centres, with the exact start and goal points as
-            first and last vertices.
+        xy: ``(n, 2)`` polyline [m] from the exact start to the exact goal point: the cells'
+            centres, or on fine terrain each edge's swept corridor (its centre line, joined
+            where consecutive ones cross); stretches closer than the footprint's half width to
+            an obstacle seen on fine terrain are moved off it (at most half a cell; see
+            :mod:`athlete_opt.route_clearance`), so it may hold more points than ``cells``.
         cost: sum of the edge costs ``|c_a - c_b| (cost[a] + cost[b]) / 2`` along ``cells`` in
             the objective's units (s, m or kJ); ``inf`` unless ``OK``.
         segment_costs: cost of each leg (start -> waypoint 0 -> ... -> goal).
