@@ -100,7 +100,16 @@ def base_camp(seed: int = 0, distance: float = 120.0, resolution: float = 0.1) -
     Gentle regional slope, craters of several sizes, scattered boulders, and one ridge of rocks
     across the direct line that the satellite map does not show (it was smoothed away), so the
     cameras find it and the planners replan.
+
+    Raises:
+        InvalidInput: ``distance`` is not finite or shorter than 30 m (the craters are kept
+            15 m from the start and the goal).
     """
+    if not (isinstance(distance, (int, float)) and math.isfinite(distance) and distance >= 30.0):
+        raise InvalidInput(
+            f"base camp distance must be a finite length >= 30 m (craters are kept 15 m from "
+            f"the start and the goal), got {distance!r}"
+        )
     rng = np.random.default_rng(seed)
     width = 60.0
     size = (distance + 20.0, width)

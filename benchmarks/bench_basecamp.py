@@ -57,11 +57,19 @@ def route_on_truth(seed: int) -> dict:
     }
 
 
-def closed_loop(seeds: list[int], cpus: int, out: str | None) -> list[dict]:
+def closed_loop(
+    seeds: list[int], cpus: int, out: str | None, distance: float = 120.0
+) -> list[dict]:
     """The closed loop of every seed, as one campaign; one row per seed (the spec's order)."""
     spec = {
         "name": "bench_basecamp",
-        "scenarios": [{"name": "base_camp", "label": "base camp 120 m"}],
+        "scenarios": [
+            {
+                "name": "base_camp",
+                "params": {"distance": distance},
+                "label": f"base camp {distance:g} m",
+            }
+        ],
         "seeds": seeds,
         "executive": {"plan_trajectories": False},
     }
@@ -84,7 +92,13 @@ def closed_loop(seeds: list[int], cpus: int, out: str | None) -> list[dict]:
     return rows
 
 
-def main(seeds: list[int], closed_loop_runs: bool = True, cpus: int = 2, out: str | None = None):
+def main(
+    seeds: list[int],
+    closed_loop_runs: bool = True,
+    cpus: int = 2,
+    out: str | None = None,
+    distance: float = 120.0,
+) -> dict:
     """The routes on the true terrains, then (unless route-only) the closed loops."""
     routes = [route_on_truth(seed) for seed in seeds]
     for r in routes:
@@ -92,7 +106,7 @@ def main(seeds: list[int], closed_loop_runs: bool = True, cpus: int = 2, out: st
     through = sum(r["through_gap"] for r in routes)
     if not closed_loop_runs:
         return {"seeds": seeds, "route_through_gap": f"{through}/{len(seeds)}", "routes": routes}
-    runs = closed_loop(seeds, cpus, out)
+    runs = closed_loop(seeds, cpus, out, distance)
     ref = routes[0]["s"] if routes else 0.0
     for r in runs:
         r["wall_ratio"] = round(r["wall_s"] / ref, 1) if ref and r["wall_s"] else None
@@ -117,6 +131,7 @@ if __name__ == "__main__":
     ap.add_argument("--route-only", action="store_true", help="only the route on the truth")
     ap.add_argument("--cpus", type=int, default=2, help="closed loops run in parallel")
     ap.add_argument("--out", default=None, help="campaign folder (rows kept, reruns resume)")
+    ap.add_argument("--distance", type=float, default=120.0, help="closed-loop traverse [m]")
     args = ap.parse_args()
     chosen = args.seeds or list(range(10))
-    print(json.dumps(main(chosen, not args.route_only, args.cpus, args.out)))
+    print(json.dumps(main(chosen, not args.route_only, args.cpus, args.out, args.distance)))

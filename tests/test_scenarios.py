@@ -41,6 +41,9 @@ def test_base_camp_satellite_misses_the_ridge():
     assert sc.satellite.resolution == pytest.approx(2.0)
     with pytest.raises(ao.errors.InvalidInput):
         scenarios.ledge(height=float("nan"))
+    for bad in (12.0, float("nan")):  # craters are kept 15 m from the start and the goal
+        with pytest.raises(ao.errors.InvalidInput, match="30 m"):
+            scenarios.base_camp(distance=bad)
 
 
 @pytest.mark.slow
