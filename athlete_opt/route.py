@@ -1542,7 +1542,10 @@ class RoutePlanner:
         xy = self._route_points(path_cells, start, goal)
         if self._clearance is not None:
             need = self.footprint_radius + 0.5 * self._model.corridor_margin
-            xy = keep_clear(xy, self._clearance, need, 0.5 * self._cell_size)
+            x0, x1, y0, y1 = self._terrain.bounds
+            em = self.edge_margin
+            box = (x0 + em, x1 - em, y0 + em, y1 - em)
+            xy = keep_clear(xy, self._clearance, need, 0.5 * self._cell_size, box)
         return result(
             Status.OK,
             cells=path_cells,

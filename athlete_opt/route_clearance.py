@@ -163,13 +163,21 @@ class ClearanceLayer:
         return np.maximum(dist, 0.0), q
 
 
-def keep_clear(xy: FloatArray, layer: ClearanceLayer, need: float, cap: float) -> FloatArray:
+def keep_clear(
+    xy: FloatArray,
+    layer: ClearanceLayer,
+    need: float,
+    cap: float,
+    box: tuple[float, float, float, float] | None = None,
+) -> FloatArray:
     """The polyline ``xy`` with its stretches closer than ``need`` to an obstacle moved off.
 
     Each segment is sampled at the layer spacing; a sample (not the first or last point of the
     polyline) closer than ``need`` [m] to the nearest obstacle moves straight away from it by
-    the shortfall, at most ``cap`` [m], and is kept only where that made it clearer. Segments
-    that keep their clearance are returned as they were, so a route in the open is unchanged.
+    the shortfall, at most ``cap`` [m], and never out of ``box`` ``(x0, x1, y0, y1)`` [m] (the
+    part of the map the robot's footprint fits in), and is kept only where that made it
+    clearer. Segments that keep their clearance are returned as they were, so a route in the
+    open is unchanged.
     """
     xy = np.asarray(xy, dtype=float)
     if len(xy) < 2 or not layer.obstacle.any():
@@ -204,6 +212,13 @@ def keep_clear(xy: FloatArray, layer: ClearanceLayer, need: float, cap: float) -
             off = np.hypot(*(cand - p).T)
             over = off > cap  # pull back onto the cap
             cand[over] = p[over] + (cand[over] - p[over]) * (cap / off[over])[:, None]
+            if box is not None:  # never pushed off the part of the map the footprint fits in
+                cand[:, 0] = np.clip(
+                    cand[:, 0], min(box[0], p[:, 0].min()), max(box[1], p[:, 0].max())
+                )
+                cand[:, 1] = np.clip(
+                    cand[:, 1], min(box[2], p[:, 1].min()), max(box[3], p[:, 1].max())
+                )
             dc, _ = layer.nearest(cand)
             better = dc > d
             moved = np.where(better[:, None], cand, moved)
