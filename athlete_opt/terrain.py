@@ -754,6 +754,46 @@ class Terrain:
             slippery=self._slippery[sl],
         )
 
+    def clip(self, bounds: ArrayLike) -> Terrain:
+        """The cells whose centres lie within ``bounds`` ``(xmin, xmax, ymin, ymax)`` [m].
+
+        Where a map reaches past the world (a camera window at the edge of the satellite
+        map), clipping it to the world's bounds makes the ground beyond off the map rather than
+        unknown. Layers, name and features are kept.
+
+        Raises:
+            OffMap: no cell centre lies within ``bounds``.
+            InvalidInput: ``bounds`` is malformed, or fewer than 2 x 2 cells (or no known
+                cell) remain.
+        """
+        try:
+            x0, x1, y0, y1 = (float(v) for v in np.asarray(bounds, dtype=float).reshape(4))
+        except (TypeError, ValueError):
+            raise InvalidInput(
+                f"bounds must be (xmin, xmax, ymin, ymax) [m], got {bounds!r}"
+            ) from None
+        if not all(math.isfinite(v) for v in (x0, x1, y0, y1)) or x1 < x0 or y1 < y0:
+            raise InvalidInput(
+                f"bounds must be finite with xmin <= xmax, ymin <= ymax, got {bounds!r}"
+            )
+        tol = _EDGE_TOL * self._res
+        cols = np.flatnonzero((self.x >= x0 - tol) & (self.x <= x1 + tol))
+        rows = np.flatnonzero((self.y >= y0 - tol) & (self.y <= y1 + tol))
+        if cols.size == 0 or rows.size == 0:
+            raise OffMap(f"bounds {tuple(bounds)} m do not overlap the map {self.bounds} m")
+        if cols.size < 2 or rows.size < 2:
+            raise InvalidInput(f"clipping to {tuple(bounds)} m keeps fewer than 2 x 2 cells")
+        sl = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+        z = self._z[sl]
+        if not np.any(~np.isnan(z)):
+            raise InvalidInput(f"clipping to {tuple(bounds)} m keeps only unknown cells")
+        return self._replace(
+            elevation=z,
+            origin=(float(self.x[cols[0]]), float(self.y[rows[0]])),
+            friction=self._friction[sl],
+            slippery=self._slippery[sl],
+        )
+
     def coarsen(self, factor: int) -> Terrain:
         """Block-average the grid by an integer ``factor`` (e.g. for the route planner).
 

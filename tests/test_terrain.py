@@ -640,3 +640,16 @@ def test_png_default_range_unknown_and_errors(tmp_path):
     Image.fromarray(np.full((3, 4), 255, np.uint8)).save(tmp_path / "8bit.png")
     eight = Terrain.load_png(tmp_path / "8bit.png", 0.5, z_min=0.0, z_max=2.0)
     assert eight.shape == (3, 4) and np.all(eight.elevation == 2.0)
+
+
+def test_clip_keeps_the_cells_inside_the_bounds():
+    t = Terrain.flat(size=(10.0, 6.0), resolution=0.5).with_layers(friction=0.4)
+    c = t.clip((-2.0, 1.0, -1.0, 5.0))  # past the map at the top: clipped to it
+    assert c.bounds == pytest.approx((-2.0, 1.0, -1.0, 3.0))
+    assert c.shape == (9, 7) and np.allclose(c.friction, 0.4)
+    assert np.allclose(c.elevation, t.crop((0.0, 0.0), 5.0).elevation[4:13, 6:13])
+    with pytest.raises(OffMap):
+        t.clip((20.0, 30.0, 0.0, 1.0))
+    for bad in ((1.0, 0.0, 0.0, 1.0), (0.0, 1.0), (0.0, float("nan"), 0.0, 1.0)):
+        with pytest.raises(InvalidInput):
+            t.clip(bad)

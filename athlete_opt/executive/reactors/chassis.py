@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from athlete_opt.errors import InvalidInput, SolveError
+from athlete_opt.errors import InvalidInput, OffMap, SolveError
 from athlete_opt.executive.context import RunContext
 from athlete_opt.executive.plandb import TokenStatus
 from athlete_opt.executive.reactors import move
@@ -39,7 +39,7 @@ def achieve(ctx: RunContext, goal: ChassisGoal) -> Outcome:
     avoid: list[np.ndarray] = []
     tol: float | None = None  # None: the chassis planner's default (one lattice step)
     while True:
-        local = ctx.observe()
+        local = _within_world(ctx.observe(), ctx.satellite)
         if avoid:
             local = _with_obstacles(local, avoid)
         here = ctx.stance(local)
@@ -161,8 +161,6 @@ def _prefix(poses: list[Pose2], length: float) -> list[Pose2]:
 
 def _feasible(cp: ChassisPlanner, pose: Pose2) -> bool:
     """Whether the chassis planner's model accepts ``pose`` (False off its map)."""
-    from athlete_opt.errors import OffMap
-
     try:
         return bool(cp.check_pose(pose)["feasible"])
     except (OffMap, SolveError):
@@ -186,6 +184,27 @@ def _nearby_poses(start: Pose2, step: float, yaw_step: float, reach: float = 1.0
                     Pose2(start.x + r * math.cos(a), start.y + r * math.sin(a), start.yaw + dyaw)
                 )
     return out
+
+
+def _within_world(local: Terrain, world: Terrain | None) -> Terrain:
+    """``local`` clipped to the satellite map's bounds (if any).
+
+    A camera window at the edge of the world reaches past it; unclipped, the ground beyond
+    reads as unknown (penalised, not forbidden), and the chassis planner may put a wheel off
+    the world. Clipped, it is off the map.
+    """
+    if world is None:
+        return local
+    h = 0.5 * world.resolution  # the satellite's cells reach half a cell past their centres
+    wx0, wx1, wy0, wy1 = world.bounds
+    edges = (wx0 - h, wx1 + h, wy0 - h, wy1 + h)
+    x0, x1, y0, y1 = local.bounds
+    if x0 >= edges[0] and x1 <= edges[1] and y0 >= edges[2] and y1 <= edges[3]:
+        return local
+    try:
+        return local.clip(edges)
+    except (InvalidInput, OffMap):  # nothing of the window inside the world: keep it
+        return local
 
 
 def _with_obstacles(t: Terrain, spots: list[np.ndarray], radius: float = 1.0) -> Terrain:
