@@ -9,7 +9,8 @@ with the same edge rule ``d (c_a + c_b) / 2``, built from ``cost_grid`` with vec
 (padded flat indices, CSR assembled directly: no sorting). Its time is graph build + solve. The
 planner's times are whole ``plan`` calls: "cold" is the first plan of the planner (it builds
 its neighbour table), "warm" a later plan (replanning). Everything is measured in the same run;
-the machine is shared, so the figures move by +-30 % between runs.
+the machine is shared, so the figures move by +-30 % between runs. ``--fine-only`` prints only
+the fine-terrain figures (swept gaps, route clearance past a wall): seconds.
 """
 
 from __future__ import annotations
@@ -172,6 +173,81 @@ def main() -> dict:
         "same_cost_everywhere": True,
         "refine_camera_window_s": round(refine_s, 4),
         "refine_cells": refined,
+        **gap_figures(),
+        **wall_figures(),
+    }
+
+
+def gap_figures() -> dict:
+    """Swept corridors: a 0.9 m ridge across a 60 x 40 m map at 0.1 m, one gap, 5 m cells.
+
+    Gaps of 7.5 m (the robot is 5.5 m wide, the corridor 6.0 m) at positions on, between and
+    off the cell centres must be found; 5.0 m gaps must not. Reference in the same run: the
+    plane-fit cell features of the same terrain (what the planner computed before it swept
+    corridors), so ``sweep_ratio`` is the planner's construction time over that.
+    """
+    from athlete_opt.route import _cell_features
+
+    found, blocked, build = [], [], []
+    positions = [0.0, 1.3, 2.5, 3.7, -4.9, 6.1, -7.4, 8.8]
+    for gap, out in ((7.5, found), (5.0, blocked)):
+        for gy in positions:
+            t = ao.Terrain.flat(size=(60.0, 40.0), resolution=0.1)
+            xx, yy = np.meshgrid(t.x, t.y)
+            t = t.with_elevation(
+                np.where((np.abs(xx) < 0.6) & (np.abs(yy - gy) > gap / 2), 0.9, 0.0)
+            )
+            t0 = time.perf_counter()
+            rp = RoutePlanner(t)
+            build.append(time.perf_counter() - t0)
+            out.append(rp.plan((-20.0, 0.0), (20.0, 0.0)).success)
+    t0 = time.perf_counter()
+    _cell_features(t, 50)
+    ref = time.perf_counter() - t0
+    return {
+        "gap_7_5m_found": f"{sum(found)}/{len(found)}",
+        "gap_5_0m_routed": f"{sum(blocked)}/{len(blocked)}",
+        "corridor_build_s_mean": round(float(np.mean(build)), 3),
+        "cell_features_s": round(ref, 3),
+        "sweep_ratio": round(float(np.mean(build)) / ref, 1) if ref > 0 else None,
+    }
+
+
+def wall_figures() -> dict:
+    """Route points past a wall the satellite missed (the executive's wall test, on its own).
+
+    A 2 m wall 1 m thick across the straight line (x in [12, 13], |y| < 5) on flat ground; the
+    satellite map (0.5 m) is flat, one camera view (7 m around the robot at (6.5, -0.5))
+    shows the wall, the route's edges past its corner are priced by the cell rule. Figures:
+    the smallest distance from the route polyline to the wall (exact geometry) against what
+    the footprint needs (radius + half the corridor margin), and, as the reference in the same
+    run, that of the polyline through the route cells' centres (the points before they kept
+    the clearance).
+    """
+    t = ao.Terrain.flat(size=(36.0, 36.0), center=(10.0, 0.0), resolution=0.1)
+    xx, yy = np.meshgrid(t.x, t.y)
+    t = t.with_elevation(np.where((np.abs(xx - 12.5) < 0.5) & (np.abs(yy) < 5.0), 2.0, 0.0))
+    sat = ao.Terrain.flat(size=(36.0, 36.0), center=(10.0, 0.0), resolution=0.5)
+    start, goal = np.array([6.5, -0.5]), np.array([22.0, 0.0])
+    rp = RoutePlanner(sat).refine(t.crop(tuple(start), 7.0))
+    plan = rp.plan(start, goal, leave_start=True)
+
+    def clearance(xy: np.ndarray) -> float:
+        pts = [xy[0]]
+        for a, b in zip(xy[:-1], xy[1:], strict=True):
+            n = max(1, int(math.ceil(float(np.hypot(*(b - a))) / 0.05)))
+            pts.extend(a + (b - a) * k / n for k in range(1, n + 1))
+        p = np.array(pts)
+        dx = np.maximum(np.abs(p[:, 0] - 12.5) - 0.5, 0.0)
+        dy = np.maximum(np.abs(p[:, 1]) - 5.0, 0.0)
+        return float(np.hypot(dx, dy).min())
+
+    centres = rp.cell_center(np.array(plan.cells))
+    centres[0], centres[-1] = start, goal
+    return {
+        "wall_route_clearance_m": round(clearance(plan.xy), 3),
+        "wall_cell_centres_clearance_m": round(clearance(centres), 3),
+        "wall_clearance_needed_m": rp.footprint_radius + 0.5 * rp.cost_model.corridor_margin,
     }
 
 
@@ -197,5 +273,7 @@ def refine_figures() -> tuple[float, int]:
 if __name__ == "__main__":
     if len(sys.argv) == 3 and sys.argv[1] == "--cold":
         print(json.dumps(cold(sys.argv[2])))
+    elif sys.argv[1:] == ["--fine-only"]:  # the fine-terrain figures alone (seconds)
+        print(json.dumps({**gap_figures(), **wall_figures()}))
     else:
         print(json.dumps(main()))
