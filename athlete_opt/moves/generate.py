@@ -27,13 +27,16 @@ from athlete_opt.robot import AthleteModel
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 
-__all__ = ["ENABLE_BONUS", "Move", "MoveGenerator", "end_lag", "excluded"]
+__all__ = ["ENABLE_BONUS", "MIN_STEP_GAIN", "Move", "MoveGenerator", "end_lag", "excluded"]
 
 #: Rank bonus [m] of a shift that lets a leg blocking the roll be lifted (the paper's "shift
 #: before a lift that needs it"). 0: such shifts are ranked by their progress like every move
 #: (they are still generated before the free legs' steps are, when they can rank above them);
 #: 1.0 (above the free legs' steps) turned the 0.5 m ledge's OK plan into a partial one.
 ENABLE_BONUS = 0.0
+#: Least progress [m] a step of a foot in contact must be worth: shorter steps (a few
+#: centimetres of "catching up") only multiply the branches of a search that is stuck.
+MIN_STEP_GAIN = 0.1
 
 
 @dataclass
@@ -50,6 +53,8 @@ class Move:
         leg: the leg a step moves or a shift frees (-1 for a roll).
         rank: ties of the ordering: 0 step, 1 smallest shift, 2 forward shift.
         verified: the end stance's stability (and a step's C-space checks) were checked.
+        free: a step of a foot in contact that does not block the roll (steps like that
+            commute: the search tries them in one order only).
     """
 
     commands: list[Command]
@@ -62,6 +67,7 @@ class Move:
     rank: int = 0
     verified: bool = True
     target: np.ndarray | None = field(default=None, repr=False)
+    free: bool = False
 
 
 def end_lag(robot: AthleteModel, stance: Stance, path: ChassisPath) -> np.ndarray:
@@ -251,6 +257,10 @@ class MoveGenerator:
                     ready.append(((-m.delta, m.rank, seq), m))
                     seq += 1
 
+        # legs whose step candidates all failed their checks (a folded leg that cannot be
+        # lifted without hitting itself, say): a shift may unfold them (a recentring shift)
+        unliftable: set[int] = set()
+        shifted: set[int] = set()
         while yielded < self.settings.branch:
             leg_bound = ctx.bound(pending[0]) if pending else -math.inf
             bound = max([leg_bound, *todo.values()])
@@ -260,10 +270,15 @@ class MoveGenerator:
                 if self._verify(st, m):
                     yielded += 1
                     yield m
+                elif m.target is not None and not any(
+                    k[1].leg == m.leg and k[1].target is not None for k in ready
+                ):
+                    unliftable.add(m.leg)
                 continue
             if "enable" in todo and todo["enable"] >= leg_bound:
                 del todo["enable"]
                 legs = [leg for leg in roll.impeded_legs if st.contacts[leg]]
+                shifted.update(legs)
                 add(self._shifts(st, s, path, legs, ENABLE_BONUS))
             elif pending:
                 add(self._leg_steps(ctx, pending.pop(0)))
@@ -272,12 +287,21 @@ class MoveGenerator:
                 legs = [leg for leg in ctx.needs_shift if leg not in ctx.blocking]
                 if not ctx.needs_shift:
                     legs = self._most_lagging(st, ctx.direction)
+                shifted.update(legs)
                 add(self._shifts(st, s, path, legs, 0.0))
             elif ready:
                 _, m = ready.pop(0)
                 if self._verify(st, m):
                     yielded += 1
                     yield m
+                elif m.target is not None and not any(
+                    k[1].leg == m.leg and k[1].target is not None for k in ready
+                ):
+                    unliftable.add(m.leg)
+            elif unliftable - shifted:
+                legs = sorted(unliftable - shifted)
+                shifted.update(legs)
+                add(self._shifts(st, s, path, legs, 0.0))
             else:
                 return
 
@@ -360,7 +384,7 @@ class MoveGenerator:
             delta = ctx.worth(leg, c.position, new, self.robot)
             if lifted_already:
                 delta = max(delta, 0.05) + 10.0  # putting a lifted foot down comes first
-            if delta <= 0.02:
+            if delta < MIN_STEP_GAIN:
                 continue
             pos = np.asarray(c.position, dtype=float)
             blocked = ctx.roll.blocked
@@ -379,6 +403,7 @@ class MoveGenerator:
                     leg=leg,
                     verified=False,
                     target=pos,
+                    free=not lifted_already and leg not in ctx.blocking,
                 )
             )
         return moves

@@ -19,6 +19,10 @@ __all__ = ["GroundModel"]
 
 #: Samples ahead of a rolling wheel, in wheel radii.
 _AHEAD = np.array([0.0, 0.5, 1.0])
+#: Gap [m] a rolling wheel keeps from a rise it cannot roll over (its front and its corners,
+#: from the wheel's rim and side), so that it can then be lifted straight up without touching
+#: the face: a wheel stopped one radius from an edge at an angle touches it with a corner.
+APPROACH_GAP = 0.1
 
 
 class GroundModel:
@@ -55,10 +59,13 @@ class GroundModel:
         ]
         self._belly_pattern = np.array(ring)
         self._half_thickness = 0.175
+        self.wheel_half_width = 0.1
         for go in robot.collision_model.geometryObjects:
             if go.name.startswith("chassis"):
                 self._half_thickness = float(go.geometry.halfLength)
                 self._belly_pattern *= float(go.geometry.radius) / 1.15
+            elif go.name.startswith("leg0_wheel"):
+                self.wheel_half_width = float(getattr(go.geometry, "halfLength", 0.1))
 
     def heights(self, xy: np.ndarray) -> np.ndarray:
         """Terrain height [m] at ``(n, 2)`` points, NaN off the map or unknown."""
@@ -69,8 +76,11 @@ class GroundModel:
             z[on] = self.terrain.height_at(xy[on], outside="nan")
         return z
 
-    def acceptable(self, xy: np.ndarray) -> np.ndarray:
-        """Per point ``(n, 2)``: known, on the map, not slippery, not steeper than max_slope."""
+    def acceptable(self, xy: np.ndarray, steep_ok: bool = False) -> np.ndarray:
+        """Per point ``(n, 2)``: known, on the map, not slippery, not steeper than max_slope.
+
+        ``steep_ok``: the slope is not checked (the face of a step a wheel rolls over).
+        """
         t = self.terrain
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
         ok = np.asarray(t.contains(xy), dtype=bool)
@@ -79,8 +89,9 @@ class GroundModel:
         z = np.asarray(t.height_at(xy[ok], outside="nan"), dtype=float)
         good = np.isfinite(z)
         good &= ~np.asarray(t.slippery_at(xy[ok]), dtype=bool)
-        slope = np.asarray(t.slope_at(xy[ok], outside="nan"), dtype=float)
-        good &= np.nan_to_num(slope, nan=np.inf) <= self.max_slope
+        if not steep_ok:
+            slope = np.asarray(t.slope_at(xy[ok], outside="nan"), dtype=float)
+            good &= np.nan_to_num(slope, nan=np.inf) <= self.max_slope
         ok[ok] = good
         return ok
 
@@ -95,10 +106,21 @@ class GroundModel:
         pts = (xy[:, None, :] + f * dirs[:, None, :]).reshape(-1, 2)
         ok = self.acceptable(pts).reshape(n, -1)
         z = self.heights(pts).reshape(n, -1)
+        # the wheel's front edge and corners, APPROACH_GAP ahead: a rise there it must not meet
+        side = np.column_stack([-dirs[:, 1], dirs[:, 0]])
+        reach = self.r_wheel + APPROACH_GAP
+        w = self.wheel_half_width
+        front = np.stack([xy + reach * dirs + o * side for o in (-w, 0.0, w)], axis=1).reshape(
+            -1, 2
+        )
+        zf = self.heights(front).reshape(n, -1)
         out = []
         for k in range(n):
             zk = z[k][np.isfinite(z[k])]
+            zfk = zf[k][np.isfinite(zf[k])]
             rise = float(np.max(zk) - z_ref[k]) if zk.size else 0.0
+            if zfk.size:
+                rise = max(rise, float(np.max(zfk) - z_ref[k]))
             drop = float(z_ref[k] - np.min(zk)) if zk.size else 0.0
             if rise > self.max_step:
                 out.append(f"a {rise:.2f} m rise")

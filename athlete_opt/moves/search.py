@@ -39,9 +39,20 @@ class Node:
     rationale: list = field(default_factory=list)
     progress: list = field(default_factory=list)
     margins: list = field(default_factory=list)
+    free_leg: int = -1
+
+    def commutes_before(self, mv: Move) -> bool:
+        """``mv`` is a free step that the free step leading here should have followed.
+
+        Free steps at the same progress commute (each moves one foot that no roll waits
+        for), so the search tries them in increasing leg order only: a stuck search does
+        not re-try every permutation of the same steps.
+        """
+        return mv.free and 0 <= mv.leg < self.free_leg and abs(mv.s_after - self.s) < 1e-9
 
     def child(self, mv: Move) -> Node:
         """The node ``mv`` leads to."""
+        same = abs(mv.s_after - self.s) < 1e-9
         return Node(
             stance=mv.stances[-1],
             s=mv.s_after,
@@ -51,6 +62,7 @@ class Node:
             rationale=self.rationale + mv.rationale,
             progress=self.progress + [mv.s_after] * len(mv.commands),
             margins=self.margins + mv.margins,
+            free_leg=mv.leg if mv.free and same else -1,
         )
 
 
@@ -133,6 +145,8 @@ def depth_first(
         except SolveError as exc:  # a QP or IK failed in a way the checks did not catch
             blocked = blocked or f"move generation failed: {exc}"
             stack.pop()
+            continue
+        if node.commutes_before(mv):
             continue
         child = node.child(mv)
         key = visit_key(child.stance)
