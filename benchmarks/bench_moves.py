@@ -119,7 +119,9 @@ def plan_case(robot, height, distance, angle_deg, **kw) -> tuple[dict, object, o
     """Plan one atlas case; its row, the terrain and the plan."""
     terrain, stance, poses = case_problem(robot, height, distance, angle_deg)
     mp = ao.MovePlanner(robot, terrain)
+    c0 = time.process_time()
     plan = mp.plan(stance, poses, **{**BUDGET, **kw})
+    cpu = time.process_time() - c0
     length = float(np.linalg.norm(poses[-1].xy - poses[0].xy))
     why = check_plan(robot, terrain, plan, height, distance, angle_deg, mp.margin)
     row = {
@@ -131,6 +133,7 @@ def plan_case(robot, height, distance, angle_deg, **kw) -> tuple[dict, object, o
         "by_kind": plan.counts(),
         "nodes": plan.nodes_expanded,
         "plan_s": round(plan.solve_time, 3),
+        "plan_cpu_s": round(cpu, 3),
         "commands_per_m": round(len(plan.commands) / length, 3),
         "rolled_fraction": round(plan.rolled_distance / length, 3),
         "evaluations": plan.evaluations,
@@ -162,13 +165,18 @@ def execute_plan(robot, terrain, plan) -> dict:
 
 def _summary(rows: list[dict]) -> dict:
     t = np.array([r["plan_s"] for r in rows])
+    cpu = np.array([r["plan_cpu_s"] for r in rows])
+    nodes = np.array([r["nodes"] for r in rows])
     ok = [r for r in rows if r["ok"]]
     return {
         "cases": len(rows),
         "success_rate": round(len(ok) / max(1, len(rows)), 3),
         "median_plan_s": round(float(np.median(t)), 3) if len(t) else None,
         "p95_plan_s": round(float(np.percentile(t, 95)), 3) if len(t) else None,
-        "median_nodes": float(np.median([r["nodes"] for r in rows])) if rows else None,
+        "median_plan_cpu_s": round(float(np.median(cpu)), 3) if len(cpu) else None,
+        "p95_plan_cpu_s": round(float(np.percentile(cpu, 95)), 3) if len(cpu) else None,
+        "median_nodes": float(np.median(nodes)) if rows else None,
+        "p95_nodes": float(np.percentile(nodes, 95)) if rows else None,
         "commands_per_m": round(float(np.mean([r["commands_per_m"] for r in ok])), 3)
         if ok
         else None,
@@ -195,7 +203,9 @@ def _row(robot, terrain, start, goal, chassis=True, **kw):
         ]
     t_chassis = time.perf_counter() - t0
     mp = ao.MovePlanner(robot, terrain)
+    c0 = time.process_time()
     plan = mp.plan(st, poses, **kw)
+    cpu = time.process_time() - c0
     return {
         "status": plan.status.value,
         "commands": len(plan.commands),
@@ -205,6 +215,7 @@ def _row(robot, terrain, start, goal, chassis=True, **kw):
         "min_margin_m": round(plan.min_margin(), 3),
         "nodes": plan.nodes_expanded,
         "move_plan_s": round(plan.solve_time, 4),
+        "move_plan_cpu_s": round(cpu, 4),
         "chassis_plan_s": round(t_chassis, 4),
     }
 
@@ -242,6 +253,9 @@ def main(argv: list[str] | None = None) -> dict:
         summ = _summary(rows)
         summ["median_plan_time_ratio_to_reference"] = round(
             summ["median_plan_s"] / max(ref["move_plan_s"], 1e-9), 3
+        )
+        summ["median_plan_cpu_ratio_to_reference"] = round(
+            summ["median_plan_cpu_s"] / max(ref["move_plan_cpu_s"], 1e-9), 3
         )
         if executed:
             summ["executed"] = len(executed)

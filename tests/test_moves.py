@@ -169,15 +169,15 @@ def test_bad_input(robot, flat, nominal):
 
 def test_backtracking_solves_what_greedy_cannot(robot):
     # Rocks too tall to roll over on the tracks of legs 1, 4 and 5: the greedy first choices
-    # (the roll, then the most progress) lead to a dead end within ten moves.
+    # (the roll, then the most progress) lead to a dead end within seven moves.
     rocks = [(3.82, 1.92, 0.52, 1.11), (1.48, -2.19, 0.58, 0.6), (3.47, -1.99, 0.75, 0.77)]
     t = ao.Terrain.boulders(density=0.0, rocks=rocks, size=(16, 12), center=(3, 0))
     st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), t)
     poses = [ao.Pose2(x, 0.0, 0.0) for x in np.linspace(0.0, 3.0, 7)]
     mp = MovePlanner(robot, t)
-    greedy = mp.plan(st, poses, max_moves=10, backtrack=False, max_nodes=60)
+    greedy = mp.plan(st, poses, max_moves=7, backtrack=False, max_nodes=60)
     assert greedy.status is not ao.Status.OK
-    full = mp.plan(st, poses, max_moves=10, max_nodes=60)
+    full = mp.plan(st, poses, max_moves=7, max_nodes=60)
     assert full.status is ao.Status.OK, full.failed_goal
     assert full.nodes_expanded > len(full.commands)  # it did back up
     verify_plan(robot, t, full, mp.margin)

@@ -23,7 +23,11 @@ from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
-__all__ = ["Feasibility", "margin_of", "stance_key"]
+__all__ = ["COMPLIANT_LIMIT", "Feasibility", "margin_of", "stance_key"]
+
+#: Largest torque utilisation of the least-squares force distribution a rolling stance with
+#: a leg lifted may need (see :meth:`Feasibility.rolls_lifted_ok`).
+COMPLIANT_LIMIT = 0.9
 
 
 def margin_of(stance: Stance) -> float:
@@ -58,22 +62,49 @@ class Feasibility:
         self._checker: Any = None
         self.counts = {"force_qp": 0, "foothold_qp": 0, "shift_qp": 0, "step_check": 0}
 
-    def torque_ok(self, stance: Stance, ratio: float | None = None) -> bool:
-        """The contact-force QP finds forces within ``ratio`` x every joint's torque limit."""
+    def torque_ok(
+        self, stance: Stance, ratio: float | None = None, objective: str = "min_max"
+    ) -> bool:
+        """The contact-force QP finds forces within ``ratio`` x every joint's torque limit.
+
+        ``objective="min_max"``: the best force distribution (what the stance could hold);
+        ``"quadratic"``: the least-squares one (sum of squared utilisations), nearer how
+        the simulator's compliant legs share the load while a roll goes on with a leg lifted.
+        """
         r = self.settings.max_torque_ratio if ratio is None else ratio
-        key = stance_key(stance) + np.float64(r).tobytes()
+        key = stance_key(stance) + np.float64(r).tobytes() + objective.encode()
         hit = self._torque.get(key)
         if hit is None:
             self.counts["force_qp"] += 1
             try:
                 fr = contact_forces(
-                    self.robot, stance, mu=self.settings.mu, solver=self.settings.solver
+                    self.robot,
+                    stance,
+                    mu=self.settings.mu,
+                    solver=self.settings.solver,
+                    objective=objective,  # type: ignore[arg-type]
                 )
                 hit = fr.status is Status.OK and fr.max_utilization <= r + 1e-9
             except SolveError:
                 hit = False
             self._torque[key] = hit
         return hit
+
+    def rolls_lifted_ok(self, stance: Stance) -> bool:
+        """A stance a roll may pass with legs lifted, checked for the simulator's load sharing.
+
+        :meth:`torque_ok`, and with a leg lifted also the least-squares distribution (the
+        sum of squared joint utilisations smallest) within ``COMPLIANT_LIMIT`` of the limits:
+        the optimal (min-max) distribution is what a static stance can hold, but while it
+        rolls with a leg lifted the simulator's legs peak about 1.4 x higher (leg 2's hip
+        saturated on a 0.3 m drop at a lift whose min-max distribution needed 0.69 of the
+        limit and whose least-squares one needed 1.0).
+        """
+        if not self.torque_ok(stance):
+            return False
+        if bool(stance.contacts.all()):
+            return True
+        return self.torque_ok(stance, COMPLIANT_LIMIT, objective="quadratic")
 
     def is_stable(self, stance: Stance) -> bool:
         """Support margin >= ``margin`` and torque utilisation <= ``max_torque_ratio``."""

@@ -55,6 +55,8 @@ class Move:
         verified: the end stance's stability (and a step's C-space checks) were checked.
         free: a step of a foot in contact that does not block the roll (steps like that
             commute: the search tries them in one order only).
+        follow: a shift whose leg steps right after it, in the same move (the paper's
+            "shift before the lift that needs it": the step is what the shift is for).
     """
 
     commands: list[Command]
@@ -68,6 +70,7 @@ class Move:
     verified: bool = True
     target: np.ndarray | None = field(default=None, repr=False)
     free: bool = False
+    follow: bool = False
 
 
 def end_lag(robot: AthleteModel, stance: Stance, path: ChassisPath) -> np.ndarray:
@@ -269,7 +272,7 @@ class MoveGenerator:
                 _, m = ready.pop(0)
                 if self._verify(st, m):
                     yielded += 1
-                    yield m
+                    yield self._follow_up(ctx, m, budget)
                 elif m.target is not None and not any(
                     k[1].leg == m.leg and k[1].target is not None for k in ready
                 ):
@@ -279,7 +282,7 @@ class MoveGenerator:
                 del todo["enable"]
                 legs = [leg for leg in roll.impeded_legs if st.contacts[leg]]
                 shifted.update(legs)
-                add(self._shifts(st, s, path, legs, ENABLE_BONUS))
+                add(self._shifts(st, s, path, legs, ENABLE_BONUS, frozenset(legs)))
             elif pending:
                 add(self._leg_steps(ctx, pending.pop(0)))
             elif "shifts" in todo:
@@ -293,7 +296,7 @@ class MoveGenerator:
                 _, m = ready.pop(0)
                 if self._verify(st, m):
                     yielded += 1
-                    yield m
+                    yield self._follow_up(ctx, m, budget)
                 elif m.target is not None and not any(
                     k[1].leg == m.leg and k[1].target is not None for k in ready
                 ):
@@ -330,6 +333,36 @@ class MoveGenerator:
                 return False
         m.verified = True
         return True
+
+    def _follow_up(self, ctx: _StepContext, m: Move, budget: MoveBudget) -> Move:
+        """A shift made for a leg, with that leg's best verified step appended (if any).
+
+        The step is ranked from the shifted stance as any step would be; the move's progress
+        is the shift's plus the step's. Without a step that passes its checks the shift is
+        returned alone.
+        """
+        if not m.follow or m.leg < 0:
+            return m
+        new = m.stances[-1]
+        s_new = m.s_after
+        ctx2 = _StepContext.at(self.robot, self.settings, new, s_new, ctx.path, ctx.roll, budget)
+        steps = sorted(self._leg_steps(ctx2, m.leg), key=lambda x: -x.delta)
+        for mv in steps:
+            if excluded(mv.commands[0], budget.exclude) or not self._verify(new, mv):
+                continue
+            return Move(
+                commands=m.commands + mv.commands,
+                stances=m.stances + mv.stances,
+                rationale=m.rationale + mv.rationale,
+                s_after=max(m.s_after, mv.s_after),
+                delta=m.delta + mv.delta,
+                margins=m.margins + mv.margins,
+                leg=m.leg,
+                rank=m.rank,
+                verified=True,
+                target=None,
+            )
+        return m
 
     def _roll_rationale(self, roll: RollOutcome) -> list[str]:
         out = []
@@ -417,7 +450,13 @@ class MoveGenerator:
         return [int(i) for i in order if st.contacts[i]][:1]
 
     def _shifts(
-        self, st: Stance, s: float, path: ChassisPath, legs: list[int], bonus: float
+        self,
+        st: Stance,
+        s: float,
+        path: ChassisPath,
+        legs: list[int],
+        bonus: float,
+        skip_follow: frozenset[int] = frozenset(),
     ) -> list[Move]:
         """Chassis shifts that let each of ``legs`` be lifted, ranked ``bonus`` [m] higher.
 
@@ -458,6 +497,7 @@ class MoveGenerator:
                         leg=leg,
                         rank=2 if want is not None else 1,
                         verified=False,
+                        follow=bonus == 0.0 and leg not in skip_follow,
                     )
                 )
         return moves

@@ -22,7 +22,7 @@ _AHEAD = np.array([0.0, 0.5, 1.0])
 #: Gap [m] a rolling wheel keeps from a rise it cannot roll over (its front and its corners,
 #: from the wheel's rim and side), so that it can then be lifted straight up without touching
 #: the face: a wheel stopped one radius from an edge at an angle touches it with a corner.
-APPROACH_GAP = 0.1
+APPROACH_GAP = 0.03
 
 
 class GroundModel:

@@ -40,15 +40,20 @@ class Node:
     progress: list = field(default_factory=list)
     margins: list = field(default_factory=list)
     free_leg: int = -1
+    step_leg: int = -1
 
-    def commutes_before(self, mv: Move) -> bool:
-        """``mv`` is a free step that the free step leading here should have followed.
+    def redundant(self, mv: Move) -> bool:
+        """``mv`` adds nothing a sibling branch does not try already.
 
-        Free steps at the same progress commute (each moves one foot that no roll waits
-        for), so the search tries them in increasing leg order only: a stuck search does
-        not re-try every permutation of the same steps.
+        A second step of the foot that the move leading here stepped, at the same progress
+        (the chassis has not moved, so the first step could have gone there directly); a
+        free step that the free step leading here should have followed: free steps at the
+        same progress commute (each moves one foot that no roll waits for), so the search
+        tries them in increasing leg order only, not every permutation of the same steps.
         """
-        return mv.free and 0 <= mv.leg < self.free_leg and abs(mv.s_after - self.s) < 1e-9
+        if abs(mv.s_after - self.s) > 1e-9 or mv.target is None:
+            return False
+        return mv.leg == self.step_leg or (mv.free and 0 <= mv.leg < self.free_leg)
 
     def child(self, mv: Move) -> Node:
         """The node ``mv`` leads to."""
@@ -63,6 +68,7 @@ class Node:
             progress=self.progress + [mv.s_after] * len(mv.commands),
             margins=self.margins + mv.margins,
             free_leg=mv.leg if mv.free and same else -1,
+            step_leg=mv.leg if mv.target is not None and same else -1,
         )
 
 
@@ -146,7 +152,7 @@ def depth_first(
             blocked = blocked or f"move generation failed: {exc}"
             stack.pop()
             continue
-        if node.commutes_before(mv):
+        if node.redundant(mv):
             continue
         child = node.child(mv)
         key = visit_key(child.stance)
