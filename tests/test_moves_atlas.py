@@ -65,3 +65,31 @@ def test_atlas_case(robot, case):
     mp = MovePlanner(robot, t)
     plan = mp.plan(st, poses, max_moves=40, max_nodes=150)
     check(robot, t, plan, h, d, a, mp.margin)
+
+
+@pytest.mark.parametrize("angle_deg", [0.0, 30.0, 45.0])
+def test_a_blocked_wheel_stops_clear_of_the_face(robot, angle_deg):
+    # Where a roll stops at a ledge it cannot roll up, every wheel in contact stays clear of
+    # the edge: the wheel (a cylinder of radius r and half-width w, axle across the travel
+    # direction) reaches r cos(a) + w sin(a) towards an edge at angle a, so it can be lifted
+    # straight up without touching the face (the C-space planner's lift-off check).
+    a = math.radians(angle_deg)
+    t = ao.Terrain.ledge(height=0.5, distance=3.4, angle=a, size=(30, 24), center=(6, 0))
+    st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), t)
+    poses = [ao.Pose2(float(x), 0.0, 0.0) for x in np.linspace(0.0, 8.0, 17)]
+    mp = MovePlanner(robot, t)
+    path = ao.moves.ChassisPath(poses)
+    out = mp.max_roll(st, path, 0.0, path.length)
+    assert out.blocked and "rise" in out.blocked
+    wheel = next(
+        go.geometry
+        for go in robot.collision_model.geometryObjects
+        if go.name.startswith("leg0_wheel")
+    )
+    reach = wheel.radius * math.cos(a) + wheel.halfLength * math.sin(a)
+    end = out.stances[-1] if out.stances else st
+    n = np.array([math.cos(a), math.sin(a)])
+    low = end.contacts & (end.feet[:, 2] < 0.25)  # wheels on the ground below the ledge
+    gap = 3.4 - end.feet[low, :2] @ n
+    assert low.any()
+    assert np.all(gap >= reach), (gap.round(3), round(reach, 3))
