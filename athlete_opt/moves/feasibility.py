@@ -23,11 +23,7 @@ from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
-__all__ = ["COMPLIANT_LIMIT", "Feasibility", "margin_of", "stance_key"]
-
-#: Largest torque utilisation of the least-squares force distribution a rolling stance with
-#: a leg lifted may need (see :meth:`Feasibility.rolls_lifted_ok`).
-COMPLIANT_LIMIT = 0.9
+__all__ = ["Feasibility", "margin_of", "stance_key"]
 
 
 def margin_of(stance: Stance) -> float:
@@ -89,22 +85,6 @@ class Feasibility:
                 hit = False
             self._torque[key] = hit
         return hit
-
-    def rolls_lifted_ok(self, stance: Stance) -> bool:
-        """A stance a roll may pass with legs lifted, checked for the simulator's load sharing.
-
-        :meth:`torque_ok`, and with a leg lifted also the least-squares distribution (the
-        sum of squared joint utilisations smallest) within ``COMPLIANT_LIMIT`` of the limits:
-        the optimal (min-max) distribution is what a static stance can hold, but while it
-        rolls with a leg lifted the simulator's legs peak about 1.4 x higher (leg 2's hip
-        saturated on a 0.3 m drop at a lift whose min-max distribution needed 0.69 of the
-        limit and whose least-squares one needed 1.0).
-        """
-        if not self.torque_ok(stance):
-            return False
-        if bool(stance.contacts.all()):
-            return True
-        return self.torque_ok(stance, COMPLIANT_LIMIT, objective="quadratic")
 
     def is_stable(self, stance: Stance) -> bool:
         """Support margin >= ``margin`` and torque utilisation <= ``max_torque_ratio``."""

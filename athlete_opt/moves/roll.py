@@ -237,7 +237,7 @@ class RollModel:
             since_check += 1
             at_end = s_next >= seg_end - 1e-9 or s_next >= s_stop - 1e-9
             if at_end or since_check >= _CHECK_EVERY:
-                if not self.feas.rolls_lifted_ok(nxt):
+                if not self.feas.torque_ok(nxt):
                     blocked = f"roll stopped at s={s_next:.2f} m: torque limit"
                     torque_stop = True
                     r = verified
@@ -252,7 +252,7 @@ class RollModel:
                 track.next_segment()
                 verified = r.copy()
         tail = r.s - r.seg_start > 1e-6
-        if tail and not torque_stop and not self.feas.rolls_lifted_ok(r.cur):
+        if tail and not torque_stop and not self.feas.torque_ok(r.cur):
             blocked = blocked or f"roll stopped at s={r.s:.2f} m: torque limit"
             r = verified
         self._close_segment(r, track)  # the verified tail (nothing if none)
@@ -350,7 +350,7 @@ class RollModel:
         still = f" while leg {landing[0]} touches down" if landing else ""
         if m < self.settings.margin:
             return f"lifting would leave margin {m:.2f} m{still}"
-        if not self.feas.rolls_lifted_ok(check):
+        if not self.feas.torque_ok(check):
             return f"lifting would exceed a joint torque{still}"
         ground = {i: float(r.cur.feet[i, 2]) for i in impeded}
         r.contacts, r.lifted_z, r.cur = c2, lz, cand
