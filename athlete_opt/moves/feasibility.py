@@ -58,16 +58,27 @@ class Feasibility:
         self._checker: Any = None
         self.counts = {"force_qp": 0, "foothold_qp": 0, "shift_qp": 0, "step_check": 0}
 
-    def torque_ok(self, stance: Stance, ratio: float | None = None) -> bool:
-        """The contact-force QP finds forces within ``ratio`` x every joint's torque limit."""
+    def torque_ok(
+        self, stance: Stance, ratio: float | None = None, objective: str = "min_max"
+    ) -> bool:
+        """The contact-force QP finds forces within ``ratio`` x every joint's torque limit.
+
+        ``objective="min_max"``: the best force distribution (what the stance could hold);
+        ``"quadratic"``: the least-squares one (sum of squared utilisations), nearer how
+        the simulator's compliant legs share the load while a roll goes on with a leg lifted.
+        """
         r = self.settings.max_torque_ratio if ratio is None else ratio
-        key = stance_key(stance) + np.float64(r).tobytes()
+        key = stance_key(stance) + np.float64(r).tobytes() + objective.encode()
         hit = self._torque.get(key)
         if hit is None:
             self.counts["force_qp"] += 1
             try:
                 fr = contact_forces(
-                    self.robot, stance, mu=self.settings.mu, solver=self.settings.solver
+                    self.robot,
+                    stance,
+                    mu=self.settings.mu,
+                    solver=self.settings.solver,
+                    objective=objective,  # type: ignore[arg-type]
                 )
                 hit = fr.status is Status.OK and fr.max_utilization <= r + 1e-9
             except SolveError:

@@ -39,9 +39,25 @@ class Node:
     rationale: list = field(default_factory=list)
     progress: list = field(default_factory=list)
     margins: list = field(default_factory=list)
+    free_leg: int = -1
+    step_leg: int = -1
+
+    def redundant(self, mv: Move) -> bool:
+        """``mv`` adds nothing a sibling branch does not try already.
+
+        A second step of the foot that the move leading here stepped, at the same progress
+        (the chassis has not moved, so the first step could have gone there directly); a
+        free step that the free step leading here should have followed: free steps at the
+        same progress commute (each moves one foot that no roll waits for), so the search
+        tries them in increasing leg order only, not every permutation of the same steps.
+        """
+        if abs(mv.s_after - self.s) > 1e-9 or mv.target is None:
+            return False
+        return mv.leg == self.step_leg or (mv.free and 0 <= mv.leg < self.free_leg)
 
     def child(self, mv: Move) -> Node:
         """The node ``mv`` leads to."""
+        same = abs(mv.s_after - self.s) < 1e-9
         return Node(
             stance=mv.stances[-1],
             s=mv.s_after,
@@ -51,6 +67,8 @@ class Node:
             rationale=self.rationale + mv.rationale,
             progress=self.progress + [mv.s_after] * len(mv.commands),
             margins=self.margins + mv.margins,
+            free_leg=mv.leg if mv.free and same else -1,
+            step_leg=mv.leg if mv.target is not None and same else -1,
         )
 
 
@@ -133,6 +151,8 @@ def depth_first(
         except SolveError as exc:  # a QP or IK failed in a way the checks did not catch
             blocked = blocked or f"move generation failed: {exc}"
             stack.pop()
+            continue
+        if node.redundant(mv):
             continue
         child = node.child(mv)
         key = visit_key(child.stance)
