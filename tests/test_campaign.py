@@ -295,11 +295,15 @@ def test_campaign_on_ray_rows_parallelism_and_resume(ray_local, tmp_path, flat_n
     # two warm workers (one per CPU, not the driver) served the three runs: one served two
     pids = [r["pid"] for r in rows]
     assert len(set(pids)) == 2 and os.getpid() not in pids
-    # the two real runs overlapped in time, and the campaign (worker start-up included) took
-    # clearly less wall time than its runs one after another would have
+    # the two real runs overlapped in time: the span from the first start to the last end is
+    # clearly less than the runs one after another would take. (The campaign's whole wall time,
+    # Ray's and the workers' start-up included, is compared with a loop in
+    # benchmarks/bench_campaign.py: with runs of a few seconds start-up decides it.)
     real = [by["boulders 2 m"], by["flat 1.8 m"]]
     assert max(r["started_at"] for r in real) < min(r["ended_at"] for r in real)
-    assert res.wall_time < 0.85 * res.run_wall_time
+    span = max(r["ended_at"] for r in real) - min(r["started_at"] for r in real)
+    assert span < 0.85 * sum(r["wall_time_s"] for r in real)
+    assert res.wall_time >= span
     summary = json.loads((out / "summary.json").read_text())
     assert summary["overall"]["runs"] == 3 and summary["overall"]["successes"] == 2
     assert (out / "summary.png").stat().st_size > 10_000
