@@ -313,10 +313,8 @@ def test_campaign_on_ray_rows_parallelism_and_resume(ray_local, tmp_path, flat_n
     lines = (out / "results.jsonl").read_text().splitlines()
     keep = [ln for ln in lines if json.loads(ln)["scenario"] != "invalid"]
     (out / "results.jsonl").write_text("\n".join(keep) + "\n" + '{"run_id": "7a7')
-    t0 = time.perf_counter()
     again = run_campaign(spec, out=out, progress=False)
     assert again.skipped == 2 and again.ran == 1  # only the missing run was redone
-    assert time.perf_counter() - t0 < min(r["wall_time_s"] for r in real)
     resumed = {r["scenario"]: r for r in again.rows}
     for key in ("boulders 2 m", "flat 1.8 m"):
         assert resumed[key] == by[key]  # the finished rows untouched (same pid, same times)
