@@ -236,6 +236,12 @@ def relax(ctx: RunContext, ftok: int, message: str = "") -> None:
     q = np.asarray(ctx.state().q, dtype=float)
     legs_all = tuple(range(6))
     qq = np.concatenate([q[ctx.robot.q_indices(i)] for i in legs_all])
+    # a servo pushed past its limit by the aborted command reads just beyond it: hold at the
+    # limit (the simulator refuses a target outside the URDF limits before anything moves)
+    limits = [ctx.robot.leg_limits(i) for i in legs_all]
+    qq = np.clip(
+        qq, np.concatenate([lo for lo, _ in limits]), np.concatenate([hi for _, hi in limits])
+    )
     hold = cmd.JointMove(
         legs=legs_all,
         t=np.array([0.0, 1.0]),
