@@ -164,17 +164,7 @@ class LatticeSearch:
             py = (sin_a + sty[None, :, :, None, None]) + cy0[None, None, None]
             ccx = stx[n_ext : n_ext + n + 1, :, None, None] + cx0[None, None]
             ccy = sty[n_ext : n_ext + n + 1, :, None, None] + cy0[None, None]
-            qt = len(tq)
-            c = primitive_kernel(
-                self.maps,
-                prm,
-                px.reshape(6, qt, -1),
-                py.reshape(6, qt, -1),
-                ccx.reshape(n + 1, -1),
-                ccy.reshape(n + 1, -1),
-                length,
-                n_ext,
-            )["cost"].reshape(ng, ntj, nti)
+            c = self._swept_cost(prm, px, py, ccx, ccy, length, n, n_ext, (ng, ntj, nti))
             for g, k in enumerate(ks):
                 a, b = self.moves[k]
                 ia, jb = ii + a, jj + b
@@ -187,23 +177,13 @@ class LatticeSearch:
             length = rf * self.dth
             n, n_ext = n_samples(length, self.delta, window)
             tq = np.arange(-n_ext, n + 1 + n_ext) / n
-            qt = len(tq)
             sgn = np.array([1.0, -1.0])
             a = ang[:, None, None] + self.dth * tq[None, :, None] * sgn[None, None, :]  # (6, Q, 2)
             px = (rf * np.cos(a))[..., None, None] + cx0[None, None, None]  # (6, Q, 2, tj, ti)
             py = (rf * np.sin(a))[..., None, None] + cy0[None, None, None]
             ccx = np.broadcast_to(cx0, (n + 1, 2, ntj, nti))
             ccy = np.broadcast_to(cy0, (n + 1, 2, ntj, nti))
-            c = primitive_kernel(
-                self.maps,
-                prm,
-                px.reshape(6, qt, -1),
-                py.reshape(6, qt, -1),
-                ccx.reshape(n + 1, -1),
-                ccy.reshape(n + 1, -1),
-                length,
-                n_ext,
-            )["cost"].reshape(2, ntj, nti)
+            c = self._swept_cost(prm, px, py, ccx, ccy, length, n, n_ext, (2, ntj, nti))
             costs[..., self.n_trans] = np.where(inside, c[0], np.inf)
             costs[..., self.n_trans + 1] = np.where(inside, c[1], np.inf)
         full = np.full((TILE, TILE, self.n_prim), np.inf)
@@ -214,6 +194,35 @@ class LatticeSearch:
         return tile
 
     # ---- A*
+    def _swept_cost(
+        self,
+        prm: Any,
+        px: np.ndarray,
+        py: np.ndarray,
+        ccx: np.ndarray,
+        ccy: np.ndarray,
+        length: float,
+        n: int,
+        n_ext: int,
+        shape: tuple[int, int, int],
+    ) -> np.ndarray:
+        """The :func:`primitive_kernel` cost of primitives, shaped ``shape``.
+
+        The feet sweep ``(px, py)`` ``(6, Q, ...)`` and the chassis ``(ccx, ccy)``
+        ``(n + 1, ...)``.
+        """
+        qt = px.shape[1]
+        return primitive_kernel(
+            self.maps,
+            prm,
+            px.reshape(6, qt, -1),
+            py.reshape(6, qt, -1),
+            ccx.reshape(n + 1, -1),
+            ccy.reshape(n + 1, -1),
+            length,
+            n_ext,
+        )["cost"].reshape(shape)
+
     def run(self) -> tuple[list[Pose2] | None, Status, int]:
         """Search (:func:`~athlete_opt.search.astar_lazy`); ``(poses or None, status, n)``."""
         ni, nij = self.ni, self.nij
