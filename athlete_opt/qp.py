@@ -24,6 +24,17 @@ Default settings per backend (override with ``settings=``):
 ``daqp``      library defaults (active set: exact up to rounding)
 ``clarabel``  library defaults (interior point, gap tolerance 1e-8)
 ============  =====================================================================
+
+proxqp started at daqp's optimum (:data:`SEED_PROXQP`, issue 14): without a warm start or
+settings of the caller, a proxqp solve first asks daqp (active set, exact up to rounding) for
+the optimum and its multipliers and hands them to proxqp as its initial guess, without
+proxqp's preconditioner (measured: the Ruiz equilibration is ~110 us of a contact-force QP of
+19 variables, and a cold proxqp solve 650-830 us in 7-12 iterations). proxqp then runs its own
+stopping test (primal, dual residuals and duality gap at 1e-9) on that point, typically in one
+iteration, so the answer is proxqp's: measured within 1e-10 of the cold proxqp answer on the
+contact-force QPs. When daqp reports no optimum, or the started solve does not end SOLVED, the
+cold proxqp call runs as before (so every failure status comes from the cold path and is
+confirmed by :func:`confirm_failure`).
 """
 
 from __future__ import annotations
@@ -77,6 +88,10 @@ DEFAULT_SETTINGS: dict[str, dict[str, Any]] = {
     "clarabel": {},
 }
 
+
+#: Start proxqp at daqp's optimum (multipliers included) when no warm start is given: see the
+#: module notes. False: every proxqp solve starts cold (its own initial guess).
+SEED_PROXQP = True
 
 #: proxqp's second look after a "primal infeasible": the closest feasible point, 30 iterations.
 _PROXQP_RETRY = {"primal_infeasibility_solving": True, "max_iter": 30}
@@ -247,8 +262,85 @@ def _daqp_solution(
     return sol
 
 
-def _solve_proxqp(problem: Problem, initvals: np.ndarray | None, kw: dict[str, Any]) -> Solution:
-    """``qpsolvers``' dense proxqp call without its conversions (same arguments and answer)."""
+def _daqp_seed(
+    P: np.ndarray,
+    q: np.ndarray,
+    M: np.ndarray,
+    upper: np.ndarray,
+    lower: np.ndarray,
+    n_ineq: int,
+) -> dict[str, np.ndarray] | None:
+    """The daqp optimum of ``lower <= M[:n_ineq] x <= upper``, ``M[n_ineq:] x = upper[n_ineq:]``.
+
+    As proxqp's starting point: ``{"x", "y", "z"}`` (the multipliers in proxqp's sign
+    convention, which is daqp's), or None when daqp does not report a finite optimum (the
+    caller then solves cold).
+    """
+    if daqp is None or not SEED_PROXQP:
+        return None
+    m = upper.shape[0]
+    try:
+        x, _obj, exitflag, info = daqp.solve(
+            P if P.flags.writeable else P.copy(),
+            q if q.flags.writeable else q.copy(),
+            M if M.flags.c_contiguous else np.ascontiguousarray(M),
+            upper,
+            lower,
+            _sense(m, n_ineq),
+            primal_start=None,
+        )
+    except Exception:  # noqa: BLE001 - no seed: the cold solve reports the backend's error
+        return None
+    if exitflag <= 0 or not np.isfinite(x).all():
+        return None
+    lam = info["lam"]
+    return {"x": x, "y": lam[n_ineq:], "z": lam[:n_ineq]}
+
+
+def _proxqp_seeded(
+    P: np.ndarray,
+    q: np.ndarray,
+    A: np.ndarray | None,
+    b: np.ndarray | None,
+    C: np.ndarray | None,
+    lo: np.ndarray | None,
+    u: np.ndarray | None,
+    kw: dict[str, Any],
+) -> Any:
+    """A proxqp solve started at the daqp optimum (module notes); None if not clean."""
+    if C is None or C.shape[0] == 0:
+        return None
+    n_ineq = C.shape[0]
+    if A is None or A.shape[0] == 0:
+        M, upper, lower = np.ascontiguousarray(C), u, np.maximum(lo, -1e30)
+    else:
+        M = np.vstack((C, A))
+        upper = np.concatenate((u, b))
+        lower = np.concatenate((np.maximum(lo, -1e30), b))
+    seed = _daqp_seed(P, q, M, upper, lower, n_ineq)
+    if seed is None:
+        return None
+    if A is None:
+        del seed["y"]
+    try:
+        res = proxqp.dense.solve(
+            P, q, A, b, C, lo, u, verbose=False, compute_preconditioner=False, **seed, **kw
+        )
+    except Exception:  # noqa: BLE001 - the cold solve reports the backend's error
+        return None
+    if res.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
+        return None
+    return res
+
+
+def _solve_proxqp(
+    problem: Problem, initvals: np.ndarray | None, kw: dict[str, Any], seed: bool = False
+) -> Solution:
+    """``qpsolvers``' dense proxqp call without its conversions (same arguments and answer).
+
+    With ``seed`` (no ``initvals``, default settings and :data:`SEED_PROXQP`) proxqp starts from
+    daqp's optimum (:func:`_proxqp_seeded`); if that solve is not clean the cold call runs.
+    """
     P, q, G, h, A, b, lb, ub = _dense(problem)
     n = q.shape[0]
     if lb is None and ub is None:
@@ -263,9 +355,13 @@ def _solve_proxqp(problem: Problem, initvals: np.ndarray | None, kw: dict[str, A
             C = np.vstack((G, np.eye(n)))
             u = np.concatenate((h, hi_box))
             lo = np.concatenate((np.full(h.shape, -np.inf), lo_box))
+    res = None
     if initvals is not None:
         kw = {**kw, "x": initvals}
-    res = proxqp.dense.solve(P, q, A, b, C, lo, u, verbose=False, **kw)
+    elif seed:
+        res = _proxqp_seeded(P, q, A, b, C, lo, u, kw)
+    if res is None:
+        res = proxqp.dense.solve(P, q, A, b, C, lo, u, verbose=False, **kw)
     sol = Solution(problem)
     sol.extras = {"info": res.info}
     sol.found = res.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
@@ -320,8 +416,9 @@ def solve_qp_problem(
         kw = {**kw, **settings}
     t0 = time.perf_counter()
     try:
-        direct = _DIRECT.get(solver)
-        if direct is not None:
+        if solver == "proxqp" and proxqp is not None:
+            sol = _solve_proxqp(problem, initvals, kw, seed=not settings)
+        elif (direct := _DIRECT.get(solver)) is not None:
             sol = direct(problem, initvals, kw)
         else:
             with warnings.catch_warnings():
@@ -430,7 +527,7 @@ def solve_stacked(
                 return None
             sol = _daqp_solution(None, x, obj, exitflag, info, 0, n_ineq)
         elif solver == "proxqp" and proxqp is not None:
-            res = proxqp.dense.solve(
+            args = (
                 P,
                 q,
                 M[n_ineq:],
@@ -438,9 +535,21 @@ def solve_stacked(
                 M[:n_ineq],
                 _lower("proxqp", n_ineq),
                 bound[:n_ineq],
-                verbose=False,
-                **DEFAULT_SETTINGS["proxqp"],
             )
+            res = None
+            seed = _daqp_seed(P, q, M, bound, _lower("daqp", m), n_ineq)
+            if seed is not None:  # started at daqp's optimum: see the module notes
+                res = proxqp.dense.solve(
+                    *args,
+                    verbose=False,
+                    compute_preconditioner=False,
+                    **seed,
+                    **DEFAULT_SETTINGS["proxqp"],
+                )
+                if res.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
+                    res = None
+            if res is None:
+                res = proxqp.dense.solve(*args, verbose=False, **DEFAULT_SETTINGS["proxqp"])
             if res.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
                 return None
             sol = Solution(None)
