@@ -33,6 +33,7 @@ from athlete_opt.footholds.regions import RegionMap, acceptable_regions
 from athlete_opt.footholds.shift import ShiftResult, solve_shift, solve_shift_problem
 from athlete_opt.qp import (
     QPOutcome,
+    StackedWarmStart,
     check_solver,
     confirm_failure,
     constraint_violation,
@@ -244,6 +245,7 @@ class _ForceBackend:
     The min-max QP's size depends only on the number of feet in contact (and the facets), so
     the swing stances (five feet) and the stances after touch-down (six) each keep one held
     proxsuite QP (or, for the other backends, the previous primal solution as a warm start).
+    daqp and proxqp use :class:`_StackedForces` instead.
     """
 
     def __init__(self, solver: str) -> None:
@@ -329,7 +331,7 @@ class FootholdSolver:
         self.regions = acceptable_regions(terrain) if regions is None else regions
         self.backend = _Backend(solver, 3, 1, 48, False)
         self.defaults = defaults
-        self._forces: dict[str, _ForceBackend] = {}
+        self._forces: dict[str, _ForceBackend | _StackedForces] = {}
 
     def solve(
         self,
@@ -390,7 +392,7 @@ class ShiftSolver:
         self.terrain = terrain
         self.backend = _Backend(solver, 3, 0, 160, True)
         self.defaults = defaults
-        self._forces: dict[str, _ForceBackend] = {}
+        self._forces: dict[str, _ForceBackend | _StackedForces] = {}
 
     def solve(
         self, stance: Stance, lift_leg: int | str, direction: Any = None, **overrides: Any
@@ -408,9 +410,30 @@ class ShiftSolver:
         )
 
 
-def _force_backend(held: dict[str, _ForceBackend], solver: str) -> _ForceBackend:
+class _StackedForces(StackedWarmStart):
+    """Contact-force QPs of a solver object on daqp / proxqp: the cold direct path, warm.
+
+    daqp starts from the multipliers of the last QP of the same shape (five feet in contact
+    for the swing stances, six after touch-down), proxqp from that daqp optimum
+    (:class:`~athlete_opt.qp.StackedWarmStart`): the cold call's fast path with fewer active-set
+    iterations, the same answers.
+    """
+
+    def __init__(self, solver: str) -> None:
+        super().__init__()
+        self.solver = check_solver(solver)
+
+
+#: Backends whose contact-force QPs a solver object warm-starts on the direct path.
+_STACKED_FORCES = frozenset(("daqp", "proxqp"))
+
+
+def _force_backend(
+    held: dict[str, _ForceBackend | _StackedForces], solver: str
+) -> _ForceBackend | _StackedForces:
     """The warm-started contact-force backend ``solver`` of a solver object (made once)."""
     hit = held.get(solver)
     if hit is None:
-        hit = held[solver] = _ForceBackend(solver)
+        kind = _StackedForces if solver in _STACKED_FORCES else _ForceBackend
+        hit = held[solver] = kind(solver)
     return hit

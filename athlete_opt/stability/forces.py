@@ -19,6 +19,7 @@ from qpsolvers import Problem, Solution
 from athlete_opt.errors import InvalidInput
 from athlete_opt.qp import (
     QPOutcome,
+    StackedWarmStart,
     check_solver,
     confirm_failure,
     solve_qp_problem,
@@ -607,7 +608,7 @@ def solve_contact_forces(
     problem: ContactForceProblem,
     solver: str = "proxqp",
     *,
-    qp: Callable[[Problem], QPOutcome] | None = None,
+    qp: Callable[[Problem], QPOutcome] | StackedWarmStart | None = None,
 ) -> ForceResult:
     """:func:`contact_forces` of a validated :class:`ContactForceProblem`.
 
@@ -617,7 +618,9 @@ def solve_contact_forces(
         qp: a callable solving the min-max QP (``objective="min_max"``) into a
             :class:`~athlete_opt.qp.QPOutcome` instead of ``solver`` (the warm solver objects
             pass a held, warm-started QP); its failures are re-solved by the referee backend
-            (:func:`~athlete_opt.qp.confirm_failure`) as usual.
+            (:func:`~athlete_opt.qp.confirm_failure`) as usual. Or a
+            :class:`~athlete_opt.qp.StackedWarmStart`: the direct daqp / proxqp path, daqp
+            started from the multipliers of the last solve of the same shape.
 
     Raises:
         InvalidInput: ``problem`` is not a :class:`ContactForceProblem`.
@@ -634,7 +637,7 @@ def _solve(
     pb: ContactForceProblem,
     solver: str,
     t_build: float,
-    qp: Callable[[Problem], QPOutcome] | None = None,
+    qp: Callable[[Problem], QPOutcome] | StackedWarmStart | None = None,
 ) -> ForceResult:
     robot, stance, qq, legs, mus = pb.robot, pb.stance, pb.config, pb.legs, pb.mus
     objective = pb.objective
@@ -658,13 +661,16 @@ def _solve(
         )
     built = _ForceQP(robot, stance, qq, legs, mus, pb.min_normal, pb.facets, pb.regularization)
     out = None
+    warm = None
+    if isinstance(qp, StackedWarmStart):
+        warm, qp = qp, None
     if qp is None and objective == "min_max" and solver in _STACKED:
         # the min-max QP in the backend's own stacked layout, solved directly; anything but a
         # clean solve goes the full way below (same problem, same backend: the same answer)
         P, qv, M, bound, n_ineq = built.min_max_stacked()
         build_time = time.perf_counter() - t_build
         t0 = time.perf_counter()
-        sol = solve_stacked(solver, P, qv, M, bound, n_ineq)
+        sol = solve_stacked(solver, P, qv, M, bound, n_ineq, warm=warm)
         if sol is not None:
             dt = time.perf_counter() - t0
             problem = sol.problem = Problem(
