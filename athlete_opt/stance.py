@@ -91,17 +91,21 @@ class Stance:
         taken over (made read-only), so callers pass new ones.
         """
         out = object.__new__(cls)
-        for name, arr in (
-            ("feet", feet),
-            ("contacts", contacts),
-            ("q", q),
-            ("com", com),
-            ("normals", normals),
-        ):
-            arr.flags.writeable = False
-            object.__setattr__(out, name, arr)
-        object.__setattr__(out, "chassis", pin.SE3(base.chassis if chassis is None else chassis))
-        object.__setattr__(out, "robot", base.robot)
+        feet.flags.writeable = False
+        contacts.flags.writeable = False
+        q.flags.writeable = False
+        com.flags.writeable = False
+        normals.flags.writeable = False
+        # frozen dataclass: fill the instance dict directly (what object.__setattr__ does)
+        out.__dict__.update(
+            chassis=pin.SE3(base.chassis if chassis is None else chassis),
+            feet=feet,
+            contacts=contacts,
+            q=q,
+            com=com,
+            normals=normals,
+            robot=base.robot,
+        )
         return out
 
     # ------------------------------------------------------------------ construction
@@ -174,12 +178,22 @@ class Stance:
         Raises:
             Unreachable: out of the leg's reach from the current chassis.
         """
-        i = self.robot.leg_index(leg)
+        robot = self.robot
+        i = leg if type(leg) is int and 0 <= leg < 6 else robot.leg_index(leg)
         p = np.array(xyz, dtype=float)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
+        if p.shape != (3,) or not all(map(math.isfinite, p.tolist())):
             raise InvalidInput(f"foot position must be a finite (3,) point [m], got {xyz!r}")
+        if normal is not None:
+            v = np.asarray(normal, dtype=float)
+            nn = float(np.sqrt(v @ v)) if v.shape == (3,) else math.nan
+            if not (math.isfinite(nn) and nn > 1e-9):
+                raise InvalidInput(f"normal must be a finite non-zero (3,) vector, got {normal!r}")
+        # the closed-form IK of this leg only (leg_ik's scalar path; leg_ik again for its error)
+        leg_q, _miss, ok = robot._ik_one(i, self.chassis, p, None, None)
+        if not ok:
+            leg_q = robot.leg_ik(i, self.chassis, p)  # raises Unreachable with its message
         q = self.q.copy()
-        q[self.robot.q_indices(i)] = self.robot.leg_ik(i, self.chassis, p)
+        q[robot._leg_q[i]] = leg_q
         feet = self.feet.copy()
         feet[i] = p
         c = self.contacts.copy()
@@ -187,12 +201,8 @@ class Stance:
             c[i] = bool(contact)
         n = self.normals.copy()
         if normal is not None:
-            v = np.asarray(normal, dtype=float)
-            nn = float(np.sqrt(v @ v)) if v.shape == (3,) else math.nan
-            if not (math.isfinite(nn) and nn > 1e-9):
-                raise InvalidInput(f"normal must be a finite non-zero (3,) vector, got {normal!r}")
             n[i] = v / nn
-        return Stance._derived(self, feet, c, q, self.robot._com_trusted(q), n)
+        return Stance._derived(self, feet, c, q, robot._com_trusted(q), n)
 
     def lifted(self, leg: int, height: float = 0.3) -> Stance:
         """``leg`` lifted straight up by ``height`` [m] (finite, >= 0) and out of contact.

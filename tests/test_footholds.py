@@ -448,7 +448,10 @@ def test_warm_solvers_match_the_functional_api(robot, ledge):
         c, d = ss.solve(st, 0, D), solve_shift(robot, st, 0, ledge, D)
         assert c.status is d.status
         np.testing.assert_allclose(c.shift, d.shift, atol=1e-4)
-    assert fs.backend.held.solves > 5 and fs.backend.held.inits == 1
+    # proxqp: the region QPs on the direct path, daqp warm-started from the last multipliers
+    # of the same QP shape (the held proxsuite QP stays for the other uses of HeldQP)
+    warm = fs._regions_warm
+    assert warm.solves > 5 and 0 < warm.warm < warm.solves
     with pytest.raises(InvalidInput):
         FootholdSolver(robot, ledge, bogus=1)
     with pytest.raises(InvalidInput):

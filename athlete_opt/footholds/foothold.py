@@ -57,13 +57,13 @@ from athlete_opt.errors import InvalidInput, Unreachable
 from athlete_opt.footholds.problem import DEFAULT_LIFT_HEIGHT, FootholdProblem, nominal_xy
 from athlete_opt.footholds.reach import (
     ReachMemo,
-    clip_polygon,
+    clip_polygon_groups,
     reach_halfspaces,
     reach_polygon_range,
 )
 from athlete_opt.footholds.regions import Region, RegionArrays, RegionMap
 from athlete_opt.footholds.stable import StableSet, stable_set
-from athlete_opt.qp import QPOutcome, check_solver, confirmed
+from athlete_opt.qp import QPOutcome, StackedWarmStart, check_solver, confirmed, solve_stacked
 from athlete_opt.stability.forces import ForceResult, solve_contact_forces
 from athlete_opt.stability.lookup import GridLookup
 from athlete_opt.stability.problem import ContactForceProblem, feet_friction
@@ -278,6 +278,9 @@ class _RegionQP:
     feasible: np.ndarray
     reach: np.ndarray
     stage: str  # "ok" or the stage that emptied it
+    #: the QP's rows stacked ``[G; A]``, ``[h; b]`` (``problem``'s arrays are views of them)
+    stacked: np.ndarray | None = None
+    bound: np.ndarray | None = None
 
 
 def _objective(
@@ -318,37 +321,39 @@ def _region_qp(
     if x1 < rx0 or x0 > rx1 or y1 < ry0 or y0 > ry1:
         return _RegionQP(None, np.zeros((0, 2)), reach, "reach")
     a_x, b_x = region.halfspaces
-    poly = clip_polygon(region.polygon, a_r, b_r)
-    if poly.shape[0] < 3:
-        return _RegionQP(None, poly, reach, "reach")
-    rows_a, rows_b = [a_x, a_r], [b_x, b_r]
+    # R, then D, then S: the same polygons as clipping by each in turn
+    groups = [(a_r, b_r)]
+    stages = ["reach"]
     if min_progress is not None:
-        a_d = -direction[None, :]
-        b_d = np.array([-(direction @ origin) - min_progress])
-        poly = clip_polygon(poly, a_d, b_d)
-        if poly.shape[0] < 3:
-            return _RegionQP(None, poly, reach, "progress")
-        rows_a.append(a_d)
-        rows_b.append(b_d)
+        groups.append((-direction[None, :], np.array([-(direction @ origin) - min_progress])))
+        stages.append("progress")
     if stable.active:
-        poly = clip_polygon(poly, stable.A, stable.b)
-        if poly.shape[0] < 3:
-            return _RegionQP(None, poly, reach, "stable")
-        rows_a.append(stable.A)
-        rows_b.append(stable.b)
-    rows = sum(r.shape[0] for r in rows_a)
-    G = np.zeros((rows, 3))
-    h = np.empty(rows)
-    r0 = 0
-    for ra, rb in zip(rows_a, rows_b, strict=True):
-        G[r0 : r0 + ra.shape[0], :2] = ra
-        h[r0 : r0 + ra.shape[0]] = rb
-        r0 += ra.shape[0]
-    P, q = _objective(direction, nominal, region, pull)
+        groups.append((stable.A, stable.b))
+        stages.append("stable")
+    poly, cut = clip_polygon_groups(region.polygon, groups)
+    if cut >= 0:
+        return _RegionQP(None, poly, reach, stages[cut])
+    # the rows [X; R; D; S] and the plane row, in one array (G and A are views of it)
+    n_x = a_x.shape[0]
+    rows = n_x + sum(a.shape[0] for a, _ in groups)
+    M = np.zeros((rows + 1, 3))
+    bound = np.empty(rows + 1)
+    M[:n_x, :2] = a_x
+    bound[:n_x] = b_x
+    r0 = n_x
+    for ra, rb in groups:
+        r1 = r0 + ra.shape[0]
+        M[r0:r1, :2] = ra
+        bound[r0:r1] = rb
+        r0 = r1
     pa, pb, pc = region.plane.tolist()
-    A = np.array([[pa, pb, -1.0]])
-    b = np.array([-pc])
-    return _RegionQP(Problem(P, q, G, h, A, b), poly, reach, "ok")
+    M[rows, 0] = pa
+    M[rows, 1] = pb
+    M[rows, 2] = -1.0
+    bound[rows] = -pc
+    P, q = _objective(direction, nominal, region, pull)
+    problem = Problem(P, q, M[:rows], bound[:rows], M[rows:], bound[rows:])
+    return _RegionQP(problem, poly, reach, "ok", M, bound)
 
 
 def build_foothold_qp(
@@ -555,7 +560,11 @@ class _Context:
     attempts: list[FootholdAttempt]
     timing: _Timing
     feet_mu: float | np.ndarray | None
-    force_qp: QPSolve | None = None
+    force_qp: QPSolve | StackedWarmStart | None = None
+    #: backend of the direct stacked path of the region QPs (None: every QP via qp_solve)
+    direct: str | None = None
+    #: warm starts of that path (the warm solvers)
+    warm: StackedWarmStart | None = None
 
 
 def _foothold(
@@ -563,7 +572,8 @@ def _foothold(
     qp_solve: QPSolve,
     force_solver: str,
     t_start: float,
-    force_qp: QPSolve | None = None,
+    force_qp: QPSolve | StackedWarmStart | None = None,
+    direct: tuple[str | None, StackedWarmStart | None] = (None, None),
 ) -> FootholdResult:
     """The solve of :func:`solve_foothold_problem` (``pb`` already validated).
 
@@ -619,6 +629,7 @@ def _foothold(
         )
     ctx, pending = _build(pb, qp_solve, force_solver, origin, nominal, timing, feet_mu)
     ctx.force_qp = force_qp
+    ctx.direct, ctx.warm = direct
     candidates = _verify(ctx, _ranked_optima(ctx, pending))
     if candidates:
         best_z = float(candidates[0].position[2])
@@ -714,7 +725,23 @@ def _examine(ctx: _Context, k: int) -> float | None:
     att.problem = rq.problem
     if rq.problem is None:
         return None
-    out = ctx.qp_solve(rq.problem)
+    out = None
+    if ctx.direct is not None:  # the backend called on the stacked rows (same arguments)
+        t0 = time.perf_counter()
+        sol = solve_stacked(
+            ctx.direct,
+            rq.problem.P,
+            rq.problem.q,
+            rq.stacked,
+            rq.bound,
+            rq.bound.shape[0] - 1,
+            warm=ctx.warm,
+        )
+        if sol is not None:
+            sol.problem = rq.problem
+            out = QPOutcome(sol, Status.OK, "", time.perf_counter() - t0)
+    if out is None:  # not solved cleanly: the full path (and its failure statuses)
+        out = ctx.qp_solve(rq.problem)
     ctx.timing.solve += out.solve_time
     att.solution = out.solution
     if out.status is not Status.OK:
@@ -1158,7 +1185,22 @@ def solve_foothold(
         max_torque=max_torque,
         nominal=nominal,
     )
-    return _foothold(problem, confirmed(solver), force_solver or solver, t_start)
+    return _foothold(
+        problem, confirmed(solver), force_solver or solver, t_start, direct=_direct(solver, None)
+    )
+
+
+#: Backends whose region QPs go straight to the backend on their stacked rows.
+_DIRECT_BACKENDS = frozenset(("daqp", "proxqp"))
+
+
+def _direct(
+    solver: str, warm: StackedWarmStart | None
+) -> tuple[str | None, StackedWarmStart | None]:
+    """The direct path of the region QPs for ``solver`` (``(None, None)``: none)."""
+    if solver in _DIRECT_BACKENDS:
+        return solver, warm
+    return None, None
 
 
 def solve_foothold_problem(
@@ -1176,8 +1218,11 @@ def solve_foothold_problem(
         solver: qpsolvers backend of the foothold QPs.
         force_solver: backend of the contact-force QPs (default: ``solver``).
         qp: a callable solving one ``qpsolvers.Problem`` into a
-            :class:`~athlete_opt.qp.QPOutcome` instead of ``solver`` (the warm solvers pass a
-            held QP); its failures are confirmed by :func:`~athlete_opt.qp.confirm_failure`.
+            :class:`~athlete_opt.qp.QPOutcome` instead of ``solver``; its failures are
+            confirmed by :func:`~athlete_opt.qp.confirm_failure`. Or a
+            :class:`~athlete_opt.qp.StackedWarmStart` (the warm solvers on daqp / proxqp): the
+            direct path of the cold call, daqp started from the last multipliers of the same
+            QP shape.
         force_qp: the same for the contact-force (min-max) QPs instead of ``force_solver``.
 
     Returns:
@@ -1191,4 +1236,9 @@ def solve_foothold_problem(
     if not isinstance(problem, FootholdProblem):
         raise InvalidInput(f"problem must be a FootholdProblem, got {type(problem).__name__}")
     check_solver(solver)
+    if qp is None or isinstance(qp, StackedWarmStart):
+        direct = _direct(solver, qp)
+        return _foothold(
+            problem, confirmed(solver), force_solver or solver, t_start, force_qp, direct
+        )
     return _foothold(problem, confirmed(solver, qp), force_solver or solver, t_start, force_qp)

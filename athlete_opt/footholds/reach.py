@@ -101,6 +101,72 @@ def clip_polygon(poly: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e
     return _dedupe_small(pts) if len(pts) * len(rows) <= _SMALL_CLIP else _dedupe(np.array(pts))
 
 
+def clip_polygon_groups(
+    poly: np.ndarray, groups: list[tuple[np.ndarray, np.ndarray]], tol: float = 1e-12
+) -> tuple[np.ndarray, int]:
+    """:func:`clip_polygon` by each group of half-planes ``(a, b)`` in turn, on one vertex list.
+
+    The same polygon (bitwise) as clipping the result of each group by the next one, without
+    the conversions between the calls.
+
+    Returns:
+        The clipped polygon ``(k, 2)`` and the index of the group that emptied it (``-1`` if
+        none did; the polygon is then ``(0, 2)`` exactly when a group emptied it).
+    """
+    pts = np.asarray(poly, dtype=float).reshape(-1, 2).tolist()
+    for g, (a, b) in enumerate(groups):
+        if len(pts) < 3:
+            return np.zeros((0, 2)), g
+        rows = a.tolist()
+        if len(rows) * len(pts) > _SMALL_CLIP:  # clip_polygon's own numpy screening
+            out = clip_polygon(np.array(pts), a, b, tol)
+            if out.shape[0] < 3:
+                return out, g
+            pts = out.tolist()
+            continue
+        offs = b.tolist()
+        for r in range(len(rows)):
+            ax, ay = rows[r]
+            br = offs[r]
+            s = [br - (ax * x + ay * y) for x, y in pts]
+            if min(s) >= -tol:
+                continue
+            if max(s) < -tol:
+                return np.zeros((0, 2)), g
+            keep = [v >= -tol for v in s]
+            m = len(pts)
+            nxt = []
+            for k in range(m):
+                k1 = k + 1 if k + 1 < m else 0
+                if keep[k]:
+                    nxt.append(pts[k])
+                if keep[k] != keep[k1]:
+                    t = s[k] / (s[k] - s[k1])
+                    px, py = pts[k]
+                    qx, qy = pts[k1]
+                    nxt.append([px + t * (qx - px), py + t * (qy - py)])
+            if len(nxt) < 3:
+                return np.zeros((0, 2)), g
+            pts = nxt
+        pts = _dedupe_list(pts)
+        if len(pts) < 3:
+            return np.zeros((0, 2)), g
+    return np.array(pts, dtype=float), -1
+
+
+def _dedupe_list(pts: list[list[float]]) -> list[list[float]]:
+    """The vertices :func:`_dedupe_small` keeps, as a list."""
+    m = len(pts)
+    keep = []
+    for k in range(m):
+        px, py = pts[k]
+        qx, qy = pts[k + 1] if k + 1 < m else pts[0]
+        dx, dy = px - qx, py - qy
+        if math.sqrt(dx * dx + dy * dy) > 1e-12:
+            keep.append(pts[k])
+    return keep
+
+
 def _dedupe_small(pts: list[list[float]]) -> np.ndarray:
     """:func:`_dedupe` of a short vertex list of plain floats (same test, no numpy calls)."""
     m = len(pts)

@@ -330,6 +330,9 @@ class FootholdSolver:
         self.terrain = terrain
         self.regions = acceptable_regions(terrain) if regions is None else regions
         self.backend = _Backend(solver, 3, 1, 48, False)
+        #: daqp / proxqp: the region QPs on the direct path, daqp warm-started per QP shape
+        #: (measured: a held proxsuite QP took ~470 us per region QP, the started proxqp ~130)
+        self._regions_warm = StackedWarmStart() if solver in _STACKED_FORCES else None
         self.defaults = defaults
         self._forces: dict[str, _ForceBackend | _StackedForces] = {}
 
@@ -350,7 +353,7 @@ class FootholdSolver:
             problem,
             self.backend.solver,
             force_solver=fs,
-            qp=self.backend.raw,
+            qp=self._regions_warm if self._regions_warm is not None else self.backend.raw,
             force_qp=_force_backend(self._forces, fs),
         )
 

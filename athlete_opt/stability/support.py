@@ -69,7 +69,12 @@ def support_margin(stance: Stance, com: np.ndarray | None = None) -> float:
     Raises:
         InvalidInput: ``com`` is not a finite 2- or 3-vector.
     """
-    c = stance.com if com is None else np.asarray(com, dtype=float).ravel()
+    if com is None:  # the stance's own CoM: finite (3,) by construction
+        feet = stance.feet[stance.contacts]
+        if feet.shape[0] == 0:
+            return -np.inf
+        return hull_signed_distance(feet[:, :2], stance.com.tolist())
+    c = np.asarray(com, dtype=float).ravel()
     if c.shape not in ((2,), (3,)) or not np.all(np.isfinite(c)):
         raise InvalidInput(f"com must be a finite (2,) or (3,) array, got {np.shape(com)}")
     return hull_margin(stance.feet[stance.contacts], c)
