@@ -54,7 +54,12 @@ from qpsolvers import Problem, Solution
 
 from athlete_opt._checks import check_stance, finite, unit_direction
 from athlete_opt.errors import InvalidInput, Unreachable
-from athlete_opt.footholds.problem import DEFAULT_LIFT_HEIGHT, FootholdProblem, nominal_xy
+from athlete_opt.footholds.problem import (
+    DEFAULT_LIFT_HEIGHT,
+    FootholdProblem,
+    StanceMemo,
+    nominal_xy,
+)
 from athlete_opt.footholds.reach import (
     ReachMemo,
     clip_polygon_groups,
@@ -574,6 +579,7 @@ def _foothold(
     t_start: float,
     force_qp: QPSolve | StackedWarmStart | None = None,
     direct: tuple[str | None, StackedWarmStart | None] = (None, None),
+    memo: StanceMemo | None = None,
 ) -> FootholdResult:
     """The solve of :func:`solve_foothold_problem` (``pb`` already validated).
 
@@ -596,20 +602,39 @@ def _foothold(
     )
     timing = _Timing()
     t0 = time.perf_counter()
-    # friction under the feet, looked up once: the swing check and every candidate use it
-    feet_mu = feet_friction(stance, pb.terrain, pb.mu) if pb.check_torque else None
-    swing, m5, fr5, why = _swing(
-        robot,
-        stance,
-        i,
-        pb.lift_height,
-        pb.swing_margin,
-        pb.check_torque,
-        feet_mu,
-        force_solver,
-        pb.max_torque,
-        force_qp,
-    )
+
+    def swing_check() -> tuple:
+        # friction under the feet, looked up once: the swing check and every candidate use it
+        feet_mu = feet_friction(stance, pb.terrain, pb.mu) if pb.check_torque else None
+        return feet_mu, _swing(
+            robot,
+            stance,
+            i,
+            pb.lift_height,
+            pb.swing_margin,
+            pb.check_torque,
+            feet_mu,
+            force_solver,
+            pb.max_torque,
+            force_qp,
+        )
+
+    if memo is None:
+        feet_mu, (swing, m5, fr5, why) = swing_check()
+    else:  # a warm solver: the same stance object and settings give the same swing check
+        mu_key = pb.mu if pb.mu is None or isinstance(pb.mu, float) else _mu_key(pb.mu)
+        key = (
+            "swing",
+            i,
+            id(pb.terrain),
+            pb.lift_height,
+            pb.swing_margin,
+            pb.check_torque,
+            mu_key,
+            force_solver,
+            pb.max_torque,
+        )
+        feet_mu, (swing, m5, fr5, why) = memo.get(stance, key, swing_check)
     timing.verify += time.perf_counter() - t0
     if why:
         return FootholdResult(
@@ -1194,6 +1219,14 @@ def solve_foothold(
 _DIRECT_BACKENDS = frozenset(("daqp", "proxqp"))
 
 
+def _mu_key(mu: object) -> object:
+    """A hashable key of a friction argument (a number or an array)."""
+    if isinstance(mu, (int, float)):
+        return float(mu)
+    a = np.asarray(mu, dtype=float)
+    return (a.shape, a.tobytes())
+
+
 def _direct(
     solver: str, warm: StackedWarmStart | None
 ) -> tuple[str | None, StackedWarmStart | None]:
@@ -1236,9 +1269,24 @@ def solve_foothold_problem(
     if not isinstance(problem, FootholdProblem):
         raise InvalidInput(f"problem must be a FootholdProblem, got {type(problem).__name__}")
     check_solver(solver)
+    return _solve_problem(problem, solver, force_solver, qp, force_qp, None, t_start)
+
+
+def _solve_problem(
+    problem: FootholdProblem,
+    solver: str,
+    force_solver: str | None,
+    qp: QPSolve | StackedWarmStart | None,
+    force_qp: QPSolve | StackedWarmStart | None,
+    memo: StanceMemo | None,
+    t_start: float,
+) -> FootholdResult:
+    """:func:`solve_foothold_problem` (checked), with a warm solver's :class:`StanceMemo`."""
     if qp is None or isinstance(qp, StackedWarmStart):
         direct = _direct(solver, qp)
         return _foothold(
-            problem, confirmed(solver), force_solver or solver, t_start, force_qp, direct
+            problem, confirmed(solver), force_solver or solver, t_start, force_qp, direct, memo
         )
-    return _foothold(problem, confirmed(solver, qp), force_solver or solver, t_start, force_qp)
+    return _foothold(
+        problem, confirmed(solver, qp), force_solver or solver, t_start, force_qp, memo=memo
+    )

@@ -12,6 +12,8 @@ build one from their arguments.
 
 from __future__ import annotations
 
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -34,7 +36,7 @@ if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
     from athlete_opt.stance import Stance
 
-__all__ = ["DEFAULT_LIFT_HEIGHT", "FootholdProblem", "ShiftProblem", "nominal_xy"]
+__all__ = ["DEFAULT_LIFT_HEIGHT", "FootholdProblem", "ShiftProblem", "StanceMemo", "nominal_xy"]
 
 #: Height of the foot above its contact point while it swings [m].
 DEFAULT_LIFT_HEIGHT = 0.3
@@ -49,6 +51,44 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.flags.writeable = False
     return a
+
+
+class StanceMemo:
+    """Sub-results of a warm solver's calls, kept per stance object (a small LRU).
+
+    A :class:`~athlete_opt.stance.Stance` is immutable, so what is computed from one stance
+    object and settings alone (the swing check of a leg, a linearization of the chassis
+    shift) is the same in a later call on the same object: the warm solvers look it up here
+    instead of computing it again. An entry holds its stance, so an ``id`` reused by another
+    object never matches.
+
+    Args:
+        size: entries kept (least recently used dropped first).
+
+    Attributes:
+        hits, misses: lookups answered from the memo / computed.
+    """
+
+    def __init__(self, size: int = 32) -> None:
+        self.size = int(size)
+        self.hits = 0
+        self.misses = 0
+        self._items: OrderedDict[tuple, tuple[Stance, Any]] = OrderedDict()
+
+    def get(self, stance: Stance, key: Hashable, compute: Callable[[], Any]) -> Any:
+        """The value for ``(stance, key)``: remembered, else ``compute()`` (then kept)."""
+        k = (id(stance), key)
+        hit = self._items.get(k)
+        if hit is not None and hit[0] is stance:
+            self._items.move_to_end(k)
+            self.hits += 1
+            return hit[1]
+        self.misses += 1
+        value = compute()
+        self._items[k] = (stance, value)
+        if len(self._items) > self.size:
+            self._items.popitem(last=False)
+        return value
 
 
 def nominal_xy(robot: AthleteModel, stance: Stance, leg: int, nominal: Any = None) -> np.ndarray:

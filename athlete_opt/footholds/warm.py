@@ -27,8 +27,9 @@ from proxsuite import proxqp
 from qpsolvers import Problem, Solution
 
 from athlete_opt.errors import InvalidInput
-from athlete_opt.footholds.foothold import FootholdResult, solve_foothold, solve_foothold_problem
-from athlete_opt.footholds.problem import FootholdProblem, ShiftProblem
+from athlete_opt.footholds.foothold import FootholdResult, solve_foothold
+from athlete_opt.footholds.foothold import _solve_problem as _solve_foothold_problem
+from athlete_opt.footholds.problem import FootholdProblem, ShiftProblem, StanceMemo
 from athlete_opt.footholds.regions import RegionMap, acceptable_regions
 from athlete_opt.footholds.shift import ShiftResult, solve_shift, solve_shift_problem
 from athlete_opt.qp import (
@@ -333,6 +334,9 @@ class FootholdSolver:
         #: daqp / proxqp: the region QPs on the direct path, daqp warm-started per QP shape
         #: (measured: a held proxsuite QP took ~470 us per region QP, the started proxqp ~130)
         self._regions_warm = StackedWarmStart() if solver in _STACKED_FORCES else None
+        #: swing checks per stance object and settings (a stance solved again, for another
+        #: direction, margin or ``p``, is not lifted and force-checked again)
+        self.memo = StanceMemo()
         self.defaults = defaults
         self._forces: dict[str, _ForceBackend | _StackedForces] = {}
 
@@ -344,17 +348,21 @@ class FootholdSolver:
         **overrides: Any,
     ) -> FootholdResult:
         """Same as :func:`solve_foothold` (with this object's robot, terrain and defaults)."""
+        t_start = time.perf_counter()
         kw = self._bound.merged(overrides)
         fs = kw.pop("force_solver") or self.backend.solver
         problem = FootholdProblem(
             self.robot, stance, leg, self.terrain, direction, regions=self.regions, **kw
         )
-        return solve_foothold_problem(
+        check_solver(fs)
+        return _solve_foothold_problem(
             problem,
             self.backend.solver,
-            force_solver=fs,
-            qp=self._regions_warm if self._regions_warm is not None else self.backend.raw,
-            force_qp=_force_backend(self._forces, fs),
+            fs,
+            self._regions_warm if self._regions_warm is not None else self.backend.raw,
+            _force_backend(self._forces, fs),
+            self.memo,
+            t_start,
         )
 
 
