@@ -653,7 +653,9 @@ def _foothold(
             **common,
         )
     ctx, pending = _build(pb, qp_solve, force_solver, origin, nominal, timing, feet_mu)
-    ctx.force_qp = force_qp
+    # the candidates' contact-force QPs share one shape (every foot in contact): each starts
+    # from the multipliers of the one before (within this call: the same input, the same run)
+    ctx.force_qp = StackedWarmStart() if force_qp is None else force_qp
     ctx.direct, ctx.warm = direct
     candidates = _verify(ctx, _ranked_optima(ctx, pending))
     if candidates:
@@ -968,7 +970,7 @@ def _screen(
     ey = np.maximum(np.maximum(boxes[:, 2] - hy, 0.0), hy - boxes[:, 3])
     far = np.hypot(ex, ey) > reach_r
     for k in np.flatnonzero(far).tolist():
-        attempts[k] = FootholdAttempt(k, "reach", _EMPTY2, np.zeros((0, 2)))
+        attempts[k] = _attempt(k, "reach", np.zeros((0, 2)))
     ks = np.flatnonzero(~far)
     if not ks.size:
         return attempts, pending  # type: ignore[return-value]
@@ -1030,14 +1032,37 @@ def _screen(
     lb -= 1e-9 * (1.0 + np.abs(lb))
     keep = (~(cut | miss)).tolist()
     lbl = lb.tolist()
+    polys = [bands[b_][0] for b_ in band_l]
     for n_, k in enumerate(ks.tolist()):
-        poly = bands[band_l[n_]][0]
         if keep[n_]:
-            attempts[k] = FootholdAttempt(k, "skipped", _EMPTY2, poly)
+            attempts[k] = _attempt(k, "skipped", polys[n_])
             pending.append((lbl[n_], k))
         else:
-            attempts[k] = FootholdAttempt(k, "reach", _EMPTY2, poly)
+            attempts[k] = _attempt(k, "reach", polys[n_])
     return attempts, pending  # type: ignore[return-value]
+
+
+#: The fields of an attempt not examined after its reach polygon (see :func:`_attempt`).
+_ATTEMPT_DEFAULTS = {
+    "position": _NAN3,
+    "progress": math.nan,
+    "objective": math.nan,
+    "problem": None,
+    "solution": None,
+    "message": "",
+}
+
+
+def _attempt(k: int, stage: str, reach: np.ndarray) -> FootholdAttempt:
+    """``FootholdAttempt(k, stage, _EMPTY2, reach)`` without the dataclass ``__init__``."""
+    a = object.__new__(FootholdAttempt)
+    d = a.__dict__
+    d["region_index"] = k
+    d["stage"] = stage
+    d["feasible_polygon"] = _EMPTY2
+    d["reach_polygon"] = reach
+    d.update(_ATTEMPT_DEFAULTS)
+    return a
 
 
 def _rank(items: list[tuple[float, int]], tol: float = 1e-6) -> list[tuple[float, int]]:

@@ -222,6 +222,8 @@ class RegionMap:
         self._acceptable: dict[tuple[int, int], np.ndarray] = {}
         self._regions: list[Region] = []
         self._arrays: RegionArrays | None = None
+        #: regions and bounding boxes of each block span queried (blocks never change)
+        self._spans: dict[tuple[int, int, int, int], tuple[list[Region], np.ndarray]] = {}
 
     # ------------------------------------------------------------------ cells
     def _slope_grid(self) -> np.ndarray:
@@ -421,14 +423,25 @@ class RegionMap:
         if c_lo > c_hi or r_lo > r_hi:
             return []
         bc = self.block_cells
-        found: list[Region] = []
-        for bi in range(r_lo // bc, r_hi // bc + 1):
-            for bj in range(c_lo // bc, c_hi // bc + 1):
-                for reg in self._block(bi, bj):
-                    x0, x1, y0, y1 = reg.bbox
-                    if x1 >= xmin and x0 <= xmax and y1 >= ymin and y0 <= ymax:
-                        found.append(reg)
-        return found
+        span = (r_lo // bc, r_hi // bc, c_lo // bc, c_hi // bc)
+        hit = self._spans.get(span)
+        if hit is None:  # the regions of these blocks, in block order, and their boxes
+            regs = [
+                reg
+                for bi in range(span[0], span[1] + 1)
+                for bj in range(span[2], span[3] + 1)
+                for reg in self._block(bi, bj)
+            ]
+            boxes = np.array([reg.bbox for reg in regs], dtype=float).reshape(-1, 4)
+            hit = self._spans[span] = (regs, boxes)
+        regs, boxes = hit
+        keep = (
+            (boxes[:, 1] >= xmin)
+            & (boxes[:, 0] <= xmax)
+            & (boxes[:, 3] >= ymin)
+            & (boxes[:, 2] <= ymax)
+        )
+        return [regs[k] for k in np.flatnonzero(keep).tolist()]
 
     def regions_near(self, center: np.ndarray, radius: float) -> list[Region]:
         """Regions whose bounding box overlaps the square of half side ``radius`` [m]."""

@@ -167,6 +167,7 @@ class _RobotIds:
         self.weight = robot.mass * float(np.linalg.norm(robot.model.gravity.linear))
         self._legs: dict[tuple[int, ...], tuple[np.ndarray, ...]] = {}
         self._gather: dict[tuple[int, ...], tuple] = {}
+        self._scales: dict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = {}
         # columns of the joints supporting each foot frame (the base and that leg's joints)
         model = robot.model
         self.support = np.zeros((_N_LEGS, model.nv))
@@ -220,6 +221,23 @@ class _RobotIds:
             m = pos.shape[0]
             hit = ([self.foot_frame[i] for i in legs], m, index, flat[:, :m], flat[:, m:])
             self._gather[legs] = hit
+        return hit
+
+    def scales(self, k: int, min_normal: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(f0 / limit)[:, None]`` of the torque rows and the min-normal bounds of ``k`` feet.
+
+        The same numbers as computing them per solve (``f0 = weight / k``); read-only, kept
+        per ``(k, min_normal)``.
+        """
+        key = (k, min_normal)
+        hit = self._scales.get(key)
+        if hit is None:
+            f0 = self.weight / k
+            scale = (f0 * self.inv_lim)[:, None]
+            h_norm = np.full(k, -min_normal / f0)
+            scale.flags.writeable = False
+            h_norm.flags.writeable = False
+            hit = self._scales[key] = (scale, h_norm)
         return hit
 
     @classmethod
@@ -382,16 +400,17 @@ class _ForceQP:
         self.rows = ids.rows
         self.lim = ids.lim
         self.inv_lim = ids.inv_lim
+        scale, h_norm = ids.scales(k, min_normal)
         # utilisation u = a - B x over the non-base rows (6..nv-1)
         self.a = g[6:] * ids.inv_lim
-        self.B = jw[6:] * (f0 * ids.inv_lim)[:, None]
+        self.B = jw[6:] * scale
         # equilibrium (base rows), scaled by the weight
         self.A_eq = jt[:6] * (f0 / ids.weight)
         self.b_eq = g[:6] / ids.weight
         # friction pyramids and minimum normal force
         sel = list(legs)
         self.G_fric, self.G_norm = _friction_rows(stance.normals[sel], mu[sel], facets)
-        self.h_norm = np.full(k, -min_normal / f0)
+        self.h_norm = h_norm
         self.reg = float(regularization)
 
     @property
