@@ -144,7 +144,7 @@ def convex_hull_points(points: np.ndarray) -> list[tuple[float, float]]:
 
 def _hull(p: np.ndarray) -> list[tuple[float, float]]:
     """:func:`convex_hull` of ``(n, 2)`` points (n >= 1) as a list of plain-float tuples."""
-    pts = sorted(set(map(tuple, np.round(p, 12).tolist())))  # plain floats: fast arithmetic
+    pts = sorted(set(map(tuple, p.round(12).tolist())))  # plain floats: fast arithmetic
     if len(pts) <= 2:
         return pts
 

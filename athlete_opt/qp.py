@@ -525,6 +525,11 @@ class StackedWarmStart:
         self._by_shape[key] = np.array(lam, dtype=float)
 
 
+#: ``a.max()`` / ``a.all()`` of a 1-D array without numpy's Python-level method wrappers.
+_MAX = np.maximum.reduce
+_ALL = np.logical_and.reduce
+
+
 def solve_stacked(
     solver: str,
     P: np.ndarray,
@@ -612,12 +617,12 @@ def solve_stacked(
     except Exception:  # noqa: BLE001 - the caller's full path reports the backend's error
         return None
     sol.found = True
-    if not np.isfinite(x).all():
+    if not _ALL(np.isfinite(x)):
         return None
     r = M @ x - bound
-    viol = float(r[:n_ineq].max()) if n_ineq else 0.0
+    viol = float(_MAX(r[:n_ineq])) if n_ineq else 0.0
     if m > n_ineq:
-        viol = max(viol, float(np.abs(r[n_ineq:]).max()))
+        viol = max(viol, float(_MAX(np.abs(r[n_ineq:]))))
     if viol > feasibility_tol:
         return None
     if warm is not None and lam is not None:

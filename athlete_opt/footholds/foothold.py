@@ -1006,7 +1006,7 @@ def _screen(
     ab = a_all[band]
     dots = ab[:, :, 0:1] * verts[:, None, :, 0] + ab[:, :, 1:2] * verts[:, None, :, 1]
     outside = dots - b_all[band][:, :, None] > 1e-12
-    cut = outside.all(axis=2).any(axis=1)
+    cut = np.logical_or.reduce(np.logical_and.reduce(outside, axis=2), axis=1)
     bx, rb = boxes[ks], rboxes[band]
     miss = (
         (bx[:, 1] < rb[:, 0])
@@ -1021,7 +1021,7 @@ def _screen(
     bx0, bx1 = np.maximum(bx[:, 0], rb[:, 0]), np.minimum(bx[:, 1], rb[:, 1])
     by0, by1 = np.maximum(bx[:, 2], rb[:, 2]), np.minimum(bx[:, 3], rb[:, 3])
     lin_box = -((dx * (bx1 if dx > 0.0 else bx0)) + dy * (by1 if dy > 0.0 else by0))
-    lin_poly = -(verts[:, :, 0] * dx + verts[:, :, 1] * dy).max(axis=1)
+    lin_poly = -np.maximum.reduce(verts[:, :, 0] * dx + verts[:, :, 1] * dy, axis=1)
     qx = np.maximum(np.maximum(bx0 - nx, 0.0), nx - bx1)
     qy = np.maximum(np.maximum(by0 - ny, 0.0), ny - by1)
     planes = arrays.plane[idx[ks]]

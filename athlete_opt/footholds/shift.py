@@ -47,7 +47,7 @@ import pinocchio as pin
 from qpsolvers import Problem, Solution
 
 from athlete_opt.errors import InvalidInput, Unreachable
-from athlete_opt.footholds.problem import DEFAULT_LIFT_HEIGHT, ShiftProblem
+from athlete_opt.footholds.problem import DEFAULT_LIFT_HEIGHT, ShiftProblem, StanceMemo
 from athlete_opt.footholds.reach import reach_range_halfspaces
 from athlete_opt.geometry import convex_hull, halfspaces
 from athlete_opt.qp import QPOutcome, check_solver, confirmed
@@ -265,13 +265,30 @@ def _build(
     pull: float,
     pull_z: float,
     reach_margin: float,
+    memo: StanceMemo | None = None,
 ) -> tuple[Problem | None, ShiftLinearization, str]:
-    """The shift QP linearized at ``about``; (problem or None, data, why None)."""
+    """The shift QP linearized at ``about``; (problem or None, data, why None).
+
+    ``memo`` (a warm solver's): the linearization and the ground under the chassis, which
+    depend only on the stance object and these settings, are looked up there.
+    """
     others = tuple(j for j in stance.contact_legs if j != lift_leg)
     poly = convex_hull(stance.feet[list(others), :2])
-    com, jac = _linearize(robot, stance, lift_leg, lift_height, about)
     radius, half = _chassis_shape(robot)
-    ground = _ground_under(terrain, stance.chassis.translation[:2], radius + max_shift)
+    if memo is None:
+        com, jac = _linearize(robot, stance, lift_leg, lift_height, about)
+        ground = _ground_under(terrain, stance.chassis.translation[:2], radius + max_shift)
+    else:
+        com, jac = memo.get(
+            stance,
+            ("shift.linearize", lift_leg, lift_height, about.tobytes()),
+            lambda: _linearize(robot, stance, lift_leg, lift_height, about),
+        )
+        ground = memo.get(
+            stance,
+            ("shift.ground", id(terrain), radius + max_shift),
+            lambda: _ground_under(terrain, stance.chassis.translation[:2], radius + max_shift),
+        )
     dz_clear = ground + clearance - (stance.height - half)
     lo = max(-max_dz, about[2] - trust_dz, dz_clear)
     hi = min(max_dz, about[2] + trust_dz)
@@ -414,6 +431,7 @@ def _shift(
     force_solver: str,
     t_start: float,
     force_qp: QPSolve | None = None,
+    memo: StanceMemo | None = None,
 ) -> ShiftResult:
     """The solve of :func:`solve_shift_problem` (``pb`` already validated)."""
     check_solver(force_solver)
@@ -480,7 +498,9 @@ def _shift(
 
     def solve_at(about_v: np.ndarray, m: float, direction_v: np.ndarray):
         t0 = time.perf_counter()
-        prob, lin, why = _build(robot, stance, i, terrain, direction_v, m, about_v, **opts)
+        prob, lin, why = _build(
+            robot, stance, i, terrain, direction_v, m, about_v, **opts, memo=memo
+        )
         times["build"] += time.perf_counter() - t0
         if prob is None:
             return None, lin, prob, None, why
@@ -681,3 +701,16 @@ def solve_shift_problem(
         raise InvalidInput(f"problem must be a ShiftProblem, got {type(problem).__name__}")
     check_solver(solver)
     return _shift(problem, confirmed(solver, qp), force_solver or solver, t_start, force_qp)
+
+
+def _solve_problem(
+    problem: ShiftProblem,
+    solver: str,
+    force_solver: str | None,
+    qp: QPSolve | None,
+    force_qp: QPSolve | None,
+    memo: StanceMemo | None,
+    t_start: float,
+) -> ShiftResult:
+    """:func:`solve_shift_problem` (checked), with a warm solver's :class:`StanceMemo`."""
+    return _shift(problem, confirmed(solver, qp), force_solver or solver, t_start, force_qp, memo)

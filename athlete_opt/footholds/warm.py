@@ -31,7 +31,8 @@ from athlete_opt.footholds.foothold import FootholdResult, solve_foothold
 from athlete_opt.footholds.foothold import _solve_problem as _solve_foothold_problem
 from athlete_opt.footholds.problem import FootholdProblem, ShiftProblem, StanceMemo
 from athlete_opt.footholds.regions import RegionMap, acceptable_regions
-from athlete_opt.footholds.shift import ShiftResult, solve_shift, solve_shift_problem
+from athlete_opt.footholds.shift import ShiftResult, solve_shift
+from athlete_opt.footholds.shift import _solve_problem as _solve_shift_problem
 from athlete_opt.qp import (
     QPOutcome,
     StackedWarmStart,
@@ -402,6 +403,11 @@ class ShiftSolver:
         self.robot = robot
         self.terrain = terrain
         self.backend = _Backend(solver, 3, 0, 160, True)
+        # proxqp: the cold call's start at the daqp optimum beats the held proxsuite QP on the
+        # shift QPs (measured ~150 vs ~180 us); the other backends keep their warm start
+        self._qp = None if solver == "proxqp" else self.backend.raw
+        #: linearizations and the ground under the chassis per stance object and settings
+        self.memo = StanceMemo()
         self.defaults = defaults
         self._forces: dict[str, _ForceBackend | _StackedForces] = {}
 
@@ -409,15 +415,19 @@ class ShiftSolver:
         self, stance: Stance, lift_leg: int | str, direction: Any = None, **overrides: Any
     ) -> ShiftResult:
         """Same as :func:`solve_shift` (with this object's robot, terrain and defaults)."""
+        t_start = time.perf_counter()
         kw = self._bound.merged(overrides)
         fs = kw.pop("force_solver") or self.backend.solver
         problem = ShiftProblem(self.robot, stance, lift_leg, self.terrain, direction, **kw)
-        return solve_shift_problem(
+        check_solver(fs)
+        return _solve_shift_problem(
             problem,
             self.backend.solver,
-            force_solver=fs,
-            qp=self.backend.raw,
-            force_qp=_force_backend(self._forces, fs),
+            fs,
+            self._qp,
+            _force_backend(self._forces, fs),
+            self.memo,
+            t_start,
         )
 
 

@@ -378,7 +378,6 @@ class _ForceQP:
         # one kinematics pass: gravity, then every Jacobian, frame and wheel axis from it
         self.g = g = pin.computeGeneralizedGravity(model, data, q).copy()
         pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
         self.weight = ids.weight
         self.f0 = f0 = ids.weight / k
         # Foot Jacobians (translational, world-aligned) from the joint Jacobians in one pass:
@@ -387,8 +386,9 @@ class _ForceQP:
         # fork-fixed foot frame) the same expression is the brake lever a_w x (p - o_w).
         jj = data.J  # (6, nv) world-frame joint Jacobians
         frames, m, index, flat, flat_w = ids.gather(legs)
-        omf = data.oMf
-        pt = np.array([omf[f].translation for f in frames]).T  # (3, k)
+        # the foot frames only (bitwise what updateFramePlacements gives them, at half the cost)
+        place = pin.updateFramePlacement
+        pt = np.array([place(model, data, f).translation for f in frames]).T  # (3, k)
         vals = _point_jacobians(jj, pt, index)
         jt = np.zeros((nv, 3 * k))  # tau = g - jt f (only the supporting columns are non-zero)
         jt.flat[flat] = vals[:, :m]
@@ -497,7 +497,7 @@ class _ForceQP:
 
     def forces(self, x: np.ndarray) -> np.ndarray:
         f = np.zeros((_N_LEGS, 3))
-        f[list(self.legs)] = self.f0 * np.asarray(x[: 3 * self.k]).reshape(self.k, 3)
+        f[self.legs, :] = self.f0 * np.asarray(x[: 3 * self.k]).reshape(self.k, 3)
         return f
 
 
@@ -518,9 +518,10 @@ def _evaluate(
     full = built.g - built.jw @ fv
     wheel = full[built.wheel_v]
     util = np.zeros(robot.model.nv)
-    util[6:] = np.abs(full[6:]) * built.inv_lim
+    np.multiply(np.abs(full[6:]), built.inv_lim, out=util[6:])
     j = int(util.argmax())
-    return tau, wheel, util, float(util[j]), _joint_names(robot)[j], float(np.abs(tau[:6]).max())
+    res = float(np.maximum.reduce(np.abs(tau[:6])))
+    return tau, wheel, util, float(util[j]), _joint_names(robot)[j], res
 
 
 def contact_forces(

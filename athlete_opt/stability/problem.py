@@ -131,16 +131,15 @@ class ContactForceProblem:
         c = stance.contacts.tolist()
         legs = tuple(i for i in range(_N_LEGS) if c[i])
         if isinstance(mu, (float, int)) and not isinstance(mu, bool):
-            vals = [float(mu)] * len(legs)
+            ml = [float(mu)] * _N_LEGS
         elif isinstance(mu, np.ndarray) and mu.shape == (_N_LEGS,):
             ml = mu.tolist()
-            vals = [float(ml[i]) for i in legs]
         else:
             return cls(robot, stance, mu)
-        if stance.robot is not robot or not all(0.0 <= v <= MAX_MU for v in vals):
+        if stance.robot is not robot or not all(0.0 <= ml[i] <= MAX_MU for i in legs):
             return cls(robot, stance, mu)  # raises with the full message (NaN fails the test)
-        mus = np.full(_N_LEGS, np.nan)
-        mus[list(legs)] = vals
+        nan = math.nan
+        mus = np.array([float(ml[i]) if c[i] else nan for i in range(_N_LEGS)])
         mus.flags.writeable = False
         out = object.__new__(cls)
         d = out.__dict__
