@@ -39,6 +39,7 @@ confirmed by :func:`confirm_failure`).
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from collections.abc import Callable
@@ -134,15 +135,16 @@ def constraint_violation(problem: Problem, x: np.ndarray) -> float:
     x = np.asarray(x, dtype=float)
     v = 0.0
     G, A = problem.G, problem.A
+    # the maxima on plain floats (numpy's reductions of short vectors cost more)
     if G is not None and G.shape[0]:
-        v = max(v, float((G @ x - problem.h).max()))
+        v = max(v, max((G @ x - problem.h).tolist()))
     if A is not None and A.shape[0]:
-        v = max(v, float(np.abs(A @ x - problem.b).max()))
+        v = max(v, max(map(abs, (A @ x - problem.b).tolist())))
     if problem.lb is not None:
-        v = max(v, float((problem.lb - x).max()))
+        v = max(v, max((problem.lb - x).tolist()))
     if problem.ub is not None:
-        v = max(v, float((x - problem.ub).max()))
-    return v
+        v = max(v, max((x - problem.ub).tolist()))
+    return float(v)
 
 
 def _failure_status(solver: str, solution: Solution) -> tuple[Status, str]:
@@ -294,7 +296,7 @@ def _daqp_seed(
         )
     except Exception:  # noqa: BLE001 - no seed: the cold solve reports the backend's error
         return None
-    if exitflag <= 0 or not np.isfinite(x).all():
+    if exitflag <= 0 or not all(map(math.isfinite, x.tolist())):
         return None
     lam = info["lam"]
     return {"x": x, "y": lam[n_ineq:], "z": lam[:n_ineq], "lam": lam}
@@ -525,11 +527,6 @@ class StackedWarmStart:
         self._by_shape[key] = np.array(lam, dtype=float)
 
 
-#: ``a.max()`` / ``a.all()`` of a 1-D array without numpy's Python-level method wrappers.
-_MAX = np.maximum.reduce
-_ALL = np.logical_and.reduce
-
-
 def solve_stacked(
     solver: str,
     P: np.ndarray,
@@ -617,12 +614,15 @@ def solve_stacked(
     except Exception:  # noqa: BLE001 - the caller's full path reports the backend's error
         return None
     sol.found = True
-    if not _ALL(np.isfinite(x)):
+    # on plain floats: a numpy reduction of these short vectors costs more than the list
+    if not all(map(math.isfinite, x.tolist())):
         return None
-    r = M @ x - bound
-    viol = float(_MAX(r[:n_ineq])) if n_ineq else 0.0
+    r = M @ x
+    r -= bound
+    rl = r.tolist()
+    viol = max(rl[:n_ineq]) if n_ineq else 0.0
     if m > n_ineq:
-        viol = max(viol, float(_MAX(np.abs(r[n_ineq:]))))
+        viol = max(viol, max(map(abs, rl[n_ineq:])))
     if viol > feasibility_tol:
         return None
     if warm is not None and lam is not None:

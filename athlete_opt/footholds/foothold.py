@@ -774,10 +774,19 @@ def _examine(ctx: _Context, k: int) -> float | None:
     if out.status is not Status.OK:
         att.stage, att.message = "qp", out.message
         return None
-    x = np.asarray(out.solution.x, dtype=float)
-    att.position = x.copy()
-    att.progress = float(pb.direction @ (x[:2] - ctx.origin))
-    att.objective = float(0.5 * x @ rq.problem.P @ x + rq.problem.q @ x)
+    x = np.array(out.solution.x, dtype=float)
+    att.position = x
+    # progress and objective ((0.5 x) P x + q x) on plain floats: 3-vectors, where numpy's
+    # per-call cost dominates (the same sums, up to the last bit of their order)
+    xl = x.tolist()
+    dx, dy = pb.direction.tolist()
+    ox, oy = ctx.origin.tolist()
+    att.progress = dx * (xl[0] - ox) + dy * (xl[1] - oy)
+    half = [0.5 * v for v in xl]
+    rows = rq.problem.P.tolist()
+    quad = sum(sum(half[i] * rows[i][j] for i in range(3)) * xl[j] for j in range(3))
+    lin = sum(qv * v for qv, v in zip(rq.problem.q.tolist(), xl, strict=True))
+    att.objective = quad + lin
     att.stage = "unused"
     return att.objective
 

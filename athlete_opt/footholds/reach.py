@@ -372,8 +372,8 @@ class ReachMemo:
                 self.robot, self.leg, self.chassis, z_lo, z_hi, self.margin
             )
             if poly.shape[0]:
-                lo, hi = poly.min(axis=0).tolist(), poly.max(axis=0).tolist()
-                box = (lo[0], hi[0], lo[1], hi[1])
+                xs, ys = poly.T.tolist()  # plain floats: the same extremes, no reductions
+                box = (min(xs), max(xs), min(ys), max(ys))
             else:
                 box = (math.inf, -math.inf, math.inf, -math.inf)
             hit = (poly, a, b, box)

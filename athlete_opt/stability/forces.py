@@ -339,6 +339,9 @@ def _pyramid(n: np.ndarray, mu: float, facets: int) -> np.ndarray:
 
 #: ``P, q`` of the min-max QP per (variables, regularization) (private: handed out as copies).
 _MIN_MAX_COST: dict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = {}
+#: Constant parts of the stacked min-max rows per ``(variables, friction rows, torque rows)``
+#: (private: handed out as copies).
+_STACKED_TEMPLATE: dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = {}
 #: Backends :func:`~athlete_opt.qp.solve_stacked` calls directly.
 _STACKED = frozenset(("daqp", "proxqp"))
 
@@ -477,17 +480,21 @@ class _ForceQP:
         nf = self.G_fric.shape[0]
         r0 = nf + self.k
         r1 = r0 + 2 * m
-        M = np.empty((r1 + 6, n + 1))
+        # the constant entries (the t column, the zero friction bounds) from a template of
+        # this shape, then the blocks of this stance written in place
+        tkey = (n, nf, m)
+        tmpl = _STACKED_TEMPLATE.get(tkey)
+        if tmpl is None:
+            t_m = np.zeros((r1 + 6, n + 1))
+            t_m[r0:r1, n] = -1.0
+            tmpl = _STACKED_TEMPLATE[tkey] = (t_m, np.zeros(r1 + 6))
+        M = tmpl[0].copy()
         M[:nf, :n] = self.G_fric
         M[nf:r0, :n] = self.G_norm
-        M[:r0, n] = 0.0
         np.negative(self.B, out=M[r0 : r0 + m, :n])
         M[r0 + m : r1, :n] = self.B
-        M[r0:r1, n] = -1.0
         M[r1:, :n] = self.A_eq
-        M[r1:, n] = 0.0
-        bound = np.empty(r1 + 6)
-        bound[:nf] = 0.0
+        bound = tmpl[1].copy()
         bound[nf:r0] = self.h_norm
         np.negative(self.a, out=bound[r0 : r0 + m])
         bound[r0 + m : r1] = self.a
@@ -520,7 +527,7 @@ def _evaluate(
     util = np.zeros(robot.model.nv)
     np.multiply(np.abs(full[6:]), built.inv_lim, out=util[6:])
     j = int(util.argmax())
-    res = float(np.maximum.reduce(np.abs(tau[:6])))
+    res = float(max(map(abs, tau[:6].tolist())))
     return tau, wheel, util, float(util[j]), _joint_names(robot)[j], res
 
 
