@@ -198,3 +198,159 @@ def test_region_arrays_hold_each_regions_data():
     assert not arr.bbox.flags.writeable
     rmap.regions_near((-3.0, 2.0), 1.0)  # more regions: the arrays follow
     assert rmap.arrays().count == len(rmap.regions)
+
+
+# ------------------------------------------------------------------ issue 14, second round
+
+
+def _force_qp_rows(robot, stance, terrain):
+    """The stacked min-max rows of a stance's contact-force QP (as the direct path builds)."""
+    from athlete_opt.stability.forces import _ForceQP
+
+    pb = ContactForceProblem(robot, stance, terrain=terrain)
+    built = _ForceQP(
+        robot, stance, pb.config, pb.legs, pb.mus, pb.min_normal, pb.facets, pb.regularization
+    )
+    return built.min_max_stacked()
+
+
+@pytest.mark.parametrize("tname", sorted(TERRAINS))
+def test_proxqp_started_at_the_daqp_optimum_gives_the_cold_proxqp_answer(robot, tname):
+    import athlete_opt.qp as aoqp
+
+    terrain = TERRAINS[tname]
+    st = robot.nominal_stance(POSES[1], terrain)
+    fh = ao.footholds.solve_foothold(robot, st, 0, terrain, D, solver="daqp", p=1000)
+    problems = fh.problems[:6]
+    stances = [st, st.lifted(0), st.lifted(3)]
+    assert problems
+    seeded = [aoqp.solve_qp_problem(p, "proxqp") for p in problems]
+    forces_seeded = [
+        aoqp.solve_stacked("proxqp", *_force_qp_rows(robot, s, terrain)) for s in stances
+    ]
+    old = aoqp.SEED_PROXQP
+    aoqp.SEED_PROXQP = False
+    try:
+        cold = [aoqp.solve_qp_problem(p, "proxqp") for p in problems]
+        forces_cold = [
+            aoqp.solve_stacked("proxqp", *_force_qp_rows(robot, s, terrain)) for s in stances
+        ]
+    finally:
+        aoqp.SEED_PROXQP = old
+    for a, b, p in zip(seeded, cold, problems, strict=True):
+        assert a.status is b.status
+        if b.status is ao.Status.OK:
+            np.testing.assert_allclose(a.solution.x, b.solution.x, atol=1e-7)
+            assert aoqp.constraint_violation(p, a.solution.x) <= 1e-7
+    for a, b in zip(forces_seeded, forces_cold, strict=True):
+        assert a is not None and b is not None
+        np.testing.assert_allclose(a.x, b.x, atol=1e-7)
+    # a proxqp result, not daqp's: proxqp's own info record comes back
+    assert "info" in forces_seeded[0].extras
+
+
+def test_seeded_proxqp_still_reports_an_infeasible_qp():
+    import qpsolvers
+
+    from athlete_opt.qp import solve_qp_problem
+
+    bad = qpsolvers.Problem(
+        np.eye(2),
+        np.zeros(2),
+        np.array([[1.0, 0.0], [-1.0, 0.0]]),
+        np.array([-1.0, -1.0]),
+        np.array([[0.0, 1.0]]),
+        np.array([0.5]),
+    )
+    out = solve_qp_problem(bad, "proxqp")
+    assert out.status in (ao.Status.INFEASIBLE, ao.Status.ITERATION_LIMIT)
+    assert not out.solution.found
+
+
+def test_warm_started_daqp_gives_the_cold_optima(robot):
+    from athlete_opt.qp import StackedWarmStart, solve_stacked
+
+    terrain = TERRAINS["angle"]
+    warm = StackedWarmStart()
+    for pose in POSES:
+        st = robot.nominal_stance(pose, terrain)
+        for s in (st, st.lifted(1), st.lifted(4)):
+            rows = _force_qp_rows(robot, s, terrain)
+            cold = solve_stacked("daqp", *rows)
+            hot = solve_stacked("daqp", *rows, warm=warm)
+            np.testing.assert_allclose(hot.x, cold.x, atol=1e-8)
+            # the optimum satisfies the rows (checked here, not by the solver)
+            _, _, M, bound, n_ineq = rows
+            r = M @ hot.x - bound
+            assert r[:n_ineq].max() <= 1e-8 and np.abs(r[n_ineq:]).max() <= 1e-8
+    assert warm.solves == 9 and warm.warm >= 7  # two shapes: 5 and 6 feet in contact
+
+
+def test_grouped_clipping_is_successive_clipping():
+    from athlete_opt.footholds.reach import clip_polygon, clip_polygon_groups
+
+    rng = np.random.default_rng(21)
+    for _ in range(300):
+        ang = np.sort(rng.uniform(0, 2 * np.pi, int(rng.integers(3, 9))))
+        poly = np.c_[np.cos(ang), np.sin(ang)] * rng.uniform(0.5, 2.0)
+        groups = []
+        for _ in range(int(rng.integers(1, 4))):
+            k = int(rng.integers(0, 5))
+            a = rng.normal(size=(k, 2))
+            groups.append((a, rng.uniform(-0.5, 1.5, k)))
+        want, stage = poly, -1
+        for g, (a, b) in enumerate(groups):
+            want = clip_polygon(want, a, b)
+            if want.shape[0] < 3:
+                stage = g
+                break
+        got, cut = clip_polygon_groups(poly, groups)
+        assert cut == stage
+        np.testing.assert_array_equal(got, want if stage < 0 else np.zeros((0, 2)))
+
+
+def test_region_lookup_is_the_brute_force_box_test():
+    rmap = ao.footholds.acceptable_regions(TERRAINS["up"])
+    rmap.compute_all()
+    rng = np.random.default_rng(4)
+    for _ in range(40):
+        c = rng.uniform(-1.0, 5.0, 2)
+        r = float(rng.uniform(0.2, 2.0))
+        got = [g.index for g in rmap.regions_near(c, r)]
+        want = [
+            g.index
+            for g in rmap.regions
+            if g.bbox[1] >= c[0] - r
+            and g.bbox[0] <= c[0] + r
+            and g.bbox[3] >= c[1] - r
+            and g.bbox[2] <= c[1] + r
+        ]
+        assert sorted(got) == sorted(want) and len(set(got)) == len(got)
+
+
+@pytest.mark.parametrize("solver", ["proxqp", "daqp"])
+def test_warm_solver_memo_reuses_only_the_same_stance_object(robot, solver):
+    terrain = TERRAINS["up"]
+    fs = ao.footholds.FootholdSolver(robot, terrain, solver=solver)
+    ss = ao.footholds.ShiftSolver(robot, terrain, solver=solver)
+    st = robot.nominal_stance(POSES[2], terrain)
+    twin = robot.nominal_stance(POSES[2], terrain)  # equal, but another object
+    first = fs.solve(st, 0, D)
+    assert fs.memo.hits == 0 and fs.memo.misses == 1
+    again = fs.solve(st, 0, D, margin=0.05)  # same stance and leg: the swing check is reused
+    assert fs.memo.hits == 1
+    fs.solve(twin, 0, D)
+    assert fs.memo.misses == 2
+    for res, margin in ((first, 0.1), (again, 0.05)):
+        cold = ao.footholds.solve_foothold(robot, st, 0, terrain, D, margin=margin, solver=solver)
+        assert res.status is cold.status
+        assert res.swing_margin == pytest.approx(cold.swing_margin, abs=1e-12)
+        for a, b in zip(res.candidates, cold.candidates, strict=True):
+            np.testing.assert_allclose(a.position, b.position, atol=1e-6)
+    a = ss.solve(st, 0, D)
+    b = ss.solve(st, 0, D, margin=0.12)
+    assert ss.memo.hits >= 1
+    for res, margin in ((a, 0.1), (b, 0.12)):
+        cold = ao.footholds.solve_shift(robot, st, 0, terrain, D, margin=margin, solver=solver)
+        assert res.status is cold.status
+        np.testing.assert_allclose(res.shift, cold.shift, atol=1e-5)

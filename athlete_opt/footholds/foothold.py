@@ -999,16 +999,18 @@ def _screen(
             hits[(z_lo, z_hi)] = b_
         band_l.append(b_)
     band = np.array(band_l, dtype=np.intp)
-    rmax = max(h[1].shape[0] for h in bands)
-    a_all = np.zeros((len(bands), rmax, 2))
-    b_all = np.ones((len(bands), rmax))  # padding rows 0 x <= 1 cut nothing
-    rboxes = np.empty((len(bands), 4))
-    empty = np.empty(len(bands), dtype=bool)
-    for n_, (poly, a, b, rbox) in enumerate(bands):
-        a_all[n_, : a.shape[0]] = a
-        b_all[n_, : b.shape[0]] = b
-        rboxes[n_] = rbox
-        empty[n_] = poly.shape[0] < 3
+    counts = [h[1].shape[0] for h in bands]
+    rmax = max(counts)
+    nb = len(bands)
+    a_all = np.zeros((nb, rmax, 2))
+    b_all = np.ones((nb, rmax))  # padding rows 0 x <= 1 cut nothing
+    # every band's rows in one scatter (flat row indices band * rmax + row)
+    rows_at = [n_ * rmax + r for n_, c in enumerate(counts) for r in range(c)]
+    if rows_at:
+        a_all.reshape(-1, 2)[rows_at] = np.concatenate([h[1] for h in bands])
+        b_all.reshape(-1)[rows_at] = np.concatenate([h[2] for h in bands])
+    rboxes = np.array([h[3] for h in bands], dtype=float)
+    empty = np.array([h[0].shape[0] < 3 for h in bands])
     verts = arrays.vertices[idx[ks]]  # (k, M, 2), padded with a repeated vertex
     # every vertex outside one half-plane of the band's reach polygon
     # (a . v on plain products: bitwise einsum("krj,kmj->krm"), at a third of its cost)
