@@ -7,9 +7,10 @@ three stances on a 10 deg ramp. For every backend:
 - ``cold``: the functional API (``solve_foothold`` / ``solve_shift``): a new
   ``qpsolvers.Problem`` solved from scratch for every QP (the region and reach caches are warm:
   the one-off terrain decomposition is reported separately as ``first_call_ms``);
-- ``warm``: ``FootholdSolver`` / ``ShiftSolver`` reused over the set (proxqp: one held
-  ``proxqp.dense.QP`` updated between solves; other backends: the previous primal solution as
-  ``initvals``).
+- ``warm``: ``FootholdSolver`` / ``ShiftSolver`` reused over the set (daqp / proxqp: the
+  direct paths with daqp warm-started per QP shape, and the solver's memo of the swing checks
+  and shift linearizations per stance object, which the second pass over the set hits; other
+  backends: the previous primal solution as ``initvals``).
 
 Figures: median and p90 of the wall time per call (``total``) and of the summed QP backend time
 (``qp``) [ms]; the largest deviation of any candidate position / shift from the ``daqp``

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -71,10 +71,27 @@ def clip_polygon(poly: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e
         order = cut.tolist()
     else:
         order = range(len(rows))
-    # Sutherland-Hodgman on plain floats (the polygons have a handful of vertices): a
-    # half-plane that keeps every vertex is skipped, one that keeps none empties the polygon
-    # (a clipped polygon lies inside the original, so this is the same as testing the original
-    # vertices first)
+    clipped = _clip_list(pts, rows, offs, order, tol)
+    if clipped is None:
+        return np.zeros((0, 2))
+    if len(clipped) * len(rows) <= _SMALL_CLIP:
+        return _dedupe_small(clipped)
+    return _dedupe(np.array(clipped))
+
+
+def _clip_list(
+    pts: list[list[float]],
+    rows: list[list[float]],
+    offs: list[float],
+    order: Iterable[int],
+    tol: float,
+) -> list[list[float]] | None:
+    """Sutherland-Hodgman of a vertex list by the half-planes ``order`` (None: emptied).
+
+    On plain floats (the polygons have a handful of vertices): a half-plane that keeps every
+    vertex is skipped, one that keeps none empties the polygon (a clipped polygon lies inside
+    the original, so this is the same as testing the original vertices first).
+    """
     for r in order:
         ax, ay = rows[r]
         br = offs[r]
@@ -82,7 +99,7 @@ def clip_polygon(poly: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e
         if min(s) >= -tol:
             continue
         if max(s) < -tol:
-            return np.zeros((0, 2))
+            return None
         keep = [v >= -tol for v in s]
         m = len(pts)
         nxt = []
@@ -96,9 +113,9 @@ def clip_polygon(poly: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e
                 qx, qy = pts[k1]
                 nxt.append([px + t * (qx - px), py + t * (qy - py)])
         if len(nxt) < 3:
-            return np.zeros((0, 2))
+            return None
         pts = nxt
-    return _dedupe_small(pts) if len(pts) * len(rows) <= _SMALL_CLIP else _dedupe(np.array(pts))
+    return pts
 
 
 def clip_polygon_groups(
@@ -124,38 +141,17 @@ def clip_polygon_groups(
                 return out, g
             pts = out.tolist()
             continue
-        offs = b.tolist()
-        for r in range(len(rows)):
-            ax, ay = rows[r]
-            br = offs[r]
-            s = [br - (ax * x + ay * y) for x, y in pts]
-            if min(s) >= -tol:
-                continue
-            if max(s) < -tol:
-                return np.zeros((0, 2)), g
-            keep = [v >= -tol for v in s]
-            m = len(pts)
-            nxt = []
-            for k in range(m):
-                k1 = k + 1 if k + 1 < m else 0
-                if keep[k]:
-                    nxt.append(pts[k])
-                if keep[k] != keep[k1]:
-                    t = s[k] / (s[k] - s[k1])
-                    px, py = pts[k]
-                    qx, qy = pts[k1]
-                    nxt.append([px + t * (qx - px), py + t * (qy - py)])
-            if len(nxt) < 3:
-                return np.zeros((0, 2)), g
-            pts = nxt
-        pts = _dedupe_list(pts)
+        clipped = _clip_list(pts, rows, b.tolist(), range(len(rows)), tol)
+        if clipped is None:
+            return np.zeros((0, 2)), g
+        pts = _dedupe_list(clipped)
         if len(pts) < 3:
             return np.zeros((0, 2)), g
     return np.array(pts, dtype=float), -1
 
 
 def _dedupe_list(pts: list[list[float]]) -> list[list[float]]:
-    """The vertices :func:`_dedupe_small` keeps, as a list."""
+    """The vertices of a list without duplicate consecutive ones (within 1e-12 m)."""
     m = len(pts)
     keep = []
     for k in range(m):
@@ -169,14 +165,7 @@ def _dedupe_list(pts: list[list[float]]) -> list[list[float]]:
 
 def _dedupe_small(pts: list[list[float]]) -> np.ndarray:
     """:func:`_dedupe` of a short vertex list of plain floats (same test, no numpy calls)."""
-    m = len(pts)
-    keep = []
-    for k in range(m):
-        px, py = pts[k]
-        qx, qy = pts[k + 1] if k + 1 < m else pts[0]
-        dx, dy = px - qx, py - qy
-        if math.sqrt(dx * dx + dy * dy) > 1e-12:
-            keep.append(pts[k])
+    keep = _dedupe_list(pts)
     return np.array(keep, dtype=float) if len(keep) >= 3 else np.zeros((0, 2))
 
 

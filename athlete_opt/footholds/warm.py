@@ -10,10 +10,23 @@ met by the old multipliers; only the duality-gap test (``check_duality_gap=True`
 violated complementarity, so it is switched on here. Problems with fewer inequality rows are
 padded with inactive rows ``0 x <= 1``; a problem with more rows re-creates the QP bigger.
 
-:class:`FootholdSolver` and :class:`ShiftSolver` bind a robot, a terrain and defaults, and
-route every QP of :func:`solve_foothold` / :func:`solve_shift` through a held QP (backend
-``"proxqp"``) or, for the other backends, through qpsolvers with the previous primal solution
-as ``initvals``. Answers equal the functional API's within the solver tolerance.
+:class:`FootholdSolver` and :class:`ShiftSolver` bind a robot, a terrain and defaults and
+keep what carries over between calls:
+
+- daqp / proxqp: the region and contact-force QPs take the cold call's direct path, with daqp
+  started from the multipliers of the last QP of the same shape
+  (:class:`~athlete_opt.qp.StackedWarmStart`: 1-7 active-set iterations instead of 57-65 on
+  the contact-force QPs) and proxqp started at that optimum; measured, a held proxsuite QP
+  was slower than that start (~470 vs ~130 us per region QP, ~180 vs ~150 us per shift QP),
+  so the held QP serves the other uses of :class:`HeldQP`; the shift QP of the daqp solver
+  keeps the previous primal solution as its start;
+- other backends: qpsolvers with the previous primal solution as ``initvals``;
+- a :class:`~athlete_opt.footholds.problem.StanceMemo` of what depends only on the stance
+  object and the settings: the swing check of a leg (lifted stance, its margin and contact
+  forces) and the shift's linearization and ground under the chassis, so a stance solved
+  again (for another direction, margin or ``p``) does not repeat them.
+
+Answers equal the functional API's within the solver tolerance.
 """
 
 from __future__ import annotations
