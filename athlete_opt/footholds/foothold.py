@@ -339,23 +339,14 @@ def _region_qp(
     if cut >= 0:
         return _RegionQP(None, poly, reach, stages[cut])
     # the rows [X; R; D; S] and the plane row, in one array (G and A are views of it)
-    n_x = a_x.shape[0]
-    rows = n_x + sum(a.shape[0] for a, _ in groups)
-    M = np.zeros((rows + 1, 3))
-    bound = np.empty(rows + 1)
-    M[:n_x, :2] = a_x
-    bound[:n_x] = b_x
-    r0 = n_x
-    for ra, rb in groups:
-        r1 = r0 + ra.shape[0]
-        M[r0:r1, :2] = ra
-        bound[r0:r1] = rb
-        r0 = r1
+    rows = a_x.shape[0] + sum(a.shape[0] for a, _ in groups)
     pa, pb, pc = region.plane.tolist()
+    M = np.zeros((rows + 1, 3))
+    M[:rows, :2] = np.concatenate([a_x, *(a for a, _ in groups)])
     M[rows, 0] = pa
     M[rows, 1] = pb
     M[rows, 2] = -1.0
-    bound[rows] = -pc
+    bound = np.concatenate([b_x, *(b for _, b in groups), [-pc]])
     P, q = _objective(direction, nominal, region, pull)
     problem = Problem(P, q, M[:rows], bound[:rows], M[rows:], bound[rows:])
     return _RegionQP(problem, poly, reach, "ok", M, bound)
