@@ -219,6 +219,10 @@ class _RobotIds:
             index = (cols, xyz, 3 + a_idx, 3 + b_idx, (b_idx, at[None, :]), (a_idx, at[None, :]))
             flat = cols * (3 * k) + 3 * at[None, :] + xyz
             m = pos.shape[0]
+            # the same gathers as flat indices into J^T (nv, 6) and the points (3, k)
+            flat_j = (cols * 6 + xyz, cols * 6 + 3 + a_idx, cols * 6 + 3 + b_idx)
+            flat_p = (b_idx * k + at[None, :], a_idx * k + at[None, :])
+            index = (*index, flat_j, flat_p)
             hit = ([self.foot_frame[i] for i in legs], m, index, flat[:, :m], flat[:, m:])
             self._gather[legs] = hit
         return hit
@@ -351,9 +355,12 @@ def _point_jacobians(jj: np.ndarray, pt: np.ndarray, gather: tuple) -> np.ndarra
 
     ``jj``: ``(6, nv)`` joint Jacobians (linear rows first); ``pt``: ``(3, k)`` points.
     """
-    cols, rv, ra, rb, pa, pb = gather
-    v = jj[rv, cols]
-    return v + (jj[ra, cols] * pt[pa] - jj[rb, cols] * pt[pb])
+    (iv, ia, ib), (ipa, ipb) = gather[6], gather[7]
+    # flat gathers from J^T (C-ordered: J is column-major) and the points: the same entries
+    # as jj[rv, cols], jj[ra, cols], pt[pa], ... at half the cost
+    jf = jj.T.reshape(-1)
+    pf = pt.reshape(-1)
+    return jf[iv] + (jf[ia] * pf[ipa] - jf[ib] * pf[ipb])
 
 
 class _ForceQP:
