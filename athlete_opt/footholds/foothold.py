@@ -813,15 +813,15 @@ def _verify(ctx: _Context, ranked: Iterator[int]) -> list[FootholdCandidate]:
     pb = ctx.pb
     timing = ctx.timing
     candidates: list[FootholdCandidate] = []
-    looked: dict[int, tuple[float, np.ndarray, float]] = {}  # k -> (z, normal, friction)
+    grid = None
     while len(candidates) < pb.p:
         t0 = time.perf_counter()
         other0 = timing.build + timing.solve
         k = next(ranked, None)  # may examine more regions (build and solve time)
         if k is not None:
-            if k not in looked:
-                _look_up(ctx, looked)
-            cand = _verify_one(ctx, k, *looked[k])
+            if grid is None:
+                grid = GridLookup(pb.terrain)  # bitwise Terrain.height_at / normal_at / ...
+            cand = _verify_one(ctx, k, *_look_up(ctx, k, grid))
             if cand is not None:
                 candidates.append(cand)
         timing.verify += time.perf_counter() - t0 - (timing.build + timing.solve - other0)
@@ -831,23 +831,21 @@ def _verify(ctx: _Context, ranked: Iterator[int]) -> list[FootholdCandidate]:
     return [candidates[n] for _, n in order_c]
 
 
-def _look_up(ctx: _Context, looked: dict[int, tuple[float, np.ndarray, float]]) -> None:
-    """Terrain height, normal and friction at every solved optimum not looked up yet, batched."""
+def _look_up(ctx: _Context, k: int, grid: GridLookup) -> tuple[float, np.ndarray, float]:
+    """Terrain height, normal and friction at region ``k``'s optimum (only where verified).
+
+    Each ranked optimum is verified at most once, so it is looked up once; the optima never
+    verified (the ranking stops at ``p`` candidates) are not looked up at all.
+    """
     pb = ctx.pb
-    ks = [
-        a.region_index for a in ctx.attempts if a.stage == "unused" and a.region_index not in looked
-    ]
-    grid = GridLookup(pb.terrain)  # bitwise Terrain.height_at / normal_at / friction_at
-    want_mu = pb.check_torque and pb.mu is None
-    for k in ks:
-        x, y = ctx.attempts[k].position[:2].tolist()
-        z = grid.height(x, y)
-        if math.isfinite(z):
-            nrm = np.array(grid.normal(x, y))
-            mu = grid.friction(x, y) if want_mu else math.nan
-        else:
-            nrm, mu = np.array([0.0, 0.0, 1.0]), math.nan
-        looked[k] = (z, nrm, mu)
+    x, y = ctx.attempts[k].position[:2].tolist()
+    z = grid.height(x, y)
+    if math.isfinite(z):
+        nrm = np.array(grid.normal(x, y))
+        mu = grid.friction(x, y) if pb.check_torque and pb.mu is None else math.nan
+    else:
+        nrm, mu = np.array([0.0, 0.0, 1.0]), math.nan
+    return z, nrm, mu
 
 
 def _verify_one(
@@ -975,21 +973,21 @@ def _screen(
     if not ks.size:
         return attempts, pending  # type: ignore[return-value]
     # reach polygon of each region's height band (memoized), as padded arrays per band
-    hits: dict[tuple[float, float], int] = {}
+    # (one memo lookup per distinct height range, not per region)
+    zk = arrays.z_key[idx[ks]]
+    uniq = np.unique(zk)
     band_of: dict[int, int] = {}
     bands: list[tuple] = []
-    band_l = []
-    for z_lo, z_hi in arrays.z_range[idx[ks]].tolist():
-        b_ = hits.get((z_lo, z_hi))
+    band_u = []
+    for u in uniq.tolist():
+        hit = memo.get(*arrays.z_ranges[u])
+        b_ = band_of.get(id(hit))
         if b_ is None:
-            hit = memo.get(z_lo, z_hi)
-            b_ = band_of.get(id(hit))
-            if b_ is None:
-                b_ = band_of[id(hit)] = len(bands)
-                bands.append(hit)
-            hits[(z_lo, z_hi)] = b_
-        band_l.append(b_)
-    band = np.array(band_l, dtype=np.intp)
+            b_ = band_of[id(hit)] = len(bands)
+            bands.append(hit)
+        band_u.append(b_)
+    band = np.array(band_u, dtype=np.intp)[np.searchsorted(uniq, zk)]
+    band_l = band.tolist()
     counts = [h[1].shape[0] for h in bands]
     rmax = max(counts)
     nb = len(bands)

@@ -485,6 +485,8 @@ class RegionArrays:
         plane: ``(N, 3)`` ``(a, b, c)`` of ``z = a x + b y + c``.
         vertices: ``(N, M, 2)`` polygon vertices [m], each padded to the largest count ``M``
             by repeating its first vertex (tests over all vertices and maxima are unchanged).
+        z_ranges: the distinct ``(z_lo, z_hi)`` of the regions, sorted; ``z_key``: ``(N,)``
+            each region's index in it.
     """
 
     def __init__(self, regions: list[Region]) -> None:
@@ -499,7 +501,12 @@ class RegionArrays:
             v = r.polygon
             self.vertices[k, : v.shape[0]] = v
             self.vertices[k, v.shape[0] :] = v[0]
-        for a in (self.bbox, self.z_range, self.plane, self.vertices):
+        # the distinct height ranges (what a reach polygon depends on) and each region's one
+        ranges = sorted(set(map(tuple, self.z_range.tolist())))
+        at = {zr: u for u, zr in enumerate(ranges)}
+        self.z_ranges = ranges
+        self.z_key = np.array([at[zr] for zr in map(tuple, self.z_range.tolist())], dtype=np.intp)
+        for a in (self.bbox, self.z_range, self.plane, self.vertices, self.z_key):
             a.flags.writeable = False
 
 

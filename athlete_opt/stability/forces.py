@@ -510,6 +510,8 @@ class _ForceQP:
         return hit[0].copy(), hit[1].copy(), M, bound, r1
 
     def forces(self, x: np.ndarray) -> np.ndarray:
+        if self.k == _N_LEGS:  # every foot: the same products, no scatter
+            return self.f0 * np.asarray(x[: 3 * _N_LEGS]).reshape(_N_LEGS, 3)
         f = np.zeros((_N_LEGS, 3))
         f[self.legs, :] = self.f0 * np.asarray(x[: 3 * self.k]).reshape(self.k, 3)
         return f

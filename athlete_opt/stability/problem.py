@@ -45,6 +45,10 @@ def feet_friction(stance: Stance, terrain: Terrain, mu: Any = None) -> Any:
     return GridLookup(terrain).frictions(stance.feet[:, :2])
 
 
+#: The feet in contact of each contact pattern (``stance.contacts`` as a tuple of bools).
+_LEGS_OF: dict[tuple[bool, ...], tuple[int, ...]] = {}
+
+
 @dataclass(frozen=True, eq=False)
 class ContactForceProblem:
     """The inputs of :func:`~athlete_opt.stability.contact_forces`, validated once.
@@ -129,7 +133,9 @@ class ContactForceProblem:
             mu: a number or ``(6,)`` per foot.
         """
         c = stance.contacts.tolist()
-        legs = tuple(i for i in range(_N_LEGS) if c[i])
+        legs = _LEGS_OF.get(tuple(c))
+        if legs is None:
+            legs = _LEGS_OF[tuple(c)] = tuple(i for i in range(_N_LEGS) if c[i])
         if isinstance(mu, (float, int)) and not isinstance(mu, bool):
             ml = [float(mu)] * _N_LEGS
         elif isinstance(mu, np.ndarray) and mu.shape == (_N_LEGS,):
