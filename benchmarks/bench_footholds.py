@@ -13,9 +13,11 @@ three stances on a 10 deg ramp. For every backend:
   backends: the previous primal solution as ``initvals``).
 
 Figures: median and p90 of the wall time per call (``total``) and of the summed QP backend time
-(``qp``) [ms]; the largest deviation of any candidate position / shift from the ``daqp``
-answers [m] against the stated tolerance; how many QP optima on the ledge survive the torque
-check.
+(``qp``) [ms]; ``warm_over_cold``: the median per-stance ratio of the warm solver's time to the
+cold call's, on the first pass (``fresh``: every stance new to the solver object) and on the
+second (``repeated``: the same stance objects again, where the stance memo applies); the
+largest deviation of any candidate position / shift from the ``daqp`` answers [m] against the
+stated tolerance; how many QP optima on the ledge survive the torque check.
 
 ``qp_ratio`` (issue 14): on ledges up, down and at an angle, each call of ``solve_foothold``,
 ``solve_shift`` and ``contact_forces`` against ONE solve of its own QP (``res.problem``) through
@@ -207,6 +209,7 @@ def main() -> None:
             k: {"total": [], "qp": []}
             for k in ("foothold_cold", "foothold_warm", "shift_cold", "shift_warm")
         }
+        split = {k: {"fresh": [], "repeated": []} for k in rec}
         ans = {"foothold": [], "shift": [], "status": []}
         for rep in range(REPEATS):
             for terrain, st in cases:
@@ -222,6 +225,8 @@ def main() -> None:
                 ):
                     rec[key]["total"].append(r.total_time)
                     rec[key]["qp"].append(r.solve_time)
+                    # pass 0: every stance new to the warm solvers; pass 1: seen before
+                    split[key]["fresh" if rep == 0 else "repeated"].append(r.total_time)
                 if rep == 0:
                     ans["status"].append(
                         [a.status.name, b.status.name, c.status.name, d.status.name]
@@ -233,6 +238,21 @@ def main() -> None:
                     ans["shift"].append([c.shift, d.shift])
         answers[solver] = ans
         per_backend[solver] = {k: {m: stats(v) for m, v in rec[k].items()} for k in rec}
+        # warm against cold on the same calls, stances new to the warm solver vs seen before:
+        # the median over the set of the per-stance ratio warm / cold (< 1: the warm one wins)
+        per_backend[solver]["warm_over_cold"] = {
+            f"{kind}_{when}": round(
+                float(
+                    np.median(
+                        np.asarray(split[f"{kind}_warm"][when])
+                        / np.asarray(split[f"{kind}_cold"][when])
+                    )
+                ),
+                3,
+            )
+            for kind in ("foothold", "shift")
+            for when in ("fresh", "repeated")
+        }
     # agreement with the reference backend
     ref = answers[REFERENCE]
     for solver in BACKENDS:

@@ -18,7 +18,7 @@ import pytest
 from scipy.spatial import ConvexHull
 
 import athlete_opt as ao
-from athlete_opt.errors import InvalidInput
+from athlete_opt.errors import InvalidInput, UnknownName
 from athlete_opt.footholds.reach import reach_polygon_range
 from athlete_opt.geometry import hull_signed_distance, se3_from_pose2
 from athlete_opt.stability import ContactForceProblem, contact_forces, solve_contact_forces
@@ -354,3 +354,72 @@ def test_warm_solver_memo_reuses_only_the_same_stance_object(robot, solver):
         cold = ao.footholds.solve_shift(robot, st, 0, terrain, D, margin=margin, solver=solver)
         assert res.status is cold.status
         np.testing.assert_allclose(res.shift, cold.shift, atol=1e-5)
+
+
+def test_with_stance_is_the_problem_built_from_scratch(robot, ledge):
+    """A problem's settings for another stance equal a full construction; new inputs checked."""
+    import dataclasses
+
+    from athlete_opt.footholds import FootholdProblem, ShiftProblem
+
+    st0 = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), ledge)
+    st1 = robot.nominal_stance(ao.Pose2(0.15, -0.05, 0.1), ledge)
+    cases = [
+        (
+            FootholdProblem(robot, st0, 0, ledge, (1.0, 0.0), p=2, margin=0.07),
+            FootholdProblem,
+            dict(p=2, margin=0.07),
+        ),
+        (
+            FootholdProblem(robot, st0, 0, ledge, (1.0, 0.0), nominal=(0.9, 0.1)),
+            FootholdProblem,
+            dict(nominal=(0.9, 0.1)),
+        ),
+        (
+            ShiftProblem(robot, st0, 0, ledge, (1.0, 0.0), margin=0.12),
+            ShiftProblem,
+            dict(margin=0.12),
+        ),
+    ]
+    for base, cls, kw in cases:
+        got = base.with_stance(st1, "leg3", (0.0, 2.0))
+        want = cls(robot, st1, "leg3", ledge, (0.0, 2.0), **kw)
+        for f in dataclasses.fields(want):
+            a, b = getattr(want, f.name), getattr(got, f.name)
+            if isinstance(a, np.ndarray):
+                assert np.array_equal(a, b), f.name
+            else:
+                assert a is b or a == b, f.name
+        # the nominal foothold follows the new stance unless the caller fixed it
+        if cls is FootholdProblem and "nominal" not in kw:
+            assert not np.array_equal(got.nominal, base.nominal)
+        with pytest.raises(InvalidInput):
+            base.with_stance(st1, 0, (0.0, 0.0))
+        with pytest.raises(InvalidInput):
+            base.with_stance("not a stance", 0, (1.0, 0.0))
+        with pytest.raises(UnknownName):
+            base.with_stance(st1, "leg9", (1.0, 0.0))
+
+
+def test_warm_solver_validates_each_override_set(robot, ledge):
+    """Overrides validated once per set still reject a bad value (a bool for a number)."""
+    fs = ao.footholds.FootholdSolver(robot, ledge, solver="daqp")
+    st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), ledge)
+    a = fs.solve(st, 0, (1.0, 0.0), margin=1)
+    assert a.status.name in {s.name for s in ao.Status}
+    with pytest.raises(InvalidInput):
+        fs.solve(st, 0, (1.0, 0.0), margin=True)
+    b = fs.solve(robot.nominal_stance(ao.Pose2(0.05, 0.0, 0.0), ledge), 0, (1.0, 0.0))
+    c = ao.footholds.solve_foothold(
+        robot,
+        robot.nominal_stance(ao.Pose2(0.05, 0.0, 0.0), ledge),
+        0,
+        ledge,
+        (1.0, 0.0),
+        solver="daqp",
+    )
+    assert b.status == c.status
+    assert len(b.candidates) == len(c.candidates)
+    for x, y in zip(b.candidates, c.candidates, strict=True):
+        assert np.max(np.abs(x.position - y.position)) <= 1e-6
+        assert abs(x.margin - y.margin) <= 1e-6

@@ -157,6 +157,7 @@ class FootholdProblem:
         if not isinstance(rmap, RegionMap) or rmap.terrain is not self.terrain:
             raise InvalidInput("regions must be a RegionMap built on the same terrain object")
         nominal = nominal_xy(self.robot, self.stance, leg, self.nominal)
+        default_nominal = self.nominal is None
         _set(
             self,
             leg=leg,
@@ -185,6 +186,37 @@ class FootholdProblem:
             ),
             nominal=_readonly(nominal),
         )
+        # the caller's nominal (None: the leg's hexagon place under each stance), for
+        # with_stance
+        object.__setattr__(self, "_nominal_arg", None if default_nominal else self.nominal)
+
+    def with_stance(self, stance: Stance, leg: int | str, direction: Any) -> FootholdProblem:
+        """The problem with these settings (validated once) for another stance, leg, direction.
+
+        Only the new inputs are checked (the stance, the leg, the direction) and the nominal
+        foothold is placed under the new stance when this problem's was the default: the same
+        problem as constructing it from scratch with these settings (for the warm solvers, which
+        solve many stances with one set of settings).
+
+        Raises:
+            InvalidInput: a bad stance or direction.
+            UnknownName: an unknown leg.
+        """
+        check_stance(self.robot, stance)
+        i = self.robot.leg_index(leg)
+        out = object.__new__(FootholdProblem)
+        d = out.__dict__
+        d.update(self.__dict__)
+        nominal = self._nominal_arg
+        d.update(
+            stance=stance,
+            leg=i,
+            direction=_readonly(unit_direction(direction)),
+            nominal=nominal_xy(self.robot, stance, i) if nominal is None else nominal,
+        )
+        if nominal is None:
+            d["nominal"] = _readonly(d["nominal"])
+        return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -258,6 +290,24 @@ class ShiftProblem:
                 at_most=MAX_WEIGHT,
             ),
         )
+
+    def with_stance(self, stance: Stance, lift_leg: int | str, direction: Any) -> ShiftProblem:
+        """The problem with these settings (validated once) for another stance, leg, direction.
+
+        Only the new inputs are checked: the same problem as constructing it from scratch
+        with these settings (see :meth:`FootholdProblem.with_stance`).
+
+        Raises:
+            InvalidInput: a bad stance or direction.
+            UnknownName: an unknown leg.
+        """
+        check_stance(self.robot, stance)
+        i = self.robot.leg_index(lift_leg)
+        d = np.zeros(2) if direction is None else unit_direction(direction)
+        out = object.__new__(ShiftProblem)
+        out.__dict__.update(self.__dict__)
+        out.__dict__.update(stance=stance, lift_leg=i, direction=_readonly(d))
+        return out
 
     @property
     def options(self) -> dict[str, float]:

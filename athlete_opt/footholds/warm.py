@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import inspect
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -351,6 +352,8 @@ class FootholdSolver:
         #: swing checks per stance object and settings (a stance solved again, for another
         #: direction, margin or ``p``, is not lifted and force-checked again)
         self.memo = StanceMemo()
+        #: a validated problem per set of overrides: the settings are checked once
+        self._problems: dict[tuple, FootholdProblem | ShiftProblem] = {}
         self.defaults = defaults
         self._forces: dict[str, _ForceBackend | _StackedForces] = {}
 
@@ -365,8 +368,15 @@ class FootholdSolver:
         t_start = time.perf_counter()
         kw = self._bound.merged(overrides)
         fs = kw.pop("force_solver") or self.backend.solver
-        problem = FootholdProblem(
-            self.robot, stance, leg, self.terrain, direction, regions=self.regions, **kw
+        problem = _settled(
+            self._problems,
+            overrides,
+            lambda: FootholdProblem(
+                self.robot, stance, leg, self.terrain, direction, regions=self.regions, **kw
+            ),
+            stance,
+            leg,
+            direction,
         )
         check_solver(fs)
         return _solve_foothold_problem(
@@ -421,6 +431,8 @@ class ShiftSolver:
         self._qp = None if solver == "proxqp" else self.backend.raw
         #: linearizations and the ground under the chassis per stance object and settings
         self.memo = StanceMemo()
+        #: a validated problem per set of overrides: the settings are checked once
+        self._problems: dict[tuple, FootholdProblem | ShiftProblem] = {}
         self.defaults = defaults
         self._forces: dict[str, _ForceBackend | _StackedForces] = {}
 
@@ -431,7 +443,14 @@ class ShiftSolver:
         t_start = time.perf_counter()
         kw = self._bound.merged(overrides)
         fs = kw.pop("force_solver") or self.backend.solver
-        problem = ShiftProblem(self.robot, stance, lift_leg, self.terrain, direction, **kw)
+        problem = _settled(
+            self._problems,
+            overrides,
+            lambda: ShiftProblem(self.robot, stance, lift_leg, self.terrain, direction, **kw),
+            stance,
+            lift_leg,
+            direction,
+        )
         check_solver(fs)
         return _solve_shift_problem(
             problem,
@@ -442,6 +461,39 @@ class ShiftSolver:
             self.memo,
             t_start,
         )
+
+
+#: At most this many override sets keep a validated problem per solver object.
+_SETTLED_SIZE = 16
+
+
+def _settled(
+    held: dict[tuple, Any],
+    overrides: dict[str, Any],
+    build: Callable[[], Any],
+    stance: Stance,
+    leg: int | str,
+    direction: Any,
+) -> Any:
+    """The problem of ``stance`` with the settings of ``overrides``, validated once per set.
+
+    The first call with a set of overrides builds (and fully validates) the problem; later
+    calls take its settings and check only the stance, leg and direction
+    (:meth:`FootholdProblem.with_stance` / :meth:`ShiftProblem.with_stance`: the same problem).
+    Overrides that cannot be keys (a friction array) are validated every time.
+    """
+    try:
+        # the type too: True == 1 as a key, but only 1 is a valid number
+        key = tuple((k, type(v), v) for k, v in sorted(overrides.items()))
+        hit = held.get(key)
+    except TypeError:  # an unhashable override (a (6,) friction array)
+        return build()
+    if hit is None:
+        hit = build()
+        if len(held) < _SETTLED_SIZE:
+            held[key] = hit
+        return hit
+    return hit.with_stance(stance, leg, direction)
 
 
 class _StackedForces(StackedWarmStart):
