@@ -212,11 +212,21 @@ def main() -> None:
         split = {k: {"fresh": [], "repeated": []} for k in rec}
         ans = {"foothold": [], "shift": [], "status": []}
         for rep in range(REPEATS):
-            for terrain, st in cases:
-                a = ao.footholds.solve_foothold(robot, st, 0, terrain, D, solver=solver)
-                b = fs[terrain.name].solve(st, 0, D)
-                c = ao.footholds.solve_shift(robot, st, 0, terrain, D, solver=solver)
-                d = ss[terrain.name].solve(st, 0, D)
+            for n, (terrain, st) in enumerate(cases):
+                # cold and warm alternate in order: the second of a pair finds the processor's
+                # caches warm with the same data (with the warm solver always second it came
+                # out 0.86-0.90 of the cold call on fresh stances; alternated, ~1.0)
+                f_s, s_s = fs[terrain.name], ss[terrain.name]
+                if (n + rep) % 2 == 0:
+                    a = ao.footholds.solve_foothold(robot, st, 0, terrain, D, solver=solver)
+                    b = f_s.solve(st, 0, D)
+                    c = ao.footholds.solve_shift(robot, st, 0, terrain, D, solver=solver)
+                    d = s_s.solve(st, 0, D)
+                else:
+                    b = f_s.solve(st, 0, D)
+                    a = ao.footholds.solve_foothold(robot, st, 0, terrain, D, solver=solver)
+                    d = s_s.solve(st, 0, D)
+                    c = ao.footholds.solve_shift(robot, st, 0, terrain, D, solver=solver)
                 for key, r in (
                     ("foothold_cold", a),
                     ("foothold_warm", b),
