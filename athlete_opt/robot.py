@@ -33,6 +33,9 @@ if TYPE_CHECKING:
 __all__ = ["AthleteModel", "LEG_JOINTS", "LegGeometry", "N_LEGS"]
 
 N_LEGS = 6
+#: Angle [rad] of each leg's nominal place on the hexagon, from the chassis heading.
+_LEG_ANGLES = np.arange(N_LEGS) * (math.pi / 3.0)
+_LEG_ANGLES.flags.writeable = False
 LEG_JOINTS = ("hip_yaw", "hip_pitch", "knee_pitch", "knee_roll", "ankle_pitch", "ankle_roll")
 _Z = np.array([0.0, 0.0, 1.0])
 
@@ -725,8 +728,14 @@ class AthleteModel:
     def nominal_foot_xy(self, pose: Pose2, radius: float | None = None) -> np.ndarray:
         """Nominal hexagon foot positions ``(6, 2)`` [m] (world) for chassis pose ``pose``."""
         r = self.NOMINAL_FOOT_RADIUS if radius is None else float(radius)
-        ang = pose.yaw + np.arange(N_LEGS) * (math.pi / 3.0)
-        return np.stack([pose.x + r * np.cos(ang), pose.y + r * np.sin(ang)], axis=1)
+        ang = pose.yaw + _LEG_ANGLES
+        # the same sums as stacking (x + r cos, y + r sin), written into one array
+        out = np.empty((N_LEGS, 2))
+        np.multiply(r, np.cos(ang), out=out[:, 0])
+        np.multiply(r, np.sin(ang), out=out[:, 1])
+        out[:, 0] += pose.x
+        out[:, 1] += pose.y
+        return out
 
     def nominal_stance(
         self,
