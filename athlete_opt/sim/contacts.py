@@ -354,10 +354,12 @@ class WheelContacts:
         radii: true rolling radius of each wheel ``(6,)`` [m].
         params: the penalty parameters.
 
-    The state lives in six lists of 25 Python numbers that each step updates in place (the
-    contact law runs on floats); the attributes ``u``, ``normal``, ``point``, ``force``
-    (``(6, 3)``), ``fn``, ``slip_speed``, ``mu``, ``sliding`` and ``slippery`` (``(6,)``) are
-    arrays built from it when read.
+    The state is a ``(6, 25)`` array (:attr:`state`; two buffers, so that the simulator's
+    compiled step, :class:`~athlete_opt.sim.kernel.PhysicsKernel`, reads one and writes the
+    other, then :meth:`flip`); the law on floats (:meth:`step`, :meth:`compute`) updates the
+    current one. The attributes ``u``, ``normal``, ``point``, ``force`` (``(6, 3)``), ``fn``,
+    ``slip_speed``, ``mu``, ``sliding`` and ``slippery`` (``(6,)``) are copies built from it
+    when read.
     """
 
     def __init__(self, ground: HeightField, radii: np.ndarray, params: ContactParams) -> None:
@@ -379,6 +381,9 @@ class WheelContacts:
         )
         self._prm_dt: tuple[float, ...] = ()
         self._wrench = np.zeros((6, 6))
+        # two state buffers: a compiled step reads one and writes the other (``flip``)
+        self._states = (np.zeros((6, _STATE)), np.zeros((6, _STATE)))
+        self._cur = 0
         self.reset()
 
     def reset(self) -> None:
@@ -389,12 +394,23 @@ class WheelContacts:
         row[_MUX] = math.inf
         row[_MUY] = math.inf
         row[19] = row[20] = -1  # no cell cached
-        self._s = [list(row) for _ in range(6)]
+        for s in self._states:
+            s[:] = row
+        self._cur = 0
         self._wrench[:] = 0.0
         self.any_sliding = False
 
+    @property
+    def state(self) -> np.ndarray:
+        """The current contact state ``(6, 25)`` (the buffer itself; see ``_contact_law``)."""
+        return self._states[self._cur]
+
+    def flip(self) -> None:
+        """Make the other state buffer current (after a step that wrote it: the kernel's)."""
+        self._cur = 1 - self._cur
+
     def _cols(self, cols: slice | int) -> np.ndarray:
-        return np.array(self._s)[:, cols]
+        return self._states[self._cur][:, cols].copy()
 
     @property
     def u(self) -> np.ndarray:
@@ -419,45 +435,46 @@ class WheelContacts:
     @property
     def fn(self) -> np.ndarray:
         """Normal forces ``(6,)`` [N] (a new array)."""
-        return np.array([s[_FN] for s in self._s])
+        return self._cols(_FN)
 
     @property
     def slip_speed(self) -> np.ndarray:
         """Tangential speed of each contact's material point ``(6,)`` [m/s] (a new array)."""
-        return np.array([s[_SPEED] for s in self._s])
+        return self._cols(_SPEED)
 
     @property
     def mu(self) -> np.ndarray:
         """Friction coefficient under each wheel ``(6,)`` [-] (a new array)."""
-        return np.array([s[_MU] for s in self._s])
+        return self._cols(_MU)
 
     def inside(self, xmin: float, xmax: float, ymin: float, ymax: float) -> bool:
         """Whether every contact point lies in the box ``[xmin, xmax] x [ymin, ymax]`` [m]."""
-        return all(xmin <= s[6] <= xmax and ymin <= s[7] <= ymax for s in self._s)
+        p = self._states[self._cur][:, 6:8].tolist()
+        return all(xmin <= x <= xmax and ymin <= y <= ymax for x, y in p)
 
     def any_loaded(self, threshold: float) -> bool:
         """Whether a wheel's normal force exceeds ``threshold`` [N]."""
-        return any(s[_FN] > threshold for s in self._s)
+        return bool(self._states[self._cur][:, _FN].max() > threshold)
 
     def normal_force(self, leg: int) -> float:
         """Normal force on wheel ``leg`` [N]."""
-        return self._s[leg][_FN]
+        return self._states[self._cur].item(leg, _FN)
 
     def add_slide(self, slide: list[float], dt: float) -> None:
         """Add ``slip speed * dt`` to ``slide[i]`` for every sliding wheel ``i``."""
-        for i, s in enumerate(self._s):
+        for i, s in enumerate(self._states[self._cur].tolist()):
             if s[_SLIDE] != 0.0:
                 slide[i] += s[_SPEED] * dt
 
     @property
     def sliding(self) -> np.ndarray:
         """Whether each wheel slides ``(6,)`` bool."""
-        return np.array([s[_SLIDE] != 0.0 for s in self._s])
+        return self._cols(_SLIDE) != 0.0
 
     @property
     def slippery(self) -> np.ndarray:
         """Whether each wheel is on a slippery cell ``(6,)`` bool."""
-        return np.array([s[_SLIPPERY] != 0.0 for s in self._s])
+        return self._cols(_SLIPPERY) != 0.0
 
     @property
     def forces(self) -> np.ndarray:
@@ -519,6 +536,8 @@ class WheelContacts:
         advance by the step of :meth:`set_dt`.
         """
         g = self.ground
+        cur = self._states[self._cur]
+        sts = cur.tolist()
         self.any_sliding = _contact_law(
             self._rots,
             self._centres,
@@ -528,9 +547,10 @@ class WheelContacts:
             g._mu,
             g._slipf,
             self._prm_dt,
-            self._s,
+            sts,
             self._outs,
         )
+        cur[:] = sts
 
     def compute(self, hom: np.ndarray, vel: np.ndarray, dt: float) -> np.ndarray:
         """Contact wrenches for one time step, and advance the bristles by ``dt``.
@@ -552,6 +572,8 @@ class WheelContacts:
         hom = np.asarray(hom, dtype=float)
         vel = np.asarray(vel, dtype=float)
         w = self._wrench
+        cur = self._states[self._cur]
+        sts = cur.tolist()
         self.any_sliding = _contact_law(
             [hom[i, :3, :3] for i in range(6)],
             [hom[i, :3, 3] for i in range(6)],
@@ -561,7 +583,8 @@ class WheelContacts:
             g._mu,
             g._slipf,
             (*self._prm, float(dt)),
-            self._s,
+            sts,
             [w[i] for i in range(6)],
         )
+        cur[:] = sts
         return w

@@ -194,17 +194,23 @@ class ServoTick:
         servos: the servos (gains and limits).
         dt: physics step [s].
         tau: the ``(nv,)`` torque array the steps write (its rows ``6:``), kept.
+        coef: ``(2, nj)`` array to hold ``c0`` and ``c1`` (a view into a compiled step's
+            inputs, :class:`~athlete_opt.sim.kernel.PhysicsKernel`); default a new one.
     """
 
-    def __init__(self, servos: Servos, dt: float, tau: np.ndarray) -> None:
+    def __init__(
+        self, servos: Servos, dt: float, tau: np.ndarray, coef: np.ndarray | None = None
+    ) -> None:
         nj = servos.kp.shape[0]
         self.kp = servos.kp
         self.kd = servos.kd
         self.limit = servos.limit
         self._neg_limit = -servos.limit
         self._kdd = servos.kp * dt + servos.kd
-        self._c0 = np.zeros(nj)
-        self._c1 = np.zeros(nj)
+        if coef is None:
+            coef = np.zeros((2, nj))
+        self._c0 = coef[0]
+        self._c1 = coef[1]
         self._work = np.zeros(nj)
         self._te = tau[6:]
         self.saturated = np.zeros(nj, dtype=bool)

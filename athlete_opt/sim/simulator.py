@@ -99,6 +99,7 @@ from athlete_opt.sim.controllers import (
     support_polygon,
 )
 from athlete_opt.sim.faults import Faults, RealityGap
+from athlete_opt.sim.kernel import PhysicsKernel
 from athlete_opt.sim.onboard import Measurement
 from athlete_opt.sim.sensing import Cameras, observe_terrain, satellite_map
 from athlete_opt.sim.servos import ServoGains, Servos, ServoTick
@@ -356,7 +357,7 @@ class Simulator:
         self._wheel_f = [self._fext[j] for j in self._wheel_jids]
         self.contacts.bind(self._wheel_m, self._wheel_v, self._wheel_f)
         self._tau = np.zeros(self._model.nv)
-        self._servo_tick = ServoTick(self.servos, self.dt, self._tau)
+        self._kernel, self._servo_tick = self._make_kernel()
         self.mass = float(robot.mass)
         self.weight = self.mass * _G
         chassis_r = self._chassis_r = 1.15
@@ -507,6 +508,37 @@ class Simulator:
         )
 
     # ------------------------------------------------------------------ physics
+    def _make_kernel(self) -> tuple[PhysicsKernel | None, ServoTick]:
+        """The compiled step on this simulator's buffers, and the servo tick.
+
+        The step is None when Pinocchio's memory is not laid out as it reads it: the law on
+        floats then runs.
+        """
+        m, srv, cont = self._model, self.servos, self.contacts
+        nj = m.nv - 6
+        self._qb, self._vb, self._dv = np.zeros(m.nq), np.zeros(m.nv), np.zeros(m.nv)
+        buf = self._servo_buf = np.zeros(5 * nj + 1)
+        buf[2 * nj : 5 * nj] = np.concatenate([srv.kp, srv.kp * self.dt + srv.kd, srv.limit])
+        servo = ServoTick(srv, self.dt, self._tau, buf[: 2 * nj].reshape(2, nj))
+        prm = np.array([*cont._prm, self.dt, *cont.radii])
+        self._kernel_prm = prm
+        try:
+            kern = PhysicsKernel(
+                m,
+                self._data,
+                self._fext,
+                self._wheel_jids,
+                prm,
+                buf,
+                self._qb,
+                self._vb,
+                self._tau,
+                cont._states,
+            )
+        except ValueError:
+            kern = None
+        return kern, servo
+
     def _update_feedforward(self) -> None:
         """One tick of the onboard weight distribution (``limits.load_distribution``)."""
         if self.limits.load_distribution:
@@ -521,6 +553,9 @@ class Simulator:
         part set once (:class:`~athlete_opt.sim.servos.ServoTick`), ABA (world convention)
         and the semi-implicit Euler step.
         """
+        if self._kernel is not None:
+            self._advance_compiled(qa, qb, crane)
+            return
         m, d = self._model, self._data
         dt = self.dt
         n = self._substeps
@@ -565,6 +600,69 @@ class Simulator:
         self._tau_applied = np.maximum(applied, -lim, out=applied)
         self._acc = a
         self._q, self._v = q, v
+        self._t += n * dt
+        self._meas = None
+
+    def _advance_compiled(self, qa: np.ndarray, qb: np.ndarray, crane: tuple | None) -> None:
+        """:meth:`_advance` with the contact and servo laws in the compiled step.
+
+        The same operations as the loop on floats (to rounding), on fixed buffers: ``q`` and
+        ``v`` are updated in place (copied out at the end of the tick), the kernel reads the
+        wheels' placements and velocities from Pinocchio's data and writes the external
+        forces and the torques where ABA reads them.
+        """
+        m, d = self._model, self._data
+        dt = self.dt
+        n = self._substeps
+        q, v, dv = self._qb, self._vb, self._dv
+        q[:] = self._q
+        v[:] = self._v
+        fext = self._fext
+        srv = self.servos
+        lim = srv.limit
+        cont = self.contacts
+        kern = self._kernel
+        kstep = kern.step
+        flags = kern.flags
+        sat = kern.saturated
+        fk, aba, integrate = pin.forwardKinematics, pin.aba, pin.integrate
+        multiply = np.multiply
+        world = pin.Convention.WORLD
+        self._servo_tick.start(qa, (qb - qa) / n, (qb - qa) / (n * dt), self._tau_ff)
+        buf = self._servo_buf
+        last = buf.shape[0] - 1
+        tau = self._tau
+        a = self._acc
+        for k in range(1, n + 1):
+            fk(m, d, q, v)
+            buf[last] = k
+            kstep(cont)
+            if crane is not None:
+                fext[1] = self._crane_wrench(q, v, *crane)
+            any_sat = flags[1] != 0.0
+            if any_sat or self._any_sat:
+                if not np.array_equal(sat, self._sat):
+                    self._arm[6:] = np.where(sat, 0.0, srv.armature)
+                    m.armature = self._arm
+                    self._sat = sat != 0.0
+                self._any_sat = any_sat
+            a = aba(m, d, q, v, tau, fext, world)
+            multiply(a, dt, out=dv)
+            v += dv
+            multiply(v, dt, out=dv)
+            q[:] = integrate(m, q, dv)
+            if any_sat or self._sat_time_any:
+                self._sat_time = (self._sat_time + dt) * sat
+                self._sat_time_any = any_sat
+            if flags[2] != 0.0:
+                cont.add_slide(self._slide, dt)
+        if crane is not None:
+            fext[1] = pin.Force.Zero()
+        applied = tau[6:] - self._arm[6:] * a[6:]
+        np.minimum(applied, lim, out=applied)
+        self._tau_applied = np.maximum(applied, -lim, out=applied)
+        self._acc = a
+        self._q, self._v = q.copy(), v.copy()
         self._t += n * dt
         self._meas = None
 

@@ -1,0 +1,328 @@
+"""The explicit forces of one physics step as one compiled expression graph (CasADi SX).
+
+The simulator's step is ``a = ABA(q, v, tau, f_ext)`` and a semi-implicit Euler step, with the
+wheel contact wrenches ``f_ext`` (:mod:`athlete_opt.sim.contacts`) and the servo torques ``tau``
+(:mod:`athlete_opt.sim.servos`) worked out before ABA. Written on Python floats those two laws
+cost about as much as the rest of the step together: Python's per-operation overhead, not the
+arithmetic (six wheels of ~150 operations each, 42 servos). :class:`PhysicsKernel` traces the
+*same* operations, in the same order, into one CasADi ``SX`` function and evaluates it through
+CasADi's low-overhead ``FunctionBuffer`` on buffers fixed once:
+
+* inputs: the joint placements ``oMi`` and body velocities ``v`` of Pinocchio's ``Data``
+  (read in place: their memory is contiguous, one placement every 12 doubles -- the rotation
+  column-major then the translation --, one velocity every 6), the contact state, the
+  contact and terrain parameters, ``q``, ``v`` and the servo tick's coefficients;
+* outputs: the new contact state, every joint's external force (written in place into the
+  ``StdVec_Force`` ABA reads: zero except on the wheels), the torque vector, the saturation
+  mask and three flags.
+
+The contact law picks the terrain cell under each wheel from a per-wheel cache (the bilinear
+form of the last cell) and re-reads the friction coefficient when the contact point moved more
+than 2 cm; both are table look-ups the graph cannot do. The graph therefore *flags* a wheel
+whose point left its cached cell (or whose friction must be re-read); :meth:`PhysicsKernel.step`
+then updates that cache in Python and evaluates again (the state in is untouched, so the
+evaluation is repeatable): a wheel rolling at 0.25 m/s over 5 cm cells crosses a cell every 200
+steps. The result is the Python law's to rounding (the same IEEE operations in the same order;
+the tests compare the two, and the simulator's trajectories with the law on floats).
+
+Branches become ``if_else`` (both sides evaluated, one kept): the law is branch-free arithmetic
+plus the two look-ups above. Building the graph takes ~0.1 s; it is built once per robot
+structure (the wheel joints and the sizes) and cached, every number a simulator sets (terrain
+origin and resolution, contact gains, radii, ``dt``, servo gains and limits) being an input.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from functools import lru_cache
+from typing import TYPE_CHECKING
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+if TYPE_CHECKING:
+    from athlete_opt.sim.contacts import WheelContacts
+
+__all__ = ["PhysicsKernel", "pinocchio_block"]
+
+NS = 25  # contact state per wheel, see athlete_opt.sim.contacts
+NP = 16  # contact parameters: res, ox, oy, cmax, rmax, K, D, K_t, D_t, dt, radii (6)
+NF = 15  # flags: any look-up, any saturated, any sliding, cell miss (6), friction miss (6)
+
+
+def _wheel(
+    mm: ca.SX, vv: ca.SX, s: list, prm: list, rad: ca.SX, j: int
+) -> tuple[list, list, ca.SX, ca.SX, ca.SX, ca.SX]:
+    """One wheel of :func:`athlete_opt.sim.contacts._contact_law`, traced.
+
+    Returns the new state (25), the wrench (6), the cell-miss, friction-miss, sliding and
+    contact flags.
+    """
+    res, ox, oy, cmax, rmax, k, dmp, kt, dtn, dt = prm
+    b = 12 * j
+    r00, r10, r20, r01, r11, r21, r02, r12, r22 = (mm[b + i] for i in range(9))
+    cx, cy, cz = mm[b + 9], mm[b + 10], mm[b + 11]
+    nx, ny, nz = s[3], s[4], s[5]
+    lx = r00 * nx + r10 * ny + r20 * nz
+    lz = r02 * nx + r12 * ny + r22 * nz
+    dn = ca.sqrt(lx * lx + lz * lz)
+    flat = dn < 1e-9
+    sc = -rad / dn
+    exl = ca.if_else(flat, r20 * -rad, sc * lx)
+    eyl = ca.if_else(flat, r21 * -rad, 0.0)
+    ezl = ca.if_else(flat, r22 * -rad, sc * lz)
+    ex = ca.if_else(flat, 0.0, r00 * exl + r02 * ezl)
+    ey = ca.if_else(flat, 0.0, r10 * exl + r12 * ezl)
+    ez = ca.if_else(flat, -rad, r20 * exl + r22 * ezl)
+    px, py, pz = cx + ex, cy + ey, cz + ez
+    fc = (px - ox) / res
+    fr = (py - oy) / res
+    fc = ca.if_else(fc < 0.0, 0.0, ca.if_else(fc > cmax, cmax, fc))
+    fr = ca.if_else(fr < 0.0, 0.0, ca.if_else(fr > rmax, rmax, fr))
+    c0 = ca.floor(fc)
+    r0 = ca.floor(fr)
+    c0 = ca.if_else(c0 > cmax - 1.0, c0 - 1.0, c0)
+    r0 = ca.if_else(r0 > rmax - 1.0, r0 - 1.0, r0)
+    cell_miss = ca.logic_or(c0 != s[19], r0 != s[20])
+    tx, ty = fc - s[19], fr - s[20]
+    bz, bx, by, bxy = s[21], s[22], s[23], s[24]
+    h = bz + tx * bx + ty * by + tx * ty * bxy
+    gx = (bx + ty * bxy) / res
+    gy = (by + tx * bxy) / res
+    inv = 1.0 / ca.sqrt(1.0 + gx * gx + gy * gy)
+    nx, ny, nz = -gx * inv, -gy * inv, inv
+    pen = (h - pz) * nz
+    on = pen > 0.0
+    vl0, vl1, vl2, wl0, wl1, wl2 = (vv[6 * j + i] for i in range(6))
+    a0 = vl0 + wl1 * ezl - wl2 * eyl
+    a1 = vl1 + wl2 * exl - wl0 * ezl
+    a2 = vl2 + wl0 * eyl - wl1 * exl
+    vx = r00 * a0 + r01 * a1 + r02 * a2
+    vy = r10 * a0 + r11 * a1 + r12 * a2
+    vz = r20 * a0 + r21 * a1 + r22 * a2
+    vn = vx * nx + vy * ny + vz * nz
+    tvx, tvy, tvz = vx - vn * nx, vy - vn * ny, vz - vn * nz
+    fn = k * pen - dmp * vn
+    fn = ca.if_else(fn < 0.0, 0.0, fn)
+    mu_miss = ca.logic_and(on, ca.logic_or(ca.fabs(px - s[17]) > 0.02, ca.fabs(py - s[18]) > 0.02))
+    ux, uy, uz = s[0] + tvx * dt, s[1] + tvy * dt, s[2] + tvz * dt
+    un = ux * nx + uy * ny + uz * nz
+    ux, uy, uz = ux - un * nx, uy - un * ny, uz - un * nz
+    fx, fy, fz = -kt * ux - dtn * tvx, -kt * uy - dtn * tvy, -kt * uz - dtn * tvz
+    fmag = ca.sqrt(fx * fx + fy * fy + fz * fz)
+    cap = s[15] * fn
+    slide = fmag > cap
+    sl = cap / fmag
+    fx = ca.if_else(slide, fx * sl, fx)
+    fy = ca.if_else(slide, fy * sl, fy)
+    fz = ca.if_else(slide, fz * sl, fz)
+    ux = ca.if_else(slide, -fx / kt, ux)
+    uy = ca.if_else(slide, -fy / kt, uy)
+    uz = ca.if_else(slide, -fz / kt, uz)
+    fx, fy, fz = fx + fn * nx, fy + fn * ny, fz + fn * nz
+    speed = ca.sqrt(tvx * tvx + tvy * tvy + tvz * tvz)
+    wx = r00 * fx + r10 * fy + r20 * fz
+    wy = r01 * fx + r11 * fy + r21 * fz
+    wz = r02 * fx + r12 * fy + r22 * fz
+    wrench = [wx, wy, wz, eyl * wz - ezl * wy, ezl * wx - exl * wz, exl * wy - eyl * wx]
+    wrench = [ca.if_else(on, w, 0.0) for w in wrench]
+    live = [ux, uy, uz, None, None, None, None, None, None, fx, fy, fz, fn, slide, speed]
+    out = list(s)
+    for i, val in enumerate(live):
+        if val is not None:
+            out[i] = ca.if_else(on, val, 0.0)
+    out[3:9] = [nx, ny, nz, px, py, pz]
+    return out, wrench, cell_miss, mu_miss, ca.logic_and(on, slide), on
+
+
+@lru_cache(maxsize=8)
+def _function(njoints: int, wheels: tuple[int, ...], nq: int, nv: int) -> ca.Function:
+    """The step function for a model of this structure (see the module docstring)."""
+    nj = nv - 6
+    mm = ca.SX.sym("oMi", 12 * njoints)
+    vv = ca.SX.sym("v_joints", 6 * njoints)
+    ss = ca.SX.sym("state", NS * 6)
+    pp = ca.SX.sym("params", NP)
+    q = ca.SX.sym("q", nq)
+    v = ca.SX.sym("v", nv)
+    sv = ca.SX.sym("servo", 5 * nj + 1)
+    prm = [pp[i] for i in range(10)]
+    states, forces = [], [ca.SX(0.0)] * (6 * njoints)
+    cell, fric, slid = [], [], []
+    for i, j in enumerate(wheels):
+        s = [ss[NS * i + c] for c in range(NS)]
+        out, wrench, cm, fm, sld, _ = _wheel(mm, vv, s, prm, pp[10 + i], j)
+        states += out
+        forces[6 * j : 6 * j + 6] = wrench
+        cell.append(cm)
+        fric.append(fm)
+        slid.append(sld)
+    # the servo law of ServoTick.torque: c1 k + c0 - kp q - (kp dt + kd) v, clipped
+    c0, c1, kp, kdd, lim = (sv[i * nj : (i + 1) * nj] for i in range(5))
+    kk = sv[5 * nj]
+    te = c1 * kk + c0 - kp * q[7:] - kdd * v[6:]
+    sat = ca.fabs(te) >= lim
+    te = ca.fmax(ca.fmin(te, lim), -lim)
+    tau = ca.vertcat(ca.SX.zeros(6), te)
+    n_look = sum(cell) + sum(fric)
+    flags = ca.vertcat(n_look > 0, ca.sum1(sat) > 0, sum(slid) > 0, *cell, *fric)
+    dense = [ca.densify(e) for e in (ca.vertcat(*states), ca.vertcat(*forces), tau, sat, flags)]
+    return ca.Function(
+        "physics_step",
+        [mm, vv, ss, pp, q, v, sv],
+        dense,
+        ["oMi", "v_joints", "state", "params", "q", "v", "servo"],
+        ["state_next", "f_ext", "tau", "saturated", "flags"],
+    )
+
+
+def pinocchio_block(first: np.ndarray, count: int, stride: int, items: list) -> np.ndarray | None:
+    """A ``(count, stride)`` float array over Pinocchio's memory, or None if not contiguous.
+
+    Args:
+        first: a numpy view of the first element's data (``oMi[0].rotation``, ``v[0].vector``).
+        count: number of elements.
+        stride: doubles per element.
+        items: ``(k, view, offset)``: element ``k``'s view is expected ``offset`` doubles into
+            its block (checks the layout the array assumes).
+    """
+    base = first.__array_interface__["data"][0]
+    for k, view, off in items:
+        if not (view.flags.c_contiguous or view.flags.f_contiguous):
+            return None
+        if view.__array_interface__["data"][0] != base + 8 * (stride * k + off):
+            return None
+    raw = (ctypes.c_double * (count * stride)).from_address(base)
+    return np.frombuffer(raw, dtype=float).reshape(count, stride)
+
+
+class PhysicsKernel:
+    """The contact and servo laws of one physics step on a simulator's buffers.
+
+    Args:
+        model: the Pinocchio model (its ``njoints``, ``nq``, ``nv``).
+        data: the ``Data`` whose kinematics the step reads (``oMi``, ``v``; read in place).
+        fext: the external forces ABA reads (written in place).
+        wheels: the six wheel joint ids.
+        params: ``(16,)`` contact parameters ``(res, ox, oy, cols - 1, rows - 1, K, D, K_t,
+            D_t, dt, radii...)``.
+        servo: ``(5 nj + 1,)`` servo buffer ``[c0, c1, kp, kp dt + kd, limit, k]`` (the caller
+            sets ``c0``, ``c1`` per tick and ``k`` per step).
+        q, v: the configuration and velocity buffers the step reads (updated in place by the
+            caller).
+        tau: ``(nv,)`` torque buffer the step writes.
+        states: two ``(6, 25)`` contact state buffers (the step reads one and writes the other).
+
+    Raises:
+        ValueError: Pinocchio's data is not laid out as the kernel reads it (use the law on
+            floats instead).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        data: pin.Data,
+        fext: pin.StdVec_Force,
+        wheels: list[int],
+        params: np.ndarray,
+        servo: np.ndarray,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        states: tuple[np.ndarray, np.ndarray],
+    ) -> None:
+        nj = model.njoints
+        rot = [(k, data.oMi[k].rotation, 0) for k in range(nj)]
+        trans = [(k, data.oMi[k].translation, 9) for k in range(nj)]
+        self.oMi = pinocchio_block(data.oMi[0].rotation, nj, 12, rot + trans)
+        self.vel = pinocchio_block(
+            data.v[0].vector, nj, 6, [(k, data.v[k].vector, 0) for k in range(nj)]
+        )
+        self.forces = pinocchio_block(
+            fext[0].vector, nj, 6, [(k, fext[k].vector, 0) for k in range(nj)]
+        )
+        if self.oMi is None or self.vel is None or self.forces is None:
+            raise ValueError("Pinocchio's data is not contiguous as the kernel reads it")
+        if not data.oMi[0].rotation.flags.f_contiguous:
+            raise ValueError("Pinocchio's rotations are not column-major")
+        f = _function(nj, tuple(wheels), model.nq, model.nv)
+        self.flags = np.zeros(NF)
+        self.saturated = np.zeros(model.nv - 6)
+        self._keep = (data, fext)  # the memory the buffers point into
+        self._evals = []
+        for a, b in ((0, 1), (1, 0)):
+            buf, ev = f.buffer()
+            ins = (self.oMi, self.vel, states[a], params, q, v, servo)
+            outs = (states[b], self.forces, tau, self.saturated, self.flags)
+            for i, arr in enumerate(ins):
+                buf.set_arg(i, memoryview(arr.reshape(-1)))
+            for i, arr in enumerate(outs):
+                buf.set_res(i, memoryview(arr.reshape(-1)))
+            self._evals.append((buf, ev))
+
+    def step(self, contacts: WheelContacts) -> None:
+        """One step's contact wrenches, torques and contact state (``contacts`` flipped).
+
+        Reads the current state buffer of ``contacts`` and writes the other; a wheel whose
+        cached terrain cell or friction coefficient is stale has it looked up (in the state
+        read) and the step is evaluated again.
+        """
+        cur = contacts._cur
+        self._evals[cur][1]()
+        if self.flags[0]:
+            self._look_up(contacts, cur)
+        contacts._cur = 1 - cur
+
+    def _look_up(self, contacts: WheelContacts, cur: int) -> None:
+        """Refresh the flagged cells and friction coefficients, evaluate again."""
+        g = contacts.ground
+        prm = contacts._prm
+        s_in, s_out = contacts._states[cur], contacts._states[1 - cur]
+        for _ in range(3):  # cells first (the penetration needs them), then the friction
+            fl = self.flags.tolist()
+            if not fl[0]:
+                return
+            cells = [i for i in range(6) if fl[3 + i]]
+            for i in cells:
+                s_in[i, 19:25] = cell_form(g._z, s_out.item(i, 6), s_out.item(i, 7), prm)
+            if not cells:
+                for i in range(6):
+                    if fl[9 + i]:
+                        px, py = s_out.item(i, 6), s_out.item(i, 7)
+                        mu, slip = friction_at(g._mu, g._slipf, px, py, prm)
+                        s_in[i, 15:19] = (mu, slip, px, py)
+            self._evals[cur][1]()
+        raise RuntimeError("the contact look-ups did not settle")  # p does not depend on them
+
+
+def cell_form(z: np.ndarray, px: float, py: float, prm: tuple[float, ...]) -> tuple:
+    """The cached cell under ``(px, py)``: ``(c0, r0, z00, dx, dy, dxy)`` as the law picks it."""
+    res, ox, oy, cmax, rmax = prm[:5]
+    fc = (px - ox) / res
+    fr = (py - oy) / res
+    fc = 0.0 if fc < 0.0 else (cmax if fc > cmax else fc)
+    fr = 0.0 if fr < 0.0 else (rmax if fr > rmax else fr)
+    c0 = int(fc)
+    r0 = int(fr)
+    if c0 > cmax - 1.0:
+        c0 -= 1
+    if r0 > rmax - 1.0:
+        r0 -= 1
+    zi = z.item
+    z00, z01 = zi(r0, c0), zi(r0, c0 + 1)
+    z10, z11 = zi(r0 + 1, c0), zi(r0 + 1, c0 + 1)
+    return (c0, r0, z00, z01 - z00, z10 - z00, z11 - z10 - z01 + z00)
+
+
+def friction_at(
+    mu_grid: np.ndarray, slip_grid: np.ndarray, px: float, py: float, prm: tuple[float, ...]
+) -> tuple[float, float]:
+    """Friction coefficient and slippery flag of the cell nearest ``(px, py)`` (the law's)."""
+    res, ox, oy, cmax, rmax = prm[:5]
+    cols, rows = int(cmax) + 1, int(rmax) + 1
+    cc = round((px - ox) / res)
+    rr = round((py - oy) / res)
+    cc = 0 if cc < 0 else (cols - 1 if cc > cols - 1 else cc)
+    rr = 0 if rr < 0 else (rows - 1 if rr > rows - 1 else rr)
+    return mu_grid.item(rr, cc), slip_grid.item(rr, cc)
