@@ -132,9 +132,11 @@ class LoadDistributor:
         self.release_force = float(release_force)
         self.cols = sim.servos.leg_slices  # (6, 6) indices into the joint arrays
         self.vcols = self.cols + 6  # the same in v
-        self._vcols3 = np.repeat(self.vcols[:, None, :], 3, axis=1)  # (6, 3, 6)
+        # index of the legs' own columns in the (6, 3, nv) foot Jacobians: (6, 3, 6)
+        self._jl_index = (_ARANGE6[:, None, None], np.arange(3)[None, :, None], self.vcols[:, None])
         self._big = self.cols[:, :3].copy()  # the big joints' columns (6, 3)
         self.lim = sim.servos.limit[self.cols]  # (6, 6)
+        self._neg_lim = -self.lim
         self.w2 = 1.0 / self.lim**2  # LS weights
         self.fids = [sim.robot.frame_id(f"leg{i}_foot") for i in range(6)]
         import qpsolvers
@@ -193,16 +195,18 @@ class LoadDistributor:
             pin.updateFramePlacement(m, d, f)
         g = pin.computeGeneralizedGravity(m, d, q)
         lwa = pin.LOCAL_WORLD_ALIGNED
-        jac = np.array([pin.getFrameJacobian(m, d, f, lwa)[:3] for f in self.fids])  # (6, 3, nv)
+        frame_jacobian = pin.getFrameJacobian
+        jac = np.array([frame_jacobian(m, d, f, lwa)[:3] for f in self.fids])  # (6, 3, nv)
         self.jb = jac[:, :, :6]
-        self.jl = np.take_along_axis(jac, self._vcols3, axis=2)
+        self.jl = jac[self._jl_index]
         self.gl = g[self.vcols]
 
     def _feedforward(self) -> None:
         f = self.forces + self.corr
         tau = self.gl - (self.jl.transpose(0, 2, 1) @ f[:, :, None])[:, :, 0]
-        self._clipped = np.any(np.abs(tau) > self.lim, axis=1)
-        self.tau_ff[self.cols] = np.clip(tau, -self.lim, self.lim)
+        self._clipped = (np.abs(tau) > self.lim).any(axis=1)
+        np.maximum(tau, self._neg_lim, out=tau)
+        self.tau_ff[self.cols] = np.minimum(tau, self.lim, out=tau)
 
     def _wrench_map(self, contact: list[int]) -> np.ndarray:
         """``(6, 3k)``: net wrench on the base of forces on the feet ``contact``."""
@@ -264,13 +268,16 @@ class LoadDistributor:
         sim = self.sim
         q = sim.q
         sensed = sim.sensed_forces()
-        held = np.zeros(6, dtype=bool)
-        held[list(self.unload)] = True  # a leg being unloaded stays a stance leg (target 0)
-        self.contact = np.where(
-            self.contact, (sensed > self.release_force) | held, sensed > self.touch_force
-        )
-        contact = [i for i in range(6) if self.contact[i]]
-        support = tuple(i for i in contact if i not in self.unload)
+        unload = self.unload  # a leg being unloaded stays a stance leg (target 0)
+        rel, touch = self.release_force, self.touch_force
+        was = self.contact.tolist()
+        now = [
+            (f > rel or i in unload) if c else f > touch
+            for i, (c, f) in enumerate(zip(was, sensed.tolist(), strict=True))
+        ]
+        self.contact = np.array(now)
+        contact = [i for i in range(6) if now[i]]
+        support = tuple(i for i in contact if i not in unload)
         self._kinematics(q)
         self._age += 1
         project = contact != self._projected
@@ -283,7 +290,8 @@ class LoadDistributor:
         f = self.forces
         if self.support:
             f += self.alpha * (self.desired - f)
-        f[~self.contact] = 0.0
+        if len(contact) < 6:
+            f[~self.contact] = 0.0
         for i in self.unload:  # a marked leg off the ground: its correction fades out
             if self.contact[i] and sensed[i] < self.release_force:
                 self.corr[i] *= 1.0 - self.gain
@@ -324,7 +332,7 @@ class LoadDistributor:
         e = tm - gl + (jt @ fo[:, :, None])[:, :, 0]  # measured - (gravity - J^T f)
         jw = jl * w2
         m = jw @ jt
-        m += (1e-3 * (m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]))[:, None, None] * _EYE3
+        m += (1e-3 * np.trace(m, axis1=1, axis2=2))[:, None, None] * _EYE3
         # the equality-constrained least squares as one KKT system [M A^T; A 0] [d; l] = [r; 0]
         # (its right side in the last column), solved by LAPACK's gesv
         kkt = np.zeros((n + 6, n + 7))
@@ -337,14 +345,17 @@ class LoadDistributor:
         if info != 0:
             return
         d = x[:n].reshape(k, 3)
-        clipped = self._clipped[contact]
-        if clipped.any():
+        sel = slice(None) if k == 6 else contact  # all feet: views, no gathers
+        clipped = self._clipped[sel]
+        any_clipped = clipped.any()
+        if any_clipped:
             d[clipped] = 0.0
         c = self.corr
-        c[contact] += self.gain * d
+        d *= self.gain
+        c[sel] += d
         cap = self.corr_cap * self.sim.weight / len(contact)
-        cc = c[contact]
+        cc = c[sel]
         norm = np.sqrt((cc * cc).sum(axis=1))
-        if (norm > cap).any() or clipped.any():
-            c[contact] *= np.minimum(1.0, cap / np.maximum(norm, 1e-9))[:, None]
+        if any_clipped or norm.max() > cap:
+            c[sel] *= np.minimum(1.0, cap / np.maximum(norm, 1e-9))[:, None]
             self._internal(contact)
