@@ -54,6 +54,7 @@ __all__ = ["ContactParams", "HeightField", "WheelContacts"]
 _U, _N, _P, _F = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12)
 _FN, _SLIDE, _SPEED, _MU, _SLIPPERY, _MUX, _MUY = 12, 13, 14, 15, 16, 17, 18
 _STATE = 25  # + the cached cell (col, row) and its bilinear form (z00, dx, dy, dxy)
+_DYN = 15  # the columns a step writes (the rest is the look-up cache: mu and the cell)
 _ZERO3 = (0.0, 0.0, 0.0)
 _ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
@@ -354,10 +355,11 @@ class WheelContacts:
         radii: true rolling radius of each wheel ``(6,)`` [m].
         params: the penalty parameters.
 
-    The state is a ``(6, 25)`` array (:attr:`state`; two buffers, so that the simulator's
-    compiled step, :class:`~athlete_opt.sim.kernel.PhysicsKernel`, reads one and writes the
-    other, then :meth:`flip`); the law on floats (:meth:`step`, :meth:`compute`) updates the
-    current one. The attributes ``u``, ``normal``, ``point``, ``force`` (``(6, 3)``), ``fn``,
+    The state is 25 numbers per wheel (:attr:`state`): the 15 a step writes, in two buffers
+    (the simulator's compiled step, :class:`~athlete_opt.sim.kernel.PhysicsKernel`, reads one
+    and writes the other, then :meth:`flip`), and a look-up cache (friction, terrain cell) that
+    only table look-ups write; the law on floats (:meth:`step`, :meth:`compute`) updates
+    both. The attributes ``u``, ``normal``, ``point``, ``force`` (``(6, 3)``), ``fn``,
     ``slip_speed``, ``mu``, ``sliding`` and ``slippery`` (``(6,)``) are copies built from it
     when read.
     """
@@ -381,8 +383,10 @@ class WheelContacts:
         )
         self._prm_dt: tuple[float, ...] = ()
         self._wrench = np.zeros((6, 6))
-        # two state buffers: a compiled step reads one and writes the other (``flip``)
-        self._states = (np.zeros((6, _STATE)), np.zeros((6, _STATE)))
+        # two buffers of the state a step writes (a compiled step reads one and writes the
+        # other, ``flip``) and one of the look-up cache (friction and terrain cell)
+        self._states = (np.zeros((6, _DYN)), np.zeros((6, _DYN)))
+        self._cache = np.zeros((6, _STATE - _DYN))
         self._cur = 0
         self.reset()
 
@@ -395,21 +399,29 @@ class WheelContacts:
         row[_MUY] = math.inf
         row[19] = row[20] = -1  # no cell cached
         for s in self._states:
-            s[:] = row
+            s[:] = row[:_DYN]
+        self._cache[:] = row[_DYN:]
         self._cur = 0
         self._wrench[:] = 0.0
         self.any_sliding = False
 
     @property
     def state(self) -> np.ndarray:
-        """The current contact state ``(6, 25)`` (the buffer itself; see ``_contact_law``)."""
-        return self._states[self._cur]
+        """The contact state ``(6, 25)`` (a copy; the columns of ``_contact_law``)."""
+        return np.hstack([self._states[self._cur], self._cache])
+
+    def _set_state(self, rows: list[list[float]]) -> None:
+        arr = np.array(rows)
+        self._states[self._cur][:] = arr[:, :_DYN]
+        self._cache[:] = arr[:, _DYN:]
 
     def flip(self) -> None:
         """Make the other state buffer current (after a step that wrote it: the kernel's)."""
         self._cur = 1 - self._cur
 
     def _cols(self, cols: slice | int) -> np.ndarray:
+        if isinstance(cols, int) and cols >= _DYN:
+            return self._cache[:, cols - _DYN].copy()
         return self._states[self._cur][:, cols].copy()
 
     @property
@@ -536,8 +548,7 @@ class WheelContacts:
         advance by the step of :meth:`set_dt`.
         """
         g = self.ground
-        cur = self._states[self._cur]
-        sts = cur.tolist()
+        sts = self.state.tolist()
         self.any_sliding = _contact_law(
             self._rots,
             self._centres,
@@ -550,7 +561,7 @@ class WheelContacts:
             sts,
             self._outs,
         )
-        cur[:] = sts
+        self._set_state(sts)
 
     def compute(self, hom: np.ndarray, vel: np.ndarray, dt: float) -> np.ndarray:
         """Contact wrenches for one time step, and advance the bristles by ``dt``.
@@ -572,8 +583,7 @@ class WheelContacts:
         hom = np.asarray(hom, dtype=float)
         vel = np.asarray(vel, dtype=float)
         w = self._wrench
-        cur = self._states[self._cur]
-        sts = cur.tolist()
+        sts = self.state.tolist()
         self.any_sliding = _contact_law(
             [hom[i, :3, :3] for i in range(6)],
             [hom[i, :3, 3] for i in range(6)],
@@ -586,5 +596,5 @@ class WheelContacts:
             sts,
             [w[i] for i in range(6)],
         )
-        cur[:] = sts
+        self._set_state(sts)
         return w

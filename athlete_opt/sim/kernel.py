@@ -47,17 +47,20 @@ if TYPE_CHECKING:
 __all__ = ["PhysicsKernel", "pinocchio_block"]
 
 NS = 25  # contact state per wheel, see athlete_opt.sim.contacts
+ND = 15  # of which a step writes the first ND (the rest: the look-up cache)
 NP = 16  # contact parameters: res, ox, oy, cmax, rmax, K, D, K_t, D_t, dt, radii (6)
 NF = 15  # flags: any look-up, any saturated, any sliding, cell miss (6), friction miss (6)
 
 
 def _wheel(
     mm: ca.SX, vv: ca.SX, s: list, prm: list, rad: ca.SX, j: int
-) -> tuple[list, list, ca.SX, ca.SX, ca.SX, ca.SX]:
+) -> tuple[list, list, ca.SX, ca.SX, ca.SX]:
     """One wheel of :func:`athlete_opt.sim.contacts._contact_law`, traced.
 
-    Returns the new state (25), the wrench (6), the cell-miss, friction-miss, sliding and
-    contact flags.
+    Returns the new state (its first ``ND`` numbers), the wrench (6), the cell-miss,
+    friction-miss and sliding flags. A branch of the law becomes ``if_else`` or, where the
+    result is the same number, ``fmin`` / ``fmax`` (clamps: they differ at most in the sign
+    of a zero).
     """
     res, ox, oy, cmax, rmax, k, dmp, kt, dtn, dt = prm
     b = 12 * j
@@ -76,14 +79,10 @@ def _wheel(
     ey = ca.if_else(flat, 0.0, r10 * exl + r12 * ezl)
     ez = ca.if_else(flat, -rad, r20 * exl + r22 * ezl)
     px, py, pz = cx + ex, cy + ey, cz + ez
-    fc = (px - ox) / res
-    fr = (py - oy) / res
-    fc = ca.if_else(fc < 0.0, 0.0, ca.if_else(fc > cmax, cmax, fc))
-    fr = ca.if_else(fr < 0.0, 0.0, ca.if_else(fr > rmax, rmax, fr))
-    c0 = ca.floor(fc)
-    r0 = ca.floor(fr)
-    c0 = ca.if_else(c0 > cmax - 1.0, c0 - 1.0, c0)
-    r0 = ca.if_else(r0 > rmax - 1.0, r0 - 1.0, r0)
+    fc = ca.fmin(ca.fmax((px - ox) / res, 0.0), cmax)
+    fr = ca.fmin(ca.fmax((py - oy) / res, 0.0), rmax)
+    c0 = ca.fmin(ca.floor(fc), cmax - 1.0)  # int(fc), one less on the last grid line
+    r0 = ca.fmin(ca.floor(fr), rmax - 1.0)
     cell_miss = ca.logic_or(c0 != s[19], r0 != s[20])
     tx, ty = fc - s[19], fr - s[20]
     bz, bx, by, bxy = s[21], s[22], s[23], s[24]
@@ -103,8 +102,7 @@ def _wheel(
     vz = r20 * a0 + r21 * a1 + r22 * a2
     vn = vx * nx + vy * ny + vz * nz
     tvx, tvy, tvz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-    fn = k * pen - dmp * vn
-    fn = ca.if_else(fn < 0.0, 0.0, fn)
+    fn = ca.fmax(k * pen - dmp * vn, 0.0)
     mu_miss = ca.logic_and(on, ca.logic_or(ca.fabs(px - s[17]) > 0.02, ca.fabs(py - s[18]) > 0.02))
     ux, uy, uz = s[0] + tvx * dt, s[1] + tvy * dt, s[2] + tvz * dt
     un = ux * nx + uy * ny + uz * nz
@@ -113,10 +111,8 @@ def _wheel(
     fmag = ca.sqrt(fx * fx + fy * fy + fz * fz)
     cap = s[15] * fn
     slide = fmag > cap
-    sl = cap / fmag
-    fx = ca.if_else(slide, fx * sl, fx)
-    fy = ca.if_else(slide, fy * sl, fy)
-    fz = ca.if_else(slide, fz * sl, fz)
+    scale = ca.if_else(slide, cap / fmag, 1.0)  # x * 1.0 is x
+    fx, fy, fz = fx * scale, fy * scale, fz * scale
     ux = ca.if_else(slide, -fx / kt, ux)
     uy = ca.if_else(slide, -fy / kt, uy)
     uz = ca.if_else(slide, -fz / kt, uz)
@@ -127,13 +123,9 @@ def _wheel(
     wz = r02 * fx + r12 * fy + r22 * fz
     wrench = [wx, wy, wz, eyl * wz - ezl * wy, ezl * wx - exl * wz, exl * wy - eyl * wx]
     wrench = [ca.if_else(on, w, 0.0) for w in wrench]
-    live = [ux, uy, uz, None, None, None, None, None, None, fx, fy, fz, fn, slide, speed]
-    out = list(s)
-    for i, val in enumerate(live):
-        if val is not None:
-            out[i] = ca.if_else(on, val, 0.0)
-    out[3:9] = [nx, ny, nz, px, py, pz]
-    return out, wrench, cell_miss, mu_miss, ca.logic_and(on, slide), on
+    live = [ux, uy, uz, nx, ny, nz, px, py, pz, fx, fy, fz, fn, slide, speed]
+    out = [v if 3 <= i < 9 else ca.if_else(on, v, 0.0) for i, v in enumerate(live)]
+    return out, wrench, cell_miss, mu_miss, ca.logic_and(on, slide)
 
 
 @lru_cache(maxsize=8)
@@ -142,38 +134,39 @@ def _function(njoints: int, wheels: tuple[int, ...], nq: int, nv: int) -> ca.Fun
     nj = nv - 6
     mm = ca.SX.sym("oMi", 12 * njoints)
     vv = ca.SX.sym("v_joints", 6 * njoints)
-    ss = ca.SX.sym("state", NS * 6)
+    ss = ca.SX.sym("state", ND * 6)
+    cache = ca.SX.sym("cache", (NS - ND) * 6)
     pp = ca.SX.sym("params", NP)
     q = ca.SX.sym("q", nq)
     v = ca.SX.sym("v", nv)
-    sv = ca.SX.sym("servo", 5 * nj + 1)
+    sv = ca.SX.sym("servo", 6 * nj + 1)
     prm = [pp[i] for i in range(10)]
-    states, forces = [], [ca.SX(0.0)] * (6 * njoints)
-    cell, fric, slid = [], [], []
+    states, wrenches, cell, fric, slid = [], [], [], [], []
     for i, j in enumerate(wheels):
-        s = [ss[NS * i + c] for c in range(NS)]
-        out, wrench, cm, fm, sld, _ = _wheel(mm, vv, s, prm, pp[10 + i], j)
+        s = [ss[ND * i + c] for c in range(ND)] + [cache[(NS - ND) * i + c] for c in range(NS - ND)]
+        out, wrench, cm, fm, sld = _wheel(mm, vv, s, prm, pp[10 + i], j)
         states += out
-        forces[6 * j : 6 * j + 6] = wrench
+        wrenches.append(ca.vertcat(*wrench))
         cell.append(cm)
         fric.append(fm)
         slid.append(sld)
     # the servo law of ServoTick.torque: c1 k + c0 - kp q - (kp dt + kd) v, clipped
-    c0, c1, kp, kdd, lim = (sv[i * nj : (i + 1) * nj] for i in range(5))
-    kk = sv[5 * nj]
+    c0, c1, kp, kdd, lim, neg = (sv[i * nj : (i + 1) * nj] for i in range(6))
+    kk = sv[6 * nj]
     te = c1 * kk + c0 - kp * q[7:] - kdd * v[6:]
     sat = ca.fabs(te) >= lim
-    te = ca.fmax(ca.fmin(te, lim), -lim)
+    te = ca.fmax(ca.fmin(te, lim), neg)
     tau = ca.vertcat(ca.SX.zeros(6), te)
     n_look = sum(cell) + sum(fric)
     flags = ca.vertcat(n_look > 0, ca.sum1(sat) > 0, sum(slid) > 0, *cell, *fric)
-    dense = [ca.densify(e) for e in (ca.vertcat(*states), ca.vertcat(*forces), tau, sat, flags)]
+    outs = [ca.vertcat(*states), *wrenches, tau, sat, flags]
+    names = ["state_next", *(f"wrench_{i}" for i in range(len(wheels))), "tau", "saturated"]
     return ca.Function(
         "physics_step",
-        [mm, vv, ss, pp, q, v, sv],
-        dense,
-        ["oMi", "v_joints", "state", "params", "q", "v", "servo"],
-        ["state_next", "f_ext", "tau", "saturated", "flags"],
+        [mm, vv, ss, cache, pp, q, v, sv],
+        [ca.densify(e) for e in outs],
+        ["oMi", "v_joints", "state", "cache", "params", "q", "v", "servo"],
+        [*names, "flags"],
     )
 
 
@@ -207,12 +200,14 @@ class PhysicsKernel:
         wheels: the six wheel joint ids.
         params: ``(16,)`` contact parameters ``(res, ox, oy, cols - 1, rows - 1, K, D, K_t,
             D_t, dt, radii...)``.
-        servo: ``(5 nj + 1,)`` servo buffer ``[c0, c1, kp, kp dt + kd, limit, k]`` (the caller
-            sets ``c0``, ``c1`` per tick and ``k`` per step).
+        servo: ``(6 nj + 1,)`` servo buffer ``[c0, c1, kp, kp dt + kd, limit, -limit, k]``
+            (the caller sets ``c0``, ``c1`` per tick and ``k`` per step).
         q, v: the configuration and velocity buffers the step reads (updated in place by the
             caller).
         tau: ``(nv,)`` torque buffer the step writes.
-        states: two ``(6, 25)`` contact state buffers (the step reads one and writes the other).
+        states: two ``(6, 15)`` buffers of the contact state a step writes (it reads one and
+            writes the other).
+        cache: ``(6, 10)`` the contact look-up cache (friction, terrain cell), read.
 
     Raises:
         ValueError: Pinocchio's data is not laid out as the kernel reads it (use the law on
@@ -231,6 +226,7 @@ class PhysicsKernel:
         v: np.ndarray,
         tau: np.ndarray,
         states: tuple[np.ndarray, np.ndarray],
+        cache: np.ndarray,
     ) -> None:
         nj = model.njoints
         rot = [(k, data.oMi[k].rotation, 0) for k in range(nj)]
@@ -251,10 +247,11 @@ class PhysicsKernel:
         self.saturated = np.zeros(model.nv - 6)
         self._keep = (data, fext)  # the memory the buffers point into
         self._evals = []
+        wrenches = [self.forces[j] for j in wheels]
         for a, b in ((0, 1), (1, 0)):
             buf, ev = f.buffer()
-            ins = (self.oMi, self.vel, states[a], params, q, v, servo)
-            outs = (states[b], self.forces, tau, self.saturated, self.flags)
+            ins = (self.oMi, self.vel, states[a], cache, params, q, v, servo)
+            outs = (states[b], *wrenches, tau, self.saturated, self.flags)
             for i, arr in enumerate(ins):
                 buf.set_arg(i, memoryview(arr.reshape(-1)))
             for i, arr in enumerate(outs):
@@ -265,8 +262,8 @@ class PhysicsKernel:
         """One step's contact wrenches, torques and contact state (``contacts`` flipped).
 
         Reads the current state buffer of ``contacts`` and writes the other; a wheel whose
-        cached terrain cell or friction coefficient is stale has it looked up (in the state
-        read) and the step is evaluated again.
+        cached terrain cell or friction coefficient is stale has it looked up (into the
+        cache) and the step is evaluated again.
         """
         cur = contacts._cur
         self._evals[cur][1]()
@@ -278,20 +275,20 @@ class PhysicsKernel:
         """Refresh the flagged cells and friction coefficients, evaluate again."""
         g = contacts.ground
         prm = contacts._prm
-        s_in, s_out = contacts._states[cur], contacts._states[1 - cur]
+        cache, s_out = contacts._cache, contacts._states[1 - cur]
         for _ in range(3):  # cells first (the penetration needs them), then the friction
             fl = self.flags.tolist()
             if not fl[0]:
                 return
             cells = [i for i in range(6) if fl[3 + i]]
             for i in cells:
-                s_in[i, 19:25] = cell_form(g._z, s_out.item(i, 6), s_out.item(i, 7), prm)
+                cache[i, 4:10] = cell_form(g._z, s_out.item(i, 6), s_out.item(i, 7), prm)
             if not cells:
                 for i in range(6):
                     if fl[9 + i]:
                         px, py = s_out.item(i, 6), s_out.item(i, 7)
                         mu, slip = friction_at(g._mu, g._slipf, px, py, prm)
-                        s_in[i, 15:19] = (mu, slip, px, py)
+                        cache[i, 0:4] = (mu, slip, px, py)
             self._evals[cur][1]()
         raise RuntimeError("the contact look-ups did not settle")  # p does not depend on them
 

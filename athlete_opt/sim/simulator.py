@@ -517,8 +517,10 @@ class Simulator:
         m, srv, cont = self._model, self.servos, self.contacts
         nj = m.nv - 6
         self._qb, self._vb, self._dv = np.zeros(m.nq), np.zeros(m.nv), np.zeros(m.nv)
-        buf = self._servo_buf = np.zeros(5 * nj + 1)
-        buf[2 * nj : 5 * nj] = np.concatenate([srv.kp, srv.kp * self.dt + srv.kd, srv.limit])
+        buf = self._servo_buf = np.zeros(6 * nj + 1)
+        buf[2 * nj : 6 * nj] = np.concatenate(
+            [srv.kp, srv.kp * self.dt + srv.kd, srv.limit, -srv.limit]
+        )
         servo = ServoTick(srv, self.dt, self._tau, buf[: 2 * nj].reshape(2, nj))
         prm = np.array([*cont._prm, self.dt, *cont.radii])
         self._kernel_prm = prm
@@ -534,6 +536,7 @@ class Simulator:
                 self._vb,
                 self._tau,
                 cont._states,
+                cont._cache,
             )
         except ValueError:
             kern = None
