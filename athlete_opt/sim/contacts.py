@@ -138,6 +138,7 @@ class HeightField:
         pad = np.full((nr * b, nc * b), -np.inf)
         pad[: self._rows, : self._cols] = self._z
         self._block_max = pad.reshape(nr, b, nc, b).max(axis=(1, 3))
+        self.max_height = float(self._z.max())  # the highest ground of the whole map [m]
 
     def max_height_near(self, x: float, y: float, radius: float) -> float:
         """An upper bound [m] of the ground height within ``radius`` [m] of ``(x, y)``.

@@ -463,21 +463,22 @@ class Simulator:
         for f in self._foot_fids:
             update(m, d, f)
         feet = np.array(self._k_feet)  # views of the six foot frames' translations
-        rot = [r.tolist() for r in self._k_ankles]  # and of the ankles' rotations
-        headings = np.array([math.atan2(r[1][2], r[0][2]) for r in rot])
-        axles = np.array([[r[0][1], r[1][1], r[2][1]] for r in rot])
-        com = pin.centerOfMass(m, d, q)
+        ankles = np.array(self._k_ankles)  # and of the ankles' rotations
+        headings = np.array([math.atan2(r[1][2], r[0][2]) for r in ankles.tolist()])
+        axles = ankles[:, :, 1].copy()
+        com = pin.centerOfMass(m, d, pin.KinematicLevel.POSITION, True)  # on the FK above
         sensed = self.contacts.normal_forces + self.faults.bias
+        rot = base.rotation
         self._meas = Measurement(
             base=base,
-            rpy=rpy_of(base.rotation),
+            rpy=rpy_of(rot),
             feet=feet,
             headings=headings,
             axles=axles,
             sensed=sensed,
             com=np.array(com),
-            base_velocity=base.rotation @ v[:3],
-            base_rate=base.rotation @ v[3:6],
+            base_velocity=rot @ v[:3],
+            base_rate=rot @ v[3:6],
         )
         return self._meas
 
@@ -1088,7 +1089,8 @@ class Simulator:
         r20, r21, r22 = 2.0 * (qx * qz - qy * qw), 2.0 * (qy * qz + qx * qw), cos_tilt
         r, h = self._chassis_r, self._chassis_pts[0, 2]
         low = z + r22 * h - r * math.hypot(r20, r21)
-        if low < self.ground.max_height_near(x, y, r - h):  # near the ground: the points
+        ground = self.ground
+        if low < ground.max_height and low < ground.max_height_near(x, y, r - h):  # the points
             rot = pin.Quaternion(q[3:7]).matrix()
             pts = self._chassis_pts @ rot.T + q[:3]
             gap = pts[:, 2] - self.ground.height(pts[:, 0], pts[:, 1])

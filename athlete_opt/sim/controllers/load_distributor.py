@@ -332,7 +332,7 @@ class LoadDistributor:
         e = tm - gl + (jt @ fo[:, :, None])[:, :, 0]  # measured - (gravity - J^T f)
         jw = jl * w2
         m = jw @ jt
-        m += (1e-3 * np.trace(m, axis1=1, axis2=2))[:, None, None] * _EYE3
+        m += (1e-3 * (m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]))[:, None, None] * _EYE3
         # the equality-constrained least squares as one KKT system [M A^T; A 0] [d; l] = [r; 0]
         # (its right side in the last column), solved by LAPACK's gesv
         kkt = np.zeros((n + 6, n + 7))

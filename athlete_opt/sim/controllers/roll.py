@@ -290,30 +290,41 @@ class RollController(Controller):
         track = self._track(m, chassis, rz, rates, sdot, ahead) if self.compliance else None
         if track is None:
             track = np.zeros((6, 3))  # wheel-tracking velocity [m/s], world frame
+        # the per-leg targets on floats (six legs: numpy's per-call cost would dominate)
+        ct = chassis.translation.tolist()
+        (r00, r01, _), (r10, r11, _), _ = rz.tolist()
+        rl, tl, fl = rates.tolist(), track.tolist(), m.feet.tolist()
+        rel, dz, lifted, pull = self.rel.tolist(), self.dz.tolist(), self.lifted, self.pull
         for i in range(6):
+            ri, ti = rl[i], tl[i]
             if self.compliance:
-                tgt = chassis.translation + rz @ np.array([self.rel[i, 0], self.rel[i, 1], 0.0])
-            if np.linalg.norm(rates[i, :2]) * sdot > 1e-4 and i not in self.lifted:
-                v_ff = rates[i, :2] * sdot
-                v = v_ff + track[i, :2]
-                dev = wrap_angle(math.atan2(v[1], v[0]) - math.atan2(v_ff[1], v_ff[0]))
+                rx, ry = rel[i][0], rel[i][1]
+                tgt = [ct[0] + (r00 * rx + r01 * ry), ct[1] + (r10 * rx + r11 * ry), ct[2]]
+            if math.sqrt(ri[0] * ri[0] + ri[1] * ri[1]) * sdot > 1e-4 and i not in lifted:
+                fx, fy = ri[0] * sdot, ri[1] * sdot
+                a_ff = math.atan2(fy, fx)
+                dev = wrap_angle(math.atan2(fy + ti[1], fx + ti[0]) - a_ff)
                 # steering corrections fade in with speed (a slow wheel would turn far)
-                cap = self.max_track_steer * min(1.0, float(np.linalg.norm(v_ff)) / self.max_speed)
-                dev = float(np.clip(dev, -cap, cap))
-                self.heading[i] = math.atan2(v_ff[1], v_ff[0]) + dev
+                cap = self.max_track_steer * min(1.0, math.sqrt(fx * fx + fy * fy) / self.max_speed)
+                self.heading[i] = a_ff + min(max(dev, -cap), cap)
             if self.compliance:
-                if i in self.lifted:
-                    tgt[2] = self._lifted_z(sim, m, i, t_roll, chassis.translation[2])
+                if i in lifted:
+                    tgt[2] = self._lifted_z(sim, m, i, t_roll, ct[2])
                 else:
                     # horizontally compliant: follow the wheel where it actually rolls, pulled
                     # softly back to its place in the hexagon (no fight between the legs
                     # when wheels roll at slightly different speeds, on slopes or over bumps)
-                    rolled = m.feet[i, :2] + (rates[i, :2] * sdot + track[i, :2]) * ahead
-                    tgt[:2] = rolled + self.pull * (tgt[:2] - rolled)
-                    tgt[2] = m.feet[i, 2] + self.dz[i]
+                    fi = fl[i]
+                    rolled_x = fi[0] + (ri[0] * sdot + ti[0]) * ahead
+                    rolled_y = fi[1] + (ri[1] * sdot + ti[1]) * ahead
+                    tgt = [
+                        rolled_x + pull * (tgt[0] - rolled_x),
+                        rolled_y + pull * (tgt[1] - rolled_y),
+                        fi[2] + dz[i],
+                    ]
             else:
                 tgt = chassis.act(self.rel3[i])
-                if i in self.lifted:
+                if i in lifted:
                     tgt[2] = self._lifted_z(sim, m, i, t_roll, chassis.translation[2])
             cols = sim.servos.leg_slices[i]
             q, _, ok = leg_ik(
@@ -337,22 +348,23 @@ class RollController(Controller):
         # from the axle to the ground contact in the wheel plane and v_i the foot velocity along
         # the ground (the rim point at r d moves at omega r a x d relative to the axle; rolling
         # without slip cancels v_i). The ground normal is the robot's local-map estimate.
-        a = m.axles
-        n = sim.ground_normals()
-        dn = -(n - np.sum(n * a, axis=1, keepdims=True) * a)
-        dn /= np.maximum(np.linalg.norm(dn, axis=1, keepdims=True), 1e-9)
-        rates = rates.copy()
-        rates[:, 2] = -(n[:, 0] * rates[:, 0] + n[:, 1] * rates[:, 1]) / n[:, 2]
-        axd = np.column_stack(
-            [
-                a[:, 1] * dn[:, 2] - a[:, 2] * dn[:, 1],
-                a[:, 2] * dn[:, 0] - a[:, 0] * dn[:, 2],
-                a[:, 0] * dn[:, 1] - a[:, 1] * dn[:, 0],
-            ]
-        )
-        self.spin = -np.sum(rates * axd, axis=1) / sim.wheel_radius
-        track[:, 2] = -(n[:, 0] * track[:, 0] + n[:, 1] * track[:, 1]) / n[:, 2]
-        self.spin_track = -np.sum(track * axd, axis=1) / sim.wheel_radius
+        spin, spin_track = [], []
+        radius = sim.wheel_radius
+        axles, normals = m.axles.tolist(), sim.ground_normals().tolist()
+        for i, ((ax, ay, az), (nx, ny, nz)) in enumerate(zip(axles, normals, strict=True)):
+            na = nx * ax + ny * ay + nz * az
+            dx, dy, dz = -(nx - na * ax), -(ny - na * ay), -(nz - na * az)
+            dnorm = max(math.sqrt(dx * dx + dy * dy + dz * dz), 1e-9)
+            dx, dy, dz = dx / dnorm, dy / dnorm, dz / dnorm
+            cx, cy, cz = ay * dz - az * dy, az * dx - ax * dz, ax * dy - ay * dx  # a x d
+            rx, ry = rl[i][0], rl[i][1]  # the foot's velocity along the ground
+            rz_ = -(nx * rx + ny * ry) / nz
+            spin.append(-(rx * cx + ry * cy + rz_ * cz) / radius)
+            tx, ty = tl[i][0], tl[i][1]
+            tz = -(nx * tx + ny * ty) / nz
+            spin_track.append(-(tx * cx + ty * cy + tz * cz) / radius)
+        self.spin = np.array(spin)
+        self.spin_track = np.array(spin_track)
 
     def _track(
         self,
@@ -372,8 +384,8 @@ class RollController(Controller):
         """
         rolling = [
             i
-            for i in range(6)
-            if i not in self.lifted and np.linalg.norm(rates[i, :2]) * sdot > 1e-4
+            for i, (x, y, _) in enumerate(rates.tolist())
+            if i not in self.lifted and math.sqrt(x * x + y * y) * sdot > 1e-4
         ]
         if len(rolling) < 3:
             return None
