@@ -8,7 +8,9 @@ three times each (both see the same machine load; each side's best run counts, t
 disturbed by other processes); the figure that matters is ``ratio_*`` = project steps/s /
 MuJoCo steps/s (wall clock), with ``ratio_*_cpu`` the same per CPU second of the process (steadier
 on a shared machine), and ``ratio_physics_loop_cpu`` the integration loop alone (contacts,
-servos, ABA; no controllers) against MuJoCo.
+servos, ABA; no controllers) against MuJoCo; ``compiled_step`` says whether the loop ran the
+contact and servo laws as one compiled graph (``athlete_opt.sim.kernel``; False: the laws on
+Python floats, about half the loop's speed).
 
 * standing: ``Simulator.hold(2.0)`` / MuJoCo holding the stance's joint angles;
 * rolling: ``execute(Roll(2.0, 0.0))`` (steer, roll, settle) / MuJoCo with the six wheel servo
@@ -117,6 +119,7 @@ def _versus_mujoco(robot: ao.AthleteModel, flat: ao.Terrain, stance: ao.Stance) 
         sim._advance(qa, qa)
     loop = 100 * sim._substeps / (time.process_time() - c0)
     _, ref_cpu = _mujoco_rate(robot, stance, "standing", 1.0)
+    out["compiled_step"] = sim._kernel is not None  # the contact + servo laws as one graph
     out["physics_loop_steps_per_cpu_s"] = round(loop)
     out["ratio_physics_loop_cpu"] = round(loop / ref_cpu, 3)
     log(f"physics loop alone: {loop:.0f} steps per CPU s, {loop / ref_cpu:.2f} of MuJoCo's")

@@ -41,6 +41,7 @@ joint's local frame, as ``pinocchio.aba`` wants it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -191,6 +192,80 @@ class HeightField:
         return self._mu[r, c], self._slip[r, c]
 
 
+def cell_of(
+    px: float, py: float, res: float, ox: float, oy: float, cmax: float, rmax: float
+) -> tuple[int, int, float, float]:
+    """The grid cell ``(col, row)`` under ``(px, py)`` [m] and the point's place in it.
+
+    Border cells extend beyond the map (the point is clamped to it); on the last grid line
+    the cell is the one before. ``cmax``, ``rmax``: number of columns, rows minus one.
+
+    Returns:
+        ``(c0, r0, tx, ty)``, ``tx, ty`` in [0, 1] the point's fractions of the cell.
+    """
+    fc = (px - ox) / res
+    fr = (py - oy) / res
+    fc = 0.0 if fc < 0.0 else (cmax if fc > cmax else fc)
+    fr = 0.0 if fr < 0.0 else (rmax if fr > rmax else fr)
+    c0 = int(fc)
+    r0 = int(fr)
+    if c0 > cmax - 1.0:
+        c0 -= 1
+    if r0 > rmax - 1.0:
+        r0 -= 1
+    return c0, r0, fc - c0, fr - r0
+
+
+def bilinear_form(z: np.ndarray, c0: int, r0: int) -> tuple[float, ...]:
+    """Cell ``(c0, r0)`` of the elevation grid ``z`` as ``(c0, r0, z00, dx, dy, dxy)``.
+
+    The height at fractions ``(tx, ty)`` of the cell is ``z00 + tx dx + ty dy + tx ty dxy``.
+    """
+    zi = z.item
+    z00, z01 = zi(r0, c0), zi(r0, c0 + 1)
+    z10, z11 = zi(r0 + 1, c0), zi(r0 + 1, c0 + 1)
+    return (c0, r0, z00, z01 - z00, z10 - z00, z11 - z10 - z01 + z00)
+
+
+def friction_at(
+    mu_grid: np.ndarray,
+    slip_grid: np.ndarray,
+    px: float,
+    py: float,
+    res: float,
+    ox: float,
+    oy: float,
+    cols: int,
+    rows: int,
+) -> tuple[float, float]:
+    """Friction coefficient and slippery flag (1.0 / 0.0) of the cell nearest ``(px, py)``."""
+    cc = round((px - ox) / res)
+    rr = round((py - oy) / res)
+    cc = 0 if cc < 0 else (cols - 1 if cc > cols - 1 else cc)
+    rr = 0 if rr < 0 else (rows - 1 if rr > rows - 1 else rr)
+    return mu_grid.item(rr, cc), slip_grid.item(rr, cc)
+
+
+def rim_velocity(rot: Sequence, vel: Sequence, e: Sequence) -> tuple:
+    """World velocity ``R (v_l + w_l x e_l)`` of the wheel's material point at ``e_l``.
+
+    ``rot``: the wheel frame's rotation, 9 entries row by row; ``vel``: its body velocity
+    ``[v_l; w_l]`` (wheel frame); ``e``: the point from the wheel centre (wheel frame). The
+    same arithmetic on floats (the law) and on CasADi symbols (its compiled trace).
+    """
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
+    vl0, vl1, vl2, wl0, wl1, wl2 = vel
+    exl, eyl, ezl = e
+    a0 = vl0 + wl1 * ezl - wl2 * eyl
+    a1 = vl1 + wl2 * exl - wl0 * ezl
+    a2 = vl2 + wl0 * eyl - wl1 * exl
+    return (
+        r00 * a0 + r01 * a1 + r02 * a2,
+        r10 * a0 + r11 * a1 + r12 * a2,
+        r20 * a0 + r21 * a1 + r22 * a2,
+    )
+
+
 def _contact_law(
     rots: list[np.ndarray],
     centres: list[np.ndarray],
@@ -222,7 +297,6 @@ def _contact_law(
     """
     res, ox, oy, cmax, rmax, k, dmp, kt, dtn, dt = prm
     cols, rows = int(cmax) + 1, int(rmax) + 1
-    zi = z.item
     sqrt = math.sqrt
     any_slide = False
     for i in range(6):
@@ -246,28 +320,9 @@ def _contact_law(
             ez = r20 * exl + r22 * ezl
         px, py, pz = cx + ex, cy + ey, cz + ez
         # bilinear height and gradient of the cell under p (border cells extend)
-        fc = (px - ox) / res
-        fr = (py - oy) / res
-        fc = 0.0 if fc < 0.0 else (cmax if fc > cmax else fc)
-        fr = 0.0 if fr < 0.0 else (rmax if fr > rmax else fr)
-        c0 = int(fc)
-        r0 = int(fr)
-        if c0 > cmax - 1.0:
-            c0 -= 1
-        if r0 > rmax - 1.0:
-            r0 -= 1
-        tx, ty = fc - c0, fr - r0
+        c0, r0, tx, ty = cell_of(px, py, res, ox, oy, cmax, rmax)
         if c0 != s[19] or r0 != s[20]:  # a new cell: its corner heights as a bilinear form
-            z00, z01 = zi(r0, c0), zi(r0, c0 + 1)
-            z10, z11 = zi(r0 + 1, c0), zi(r0 + 1, c0 + 1)
-            s[19:25] = (
-                c0,
-                r0,
-                z00,
-                z01 - z00,
-                z10 - z00,
-                z11 - z10 - z01 + z00,
-            )
+            s[19:25] = bilinear_form(z, c0, r0)
         bz, bx, by, bxy = s[21], s[22], s[23], s[24]
         h = bz + tx * bx + ty * by + tx * ty * bxy
         gx = (bx + ty * bxy) / res
@@ -288,13 +343,8 @@ def _contact_law(
                 outs[i][:] = 0.0
             continue
         # material-point velocity R (v_l + w_l x e_l)
-        vl0, vl1, vl2, wl0, wl1, wl2 = vels[i].tolist()
-        a0 = vl0 + wl1 * ezl - wl2 * eyl
-        a1 = vl1 + wl2 * exl - wl0 * ezl
-        a2 = vl2 + wl0 * eyl - wl1 * exl
-        vx = r00 * a0 + r01 * a1 + r02 * a2
-        vy = r10 * a0 + r11 * a1 + r12 * a2
-        vz = r20 * a0 + r21 * a1 + r22 * a2
+        rot = (r00, r01, r02, r10, r11, r12, r20, r21, r22)
+        vx, vy, vz = rim_velocity(rot, vels[i].tolist(), (exl, eyl, ezl))
         vn = vx * nx + vy * ny + vz * nz
         tvx, tvy, tvz = vx - vn * nx, vy - vn * ny, vz - vn * nz
         fn = k * pen - dmp * vn
@@ -302,14 +352,7 @@ def _contact_law(
             fn = 0.0
         # friction coefficient of the cell (re-read when the contact moved > 2 cm)
         if abs(px - s[17]) > 0.02 or abs(py - s[18]) > 0.02:
-            cc = round((px - ox) / res)
-            rr = round((py - oy) / res)
-            cc = 0 if cc < 0 else (cols - 1 if cc > cols - 1 else cc)
-            rr = 0 if rr < 0 else (rows - 1 if rr > rows - 1 else rr)
-            s[15] = mu_grid.item(rr, cc)
-            s[16] = slip_grid.item(rr, cc)
-            s[17] = px
-            s[18] = py
+            s[15:19] = (*friction_at(mu_grid, slip_grid, px, py, res, ox, oy, cols, rows), px, py)
         ux, uy, uz = s[0] + tvx * dt, s[1] + tvy * dt, s[2] + tvz * dt
         un = ux * nx + uy * ny + uz * nz
         ux, uy, uz = ux - un * nx, uy - un * ny, uz - un * nz

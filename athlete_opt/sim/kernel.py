@@ -10,20 +10,22 @@ CasADi's low-overhead ``FunctionBuffer`` on buffers fixed once:
 
 * inputs: the joint placements ``oMi`` and body velocities ``v`` of Pinocchio's ``Data``
   (read in place: their memory is contiguous, one placement every 12 doubles -- the rotation
-  column-major then the translation --, one velocity every 6), the contact state, the
-  contact and terrain parameters, ``q``, ``v`` and the servo tick's coefficients;
-* outputs: the new contact state, every joint's external force (written in place into the
-  ``StdVec_Force`` ABA reads: zero except on the wheels), the torque vector, the saturation
-  mask and three flags.
+  column-major then the translation --, one velocity every 6; checked when the kernel is
+  built), the contact state and its look-up cache, the contact and terrain parameters,
+  ``q``, ``v`` and the servo tick's coefficients;
+* outputs: the new contact state, the six wheel wrenches (written in place into the
+  ``StdVec_Force`` ABA reads), the torque vector, the saturation mask and flags.
 
 The contact law picks the terrain cell under each wheel from a per-wheel cache (the bilinear
 form of the last cell) and re-reads the friction coefficient when the contact point moved more
 than 2 cm; both are table look-ups the graph cannot do. The graph therefore *flags* a wheel
 whose point left its cached cell (or whose friction must be re-read); :meth:`PhysicsKernel.step`
-then updates that cache in Python and evaluates again (the state in is untouched, so the
-evaluation is repeatable): a wheel rolling at 0.25 m/s over 5 cm cells crosses a cell every 200
-steps. The result is the Python law's to rounding (the same IEEE operations in the same order;
-the tests compare the two, and the simulator's trajectories with the law on floats).
+then updates that cache in Python and, if a number the evaluation used changed, evaluates
+again (the state in is untouched, so the evaluation is repeatable). A wheel rolling at
+0.25 m/s over 5 cm cells crosses a cell every 200 steps, and on flat ground or uniform friction
+the look-up changes nothing the step used. The result is the law on floats' to rounding (the
+same IEEE operations in the same order; the clamps as ``fmin`` / ``fmax``, which differ at most
+in the sign of a zero): the tests compare the two, step by step and over whole commands.
 
 Branches become ``if_else`` (both sides evaluated, one kept): the law is branch-free arithmetic
 plus the two look-ups above. Building the graph takes ~0.1 s; it is built once per robot
@@ -40,6 +42,8 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 import pinocchio as pin
+
+from athlete_opt.sim.contacts import bilinear_form, cell_of, friction_at, rim_velocity
 
 if TYPE_CHECKING:
     from athlete_opt.sim.contacts import WheelContacts
@@ -93,13 +97,8 @@ def _wheel(
     nx, ny, nz = -gx * inv, -gy * inv, inv
     pen = (h - pz) * nz
     on = pen > 0.0
-    vl0, vl1, vl2, wl0, wl1, wl2 = (vv[6 * j + i] for i in range(6))
-    a0 = vl0 + wl1 * ezl - wl2 * eyl
-    a1 = vl1 + wl2 * exl - wl0 * ezl
-    a2 = vl2 + wl0 * eyl - wl1 * exl
-    vx = r00 * a0 + r01 * a1 + r02 * a2
-    vy = r10 * a0 + r11 * a1 + r12 * a2
-    vz = r20 * a0 + r21 * a1 + r22 * a2
+    rot = (r00, r01, r02, r10, r11, r12, r20, r21, r22)
+    vx, vy, vz = rim_velocity(rot, [vv[6 * j + i] for i in range(6)], (exl, eyl, ezl))
     vn = vx * nx + vy * ny + vz * nz
     tvx, tvy, tvz = vx - vn * nx, vy - vn * ny, vz - vn * nz
     fn = ca.fmax(k * pen - dmp * vn, 0.0)
@@ -258,6 +257,12 @@ class PhysicsKernel:
                 buf.set_res(i, memoryview(arr.reshape(-1)))
             self._evals.append((buf, ev))
 
+    def __reduce__(self) -> tuple:
+        raise TypeError(
+            "a PhysicsKernel reads and writes one Pinocchio Data's memory and cannot be copied "
+            "or pickled: build a new Simulator instead of copying one"
+        )
+
     def step(self, contacts: WheelContacts) -> None:
         """One step's contact wrenches, torques and contact state (``contacts`` flipped).
 
@@ -272,54 +277,46 @@ class PhysicsKernel:
         contacts._cur = 1 - cur
 
     def _look_up(self, contacts: WheelContacts, cur: int) -> None:
-        """Refresh the flagged cells and friction coefficients, evaluate again."""
+        """Refresh the flagged cells and friction coefficients; evaluate again if needed.
+
+        Cells first (the penetration, hence the friction flags, need them), then the friction.
+        A look-up that changes no number the evaluation used keeps its outputs (bitwise what a
+        new evaluation gives): on flat or uniformly sloped ground most cells are alike, and
+        the friction of most maps is uniform.
+        """
         g = contacts.ground
         prm = contacts._prm
+        size = (int(prm[3]) + 1, int(prm[4]) + 1)  # columns, rows
         cache, s_out = contacts._cache, contacts._states[1 - cur]
-        for _ in range(3):  # cells first (the penetration needs them), then the friction
-            fl = self.flags.tolist()
+        fl = self.flags.tolist()
+        for _ in range(2):
             if not fl[0]:
                 return
-            cells = [i for i in range(6) if fl[3 + i]]
-            for i in cells:
-                cache[i, 4:10] = cell_form(g._z, s_out.item(i, 6), s_out.item(i, 7), prm)
-            if not cells:
-                for i in range(6):
-                    if fl[9 + i]:
-                        px, py = s_out.item(i, 6), s_out.item(i, 7)
-                        mu, slip = friction_at(g._mu, g._slipf, px, py, prm)
-                        cache[i, 0:4] = (mu, slip, px, py)
-            self._evals[cur][1]()
+            changed = False
+            for i in range(6):
+                if fl[3 + i]:
+                    old = cache[i, 4:10].tolist()
+                    c0, r0, _, _ = cell_of(s_out.item(i, 6), s_out.item(i, 7), *prm[:5])
+                    new = bilinear_form(g._z, c0, r0)
+                    cache[i, 4:10] = new
+                    _, _, _, bx, by, bxy = new
+                    # the step read the old cell's form at the point's place in the old cell
+                    changed = changed or (
+                        new[2:] != tuple(old[2:])
+                        or (c0 != old[0] and (bx != 0.0 or bxy != 0.0))
+                        or (r0 != old[1] and (by != 0.0 or bxy != 0.0))
+                    )
+            if changed:  # the friction flags depend on the penetration: evaluate again
+                self._evals[cur][1]()
+                fl = self.flags.tolist()
+                continue
+            for i in range(6):
+                if fl[9 + i]:
+                    px, py = s_out.item(i, 6), s_out.item(i, 7)
+                    mu, slip = friction_at(g._mu, g._slipf, px, py, *prm[:3], *size)
+                    changed = changed or mu != cache.item(i, 0)
+                    cache[i, 0:4] = (mu, slip, px, py)
+            if changed:
+                self._evals[cur][1]()  # the cells are right: no look-up is left
+            return
         raise RuntimeError("the contact look-ups did not settle")  # p does not depend on them
-
-
-def cell_form(z: np.ndarray, px: float, py: float, prm: tuple[float, ...]) -> tuple:
-    """The cached cell under ``(px, py)``: ``(c0, r0, z00, dx, dy, dxy)`` as the law picks it."""
-    res, ox, oy, cmax, rmax = prm[:5]
-    fc = (px - ox) / res
-    fr = (py - oy) / res
-    fc = 0.0 if fc < 0.0 else (cmax if fc > cmax else fc)
-    fr = 0.0 if fr < 0.0 else (rmax if fr > rmax else fr)
-    c0 = int(fc)
-    r0 = int(fr)
-    if c0 > cmax - 1.0:
-        c0 -= 1
-    if r0 > rmax - 1.0:
-        r0 -= 1
-    zi = z.item
-    z00, z01 = zi(r0, c0), zi(r0, c0 + 1)
-    z10, z11 = zi(r0 + 1, c0), zi(r0 + 1, c0 + 1)
-    return (c0, r0, z00, z01 - z00, z10 - z00, z11 - z10 - z01 + z00)
-
-
-def friction_at(
-    mu_grid: np.ndarray, slip_grid: np.ndarray, px: float, py: float, prm: tuple[float, ...]
-) -> tuple[float, float]:
-    """Friction coefficient and slippery flag of the cell nearest ``(px, py)`` (the law's)."""
-    res, ox, oy, cmax, rmax = prm[:5]
-    cols, rows = int(cmax) + 1, int(rmax) + 1
-    cc = round((px - ox) / res)
-    rr = round((py - oy) / res)
-    cc = 0 if cc < 0 else (cols - 1 if cc > cols - 1 else cc)
-    rr = 0 if rr < 0 else (rows - 1 if rr > rows - 1 else rr)
-    return mu_grid.item(rr, cc), slip_grid.item(rr, cc)

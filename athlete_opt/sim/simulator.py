@@ -566,7 +566,6 @@ class Simulator:
         q, v = self._q, self._v
         fext = self._fext
         srv = self.servos
-        lim = srv.limit
         cont = self.contacts
         contact_step = cont.step
         fk, aba, integrate = pin.forwardKinematics, pin.aba, pin.integrate
@@ -597,15 +596,7 @@ class Simulator:
                 self._sat_time_any = any_sat
             if cont.any_sliding:
                 cont.add_slide(self._slide, dt)
-        if crane is not None:
-            fext[1] = pin.Force.Zero()
-        applied = tau[6:] - self._arm[6:] * a[6:]
-        np.minimum(applied, lim, out=applied)
-        self._tau_applied = np.maximum(applied, -lim, out=applied)
-        self._acc = a
-        self._q, self._v = q, v
-        self._t += n * dt
-        self._meas = None
+        self._end_tick(a, q, v, crane is not None)
 
     def _advance_compiled(self, qa: np.ndarray, qb: np.ndarray, crane: tuple | None) -> None:
         """:meth:`_advance` with the contact and servo laws in the compiled step.
@@ -623,7 +614,6 @@ class Simulator:
         v[:] = self._v
         fext = self._fext
         srv = self.servos
-        lim = srv.limit
         cont = self.contacts
         kern = self._kernel
         kstep = kern.step
@@ -660,14 +650,19 @@ class Simulator:
                 self._sat_time_any = any_sat
             if flags[2] != 0.0:
                 cont.add_slide(self._slide, dt)
-        if crane is not None:
-            fext[1] = pin.Force.Zero()
-        applied = tau[6:] - self._arm[6:] * a[6:]
+        self._end_tick(a, q.copy(), v.copy(), crane is not None)
+
+    def _end_tick(self, a: np.ndarray, q: np.ndarray, v: np.ndarray, crane: bool) -> None:
+        """The state after a tick's steps, the torques the servos applied over the last."""
+        if crane:
+            self._fext[1] = pin.Force.Zero()
+        lim = self.servos.limit
+        applied = self._tau[6:] - self._arm[6:] * a[6:]
         np.minimum(applied, lim, out=applied)
         self._tau_applied = np.maximum(applied, -lim, out=applied)
         self._acc = a
-        self._q, self._v = q.copy(), v.copy()
-        self._t += n * dt
+        self._q, self._v = q, v
+        self._t += self._substeps * self.dt
         self._meas = None
 
     def _crane_wrench(
