@@ -488,8 +488,8 @@ class RollController(Controller):
             return None
         if t < self.T_steer:
             s = min_jerk(t / self.T_steer)
-            for i in range(6):
-                self.ref[sim.servos.leg_slices[i]] = (1 - s) * self.q_from[i] + s * self.q_to[i]
+            blend = (1 - s) * self.q_from + s * self.q_to  # (6, 6): each leg's six joints
+            self.ref[sim.servos.leg_slices.ravel()] = blend.ravel()
             self.ik_next = self.ref.copy()
             return self.ref
         # the roll waits while a leg is unloaded, goes straight up or down (the paper's lifts)
@@ -517,9 +517,17 @@ class RollController(Controller):
             # every wheel spins at its ground speed, lifted ones too: a wheel leaves the ground
             # and touches down again rolling, without skidding
             # anti-windup: a wheel that does not follow (blocked, skidding) gets no tracking
-            lag = self.theta - sim.q[7:][sim.servos.wheel]
-            follow = (np.abs(lag) < self.max_track_lag) | (lag * self.spin_track < 0.0)
-            self.theta += sim.tick * (sdot * self.spin + np.where(follow, self.spin_track, 0.0))
+            # (on floats: six wheels)
+            wheels = (sim.q[7:][sim.servos.wheel]).tolist()
+            tick, lag_max = sim.tick, self.max_track_lag
+            theta = self.theta.tolist()
+            for i, (th, qw, sp, st) in enumerate(
+                zip(theta, wheels, self.spin.tolist(), self.spin_track.tolist(), strict=True)
+            ):
+                lag = th - qw
+                follow = abs(lag) < lag_max or lag * st < 0.0
+                theta[i] = th + tick * (sdot * sp + (st if follow else 0.0))
+            self.theta = np.array(theta)
         self.ref[sim.servos.wheel] = self.theta
         return self.ref
 
