@@ -6,7 +6,8 @@ graph (:mod:`athlete_opt.sim.kernel`). The reference is the law on Python floats
 check against an independent derivation. Checked here: the same wrenches, torques and contact
 state at random states (cell changes and friction re-reads included), and the same trajectories
 for whole commands (the physics did not change: same statuses, durations, joint angles within
-1e-7 rad, contact forces within 1e-3 N).
+2e-8 rad, contact forces within 1e-3 N; a 0.1 % change of the contact damping
+breaks both).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import pinocchio as pin
 import pytest
 
 import athlete_opt as ao
-from athlete_opt.commands import Roll, Step
+from athlete_opt.commands import Roll, Rotate, ShiftChassis, Step
 from athlete_opt.sim import Simulator
 
 
@@ -94,8 +95,8 @@ def test_the_compiled_step_is_the_law_on_floats(robot, patchy):
     assert cont.normal_forces.max() > 0.0
 
 
-def _run(robot, terrain, stance, commands, compiled):
-    sim = Simulator(robot, terrain, seed=0)
+def _run(robot, terrain, stance, commands, compiled, dt):
+    sim = Simulator(robot, terrain, seed=0, dt=dt)
     if not compiled:
         sim._kernel = None  # the loop on floats
     sim.reset(stance)
@@ -103,22 +104,24 @@ def _run(robot, terrain, stance, commands, compiled):
 
 
 @pytest.mark.parametrize(
-    ("where", "commands"),
+    ("where", "dt", "commands"),
     [
-        ("flat", lambda st: [Step(0, st.feet[0] + np.array([0.3, 0.2, 0.0]))]),
-        ("patchy", lambda st: [Roll(0.4, 0.0)]),
+        ("flat", 1e-3, lambda st: [Step(0, st.feet[0] + np.array([0.3, 0.2, 0.0]))]),
+        ("patchy", 1e-3, lambda st: [Roll(0.4, 0.0)]),
+        # five physics steps a tick: the contact state buffers alternate across ticks
+        ("patchy", 2e-3, lambda st: [ShiftChassis(0.1, 0.05, 0.0), Rotate(0.03)]),
     ],
 )
-def test_trajectories_are_those_of_the_loop_on_floats(robot, flat, patchy, where, commands):
+def test_trajectories_are_those_of_the_loop_on_floats(robot, flat, patchy, where, dt, commands):
     terrain = flat if where == "flat" else patchy
     st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), terrain)
-    fast = _run(robot, terrain, st, commands(st), compiled=True)
-    slow = _run(robot, terrain, st, commands(st), compiled=False)
+    fast = _run(robot, terrain, st, commands(st), True, dt)
+    slow = _run(robot, terrain, st, commands(st), False, dt)
     for a, b in zip(fast, slow, strict=True):
         assert a.status is b.status, (a.message, b.message)
         assert a.duration == b.duration
         assert a.telemetry.q.shape == b.telemetry.q.shape
-        np.testing.assert_allclose(a.telemetry.q, b.telemetry.q, rtol=0.0, atol=1e-7)
+        np.testing.assert_allclose(a.telemetry.q, b.telemetry.q, rtol=0.0, atol=2e-8)
         np.testing.assert_allclose(
             a.telemetry.contact_forces, b.telemetry.contact_forces, rtol=0.0, atol=1e-3
         )

@@ -11,7 +11,8 @@ Typical use::
     res.status, res.state.feet, res.drift
 
 Modules: ``simulator`` (the :class:`Simulator`), ``contacts`` (penalty contact + stick-slip
-friction), ``servos`` (implicit PD servos), ``controllers`` (the onboard controllers that turn
+friction), ``servos`` (implicit PD servos), ``kernel`` (the contact and servo laws of a physics
+step as one compiled CasADi graph, the simulator's tight loop), ``controllers`` (the onboard controllers that turn
 commands into joint references), ``sensing`` (cameras, satellite map), ``faults`` (the reality
 gap), ``state`` (results), ``dry_run`` (a command list executed in a fresh simulator, per
 command outcomes for an operator to review), ``bounds`` (what the robot refuses before moving),

@@ -20,24 +20,27 @@ stiction (no creep while standing) and is stable at the step sizes that matter (
 * the default is ``dt = 1 ms``; ``dt = 2 ms`` also passes every simulator test (free fall,
   standing, steps, rolls, tipping, slip) at about twice the speed.
 
-**Cost.** The physics step is a tight loop: one forward kinematics; the contact law of the
-six wheels on Python floats, reading the wheels' placements and velocities and writing their
-contact wrenches through numpy *views* of Pinocchio's data and external forces (no conversion
-per step; :meth:`~athlete_opt.sim.contacts.WheelContacts.step`); the servo law on preallocated
-arrays, its per-tick part set once (:class:`~athlete_opt.sim.servos.ServoTick`); ABA (world
-convention) and the Euler step. Measured in one run against MuJoCo on the same URDF at
-``dt = 1 ms`` (``benchmarks/bench_sim.py``; the shared 2-core machine is loaded, so only the
-in-run ratios mean something): the loop alone runs at ~0.45-0.5 of MuJoCo's ``mj_step`` rate
-per CPU second (it was ~0.28: the contact law ~40 us of the ~80-90 us step, ABA ~17 us, the
-servos ~10 us), whole commands at ~0.33-0.4 (they were 0.19-0.25). The rest is the onboard
-side, each part at its own rate: the controllers at ``control_rate`` (100 Hz; the roll's
-per-leg IK at 10 Hz, on Python floats:
+**Cost.** The physics step is a tight loop on fixed buffers: one forward kinematics; the
+contact law of the six wheels and the servo law as one compiled CasADi graph
+(:class:`~athlete_opt.sim.kernel.PhysicsKernel`: the laws' operations traced once and evaluated
+through CasADi's ``FunctionBuffer``, reading the wheels' placements and velocities in
+Pinocchio's data and writing the wheel wrenches where ABA reads them); ABA (world convention)
+and the Euler step. The laws on Python floats (:meth:`WheelContacts.step
+<athlete_opt.sim.contacts.WheelContacts.step>`, :class:`~athlete_opt.sim.servos.ServoTick`)
+stay the reference and the fallback (used if Pinocchio's memory is not laid out as the graph
+reads it): the same contact model, trajectories within ~1e-8 (``tests/test_sim_kernel.py``).
+Measured in one run against MuJoCo on the same URDF at ``dt = 1 ms``
+(``benchmarks/bench_sim.py``; the shared 2-core machine is loaded, so only the in-run ratios
+mean something, +-20 % between runs): the loop alone runs at ~1.0 of MuJoCo's ``mj_step`` rate
+per CPU second (it was 0.45-0.5; a step is ~4 us of kinematics, ~12 us of compiled laws,
+~18 us of ABA and ~4 us of Euler step), whole commands at ~0.5-0.75 (they were 0.3-0.5). The
+rest is the onboard side, each part at its own rate: the controllers at ``control_rate``
+(100 Hz; the roll's per-leg IK at 10 Hz, on Python floats:
 :func:`~athlete_opt.sim.controllers.common.leg_ik_floats`), the weight distribution (its
 force QP at 5 Hz, its feedback at 50 Hz: at 25 Hz a step ended with its feet loaded 280 /
-1950 N instead of ~1400 N each), the execution monitor (tilt every tick; support polygon,
-clearance and map every 20 ms) and the telemetry (20 Hz). What is left to reach MuJoCo's pace
-is the physics step itself, whose contact law (Python floats) is half of it. The trajectories
-of the existing scenes agree with the earlier loop's to ~1e-8 m (rounding; same contact model).
+1950 N instead of ~1400 N each; now the largest part of what is left, ~15 us per physics
+step), the execution monitor (tilt every tick; support polygon, clearance and map every
+20 ms) and the telemetry (20 Hz).
 
 **Control.** An onboard controller (:mod:`athlete_opt.sim.controllers`) runs at
 ``control_rate`` (100 Hz); it reads the measured state and sets the joint references for the next
@@ -551,8 +554,10 @@ class Simulator:
     def _advance(self, qa: np.ndarray, qb: np.ndarray, crane: tuple | None = None) -> None:
         """Integrate one control tick with the references ramping from ``qa`` to ``qb``.
 
-        The tight loop: per physics step one forward kinematics, the contact law on numpy
-        views of the wheels' placements, velocities and external forces in Pinocchio's data
+        With the compiled step (``self._kernel``, the default) :meth:`_advance_compiled`;
+        otherwise (the reference loop, and the fallback) per physics step one forward
+        kinematics, the contact law on Python floats through numpy views of the wheels'
+        placements, velocities and external forces in Pinocchio's data
         (:meth:`WheelContacts.step`), the servo law on preallocated arrays with its per-tick
         part set once (:class:`~athlete_opt.sim.servos.ServoTick`), ABA (world convention)
         and the semi-implicit Euler step.
