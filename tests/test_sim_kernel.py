@@ -126,3 +126,21 @@ def test_trajectories_are_those_of_the_loop_on_floats(robot, flat, patchy, where
             a.telemetry.contact_forces, b.telemetry.contact_forces, rtol=0.0, atol=1e-3
         )
         np.testing.assert_allclose(a.slip, b.slip, rtol=0.0, atol=1e-7)
+
+
+def test_without_the_compiled_step_the_law_on_floats_runs(robot, flat, nominal, monkeypatch):
+    # a Pinocchio whose memory is laid out otherwise: a warning, and the same physics, slower
+    import athlete_opt.sim.simulator as simulator
+
+    def refuse(*args, **kwargs):
+        raise ValueError("Pinocchio's data is not contiguous as the kernel reads it")
+
+    monkeypatch.setattr(simulator, "PhysicsKernel", refuse)
+    with pytest.warns(RuntimeWarning, match="Python floats"):
+        sim = Simulator(robot, flat, seed=0)
+    assert sim._kernel is None
+    sim.reset(nominal)
+    res = sim.hold(0.2)
+    assert res.status.success
+    # standing still: the ground carries the weight
+    assert sum(res.state.contact_forces[:, 2]) == pytest.approx(sim.weight, rel=0.02)

@@ -12,11 +12,12 @@ Typical use::
 
 Modules: ``simulator`` (the :class:`Simulator`), ``contacts`` (penalty contact + stick-slip
 friction), ``servos`` (implicit PD servos), ``kernel`` (the contact and servo laws of a physics
-step as one compiled CasADi graph, the simulator's tight loop), ``controllers`` (the onboard controllers that turn
-commands into joint references), ``sensing`` (cameras, satellite map), ``faults`` (the reality
-gap), ``state`` (results), ``dry_run`` (a command list executed in a fresh simulator, per
-command outcomes for an operator to review), ``bounds`` (what the robot refuses before moving),
-``mujoco_model`` (the robot in MuJoCo, the peer oracle of the tests and the benchmark).
+step as one compiled CasADi graph, the simulator's tight loop), ``controllers`` (the onboard
+controllers that turn commands into joint references), ``sensing`` (cameras, satellite map),
+``faults`` (the reality gap), ``state`` (results), ``dry_run`` (a command list executed in a
+fresh simulator, per command outcomes for an operator to review), ``bounds`` (what the robot
+refuses before moving), ``mujoco_model`` (the robot in MuJoCo, the peer oracle of the tests and
+the benchmark).
 """
 
 from __future__ import annotations

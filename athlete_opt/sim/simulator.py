@@ -64,6 +64,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -542,7 +543,13 @@ class Simulator:
                 cont._states,
                 cont._cache,
             )
-        except ValueError:
+        except ValueError as err:  # another Pinocchio build: the same law, slower
+            warnings.warn(
+                f"{err}: the simulator runs the contact law on Python floats (about half the "
+                "speed of the compiled step, the same physics)",
+                RuntimeWarning,
+                stacklevel=3,
+            )
             kern = None
         return kern, servo
 
