@@ -150,3 +150,80 @@ def test_reset_needs_a_map_under_the_stance(robot, nominal):
 def test_a_bad_seed_is_a_typed_error(robot, flat, seed):
     with pytest.raises(InvalidInput, match="seed"):
         Simulator(robot, flat, seed=seed)
+
+
+def _hermite(t, q, v, x):
+    """Cubic Hermite curve through (t, q) with slopes v, at times x (written out here)."""
+    k = np.clip(np.searchsorted(t, x, side="right") - 1, 0, len(t) - 2)
+    h = (t[k + 1] - t[k])[:, None]
+    s = (x - t[k])[:, None] / h
+    s2, s3 = s * s, s * s * s
+    return (
+        (2 * s3 - 3 * s2 + 1) * q[k]
+        + (s3 - 2 * s2 + s) * h * v[k]
+        + (3 * s2 - 2 * s3) * q[k + 1]
+        + (s3 - s2) * h * v[k + 1]
+    )
+
+
+def test_hermite_extrema_bound_the_dense_curve():
+    # the closed-form extrema are attained (within the sampling) and never exceeded
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        n = int(rng.integers(2, 6))
+        t = np.cumsum(rng.uniform(0.1, 3.0, n))
+        q = rng.normal(size=(n, 6))
+        v = rng.normal(size=(n, 6)) * rng.choice([0.0, 1.0, 5.0])
+        lo, _, hi, _ = ao.sim.bounds.hermite_extrema(t, q, v)
+        for k in range(n - 1):
+            p = _hermite(t, q, v, np.linspace(t[k], t[k + 1], 4001))
+            assert np.all(p.max(axis=0) <= hi[k] + 1e-12)
+            assert np.all(p.min(axis=0) >= lo[k] - 1e-12)
+            step = (t[k + 1] - t[k]) / 4000 * (np.abs(v).max() + np.abs(q).max() * 10 + 1)
+            assert np.all(hi[k] - p.max(axis=0) <= step)
+            assert np.all(p.min(axis=0) - lo[k] <= step)
+
+
+def _overshooting_move(robot, stance, leg=1, vel=0.2):
+    """Lift ``leg``, take hip_yaw to 0.01 rad below its limit with a slope there, come back."""
+    cur = stance.q[robot.v_indices(leg) + 1]
+    up = stance.feet[leg] + np.array([0.0, 0.0, 0.25])
+    q_up, _, ok = robot.leg_ik_batch(leg, stance.chassis, up[None])
+    assert ok[0]
+    lo, hi = robot.leg_limits(leg)
+    a = q_up[0].copy()
+    a[0] = hi[0] - 0.01
+    t = np.array([0.0, 3.0, 9.0, 13.0, 16.0])
+    q = np.array([cur, q_up[0], a, q_up[0], cur])
+    v = np.zeros_like(q)
+    v[2, 0] = vel
+    return JointMove((leg,), t, q, v), hi[0]
+
+
+def test_hermite_overshoot_between_samples_is_refused(ready, robot, nominal):
+    cmd, hi = _overshooting_move(robot, nominal)
+    assert np.all(cmd.q[:, 0] <= hi)  # every sample is within the limit
+    x = np.linspace(0.0, 16.0, 16001)
+    assert _hermite(cmd.t, cmd.q, cmd.v, x)[:, 0].max() > hi + 0.02  # the curve is not
+    q_before = ready.q
+    with pytest.raises(InvalidInput, match=r"leg1_hip_yaw to 1\.07\d+ rad.*\[-1\.050, 1\.050\]"):
+        ready.execute(cmd)
+    assert _unmoved(ready, q_before)
+    slow, _ = _overshooting_move(robot, nominal, vel=0.0)  # no slope at the limit: accepted
+    ao.sim.bounds.check_command(robot, slow, 600.0)
+
+
+def test_servo_references_never_leave_the_urdf_limits(robot, flat, nominal):
+    # defence in depth: a controller asked past the limit (the check bypassed) is clipped
+    from athlete_opt.sim.controllers.joint_move import JointMoveController
+
+    sim = Simulator(robot, flat, seed=0, dt=2e-3)
+    sim.reset(nominal)
+    cmd, hi = _overshooting_move(robot, nominal)
+    lim = sim.limits
+    ctrl = JointMoveController(cmd, lim.settle, sim._unload, lim.touch_force)
+    res = sim._run(ctrl, cmd)
+    col = 7 + int(sim.servos.leg_slices[1][0])
+    q = np.asarray(res.telemetry.q)[:, col]
+    assert q.max() > hi - 0.02  # it went to the limit
+    assert q.max() <= hi + 2e-3  # and not past it (1.076 rad unclipped)

@@ -35,6 +35,7 @@ __all__ = [
     "check_command",
     "check_duration",
     "check_joint_limits",
+    "hermite_extrema",
     "off_map",
 ]
 
@@ -63,11 +64,67 @@ def check_duration(what: str, duration: float, cap: float) -> None:
         )
 
 
+def hermite_extrema(t: np.ndarray, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The exact lowest and highest value of each joint's cubic Hermite curve on each segment.
+
+    On segment ``k`` (``s = (t - t_k) / h`` in [0, 1], ``h = t_{k+1} - t_k``) the curve is
+    ``p(s) = h00 q_k + h10 h v_k + h01 q_{k+1} + h11 h v_{k+1}`` (the interpolation of
+    :class:`~athlete_opt.sim.controllers.joint_move.JointMoveController`); its derivative
+    ``p'(s) = a s^2 + b s + c`` with ``a = 6 (q_k - q_{k+1}) + 3 h (v_k + v_{k+1})``,
+    ``b = 6 (q_{k+1} - q_k) - h (4 v_k + 2 v_{k+1})``, ``c = h v_k``: the extrema are at the
+    ends or at the real roots of ``p'`` inside (0, 1) (closed form).
+
+    Args:
+        t: sample times ``(n,)`` [s], increasing.
+        q: positions ``(n, m)`` [rad].
+        v: velocities ``(n, m)`` [rad/s].
+
+    Returns:
+        ``(lo, s_lo, hi, s_hi)``, each ``(n - 1, m)``: the extreme values [rad] and where they
+        are (``s`` in [0, 1]) per segment and joint.
+    """
+    h = np.diff(t)[:, None]
+    q0, q1 = q[:-1], q[1:]
+    m0, m1 = h * v[:-1], h * v[1:]
+    a = 6.0 * (q0 - q1) + 3.0 * (m0 + m1)
+    b = 6.0 * (q1 - q0) - 4.0 * m0 - 2.0 * m1
+    c = m0
+    disc = b * b - 4.0 * a * c
+    root = np.sqrt(np.maximum(disc, 0.0))
+    quad = np.abs(a) > 1e-12 * (np.abs(b) + np.abs(c) + 1e-300)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # the stable pair of roots: r1 = (-b - sign(b) root) / (2 a), r2 = c / (a r1)
+        w = -0.5 * (b + np.copysign(root, b))
+        r1 = np.where(quad, w / a, np.where(b != 0.0, -c / b, 0.0))
+        r2 = np.where(quad & (w != 0.0), c / w, 0.0)
+    ok = disc >= 0.0
+    cand = [np.zeros_like(a), np.ones_like(a)]
+    for r in (r1, r2):
+        cand.append(np.where(ok & np.isfinite(r), np.clip(r, 0.0, 1.0), 0.0))
+    s = np.stack(cand)
+    s2, s3 = s * s, s * s * s
+    p = (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * m0 + (3 * s2 - 2 * s3) * q1
+    p = p + (s3 - s2) * m1
+    i_lo, i_hi = np.argmin(p, axis=0), np.argmax(p, axis=0)
+    pick = np.take_along_axis
+    return (
+        pick(p, i_lo[None], 0)[0],
+        pick(s, i_lo[None], 0)[0],
+        pick(p, i_hi[None], 0)[0],
+        pick(s, i_hi[None], 0)[0],
+    )
+
+
 def check_joint_limits(robot: AthleteModel, cmd: JointMove) -> None:
-    """Refuse a JointMove with a sample beyond a joint's URDF position limits.
+    """Refuse a JointMove whose samples, or the curve between them, leave the URDF limits.
+
+    Without velocities the executor interpolates linearly, so the samples bound the curve;
+    with velocities ``cmd.v`` the cubic Hermite curve can overshoot between samples, so the
+    exact extrema of each segment (:func:`hermite_extrema`) are checked too.
 
     Raises:
-        InvalidInput: the first offending joint, sample, value and limits.
+        InvalidInput: the first offending joint, sample (or segment and time), value and
+            limits.
     """
     for k, leg in enumerate(cmd.legs):
         lo, hi = robot.leg_limits(leg)
@@ -79,6 +136,26 @@ def check_joint_limits(robot: AthleteModel, cmd: JointMove) -> None:
                 f"JointMove sample {s} (t = {cmd.t[s]:.3f} s) sets leg{leg}_{_JOINTS[j]} to "
                 f"{q[s, j]:.3f} rad, beyond its limits [{lo[j]:.3f}, {hi[j]:.3f}] rad: "
                 "refused before moving (replan within the joint limits)"
+            )
+    if cmd.v is None:
+        return
+    t = np.asarray(cmd.t, dtype=float)
+    for k, leg in enumerate(cmd.legs):
+        lo, hi = robot.leg_limits(leg)
+        cols = slice(6 * k, 6 * k + 6)
+        p_lo, s_lo, p_hi, s_hi = hermite_extrema(t, cmd.q[:, cols], cmd.v[:, cols])
+        over = (p_lo < lo - JOINT_TOLERANCE) | (p_hi > hi + JOINT_TOLERANCE)
+        if over.any():
+            g, j = (int(i) for i in np.argwhere(over)[0])
+            high = bool(p_hi[g, j] > hi[j] + JOINT_TOLERANCE)
+            value, s = (p_hi[g, j], s_hi[g, j]) if high else (p_lo[g, j], s_lo[g, j])
+            tm = t[g] + s * (t[g + 1] - t[g])
+            raise InvalidInput(
+                f"JointMove's cubic Hermite interpolation (velocities v) between samples {g} and "
+                f"{g + 1} takes leg{leg}_{_JOINTS[j]} to {value:.4f} rad at t = {tm:.3f} s, "
+                f"beyond its limits [{lo[j]:.3f}, {hi[j]:.3f}] rad although the samples are "
+                "within: refused before moving (lower the velocities near the limit, add "
+                "samples, or omit v for linear interpolation)"
             )
 
 

@@ -343,6 +343,14 @@ class Simulator:
         self._data = self._model.createData()
         self._kdata = self._model.createData()
         self.servos = Servos(robot, gains if gains is not None else ServoGains(), self.dt)
+        # the servo references never leave the URDF position limits, whatever a controller asks
+        # (defence in depth behind bounds.check_command); the wheels (revolute joints with a
+        # +-1e4 rad placeholder range, continuous in effect) are not clipped
+        lo = np.asarray(robot.model.lowerPositionLimit[7:], dtype=float).copy()
+        hi = np.asarray(robot.model.upperPositionLimit[7:], dtype=float).copy()
+        wheel = (hi - lo) > 100.0
+        lo[wheel], hi[wheel] = -np.inf, np.inf
+        self._ref_lo, self._ref_hi = lo, hi
         self.contacts = WheelContacts(self.ground, self.wheel_radii, self.contact_params)
         self.contacts.set_dt(self.dt)
         self._wheel_jids = [robot.joint_id(f"leg{i}_wheel") for i in range(6)]
@@ -744,7 +752,7 @@ class Simulator:
             )
         self._q = q
         self._v = np.zeros(self._model.nv)
-        self._qref = q[7:].copy()
+        self._qref = np.clip(q[7:], self._ref_lo, self._ref_hi)
         self._tau[:] = 0.0
         self._acc = np.zeros(self._model.nv)
         self._tau_applied = np.zeros(self._model.nv - 6)
@@ -778,6 +786,7 @@ class Simulator:
             strength = min(1.0, max(0.0, 2.0 - 2.85 * (k + 1) / n))  # 1 until 35 %, 0 at 70 %
             w = min(1.0, max(0.0, (k + 1 - 0.7 * n) / (0.2 * n)))  # preload from 70 to 90 %
             qb = (1.0 - w) * q[7:] + w * splayed
+            np.clip(qb, self._ref_lo, self._ref_hi, out=qb)
             if strength < 1.0:
                 self._update_feedforward()
             self._advance(self._qref, qb, (p0, r0, strength) if strength > 0 else None)
@@ -1209,6 +1218,8 @@ class Simulator:
             np.minimum(qb, ref_step, out=qb)
             np.maximum(qb, neg_step, out=qb)
             qb += qa
+            np.minimum(qb, self._ref_hi, out=qb)
+            np.maximum(qb, self._ref_lo, out=qb)
             self._update_feedforward()
             self._advance(qa, qb)
             self._qref = qb
@@ -1269,6 +1280,7 @@ class Simulator:
             q_meas = self._q[7:]
             off = np.abs(self._qref - q_meas) > 0.05
             self._qref = np.where(off, q_meas, self._qref)
+            np.clip(self._qref, self._ref_lo, self._ref_hi, out=self._qref)
             for _ in range(int(round(lim.settle / self.tick))):
                 self._advance(self._qref, self._qref)
                 k += 1
