@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import athlete_opt as ao
-from athlete_opt.commands import Roll, ShiftChassis, Step
+from athlete_opt.commands import JointMove, Roll, Rotate, ShiftChassis, Step
 from athlete_opt.errors import InvalidInput
 from athlete_opt.sim import CommandOutcome, DryRunResult, dry_run
 from athlete_opt.stability import contact_forces, support_margin
@@ -93,3 +93,20 @@ def test_dry_run_is_exported():
     assert ao.sim.dry_run is dry_run
     for name in ("dry_run", "DryRunResult", "CommandOutcome"):
         assert name in ao.sim.__all__
+
+
+def test_dry_run_checks_every_command_before_simulating(robot, flat, nominal):
+    # commands[0] would be refused only once simulated (a 200 rad turn, > 600 s at the wheels'
+    # speed, needs the stance's geometry); commands[1] is past the URDF limit (hip_yaw 1.4 rad
+    # > 1.05): the up-front check reports commands[1], so nothing was run before it
+    q0 = nominal.q[robot.v_indices(0) + 1]
+    q1 = q0.copy()
+    q1[0] = 1.4
+    bad = JointMove((0,), [0.0, 2.0], np.stack([q0, q1]))
+    with pytest.raises(InvalidInput, match=r"commands\[1\] .*leg0_hip_yaw.*1\.400 rad"):
+        dry_run(robot, flat, nominal, [Rotate(200.0), bad, Roll(0.5, 0.0)], seed=0)
+
+
+def test_dry_run_names_a_command_refused_while_running(robot, flat, nominal):
+    with pytest.raises(InvalidInput, match=r"commands\[0\] .*max_duration"):
+        dry_run(robot, flat, nominal, [Rotate(200.0)], seed=0)

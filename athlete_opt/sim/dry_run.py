@@ -24,6 +24,7 @@ import numpy as np
 from athlete_opt.commands import Command
 from athlete_opt.errors import InvalidInput
 from athlete_opt.robot import AthleteModel
+from athlete_opt.sim.bounds import check_command
 from athlete_opt.sim.simulator import Simulator
 from athlete_opt.sim.state import ExecutionResult
 from athlete_opt.stability import hull_margin
@@ -153,7 +154,9 @@ def dry_run(
         InvalidInput: ``commands`` is not an iterable of commands, or any argument the
             simulator refuses (robot, terrain, stance, seed, dt: see
             :class:`~athlete_opt.sim.simulator.Simulator` and ``reset``), or a command the
-            simulator refuses (e.g. joint targets beyond the limits).
+            simulator refuses (e.g. joint targets beyond the limits), named
+            ``commands[i]``; the state-free checks (:func:`~athlete_opt.sim.bounds.check_command`)
+            run on every command before anything is simulated.
     """
     wall0 = time.perf_counter()
     try:
@@ -168,12 +171,21 @@ def dry_run(
     sim = (
         Simulator(robot, terrain, seed=seed) if dt is None else Simulator(robot, terrain, dt, seed)
     )
+    cap = sim.limits.max_duration
+    for i, c in enumerate(cmds):  # every command checked before anything is simulated
+        try:
+            check_command(robot, c, cap)
+        except InvalidInput as e:
+            raise InvalidInput(f"commands[{i}] ({c.describe()}): {e}") from None
     final = sim.reset(stance).to_stance()
     outcomes: list[CommandOutcome] = []
     status = Status.OK
     legs = sim.servos.leg_slices
-    for c in cmds:
-        res = sim.execute(c)
+    for i, c in enumerate(cmds):
+        try:
+            res = sim.execute(c)
+        except InvalidInput as e:  # a check that needs the robot's state (a roll's duration)
+            raise InvalidInput(f"commands[{i}] ({c.describe()}): {e}") from None
         ratio = sim.last_torque_ratio
         final = res.state.to_stance()
         slipped = res.status is Status.SLIPPED or float(np.max(res.slip)) > sim.limits.slip
