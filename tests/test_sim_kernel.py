@@ -12,7 +12,9 @@ breaks both).
 
 from __future__ import annotations
 
+import copy
 import math
+import pickle
 
 import numpy as np
 import pinocchio as pin
@@ -144,3 +146,29 @@ def test_without_the_compiled_step_the_law_on_floats_runs(robot, flat, nominal, 
     assert res.status.success
     # standing still: the ground carries the weight
     assert sum(res.state.contact_forces[:, 2]) == pytest.approx(sim.weight, rel=0.02)
+
+
+def test_a_deep_copy_runs_on_its_own_pinocchio_data(robot, flat, nominal):
+    # the copy's loop reads its own data: running it leaves the original where it was, and
+    # the original then runs the same command to the same bits (the same state was copied)
+    sim = Simulator(robot, flat, seed=3, dt=2e-3)
+    sim.reset(nominal)
+    twin = copy.deepcopy(sim)
+    assert twin.robot is robot and twin._data is not sim._data
+    q_before = sim.q
+    cmd = Step(0, nominal.feet[0] + np.array([0.2, 0.1, 0.0]))
+    r_twin = twin.execute(cmd)
+    assert np.array_equal(sim.q, q_before)
+    foot = twin.measure().feet[0]
+    assert np.linalg.norm(foot[:2] - cmd.target[:2]) < 0.05  # the step really happened
+    r_sim = sim.execute(cmd)
+    assert r_twin.status is r_sim.status
+    assert np.array_equal(np.asarray(r_twin.telemetry.q), np.asarray(r_sim.telemetry.q))
+
+
+@pytest.mark.parametrize("how", [pickle.dumps, copy.copy], ids=["pickle", "copy"])
+def test_pickle_and_shallow_copy_are_typed_errors(robot, flat, how):
+    sim = Simulator(robot, flat, seed=0, dt=2e-3)
+    with pytest.raises(ao.sim.NotCopyable, match="deepcopy"):
+        how(sim)
+    assert issubclass(ao.sim.NotCopyable, ao.errors.InvalidInput)

@@ -28,7 +28,7 @@ from athlete_opt.sim.faults import Faults, RealityGap
 from athlete_opt.sim.mujoco_model import mujoco_model
 from athlete_opt.sim.sensing import Cameras, observe_terrain, satellite_map
 from athlete_opt.sim.servos import ServoGains, Servos
-from athlete_opt.sim.simulator import Limits, Measurement, Simulator
+from athlete_opt.sim.simulator import Limits, Measurement, NotCopyable, Simulator
 from athlete_opt.sim.state import ExecutionResult, RobotState, Telemetry
 
 __all__ = sorted(
@@ -42,6 +42,7 @@ __all__ = sorted(
         "HeightField",
         "Limits",
         "Measurement",
+        "NotCopyable",
         "RealityGap",
         "RobotState",
         "ServoGains",

@@ -62,6 +62,7 @@ returns an :class:`~athlete_opt.sim.state.ExecutionResult`.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 import warnings
@@ -112,7 +113,12 @@ from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
-__all__ = ["Limits", "Measurement", "Simulator"]
+__all__ = ["Limits", "Measurement", "NotCopyable", "Simulator"]
+
+
+class NotCopyable(InvalidInput):
+    """A simulator was pickled or shallow-copied: use ``copy.deepcopy`` or a new Simulator."""
+
 
 _G = 9.81
 
@@ -359,17 +365,8 @@ class Simulator:
         self._fext = pin.StdVec_Force()
         for _ in range(self._model.njoints):
             self._fext.append(pin.Force.Zero())
-        # references into the Pinocchio data the tight loop reads and writes in place
-        # views into the measurement data (``_kdata``) that measure() reads after its kinematics
-        self._k_base = self._kdata.oMi[1]
-        self._k_feet = [self._kdata.oMf[f].translation for f in self._foot_fids]
-        self._k_ankles = [self._kdata.oMi[j].rotation for j in self._ankle_jids]
-        self._wheel_m = [self._data.oMi[j] for j in self._wheel_jids]
-        self._wheel_v = [self._data.v[j] for j in self._wheel_jids]
-        self._wheel_f = [self._fext[j] for j in self._wheel_jids]
-        self.contacts.bind(self._wheel_m, self._wheel_v, self._wheel_f)
         self._tau = np.zeros(self._model.nv)
-        self._kernel, self._servo_tick = self._make_kernel()
+        self._bind()
         self.mass = float(robot.mass)
         self.weight = self.mass * _G
         chassis_r = self._chassis_r = 1.15
@@ -518,6 +515,68 @@ class Simulator:
             tau=tau,
             com=m.com,
             robot=self.robot,
+        )
+
+    # ------------------------------------------------------------------ copies
+    _BOUND = (
+        "_k_base",
+        "_k_feet",
+        "_k_ankles",
+        "_wheel_m",
+        "_wheel_v",
+        "_wheel_f",
+        "_kernel",
+        "_servo_tick",
+        "_servo_buf",
+        "_kernel_prm",
+        "_qb",
+        "_vb",
+        "_dv",
+    )
+    """Attributes that point into Pinocchio's data or the kernel's buffers (rebuilt, not copied)."""
+
+    def _bind(self) -> None:
+        """Tie the tight loop to this simulator's own Pinocchio data, forces and torques.
+
+        References into ``_data`` and ``_fext`` for the contacts, views into the measurement
+        data (``_kdata``) that measure() reads after its kinematics, the compiled step and the
+        servo tick on ``_tau``.
+        """
+        self._k_base = self._kdata.oMi[1]
+        self._k_feet = [self._kdata.oMf[f].translation for f in self._foot_fids]
+        self._k_ankles = [self._kdata.oMi[j].rotation for j in self._ankle_jids]
+        self._wheel_m = [self._data.oMi[j] for j in self._wheel_jids]
+        self._wheel_v = [self._data.v[j] for j in self._wheel_jids]
+        self._wheel_f = [self._fext[j] for j in self._wheel_jids]
+        self.contacts.bind(self._wheel_m, self._wheel_v, self._wheel_f)
+        self._kernel, self._servo_tick = self._make_kernel()
+
+    def __deepcopy__(self, memo: dict) -> Simulator:
+        """An independent simulator in the same state (``copy.deepcopy``).
+
+        The robot model and the terrain (read-only) are shared; everything else is copied and
+        the copy's tight loop (contacts, compiled step, servo tick) is bound to its own
+        Pinocchio data, so both run on, bitwise alike, without touching each other.
+        """
+        memo[id(self.robot)] = self.robot
+        memo[id(self.terrain)] = self.terrain
+        new = type(self).__new__(type(self))
+        memo[id(self)] = new
+        state = {k: v for k, v in self.__dict__.items() if k not in self._BOUND}
+        new.__dict__.update(copy.deepcopy(state, memo))
+        new._bind()
+        return new
+
+    def __reduce_ex__(self, protocol: object) -> tuple:
+        """Refuse pickling and shallow copies (they would share or lose Pinocchio's memory).
+
+        Raises:
+            NotCopyable: always; the message says to use ``copy.deepcopy`` or a new Simulator.
+        """
+        raise NotCopyable(
+            "a Simulator cannot be pickled or shallow-copied (its loop reads Pinocchio's data in "
+            "place and the robot's collision data does not pickle): use copy.deepcopy(sim) for "
+            "an independent copy in this process, or build a new Simulator and reset it"
         )
 
     # ------------------------------------------------------------------ physics
