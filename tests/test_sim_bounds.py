@@ -227,3 +227,25 @@ def test_servo_references_never_leave_the_urdf_limits(robot, flat, nominal):
     q = np.asarray(res.telemetry.q)[:, col]
     assert q.max() > hi - 0.02  # it went to the limit
     assert q.max() <= hi + 2e-3  # and not past it (1.076 rad unclipped)
+
+
+@pytest.mark.parametrize("flag", [True, np.bool_(True)], ids=["bool", "numpy_bool"])
+def test_a_bool_is_not_a_duration(ready, flag):
+    q_before = ready.q
+    with pytest.raises(InvalidInput, match="hold duration"):
+        ready.hold(flag)
+    assert _unmoved(ready, q_before)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: ao.sim.ContactParams(stiffness=True),
+        lambda: ao.sim.ServoGains(kp_leg=True),
+        lambda: ao.sim.Cameras(max_range=True),
+    ],
+    ids=["contact_stiffness", "servo_gain", "camera_range"],
+)
+def test_a_bool_is_not_a_parameter(make):
+    with pytest.raises(InvalidInput):
+        make()

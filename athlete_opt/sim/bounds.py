@@ -36,6 +36,7 @@ __all__ = [
     "check_duration",
     "check_joint_limits",
     "hermite_extrema",
+    "is_number",
     "off_map",
 ]
 
@@ -49,6 +50,13 @@ JOINT_TOLERANCE = 1.0e-6
 """How far [rad] past a URDF position limit a JointMove sample may be (rounding)."""
 
 _JOINTS = ("hip_yaw", "hip_pitch", "knee_pitch", "knee_roll", "ankle_pitch", "ankle_roll")
+
+
+def is_number(value: object) -> bool:
+    """Whether ``value`` is a real number (int or float, numpy's too) and not a bool."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    )
 
 
 def check_duration(what: str, duration: float, cap: float) -> None:

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from athlete_opt.errors import InvalidInput
+from athlete_opt.sim.bounds import is_number
 from athlete_opt.terrain import Terrain
 
 __all__ = ["ContactParams", "HeightField", "WheelContacts"]
@@ -93,7 +94,7 @@ class ContactParams:
             "contact_threshold",
         ):
             v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+            if not is_number(v) or not np.isfinite(v) or v < 0:
                 raise InvalidInput(f"ContactParams.{name} must be a finite number >= 0, got {v!r}")
         if self.stiffness <= 0 or self.tangential_stiffness <= 0:
             raise InvalidInput("ContactParams stiffnesses must be > 0 [N/m]")

@@ -32,6 +32,7 @@ import pinocchio as pin
 
 from athlete_opt.errors import InvalidInput
 from athlete_opt.robot import AthleteModel
+from athlete_opt.sim.bounds import is_number
 from athlete_opt.sim.servos import ServoGains, Servos
 
 if TYPE_CHECKING:
@@ -80,9 +81,9 @@ def mujoco_model(
     """
     if not isinstance(robot, AthleteModel):
         raise InvalidInput(f"robot must be an AthleteModel, got {type(robot).__name__}")
-    if not isinstance(dt, (int, float)) or not 0.0 < dt <= 0.01:
+    if not is_number(dt) or not 0.0 < dt <= 0.01:
         raise InvalidInput(f"dt must be in (0, 0.01] s, got {dt!r}")
-    if not isinstance(friction, (int, float)) or not 0.0 < friction <= 10.0:
+    if not is_number(friction) or not 0.0 < friction <= 10.0:
         raise InvalidInput(f"friction must be in (0, 10], got {friction!r}")
     mj = _mujoco()
     spec = mj.MjSpec.from_file(str(robot.urdf_path))

@@ -34,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from athlete_opt.errors import InvalidInput, OffMap
+from athlete_opt.sim.bounds import is_number
 from athlete_opt.terrain import Terrain
 
 __all__ = ["Cameras", "observe_terrain", "satellite_map"]
@@ -86,7 +87,7 @@ class Cameras:
             "range_step",
         ):
             v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v):
+            if not is_number(v) or not math.isfinite(v):
                 raise InvalidInput(f"Cameras.{name} must be a finite number, got {v!r}")
         if not 0 < self.fov <= 2 * math.pi:
             raise InvalidInput(f"Cameras.fov must be in (0, 2 pi] rad, got {self.fov}")
@@ -210,11 +211,11 @@ def observe_terrain(
         OffMap: the chassis is not over the terrain map, or nothing is seen.
     """
     rng_max = cams.max_range if max_range is None else max_range
-    if not isinstance(rng_max, (int, float)) or not cams.min_range < rng_max <= cams.max_range:
+    if not is_number(rng_max) or not cams.min_range < rng_max <= cams.max_range:
         raise InvalidInput(
             f"max_range must be in ({cams.min_range:g}, {cams.max_range:g}] m, got {max_range!r}"
         )
-    if not isinstance(resolution, (int, float)) or not 0.01 <= resolution <= 2.0:
+    if not is_number(resolution) or not 0.01 <= resolution <= 2.0:
         raise InvalidInput(f"resolution must be in [0.01, 2] m, got {resolution!r}")
     truth = _Truth(terrain)
     c = base.translation
@@ -286,7 +287,7 @@ def satellite_map(terrain: Terrain, cell: float, rng: np.random.Generator, sigma
     """
     from scipy.ndimage import gaussian_filter
 
-    if not isinstance(cell, (int, float)) or not math.isfinite(cell):
+    if not is_number(cell) or not math.isfinite(cell):
         raise InvalidInput(f"cell must be a finite number [m], got {cell!r}")
     factor = int(round(cell / terrain.resolution))
     if factor < 1:

@@ -39,6 +39,7 @@ import numpy as np
 
 from athlete_opt.errors import InvalidInput
 from athlete_opt.robot import AthleteModel
+from athlete_opt.sim.bounds import is_number
 
 __all__ = ["ServoGains", "ServoTick", "Servos", "servo_step"]
 
@@ -66,7 +67,7 @@ class ServoGains:
     def __post_init__(self) -> None:
         for name in ("kp_leg", "kd_leg", "kp_wrist", "kd_wrist", "kp_wheel", "kd_wheel"):
             v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+            if not is_number(v) or not np.isfinite(v) or v <= 0:
                 raise InvalidInput(f"ServoGains.{name} must be a finite number > 0, got {v!r}")
 
 

@@ -87,6 +87,7 @@ from athlete_opt.sim.bounds import (
     check_command,
     check_duration,
     describe_bounds,
+    is_number,
     off_map,
     roll_duration,
 )
@@ -287,7 +288,7 @@ class Simulator:
     ) -> None:
         if not isinstance(robot, AthleteModel):
             raise InvalidInput(f"robot must be an AthleteModel, got {type(robot).__name__}")
-        if not isinstance(dt, (int, float)) or not 0.0 < dt <= 0.002:
+        if not is_number(dt) or not 0.0 < dt <= 0.002:
             raise InvalidInput(
                 f"dt must be in (0, 0.002] s (the contact model is unstable beyond), got {dt!r}"
             )
@@ -896,7 +897,7 @@ class Simulator:
                 ``limits.max_duration``, or no reset yet.
         """
         self._need_reset()
-        if not isinstance(duration, (int, float)) or not math.isfinite(duration) or duration < 0:
+        if not is_number(duration) or not math.isfinite(duration) or duration < 0:
             raise InvalidInput(f"hold duration must be a finite number >= 0 [s], got {duration!r}")
         check_duration(f"hold({duration:g})", float(duration), self.limits.max_duration)
         if self._tipped:
