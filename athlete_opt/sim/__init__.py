@@ -11,11 +11,13 @@ Typical use::
     res.status, res.state.feet, res.drift
 
 Modules: ``simulator`` (the :class:`Simulator`), ``contacts`` (penalty contact + stick-slip
-friction), ``servos`` (implicit PD servos), ``controllers`` (the onboard controllers that turn
-commands into joint references), ``sensing`` (cameras, satellite map), ``faults`` (the reality
-gap), ``state`` (results), ``dry_run`` (a command list executed in a fresh simulator, per
-command outcomes for an operator to review), ``bounds`` (what the robot refuses before moving),
-``mujoco_model`` (the robot in MuJoCo, the peer oracle of the tests and the benchmark).
+friction), ``servos`` (implicit PD servos), ``kernel`` (the contact and servo laws of a physics
+step as one compiled CasADi graph, the simulator's tight loop), ``controllers`` (the onboard
+controllers that turn commands into joint references), ``sensing`` (cameras, satellite map),
+``faults`` (the reality gap), ``state`` (results), ``dry_run`` (a command list executed in a
+fresh simulator, per command outcomes for an operator to review), ``bounds`` (what the robot
+refuses before moving), ``mujoco_model`` (the robot in MuJoCo, the peer oracle of the tests and
+the benchmark).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from athlete_opt.sim.faults import Faults, RealityGap
 from athlete_opt.sim.mujoco_model import mujoco_model
 from athlete_opt.sim.sensing import Cameras, observe_terrain, satellite_map
 from athlete_opt.sim.servos import ServoGains, Servos
-from athlete_opt.sim.simulator import Limits, Measurement, Simulator
+from athlete_opt.sim.simulator import Limits, Measurement, NotCopyable, Simulator
 from athlete_opt.sim.state import ExecutionResult, RobotState, Telemetry
 
 __all__ = sorted(
@@ -40,6 +42,7 @@ __all__ = sorted(
         "HeightField",
         "Limits",
         "Measurement",
+        "NotCopyable",
         "RealityGap",
         "RobotState",
         "ServoGains",

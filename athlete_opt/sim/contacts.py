@@ -41,11 +41,13 @@ joint's local frame, as ``pinocchio.aba`` wants it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from athlete_opt.errors import InvalidInput
+from athlete_opt.sim.bounds import is_number
 from athlete_opt.terrain import Terrain
 
 __all__ = ["ContactParams", "HeightField", "WheelContacts"]
@@ -54,6 +56,7 @@ __all__ = ["ContactParams", "HeightField", "WheelContacts"]
 _U, _N, _P, _F = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12)
 _FN, _SLIDE, _SPEED, _MU, _SLIPPERY, _MUX, _MUY = 12, 13, 14, 15, 16, 17, 18
 _STATE = 25  # + the cached cell (col, row) and its bilinear form (z00, dx, dy, dxy)
+_DYN = 15  # the columns a step writes (the rest is the look-up cache: mu and the cell)
 _ZERO3 = (0.0, 0.0, 0.0)
 _ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
@@ -91,7 +94,7 @@ class ContactParams:
             "contact_threshold",
         ):
             v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+            if not is_number(v) or not np.isfinite(v) or v < 0:
                 raise InvalidInput(f"ContactParams.{name} must be a finite number >= 0, got {v!r}")
         if self.stiffness <= 0 or self.tangential_stiffness <= 0:
             raise InvalidInput("ContactParams stiffnesses must be > 0 [N/m]")
@@ -137,6 +140,7 @@ class HeightField:
         pad = np.full((nr * b, nc * b), -np.inf)
         pad[: self._rows, : self._cols] = self._z
         self._block_max = pad.reshape(nr, b, nc, b).max(axis=(1, 3))
+        self.max_height = float(self._z.max())  # the highest ground of the whole map [m]
 
     def max_height_near(self, x: float, y: float, radius: float) -> float:
         """An upper bound [m] of the ground height within ``radius`` [m] of ``(x, y)``.
@@ -189,6 +193,80 @@ class HeightField:
         return self._mu[r, c], self._slip[r, c]
 
 
+def cell_of(
+    px: float, py: float, res: float, ox: float, oy: float, cmax: float, rmax: float
+) -> tuple[int, int, float, float]:
+    """The grid cell ``(col, row)`` under ``(px, py)`` [m] and the point's place in it.
+
+    Border cells extend beyond the map (the point is clamped to it); on the last grid line
+    the cell is the one before. ``cmax``, ``rmax``: number of columns, rows minus one.
+
+    Returns:
+        ``(c0, r0, tx, ty)``, ``tx, ty`` in [0, 1] the point's fractions of the cell.
+    """
+    fc = (px - ox) / res
+    fr = (py - oy) / res
+    fc = 0.0 if fc < 0.0 else (cmax if fc > cmax else fc)
+    fr = 0.0 if fr < 0.0 else (rmax if fr > rmax else fr)
+    c0 = int(fc)
+    r0 = int(fr)
+    if c0 > cmax - 1.0:
+        c0 -= 1
+    if r0 > rmax - 1.0:
+        r0 -= 1
+    return c0, r0, fc - c0, fr - r0
+
+
+def bilinear_form(z: np.ndarray, c0: int, r0: int) -> tuple[float, ...]:
+    """Cell ``(c0, r0)`` of the elevation grid ``z`` as ``(c0, r0, z00, dx, dy, dxy)``.
+
+    The height at fractions ``(tx, ty)`` of the cell is ``z00 + tx dx + ty dy + tx ty dxy``.
+    """
+    zi = z.item
+    z00, z01 = zi(r0, c0), zi(r0, c0 + 1)
+    z10, z11 = zi(r0 + 1, c0), zi(r0 + 1, c0 + 1)
+    return (c0, r0, z00, z01 - z00, z10 - z00, z11 - z10 - z01 + z00)
+
+
+def friction_at(
+    mu_grid: np.ndarray,
+    slip_grid: np.ndarray,
+    px: float,
+    py: float,
+    res: float,
+    ox: float,
+    oy: float,
+    cols: int,
+    rows: int,
+) -> tuple[float, float]:
+    """Friction coefficient and slippery flag (1.0 / 0.0) of the cell nearest ``(px, py)``."""
+    cc = round((px - ox) / res)
+    rr = round((py - oy) / res)
+    cc = 0 if cc < 0 else (cols - 1 if cc > cols - 1 else cc)
+    rr = 0 if rr < 0 else (rows - 1 if rr > rows - 1 else rr)
+    return mu_grid.item(rr, cc), slip_grid.item(rr, cc)
+
+
+def rim_velocity(rot: Sequence, vel: Sequence, e: Sequence) -> tuple:
+    """World velocity ``R (v_l + w_l x e_l)`` of the wheel's material point at ``e_l``.
+
+    ``rot``: the wheel frame's rotation, 9 entries row by row; ``vel``: its body velocity
+    ``[v_l; w_l]`` (wheel frame); ``e``: the point from the wheel centre (wheel frame). The
+    same arithmetic on floats (the law) and on CasADi symbols (its compiled trace).
+    """
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
+    vl0, vl1, vl2, wl0, wl1, wl2 = vel
+    exl, eyl, ezl = e
+    a0 = vl0 + wl1 * ezl - wl2 * eyl
+    a1 = vl1 + wl2 * exl - wl0 * ezl
+    a2 = vl2 + wl0 * eyl - wl1 * exl
+    return (
+        r00 * a0 + r01 * a1 + r02 * a2,
+        r10 * a0 + r11 * a1 + r12 * a2,
+        r20 * a0 + r21 * a1 + r22 * a2,
+    )
+
+
 def _contact_law(
     rots: list[np.ndarray],
     centres: list[np.ndarray],
@@ -220,7 +298,6 @@ def _contact_law(
     """
     res, ox, oy, cmax, rmax, k, dmp, kt, dtn, dt = prm
     cols, rows = int(cmax) + 1, int(rmax) + 1
-    zi = z.item
     sqrt = math.sqrt
     any_slide = False
     for i in range(6):
@@ -244,28 +321,9 @@ def _contact_law(
             ez = r20 * exl + r22 * ezl
         px, py, pz = cx + ex, cy + ey, cz + ez
         # bilinear height and gradient of the cell under p (border cells extend)
-        fc = (px - ox) / res
-        fr = (py - oy) / res
-        fc = 0.0 if fc < 0.0 else (cmax if fc > cmax else fc)
-        fr = 0.0 if fr < 0.0 else (rmax if fr > rmax else fr)
-        c0 = int(fc)
-        r0 = int(fr)
-        if c0 > cmax - 1.0:
-            c0 -= 1
-        if r0 > rmax - 1.0:
-            r0 -= 1
-        tx, ty = fc - c0, fr - r0
+        c0, r0, tx, ty = cell_of(px, py, res, ox, oy, cmax, rmax)
         if c0 != s[19] or r0 != s[20]:  # a new cell: its corner heights as a bilinear form
-            z00, z01 = zi(r0, c0), zi(r0, c0 + 1)
-            z10, z11 = zi(r0 + 1, c0), zi(r0 + 1, c0 + 1)
-            s[19:25] = (
-                c0,
-                r0,
-                z00,
-                z01 - z00,
-                z10 - z00,
-                z11 - z10 - z01 + z00,
-            )
+            s[19:25] = bilinear_form(z, c0, r0)
         bz, bx, by, bxy = s[21], s[22], s[23], s[24]
         h = bz + tx * bx + ty * by + tx * ty * bxy
         gx = (bx + ty * bxy) / res
@@ -286,13 +344,8 @@ def _contact_law(
                 outs[i][:] = 0.0
             continue
         # material-point velocity R (v_l + w_l x e_l)
-        vl0, vl1, vl2, wl0, wl1, wl2 = vels[i].tolist()
-        a0 = vl0 + wl1 * ezl - wl2 * eyl
-        a1 = vl1 + wl2 * exl - wl0 * ezl
-        a2 = vl2 + wl0 * eyl - wl1 * exl
-        vx = r00 * a0 + r01 * a1 + r02 * a2
-        vy = r10 * a0 + r11 * a1 + r12 * a2
-        vz = r20 * a0 + r21 * a1 + r22 * a2
+        rot = (r00, r01, r02, r10, r11, r12, r20, r21, r22)
+        vx, vy, vz = rim_velocity(rot, vels[i].tolist(), (exl, eyl, ezl))
         vn = vx * nx + vy * ny + vz * nz
         tvx, tvy, tvz = vx - vn * nx, vy - vn * ny, vz - vn * nz
         fn = k * pen - dmp * vn
@@ -300,14 +353,7 @@ def _contact_law(
             fn = 0.0
         # friction coefficient of the cell (re-read when the contact moved > 2 cm)
         if abs(px - s[17]) > 0.02 or abs(py - s[18]) > 0.02:
-            cc = round((px - ox) / res)
-            rr = round((py - oy) / res)
-            cc = 0 if cc < 0 else (cols - 1 if cc > cols - 1 else cc)
-            rr = 0 if rr < 0 else (rows - 1 if rr > rows - 1 else rr)
-            s[15] = mu_grid.item(rr, cc)
-            s[16] = slip_grid.item(rr, cc)
-            s[17] = px
-            s[18] = py
+            s[15:19] = (*friction_at(mu_grid, slip_grid, px, py, res, ox, oy, cols, rows), px, py)
         ux, uy, uz = s[0] + tvx * dt, s[1] + tvy * dt, s[2] + tvz * dt
         un = ux * nx + uy * ny + uz * nz
         ux, uy, uz = ux - un * nx, uy - un * ny, uz - un * nz
@@ -354,10 +400,13 @@ class WheelContacts:
         radii: true rolling radius of each wheel ``(6,)`` [m].
         params: the penalty parameters.
 
-    The state lives in six lists of 25 Python numbers that each step updates in place (the
-    contact law runs on floats); the attributes ``u``, ``normal``, ``point``, ``force``
-    (``(6, 3)``), ``fn``, ``slip_speed``, ``mu``, ``sliding`` and ``slippery`` (``(6,)``) are
-    arrays built from it when read.
+    The state is 25 numbers per wheel (:attr:`state`): the 15 a step writes, in two buffers
+    (the simulator's compiled step, :class:`~athlete_opt.sim.kernel.PhysicsKernel`, reads one
+    and writes the other, then :meth:`flip`), and a look-up cache (friction, terrain cell) that
+    only table look-ups write; the law on floats (:meth:`step`, :meth:`compute`) updates
+    both. The attributes ``u``, ``normal``, ``point``, ``force`` (``(6, 3)``), ``fn``,
+    ``slip_speed``, ``mu``, ``sliding`` and ``slippery`` (``(6,)``) are copies built from it
+    when read.
     """
 
     def __init__(self, ground: HeightField, radii: np.ndarray, params: ContactParams) -> None:
@@ -379,6 +428,11 @@ class WheelContacts:
         )
         self._prm_dt: tuple[float, ...] = ()
         self._wrench = np.zeros((6, 6))
+        # two buffers of the state a step writes (a compiled step reads one and writes the
+        # other, ``flip``) and one of the look-up cache (friction and terrain cell)
+        self._states = (np.zeros((6, _DYN)), np.zeros((6, _DYN)))
+        self._cache = np.zeros((6, _STATE - _DYN))
+        self._cur = 0
         self.reset()
 
     def reset(self) -> None:
@@ -389,12 +443,31 @@ class WheelContacts:
         row[_MUX] = math.inf
         row[_MUY] = math.inf
         row[19] = row[20] = -1  # no cell cached
-        self._s = [list(row) for _ in range(6)]
+        for s in self._states:
+            s[:] = row[:_DYN]
+        self._cache[:] = row[_DYN:]
+        self._cur = 0
         self._wrench[:] = 0.0
         self.any_sliding = False
 
+    @property
+    def state(self) -> np.ndarray:
+        """The contact state ``(6, 25)`` (a copy; the columns of ``_contact_law``)."""
+        return np.hstack([self._states[self._cur], self._cache])
+
+    def _set_state(self, rows: list[list[float]]) -> None:
+        arr = np.array(rows)
+        self._states[self._cur][:] = arr[:, :_DYN]
+        self._cache[:] = arr[:, _DYN:]
+
+    def flip(self) -> None:
+        """Make the other state buffer current (after a step that wrote it: the kernel's)."""
+        self._cur = 1 - self._cur
+
     def _cols(self, cols: slice | int) -> np.ndarray:
-        return np.array(self._s)[:, cols]
+        if isinstance(cols, int) and cols >= _DYN:
+            return self._cache[:, cols - _DYN].copy()
+        return self._states[self._cur][:, cols].copy()
 
     @property
     def u(self) -> np.ndarray:
@@ -419,45 +492,46 @@ class WheelContacts:
     @property
     def fn(self) -> np.ndarray:
         """Normal forces ``(6,)`` [N] (a new array)."""
-        return np.array([s[_FN] for s in self._s])
+        return self._cols(_FN)
 
     @property
     def slip_speed(self) -> np.ndarray:
         """Tangential speed of each contact's material point ``(6,)`` [m/s] (a new array)."""
-        return np.array([s[_SPEED] for s in self._s])
+        return self._cols(_SPEED)
 
     @property
     def mu(self) -> np.ndarray:
         """Friction coefficient under each wheel ``(6,)`` [-] (a new array)."""
-        return np.array([s[_MU] for s in self._s])
+        return self._cols(_MU)
 
     def inside(self, xmin: float, xmax: float, ymin: float, ymax: float) -> bool:
         """Whether every contact point lies in the box ``[xmin, xmax] x [ymin, ymax]`` [m]."""
-        return all(xmin <= s[6] <= xmax and ymin <= s[7] <= ymax for s in self._s)
+        p = self._states[self._cur][:, 6:8].tolist()
+        return all(xmin <= x <= xmax and ymin <= y <= ymax for x, y in p)
 
     def any_loaded(self, threshold: float) -> bool:
         """Whether a wheel's normal force exceeds ``threshold`` [N]."""
-        return any(s[_FN] > threshold for s in self._s)
+        return bool(self._states[self._cur][:, _FN].max() > threshold)
 
     def normal_force(self, leg: int) -> float:
         """Normal force on wheel ``leg`` [N]."""
-        return self._s[leg][_FN]
+        return self._states[self._cur].item(leg, _FN)
 
     def add_slide(self, slide: list[float], dt: float) -> None:
         """Add ``slip speed * dt`` to ``slide[i]`` for every sliding wheel ``i``."""
-        for i, s in enumerate(self._s):
+        for i, s in enumerate(self._states[self._cur].tolist()):
             if s[_SLIDE] != 0.0:
                 slide[i] += s[_SPEED] * dt
 
     @property
     def sliding(self) -> np.ndarray:
         """Whether each wheel slides ``(6,)`` bool."""
-        return np.array([s[_SLIDE] != 0.0 for s in self._s])
+        return self._cols(_SLIDE) != 0.0
 
     @property
     def slippery(self) -> np.ndarray:
         """Whether each wheel is on a slippery cell ``(6,)`` bool."""
-        return np.array([s[_SLIPPERY] != 0.0 for s in self._s])
+        return self._cols(_SLIPPERY) != 0.0
 
     @property
     def forces(self) -> np.ndarray:
@@ -519,6 +593,7 @@ class WheelContacts:
         advance by the step of :meth:`set_dt`.
         """
         g = self.ground
+        sts = self.state.tolist()
         self.any_sliding = _contact_law(
             self._rots,
             self._centres,
@@ -528,9 +603,10 @@ class WheelContacts:
             g._mu,
             g._slipf,
             self._prm_dt,
-            self._s,
+            sts,
             self._outs,
         )
+        self._set_state(sts)
 
     def compute(self, hom: np.ndarray, vel: np.ndarray, dt: float) -> np.ndarray:
         """Contact wrenches for one time step, and advance the bristles by ``dt``.
@@ -552,6 +628,7 @@ class WheelContacts:
         hom = np.asarray(hom, dtype=float)
         vel = np.asarray(vel, dtype=float)
         w = self._wrench
+        sts = self.state.tolist()
         self.any_sliding = _contact_law(
             [hom[i, :3, :3] for i in range(6)],
             [hom[i, :3, 3] for i in range(6)],
@@ -561,7 +638,8 @@ class WheelContacts:
             g._mu,
             g._slipf,
             (*self._prm, float(dt)),
-            self._s,
+            sts,
             [w[i] for i in range(6)],
         )
+        self._set_state(sts)
         return w

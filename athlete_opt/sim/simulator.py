@@ -20,24 +20,27 @@ stiction (no creep while standing) and is stable at the step sizes that matter (
 * the default is ``dt = 1 ms``; ``dt = 2 ms`` also passes every simulator test (free fall,
   standing, steps, rolls, tipping, slip) at about twice the speed.
 
-**Cost.** The physics step is a tight loop: one forward kinematics; the contact law of the
-six wheels on Python floats, reading the wheels' placements and velocities and writing their
-contact wrenches through numpy *views* of Pinocchio's data and external forces (no conversion
-per step; :meth:`~athlete_opt.sim.contacts.WheelContacts.step`); the servo law on preallocated
-arrays, its per-tick part set once (:class:`~athlete_opt.sim.servos.ServoTick`); ABA (world
-convention) and the Euler step. Measured in one run against MuJoCo on the same URDF at
-``dt = 1 ms`` (``benchmarks/bench_sim.py``; the shared 2-core machine is loaded, so only the
-in-run ratios mean something): the loop alone runs at ~0.45-0.5 of MuJoCo's ``mj_step`` rate
-per CPU second (it was ~0.28: the contact law ~40 us of the ~80-90 us step, ABA ~17 us, the
-servos ~10 us), whole commands at ~0.33-0.4 (they were 0.19-0.25). The rest is the onboard
-side, each part at its own rate: the controllers at ``control_rate`` (100 Hz; the roll's
-per-leg IK at 10 Hz, on Python floats:
+**Cost.** The physics step is a tight loop on fixed buffers: one forward kinematics; the
+contact law of the six wheels and the servo law as one compiled CasADi graph
+(:class:`~athlete_opt.sim.kernel.PhysicsKernel`: the laws' operations traced once and evaluated
+through CasADi's ``FunctionBuffer``, reading the wheels' placements and velocities in
+Pinocchio's data and writing the wheel wrenches where ABA reads them); ABA (world convention)
+and the Euler step. The laws on Python floats (:meth:`WheelContacts.step
+<athlete_opt.sim.contacts.WheelContacts.step>`, :class:`~athlete_opt.sim.servos.ServoTick`)
+stay the reference and the fallback (used if Pinocchio's memory is not laid out as the graph
+reads it): the same contact model, trajectories within ~1e-8 (``tests/test_sim_kernel.py``).
+Measured in one run against MuJoCo on the same URDF at ``dt = 1 ms``
+(``benchmarks/bench_sim.py``; the shared 2-core machine is loaded, so only the in-run ratios
+mean something, +-20 % between runs): the loop alone runs at ~1.0 of MuJoCo's ``mj_step`` rate
+per CPU second (it was 0.45-0.5; a step is ~4 us of kinematics, ~12 us of compiled laws,
+~18 us of ABA and ~4 us of Euler step), whole commands at ~0.5-0.75 (they were 0.3-0.5). The
+rest is the onboard side, each part at its own rate: the controllers at ``control_rate``
+(100 Hz; the roll's per-leg IK at 10 Hz, on Python floats:
 :func:`~athlete_opt.sim.controllers.common.leg_ik_floats`), the weight distribution (its
 force QP at 5 Hz, its feedback at 50 Hz: at 25 Hz a step ended with its feet loaded 280 /
-1950 N instead of ~1400 N each), the execution monitor (tilt every tick; support polygon,
-clearance and map every 20 ms) and the telemetry (20 Hz). What is left to reach MuJoCo's pace
-is the physics step itself, whose contact law (Python floats) is half of it. The trajectories
-of the existing scenes agree with the earlier loop's to ~1e-8 m (rounding; same contact model).
+1950 N instead of ~1400 N each; now the largest part of what is left, ~15 us per physics
+step), the execution monitor (tilt every tick; support polygon, clearance and map every
+20 ms) and the telemetry (20 Hz).
 
 **Control.** An onboard controller (:mod:`athlete_opt.sim.controllers`) runs at
 ``control_rate`` (100 Hz); it reads the measured state and sets the joint references for the next
@@ -59,8 +62,10 @@ returns an :class:`~athlete_opt.sim.state.ExecutionResult`.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,6 +87,7 @@ from athlete_opt.sim.bounds import (
     check_command,
     check_duration,
     describe_bounds,
+    is_number,
     off_map,
     roll_duration,
 )
@@ -99,6 +105,7 @@ from athlete_opt.sim.controllers import (
     support_polygon,
 )
 from athlete_opt.sim.faults import Faults, RealityGap
+from athlete_opt.sim.kernel import PhysicsKernel
 from athlete_opt.sim.onboard import Measurement
 from athlete_opt.sim.sensing import Cameras, observe_terrain, satellite_map
 from athlete_opt.sim.servos import ServoGains, Servos, ServoTick
@@ -107,7 +114,12 @@ from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
-__all__ = ["Limits", "Measurement", "Simulator"]
+__all__ = ["Limits", "Measurement", "NotCopyable", "Simulator"]
+
+
+class NotCopyable(InvalidInput):
+    """A simulator was pickled or shallow-copied: use ``copy.deepcopy`` or a new Simulator."""
+
 
 _G = 9.81
 
@@ -276,7 +288,7 @@ class Simulator:
     ) -> None:
         if not isinstance(robot, AthleteModel):
             raise InvalidInput(f"robot must be an AthleteModel, got {type(robot).__name__}")
-        if not isinstance(dt, (int, float)) or not 0.0 < dt <= 0.002:
+        if not is_number(dt) or not 0.0 < dt <= 0.002:
             raise InvalidInput(
                 f"dt must be in (0, 0.002] s (the contact model is unstable beyond), got {dt!r}"
             )
@@ -338,6 +350,14 @@ class Simulator:
         self._data = self._model.createData()
         self._kdata = self._model.createData()
         self.servos = Servos(robot, gains if gains is not None else ServoGains(), self.dt)
+        # the servo references never leave the URDF position limits, whatever a controller asks
+        # (defence in depth behind bounds.check_command); the wheels (revolute joints with a
+        # +-1e4 rad placeholder range, continuous in effect) are not clipped
+        lo = np.asarray(robot.model.lowerPositionLimit[7:], dtype=float).copy()
+        hi = np.asarray(robot.model.upperPositionLimit[7:], dtype=float).copy()
+        wheel = (hi - lo) > 100.0
+        lo[wheel], hi[wheel] = -np.inf, np.inf
+        self._ref_lo, self._ref_hi = lo, hi
         self.contacts = WheelContacts(self.ground, self.wheel_radii, self.contact_params)
         self.contacts.set_dt(self.dt)
         self._wheel_jids = [robot.joint_id(f"leg{i}_wheel") for i in range(6)]
@@ -346,17 +366,8 @@ class Simulator:
         self._fext = pin.StdVec_Force()
         for _ in range(self._model.njoints):
             self._fext.append(pin.Force.Zero())
-        # references into the Pinocchio data the tight loop reads and writes in place
-        # views into the measurement data (``_kdata``) that measure() reads after its kinematics
-        self._k_base = self._kdata.oMi[1]
-        self._k_feet = [self._kdata.oMf[f].translation for f in self._foot_fids]
-        self._k_ankles = [self._kdata.oMi[j].rotation for j in self._ankle_jids]
-        self._wheel_m = [self._data.oMi[j] for j in self._wheel_jids]
-        self._wheel_v = [self._data.v[j] for j in self._wheel_jids]
-        self._wheel_f = [self._fext[j] for j in self._wheel_jids]
-        self.contacts.bind(self._wheel_m, self._wheel_v, self._wheel_f)
         self._tau = np.zeros(self._model.nv)
-        self._servo_tick = ServoTick(self.servos, self.dt, self._tau)
+        self._bind()
         self.mass = float(robot.mass)
         self.weight = self.mass * _G
         chassis_r = self._chassis_r = 1.15
@@ -462,21 +473,22 @@ class Simulator:
         for f in self._foot_fids:
             update(m, d, f)
         feet = np.array(self._k_feet)  # views of the six foot frames' translations
-        rot = [r.tolist() for r in self._k_ankles]  # and of the ankles' rotations
-        headings = np.array([math.atan2(r[1][2], r[0][2]) for r in rot])
-        axles = np.array([[r[0][1], r[1][1], r[2][1]] for r in rot])
-        com = pin.centerOfMass(m, d, q)
+        ankles = np.array(self._k_ankles)  # and of the ankles' rotations
+        headings = np.array([math.atan2(r[1][2], r[0][2]) for r in ankles.tolist()])
+        axles = ankles[:, :, 1].copy()
+        com = pin.centerOfMass(m, d, pin.KinematicLevel.POSITION, True)  # on the FK above
         sensed = self.contacts.normal_forces + self.faults.bias
+        rot = base.rotation
         self._meas = Measurement(
             base=base,
-            rpy=rpy_of(base.rotation),
+            rpy=rpy_of(rot),
             feet=feet,
             headings=headings,
             axles=axles,
             sensed=sensed,
             com=np.array(com),
-            base_velocity=base.rotation @ v[:3],
-            base_rate=base.rotation @ v[3:6],
+            base_velocity=rot @ v[:3],
+            base_rate=rot @ v[3:6],
         )
         return self._meas
 
@@ -506,7 +518,109 @@ class Simulator:
             robot=self.robot,
         )
 
+    # ------------------------------------------------------------------ copies
+    _BOUND = (
+        "_k_base",
+        "_k_feet",
+        "_k_ankles",
+        "_wheel_m",
+        "_wheel_v",
+        "_wheel_f",
+        "_kernel",
+        "_servo_tick",
+        "_servo_buf",
+        "_kernel_prm",
+        "_qb",
+        "_vb",
+        "_dv",
+    )
+    """Attributes that point into Pinocchio's data or the kernel's buffers (rebuilt, not copied)."""
+
+    def _bind(self) -> None:
+        """Tie the tight loop to this simulator's own Pinocchio data, forces and torques.
+
+        References into ``_data`` and ``_fext`` for the contacts, views into the measurement
+        data (``_kdata``) that measure() reads after its kinematics, the compiled step and the
+        servo tick on ``_tau``.
+        """
+        self._k_base = self._kdata.oMi[1]
+        self._k_feet = [self._kdata.oMf[f].translation for f in self._foot_fids]
+        self._k_ankles = [self._kdata.oMi[j].rotation for j in self._ankle_jids]
+        self._wheel_m = [self._data.oMi[j] for j in self._wheel_jids]
+        self._wheel_v = [self._data.v[j] for j in self._wheel_jids]
+        self._wheel_f = [self._fext[j] for j in self._wheel_jids]
+        self.contacts.bind(self._wheel_m, self._wheel_v, self._wheel_f)
+        self._kernel, self._servo_tick = self._make_kernel()
+
+    def __deepcopy__(self, memo: dict) -> Simulator:
+        """An independent simulator in the same state (``copy.deepcopy``).
+
+        The robot model and the terrain (read-only) are shared; everything else is copied and
+        the copy's tight loop (contacts, compiled step, servo tick) is bound to its own
+        Pinocchio data, so both run on, bitwise alike, without touching each other.
+        """
+        memo[id(self.robot)] = self.robot
+        memo[id(self.terrain)] = self.terrain
+        new = type(self).__new__(type(self))
+        memo[id(self)] = new
+        state = {k: v for k, v in self.__dict__.items() if k not in self._BOUND}
+        new.__dict__.update(copy.deepcopy(state, memo))
+        new._bind()
+        return new
+
+    def __reduce_ex__(self, protocol: object) -> tuple:
+        """Refuse pickling and shallow copies (they would share or lose Pinocchio's memory).
+
+        Raises:
+            NotCopyable: always; the message says to use ``copy.deepcopy`` or a new Simulator.
+        """
+        raise NotCopyable(
+            "a Simulator cannot be pickled or shallow-copied (its loop reads Pinocchio's data in "
+            "place and the robot's collision data does not pickle): use copy.deepcopy(sim) for "
+            "an independent copy in this process, or build a new Simulator and reset it"
+        )
+
     # ------------------------------------------------------------------ physics
+    def _make_kernel(self) -> tuple[PhysicsKernel | None, ServoTick]:
+        """The compiled step on this simulator's buffers, and the servo tick.
+
+        The step is None when Pinocchio's memory is not laid out as it reads it: the law on
+        floats then runs.
+        """
+        m, srv, cont = self._model, self.servos, self.contacts
+        nj = m.nv - 6
+        self._qb, self._vb, self._dv = np.zeros(m.nq), np.zeros(m.nv), np.zeros(m.nv)
+        buf = self._servo_buf = np.zeros(6 * nj + 1)
+        buf[2 * nj : 6 * nj] = np.concatenate(
+            [srv.kp, srv.kp * self.dt + srv.kd, srv.limit, -srv.limit]
+        )
+        servo = ServoTick(srv, self.dt, self._tau, buf[: 2 * nj].reshape(2, nj))
+        prm = np.array([*cont._prm, self.dt, *cont.radii])
+        self._kernel_prm = prm
+        try:
+            kern = PhysicsKernel(
+                m,
+                self._data,
+                self._fext,
+                self._wheel_jids,
+                prm,
+                buf,
+                self._qb,
+                self._vb,
+                self._tau,
+                cont._states,
+                cont._cache,
+            )
+        except ValueError as err:  # another Pinocchio build: the same law, slower
+            warnings.warn(
+                f"{err}: the simulator runs the contact law on Python floats (about half the "
+                "speed of the compiled step, the same physics)",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            kern = None
+        return kern, servo
+
     def _update_feedforward(self) -> None:
         """One tick of the onboard weight distribution (``limits.load_distribution``)."""
         if self.limits.load_distribution:
@@ -515,19 +629,23 @@ class Simulator:
     def _advance(self, qa: np.ndarray, qb: np.ndarray, crane: tuple | None = None) -> None:
         """Integrate one control tick with the references ramping from ``qa`` to ``qb``.
 
-        The tight loop: per physics step one forward kinematics, the contact law on numpy
-        views of the wheels' placements, velocities and external forces in Pinocchio's data
+        With the compiled step (``self._kernel``, the default) :meth:`_advance_compiled`;
+        otherwise (the reference loop, and the fallback) per physics step one forward
+        kinematics, the contact law on Python floats through numpy views of the wheels'
+        placements, velocities and external forces in Pinocchio's data
         (:meth:`WheelContacts.step`), the servo law on preallocated arrays with its per-tick
         part set once (:class:`~athlete_opt.sim.servos.ServoTick`), ABA (world convention)
         and the semi-implicit Euler step.
         """
+        if self._kernel is not None:
+            self._advance_compiled(qa, qb, crane)
+            return
         m, d = self._model, self._data
         dt = self.dt
         n = self._substeps
         q, v = self._q, self._v
         fext = self._fext
         srv = self.servos
-        lim = srv.limit
         cont = self.contacts
         contact_step = cont.step
         fk, aba, integrate = pin.forwardKinematics, pin.aba, pin.integrate
@@ -558,14 +676,73 @@ class Simulator:
                 self._sat_time_any = any_sat
             if cont.any_sliding:
                 cont.add_slide(self._slide, dt)
-        if crane is not None:
-            fext[1] = pin.Force.Zero()
-        applied = tau[6:] - self._arm[6:] * a[6:]
+        self._end_tick(a, q, v, crane is not None)
+
+    def _advance_compiled(self, qa: np.ndarray, qb: np.ndarray, crane: tuple | None) -> None:
+        """:meth:`_advance` with the contact and servo laws in the compiled step.
+
+        The same operations as the loop on floats (to rounding), on fixed buffers: ``q`` and
+        ``v`` are updated in place (copied out at the end of the tick), the kernel reads the
+        wheels' placements and velocities from Pinocchio's data and writes the external
+        forces and the torques where ABA reads them.
+        """
+        m, d = self._model, self._data
+        dt = self.dt
+        n = self._substeps
+        q, v, dv = self._qb, self._vb, self._dv
+        q[:] = self._q
+        v[:] = self._v
+        fext = self._fext
+        srv = self.servos
+        cont = self.contacts
+        kern = self._kernel
+        kstep = kern.step
+        flags = kern.flags
+        sat = kern.saturated
+        fk, aba, integrate = pin.forwardKinematics, pin.aba, pin.integrate
+        multiply = np.multiply
+        world = pin.Convention.WORLD
+        self._servo_tick.start(qa, (qb - qa) / n, (qb - qa) / (n * dt), self._tau_ff)
+        buf = self._servo_buf
+        last = buf.shape[0] - 1
+        tau = self._tau
+        a = self._acc
+        for k in range(1, n + 1):
+            fk(m, d, q, v)
+            buf[last] = k
+            kstep(cont)
+            if crane is not None:
+                fext[1] = self._crane_wrench(q, v, *crane)
+            any_sat = flags[1] != 0.0
+            if any_sat or self._any_sat:
+                if not np.array_equal(sat, self._sat):
+                    self._arm[6:] = np.where(sat, 0.0, srv.armature)
+                    m.armature = self._arm
+                    self._sat = sat != 0.0
+                self._any_sat = any_sat
+            a = aba(m, d, q, v, tau, fext, world)
+            multiply(a, dt, out=dv)
+            v += dv
+            multiply(v, dt, out=dv)
+            q[:] = integrate(m, q, dv)
+            if any_sat or self._sat_time_any:
+                self._sat_time = (self._sat_time + dt) * sat
+                self._sat_time_any = any_sat
+            if flags[2] != 0.0:
+                cont.add_slide(self._slide, dt)
+        self._end_tick(a, q.copy(), v.copy(), crane is not None)
+
+    def _end_tick(self, a: np.ndarray, q: np.ndarray, v: np.ndarray, crane: bool) -> None:
+        """The state after a tick's steps, the torques the servos applied over the last."""
+        if crane:
+            self._fext[1] = pin.Force.Zero()
+        lim = self.servos.limit
+        applied = self._tau[6:] - self._arm[6:] * a[6:]
         np.minimum(applied, lim, out=applied)
         self._tau_applied = np.maximum(applied, -lim, out=applied)
         self._acc = a
         self._q, self._v = q, v
-        self._t += n * dt
+        self._t += self._substeps * self.dt
         self._meas = None
 
     def _crane_wrench(
@@ -635,7 +812,7 @@ class Simulator:
             )
         self._q = q
         self._v = np.zeros(self._model.nv)
-        self._qref = q[7:].copy()
+        self._qref = np.clip(q[7:], self._ref_lo, self._ref_hi)
         self._tau[:] = 0.0
         self._acc = np.zeros(self._model.nv)
         self._tau_applied = np.zeros(self._model.nv - 6)
@@ -669,6 +846,7 @@ class Simulator:
             strength = min(1.0, max(0.0, 2.0 - 2.85 * (k + 1) / n))  # 1 until 35 %, 0 at 70 %
             w = min(1.0, max(0.0, (k + 1 - 0.7 * n) / (0.2 * n)))  # preload from 70 to 90 %
             qb = (1.0 - w) * q[7:] + w * splayed
+            np.clip(qb, self._ref_lo, self._ref_hi, out=qb)
             if strength < 1.0:
                 self._update_feedforward()
             self._advance(self._qref, qb, (p0, r0, strength) if strength > 0 else None)
@@ -719,7 +897,7 @@ class Simulator:
                 ``limits.max_duration``, or no reset yet.
         """
         self._need_reset()
-        if not isinstance(duration, (int, float)) or not math.isfinite(duration) or duration < 0:
+        if not is_number(duration) or not math.isfinite(duration) or duration < 0:
             raise InvalidInput(f"hold duration must be a finite number >= 0 [s], got {duration!r}")
         check_duration(f"hold({duration:g})", float(duration), self.limits.max_duration)
         if self._tipped:
@@ -987,7 +1165,8 @@ class Simulator:
         r20, r21, r22 = 2.0 * (qx * qz - qy * qw), 2.0 * (qy * qz + qx * qw), cos_tilt
         r, h = self._chassis_r, self._chassis_pts[0, 2]
         low = z + r22 * h - r * math.hypot(r20, r21)
-        if low < self.ground.max_height_near(x, y, r - h):  # near the ground: the points
+        ground = self.ground
+        if low < ground.max_height and low < ground.max_height_near(x, y, r - h):  # the points
             rot = pin.Quaternion(q[3:7]).matrix()
             pts = self._chassis_pts @ rot.T + q[:3]
             gap = pts[:, 2] - self.ground.height(pts[:, 0], pts[:, 1])
@@ -1099,6 +1278,8 @@ class Simulator:
             np.minimum(qb, ref_step, out=qb)
             np.maximum(qb, neg_step, out=qb)
             qb += qa
+            np.minimum(qb, self._ref_hi, out=qb)
+            np.maximum(qb, self._ref_lo, out=qb)
             self._update_feedforward()
             self._advance(qa, qb)
             self._qref = qb
@@ -1159,6 +1340,7 @@ class Simulator:
             q_meas = self._q[7:]
             off = np.abs(self._qref - q_meas) > 0.05
             self._qref = np.where(off, q_meas, self._qref)
+            np.clip(self._qref, self._ref_lo, self._ref_hi, out=self._qref)
             for _ in range(int(round(lim.settle / self.tick))):
                 self._advance(self._qref, self._qref)
                 k += 1
