@@ -24,6 +24,7 @@ why in :data:`LAST_ERROR`; the caller keeps the uncompiled functions.
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import os
 import shutil
@@ -33,11 +34,18 @@ from pathlib import Path
 
 import casadi as ca
 
-__all__ = ["LAST_ERROR", "cache_dir", "compiled_functions", "compiling_enabled"]
+__all__ = [
+    "LAST_ERROR",
+    "cache_dir",
+    "compiled_functions",
+    "compiled_library",
+    "compiling_enabled",
+]
 
 #: Why the last :func:`compiled_functions` call returned None ("" if it did not).
 LAST_ERROR = ""
 _FLAGS = ("-O1", "-shared", "-fPIC")
+_LIB_FLAGS = ("-O2", "-shared", "-fPIC")
 _TIMEOUT = 300.0  # [s] for one compilation
 
 
@@ -79,39 +87,72 @@ def compiled_functions(functions: list[ca.Function]) -> list[ca.Function] | None
     ).hexdigest()[:20]
     # the symbols carry the key: two libraries loaded in one process never share a name
     names = [f"{f.name()}_{key}" for f in functions]
-    folder = cache_dir()
-    lib = folder / f"casadi-{key}.so"
+    lib = cache_dir() / f"casadi-{key}.so"
     if not lib.exists():
         renamed = []
         for f, name in zip(functions, names, strict=True):
             ins = f.sx_in()
             renamed.append(ca.Function(name, ins, f.call(ins), f.name_in(), f.name_out()))
-        source = _source(renamed)
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=folder) as tmp:
-                src = Path(tmp) / "functions.c"
-                out = Path(tmp) / "functions.so"
-                src.write_text(source)
-                done = subprocess.run(
-                    [cc, *_FLAGS, str(src), "-o", str(out)],
-                    capture_output=True,
-                    text=True,
-                    timeout=_TIMEOUT,
-                    check=False,
-                )
-                if done.returncode != 0 or not out.exists():
-                    LAST_ERROR = f"{cc} failed: {done.stderr.strip()[-500:]}"
-                    return None
-                os.replace(out, lib)
-        except (OSError, subprocess.SubprocessError) as exc:
-            LAST_ERROR = f"compiling failed: {exc}"
+        if not _build(_source(renamed), lib, cc, _FLAGS):
             return None
     try:
         return [ca.external(name, str(lib)) for name in names]
     except RuntimeError as exc:
         LAST_ERROR = f"loading {lib} failed: {exc}"
         return None
+
+
+def compiled_library(source: str, name: str) -> ctypes.CDLL | None:
+    """The C ``source`` compiled (``cc -O2``) into a shared library (cached); None if that fails.
+
+    The cache file is ``<cache>/<name>-<hash>.so``, the hash of the source and the compiler
+    command, so a changed source gets a new file. :data:`LAST_ERROR` says why on None; the
+    caller keeps its own (numpy) implementation then.
+    """
+    global LAST_ERROR
+    LAST_ERROR = ""
+    if not compiling_enabled():
+        LAST_ERROR = "compilation turned off (ATHLETE_OPT_COMPILE)"
+        return None
+    cc = os.environ.get("CC", "cc")
+    if shutil.which(cc) is None:
+        LAST_ERROR = f"no C compiler {cc!r} on the PATH"
+        return None
+    key = hashlib.sha256("\n".join([source, cc, *_LIB_FLAGS]).encode()).hexdigest()[:20]
+    lib = cache_dir() / f"{name}-{key}.so"
+    if not lib.exists() and not _build(source, lib, cc, _LIB_FLAGS):
+        return None
+    try:
+        return ctypes.CDLL(str(lib))
+    except OSError as exc:
+        LAST_ERROR = f"loading {lib} failed: {exc}"
+        return None
+
+
+def _build(source: str, lib: Path, cc: str, flags: tuple[str, ...]) -> bool:
+    """Compile ``source`` into ``lib`` (written under a temporary name, then renamed)."""
+    global LAST_ERROR
+    try:
+        lib.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+            src = Path(tmp) / "functions.c"
+            out = Path(tmp) / "functions.so"
+            src.write_text(source)
+            done = subprocess.run(
+                [cc, *flags, str(src), "-o", str(out)],
+                capture_output=True,
+                text=True,
+                timeout=_TIMEOUT,
+                check=False,
+            )
+            if done.returncode != 0 or not out.exists():
+                LAST_ERROR = f"{cc} failed: {done.stderr.strip()[-500:]}"
+                return False
+            os.replace(out, lib)
+    except (OSError, subprocess.SubprocessError) as exc:
+        LAST_ERROR = f"compiling failed: {exc}"
+        return False
+    return True
 
 
 def _source(functions: list[ca.Function]) -> str:

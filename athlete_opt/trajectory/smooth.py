@@ -308,6 +308,8 @@ def _solver_options(
             # MUMPS' matrix scalings cost ~15% of a solve here and change nothing (1e-13)
             "mumps_permuting_scaling": 0,
             "mumps_scaling": 0,
+            # no residual check of the (direct) linear solves: the same iterates to 1e-13
+            "fast_step_computation": "yes",
         }
         inner.update(extra.pop("ipopt", {}))
         opts: dict[str, Any] = {"print_time": False, "ipopt": inner}

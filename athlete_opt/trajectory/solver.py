@@ -79,6 +79,7 @@ from athlete_opt.trajectory import compiled
 from athlete_opt.trajectory.collision import fill_unknown
 from athlete_opt.trajectory.compiled import compiled_functions
 from athlete_opt.trajectory.kinematics import LegKinematics, base_matrix, leg_kinematics
+from athlete_opt.trajectory.spline_kernel import evaluate, spline_kernel
 
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
@@ -227,6 +228,8 @@ class TerrainWindow:
     def height(self, xy: np.ndarray) -> np.ndarray:
         """Spline heights ``(k,)`` [m] at points ``(k, 2)`` (numpy; the solver's model)."""
         xy = np.atleast_2d(np.asarray(xy, float))
+        if spline_kernel() is not None:
+            return self._height_slope(xy)[:, 0]
         s = (xy - np.asarray(self.origin)) / self.cell
         c = np.clip(np.floor(s), 0, WINDOW - 2).astype(int)
         u, v = (s - c).T
@@ -243,7 +246,16 @@ class TerrainWindow:
         return self._height_slope(np.asarray(xy, float).T, curvature).T
 
     def _height_slope(self, pts: np.ndarray, curvature: bool = False) -> np.ndarray:
-        """:meth:`height_slope` of points ``(k, 2)``, as ``(k, 3)`` (or ``(k, 6)``)."""
+        """:meth:`height_slope` of points ``(k, 2)``, as ``(k, 3)`` (or ``(k, 6)``).
+
+        Without ``curvature``, by the compiled loop of
+        :mod:`~athlete_opt.trajectory.spline_kernel` when there is one (the same arithmetic).
+        """
+        fn = None if curvature else spline_kernel()
+        if fn is not None:
+            out = np.empty((len(pts), 3))
+            evaluate(fn, self, WINDOW, np.ascontiguousarray(pts, dtype=float), out)
+            return out
         s = (pts - np.asarray(self.origin)) / self.cell
         c = np.clip(np.floor(s), 0, WINDOW - 2).astype(int)
         u, v = (s - c).T
@@ -281,6 +293,7 @@ class _TerrainCallback(ca.Callback):
         self.k = int(k)
         self.window: TerrainWindow | None = None
         self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._kernel = spline_kernel()
         self.construct(name, {"enable_fd": False})
 
     def get_n_in(self) -> int:
@@ -303,6 +316,9 @@ class _TerrainCallback(ca.Callback):
         # ipopt evaluates g, its Jacobian and the Hessian at the same point: keep the last
         xy = np.frombuffer(arg[0], dtype=np.float64)
         out = np.frombuffer(res[0], dtype=np.float64)
+        if self._kernel is not None:  # compiled: cheaper than comparing with the last call
+            evaluate(self._kernel, self._window(), WINDOW, xy, out)
+            return 0
         if self._last is None or not np.array_equal(xy, self._last[0]):
             self._last = (xy.copy(), self._window()._height_slope(xy.reshape(-1, 2)).ravel())
         out[:] = self._last[1]
