@@ -530,20 +530,59 @@ def _clearance_floor(
     j_lo = np.floor((pos[..., 1] - ext[..., 1] - grow - y0) / res).astype(int)
     j_hi = np.ceil((pos[..., 1] + ext[..., 1] + grow - y0) / res).astype(int)
     out = np.full((n, g), float(reach))
-    for k in range(n):
-        for j in range(g):
-            a, b = max(i_lo[k, j], 0), min(i_hi[k, j], cols - 1)
-            c, d = max(j_lo[k, j], 0), min(j_hi[k, j], rows - 1)
-            if a > b or c > d:
-                continue  # no terrain of the crop within reach
-            top = float(heights[c : d + 1, a : b + 1].max())
-            out[k, j] = min(float(reach), z_low[k, j] - top)
+    a, b = np.maximum(i_lo, 0), np.minimum(i_hi, cols - 1)
+    c, d = np.maximum(j_lo, 0), np.minimum(j_hi, rows - 1)
+    some = (a <= b) & (c <= d)  # else no terrain of the crop within reach
+    if some.any():
+        top = _range_max(heights, a[some], b[some], c[some], d[some])
+        out[some] = np.minimum(float(reach), z_low[some] - top)
     if cells:
         return out, (
             np.clip(i_lo, 0, cols - 1),
             np.clip(i_hi, 0, cols - 1),
             np.clip(j_lo, 0, rows - 1),
             np.clip(j_hi, 0, rows - 1),
+        )
+    return out
+
+
+_RANGE_MAX: list[tuple[np.ndarray, list[list[np.ndarray]]]] = []
+
+
+def _range_max(
+    heights: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray
+) -> np.ndarray:
+    """``max(heights[c_q : d_q + 1, a_q : b_q + 1])`` of every query ``q`` (non-empty ranges).
+
+    A two-dimensional sparse table (the range-maximum table of Bentley, "Multidimensional
+    divide-and-conquer", 1980, in its doubling form): ``T[kx][ky][j, i]`` is the maximum of the
+    ``2^ky x 2^kx`` block from node ``(j, i)``, so any rectangle is the maximum of four
+    overlapping blocks, exact. Made once per height grid (the last 8 kept, like the crops).
+    """
+    table = next((t for h, t in _RANGE_MAX if h is heights), None)
+    if table is None:
+        rows, cols = heights.shape
+        across = [heights]
+        while 2 * (step := 1 << (len(across) - 1)) <= cols:
+            across.append(np.maximum(across[-1][:, :-step], across[-1][:, step:]))
+        table = []
+        for level in across:
+            down = [level]
+            while 2 * (step := 1 << (len(down) - 1)) <= rows:
+                down.append(np.maximum(down[-1][:-step], down[-1][step:]))
+            table.append(down)
+        if len(_RANGE_MAX) >= 8:
+            _RANGE_MAX.pop(0)
+        _RANGE_MAX.append((heights, table))
+    kx = np.frexp((b - a + 1).astype(float))[1] - 1  # floor(log2(width)), exact
+    ky = np.frexp((d - c + 1).astype(float))[1] - 1
+    out = np.empty(len(a))
+    for px, py in set(zip(kx.tolist(), ky.tolist(), strict=True)):
+        q = (kx == px) & (ky == py)
+        t = table[px][py]
+        a2, c2 = b[q] - (1 << px) + 1, d[q] - (1 << py) + 1
+        out[q] = np.maximum(
+            np.maximum(t[c[q], a[q]], t[c[q], a2]), np.maximum(t[c2, a[q]], t[c2, a2])
         )
     return out
 

@@ -37,10 +37,11 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dgesv as _dgesv
 
 from athlete_opt.errors import InvalidInput, UnknownName, Unreachable
 from athlete_opt.status import Status
@@ -58,6 +59,7 @@ __all__ = [
     "cartesian_line",
     "check_budget",
     "end_lines",
+    "leg_ids",
     "line_collision",
     "vertical_line",
     "manipulability",
@@ -135,8 +137,7 @@ def cartesian_line(
     model = robot.model
     data = scratch_data(robot, "seed.cartesian_line")
     q = np.array(q_full, dtype=float)
-    iq = robot.q_indices(i)
-    fid = robot.frame_id(f"leg{i}_foot")
+    iq, _, fid = leg_ids(robot, i)
     lo, hi = robot.leg_limits(i)
     pin.framesForwardKinematics(model, data, q)
     start = pin.SE3(data.oMf[fid])
@@ -165,14 +166,29 @@ def cartesian_line(
 _IDS: dict[tuple[int, int], tuple[object, tuple[np.ndarray, np.ndarray, int]]] = {}
 
 
-def _leg_ids(robot: AthleteModel, leg: int) -> tuple[np.ndarray, np.ndarray, int]:
-    """``(q indices, v indices, foot frame id)`` of ``leg`` (cached: the look-ups are slow)."""
+def leg_ids(robot: AthleteModel, leg: int) -> tuple[Any, Any, int]:
+    """``(q indices, v indices, foot frame id)`` of ``leg`` (cached: the look-ups are slow).
+
+    The indices are slices when contiguous (they are on the product's model: views, no copies).
+    """
     hit = _IDS.get((id(robot), leg))
     if hit is not None and hit[0] is robot:
         return hit[1]
-    ids = (robot.q_indices(leg), robot.v_indices(leg), robot.frame_id(f"leg{leg}_foot"))
+    ids = (
+        _as_slice(robot.q_indices(leg)),
+        _as_slice(robot.v_indices(leg)),
+        robot.frame_id(f"leg{leg}_foot"),
+    )
     _IDS[(id(robot), leg)] = (robot, ids)
     return ids
+
+
+def _as_slice(idx: np.ndarray) -> Any:
+    """``slice(a, b)`` if ``idx`` is ``a, a + 1, ..., b - 1``, else ``idx`` itself."""
+    idx = np.asarray(idx, int)
+    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+        return slice(int(idx[0]), int(idx[0]) + len(idx))
+    return idx
 
 
 def solve_foot_pose(
@@ -188,13 +204,15 @@ def solve_foot_pose(
 
     Newton iterations towards the world placement ``goal``; the rest of ``q`` is fixed.
 
-    Uses the 6x6 ``LOCAL`` foot Jacobian (lightly damped). Returns the final error norm
-    ``|log6(oMf^-1 goal)|`` [m, rad]; the caller decides whether it is small enough.
+    Uses the 6x6 ``LOCAL`` foot Jacobian (lightly damped; the step solved by LAPACK's
+    ``dgesv`` directly, a fifth of ``numpy.linalg.solve``'s overhead on a 6x6 system). Returns
+    the final error norm ``|log6(oMf^-1 goal)|`` [m, rad]; the caller decides whether it is
+    small enough.
     """
     i = robot.leg_index(leg)
     model = robot.model
     data = model.createData() if data is None else data
-    iq, iv, fid = _leg_ids(robot, i)
+    iq, iv, fid = leg_ids(robot, i)
     norm = math.inf
     for _ in range(max_iter):
         pin.framesForwardKinematics(model, data, q)
@@ -204,7 +222,10 @@ def solve_foot_pose(
             break
         jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)[:, iv]
         jt = jac.T
-        q[iq] += np.linalg.solve(jt @ jac + _DAMPING, jt @ err)
+        _, _, step, info = _dgesv(jt @ jac + _DAMPING, jt @ err)
+        if info != 0:  # singular even with the damping: no step; the caller sees the residual
+            break
+        q[iq] += step
     return norm
 
 
@@ -287,7 +308,7 @@ def foot_path(robot: AthleteModel, q_full: np.ndarray, leg: int, qs: np.ndarray)
     per-call input check (every row here comes from this module).
     """
     q = np.array(q_full, dtype=float)
-    iq, _, fid = _leg_ids(robot, leg)
+    iq, _, fid = leg_ids(robot, leg)
     model, data = robot.model, scratch_data(robot, "seed.foot_path")
     out = np.empty((len(qs), 3))
     for k, ql in enumerate(qs):

@@ -35,7 +35,7 @@ from athlete_opt.status import Status
 from athlete_opt.trajectory.collision import verify_configurations
 from athlete_opt.trajectory.kinematics import scratch_data
 from athlete_opt.trajectory.result import ShiftTrajectory
-from athlete_opt.trajectory.seed import solve_foot_pose
+from athlete_opt.trajectory.seed import leg_ids, solve_foot_pose
 
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
@@ -84,7 +84,7 @@ def _chassis_path(m0: pin.SE3, m1: pin.SE3, s: np.ndarray) -> tuple[list[pin.SE3
 def _feet_placements(robot: AthleteModel, q: np.ndarray) -> list[pin.SE3]:
     data = scratch_data(robot, "shift.feet")
     pin.framesForwardKinematics(robot.model, data, q)
-    return [pin.SE3(data.oMf[robot.frame_id(f"leg{i}_foot")]) for i in range(6)]
+    return [pin.SE3(data.oMf[leg_ids(robot, i)[2]]) for i in range(6)]
 
 
 def track_feet(

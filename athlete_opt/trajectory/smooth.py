@@ -666,7 +666,7 @@ def solve_step_nlp(nlp: StepNLP) -> SmoothResult:
     except RuntimeError as exc:
         text = str(exc).strip()
         raised = text.splitlines()[-1] if text else "solver failed"
-        w, stats = np.array(nlp.x0, float), dict(nlp.problem.solver.stats())
+        w, stats = np.array(nlp.x0, float), dict(nlp.problem.last_solver.stats())
     solve_time = time.perf_counter() - t0
     raw = stats.get("return_status", "")
     iters = int(stats.get("iter_count", 0) or 0)

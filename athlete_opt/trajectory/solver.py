@@ -66,6 +66,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -688,7 +689,13 @@ class StepSolver:
         # would cost more to generate than the rest of the solver
         opts.setdefault("calc_lam_p", False)
         opts.setdefault("calc_lam_x", False)
+        self._rows: OrderedDict[bytes, Any] = OrderedDict()  # ipopt: solvers by finite rows
         if solver == "ipopt":
+            opts["ipopt"] = dict(opts.get("ipopt", {}))
+            opts["ipopt"].setdefault("hessian_approximation", "exact")
+            self._row_opts = dict(opts)
+            self._f_fun = ca.Function("f", [w, p], [f])
+            self._g_fun = ca.Function("g", [w, p], [g])
             opts["jac_g"] = ca.Function("jac_g", [w, p], [g, jac], ["x", "p"], ["g", "jac_g_x"])
             opts["hess_lag"] = ca.Function(
                 "hess_lag",
@@ -697,13 +704,14 @@ class StepSolver:
                 ["x", "p", "lam_f", "lam_g"],
                 ["triu_hess_gamma_x_x"],
             )
-            opts.setdefault("ipopt", {}).setdefault("hessian_approximation", "exact")
+            self._jac_fun, self._hess_fun = opts["jac_g"], opts["hess_lag"]
         else:
             eq = np.zeros(lay.n_g, bool)
             for k in range(n):
                 eq[lay.rows(k)["dyn"]] = True
             opts["equality"] = eq.tolist()
         self.solver = ca.nlpsol("step_nlp", solver, nlp, opts)
+        self.last_solver = self.solver
         self._lock = threading.Lock()
         self.n_p = int(p.numel())
         # numeric geometry of every stage (the terrain is added in numpy)
@@ -755,14 +763,56 @@ class StepSolver:
         if not self._table and window is None:
             raise InvalidInput("the ipopt step solver needs the terrain window")
         with self._lock:  # one solve at a time: the callback holds this solve's window
+            nlpsol = self.solver
             if not self._table:
                 self._terrain.window, self._terrain._last = window, None
+                rows = np.flatnonzero(np.isfinite(lbg) | np.isfinite(ubg))
+                nlpsol = self._row_solver(rows)
+                lbg, ubg = np.asarray(lbg, float)[rows], np.asarray(ubg, float)[rows]
+            self.last_solver = nlpsol
             try:
-                sol = self.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
+                sol = nlpsol(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
             finally:
                 if not self._table:
                     self._terrain.window, self._terrain._last = None, None
-            return np.asarray(sol["x"], float).ravel(), dict(self.solver.stats())
+            return np.asarray(sol["x"], float).ravel(), dict(nlpsol.stats())
+
+    def _row_solver(self, rows: np.ndarray) -> Any:
+        """The ipopt ``nlpsol`` of the rows ``rows`` of ``g`` (cached, the last 64 sets).
+
+        A row with two infinite bounds constrains nothing, but ipopt keeps it as an inequality
+        with a free slack, in its linear systems at every iteration (about 450 of the 800 rows
+        of a step). This solver has only the others: the same NLP, the same functions (its
+        Jacobian, Hessian and constraints are rows of the full ones), about 25% faster; one
+        costs about 15 ms to make, and a sequence of steps repeats a few row sets.
+        """
+        key = rows.astype(np.int64).tobytes()
+        hit = self._rows.get(key)
+        if hit is not None:
+            self._rows.move_to_end(key)
+            return hit
+        lay, sel = self.layout, rows.astype(int).tolist()
+        w, p = ca.MX.sym("w", lay.n_w), ca.MX.sym("p", self.n_p)
+        lam_f, lam = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", len(sel))
+        g, jac = self._jac_fun(w, p)
+        scatter = ca.DM.triplet(sel, list(range(len(sel))), ca.DM.ones(len(sel)), lay.n_g, len(sel))
+        opts = dict(self._row_opts)
+        opts["jac_g"] = ca.Function(
+            "jac_g", [w, p], [g[sel], jac[sel, :]], ["x", "p"], ["g", "jac_g_x"]
+        )
+        opts["hess_lag"] = ca.Function(
+            "hess_lag",
+            [w, p, lam_f, lam],
+            [self._hess_fun(w, p, lam_f, ca.mtimes(scatter, lam))],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        )
+        nlp = {"x": w, "p": p, "f": self._f_fun(w, p), "g": self._g_fun(w, p)[sel]}
+        built = ca.nlpsol("step_nlp_rows", "ipopt", nlp, opts)
+        if len(self._rows) >= 64:
+            self._rows.popitem(last=False)
+        self._rows[key] = built
+        return built
 
 
 _TEMPLATES: dict[tuple, tuple[Any, LegKinematics, tuple, LegKinematics]] = {}

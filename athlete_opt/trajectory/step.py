@@ -69,6 +69,7 @@ from athlete_opt.trajectory.seed import (
     check_budget,
     end_lines,
     foot_path,
+    leg_ids,
     plan_seed,
 )
 from athlete_opt.trajectory.smooth import SOLVERS, check_smooth_options, smooth_step
@@ -573,7 +574,7 @@ def _verify(
     qs = np.repeat(np.asarray(stance.q, float)[None], n, axis=0)
     qs[:, iq] = ql
     model, data = robot.model, scratch_data(robot, "step.verify")
-    fid = robot.frame_id(f"leg{leg}_foot")
+    fid = leg_ids(robot, leg)[2]
     feet = np.zeros((n, 3))
     for k in range(n):
         pin.framesForwardKinematics(model, data, qs[k])
