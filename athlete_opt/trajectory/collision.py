@@ -768,12 +768,20 @@ def verify_configurations(
     sep = np.linalg.norm(pos[:, first[~terr]] - pos[:, second[~terr]], axis=2)
     near[:, ~terr] = sep <= bound[first[~terr]] + bound[second[~terr]]
 
-    def tf(k: int, g: int) -> coal.Transform3s:
-        return coal.Transform3s(rot[k, g], pos[k, g])
+    placed: dict[tuple[int, int], coal.Transform3s] = {}  # each placement made once
 
+    def tf(k: int, g: int) -> coal.Transform3s:
+        key = (k, g)
+        out = placed.get(key)
+        if out is None:
+            out = placed[key] = coal.Transform3s(rot[k, g], pos[k, g])
+        return out
+
+    work = todo & near
+    firsts, seconds = first.tolist(), second.tolist()
     for k in range(n):
-        for j in np.flatnonzero(todo[k] & near[k]):
-            a, b = int(first[j]), int(second[j])
+        for j in np.flatnonzero(work[k]).tolist():
+            a, b = firsts[j], seconds[j]
             gb, tb = (hf, hf_tf) if b < 0 else (geo[b], tf(k, b))
             res.clear()
             checks += 1

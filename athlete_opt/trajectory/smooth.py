@@ -441,7 +441,8 @@ def build_step_nlp(
     npt = len(pts)
     pf = _points_function(template, clearance_points(robot, template.leg))
     # (3, P, N+1): point j at knot k in world[:, j, k]
-    world = np.asarray(pf.map(n + 1)(q_init.T, base).full()).reshape(3, npt, n + 1, order="F")
+    pf_map = _mapped(template, pf, n + 1)
+    world = np.asarray(pf_map(q_init.T, base).full()).reshape(3, npt, n + 1, order="F")
     tw = terrain_window(terrain, _swept_bounds(terrain, world[:2].reshape(2, -1).T, 0.5))
     top = tw.top
     rows = values.values(x_init, a_init, base, tw)  # (rows, N)
@@ -714,3 +715,12 @@ def _points_function(kin: LegKinematics, pts: list[ClearancePoint]) -> ca.Functi
             "points", [q, b], [kin.joint_points(q, b, [(p.joint, p.offset) for p in pts])]
         )
     return kin._functions[key]
+
+
+def _mapped(kin: LegKinematics, f: ca.Function, n: int) -> ca.Function:
+    """``f.map(n)``, cached with ``kin``'s functions (making a map costs about 1 ms)."""
+    key = ("map", f.name(), id(f), int(n))
+    hit = kin._functions.get(key)
+    if hit is None or hit[0] is not f:
+        hit = kin._functions[key] = (f, f.map(int(n)))
+    return hit[1]
