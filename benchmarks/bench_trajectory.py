@@ -18,7 +18,11 @@
   per phase (seed, smooth, verify, the rest of ``plan_step``: target and stance checks; shifts),
   in wall-clock and in process CPU time (less sensitive to a shared machine), with the quality
   figures (smallest clearance, largest swing-leg torque ratio) next to those of the
-  implementation before issue 21 (``BEFORE``: the same benchmark at commit ce4ff6d).
+  implementation before issue 21 (``BEFORE``: the same benchmark at commit ce4ff6d);
+* ``body_length_uncompiled``: the in-run reference, ``body_length`` again in a fresh process
+  with ``ATHLETE_OPT_COMPILE=0`` (CasADi's virtual machine and numpy for what is otherwise
+  machine code), with the CPU and wall ratios of ``body_length`` to it (``--body-length``
+  runs ``body_length`` alone).
 
 Prints progress to stderr and one JSON object on the last stdout line.
 """
@@ -28,6 +32,7 @@ from __future__ import annotations
 import json
 import os
 import statistics
+import subprocess
 import sys
 import time
 
@@ -280,12 +285,46 @@ def body_length_move_planner(robot) -> dict:
     }
 
 
+def body_length_uncompiled() -> dict:
+    """``body_length`` in a fresh process with ``ATHLETE_OPT_COMPILE=0``: the in-run reference.
+
+    The same code, terrain and sequence with the NLP's derivative blocks and the terrain look-up
+    in CasADi's virtual machine and numpy instead of machine code (the same trajectories to
+    rounding), measured in the same run as ``body_length``.
+    """
+    env = dict(os.environ, ATHLETE_OPT_COMPILE="0")
+    done = subprocess.run(
+        [sys.executable, __file__, "--body-length"],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    lines = done.stdout.strip().splitlines()
+    if done.returncode != 0 or not lines:
+        return {"error": (done.stderr.strip().splitlines() or ["no output"])[-1]}
+    return json.loads(lines[-1])
+
+
+def _reference(new: dict, ref: dict) -> dict:
+    if "error" in ref:
+        return ref
+    keys = ("cpu_s", "total_planning_s", "min_clearance_m", "max_torque_ratio")
+    out = {k: ref[k] for k in keys}
+    out["cpu_phases_s"] = ref["cpu_phases_s"]
+    out["cpu_ratio"] = round(new["cpu_s"] / ref["cpu_s"], 3)
+    out["wall_ratio"] = round(new["total_planning_s"] / ref["total_planning_s"], 3)
+    return out
+
+
 def main() -> dict:
     t0 = time.perf_counter()
     robot = ao.AthleteModel.load()
     out: dict[str, object] = {}
     _log("body length ...")
     out["body_length"] = body_length(robot)  # first: includes the first solve
+    _log("body length, compiled blocks off (a fresh process) ...")
+    out["body_length_uncompiled"] = _reference(out["body_length"], body_length_uncompiled())
     _log("body length with the move planner ...")
     try:
         out["body_length_move_planner"] = body_length_move_planner(robot)
@@ -300,4 +339,7 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main()))
+    if "--body-length" in sys.argv[1:]:
+        print(json.dumps(body_length(ao.AthleteModel.load())))
+    else:
+        print(json.dumps(main()))

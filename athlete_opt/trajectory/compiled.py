@@ -5,9 +5,9 @@ each, evaluated 16 times per solver iteration) run about ten times faster compil
 CasADi's virtual machine. :func:`compiled_functions` generates their C code
 (``casadi.CodeGenerator``), compiles it with the system C compiler (``cc -O1 -shared``) into
 ``<cache>/casadi-<hash>.so`` and loads it back (``casadi.external``). The file name is a hash of
-the generated code, the compiler command and the CasADi version, so a changed function gets a
-new file and an unchanged one is compiled once per machine (a few seconds), then loaded in
-milliseconds by every later process. The library is written under a temporary name and
+the functions (their serialization), the compiler command and the CasADi version, so a changed
+function gets a new file and an unchanged one is compiled once per machine (a few seconds), then
+loaded in milliseconds by every later process. The library is written under a temporary name and
 renamed, so concurrent processes never load a half-written file.
 
 Settings (environment):
@@ -82,8 +82,10 @@ def compiled_functions(functions: list[ca.Function]) -> list[ca.Function] | None
     if shutil.which(cc) is None:
         LAST_ERROR = f"no C compiler {cc!r} on the PATH"
         return None
+    # the key: the functions' serialization (a third of the cost of generating their C code,
+    # which only a cache miss needs), the compiler command and the CasADi version
     key = hashlib.sha256(
-        "\n".join([_source(functions), cc, *_FLAGS, ca.__version__]).encode()
+        "\n".join([*(f.serialize() for f in functions), cc, *_FLAGS, ca.__version__]).encode()
     ).hexdigest()[:20]
     # the symbols carry the key: two libraries loaded in one process never share a name
     names = [f"{f.name()}_{key}" for f in functions]
