@@ -271,3 +271,20 @@ def test_verify_clearance_exact_below_threshold(robot):
     assert np.all(bounded[inside] < 0.0)
     near |= inside
     np.testing.assert_array_equal(bounded[~near], 0.1)  # a lower bound there
+
+
+def test_range_maximum_table_is_exact():
+    # the verification's footprint bound reads rectangle maxima from a sparse table: every
+    # rectangle of random grids (one row, one column, odd sizes) against numpy's own max
+    from athlete_opt.trajectory.collision import _range_max
+
+    rng = np.random.default_rng(2)
+    for shape in [(1, 1), (1, 9), (6, 1), (37, 53), (64, 64)]:
+        h = rng.normal(size=shape)
+        rows, cols = shape
+        a = rng.integers(0, cols, 400)
+        b = np.minimum(a + rng.integers(0, cols, 400), cols - 1)
+        c = rng.integers(0, rows, 400)
+        d = np.minimum(c + rng.integers(0, rows, 400), rows - 1)
+        want = [h[c[q] : d[q] + 1, a[q] : b[q] + 1].max() for q in range(400)]
+        np.testing.assert_array_equal(_range_max(h, a, b, c, d), want)

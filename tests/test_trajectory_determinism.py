@@ -138,3 +138,77 @@ def test_compiled_blocks_equal_the_virtual_machine(robot, rock, monkeypatch):
             out.append((jac.full(), hess.full()))
         np.testing.assert_array_equal(out[0][0], out[1][0])
         np.testing.assert_array_equal(out[0][1], out[1][1])
+
+
+def test_compiled_terrain_lookup_is_the_bspline(rock, monkeypatch):
+    # the compiled look-up of the NLP's terrain (ipopt's callback) against the B-spline summed
+    # here term by term from the window's control points, and against the numpy path
+    from athlete_opt.trajectory import spline_kernel
+    from athlete_opt.trajectory.solver import WINDOW, terrain_window
+
+    tw = terrain_window(rock, (2.0, 4.0, -1.0, 1.0))
+    if spline_kernel.spline_kernel() is None:
+        pytest.skip("no C compiler here: the numpy path is the only one")
+    rng = np.random.default_rng(5)
+    x0, x1, y0, y1 = tw.bounds
+    pts = np.column_stack([rng.uniform(x0, x1, 300), rng.uniform(y0, y1, 300)])
+    fast = tw.height_slope(pts.T)
+
+    def basis(u):
+        return (
+            np.array(
+                [(1 - u) ** 3, 3 * u**3 - 6 * u**2 + 4, -3 * u**3 + 3 * u**2 + 3 * u + 1, u**3]
+            )
+            / 6
+        )
+
+    h = 1e-6
+    for k in range(0, 300, 37):
+        s = (pts[k] - np.asarray(tw.origin)) / tw.cell
+        i, j = (int(np.floor(c)) for c in s)
+        ctrl = tw.table[16 * (i + (WINDOW - 1) * j) :][:16].reshape(4, 4)  # [b, a]
+
+        def z(u, v, ctrl=ctrl):
+            return float(basis(v) @ ctrl @ basis(u))
+
+        u, v = s[0] - i, s[1] - j
+        assert fast[0, k] == pytest.approx(z(u, v), abs=1e-12)
+        assert fast[1, k] == pytest.approx(
+            (z(u + h, v) - z(u - h, v)) / (2 * h * tw.cell), abs=1e-6
+        )
+        assert fast[2, k] == pytest.approx(
+            (z(u, v + h) - z(u, v - h)) / (2 * h * tw.cell), abs=1e-6
+        )
+    monkeypatch.setattr(spline_kernel, "_KERNEL", [None])  # the numpy path
+    np.testing.assert_allclose(tw.height_slope(pts.T), fast, rtol=0, atol=1e-13)
+
+
+def test_solver_without_free_rows_solves_the_same_nlp(robot, rock, rock_stance):
+    # ipopt gets only the rows with a finite bound; the full NLP (every row, most of them
+    # unconstrained) must reach the same optimum
+    from athlete_opt.trajectory import get_checker, plan_seed
+    from athlete_opt.trajectory.smooth import build_step_nlp, solve_step_nlp
+
+    sp = plan_seed(robot, rock_stance, 0, TARGET, get_checker(robot, rock), lift_height=0.1)
+    nlp = build_step_nlp(robot, rock_stance, 0, sp, rock)
+    free = ~(np.isfinite(nlp.lbg) | np.isfinite(nlp.ubg))
+    assert free.sum() > 0.3 * len(free)  # what the reduced solver leaves out
+    sm = solve_step_nlp(nlp)
+    assert sm.success
+    full = nlp.problem
+    full._terrain.window = nlp.terrain
+    try:
+        sol = full.solver(x0=nlp.x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, p=nlp.p)
+        assert full.solver.stats()["success"]
+        g = np.asarray(full.solver.get_function("nlp_g")(sol["x"], nlp.p)).ravel()
+    finally:
+        full._terrain.window = None
+    np.testing.assert_allclose(np.asarray(sol["x"]).ravel(), sm.w, rtol=0, atol=1e-5)
+    # and the reduced solution satisfies every bounded row of the full NLP
+    full._terrain.window = nlp.terrain
+    try:
+        g_red = np.asarray(full.solver.get_function("nlp_g")(sm.w, nlp.p)).ravel()
+    finally:
+        full._terrain.window = None
+    assert np.all(g_red >= nlp.lbg - 1e-6) and np.all(g_red <= nlp.ubg + 1e-6)
+    assert np.all(g >= nlp.lbg - 1e-6)
