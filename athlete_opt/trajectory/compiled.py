@@ -74,13 +74,8 @@ def compiled_functions(functions: list[ca.Function]) -> list[ca.Function] | None
     The returned functions have the same names, inputs and outputs as the given ones.
     """
     global LAST_ERROR
-    LAST_ERROR = ""
-    if not compiling_enabled():
-        LAST_ERROR = "compilation turned off (ATHLETE_OPT_COMPILE)"
-        return None
-    cc = os.environ.get("CC", "cc")
-    if shutil.which(cc) is None:
-        LAST_ERROR = f"no C compiler {cc!r} on the PATH"
+    cc = _compiler()
+    if cc is None:
         return None
     # the key: the functions' serialization (a third of the cost of generating their C code,
     # which only a cache miss needs), the compiler command and the CasADi version
@@ -112,13 +107,8 @@ def compiled_library(source: str, name: str) -> ctypes.CDLL | None:
     caller keeps its own (numpy) implementation then.
     """
     global LAST_ERROR
-    LAST_ERROR = ""
-    if not compiling_enabled():
-        LAST_ERROR = "compilation turned off (ATHLETE_OPT_COMPILE)"
-        return None
-    cc = os.environ.get("CC", "cc")
-    if shutil.which(cc) is None:
-        LAST_ERROR = f"no C compiler {cc!r} on the PATH"
+    cc = _compiler()
+    if cc is None:
         return None
     key = hashlib.sha256("\n".join([source, cc, *_LIB_FLAGS]).encode()).hexdigest()[:20]
     lib = cache_dir() / f"{name}-{key}.so"
@@ -129,6 +119,20 @@ def compiled_library(source: str, name: str) -> ctypes.CDLL | None:
     except OSError as exc:
         LAST_ERROR = f"loading {lib} failed: {exc}"
         return None
+
+
+def _compiler() -> str | None:
+    """The C compiler's command, or None (and :data:`LAST_ERROR` says why); clears the error."""
+    global LAST_ERROR
+    LAST_ERROR = ""
+    if not compiling_enabled():
+        LAST_ERROR = "compilation turned off (ATHLETE_OPT_COMPILE)"
+        return None
+    cc = os.environ.get("CC", "cc")
+    if shutil.which(cc) is None:
+        LAST_ERROR = f"no C compiler {cc!r} on the PATH"
+        return None
+    return cc
 
 
 def _build(source: str, lib: Path, cc: str, flags: tuple[str, ...]) -> bool:

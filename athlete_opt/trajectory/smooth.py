@@ -48,12 +48,15 @@ The NLP is generated once per leg shape and reused by every step
 (:mod:`~athlete_opt.trajectory.solver`: the terrain, the chassis, the seed and every bound are
 numbers given to one ``casadi.nlpsol``); :func:`build_step_nlp` only computes those numbers
 (about 20 ms), :func:`solve_step_nlp` runs the solver. Unconstrained rows get infinite
-bounds; the solver has torque rows only in its variant for the steps that need them.
+bounds (ipopt then solves without them: about 450 of a step's 800 rows, see
+:meth:`~athlete_opt.trajectory.solver.StepSolver.solve`); the solver has torque rows only in its
+variant for the steps that need them.
 
 Solvers by name: ``"ipopt"`` (default; MUMPS without its matrix scalings,
 ``mu_strategy=monotone`` from ``mu_init=1e-3``, to ``tol=1e-4`` with the constraints to
-``1e-6``; the exact Hessian of the cost, dynamics and kinematics with the terrain's slope: 8 to
-10 iterations a step, against 20 to 28 with the limited-memory Hessian) or ``"fatrop"``
+``1e-6``, ``fast_step_computation`` (no residual check of its direct linear solves); the
+exact Hessian of the cost, dynamics and kinematics with the terrain's slope: 8 to 10
+iterations a step, against 20 to 28 with the limited-memory Hessian) or ``"fatrop"``
 (``structure_detection='auto'``; it generates its own exact derivatives, through the terrain
 look-up, so it is slower). Variables are stage by stage (``X0, U0, X1, ...``) and, within stage
 ``k``, the gap-closing constraint comes first (STACK_NOTES section 5). Both are silenced

@@ -10,8 +10,9 @@ changes from one step to the next enters one generated solver as a number:
 * the terrain: a window of ``W x W`` B-spline control points around the swing
   (:func:`terrain_window`), so one solver serves every terrain. The ipopt solver reads it
   through a callback (:class:`_TerrainCallback`: heights and slopes of every stage's points in
-  one numpy call per evaluation, the last one kept, since ipopt evaluates the constraints, their
-  Jacobian and the Hessian at the same point); fatrop, which differentiates the look-up itself,
+  one call per evaluation of a compiled C loop, :mod:`~athlete_opt.trajectory.spline_kernel`,
+  or, without a compiler, of numpy, the last result kept); fatrop, which differentiates the
+  look-up itself,
   gets the window's ``1.4 x 10^5`` numbers as parameters;
 * the seed the cost pulls towards, the acceleration scaling and the cost weights: parameters;
 * the start and goal, joint, velocity and acceleration limits and the duration's range (or its
@@ -59,6 +60,14 @@ there (:mod:`~athlete_opt.trajectory.compiled`; the same numbers, bitwise), abou
 faster than CasADi's virtual machine. The generated solvers are kept per process
 (:func:`get_step_solver`); the first costs about 0.15 s (plus, once per machine, the
 compilation: about 12 s of CPU for the two variants, with and without torque rows).
+
+**Free rows.** A step constrains only some rows (the clearances near the terrain, the vertical
+lift-off and touch-down, the torques where they matter); the others have two infinite bounds.
+ipopt would keep each as an inequality with a free slack in its KKT system at every iteration,
+so :meth:`StepSolver.solve` hands ipopt an ``nlpsol`` of the bounded rows only (its functions
+are rows of the full ones: the same NLP, about 25% faster), one per set of bounded rows, cached
+(steps of a sequence share a few sets; a new one costs about 15 ms). The full solver stays as
+:attr:`StepSolver.solver`.
 """
 
 from __future__ import annotations
