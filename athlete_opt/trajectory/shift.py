@@ -110,7 +110,7 @@ def track_feet(
     q = np.array(q_start, dtype=float)
     out = np.zeros((len(chassis), robot.model.nq))
     limits = {i: robot.leg_limits(i) for i in legs}
-    iqs = {i: robot.q_indices(i) for i in legs}
+    iqs = {i: leg_ids(robot, i)[0] for i in legs}  # slices: views, no copies
     for k, m in enumerate(chassis):
         q[:7] = pin.SE3ToXYZQUAT(m)
         if guess is not None and k > 0:
@@ -130,7 +130,7 @@ def track_feet(
                     f"m with the chassis at {np.round(m.translation, 3).tolist()} m (out of reach "
                     f"or singular; residual {err:.2e})"
                 )
-            if np.any(ql < lo - 1e-9) or np.any(ql > hi + 1e-9):
+            if (ql < lo - 1e-9).any() or (ql > hi + 1e-9).any():
                 j = int(np.argmax(np.maximum(lo - ql, ql - hi)))
                 out[k:] = out[k - 1] if k else q
                 return out, (
