@@ -555,7 +555,9 @@ class StepSolver:
 
     Attributes:
         layout: the variable and constraint layout.
-        solver: the ``casadi.nlpsol``.
+        solver: the ``casadi.nlpsol`` of every row (fatrop's; for ipopt, :meth:`solve` runs
+            one of the bounded rows only, the same NLP).
+        last_solver: the ``nlpsol`` of the last :meth:`solve`.
         build_time: generation time [s] (with the one-time compilation, when it happens).
         compiled: True if the Jacobian and Hessian blocks run as machine code
             (:mod:`~athlete_opt.trajectory.compiled`; ipopt only), False if in CasADi's
@@ -767,7 +769,10 @@ class StepSolver:
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Run the solver; returns the primal solution ``w`` and the solver's stats.
 
-        ``window``: the terrain, required by the ipopt variant (fatrop's is in ``p``).
+        ``window``: the terrain, required by the ipopt variant (fatrop's is in ``p``). ipopt
+        solves the NLP of the rows of ``g`` with a finite bound only (:meth:`_row_solver`; the
+        rows with two infinite bounds constrain nothing); :attr:`last_solver` is the ``nlpsol``
+        that ran.
         """
         if not self._table and window is None:
             raise InvalidInput("the ipopt step solver needs the terrain window")
