@@ -10,7 +10,8 @@ Typical use::
 Modules: :mod:`.collision` (coal models against the terrain height field and the robot
 itself), :mod:`.kinematics` (CasADi FK / Jacobians / gravity / RNEA from the Pinocchio model),
 :mod:`.seed` (OMPL seeding of a swing), :mod:`.smooth` (CasADi trajectory optimization),
-:mod:`.solver` (its NLP, generated once per leg shape and reused),
+:mod:`.solver` (its NLP, generated once per leg shape and reused), :mod:`.compiled` and
+:mod:`.spline_kernel` (its derivative blocks and terrain look-up as machine code, cached),
 :mod:`.step` (:func:`plan_step`), :mod:`.shift` (:func:`plan_shift`), :mod:`.roll`
 (:func:`plan_roll`), :mod:`.result` (the trajectory dataclasses).
 """

@@ -61,10 +61,10 @@ __all__ = [
     "end_lines",
     "leg_ids",
     "line_collision",
-    "vertical_line",
     "manipulability",
     "plan_seed",
     "solve_foot_pose",
+    "vertical_line",
 ]
 
 #: OMPL geometric planners selectable by name.
