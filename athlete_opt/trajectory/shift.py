@@ -35,7 +35,7 @@ from athlete_opt.status import Status
 from athlete_opt.trajectory.collision import verify_configurations
 from athlete_opt.trajectory.kinematics import scratch_data
 from athlete_opt.trajectory.result import ShiftTrajectory
-from athlete_opt.trajectory.seed import solve_foot_pose
+from athlete_opt.trajectory.seed import leg_ids, solve_foot_pose
 
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
@@ -84,7 +84,7 @@ def _chassis_path(m0: pin.SE3, m1: pin.SE3, s: np.ndarray) -> tuple[list[pin.SE3
 def _feet_placements(robot: AthleteModel, q: np.ndarray) -> list[pin.SE3]:
     data = scratch_data(robot, "shift.feet")
     pin.framesForwardKinematics(robot.model, data, q)
-    return [pin.SE3(data.oMf[robot.frame_id(f"leg{i}_foot")]) for i in range(6)]
+    return [pin.SE3(data.oMf[leg_ids(robot, i)[2]]) for i in range(6)]
 
 
 def track_feet(
@@ -110,7 +110,7 @@ def track_feet(
     q = np.array(q_start, dtype=float)
     out = np.zeros((len(chassis), robot.model.nq))
     limits = {i: robot.leg_limits(i) for i in legs}
-    iqs = {i: robot.q_indices(i) for i in legs}
+    iqs = {i: leg_ids(robot, i)[0] for i in legs}  # slices: views, no copies
     for k, m in enumerate(chassis):
         q[:7] = pin.SE3ToXYZQUAT(m)
         if guess is not None and k > 0:
@@ -130,7 +130,7 @@ def track_feet(
                     f"m with the chassis at {np.round(m.translation, 3).tolist()} m (out of reach "
                     f"or singular; residual {err:.2e})"
                 )
-            if np.any(ql < lo - 1e-9) or np.any(ql > hi + 1e-9):
+            if (ql < lo - 1e-9).any() or (ql > hi + 1e-9).any():
                 j = int(np.argmax(np.maximum(lo - ql, ql - hi)))
                 out[k:] = out[k - 1] if k else q
                 return out, (

@@ -48,12 +48,15 @@ The NLP is generated once per leg shape and reused by every step
 (:mod:`~athlete_opt.trajectory.solver`: the terrain, the chassis, the seed and every bound are
 numbers given to one ``casadi.nlpsol``); :func:`build_step_nlp` only computes those numbers
 (about 20 ms), :func:`solve_step_nlp` runs the solver. Unconstrained rows get infinite
-bounds; the solver has torque rows only in its variant for the steps that need them.
+bounds (ipopt then solves without them: about 450 of a step's 800 rows, see
+:meth:`~athlete_opt.trajectory.solver.StepSolver.solve`); the solver has torque rows only in its
+variant for the steps that need them.
 
 Solvers by name: ``"ipopt"`` (default; MUMPS without its matrix scalings,
 ``mu_strategy=monotone`` from ``mu_init=1e-3``, to ``tol=1e-4`` with the constraints to
-``1e-6``; the exact Hessian of the cost, dynamics and kinematics with the terrain's slope: 8 to
-10 iterations a step, against 20 to 28 with the limited-memory Hessian) or ``"fatrop"``
+``1e-6``, ``fast_step_computation`` (no residual check of its direct linear solves); the
+exact Hessian of the cost, dynamics and kinematics with the terrain's slope: 8 to 10
+iterations a step, against 20 to 28 with the limited-memory Hessian) or ``"fatrop"``
 (``structure_detection='auto'``; it generates its own exact derivatives, through the terrain
 look-up, so it is slower). Variables are stage by stage (``X0, U0, X1, ...``) and, within stage
 ``k``, the gap-closing constraint comes first (STACK_NOTES section 5). Both are silenced
@@ -308,6 +311,8 @@ def _solver_options(
             # MUMPS' matrix scalings cost ~15% of a solve here and change nothing (1e-13)
             "mumps_permuting_scaling": 0,
             "mumps_scaling": 0,
+            # no residual check of the (direct) linear solves: the same iterates to 1e-13
+            "fast_step_computation": "yes",
         }
         inner.update(extra.pop("ipopt", {}))
         opts: dict[str, Any] = {"print_time": False, "ipopt": inner}
@@ -439,7 +444,8 @@ def build_step_nlp(
     npt = len(pts)
     pf = _points_function(template, clearance_points(robot, template.leg))
     # (3, P, N+1): point j at knot k in world[:, j, k]
-    world = np.asarray(pf.map(n + 1)(q_init.T, base).full()).reshape(3, npt, n + 1, order="F")
+    pf_map = _mapped(template, pf, n + 1)
+    world = np.asarray(pf_map(q_init.T, base).full()).reshape(3, npt, n + 1, order="F")
     tw = terrain_window(terrain, _swept_bounds(terrain, world[:2].reshape(2, -1).T, 0.5))
     top = tw.top
     rows = values.values(x_init, a_init, base, tw)  # (rows, N)
@@ -664,7 +670,7 @@ def solve_step_nlp(nlp: StepNLP) -> SmoothResult:
     except RuntimeError as exc:
         text = str(exc).strip()
         raised = text.splitlines()[-1] if text else "solver failed"
-        w, stats = np.array(nlp.x0, float), dict(nlp.problem.solver.stats())
+        w, stats = np.array(nlp.x0, float), dict(nlp.problem.last_solver.stats())
     solve_time = time.perf_counter() - t0
     raw = stats.get("return_status", "")
     iters = int(stats.get("iter_count", 0) or 0)
@@ -712,3 +718,12 @@ def _points_function(kin: LegKinematics, pts: list[ClearancePoint]) -> ca.Functi
             "points", [q, b], [kin.joint_points(q, b, [(p.joint, p.offset) for p in pts])]
         )
     return kin._functions[key]
+
+
+def _mapped(kin: LegKinematics, f: ca.Function, n: int) -> ca.Function:
+    """``f.map(n)``, cached with ``kin``'s functions (making a map costs about 1 ms)."""
+    key = ("map", f.name(), id(f), int(n))
+    hit = kin._functions.get(key)
+    if hit is None or hit[0] is not f:
+        hit = kin._functions[key] = (f, f.map(int(n)))
+    return hit[1]

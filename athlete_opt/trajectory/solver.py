@@ -10,8 +10,9 @@ changes from one step to the next enters one generated solver as a number:
 * the terrain: a window of ``W x W`` B-spline control points around the swing
   (:func:`terrain_window`), so one solver serves every terrain. The ipopt solver reads it
   through a callback (:class:`_TerrainCallback`: heights and slopes of every stage's points in
-  one numpy call per evaluation, the last one kept, since ipopt evaluates the constraints, their
-  Jacobian and the Hessian at the same point); fatrop, which differentiates the look-up itself,
+  one call per evaluation of a compiled C loop, :mod:`~athlete_opt.trajectory.spline_kernel`,
+  or, without a compiler, of numpy, the last result kept); fatrop, which differentiates the
+  look-up itself,
   gets the window's ``1.4 x 10^5`` numbers as parameters;
 * the seed the cost pulls towards, the acceleration scaling and the cost weights: parameters;
 * the start and goal, joint, velocity and acceleration limits and the duration's range (or its
@@ -59,6 +60,14 @@ there (:mod:`~athlete_opt.trajectory.compiled`; the same numbers, bitwise), abou
 faster than CasADi's virtual machine. The generated solvers are kept per process
 (:func:`get_step_solver`); the first costs about 0.15 s (plus, once per machine, the
 compilation: about 12 s of CPU for the two variants, with and without torque rows).
+
+**Free rows.** A step constrains only some rows (the clearances near the terrain, the vertical
+lift-off and touch-down, the torques where they matter); the others have two infinite bounds.
+ipopt would keep each as an inequality with a free slack in its KKT system at every iteration,
+so :meth:`StepSolver.solve` hands ipopt an ``nlpsol`` of the bounded rows only (its functions
+are rows of the full ones: the same NLP, about 25% faster), one per set of bounded rows, cached
+(steps of a sequence share a few sets; a new one costs about 15 ms). The full solver stays as
+:attr:`StepSolver.solver`.
 """
 
 from __future__ import annotations
@@ -66,6 +75,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -79,6 +89,7 @@ from athlete_opt.trajectory import compiled
 from athlete_opt.trajectory.collision import fill_unknown
 from athlete_opt.trajectory.compiled import compiled_functions
 from athlete_opt.trajectory.kinematics import LegKinematics, base_matrix, leg_kinematics
+from athlete_opt.trajectory.spline_kernel import evaluate, spline_kernel
 
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
@@ -227,6 +238,8 @@ class TerrainWindow:
     def height(self, xy: np.ndarray) -> np.ndarray:
         """Spline heights ``(k,)`` [m] at points ``(k, 2)`` (numpy; the solver's model)."""
         xy = np.atleast_2d(np.asarray(xy, float))
+        if spline_kernel() is not None:
+            return self._height_slope(xy)[:, 0]
         s = (xy - np.asarray(self.origin)) / self.cell
         c = np.clip(np.floor(s), 0, WINDOW - 2).astype(int)
         u, v = (s - c).T
@@ -243,7 +256,16 @@ class TerrainWindow:
         return self._height_slope(np.asarray(xy, float).T, curvature).T
 
     def _height_slope(self, pts: np.ndarray, curvature: bool = False) -> np.ndarray:
-        """:meth:`height_slope` of points ``(k, 2)``, as ``(k, 3)`` (or ``(k, 6)``)."""
+        """:meth:`height_slope` of points ``(k, 2)``, as ``(k, 3)`` (or ``(k, 6)``).
+
+        Without ``curvature``, by the compiled loop of
+        :mod:`~athlete_opt.trajectory.spline_kernel` when there is one (the same arithmetic).
+        """
+        fn = None if curvature else spline_kernel()
+        if fn is not None:
+            out = np.empty((len(pts), 3))
+            evaluate(fn, self, WINDOW, np.ascontiguousarray(pts, dtype=float), out)
+            return out
         s = (pts - np.asarray(self.origin)) / self.cell
         c = np.clip(np.floor(s), 0, WINDOW - 2).astype(int)
         u, v = (s - c).T
@@ -281,6 +303,7 @@ class _TerrainCallback(ca.Callback):
         self.k = int(k)
         self.window: TerrainWindow | None = None
         self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._kernel = spline_kernel()
         self.construct(name, {"enable_fd": False})
 
     def get_n_in(self) -> int:
@@ -303,6 +326,9 @@ class _TerrainCallback(ca.Callback):
         # ipopt evaluates g, its Jacobian and the Hessian at the same point: keep the last
         xy = np.frombuffer(arg[0], dtype=np.float64)
         out = np.frombuffer(res[0], dtype=np.float64)
+        if self._kernel is not None:  # compiled: cheaper than comparing with the last call
+            evaluate(self._kernel, self._window(), WINDOW, xy, out)
+            return 0
         if self._last is None or not np.array_equal(xy, self._last[0]):
             self._last = (xy.copy(), self._window()._height_slope(xy.reshape(-1, 2)).ravel())
         out[:] = self._last[1]
@@ -529,7 +555,9 @@ class StepSolver:
 
     Attributes:
         layout: the variable and constraint layout.
-        solver: the ``casadi.nlpsol``.
+        solver: the ``casadi.nlpsol`` of every row (fatrop's; for ipopt, :meth:`solve` runs
+            one of the bounded rows only, the same NLP).
+        last_solver: the ``nlpsol`` of the last :meth:`solve`.
         build_time: generation time [s] (with the one-time compilation, when it happens).
         compiled: True if the Jacobian and Hessian blocks run as machine code
             (:mod:`~athlete_opt.trajectory.compiled`; ipopt only), False if in CasADi's
@@ -672,7 +700,13 @@ class StepSolver:
         # would cost more to generate than the rest of the solver
         opts.setdefault("calc_lam_p", False)
         opts.setdefault("calc_lam_x", False)
+        self._rows: OrderedDict[bytes, Any] = OrderedDict()  # ipopt: solvers by finite rows
         if solver == "ipopt":
+            opts["ipopt"] = dict(opts.get("ipopt", {}))
+            opts["ipopt"].setdefault("hessian_approximation", "exact")
+            self._row_opts = dict(opts)
+            self._f_fun = ca.Function("f", [w, p], [f])
+            self._g_fun = ca.Function("g", [w, p], [g])
             opts["jac_g"] = ca.Function("jac_g", [w, p], [g, jac], ["x", "p"], ["g", "jac_g_x"])
             opts["hess_lag"] = ca.Function(
                 "hess_lag",
@@ -681,13 +715,14 @@ class StepSolver:
                 ["x", "p", "lam_f", "lam_g"],
                 ["triu_hess_gamma_x_x"],
             )
-            opts.setdefault("ipopt", {}).setdefault("hessian_approximation", "exact")
+            self._jac_fun, self._hess_fun = opts["jac_g"], opts["hess_lag"]
         else:
             eq = np.zeros(lay.n_g, bool)
             for k in range(n):
                 eq[lay.rows(k)["dyn"]] = True
             opts["equality"] = eq.tolist()
         self.solver = ca.nlpsol("step_nlp", solver, nlp, opts)
+        self.last_solver = self.solver
         self._lock = threading.Lock()
         self.n_p = int(p.numel())
         # numeric geometry of every stage (the terrain is added in numpy)
@@ -734,19 +769,64 @@ class StepSolver:
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Run the solver; returns the primal solution ``w`` and the solver's stats.
 
-        ``window``: the terrain, required by the ipopt variant (fatrop's is in ``p``).
+        ``window``: the terrain, required by the ipopt variant (fatrop's is in ``p``). ipopt
+        solves the NLP of the rows of ``g`` with a finite bound only (:meth:`_row_solver`; the
+        rows with two infinite bounds constrain nothing); :attr:`last_solver` is the ``nlpsol``
+        that ran.
         """
         if not self._table and window is None:
             raise InvalidInput("the ipopt step solver needs the terrain window")
         with self._lock:  # one solve at a time: the callback holds this solve's window
+            nlpsol = self.solver
             if not self._table:
                 self._terrain.window, self._terrain._last = window, None
+                rows = np.flatnonzero(np.isfinite(lbg) | np.isfinite(ubg))
+                nlpsol = self._row_solver(rows)
+                lbg, ubg = np.asarray(lbg, float)[rows], np.asarray(ubg, float)[rows]
+            self.last_solver = nlpsol
             try:
-                sol = self.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
+                sol = nlpsol(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
             finally:
                 if not self._table:
                     self._terrain.window, self._terrain._last = None, None
-            return np.asarray(sol["x"], float).ravel(), dict(self.solver.stats())
+            return np.asarray(sol["x"], float).ravel(), dict(nlpsol.stats())
+
+    def _row_solver(self, rows: np.ndarray) -> Any:
+        """The ipopt ``nlpsol`` of the rows ``rows`` of ``g`` (cached, the last 64 sets).
+
+        A row with two infinite bounds constrains nothing, but ipopt keeps it as an inequality
+        with a free slack, in its linear systems at every iteration (about 450 of the 800 rows
+        of a step). This solver has only the others: the same NLP, the same functions (its
+        Jacobian, Hessian and constraints are rows of the full ones), about 25% faster; one
+        costs about 15 ms to make, and a sequence of steps repeats a few row sets.
+        """
+        key = rows.astype(np.int64).tobytes()
+        hit = self._rows.get(key)
+        if hit is not None:
+            self._rows.move_to_end(key)
+            return hit
+        lay, sel = self.layout, rows.astype(int).tolist()
+        w, p = ca.MX.sym("w", lay.n_w), ca.MX.sym("p", self.n_p)
+        lam_f, lam = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", len(sel))
+        g, jac = self._jac_fun(w, p)
+        scatter = ca.DM.triplet(sel, list(range(len(sel))), ca.DM.ones(len(sel)), lay.n_g, len(sel))
+        opts = dict(self._row_opts)
+        opts["jac_g"] = ca.Function(
+            "jac_g", [w, p], [g[sel], jac[sel, :]], ["x", "p"], ["g", "jac_g_x"]
+        )
+        opts["hess_lag"] = ca.Function(
+            "hess_lag",
+            [w, p, lam_f, lam],
+            [self._hess_fun(w, p, lam_f, ca.mtimes(scatter, lam))],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        )
+        nlp = {"x": w, "p": p, "f": self._f_fun(w, p), "g": self._g_fun(w, p)[sel]}
+        built = ca.nlpsol("step_nlp_rows", "ipopt", nlp, opts)
+        if len(self._rows) >= 64:
+            self._rows.popitem(last=False)
+        self._rows[key] = built
+        return built
 
 
 _TEMPLATES: dict[tuple, tuple[Any, LegKinematics, tuple, LegKinematics]] = {}
