@@ -48,8 +48,10 @@ def atlas(kind: str = "sample") -> list[tuple[float, float, float]]:
     """The atlas cases ``(signed height [m], distance [m], angle [deg])``.
 
     ``"full"``: every height with every angle, the distance cycling through ``DISTANCES``
-    (44 cases); ``"half"``: every other one of those (22: every height, two angles each);
-    ``"sample"``: 6 spread over the ranges.
+    (44 cases); ``"between"``: 18 cases whose heights and distances lie between
+    the atlas' points, at 7.5-45 deg (what the planner was not tuned on); ``"half"``: every
+    other one of the full atlas (22: every height, two angles each); ``"sample"``: 6 spread
+    over the ranges.
     """
     heights = [*UPS, *(-d for d in DOWNS)]
     cases = []
@@ -60,6 +62,13 @@ def atlas(kind: str = "sample") -> list[tuple[float, float, float]]:
             k += 1
     if kind == "full":
         return cases
+    if kind == "between":  # heights, distances and angles between the atlas' points
+        hs = (0.15, 0.25, 0.35, 0.45, 0.55, -0.15, -0.25, -0.35, -0.45)
+        ds = (3.1, 3.75, 4.5, 5.3, 6.1)
+        angs = (15.0, 45.0, 22.5, 37.5, 7.5)
+        return [(h, ds[i % len(ds)], angs[(i * 2) % len(angs)]) for i, h in enumerate(hs)] + [
+            (h, ds[(i + 2) % len(ds)], angs[(i * 2 + 1) % len(angs)]) for i, h in enumerate(hs)
+        ]
     if kind == "half":  # heights alternately at 0 and 30 deg, and at 15 and 45 deg
         n = len(ANGLES)
         return [c for i, c in enumerate(cases) if (i % n + i // n) % 2 == 0]
@@ -222,7 +231,9 @@ def _row(robot, terrain, start, goal, chassis=True, **kw):
 
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--atlas", choices=("none", "sample", "half", "full"), default="sample")
+    ap.add_argument(
+        "--atlas", choices=("none", "sample", "half", "full", "between"), default="sample"
+    )
     ap.add_argument("--execute", type=int, default=0, help="OK atlas plans to simulate")
     ap.add_argument("--no-boulders", action="store_true")
     ap.add_argument("--cases", type=str, default="", help="'h,d,a;h,d,a' instead of the atlas")

@@ -18,6 +18,7 @@ import numpy as np
 
 from athlete_opt.commands import Command, Roll, ShiftChassis, Step
 from athlete_opt.errors import SolveError
+from athlete_opt.geometry import Pose2, se3_from_pose2, wrap_angle
 from athlete_opt.moves.feasibility import Feasibility, margin_of
 from athlete_opt.moves.path import ChassisPath
 from athlete_opt.moves.plan import RollOutcome
@@ -27,7 +28,16 @@ from athlete_opt.robot import AthleteModel
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 
-__all__ = ["ENABLE_BONUS", "MIN_STEP_GAIN", "Move", "MoveGenerator", "end_lag", "excluded"]
+__all__ = [
+    "ENABLE_BONUS",
+    "MIN_STEP_GAIN",
+    "RECENTRE_BONUS",
+    "Move",
+    "MoveGenerator",
+    "end_lag",
+    "excluded",
+    "roll_stuck_legs",
+]
 
 #: Rank bonus [m] of a shift that lets a leg blocking the roll be lifted (the paper's "shift
 #: before a lift that needs it"). 0: such shifts are ranked by their progress like every move
@@ -37,6 +47,12 @@ ENABLE_BONUS = 0.0
 #: Least progress [m] a step of a foot in contact must be worth: shorter steps (a few
 #: centimetres of "catching up") only multiply the branches of a search that is stuck.
 MIN_STEP_GAIN = 0.1
+#: Rank bonus [m] of a recentring step of a leg whose joints stop the roll (a joint past its
+#: URDF limit, or the foot out of reach, from the chassis one roll increment on), and of the
+#: shift that lets it be lifted: no other move lets the robot roll on until that leg has moved.
+RECENTRE_BONUS = 5.0
+#: Least distance [m] a recentring step must bring a foot nearer its hexagon place.
+MIN_RECENTRE_GAIN = 0.05
 
 
 @dataclass
@@ -83,6 +99,35 @@ def end_lag(robot: AthleteModel, stance: Stance, path: ChassisPath) -> np.ndarra
     return (nominal - stance.feet[:, :2]) @ path.direction_at(path.length)
 
 
+def roll_stuck_legs(
+    robot: AthleteModel, stance: Stance, s: float, path: ChassisPath, ds: float
+) -> frozenset[int]:
+    """Legs in contact whose joints stop a roll from ``stance`` (at progress ``s``).
+
+    A roll carries the feet with the chassis and levels it (no roll, no pitch, at the
+    stance's height): a leg whose foot the levelled chassis cannot reach there or one
+    increment ``ds`` [m] on, or reaches only with a joint past its URDF limit, blocks every
+    roll until it is stepped nearer its place (a stance measured on rough ground can stand
+    with its chassis tilted and a hip yaw just inside its limit that the level chassis
+    would push past it).
+    """
+    here, p0, p1 = stance.pose2, path.pose_at(s), path.pose_at(min(s + ds, path.length))
+    d = p1.xy - p0.xy
+    yaw = float(wrap_angle(here.yaw + p1.yaw - p0.yaw))
+    ahead = Pose2(here.x + float(d[0]), here.y + float(d[1]), yaw)
+    rel = here.inverse_transform(stance.feet[:, :2])
+    out = set()
+    for pose in (here, ahead):
+        chassis = se3_from_pose2(pose, stance.height)
+        xy = pose.transform(rel)
+        for leg in np.flatnonzero(stance.contacts):
+            target = np.array([[xy[leg, 0], xy[leg, 1], stance.feet[leg, 2]]])
+            _, _, ok = robot.leg_ik_batch(int(leg), chassis, target)
+            if not ok[0]:
+                out.add(int(leg))
+    return frozenset(out)
+
+
 def excluded(c: Command, exclude: tuple[Command, ...]) -> bool:
     """True if ``c`` repeats an excluded command.
 
@@ -121,6 +166,8 @@ class _StepContext:
     excess: np.ndarray
     blocking: frozenset[int]
     needs_shift: list[int]
+    stuck: frozenset[int]
+    place: np.ndarray
 
     @classmethod
     def at(
@@ -132,8 +179,18 @@ class _StepContext:
         path: ChassisPath,
         roll: RollOutcome,
         budget: MoveBudget,
+        stuck: frozenset[int] | None = None,
     ) -> _StepContext:
+        """The context at ``st``.
+
+        ``stuck``: the legs whose joints stop the roll (default: :func:`roll_stuck_legs`
+        when the roll makes no progress).
+        """
         direction = path.direction_at(s)
+        if stuck is None:
+            stuck = frozenset()
+            if roll.distance < 1e-6 and roll.blocked:
+                stuck = roll_stuck_legs(robot, st, s, path, cfg.ds)
         # a free foot is credited with the progress up to its hexagon place ``lookahead``
         # further along the plan; a step aims ``1 / step_pull`` beyond that (both at most
         # the plan's end); the foothold QP pulls to ``aim - d / step_pull``, so that an
@@ -157,11 +214,13 @@ class _StepContext:
             excess=np.maximum(0.0, end_lag(robot, st, path) - tol),
             blocking=frozenset(roll.impeded_legs),
             needs_shift=list(roll.impeded_legs),
+            stuck=stuck,
+            place=robot.nominal_foot_xy(st.pose2),
         )
 
     def bound(self, leg: int) -> float:
         """The most a step of ``leg`` can be worth (what :meth:`worth` can return)."""
-        if not self.stance.contacts[leg] or leg in self.blocking:
+        if not self.stance.contacts[leg] or leg in self.blocking or leg in self.stuck:
             return math.inf
         if self.at_end:
             return float(self.excess[leg])
@@ -284,10 +343,18 @@ class MoveGenerator:
                 shifted.update(legs)
                 add(self._shifts(st, s, path, legs, ENABLE_BONUS, frozenset(legs)))
             elif pending:
-                add(self._leg_steps(ctx, pending.pop(0)))
+                leg = pending.pop(0)
+                add(self._leg_steps(ctx, leg))
+                if leg in ctx.stuck and leg in ctx.needs_shift and leg not in shifted:
+                    # a leg whose joints stop the roll and that cannot be lifted as it
+                    # stands: the shift that lets it be lifted, then its recentring step
+                    shifted.add(leg)
+                    add(self._shifts(st, s, path, [leg], RECENTRE_BONUS, follow=True))
             elif "shifts" in todo:
                 del todo["shifts"]
-                legs = [leg for leg in ctx.needs_shift if leg not in ctx.blocking]
+                legs = [
+                    leg for leg in ctx.needs_shift if leg not in ctx.blocking and leg not in shifted
+                ]
                 if not ctx.needs_shift:
                     legs = self._most_lagging(st, ctx.direction)
                 shifted.update(legs)
@@ -345,7 +412,16 @@ class MoveGenerator:
             return m
         new = m.stances[-1]
         s_new = m.s_after
-        ctx2 = _StepContext.at(self.robot, self.settings, new, s_new, ctx.path, ctx.roll, budget)
+        ctx2 = _StepContext.at(
+            self.robot,
+            self.settings,
+            new,
+            s_new,
+            ctx.path,
+            ctx.roll,
+            budget,
+            stuck=ctx.stuck & {m.leg},
+        )
         steps = sorted(self._leg_steps(ctx2, m.leg), key=lambda x: -x.delta)
         for mv in steps:
             if excluded(mv.commands[0], budget.exclude) or not self._verify(new, mv):
@@ -381,19 +457,41 @@ class MoveGenerator:
 
     # ------------------------------------------------------------------ steps
     def _leg_steps(self, ctx: _StepContext, leg: int) -> list[Move]:
-        """Step candidates of ``leg`` (unverified); notes in ``ctx`` if it needs a shift."""
+        """Step candidates of ``leg`` (unverified); notes in ``ctx`` if it needs a shift.
+
+        A leg whose joints stop the roll (``ctx.stuck``) gets recentring steps: the foothold
+        QP pulls its foot to its place in the nominal hexagon of the current chassis pose,
+        and a candidate counts only if the roll's level chassis then reaches it within the
+        joint limits; it ranks ``RECENTRE_BONUS`` plus the distance it recentres the foot.
+        """
         cfg, st, direction = self.settings, ctx.stance, ctx.direction
-        fh = self.feas.foothold(
-            st,
-            leg,
-            direction=tuple(float(v) for v in direction),
-            # a lifted foot may be put down anywhere, even behind: it only helps;
-            # so may a foot ahead of its place step back towards it
-            min_progress=0.0 if st.contacts[leg] and ctx.ahead[leg] > 0 else None,
-            max_torque=1.0 if not st.contacts[leg] else cfg.max_torque_ratio,
-            nominal=tuple(float(v) for v in ctx.pull_to[leg]),
-            pull=cfg.step_pull,
-        )
+        recentre = leg in ctx.stuck and bool(st.contacts[leg])
+        gap0 = float(np.linalg.norm(ctx.place[leg] - st.feet[leg, :2]))
+        if recentre:
+            if gap0 < MIN_RECENTRE_GAIN:
+                return []
+            toward = (ctx.place[leg] - st.feet[leg, :2]) / gap0
+            fh = self.feas.foothold(
+                st,
+                leg,
+                direction=tuple(float(v) for v in toward),
+                min_progress=None,
+                max_torque=cfg.max_torque_ratio,
+                nominal=tuple(float(v) for v in ctx.place[leg] - toward / cfg.step_pull),
+                pull=cfg.step_pull,
+            )
+        else:
+            fh = self.feas.foothold(
+                st,
+                leg,
+                direction=tuple(float(v) for v in direction),
+                # a lifted foot may be put down anywhere, even behind: it only helps;
+                # so may a foot ahead of its place step back towards it
+                min_progress=0.0 if st.contacts[leg] and ctx.ahead[leg] > 0 else None,
+                max_torque=1.0 if not st.contacts[leg] else cfg.max_torque_ratio,
+                nominal=tuple(float(v) for v in ctx.pull_to[leg]),
+                pull=cfg.step_pull,
+            )
         if fh is None:
             return []
         if fh.status is Status.NEEDS_SHIFT:
@@ -414,12 +512,20 @@ class MoveGenerator:
             new = c.stance
             if not new.contacts[leg]:
                 continue
+            pos = np.asarray(c.position, dtype=float)
+            if recentre:
+                gain = gap0 - float(np.linalg.norm(ctx.place[leg] - pos[:2]))
+                if gain < MIN_RECENTRE_GAIN or leg in roll_stuck_legs(
+                    self.robot, new, ctx.s, ctx.path, cfg.ds
+                ):
+                    continue
+                moves.append(self._recentre_move(ctx, leg, pos, new, gain, swing_margin))
+                continue
             delta = ctx.worth(leg, c.position, new, self.robot)
             if lifted_already:
                 delta = max(delta, 0.05) + 10.0  # putting a lifted foot down comes first
             if delta < MIN_STEP_GAIN:
                 continue
-            pos = np.asarray(c.position, dtype=float)
             blocked = ctx.roll.blocked
             moves.append(
                 Move(
@@ -441,6 +547,33 @@ class MoveGenerator:
             )
         return moves
 
+    def _recentre_move(
+        self,
+        ctx: _StepContext,
+        leg: int,
+        pos: np.ndarray,
+        new: Stance,
+        gain: float,
+        swing_margin: float,
+    ) -> Move:
+        """A recentring step of ``leg`` (whose joints stop the roll) to ``pos``."""
+        why = ctx.roll.blocked or "the roll needs it"
+        return Move(
+            commands=[Step(leg=leg, target=pos)],
+            stances=[new],
+            rationale=[
+                f"recentre leg {leg}: step {gain:.2f} m towards its hexagon place onto "
+                f"z={pos[2]:.2f} m (its joints stop the roll: {why}), margin "
+                f"{margin_of(new):.2f} m"
+            ],
+            s_after=ctx.s,
+            delta=RECENTRE_BONUS + gain,
+            margins=[min(swing_margin, margin_of(new))],
+            leg=leg,
+            verified=False,
+            target=pos,
+        )
+
     # ------------------------------------------------------------------ shifts
     def _most_lagging(self, st: Stance, direction: np.ndarray) -> list[int]:
         """The foot in contact furthest behind its hexagon place (relative to the chassis)."""
@@ -457,11 +590,14 @@ class MoveGenerator:
         legs: list[int],
         bonus: float,
         skip_follow: frozenset[int] = frozenset(),
+        follow: bool | None = None,
     ) -> list[Move]:
         """Chassis shifts that let each of ``legs`` be lifted, ranked ``bonus`` [m] higher.
 
         Two per leg: the one that makes most progress, and the smallest one (which keeps the
-        rear legs from being stretched behind the chassis).
+        rear legs from being stretched behind the chassis). ``follow``: the leg's best step
+        is appended to the shift (default: when ``bonus`` is 0 and the leg is not in
+        ``skip_follow``).
         """
         cfg = self.settings
         direction = path.direction_at(s)
@@ -497,7 +633,9 @@ class MoveGenerator:
                         leg=leg,
                         rank=2 if want is not None else 1,
                         verified=False,
-                        follow=bonus == 0.0 and leg not in skip_follow,
+                        follow=(bonus == 0.0 and leg not in skip_follow)
+                        if follow is None
+                        else follow,
                     )
                 )
         return moves

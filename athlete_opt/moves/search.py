@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from athlete_opt.commands import Command, Roll, ShiftChassis, Step
 from athlete_opt.errors import SolveError
 from athlete_opt.moves.generate import Move, MoveGenerator, end_lag
 from athlete_opt.moves.path import ChassisPath
@@ -24,7 +25,14 @@ from athlete_opt.robot import AthleteModel
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 
-__all__ = ["SearchOutcome", "depth_first", "settled", "visit_key"]
+__all__ = ["SearchOutcome", "depth_first", "settled", "similar", "visit_key"]
+
+#: Sibling steps of one leg whose targets are this close [m] (horizontally, and within
+#: ``_TWIN_DZ`` in height) count as the same branch once the first one's subtree failed.
+TWIN_STEP = 0.3
+_TWIN_DZ = 0.05
+#: The same for sibling chassis shifts [m].
+TWIN_SHIFT = 0.1
 
 
 @dataclass
@@ -86,6 +94,34 @@ class SearchOutcome:
     blocked: str
 
 
+def _twin(a: Command, b: Command) -> bool:
+    if isinstance(a, Step) and isinstance(b, Step):
+        ta, tb = np.asarray(a.target, dtype=float), np.asarray(b.target, dtype=float)
+        return (
+            a.leg == b.leg
+            and float(np.linalg.norm(ta[:2] - tb[:2])) < TWIN_STEP
+            and abs(float(ta[2] - tb[2])) < _TWIN_DZ
+        )
+    if isinstance(a, ShiftChassis) and isinstance(b, ShiftChassis):
+        return float(np.linalg.norm(np.asarray(a.delta) - np.asarray(b.delta))) < TWIN_SHIFT
+    if isinstance(a, Roll) and isinstance(b, Roll):
+        return abs(a.distance - b.distance) < 0.1 and abs(a.heading - b.heading) < 0.05
+    return False
+
+
+def similar(a: Move, b: Move) -> bool:
+    """``a`` and ``b`` are near twins: the same kinds of command, each near the other's.
+
+    Steps of the same leg to targets within ``TWIN_STEP`` [m] (and ``_TWIN_DZ`` in height),
+    shifts within ``TWIN_SHIFT`` [m], rolls within 0.1 m and 0.05 rad. The foothold QP's
+    ``p`` candidates of one leg are often such twins (a few centimetres apart sideways):
+    once one of them led nowhere, its twin's subtree is the same search again.
+    """
+    if len(a.commands) != len(b.commands):
+        return False
+    return all(_twin(x, y) for x, y in zip(a.commands, b.commands, strict=True))
+
+
 def visit_key(stance: Stance) -> bytes:
     """The stance to 3 cm (feet, chassis) and 0.02 rad (yaw), with its contacts."""
     p = stance.pose2
@@ -136,11 +172,13 @@ def depth_first(
     def expand(n: Node) -> Iterator[Move]:
         return generator.select_good_moves(n.stance, n.s, path, budget)
 
-    stack: list[tuple[Node, Iterator[Move]]] = [(root, expand(root))]
+    # each frame: a node, its moves still to try, the moves already tried from it (a near
+    # twin of a tried move is skipped: its subtree failed, the twin's would search the same)
+    stack: list[tuple[Node, Iterator[Move], list[Move]]] = [(root, expand(root), [])]
     while stack:
         if time.perf_counter() > deadline:
             return SearchOutcome(best, False, Status.TIMEOUT, nodes, blocked)
-        node, it = stack[-1]
+        node, it, tried = stack[-1]
         try:
             mv = next(it)
         except StopIteration:
@@ -152,8 +190,9 @@ def depth_first(
             blocked = blocked or f"move generation failed: {exc}"
             stack.pop()
             continue
-        if node.redundant(mv):
+        if node.redundant(mv) or any(similar(mv, t) for t in tried):
             continue
+        tried.append(mv)
         child = node.child(mv)
         key = visit_key(child.stance)
         if key in visited:
@@ -170,5 +209,5 @@ def depth_first(
         if nodes >= budget.max_nodes:
             return SearchOutcome(best, False, Status.NODE_LIMIT, nodes, blocked)
         nodes += 1
-        stack.append((child, expand(child)))
+        stack.append((child, expand(child), []))
     return SearchOutcome(best, False, status, nodes, blocked)

@@ -1,0 +1,133 @@
+"""Move planner: a leg whose joint limit stops every roll is stepped back towards its place.
+
+The situation of base camp seeds 0 and 1 (a measured stance on rough ground, chassis tilted,
+one leg's hip yaw just inside its limit; the roll levels the chassis, which would push that
+hip yaw past its limit) on a small synthetic scene: flat ground, the chassis rolled by
+0.05 rad, leg 5's foot turned about its hip yaw axis so that a level chassis needs its hip
+yaw at -1.055 rad (URDF limit -1.05). Joint limits and hip yaw angles are checked here from
+the URDF file itself (ElementTree) and plane geometry, not through the robot model.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.spatial import ConvexHull
+
+import athlete_opt as ao
+from athlete_opt import commands as cmd
+from athlete_opt.moves import MovePlanner
+from athlete_opt.robot import _default_urdf
+
+LEG = 5
+TILT = 0.05  # chassis roll [rad] of the measured stance
+
+
+@pytest.fixture(scope="module")
+def urdf_joints() -> dict[str, dict]:
+    """name -> {lower, upper, xyz, rpy} of every limited joint, from the URDF text."""
+    out = {}
+    for j in ET.parse(_default_urdf()).getroot().iter("joint"):
+        lim, org = j.find("limit"), j.find("origin")
+        if lim is None or org is None:
+            continue
+        out[j.get("name")] = {
+            "lower": float(lim.get("lower")),
+            "upper": float(lim.get("upper")),
+            "xyz": np.array([float(v) for v in org.get("xyz").split()]),
+            "rpy": np.array([float(v) for v in org.get("rpy").split()]),
+        }
+    return out
+
+
+def level_hip_yaw(joints: dict, leg: int, pose: ao.Pose2, foot_xy: np.ndarray) -> float:
+    """Hip yaw [rad] putting ``foot_xy`` in the leg's vertical plane from a level chassis."""
+    j = joints[f"leg{leg}_hip_yaw"]
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    hip = pose.xy + np.array([c * j["xyz"][0] - s * j["xyz"][1], s * j["xyz"][0] + c * j["xyz"][1]])
+    d = np.asarray(foot_xy) - hip
+    a = math.atan2(d[1], d[0]) - pose.yaw - j["rpy"][2]
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def within_urdf_limits(robot, joints: dict, q: np.ndarray) -> list[str]:
+    """Names of the joints of ``q`` outside their URDF limits (empty: all within)."""
+    bad = []
+    model = robot.model
+    for jid in range(1, model.njoints):
+        name = model.names[jid]
+        if name not in joints or model.joints[jid].nq != 1:
+            continue
+        v = float(q[model.joints[jid].idx_q])
+        if not joints[name]["lower"] - 1e-6 <= v <= joints[name]["upper"] + 1e-6:
+            bad.append(f"{name}={v:.3f}")
+    return bad
+
+
+def hull_margin(stance) -> float:
+    pts = stance.feet[stance.contacts, :2]
+    hull = ConvexHull(pts)
+    return float((-(hull.equations[:, :2] @ stance.com[:2] + hull.equations[:, 2])).min())
+
+
+def tilted_stance(robot, terrain, level_yaw: float, tilt: float):
+    """The nominal stance, chassis rolled by ``tilt``, leg 5's foot turned to ``level_yaw``."""
+    nominal = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), terrain)
+    hip = robot.hip_position(LEG, nominal.chassis)[:2]
+    d = nominal.feet[LEG, :2] - hip
+    c, s = math.cos(level_yaw), math.sin(level_yaw)
+    feet = nominal.feet.copy()
+    feet[LEG, :2] = hip + np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]])
+    chassis = pin.SE3(pin.rpy.rpyToMatrix(tilt, 0.0, 0.0), nominal.chassis.translation)
+    return ao.Stance.from_feet(robot, chassis, feet)
+
+
+@pytest.fixture(scope="module")
+def flat_ground() -> ao.Terrain:
+    return ao.Terrain.ledge(height=0.3, distance=30.0, size=(30.0, 24.0), center=(6.0, 0.0))
+
+
+def test_a_leg_past_its_limit_in_the_roll_is_recentred_then_the_robot_rolls_on(
+    robot, flat_ground, urdf_joints
+):
+    st = tilted_stance(robot, flat_ground, -1.055, TILT)
+    lo = urdf_joints[f"leg{LEG}_hip_yaw"]["lower"]
+    # the situation: the stance itself is within every limit, but a level chassis (what a
+    # roll carries the feet with) needs leg 5's hip yaw past its lower limit
+    assert within_urdf_limits(robot, urdf_joints, st.q) == []
+    assert level_hip_yaw(urdf_joints, LEG, st.pose2, st.feet[LEG, :2]) < lo - 1e-3
+    poses = [ao.Pose2(float(x), 0.0, 0.0) for x in np.linspace(0.0, 4.0, 9)]
+    mp = MovePlanner(robot, flat_ground)
+    plan = mp.plan(st, poses, max_moves=10, max_nodes=150)
+    assert plan.status is ao.Status.OK, plan.failed_goal
+    first_roll = next(k for k, c in enumerate(plan.commands) if isinstance(c, cmd.Roll))
+    steps = [c for c in plan.commands[:first_roll] if isinstance(c, cmd.Step)]
+    assert [c.leg for c in steps][-1:] == [LEG], plan.rationale  # recentred, then rolled
+    target = np.asarray(steps[-1].target)
+    assert lo < level_hip_yaw(urdf_joints, LEG, st.pose2, target[:2]) < -lo
+    rolled = sum(c.distance for c in plan.commands if isinstance(c, cmd.Roll))
+    assert rolled > 3.5
+    for k, s in enumerate(plan.stances):
+        assert within_urdf_limits(robot, urdf_joints, s.q) == [], k
+        assert hull_margin(s) >= mp.margin - 1e-6, k
+        # every stance after the recentring: leg 5 within its limit from a level chassis too
+        if k >= first_roll - 1:
+            yaw = level_hip_yaw(urdf_joints, LEG, s.pose2, s.feet[LEG, :2])
+            assert lo - 1e-6 <= yaw <= -lo + 1e-6, (k, yaw)
+    assert plan.final_stance.pose2.x == pytest.approx(4.0, abs=0.06)
+
+
+def test_a_leg_inside_its_limit_does_not_step_before_the_roll(robot, flat_ground, urdf_joints):
+    # the same foot turned to -1.0 rad, chassis level: the roll carries it within the limit,
+    # so the plan rolls first (a recentring step is only for a leg that stops the roll)
+    st = tilted_stance(robot, flat_ground, -1.0, 0.0)
+    assert level_hip_yaw(urdf_joints, LEG, st.pose2, st.feet[LEG, :2]) == pytest.approx(-1.0)
+    poses = [ao.Pose2(float(x), 0.0, 0.0) for x in np.linspace(0.0, 4.0, 9)]
+    plan = MovePlanner(robot, flat_ground).plan(st, poses, max_moves=10, max_nodes=150)
+    assert plan.status is ao.Status.OK, plan.failed_goal
+    assert isinstance(plan.commands[0], cmd.Roll)
+    assert plan.commands[0].distance > 3.5
