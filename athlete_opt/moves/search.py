@@ -4,7 +4,10 @@ Each node's branches come from :meth:`~athlete_opt.moves.generate.MoveGenerator.
 select_good_moves`, most favoured first. The budget counts: at most ``max_moves`` moves deep
 and ``max_nodes`` expansions, so the same problem gives the same plan on any machine; a
 wall-clock ``timeout`` applies only when the caller sets one. Stances already reached (to
-3 cm / 0.02 rad) are not expanded twice.
+3 cm / 0.02 rad) are not expanded twice, and once a branch's subtree has failed its near twins
+among the siblings (a step of the same leg within 0.3 m, a shift within 0.1 m: the foothold
+QP's candidates are often a few centimetres apart) are not tried: they would repeat the same
+search.
 """
 
 from __future__ import annotations
