@@ -280,7 +280,7 @@ def _contact_law(
         s[8] = pz
         pen = (h - pz) * nz
         if pen <= 0.0:
-            if s[12] != 0.0 or s[0] != 0.0 or s[1] != 0.0 or s[2] != 0.0:
+            if s[12] != 0.0 or s[13] != 0.0 or s[0] != 0.0 or s[1] != 0.0 or s[2] != 0.0:
                 s[0:3] = _ZERO3
                 s[9:15] = _ZERO6
                 outs[i][:] = 0.0
