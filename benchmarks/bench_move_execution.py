@@ -9,7 +9,8 @@ the plan's status, the commands executed, whether the plan completed, the first 
 joints over the run (from the simulator's telemetry and its per-tick maximum), the largest
 wheel slip, the planner's own predicted torque utilisation of the worst stance, and the largest
 distance between a command's planned end stance (``MovePlan.stances[i]``) and the simulator's
-feet after it (item 4: consistent stances).
+feet after it (item 4: consistent stances), over all feet and over the planned contact feet
+(a lifted foot's height is the controller's own).
 
 ``python benchmarks/bench_move_execution.py``                 the atlas "half" (22 cases)
 ``python benchmarks/bench_move_execution.py --atlas full``    all 44 (slow: ~1-3 min a case)
@@ -44,7 +45,7 @@ def execute(robot, terrain, plan) -> dict:
     legs = sim.servos.leg_slices
     per_leg = np.zeros(6)
     slip = np.zeros(6)
-    feet_err = 0.0
+    feet_err = contact_err = 0.0
     first_bad = None
     done = 0
     wall0, cpu0 = time.perf_counter(), time.process_time()
@@ -66,6 +67,7 @@ def execute(robot, terrain, plan) -> dict:
         done += 1
         err = np.linalg.norm(res.state.feet - planned.feet, axis=1)
         feet_err = max(feet_err, float(err.max()))
+        contact_err = max(contact_err, float(err[planned.contacts].max()))
     return {
         "completed": first_bad is None,
         "commands_done": done,
@@ -74,6 +76,7 @@ def execute(robot, terrain, plan) -> dict:
         "max_torque_ratio_per_leg": [round(float(v), 3) for v in per_leg],
         "max_slip_m": round(float(slip.max()), 4),
         "max_feet_error_m": round(feet_err, 4),
+        "max_contact_feet_error_m": round(contact_err, 4),
         "sim_s": round(sim_time, 1),
         "wall_s": round(time.perf_counter() - wall0, 1),
         "cpu_s": round(time.process_time() - cpu0, 1),
@@ -155,6 +158,9 @@ def main(argv: list[str] | None = None) -> dict:
         ),
         "max_feet_error_m_completed": round(
             max((r["max_feet_error_m"] for r in done), default=0.0), 4
+        ),
+        "max_contact_feet_error_m_completed": round(
+            max((r["max_contact_feet_error_m"] for r in done), default=0.0), 4
         ),
         "aborts": [
             [r["case"], r["first_aborted"]["command"], r["first_aborted"]["message"]]

@@ -23,7 +23,7 @@ from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
-__all__ = ["Feasibility", "margin_of", "stance_key"]
+__all__ = ["Feasibility", "margin_of", "stance_key", "swing_in_reach"]
 
 
 def margin_of(stance: Stance) -> float:
@@ -95,6 +95,8 @@ class Feasibility:
 
         IK, self-collision and wheel clearance at the target and along the vertical lift-off
         and touch-down lines: a step that fails them would be refused by the C-space planner.
+        Also the swing the robot's step controller flies (:func:`swing_in_reach`): straight up
+        to ``lift_height`` above the higher of start and target, across, straight down.
         """
         t = np.asarray(target, dtype=float)
         key = (stance_key(stance), int(leg), np.round(t, 6).tobytes())
@@ -109,7 +111,7 @@ class Feasibility:
                 status, _ = trajectory.check_step_target(
                     self.robot, stance, leg, t, self.terrain, self._checker
                 )
-                hit = status is Status.OK
+                hit = status is Status.OK and swing_in_reach(self.robot, stance, leg, t)
             except SolveError:
                 hit = False
             self._step[key] = hit
@@ -158,6 +160,35 @@ class Feasibility:
             except SolveError:
                 self._shift[key] = None
         return self._shift[key]
+
+
+def swing_in_reach(
+    robot: AthleteModel, stance: Stance, leg: int, target: np.ndarray, lift_height: float = 0.3
+) -> bool:
+    """The step's box-shaped swing is within ``leg``'s reach from the stance's chassis.
+
+    The executed step (a :class:`~athlete_opt.commands.Step` with its default
+    ``lift_height``) lifts the foot straight up to ``apex = max(z_start, z_target) +
+    lift_height``, swings it across at that height and lowers it onto the target; the robot
+    refuses a step whose lines leave the leg's workspace, even for a foot already in the air
+    (the C-space planner then swings from where the foot is). Sampled every ~5 cm; the hip and
+    knee joints (which do not depend on the wrist solution) within their limits.
+    """
+    p0 = np.asarray(stance.feet[leg], dtype=float)
+    pt = np.asarray(target, dtype=float)
+    apex = max(float(p0[2]), float(pt[2])) + lift_height
+    a0, a1 = np.r_[p0[:2], apex], np.r_[pt[:2], apex]
+    span = float(np.linalg.norm(a1 - a0))
+    lines = [
+        np.linspace(p0, a0, 6),
+        np.linspace(a0, a1, max(2, int(span / 0.05) + 2)),
+        np.linspace(a1, pt, 6),
+    ]
+    pts = np.concatenate(lines)
+    q, miss, _ = robot.leg_ik_batch(leg, stance.chassis, pts)
+    lo, hi = robot.leg_limits(leg)
+    inside = np.all((q[:, :3] >= lo[:3] - 1e-9) & (q[:, :3] <= hi[:3] + 1e-9), axis=1)
+    return bool(np.all(miss <= 1e-9) and np.all(inside))
 
 
 def _kw_key(kw: dict[str, Any]) -> tuple[Any, ...]:

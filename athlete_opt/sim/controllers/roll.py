@@ -234,6 +234,7 @@ class RollController(Controller):
         self.spin = np.zeros(6)
         self.spin_track = np.zeros(6)
         self.dz = np.zeros(6)
+        self.z_lost = np.full(6, np.inf)  # lowest height of a stance foot off the ground
         self.events = list(self.schedule)
         self.lift_h: dict[int, float] = {}
         self.unloading: dict[int, float] = {}  # legs being unloaded before a lift: start time
@@ -310,7 +311,16 @@ class RollController(Controller):
                     # when wheels roll at slightly different speeds, on slopes or over bumps)
                     rolled = m.feet[i, :2] + (rates[i, :2] * sdot + track[i, :2]) * ahead
                     tgt[:2] = rolled + self.pull * (tgt[:2] - rolled)
-                    tgt[2] = m.feet[i, 2] + self.dz[i]
+                    z = float(m.feet[i, 2])
+                    if self.unload is not None and not sim.loads.contact[i]:
+                        # a stance foot off the ground (a bounce after its touch-down, a dip)
+                        # keeps the lowest height it was measured at: re-anchored to its
+                        # measured height each update, a rising foot chased itself up
+                        z = min(z, float(self.z_lost[i]))
+                        self.z_lost[i] = z
+                    else:
+                        self.z_lost[i] = np.inf
+                    tgt[2] = z + self.dz[i]
             else:
                 tgt = chassis.act(self.rel3[i])
                 if i in self.lifted:
