@@ -36,6 +36,7 @@ import bench_moves  # noqa: E402  (the atlas and its independent plan checks)
 
 import athlete_opt as ao  # noqa: E402
 from athlete_opt import scenarios  # noqa: E402
+from athlete_opt.errors import InvalidInput  # noqa: E402
 
 
 def execute(robot, terrain, plan) -> dict:
@@ -51,7 +52,12 @@ def execute(robot, terrain, plan) -> dict:
     wall0, cpu0 = time.perf_counter(), time.process_time()
     sim_time = 0.0
     for k, (cmd, planned) in enumerate(zip(plan.commands, plan.stances, strict=True)):
-        res = sim.execute(cmd)
+        try:
+            res = sim.execute(cmd)
+        except InvalidInput as exc:  # the robot refuses the command before anything moves
+            first_bad = {"index": k, "command": cmd.describe(), "status": "refused"}
+            first_bad["message"] = str(exc)
+            break
         sim_time += res.duration
         ratio = sim.last_torque_ratio
         per_leg = np.maximum(per_leg, ratio[legs].max(axis=1))

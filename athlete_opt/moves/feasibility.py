@@ -23,7 +23,7 @@ from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
-__all__ = ["Feasibility", "margin_of", "stance_key", "swing_in_reach"]
+__all__ = ["Feasibility", "margin_of", "stance_key", "step_lift_height", "swing_in_reach"]
 
 
 def margin_of(stance: Stance) -> float:
@@ -111,7 +111,7 @@ class Feasibility:
                 status, _ = trajectory.check_step_target(
                     self.robot, stance, leg, t, self.terrain, self._checker
                 )
-                hit = status is Status.OK and swing_in_reach(self.robot, stance, leg, t)
+                hit = status is Status.OK and step_lift_height(self.robot, stance, leg, t) > 0
             except SolveError:
                 hit = False
             self._step[key] = hit
@@ -189,6 +189,26 @@ def swing_in_reach(
     lo, hi = robot.leg_limits(leg)
     inside = np.all((q[:, :3] >= lo[:3] - 1e-9) & (q[:, :3] <= hi[:3] + 1e-9), axis=1)
     return bool(np.all(miss <= 1e-9) and np.all(inside))
+
+
+#: Swing lift heights [m] tried for a foot already in the air, highest first (a foot on the
+#: ground always lifts by the first).
+LIFT_HEIGHTS = (0.3, 0.2, 0.1, 0.05)
+
+
+def step_lift_height(robot: AthleteModel, stance: Stance, leg: int, target: np.ndarray) -> float:
+    """The :class:`~athlete_opt.commands.Step` ``lift_height`` [m] whose swing is in reach.
+
+    A foot on the ground lifts by ``LIFT_HEIGHTS[0]`` (0.3 m, the default); a foot already in
+    the air (lifted over an obstacle by a roll) is high enough already and lifts by the
+    largest of ``LIFT_HEIGHTS`` whose swing :func:`swing_in_reach` (the robot refuses a step
+    whose apex is out of reach). 0 if none is.
+    """
+    heights = LIFT_HEIGHTS if not stance.contacts[leg] else LIFT_HEIGHTS[:1]
+    for h in heights:
+        if swing_in_reach(robot, stance, leg, target, h):
+            return h
+    return 0.0
 
 
 def _kw_key(kw: dict[str, Any]) -> tuple[Any, ...]:

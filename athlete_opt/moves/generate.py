@@ -18,7 +18,7 @@ import numpy as np
 
 from athlete_opt.commands import Command, Roll, ShiftChassis, Step
 from athlete_opt.errors import SolveError
-from athlete_opt.moves.feasibility import Feasibility, margin_of
+from athlete_opt.moves.feasibility import Feasibility, margin_of, step_lift_height
 from athlete_opt.moves.path import ChassisPath
 from athlete_opt.moves.plan import RollOutcome
 from athlete_opt.moves.roll import RollModel
@@ -420,10 +420,13 @@ class MoveGenerator:
             if delta < MIN_STEP_GAIN:
                 continue
             pos = np.asarray(c.position, dtype=float)
+            lift = step_lift_height(self.robot, st, leg, pos)
             blocked = ctx.roll.blocked
             moves.append(
                 Move(
-                    commands=[Step(leg=leg, target=pos)],
+                    # a foot a roll lifted over the edge swings lower (in reach: the robot
+                    # refuses a step whose apex is not); 0.3 m if none fits (refused later)
+                    commands=[Step(leg=leg, target=pos, lift_height=lift or 0.3)],
                     stances=[new],
                     rationale=[
                         f"step leg {leg} {delta:.2f} m forward onto "
