@@ -19,7 +19,7 @@ import numpy as np
 from athlete_opt.commands import Command, Roll, ShiftChassis, Step
 from athlete_opt.errors import SolveError
 from athlete_opt.geometry import Pose2, se3_from_pose2, wrap_angle
-from athlete_opt.moves.feasibility import Feasibility, margin_of
+from athlete_opt.moves.feasibility import Feasibility, margin_of, step_lift_height
 from athlete_opt.moves.path import ChassisPath
 from athlete_opt.moves.plan import RollOutcome
 from athlete_opt.moves.roll import RollModel
@@ -526,10 +526,13 @@ class MoveGenerator:
                 delta = max(delta, 0.05) + 10.0  # putting a lifted foot down comes first
             if delta < MIN_STEP_GAIN:
                 continue
+            lift = step_lift_height(self.robot, st, leg, pos)
             blocked = ctx.roll.blocked
             moves.append(
                 Move(
-                    commands=[Step(leg=leg, target=pos)],
+                    # a foot a roll lifted over the edge swings lower (in reach: the robot
+                    # refuses a step whose apex is not); 0.3 m if none fits (refused later)
+                    commands=[Step(leg=leg, target=pos, lift_height=lift or 0.3)],
                     stances=[new],
                     rationale=[
                         f"step leg {leg} {delta:.2f} m forward onto "

@@ -234,6 +234,7 @@ class RollController(Controller):
         self.spin = np.zeros(6)
         self.spin_track = np.zeros(6)
         self.dz = np.zeros(6)
+        self.z_lost = np.full(6, np.inf)  # lowest height of a stance foot off the ground
         self.events = list(self.schedule)
         self.lift_h: dict[int, float] = {}
         self.unloading: dict[int, float] = {}  # legs being unloaded before a lift: start time
@@ -317,10 +318,19 @@ class RollController(Controller):
                     fi = fl[i]
                     rolled_x = fi[0] + (ri[0] * sdot + ti[0]) * ahead
                     rolled_y = fi[1] + (ri[1] * sdot + ti[1]) * ahead
+                    z = fi[2]
+                    if self.unload is not None and not sim.loads.contact[i]:
+                        # a stance foot off the ground (a bounce after its touch-down, a dip)
+                        # keeps the lowest height it was measured at: re-anchored to its
+                        # measured height each update, a rising foot chased itself up
+                        z = min(z, float(self.z_lost[i]))
+                        self.z_lost[i] = z
+                    else:
+                        self.z_lost[i] = np.inf
                     tgt = [
                         rolled_x + pull * (tgt[0] - rolled_x),
                         rolled_y + pull * (tgt[1] - rolled_y),
-                        fi[2] + dz[i],
+                        z + dz[i],
                     ]
             else:
                 tgt = chassis.act(self.rel3[i])
