@@ -522,6 +522,12 @@ def _cell_features(terrain: Terrain, factor: int) -> dict[str, FloatArray]:
     with np.errstate(invalid="ignore", divide="ignore"):
         mean_z = np.where(n_known > 0, np.where(known, zb, 0.0).sum(axis=0) / n_known, np.nan)
     known_fraction = n_known / zb.shape[0]
+    with np.errstate(invalid="ignore"):
+        span = np.where(
+            n_known > 0,
+            np.where(known, zb, -np.inf).max(axis=0) - np.where(known, zb, np.inf).min(axis=0),
+            np.nan,
+        )
     min_friction = blocks(np.asarray(terrain.friction, dtype=float)).min(axis=0)
     slippery_fraction = blocks(np.asarray(terrain.slippery, dtype=bool)).mean(axis=0)
 
@@ -536,6 +542,7 @@ def _cell_features(terrain: Terrain, factor: int) -> dict[str, FloatArray]:
         "slope": slope.reshape(nr, nc),
         "relief": relief.reshape(nr, nc),
         "known_fraction": known_fraction,
+        "span": span,
         "plane_valid": valid.reshape(nr, nc),
         "min_friction": min_friction,
         "slippery_fraction": slippery_fraction,
@@ -1158,6 +1165,7 @@ class RoutePlanner:
             feats["plane_valid"][r, c] = True
             feats["known_fraction"][r, c] = min(1.0, known.sum() / (n_side * n_side))
             feats["elevation"][r, c] = float(np.nanmean(block))
+            feats["span"][r, c] = float(np.nanmax(block) - np.nanmin(block))
             # cameras see shape, not grip: friction and slipperiness only ever get worse
             seen_mu = float(fric[np.ix_(iy, ix)][known].min())
             seen_slip = float(slip[np.ix_(iy, ix)][known].mean())
@@ -1198,6 +1206,46 @@ class RoutePlanner:
                 offset=np.where(k, new.offset, old.offset),
                 known=k | old.known,
             )
+        out._classes = out._classify()
+        out._grids = {}
+        return out
+
+    def optimistic(self) -> RoutePlanner:
+        """The planner with the unseen cells that the coarse map closes by relief alone open.
+
+        On a coarse map (a satellite map of 2 m samples and 4 m cells) a cell's relief is the
+        residual range of a quadratic fit over the inner 3 x 3 cells of a 5 x 5 window
+        (12 m for 4 m cells): a cell beside a crater or a hill inherits its relief, and a
+        rollable slope out of a ridge's gap reads as a wall. A cell the cameras have not
+        refined (not in :attr:`observed_mask`), with no swept corridor, that is impassable by
+        its relief only (not its slope or its friction) and whose own samples span no more than
+        the climb limit plus what a rollable slope rises across the cell's diagonal (a cliff
+        through the cell spans more) is classed STEP here, priced as the hardest step (its
+        relief clipped to the climb limit): a route that must cross it goes to look, and the
+        cameras' refinement then closes it again or opens it for good.
+
+        Returns:
+            A new :class:`RoutePlanner` (this one is unchanged), or this planner itself when
+            no cell is closed that way.
+        """
+        f, t = self._features, self._thresholds
+        climb = t.step_height - self._model.step_margin
+        slope = np.where(np.isfinite(f["slope"]), f["slope"], 0.0)
+        swept = (
+            np.zeros(self.shape, dtype=bool) if self._corr is None else self._corr.known.any(axis=2)
+        )
+        with np.errstate(invalid="ignore"):
+            by_relief = (f["relief"] > climb) & (slope <= t.max_slope)
+            by_relief &= np.tan(slope) <= f["min_friction"]
+            rise = climb + math.sqrt(2.0) * self._cell_size * math.tan(t.roll_slope)
+            by_relief &= f["span"] <= rise
+        closed = (self._classes == CellClass.IMPASSABLE) & by_relief & ~self._observed & ~swept
+        if not closed.any():
+            return self
+        feats = dict(self._features)
+        feats["relief"] = np.where(closed, climb, f["relief"])
+        out = copy.copy(self)
+        out._features = feats
         out._classes = out._classify()
         out._grids = {}
         return out

@@ -422,3 +422,70 @@ def test_strained_legs_are_released(robot, field, tmp_path):
     assert sim.state().contacts.all()
     with pytest.raises(ao.errors.InvalidInput):
         Executive(robot, sim, strain_threshold=0.0)
+
+
+class _RefusesOnce:
+    """The real simulator, but the first motion command is refused before moving the way the
+    simulator's checks refuse one (``InvalidInput``: here, as if its duration were past the
+    cap); everything after it runs on the simulator."""
+
+    def __init__(self, sim):
+        self._sim = sim
+        self.refused = []
+
+    def __getattr__(self, name):
+        return getattr(self._sim, name)
+
+    def execute(self, c):
+        if not self.refused and isinstance(c, (cmd.Roll, cmd.Step)):
+            self.refused.append(c)
+            raise ao.errors.InvalidInput(
+                f"{c.describe()} would take 1138 s of simulated time, more than the cap of "
+                "600 s (Limits.max_duration): split it into shorter commands"
+            )
+        return self._sim.execute(c)
+
+
+def test_a_command_the_robot_refuses_before_moving_is_replanned(robot, field, tmp_path):
+    sim, _ = make(robot, field, tmp_path)
+    link = _RefusesOnce(sim)
+    ex = Executive(robot, link, log_path=tmp_path / "p.json", plan_trajectories=False)
+    q0 = np.asarray(sim.state().q, dtype=float).copy()
+    out = ex.run((4.0, 0.0))
+    assert out.status is ao.Status.OK, out.message
+    assert arrived(sim, (4.0, 0.0), ex.goal_tolerance)
+    (refused,) = link.refused
+    # the refused command is a failed suggestion: logged, replanned around, not run again
+    assert any(r.cause == "invalid_command" and r.level == "move" for r in out.replans)
+    assert refused not in out.commands
+    bad = [t for t in out.db.tokens(timeline="commands", status=TokenStatus.FAILED)]
+    assert any("refused before moving" in t.reason for t in bad)
+    assert np.linalg.norm(np.asarray(sim.state().q[:2]) - q0[:2]) > 3.0
+
+
+def test_a_robot_that_refuses_every_motion_ends_the_run_with_a_reason(robot, field, tmp_path):
+    # the real simulator with a 1 s cap on a command's simulated time: every roll and step
+    # (several seconds each) is refused before moving; the executive replans a bounded number
+    # of times and stops with a status and the robot's reason, never an exception
+    limits = ao.sim.Limits(max_duration=1.0)
+    sim = ao.sim.Simulator(robot, field, seed=0, limits=limits)
+    sim.reset(robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), field))
+    q0 = np.asarray(sim.state().q, dtype=float).copy()
+    ex = Executive(
+        robot,
+        sim,
+        log_path=tmp_path / "p.json",
+        plan_trajectories=False,
+        max_cycles=3,
+        max_retries=1,
+    )
+    out = ex.run((4.0, 0.0))
+    assert out.status in (ao.Status.NO_PATH, ao.Status.TIMEOUT), out.message
+    assert "InvalidInput" not in out.message
+    refused = ex.context.refused
+    assert refused and all("Limits.max_duration" in why for _, why in refused)
+    # bounded by the reactors' retries: per chassis goal (3 at most) the chassis reactor tries
+    # max_retries + 1 plans, the move reactor max_retries + 1 move plans for each
+    assert len(refused) <= 3 * (ex.max_retries + 1) ** 2
+    # nothing moved
+    np.testing.assert_allclose(np.asarray(sim.state().q[:3]), q0[:3], atol=0.02)

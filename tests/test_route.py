@@ -830,3 +830,55 @@ def test_route_points_keep_the_footprint_clear_of_a_wall(refined):
     assert d.min() >= need - 0.15, d.min()  # the clearance layer's 0.25 m samples
     # and the polyline ends where the plan says
     assert np.allclose(plan.xy[0], start) and np.allclose(plan.xy[-1], (22.0, 0.0))
+
+
+# ------------------------------------------------------------------------------ optimistic
+def _band_map(kind: str) -> ao.Terrain:
+    """A 2 m 'satellite' map, 80 x 40 m, flat but for a band across it at x = 36-44 m.
+
+    ``rubble``: 4 m blocks alternately 0.6 m up and down (closed by relief only: the cells'
+    quadratic fit leaves a 1.2 m residual range); ``cliff``: a 10 m step up at x = 40 (the
+    quadratic fit smooths it to a slope a wheel could climb, but its cells span 10 m).
+    """
+    x = np.arange(41) * 2.0
+    y = np.arange(21) * 2.0
+    xx, yy = np.meshgrid(x, y)
+    if kind == "rubble":
+        sign = (-1.0) ** (np.floor(xx / 4.0) + np.floor(yy / 4.0))
+        z = np.where(np.abs(xx - 40.0) <= 4.0, 0.6 * sign, 0.0)
+    else:
+        z = np.where(xx >= 40.0, 10.0, 0.0)
+    return ao.Terrain.from_array(z, 2.0, name=kind)
+
+
+def test_optimistic_opens_unseen_cells_closed_by_relief_only():
+    rp = RoutePlanner(_band_map("rubble"), cell_size=4.0, edge_margin=0.0)
+    start, goal = (6.0, 20.0), (74.0, 20.0)
+    assert rp.plan(start, goal).status is ao.Status.NO_PATH
+    hopeful = rp.optimistic()
+    assert hopeful is not rp and rp.plan(start, goal).status is ao.Status.NO_PATH  # unchanged
+    plan = hopeful.plan(start, goal)
+    assert plan.status is ao.Status.OK, plan.message
+    crossed = [c for c in plan.cells if rp.cell_class[c] == CellClass.IMPASSABLE]
+    assert crossed and all(hopeful.cell_class[c] == CellClass.STEP for c in crossed)
+    assert all(36.0 - 6.0 <= rp.cell_center(c)[0] <= 44.0 + 6.0 for c in crossed)
+    # priced as the hardest step: step_factor (1 + (climb - roll_height) / span) x rolling
+    m, t = hopeful.cost_model, hopeful.thresholds
+    climb = t.step_height - m.step_margin
+    expect = m.step_factor * (1.0 + (climb - t.roll_height) / (t.step_height - t.roll_height))
+    for c in crossed:
+        roll = (1.0 + m.slope_time_factor * math.tan(rp.features["slope"][c])) / t.roll_speed
+        assert hopeful.cost_grid[c] == pytest.approx(expect * roll, rel=1e-9)
+
+
+def test_optimistic_keeps_slopes_and_what_the_cameras_saw_closed():
+    cliff = RoutePlanner(_band_map("cliff"), cell_size=4.0, edge_margin=0.0)
+    assert cliff.plan((6.0, 20.0), (74.0, 20.0)).status is ao.Status.NO_PATH
+    assert cliff.optimistic().plan((6.0, 20.0), (74.0, 20.0)).status is ao.Status.NO_PATH
+    # the cameras see the rubble band as a 1 m wall all across: refined, it stays closed
+    rp = RoutePlanner(_band_map("rubble"), cell_size=4.0, edge_margin=0.0)
+    fx, fy = np.arange(30.0, 50.0 + 1e-9, 0.1), np.arange(0.0, 40.0 + 1e-9, 0.1)
+    wall = np.where(np.abs(fx[None, :] - 40.0) < 0.6, 1.0, 0.0) + 0.0 * fy[:, None]
+    seen = rp.refine(ao.Terrain.from_array(wall, 0.1, origin=(30.0, 0.0)))
+    assert seen.observed_mask[rp.cell_of((40.0, 20.0))]
+    assert seen.optimistic().plan((6.0, 20.0), (74.0, 20.0)).status is ao.Status.NO_PATH

@@ -104,6 +104,7 @@ class RunContext:
         self.blocked: list[tuple[float, float, float]] = []  # (x, y, radius) the route avoids
         self.cycles = 0
         self.failed: list[cmd.Command] = []  # commands the move planner must not propose again
+        self.refused: list[tuple[cmd.Command, str]] = []  # refused by the robot before moving
         self.recal_failures = 0
         self.wp_done = 0  # waypoints visited
         self.dry_runs = {"suggestions": 0, "failed": 0, "commands_failed": 0}
@@ -256,7 +257,13 @@ class RunContext:
 
     # ------------------------------------------------------------------ commands
     def execute(self, c: cmd.Command, parent: int) -> LinkResult:
-        """Send ``c`` to the robot, log it (dispatched, then achieved or failed) and telemetry."""
+        """Send ``c`` to the robot, log it (dispatched, then achieved or failed) and telemetry.
+
+        Raises:
+            InvalidInput: the robot refused ``c`` before moving (a joint target beyond its
+                limits, a duration beyond the robot's cap, ...); the command's token is
+                failed with the robot's reason and ``c`` is counted in :attr:`refused`.
+        """
         tok = self.db.post(
             "commands",
             c.kind,
@@ -267,7 +274,12 @@ class RunContext:
         )
         self.progress(f"[exec] {c.describe()}")
         self.forget_state()
-        res = self.link.execute(c)
+        try:
+            res = self.link.execute(c)
+        except InvalidInput as exc:  # refused before anything moved: the state is unchanged
+            self.refused.append((c, str(exc)))
+            self.db.set_status(tok.id, TokenStatus.FAILED, f"refused before moving: {exc}")
+            raise
         self._state = res.state  # the robot at the end of the command
         self.results.append(res)
         self.executed.append(c)

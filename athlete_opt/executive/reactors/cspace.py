@@ -35,6 +35,7 @@ __all__ = [
     "inconsistent",
     "recalibrate",
     "refine",
+    "send",
     "strained_legs",
     "unstrain",
 ]
@@ -97,17 +98,40 @@ def achieve(ctx: RunContext, goal: CommandsGoal) -> Outcome:
     return Outcome.done()
 
 
+def send(ctx: RunContext, c: cmd.Command, ftok: int) -> LinkResult | str:
+    """Execute ``c``; the result, or the robot's reason when it refused ``c`` before moving.
+
+    The robot checks a command before anything moves (joint limits, absurd values, the
+    duration cap, see :mod:`athlete_opt.sim.bounds`) and raises ``InvalidInput``: the state is
+    unchanged, so the caller replans around the refused command instead of ending the run.
+    """
+    try:
+        return ctx.execute(c, ftok)
+    except InvalidInput as exc:
+        ctx.replan("cspace", Cause.INVALID_COMMAND.value, f"{c.describe()} refused: {exc}")
+        return str(exc)
+
+
 def _run_one(ctx: RunContext, ftok: int, c: cmd.Command, mplan: MovePlan, k: int) -> Outcome | None:
     """Execute command ``k``; None if it ran, else why the plan stops here."""
-    res = ctx.execute(c, ftok)
-    if res.status is Status.TIPPED:
-        raise Tipped(f"the robot tipped executing {c.describe()}")
-    if res.status is Status.REFUSED:
+    res = send(ctx, c, ftok)
+    if not isinstance(res, str) and res.status is Status.REFUSED:
         if not recalibrate(ctx, ftok, tuple(getattr(res, "legs", ()))):
             return Outcome.failed(
                 f"{c.describe()} refused, recalibration did not help", cause=Cause.REFUSED
             )
-        res = ctx.execute(c, ftok)
+        res = send(ctx, c, ftok)
+    if isinstance(res, str):
+        # refused before moving: a failed suggestion, not the end of the run; the move planner
+        # does not propose it again (the move reactor's retries bound the replans)
+        if k < len(mplan.commands):
+            ctx.failed.append(mplan.commands[k])
+        return Outcome.failed(
+            f"the robot refused {c.describe()} before moving: {res}",
+            cause=Cause.INVALID_COMMAND,
+        )
+    if res.status is Status.TIPPED:
+        raise Tipped(f"the robot tipped executing {c.describe()}")
     if res.status.success or res.status is Status.SLIPPED:
         unstrain(ctx, ftok, res)
     if res.status is Status.SLIPPED:
@@ -249,15 +273,16 @@ def relax(ctx: RunContext, ftok: int, message: str = "") -> None:
         label="relax after an aborted command",
     )
     ctx.replan("cspace", "command_failed", "relax the servos and unload the strained legs")
-    res = ctx.execute(hold, ftok)
-    contacts = np.asarray(res.state.contacts, dtype=bool)
+    res = send(ctx, hold, ftok)
+    state = ctx.state() if isinstance(res, str) else res.state
+    contacts = np.asarray(state.contacts, dtype=bool)
     named = {int(m) for m in re.findall(r"leg(\d)_", message)}
     down = tuple(int(i) for i in np.flatnonzero(~contacts))
     strained = tuple(sorted(i for i in named if contacts[i]))
     if down:
-        ctx.execute(cmd.Recalibrate(legs=down), ftok)
+        send(ctx, cmd.Recalibrate(legs=down), ftok)
     if strained:
-        ctx.execute(cmd.Recalibrate(legs=strained), ftok)
+        send(ctx, cmd.Recalibrate(legs=strained), ftok)
 
 
 def strained_legs(ctx: RunContext, state: LinkState) -> list[tuple[int, float]]:
@@ -291,7 +316,7 @@ def unstrain(ctx: RunContext, ftok: int, res: LinkResult) -> None:
     if d.action is Action.REJECT:
         return
     ctx.replan("cspace", "state_changed", f"release strained legs: {what}")
-    ctx.execute(cmd.Recalibrate(legs=legs), ftok)
+    send(ctx, cmd.Recalibrate(legs=legs), ftok)
 
 
 def recalibrate(ctx: RunContext, ftok: int, legs: tuple[int, ...] = ()) -> bool:
@@ -313,19 +338,23 @@ def recalibrate(ctx: RunContext, ftok: int, legs: tuple[int, ...] = ()) -> bool:
     if d.action is Action.REJECT:
         return False
     ctx.replan("cspace", "refused", f"recalibrate and retry: {rc.describe()}")
-    res = ctx.execute(rc, ftok)
-    if res.status.success:
+    res = send(ctx, rc, ftok)
+    if not isinstance(res, str) and res.status.success:
         ctx.recal_failures = 0
         return True
     ctx.recal_failures += 1
+    why = (
+        f"refused: {res}"
+        if isinstance(res, str)
+        else f"{res.status.value}: {getattr(res, 'message', '')}"
+    )
     if ctx.recal_failures > ctx.settings.max_retries:
         raise Stuck(
             f"the motors refuse every command (force-sensor drift) and {rc.describe()} "
-            f"failed {ctx.recal_failures} times in a row ({res.status.value}: "
-            f"{getattr(res, 'message', '')}); the stance cannot spare the leg: recalibrate "
-            "it by hand or move the robot by hand to easier ground"
+            f"failed {ctx.recal_failures} times in a row ({why}); the stance cannot spare the "
+            "leg: recalibrate it by hand or move the robot by hand to easier ground"
         )
-    if res.status in _ABORTS:
+    if not isinstance(res, str) and res.status in _ABORTS:
         relax(ctx, ftok, getattr(res, "message", ""))
     return False
 

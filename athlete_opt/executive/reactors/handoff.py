@@ -34,6 +34,7 @@ class Cause(StrEnum):
     STATE_CHANGED = "state_changed"  # the robot is not where the plan needs it
     COMMAND_FAILED = "command_failed"  # a command aborted
     DRY_RUN_FAILED = "dry_run_failed"  # the suggestion failed in the dry-run physics
+    INVALID_COMMAND = "invalid_command"  # the robot refused a command before moving
 
 
 @dataclass(frozen=True)

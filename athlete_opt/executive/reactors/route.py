@@ -21,6 +21,7 @@ from athlete_opt.executive.plandb import TokenStatus
 from athlete_opt.executive.reactors import chassis
 from athlete_opt.executive.reactors.handoff import ChassisGoal, Outcome, RouteGoal
 from athlete_opt.executive.signals import GoalChanged, OutOfBudget, Reroute
+from athlete_opt.status import Status
 
 if TYPE_CHECKING:
     from athlete_opt.route import RoutePlan
@@ -122,15 +123,28 @@ def _keep_out(
 
 
 def plan_route(ctx: RunContext, start: np.ndarray, goal: np.ndarray) -> RoutePlan:
-    """A route from ``start`` to ``goal`` on the refined map, around the keep-out discs."""
+    """A route from ``start`` to ``goal`` on the refined map, around the keep-out discs.
+
+    When the refined map has none, the route is planned again with the cells the satellite
+    map alone closes by their relief open (:meth:`~athlete_opt.route.RoutePlanner.optimistic`,
+    priced as the hardest steps): the robot goes to look at them before it gives up, and the
+    cameras' refinement then decides them.
+    """
+    rp = ctx.route_planner()
+    kw = {
+        "waypoints": tuple(ctx.waypoints[ctx.wp_done :]),
+        "keep_out": ctx.blocked,
+        "leave_start": True,  # the robot stands in its cell, whatever the map says of it
+    }
     with ctx.timed("route"):
-        return ctx.route_planner().plan(
-            tuple(start),
-            tuple(goal),
-            waypoints=tuple(ctx.waypoints[ctx.wp_done :]),
-            keep_out=ctx.blocked,
-            leave_start=True,  # the robot stands in its cell, whatever the map says of it
-        )
+        plan = rp.plan(tuple(start), tuple(goal), **kw)
+        if plan.status is not Status.NO_PATH:
+            return plan
+        hopeful = rp.optimistic()
+        if hopeful is rp:
+            return plan
+        alt = hopeful.plan(tuple(start), tuple(goal), **kw)
+    return alt if alt.status.success else plan
 
 
 def _follow(ctx: RunContext, rtok: int, rplan: RoutePlan, goal: np.ndarray) -> Outcome:
