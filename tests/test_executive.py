@@ -489,3 +489,31 @@ def test_a_robot_that_refuses_every_motion_ends_the_run_with_a_reason(robot, fie
     assert len(refused) <= 3 * (ex.max_retries + 1) ** 2
     # nothing moved
     np.testing.assert_allclose(np.asarray(sim.state().q[:3]), q0[:3], atol=0.02)
+
+
+def test_a_leg_the_stance_cannot_spare_is_not_lifted(robot, field, tmp_path, monkeypatch):
+    from athlete_opt.stability import contact_forces
+
+    sim, ex = make(robot, field, tmp_path, faults=ao.sim.Faults())
+    ctx = ex.context
+    # the nominal stance spares every leg: the best distribution with one lifted, computed here
+    # independently, stays under the limit
+    q = np.asarray(sim.state().q, dtype=float)
+    st = robot.stance_from_q(q, np.ones(6, bool))
+    for leg in range(6):
+        lifted = st.with_contacts([i != leg for i in range(6)])
+        assert contact_forces(robot, lifted, q=q).max_utilization < cspace.SPARE_UTILIZATION
+    assert cspace.cannot_spare(ctx, tuple(range(6))) == ""
+    u0 = contact_forces(robot, st.with_contacts([False] + [True] * 5), q=q).max_utilization
+    why = cspace.cannot_spare(ctx, (0,), limit=0.5 * u0)
+    assert "lifting leg 0" in why and f"{u0:.2f}" in why
+    # a drifted sensor on a stance that cannot spare the leg: the run stops at once, with
+    # the reason, and nothing is lifted (no recalibration is sent)
+    monkeypatch.setattr(cspace, "RECALIBRATE_UTILIZATION", 0.5 * u0)
+    sim.faults.inject_refusal(after_n_commands=0)
+    out = ex.run((4.0, 0.0))
+    assert out.status is ao.Status.FAILED
+    assert "cannot spare" in out.message and "recalibrate by hand" in out.message
+    assert [c.kind for c in out.commands] == [out.commands[0].kind]  # the refused command only
+    assert out.results[0].status is ao.Status.REFUSED
+    np.testing.assert_allclose(np.asarray(sim.state().q), q, atol=1e-9)

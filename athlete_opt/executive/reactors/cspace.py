@@ -30,7 +30,10 @@ from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
 __all__ = [
+    "RECALIBRATE_UTILIZATION",
+    "SPARE_UTILIZATION",
     "achieve",
+    "cannot_spare",
     "dry_run_check",
     "inconsistent",
     "recalibrate",
@@ -41,6 +44,47 @@ __all__ = [
 ]
 
 _ABORTS = (Status.TORQUE_LIMIT, Status.TRACKING_ERROR, Status.OFF_MAP, Status.FAILED)
+
+SPARE_UTILIZATION = 0.85
+"""Largest torque utilisation [-] of the best force distribution of the stance with a leg
+lifted for which the executive lifts that leg to release it (``unstrain``, ``relax``). The
+onboard weight distribution is not the best one: on base camp seed 7 stances predicted at
+0.88-0.94 saturated a neighbour's knee when the leg came up. A recalibration the motors need
+(force-sensor drift) is sent unless the prediction is past :data:`RECALIBRATE_UTILIZATION`."""
+
+RECALIBRATE_UTILIZATION = 1.0
+"""The same limit [-] for a recalibration the motors need: only a stance that no force
+distribution holds within the effort limits with the leg lifted is refused it."""
+
+
+def cannot_spare(ctx: RunContext, legs: tuple[int, ...], limit: float = SPARE_UTILIZATION) -> str:
+    """Why the measured stance cannot lift one of ``legs`` in turn ('' if it can).
+
+    Each leg standing is lifted in the planners' model of the measured stance and the rest is
+    checked with :func:`athlete_opt.stability.contact_forces` (the best distribution, friction
+    and joint torque limits): a leg is not spared when that needs more than ``limit`` of some
+    joint's effort limit, or there is no distribution. A leg already in the air is not checked
+    (putting it down only helps).
+    """
+    from athlete_opt.stability import contact_forces
+
+    q = np.asarray(ctx.state().q, dtype=float)
+    stance = ctx.stance()
+    for leg in legs:
+        if not stance.contacts[leg]:
+            continue
+        lifted = stance.with_contacts([c and i != leg for i, c in enumerate(stance.contacts)])
+        try:
+            fr = contact_forces(ctx.robot, lifted, q=q)
+        except (InvalidInput, SolveError):  # no model of this stance: do not forbid the lift
+            continue
+        u = float(fr.max_utilization)
+        if not fr.status.success or not u <= limit:
+            return (
+                f"lifting leg {leg} needs {u:.2f} x a joint's effort limit from the other legs "
+                f"at best ({fr.status.value}; at most {limit:.2f} is spared)"
+            )
+    return ""
 
 
 def achieve(ctx: RunContext, goal: CommandsGoal) -> Outcome:
@@ -281,8 +325,16 @@ def relax(ctx: RunContext, ftok: int, message: str = "") -> None:
     strained = tuple(sorted(i for i in named if contacts[i]))
     if down:
         send(ctx, cmd.Recalibrate(legs=down), ftok)
-    if strained:
-        send(ctx, cmd.Recalibrate(legs=strained), ftok)
+    spared = tuple(i for i in strained if not cannot_spare(ctx, (i,)))
+    if len(spared) < len(strained):
+        ctx.replan(
+            "cspace",
+            "command_failed",
+            f"strained legs {sorted(set(strained) - set(spared))} not lifted: the stance "
+            "cannot spare them",
+        )
+    if spared:
+        send(ctx, cmd.Recalibrate(legs=spared), ftok)
 
 
 def strained_legs(ctx: RunContext, state: LinkState) -> list[tuple[int, float]]:
@@ -298,7 +350,7 @@ def strained_legs(ctx: RunContext, state: LinkState) -> list[tuple[int, float]]:
 
 def unstrain(ctx: RunContext, ftok: int, res: LinkResult) -> None:
     """Lift and put down the legs a command left strained (internal forces), if any."""
-    strained = strained_legs(ctx, res.state)
+    strained = [(i, r) for i, r in strained_legs(ctx, res.state) if not cannot_spare(ctx, (i,))]
     if not strained:
         return
     legs = tuple(i for i, _ in strained)
@@ -325,9 +377,21 @@ def recalibrate(ctx: RunContext, ftok: int, legs: tuple[int, ...] = ()) -> bool:
     Only the named legs are lifted: lifting a sound leg on a stance that can barely spare one
     is a needless risk. When ``max_retries + 1`` recalibrations in a row have failed, the run
     stops (:class:`~athlete_opt.executive.signals.Stuck`): every command would be refused, and
-    retrying shakes the robot until it tips.
+    retrying shakes the robot until it tips. It stops at once when the stance cannot spare a
+    drifted leg at all (:func:`cannot_spare` past :data:`RECALIBRATE_UTILIZATION`): the lift
+    would saturate the other legs' joints.
     """
     rc = cmd.Recalibrate(legs) if legs else cmd.Recalibrate()
+    why_not = cannot_spare(ctx, rc.legs, limit=RECALIBRATE_UTILIZATION)
+    if why_not:
+        # lifting the leg would saturate the others (and shake the robot) whatever the
+        # distribution: stop at once rather than after max_retries failed lifts
+        raise Stuck(
+            f"the motors refuse every command (force-sensor drift on legs "
+            f"{', '.join(map(str, rc.legs))}) and the stance cannot spare them for "
+            f"{rc.describe()}: {why_not}; recalibrate by hand or move the robot by hand to "
+            "easier ground"
+        )
     d = ctx.review(
         Suggestion(
             [rc],

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from athlete_opt.robot import LEG_JOINTS
 from athlete_opt.sim.controllers.common import (
     desired_loads,
     hip_levers,
@@ -24,6 +25,20 @@ if TYPE_CHECKING:
     from athlete_opt.sim.onboard import Onboard
 
 __all__ = ["StepController"]
+
+_MAX_JUMP = math.pi
+"""Largest joint change [rad] between two samples of a step's path: a wrist near its
+singularity may turn fast (up to pi: :func:`path_duration` gives it the time), a joint that
+turns more has come back from the IK at the other end of its +-pi range (a 2 pi wrap)."""
+
+
+def _wrapped_joint(path: np.ndarray) -> tuple[int, float] | None:
+    """The joint and the jump [rad] where ``path (K, 6)`` jumps more than ``_MAX_JUMP``."""
+    if len(path) < 2:
+        return None
+    jump = np.abs(np.diff(path, axis=0)).max(axis=0)
+    j = int(np.argmax(jump))
+    return (j, float(jump[j])) if jump[j] > _MAX_JUMP else None
 
 
 class StepController(Controller):
@@ -104,12 +119,23 @@ class StepController(Controller):
         )
         q_swing, ok2 = self._ik(sim, m.base, swing_pts)
         down_pts = np.linspace([tgt[0], tgt[1], zc], tgt, n)
-        _, ok3 = self._ik(sim, m.base, down_pts)
+        q_down, ok3 = self._ik(sim, m.base, down_pts)
         if not (ok1 and ok2 and ok3):
             return (
                 f"step of leg {leg} from {np.round(p0, 3).tolist()} to "
                 f"{np.round(tgt, 3).tolist()} m with lift {self.lift:.2f} m is out of the leg's "
                 "reach (or joint limits) from the measured chassis pose"
+            )
+        wrap = _wrapped_joint(np.vstack([q_lift, q_swing, q_down]))
+        if wrap is not None:
+            # a +-pi wrist joint that the path takes past its limit comes back from the IK at
+            # the other end of its range: the path jumps ~2 pi between two samples (base camp
+            # seed 5: leg 4's knee roll, a 1125 s swing), which no servo can follow
+            return (
+                f"step of leg {leg} from {np.round(p0, 3).tolist()} to "
+                f"{np.round(tgt, 3).tolist()} m takes leg{leg}_{LEG_JOINTS[wrap[0]]} past its "
+                f"joint limit on the way (a {wrap[1]:.2f} rad jump between two samples of its "
+                "path): out of the leg's joint limits from the measured chassis pose"
             )
         cols = sim.servos.leg_slices[leg]
         self.cols = cols
