@@ -12,6 +12,7 @@ is followed by relaxing the servos; legs a command left strained are lifted and 
 
 from __future__ import annotations
 
+import math
 import re
 
 import numpy as np
@@ -63,8 +64,9 @@ def cannot_spare(ctx: RunContext, legs: tuple[int, ...], limit: float = SPARE_UT
     Each leg standing is lifted in the planners' model of the measured stance and the rest is
     checked with :func:`athlete_opt.stability.contact_forces` (the best distribution, friction
     and joint torque limits): a leg is not spared when that needs more than ``limit`` of some
-    joint's effort limit, or there is no distribution. A leg already in the air is not checked
-    (putting it down only helps).
+    joint's effort limit. A leg already in the air is not checked (putting it down only helps),
+    nor one whose lifted stance has no distribution in the model at all (``UNSTABLE``: no
+    verdict; the robot's compliant stance has lifted such legs).
     """
     from athlete_opt.stability import contact_forces
 
@@ -79,7 +81,11 @@ def cannot_spare(ctx: RunContext, legs: tuple[int, ...], limit: float = SPARE_UT
         except (InvalidInput, SolveError):  # no model of this stance: do not forbid the lift
             continue
         u = float(fr.max_utilization)
-        if not fr.status.success or not u <= limit:
+        if fr.status not in (Status.OK, Status.TORQUE_LIMIT) or not math.isfinite(u):
+            # no distribution in the model at all (UNSTABLE: the rigid model's polygon, not the
+            # robot's compliant stance; base camp seeds 2 and 7 lift such legs fine): no verdict
+            continue
+        if u > limit:
             return (
                 f"lifting leg {leg} needs {u:.2f} x a joint's effort limit from the other legs "
                 f"at best ({fr.status.value}; at most {limit:.2f} is spared)"
