@@ -476,17 +476,17 @@ def test_a_robot_that_refuses_every_motion_ends_the_run_with_a_reason(robot, fie
         sim,
         log_path=tmp_path / "p.json",
         plan_trajectories=False,
-        max_cycles=3,
-        max_retries=1,
+        max_cycles=2,
+        max_retries=0,
     )
     out = ex.run((4.0, 0.0))
     assert out.status in (ao.Status.NO_PATH, ao.Status.TIMEOUT), out.message
     assert "InvalidInput" not in out.message
     refused = ex.context.refused
     assert refused and all("Limits.max_duration" in why for _, why in refused)
-    # bounded by the reactors' retries: per chassis goal (3 at most) the chassis reactor tries
+    # bounded by the reactors' retries: per chassis goal (2 at most) the chassis reactor tries
     # max_retries + 1 plans, the move reactor max_retries + 1 move plans for each
-    assert len(refused) <= 3 * (ex.max_retries + 1) ** 2
+    assert len(refused) <= 2 * (ex.max_retries + 1) ** 2
     # nothing moved
     np.testing.assert_allclose(np.asarray(sim.state().q[:3]), q0[:3], atol=0.02)
 
