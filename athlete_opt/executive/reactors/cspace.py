@@ -12,6 +12,7 @@ is followed by relaxing the servos; legs a command left strained are lifted and 
 
 from __future__ import annotations
 
+import math
 import re
 
 import numpy as np
@@ -30,16 +31,66 @@ from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
 __all__ = [
+    "RECALIBRATE_UTILIZATION",
+    "SPARE_UTILIZATION",
     "achieve",
+    "cannot_spare",
     "dry_run_check",
     "inconsistent",
     "recalibrate",
     "refine",
+    "send",
     "strained_legs",
     "unstrain",
 ]
 
 _ABORTS = (Status.TORQUE_LIMIT, Status.TRACKING_ERROR, Status.OFF_MAP, Status.FAILED)
+
+SPARE_UTILIZATION = 0.85
+"""Largest torque utilisation [-] of the best force distribution of the stance with a leg
+lifted for which the executive lifts that leg to release it (``unstrain``, ``relax``). The
+onboard weight distribution is not the best one: on base camp seed 7 stances predicted at
+0.88-0.94 saturated a neighbour's knee when the leg came up. A recalibration the motors need
+(force-sensor drift) is sent unless the prediction is past :data:`RECALIBRATE_UTILIZATION`."""
+
+RECALIBRATE_UTILIZATION = 1.0
+"""The same limit [-] for a recalibration the motors need: only a stance that no force
+distribution holds within the effort limits with the leg lifted is refused it."""
+
+
+def cannot_spare(ctx: RunContext, legs: tuple[int, ...], limit: float = SPARE_UTILIZATION) -> str:
+    """Why the measured stance cannot lift one of ``legs`` in turn ('' if it can).
+
+    Each leg standing is lifted in the planners' model of the measured stance and the rest is
+    checked with :func:`athlete_opt.stability.contact_forces` (the best distribution, friction
+    and joint torque limits): a leg is not spared when that needs more than ``limit`` of some
+    joint's effort limit. A leg already in the air is not checked (putting it down only helps),
+    nor one whose lifted stance has no distribution in the model at all (``UNSTABLE``: no
+    verdict; the robot's compliant stance has lifted such legs).
+    """
+    from athlete_opt.stability import contact_forces
+
+    q = np.asarray(ctx.state().q, dtype=float)
+    stance = ctx.stance()
+    for leg in legs:
+        if not stance.contacts[leg]:
+            continue
+        lifted = stance.with_contacts([c and i != leg for i, c in enumerate(stance.contacts)])
+        try:
+            fr = contact_forces(ctx.robot, lifted, q=q)
+        except (InvalidInput, SolveError):  # no model of this stance: do not forbid the lift
+            continue
+        u = float(fr.max_utilization)
+        if fr.status not in (Status.OK, Status.TORQUE_LIMIT) or not math.isfinite(u):
+            # no distribution in the model at all (UNSTABLE: the rigid model's polygon, not the
+            # robot's compliant stance; base camp seeds 2 and 7 lift such legs fine): no verdict
+            continue
+        if u > limit:
+            return (
+                f"lifting leg {leg} needs {u:.2f} x a joint's effort limit from the other legs "
+                f"at best ({fr.status.value}; at most {limit:.2f} is spared)"
+            )
+    return ""
 
 
 def achieve(ctx: RunContext, goal: CommandsGoal) -> Outcome:
@@ -97,17 +148,40 @@ def achieve(ctx: RunContext, goal: CommandsGoal) -> Outcome:
     return Outcome.done()
 
 
+def send(ctx: RunContext, c: cmd.Command, ftok: int) -> LinkResult | str:
+    """Execute ``c``; the result, or the robot's reason when it refused ``c`` before moving.
+
+    The robot checks a command before anything moves (joint limits, absurd values, the
+    duration cap, see :mod:`athlete_opt.sim.bounds`) and raises ``InvalidInput``: the state is
+    unchanged, so the caller replans around the refused command instead of ending the run.
+    """
+    try:
+        return ctx.execute(c, ftok)
+    except InvalidInput as exc:
+        ctx.replan("cspace", Cause.INVALID_COMMAND.value, f"{c.describe()} refused: {exc}")
+        return str(exc)
+
+
 def _run_one(ctx: RunContext, ftok: int, c: cmd.Command, mplan: MovePlan, k: int) -> Outcome | None:
     """Execute command ``k``; None if it ran, else why the plan stops here."""
-    res = ctx.execute(c, ftok)
-    if res.status is Status.TIPPED:
-        raise Tipped(f"the robot tipped executing {c.describe()}")
-    if res.status is Status.REFUSED:
+    res = send(ctx, c, ftok)
+    if not isinstance(res, str) and res.status is Status.REFUSED:
         if not recalibrate(ctx, ftok, tuple(getattr(res, "legs", ()))):
             return Outcome.failed(
                 f"{c.describe()} refused, recalibration did not help", cause=Cause.REFUSED
             )
-        res = ctx.execute(c, ftok)
+        res = send(ctx, c, ftok)
+    if isinstance(res, str):
+        # refused before moving: a failed suggestion, not the end of the run; the move planner
+        # does not propose it again (the move reactor's retries bound the replans)
+        if k < len(mplan.commands):
+            ctx.failed.append(mplan.commands[k])
+        return Outcome.failed(
+            f"the robot refused {c.describe()} before moving: {res}",
+            cause=Cause.INVALID_COMMAND,
+        )
+    if res.status is Status.TIPPED:
+        raise Tipped(f"the robot tipped executing {c.describe()}")
     if res.status.success or res.status is Status.SLIPPED:
         unstrain(ctx, ftok, res)
     if res.status is Status.SLIPPED:
@@ -249,15 +323,24 @@ def relax(ctx: RunContext, ftok: int, message: str = "") -> None:
         label="relax after an aborted command",
     )
     ctx.replan("cspace", "command_failed", "relax the servos and unload the strained legs")
-    res = ctx.execute(hold, ftok)
-    contacts = np.asarray(res.state.contacts, dtype=bool)
+    res = send(ctx, hold, ftok)
+    state = ctx.state() if isinstance(res, str) else res.state
+    contacts = np.asarray(state.contacts, dtype=bool)
     named = {int(m) for m in re.findall(r"leg(\d)_", message)}
     down = tuple(int(i) for i in np.flatnonzero(~contacts))
     strained = tuple(sorted(i for i in named if contacts[i]))
     if down:
-        ctx.execute(cmd.Recalibrate(legs=down), ftok)
-    if strained:
-        ctx.execute(cmd.Recalibrate(legs=strained), ftok)
+        send(ctx, cmd.Recalibrate(legs=down), ftok)
+    spared = tuple(i for i in strained if not cannot_spare(ctx, (i,)))
+    if len(spared) < len(strained):
+        ctx.replan(
+            "cspace",
+            "command_failed",
+            f"strained legs {sorted(set(strained) - set(spared))} not lifted: the stance "
+            "cannot spare them",
+        )
+    if spared:
+        send(ctx, cmd.Recalibrate(legs=spared), ftok)
 
 
 def strained_legs(ctx: RunContext, state: LinkState) -> list[tuple[int, float]]:
@@ -273,7 +356,7 @@ def strained_legs(ctx: RunContext, state: LinkState) -> list[tuple[int, float]]:
 
 def unstrain(ctx: RunContext, ftok: int, res: LinkResult) -> None:
     """Lift and put down the legs a command left strained (internal forces), if any."""
-    strained = strained_legs(ctx, res.state)
+    strained = [(i, r) for i, r in strained_legs(ctx, res.state) if not cannot_spare(ctx, (i,))]
     if not strained:
         return
     legs = tuple(i for i, _ in strained)
@@ -291,7 +374,7 @@ def unstrain(ctx: RunContext, ftok: int, res: LinkResult) -> None:
     if d.action is Action.REJECT:
         return
     ctx.replan("cspace", "state_changed", f"release strained legs: {what}")
-    ctx.execute(cmd.Recalibrate(legs=legs), ftok)
+    send(ctx, cmd.Recalibrate(legs=legs), ftok)
 
 
 def recalibrate(ctx: RunContext, ftok: int, legs: tuple[int, ...] = ()) -> bool:
@@ -300,9 +383,21 @@ def recalibrate(ctx: RunContext, ftok: int, legs: tuple[int, ...] = ()) -> bool:
     Only the named legs are lifted: lifting a sound leg on a stance that can barely spare one
     is a needless risk. When ``max_retries + 1`` recalibrations in a row have failed, the run
     stops (:class:`~athlete_opt.executive.signals.Stuck`): every command would be refused, and
-    retrying shakes the robot until it tips.
+    retrying shakes the robot until it tips. It stops at once when the stance cannot spare a
+    drifted leg at all (:func:`cannot_spare` past :data:`RECALIBRATE_UTILIZATION`): the lift
+    would saturate the other legs' joints.
     """
     rc = cmd.Recalibrate(legs) if legs else cmd.Recalibrate()
+    why_not = cannot_spare(ctx, rc.legs, limit=RECALIBRATE_UTILIZATION)
+    if why_not:
+        # lifting the leg would saturate the others (and shake the robot) whatever the
+        # distribution: stop at once rather than after max_retries failed lifts
+        raise Stuck(
+            f"the motors refuse every command (force-sensor drift on legs "
+            f"{', '.join(map(str, rc.legs))}) and the stance cannot spare them for "
+            f"{rc.describe()}: {why_not}; recalibrate by hand or move the robot by hand to "
+            "easier ground"
+        )
     d = ctx.review(
         Suggestion(
             [rc],
@@ -313,19 +408,23 @@ def recalibrate(ctx: RunContext, ftok: int, legs: tuple[int, ...] = ()) -> bool:
     if d.action is Action.REJECT:
         return False
     ctx.replan("cspace", "refused", f"recalibrate and retry: {rc.describe()}")
-    res = ctx.execute(rc, ftok)
-    if res.status.success:
+    res = send(ctx, rc, ftok)
+    if not isinstance(res, str) and res.status.success:
         ctx.recal_failures = 0
         return True
     ctx.recal_failures += 1
+    why = (
+        f"refused: {res}"
+        if isinstance(res, str)
+        else f"{res.status.value}: {getattr(res, 'message', '')}"
+    )
     if ctx.recal_failures > ctx.settings.max_retries:
         raise Stuck(
             f"the motors refuse every command (force-sensor drift) and {rc.describe()} "
-            f"failed {ctx.recal_failures} times in a row ({res.status.value}: "
-            f"{getattr(res, 'message', '')}); the stance cannot spare the leg: recalibrate "
-            "it by hand or move the robot by hand to easier ground"
+            f"failed {ctx.recal_failures} times in a row ({why}); the stance cannot spare the "
+            "leg: recalibrate it by hand or move the robot by hand to easier ground"
         )
-    if res.status in _ABORTS:
+    if not isinstance(res, str) and res.status in _ABORTS:
         relax(ctx, ftok, getattr(res, "message", ""))
     return False
 
