@@ -19,7 +19,7 @@ from athlete_opt.chassis.cost import (
 )
 from athlete_opt.chassis.goals import HEX, HorizonGoal, PoseGoal, goal_point
 from athlete_opt.chassis.plan import N_LEGS, ChassisPlan, ElevationEvent, Primitive
-from athlete_opt.chassis.search import LatticeSearch
+from athlete_opt.chassis.search import LatticeSearch, LatticeSpec
 from athlete_opt.errors import InvalidInput, OffMap
 from athlete_opt.geometry import Pose2
 from athlete_opt.reach_limits import (
@@ -582,7 +582,16 @@ class ChassisPlanner:
             return fail(
                 Status.NO_PATH, f"start {start} is infeasible: " + "; ".join(check["violations"])
             )
-        search = LatticeSearch(self, maps, start, goal, t, allow_rotation, budget, tlim, t0)
+        spec = LatticeSpec(
+            step=self._step,
+            n_yaw=self._n_yaw,
+            directions=self._directions,
+            margin=self._margin,
+            prm=self._prm,
+            hex0=self._hex0,
+            delta=self.sample_spacing(t),
+        )
+        search = LatticeSearch(spec, maps, start, goal, t, allow_rotation, budget, tlim, t0)
         if search.empty_goal:
             return fail(
                 Status.NO_PATH,

@@ -4,21 +4,19 @@ from __future__ import annotations
 
 import math
 import time
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from athlete_opt.chassis.cost import TerrainMaps, n_samples, primitive_kernel
+from athlete_opt.chassis.cost import PlannerParams, TerrainMaps, n_samples, primitive_kernel
 from athlete_opt.chassis.goals import lattice_heading
 from athlete_opt.geometry import Pose2
 from athlete_opt.search import Budget, astar_lazy
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
-if TYPE_CHECKING:
-    from athlete_opt.chassis.planner import ChassisPlanner
-
-__all__ = ["KING", "KNIGHT", "TILE", "LatticeSearch"]
+__all__ = ["KING", "KNIGHT", "TILE", "LatticeSearch", "LatticeSpec"]
 
 TILE_SHIFT = 3
 TILE = 1 << TILE_SHIFT  # lattice states per tile side (primitive costs are computed per tile)
@@ -26,12 +24,35 @@ KING = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
 KNIGHT = ((2, 1), (1, 2), (-1, 2), (-2, 1), (-2, -1), (-1, -2), (1, -2), (2, -1))
 
 
+@dataclass(frozen=True)
+class LatticeSpec:
+    """What one lattice search needs of its planner (built by the planner for each call).
+
+    Attributes:
+        step: lattice spacing [m].
+        n_yaw: yaw classes in a full turn (a multiple of 6).
+        directions: translation primitives, 8 (king moves) or 16 (plus knight moves).
+        margin: search-box margin around the start and goal regions [m].
+        prm: the planner's parameters (foot radius, event window, costs).
+        hex0: (6, 2) nominal foot offsets in the chassis frame [m].
+        delta: spacing of the track samples on this terrain [m].
+    """
+
+    step: float
+    n_yaw: int
+    directions: int
+    margin: float
+    prm: PlannerParams
+    hex0: np.ndarray
+    delta: float
+
+
 class LatticeSearch:
     """One A* search over the lattice anchored at ``start`` (lazy primitive tiles)."""
 
     def __init__(
         self,
-        planner: ChassisPlanner,
+        spec: LatticeSpec,
         maps: TerrainMaps,
         start: Pose2,
         goal: Any,
@@ -41,7 +62,7 @@ class LatticeSearch:
         time_limit: float | None,
         t0: float,
     ) -> None:
-        self.p = planner
+        self.spec = spec
         self.maps = maps
         self.start = start
         self.goal = goal
@@ -50,9 +71,9 @@ class LatticeSearch:
         self.deadline = math.inf if time_limit is None else t0 + time_limit
         self.tile_time = 0.0
         self.n_tiles = 0
-        s = planner._step
+        s = spec.step
         self.s = s
-        n_yaw = planner._n_yaw
+        n_yaw = spec.n_yaw
         self.n_cls = n_yaw // 6
         self.symmetric = bool(goal.yaw_free or goal.symmetric)
         self.n_states = self.n_cls if self.symmetric else n_yaw
@@ -64,10 +85,10 @@ class LatticeSearch:
         self.cph, self.sph = cph, sph
         # search box (lattice frame): start and goal region plus the margin
         xmin, xmax, ymin, ymax = terrain.bounds
-        inr = planner._prm.foot_radius * math.cos(math.pi / 6.0) * (1 - 1e-9)
+        inr = spec.prm.foot_radius * math.cos(math.pi / 6.0) * (1 - 1e-9)
         self.inset = (xmin + inr, xmax - inr, ymin + inr, ymax - inr)
         gx0, gx1, gy0, gy1 = goal.bbox()
-        m = planner._margin
+        m = spec.margin
         gxs = np.array([gx0, gx1, gx0, gx1, xmin + inr, xmax - inr, xmin + inr, xmax - inr])
         gys = np.array([gy0, gy0, gy1, gy1, ymin + inr, ymin + inr, ymax - inr, ymax - inr])
         gu = cph * (gxs - start.x) + sph * (gys - start.y)
@@ -106,7 +127,7 @@ class LatticeSearch:
         self.goal_xy = bytearray(goal_xy.astype(np.uint8).tobytes())
         self.empty_goal = not goal_xy.any() or not any(self.goal_yaw)
         # primitives: translations (a, b) and rotations
-        moves = list(KING) + (list(KNIGHT) if planner._directions == 16 else [])
+        moves = list(KING) + (list(KNIGHT) if spec.directions == 16 else [])
         self.moves = moves
         self.n_trans = len(moves)
         self.n_prim = self.n_trans + 2
@@ -119,9 +140,9 @@ class LatticeSearch:
             groups.setdefault(a * a + b * b, []).append(k)
         self.groups = sorted(groups.items())
         # nominal foot offsets per yaw class
-        ang0 = np.arctan2(planner._hex0[:, 1], planner._hex0[:, 0])
+        ang0 = np.arctan2(spec.hex0[:, 1], spec.hex0[:, 0])
         self.ang = start.yaw + np.arange(self.n_cls)[:, None] * self.dth + ang0[None, :]  # (cls, 6)
-        self.delta = planner.sample_spacing(terrain)
+        self.delta = spec.delta
         self.best: tuple[float, float, int] | None = None
         self.parent: dict[int, int] = {}
         self.turn: dict[int, int] = {}
@@ -130,7 +151,7 @@ class LatticeSearch:
     def _tile(self, ti: int, tj: int, kc: int) -> list[list[float]]:
         """Costs of the primitives out of the states of one tile at yaw class ``kc``."""
         t0 = time.perf_counter()
-        prm = self.p._prm
+        prm = self.spec.prm
         i_lo, i_hi = ti * TILE, min(self.ni, (ti + 1) * TILE)
         j_lo, j_hi = tj * TILE, min(self.nj, (tj + 1) * TILE)
         ii = np.arange(i_lo, i_hi)
