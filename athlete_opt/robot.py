@@ -336,9 +336,15 @@ class AthleteModel:
         """Whole-robot centre of mass ``(3,)`` [m], world frame."""
         return pin.centerOfMass(self.model, self.data, self._check_q(q)).copy()
 
-    def _com_trusted(self, q: np.ndarray) -> np.ndarray:
-        """:meth:`com` of a configuration built inside the library (finite, ``(nq,)`` floats)."""
+    def com_unchecked(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`com` without the input check, for a configuration built inside the library.
+
+        ``q`` must be a finite ``(nq,)`` float array (as :class:`~athlete_opt.stance.Stance`
+        builds them); anything else is undefined behaviour of Pinocchio.
+        """
         return pin.centerOfMass(self.model, self.data, q).copy()
+
+    _com_trusted = com_unchecked  # the earlier private name
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalized gravity ``g(q)`` ``(nv,)`` [N, N m]: what holds ``q`` without contacts."""
@@ -516,6 +522,17 @@ class AthleteModel:
         within = np.all((q_out >= lo - 1e-9) & (q_out <= hi + 1e-9), axis=1)
         ok = (miss <= 0.0) & within
         return q_out, miss, ok
+
+    def leg_ik_try(
+        self, leg: int, chassis_pose: pin.SE3 | Pose2, target: np.ndarray
+    ) -> tuple[np.ndarray, float, bool]:
+        """Closed-form IK of leg ``leg`` (an index 0-5) for one foot target, without raising.
+
+        The scalar path of :meth:`leg_ik_batch` (wheel upright, radial rolling direction):
+        ``(q (6,) [rad], miss [m], ok)`` with ``ok`` False when the target is out of reach or
+        past a joint limit (then :meth:`leg_ik` raises :class:`Unreachable` with the reason).
+        """
+        return self._ik_one(leg, chassis_pose, target, None, None)
 
     def _ik_one(
         self,

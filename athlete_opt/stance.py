@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
@@ -18,10 +18,64 @@ import pinocchio as pin
 from athlete_opt.errors import InvalidInput
 from athlete_opt.geometry import Pose2, se3_from_pose2, yaw_of
 
-if TYPE_CHECKING:
-    from athlete_opt.robot import AthleteModel
+__all__ = ["Stance", "StanceKinematics"]
 
-__all__ = ["Stance"]
+
+@runtime_checkable
+class StanceKinematics(Protocol):
+    """What a :class:`Stance` needs of its robot (:class:`athlete_opt.robot.AthleteModel`).
+
+    A stance is the robot model's value type: the model builds stances
+    (``AthleteModel.nominal_stance``, ``stance_from_q``) and a stance recomputes its joint
+    angles and centre of mass through these methods, so this module names the interface
+    instead of importing the model (imports run one way: robot -> stance).
+    """
+
+    model: pin.Model
+
+    def leg_index(self, leg: int | str) -> int:
+        """Index 0-5 of a leg given as ``3`` or ``"leg3"``."""
+        ...
+
+    def q_indices(self, leg: int | str) -> np.ndarray:
+        """Indices in ``q`` of the leg's six joints."""
+        ...
+
+    def wheel_q_index(self, leg: int | str) -> int:
+        """Index in ``q`` of the leg's wheel joint."""
+        ...
+
+    def leg_ik(
+        self,
+        leg: int | str,
+        chassis_pose: pin.SE3 | Pose2,
+        foot_target: np.ndarray,
+        normal: np.ndarray | None = None,
+        heading: float | None = None,
+    ) -> np.ndarray:
+        """Joint angles ``(6,)`` [rad] putting the foot at ``foot_target`` (or Unreachable)."""
+        ...
+
+    def leg_ik_try(
+        self, leg: int, chassis_pose: pin.SE3 | Pose2, target: np.ndarray
+    ) -> tuple[np.ndarray, float, bool]:
+        """``(q, miss, ok)`` of the same IK without raising."""
+        ...
+
+    def configuration(
+        self, chassis: pin.SE3, leg_q: np.ndarray, wheels: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Full configuration ``(nq,)`` from the chassis placement and ``(6, 6)`` leg angles."""
+        ...
+
+    def com(self, q: np.ndarray) -> np.ndarray:
+        """Whole-robot centre of mass ``(3,)`` [m], world frame."""
+        ...
+
+    def com_unchecked(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`com` without the input check (a configuration the library built)."""
+        ...
+
 
 _UP = np.array([0.0, 0.0, 1.0])
 
@@ -57,7 +111,7 @@ class Stance:
     q: np.ndarray
     com: np.ndarray
     normals: np.ndarray
-    robot: AthleteModel = field(repr=False)
+    robot: StanceKinematics = field(repr=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.chassis, pin.SE3):
@@ -112,7 +166,7 @@ class Stance:
     @classmethod
     def from_feet(
         cls,
-        robot: AthleteModel,
+        robot: StanceKinematics,
         chassis: pin.SE3,
         feet: np.ndarray,
         contacts: Sequence[bool] | None = None,
@@ -189,11 +243,11 @@ class Stance:
             if not (math.isfinite(nn) and nn > 1e-9):
                 raise InvalidInput(f"normal must be a finite non-zero (3,) vector, got {normal!r}")
         # the closed-form IK of this leg only (leg_ik's scalar path; leg_ik again for its error)
-        leg_q, _miss, ok = robot._ik_one(i, self.chassis, p, None, None)
+        leg_q, _miss, ok = robot.leg_ik_try(i, self.chassis, p)
         if not ok:
             leg_q = robot.leg_ik(i, self.chassis, p)  # raises Unreachable with its message
         q = self.q.copy()
-        q[robot._leg_q[i]] = leg_q
+        q[robot.q_indices(i)] = leg_q
         feet = self.feet.copy()
         feet[i] = p
         c = self.contacts.copy()
@@ -202,7 +256,7 @@ class Stance:
         n = self.normals.copy()
         if normal is not None:
             n[i] = v / nn
-        return Stance._derived(self, feet, c, q, robot._com_trusted(q), n)
+        return Stance._derived(self, feet, c, q, robot.com_unchecked(q), n)
 
     def lifted(self, leg: int, height: float = 0.3) -> Stance:
         """``leg`` lifted straight up by ``height`` [m] (finite, >= 0) and out of contact.
@@ -254,7 +308,7 @@ class Stance:
             self.feet.copy(),
             self.contacts.copy(),
             q,
-            self.robot._com_trusted(q),
+            self.robot.com_unchecked(q),
             self.normals.copy(),
             chassis=chassis,
         )

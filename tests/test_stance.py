@@ -147,3 +147,23 @@ def test_edits_keep_the_stance_read_only_and_consistent(robot, nominal):
     moved = nominal.shifted(np.array([0.2, -0.1, 0.05]))
     assert np.allclose(robot.foot_positions(moved.q), nominal.feet, atol=1e-9)
     assert np.allclose(moved.chassis.translation, nominal.chassis.translation + [0.2, -0.1, 0.05])
+
+
+def test_robot_model_satisfies_the_stance_interface(robot, nominal):
+    """The robot model is a ``StanceKinematics`` (stance.py names the interface, not the model)."""
+    from athlete_opt.stance import StanceKinematics
+
+    assert isinstance(robot, StanceKinematics)
+    st = nominal
+    target = st.feet[2] + np.array([0.05, -0.03, 0.04])
+    q, miss, ok = robot.leg_ik_try(2, st.chassis, target)
+    assert ok and miss == 0.0
+    moved = robot.configuration(st.chassis, np.array([st.leg_q(i) for i in range(6)]))
+    moved[robot.q_indices(2)] = q
+    # forward kinematics of the returned angles puts foot 2 on the target
+    np.testing.assert_allclose(robot.foot_positions(moved)[2], target, atol=1e-6)
+    q_far, miss_far, ok_far = robot.leg_ik_try(2, st.chassis, st.feet[2] + np.array([5.0, 0, 0]))
+    assert not ok_far and miss_far > 1.0
+    with pytest.raises(Unreachable):
+        robot.leg_ik(2, st.chassis, st.feet[2] + np.array([5.0, 0, 0]))
+    np.testing.assert_allclose(robot.com_unchecked(st.q), robot.com(st.q), atol=0)
