@@ -127,12 +127,17 @@ class Stance:
         """
         feet = np.asarray(feet, dtype=float)
         nrm = np.tile(_UP, (6, 1)) if normals is None else np.asarray(normals, dtype=float)
-        leg_q = np.array(
-            [
-                robot.leg_ik(i, chassis, feet[i], normal=nrm[i] if flat_feet else None)
-                for i in range(6)
-            ]
-        )
+        leg_q = np.empty((6, 6))
+        fast = feet.shape == (6, 3) and bool(np.isfinite(feet).all()) and not flat_feet
+        for i in range(6):
+            # the closed-form IK's scalar path (what leg_ik runs); leg_ik itself for a foot it
+            # refuses (its message), for flat feet (its normal check) or unchecked input
+            if fast:
+                q_i, _miss, ok = robot._ik_one(i, chassis, feet[i], None, None)
+                if ok:
+                    leg_q[i] = q_i
+                    continue
+            leg_q[i] = robot.leg_ik(i, chassis, feet[i], normal=nrm[i] if flat_feet else None)
         q = robot.configuration(chassis, leg_q, wheels)
         c = np.ones(6, bool) if contacts is None else np.asarray(contacts, bool)
         return cls(chassis, feet, c, q, robot.com(q), nrm, robot)

@@ -340,14 +340,14 @@ class Terrain:
                 f"xy must have shape (n, 2) or (2,) [m], got {np.shape(xy)}"
                 " (pass horizontal positions only, without z)"
             )
-        if not np.all(np.isfinite(pts)):
+        if not np.isfinite(pts).all():
             bad = int(np.flatnonzero(~np.all(np.isfinite(pts), axis=1))[0])
             raise InvalidInput(f"xy must be finite; point {bad} is {tuple(pts[bad].tolist())}")
         return pts, scalar
 
     def _fractional(self, pts: FloatArray) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
         """Fractional (col, row) indices of points and whether they are on the map."""
-        rows, cols = self.shape
+        rows, cols = self._z.shape
         fc = (pts[:, 0] - self._origin[0]) / self._res
         fr = (pts[:, 1] - self._origin[1]) / self._res
         inside = (
@@ -356,7 +356,13 @@ class Terrain:
             & (fr >= -_EDGE_TOL)
             & (fr <= rows - 1 + _EDGE_TOL)
         )
-        return np.clip(fc, 0.0, cols - 1), np.clip(fr, 0.0, rows - 1), inside
+        # np.minimum / np.maximum: what np.clip computes, without its Python-level overhead
+        # (the move planner's roll makes thousands of these small queries)
+        return (
+            np.minimum(np.maximum(fc, 0.0), cols - 1),
+            np.minimum(np.maximum(fr, 0.0), rows - 1),
+            inside,
+        )
 
     def _raise_off_map(self, pts: FloatArray, inside: NDArray[np.bool_]) -> None:
         k = int(np.flatnonzero(~inside)[0])
@@ -438,9 +444,9 @@ class Terrain:
         fc, fr, inside = self._fractional(pts)
         if outside == "raise" and not inside.all():
             self._raise_off_map(pts, inside)
-        rows, cols = self.shape
-        c0 = np.clip(np.floor(fc).astype(np.intp), 0, cols - 2)
-        r0 = np.clip(np.floor(fr).astype(np.intp), 0, rows - 2)
+        rows, cols = self._z.shape
+        c0 = np.minimum(np.maximum(np.floor(fc).astype(np.intp), 0), cols - 2)
+        r0 = np.minimum(np.maximum(np.floor(fr).astype(np.intp), 0), rows - 2)
         tx = fc - c0
         ty = fr - r0
         z = self._z
@@ -457,15 +463,20 @@ class Terrain:
             self._raise_off_map(pts, inside)
         xmin, xmax, ymin, ymax = self.bounds
         half = 0.5 * self._res
-        x0 = np.clip(pts[:, 0] - half, xmin, xmax)
-        x1 = np.clip(pts[:, 0] + half, xmin, xmax)
-        y0 = np.clip(pts[:, 1] - half, ymin, ymax)
-        y1 = np.clip(pts[:, 1] + half, ymin, ymax)
-        y = pts[:, 1].clip(ymin, ymax)
-        x = pts[:, 0].clip(xmin, xmax)
-        hx = self._interp(np.concatenate([np.stack([x0, y], 1), np.stack([x1, y], 1)]), "nan")
-        hy = self._interp(np.concatenate([np.stack([x, y0], 1), np.stack([x, y1], 1)]), "nan")
+        px, py = pts[:, 0], pts[:, 1]
+        x0 = np.minimum(np.maximum(px - half, xmin), xmax)
+        x1 = np.minimum(np.maximum(px + half, xmin), xmax)
+        y0 = np.minimum(np.maximum(py - half, ymin), ymax)
+        y1 = np.minimum(np.maximum(py + half, ymin), ymax)
+        y = np.minimum(np.maximum(py, ymin), ymax)
+        x = np.minimum(np.maximum(px, xmin), xmax)
+        # the four stencils in one interpolation (each point's value as two separate calls)
         n = len(pts)
+        probe = np.empty((4 * n, 2))
+        probe[:n, 0], probe[n : 2 * n, 0], probe[: 2 * n, 1] = x0, x1, np.tile(y, 2)
+        probe[2 * n :, 0], probe[2 * n : 3 * n, 1], probe[3 * n :, 1] = np.tile(x, 2), y0, y1
+        h4 = self._interp(probe, "nan")
+        hx, hy = h4[: 2 * n], h4[2 * n :]
         with np.errstate(divide="ignore", invalid="ignore"):  # off-map points: 0 / 0
             gx = (hx[n:] - hx[:n]) / (x1 - x0)
             gy = (hy[n:] - hy[:n]) / (y1 - y0)

@@ -321,7 +321,13 @@ class RegionMap:
         res = t.resolution
         if rr.size < 4:
             return None
-        hull = convex_hull(np.column_stack([t.x[cc], t.y[rr]]))
+        # the hull of grid cells is that of each row's two end cells (the same vertices from
+        # far fewer points: the monotone chain is the cost of a block's decomposition)
+        order = np.lexsort((cc, rr))
+        r_s, c_s = rr[order], cc[order]
+        new_row = r_s[1:] != r_s[:-1]
+        ends = np.concatenate(([True], new_row)) | np.concatenate((new_row, [True]))
+        hull = convex_hull(np.column_stack([t.x[c_s[ends]], t.y[r_s[ends]]]))
         if hull.shape[0] < 3 or polygon_area(hull) < 1e-12:
             return None
         poly = hull

@@ -70,11 +70,9 @@ class GroundModel:
     def heights(self, xy: np.ndarray) -> np.ndarray:
         """Terrain height [m] at ``(n, 2)`` points, NaN off the map or unknown."""
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        z = np.full(xy.shape[0], np.nan)
-        on = np.asarray(self.terrain.contains(xy), dtype=bool)
-        if on.any():
-            z[on] = self.terrain.height_at(xy[on], outside="nan")
-        return z
+        # one query: height_at is NaN off the map (the same values as querying the points on
+        # it); the roll makes several of these a roll increment
+        return np.asarray(self.terrain.height_at(xy, outside="nan"), dtype=float)
 
     def acceptable(self, xy: np.ndarray, steep_ok: bool = False) -> np.ndarray:
         """Per point ``(n, 2)``: known, on the map, not slippery, not steeper than max_slope.
