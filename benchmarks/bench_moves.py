@@ -268,6 +268,9 @@ def main(argv: list[str] | None = None) -> dict:
         summ["median_plan_cpu_ratio_to_reference"] = round(
             summ["median_plan_cpu_s"] / max(ref["move_plan_cpu_s"], 1e-9), 3
         )
+        summ["p95_plan_cpu_ratio_to_reference"] = round(
+            summ["p95_plan_cpu_s"] / max(ref["move_plan_cpu_s"], 1e-9), 3
+        )
         if executed:
             summ["executed"] = len(executed)
             summ["execution_success_rate"] = round(

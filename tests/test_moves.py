@@ -208,3 +208,87 @@ def test_boulder_field_mostly_rolled(robot, density):
     verify_plan(robot, t, plan, mp.margin)
     assert plan.rolled_distance >= 0.8 * plan.goal_progress
     assert plan.final_stance.contacts.all()
+
+
+# ---------------------------------------------------------------- the search's shortcuts
+def test_skipped_smallest_shifts_would_have_failed(robot, monkeypatch):
+    # The generator skips the smallest-shift QP of a leg when the forward shift's solve
+    # already backed off to that shift and found it failing the torque check. Solving each
+    # skipped QP here (independently of the planner) must give no usable shift.
+    from athlete_opt import footholds
+    from athlete_opt.moves import feasibility, generate
+
+    seen = []
+    real = feasibility.Feasibility.shift
+
+    def spy(self, stance, leg, **kw):
+        out = real(self, stance, leg, **kw)
+        if kw.get("direction") is not None and generate._smallest_failed(out):
+            seen.append((stance, leg, kw["max_torque"]))
+        return out
+
+    monkeypatch.setattr(feasibility.Feasibility, "shift", spy)
+    t = ao.Terrain.ledge(height=0.3, distance=4.1, size=(30, 24), center=(6, 0))
+    st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), t)
+    mp = MovePlanner(robot, t)
+    plan = mp.plan(st, straight(0.0, 7.6), max_moves=40, max_nodes=150)
+    assert plan.status is ao.Status.OK, plan.failed_goal
+    assert seen  # the shortcut was taken on this ledge
+    for stance, leg, max_torque in seen[:8]:
+        sh = footholds.solve_shift(
+            robot, stance, lift_leg=leg, terrain=t, direction=None, margin=mp.margin,
+            solver=mp.solver, mu=mp.mu, max_shift=mp.max_shift, max_torque=max_torque,
+        )  # fmt: skip
+        assert sh.status is not ao.Status.OK, (leg, sh.shift)
+
+
+def test_roll_signature_names_rolls_only(robot, ledge):
+    from athlete_opt.moves.search import ROLL_BIN, roll_signature
+
+    st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), ledge)
+    mp = MovePlanner(robot, ledge)
+    path = ChassisPath(straight(0.0, 6.0))
+    moves = mp.select_good_moves(st, path)
+    rolls = [m for m in moves if isinstance(m.commands[0], cmd.Roll)]
+    assert rolls and roll_signature(st, rolls[0]) is not None
+    sig = roll_signature(st, rolls[0])
+    assert sig[3] == round(rolls[0].s_after / ROLL_BIN)  # where it ends
+    assert sig[-1] == rolls[0].stances[-1].contacts.tobytes()  # the feet it ends lifted
+    assert all(roll_signature(st, m) is None for m in moves if m not in rolls)
+
+
+def test_terrain_slopes_are_central_differences_of_heights():
+    # the terrain's slope / normal queries (rewritten for speed) against their definition:
+    # central differences of height_at at +-resolution/2, computed here point by point
+    t = ao.Terrain.ledge(height=0.4, distance=2.0, angle=0.5, size=(8, 6), center=(2, 0))
+    rng = np.random.default_rng(3)
+    xmin, xmax, ymin, ymax = t.bounds
+    pts = np.column_stack([rng.uniform(xmin + 0.1, xmax - 0.1, 200), rng.uniform(-2, 2, 200)])
+    h = 0.5 * t.resolution
+    gx = np.array([(t.height_at((x + h, y)) - t.height_at((x - h, y))) / (2 * h) for x, y in pts])
+    gy = np.array([(t.height_at((x, y + h)) - t.height_at((x, y - h))) / (2 * h) for x, y in pts])
+    np.testing.assert_allclose(t.slope_at(pts), np.arctan(np.hypot(gx, gy)), atol=1e-12)
+    n = np.column_stack([-gx, -gy, np.ones_like(gx)])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    np.testing.assert_allclose(t.normal_at(pts), n, atol=1e-12)
+    off = np.array([[xmax + 1.0, 0.0], [0.0, ymin - 1.0]])
+    assert np.isnan(t.height_at(off, outside="nan")).all()
+    assert np.isnan(t.slope_at(off, outside="nan")).all()
+
+
+def test_hull_of_grid_cells_is_the_hull_of_each_rows_ends():
+    # the region decomposition hulls each row's two end cells only: the same polygon
+    from athlete_opt.geometry import convex_hull
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        rr, cc = np.nonzero(rng.random((12, 15)) < rng.uniform(0.2, 0.9))
+        if rr.size < 3:
+            continue
+        x, y = 0.05 * cc - 1.3, 0.05 * rr + 0.7
+        ends = np.zeros(rr.size, bool)
+        for r in np.unique(rr):
+            k = np.flatnonzero(rr == r)
+            ends[k[np.argmin(cc[k])]] = ends[k[np.argmax(cc[k])]] = True
+        full = convex_hull(np.column_stack([x, y]))
+        assert np.array_equal(full, convex_hull(np.column_stack([x[ends], y[ends]])))

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -30,6 +31,7 @@ from athlete_opt.status import Status
 
 __all__ = [
     "ENABLE_BONUS",
+    "MIN_SHIFT_GAIN",
     "MIN_STEP_GAIN",
     "RECENTRE_BONUS",
     "Move",
@@ -53,6 +55,10 @@ MIN_STEP_GAIN = 0.1
 RECENTRE_BONUS = 5.0
 #: Least distance [m] a recentring step must bring a foot nearer its hexagon place.
 MIN_RECENTRE_GAIN = 0.05
+#: Least progress [m] a shift made for a leg's step must make on its own when no step of that
+#: leg passes its checks after it (a shift of a few centimetres that frees no step leads to
+#: the node's own stance again: backtracking then searched the same subtree twice).
+MIN_SHIFT_GAIN = 0.1
 
 
 @dataclass
@@ -126,6 +132,23 @@ def roll_stuck_legs(
             if not ok[0]:
                 out.add(int(leg))
     return frozenset(out)
+
+
+def _smallest_failed(forward: Any) -> bool:
+    """The forward shift's solve already showed that the smallest shift fails its checks.
+
+    :func:`~athlete_opt.footholds.solve_shift` backs off from a most-progress shift that
+    fails the torque check to the smallest shift of the same (first) linearization: the very
+    QP the smallest-shift solve (``direction=None``) starts from. When that shift failed the
+    torque check too, the smallest-shift solve would verify the same shift, fail the same
+    way and stop (a torque failure does not re-linearize): its QP need not be solved again.
+    """
+    return (
+        forward is not None
+        and forward.status is Status.TORQUE_LIMIT
+        and forward.iterations == 1
+        and forward.message.startswith("even the smallest shift fails")
+    )
 
 
 def excluded(c: Command, exclude: tuple[Command, ...]) -> bool:
@@ -330,8 +353,10 @@ class MoveGenerator:
             if ready and -ready[0][0][0] > bound:
                 _, m = ready.pop(0)
                 if self._verify(st, m):
-                    yielded += 1
-                    yield self._follow_up(ctx, m, budget)
+                    mv = self._follow_up(ctx, m, budget)
+                    if mv is not None:
+                        yielded += 1
+                        yield mv
                 elif m.target is not None and not any(
                     k[1].leg == m.leg and k[1].target is not None for k in ready
                 ):
@@ -362,8 +387,10 @@ class MoveGenerator:
             elif ready:
                 _, m = ready.pop(0)
                 if self._verify(st, m):
-                    yielded += 1
-                    yield self._follow_up(ctx, m, budget)
+                    mv = self._follow_up(ctx, m, budget)
+                    if mv is not None:
+                        yielded += 1
+                        yield mv
                 elif m.target is not None and not any(
                     k[1].leg == m.leg and k[1].target is not None for k in ready
                 ):
@@ -401,12 +428,14 @@ class MoveGenerator:
         m.verified = True
         return True
 
-    def _follow_up(self, ctx: _StepContext, m: Move, budget: MoveBudget) -> Move:
+    def _follow_up(self, ctx: _StepContext, m: Move, budget: MoveBudget) -> Move | None:
         """A shift made for a leg, with that leg's best verified step appended (if any).
 
         The step is ranked from the shifted stance as any step would be; the move's progress
         is the shift's plus the step's. Without a step that passes its checks the shift is
-        returned alone.
+        returned alone if it makes at least ``MIN_SHIFT_GAIN`` of progress, else None: the
+        leg it was made for still cannot step, and the stance it leads to is the node's own
+        but for a few centimetres of chassis (its subtree would search the node's again).
         """
         if not m.follow or m.leg < 0:
             return m
@@ -438,7 +467,7 @@ class MoveGenerator:
                 verified=True,
                 target=None,
             )
-        return m
+        return m if m.delta >= MIN_SHIFT_GAIN else None
 
     def _roll_rationale(self, roll: RollOutcome) -> list[str]:
         out = []
@@ -610,7 +639,10 @@ class MoveGenerator:
             if leg in tried or not st.contacts[leg]:
                 continue
             tried.add(leg)
+            sh = None
             for want in (tuple(float(v) for v in direction), None):
+                if want is None and _smallest_failed(sh):
+                    continue  # the forward solve found the smallest shift failing already
                 sh = self.feas.shift(st, leg, direction=want, max_torque=cfg.max_torque_ratio)
                 if sh is None or sh.status is not Status.OK:
                     continue

@@ -7,7 +7,11 @@ wall-clock ``timeout`` applies only when the caller sets one. Stances already re
 3 cm / 0.02 rad) are not expanded twice, and once a branch's subtree has failed its near twins
 among the siblings (a step of the same leg within 0.3 m, a shift within 0.1 m: the foothold
 QP's candidates are often a few centimetres apart) are not tried: they would repeat the same
-search.
+search. Likewise a roll whose subtree failed is not tried again from a stance with the same
+chassis pose (to ``ROLL_BIN``) that it would end at the same progress with the same feet
+lifted (:func:`roll_signature`): after a sibling step of one foot the same roll runs into the same
+dead end, and trying it after every permutation of the steps around it was most of the
+expansions of the atlas' deepest searches.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from athlete_opt.commands import Command, Roll, ShiftChassis, Step
+from athlete_opt.commands import Command, Roll, Rotate, ShiftChassis, Step
 from athlete_opt.errors import SolveError
 from athlete_opt.moves.generate import Move, MoveGenerator, end_lag
 from athlete_opt.moves.path import ChassisPath
@@ -28,7 +32,7 @@ from athlete_opt.robot import AthleteModel
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 
-__all__ = ["SearchOutcome", "depth_first", "settled", "similar", "visit_key"]
+__all__ = ["SearchOutcome", "depth_first", "roll_signature", "settled", "similar", "visit_key"]
 
 #: Sibling steps of one leg whose targets are this close [m] (horizontally, and within
 #: ``_TWIN_DZ`` in height) count as the same branch once the first one's subtree failed.
@@ -36,6 +40,10 @@ TWIN_STEP = 0.3
 _TWIN_DZ = 0.05
 #: The same for sibling chassis shifts [m].
 TWIN_SHIFT = 0.1
+#: Progress bin [m] of :func:`roll_signature` (the roll increment of the default settings).
+ROLL_BIN = 0.05
+#: Failed subtrees after which a roll of the same :func:`roll_signature` is not tried again.
+DEAD_ROLL_TRIES = 1
 
 
 @dataclass
@@ -52,6 +60,7 @@ class Node:
     margins: list = field(default_factory=list)
     free_leg: int = -1
     step_leg: int = -1
+    roll_sig: tuple | None = None
 
     def redundant(self, mv: Move) -> bool:
         """``mv`` adds nothing a sibling branch does not try already.
@@ -80,6 +89,7 @@ class Node:
             margins=self.margins + mv.margins,
             free_leg=mv.leg if mv.free and same else -1,
             step_leg=mv.leg if mv.target is not None and same else -1,
+            roll_sig=roll_signature(self.stance, mv),
         )
 
 
@@ -123,6 +133,25 @@ def similar(a: Move, b: Move) -> bool:
     if len(a.commands) != len(b.commands):
         return False
     return all(_twin(x, y) for x, y in zip(a.commands, b.commands, strict=True))
+
+
+def roll_signature(start: Stance, mv: Move) -> tuple | None:
+    """What identifies a roll from ``start`` for the dead-roll memo (None: not a roll).
+
+    The start chassis pose (x, y to ``ROLL_BIN`` [m], yaw to 0.02 rad), the end progress to
+    ``ROLL_BIN``, the number of commands (plan segments) and the contact flags at its end.
+    """
+    if not mv.commands or not all(isinstance(c, (Roll, Rotate)) for c in mv.commands):
+        return None
+    p = start.pose2
+    return (
+        round(p.x / ROLL_BIN),
+        round(p.y / ROLL_BIN),
+        round(p.yaw / 0.02),
+        round(mv.s_after / ROLL_BIN),
+        len(mv.commands),
+        mv.stances[-1].contacts.tobytes(),
+    )
 
 
 def visit_key(stance: Stance) -> bytes:
@@ -171,6 +200,7 @@ def depth_first(
     best, blocked, nodes = root, "", 0
     status = Status.NO_PATH
     visited = {visit_key(root.stance)}
+    dead_rolls: dict[tuple, int] = {}  # roll signature: how many of its subtrees failed
 
     def expand(n: Node) -> Iterator[Move]:
         return generator.select_good_moves(n.stance, n.s, path, budget)
@@ -188,12 +218,17 @@ def depth_first(
             stack.pop()
             if not budget.backtrack:
                 break
+            if node.roll_sig is not None:
+                dead_rolls[node.roll_sig] = dead_rolls.get(node.roll_sig, 0) + 1
             continue
         except SolveError as exc:  # a QP or IK failed in a way the checks did not catch
             blocked = blocked or f"move generation failed: {exc}"
             stack.pop()
             continue
         if node.redundant(mv) or any(similar(mv, t) for t in tried):
+            continue
+        sig = roll_signature(node.stance, mv)
+        if sig is not None and dead_rolls.get(sig, 0) >= DEAD_ROLL_TRIES:
             continue
         tried.append(mv)
         child = node.child(mv)
