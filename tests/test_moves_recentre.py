@@ -10,8 +10,10 @@ the URDF file itself (ElementTree) and plane geometry, not through the robot mod
 
 from __future__ import annotations
 
+import json
 import math
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -21,6 +23,7 @@ from scipy.spatial import ConvexHull
 import athlete_opt as ao
 from athlete_opt import commands as cmd
 from athlete_opt.moves import MovePlanner
+from athlete_opt.moves.recentre import FREEING_SHIFT_BOUNDS
 from athlete_opt.robot import _default_urdf
 
 LEG = 5
@@ -131,3 +134,88 @@ def test_a_leg_inside_its_limit_does_not_step_before_the_roll(robot, flat_ground
     assert plan.status is ao.Status.OK, plan.failed_goal
     assert isinstance(plan.commands[0], cmd.Roll)
     assert plan.commands[0].distance > 3.5
+
+
+# --------------------------------------------------------------------------- base camp stuck
+# States captured from base camp closed loops where the move planner was stuck at progress 0
+# on main (tests/data/make_recentre_fixtures.py): the stance, the local terrain (cropped), the
+# chassis path and the commands the executive excluded, replayed as one plan call.
+DATA = Path(__file__).resolve().parent / "data"
+
+
+def stuck_call(robot, seed: int):
+    """(stance, poses, terrain, exclude, margin) of the fixture of base camp ``seed``."""
+    d = json.loads((DATA / f"recentre_seed{seed}.json").read_text())
+    st = ao.Stance(
+        chassis=pin.SE3(np.array(d["chassis"])),
+        feet=np.array(d["feet"]),
+        contacts=np.array(d["contacts"]),
+        q=np.array(d["q"]),
+        com=np.array(d["com"]),
+        normals=np.array(d["normals"]),
+        robot=robot,
+    )
+    poses = [ao.Pose2(*p) for p in d["poses"]]
+    terrain = ao.Terrain.load(DATA / f"recentre_seed{seed}_terrain.npz")
+    return st, poses, terrain, cmd.from_json(json.dumps(d["exclude"])), d["margin"]
+
+
+def highest_ground(terrain, xy: np.ndarray, radius: float) -> float:
+    """Highest terrain [m] whose cell centre is within ``radius`` of ``xy`` (from the grid)."""
+    gx, gy = np.meshgrid(terrain.x, terrain.y)
+    near = np.hypot(gx - xy[0], gy - xy[1]) <= radius
+    return float(np.nanmax(np.where(near, terrain.elevation, -np.inf)))
+
+
+def check_plan(robot, urdf_joints, terrain, plan, margin: float) -> None:
+    """Every planned stance within the URDF limits, its CoM ``margin`` inside the support
+    polygon, its feet in contact on the terrain."""
+    for k, s in enumerate(plan.stances):
+        assert within_urdf_limits(robot, urdf_joints, s.q) == [], k
+        assert hull_margin(s) >= margin - 1e-6, k
+        on = s.contacts
+        z = terrain.height_at(s.feet[on, :2])
+        assert np.all(np.abs(s.feet[on, 2] - z) < 0.05), (k, s.feet[on, 2] - z)
+
+
+def test_seed5_a_leg_at_its_hip_yaw_limit_is_freed_by_a_smaller_shift(robot, urdf_joints):
+    st, poses, terrain, exclude, margin = stuck_call(robot, 5)
+    leg = 4
+    lo = urdf_joints[f"leg{leg}_hip_yaw"]["lower"]
+    # the situation: leg 4's hip yaw at its lower limit, its foot 1.18 m from its place
+    yaw = float(st.q[robot.model.joints[robot.model.getJointId(f"leg{leg}_hip_yaw")].idx_q])
+    assert yaw == pytest.approx(lo, abs=2e-3)
+    mp = MovePlanner(robot, terrain, margin=margin)
+    # the planner's full-size shift (|dx|, |dy| <= 1 m) keeps the chassis clear of the highest
+    # terrain within 1 m of its footprint: a rock there makes it infeasible
+    full = mp.feasibility.shift(st, leg, direction=None, max_torque=mp.max_torque_ratio)
+    assert full.status is not ao.Status.OK
+    sh = mp.generator.recentring.shift(st, leg, direction=None)
+    assert sh is not None and sh.status is ao.Status.OK
+    d = np.asarray(sh.shift)
+    # (the smallest bound the shift lies within: its clearance disk is inside any larger one)
+    bound = min(b for b in FREEING_SHIFT_BOUNDS if np.all(np.abs(d[:2]) <= b + 1e-9))
+    # independently: the shifted chassis clears the highest ground within the bound of its
+    # footprint by the QP's 0.3 m, the stance with leg 4 lifted keeps the margin, and every
+    # joint of the shifted stance is within its URDF limit
+    radius, half = robot.leg.hip_radius, 0.175
+    for g in robot.collision_model.geometryObjects:
+        if g.name.startswith("chassis") and hasattr(g.geometry, "halfLength"):
+            radius, half = float(g.geometry.radius), float(g.geometry.halfLength)
+    ground = highest_ground(terrain, st.chassis.translation[:2], radius + bound)
+    assert sh.stance.height - half - ground >= 0.3 - 1e-6
+    assert within_urdf_limits(robot, urdf_joints, sh.stance.q) == []
+    swing = sh.stance.with_contacts([i != leg for i in range(6)])
+    assert hull_margin(swing) >= margin - 1e-6
+
+
+def test_seed5_the_stuck_plan_rolls_on(robot, urdf_joints):
+    st, poses, terrain, exclude, margin = stuck_call(robot, 5)
+    mp = MovePlanner(robot, terrain, margin=margin)
+    plan = mp.plan(st, poses, max_moves=10, max_nodes=150, exclude=exclude)
+    assert plan.commands, plan.failed_goal
+    assert plan.progress[-1] > 2.0, plan.rationale
+    assert isinstance(plan.commands[0], cmd.ShiftChassis), plan.rationale
+    rolled = sum(c.distance for c in plan.commands if isinstance(c, cmd.Roll))
+    assert rolled > 2.0
+    check_plan(robot, urdf_joints, terrain, plan, margin)

@@ -11,17 +11,23 @@ World frame: x forward, y left, z up [m].
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from athlete_opt.commands import Command, Roll, ShiftChassis, Step
 from athlete_opt.errors import SolveError
-from athlete_opt.geometry import Pose2, se3_from_pose2, wrap_angle
 from athlete_opt.moves.feasibility import Feasibility, margin_of, step_lift_height
 from athlete_opt.moves.path import ChassisPath
 from athlete_opt.moves.plan import RollOutcome
+from athlete_opt.moves.recentre import (  # the recentring moves (issue 17b), re-exported
+    MIN_RECENTRE_GAIN,
+    RECENTRE_BONUS,
+    Recentring,
+    roll_stuck_legs,
+)
 from athlete_opt.moves.roll import RollModel
 from athlete_opt.moves.settings import MoveBudget, MoveSettings
 from athlete_opt.robot import AthleteModel
@@ -47,12 +53,6 @@ ENABLE_BONUS = 0.0
 #: Least progress [m] a step of a foot in contact must be worth: shorter steps (a few
 #: centimetres of "catching up") only multiply the branches of a search that is stuck.
 MIN_STEP_GAIN = 0.1
-#: Rank bonus [m] of a recentring step of a leg whose joints stop the roll (a joint past its
-#: URDF limit, or the foot out of reach, from the chassis one roll increment on), and of the
-#: shift that lets it be lifted: no other move lets the robot roll on until that leg has moved.
-RECENTRE_BONUS = 5.0
-#: Least distance [m] a recentring step must bring a foot nearer its hexagon place.
-MIN_RECENTRE_GAIN = 0.05
 
 
 @dataclass
@@ -97,35 +97,6 @@ def end_lag(robot: AthleteModel, stance: Stance, path: ChassisPath) -> np.ndarra
     """
     nominal = robot.nominal_foot_xy(path.poses[-1])
     return (nominal - stance.feet[:, :2]) @ path.direction_at(path.length)
-
-
-def roll_stuck_legs(
-    robot: AthleteModel, stance: Stance, s: float, path: ChassisPath, ds: float
-) -> frozenset[int]:
-    """Legs in contact whose joints stop a roll from ``stance`` (at progress ``s``).
-
-    A roll carries the feet with the chassis and levels it (no roll, no pitch, at the
-    stance's height): a leg whose foot the levelled chassis cannot reach there or one
-    increment ``ds`` [m] on, or reaches only with a joint past its URDF limit, blocks every
-    roll until it is stepped nearer its place (a stance measured on rough ground can stand
-    with its chassis tilted and a hip yaw just inside its limit that the level chassis
-    would push past it).
-    """
-    here, p0, p1 = stance.pose2, path.pose_at(s), path.pose_at(min(s + ds, path.length))
-    d = p1.xy - p0.xy
-    yaw = float(wrap_angle(here.yaw + p1.yaw - p0.yaw))
-    ahead = Pose2(here.x + float(d[0]), here.y + float(d[1]), yaw)
-    rel = here.inverse_transform(stance.feet[:, :2])
-    out = set()
-    for pose in (here, ahead):
-        chassis = se3_from_pose2(pose, stance.height)
-        xy = pose.transform(rel)
-        for leg in np.flatnonzero(stance.contacts):
-            target = np.array([[xy[leg, 0], xy[leg, 1], stance.feet[leg, 2]]])
-            _, _, ok = robot.leg_ik_batch(int(leg), chassis, target)
-            if not ok[0]:
-                out.add(int(leg))
-    return frozenset(out)
 
 
 def excluded(c: Command, exclude: tuple[Command, ...]) -> bool:
@@ -268,6 +239,7 @@ class MoveGenerator:
         self.settings = settings
         self.feas = feasibility
         self.roll = roll
+        self.recentring = Recentring(robot, feasibility.terrain, settings)
 
     def select_good_moves(
         self, stance: Stance, s: float, path: ChassisPath, budget: MoveBudget
@@ -349,7 +321,7 @@ class MoveGenerator:
                     # a leg whose joints stop the roll and that cannot be lifted as it
                     # stands: the shift that lets it be lifted, then its recentring step
                     shifted.add(leg)
-                    add(self._shifts(st, s, path, [leg], RECENTRE_BONUS, follow=True))
+                    add(self._freeing_shifts(st, s, path, leg))
             elif "shifts" in todo:
                 del todo["shifts"]
                 legs = [
@@ -578,6 +550,21 @@ class MoveGenerator:
         )
 
     # ------------------------------------------------------------------ shifts
+    # --- recentring (issue 17b; the moves themselves: athlete_opt/moves/recentre.py) ---
+    def _freeing_shifts(self, st: Stance, s: float, path: ChassisPath, leg: int) -> list[Move]:
+        """The shifts that let ``leg`` (its joints stop the roll) be lifted, then its step.
+
+        The planner's own shift QPs first; when they find none, the same QPs within the
+        smaller bounds of :class:`~athlete_opt.moves.recentre.Recentring`.
+        """
+        moves = self._shifts(st, s, path, [leg], RECENTRE_BONUS, follow=True)
+        if not moves:
+            moves = self._shifts(
+                st, s, path, [leg], RECENTRE_BONUS, follow=True, solve=self.recentring.shift
+            )
+        return moves
+
+    # --- end recentring ---
     def _most_lagging(self, st: Stance, direction: np.ndarray) -> list[int]:
         """The foot in contact furthest behind its hexagon place (relative to the chassis)."""
         lag = (st.feet[:, :2] - st.chassis.translation[:2]) @ direction
@@ -594,15 +581,17 @@ class MoveGenerator:
         bonus: float,
         skip_follow: frozenset[int] = frozenset(),
         follow: bool | None = None,
+        solve: Callable[..., Any] | None = None,
     ) -> list[Move]:
         """Chassis shifts that let each of ``legs`` be lifted, ranked ``bonus`` [m] higher.
 
         Two per leg: the one that makes most progress, and the smallest one (which keeps the
         rear legs from being stretched behind the chassis). ``follow``: the leg's best step
         is appended to the shift (default: when ``bonus`` is 0 and the leg is not in
-        ``skip_follow``).
+        ``skip_follow``). ``solve``: the shift QP (default: the planner's memoised one).
         """
         cfg = self.settings
+        solve = self.feas.shift if solve is None else solve
         direction = path.direction_at(s)
         moves: list[Move] = []
         tried: set[int] = set()
@@ -611,7 +600,7 @@ class MoveGenerator:
                 continue
             tried.add(leg)
             for want in (tuple(float(v) for v in direction), None):
-                sh = self.feas.shift(st, leg, direction=want, max_torque=cfg.max_torque_ratio)
+                sh = solve(st, leg, direction=want, max_torque=cfg.max_torque_ratio)
                 if sh is None or sh.status is not Status.OK:
                     continue
                 d = np.asarray(sh.shift, dtype=float)

@@ -1,0 +1,160 @@
+"""Un-sticking moves: what Algorithm 1 does for a leg whose joints stop every roll.
+
+A stance measured on rough ground can stand with its chassis tilted and a leg at (or just
+inside) a joint limit. A roll levels the chassis and carries the feet with it, so such a leg can
+stop every roll from the first increment on (:func:`roll_stuck_legs`); and lifting the leg a
+roll must lift re-seats the chassis height on the other feet, which can push one of *them*
+past a limit (:func:`lift_stuck_legs`). No roll and no progress-ranked step frees such a leg;
+the paper's answer is to recentre it: step it back towards its place in the nominal hexagon,
+after the chassis shift that lets it be lifted if it cannot be lifted as it stands.
+
+That shift is the chassis-shift QP's (:func:`athlete_opt.footholds.solve_shift`), which keeps
+the chassis clear of the highest terrain within the shift bound of its footprint (wherever a
+shift that large could take it). On rough ground a rock a metre away makes the full-size
+shift infeasible although a few centimetres would free the leg; :class:`Recentring` then asks
+for the same shift within smaller bounds (:data:`FREEING_SHIFT_BOUNDS`): the same QP, the same
+exact checks (reach, clearance of the terrain within the smaller bound, support margin, joint
+torques), over a smaller region. World frame: x forward, y left, z up [m].
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from athlete_opt import footholds
+from athlete_opt.errors import SolveError
+from athlete_opt.geometry import Pose2, se3_from_pose2, wrap_angle
+from athlete_opt.moves.feasibility import stance_key
+from athlete_opt.moves.path import ChassisPath
+from athlete_opt.moves.settings import MoveSettings
+from athlete_opt.robot import AthleteModel
+from athlete_opt.stance import Stance
+from athlete_opt.status import Status
+from athlete_opt.terrain import Terrain
+
+__all__ = [
+    "FREEING_SHIFT_BOUNDS",
+    "MIN_RECENTRE_GAIN",
+    "RECENTRE_BONUS",
+    "Recentring",
+    "roll_stuck_legs",
+]
+
+#: Rank bonus [m] of a recentring step of a leg whose joints stop the roll (a joint past its
+#: URDF limit, or the foot out of reach, from the chassis one roll increment on), and of the
+#: shift that lets it be lifted: no other move lets the robot roll on until that leg has moved.
+RECENTRE_BONUS = 5.0
+#: Least distance [m] a recentring step must bring a foot nearer its hexagon place.
+MIN_RECENTRE_GAIN = 0.05
+#: Shift bounds [m] (on ``|dx|``, ``|dy|``) tried, largest first, for a leg that stops the
+#: roll when the planner's ``max_shift`` finds no shift that lets it be lifted.
+FREEING_SHIFT_BOUNDS = (0.5, 0.25)
+#: Shifts shorter than this [m] are no move.
+_MIN_SHIFT = 0.01
+
+
+def roll_stuck_legs(
+    robot: AthleteModel, stance: Stance, s: float, path: ChassisPath, ds: float
+) -> frozenset[int]:
+    """Legs in contact whose joints stop a roll from ``stance`` (at progress ``s``).
+
+    A roll carries the feet with the chassis and levels it (no roll, no pitch, at the
+    stance's height): a leg whose foot the levelled chassis cannot reach there or one
+    increment ``ds`` [m] on, or reaches only with a joint past its URDF limit, blocks every
+    roll until it is stepped nearer its place (a stance measured on rough ground can stand
+    with its chassis tilted and a hip yaw just inside its limit that the level chassis
+    would push past it).
+    """
+    here, p0, p1 = stance.pose2, path.pose_at(s), path.pose_at(min(s + ds, path.length))
+    d = p1.xy - p0.xy
+    yaw = float(wrap_angle(here.yaw + p1.yaw - p0.yaw))
+    ahead = Pose2(here.x + float(d[0]), here.y + float(d[1]), yaw)
+    rel = here.inverse_transform(stance.feet[:, :2])
+    out = set()
+    for pose in (here, ahead):
+        chassis = se3_from_pose2(pose, stance.height)
+        xy = pose.transform(rel)
+        for leg in np.flatnonzero(stance.contacts):
+            target = np.array([[xy[leg, 0], xy[leg, 1], stance.feet[leg, 2]]])
+            _, _, ok = robot.leg_ik_batch(int(leg), chassis, target)
+            if not ok[0]:
+                out.add(int(leg))
+    return frozenset(out)
+
+
+class Recentring:
+    """The chassis shifts that free a leg whose joints stop the roll, memoised per stance.
+
+    Args:
+        robot: the robot model.
+        terrain: the terrain the feet stand on.
+        settings: the planner's validated settings (margin, mu, torque ratio, solver,
+            ``max_shift``).
+    """
+
+    def __init__(self, robot: AthleteModel, terrain: Terrain, settings: MoveSettings) -> None:
+        self.robot = robot
+        self.terrain = terrain
+        self.settings = settings
+        self._memo: dict[tuple[Any, ...], Any] = {}
+        self.counts = {"shift_qp": 0}
+
+    def bounds(self) -> tuple[float, ...]:
+        """The shift bounds [m] tried after the planner's ``max_shift``, largest first."""
+        top = self.settings.max_shift
+        return tuple(b for b in FREEING_SHIFT_BOUNDS if b < top - 1e-9)
+
+    def shift(
+        self,
+        stance: Stance,
+        leg: int,
+        direction: tuple[float, ...] | None = None,
+        max_torque: float | None = None,
+    ) -> Any:
+        """The shift that lets ``leg`` be lifted, within the largest bound that has one.
+
+        The chassis-shift QP (:func:`athlete_opt.footholds.solve_shift`) with ``|dx|, |dy|``
+        bounded by each of :meth:`bounds` in turn; the first OK answer longer than 1 cm.
+
+        Args:
+            stance: the stance before the shift.
+            leg: the leg to lift afterwards.
+            direction: ``(2,)`` direction of progress, or None for the smallest shift.
+            max_torque: largest torque utilisation of the swing stance (default: the
+                planner's ``max_torque_ratio``).
+
+        Returns:
+            A :class:`~athlete_opt.footholds.shift.ShiftResult` with status OK, or None if
+            no bound has one.
+        """
+        cfg = self.settings
+        ratio = cfg.max_torque_ratio if max_torque is None else float(max_torque)
+        want = None if direction is None else tuple(round(float(v), 9) for v in direction)
+        key = (stance_key(stance), int(leg), want, ratio)
+        if key in self._memo:
+            return self._memo[key]
+        found = None
+        for bound in self.bounds():
+            self.counts["shift_qp"] += 1
+            try:
+                sh = footholds.solve_shift(
+                    self.robot,
+                    stance,
+                    lift_leg=int(leg),
+                    terrain=self.terrain,
+                    direction=want,
+                    margin=cfg.margin,
+                    solver=cfg.solver,
+                    mu=cfg.mu,
+                    max_shift=bound,
+                    max_torque=ratio,
+                )
+            except SolveError:
+                continue
+            if sh.status is Status.OK and np.linalg.norm(sh.shift) >= _MIN_SHIFT:
+                found = sh
+                break
+        self._memo[key] = found
+        return found

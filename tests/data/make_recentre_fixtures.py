@@ -1,0 +1,110 @@
+"""Capture the move planner's stuck states in base camp closed loops as small fixtures.
+
+``python tests/data/make_recentre_fixtures.py SEED [CALL]`` runs ``scenarios.base_camp(seed=
+SEED)`` closed loop through the executive (AutoApprove operator, no C-space refinement, as
+``benchmarks/bench_basecamp.py`` does; minutes of wall time) and records every
+:meth:`MovePlanner.plan` call of the move reactor that ends stuck (no command, or no progress
+made). The first such call (or call number ``CALL``) is written as ``recentre_seedSEED.json``
+(the stance's arrays, the chassis path, the excluded commands, the planner's arguments) and
+``recentre_seedSEED_terrain.npz`` (the local terrain the call was given, cropped to the square
+the plan can touch). ``tests/test_moves_recentre.py`` replays them: one plan call in seconds
+instead of a closed loop in minutes.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+#: Half side [m] of the terrain square kept around the path, beyond the path itself: the
+#: hexagon radius, a wheel, the largest chassis shift and the shift QP's clearance disk.
+CROP_MARGIN = 5.0
+
+
+class _Captured(BaseException):
+    """Raised through the executive to stop the closed loop once the call is recorded."""
+
+
+def _record(stance, poses, terrain, exclude, margin, mplan) -> dict:
+    """The plan call as plain data (the terrain cropped around the path)."""
+    pts = np.array([[p.x, p.y] for p in poses] + [list(stance.pose2.xy)])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    radius = float(0.5 * np.max(hi - lo)) + CROP_MARGIN
+    return {
+        "terrain": terrain.crop(centre, radius),
+        "data": {
+            "chassis": stance.chassis.homogeneous.tolist(),
+            "feet": stance.feet.tolist(),
+            "contacts": [bool(c) for c in stance.contacts],
+            "q": stance.q.tolist(),
+            "com": stance.com.tolist(),
+            "normals": stance.normals.tolist(),
+            "poses": [[p.x, p.y, p.yaw] for p in poses],
+            "exclude": json.loads(_to_json(exclude)),
+            "margin": float(margin),
+            "captured_status": mplan.status.value,
+            "captured_failed_goal": mplan.failed_goal,
+        },
+    }
+
+
+def _to_json(commands) -> str:
+    from athlete_opt import commands as cmd
+
+    return cmd.to_json(list(commands))
+
+
+def capture(seed: int, call: int | None = None) -> Path:
+    """Run the closed loop of ``seed`` and write its stuck plan call; the JSON's path."""
+    import athlete_opt as ao
+    from athlete_opt import scenarios
+    from athlete_opt.executive import AutoApprove, Executive
+    from athlete_opt.executive.reactors import move as mv
+
+    original = mv.plan_moves
+    stuck: list[dict] = []
+    n = [0]
+
+    def recording(ctx, goal, stance, poses):
+        mplan = original(ctx, goal, stance, poses)
+        n[0] += 1
+        no_progress = not mplan.progress or mplan.progress[-1] <= 0.05
+        if (call is None and not stuck and no_progress and not mplan.commands) or n[0] == call:
+            margin = ctx.settings.margin
+            stuck.append(_record(stance, poses, goal.terrain, ctx.failed, margin, mplan))
+            raise _Captured  # enough: stop the closed loop here
+        return mplan
+
+    mv.plan_moves = recording
+    robot = ao.robot.AthleteModel.load()
+    scene = scenarios.base_camp(seed=seed)
+    sim = ao.sim.Simulator(robot, scene.terrain, seed=seed)
+    sim.reset(robot.nominal_stance(scene.start, scene.terrain))
+    ex = Executive(robot, sim, operator=AutoApprove(), log_path=None, plan_trajectories=False)
+    try:
+        ex.run(scene.goal_xy, satellite=scene.satellite)
+    except _Captured:
+        pass
+    finally:
+        mv.plan_moves = original
+    if not stuck:
+        raise SystemExit(f"seed {seed}: no stuck move plan call")
+    return write(seed, stuck[0])
+
+
+def write(seed: int, rec: dict) -> Path:
+    """Write a recorded call as the fixture of ``seed``; the JSON's path."""
+    rec["data"]["seed"] = seed
+    out = HERE / f"recentre_seed{seed}.json"
+    rec["terrain"].save(HERE / f"recentre_seed{seed}_terrain.npz")
+    out.write_text(json.dumps(rec["data"], indent=1) + "\n")
+    return out
+
+
+if __name__ == "__main__":
+    print(capture(int(sys.argv[1]), int(sys.argv[2]) if len(sys.argv) > 2 else None))
