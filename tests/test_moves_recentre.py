@@ -22,7 +22,7 @@ from scipy.spatial import ConvexHull
 
 import athlete_opt as ao
 from athlete_opt import commands as cmd
-from athlete_opt.moves import MovePlanner
+from athlete_opt.moves import ChassisPath, MoveBudget, MovePlanner
 from athlete_opt.moves.recentre import FREEING_SHIFT_BOUNDS
 from athlete_opt.robot import _default_urdf
 
@@ -219,3 +219,46 @@ def test_seed5_the_stuck_plan_rolls_on(robot, urdf_joints):
     rolled = sum(c.distance for c in plan.commands if isinstance(c, cmd.Roll))
     assert rolled > 2.0
     check_plan(robot, urdf_joints, terrain, plan, margin)
+
+
+def test_seed2_the_first_move_puts_the_lifted_leg_down_away_from_its_failed_footholds(robot):
+    st, poses, terrain, exclude, margin = stuck_call(robot, 2)
+    leg = 5
+    failed = [np.asarray(c.target) for c in exclude if isinstance(c, cmd.Step) and c.leg == leg]
+    mp = MovePlanner(robot, terrain, margin=margin)
+    path = ChassisPath(poses)
+    moves = mp.select_good_moves(st, path, budget=MoveBudget(exclude=tuple(exclude)))
+    assert moves
+    first = moves[0].commands[0]
+    assert isinstance(first, cmd.Step) and first.leg == leg, moves[0].rationale
+    assert min(np.linalg.norm(np.asarray(first.target)[:2] - f[:2]) for f in failed) >= 0.15
+    new = moves[0].stances[-1]
+    assert new.contacts.all() and hull_margin(new) >= margin - 1e-6
+    assert abs(new.feet[leg, 2] - float(terrain.height_at(new.feet[leg, :2]))) < 0.05
+
+
+@pytest.mark.slow
+def test_seed2_a_lifted_leg_whose_footholds_failed_is_put_down_elsewhere(robot, urdf_joints):
+    st, poses, terrain, exclude, margin = stuck_call(robot, 2)
+    leg = 5
+    # the situation: leg 5 lifted (a roll lifted it over rough ground), and every one of the
+    # foothold QP's p candidates for it within 0.15 m of a step of it that failed in execution
+    assert not st.contacts[leg] and int(st.contacts.sum()) == 5
+    failed = [np.asarray(c.target) for c in exclude if isinstance(c, cmd.Step) and c.leg == leg]
+    assert failed
+    mp = MovePlanner(robot, terrain, margin=margin)
+    plan = mp.plan(st, poses, max_moves=10, max_nodes=150, exclude=exclude)
+    assert plan.commands, plan.failed_goal
+    assert plan.progress[-1] > 2.0, plan.rationale
+    first = plan.commands[0]
+    assert isinstance(first, cmd.Step) and first.leg == leg, plan.rationale
+    # put down away from every failed target of that leg (the executive's exclusion radius)
+    assert min(np.linalg.norm(np.asarray(first.target)[:2] - f[:2]) for f in failed) >= 0.15
+    assert plan.stances[0].contacts.all()
+    check_plan(robot, urdf_joints, terrain, plan, margin)
+    # nothing the executive excluded is proposed again
+    for c in plan.commands:
+        if isinstance(c, cmd.Step):
+            for e in exclude:
+                if isinstance(e, cmd.Step) and e.leg == c.leg:
+                    assert np.linalg.norm(np.asarray(e.target) - np.asarray(c.target)) >= 0.15

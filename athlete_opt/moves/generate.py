@@ -316,7 +316,7 @@ class MoveGenerator:
                 add(self._shifts(st, s, path, legs, ENABLE_BONUS, frozenset(legs)))
             elif pending:
                 leg = pending.pop(0)
-                add(self._leg_steps(ctx, leg))
+                add(self._unexcluded_steps(ctx, leg, budget))
                 if leg in ctx.stuck and leg in ctx.needs_shift and leg not in shifted:
                     # a leg whose joints stop the roll and that cannot be lifted as it
                     # stands: the shift that lets it be lifted, then its recentring step
@@ -428,22 +428,27 @@ class MoveGenerator:
         return out
 
     # ------------------------------------------------------------------ steps
-    def _leg_steps(self, ctx: _StepContext, leg: int) -> list[Move]:
+    def _leg_steps(
+        self, ctx: _StepContext, leg: int, foothold: Callable[..., Any] | None = None
+    ) -> list[Move]:
         """Step candidates of ``leg`` (unverified); notes in ``ctx`` if it needs a shift.
 
         A leg whose joints stop the roll (``ctx.stuck``) gets recentring steps: the foothold
         QP pulls its foot to its place in the nominal hexagon of the current chassis pose,
         and a candidate counts only if the roll's level chassis then reaches it within the
         joint limits; it ranks ``RECENTRE_BONUS`` plus the distance it recentres the foot.
+        ``foothold``: the foothold QP (default: the planner's memoised one, ``p`` candidates).
         """
         cfg, st, direction = self.settings, ctx.stance, ctx.direction
+        foothold = self.feas.foothold if foothold is None else foothold
+        keep = cfg.p if foothold == self.feas.foothold else None
         recentre = leg in ctx.stuck and bool(st.contacts[leg])
         gap0 = float(np.linalg.norm(ctx.place[leg] - st.feet[leg, :2]))
         if recentre:
             if gap0 < MIN_RECENTRE_GAIN:
                 return []
             toward = (ctx.place[leg] - st.feet[leg, :2]) / gap0
-            fh = self.feas.foothold(
+            fh = foothold(
                 st,
                 leg,
                 direction=tuple(float(v) for v in toward),
@@ -453,7 +458,7 @@ class MoveGenerator:
                 pull=cfg.step_pull,
             )
         else:
-            fh = self.feas.foothold(
+            fh = foothold(
                 st,
                 leg,
                 direction=tuple(float(v) for v in direction),
@@ -480,7 +485,7 @@ class MoveGenerator:
             ctx.needs_shift.append(leg)
             return []
         moves = []
-        for c in fh.candidates[: cfg.p]:
+        for c in fh.candidates[:keep]:
             new = c.stance
             if not new.contacts[leg]:
                 continue
@@ -563,6 +568,20 @@ class MoveGenerator:
                 st, s, path, [leg], RECENTRE_BONUS, follow=True, solve=self.recentring.shift
             )
         return moves
+
+    def _unexcluded_steps(self, ctx: _StepContext, leg: int, budget: MoveBudget) -> list[Move]:
+        """``leg``'s step candidates, none only repeating commands that failed.
+
+        When every candidate repeats a command that failed in execution
+        (``budget.exclude``), those of the wider foothold QP of
+        :meth:`~athlete_opt.moves.recentre.Recentring.foothold` instead.
+        """
+        moves = self._leg_steps(ctx, leg)
+        if not budget.exclude or not moves:
+            return moves
+        if any(not excluded(m.commands[0], budget.exclude) for m in moves):
+            return moves
+        return self._leg_steps(ctx, leg, foothold=self.recentring.foothold)
 
     # --- end recentring ---
     def _most_lagging(self, st: Stance, direction: np.ndarray) -> list[int]:

@@ -8,6 +8,14 @@ past a limit (:func:`lift_stuck_legs`). No roll and no progress-ranked step free
 the paper's answer is to recentre it: step it back towards its place in the nominal hexagon,
 after the chassis shift that lets it be lifted if it cannot be lifted as it stands.
 
+A leg can also be stuck by the executive's memory: a step that failed in execution (refused,
+aborted, failed in the dry run) is not proposed again, nor any step of that leg within 0.15 m
+of it, and the foothold QP's ``p`` candidates often lie within a few centimetres of each other.
+A foot a roll lifted over rough ground then has no way down, and every roll waits for it.
+:meth:`Recentring.foothold` asks the same foothold QP for ``WIDER_CANDIDATES`` times as many
+candidates (the same constraints: reach, support margin, torque, acceptable terrain) so that
+the ones away from the failed targets are found.
+
 That shift is the chassis-shift QP's (:func:`athlete_opt.footholds.solve_shift`), which keeps
 the chassis clear of the highest terrain within the shift bound of its footprint (wherever a
 shift that large could take it). On rough ground a rock a metre away makes the full-size
@@ -36,6 +44,7 @@ from athlete_opt.terrain import Terrain
 
 __all__ = [
     "FREEING_SHIFT_BOUNDS",
+    "WIDER_CANDIDATES",
     "MIN_RECENTRE_GAIN",
     "RECENTRE_BONUS",
     "Recentring",
@@ -51,6 +60,9 @@ MIN_RECENTRE_GAIN = 0.05
 #: Shift bounds [m] (on ``|dx|``, ``|dy|``) tried, largest first, for a leg that stops the
 #: roll when the planner's ``max_shift`` finds no shift that lets it be lifted.
 FREEING_SHIFT_BOUNDS = (0.5, 0.25)
+#: Foothold candidates per leg asked of the foothold QP, as a multiple of the planner's ``p``,
+#: for a leg whose every candidate repeats a command that failed in execution.
+WIDER_CANDIDATES = 3
 #: Shifts shorter than this [m] are no move.
 _MIN_SHIFT = 0.01
 
@@ -99,7 +111,7 @@ class Recentring:
         self.terrain = terrain
         self.settings = settings
         self._memo: dict[tuple[Any, ...], Any] = {}
-        self.counts = {"shift_qp": 0}
+        self.counts = {"shift_qp": 0, "foothold_qp": 0}
 
     def bounds(self) -> tuple[float, ...]:
         """The shift bounds [m] tried after the planner's ``max_shift``, largest first."""
@@ -158,3 +170,46 @@ class Recentring:
                 break
         self._memo[key] = found
         return found
+
+    def foothold(self, stance: Stance, leg: int, **kw: Any) -> Any:
+        """The foothold QP with ``WIDER_CANDIDATES`` x ``p`` candidates, memoised per stance.
+
+        Args:
+            stance: the stance before the step.
+            leg: the leg to step.
+            **kw: :func:`athlete_opt.footholds.solve_foothold`'s other arguments (direction,
+                nominal, pull, ...).
+
+        Returns:
+            The :class:`~athlete_opt.footholds.foothold.FootholdResult`, or None if the QP
+            raised :class:`~athlete_opt.errors.SolveError`.
+        """
+        cfg = self.settings
+        key = ("foothold", stance_key(stance), int(leg), _kw_key(kw))
+        if key not in self._memo:
+            self.counts["foothold_qp"] += 1
+            try:
+                self._memo[key] = footholds.solve_foothold(
+                    self.robot,
+                    stance,
+                    leg=int(leg),
+                    terrain=self.terrain,
+                    p=WIDER_CANDIDATES * cfg.p,
+                    margin=cfg.margin,
+                    solver=cfg.solver,
+                    mu=cfg.mu,
+                    **kw,
+                )
+            except SolveError:
+                self._memo[key] = None
+        return self._memo[key]
+
+
+def _kw_key(kw: dict[str, Any]) -> tuple[Any, ...]:
+    out = []
+    for k in sorted(kw):
+        v = kw[k]
+        if isinstance(v, (np.ndarray, list, tuple)):
+            v = np.round(np.asarray(v, dtype=float), 9).tobytes()
+        out.append((k, v))
+    return tuple(out)

@@ -6,13 +6,14 @@ SEED)`` closed loop through the executive (AutoApprove operator, no C-space refi
 :meth:`MovePlanner.plan` call of the move reactor that ends stuck (no command, or no progress
 made). The first such call (or call number ``CALL``) is written as ``recentre_seedSEED.json``
 (the stance's arrays, the chassis path, the excluded commands, the planner's arguments) and
-``recentre_seedSEED_terrain.npz`` (the local terrain the call was given, cropped to the square
-the plan can touch). ``tests/test_moves_recentre.py`` replays them: one plan call in seconds
-instead of a closed loop in minutes.
+``recentre_seedSEED_terrain.npz`` (the local terrain the call was given, whole: a cropped map
+changes the plan; compressed). ``tests/test_moves_recentre.py`` replays them: one plan call
+in seconds instead of a closed loop in minutes.
 """
 
 from __future__ import annotations
 
+import io
 import json
 import sys
 from pathlib import Path
@@ -20,9 +21,6 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-#: Half side [m] of the terrain square kept around the path, beyond the path itself: the
-#: hexagon radius, a wheel, the largest chassis shift and the shift QP's clearance disk.
-CROP_MARGIN = 5.0
 
 
 class _Captured(BaseException):
@@ -30,13 +28,9 @@ class _Captured(BaseException):
 
 
 def _record(stance, poses, terrain, exclude, margin, mplan) -> dict:
-    """The plan call as plain data (the terrain cropped around the path)."""
-    pts = np.array([[p.x, p.y] for p in poses] + [list(stance.pose2.xy)])
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    centre = 0.5 * (lo + hi)
-    radius = float(0.5 * np.max(hi - lo)) + CROP_MARGIN
+    """The plan call as plain data (and its terrain)."""
     return {
-        "terrain": terrain.crop(centre, radius),
+        "terrain": terrain,
         "data": {
             "chassis": stance.chassis.homogeneous.tolist(),
             "feet": stance.feet.tolist(),
@@ -101,7 +95,11 @@ def write(seed: int, rec: dict) -> Path:
     """Write a recorded call as the fixture of ``seed``; the JSON's path."""
     rec["data"]["seed"] = seed
     out = HERE / f"recentre_seed{seed}.json"
-    rec["terrain"].save(HERE / f"recentre_seed{seed}_terrain.npz")
+    buf = io.BytesIO()
+    rec["terrain"].save(buf)  # Terrain.save's fields, compressed (Terrain.load reads both)
+    buf.seek(0)
+    with np.load(buf) as fields:
+        np.savez_compressed(HERE / f"recentre_seed{seed}_terrain.npz", **dict(fields))
     out.write_text(json.dumps(rec["data"], indent=1) + "\n")
     return out
 
