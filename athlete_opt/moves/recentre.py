@@ -27,14 +27,13 @@ torques), over a smaller region. World frame: x forward, y left, z up [m].
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
-from athlete_opt import footholds
-from athlete_opt.errors import SolveError
 from athlete_opt.geometry import Pose2, se3_from_pose2, wrap_angle
-from athlete_opt.moves.feasibility import stance_key
+from athlete_opt.moves.feasibility import Feasibility
 from athlete_opt.moves.path import ChassisPath
 from athlete_opt.moves.settings import MoveSettings
 from athlete_opt.robot import AthleteModel
@@ -97,21 +96,35 @@ def roll_stuck_legs(
 
 
 class Recentring:
-    """The chassis shifts that free a leg whose joints stop the roll, memoised per stance.
+    """The wider checks that free a leg stuck as the module docstring says, memoised.
+
+    Each is the planner's own memoised check (:class:`~athlete_opt.moves.feasibility.
+    Feasibility`) under settings that differ in one bound only: ``WIDER_CANDIDATES`` x ``p``
+    foothold candidates, or a ``max_shift`` of :data:`FREEING_SHIFT_BOUNDS`.
 
     Args:
         robot: the robot model.
         terrain: the terrain the feet stand on.
-        settings: the planner's validated settings (margin, mu, torque ratio, solver,
-            ``max_shift``).
+        settings: the planner's validated settings.
     """
 
     def __init__(self, robot: AthleteModel, terrain: Terrain, settings: MoveSettings) -> None:
         self.robot = robot
         self.terrain = terrain
         self.settings = settings
-        self._memo: dict[tuple[Any, ...], Any] = {}
-        self.counts = {"shift_qp": 0, "foothold_qp": 0}
+        self._wide = Feasibility(robot, terrain, replace(settings, p=WIDER_CANDIDATES * settings.p))
+        self._bounded = [
+            Feasibility(robot, terrain, replace(settings, max_shift=b)) for b in self.bounds()
+        ]
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """QPs solved by these checks (foothold, shift), as :attr:`Feasibility.counts`."""
+        out = dict(self._wide.counts)
+        for f in self._bounded:
+            for k, v in f.counts.items():
+                out[k] += v
+        return out
 
     def bounds(self) -> tuple[float, ...]:
         """The shift bounds [m] tried after the planner's ``max_shift``, largest first."""
@@ -141,38 +154,16 @@ class Recentring:
             A :class:`~athlete_opt.footholds.shift.ShiftResult` with status OK, or None if
             no bound has one.
         """
-        cfg = self.settings
-        ratio = cfg.max_torque_ratio if max_torque is None else float(max_torque)
-        want = None if direction is None else tuple(round(float(v), 9) for v in direction)
-        key = (stance_key(stance), int(leg), want, ratio)
-        if key in self._memo:
-            return self._memo[key]
-        found = None
-        for bound in self.bounds():
-            self.counts["shift_qp"] += 1
-            try:
-                sh = footholds.solve_shift(
-                    self.robot,
-                    stance,
-                    lift_leg=int(leg),
-                    terrain=self.terrain,
-                    direction=want,
-                    margin=cfg.margin,
-                    solver=cfg.solver,
-                    mu=cfg.mu,
-                    max_shift=bound,
-                    max_torque=ratio,
-                )
-            except SolveError:
-                continue
-            if sh.status is Status.OK and np.linalg.norm(sh.shift) >= _MIN_SHIFT:
-                found = sh
-                break
-        self._memo[key] = found
-        return found
+        ratio = self.settings.max_torque_ratio if max_torque is None else float(max_torque)
+        for feas in self._bounded:
+            sh = feas.shift(stance, int(leg), direction=direction, max_torque=ratio)
+            if sh is not None and sh.status is Status.OK:
+                if float(np.linalg.norm(sh.shift)) >= _MIN_SHIFT:
+                    return sh
+        return None
 
     def foothold(self, stance: Stance, leg: int, **kw: Any) -> Any:
-        """The foothold QP with ``WIDER_CANDIDATES`` x ``p`` candidates, memoised per stance.
+        """The foothold QP with ``WIDER_CANDIDATES`` x ``p`` candidates.
 
         Args:
             stance: the stance before the step.
@@ -184,32 +175,4 @@ class Recentring:
             The :class:`~athlete_opt.footholds.foothold.FootholdResult`, or None if the QP
             raised :class:`~athlete_opt.errors.SolveError`.
         """
-        cfg = self.settings
-        key = ("foothold", stance_key(stance), int(leg), _kw_key(kw))
-        if key not in self._memo:
-            self.counts["foothold_qp"] += 1
-            try:
-                self._memo[key] = footholds.solve_foothold(
-                    self.robot,
-                    stance,
-                    leg=int(leg),
-                    terrain=self.terrain,
-                    p=WIDER_CANDIDATES * cfg.p,
-                    margin=cfg.margin,
-                    solver=cfg.solver,
-                    mu=cfg.mu,
-                    **kw,
-                )
-            except SolveError:
-                self._memo[key] = None
-        return self._memo[key]
-
-
-def _kw_key(kw: dict[str, Any]) -> tuple[Any, ...]:
-    out = []
-    for k in sorted(kw):
-        v = kw[k]
-        if isinstance(v, (np.ndarray, list, tuple)):
-            v = np.round(np.asarray(v, dtype=float), 9).tobytes()
-        out.append((k, v))
-    return tuple(out)
+        return self._wide.foothold(stance, int(leg), **kw)
