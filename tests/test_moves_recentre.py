@@ -23,7 +23,7 @@ from scipy.spatial import ConvexHull
 import athlete_opt as ao
 from athlete_opt import commands as cmd
 from athlete_opt.moves import ChassisPath, MoveBudget, MovePlanner
-from athlete_opt.moves.recentre import FREEING_SHIFT_BOUNDS
+from athlete_opt.moves.recentre import FREEING_SHIFT_BOUNDS, SAMPLED_SHIFTS
 from athlete_opt.robot import _default_urdf
 
 LEG = 5
@@ -262,3 +262,42 @@ def test_seed2_a_lifted_leg_whose_footholds_failed_is_put_down_elsewhere(robot, 
             for e in exclude:
                 if isinstance(e, cmd.Step) and e.leg == c.leg:
                     assert np.linalg.norm(np.asarray(e.target) - np.asarray(c.target)) >= 0.15
+
+
+def test_seed7_a_folded_leg_at_its_hip_yaw_limit_is_freed_by_a_sampled_shift(robot, urdf_joints):
+    st, poses, terrain, exclude, margin = stuck_call(robot, 7)
+    leg = 2
+    lo = urdf_joints[f"leg{leg}_hip_yaw"]["lower"]
+    yaw = float(st.q[robot.model.joints[robot.model.getJointId(f"leg{leg}_hip_yaw")].idx_q])
+    assert yaw == pytest.approx(lo, abs=1e-2)  # the situation: leg 2 at its hip yaw limit
+    mp = MovePlanner(robot, terrain, margin=margin)
+    rec = mp.generator.recentring
+    # the shift QP's margined reach polygons count that foot out of reach: no QP shift at any
+    # bound (the planner's and the smaller ones)
+    assert mp.feasibility.shift(st, leg, direction=None).status is not ao.Status.OK
+    for feas in rec._bounded:
+        assert feas.shift(st, leg, direction=None).status is not ao.Status.OK
+    sh = rec.sampled_shift(st, leg)
+    assert sh is not None
+    d = np.asarray(sh.shift)
+    assert d[2] == 0.0 and 0.01 <= np.linalg.norm(d) <= max(SAMPLED_SHIFTS) + 1e-9
+    # independently: the feet stayed, every joint within its URDF limit, and leg 2 lifted
+    # 0.3 m straight up from the shifted chassis is within its URDF limits too
+    assert np.allclose(sh.stance.feet, st.feet)
+    assert within_urdf_limits(robot, urdf_joints, sh.stance.q) == []
+    q_up = sh.stance.q.copy()
+    q_up[robot.q_indices(leg)] = robot.leg_ik(leg, sh.stance.chassis, st.feet[leg] + [0, 0, 0.3])
+    assert within_urdf_limits(robot, urdf_joints, q_up) == []
+    swing = sh.stance.with_contacts([i != leg for i in range(6)])
+    assert hull_margin(swing) >= margin - 1e-6
+
+
+def test_seed7_the_stuck_plan_rolls_on(robot, urdf_joints):
+    st, poses, terrain, exclude, margin = stuck_call(robot, 7)
+    mp = MovePlanner(robot, terrain, margin=margin)
+    plan = mp.plan(st, poses, max_moves=10, max_nodes=150, exclude=exclude)
+    assert plan.status is ao.Status.OK, plan.failed_goal
+    assert isinstance(plan.commands[0], cmd.ShiftChassis), plan.rationale
+    rolled = sum(c.distance for c in plan.commands if isinstance(c, cmd.Roll))
+    assert rolled > 3.5
+    check_plan(robot, urdf_joints, terrain, plan, margin)

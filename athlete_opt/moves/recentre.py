@@ -22,18 +22,25 @@ shift that large could take it). On rough ground a rock a metre away makes the f
 shift infeasible although a few centimetres would free the leg; :class:`Recentring` then asks
 for the same shift within smaller bounds (:data:`FREEING_SHIFT_BOUNDS`): the same QP, the same
 exact checks (reach, clearance of the terrain within the smaller bound, support margin, joint
-torques), over a smaller region. World frame: x forward, y left, z up [m].
+torques), over a smaller region. The QP's reach polygons are a conservative (linearized,
+margined) model of the legs' workspace, and a foot at its hip yaw limit sits on their edge:
+for such a leg the QP can find no shift at any bound although a few centimetres would free
+it. :meth:`Recentring.sampled_shift` then tries horizontal shifts of a few lengths in eight
+directions with the exact checks (every foot's closed-form IK within the URDF limits after the
+shift, the freed leg liftable straight up, the chassis clear of the terrain it can sweep, the
+support margin and joint torques with that leg lifted). World frame: x forward, y left, z up [m].
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
+from athlete_opt.errors import SolveError
 from athlete_opt.geometry import Pose2, se3_from_pose2, wrap_angle
-from athlete_opt.moves.feasibility import Feasibility
+from athlete_opt.moves.feasibility import Feasibility, margin_of, stance_key
 from athlete_opt.moves.path import ChassisPath
 from athlete_opt.moves.settings import MoveSettings
 from athlete_opt.robot import AthleteModel
@@ -43,6 +50,8 @@ from athlete_opt.terrain import Terrain
 
 __all__ = [
     "FREEING_SHIFT_BOUNDS",
+    "SAMPLED_SHIFTS",
+    "FreeingShift",
     "WIDER_CANDIDATES",
     "MIN_RECENTRE_GAIN",
     "RECENTRE_BONUS",
@@ -62,6 +71,10 @@ FREEING_SHIFT_BOUNDS = (0.5, 0.25)
 #: Foothold candidates per leg asked of the foothold QP, as a multiple of the planner's ``p``,
 #: for a leg whose every candidate repeats a command that failed in execution.
 WIDER_CANDIDATES = 3
+#: Shift lengths [m] sampled (in 8 directions) when no shift QP finds a shift for a stuck leg.
+SAMPLED_SHIFTS = (0.05, 0.1, 0.15, 0.2, 0.3)
+#: Height [m] a freed leg must be liftable to, straight up (the foothold QP's lift test).
+LIFT_HEIGHT = 0.3
 #: Shifts shorter than this [m] are no move.
 _MIN_SHIFT = 0.01
 
@@ -95,6 +108,23 @@ def roll_stuck_legs(
     return frozenset(out)
 
 
+@dataclass(frozen=True)
+class FreeingShift:
+    """A sampled chassis shift that lets a leg be lifted (the fields a shift move reads).
+
+    Attributes:
+        status: ``OK``.
+        shift: ``(3,)`` chassis translation [m], world frame (``dz`` = 0).
+        stance: the stance after the shift (feet fixed).
+        margin: support margin [m] with the freed leg lifted.
+    """
+
+    status: Status
+    shift: np.ndarray
+    stance: Stance
+    margin: float
+
+
 class Recentring:
     """The wider checks that free a leg stuck as the module docstring says, memoised.
 
@@ -113,6 +143,7 @@ class Recentring:
         self.terrain = terrain
         self.settings = settings
         self._wide = Feasibility(robot, terrain, replace(settings, p=WIDER_CANDIDATES * settings.p))
+        self._sampled: dict[tuple[Any, ...], FreeingShift | None] = {}
         self._bounded = [
             Feasibility(robot, terrain, replace(settings, max_shift=b)) for b in self.bounds()
         ]
@@ -160,7 +191,72 @@ class Recentring:
             if sh is not None and sh.status is Status.OK:
                 if float(np.linalg.norm(sh.shift)) >= _MIN_SHIFT:
                     return sh
-        return None
+        return self.sampled_shift(stance, int(leg), direction, ratio)
+
+    def sampled_shift(
+        self,
+        stance: Stance,
+        leg: int,
+        direction: tuple[float, ...] | None = None,
+        max_torque: float | None = None,
+    ) -> FreeingShift | None:
+        """The shortest sampled horizontal shift after which ``leg`` can be lifted.
+
+        Lengths :data:`SAMPLED_SHIFTS` in eight directions, shortest first (ties: the most
+        along ``direction``; None: the first direction). A shift counts when, with the feet
+        fixed, every foot's closed-form IK stays within the URDF limits, ``leg``'s foot can
+        be raised ``LIFT_HEIGHT`` straight up in reach, the chassis bottom stays
+        ``belly_clearance`` above the highest terrain within its radius plus the shift, and
+        the stance with ``leg`` lifted keeps the support margin and the joint torques
+        (``max_torque``, default ``max_torque_ratio``).
+        """
+        cfg = self.settings
+        ratio = cfg.max_torque_ratio if max_torque is None else float(max_torque)
+        key = (stance_key(stance), int(leg), direction, ratio)
+        if key in self._sampled:
+            return self._sampled[key]
+        u = np.zeros(2) if direction is None else np.asarray(direction, dtype=float)[:2]
+        ang = np.arange(8) * (np.pi / 4.0)
+        dirs = np.column_stack([np.cos(ang), np.sin(ang)])
+        order = np.argsort(-(dirs @ u), kind="stable")
+        found = None
+        for length in SAMPLED_SHIFTS:
+            for k in order:
+                d = np.array([*(length * dirs[k]), 0.0])
+                found = self._freeing(stance, int(leg), d, ratio)
+                if found is not None:
+                    break
+            if found is not None:
+                break
+        self._sampled[key] = found
+        return found
+
+    def _freeing(self, stance: Stance, leg: int, d: np.ndarray, ratio: float) -> Any:
+        """The exact checks of the shift ``d`` for lifting ``leg``; the shift or None."""
+        try:
+            new = stance.shifted(d)
+        except SolveError:
+            return None
+        for i in range(6):
+            pts = new.feet[i][None, :]
+            if i == leg:
+                pts = new.feet[i] + np.outer(np.linspace(0.0, LIFT_HEIGHT, 7), [0.0, 0.0, 1.0])
+            elif not new.contacts[i]:
+                continue
+            _, _, ok = self.robot.leg_ik_batch(i, new.chassis, pts)
+            if not np.all(ok):
+                return None
+        radius, half = _chassis_shape(self.robot)
+        ground = _highest(
+            self.terrain, stance.chassis.translation[:2], radius + float(np.linalg.norm(d))
+        )
+        if new.height - half < ground + self.settings.belly_clearance:
+            return None
+        swing = new.with_contacts([bool(c) and i != leg for i, c in enumerate(new.contacts)])
+        m = margin_of(swing)
+        if m < self.settings.margin - 1e-9 or not self._wide.torque_ok(swing, ratio):
+            return None
+        return FreeingShift(Status.OK, d, new, m)
 
     def foothold(self, stance: Stance, leg: int, **kw: Any) -> Any:
         """The foothold QP with ``WIDER_CANDIDATES`` x ``p`` candidates.
@@ -176,3 +272,19 @@ class Recentring:
             raised :class:`~athlete_opt.errors.SolveError`.
         """
         return self._wide.foothold(stance, int(leg), **kw)
+
+
+def _chassis_shape(robot: AthleteModel) -> tuple[float, float]:
+    """Radius and half height [m] of the chassis collision cylinder."""
+    for g in robot.collision_model.geometryObjects:
+        if g.name.startswith("chassis") and hasattr(g.geometry, "halfLength"):
+            return float(g.geometry.radius), float(g.geometry.halfLength)
+    return float(robot.leg.hip_radius), 0.175
+
+
+def _highest(terrain: Terrain, xy: np.ndarray, radius: float) -> float:
+    """Highest known terrain [m] within ``radius`` of ``xy`` (-inf if none is known)."""
+    sub = terrain.crop(xy, radius)
+    gx, gy = np.meshgrid(sub.x, sub.y)
+    z = np.where(np.hypot(gx - xy[0], gy - xy[1]) <= radius, sub.elevation, np.nan)
+    return float(np.nanmax(z)) if np.isfinite(z).any() else -np.inf
