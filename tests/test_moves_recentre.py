@@ -209,16 +209,22 @@ def test_seed5_a_leg_at_its_hip_yaw_limit_is_freed_by_a_smaller_shift(robot, urd
     assert hull_margin(swing) >= margin - 1e-6
 
 
-def test_seed5_the_stuck_plan_rolls_on(robot, urdf_joints):
-    st, poses, terrain, exclude, margin = stuck_call(robot, 5)
+def replay_rolls_on(robot, urdf_joints, seed: int, min_roll: float):
+    """The fixture's plan call: it now starts with a chassis shift and rolls ``min_roll``."""
+    st, poses, terrain, exclude, margin = stuck_call(robot, seed)
     mp = MovePlanner(robot, terrain, margin=margin)
     plan = mp.plan(st, poses, max_moves=10, max_nodes=150, exclude=exclude)
     assert plan.commands, plan.failed_goal
-    assert plan.progress[-1] > 2.0, plan.rationale
     assert isinstance(plan.commands[0], cmd.ShiftChassis), plan.rationale
     rolled = sum(c.distance for c in plan.commands if isinstance(c, cmd.Roll))
-    assert rolled > 2.0
+    assert rolled > min_roll, plan.rationale
     check_plan(robot, urdf_joints, terrain, plan, margin)
+    return plan
+
+
+def test_seed5_the_stuck_plan_rolls_on(robot, urdf_joints):
+    plan = replay_rolls_on(robot, urdf_joints, 5, 2.0)
+    assert plan.progress[-1] > 2.0
 
 
 def test_seed2_the_first_move_puts_the_lifted_leg_down_away_from_its_failed_footholds(robot):
@@ -293,11 +299,5 @@ def test_seed7_a_folded_leg_at_its_hip_yaw_limit_is_freed_by_a_sampled_shift(rob
 
 
 def test_seed7_the_stuck_plan_rolls_on(robot, urdf_joints):
-    st, poses, terrain, exclude, margin = stuck_call(robot, 7)
-    mp = MovePlanner(robot, terrain, margin=margin)
-    plan = mp.plan(st, poses, max_moves=10, max_nodes=150, exclude=exclude)
+    plan = replay_rolls_on(robot, urdf_joints, 7, 3.5)
     assert plan.status is ao.Status.OK, plan.failed_goal
-    assert isinstance(plan.commands[0], cmd.ShiftChassis), plan.rationale
-    rolled = sum(c.distance for c in plan.commands if isinstance(c, cmd.Roll))
-    assert rolled > 3.5
-    check_plan(robot, urdf_joints, terrain, plan, margin)
