@@ -50,12 +50,12 @@ from athlete_opt.terrain import Terrain
 
 __all__ = [
     "FREEING_SHIFT_BOUNDS",
-    "SAMPLED_SHIFTS",
     "FreeingShift",
-    "WIDER_CANDIDATES",
     "MIN_RECENTRE_GAIN",
     "RECENTRE_BONUS",
     "Recentring",
+    "SAMPLED_SHIFTS",
+    "WIDER_CANDIDATES",
     "roll_stuck_legs",
 ]
 
