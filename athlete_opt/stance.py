@@ -187,7 +187,7 @@ class Stance:
             # the closed-form IK's scalar path (what leg_ik runs); leg_ik itself for a foot it
             # refuses (its message), for flat feet (its normal check) or unchecked input
             if fast:
-                q_i, _miss, ok = robot._ik_one(i, chassis, feet[i], None, None)
+                q_i, _miss, ok = robot.leg_ik_try(i, chassis, feet[i])
                 if ok:
                     leg_q[i] = q_i
                     continue

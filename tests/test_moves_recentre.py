@@ -10,8 +10,10 @@ the URDF file itself (ElementTree) and plane geometry, not through the robot mod
 
 from __future__ import annotations
 
+import json
 import math
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -20,7 +22,8 @@ from scipy.spatial import ConvexHull
 
 import athlete_opt as ao
 from athlete_opt import commands as cmd
-from athlete_opt.moves import MovePlanner
+from athlete_opt.moves import ChassisPath, MoveBudget, MovePlanner
+from athlete_opt.moves.recentre import FREEING_SHIFT_BOUNDS, SAMPLED_SHIFTS
 from athlete_opt.robot import _default_urdf
 
 LEG = 5
@@ -131,3 +134,170 @@ def test_a_leg_inside_its_limit_does_not_step_before_the_roll(robot, flat_ground
     assert plan.status is ao.Status.OK, plan.failed_goal
     assert isinstance(plan.commands[0], cmd.Roll)
     assert plan.commands[0].distance > 3.5
+
+
+# --------------------------------------------------------------------------- base camp stuck
+# States captured from base camp closed loops where the move planner was stuck at progress 0
+# on main (tests/data/make_recentre_fixtures.py): the stance, the local terrain (cropped), the
+# chassis path and the commands the executive excluded, replayed as one plan call.
+DATA = Path(__file__).resolve().parent / "data"
+
+
+def stuck_call(robot, seed: int):
+    """(stance, poses, terrain, exclude, margin) of the fixture of base camp ``seed``."""
+    d = json.loads((DATA / f"recentre_seed{seed}.json").read_text())
+    st = ao.Stance(
+        chassis=pin.SE3(np.array(d["chassis"])),
+        feet=np.array(d["feet"]),
+        contacts=np.array(d["contacts"]),
+        q=np.array(d["q"]),
+        com=np.array(d["com"]),
+        normals=np.array(d["normals"]),
+        robot=robot,
+    )
+    poses = [ao.Pose2(*p) for p in d["poses"]]
+    terrain = ao.Terrain.load(DATA / f"recentre_seed{seed}_terrain.npz")
+    return st, poses, terrain, cmd.from_json(json.dumps(d["exclude"])), d["margin"]
+
+
+def highest_ground(terrain, xy: np.ndarray, radius: float) -> float:
+    """Highest terrain [m] whose cell centre is within ``radius`` of ``xy`` (from the grid)."""
+    gx, gy = np.meshgrid(terrain.x, terrain.y)
+    near = np.hypot(gx - xy[0], gy - xy[1]) <= radius
+    return float(np.nanmax(np.where(near, terrain.elevation, -np.inf)))
+
+
+def check_plan(robot, urdf_joints, terrain, plan, margin: float) -> None:
+    """Every planned stance within the URDF limits, its CoM ``margin`` inside the support
+    polygon, its feet in contact on the terrain."""
+    for k, s in enumerate(plan.stances):
+        assert within_urdf_limits(robot, urdf_joints, s.q) == [], k
+        assert hull_margin(s) >= margin - 1e-6, k
+        on = s.contacts
+        z = terrain.height_at(s.feet[on, :2])
+        assert np.all(np.abs(s.feet[on, 2] - z) < 0.05), (k, s.feet[on, 2] - z)
+
+
+def test_seed5_a_leg_at_its_hip_yaw_limit_is_freed_by_a_smaller_shift(robot, urdf_joints):
+    st, poses, terrain, exclude, margin = stuck_call(robot, 5)
+    leg = 4
+    lo = urdf_joints[f"leg{leg}_hip_yaw"]["lower"]
+    # the situation: leg 4's hip yaw at its lower limit, its foot 1.18 m from its place
+    yaw = float(st.q[robot.model.joints[robot.model.getJointId(f"leg{leg}_hip_yaw")].idx_q])
+    assert yaw == pytest.approx(lo, abs=2e-3)
+    mp = MovePlanner(robot, terrain, margin=margin)
+    # the planner's full-size shift (|dx|, |dy| <= 1 m) keeps the chassis clear of the highest
+    # terrain within 1 m of its footprint: a rock there makes it infeasible
+    full = mp.feasibility.shift(st, leg, direction=None, max_torque=mp.max_torque_ratio)
+    assert full.status is not ao.Status.OK
+    sh = mp.generator.recentring.shift(st, leg, direction=None)
+    assert sh is not None and sh.status is ao.Status.OK
+    d = np.asarray(sh.shift)
+    # (the smallest bound the shift lies within: its clearance disk is inside any larger one)
+    bound = min(b for b in FREEING_SHIFT_BOUNDS if np.all(np.abs(d[:2]) <= b + 1e-9))
+    # independently: the shifted chassis clears the highest ground within the bound of its
+    # footprint by the QP's 0.3 m, the stance with leg 4 lifted keeps the margin, and every
+    # joint of the shifted stance is within its URDF limit
+    radius, half = robot.leg.hip_radius, 0.175
+    for g in robot.collision_model.geometryObjects:
+        if g.name.startswith("chassis") and hasattr(g.geometry, "halfLength"):
+            radius, half = float(g.geometry.radius), float(g.geometry.halfLength)
+    ground = highest_ground(terrain, st.chassis.translation[:2], radius + bound)
+    assert sh.stance.height - half - ground >= 0.3 - 1e-6
+    assert within_urdf_limits(robot, urdf_joints, sh.stance.q) == []
+    swing = sh.stance.with_contacts([i != leg for i in range(6)])
+    assert hull_margin(swing) >= margin - 1e-6
+
+
+def replay_rolls_on(robot, urdf_joints, seed: int, min_roll: float):
+    """The fixture's plan call: it now starts with a chassis shift and rolls ``min_roll``."""
+    st, poses, terrain, exclude, margin = stuck_call(robot, seed)
+    mp = MovePlanner(robot, terrain, margin=margin)
+    plan = mp.plan(st, poses, max_moves=10, max_nodes=150, exclude=exclude)
+    assert plan.commands, plan.failed_goal
+    assert isinstance(plan.commands[0], cmd.ShiftChassis), plan.rationale
+    rolled = sum(c.distance for c in plan.commands if isinstance(c, cmd.Roll))
+    assert rolled > min_roll, plan.rationale
+    check_plan(robot, urdf_joints, terrain, plan, margin)
+    return plan
+
+
+def test_seed5_the_stuck_plan_rolls_on(robot, urdf_joints):
+    plan = replay_rolls_on(robot, urdf_joints, 5, 2.0)
+    assert plan.progress[-1] > 2.0
+
+
+def test_seed2_the_first_move_puts_the_lifted_leg_down_away_from_its_failed_footholds(robot):
+    st, poses, terrain, exclude, margin = stuck_call(robot, 2)
+    leg = 5
+    failed = [np.asarray(c.target) for c in exclude if isinstance(c, cmd.Step) and c.leg == leg]
+    mp = MovePlanner(robot, terrain, margin=margin)
+    path = ChassisPath(poses)
+    moves = mp.select_good_moves(st, path, budget=MoveBudget(exclude=tuple(exclude)))
+    assert moves
+    first = moves[0].commands[0]
+    assert isinstance(first, cmd.Step) and first.leg == leg, moves[0].rationale
+    assert min(np.linalg.norm(np.asarray(first.target)[:2] - f[:2]) for f in failed) >= 0.15
+    new = moves[0].stances[-1]
+    assert new.contacts.all() and hull_margin(new) >= margin - 1e-6
+    assert abs(new.feet[leg, 2] - float(terrain.height_at(new.feet[leg, :2]))) < 0.05
+
+
+@pytest.mark.slow
+def test_seed2_a_lifted_leg_whose_footholds_failed_is_put_down_elsewhere(robot, urdf_joints):
+    st, poses, terrain, exclude, margin = stuck_call(robot, 2)
+    leg = 5
+    # the situation: leg 5 lifted (a roll lifted it over rough ground), and every one of the
+    # foothold QP's p candidates for it within 0.15 m of a step of it that failed in execution
+    assert not st.contacts[leg] and int(st.contacts.sum()) == 5
+    failed = [np.asarray(c.target) for c in exclude if isinstance(c, cmd.Step) and c.leg == leg]
+    assert failed
+    mp = MovePlanner(robot, terrain, margin=margin)
+    plan = mp.plan(st, poses, max_moves=10, max_nodes=150, exclude=exclude)
+    assert plan.commands, plan.failed_goal
+    assert plan.progress[-1] > 2.0, plan.rationale
+    first = plan.commands[0]
+    assert isinstance(first, cmd.Step) and first.leg == leg, plan.rationale
+    # put down away from every failed target of that leg (the executive's exclusion radius)
+    assert min(np.linalg.norm(np.asarray(first.target)[:2] - f[:2]) for f in failed) >= 0.15
+    assert plan.stances[0].contacts.all()
+    check_plan(robot, urdf_joints, terrain, plan, margin)
+    # nothing the executive excluded is proposed again
+    for c in plan.commands:
+        if isinstance(c, cmd.Step):
+            for e in exclude:
+                if isinstance(e, cmd.Step) and e.leg == c.leg:
+                    assert np.linalg.norm(np.asarray(e.target) - np.asarray(c.target)) >= 0.15
+
+
+def test_seed7_a_folded_leg_at_its_hip_yaw_limit_is_freed_by_a_sampled_shift(robot, urdf_joints):
+    st, poses, terrain, exclude, margin = stuck_call(robot, 7)
+    leg = 2
+    lo = urdf_joints[f"leg{leg}_hip_yaw"]["lower"]
+    yaw = float(st.q[robot.model.joints[robot.model.getJointId(f"leg{leg}_hip_yaw")].idx_q])
+    assert yaw == pytest.approx(lo, abs=1e-2)  # the situation: leg 2 at its hip yaw limit
+    mp = MovePlanner(robot, terrain, margin=margin)
+    rec = mp.generator.recentring
+    # the shift QP's margined reach polygons count that foot out of reach: no QP shift at any
+    # bound (the planner's and the smaller ones)
+    assert mp.feasibility.shift(st, leg, direction=None).status is not ao.Status.OK
+    for feas in rec._bounded:
+        assert feas.shift(st, leg, direction=None).status is not ao.Status.OK
+    sh = rec.sampled_shift(st, leg)
+    assert sh is not None
+    d = np.asarray(sh.shift)
+    assert d[2] == 0.0 and 0.01 <= np.linalg.norm(d) <= max(SAMPLED_SHIFTS) + 1e-9
+    # independently: the feet stayed, every joint within its URDF limit, and leg 2 lifted
+    # 0.3 m straight up from the shifted chassis is within its URDF limits too
+    assert np.allclose(sh.stance.feet, st.feet)
+    assert within_urdf_limits(robot, urdf_joints, sh.stance.q) == []
+    q_up = sh.stance.q.copy()
+    q_up[robot.q_indices(leg)] = robot.leg_ik(leg, sh.stance.chassis, st.feet[leg] + [0, 0, 0.3])
+    assert within_urdf_limits(robot, urdf_joints, q_up) == []
+    swing = sh.stance.with_contacts([i != leg for i in range(6)])
+    assert hull_margin(swing) >= margin - 1e-6
+
+
+def test_seed7_the_stuck_plan_rolls_on(robot, urdf_joints):
+    plan = replay_rolls_on(robot, urdf_joints, 7, 3.5)
+    assert plan.status is ao.Status.OK, plan.failed_goal
