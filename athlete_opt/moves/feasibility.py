@@ -16,6 +16,7 @@ import numpy as np
 
 from athlete_opt import footholds
 from athlete_opt.errors import SolveError
+from athlete_opt.geometry import wrap_angle
 from athlete_opt.moves.settings import MoveSettings
 from athlete_opt.robot import AthleteModel
 from athlete_opt.stability import contact_forces, support_margin
@@ -23,7 +24,17 @@ from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
-__all__ = ["Feasibility", "margin_of", "stance_key", "step_lift_height", "swing_in_reach"]
+__all__ = [
+    "MAX_STEP_DURATION",
+    "STEP_HEADINGS",
+    "Feasibility",
+    "margin_of",
+    "stance_key",
+    "step_duration",
+    "step_duration_bound",
+    "step_lift_height",
+    "swing_in_reach",
+]
 
 
 def margin_of(stance: Stance) -> float:
@@ -197,18 +208,168 @@ LIFT_HEIGHTS = (0.3, 0.2, 0.1, 0.05)
 
 
 def step_lift_height(robot: AthleteModel, stance: Stance, leg: int, target: np.ndarray) -> float:
-    """The :class:`~athlete_opt.commands.Step` ``lift_height`` [m] whose swing is in reach.
+    """The :class:`~athlete_opt.commands.Step` ``lift_height`` [m] whose swing the robot flies.
 
     A foot on the ground lifts by ``LIFT_HEIGHTS[0]`` (0.3 m, the default); a foot already in
     the air (lifted over an obstacle by a roll) is high enough already and lifts by the
     largest of ``LIFT_HEIGHTS`` whose swing :func:`swing_in_reach` (the robot refuses a step
-    whose apex is out of reach). 0 if none is.
+    whose apex is out of reach) and takes at most ``MAX_STEP_DURATION`` for every wheel
+    heading in ``STEP_HEADINGS`` (:func:`step_duration`). 0 if none does.
     """
     heights = LIFT_HEIGHTS if not stance.contacts[leg] else LIFT_HEIGHTS[:1]
     for h in heights:
-        if swing_in_reach(robot, stance, leg, target, h):
+        if swing_in_reach(robot, stance, leg, target, h) and (
+            step_duration_bound(robot, stance, leg, target, h) <= MAX_STEP_DURATION
+        ):
             return h
     return 0.0
+
+
+#: Longest a planned step may take [s]: half the robot's cap on one command (600 s, which
+#: also counts the weight shift and settling). A swing whose wrist must turn round on the way
+#: takes ~600 s; an ordinary one 15-40 s.
+MAX_STEP_DURATION = 300.0
+#: Wheel headings [rad] about the chassis yaw a foot may hold when its step starts. The step
+#: controller keeps the wheel's heading through the swing (the heading the last roll steered
+#: it to: along that roll's direction, within ~20 deg of the chassis yaw on a chassis plan),
+#: which the rigid stance does not record, so every one of these is checked.
+STEP_HEADINGS = tuple(math.radians(a) for a in (-20.0, -10.0, 0.0, 10.0, 20.0))
+#: Fraction of a joint's velocity limit the robot's step paths use, and the minimum-jerk peak
+#: speed factor (the step controller's timing law).
+_SPEED_FRACTION = 0.6
+_MIN_JERK_PEAK = 1.875
+
+
+def _flip_wrist(q: np.ndarray) -> np.ndarray:
+    """The other wrist solution ``(n, 6)``: the same fork with the wheel turned by pi.
+
+    ``R' = Rx(a) Ry(b) Rz(c) Rx(pi)`` in the wrist's X-Y-Z angles (knee roll, ankle pitch,
+    ankle roll).
+    """
+    a, b, c = q[:, 3], q[:, 4], q[:, 5]
+    cb = np.cos(b)
+    out = q.copy()
+    out[:, 4] = np.arcsin(np.clip(-np.sin(b), -1.0, 1.0))
+    out[:, 3] = np.arctan2(-np.sin(a) * cb, -np.cos(a) * cb)
+    out[:, 5] = np.arctan2(-cb * np.sin(c), cb * np.cos(c))
+    return out
+
+
+def _wrist_near(
+    robot: AthleteModel,
+    leg: int,
+    stance: Stance,
+    pts: np.ndarray,
+    heading: float | None,
+) -> np.ndarray:
+    """Leg IK ``(n, 6)`` of ``pts`` with the wrist the robot's step controller flies.
+
+    The first point is where the foot is: its wrist solution is the one nearer the stance's
+    own (the heading the wheel holds); every point then takes, of its two wrist solutions, the
+    one nearer that start (within the limits), the +-pi wrist joints unwrapped next to it.
+    """
+    q, miss, ok = robot.leg_ik_batch(leg, stance.chassis, pts, heading=heading)
+    alt = _flip_wrist(q)
+    lo, hi = robot.leg_limits(leg)
+    alt_ok = np.all((alt >= lo - 1e-9) & (alt <= hi + 1e-9), axis=1) & (miss <= 0.0)
+    out = q.copy()
+    near = stance.q[robot.q_indices(leg)]
+    for rows in (slice(0, 1), slice(None)):
+        d1 = np.max(np.abs(wrap_angle(q[rows, 3:] - near[3:])), axis=1)
+        d2 = np.max(np.abs(wrap_angle(alt[rows, 3:] - near[3:])), axis=1)
+        pick = (alt_ok[rows] & ((d2 < d1) | ~ok[rows]))[:, None]
+        out[rows] = np.where(pick, alt[rows], q[rows])
+        for j in (3, 5):
+            cand = near[j] + wrap_angle(out[rows, j] - near[j])
+            out[rows, j] = np.where((cand >= lo[j]) & (cand <= hi[j]), cand, out[rows, j])
+        near = out[0].copy()
+    return out
+
+
+def _step_lines(
+    stance: Stance, leg: int, target: np.ndarray, lift_height: float
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The lift line (12 samples) and the swing line (one every ~5 cm, None if no swing)."""
+    p0 = np.asarray(stance.feet[leg], dtype=float)
+    pt = np.asarray(target, dtype=float)
+    apex = max(float(p0[2]), float(pt[2])) + lift_height
+    a0, a1 = np.r_[p0[:2], apex], np.r_[pt[:2], apex]
+    span = float(np.linalg.norm(a1[:2] - a0[:2]))
+    swing = np.linspace(a0, a1, max(2, int(span / 0.05) + 2)) if span > 1e-3 else None
+    return np.linspace(p0, a0, 12), swing
+
+
+def _path_time(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int,
+    pts: np.ndarray,
+    heading: float | None,
+    t_min: float,
+) -> float:
+    """Minimum-jerk time [s] of the IK path through ``pts`` (the steepest sample pair)."""
+    p0 = np.asarray(stance.feet[leg], dtype=float)[None]
+    q = _wrist_near(robot, leg, stance, np.vstack([p0, pts]), heading)[1:]
+    steep = np.abs(np.diff(q, axis=0)).max(axis=0) * (len(q) - 1)
+    vlim = _SPEED_FRACTION * robot.velocity_limit[robot.v_indices(leg)]
+    return max(t_min, float(np.max(_MIN_JERK_PEAK * steep / vlim)))
+
+
+def step_duration(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int,
+    target: np.ndarray,
+    lift_height: float = 0.3,
+    heading: float | None = None,
+) -> float:
+    """Time [s] the robot's step of ``leg`` to ``target`` takes from ``stance``.
+
+    The step's timing law: the foot goes straight up to ``apex = max(z_start, z_target) +
+    lift_height``, across and down, each line a minimum-jerk motion along its IK path (12
+    samples up and down, one every ~5 cm across) whose steepest sample-to-sample joint change
+    sets its duration at ``_SPEED_FRACTION`` of the joint's velocity limit; the lift takes at
+    least 1 s, the swing 0.5 s, the descent and touch-down about twice the lift, plus 2.5 s of
+    loading and settling. The wheel keeps its world ``heading`` [rad] (None: radial, the
+    stance's own wrist) all the way, so a swing that takes the hip yaw far round can make the
+    wrist turn by ~pi between two samples (the other wrist solution becomes the nearer one to
+    where it started): such a swing takes minutes.
+    """
+    up, swing = _step_lines(stance, leg, target, lift_height)
+    t_lift = _path_time(robot, stance, leg, up, heading, 1.0)
+    t_swing = 0.0 if swing is None else _path_time(robot, stance, leg, swing, heading, 0.5)
+    return 3.0 * t_lift + t_swing + 2.5
+
+
+#: step_duration_bound's answers per (robot, stance, leg, target, lift); cleared when full
+_BOUNDS: dict[tuple[Any, ...], float] = {}
+
+
+def step_duration_bound(
+    robot: AthleteModel, stance: Stance, leg: int, target: np.ndarray, lift_height: float = 0.3
+) -> float:
+    """The longest :func:`step_duration` [s] over the headings the wheel may hold.
+
+    The radial heading (the rigid stance's own wrist) and each of ``STEP_HEADINGS`` about the
+    chassis yaw. The vertical lift keeps the hip yaw (the wrist turns little whatever the
+    heading): it is timed once, with the stance's own wrist. Memoised.
+    """
+    t = np.asarray(target, dtype=float)
+    key = (id(robot), stance_key(stance), int(leg), np.round(t, 6).tobytes(), float(lift_height))
+    hit = _BOUNDS.get(key)
+    if hit is not None:
+        return hit
+    up, swing = _step_lines(stance, leg, t, lift_height)
+    t_swing = 0.0
+    if swing is not None:
+        yaw = stance.pose2.yaw
+        for h in (None, *(yaw + a for a in STEP_HEADINGS)):
+            t_swing = max(t_swing, _path_time(robot, stance, leg, swing, h, 0.5))
+    out = 3.0 * _path_time(robot, stance, leg, up, None, 1.0) + t_swing + 2.5
+    if len(_BOUNDS) >= 20000:
+        _BOUNDS.clear()
+    _BOUNDS[key] = out
+    return out
 
 
 def _kw_key(kw: dict[str, Any]) -> tuple[Any, ...]:
