@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 import athlete_opt as ao
-from athlete_opt.commands import Step
+from athlete_opt.commands import Roll, Step
 from athlete_opt.moves import MovePlanner
-from athlete_opt.moves.feasibility import swing_in_reach
+from athlete_opt.moves.feasibility import step_duration, step_duration_bound, swing_in_reach
 
 #: largest per-tick |tau| / limit of any leg joint accepted over a plan (1.0: saturated)
 TORQUE_CAP = 0.95
@@ -110,3 +110,27 @@ def test_step_swing_reach_agrees_with_the_robot(robot, flat, nominal):
     sim.reset(refused)
     res = sim.execute(Step(leg=leg, target=target))
     assert res.status is ao.Status.UNREACHABLE, (res.status, res.message)
+
+
+def test_step_duration_model_agrees_with_the_robot(robot, flat, nominal):
+    """The planner's step timing is the robot's: the executed step takes no longer.
+
+    The model times the step as the robot's controller plans it (the full descent and loading
+    allowance, which its duration cap is checked against); the executed step stops its descent
+    at touch-down, so it takes less, but not much less (the swing's timing is the same law).
+    The wheels are first steered along a roll's heading (0 rad), the prediction is made from
+    the measured stance with that heading.
+    """
+    sim = ao.sim.Simulator(robot, flat, seed=0)
+    sim.reset(nominal)
+    assert sim.execute(Roll(distance=0.2, heading=0.0)).status is ao.Status.OK
+    st = sim.state().to_stance()
+    leg = 1
+    target = st.feet[leg] + np.array([0.6, 0.2, 0.0])
+    predicted = step_duration(robot, st, leg, target, 0.3, heading=0.0)
+    assert predicted <= step_duration_bound(robot, st, leg, target, 0.3)
+    res = sim.execute(Step(leg=leg, target=target))
+    assert res.status is ao.Status.OK, res.message
+    # the weight shift before the lift (at most unload_time) is not in the model
+    assert res.duration <= predicted + sim.limits.unload_time, (res.duration, predicted)
+    assert predicted < 1.5 * res.duration, (res.duration, predicted)

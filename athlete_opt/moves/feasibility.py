@@ -26,6 +26,7 @@ from athlete_opt.terrain import Terrain
 
 __all__ = [
     "MAX_STEP_DURATION",
+    "REACH_MARGIN",
     "STEP_HEADINGS",
     "Feasibility",
     "margin_of",
@@ -174,7 +175,13 @@ class Feasibility:
 
 
 def swing_in_reach(
-    robot: AthleteModel, stance: Stance, leg: int, target: np.ndarray, lift_height: float = 0.3
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int,
+    target: np.ndarray,
+    lift_height: float = 0.3,
+    joint_margin: float = 0.0,
+    reach_margin: float = 0.0,
 ) -> bool:
     """The step's box-shaped swing is within ``leg``'s reach from the stance's chassis.
 
@@ -183,7 +190,10 @@ def swing_in_reach(
     lift_height``, swings it across at that height and lowers it onto the target; the robot
     refuses a step whose lines leave the leg's workspace, even for a foot already in the air
     (the C-space planner then swings from where the foot is). Sampled every ~5 cm; the hip and
-    knee joints (which do not depend on the wrist solution) within their limits.
+    knee joints (which do not depend on the wrist solution) within their limits; across the
+    top, by ``joint_margin`` [rad] and with the ankle ``reach_margin`` [m] short of full
+    extension (the planner keeps both margins there: the robot flies the swing from its
+    measured chassis, which rides a little lower than the rigid stance's).
     """
     p0 = np.asarray(stance.feet[leg], dtype=float)
     pt = np.asarray(target, dtype=float)
@@ -198,8 +208,25 @@ def swing_in_reach(
     pts = np.concatenate(lines)
     q, miss, _ = robot.leg_ik_batch(leg, stance.chassis, pts)
     lo, hi = robot.leg_limits(leg)
-    inside = np.all((q[:, :3] >= lo[:3] - 1e-9) & (q[:, :3] <= hi[:3] + 1e-9), axis=1)
+    # the margins along the swing at the apex (the vertical lines end where the foot stands)
+    top = np.zeros(len(pts), dtype=bool)
+    top[len(lines[0]) : len(lines[0]) + len(lines[1])] = True
+    d = np.where(top, joint_margin, 0.0)[:, None] - 1e-9
+    inside = np.all((q[:, :3] >= lo[:3] + d) & (q[:, :3] <= hi[:3] - d), axis=1)
+    if reach_margin > 0.0:
+        _, slack, _ = robot.leg_ik_batch(
+            leg, stance.chassis, pts[top], extension_margin=reach_margin
+        )
+        miss = np.concatenate([miss, slack])
     return bool(np.all(miss <= 1e-9) and np.all(inside))
+
+
+#: Slack [m] the planner keeps between a swinging leg's ankle and full extension across the
+#: top of the swing: the robot flies the swing from its measured chassis, which rides ~2 cm
+#: lower than the rigid stance's and ends commands a few centimetres off the planned pose.
+#: (A margin on the joint limits there too, 0.03 rad, left the 0.1 m drop at 30 deg without
+#: a plan.)
+REACH_MARGIN = 0.03
 
 
 #: Swing lift heights [m] tried for a foot already in the air, highest first (a foot on the
@@ -212,13 +239,14 @@ def step_lift_height(robot: AthleteModel, stance: Stance, leg: int, target: np.n
 
     A foot on the ground lifts by ``LIFT_HEIGHTS[0]`` (0.3 m, the default); a foot already in
     the air (lifted over an obstacle by a roll) is high enough already and lifts by the
-    largest of ``LIFT_HEIGHTS`` whose swing :func:`swing_in_reach` (the robot refuses a step
-    whose apex is out of reach) and takes at most ``MAX_STEP_DURATION`` for every wheel
+    largest of ``LIFT_HEIGHTS`` whose swing :func:`swing_in_reach` with the planner's margins
+    (``REACH_MARGIN``: the robot refuses a step whose apex is out of reach
+    from its measured chassis) and takes at most ``MAX_STEP_DURATION`` for every wheel
     heading in ``STEP_HEADINGS`` (:func:`step_duration`). 0 if none does.
     """
     heights = LIFT_HEIGHTS if not stance.contacts[leg] else LIFT_HEIGHTS[:1]
     for h in heights:
-        if swing_in_reach(robot, stance, leg, target, h) and (
+        if swing_in_reach(robot, stance, leg, target, h, reach_margin=REACH_MARGIN) and (
             step_duration_bound(robot, stance, leg, target, h) <= MAX_STEP_DURATION
         ):
             return h

@@ -155,25 +155,39 @@ class RollModel:
     ) -> Stance:
         """Stance with the feet at chassis-relative xy ``rel`` from ``pose``.
 
+        ``lifted_z``: each lifted foot's height [m] relative to the chassis (hip plane): the
+        robot's roll controller holds a lifted foot at its height relative to the chassis,
+        so it rises and sinks with the chassis as the feet on the ground change.
+
         Raises:
             Unreachable: a foot over unknown terrain or out of its leg's reach.
         """
         xy = pose.transform(rel)
         z = self.ground.heights(xy)
         feet = np.column_stack([xy, z])
+        cont = np.asarray(contacts, bool)
+        if not np.all(np.isfinite(z[cont])):
+            raise Unreachable("a foot is over unknown terrain")
+        zc = self.chassis_z(pose, z, cont, h_body)
         for i, zi in lifted_z.items():
-            feet[i, 2] = zi
+            feet[i, 2] = zc + zi
         if not np.all(np.isfinite(feet)):
             raise Unreachable("a foot is over unknown terrain")
-        zc = float(np.mean(feet[contacts, 2])) + h_body
-        zc = max(zc, self.ground.belly_floor(pose))
         chassis = se3_from_pose2(pose, zc)
         normals = base.normals.copy()
-        cont = np.asarray(contacts, bool)
         if cont.any():
             normals[cont] = self.terrain.normal_at(xy[cont])
         wheels = np.array([base.q[self.robot.wheel_q_index(i)] for i in range(6)])
         return Stance.from_feet(self.robot, chassis, feet, cont, normals, wheels=wheels)
+
+    def chassis_z(self, pose: Pose2, z: np.ndarray, contacts: np.ndarray, h_body: float) -> float:
+        """Chassis (hip plane) height [m] at ``pose`` over feet at heights ``z`` ``(6,)``.
+
+        ``h_body`` above the mean height of the feet in ``contacts`` (what the roll controller
+        holds), at least the belly floor.
+        """
+        zc = float(np.mean(z[contacts])) + h_body
+        return max(zc, self.ground.belly_floor(pose))
 
     def lift_height(
         self, track: _Track, s: float, s_stop: float, rel: np.ndarray, leg: int
@@ -202,7 +216,7 @@ class RollModel:
         rel = stance.pose2.inverse_transform(stance.feet[:, :2])
         contacts = stance.contacts.copy()
         h_body = stance.height - float(np.mean(stance.feet[contacts, 2]))
-        lifted0 = {i: float(stance.feet[i, 2]) for i in range(6) if not contacts[i]}
+        lifted0 = {i: float(stance.feet[i, 2]) - stance.height for i in range(6) if not contacts[i]}
         r = _Roll(s0, stance, contacts, lifted0, s0, tuple(sorted(lifted0)))
         r.seg_min = margin_of(stance)
         verified = r.copy()
@@ -307,7 +321,7 @@ class RollModel:
                 continue
             if not self.feas.is_stable(cand):
                 continue
-            descent = max(0.0, float(r.lifted_z[i]) - zg)
+            descent = max(0.0, float(r.cur.feet[i, 2]) - zg)
             r.transit[i] = r.s + TOUCH_DOWN_PER_DESCENT * descent
             r.contacts, r.lifted_z, r.cur = c2, lz, cand
             r.seg_min = min(r.seg_min, margin_of(cand))
@@ -338,9 +352,21 @@ class RollModel:
             return "too many legs would be lifted" + (
                 f" (leg {landing[0]} is still touching down)" if landing else ""
             )
+        # the robot lifts a foot relative to the chassis, which then moves to its height over
+        # the feet left on the ground: where it sinks, the lift is higher by as much, so that
+        # the foot still clears the track ahead
+        ground = {i: float(r.cur.feet[i, 2]) for i in impeded}
+        z_old = r.cur.height
+        xy = pose_c.transform(rel)
+        z_new = self.chassis_z(pose_c, self.ground.heights(xy), c2, h_body)
+        if not math.isfinite(z_new):
+            return "a foot left on the ground is over unknown terrain"
         lz = dict(r.lifted_z)
+        raise_by = {}
         for i in impeded:
-            lz[i] = self.lift_height(track, r.s, s_stop, rel, i)
+            top = self.lift_height(track, r.s, s_stop, rel, i)
+            raise_by[i] = max(1e-3, top - ground[i] + max(0.0, z_old - z_new))
+            lz[i] = ground[i] + raise_by[i] - z_old
         try:
             cand = self.stance_at(r.cur, rel, pose_c, c2, lz, h_body)
         except SolveError as exc:
@@ -352,14 +378,12 @@ class RollModel:
             return f"lifting would leave margin {m:.2f} m{still}"
         if not self.feas.torque_ok(check):
             return f"lifting would exceed a joint torque{still}"
-        ground = {i: float(r.cur.feet[i, 2]) for i in impeded}
         r.contacts, r.lifted_z, r.cur = c2, lz, cand
         r.seg_min = min(r.seg_min, m)
         for i in impeded:
             r.events.append((i, "lift", r.s))
-            raise_by = max(1e-3, lz[i] - ground[i])
             r.seg_events.append(
-                LegEvent(i, "lift", self._seg_dist(r, track, pose_c), height=raise_by)
+                LegEvent(i, "lift", self._seg_dist(r, track, pose_c), height=raise_by[i])
             )
         return ""
 
