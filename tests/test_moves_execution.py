@@ -81,11 +81,17 @@ def test_roll_over_plans_execute_open_loop(robot, case):
         ),
         pytest.param(
             (0.5, 2.8, 30.0),
-            marks=pytest.mark.xfail(reason="command 13: leg 5 hip saturates as leg 4 lifts"),
+            marks=pytest.mark.xfail(
+                reason="command 13: leg 5's hip pitch saturates as the roll sets off with leg 4 "
+                "lifted (the robot's force distribution jumps then; the static one needs 0.62)"
+            ),
         ),
         pytest.param(
             (0.1, 4.1, 30.0),
-            marks=pytest.mark.xfail(reason="command 11: a 600.5 s step, past the sim's cap"),
+            marks=pytest.mark.xfail(
+                reason="command 14: a shift takes leg 5's hip yaw 0.006 rad past its limit "
+                "(the executed chassis is 2 cm ahead of the planned one)"
+            ),
         ),
     ],
 )
