@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 import athlete_opt as ao
-from athlete_opt.commands import Step
+from athlete_opt.commands import Roll, Step
 from athlete_opt.moves import MovePlanner
-from athlete_opt.moves.feasibility import swing_in_reach
+from athlete_opt.moves.feasibility import step_duration, step_duration_bound, swing_in_reach
 
 #: largest per-tick |tau| / limit of any leg joint accepted over a plan (1.0: saturated)
 TORQUE_CAP = 0.95
@@ -81,11 +81,17 @@ def test_roll_over_plans_execute_open_loop(robot, case):
         ),
         pytest.param(
             (0.5, 2.8, 30.0),
-            marks=pytest.mark.xfail(reason="command 13: leg 5 hip saturates as leg 4 lifts"),
+            marks=pytest.mark.xfail(
+                reason="command 13: leg 5's hip pitch saturates as the roll sets off with leg 4 "
+                "lifted (the robot's force distribution jumps then; the static one needs 0.62)"
+            ),
         ),
         pytest.param(
             (0.1, 4.1, 30.0),
-            marks=pytest.mark.xfail(reason="command 11: a 600.5 s step, past the sim's cap"),
+            marks=pytest.mark.xfail(
+                reason="command 14: a shift takes leg 5's hip yaw 0.006 rad past its limit "
+                "(the executed chassis is 2 cm ahead of the planned one)"
+            ),
         ),
     ],
 )
@@ -110,3 +116,27 @@ def test_step_swing_reach_agrees_with_the_robot(robot, flat, nominal):
     sim.reset(refused)
     res = sim.execute(Step(leg=leg, target=target))
     assert res.status is ao.Status.UNREACHABLE, (res.status, res.message)
+
+
+def test_step_duration_model_agrees_with_the_robot(robot, flat, nominal):
+    """The planner's step timing is the robot's: the executed step takes no longer.
+
+    The model times the step as the robot's controller plans it (the full descent and loading
+    allowance, which its duration cap is checked against); the executed step stops its descent
+    at touch-down, so it takes less, but not much less (the swing's timing is the same law).
+    The wheels are first steered along a roll's heading (0 rad), the prediction is made from
+    the measured stance with that heading.
+    """
+    sim = ao.sim.Simulator(robot, flat, seed=0)
+    sim.reset(nominal)
+    assert sim.execute(Roll(distance=0.2, heading=0.0)).status is ao.Status.OK
+    st = sim.state().to_stance()
+    leg = 1
+    target = st.feet[leg] + np.array([0.6, 0.2, 0.0])
+    predicted = step_duration(robot, st, leg, target, 0.3, heading=0.0)
+    assert predicted <= step_duration_bound(robot, st, leg, target, 0.3)
+    res = sim.execute(Step(leg=leg, target=target))
+    assert res.status is ao.Status.OK, res.message
+    # the weight shift before the lift (at most unload_time) is not in the model
+    assert res.duration <= predicted + sim.limits.unload_time, (res.duration, predicted)
+    assert predicted < 1.5 * res.duration, (res.duration, predicted)
