@@ -102,6 +102,10 @@ class Executive:
             planner's default); the planners' node budgets bound them as well.
         sync: the plan log's sync policy (``"flush"``, ``"fsync"``, ``"none"``; see
             :mod:`athlete_opt.executive.plandb`).
+        recalibrate_drift: force-sensor drift [N] past which a leg is recalibrated after a
+            command while the stance can spare it (the drift is estimated from the joint
+            torques, :mod:`athlete_opt.executive.drift`), > 0; None: only when the motors
+            refuse a command, wherever the robot then stands.
 
     Raises:
         InvalidInput: any argument out of its range or of the wrong type (the message names
@@ -133,6 +137,7 @@ class Executive:
         move_timeout: float | None = None,
         sync: str = "flush",
         chassis_time_limit: float | None = None,
+        recalibrate_drift: float | None = 150.0,
     ) -> None:
         if not isinstance(robot, AthleteModel):
             raise InvalidInput(f"robot must be an AthleteModel, got {type(robot).__name__}")
@@ -168,6 +173,7 @@ class Executive:
             move_timeout=move_timeout,
             chassis_time_limit=chassis_time_limit,
             dry_run=dry_run,
+            recalibrate_drift=recalibrate_drift,
         )
         if dry_run:
             from athlete_opt import sim as _sim

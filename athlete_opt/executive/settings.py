@@ -96,6 +96,9 @@ class Settings:
         chassis_time_limit: wall-clock limit of one chassis plan [s], > 0, or None (the
             chassis planner's default).
         dry_run: each suggestion is first run in a dry-run simulation.
+        recalibrate_drift: force-sensor drift [N] (estimated from the joint torques) past
+            which a leg is recalibrated after a command while the stance can spare it, > 0,
+            or None (off: legs are recalibrated only when the motors refuse a command).
     """
 
     horizon: float
@@ -111,6 +114,7 @@ class Settings:
     move_timeout: float | None = None
     chassis_time_limit: float | None = None
     dry_run: bool = False
+    recalibrate_drift: float | None = 150.0
 
     def __post_init__(self) -> None:
         pos = {"lo": 0.0, "lo_open": True}
@@ -151,3 +155,6 @@ class Settings:
         if self.chassis_time_limit is not None:
             limit = check_number(self.chassis_time_limit, "chassis_time_limit", unit="s", **pos)
             set_(self, "chassis_time_limit", limit)
+        if self.recalibrate_drift is not None:
+            drift = check_number(self.recalibrate_drift, "recalibrate_drift", unit="N", **pos)
+            set_(self, "recalibrate_drift", drift)

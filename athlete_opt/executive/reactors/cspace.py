@@ -20,6 +20,7 @@ import numpy as np
 from athlete_opt import commands as cmd
 from athlete_opt.errors import InvalidInput, SolveError
 from athlete_opt.executive.context import RunContext, utilization
+from athlete_opt.executive.drift import estimated_drift
 from athlete_opt.executive.link import LinkResult, LinkState
 from athlete_opt.executive.operator import Action, Suggestion, physics_line
 from athlete_opt.executive.plandb import TokenStatus
@@ -35,8 +36,11 @@ __all__ = [
     "SPARE_UTILIZATION",
     "achieve",
     "cannot_spare",
+    "drifted_legs",
     "dry_run_check",
     "inconsistent",
+    "maintain",
+    "put_down",
     "recalibrate",
     "refine",
     "send",
@@ -166,9 +170,19 @@ def _run_one(ctx: RunContext, ftok: int, c: cmd.Command, mplan: MovePlan, k: int
     """Execute command ``k``; None if it ran, else why the plan stops here."""
     res = send(ctx, c, ftok)
     if not isinstance(res, str) and res.status is Status.REFUSED:
+        before = np.asarray(ctx.state().contacts, dtype=bool).copy()
         if not recalibrate(ctx, ftok, tuple(getattr(res, "legs", ()))):
             return Outcome.failed(
                 f"{c.describe()} refused, recalibration did not help", cause=Cause.REFUSED
+            )
+        landed = np.flatnonzero(np.asarray(ctx.state().contacts, dtype=bool) & ~before)
+        if landed.size:
+            # feet the plan had in the air were put down for the recalibration: the rest of
+            # the plan starts from another stance
+            return Outcome.failed(
+                f"legs {landed.tolist()} put down to recalibrate before {c.describe()}: "
+                "replan from the new stance",
+                cause=Cause.STATE_CHANGED,
             )
         res = send(ctx, c, ftok)
     if isinstance(res, str):
@@ -184,6 +198,8 @@ def _run_one(ctx: RunContext, ftok: int, c: cmd.Command, mplan: MovePlan, k: int
         raise Tipped(f"the robot tipped executing {c.describe()}")
     if res.status.success or res.status is Status.SLIPPED:
         unstrain(ctx, ftok, res)
+    if res.status.success:
+        maintain(ctx, ftok)
     if res.status is Status.SLIPPED:
         # the command ran but a wheel slid: replan from the actual state
         return Outcome.failed(
@@ -359,22 +375,87 @@ def unstrain(ctx: RunContext, ftok: int, res: LinkResult) -> None:
     strained = [(i, r) for i, r in strained_legs(ctx, res.state) if not cannot_spare(ctx, (i,))]
     if not strained:
         return
-    legs = tuple(i for i, _ in strained)
     what = ", ".join(f"leg {i} at {r:.2f}" for i, r in strained)
-    d = ctx.review(
-        Suggestion(
-            [cmd.Recalibrate(legs=legs)],
-            [
-                f"standing legs strained ({what} of their torque limits, internal forces "
-                "from the last command): lift and put them down to release them"
-            ],
-            level="cspace",
-        )
+    _offer_lift(
+        ctx,
+        ftok,
+        tuple(i for i, _ in strained),
+        f"standing legs strained ({what} of their torque limits, internal forces from the "
+        "last command): lift and put them down to release them",
+        f"release strained legs: {what}",
     )
+
+
+def _offer_lift(ctx: RunContext, ftok: int, legs: tuple[int, ...], why: str, note: str) -> None:
+    """Offer the operator a ``Recalibrate`` of ``legs`` (``why``), and send it if approved."""
+    rc = cmd.Recalibrate(legs=legs)
+    d = ctx.review(Suggestion([rc], [why], level="cspace"))
     if d.action is Action.REJECT:
         return
-    ctx.replan("cspace", "state_changed", f"release strained legs: {what}")
+    ctx.replan("cspace", "state_changed", note)
+    send(ctx, rc, ftok)
+
+
+def put_down(ctx: RunContext, ftok: int, keep: tuple[int, ...] = ()) -> tuple[int, ...]:
+    """Put down the feet in the air (but ``keep``) before a leg is lifted; the legs sent.
+
+    A stance with feet in the air (a roll with legs lifted, an aborted step) spares a leg far
+    less than the same stance with every foot down: base camp seed 4 was refused a
+    recalibration of leg 0 on four feet (legs 1 and 3 a few cm above the ground), where the
+    rigid model needs 2.85 x an effort limit without leg 0 and the simulator, placed in that
+    stance, saturates leg 5's knee and aborts the lift; with legs 1 and 3 down the model
+    needs 0.97 x. ``Recalibrate`` of a leg in the air lowers it until it touches (and
+    re-zeroes its sensor on the way); a drifted sensor refuses every other command, so this
+    is the only way to a better stance before the lift. Legs in ``keep`` (the ones about to
+    be recalibrated) are left to their own recalibration.
+    """
+    contacts = np.asarray(ctx.state().contacts, dtype=bool)
+    legs = tuple(int(i) for i in np.flatnonzero(~contacts) if int(i) not in keep)
+    if not legs:
+        return ()
+    ctx.replan("cspace", "refused", f"put down legs {list(legs)} before lifting legs {list(keep)}")
     send(ctx, cmd.Recalibrate(legs=legs), ftok)
+    return legs
+
+
+def drifted_legs(ctx: RunContext) -> list[tuple[int, float]]:
+    """Legs of a six-foot stance whose sensors drifted past ``recalibrate_drift``, worst first.
+
+    The drift is the sensed force less the vertical force the leg's joint torques hold
+    (:func:`athlete_opt.executive.drift.estimated_drift`); empty when the setting is off, the
+    robot reports no sensed forces or a foot is in the air.
+    """
+    limit = ctx.settings.recalibrate_drift
+    state = ctx.state()
+    sensed = getattr(state, "sensed_forces", None)
+    if limit is None or sensed is None or not np.all(state.contacts):
+        return []
+    drift = estimated_drift(ctx.robot, state.q, state.tau, sensed)
+    out = [(int(i), float(drift[i])) for i in range(6) if abs(drift[i]) > limit]
+    return sorted(out, key=lambda t: -abs(t[1]))
+
+
+def maintain(ctx: RunContext, ftok: int) -> None:
+    """Recalibrate the drifted legs (:func:`drifted_legs`) the stance can spare now.
+
+    The motors refuse every command once a sensor has drifted past their threshold, wherever
+    the robot then stands: on four feet, with a neighbour's knee at its limit, the drifted leg
+    cannot be lifted (base camp seed 4). Re-zeroing it earlier, after a command that leaves
+    six feet down and the stance able to spare the leg (:func:`cannot_spare` at
+    :data:`SPARE_UTILIZATION`), keeps that refusal from coming.
+    """
+    drifted = [(i, f) for i, f in drifted_legs(ctx) if not cannot_spare(ctx, (i,))]
+    if not drifted:
+        return
+    what = ", ".join(f"leg {i} by {f:+.0f} N" for i, f in drifted)
+    _offer_lift(
+        ctx,
+        ftok,
+        tuple(i for i, _ in drifted),
+        f"force sensors drifting ({what}, from the joint torques): recalibrate them while "
+        "the stance can spare them, before the motors refuse commands",
+        f"recalibrate drifting sensors: {what}",
+    )
 
 
 def recalibrate(ctx: RunContext, ftok: int, legs: tuple[int, ...] = ()) -> bool:
@@ -383,11 +464,13 @@ def recalibrate(ctx: RunContext, ftok: int, legs: tuple[int, ...] = ()) -> bool:
     Only the named legs are lifted: lifting a sound leg on a stance that can barely spare one
     is a needless risk. When ``max_retries + 1`` recalibrations in a row have failed, the run
     stops (:class:`~athlete_opt.executive.signals.Stuck`): every command would be refused, and
-    retrying shakes the robot until it tips. It stops at once when the stance cannot spare a
-    drifted leg at all (:func:`cannot_spare` past :data:`RECALIBRATE_UTILIZATION`): the lift
-    would saturate the other legs' joints.
+    retrying shakes the robot until it tips. Feet in the air are put down first
+    (:func:`put_down`); it stops at once when the stance then cannot spare a drifted leg at
+    all (:func:`cannot_spare` past :data:`RECALIBRATE_UTILIZATION`): the lift would saturate
+    the other legs' joints.
     """
     rc = cmd.Recalibrate(legs) if legs else cmd.Recalibrate()
+    put_down(ctx, ftok, keep=rc.legs)
     why_not = cannot_spare(ctx, rc.legs, limit=RECALIBRATE_UTILIZATION)
     if why_not:
         # lifting the leg would saturate the others (and shake the robot) whatever the
