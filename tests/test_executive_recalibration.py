@@ -101,3 +101,93 @@ def test_feet_in_the_air_are_put_down_before_a_drifted_leg_is_lifted(robot, fiel
     assert ctx.executed == [cmd.Recalibrate(legs=(1, 3))]
     assert sim.state().contacts.all()
     assert cspace.put_down(ctx, tok.id, keep=(0,)) == ()  # nothing left in the air
+
+
+#: Base camp seed 4 (120 m, session-7 code) when the motors refused every command at x = 61 m
+#: for leg 0's drifted force sensor: legs 1 and 3 a few cm in the air, the weight on four feet.
+SEED4_Q = [
+    61.272635,
+    -11.590605,
+    2.136767,
+    0.004195,
+    -0.008783,
+    0.164187,
+    0.986381,
+    -0.109340,
+    -0.563643,
+    1.872973,
+    0.913149,
+    0.163174,
+    -0.205225,
+    -7.519393,
+    -0.532725,
+    -0.596655,
+    1.876611,
+    1.550064,
+    0.019229,
+    -0.281302,
+    -29.244826,
+    -0.637405,
+    -0.469756,
+    2.476808,
+    -0.912569,
+    -0.283517,
+    -0.331648,
+    49.667014,
+    0.465216,
+    -0.677084,
+    2.437185,
+    -1.664510,
+    0.031741,
+    -0.186176,
+    52.158759,
+    -0.938731,
+    -0.584420,
+    2.240491,
+    -2.022160,
+    0.056437,
+    -0.069567,
+    53.564882,
+    0.185997,
+    0.514661,
+    2.679029,
+    -0.122770,
+    -1.464690,
+    -0.106456,
+    -5.004541,
+]
+SEED4_CONTACTS = [True, False, True, False, True, True]
+
+
+def test_seed4_refusal_the_rigid_model_and_the_simulator_agree_on_four_feet(robot):
+    # the rule stopped the run: the rigid model needs 2.85 x an effort limit to lift leg 0
+    # from this four-foot stance. The simulator, placed in the same stance on the same
+    # terrain, agrees: its standing torques need at most 0.1 more than the best distribution, and
+    # lifting leg 0 saturates a joint and aborts. With legs 1 and 3 put down the model spares
+    # leg 0 (< 1): the prediction was right, the stance it was asked about was the wrong one
+    from athlete_opt import scenarios
+    from athlete_opt.executive.context import utilization
+    from athlete_opt.stability import contact_forces
+
+    terrain = scenarios.base_camp(seed=4, distance=120.0).terrain
+    q = np.array(SEED4_Q)
+    q[3:7] /= np.linalg.norm(q[3:7])
+    stance = robot.stance_from_q(q, SEED4_CONTACTS)
+    lifted = stance.with_contacts([c and i != 0 for i, c in enumerate(SEED4_CONTACTS)])
+    model = contact_forces(robot, lifted, q=q)
+    assert model.status is ao.Status.TORQUE_LIMIT and model.max_utilization > 2.0
+    sim = ao.sim.Simulator(robot, terrain, seed=4)
+    standing = sim.reset(stance)
+    assert list(standing.contacts) == SEED4_CONTACTS
+    best = contact_forces(robot, stance, q=np.asarray(standing.q))
+    joints = np.concatenate([robot.v_indices(i) for i in range(6)])  # the 36 leg joints
+    u_sim = float(utilization(robot, np.asarray(standing.tau))[joints].max())
+    # no distribution holds the stance with less than the best one; the onboard one is near it
+    assert best.max_utilization - 0.02 <= u_sim <= best.max_utilization + 0.1
+    res = sim.execute(cmd.Recalibrate(legs=(0,)))
+    assert res.status is ao.Status.TORQUE_LIMIT, res.message
+    # with every foot down (the put-down the executive now sends first), leg 0 is spared
+    down = sim.execute(cmd.Recalibrate(legs=(1, 3)))
+    assert down.status.success and down.state.contacts.all()
+    six = robot.stance_from_q(np.asarray(down.state.q), [False] + [True] * 5)
+    assert contact_forces(robot, six, q=np.asarray(down.state.q)).max_utilization < 1.0
