@@ -65,6 +65,10 @@ def test_drifting_sensors_are_recalibrated_before_the_motors_refuse(robot, field
     assert ctx.executed[-1] == cmd.Recalibrate(legs=(0, 2))
     np.testing.assert_allclose(sim.faults.bias, [0.0, 0.0, 0.0, 0.0, 0.0, 40.0])
     assert cspace.drifted_legs(ctx) == []
+    # a sensor re-zeroed within the last few commands is not lifted again, whatever it reads
+    sim.faults.bias[:] = [200.0, 0.0, 0.0, 0.0, 0.0, 200.0]
+    assert ctx.execute(cmd.ShiftChassis(-0.05, 0.0, 0.0), tok.id).status.success
+    assert [i for i, _ in cspace.drifted_legs(ctx)] == [5]
     # switched off, nothing is recalibrated before the refusal
     off = Executive(robot, sim, plan_trajectories=False, recalibrate_drift=None)
     sim.faults.bias[:] = [200.0, 0.0, 0.0, 0.0, 0.0, 0.0]

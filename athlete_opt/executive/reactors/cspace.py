@@ -33,6 +33,7 @@ from athlete_opt.terrain import Terrain
 
 __all__ = [
     "RECALIBRATE_UTILIZATION",
+    "RECENT_COMMANDS",
     "SPARE_UTILIZATION",
     "achieve",
     "cannot_spare",
@@ -56,6 +57,9 @@ lifted for which the executive lifts that leg to release it (``unstrain``, ``rel
 onboard weight distribution is not the best one: on base camp seed 7 stances predicted at
 0.88-0.94 saturated a neighbour's knee when the leg came up. A recalibration the motors need
 (force-sensor drift) is sent unless the prediction is past :data:`RECALIBRATE_UTILIZATION`."""
+
+RECENT_COMMANDS = 5
+"""Commands after a leg's ``Recalibrate`` during which :func:`drifted_legs` leaves it out."""
 
 RECALIBRATE_UTILIZATION = 1.0
 """The same limit [-] for a recalibration the motors need: only a stance that no force
@@ -431,7 +435,15 @@ def drifted_legs(ctx: RunContext) -> list[tuple[int, float]]:
     if limit is None or sensed is None or not np.all(state.contacts):
         return []
     drift = estimated_drift(ctx.robot, state.q, state.tau, sensed)
-    out = [(int(i), float(drift[i])) for i in range(6) if abs(drift[i]) > limit]
+    # a sensor re-zeroed a few commands ago has not drifted that far since: the estimate is
+    # off on this stance (a wheel touching far off its foot frame), do not lift it again
+    recent = {
+        leg
+        for c in ctx.executed[-RECENT_COMMANDS:]
+        if isinstance(c, cmd.Recalibrate)
+        for leg in c.legs
+    }
+    out = [(int(i), float(drift[i])) for i in range(6) if abs(drift[i]) > limit and i not in recent]
     return sorted(out, key=lambda t: -abs(t[1]))
 
 
