@@ -50,16 +50,8 @@ def test_base_camp_satellite_misses_the_ridge():
 @pytest.mark.parametrize(
     "seed",
     [
-        pytest.param(
-            1,
-            marks=pytest.mark.xfail(
-                strict=False,
-                reason="session 6: past the gap every roll the move planner tries needs leg 2's "
-                "hip yaw at -1.107 rad (limit 1.05) and it does not step the leg back first "
-                "(issue 15; README known limits)",
-            ),
-        ),
-        4,
+        1,  # reaches the camp since session 7 (the recentring steps)
+        4,  # session 8: reaches it again (drift recalibrated before the refusal)
     ],
 )
 def test_base_camp_seeds_that_used_to_fail_reach_the_camp(robot, seed):
