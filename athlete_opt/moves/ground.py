@@ -8,6 +8,7 @@ off-map ground is never acceptable.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -74,18 +75,25 @@ class GroundModel:
         # it); the roll makes several of these a roll increment
         return np.asarray(self.terrain.height_at(xy, outside="nan"), dtype=float)
 
-    def acceptable(self, xy: np.ndarray, steep_ok: bool = False) -> np.ndarray:
+    def acceptable(
+        self, xy: np.ndarray, steep_ok: bool = False, z: np.ndarray | None = None
+    ) -> np.ndarray:
         """Per point ``(n, 2)``: known, on the map, not slippery, not steeper than max_slope.
 
         ``steep_ok``: the slope is not checked (the face of a step a wheel rolls over).
+        ``z``: the points' heights from :meth:`heights` when the caller has them already
+        (the same values a query here would give; saves it).
         """
         t = self.terrain
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
         ok = np.asarray(t.contains(xy), dtype=bool)
         if not ok.any():
             return ok
-        z = np.asarray(t.height_at(xy[ok], outside="nan"), dtype=float)
-        good = np.isfinite(z)
+        if z is None:
+            z_ok = np.asarray(t.height_at(xy[ok], outside="nan"), dtype=float)
+        else:
+            z_ok = np.asarray(z, dtype=float).reshape(-1)[ok]
+        good = np.isfinite(z_ok)
         good &= ~np.asarray(t.slippery_at(xy[ok]), dtype=bool)
         if not steep_ok:
             slope = np.asarray(t.slope_at(xy[ok], outside="nan"), dtype=float)
@@ -93,17 +101,19 @@ class GroundModel:
         ok[ok] = good
         return ok
 
-    def blocked(self, xy: np.ndarray, z_ref: np.ndarray, dirs: np.ndarray) -> list[str]:
-        """Why each wheel in contact at ``xy`` ``(n, 2)`` cannot roll on ('' if it can).
+    def samples(
+        self, xy: np.ndarray, dirs: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The terrain a wheel at ``xy`` ``(n, 2)`` rolling along unit ``dirs`` ``(n, 2)`` meets.
 
-        ``z_ref`` is each wheel's ground height, ``dirs`` ``(n, 2)`` its unit motion; the
-        terrain is sampled over one wheel radius ahead.
+        One height query for all the points: ``ok`` ``(n, 3)`` (:meth:`acceptable` over one
+        wheel radius ahead), ``z`` ``(n, 3)`` their heights [m] and ``zf`` ``(n, 3)`` the
+        heights [m] at the wheel's front edge and corners, ``APPROACH_GAP`` ahead (NaN off
+        the map or unknown). :meth:`why_blocked` turns them into reasons.
         """
         n = xy.shape[0]
         f = _AHEAD[None, :, None] * self.r_wheel
         pts = (xy[:, None, :] + f * dirs[:, None, :]).reshape(-1, 2)
-        ok = self.acceptable(pts).reshape(n, -1)
-        z = self.heights(pts).reshape(n, -1)
         # the wheel's front edge and corners, APPROACH_GAP ahead: a rise there it must not meet
         side = np.column_stack([-dirs[:, 1], dirs[:, 0]])
         reach = self.r_wheel + APPROACH_GAP
@@ -111,9 +121,21 @@ class GroundModel:
         front = np.stack([xy + reach * dirs + o * side for o in (-w, 0.0, w)], axis=1).reshape(
             -1, 2
         )
-        zf = self.heights(front).reshape(n, -1)
+        z_all = self.heights(np.concatenate([pts, front]))
+        z, zf = z_all[: len(pts)], z_all[len(pts) :]
+        ok = self.acceptable(pts, z=z).reshape(n, -1)
+        return ok, z.reshape(n, -1), zf.reshape(n, -1)
+
+    def why_blocked(
+        self, ok: np.ndarray, z: np.ndarray, zf: np.ndarray, z_ref: np.ndarray
+    ) -> list[str]:
+        """Why each wheel with :meth:`samples` ``ok, z, zf`` and ground height ``z_ref`` stops.
+
+        '' for a wheel that rolls on; else the rise or drop [m] ahead it cannot pass, or the
+        unacceptable terrain.
+        """
         out = []
-        for k in range(n):
+        for k in range(len(z_ref)):
             zk = z[k][np.isfinite(z[k])]
             zfk = zf[k][np.isfinite(zf[k])]
             rise = float(np.max(zk) - z_ref[k]) if zk.size else 0.0
@@ -129,6 +151,14 @@ class GroundModel:
             else:
                 out.append("")
         return out
+
+    def blocked(self, xy: np.ndarray, z_ref: np.ndarray, dirs: np.ndarray) -> list[str]:
+        """Why each wheel in contact at ``xy`` ``(n, 2)`` cannot roll on ('' if it can).
+
+        ``z_ref`` is each wheel's ground height, ``dirs`` ``(n, 2)`` its unit motion; the
+        terrain is sampled over one wheel radius ahead (:meth:`samples`).
+        """
+        return self.why_blocked(*self.samples(xy, dirs), z_ref)
 
     def wheel_blocked(self, xy: np.ndarray, z_ref: float, direction: np.ndarray) -> str:
         """Why one wheel in contact at ``xy`` cannot roll on along ``direction``, or ''."""
@@ -150,8 +180,16 @@ class GroundModel:
         The terrain is sampled over the chassis disc at ``pose``; unknown cells are
         ignored.
         """
-        pts = pose.transform(self._belly_pattern)
-        z = self.heights(pts)
-        if not np.isfinite(z).any():
-            return -math.inf
-        return float(np.nanmax(z)) + self._half_thickness + self.belly_clearance
+        return float(self.belly_floors([pose])[0])
+
+    def belly_floors(self, poses: Sequence[Pose2]) -> np.ndarray:
+        """:meth:`belly_floor` [m] at each of ``poses``, in one terrain query."""
+        m = len(self._belly_pattern)
+        pts = np.concatenate([p.transform(self._belly_pattern) for p in poses])
+        z = self.heights(pts).reshape(len(poses), m)
+        known = np.isfinite(z).any(axis=1)
+        out = np.full(len(poses), -math.inf)
+        if known.any():
+            top = np.nanmax(z[known], axis=1)
+            out[known] = top + self._half_thickness + self.belly_clearance
+        return out

@@ -36,6 +36,8 @@ __all__ = ["RollModel"]
 
 #: Increments between torque checks of the intermediate stances of a roll.
 _CHECK_EVERY = 4
+#: Increments whose terrain a roll queries in one batch (a roll stopped early wastes the rest).
+_WINDOW = 8
 #: Roll distance per metre of descent [m/m] a wheel put down while rolling takes to touch down
 #: (the simulator's put-down: ~0.6 m of roll for a 0.5 m descent). Until then the leg does not
 #: carry load: a lift in that stretch is checked with it still in the air.
@@ -79,6 +81,34 @@ class _Track:
         self.hi = self.path.segment_end(self.lo)
         self.off = off
         self.rotating = self.path.is_rotation(self.lo)
+
+
+@dataclass
+class _Window:
+    """The next few increments of one roll segment, with their terrain queried in one batch.
+
+    ``ss[k]`` is the progress [m] of increment ``k`` (``ss[0]`` the current one), reached by the
+    same sums the roll makes; ``xy`` ``(K+1, 6, 2)`` the feet there [m], ``z`` ``(K+1, 6)``
+    the ground under them [m] (NaN off the map), ``normals`` ``(K+1, 6, 3)``, ``belly``
+    ``(K+1,)`` the belly floor [m]; ``norms`` ``(K, 6)`` each foot's motion [m] to the next
+    increment, and ``ok, za, zf`` ``(K, 6, 3)`` what :meth:`GroundModel.samples` finds ahead
+    of each moving wheel there (NaN / False for a foot that does not move).
+    """
+
+    ss: list[float]
+    poses: list[Pose2]
+    xy: np.ndarray
+    z: np.ndarray
+    normals: np.ndarray
+    belly: np.ndarray
+    norms: np.ndarray
+    ok: np.ndarray
+    za: np.ndarray
+    zf: np.ndarray
+
+    def at(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """The ground of increment ``k``: feet xy, heights, normals, belly floor."""
+        return self.xy[k], self.z[k], self.normals[k], float(self.belly[k])
 
 
 @dataclass
@@ -142,6 +172,7 @@ class RollModel:
         self.settings = settings
         self.feas = feasibility
         self.ground = ground
+        self._wheel_q = np.array([robot.wheel_q_index(i) for i in range(6)])
 
     # ------------------------------------------------------------------ stances
     def stance_at(
@@ -152,23 +183,30 @@ class RollModel:
         contacts: np.ndarray,
         lifted_z: dict[int, float],
         h_body: float,
+        at: tuple[np.ndarray, np.ndarray, np.ndarray, float] | None = None,
     ) -> Stance:
         """Stance with the feet at chassis-relative xy ``rel`` from ``pose``.
 
         ``lifted_z``: each lifted foot's height [m] relative to the chassis (hip plane): the
         robot's roll controller holds a lifted foot at its height relative to the chassis,
-        so it rises and sinks with the chassis as the feet on the ground change.
+        so it rises and sinks with the chassis as the feet on the ground change. ``at``: the
+        ground at ``pose`` already queried (feet xy, heights, normals, belly floor, as
+        :meth:`_Window.at` gives), else it is queried here.
 
         Raises:
             Unreachable: a foot over unknown terrain or out of its leg's reach.
         """
-        xy = pose.transform(rel)
-        z = self.ground.heights(xy)
+        if at is None:
+            xy = pose.transform(rel)
+            z = self.ground.heights(xy)
+            nrm_all, belly = None, None
+        else:
+            xy, z, nrm_all, belly = at
         feet = np.column_stack([xy, z])
         cont = np.asarray(contacts, bool)
         if not np.all(np.isfinite(z[cont])):
             raise Unreachable("a foot is over unknown terrain")
-        zc = self.chassis_z(pose, z, cont, h_body)
+        zc = self.chassis_z(pose, z, cont, h_body, belly)
         for i, zi in lifted_z.items():
             feet[i, 2] = zc + zi
         if not np.all(np.isfinite(feet)):
@@ -176,18 +214,25 @@ class RollModel:
         chassis = se3_from_pose2(pose, zc)
         normals = base.normals.copy()
         if cont.any():
-            normals[cont] = self.terrain.normal_at(xy[cont])
-        wheels = np.array([base.q[self.robot.wheel_q_index(i)] for i in range(6)])
+            normals[cont] = self.terrain.normal_at(xy[cont]) if nrm_all is None else nrm_all[cont]
+        wheels = base.q[self._wheel_q]
         return Stance.from_feet(self.robot, chassis, feet, cont, normals, wheels=wheels)
 
-    def chassis_z(self, pose: Pose2, z: np.ndarray, contacts: np.ndarray, h_body: float) -> float:
+    def chassis_z(
+        self,
+        pose: Pose2,
+        z: np.ndarray,
+        contacts: np.ndarray,
+        h_body: float,
+        belly: float | None = None,
+    ) -> float:
         """Chassis (hip plane) height [m] at ``pose`` over feet at heights ``z`` ``(6,)``.
 
         ``h_body`` above the mean height of the feet in ``contacts`` (what the roll controller
-        holds), at least the belly floor.
+        holds), at least the belly floor (``belly`` [m] if already known at ``pose``).
         """
         zc = float(np.mean(z[contacts])) + h_body
-        return max(zc, self.ground.belly_floor(pose))
+        return max(zc, self.ground.belly_floor(pose) if belly is None else belly)
 
     def lift_height(
         self, track: _Track, s: float, s_stop: float, rel: np.ndarray, leg: int
@@ -223,16 +268,19 @@ class RollModel:
         blocked, impeded_legs = "", ()
         s_stop = min(s_stop, path.length)
         since_check, torque_stop = 0, False
+        win, j = None, 0
         while r.s < s_stop - 1e-9:
             seg_end = track.hi
-            s_next = min(r.s + cfg.ds, s_stop, seg_end)
-            pose_c, pose_n = track.pose(r.s), track.pose(s_next)
-            xy_c, xy_n = pose_c.transform(rel), pose_n.transform(rel)
+            if win is None or j >= len(win.ss) - 1:
+                win, j = self._window(track, r.s, s_stop, rel), 0
+            s_next = win.ss[j + 1]
+            pose_c, pose_n = win.poses[j], win.poses[j + 1]
+            xy_c, xy_n = win.xy[j], win.xy[j + 1]
             motion = xy_n - xy_c
-            impeded = self._impeded(r, xy_n, motion)
-            changed = self._put_down(r, rel, track, xy_c, xy_n, motion, h_body)
+            impeded = self._impeded(r, win, j)
+            changed = self._put_down(r, rel, track, win, j, motion, h_body)
             if impeded:
-                why = self._lift(r, rel, pose_c, impeded, track, s_stop, h_body)
+                why = self._lift(r, rel, pose_c, impeded, track, s_stop, h_body, win.at(j))
                 if why:
                     blocked, impeded_legs = self._blocked_text(r.s, impeded, why), tuple(impeded)
                     break
@@ -240,7 +288,9 @@ class RollModel:
             if changed:
                 verified, since_check = r.copy(), 0
             try:
-                nxt = self.stance_at(r.cur, rel, pose_n, r.contacts, r.lifted_z, h_body)
+                nxt = self.stance_at(
+                    r.cur, rel, pose_n, r.contacts, r.lifted_z, h_body, win.at(j + 1)
+                )
             except SolveError as exc:
                 blocked = f"roll blocked at s={r.s:.2f} m: {exc}"
                 break
@@ -257,14 +307,14 @@ class RollModel:
                     r = verified
                     break
                 since_check = 0
-            r.cur, r.s = nxt, s_next
+            r.cur, r.s, j = nxt, s_next, j + 1
             r.seg_min = min(r.seg_min, m)
             if since_check == 0:
                 verified = r.copy()
             if r.s >= seg_end - 1e-9:
                 self._close_segment(r, track)
                 track.next_segment()
-                verified = r.copy()
+                verified, win = r.copy(), None
         tail = r.s - r.seg_start > 1e-6
         if tail and not torque_stop and not self.feas.torque_ok(r.cur):
             blocked = blocked or f"roll stopped at s={r.s:.2f} m: torque limit"
@@ -281,14 +331,39 @@ class RollModel:
             impeded_legs=impeded_legs,
         )
 
-    def _impeded(self, r: _Roll, xy_n: np.ndarray, motion: np.ndarray) -> dict[int, str]:
-        """Which wheels in contact are impeded on the way to the next increment, and why."""
-        norms = np.linalg.norm(motion, axis=1)
-        moving = np.flatnonzero(r.contacts & (norms > 1e-9))
+    def _window(self, track: _Track, s: float, s_stop: float, rel: np.ndarray) -> _Window:
+        """The next ``_WINDOW`` increments from ``s`` in ``track``'s segment, queried at once."""
+        ds, seg_end = self.settings.ds, track.hi
+        ss = [s]
+        while (
+            len(ss) <= _WINDOW and ss[-1] < s_stop - 1e-9 and not ss[-1] >= seg_end - 1e-9
+        ) or len(ss) == 1:
+            ss.append(min(ss[-1] + ds, s_stop, seg_end))
+        poses = [track.pose(v) for v in ss]
+        xy = np.array([p.transform(rel) for p in poses])
+        flat = xy.reshape(-1, 2)
+        n = len(ss)
+        z = self.ground.heights(flat).reshape(n, 6)
+        normals = np.asarray(self.terrain.normal_at(flat, outside="nan")).reshape(n, 6, 3)
+        belly = self.ground.belly_floors(poses)
+        motion = xy[1:] - xy[:-1]
+        norms = np.linalg.norm(motion, axis=2)
+        ok = np.zeros((n - 1, 6, 3), bool)
+        za = np.full((n - 1, 6, 3), np.nan)
+        zf = np.full((n - 1, 6, 3), np.nan)
+        mv = norms > 1e-9
+        if mv.any():
+            dirs = motion[mv] / norms[mv][:, None]
+            ok[mv], za[mv], zf[mv] = self.ground.samples(xy[1:][mv], dirs)
+        return _Window(ss, poses, xy, z, normals, belly, norms, ok, za, zf)
+
+    def _impeded(self, r: _Roll, win: _Window, j: int) -> dict[int, str]:
+        """Which wheels in contact are impeded on the way to increment ``j + 1``, and why."""
+        moving = np.flatnonzero(r.contacts & (win.norms[j] > 1e-9))
         if not moving.size:
             return {}
-        whys = self.ground.blocked(
-            xy_n[moving], r.cur.feet[moving, 2], motion[moving] / norms[moving, None]
+        whys = self.ground.why_blocked(
+            win.ok[j, moving], win.za[j, moving], win.zf[j, moving], r.cur.feet[moving, 2]
         )
         return {int(i): w for i, w in zip(moving, whys, strict=True) if w}
 
@@ -297,14 +372,17 @@ class RollModel:
         r: _Roll,
         rel: np.ndarray,
         track: _Track,
-        xy_c: np.ndarray,
-        xy_n: np.ndarray,
+        win: _Window,
+        j: int,
         motion: np.ndarray,
         h_body: float,
     ) -> bool:
         """Put down the lifted legs that are no longer impeded (at the current position)."""
+        if not r.lifted_z:
+            return False
+        xy_c, xy_n = win.xy[j], win.xy[j + 1]
         changed = False
-        pose_c = track.pose(r.s)
+        pose_c = win.poses[j]
         for i in sorted(r.lifted_z):
             d = motion[i]
             n = float(np.linalg.norm(d))
@@ -316,7 +394,7 @@ class RollModel:
             c2[i] = True
             lz = {k: v for k, v in r.lifted_z.items() if k != i}
             try:
-                cand = self.stance_at(r.cur, rel, pose_c, c2, lz, h_body)
+                cand = self.stance_at(r.cur, rel, pose_c, c2, lz, h_body, win.at(j))
             except SolveError:
                 continue
             if not self.feas.is_stable(cand):
@@ -339,8 +417,12 @@ class RollModel:
         track: _Track,
         s_stop: float,
         h_body: float,
+        at: tuple[np.ndarray, np.ndarray, np.ndarray, float],
     ) -> str:
-        """Lift the impeded legs if the rest stays stable; '' on success, else why not."""
+        """Lift the impeded legs if the rest stays stable; '' on success, else why not.
+
+        ``at``: the ground at ``pose_c`` (:meth:`_Window.at`).
+        """
         c2 = r.contacts.copy()
         for i in impeded:
             c2[i] = False
@@ -357,8 +439,7 @@ class RollModel:
         # the foot still clears the track ahead
         ground = {i: float(r.cur.feet[i, 2]) for i in impeded}
         z_old = r.cur.height
-        xy = pose_c.transform(rel)
-        z_new = self.chassis_z(pose_c, self.ground.heights(xy), c2, h_body)
+        z_new = self.chassis_z(pose_c, at[1], c2, h_body, at[3])
         if not math.isfinite(z_new):
             return "a foot left on the ground is over unknown terrain"
         lz = dict(r.lifted_z)
@@ -368,7 +449,7 @@ class RollModel:
             raise_by[i] = max(1e-3, top - ground[i] + max(0.0, z_old - z_new))
             lz[i] = ground[i] + raise_by[i] - z_old
         try:
-            cand = self.stance_at(r.cur, rel, pose_c, c2, lz, h_body)
+            cand = self.stance_at(r.cur, rel, pose_c, c2, lz, h_body, at)
         except SolveError as exc:
             return f"the lifted leg cannot reach: {exc}"
         check = cand.with_contacts(loaded) if landing else cand
