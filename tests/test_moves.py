@@ -292,3 +292,96 @@ def test_hull_of_grid_cells_is_the_hull_of_each_rows_ends():
             ends[k[np.argmin(cc[k])]] = ends[k[np.argmax(cc[k])]] = True
         full = convex_hull(np.column_stack([x, y]))
         assert np.array_equal(full, convex_hull(np.column_stack([x[ends], y[ends]])))
+
+
+def _first_impeded(robot, terrain, mp, stance, s_end):
+    """Per leg, the first increment s <= ``s_end`` [m] its wheel cannot roll on from (scalar).
+
+    One ``terrain.height_at`` / ``slope_at`` / ``slippery_at`` call per point, the wheel's
+    ground ahead (0, 0.5, 1 radius) and its front edge and corners (radius + 3 cm, +-half
+    width) along the straight +x chassis path: a rise or drop over ``max_step`` or terrain
+    off the map, slippery or steeper than ``max_slope``.
+    """
+    r, w = mp.r_wheel, mp.ground.wheel_half_width
+    rel = stance.pose2.inverse_transform(stance.feet[:, :2])
+    first: dict[int, float] = {}
+    for k in range(int(round(s_end / mp.ds)) + 1):
+        s0, s1 = k * mp.ds, (k + 1) * mp.ds
+        for i in range(6):
+            if i in first:
+                continue
+            a, b = rel[i] + [s0, 0.0], rel[i] + [s1, 0.0]
+            d = (b - a) / np.linalg.norm(b - a)
+            side = np.array([-d[1], d[0]])
+            z_ref = terrain.height_at(a)
+            ahead = [b + f * r * d for f in (0.0, 0.5, 1.0)]
+            front = [b + (r + 0.03) * d + o * side for o in (-w, 0.0, w)]
+            ok = all(
+                terrain.contains(p)
+                and not terrain.slippery_at(p)
+                and terrain.slope_at(p) <= mp.max_slope
+                for p in ahead
+            )
+            za = [terrain.height_at(p) for p in ahead]
+            zf = [terrain.height_at(p) for p in front if terrain.contains(p)]
+            rise = max(za + zf) - z_ref
+            drop = z_ref - min(za)
+            if rise > mp.max_step or drop > mp.max_step or not ok:
+                first[i] = s0
+    return first
+
+
+@pytest.mark.parametrize("height", [0.3, -0.3])
+def test_batched_roll_matches_a_scalar_reference(robot, monkeypatch, height):
+    """The roll that queries the terrain of 8 increments at once is the one-at-a-time roll.
+
+    Bit for bit against the same roll queried one increment at a time, and against a scalar
+    reference: each leg is first lifted at the first increment its wheel is impeded (the
+    roll starts with every foot down), the end stance's contact feet stand on
+    ``terrain.height_at`` and each leg's joints are ``robot.leg_ik`` of its foot.
+    """
+    from athlete_opt.moves import roll as roll_mod
+
+    terrain = ao.Terrain.ledge(
+        height=height, distance=1.2, angle=math.radians(15.0), size=(12.0, 10.0), center=(3.0, 0)
+    )
+    st = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), terrain)
+    path = ChassisPath(straight(0.0, 4.0))
+    batched = MovePlanner(robot, terrain).max_roll(st, path, 0.0, path.length)
+    monkeypatch.setattr(roll_mod, "_WINDOW", 1)
+    mp = MovePlanner(robot, terrain)
+    single = mp.max_roll(st, path, 0.0, path.length)
+    assert batched.lifted_events, "the roll should meet the ledge"
+    assert batched.lifted_events == single.lifted_events
+    assert (batched.s_end, batched.blocked, batched.margins) == (
+        single.s_end,
+        single.blocked,
+        single.margins,
+    )
+    assert [c.describe() for c in batched.commands] == [c.describe() for c in single.commands]
+    for a, b in zip(batched.stances, single.stances, strict=True):
+        assert np.array_equal(a.q, b.q) and np.array_equal(a.feet, b.feet)
+        assert np.array_equal(a.contacts, b.contacts)
+    # the scalar reference: where each wheel is first impeded
+    first = _first_impeded(robot, terrain, mp, st, batched.s_end)
+    lifts: dict[int, float] = {}
+    for leg, action, s in batched.lifted_events:
+        if action == "lift":
+            lifts.setdefault(leg, s)
+    assert lifts and batched.impeded_legs  # the roll stops at a wheel it cannot lift
+    for leg in range(6):
+        if leg in lifts:
+            assert abs(first[leg] - lifts[leg]) < 1e-6, (leg, first[leg], lifts[leg])
+        elif leg in batched.impeded_legs:
+            assert abs(first[leg] - batched.s_end) < 1e-6, (leg, first[leg], batched.s_end)
+        else:
+            assert leg not in first, (leg, first[leg])
+    end = batched.stances[-1]
+    c = end.contacts
+    z = np.array([terrain.height_at(p) for p in end.feet[c, :2]])
+    np.testing.assert_allclose(end.feet[c, 2], z, atol=1e-12)
+    for i in range(6):
+        q_i = robot.leg_ik(i, end.chassis, end.feet[i])
+        np.testing.assert_allclose(end.leg_q(i), q_i, atol=1e-9)
+        lo, hi = robot.leg_limits(i)
+        assert np.all(q_i >= lo - 1e-9) and np.all(q_i <= hi + 1e-9)

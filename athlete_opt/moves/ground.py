@@ -166,13 +166,26 @@ class GroundModel:
 
     def put_down_height(self, xy: np.ndarray, direction: np.ndarray) -> float | None:
         """Ground height where a lifted wheel may be put down and roll on, or None."""
-        span = np.array([xy + f * self.r_wheel * direction for f in (-1.0, -0.5, 0.0, 0.5, 1.0)])
-        if not self.acceptable(span).all():
-            return None
-        z = self.terrain.height_at(span, outside="nan")
-        if float(np.max(z) - np.min(z)) > self.max_step:
-            return None
-        return float(self.terrain.height_at(xy))
+        z = self.put_down_heights(np.asarray(xy)[None], np.asarray(direction)[None])[0]
+        return None if math.isnan(z) else float(z)
+
+    def put_down_heights(self, xy: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+        """:meth:`put_down_height` [m] of wheels at ``xy`` ``(n, 2)`` along ``dirs``; NaN: None.
+
+        The ground one wheel radius either side must be acceptable and vary by at most
+        ``max_step``; one terrain query for all of them.
+        """
+        fs = (-1.0, -0.5, 0.0, 0.5, 1.0)
+        span = np.stack([xy + f * self.r_wheel * dirs for f in fs], axis=1)  # (n, 5, 2)
+        pts = span.reshape(-1, 2)
+        z = self.heights(pts)
+        ok = self.acceptable(pts, z=z).reshape(-1, len(fs)).all(axis=1)
+        z = z.reshape(-1, len(fs))
+        out = np.full(len(z), np.nan)
+        if ok.any():
+            flat = (np.max(z[ok], axis=1) - np.min(z[ok], axis=1)) <= self.max_step
+            out[np.flatnonzero(ok)[flat]] = z[ok][flat, 2]  # the wheel's own point
+        return out
 
     def belly_floor(self, pose: Pose2) -> float:
         """Lowest hip-plane height [m] keeping the belly ``belly_clearance`` above the ground.

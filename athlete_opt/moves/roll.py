@@ -92,7 +92,8 @@ class _Window:
     the ground under them [m] (NaN off the map), ``normals`` ``(K+1, 6, 3)``, ``belly``
     ``(K+1,)`` the belly floor [m]; ``norms`` ``(K, 6)`` each foot's motion [m] to the next
     increment, and ``ok, za, zf`` ``(K, 6, 3)`` what :meth:`GroundModel.samples` finds ahead
-    of each moving wheel there (NaN / False for a foot that does not move).
+    of each moving wheel there (NaN / False for a foot that does not move); ``put_down``
+    each lifted leg's put-down heights, filled when first asked.
     """
 
     ss: list[float]
@@ -105,6 +106,9 @@ class _Window:
     ok: np.ndarray
     za: np.ndarray
     zf: np.ndarray
+    put_down: dict[int, np.ndarray] = field(
+        default_factory=dict
+    )  # leg -> RollModel._put_down_tests
 
     def at(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """The ground of increment ``k``: feet xy, heights, normals, belly floor."""
@@ -275,10 +279,8 @@ class RollModel:
                 win, j = self._window(track, r.s, s_stop, rel), 0
             s_next = win.ss[j + 1]
             pose_c, pose_n = win.poses[j], win.poses[j + 1]
-            xy_c, xy_n = win.xy[j], win.xy[j + 1]
-            motion = xy_n - xy_c
             impeded = self._impeded(r, win, j)
-            changed = self._put_down(r, rel, track, win, j, motion, h_body)
+            changed = self._put_down(r, rel, track, win, j, h_body)
             if impeded:
                 why = self._lift(r, rel, pose_c, impeded, track, s_stop, h_body, win.at(j))
                 if why:
@@ -357,6 +359,25 @@ class RollModel:
             ok[mv], za[mv], zf[mv] = self.ground.samples(xy[1:][mv], dirs)
         return _Window(ss, poses, xy, z, normals, belly, norms, ok, za, zf)
 
+    def _put_down_tests(self, win: _Window, i: int, track: _Track) -> np.ndarray:
+        """Per increment of ``win``: the height [m] leg ``i`` may be put down at, NaN if not.
+
+        Not if the ground there does not take the wheel or the wheel could not roll on to
+        the next increment (:meth:`GroundModel.put_down_heights`, :meth:`GroundModel.blocked`).
+        """
+        k_n = len(win.ss) - 1
+        dirs = np.empty((k_n, 2))
+        for k in range(k_n):
+            d = win.xy[k + 1, i] - win.xy[k, i]
+            n = float(np.linalg.norm(d))
+            dirs[k] = d / n if n > 1e-9 else track.path.direction_at(win.ss[k])
+        zg = self.ground.put_down_heights(win.xy[:-1, i], dirs)
+        ks = np.flatnonzero(np.isfinite(zg))
+        if ks.size:
+            whys = self.ground.blocked(win.xy[1:, i][ks], zg[ks], dirs[ks])
+            zg[ks[[bool(w) for w in whys]]] = np.nan
+        return zg
+
     def _impeded(self, r: _Roll, win: _Window, j: int) -> dict[int, str]:
         """Which wheels in contact are impeded on the way to increment ``j + 1``, and why."""
         moving = np.flatnonzero(r.contacts & (win.norms[j] > 1e-9))
@@ -374,21 +395,19 @@ class RollModel:
         track: _Track,
         win: _Window,
         j: int,
-        motion: np.ndarray,
         h_body: float,
     ) -> bool:
         """Put down the lifted legs that are no longer impeded (at the current position)."""
         if not r.lifted_z:
             return False
-        xy_c, xy_n = win.xy[j], win.xy[j + 1]
         changed = False
         pose_c = win.poses[j]
         for i in sorted(r.lifted_z):
-            d = motion[i]
-            n = float(np.linalg.norm(d))
-            dirn = d / n if n > 1e-9 else track.path.direction_at(r.s)
-            zg = self.ground.put_down_height(xy_c[i], dirn)
-            if zg is None or self.ground.wheel_blocked(xy_n[i], zg, dirn):
+            zgs = win.put_down.get(i)
+            if zgs is None:
+                zgs = win.put_down[i] = self._put_down_tests(win, i, track)
+            zg = float(zgs[j])
+            if math.isnan(zg):
                 continue
             c2 = r.contacts.copy()
             c2[i] = True
