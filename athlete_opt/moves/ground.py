@@ -134,19 +134,23 @@ class GroundModel:
         '' for a wheel that rolls on; else the rise or drop [m] ahead it cannot pass, or the
         unacceptable terrain.
         """
+        z_ref = np.asarray(z_ref, dtype=float)
+        known, known_f = np.isfinite(z), np.isfinite(zf)
+        has, has_f = known.any(axis=1), known_f.any(axis=1)
+        top = np.where(known, z, -np.inf).max(axis=1)
+        low = np.where(known, z, np.inf).min(axis=1)
+        top_f = np.where(known_f, zf, -np.inf).max(axis=1)
+        rise = np.where(has, top - z_ref, 0.0)
+        rise = np.where(has_f, np.maximum(rise, top_f - z_ref), rise)
+        drop = np.where(has, z_ref - low, 0.0)
+        fine = ok.all(axis=1)
         out = []
         for k in range(len(z_ref)):
-            zk = z[k][np.isfinite(z[k])]
-            zfk = zf[k][np.isfinite(zf[k])]
-            rise = float(np.max(zk) - z_ref[k]) if zk.size else 0.0
-            if zfk.size:
-                rise = max(rise, float(np.max(zfk) - z_ref[k]))
-            drop = float(z_ref[k] - np.min(zk)) if zk.size else 0.0
-            if rise > self.max_step:
-                out.append(f"a {rise:.2f} m rise")
-            elif drop > self.max_step:
-                out.append(f"a {drop:.2f} m drop")
-            elif not ok[k].all():
+            if rise[k] > self.max_step:
+                out.append(f"a {float(rise[k]):.2f} m rise")
+            elif drop[k] > self.max_step:
+                out.append(f"a {float(drop[k]):.2f} m drop")
+            elif not fine[k]:
                 out.append("unacceptable terrain (unknown, slippery or steep)")
             else:
                 out.append("")

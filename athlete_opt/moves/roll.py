@@ -245,7 +245,7 @@ class RollModel:
         ss = np.arange(s, min(s_stop, s + 2.0) + 1e-9, self.settings.ds)
         pts = np.array([track.pose(v).transform(rel[leg]) for v in ss])
         z = self.ground.heights(pts)
-        z0 = float(self.ground.heights(pts[:1])[0])
+        z0 = float(z[0])
         top = float(np.nanmax(z)) if np.isfinite(z).any() else z0
         return max(z0 + 0.2, top + self.settings.lift_clearance)
 
