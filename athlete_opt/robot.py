@@ -344,8 +344,6 @@ class AthleteModel:
         """
         return pin.centerOfMass(self.model, self.data, q).copy()
 
-    _com_trusted = com_unchecked  # the earlier private name
-
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalized gravity ``g(q)`` ``(nv,)`` [N, N m]: what holds ``q`` without contacts."""
         return pin.computeGeneralizedGravity(self.model, self.data, self._check_q(q)).copy()

@@ -227,6 +227,17 @@ def test_seed5_the_stuck_plan_rolls_on(robot, urdf_joints):
     assert plan.progress[-1] > 2.0
 
 
+def test_seed5_plan_counts_the_recentring_qps(robot):
+    """The plan's ``evaluations`` include the QPs of the wider recentring checks."""
+    st, poses, terrain, exclude, margin = stuck_call(robot, 5)
+    mp = MovePlanner(robot, terrain, margin=margin)
+    plan = mp.plan(st, poses, max_moves=10, max_nodes=150, exclude=exclude)
+    wider = mp.generator.recentring.counts
+    assert wider["shift_qp"] > 0  # the freeing shift came from the bounded shift QPs
+    for k, n in plan.evaluations.items():
+        assert n == mp.feasibility.counts[k] + wider[k]
+
+
 def test_seed2_the_first_move_puts_the_lifted_leg_down_away_from_its_failed_footholds(robot):
     st, poses, terrain, exclude, margin = stuck_call(robot, 2)
     leg = 5

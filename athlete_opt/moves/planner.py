@@ -161,6 +161,13 @@ class MovePlanner:
         return settled(self.robot, stance, path, tolerance)
 
     # ------------------------------------------------------------------ search
+    def _evaluation_counts(self) -> dict[str, int]:
+        """QPs and checks solved so far: the planner's own and its recentring moves' wider ones."""
+        out = dict(self.feasibility.counts)
+        for k, v in self.generator.recentring.counts.items():
+            out[k] = out.get(k, 0) + v
+        return out
+
     def plan(
         self,
         stance: Stance,
@@ -226,7 +233,7 @@ class MovePlanner:
                 f"the start stance is not statically stable (margin {m0:.3f} m); shift the "
                 "chassis or put the lifted feet down first"
             )
-        evals0 = dict(self.feasibility.counts)
+        evals0 = self._evaluation_counts()
         root = Node(stance, path.project(stance.pose2), 0)
         out = depth_first(self.robot, self.generator, root, path, budget)
         result = out.node
@@ -246,7 +253,7 @@ class MovePlanner:
                 f"stuck at progress {result.s:.2f} m near ({pose.x:.2f}, {pose.y:.2f}) after "
                 f"{len(result.commands)} commands ({out.status.value}): {why}"
             )
-        evals = {k: v - evals0.get(k, 0) for k, v in self.feasibility.counts.items()}
+        evals = {k: v - evals0.get(k, 0) for k, v in self._evaluation_counts().items()}
         return MovePlan(
             status=status,
             commands=result.commands,
