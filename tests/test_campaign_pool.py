@@ -44,10 +44,6 @@ def test_a_warm_worker_loads_the_robot_once_and_serves_runs_with_it():
     assert w.info() == {"pid": os.getpid(), "setup_time_s": w.setup_time, "runs": 2}
 
 
-def _row_of_worker(run, terrain, satellite, robot):
-    return {"run_id": run.run_id, "pid": os.getpid(), "robot": id(robot)}
-
-
 @pytest.mark.slow
 def test_a_warm_pool_returns_every_run_from_at_most_one_process_per_cpu():
     ray = pytest.importorskip("ray")
@@ -57,12 +53,17 @@ def test_a_warm_pool_returns_every_run_from_at_most_one_process_per_cpu():
         started = start_ray(num_cpus=2, attempts=3)
     except RayStartFailed as exc:
         pytest.skip(f"Ray could not start on this (overloaded?) machine: {exc}")
+
+    def row_of_worker(run, terrain, satellite, robot):  # a closure: Ray ships it by value
+        return {"run_id": run.run_id, "pid": os.getpid(), "robot": id(robot)}
+
     try:
         assert pool_size(ray, 100) == int(ray.cluster_resources()["CPU"])
         assert pool_size(ray, 1) == 1
         runs = CampaignSpec.from_dict({**SPEC, "seeds": list(range(5))}).runs()
         rows: list[dict] = []
-        stream_warm(ray, runs, rows.append, {}, fn=_row_of_worker, size=2)
+        stream_warm(ray, runs, rows.append, {}, fn=row_of_worker, size=2)
+        assert all("status" not in r for r in rows), rows[0]  # no error rows: every run ran
         assert sorted(r["run_id"] for r in rows) == sorted(r.run_id for r in runs)
         pids = {r["pid"] for r in rows}
         assert 1 <= len(pids) <= 2 and os.getpid() not in pids
