@@ -64,6 +64,48 @@ def test_pickle_and_deepcopy_stay_readonly():
         assert u.origin == t.origin and u.name == t.name
 
 
+#: a terrain pickled (protocol 4) by athlete-opt before ``athlete_opt.terrain`` became a package
+_OLD_PICKLE = (
+    "gASV6wEAAAAAAACME2F0aGxldGVfb3B0LnRlcnJhaW6UjAhfcmVidWlsZJSTlCiMFm51bXB5Ll9jb3JlLm11bHRp"
+    "YXJyYXmUjAxfcmVjb25zdHJ1Y3SUk5SMBW51bXB5lIwHbmRhcnJheZSTlEsAhZRDAWKUh5RSlChLAUsCSwOGlGgG"
+    "jAVkdHlwZZSTlIwCZjiUiYiHlFKUKEsDjAE8lE5OTkr/////Sv////9LAHSUYolDMAAAAAAAAAAAAAAAAAAA4D8A"
+    "AAAAAAD4fwAAAAAAAPA/AAAAAAAA+D8AAAAAAAAAQJR0lGJHP9AAAAAAAABHP/AAAAAAAABHwAAAAAAAAACGlGgF"
+    "aAhLAIWUaAqHlFKUKEsBSwJLA4aUaBKJQzCamZmZmZnpPzMzMzMzM9M/mpmZmZmZ6T+amZmZmZnpP5qZmZmZmek/"
+    "mpmZmZmZuT+UdJRiaAVoCEsAhZRoCoeUUpQoSwFLAksDhpRoD4wCYjGUiYiHlFKUKEsDjAF8lE5OTkr/////Sv//"
+    "//9LAHSUYolDBgABAAAAAJR0lGKMBHRpbnmUfZQojARraW5klIwEdGVzdJSMBXJvY2tzlGgFaAhLAIWUaAqHlFKU"
+    "KEsBSwFLAoaUaBKJQxAAAAAAAADwPwAAAAAAAABAlHSUYnV0lFKULg=="
+)
+
+
+def test_a_terrain_pickled_before_the_package_split_loads_and_pickles_alike():
+    import base64
+
+    old = base64.b64decode(_OLD_PICKLE)
+    t = pickle.loads(old)
+    assert isinstance(t, Terrain) and t.name == "tiny"
+    assert np.array_equal(t.elevation, [[0.0, 0.5, np.nan], [1.0, 1.5, 2.0]], equal_nan=True)
+    assert t.known.tolist() == [[True, True, False], [True, True, True]]
+    assert t.friction.tolist() == [[0.8, 0.3, 0.8], [0.8, 0.8, 0.1]]
+    assert t.slippery.tolist() == [[False, True, False], [False, False, False]]
+    assert (t.resolution, t.origin) == (0.25, (1.0, -2.0))
+    assert t.features["kind"] == "test" and t.features["rocks"].tolist() == [[1.0, 2.0]]
+    assert not t.elevation.flags.writeable and not t.features["rocks"].flags.writeable
+    # the same terrain built today pickles to the same bytes (they name the rebuild function
+    # where the old ones do)
+    same = Terrain.from_array(
+        [[0.0, 0.5, np.nan], [1.0, 1.5, 2.0]],
+        0.25,
+        (1.0, -2.0),
+        friction=[[0.8, 0.3, 0.8], [0.8, 0.8, 0.1]],
+        slippery=[[False, True, False], [False, False, False]],
+        name="tiny",
+        features={"kind": "test", "rocks": np.array([[1.0, 2.0]])},
+    )
+    fresh = pickle.dumps(same, protocol=4)
+    assert b"\x8c\x13athlete_opt.terrain\x94\x8c\x08_rebuild" in fresh
+    assert fresh == old
+
+
 def test_default_layers_and_custom_layers():
     t = Terrain.from_array(np.zeros((3, 4)))
     assert np.all(t.friction == 0.8) and not t.slippery.any()
