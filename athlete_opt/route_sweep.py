@@ -494,7 +494,7 @@ def _corridors(
     offs = np.arange(-n_off, n_off + 1) * spacing
     offs = offs[np.argsort(np.abs(offs), kind="stable")]  # the smallest |s| wins ties
     half_width = footprint + 0.5 * margin
-    need = half_width + 0.25 * res  # the digitization tolerance (module docstring)
+    need = half_width - 0.15 * res  # the digitization tolerance (module docstring)
     clear, relief, bowl = layers["clear"], layers["relief"], layers["bowl"]
     free = clear >= need
     win = _cell_windows(free, terrain, origin, cell_size, inside)
