@@ -6,12 +6,14 @@ one to the other, not by the two cells' whole-cell classes. Passability is a pro
 robot's free space, not of a straight line:
 
 * **Free space.** ``F`` is the set of terrain samples where the footprint (radius ``R``) plus
-  half the corridor margin fits: the distance from the sample to the nearest obstacle sample
-  (the top of a rise a leg cannot climb) is at least ``R + margin / 2 + res / 4``. The distance
-  is measured between sample centres; an obstacle sample's rock reaches half a sample towards
-  the robot, and a quarter of a sample is the digitization tolerance, so a gap of width ``g``
-  (measured between rock samples' faces) is free when ``g >= 2 R + margin`` to within a
-  quarter sample, and closed when it is a sample or more narrower.
+  half the corridor margin fits: the distance from the sample's centre to the nearest
+  obstacle sample's centre (the top of a rise a leg cannot climb) is at least
+  ``R + margin / 2 - 0.15 res``. The tolerance sits in the digitization window measured on
+  ridges at 0.1 m (random angles, offsets and thicknesses): the widest connection through a
+  gap of width ``g`` keeps between ``g / 2 - 0.5 res`` (oblique faces: the 8-connected path
+  zigzags about the gap's middle) and ``g / 2 + 0.7 res`` (faces along a diagonal of the
+  samples) from the rock samples' centres, so at 0.1 m a gap of 6.1 m is free for the shipped
+  robot (5.5 m wide plus its 0.5 m margin) and one of 5.8 m is not.
 * **The cell's part of it.** Within the cell's window (the cell grown by half a cell on every
   side) ``F`` is labelled into 8-connected components (:func:`scipy.ndimage.label`); the
   component holding most of the cell's own samples is the cell's *representative* part ``F_c``
@@ -32,7 +34,11 @@ robot's free space, not of a straight line:
   the connection with the cheapest worst sample (a minimax path, found exactly by bisection over
   the window's sample prices, each step one labelling); its ``relief`` and ``bowl`` are the
   largest along that connection's path, and the path (shortened by line-of-sight pulls that
-  stay in ``F`` at no worse price) is what the route polyline follows.
+  stay in ``F`` at no worse price) is what the route polyline follows; its length over the
+  cell centres' distance (``stretch``, >= 1) multiplies the edge's cost.
+* **Cells the footprint does not fit at the centre.** An edge priced by the cell rule (a cell
+  the fine map does not cover, the robot as a point at the cell centres) never leaves or
+  enters a swept cell whose centre is outside its representative part (``pinned``).
 """
 
 from __future__ import annotations
