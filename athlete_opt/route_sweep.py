@@ -52,6 +52,8 @@ from numpy.typing import NDArray
 
 from athlete_opt.terrain import Terrain
 
+__all__ = ["corridor_points"]
+
 FloatArray = NDArray[np.float64]
 
 _RISE_RADIUS = 0.5
