@@ -106,6 +106,8 @@ class RunContext:
         self.failed: list[cmd.Command] = []  # commands the move planner must not propose again
         self.refused: list[tuple[cmd.Command, str]] = []  # refused by the robot before moving
         self.recal_failures = 0
+        self.move_plans = 0  # move plans of this run
+        self.move_expansions = 0  # their search expansions, against ``settings.move_budget``
         self.wp_done = 0  # waypoints visited
         self.dry_runs = {"suggestions": 0, "failed": 0, "commands_failed": 0}
         self.t0 = self.now()
@@ -310,6 +312,17 @@ class RunContext:
                 tok.id, TokenStatus.FAILED, f"{res.status.value} {getattr(res, 'message', '')}"
             )
         return res
+
+    def budget(self) -> dict[str, int | None]:
+        """The run's counted budgets and what was spent of them (JSON-safe)."""
+        return {
+            "move_plans": self.move_plans,
+            "move_expansions": self.move_expansions,
+            "move_budget": self.settings.move_budget,
+            "move_nodes": self.settings.move_nodes,
+            "chassis_goals": self.cycles,
+            "max_cycles": self.max_cycles,
+        }
 
     def min_margin(self) -> float:
         """Smallest support margin [m] of the executed stances (inf before any)."""

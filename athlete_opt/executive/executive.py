@@ -46,7 +46,12 @@ from athlete_opt.executive.plandb import PlanDatabase, Token, TokenStatus
 from athlete_opt.executive.reactors import route
 from athlete_opt.executive.reactors.handoff import RouteGoal
 from athlete_opt.executive.result import ExecutiveResult, Replan
-from athlete_opt.executive.settings import Settings, check_number, check_xy
+from athlete_opt.executive.settings import (
+    DEFAULT_MOVE_BUDGET,
+    Settings,
+    check_number,
+    check_xy,
+)
 from athlete_opt.executive.signals import OutOfBudget, Stuck, Tipped
 from athlete_opt.executive.terrain_memory import TerrainMemory
 from athlete_opt.robot import AthleteModel
@@ -106,6 +111,12 @@ class Executive:
             command while the stance can spare it (the drift is estimated from the joint
             torques, :mod:`athlete_opt.executive.drift`), > 0; None: only when the motors
             refuse a command, wherever the robot then stands.
+        move_nodes: search expansions one move plan may spend, >= 1.
+        move_budget: search expansions all the move plans of a run may spend together
+            (default :data:`~athlete_opt.executive.settings.DEFAULT_MOVE_BUDGET`), >= 1, or
+            None (unbounded). Counted, not timed: once spent the run stops with ``TIMEOUT``
+            at the same plan on any machine; ``ExecutiveResult.budget`` reports what was
+            spent.
 
     Raises:
         InvalidInput: any argument out of its range or of the wrong type (the message names
@@ -138,6 +149,8 @@ class Executive:
         sync: str = "flush",
         chassis_time_limit: float | None = None,
         recalibrate_drift: float | None = 150.0,
+        move_nodes: int = 150,
+        move_budget: int | None = DEFAULT_MOVE_BUDGET,
     ) -> None:
         if not isinstance(robot, AthleteModel):
             raise InvalidInput(f"robot must be an AthleteModel, got {type(robot).__name__}")
@@ -174,6 +187,8 @@ class Executive:
             chassis_time_limit=chassis_time_limit,
             dry_run=dry_run,
             recalibrate_drift=recalibrate_drift,
+            move_nodes=move_nodes,
+            move_budget=move_budget,
         )
         if dry_run:
             from athlete_opt import sim as _sim
@@ -269,6 +284,7 @@ class Executive:
             results=list(ctx.results),
             resumed=resumed,
             dry_runs=dict(ctx.dry_runs) if self.settings.dry_run else {},
+            budget=ctx.budget(),
         )
 
     def _max_cycles(self, goal: np.ndarray) -> int:

@@ -59,6 +59,10 @@ class ExecutiveResult:
         dry_runs: suggestions dry-run before review, and how many of them failed
             (``{"suggestions": n, "failed": m, "commands_failed": k}``); zeros without
             ``dry_run``.
+        budget: the run's counted budgets and what it spent of them
+            (:meth:`~athlete_opt.executive.context.RunContext.budget`: ``move_plans``,
+            ``move_expansions`` of ``move_budget`` (None: unbounded), ``move_nodes`` a plan,
+            ``chassis_goals`` of ``max_cycles``).
     """
 
     status: Status
@@ -74,6 +78,7 @@ class ExecutiveResult:
     results: list[LinkResult] = field(default_factory=list, repr=False)
     resumed: bool = False
     dry_runs: dict[str, int] = field(default_factory=dict)
+    budget: dict[str, int | None] = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
@@ -106,6 +111,8 @@ class ExecutiveResult:
             "max_torque_ratio": round(self.max_torque_ratio, 4),
             "log_path": str(self.log_path) if self.log_path else None,
         }
+        if self.budget:
+            out["budget"] = dict(self.budget)
         if self.resumed:
             out["resumed"] = True
         if self.dry_runs:

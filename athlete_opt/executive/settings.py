@@ -10,7 +10,14 @@ import numpy as np
 
 from athlete_opt.errors import InvalidInput
 
-__all__ = ["Settings", "check_count", "check_number", "check_xy"]
+__all__ = ["DEFAULT_MOVE_BUDGET", "Settings", "check_count", "check_number", "check_xy"]
+
+DEFAULT_MOVE_BUDGET = 6000
+"""Move-planner search expansions [-] a run may spend by default (``Settings.move_budget``):
+40 move plans that each exhaust their 150 expansions (an expansion costs up to ~0.35 s of
+CPU on rough ground, so about 35 min of move planning at most). A run that reaches its goal
+spends far less (the 0.5 m ledge 29; the move planner rolls most of a traverse greedily,
+without expanding)."""
 
 
 def check_number(
@@ -99,6 +106,13 @@ class Settings:
         recalibrate_drift: force-sensor drift [N] (estimated from the joint torques) past
             which a leg is recalibrated after a command while the stance can spare it, > 0,
             or None (off: legs are recalibrated only when the motors refuse a command).
+        move_nodes: search expansions one move plan may spend (the move planner's
+            ``max_nodes``), >= 1.
+        move_budget: search expansions all the move plans of a run may spend together, >= 1,
+            or None (unbounded: only ``max_cycles`` times the reactors' retries bound the
+            run). Counted, not timed: the same run stops at the same plan on any machine.
+            The last plan gets what is left; once it is spent the run stops with
+            ``TIMEOUT``.
     """
 
     horizon: float
@@ -115,6 +129,8 @@ class Settings:
     chassis_time_limit: float | None = None
     dry_run: bool = False
     recalibrate_drift: float | None = 150.0
+    move_nodes: int = 150
+    move_budget: int | None = DEFAULT_MOVE_BUDGET
 
     def __post_init__(self) -> None:
         pos = {"lo": 0.0, "lo_open": True}
@@ -158,3 +174,6 @@ class Settings:
         if self.recalibrate_drift is not None:
             drift = check_number(self.recalibrate_drift, "recalibrate_drift", unit="N", **pos)
             set_(self, "recalibrate_drift", drift)
+        set_(self, "move_nodes", check_count(self.move_nodes, "move_nodes", lo=1))
+        if self.move_budget is not None:
+            set_(self, "move_budget", check_count(self.move_budget, "move_budget", lo=1))

@@ -29,7 +29,11 @@ class Stuck(RunSignal):
 
 
 class OutOfBudget(RunSignal):
-    """The run spent its budget of chassis goals (``Status.TIMEOUT``)."""
+    """The run spent a counted budget (``Status.TIMEOUT``).
+
+    Its chassis goals (``max_cycles``) or its move planners' search expansions
+    (``move_budget``).
+    """
 
 
 class Reroute(RunSignal):

@@ -16,6 +16,7 @@ from athlete_opt.executive.context import RunContext
 from athlete_opt.executive.plandb import TokenStatus
 from athlete_opt.executive.reactors import cspace
 from athlete_opt.executive.reactors.handoff import CommandsGoal, FrameGoal, Outcome
+from athlete_opt.executive.signals import OutOfBudget
 from athlete_opt.geometry import Pose2
 from athlete_opt.moves import MovePlan
 from athlete_opt.stance import Stance
@@ -25,25 +26,48 @@ __all__ = ["achieve", "plan_moves"]
 
 
 def plan_moves(ctx: RunContext, goal: FrameGoal, stance: Stance, poses: list[Pose2]) -> MovePlan:
-    """A move plan from ``stance`` along ``poses`` on the goal's terrain."""
+    """A move plan from ``stance`` along ``poses`` on the goal's terrain.
+
+    Each plan may spend ``move_nodes`` search expansions, and all the plans of a run
+    ``move_budget`` together (the last one gets what is left): counted, so the run stops at
+    the same plan on any machine.
+
+    Raises:
+        OutOfBudget: the run's ``move_budget`` is spent.
+    """
     from athlete_opt.moves import MovePlanner
 
+    nodes = ctx.settings.move_nodes
+    budget = ctx.settings.move_budget
+    if budget is not None:
+        left = budget - ctx.move_expansions
+        if left <= 0:
+            raise OutOfBudget(
+                f"the run's move-planning budget is spent: {ctx.move_expansions} search "
+                f"expansions over {ctx.move_plans} move plans (move_budget={budget}); raise "
+                "move_budget, or move the robot by hand past the ground that costs them"
+            )
+        nodes = min(nodes, left)
     with ctx.timed("move"):
         mp = MovePlanner(ctx.robot, goal.terrain, margin=ctx.settings.margin)
-        return mp.plan(
+        mplan = mp.plan(
             stance,
             poses,
             max_moves=10,
             timeout=ctx.settings.move_timeout,
-            max_nodes=150,
+            max_nodes=nodes,
             exclude=ctx.failed,
         )
+    ctx.move_plans += 1
+    ctx.move_expansions += int(mplan.nodes_expanded)
+    return mplan
 
 
 def achieve(ctx: RunContext, goal: FrameGoal) -> Outcome:
     """Bring the chassis along ``goal.poses``; :attr:`Cause.DONE` at their end.
 
     Raises:
+        OutOfBudget: the run's move-planning budget is spent.
         the C-space reactor's signals (``Tipped``, ``Stuck``, ``GoalChanged``).
     """
     failures = 0
