@@ -27,7 +27,7 @@ from athlete_opt.executive.plandb import PlanDatabase, TokenStatus
 from athlete_opt.executive.result import Replan
 from athlete_opt.executive.settings import Settings, check_xy
 from athlete_opt.executive.terrain_memory import TerrainMemory
-from athlete_opt.geometry import se3_from_pose2
+from athlete_opt.geometry import Pose2, se3_from_pose2
 from athlete_opt.robot import AthleteModel
 from athlete_opt.stance import Stance
 from athlete_opt.terrain import Terrain
@@ -35,10 +35,25 @@ from athlete_opt.terrain import Terrain
 if TYPE_CHECKING:
     from athlete_opt.route import RoutePlanner
 
-__all__ = ["LEVELS", "RunContext", "torque_ratio", "utilization"]
+__all__ = [
+    "EXCLUDE_RADIUS",
+    "EXCLUDE_YAW",
+    "LEVELS",
+    "RunContext",
+    "failures_near",
+    "torque_ratio",
+    "utilization",
+]
 
 #: The reactors, top to bottom.
 LEVELS = ("route", "chassis", "move", "cspace")
+
+EXCLUDE_RADIUS = 0.5
+"""Chassis distance [m] from where a failed command was planned to start within which the
+move planner is not offered it again (:func:`failures_near`)."""
+
+EXCLUDE_YAW = 0.3
+"""Chassis heading difference [rad] within which the same holds."""
 
 
 class RunContext:
@@ -103,7 +118,11 @@ class RunContext:
         self.max_torque_ratio = 0.0
         self.blocked: list[tuple[float, float, float]] = []  # (x, y, radius) the route avoids
         self.cycles = 0
-        self.failed: list[cmd.Command] = []  # commands the move planner must not propose again
+        # commands that failed (or were refused, or failed their dry run), and the chassis pose
+        # (x, y, yaw) each was planned to start from: the move planner must not propose them
+        # again from there (:meth:`excluded_near`)
+        self.failed: list[cmd.Command] = []
+        self.failed_from: list[tuple[float, float, float] | None] = []
         self.refused: list[tuple[cmd.Command, str]] = []  # refused by the robot before moving
         self.recal_failures = 0
         self.move_plans = 0  # move plans of this run
@@ -177,6 +196,24 @@ class RunContext:
         from athlete_opt.stability import support_margin
 
         return float(support_margin(stance))
+
+    # ------------------------------------------------------------------ failed commands
+    def exclude(self, c: cmd.Command, start: Stance | None) -> None:
+        """Record that ``c``, planned from ``start`` (None: anywhere), failed."""
+        self.failed.append(c)
+        if start is None:
+            self.failed_from.append(None)
+        else:
+            p = start.pose2
+            self.failed_from.append((float(p.x), float(p.y), float(p.yaw)))
+
+    def excluded_near(self, stance: Stance) -> list[cmd.Command]:
+        """The failed commands the move planner must not propose from ``stance``.
+
+        See :func:`failures_near` (``stance``'s chassis pose against where each was planned
+        to start).
+        """
+        return failures_near(self.failed, self.failed_from, stance.pose2)
 
     # ------------------------------------------------------------------ bookkeeping
     def replan(self, level: str, cause: str, detail: str) -> None:
@@ -328,6 +365,32 @@ class RunContext:
         """Smallest support margin [m] of the executed stances (inf before any)."""
         margins = [self.margin(s) for s in self.stances]
         return min(margins) if margins else math.inf
+
+
+def failures_near(
+    failed: list[cmd.Command],
+    starts: list[tuple[float, float, float] | None],
+    here: Pose2,
+) -> list[cmd.Command]:
+    """The commands of ``failed`` planned to start near the chassis pose ``here``.
+
+    A command belongs to a place: a roll, a shift or a step that failed from one chassis
+    pose says nothing of the same command elsewhere (the move planner compares rolls by
+    length and heading, shifts by their offset, not by where they start). Only the commands
+    whose start ``starts[k]`` (x [m], y [m], yaw [rad]; None: anywhere) is within
+    :data:`EXCLUDE_RADIUS` and :data:`EXCLUDE_YAW` of ``here`` are returned. Base camp seed 3:
+    a 4.09 m roll at 0 deg that aborted at x = 92.8 m, excluded run-wide, forbade the
+    straight roll at x = 112.4 m, 20 m on, where it was the only move making progress.
+    """
+    out = []
+    for c, at in zip(failed, starts, strict=True):
+        if at is None:
+            out.append(c)
+            continue
+        near = math.hypot(at[0] - here.x, at[1] - here.y) <= EXCLUDE_RADIUS
+        if near and abs(math.remainder(at[2] - here.yaw, math.tau)) <= EXCLUDE_YAW:
+            out.append(c)
+    return out
 
 
 def utilization(robot: AthleteModel, tau: np.ndarray) -> np.ndarray:

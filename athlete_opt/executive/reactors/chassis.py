@@ -4,7 +4,8 @@ Its goal (:class:`~athlete_opt.executive.reactors.handoff.ChassisGoal`) is a poi
 route. Each cycle it observes (the run context fuses the camera terrain), plans the chassis
 poses (:class:`athlete_opt.chassis.ChassisPlanner`) and posts a frame goal (the first
 ``move_horizon`` metres of the plan) to the move reactor. A frame goal that fails is avoided
-(the terrain there is masked unknown) and replanned, ``max_retries`` times at most.
+(the chassis planner's terrain there is masked unknown; the move planner still gets the
+cameras' terrain) and replanned, ``max_retries`` times at most.
 """
 
 from __future__ import annotations
@@ -39,10 +40,13 @@ def achieve(ctx: RunContext, goal: ChassisGoal) -> Outcome:
     avoid: list[np.ndarray] = []
     tol: float | None = None  # None: the chassis planner's default (one lattice step)
     while True:
-        local = _within_world(ctx.observe(), ctx.satellite)
-        if avoid:
-            local = _with_obstacles(local, avoid)
-        here = ctx.stance(local)
+        seen = _within_world(ctx.observe(), ctx.satellite)
+        # the chassis planner steers clear of where the moves failed (unknown discs there);
+        # the move planner gets the ground as the cameras saw it: a disc is a preference of
+        # the chassis level, not terrain (base camp seed 3: a disc masked the known ground
+        # just ahead of leg 0's wheel, and every roll was "blocked by unknown terrain")
+        local = _with_obstacles(seen, avoid) if avoid else seen
+        here = ctx.stance(seen)
         if ctx.arrived(target, tol):
             return Outcome.done()
         cplan, poses = plan_chassis(ctx, local, here.pose2, target, tol)
@@ -71,7 +75,7 @@ def achieve(ctx: RunContext, goal: ChassisGoal) -> Outcome:
             owner="chassis",
             parent=goal.token,
         )
-        out = move.achieve(ctx, FrameGoal(ftok.id, here, prefix, local))
+        out = move.achieve(ctx, FrameGoal(ftok.id, here, prefix, seen))
         if out.achieved:
             ctx.db.set_status(ftok.id, TokenStatus.ACHIEVED, "frame goal reached")
             failures = 0

@@ -45,6 +45,7 @@ __all__ = [
     "recalibrate",
     "refine",
     "send",
+    "start_of",
     "strained_legs",
     "unstrain",
 ]
@@ -193,7 +194,7 @@ def _run_one(ctx: RunContext, ftok: int, c: cmd.Command, mplan: MovePlan, k: int
         # refused before moving: a failed suggestion, not the end of the run; the move planner
         # does not propose it again (the move reactor's retries bound the replans)
         if k < len(mplan.commands):
-            ctx.failed.append(mplan.commands[k])
+            ctx.exclude(mplan.commands[k], start_of(mplan, k))
         return Outcome.failed(
             f"the robot refused {c.describe()} before moving: {res}",
             cause=Cause.INVALID_COMMAND,
@@ -211,7 +212,7 @@ def _run_one(ctx: RunContext, ftok: int, c: cmd.Command, mplan: MovePlan, k: int
         )
     if not res.status.success:
         if k < len(mplan.commands):
-            ctx.failed.append(mplan.commands[k])
+            ctx.exclude(mplan.commands[k], start_of(mplan, k))
         if res.status in _ABORTS:
             relax(ctx, ftok, getattr(res, "message", ""))
         return Outcome.failed(
@@ -219,6 +220,13 @@ def _run_one(ctx: RunContext, ftok: int, c: cmd.Command, mplan: MovePlan, k: int
             cause=Cause.COMMAND_FAILED,
         )
     return None
+
+
+def start_of(mplan: MovePlan, k: int) -> Stance:
+    """The stance command ``k`` of ``mplan`` was planned to start from."""
+    if 0 < k <= len(mplan.stances):
+        return mplan.stances[k - 1]
+    return mplan.start
 
 
 def dry_run_check(
@@ -268,7 +276,8 @@ def dry_run_check(
     if res is not None:
         ctx.dry_runs["commands_failed"] += 1
     if k < len(goal.plan.commands):
-        ctx.failed.append(goal.plan.commands[k])  # the move planner must find another way
+        # the move planner must find another way from there
+        ctx.exclude(goal.plan.commands[k], start_of(goal.plan, k))
     return outcomes, Outcome.failed(why, cause=Cause.DRY_RUN_FAILED)
 
 
@@ -304,7 +313,7 @@ def refine(
             with ctx.timed("cspace"):
                 tr = trajectory.plan_step(ctx.robot, prev, c.leg, np.asarray(c.target), terrain)
             if not tr.status.success:
-                ctx.failed.append(c)  # do not propose this step again
+                ctx.exclude(c, prev)  # do not propose this step again from there
                 return Outcome.failed(
                     f"no trajectory for {c.describe()}: "
                     f"{tr.status.value} {getattr(tr, 'message', '')}"

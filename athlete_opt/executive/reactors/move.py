@@ -56,7 +56,7 @@ def plan_moves(ctx: RunContext, goal: FrameGoal, stance: Stance, poses: list[Pos
             max_moves=10,
             timeout=ctx.settings.move_timeout,
             max_nodes=nodes,
-            exclude=ctx.failed,
+            exclude=ctx.excluded_near(stance),
         )
     ctx.move_plans += 1
     ctx.move_expansions += int(mplan.nodes_expanded)

@@ -1,0 +1,115 @@
+"""Base camp seed 3: a failed command is excluded where it failed, not for the rest of the run.
+
+The fixture (``tests/data/basecamp_seed3_stuck.json`` and its terrain, captured on main
+33b9b76 by ``tests/data/make_basecamp_fixtures.py 3 43``) is the move planner's call at
+x = 112.4 m, 7.6 m before the camp: six feet down on known ground, the chassis plan straight
+ahead. The executive had excluded a 4.09 m roll at 0 deg that aborted at x = 92.8 m (a torque
+limit) and a 0.25 m roll from there; the move planner compares rolls by length and heading,
+so the straight roll was forbidden here too and the call ended ``no_path``: the start of the
+chain that stopped seed 3 6.7 m short. Facts are checked from the fixture's arrays and a
+convex hull computed here, not through the planner's models.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.spatial import ConvexHull
+
+import athlete_opt as ao
+from athlete_opt import commands as cmd
+from athlete_opt.executive.context import EXCLUDE_RADIUS, failures_near
+from athlete_opt.moves import MovePlanner
+
+DATA = Path(__file__).resolve().parent / "data"
+
+
+@pytest.fixture(scope="module")
+def stuck(robot):
+    d = json.loads((DATA / "basecamp_seed3_stuck.json").read_text())
+    st = ao.Stance(
+        chassis=pin.SE3(np.array(d["chassis"])),
+        feet=np.array(d["feet"]),
+        contacts=np.array(d["contacts"]),
+        q=np.array(d["q"]),
+        com=np.array(d["com"]),
+        normals=np.array(d["normals"]),
+        robot=robot,
+    )
+    terrain = ao.Terrain.load(DATA / "basecamp_seed3_stuck_terrain.npz")
+    poses = [ao.Pose2(*p) for p in d["poses"]]
+    exclude = cmd.from_json(json.dumps(d["exclude"]))
+    starts = [tuple(p) for p in d["exclude_from"]]
+    return st, poses, terrain, exclude, starts, d["margin"]
+
+
+def hull_margin(stance) -> float:
+    """Distance [m] of the CoM's xy inside the convex hull of the feet in contact."""
+    pts = stance.feet[stance.contacts, :2]
+    hull = ConvexHull(pts)
+    # facets: n . x + c <= 0 inside
+    return float(-np.max(hull.equations[:, :2] @ stance.com[:2] + hull.equations[:, 2]))
+
+
+def plan(robot, stuck, exclude):
+    st, poses, terrain, _, _, margin = stuck
+    mp = MovePlanner(robot, terrain, margin=margin)
+    return mp.plan(st, poses, max_moves=10, max_nodes=150, exclude=exclude)
+
+
+def test_the_failures_were_far_behind_and_the_ground_ahead_is_known(stuck):
+    st, poses, terrain, exclude, starts, _ = stuck
+    assert all(isinstance(c, cmd.Roll) for c in exclude)
+    here = st.pose2
+    # both failed rolls started about 20 m behind the robot
+    for x, y, _ in starts:
+        assert math.hypot(x - here.x, y - here.y) > 19.0
+    # the straight roll the plan asks for: the chassis plan's end 4.09 m ahead at ~0 deg
+    d = np.asarray(poses[-1].xy) - np.asarray(here.xy)
+    assert np.linalg.norm(d) == pytest.approx(4.09, abs=0.05)
+    heading = math.atan2(d[1], d[0])
+    assert abs(heading - exclude[0].heading) < 0.05  # what the run-wide exclusion matched
+    # every foot's ground 4.5 m ahead is known and within 0.25 m of its own height: nothing
+    # there a wheel could not roll over (checked on the grid, not through the planner)
+    for foot in st.feet:
+        xs = foot[0] + np.linspace(0.0, 4.5, 46) * math.cos(heading)
+        ys = foot[1] + np.linspace(0.0, 4.5, 46) * math.sin(heading)
+        z = terrain.height_at(np.column_stack([xs, ys]), outside="nan")
+        assert np.all(np.isfinite(z))
+        assert np.max(np.abs(np.diff(z))) < 0.05
+
+
+def test_the_run_wide_exclusion_stopped_the_planner(robot, stuck):
+    out = plan(robot, stuck, stuck[3])
+    assert not out.commands
+    assert out.status is ao.Status.NO_PATH
+
+
+def test_failures_elsewhere_are_not_excluded_and_the_robot_rolls_on(robot, stuck):
+    st, poses, terrain, exclude, starts, margin = stuck
+    near = failures_near(exclude, starts, st.pose2)
+    assert near == []
+    # the same failures recorded from where the robot stands are excluded (and one recorded
+    # without a start, anywhere)
+    here = (st.pose2.x + 0.5 * EXCLUDE_RADIUS, st.pose2.y, st.pose2.yaw)
+    assert failures_near(exclude, [here, None], st.pose2) == exclude
+    turned = (here[0], here[1], here[2] + 1.0)
+    assert failures_near(exclude, [turned, turned], st.pose2) == []
+    out = plan(robot, stuck, near)
+    assert out.status is ao.Status.OK, out.failed_goal
+    assert isinstance(out.commands[0], cmd.Roll)
+    assert out.commands[0].distance > 4.0
+    # the end stance: the chassis moved ~4.09 m forward, every foot on the terrain, the CoM
+    # at least the required margin inside the feet's hull
+    end = out.stances[-1]
+    moved = np.asarray(end.pose2.xy) - np.asarray(st.pose2.xy)
+    assert np.linalg.norm(moved) == pytest.approx(4.09, abs=0.1)
+    for s in out.stances:
+        z = terrain.height_at(s.feet[s.contacts, :2])
+        assert np.all(np.abs(s.feet[s.contacts, 2] - z) < 0.05)
+        assert hull_margin(s) >= margin - 1e-6
