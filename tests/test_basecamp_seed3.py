@@ -6,8 +6,9 @@ x = 112.4 m, 7.6 m before the camp: six feet down on known ground, the chassis p
 ahead. The executive had excluded a 4.09 m roll at 0 deg that aborted at x = 92.8 m (a torque
 limit) and a 0.25 m roll from there; the move planner compares rolls by length and heading,
 so the straight roll was forbidden here too and the call ended ``no_path``: the start of the
-chain that stopped seed 3 6.7 m short. Facts are checked from the fixture's arrays and a
-convex hull computed here, not through the planner's models.
+chain that stopped seed 3 6.7 m short. (Main recorded no starts: ``exclude_from`` holds the
+chassis poses of the run's calls 35 and 36, which planned the two rolls.) Facts are checked
+from the fixture's arrays and a convex hull computed here, not through the planner's models.
 """
 
 from __future__ import annotations
