@@ -12,12 +12,13 @@ from athlete_opt.errors import InvalidInput
 
 __all__ = ["DEFAULT_MOVE_BUDGET", "Settings", "check_count", "check_number", "check_xy"]
 
-DEFAULT_MOVE_BUDGET = 6000
+DEFAULT_MOVE_BUDGET = 1500
 """Move-planner search expansions [-] a run may spend by default (``Settings.move_budget``):
-40 move plans that each exhaust their 150 expansions (an expansion costs up to ~0.35 s of
-CPU on rough ground, so about 35 min of move planning at most). A run that reaches its goal
-spends far less (the 0.5 m ledge 29; the move planner rolls most of a traverse greedily,
-without expanding)."""
+ten move plans that exhaust their 150 expansions (an expansion costs up to ~0.35 s of CPU on
+rough ground, so about 9 min of move planning at most). A traverse spends far less: the
+move planner rolls most of it greedily, without expanding. Measured on base camp seeds 3, 5
+and 9 (main 33b9b76): 19, 31 and 90 expansions over 48, 61 and 42 move plans (to x = 113,
+62 and 87 m); the 0.5 m ledge closed loop 29 over 3."""
 
 
 def check_number(
