@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -44,3 +46,42 @@ def test_a_failed_frame_goal_masks_the_chassis_terrain_only(robot, monkeypatch):
         z = t.height_at(np.array([spot, spot + [0.5, 0.3], spot - [0.6, 0.2]]), outside="nan")
         assert np.all(np.isfinite(z))
         assert z == pytest.approx(0.0, abs=0.02)
+
+
+def test_stuck_where_it_stands_the_robot_backs_off_once_per_place(robot, monkeypatch):
+    field = ao.Terrain.flat(size=(30.0, 20.0), center=(5.0, 0.0), resolution=0.05)
+    sim = ao.sim.Simulator(robot, field, seed=0)
+    sim.reset(robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), field))
+    ex = Executive(robot, sim, plan_trajectories=False)
+    real = move_reactor.plan_moves
+    calls = []
+
+    def plan_moves(ctx, goal, stance, poses):
+        mplan = real(ctx, goal, stance, poses)
+        calls.append((stance.pose2, list(poses)))
+        if len(calls) <= 2 and poses[-1].x > stance.pose2.x:  # forward: "no move" twice
+            return dataclasses.replace(
+                mplan,
+                commands=[],
+                stances=[],
+                rationale=[],
+                progress=[],
+                margins=[],
+                status=ao.Status.NO_PATH,
+                failed_goal="injected: no move makes progress",
+            )
+        return mplan
+
+    monkeypatch.setattr(move_reactor, "plan_moves", plan_moves)
+    out = ex.run((4.0, 0.0))
+    assert out.status is ao.Status.OK, out.message
+    # the second plan was the back-off: 1 m straight back from the start, heading kept
+    start, back = calls[1]
+    assert start.x == pytest.approx(0.0, abs=0.05)
+    assert back[-1].x == pytest.approx(start.x - move_reactor.BACK_OFF, abs=0.05)
+    assert back[-1].y == pytest.approx(start.y, abs=0.05)
+    backs = [r for r in out.replans if "back off" in r.detail]
+    assert len(backs) == 1  # once per place: the second "no move" from there did not
+    # the robot did roll back first (the first executed command goes in -x)
+    first = out.results[0].state.q[:2]
+    assert first[0] < -0.8

@@ -125,6 +125,7 @@ class RunContext:
         self.failed_from: list[tuple[float, float, float] | None] = []
         self.refused: list[tuple[cmd.Command, str]] = []  # refused by the robot before moving
         self.recal_failures = 0
+        self.backed_off: list[np.ndarray] = []  # where the move reactor rolled back from
         self.move_plans = 0  # move plans of this run
         self.move_expansions = 0  # their search expansions, against ``settings.move_budget``
         self.wp_done = 0  # waypoints visited

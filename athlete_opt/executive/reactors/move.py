@@ -22,7 +22,10 @@ from athlete_opt.moves import MovePlan
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 
-__all__ = ["achieve", "plan_moves"]
+__all__ = ["BACK_OFF", "achieve", "back_off", "back_off_poses", "plan_moves"]
+
+BACK_OFF = 1.0
+"""Distance [m] the robot rolls back when no move makes progress from where it stands."""
 
 
 def plan_moves(ctx: RunContext, goal: FrameGoal, stance: Stance, poses: list[Pose2]) -> MovePlan:
@@ -66,6 +69,9 @@ def plan_moves(ctx: RunContext, goal: FrameGoal, stance: Stance, poses: list[Pos
 def achieve(ctx: RunContext, goal: FrameGoal) -> Outcome:
     """Bring the chassis along ``goal.poses``; :attr:`Cause.DONE` at their end.
 
+    When no move makes progress from where the robot stands, it backs off first
+    (:func:`back_off`) and fails the goal.
+
     Raises:
         OutOfBudget: the run's move-planning budget is spent.
         the C-space reactor's signals (``Tipped``, ``Stuck``, ``GoalChanged``).
@@ -75,9 +81,11 @@ def achieve(ctx: RunContext, goal: FrameGoal) -> Outcome:
     while True:
         mplan = plan_moves(ctx, goal, stance, poses)
         if not mplan.commands:
-            return Outcome.failed(
-                mplan.failed_goal or "no move makes progress", where=np.array(poses[-1].xy)
-            )
+            why = mplan.failed_goal or "no move makes progress"
+            backed = back_off(ctx, goal, stance, poses)
+            if backed:
+                why = f"{why}; {backed}"
+            return Outcome.failed(why, where=np.array(poses[-1].xy))
         ctx.progress(
             f"[move] {len(mplan.commands)} commands ({mplan.status.value}, "
             f"{mplan.solve_time:.2f} s)"
@@ -110,6 +118,48 @@ def achieve(ctx: RunContext, goal: FrameGoal) -> Outcome:
         if ctx.arrived(poses[-1].xy):
             return Outcome.done()
         poses = _from_nearest(poses, stance.pose2)
+
+
+def back_off_poses(stance: Stance, poses: list[Pose2], distance: float = BACK_OFF) -> list[Pose2]:
+    """A straight line [world, m] of ``distance`` from ``stance`` away from the plan's end.
+
+    The chassis keeps its heading (the wheels steer); poses every 0.25 m.
+    """
+    here = stance.pose2
+    d = np.asarray(poses[-1].xy, dtype=float) - np.asarray(here.xy, dtype=float)
+    n = float(np.linalg.norm(d))
+    u = d / n if n > 1e-6 else np.array([np.cos(here.yaw), np.sin(here.yaw)])
+    k = max(2, int(np.ceil(distance / 0.25)) + 1)
+    return [
+        Pose2(float(here.x - t * u[0]), float(here.y - t * u[1]), here.yaw)
+        for t in np.linspace(0.0, distance, k)
+    ]
+
+
+def back_off(ctx: RunContext, goal: FrameGoal, stance: Stance, poses: list[Pose2]) -> str:
+    """Roll back :data:`BACK_OFF` when no move makes progress here; what was done ('' if not).
+
+    Stuck where it stands, the robot would face the chassis planner's next plan from the same
+    stance (the same leg that cannot be lifted, the same roll that just aborted), and the
+    route reactor has nothing to reroute around at the robot's own position. A move plan back
+    along the straight line away from the plan's end, executed like any other, gives the
+    levels above another start. Once per place: not again within twice ``BACK_OFF`` of a
+    place it backed off from (so it never backs off from where a back-off took it).
+    """
+    here = np.asarray(stance.pose2.xy, dtype=float)
+    if any(float(np.linalg.norm(here - p)) < 2.0 * BACK_OFF for p in ctx.backed_off):
+        return ""
+    ctx.backed_off.append(here)
+    back = back_off_poses(stance, poses)
+    mplan = plan_moves(ctx, goal, stance, back)
+    if not mplan.commands or not _advanced(mplan):
+        return ""
+    ctx.replan("move", "goal_failed", f"stuck at ({here[0]:.2f}, {here[1]:.2f}) m: back off")
+    out = cspace.achieve(ctx, CommandsGoal(goal.token, mplan, goal.terrain))
+    now = ctx.stance(goal.terrain).pose2.xy
+    moved = float(np.linalg.norm(np.asarray(now) - here))
+    state = "" if out.achieved else f" ({out.cause.value}: {out.reason})"
+    return f"backed off {moved:.2f} m{state}"
 
 
 def _leg_timeline(c: cmd.Command) -> str:
