@@ -6,7 +6,7 @@ SEED)`` closed loop through the executive (AutoApprove operator, no C-space refi
 ``CALL`` (0-based) as ``basecamp_seedSEED_stuck.json`` (the stance's arrays, the chassis
 path, the excluded commands and, in ``exclude_from``, the chassis pose (x, y, yaw) each was
 planned to start from) and ``basecamp_seedSEED_stuck_terrain.npz`` (the terrain the call was
-given, compressed). ``tests/test_basecamp_seed3.py`` replays seed 3's call 43, captured on
+given, compressed). ``tests/test_basecamp_stuck.py`` replays seed 3's call 43, captured on
 main 33b9b76, where every failed command was handed to the planner run-wide (on later code
 the call sees only the failures near it, and the closed loop differs from there on).
 """

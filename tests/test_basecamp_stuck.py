@@ -1,4 +1,6 @@
-"""Base camp seed 3: a failed command is excluded where it failed, not for the rest of the run.
+"""Base camp stuck calls replayed: the executive's recoveries, on captured stances.
+
+Seed 3, a failed command excluded where it failed, not for the rest of the run.
 
 The fixture (``tests/data/basecamp_seed3_stuck.json`` and its terrain, captured on main
 33b9b76 by ``tests/data/make_basecamp_fixtures.py 3 43``) is the move planner's call at
@@ -9,6 +11,16 @@ so the straight roll was forbidden here too and the call ended ``no_path``: the 
 chain that stopped seed 3 6.7 m short. (Main recorded no starts: ``exclude_from`` holds the
 chassis poses of the run's calls 35 and 36, which planned the two rolls.) Facts are checked
 from the fixture's arrays and a convex hull computed here, not through the planner's models.
+
+Seed 5, stuck where a roll just aborted: the robot backs off instead of stopping.
+
+The fixture (``tests/data/basecamp_seed5_stuck.json`` and its terrain, captured on main
+33b9b76 from the run's move-plan call 55 at (60.5, -11.5) m) is the move planner's call right
+after a 0.56 m roll at -8.4 deg aborted there (leg 3's ankle roll at its torque limit), leg 3
+left in the air. With that roll excluded no move makes progress: the chassis planner's next
+plans start from the same stance and the route has nothing to reroute around at the robot's
+own position. ``exclude_from`` holds where each excluded command was planned (the run's calls
+8, 38, 53 and 55). Facts are checked on the fixture's arrays and a hull computed here.
 """
 
 from __future__ import annotations
@@ -25,14 +37,15 @@ from scipy.spatial import ConvexHull
 import athlete_opt as ao
 from athlete_opt import commands as cmd
 from athlete_opt.executive.context import EXCLUDE_RADIUS, failures_near
+from athlete_opt.executive.reactors.move import BACK_OFF, back_off_poses
 from athlete_opt.moves import MovePlanner
 
 DATA = Path(__file__).resolve().parent / "data"
 
 
-@pytest.fixture(scope="module")
-def stuck(robot):
-    d = json.loads((DATA / "basecamp_seed3_stuck.json").read_text())
+def load(robot, seed: int):
+    """(stance, poses, terrain, excluded commands, their starts, margin) of seed's fixture."""
+    d = json.loads((DATA / f"basecamp_seed{seed}_stuck.json").read_text())
     st = ao.Stance(
         chassis=pin.SE3(np.array(d["chassis"])),
         feet=np.array(d["feet"]),
@@ -42,7 +55,7 @@ def stuck(robot):
         normals=np.array(d["normals"]),
         robot=robot,
     )
-    terrain = ao.Terrain.load(DATA / "basecamp_seed3_stuck_terrain.npz")
+    terrain = ao.Terrain.load(DATA / f"basecamp_seed{seed}_stuck_terrain.npz")
     poses = [ao.Pose2(*p) for p in d["poses"]]
     exclude = cmd.from_json(json.dumps(d["exclude"]))
     starts = [tuple(p) for p in d["exclude_from"]]
@@ -51,10 +64,27 @@ def stuck(robot):
 
 def hull_margin(stance) -> float:
     """Distance [m] of the CoM's xy inside the convex hull of the feet in contact."""
-    pts = stance.feet[stance.contacts, :2]
-    hull = ConvexHull(pts)
-    # facets: n . x + c <= 0 inside
+    hull = ConvexHull(stance.feet[stance.contacts, :2])
     return float(-np.max(hull.equations[:, :2] @ stance.com[:2] + hull.equations[:, 2]))
+
+
+def check_stances(out, terrain, margin: float) -> None:
+    """Every planned stance: feet in contact on the terrain, CoM ``margin`` inside the hull."""
+    for s in out.stances:
+        z = terrain.height_at(s.feet[s.contacts, :2])
+        assert np.all(np.abs(s.feet[s.contacts, 2] - z) < 0.05)
+        assert hull_margin(s) >= margin - 1e-6
+
+
+@pytest.fixture(scope="module")
+def stuck(robot):
+    return load(robot, 3)
+
+
+@pytest.fixture(scope="module")
+def stuck5(robot):
+    st, poses, terrain, failed, starts, margin = load(robot, 5)
+    return st, poses, terrain, failures_near(failed, starts, st.pose2), margin
 
 
 def plan(robot, stuck, exclude):
@@ -63,7 +93,7 @@ def plan(robot, stuck, exclude):
     return mp.plan(st, poses, max_moves=10, max_nodes=150, exclude=exclude)
 
 
-def test_the_failures_were_far_behind_and_the_ground_ahead_is_known(stuck):
+def test_seed3_the_failures_were_far_behind_and_the_ground_ahead_is_known(stuck):
     st, poses, terrain, exclude, starts, _ = stuck
     assert all(isinstance(c, cmd.Roll) for c in exclude)
     here = st.pose2
@@ -85,13 +115,13 @@ def test_the_failures_were_far_behind_and_the_ground_ahead_is_known(stuck):
         assert np.max(np.abs(np.diff(z))) < 0.05
 
 
-def test_the_run_wide_exclusion_stopped_the_planner(robot, stuck):
+def test_seed3_the_run_wide_exclusion_stopped_the_planner(robot, stuck):
     out = plan(robot, stuck, stuck[3])
     assert not out.commands
     assert out.status is ao.Status.NO_PATH
 
 
-def test_failures_elsewhere_are_not_excluded_and_the_robot_rolls_on(robot, stuck):
+def test_seed3_failures_elsewhere_are_not_excluded_and_the_robot_rolls_on(robot, stuck):
     st, poses, terrain, exclude, starts, margin = stuck
     near = failures_near(exclude, starts, st.pose2)
     assert near == []
@@ -110,7 +140,36 @@ def test_failures_elsewhere_are_not_excluded_and_the_robot_rolls_on(robot, stuck
     end = out.stances[-1]
     moved = np.asarray(end.pose2.xy) - np.asarray(st.pose2.xy)
     assert np.linalg.norm(moved) == pytest.approx(4.09, abs=0.1)
-    for s in out.stances:
-        z = terrain.height_at(s.feet[s.contacts, :2])
-        assert np.all(np.abs(s.feet[s.contacts, 2] - z) < 0.05)
-        assert hull_margin(s) >= margin - 1e-6
+    check_stances(out, terrain, margin)
+
+
+def test_seed5_only_the_roll_that_aborted_here_is_excluded_and_nothing_else_moves(robot, stuck5):
+    st, poses, terrain, near, margin = stuck5
+    assert len(near) == 1 and isinstance(near[0], cmd.Roll)
+    assert near[0].distance == pytest.approx(0.56, abs=0.01)
+    assert math.degrees(near[0].heading) == pytest.approx(-8.4, abs=0.1)
+    assert list(st.contacts) == [True, True, True, False, True, True]  # leg 3 in the air
+    out = MovePlanner(robot, terrain, margin=margin).plan(
+        st, poses, max_moves=10, max_nodes=150, exclude=near
+    )
+    assert not out.commands
+
+
+def test_seed5_the_back_off_rolls_away_onto_six_feet(robot, stuck5):
+    st, poses, terrain, near, margin = stuck5
+    back = back_off_poses(st, poses)
+    here, end = np.asarray(st.pose2.xy), np.asarray(poses[-1].xy)
+    # a straight line of BACK_OFF metres, directly away from the plan's end, heading kept
+    assert np.linalg.norm(np.asarray(back[-1].xy) - here) == pytest.approx(BACK_OFF, abs=1e-9)
+    away = (np.asarray(back[-1].xy) - here) @ (end - here) / np.linalg.norm(end - here)
+    assert away == pytest.approx(-BACK_OFF, abs=1e-6)
+    assert all(p.yaw == pytest.approx(st.pose2.yaw) for p in back)
+    out = MovePlanner(robot, terrain, margin=margin).plan(
+        st, back, max_moves=10, max_nodes=150, exclude=near
+    )
+    assert out.status is ao.Status.OK, out.failed_goal
+    last = out.stances[-1]
+    moved = np.asarray(last.pose2.xy) - here
+    assert np.linalg.norm(moved) > 0.9 and moved @ (end - here) < 0.0
+    assert last.contacts.all()  # leg 3 is put down on the way
+    check_stances(out, terrain, margin)
