@@ -16,34 +16,64 @@ from athlete_opt.executive.context import RunContext
 from athlete_opt.executive.plandb import TokenStatus
 from athlete_opt.executive.reactors import cspace
 from athlete_opt.executive.reactors.handoff import CommandsGoal, FrameGoal, Outcome
+from athlete_opt.executive.signals import OutOfBudget
 from athlete_opt.geometry import Pose2
 from athlete_opt.moves import MovePlan
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 
-__all__ = ["achieve", "plan_moves"]
+__all__ = ["BACK_OFF", "achieve", "back_off", "back_off_poses", "plan_moves"]
+
+BACK_OFF = 1.0
+"""Distance [m] the robot rolls back when no move makes progress from where it stands."""
 
 
 def plan_moves(ctx: RunContext, goal: FrameGoal, stance: Stance, poses: list[Pose2]) -> MovePlan:
-    """A move plan from ``stance`` along ``poses`` on the goal's terrain."""
+    """A move plan from ``stance`` along ``poses`` on the goal's terrain.
+
+    Each plan may spend ``move_nodes`` search expansions, and all the plans of a run
+    ``move_budget`` together (the last one gets what is left): counted, so the run stops at
+    the same plan on any machine.
+
+    Raises:
+        OutOfBudget: the run's ``move_budget`` is spent.
+    """
     from athlete_opt.moves import MovePlanner
 
+    nodes = ctx.settings.move_nodes
+    budget = ctx.settings.move_budget
+    if budget is not None:
+        left = budget - ctx.move_expansions
+        if left <= 0:
+            raise OutOfBudget(
+                f"the run's move-planning budget is spent: {ctx.move_expansions} search "
+                f"expansions over {ctx.move_plans} move plans (move_budget={budget}); raise "
+                "move_budget, or move the robot by hand past the ground that costs them"
+            )
+        nodes = min(nodes, left)
     with ctx.timed("move"):
         mp = MovePlanner(ctx.robot, goal.terrain, margin=ctx.settings.margin)
-        return mp.plan(
+        mplan = mp.plan(
             stance,
             poses,
             max_moves=10,
             timeout=ctx.settings.move_timeout,
-            max_nodes=150,
-            exclude=ctx.failed,
+            max_nodes=nodes,
+            exclude=ctx.excluded_near(stance),
         )
+    ctx.move_plans += 1
+    ctx.move_expansions += int(mplan.nodes_expanded)
+    return mplan
 
 
 def achieve(ctx: RunContext, goal: FrameGoal) -> Outcome:
     """Bring the chassis along ``goal.poses``; :attr:`Cause.DONE` at their end.
 
+    When no move makes progress from where the robot stands, it backs off first
+    (:func:`back_off`) and fails the goal.
+
     Raises:
+        OutOfBudget: the run's move-planning budget is spent.
         the C-space reactor's signals (``Tipped``, ``Stuck``, ``GoalChanged``).
     """
     failures = 0
@@ -51,9 +81,11 @@ def achieve(ctx: RunContext, goal: FrameGoal) -> Outcome:
     while True:
         mplan = plan_moves(ctx, goal, stance, poses)
         if not mplan.commands:
-            return Outcome.failed(
-                mplan.failed_goal or "no move makes progress", where=np.array(poses[-1].xy)
-            )
+            why = mplan.failed_goal or "no move makes progress"
+            backed = back_off(ctx, goal, stance, poses)
+            if backed:
+                why = f"{why}; {backed}"
+            return Outcome.failed(why, where=np.array(poses[-1].xy))
         ctx.progress(
             f"[move] {len(mplan.commands)} commands ({mplan.status.value}, "
             f"{mplan.solve_time:.2f} s)"
@@ -86,6 +118,48 @@ def achieve(ctx: RunContext, goal: FrameGoal) -> Outcome:
         if ctx.arrived(poses[-1].xy):
             return Outcome.done()
         poses = _from_nearest(poses, stance.pose2)
+
+
+def back_off_poses(stance: Stance, poses: list[Pose2], distance: float = BACK_OFF) -> list[Pose2]:
+    """A straight line [world, m] of ``distance`` from ``stance`` away from the plan's end.
+
+    The chassis keeps its heading (the wheels steer); poses every 0.25 m.
+    """
+    here = stance.pose2
+    d = np.asarray(poses[-1].xy, dtype=float) - np.asarray(here.xy, dtype=float)
+    n = float(np.linalg.norm(d))
+    u = d / n if n > 1e-6 else np.array([np.cos(here.yaw), np.sin(here.yaw)])
+    k = max(2, int(np.ceil(distance / 0.25)) + 1)
+    return [
+        Pose2(float(here.x - t * u[0]), float(here.y - t * u[1]), here.yaw)
+        for t in np.linspace(0.0, distance, k)
+    ]
+
+
+def back_off(ctx: RunContext, goal: FrameGoal, stance: Stance, poses: list[Pose2]) -> str:
+    """Roll back :data:`BACK_OFF` when no move makes progress here; what was done ('' if not).
+
+    Stuck where it stands, the robot would face the chassis planner's next plan from the same
+    stance (the same leg that cannot be lifted, the same roll that just aborted), and the
+    route reactor has nothing to reroute around at the robot's own position. A move plan back
+    along the straight line away from the plan's end, executed like any other, gives the
+    levels above another start. Once per place: not again within twice ``BACK_OFF`` of a
+    place it backed off from (so it never backs off from where a back-off took it).
+    """
+    here = np.asarray(stance.pose2.xy, dtype=float)
+    if any(float(np.linalg.norm(here - p)) < 2.0 * BACK_OFF for p in ctx.backed_off):
+        return ""
+    ctx.backed_off.append(here)
+    back = back_off_poses(stance, poses)
+    mplan = plan_moves(ctx, goal, stance, back)
+    if not mplan.commands or not _advanced(mplan):
+        return ""
+    ctx.replan("move", "goal_failed", f"stuck at ({here[0]:.2f}, {here[1]:.2f}) m: back off")
+    out = cspace.achieve(ctx, CommandsGoal(goal.token, mplan, goal.terrain))
+    now = ctx.stance(goal.terrain).pose2.xy
+    moved = float(np.linalg.norm(np.asarray(now) - here))
+    state = "" if out.achieved else f" ({out.cause.value}: {out.reason})"
+    return f"backed off {moved:.2f} m{state}"
 
 
 def _leg_timeline(c: cmd.Command) -> str:
