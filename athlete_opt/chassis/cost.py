@@ -19,6 +19,7 @@ __all__ = [
     "PlannerParams",
     "TerrainMaps",
     "event_shares",
+    "face_cells",
     "n_samples",
     "primitive_kernel",
 ]
@@ -40,9 +41,12 @@ class ChassisCostModel:
         elevation_weight: weight of a foot's elevation change [m/m].
         event_penalty: per ``event_window`` of foot track that ends a steep sample pair [m]
             (a lift: a sharp ledge crossed head-on is about one window + the face).
-        adjacent_penalty: per ``event_window`` of track over which two adjacent feet are
-            both lifted at the same sample [m] (lifting two neighbours at once is hard to keep
-            stable).
+        adjacent_penalty: per pair of adjacent feet whose elevation events fall in the same
+            primitive, times the smaller of their shares [m]; default 0 (off). Lifting two
+            neighbours together is hard to keep stable, but the move planner lifts one leg at
+            a time, and a non-zero value makes a plan weave sideways to put adjacent feet
+            that meet a straight face together (abreast of it) at different times, and makes
+            the cost depend on how a run is cut into primitives.
         terrain_penalty: per metre of foot track in undesirable terrain [m/m].
         undesirable_slope: slope above which terrain is undesirable [rad].
         event_height: rise the wheel rolls over [m]; default half the wheel radius.
@@ -59,7 +63,7 @@ class ChassisCostModel:
 
     elevation_weight: float = 1.0
     event_penalty: float = 10.0
-    adjacent_penalty: float = 10.0
+    adjacent_penalty: float = 0.0
     terrain_penalty: float = 8.0
     undesirable_slope: float = math.radians(20.0)
     event_height: float | None = None
@@ -117,6 +121,8 @@ class TerrainMaps:
     The padding (edge-replicated heights, flagged off-map) lets every foot sample of a chassis
     whose centre is on the map be looked up without bounds checks. ``tall`` holds, per cell,
     how far the ground within ``wall_radius`` [m] rises above the cell's own (lowest) ground.
+    ``events = (event_height, event_window, tan_roll)`` marks the face cells
+    (:func:`face_cells`, flag bit 2); None marks none.
     """
 
     def __init__(
@@ -127,6 +133,7 @@ class TerrainMaps:
         undesirable_slope: float,
         reach: float,
         wall_radius: float = 0.0,
+        events: tuple[float, float, float] | None = None,
     ) -> None:
         from scipy.ndimage import maximum_filter, minimum_filter
 
@@ -178,8 +185,18 @@ class TerrainMaps:
             slope = terrain.slope_grid()
             und = ~known | np.asarray(terrain.slippery, dtype=bool) | ~(slope <= undesirable_slope)
         self.undesirable = np.pad(und, pad, mode="constant", constant_values=True).ravel()
-        # bit 0: off the map, bit 1: undesirable
-        self.flags = (self.off.astype(np.uint8) | (self.undesirable.astype(np.uint8) << 1)).copy()
+        # faces the wheel cannot roll over (a terrain property: any direction, any phase)
+        if events is not None:
+            fc = face_cells(np.where(known, z, np.nan), res, *events)
+        else:
+            fc = np.zeros(z.shape, dtype=bool)
+        self.face = np.pad(fc, pad, mode="constant", constant_values=False).ravel()
+        # bit 0: off the map, bit 1: undesirable, bit 2: face
+        self.flags = (
+            self.off.astype(np.uint8)
+            | (self.undesirable.astype(np.uint8) << 1)
+            | (self.face.astype(np.uint8) << 2)
+        ).copy()
 
     def lookup(self, px: FloatArray, py: FloatArray) -> tuple[FloatArray, NDArray[np.intp]]:
         """Bilinear heights (as :meth:`Terrain.height_at`) and nearest padded cell of points."""
@@ -259,11 +276,15 @@ def primitive_kernel(
     q = h.shape[1]
     delta = length / (q - 1)
     cnear = maps.nearest(cx, cy)
-    flags = np.take(maps.flags, near)
+    flags_all = np.take(maps.flags, near_all)
+    flags = flags_all[:, n_ext : total - n_ext]
     off = (flags & 1).any(axis=(0, 1)) | np.take(maps.off, cnear).any(axis=0)
     # elevation change (total variation; unknown samples contribute nothing)
     tv = np.fmax(np.abs(h[:, 1:] - h[:, :-1]), 0.0).sum(axis=1)  # (6, N)
-    shares = event_shares(h_all, n_ext, delta, prm) if delta > 0 else np.zeros(tv.shape)
+    if delta > 0:
+        shares = event_shares(h_all, (flags_all & 4).astype(bool), n_ext, delta, prm.tan_roll)
+    else:
+        shares = np.zeros(tv.shape)
     steep = shares > 1e-9  # (6, N)
     n_onset = shares.sum(axis=0)
     adj = (steep & np.roll(steep, -1, axis=0)).sum(axis=0)
@@ -320,47 +341,77 @@ def primitive_kernel(
     return out
 
 
-def event_shares(h_all: FloatArray, n_ext: int, delta: float, prm: PlannerParams) -> FloatArray:
+def face_cells(
+    z: FloatArray, res: float, height: float, window: float, tan_roll: float
+) -> NDArray[np.bool_]:
+    """Cells on a face the wheel cannot roll over: a property of the terrain, not of a track.
+
+    Two cells at most ``window`` [m] apart (along 16 directions: the axes, the diagonals and
+    the knight directions, every multiple that fits in the window) whose heights differ by more
+    than ``height + gap tan_roll`` mark every cell on the segment between them. A track
+    crosses such a face whatever its direction and however its samples fall on the grid; the
+    track decides only how much of the face's rise it holds (:func:`event_shares`).
+
+    Args:
+        z: heights ``(rows, cols)`` [m] (NaN: unknown, no pair).
+        res: cell side [m].
+        height: the event height [m] (a rise the wheel rolls over).
+        window: the largest gap between the two cells [m].
+        tan_roll: the slope rolled without an event.
+
+    Returns:
+        ``(rows, cols)`` booleans.
+    """
+    rows, cols = z.shape
+    face = np.zeros(z.shape, dtype=bool)
+    for ex, ey in ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2)):
+        le = math.hypot(ex, ey) * res
+        for k in range(1, max(1, int(math.floor(window / le + 1e-9))) + 1):
+            dx, dy = k * ex, k * ey
+            r0, r1 = max(0, -dy), rows - max(0, dy)
+            c0, c1 = max(0, -dx), cols - max(0, dx)
+            if r1 <= r0 or c1 <= c0:
+                continue
+            d = np.abs(z[r0 + dy : r1 + dy, c0 + dx : c1 + dx] - z[r0:r1, c0:c1])
+            pair = np.greater(d, height + k * le * tan_roll)  # NaN -> False
+            if not pair.any():
+                continue
+            m = max(abs(dx), abs(dy))
+            for q in range(m + 1):
+                ox, oy = round(q * dx / m), round(q * dy / m)
+                face[r0 + oy : r1 + oy, c0 + ox : c1 + ox] |= pair
+    return face
+
+
+def event_shares(
+    h_all: FloatArray, face_all: NDArray[np.bool_], n_ext: int, delta: float, tan_roll: float
+) -> FloatArray:
     """The share of elevation events each primitive's own track holds, per foot: ``(6, N)``.
 
-    A face is a run of steep intervals of the track: intervals inside a steep sample pair (at
-    most ``event_window`` apart, rising more than ``event_height + gap tan(roll_slope)``) and
-    themselves steeper than ``roll_slope`` (a steep pair's mean slope is), gaps of up to two
-    intervals closed. Each face counts as one event, shared between the primitives that
-    cross it in proportion to the rise ``sum |dh|`` of the face each one holds; the face is
-    seen on the primitive's track extended by ``n_ext`` samples on either side.
+    A face is a run of steep intervals of the track: intervals with an end on a face cell
+    (:func:`face_cells`, ``face_all`` per sample) and themselves steeper than ``roll_slope``,
+    gaps of up to two intervals closed. Each face counts as one event, shared between the
+    primitives that cross it in proportion to the rise ``sum |dh|`` of the face each one
+    holds; the face is seen on the primitive's track extended by ``n_ext`` samples on either
+    side.
 
     So a straight run pays exactly one event per face however it is cut into primitives
-    (short king moves or long knight moves, a face across a boundary or not), and a turn
-    cannot hide a face: the two primitives' shares add up to one whenever the track beyond
-    each of them climbs the rest of the face (a ledge), whatever the directions.
+    (short king moves or long knight moves, a face across a boundary or not), a face costs the
+    same whatever the direction it is crossed in (whether a place is a face is what the
+    terrain says, not the track), and a turn cannot hide a face: the two primitives' shares
+    add up to one whenever the track beyond each of them climbs the rest of the face (a
+    ledge), whatever the directions.
     """
     total, n_all = h_all.shape[1], h_all.shape[2]
-    n_lag = max(1, int(math.floor(prm.event_window / delta + 1e-9)))
-    pairs = []
-    hit = np.zeros(n_all, dtype=bool)
-    for lag in range(1, min(n_lag, total - 1) + 1):
-        d = np.abs(h_all[:, lag:] - h_all[:, :-lag])  # pairs (i, i + lag)
-        ex = np.greater(d, prm.event_height + lag * delta * prm.tan_roll)  # NaN -> False
-        pairs.append(ex)
-        hit |= ex.any(axis=(0, 1))
     out = np.zeros((h_all.shape[0], n_all))
-    cols = np.flatnonzero(hit)
+    dh = np.nan_to_num(np.abs(np.diff(h_all, axis=1)), nan=0.0)  # (6, T - 1, N)
+    steep = (face_all[:, 1:] | face_all[:, :-1]) & (dh > delta * tan_roll)
+    cols = np.flatnonzero(steep.any(axis=(0, 1)))
     if cols.size == 0:
         return out
-    h_all = h_all[..., cols]  # only the primitives with a steep pair go on
-    dh = np.nan_to_num(np.abs(np.diff(h_all, axis=1)), nan=0.0)  # (6, T - 1, n)
-    covered = np.zeros(dh.shape, dtype=bool)
-    kk = np.arange(total - 1)
-    for lag, ex in enumerate(pairs, start=1):
-        ex = ex[..., cols]
-        # the pair (i, i + lag) covers the intervals i .. i + lag - 1: interval k is covered
-        # when a steep pair starts in [k - lag + 1, k]
-        c = np.concatenate([np.zeros_like(ex[:, :1], dtype=np.int32), np.cumsum(ex, axis=1)], 1)
-        top = np.minimum(kk, total - 1 - lag) + 1
-        bottom = np.maximum(kk - lag + 1, 0)
-        covered |= (c[:, top] - c[:, bottom]) > 0
-    steep = covered & (dh > delta * prm.tan_roll)
+    h_all = h_all[..., cols]  # only the primitives with a steep interval go on
+    dh = dh[..., cols]
+    steep = steep[..., cols]
     face = steep.copy()
     face[:, 1:-1] |= steep[:, :-2] & steep[:, 2:]  # close one-interval gaps
     face[:, 1:-2] |= steep[:, :-3] & steep[:, 3:]  # and two-interval gaps

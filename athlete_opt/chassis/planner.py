@@ -230,6 +230,7 @@ class ChassisPlanner:
                 self._prm.cost.undesirable_slope,
                 self._prm.foot_radius + 2.0 * self._prm.event_window + 2.3 * self._step,
                 self._prm.wall_radius,
+                (self._prm.event_height, self._prm.event_window, self._prm.tan_roll),
             )
             if len(self._maps_cache) >= 4:
                 self._maps_cache.pop(next(iter(self._maps_cache)))
