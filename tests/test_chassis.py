@@ -15,6 +15,8 @@ from athlete_opt.chassis import (
     PoseGoal,
     reach_limits,
 )
+from athlete_opt.chassis.cost import face_cells
+from athlete_opt.chassis.uniform import lateral_deviation, uniform_case
 from athlete_opt.errors import InvalidInput, OffMap
 from athlete_opt.geometry import se3_from_pose2
 
@@ -358,8 +360,63 @@ def test_terrain_uniform_across_the_travel_direction_gives_a_straight_plan(
     assert_lattice_path(cp, plan)
 
 
+# (kind, size, edge angle [deg], resolution [m], start yaw [deg], yaw free): the cases that
+# wove before faces became a terrain property (a 0.15 m face at 0.05 m is just above the event
+# threshold 0.125 + 0.05 tan 25 deg = 0.148 m head-on and below it for a track at 26.6 deg;
+# adjacent feet abreast of a 30 deg face), and neighbours of each
+ATLAS_FAST = [
+    ("ledge", 0.15, 0.0, 0.05, 0.0, False),
+    ("ledge", -0.15, 90.0, 0.05, 0.0, False),
+    ("trench", 0.15, 0.0, 0.05, 0.0, False),
+    ("steps", 0.15, 60.0, 0.05, 0.0, True),
+    ("ledge", 0.2, 30.0, 0.05, 0.0, False),
+    ("ledge", 0.2, 0.0, 0.1, 0.0, False),
+    ("ledge", -0.3, 30.0, 0.1, 0.0, True),
+    ("ramp", 10.0, 30.0, 0.1, 0.0, False),
+]
+
+
+@pytest.mark.parametrize(("kind", "size", "angle_deg", "res", "yaw_deg", "free"), ATLAS_FAST)
+def test_uniform_atlas_cases_give_straight_plans(robot, kind, size, angle_deg, res, yaw_deg, free):
+    """Terrain uniform across the travel direction (ledges near the event threshold, a
+    trench, two steps, a ramp; edges at 0-90 deg to the grid): every pose within 5 cm of the
+    start-goal line, the goal reached, the constraints kept (checked independently)."""
+    case = uniform_case(kind, size, angle_deg, res, distance=3.3, yaw_deg=yaw_deg, yaw_free=free)
+    cp = ChassisPlanner(robot, case.terrain)
+    plan = cp.plan(case.start, case.goal, yaw_tolerance=math.pi if free else None)
+    assert plan.status is ao.Status.OK
+    lateral = [abs(-math.sin(case.angle) * p.x + math.cos(case.angle) * p.y) for p in plan.poses]
+    assert max(lateral) <= 0.05, plan.poses
+    assert lateral_deviation(plan.poses, case.start, case.goal) == pytest.approx(max(lateral))
+    assert plan.poses[-1].distance(case.goal) <= cp.step + 1e-9
+    assert constraint_violations(cp, case.terrain, plan.poses) == []
+
+
+def test_a_face_costs_one_event_whatever_the_direction_it_is_crossed_in(robot):
+    """A 0.15 m step at 0.05 m: its one-cell face rises 0.15 m over 0.05 m, more than the
+    event threshold 0.125 + 0.05 tan 25 deg = 0.148 m, so it is a face; a foot track crossing
+    it head-on or at 26.6 or 45 deg pays one event (the terrain says it is a face, not the
+    track's sampling). At 0.1 m the same step rises over 0.1 m (threshold 0.172 m): no face."""
+    t = ao.Terrain.ledge(height=0.15, distance=3.0, size=(22, 22), resolution=0.05)
+    cp = ChassisPlanner(robot, t)
+    pen = cp.cost_model.event_penalty
+    for dy in (0.0, 0.125, 0.25):  # per 0.25 m along x
+        line = [ao.Pose2(0.25 * k, dy * k - 1.5, 0.0) for k in range(25)]
+        ev = cp.evaluate(line)
+        assert ev.status is ao.Status.OK
+        assert ev.cost_terms["events"] == pytest.approx(6 * pen, rel=1e-6), dy
+    face = face_cells(np.asarray(t.elevation), 0.05, 0.125, 0.5, math.tan(25 * DEG))
+    cols = np.flatnonzero(face.any(axis=0))
+    assert np.allclose(t.x[cols], [3.0, 3.05])  # the last ground and the first plateau cell
+    assert face[:, cols].all()
+    coarse = ao.Terrain.ledge(height=0.15, distance=3.0, size=(22, 22), resolution=0.1)
+    assert not face_cells(np.asarray(coarse.elevation), 0.1, 0.125, 0.5, 0.4663).any()
+    line = [ao.Pose2(0.25 * k, 0.0, 0.0) for k in range(25)]
+    assert ChassisPlanner(robot, coarse).evaluate(line).cost_terms["events"] == 0.0
+
+
 def test_a_straight_run_pays_once_per_face_however_it_is_cut(robot):
-    """King moves (0.25 m) or long knight-direction moves: the same elevation-event cost.
+    """King moves (0.25 m) or long moves, up to one 6 m move: the same cost, events and all.
 
     Along a lattice line the six feet cross a sharp 0.5 m ledge once each; the planner's
     event term is one event_penalty per foot crossing, whether the line is cut into 0.25 m
@@ -368,13 +425,16 @@ def test_a_straight_run_pays_once_per_face_however_it_is_cut(robot):
     t = ao.Terrain.ledge(height=0.5, distance=3.0, size=(22, 22), resolution=0.05)
     cp = ChassisPlanner(robot, t)
     pen = cp.cost_model.event_penalty
-    for step in (0.25, 0.5, 1.0):
+    costs = []
+    for step in (0.25, 0.5, 1.0, 6.0):
         n = int(round(6.0 / step))
         line = [ao.Pose2(step * k, 0.3, 0.2) for k in range(n + 1)]
         ev = cp.evaluate(line)
         assert ev.status is ao.Status.OK
         assert ev.cost_terms["events"] == pytest.approx(6 * pen, rel=1e-6), step
         assert ev.n_events == 6
+        costs.append(ev.cost)
+    assert costs == pytest.approx([costs[0]] * len(costs), rel=1e-9)  # one move or 24
 
 
 # ------------------------------------------------------------------------------ boulder field

@@ -147,7 +147,7 @@ def uniform_atlas(
     angles_deg: Sequence[float] = (0.0, 30.0, 60.0, 90.0),
     ledges: Sequence[float] = LEDGES,
     distances: Sequence[float] = (2.0, 3.3),
-    ramps_deg: Sequence[float] = (5.0, 10.0, 20.0),
+    ramps_deg: Sequence[float] = (5.0, 10.0, 15.0),
     trenches: Sequence[float] = (0.15, 0.3),
     steps: Sequence[float] = (0.15, 0.3),
     yaws: Iterable[tuple[float, bool]] = ((0.0, False), (0.0, True)),
