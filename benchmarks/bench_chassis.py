@@ -9,6 +9,15 @@ the middle of the first plan (the executive's cycle). The straight baseline is t
 fixed-orientation line to the arc's middle, evaluated with the planner's own cost and events.
 "straight_across_ledges": ledges (up and down, at angles to the grid) crossed head-on, uniform
 across the travel direction: the plan's largest lateral deviation from the start-goal line.
+"straight_atlas": the atlas of terrains uniform across the travel direction
+(:func:`athlete_opt.chassis.uniform.uniform_atlas`: ledges up and down 0.05-0.7 m, ramps 5-15
+deg, 0.6 m trenches, two steps 1 m apart; edges at 0, 30, 60, 90 deg to the grid, goal straight
+across, 0.05 and 0.1 m), the fraction of plans with every pose within 0.05 m of the start-goal
+line (goal: 1.0) and the cases that are not. By default the edge 3.3 m ahead at a fixed yaw
+at both resolutions plus 2.0 m ahead, any final yaw, at 0.1 m, ledges +-0.05, 0.15, 0.2, 0.3,
+0.7 m and ramps 5, 15 deg (192 plans); ``--full-atlas``: every ledge and ramp, distance (2.0,
+3.3 m) and yaw mode at both resolutions (800 plans); ``--atlas-only``: the default atlas
+alone; ``--no-atlas``: no atlas.
 """
 
 from __future__ import annotations
@@ -16,11 +25,13 @@ from __future__ import annotations
 import json
 import math
 import sys
+import time
 
 import numpy as np
 
 import athlete_opt as ao
 from athlete_opt.chassis import ChassisPlanner, HorizonGoal
+from athlete_opt.chassis.uniform import LEDGES, lateral_deviation, uniform_atlas
 
 DEG = math.pi / 180.0
 
@@ -44,8 +55,49 @@ def ridge() -> ao.Terrain:
     return ao.Terrain.from_array(z, 0.1, (xs[0], ys[0]))
 
 
-def main() -> dict:
+def straight_atlas(robot: ao.AthleteModel, full: bool = False) -> dict:
+    """Plan every atlas case; the fraction straight (within 0.05 m of the line)."""
+    if full:
+        cases = uniform_atlas()
+    else:
+        ledges = tuple(h for h in LEDGES if abs(h) in (0.05, 0.15, 0.2, 0.3, 0.7))
+        less = {"ledges": ledges, "ramps_deg": (5.0, 15.0)}
+        cases = uniform_atlas(distances=(3.3,), yaws=((0.0, False),), **less)
+        cases += uniform_atlas(resolutions=(0.1,), distances=(2.0,), yaws=((0.0, True),), **less)
+    t0, c0 = time.perf_counter(), time.process_time()
+    bad = []
+    by_res: dict[float, list[int]] = {}
+    cp = None
+    for case in cases:
+        cp = ChassisPlanner(robot, case.terrain) if cp is None else cp.with_terrain(case.terrain)
+        p = cp.plan(case.start, case.goal, yaw_tolerance=math.pi if case.yaw_free else None)
+        dev = lateral_deviation(p.poses, case.start, case.goal)
+        ok = p.status is ao.Status.OK and dev <= 0.05
+        tally = by_res.setdefault(case.resolution, [0, 0])
+        tally[0] += ok
+        tally[1] += 1
+        if not ok:
+            bad.append({"case": case.name, "status": p.status.value, "lateral_m": round(dev, 3)})
+            print(f"[chassis atlas] not straight: {bad[-1]}", file=sys.stderr)
+    n_ok = sum(v[0] for v in by_res.values())
+    return {
+        "cases": len(cases),
+        "straight": n_ok,
+        "fraction_straight": round(n_ok / max(len(cases), 1), 4),
+        "fraction_by_resolution": {f"{r:g}": round(v[0] / v[1], 4) for r, v in by_res.items()},
+        "not_straight": bad,
+        "wall_s": round(time.perf_counter() - t0, 1),
+        "cpu_s": round(time.process_time() - c0, 1),
+    }
+
+
+def main(atlas: str = "default") -> dict:
+    """Every figure; ``atlas``: ``"default"``, ``"full"``, ``"only"`` (the default atlas alone)
+    or ``"none"``."""
     robot = ao.AthleteModel.load()
+    uniform = straight_atlas(robot, atlas == "full") if atlas != "none" else None
+    if atlas == "only":
+        return {"straight_atlas": uniform}
     goal = HorizonGoal(center_xy=(0.0, 0.0), radius=10.0, heading=0.0, half_angle=20 * DEG)
     start = ao.Pose2(0.0, 0.0, 0.0)
     cp = None
@@ -127,8 +179,10 @@ def main() -> dict:
         "figure7_expansions": free.expansions,
         "straight_across_ledges": straight,
         "straight_lateral_max_m": max(r["lateral_max_m"] for r in straight),
+        "straight_atlas": uniform,
     }
 
 
 if __name__ == "__main__":
-    print(json.dumps(main()))
+    flags = {"--full-atlas": "full", "--atlas-only": "only", "--no-atlas": "none"}
+    print(json.dumps(main(next((v for k, v in flags.items() if k in sys.argv), "default"))))

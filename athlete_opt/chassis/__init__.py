@@ -25,7 +25,9 @@ Cost of a primitive [m]
     ``sum over the six feet of (distance travelled + elevation_weight * elevation change
     + event_penalty * (the foot's share of elevation events) + terrain_penalty * (metres of
     track in undesirable terrain)) + adjacent_penalty * sum over adjacent pairs of the smaller
-    share``. The elevation change is the total variation ``sum |h_{q+1} - h_q|`` of the
+    share`` (``adjacent_penalty`` is 0 by default: it would make a plan weave to put adjacent
+    feet abreast of a straight face at different times). The elevation change is the total
+    variation ``sum |h_{q+1} - h_q|`` of the
     terrain height (bilinear, as :meth:`~athlete_opt.terrain.Terrain.height_at`) sampled along
     the foot's track (segment or arc) every ``delta = min(max(resolution, 0.05), event_window /
     2)`` metres or less. Undesirable terrain: slope above ``undesirable_slope``, slippery, or
@@ -40,12 +42,19 @@ Elevation events
     ``event_window`` (the wheel diameter, 0.5 m) apart along it whose height difference
     exceeds ``event_height + gap * tan(roll_slope)`` (``event_height`` = half the wheel radius,
     0.125 m: a wheel rolls over a bump of half its radius and up ramps of ``roll_slope``,
-    25 deg). In the search (:func:`~athlete_opt.chassis.cost.event_shares`) a face is a run
-    of steep intervals (inside such a pair, steeper than ``roll_slope``); it counts as one
-    event, shared by the primitives that cross it in proportion to the rise each one holds
-    (the track is extended by one window each way along the primitive's own direction to see
-    the whole face). A straight run pays exactly one event per face, and a turn cannot hide a
-    face that the track beyond it climbs the rest of. In a plan,
+    25 deg). In the search (:func:`~athlete_opt.chassis.cost.event_shares`) whether a place
+    is a face is a property of the terrain (:func:`~athlete_opt.chassis.cost.face_cells`:
+    cells on the segment between two cells at most ``event_window`` apart, along the axes,
+    diagonals and knight directions, whose heights differ by more than ``event_height + gap
+    * tan(roll_slope)``), so a face near the threshold is a face whatever the direction a
+    track crosses it in and however its samples fall on the grid (tested along the track
+    instead, a 0.15 m step at 0.05 m was an event head-on and none at 26.6 deg, and plans
+    dog-legged across it). On a track a face is a run of steep intervals (an end on a face
+    cell, steeper than ``roll_slope``); it counts as one event, shared by the primitives that
+    cross it in proportion to the rise each one holds (the track is extended by one window
+    each way along the primitive's own direction to see the whole face). A straight run pays
+    exactly one event per face, and a turn cannot hide a face that the track beyond it climbs
+    the rest of. In a plan,
     :attr:`ChassisPlan.events` are the maximal runs of such samples along each foot's whole
     continuous track, runs closer than ``merge_distance`` (1 m) being one event (one lift
     carries the wheel over a rock).
