@@ -47,7 +47,8 @@ class ChassisCostModel:
             a time, and a non-zero value makes a plan weave sideways to put adjacent feet
             that meet a straight face together (abreast of it) at different times, and makes
             the cost depend on how a run is cut into primitives.
-        terrain_penalty: per metre of foot track in undesirable terrain [m/m].
+        terrain_penalty: per metre of foot track in undesirable terrain [m/m] (the
+            undesirable cells blurred by a one-cell Gaussian, read bilinearly).
         undesirable_slope: slope above which terrain is undesirable [rad].
         event_height: rise the wheel rolls over [m]; default half the wheel radius.
         event_window: horizontal span over which a rise counts [m]; default the wheel diameter.
@@ -185,6 +186,19 @@ class TerrainMaps:
             slope = terrain.slope_grid()
             und = ~known | np.asarray(terrain.slippery, dtype=bool) | ~(slope <= undesirable_slope)
         self.undesirable = np.pad(und, pad, mode="constant", constant_values=True).ravel()
+        # the penalty's field: the undesirable cells blurred by a one-cell Gaussian (mass kept),
+        # read bilinearly, so that the length a track spends in a band of them (a sharp edge's
+        # face, rasterised as a staircase when the edge is at an angle to the grid) does not
+        # jump from one parallel track to the next (0.1-0.25 m per crossing read at the
+        # nearest cells, 0.16-0.18 m blurred, for a step at 30 or 60 deg to the grid)
+        from scipy.ndimage import gaussian_filter
+
+        soft = gaussian_filter(und.astype(float), 1.0, mode="nearest", truncate=3.0)
+        soft[soft < 1e-9] = 0.0
+        sp = np.pad(soft, pad, mode="constant", constant_values=1.0).ravel()
+        self.u4 = np.stack(
+            [sp, np.roll(sp, -1), np.roll(sp, -nc), np.roll(sp, -nc - 1)], axis=1
+        ).copy()
         # faces the wheel cannot roll over (a terrain property: any direction, any phase)
         if events is not None:
             fc = face_cells(np.where(known, z, np.nan), res, *events)
@@ -213,6 +227,19 @@ class TerrainMaps:
         h = bottom + ty * (top - bottom)
         nearest = i00 + (tx >= 0.5) + self.cols * (ty >= 0.5)
         return h, nearest
+
+    def undesirability(self, px: FloatArray, py: FloatArray) -> FloatArray:
+        """Bilinear undesirability in [0, 1] of points (the blurred undesirable cells)."""
+        fc = (px - self.ox) * self.inv
+        fr = (py - self.oy) * self.inv
+        c0 = fc.astype(np.int32)
+        r0 = fr.astype(np.int32)
+        tx = fc - c0
+        ty = fr - r0
+        q = np.moveaxis(np.take(self.u4, r0 * self.cols + c0, axis=0), -1, 0)
+        bottom = q[0] + tx * (q[1] - q[0])
+        top = q[2] + tx * (q[3] - q[2])
+        return bottom + ty * (top - bottom)
 
     def nearest(self, px: FloatArray, py: FloatArray) -> NDArray[np.intp]:
         """Nearest padded cell (flat index) of points."""
@@ -291,7 +318,9 @@ def primitive_kernel(
     adj_share = np.minimum(shares, np.roll(shares, -1, axis=0)).sum(axis=0)
     und_q = (flags[:, 1:] & 2).astype(bool)  # (6, Q - 1, N)
     und = und_q.any(axis=1)
-    und_len = und_q.sum(axis=(0, 1)) * delta  # [m] of foot track in undesirable terrain
+    # [m] of foot track in undesirable terrain (blurred: see TerrainMaps)
+    own = slice(n_ext + 1, total - n_ext)
+    und_len = maps.undesirability(px[:, own], py[:, own]).sum(axis=(0, 1)) * delta
     # constraints on each foot's envelope over the whole primitive
     env = np.take(maps.env, near, axis=0)  # (6, Q, N, 2)
     hi = env[..., 0].max(axis=1)  # (6, N)
@@ -388,12 +417,12 @@ def event_shares(
 ) -> FloatArray:
     """The share of elevation events each primitive's own track holds, per foot: ``(6, N)``.
 
-    A face is a run of steep intervals of the track: intervals with an end on a face cell
-    (:func:`face_cells`, ``face_all`` per sample) and themselves steeper than ``roll_slope``,
-    gaps of up to two intervals closed. Each face counts as one event, shared between the
-    primitives that cross it in proportion to the rise ``sum |dh|`` of the face each one
-    holds; the face is seen on the primitive's track extended by ``n_ext`` samples on either
-    side.
+    A face is a run of intervals of the track with an end on a face cell (:func:`face_cells`,
+    ``face_all`` per sample), at least one of them steeper than ``roll_slope``. Each face
+    counts as one event, shared between the primitives that cross it in proportion to the rise
+    ``sum |dh|`` of the face each one holds (every interval of the run, steep or not: a track
+    cannot climb part of a face unseen by turning along it); the face is seen on the
+    primitive's track extended by ``n_ext`` samples on either side.
 
     So a straight run pays exactly one event per face however it is cut into primitives
     (short king moves or long knight moves, a face across a boundary or not), a face costs the
@@ -405,17 +434,15 @@ def event_shares(
     total, n_all = h_all.shape[1], h_all.shape[2]
     out = np.zeros((h_all.shape[0], n_all))
     dh = np.nan_to_num(np.abs(np.diff(h_all, axis=1)), nan=0.0)  # (6, T - 1, N)
-    steep = (face_all[:, 1:] | face_all[:, :-1]) & (dh > delta * tan_roll)
+    covered = face_all[:, 1:] | face_all[:, :-1]
+    steep = covered & (dh > delta * tan_roll)
     cols = np.flatnonzero(steep.any(axis=(0, 1)))
     if cols.size == 0:
         return out
     h_all = h_all[..., cols]  # only the primitives with a steep interval go on
     dh = dh[..., cols]
     steep = steep[..., cols]
-    face = steep.copy()
-    face[:, 1:-1] |= steep[:, :-2] & steep[:, 2:]  # close one-interval gaps
-    face[:, 1:-2] |= steep[:, :-3] & steep[:, 3:]  # and two-interval gaps
-    face[:, 2:-1] |= steep[:, :-3] & steep[:, 3:]
+    face = covered[..., cols]
     w = np.where(face, dh, 0.0)
     m = w.shape[1]
     k = np.arange(m)[None, :, None]
@@ -424,6 +451,8 @@ def event_shares(
     lo = np.maximum.accumulate(np.where(first, k, 0), axis=1)
     hi = np.minimum.accumulate(np.where(last, k, m - 1)[:, ::-1], axis=1)[:, ::-1]
     cs = np.concatenate([np.zeros_like(w[:, :1]), np.cumsum(w, axis=1)], axis=1)
+    c_st = np.concatenate([np.zeros_like(w[:, :1]), np.cumsum(steep, axis=1)], axis=1)
+    face &= (np.take_along_axis(c_st, hi + 1, axis=1) - np.take_along_axis(c_st, lo, axis=1)) > 0
     run = np.take_along_axis(cs, hi + 1, axis=1) - np.take_along_axis(cs, lo, axis=1)
     # a face's size: its net height, or half its total rise (a narrow rock: up, then down)
     hz = np.nan_to_num(h_all, nan=0.0)
