@@ -212,8 +212,10 @@ class TerrainMaps:
             | (self.face.astype(np.uint8) << 2)
         ).copy()
 
-    def lookup(self, px: FloatArray, py: FloatArray) -> tuple[FloatArray, NDArray[np.intp]]:
-        """Bilinear heights (as :meth:`Terrain.height_at`) and nearest padded cell of points."""
+    def _bilinear(
+        self, table: FloatArray, px: FloatArray, py: FloatArray
+    ) -> tuple[FloatArray, NDArray[np.intp]]:
+        """Bilinear values of a packed corner table at points, and their nearest cells."""
         fc = (px - self.ox) * self.inv
         fr = (py - self.oy) * self.inv
         c0 = fc.astype(np.int32)
@@ -221,25 +223,18 @@ class TerrainMaps:
         tx = fc - c0
         ty = fr - r0
         i00 = r0 * self.cols + c0
-        q = np.moveaxis(np.take(self.z4, i00, axis=0), -1, 0)
+        q = np.moveaxis(np.take(table, i00, axis=0), -1, 0)
         bottom = q[0] + tx * (q[1] - q[0])
         top = q[2] + tx * (q[3] - q[2])
-        h = bottom + ty * (top - bottom)
-        nearest = i00 + (tx >= 0.5) + self.cols * (ty >= 0.5)
-        return h, nearest
+        return bottom + ty * (top - bottom), i00 + (tx >= 0.5) + self.cols * (ty >= 0.5)
+
+    def lookup(self, px: FloatArray, py: FloatArray) -> tuple[FloatArray, NDArray[np.intp]]:
+        """Bilinear heights (as :meth:`Terrain.height_at`) and nearest padded cell of points."""
+        return self._bilinear(self.z4, px, py)
 
     def undesirability(self, px: FloatArray, py: FloatArray) -> FloatArray:
         """Bilinear undesirability in [0, 1] of points (the blurred undesirable cells)."""
-        fc = (px - self.ox) * self.inv
-        fr = (py - self.oy) * self.inv
-        c0 = fc.astype(np.int32)
-        r0 = fr.astype(np.int32)
-        tx = fc - c0
-        ty = fr - r0
-        q = np.moveaxis(np.take(self.u4, r0 * self.cols + c0, axis=0), -1, 0)
-        bottom = q[0] + tx * (q[1] - q[0])
-        top = q[2] + tx * (q[3] - q[2])
-        return bottom + ty * (top - bottom)
+        return self._bilinear(self.u4, px, py)[0]
 
     def nearest(self, px: FloatArray, py: FloatArray) -> NDArray[np.intp]:
         """Nearest padded cell (flat index) of points."""
