@@ -49,9 +49,10 @@ Elevation events
     * tan(roll_slope)``), so a face near the threshold is a face whatever the direction a
     track crosses it in and however its samples fall on the grid (tested along the track
     instead, a 0.15 m step at 0.05 m was an event head-on and none at 26.6 deg, and plans
-    dog-legged across it). On a track a face is a run of steep intervals (an end on a face
-    cell, steeper than ``roll_slope``); it counts as one event, shared by the primitives that
-    cross it in proportion to the rise each one holds (the track is extended by one window
+    dog-legged across it). On a track a face is a run of intervals with an end on a face cell,
+    at least one of them steeper than ``roll_slope``; it counts as one event, shared by the
+    primitives that cross it in proportion to the rise each one holds (every interval of the
+    run, steep or not; the track is extended by one window
     each way along the primitive's own direction to see the whole face). A straight run pays
     exactly one event per face, and a turn cannot hide a face that the track beyond it climbs
     the rest of. In a plan,
