@@ -19,6 +19,7 @@ __all__ = [
     "PlannerParams",
     "TerrainMaps",
     "event_shares",
+    "face_cells",
     "n_samples",
     "primitive_kernel",
 ]
@@ -40,10 +41,14 @@ class ChassisCostModel:
         elevation_weight: weight of a foot's elevation change [m/m].
         event_penalty: per ``event_window`` of foot track that ends a steep sample pair [m]
             (a lift: a sharp ledge crossed head-on is about one window + the face).
-        adjacent_penalty: per ``event_window`` of track over which two adjacent feet are
-            both lifted at the same sample [m] (lifting two neighbours at once is hard to keep
-            stable).
-        terrain_penalty: per metre of foot track in undesirable terrain [m/m].
+        adjacent_penalty: per pair of adjacent feet whose elevation events fall in the same
+            primitive, times the smaller of their shares [m]; default 0 (off). Lifting two
+            neighbours together is hard to keep stable, but the move planner lifts one leg at
+            a time, and a non-zero value makes a plan weave sideways to put adjacent feet
+            that meet a straight face together (abreast of it) at different times, and makes
+            the cost depend on how a run is cut into primitives.
+        terrain_penalty: per metre of foot track in undesirable terrain [m/m] (the
+            undesirable cells blurred by a one-cell Gaussian, read bilinearly).
         undesirable_slope: slope above which terrain is undesirable [rad].
         event_height: rise the wheel rolls over [m]; default half the wheel radius.
         event_window: horizontal span over which a rise counts [m]; default the wheel diameter.
@@ -59,7 +64,7 @@ class ChassisCostModel:
 
     elevation_weight: float = 1.0
     event_penalty: float = 10.0
-    adjacent_penalty: float = 10.0
+    adjacent_penalty: float = 0.0
     terrain_penalty: float = 8.0
     undesirable_slope: float = math.radians(20.0)
     event_height: float | None = None
@@ -117,6 +122,8 @@ class TerrainMaps:
     The padding (edge-replicated heights, flagged off-map) lets every foot sample of a chassis
     whose centre is on the map be looked up without bounds checks. ``tall`` holds, per cell,
     how far the ground within ``wall_radius`` [m] rises above the cell's own (lowest) ground.
+    ``events = (event_height, event_window, tan_roll)`` marks the face cells
+    (:func:`face_cells`, flag bit 2); None marks none.
     """
 
     def __init__(
@@ -127,6 +134,7 @@ class TerrainMaps:
         undesirable_slope: float,
         reach: float,
         wall_radius: float = 0.0,
+        events: tuple[float, float, float] | None = None,
     ) -> None:
         from scipy.ndimage import maximum_filter, minimum_filter
 
@@ -178,11 +186,36 @@ class TerrainMaps:
             slope = terrain.slope_grid()
             und = ~known | np.asarray(terrain.slippery, dtype=bool) | ~(slope <= undesirable_slope)
         self.undesirable = np.pad(und, pad, mode="constant", constant_values=True).ravel()
-        # bit 0: off the map, bit 1: undesirable
-        self.flags = (self.off.astype(np.uint8) | (self.undesirable.astype(np.uint8) << 1)).copy()
+        # the penalty's field: the undesirable cells blurred by a one-cell Gaussian (mass kept),
+        # read bilinearly, so that the length a track spends in a band of them (a sharp edge's
+        # face, rasterised as a staircase when the edge is at an angle to the grid) does not
+        # jump from one parallel track to the next (0.1-0.25 m per crossing read at the
+        # nearest cells, 0.16-0.18 m blurred, for a step at 30 or 60 deg to the grid)
+        from scipy.ndimage import gaussian_filter
 
-    def lookup(self, px: FloatArray, py: FloatArray) -> tuple[FloatArray, NDArray[np.intp]]:
-        """Bilinear heights (as :meth:`Terrain.height_at`) and nearest padded cell of points."""
+        soft = gaussian_filter(und.astype(float), 1.0, mode="nearest", truncate=3.0)
+        soft[soft < 1e-9] = 0.0
+        sp = np.pad(soft, pad, mode="constant", constant_values=1.0).ravel()
+        self.u4 = np.stack(
+            [sp, np.roll(sp, -1), np.roll(sp, -nc), np.roll(sp, -nc - 1)], axis=1
+        ).copy()
+        # faces the wheel cannot roll over (a terrain property: any direction, any phase)
+        if events is not None:
+            fc = face_cells(np.where(known, z, np.nan), res, *events)
+        else:
+            fc = np.zeros(z.shape, dtype=bool)
+        self.face = np.pad(fc, pad, mode="constant", constant_values=False).ravel()
+        # bit 0: off the map, bit 1: undesirable, bit 2: face
+        self.flags = (
+            self.off.astype(np.uint8)
+            | (self.undesirable.astype(np.uint8) << 1)
+            | (self.face.astype(np.uint8) << 2)
+        ).copy()
+
+    def _bilinear(
+        self, table: FloatArray, px: FloatArray, py: FloatArray
+    ) -> tuple[FloatArray, NDArray[np.intp]]:
+        """Bilinear values of a packed corner table at points, and their nearest cells."""
         fc = (px - self.ox) * self.inv
         fr = (py - self.oy) * self.inv
         c0 = fc.astype(np.int32)
@@ -190,12 +223,18 @@ class TerrainMaps:
         tx = fc - c0
         ty = fr - r0
         i00 = r0 * self.cols + c0
-        q = np.moveaxis(np.take(self.z4, i00, axis=0), -1, 0)
+        q = np.moveaxis(np.take(table, i00, axis=0), -1, 0)
         bottom = q[0] + tx * (q[1] - q[0])
         top = q[2] + tx * (q[3] - q[2])
-        h = bottom + ty * (top - bottom)
-        nearest = i00 + (tx >= 0.5) + self.cols * (ty >= 0.5)
-        return h, nearest
+        return bottom + ty * (top - bottom), i00 + (tx >= 0.5) + self.cols * (ty >= 0.5)
+
+    def lookup(self, px: FloatArray, py: FloatArray) -> tuple[FloatArray, NDArray[np.intp]]:
+        """Bilinear heights (as :meth:`Terrain.height_at`) and nearest padded cell of points."""
+        return self._bilinear(self.z4, px, py)
+
+    def undesirability(self, px: FloatArray, py: FloatArray) -> FloatArray:
+        """Bilinear undesirability in [0, 1] of points (the blurred undesirable cells)."""
+        return self._bilinear(self.u4, px, py)[0]
 
     def nearest(self, px: FloatArray, py: FloatArray) -> NDArray[np.intp]:
         """Nearest padded cell (flat index) of points."""
@@ -259,18 +298,24 @@ def primitive_kernel(
     q = h.shape[1]
     delta = length / (q - 1)
     cnear = maps.nearest(cx, cy)
-    flags = np.take(maps.flags, near)
+    flags_all = np.take(maps.flags, near_all)
+    flags = flags_all[:, n_ext : total - n_ext]
     off = (flags & 1).any(axis=(0, 1)) | np.take(maps.off, cnear).any(axis=0)
     # elevation change (total variation; unknown samples contribute nothing)
     tv = np.fmax(np.abs(h[:, 1:] - h[:, :-1]), 0.0).sum(axis=1)  # (6, N)
-    shares = event_shares(h_all, n_ext, delta, prm) if delta > 0 else np.zeros(tv.shape)
+    if delta > 0:
+        shares = event_shares(h_all, (flags_all & 4).astype(bool), n_ext, delta, prm.tan_roll)
+    else:
+        shares = np.zeros(tv.shape)
     steep = shares > 1e-9  # (6, N)
     n_onset = shares.sum(axis=0)
     adj = (steep & np.roll(steep, -1, axis=0)).sum(axis=0)
     adj_share = np.minimum(shares, np.roll(shares, -1, axis=0)).sum(axis=0)
     und_q = (flags[:, 1:] & 2).astype(bool)  # (6, Q - 1, N)
     und = und_q.any(axis=1)
-    und_len = und_q.sum(axis=(0, 1)) * delta  # [m] of foot track in undesirable terrain
+    # [m] of foot track in undesirable terrain (blurred: see TerrainMaps)
+    own = slice(n_ext + 1, total - n_ext)
+    und_len = maps.undesirability(px[:, own], py[:, own]).sum(axis=(0, 1)) * delta
     # constraints on each foot's envelope over the whole primitive
     env = np.take(maps.env, near, axis=0)  # (6, Q, N, 2)
     hi = env[..., 0].max(axis=1)  # (6, N)
@@ -320,51 +365,79 @@ def primitive_kernel(
     return out
 
 
-def event_shares(h_all: FloatArray, n_ext: int, delta: float, prm: PlannerParams) -> FloatArray:
+def face_cells(
+    z: FloatArray, res: float, height: float, window: float, tan_roll: float
+) -> NDArray[np.bool_]:
+    """Cells on a face the wheel cannot roll over: a property of the terrain, not of a track.
+
+    Two cells at most ``window`` [m] apart (along 16 directions: the axes, the diagonals and
+    the knight directions, every multiple that fits in the window) whose heights differ by more
+    than ``height + gap tan_roll`` mark every cell on the segment between them. A track
+    crosses such a face whatever its direction and however its samples fall on the grid; the
+    track decides only how much of the face's rise it holds (:func:`event_shares`).
+
+    Args:
+        z: heights ``(rows, cols)`` [m] (NaN: unknown, no pair).
+        res: cell side [m].
+        height: the event height [m] (a rise the wheel rolls over).
+        window: the largest gap between the two cells [m].
+        tan_roll: the slope rolled without an event.
+
+    Returns:
+        ``(rows, cols)`` booleans.
+    """
+    rows, cols = z.shape
+    face = np.zeros(z.shape, dtype=bool)
+    for ex, ey in ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2)):
+        le = math.hypot(ex, ey) * res
+        for k in range(1, max(1, int(math.floor(window / le + 1e-9))) + 1):
+            dx, dy = k * ex, k * ey
+            r0, r1 = max(0, -dy), rows - max(0, dy)
+            c0, c1 = max(0, -dx), cols - max(0, dx)
+            if r1 <= r0 or c1 <= c0:
+                continue
+            d = np.abs(z[r0 + dy : r1 + dy, c0 + dx : c1 + dx] - z[r0:r1, c0:c1])
+            pair = np.greater(d, height + k * le * tan_roll)  # NaN -> False
+            if not pair.any():
+                continue
+            m = max(abs(dx), abs(dy))
+            for q in range(m + 1):
+                ox, oy = round(q * dx / m), round(q * dy / m)
+                face[r0 + oy : r1 + oy, c0 + ox : c1 + ox] |= pair
+    return face
+
+
+def event_shares(
+    h_all: FloatArray, face_all: NDArray[np.bool_], n_ext: int, delta: float, tan_roll: float
+) -> FloatArray:
     """The share of elevation events each primitive's own track holds, per foot: ``(6, N)``.
 
-    A face is a run of steep intervals of the track: intervals inside a steep sample pair (at
-    most ``event_window`` apart, rising more than ``event_height + gap tan(roll_slope)``) and
-    themselves steeper than ``roll_slope`` (a steep pair's mean slope is), gaps of up to two
-    intervals closed. Each face counts as one event, shared between the primitives that
-    cross it in proportion to the rise ``sum |dh|`` of the face each one holds; the face is
-    seen on the primitive's track extended by ``n_ext`` samples on either side.
+    A face is a run of intervals of the track with an end on a face cell (:func:`face_cells`,
+    ``face_all`` per sample), at least one of them steeper than ``roll_slope``. Each face
+    counts as one event, shared between the primitives that cross it in proportion to the rise
+    ``sum |dh|`` of the face each one holds (every interval of the run, steep or not: a track
+    cannot climb part of a face unseen by turning along it); the face is seen on the
+    primitive's track extended by ``n_ext`` samples on either side.
 
     So a straight run pays exactly one event per face however it is cut into primitives
-    (short king moves or long knight moves, a face across a boundary or not), and a turn
-    cannot hide a face: the two primitives' shares add up to one whenever the track beyond
-    each of them climbs the rest of the face (a ledge), whatever the directions.
+    (short king moves or long knight moves, a face across a boundary or not), a face costs the
+    same whatever the direction it is crossed in (whether a place is a face is what the
+    terrain says, not the track), and a turn cannot hide a face: the two primitives' shares
+    add up to one whenever the track beyond each of them climbs the rest of the face (a
+    ledge), whatever the directions.
     """
     total, n_all = h_all.shape[1], h_all.shape[2]
-    n_lag = max(1, int(math.floor(prm.event_window / delta + 1e-9)))
-    pairs = []
-    hit = np.zeros(n_all, dtype=bool)
-    for lag in range(1, min(n_lag, total - 1) + 1):
-        d = np.abs(h_all[:, lag:] - h_all[:, :-lag])  # pairs (i, i + lag)
-        ex = np.greater(d, prm.event_height + lag * delta * prm.tan_roll)  # NaN -> False
-        pairs.append(ex)
-        hit |= ex.any(axis=(0, 1))
     out = np.zeros((h_all.shape[0], n_all))
-    cols = np.flatnonzero(hit)
+    dh = np.nan_to_num(np.abs(np.diff(h_all, axis=1)), nan=0.0)  # (6, T - 1, N)
+    covered = face_all[:, 1:] | face_all[:, :-1]
+    steep = covered & (dh > delta * tan_roll)
+    cols = np.flatnonzero(steep.any(axis=(0, 1)))
     if cols.size == 0:
         return out
-    h_all = h_all[..., cols]  # only the primitives with a steep pair go on
-    dh = np.nan_to_num(np.abs(np.diff(h_all, axis=1)), nan=0.0)  # (6, T - 1, n)
-    covered = np.zeros(dh.shape, dtype=bool)
-    kk = np.arange(total - 1)
-    for lag, ex in enumerate(pairs, start=1):
-        ex = ex[..., cols]
-        # the pair (i, i + lag) covers the intervals i .. i + lag - 1: interval k is covered
-        # when a steep pair starts in [k - lag + 1, k]
-        c = np.concatenate([np.zeros_like(ex[:, :1], dtype=np.int32), np.cumsum(ex, axis=1)], 1)
-        top = np.minimum(kk, total - 1 - lag) + 1
-        bottom = np.maximum(kk - lag + 1, 0)
-        covered |= (c[:, top] - c[:, bottom]) > 0
-    steep = covered & (dh > delta * prm.tan_roll)
-    face = steep.copy()
-    face[:, 1:-1] |= steep[:, :-2] & steep[:, 2:]  # close one-interval gaps
-    face[:, 1:-2] |= steep[:, :-3] & steep[:, 3:]  # and two-interval gaps
-    face[:, 2:-1] |= steep[:, :-3] & steep[:, 3:]
+    h_all = h_all[..., cols]  # only the primitives with a steep interval go on
+    dh = dh[..., cols]
+    steep = steep[..., cols]
+    face = covered[..., cols]
     w = np.where(face, dh, 0.0)
     m = w.shape[1]
     k = np.arange(m)[None, :, None]
@@ -373,6 +446,8 @@ def event_shares(h_all: FloatArray, n_ext: int, delta: float, prm: PlannerParams
     lo = np.maximum.accumulate(np.where(first, k, 0), axis=1)
     hi = np.minimum.accumulate(np.where(last, k, m - 1)[:, ::-1], axis=1)[:, ::-1]
     cs = np.concatenate([np.zeros_like(w[:, :1]), np.cumsum(w, axis=1)], axis=1)
+    c_st = np.concatenate([np.zeros_like(w[:, :1]), np.cumsum(steep, axis=1)], axis=1)
+    face &= (np.take_along_axis(c_st, hi + 1, axis=1) - np.take_along_axis(c_st, lo, axis=1)) > 0
     run = np.take_along_axis(cs, hi + 1, axis=1) - np.take_along_axis(cs, lo, axis=1)
     # a face's size: its net height, or half its total rise (a narrow rock: up, then down)
     hz = np.nan_to_num(h_all, nan=0.0)
