@@ -78,27 +78,6 @@ def test_drifting_sensors_are_recalibrated_before_the_motors_refuse(robot, field
         Executive(robot, sim, recalibrate_drift=-1.0)
 
 
-def test_legs_half_way_to_the_drift_limit_go_along_with_a_due_one(robot, field, tmp_path):
-    # leg 0 drifted 200 N (due: past recalibrate_drift = 150 N), leg 3 by -100 N (past half of
-    # it), leg 5 by 40 N: the stop for leg 0 re-zeroes leg 3 as well, not leg 5; with no leg
-    # due nothing is lifted, however many are half-way
-    sim = _sim(robot, field, faults=ao.sim.Faults(sensor_drift_rate=0.0))
-    ex = Executive(robot, sim, log_path=tmp_path / "p.json", plan_trajectories=False)
-    ctx = ex.context
-    tok = ex.db.post("route", "goto", {}, owner="operator")
-    assert cspace.EARLY_FRACTION * ex.recalibrate_drift < 100.0 < ex.recalibrate_drift
-    sim.faults.bias[:] = [0.0, 100.0, 0.0, -100.0, 0.0, 40.0]
-    assert ctx.execute(cmd.ShiftChassis(0.05, 0.0, 0.0), tok.id).status.success
-    n = len(ctx.executed)
-    cspace.maintain(ctx, tok.id)
-    assert len(ctx.executed) == n  # nothing due: nothing lifted
-    sim.faults.bias[:] = [200.0, 0.0, 0.0, -100.0, 0.0, 40.0]
-    assert ctx.execute(cmd.ShiftChassis(-0.05, 0.0, 0.0), tok.id).status.success
-    cspace.maintain(ctx, tok.id)
-    assert ctx.executed[-1] == cmd.Recalibrate(legs=(0, 3))
-    np.testing.assert_allclose(sim.faults.bias, [0.0, 0.0, 0.0, 0.0, 0.0, 40.0])
-
-
 def test_feet_in_the_air_are_put_down_before_a_drifted_leg_is_lifted(robot, field, tmp_path):
     # legs 1 and 3 left in the air (as after a roll with legs lifted): the rigid model, on
     # four feet, spares leg 0 far less than with six feet down, so a refusal's recalibration

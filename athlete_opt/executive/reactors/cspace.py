@@ -32,7 +32,6 @@ from athlete_opt.status import Status
 from athlete_opt.terrain import Terrain
 
 __all__ = [
-    "EARLY_FRACTION",
     "RECALIBRATE_UTILIZATION",
     "RECENT_COMMANDS",
     "SPARE_UTILIZATION",
@@ -62,13 +61,6 @@ onboard weight distribution is not the best one: on base camp seed 7 stances pre
 
 RECENT_COMMANDS = 5
 """Commands after a leg's ``Recalibrate`` during which :func:`drifted_legs` leaves it out."""
-
-EARLY_FRACTION = 0.5
-"""Fraction [-] of ``recalibrate_drift`` past which a leg's sensor is re-zeroed along with a
-leg that needs it (:func:`maintain`). The sensors drift together, command by command; re-zeroed
-one at a time as each comes due they need a stance that spares a leg every few commands, and
-on rough ground none may come: base camp seed 9 reached x = 108 m with leg 2 due where
-lifting it needed 1.11 x an effort limit (the motors then refuse every command)."""
 
 RECALIBRATE_UTILIZATION = 1.0
 """The same limit [-] for a recalibration the motors need: only a stance that no force
@@ -439,17 +431,14 @@ def put_down(ctx: RunContext, ftok: int, keep: tuple[int, ...] = ()) -> tuple[in
     return legs
 
 
-def drifted_legs(ctx: RunContext, fraction: float = 1.0) -> list[tuple[int, float]]:
+def drifted_legs(ctx: RunContext) -> list[tuple[int, float]]:
     """Legs of a six-foot stance whose sensors drifted past ``recalibrate_drift``, worst first.
 
     The drift is the sensed force less the vertical force the leg's joint torques hold
     (:func:`athlete_opt.executive.drift.estimated_drift`); empty when the setting is off, the
-    robot reports no sensed forces or a foot is in the air. ``fraction``: past that fraction
-    of the setting instead.
+    robot reports no sensed forces or a foot is in the air.
     """
     limit = ctx.settings.recalibrate_drift
-    if limit is not None:
-        limit = fraction * limit
     state = ctx.state()
     sensed = getattr(state, "sensed_forces", None)
     if limit is None or sensed is None or not np.all(state.contacts):
@@ -474,20 +463,11 @@ def maintain(ctx: RunContext, ftok: int) -> None:
     the robot then stands: on four feet, with a neighbour's knee at its limit, the drifted leg
     cannot be lifted (base camp seed 4). Re-zeroing it earlier, after a command that leaves
     six feet down and the stance able to spare the leg (:func:`cannot_spare` at
-    :data:`SPARE_UTILIZATION`), keeps that refusal from coming. The legs past
-    :data:`EARLY_FRACTION` of the setting that the stance spares are recalibrated with them.
+    :data:`SPARE_UTILIZATION`), keeps that refusal from coming.
     """
     drifted = [(i, f) for i, f in drifted_legs(ctx) if not cannot_spare(ctx, (i,))]
     if not drifted:
         return
-    # the robot stops for the lift anyway: the legs half-way there go along, so that the
-    # sensors do not come due one by one later, perhaps on ground that spares none of them
-    due = {i for i, _ in drifted}
-    drifted += [
-        (i, f)
-        for i, f in drifted_legs(ctx, EARLY_FRACTION)
-        if i not in due and not cannot_spare(ctx, (i,))
-    ]
     what = ", ".join(f"leg {i} by {f:+.0f} N" for i, f in drifted)
     _offer_lift(
         ctx,
