@@ -219,6 +219,16 @@ def replay_rolls_on(robot, urdf_joints, seed: int, min_roll: float):
     rolled = sum(c.distance for c in plan.commands if isinstance(c, cmd.Roll))
     assert rolled > min_roll, plan.rationale
     check_plan(robot, urdf_joints, terrain, plan, margin)
+    # the robot flies the shift the planner proposed: the simulated robot placed in the
+    # fixture's stance on its terrain runs it to the end, feet fixed
+    sim = ao.sim.Simulator(robot, terrain, seed=seed)
+    before = sim.reset(st)
+    res = sim.execute(plan.commands[0])
+    assert res.status is ao.Status.OK, res.message
+    after = sim.state()
+    assert np.max(np.linalg.norm(after.feet - before.feet, axis=1)) < 0.02
+    moved = after.base.translation[:2] - before.base.translation[:2]
+    assert np.linalg.norm(moved - plan.commands[0].delta[:2]) < 0.03
     return plan
 
 

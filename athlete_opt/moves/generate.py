@@ -30,6 +30,7 @@ from athlete_opt.moves.recentre import (  # the recentring moves (issue 17b), re
 )
 from athlete_opt.moves.roll import RollModel
 from athlete_opt.moves.settings import MoveBudget, MoveSettings
+from athlete_opt.moves.shift_path import check_shift_path
 from athlete_opt.robot import AthleteModel
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
@@ -389,6 +390,9 @@ class MoveGenerator:
             return False
         c = m.commands[0]
         if isinstance(c, ShiftChassis):
+            # the path as the robot flies it (planted wheels kept as they stand)
+            if not check_shift_path(self.robot, stance, c.delta).ok:
+                return False
             # the transition too: the stance half-way (feet fixed, the chassis moving)
             try:
                 mid = stance.shifted(0.5 * c.delta)

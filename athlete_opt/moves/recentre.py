@@ -26,9 +26,10 @@ torques), over a smaller region. The QP's reach polygons are a conservative (lin
 margined) model of the legs' workspace, and a foot at its hip yaw limit sits on their edge:
 for such a leg the QP can find no shift at any bound although a few centimetres would free
 it. :meth:`Recentring.sampled_shift` then tries horizontal shifts of a few lengths in eight
-directions with the exact checks (every foot's closed-form IK within the URDF limits after the
-shift, the freed leg liftable straight up, the chassis clear of the terrain it can sweep, the
-support margin and joint torques with that leg lifted). World frame: x forward, y left, z up [m].
+directions with the exact checks (every planted foot's IK within the URDF limits all along the
+shift, its wheel kept as it stands, as the robot flies it; the freed leg liftable straight
+up, the chassis clear of the terrain it can sweep, the support margin and joint torques with
+that leg lifted). World frame: x forward, y left, z up [m].
 """
 
 from __future__ import annotations
@@ -38,11 +39,11 @@ from typing import Any
 
 import numpy as np
 
-from athlete_opt.errors import SolveError
 from athlete_opt.geometry import Pose2, se3_from_pose2, wrap_angle
 from athlete_opt.moves.feasibility import Feasibility, margin_of, stance_key
 from athlete_opt.moves.path import ChassisPath
 from athlete_opt.moves.settings import MoveSettings
+from athlete_opt.moves.shift_path import check_shift_path, planted_shift
 from athlete_opt.robot import AthleteModel
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
@@ -204,7 +205,8 @@ class Recentring:
 
         Lengths :data:`SAMPLED_SHIFTS` in eight directions, shortest first (ties: the most
         along ``direction``; None: the first direction). A shift counts when, with the feet
-        fixed, every foot's closed-form IK stays within the URDF limits, ``leg``'s foot can
+        and their wheels fixed, every planted leg's IK stays within the URDF limits along the
+        whole path (:func:`~athlete_opt.moves.shift_path.check_shift_path`), ``leg``'s foot can
         be raised ``LIFT_HEIGHT`` straight up in reach, the chassis bottom stays
         ``belly_clearance`` above the highest terrain within its radius plus the shift, and
         the stance with ``leg`` lifted keeps the support margin and the joint torques
@@ -232,20 +234,21 @@ class Recentring:
         return found
 
     def _freeing(self, stance: Stance, leg: int, d: np.ndarray, ratio: float) -> Any:
-        """The exact checks of the shift ``d`` for lifting ``leg``; the shift or None."""
-        try:
-            new = stance.shifted(d)
-        except SolveError:
+        """The exact checks of the shift ``d`` for lifting ``leg``; the shift or None.
+
+        The planted legs along the path with the IK the robot's shift controller flies
+        (:func:`~athlete_opt.moves.shift_path.check_shift_path`: feet and wheels kept as they
+        stand), the end stance being the one the robot then stands in
+        (:func:`~athlete_opt.moves.shift_path.planted_shift`).
+        """
+        path = check_shift_path(self.robot, stance, d)
+        if not path.ok:
             return None
-        for i in range(6):
-            pts = new.feet[i][None, :]
-            if i == leg:
-                pts = new.feet[i] + np.outer(np.linspace(0.0, LIFT_HEIGHT, 7), [0.0, 0.0, 1.0])
-            elif not new.contacts[i]:
-                continue
-            _, _, ok = self.robot.leg_ik_batch(i, new.chassis, pts)
-            if not np.all(ok):
-                return None
+        new = planted_shift(self.robot, stance, path)
+        pts = new.feet[leg] + np.outer(np.linspace(0.0, LIFT_HEIGHT, 7), [0.0, 0.0, 1.0])
+        _, _, ok = self.robot.leg_ik_batch(leg, new.chassis, pts)
+        if not np.all(ok):
+            return None
         radius, half = _chassis_shape(self.robot)
         ground = _highest(
             self.terrain, stance.chassis.translation[:2], radius + float(np.linalg.norm(d))
