@@ -116,15 +116,17 @@ def leg_ik_fork(
     """
     f = np.asarray(fork, dtype=float)
     q, miss, ok = _legs_ik_fork(robot, leg, chassis, np.asarray(foot, dtype=float)[None], f[None])
-    lims = robot.leg_limits(leg) if limits is None else limits
-    qq, good = _wrist(q[0], near, lims)
-    return qq, float(miss[0]), bool(ok[0]) and good
+    lo, hi = robot.leg_limits(leg) if limits is None else limits
+    nr = None if near is None else np.asarray(near, dtype=float).tolist()
+    lo_l, hi_l = np.asarray(lo, dtype=float).tolist(), np.asarray(hi, dtype=float).tolist()
+    qq, good = _wrist(q[0].tolist(), nr, lo_l, hi_l)
+    return np.array(qq), float(miss[0]), bool(ok[0]) and good
 
 
 def _legs_ik_fork(
     robot: AthleteModel, leg: int, chassis: pin.SE3, feet: np.ndarray, forks: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Hip joints of ``(n,)`` targets; ``q (n, 6)`` (wrist to be solved), miss, reach ok.
+    """IK of ``(n,)`` targets: ``q (n, 6)`` (the principal wrist solution), miss, reach ok.
 
     The ankle of a foot at ``p`` with fork ``F`` is at ``p - ankle_to_ground F e_x``: the
     robot's IK with the fork along ``-normal = F e_x`` places it (its hip yaw, hip pitch,
@@ -132,55 +134,60 @@ def _legs_ik_fork(
     """
     q, miss, _ = robot.leg_ik_batch(leg, chassis, feet, normal=-forks[:, :, 0])
     miss = np.where(miss <= REACH_TOLERANCE, 0.0, miss)  # a stretched leg's own pose, rounded
-    mf = robot.mount_frame(leg, chassis)
-    q[:, 3:] = 0.0
-    for k in range(len(q)):
-        # R_w = (R_M Rz(q0) Ry(q1 + q2))^T F, kept in q's wrist slots for _wrist
-        rb = mf.rotation @ rot_z(float(q[k, 0])) @ _rot_y(float(q[k, 1] + q[k, 2]))
-        q[k, 3:] = _euler_xyz(rb.T @ forks[k])
+    rm = robot.mount_frame(leg, chassis).rotation
+    # R_w = (R_M Rz(q0) Ry(q1 + q2))^T F; R_M Rz Ry = [R_M (c0 c12, s0 c12, -s12),
+    # R_M (-s0, c0, 0), R_M (c0 s12, s0 s12, c12)] (columns)
+    c0, s0 = np.cos(q[:, 0]), np.sin(q[:, 0])
+    c12, s12 = np.cos(q[:, 1] + q[:, 2]), np.sin(q[:, 1] + q[:, 2])
+    zero = np.zeros_like(c0)
+    cols = np.stack(
+        [
+            np.stack([c0 * c12, s0 * c12, -s12], -1),
+            np.stack([-s0, c0, zero], -1),
+            np.stack([c0 * s12, s0 * s12, c12], -1),
+        ],
+        -1,
+    )  # (n, 3, 3): Rz(q0) Ry(q1 + q2)
+    rb = rm @ cols
+    rw = np.swapaxes(rb, 1, 2) @ forks
+    q[:, 4] = np.arcsin(np.clip(rw[:, 0, 2], -1.0, 1.0))
+    q[:, 3] = np.arctan2(-rw[:, 1, 2], rw[:, 2, 2])
+    q[:, 5] = np.arctan2(-rw[:, 0, 1], rw[:, 0, 0])
     return q, miss, miss <= 0.0
 
 
-def _euler_xyz(rw: np.ndarray) -> tuple[float, float, float]:
-    """X-Y-Z Euler angles ``(a, b, c)`` of ``rw = Rx(a) Ry(b) Rz(c)``, ``|b| <= pi / 2``."""
-    b = math.asin(min(1.0, max(-1.0, float(rw[0, 2]))))
-    a = math.atan2(-float(rw[1, 2]), float(rw[2, 2]))
-    c = math.atan2(-float(rw[0, 1]), float(rw[0, 0]))
-    return a, b, c
-
-
 def _wrist(
-    q: np.ndarray,
-    near: np.ndarray | None,
-    limits: tuple[np.ndarray, np.ndarray],
-) -> tuple[np.ndarray, bool]:
-    """Of the two wrist solutions in ``q`` (its principal Euler angles) the one to keep.
+    q: list[float], near: list[float] | None, lo: list[float], hi: list[float]
+) -> tuple[list[float], bool]:
+    """Of the two wrist solutions of ``q`` (its principal Euler angles) the one to keep.
 
-    The other is ``(a + pi, pi - b, c + pi)``; the one within ``limits`` nearest ``near``
-    (the +-pi rolls unwrapped next to it), or with the smaller ``|a| + |c|``. Returns the
-    leg's ``(6,)`` angles and whether every joint is within ``limits``.
+    The other is ``(a + pi, pi - b, c + pi)`` (each wrapped to ``[-pi, pi)``); the one within
+    the limits ``lo``, ``hi`` nearest ``near`` (the +-pi rolls unwrapped next to it), or with
+    the smaller ``|a| + |c|``. On Python floats (a path's samples one after the other).
+    Returns the leg's six angles and whether every one is within the limits.
     """
-    lo_l = np.asarray(limits[0], dtype=float).tolist()
-    hi_l = np.asarray(limits[1], dtype=float).tolist()
-    q0, q1, q2, a, b, c = (float(v) for v in q)
+    q0, q1, q2, a, b, c = q
     best: list[float] = []
     best_key = (True, math.inf)
-    for w in ((a, b, c), (_wrap(a + math.pi), math.pi - b, _wrap(c + math.pi))):
-        qq = [q0, q1, q2, *w]
+    for w3, w4, w5 in ((a, b, c), (_wrap(a + math.pi), _wrap(math.pi - b), _wrap(c + math.pi))):
         if near is not None:
-            nr = [float(v) for v in near]
-            for j in (3, 5):  # the +-pi rolls next to ``near`` when the limits allow
-                cand = nr[j] + _wrap(qq[j] - nr[j])
-                if lo_l[j] - 1e-9 <= cand <= hi_l[j] + 1e-9:
-                    qq[j] = cand
-            cost = max(abs(_wrap(qq[j] - nr[j])) for j in (3, 4, 5))
+            d3, d5 = _wrap(w3 - near[3]), _wrap(w5 - near[5])
+            if lo[3] - 1e-9 <= near[3] + d3 <= hi[3] + 1e-9:  # unwrapped next to ``near``
+                w3 = near[3] + d3
+            if lo[5] - 1e-9 <= near[5] + d5 <= hi[5] + 1e-9:
+                w5 = near[5] + d5
+            cost = max(abs(d3), abs(_wrap(w4 - near[4])), abs(d5))
         else:
-            cost = abs(qq[3]) + abs(qq[5])
-        outside = not all(lo_l[j] - 1e-9 <= qq[j] <= hi_l[j] + 1e-9 for j in range(3, 6))
+            cost = abs(w3) + abs(w5)
+        outside = not (
+            lo[3] - 1e-9 <= w3 <= hi[3] + 1e-9
+            and lo[4] - 1e-9 <= w4 <= hi[4] + 1e-9
+            and lo[5] - 1e-9 <= w5 <= hi[5] + 1e-9
+        )
         if not best or (outside, cost) < best_key:
-            best, best_key = qq, (outside, cost)
-    inside = all(lo_l[j] - 1e-9 <= best[j] <= hi_l[j] + 1e-9 for j in range(6))
-    return np.array(best), inside
+            best, best_key = [q0, q1, q2, w3, w4, w5], (outside, cost)
+    inside = not best_key[0] and all(lo[j] - 1e-9 <= best[j] <= hi[j] + 1e-9 for j in range(3))
+    return best, inside
 
 
 def planted_leg_path(
@@ -225,18 +232,20 @@ def planted_leg_path(
     c0 = chassis.translation
     d = np.asarray(delta, dtype=float)
     p, fork = fork_frame(robot, leg, chassis, q_leg)
-    near = np.asarray(q_leg, dtype=float)
+    q_start = np.asarray(q_leg, dtype=float)
     lo, hi = robot.leg_limits(leg)
-    limits = (np.minimum(lo, near), np.maximum(hi, near))
+    lo_l = np.minimum(lo, q_start).tolist()
+    hi_l = np.maximum(hi, q_start).tolist()
     uu = np.asarray(u, dtype=float)
     backs = np.array([rot_z(-dyaw * s) for s in uu.tolist()])
     feet = c0 + np.einsum("kij,kj->ki", backs, p - c0 - np.outer(uu, d))
     forks = backs @ fork
     q, miss, reach = _legs_ik_fork(robot, leg, chassis, feet, forks)
-    ok = np.zeros(len(uu), dtype=bool)
-    for k in range(len(uu)):
-        q[k], inside = _wrist(q[k], near, limits)
-        ok[k] = bool(reach[k]) and inside
-        if ok[k]:
-            near = q[k]
-    return q, miss, ok
+    rows, ok = q.tolist(), []
+    near = q_start.tolist()
+    for k, reached in enumerate(reach.tolist()):
+        rows[k], inside = _wrist(rows[k], near, lo_l, hi_l)
+        ok.append(reached and inside)
+        if ok[-1]:
+            near = rows[k]
+    return np.array(rows), miss, np.array(ok, dtype=bool)

@@ -124,6 +124,22 @@ def test_fork_ik_inverts_forward_kinematics_on_tilted_wheels(robot, flat):
         assert np.allclose(r2[leg], forks[leg], atol=1e-9)
 
 
+def test_fork_ik_keeps_the_wrist_branch_it_is_near(robot, nominal):
+    # two wrists give the same fork frame: (a, b, c) and (a + pi, pi - b, c + pi)
+    leg = 1
+    q = nominal.q.copy()
+    idx = robot.q_indices(leg)
+    q[idx[3:]] = (0.3, 1.2, -0.5)
+    other = q.copy()
+    other[idx[3:]] = (0.3 - math.pi, math.pi - 1.2, -0.5 + math.pi)
+    feet, forks = pin_frames(robot, q)
+    feet2, forks2 = pin_frames(robot, other)
+    assert np.allclose(feet[leg], feet2[leg]) and np.allclose(forks[leg], forks2[leg])
+    for want in (q, other):
+        got, _, ok = leg_ik_fork(robot, leg, nominal.chassis, feet[leg], forks[leg], near=want[idx])
+        assert ok and np.allclose(got, want[idx], atol=1e-9)
+
+
 @pytest.mark.parametrize("delta, dyaw", [((0.12, -0.07, 0.03), 0.0), ((0.0, 0.0, 0.0), 0.05)])
 def test_planted_path_keeps_every_foot_and_fork_in_the_world(robot, flat, delta, dyaw):
     st = tilted_stance(robot, flat)
