@@ -24,11 +24,11 @@ foot (world frame):
     R_M R_z(q_0) R_y(q_1 + q_2) R_x(q_3) R_y(q_4) R_z(q_5) = F,
 
 the first solved as the upright IK solves it (knee up), the second as X-Y-Z Euler angles of
-``R_w = (R_M R_z(q_0) R_y(q_1 + q_2))^T F``: ``q_4 = asin(R_w[0, 2])`` or ``pi - asin``, with
-``q_3 = atan2(-R_w[1, 2], R_w[2, 2])``, ``q_5 = atan2(-R_w[0, 1], R_w[0, 0])`` (both + pi for
-the second). Of the two wrist solutions the one within the limits nearest ``near`` is kept,
-the +-pi rolls unwrapped next to it, so the configuration a wheel stands in is reproduced to
-rounding and a path solved sample by sample is continuous.
+``R_w = (R_M R_z(q_0) R_y(q_1 + q_2))^T F``: ``q_4 = asin(R_w[0, 2])``,
+``q_3 = atan2(-R_w[1, 2], R_w[2, 2])``, ``q_5 = atan2(-R_w[0, 1], R_w[0, 0])``, or the other
+wrist ``(q_3 + pi, pi - q_4, q_5 + pi)`` (wrapped). Of the two the one within the limits
+nearest ``near`` is kept, the +-pi rolls unwrapped next to it, so the configuration a wheel
+stands in is reproduced to rounding and a path solved sample by sample is continuous.
 """
 
 from __future__ import annotations
