@@ -38,6 +38,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from athlete_opt.geometry import Pose2, se3_from_pose2, wrap_angle
 from athlete_opt.moves.feasibility import Feasibility, margin_of, stance_key
@@ -241,20 +242,22 @@ class Recentring:
         stand), the end stance being the one the robot then stands in
         (:func:`~athlete_opt.moves.shift_path.planted_shift`).
         """
-        path = check_shift_path(self.robot, stance, d)
-        if not path.ok:
-            return None
-        new = planted_shift(self.robot, stance, path)
-        pts = new.feet[leg] + np.outer(np.linspace(0.0, LIFT_HEIGHT, 7), [0.0, 0.0, 1.0])
-        _, _, ok = self.robot.leg_ik_batch(leg, new.chassis, pts)
+        # the cheap checks first: the lift from the shifted chassis, the belly clearance
+        chassis = pin.SE3(stance.chassis.rotation, stance.chassis.translation + d)
+        pts = stance.feet[leg] + np.outer(np.linspace(0.0, LIFT_HEIGHT, 7), [0.0, 0.0, 1.0])
+        _, _, ok = self.robot.leg_ik_batch(leg, chassis, pts)
         if not np.all(ok):
             return None
         radius, half = _chassis_shape(self.robot)
         ground = _highest(
             self.terrain, stance.chassis.translation[:2], radius + float(np.linalg.norm(d))
         )
-        if new.height - half < ground + self.settings.belly_clearance:
+        if float(chassis.translation[2]) - half < ground + self.settings.belly_clearance:
             return None
+        path = check_shift_path(self.robot, stance, d)
+        if not path.ok:
+            return None
+        new = planted_shift(self.robot, stance, path)
         swing = new.with_contacts([bool(c) and i != leg for i, c in enumerate(new.contacts)])
         m = margin_of(swing)
         if m < self.settings.margin - 1e-9 or not self._wide.torque_ok(swing, ratio):
