@@ -111,9 +111,17 @@ def _check_normal(normal: np.ndarray | None, n: int | None = None) -> np.ndarray
     return v / (norm[..., None] if v.ndim == 2 else norm)
 
 
-def _check_heading(heading: float | None) -> float | None:
+def _check_heading(
+    heading: float | np.ndarray | None, n: int | None = None
+) -> float | np.ndarray | None:
     if heading is None:
         return None
+    if n is not None and isinstance(heading, np.ndarray) and heading.ndim == 1:
+        if heading.shape != (n,) or heading.dtype.kind not in "fi":
+            raise InvalidInput(f"headings must be ({n},) numbers [rad], got {heading.shape}")
+        if not np.all(np.isfinite(heading)):
+            raise InvalidInput("headings must be finite [rad]")
+        return heading.astype(float)
     if isinstance(heading, bool) or not isinstance(heading, (int, float, np.integer, np.floating)):
         raise InvalidInput(f"heading must be a number [rad] or None, got {heading!r}")
     if not math.isfinite(heading):
@@ -392,7 +400,8 @@ class AthleteModel:
             chassis_pose: chassis placement (world frame).
             targets: ``(n, 3)`` foot contact points, world frame [m].
             normal: ``(3,)`` or ``(n, 3)`` unit terrain normals (fork along -normal), or None.
-            heading: wheel rolling direction, world yaw [rad], or None (radial).
+            heading: wheel rolling direction, world yaw [rad], or ``(n,)`` such yaws (one per
+                target: the answers are those of one call per heading), or None (radial).
             extension_margin: required slack [m] between the hip-pitch-to-ankle distance and
                 full extension (``thigh + shin``).
 
@@ -410,7 +419,7 @@ class AthleteModel:
             raise InvalidInput("foot targets must be finite")
         n = p_t.shape[0]
         nrm = _check_normal(normal, n)
-        heading = _check_heading(heading)
+        heading = _check_heading(heading, n)
         if not (math.isfinite(extension_margin)):
             raise InvalidInput(f"extension_margin must be finite [m], got {extension_margin}")
         up = np.broadcast_to(_Z if nrm is None else nrm, (n, 3))
@@ -457,7 +466,7 @@ class AthleteModel:
         t_m: np.ndarray,
         p_t: np.ndarray,
         up: np.ndarray,
-        heading: float | None,
+        heading: float | np.ndarray | None,
         extension_margin: float,
         lo: np.ndarray,
         hi: np.ndarray,
@@ -487,6 +496,9 @@ class AthleteModel:
         if heading is None:
             w = rm_b @ np.stack([np.cos(q0), np.sin(q0), np.zeros(n)], -1)[..., None]
             w = w[..., 0]
+        elif isinstance(heading, np.ndarray):  # one heading per target (math.cos: bitwise
+            # the rows of one call per heading)
+            w = np.array([[math.cos(h), math.sin(h), 0.0] for h in heading.tolist()])
         else:
             w = np.broadcast_to(np.array([math.cos(heading), math.sin(heading), 0.0]), (n, 3))
         zl = w - np.sum(w * xl, axis=1, keepdims=True) * xl

@@ -65,6 +65,7 @@ class Feasibility:
         self.settings = settings
         self._torque: dict[bytes, bool] = {}
         self._step: dict[tuple[bytes, int, bytes], bool] = {}
+        self._lift: dict[tuple[bytes, int, bytes], float] = {}
         self._foothold: dict[tuple[Any, ...], Any] = {}
         self._shift: dict[tuple[Any, ...], Any] = {}
         self._checker: Any = None
@@ -123,10 +124,20 @@ class Feasibility:
                 status, _ = trajectory.check_step_target(
                     self.robot, stance, leg, t, self.terrain, self._checker
                 )
-                hit = status is Status.OK and step_lift_height(self.robot, stance, leg, t) > 0
+                hit = status is Status.OK and self.lift_height(stance, leg, t) > 0
             except SolveError:
                 hit = False
             self._step[key] = hit
+        return hit
+
+    def lift_height(self, stance: Stance, leg: int, target: np.ndarray) -> float:
+        """:func:`step_lift_height` [m] (0 if no swing fits), memoised per (stance, leg, target)."""
+        t = np.asarray(target, dtype=float)
+        key = (stance_key(stance), int(leg), np.round(t, 6).tobytes())
+        hit = self._lift.get(key)
+        if hit is None:
+            hit = step_lift_height(self.robot, stance, leg, t)
+            self._lift[key] = hit
         return hit
 
     def foothold(self, stance: Stance, leg: int, **kw: Any) -> Any:
@@ -296,21 +307,45 @@ def _wrist_near(
     own (the heading the wheel holds); every point then takes, of its two wrist solutions, the
     one nearer that start (within the limits), the +-pi wrist joints unwrapped next to it.
     """
-    q, miss, ok = robot.leg_ik_batch(leg, stance.chassis, pts, heading=heading)
+    return _wrists_near(robot, leg, stance, pts, None if heading is None else [heading])[0]
+
+
+def _wrists_near(
+    robot: AthleteModel,
+    leg: int,
+    stance: Stance,
+    pts: np.ndarray,
+    headings: list[float] | None,
+) -> np.ndarray:
+    """:func:`_wrist_near` ``(H, n, 6)`` for each of ``headings`` (None: radial, H = 1).
+
+    One IK call for every heading (the rows of one call per heading, bitwise).
+    """
+    n = len(pts)
+    if headings is None:
+        q, miss, ok = robot.leg_ik_batch(leg, stance.chassis, pts)
+        h = 1
+    else:
+        h = len(headings)
+        q, miss, ok = robot.leg_ik_batch(
+            leg, stance.chassis, np.tile(pts, (h, 1)), heading=np.repeat(headings, n)
+        )
     alt = _flip_wrist(q)
     lo, hi = robot.leg_limits(leg)
     alt_ok = np.all((alt >= lo - 1e-9) & (alt <= hi + 1e-9), axis=1) & (miss <= 0.0)
+    q, alt = q.reshape(h, n, 6), alt.reshape(h, n, 6)
+    alt_ok, ok = alt_ok.reshape(h, n), ok.reshape(h, n)
     out = q.copy()
-    near = stance.q[robot.q_indices(leg)]
+    near = np.broadcast_to(stance.q[robot.q_indices(leg)], (h, 6))
     for rows in (slice(0, 1), slice(None)):
-        d1 = np.max(np.abs(wrap_angle(q[rows, 3:] - near[3:])), axis=1)
-        d2 = np.max(np.abs(wrap_angle(alt[rows, 3:] - near[3:])), axis=1)
-        pick = (alt_ok[rows] & ((d2 < d1) | ~ok[rows]))[:, None]
-        out[rows] = np.where(pick, alt[rows], q[rows])
+        d1 = np.max(np.abs(wrap_angle(q[:, rows, 3:] - near[:, None, 3:])), axis=2)
+        d2 = np.max(np.abs(wrap_angle(alt[:, rows, 3:] - near[:, None, 3:])), axis=2)
+        pick = (alt_ok[:, rows] & ((d2 < d1) | ~ok[:, rows]))[..., None]
+        out[:, rows] = np.where(pick, alt[:, rows], q[:, rows])
         for j in (3, 5):
-            cand = near[j] + wrap_angle(out[rows, j] - near[j])
-            out[rows, j] = np.where((cand >= lo[j]) & (cand <= hi[j]), cand, out[rows, j])
-        near = out[0].copy()
+            cand = near[:, None, j] + wrap_angle(out[:, rows, j] - near[:, None, j])
+            out[:, rows, j] = np.where((cand >= lo[j]) & (cand <= hi[j]), cand, out[:, rows, j])
+        near = out[:, 0].copy()
     return out
 
 
@@ -336,11 +371,23 @@ def _path_time(
     t_min: float,
 ) -> float:
     """Minimum-jerk time [s] of the IK path through ``pts`` (the steepest sample pair)."""
+    return _path_times(robot, stance, leg, pts, None if heading is None else [heading], t_min)[0]
+
+
+def _path_times(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int,
+    pts: np.ndarray,
+    headings: list[float] | None,
+    t_min: float,
+) -> list[float]:
+    """:func:`_path_time` [s] for each of ``headings`` (None: radial), one IK call."""
     p0 = np.asarray(stance.feet[leg], dtype=float)[None]
-    q = _wrist_near(robot, leg, stance, np.vstack([p0, pts]), heading)[1:]
-    steep = np.abs(np.diff(q, axis=0)).max(axis=0) * (len(q) - 1)
+    q = _wrists_near(robot, leg, stance, np.vstack([p0, pts]), headings)[:, 1:]
+    steep = np.abs(np.diff(q, axis=1)).max(axis=1) * (q.shape[1] - 1)
     vlim = _SPEED_FRACTION * robot.velocity_limit[robot.v_indices(leg)]
-    return max(t_min, float(np.max(_MIN_JERK_PEAK * steep / vlim)))
+    return [max(t_min, float(v)) for v in np.max(_MIN_JERK_PEAK * steep / vlim, axis=1)]
 
 
 def step_duration(
@@ -391,8 +438,9 @@ def step_duration_bound(
     t_swing = 0.0
     if swing is not None:
         yaw = stance.pose2.yaw
-        for h in (None, *(yaw + a for a in STEP_HEADINGS)):
-            t_swing = max(t_swing, _path_time(robot, stance, leg, swing, h, 0.5))
+        t_swing = _path_time(robot, stance, leg, swing, None, 0.5)
+        for t in _path_times(robot, stance, leg, swing, [yaw + a for a in STEP_HEADINGS], 0.5):
+            t_swing = max(t_swing, t)
     out = 3.0 * _path_time(robot, stance, leg, up, None, 1.0) + t_swing + 2.5
     if len(_BOUNDS) >= 20000:
         _BOUNDS.clear()

@@ -19,7 +19,7 @@ import numpy as np
 
 from athlete_opt.commands import Command, Roll, ShiftChassis, Step
 from athlete_opt.errors import SolveError
-from athlete_opt.moves.feasibility import Feasibility, margin_of, step_lift_height
+from athlete_opt.moves.feasibility import Feasibility, margin_of
 from athlete_opt.moves.path import ChassisPath
 from athlete_opt.moves.plan import RollOutcome
 from athlete_opt.moves.recentre import (  # the recentring moves (issue 17b), re-exported
@@ -78,6 +78,9 @@ class Move:
             commute: the search tries them in one order only).
         follow: a shift whose leg steps right after it, in the same move (the paper's
             "shift before the lift that needs it": the step is what the shift is for).
+        swing: a step whose ``lift_height`` is the one its swing fits
+            (:func:`~athlete_opt.moves.feasibility.step_lift_height`), set when it is
+            verified (until then the default 0.3 m).
     """
 
     commands: list[Command]
@@ -92,6 +95,7 @@ class Move:
     target: np.ndarray | None = field(default=None, repr=False)
     free: bool = False
     follow: bool = False
+    swing: bool = False
 
 
 def end_lag(robot: AthleteModel, stance: Stance, path: ChassisPath) -> np.ndarray:
@@ -387,6 +391,10 @@ class MoveGenerator:
             return False
         if m.target is not None and not self.feas.step_ok(stance, m.leg, m.target):
             return False
+        if m.swing:
+            # step_ok passed: a swing fits; the step lifts by the largest height that does
+            lift = self.feas.lift_height(stance, m.leg, m.target)
+            m.commands = [Step(leg=m.leg, target=m.target, lift_height=lift or 0.3)]
         c = m.commands[0]
         if isinstance(c, ShiftChassis):
             # the transition too: the stance half-way (feet fixed, the chassis moving)
@@ -531,13 +539,13 @@ class MoveGenerator:
                 delta = max(delta, 0.05) + 10.0  # putting a lifted foot down comes first
             if delta < MIN_STEP_GAIN:
                 continue
-            lift = step_lift_height(self.robot, st, leg, pos)
             blocked = ctx.roll.blocked
             moves.append(
                 Move(
                     # a foot a roll lifted over the edge swings lower (in reach: the robot
-                    # refuses a step whose apex is not); 0.3 m if none fits (refused later)
-                    commands=[Step(leg=leg, target=pos, lift_height=lift or 0.3)],
+                    # refuses a step whose apex is not): its lift height is set when the
+                    # step is verified (step_ok checks that one fits)
+                    commands=[Step(leg=leg, target=pos)],
                     stances=[new],
                     rationale=[
                         f"step leg {leg} {delta:.2f} m forward onto "
@@ -551,6 +559,7 @@ class MoveGenerator:
                     verified=False,
                     target=pos,
                     free=not lifted_already and leg not in ctx.blocking,
+                    swing=True,
                 )
             )
         return moves
