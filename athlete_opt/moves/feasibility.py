@@ -224,12 +224,14 @@ def swing_in_reach(
     top[len(lines[0]) : len(lines[0]) + len(lines[1])] = True
     d = np.where(top, joint_margin, 0.0)[:, None] - 1e-9
     inside = np.all((q[:, :3] >= lo[:3] + d) & (q[:, :3] <= hi[:3] - d), axis=1)
-    if reach_margin > 0.0:
+    if not (np.all(miss <= 1e-9) and np.all(inside)):
+        return False
+    if reach_margin > 0.0:  # the slack across the top (only once the swing is in reach)
         _, slack, _ = robot.leg_ik_batch(
             leg, stance.chassis, pts[top], extension_margin=reach_margin
         )
-        miss = np.concatenate([miss, slack])
-    return bool(np.all(miss <= 1e-9) and np.all(inside))
+        return bool(np.all(slack <= 1e-9))
+    return True
 
 
 #: Slack [m] the planner keeps between a swinging leg's ankle and full extension across the
