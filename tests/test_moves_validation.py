@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import athlete_opt as ao
-from athlete_opt.errors import InvalidInput, UnknownName
+from athlete_opt.errors import InvalidInput, OffMap, UnknownName
 from athlete_opt.moves import MovePlanner
 
 
@@ -82,6 +82,18 @@ def test_bad_robot_terrain_stance_and_poses(robot, flat, nominal):
         mp.plan(nominal, [ao.Pose2(0.0, 0.0, 0.0), (math.nan, 0.0, 0.0)])
     with pytest.raises(InvalidInput, match="sequence of Pose2"):
         mp.plan(nominal, "forward")
+
+
+@pytest.mark.parametrize("x", [500.0, 1e300, -1e6])
+def test_chassis_poses_off_the_terrain_map_are_refused(robot, flat, nominal, x):
+    """A pose outside the map's bounds (checked against them here) is OffMap, not a search."""
+    x0, x1, y0, y1 = flat.bounds
+    assert not x0 <= x <= x1
+    mp = MovePlanner(robot, flat)
+    with pytest.raises(OffMap, match="pose 1 .*off the terrain map"):
+        mp.plan(nominal, [ao.Pose2(0.0, 0.0, 0.0), ao.Pose2(x, 0.0, 0.0)])
+    with pytest.raises(OffMap, match="pose 0"):
+        mp.plan(nominal, ao.Pose2(0.0, y1 + 1.0, 0.0))
 
 
 def test_failed_chassis_plan_refused(robot):

@@ -18,8 +18,10 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from athlete_opt.commands import Command
-from athlete_opt.errors import InvalidInput
+from athlete_opt.errors import InvalidInput, OffMap
 from athlete_opt.geometry import Pose2, wrap_angle
 from athlete_opt.moves.feasibility import Feasibility, margin_of
 from athlete_opt.moves.generate import Move, MoveGenerator, end_lag
@@ -287,7 +289,17 @@ class MovePlanner:
             poses = chassis_plan
         if isinstance(poses, Pose2):
             poses = [poses]
-        path = ChassisPath(poses)
+        with np.errstate(over="ignore", invalid="ignore"):  # absurd poses are refused below
+            path = ChassisPath(poses)
+        xy = np.array([p.xy for p in path.poses])
+        off = np.flatnonzero(~np.atleast_1d(self.terrain.contains(xy)))
+        if off.size:
+            x0, x1, y0, y1 = self.terrain.bounds
+            raise OffMap(
+                f"chassis plan pose {int(off[0])} {path.poses[int(off[0])]} is off the terrain "
+                f"map (x in [{x0:g}, {x1:g}] m, y in [{y0:g}, {y1:g}] m); plan the chassis on "
+                "this terrain, or pass poses on it"
+            )
         if len(path.poses) == 1:
             only, here = path.poses[0], stance.pose2
             if only.distance(here) > 1e-9 or abs(wrap_angle(only.yaw - here.yaw)) > 1e-9:
