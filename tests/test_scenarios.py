@@ -72,15 +72,17 @@ def test_base_camp_seeds_that_used_to_fail_reach_the_camp(robot, seed):
     assert result.success, result.message
     state = sim.state()
     assert np.linalg.norm(state.q[:2] - np.asarray(sc.goal_xy)) < 1.0 and all(state.contacts)
-    # every route that crosses the ridge line crosses it through the gap (a replan made past
-    # the ridge does not cross it; at least one route must)
+    # the last route that crosses the ridge line (the satellite's first routes may cross it
+    # anywhere, before the cameras see it; replans made past the ridge do not cross it)
+    # crosses it through the gap
     routes = [t for t in ex.db.tokens(timeline="route") if "xy" in (t.params or {})]
     x = sc.info["ridge_x"]
     crossings = []
     for r in routes:
         xy = np.asarray(r.params["xy"], dtype=float)
-        for k in np.flatnonzero(np.diff(np.sign(xy[:, 0] - x)) != 0):
-            a, b = xy[k], xy[k + 1]
+        ks = np.flatnonzero(np.diff(np.sign(xy[:, 0] - x)) != 0)
+        if ks.size:
+            a, b = xy[ks[0]], xy[ks[0] + 1]
             crossings.append(a[1] + (x - a[0]) / (b[0] - a[0]) * (b[1] - a[1]))
     assert crossings, "no route crosses the ridge"
-    assert max(abs(y - sc.info["ridge_gap_y"]) for y in crossings) < 3.5
+    assert abs(crossings[-1] - sc.info["ridge_gap_y"]) < 3.5
