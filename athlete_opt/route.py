@@ -324,6 +324,11 @@ class RoutePlan:
         edge_costs: ``(rows, cols, 8)`` cost of each directed edge searched, to the
             neighbour ``(dr, dc)`` in the order E, W, N, S, NE, NW, SE, SW (rows = y): on
             fine terrain the footprint's swept corridor, else the cell rule.
+        blocking_discs: when ``NO_PATH`` because of the ``keep_out`` discs, the indices into
+            ``keep_out`` of the discs to relax: those holding the start, the goal or a
+            waypoint, or, when only the discs separate two points (without any disc a route
+            exists), the discs the cheapest disc-free route crosses; ``()`` otherwise (also
+            when the terrain itself separates them).
     """
 
     status: Status
@@ -344,6 +349,7 @@ class RoutePlan:
     cell_size: float = 0.0
     origin: tuple[float, float] = (0.0, 0.0)
     edge_costs: FloatArray = field(default_factory=lambda: np.zeros((0, 0, 8)), repr=False)
+    blocking_discs: tuple[int, ...] = ()
 
     @property
     def success(self) -> bool:
@@ -738,6 +744,26 @@ def _corridors(
 # ---------------------------------------------------------------------------------------------
 # the planner
 # ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _KeepOut:
+    """What one keep-out disc closes on a route grid.
+
+    Attributes:
+        cells: ``(rows, cols)`` cells closed whole (cells with no swept edge).
+        edges: ``(rows, cols, 8)`` directed edges closed.
+        disc: ``(x, y, radius)`` [m].
+    """
+
+    cells: NDArray[np.bool_]
+    edges: NDArray[np.bool_]
+    disc: tuple[float, float, float]
+
+    def holds(self, p: FloatArray, cell_closed: bool) -> bool:
+        """True if the point ``p`` lies in the disc or in a cell it closes whole."""
+        x, y, r = self.disc
+        return cell_closed or math.hypot(p[0] - x, p[1] - y) <= r
 
 
 def _point(xy: ArrayLike, name: str) -> FloatArray:
@@ -1251,6 +1277,11 @@ class RoutePlanner:
         return out
 
     @property
+    def swept_mask(self) -> NDArray[np.bool_]:
+        """Cells ``(rows, cols)`` with at least one edge priced by its swept corridor."""
+        return self._swept_edges().any(axis=2)
+
+    @property
     def observed_mask(self) -> NDArray[np.bool_]:
         """Cells whose features come from :meth:`refine` rather than the original terrain."""
         return self._observed
@@ -1347,10 +1378,28 @@ class RoutePlanner:
         return d < self.edge_margin
 
     def _keep_out_mask(self, discs: Sequence[Sequence[float]]) -> NDArray[np.bool_]:
-        """Cells ``(rows, cols)`` inside any keep-out disc ``(x, y, radius)``."""
-        mask = np.zeros(self.shape, dtype=bool)
+        """Cells ``(rows, cols)`` a keep-out disc ``(x, y, radius)`` closes (see :meth:`plan`)."""
+        masks = self._keep_out_masks(discs)
+        if not masks:
+            return np.zeros(self.shape, dtype=bool)
+        return np.logical_or.reduce([m.cells for m in masks])
+
+    def _swept_edges(self) -> NDArray[np.bool_]:
+        """Directed edges ``(rows, cols, 8)`` priced by their swept corridor (not the cell rule).
+
+        The same edges as :meth:`_objective_grid` prices by the corridor: known, between two
+        cells that are not UNKNOWN.
+        """
+        if self._corr is None or not self._corr.known.any():
+            return np.zeros((*self.shape, 8), dtype=bool)
+        unknown = self._classes == CellClass.UNKNOWN
+        known = self._directed(self._corr.known, False)
+        return known & ~unknown[..., None] & ~at_neighbours(unknown, True)
+
+    def _keep_out_masks(self, discs: Sequence[Sequence[float]]) -> list[_KeepOut]:
+        """What each keep-out disc ``(x, y, radius)`` closes (see :meth:`plan`'s ``keep_out``)."""
         if len(discs) == 0:
-            return mask
+            return []
         try:
             d = np.asarray(discs, dtype=float).reshape(-1, 3)
         except (TypeError, ValueError):
@@ -1358,11 +1407,47 @@ class RoutePlanner:
         if not np.all(np.isfinite(d)) or np.any(d[:, 2] < 0):
             raise InvalidInput("keep_out discs need finite centres and radii >= 0 [m]")
         centres = self._cell_centres()
+        swept = self._swept_edges()
+        swept_cell = swept.any(axis=2)
+        seg_a, seg_b = self._corridor_segments()
+        out = []
         for x, y, r in d:
-            mask |= np.hypot(centres[..., 0] - x, centres[..., 1] - y) <= r
+            by_cell = np.hypot(centres[..., 0] - x, centres[..., 1] - y) <= r
             if self._terrain.contains((x, y)):
-                mask[self._cell_of(np.array([x, y]), "keep_out")] = True
-        return mask
+                by_cell[self._cell_of(np.array([x, y]), "keep_out")] = True
+            # the cell rule's edges: into or out of a cell the disc covers
+            edges = (by_cell[..., None] | at_neighbours(by_cell, False)) & ~swept
+            if seg_a is not None:
+                # a swept edge: where its centre line (the corridor the footprint was swept
+                # along) passes within the radius of the disc's centre
+                p = np.array([x, y])
+                ab = seg_b - seg_a
+                u = np.clip(
+                    np.einsum("...i,...i", p - seg_a, ab)
+                    / np.maximum(np.einsum("...i,...i", ab, ab), 1e-12),
+                    0.0,
+                    1.0,
+                )
+                dist = np.linalg.norm(seg_a + u[..., None] * ab - p, axis=-1)
+                edges |= swept & self._directed(dist <= r, False)
+            out.append(_KeepOut(by_cell & ~swept_cell, edges, (float(x), float(y), float(r))))
+        return out
+
+    def _corridor_segments(self) -> tuple[FloatArray, FloatArray] | tuple[None, None]:
+        """Each undirected edge's swept centre line ``(rows, cols, 4, 2)``: its two ends [m]."""
+        if self._corr is None:
+            return None, None
+        centres = self._cell_centres()
+        a = np.empty((*self.shape, 4, 2))
+        b = np.empty((*self.shape, 4, 2))
+        for k, (dr, dc) in enumerate(_HALF_DIRS):
+            norm = math.hypot(dr, dc)
+            shift = (
+                np.array([-dr / norm, dc / norm])[None, None, :] * self._corr.offset[..., k, None]
+            )
+            a[:, :, k] = centres + shift
+            b[:, :, k] = a[:, :, k] + self._cell_size * np.array([dc, dr], dtype=float)
+        return a, b
 
     def cell_of(self, xy: ArrayLike) -> tuple[int, int]:
         """Route cell ``(row, col)`` containing the point ``xy`` [m].
@@ -1445,8 +1530,14 @@ class RoutePlanner:
             max_expansions: node budget over all legs (None: unlimited) -> ``NODE_LIMIT``.
             time_limit: wall-time budget [s] (None: unlimited) -> ``TIMEOUT``.
             keep_out: discs ``(x, y, radius)`` [m] the route must avoid (where the lower
-                planners found the way blocked): every cell whose centre lies in a disc, and
-                the cell containing its centre, is impassable.
+                planners found the way blocked). An edge priced by its swept corridor (fine
+                terrain) is closed when the corridor's centre line passes within the radius
+                of the disc's centre: a disc closes the corridors through it and no other, so
+                a gap as wide as the robot stays open past a disc beside it. Elsewhere (the
+                cell rule) every cell whose centre lies in a disc, and the cell containing its
+                centre, is impassable. A point inside a disc (or in a cell one closes) is
+                ``NO_PATH``; when only the discs separate two points,
+                :attr:`RoutePlan.blocking_discs` says which ones.
             leave_start: the robot is in the start cell, so it can leave it: an impassable
                 start cell (not one in a keep-out disc) is priced like the dearest passable
                 cell of the grid instead of making the plan ``NO_PATH``.
@@ -1485,36 +1576,27 @@ class RoutePlanner:
         names = ["start", *[f"waypoint {i}" for i in range(len(wps))], "goal"]
         points = [start, *wps, goal]
         cells = [self._cell_of(p, "start_xy" if k == 0 else names[k]) for k, p in enumerate(points)]
-        grid = self._grid(objective, reward)
-        kept = self._keep_out_mask(keep_out)
+        base_grid = self._grid(objective, reward)
+        discs = self._keep_out_masks(keep_out)
+        kept = np.zeros(self.shape, dtype=bool)
+        kept_edges = np.zeros((*self.shape, 8), dtype=bool)
+        for m in discs:
+            kept |= m.cells
+            kept_edges |= m.edges
+        inside = [
+            any(m.holds(p, bool(m.cells[c])) for m in discs)
+            for p, c in zip(points, cells, strict=True)
+        ]
         edge = self._edge.copy()
         for c in (cells[0], cells[-1]):
             edge[c] = False
         s0 = cells[0]
         free_start = bool(
             leave_start
-            and not kept[s0]
-            and (not np.isfinite(grid.cost[s0]) or not np.isfinite(grid.edges[s0]).any())
+            and not inside[0]
+            and (not np.isfinite(base_grid.cost[s0]) or not np.isfinite(base_grid.edges[s0]).any())
         )
-        if (kept | edge).any() or free_start:
-            bad = kept | edge
-            cost = np.where(bad, math.inf, grid.cost)
-            edges = np.array(grid.edges, copy=True)
-            edges[bad] = math.inf
-            edges[at_neighbours(bad, False)] = math.inf
-            if free_start:
-                finite = grid.cost[np.isfinite(grid.cost)]
-                cost[s0] = float(finite.max()) if finite.size else 1.0
-                # out of (and back into) the start cell by the cell rule
-                r0, c0 = s0
-                for k, (dr, dc, d) in enumerate(NEIGHBOURS):
-                    r1, c1 = r0 + dr, c0 + dc
-                    if 0 <= r1 < cost.shape[0] and 0 <= c1 < cost.shape[1]:
-                        w = d * self._cell_size * 0.5 * (cost[s0] + cost[r1, c1])
-                        edges[r0, c0, k] = w
-                        edges[r1, c1, K_OF[(-dr, -dc)]] = w
-            cost.flags.writeable = False
-            grid = GridGraph(cost, self._cell_size, edges)
+        grid = self._masked(base_grid, kept | edge, s0 if free_start else None, kept_edges)
         if engine == "auto":
             engine = "python" if grid.cost.size <= AUTO_PYTHON_MAX_CELLS else "csgraph"
 
@@ -1539,14 +1621,16 @@ class RoutePlanner:
             base.update(kw)
             return RoutePlan(solve_time=time.perf_counter() - t0, **base)
 
-        for name, p, c in zip(names, points, cells, strict=True):
-            if kept[c]:
+        for name, p, c, held in zip(names, points, cells, inside, strict=True):
+            if held:
+                holding = tuple(i for i, m in enumerate(discs) if m.holds(p, bool(m.cells[c])))
                 return result(
                     Status.NO_PATH,
                     blocked=name,
+                    blocking_discs=holding,
                     message=(
-                        f"{name} ({p[0]:.4g}, {p[1]:.4g}) m lies in cell {c}, inside a keep-out "
-                        "disc; remove that disc or move the point"
+                        f"{name} ({p[0]:.4g}, {p[1]:.4g}) m lies inside a keep-out disc (or a "
+                        f"cell {c} one closes); remove that disc or move the point"
                     ),
                 )
             if not np.isfinite(grid.cost[c]):
@@ -1575,8 +1659,30 @@ class RoutePlanner:
                         f"{names[k + 1]} cell {cells[k + 1]} cannot be reached from {names[k]} "
                         f"cell {cells[k]}: impassable cells separate them"
                     )
+                    hit: tuple[int, ...] = ()
+                    if discs:
+                        free = self._masked(base_grid, edge, s0 if free_start else None)
+                        hit, n_free = self._discs_crossed(
+                            free, discs, cells[k], cells[k + 1], search
+                        )
+                        expanded += n_free
+                    if hit:
+                        d = np.asarray(keep_out, dtype=float).reshape(-1, 3)
+                        listed = ", ".join(
+                            f"{i} ({d[i, 0]:.1f}, {d[i, 1]:.1f}) r {d[i, 2]:.2f} m" for i in hit
+                        )
+                        msg = (
+                            f"{names[k + 1]} cell {cells[k + 1]} cannot be reached from "
+                            f"{names[k]} cell {cells[k]}: only the keep-out discs separate them "
+                            f"(the cheapest route without discs crosses disc {listed}); relax "
+                            "those discs"
+                        )
                     return result(
-                        status, blocked=names[k + 1], message=msg, nodes_expanded=expanded
+                        status,
+                        blocked=names[k + 1],
+                        message=msg,
+                        nodes_expanded=expanded,
+                        blocking_discs=hit,
                     )
                 msg = (
                     f"search stopped on its {'node' if status is Status.NODE_LIMIT else 'time'} "
@@ -1603,6 +1709,71 @@ class RoutePlanner:
             nodes_expanded=expanded,
             message=f"route of {len(path_cells)} cells, cost {sum(seg_costs):.6g}",
         )
+
+    def _masked(
+        self,
+        grid: GridGraph,
+        bad: NDArray[np.bool_],
+        free_start: tuple[int, int] | None,
+        closed: NDArray[np.bool_] | None = None,
+    ) -> GridGraph:
+        """``grid`` with the ``bad`` cells (and every edge into them) and ``closed`` edges shut.
+
+        ``free_start``: a start cell the robot stands in, left by the cell rule at the price of
+        the dearest passable cell (see :meth:`plan`'s ``leave_start``); None: none.
+        ``closed``: directed edges ``(rows, cols, 8)`` to close (the keep-out discs'), after
+        the start cell's.
+        """
+        if not bad.any() and free_start is None and (closed is None or not closed.any()):
+            return grid
+        cost = np.where(bad, math.inf, grid.cost)
+        edges = np.array(grid.edges, copy=True)
+        edges[bad] = math.inf
+        edges[at_neighbours(bad, False)] = math.inf
+        if free_start is not None:
+            finite = grid.cost[np.isfinite(grid.cost)]
+            cost[free_start] = float(finite.max()) if finite.size else 1.0
+            # out of (and back into) the start cell by the cell rule
+            r0, c0 = free_start
+            for k, (dr, dc, d) in enumerate(NEIGHBOURS):
+                r1, c1 = r0 + dr, c0 + dc
+                if 0 <= r1 < cost.shape[0] and 0 <= c1 < cost.shape[1]:
+                    w = d * self._cell_size * 0.5 * (cost[free_start] + cost[r1, c1])
+                    edges[r0, c0, k] = w
+                    edges[r1, c1, K_OF[(-dr, -dc)]] = w
+        if closed is not None:
+            edges[closed] = math.inf
+        cost.flags.writeable = False
+        return GridGraph(cost, self._cell_size, edges)
+
+    @staticmethod
+    def _discs_crossed(
+        free: GridGraph,
+        discs: list[_KeepOut],
+        a: tuple[int, int],
+        b: tuple[int, int],
+        search: Any,
+    ) -> tuple[tuple[int, ...], int]:
+        """The discs the cheapest ``a -> b`` route on ``free`` (no discs) crosses, expansions.
+
+        Empty when ``b`` cannot be reached without the discs either (the terrain separates
+        them). The search has its own node budget of the grid's size (it settles each cell at
+        most once), so the report never depends on the caller's budget or on the clock.
+        """
+        budget = Budget(free.cost.size + 1, None)
+        path, n_exp, status = search(free, free.pindex(a), free.pindex(b), "octile", budget)
+        if status is not Status.OK or path is None:
+            return (), n_exp
+        cells = [free.unpindex(p) for p in path]
+        on = np.zeros(free.cost.shape, dtype=bool)
+        used = np.zeros((*free.cost.shape, 8), dtype=bool)
+        for (r0, c0), (r1, c1) in zip(cells[:-1], cells[1:], strict=True):
+            on[r0, c0] = on[r1, c1] = True
+            used[r0, c0, K_OF[(r1 - r0, c1 - c0)]] = True
+        hit = tuple(
+            i for i, m in enumerate(discs) if (m.cells & on).any() or (m.edges & used).any()
+        )
+        return hit, n_exp
 
     def _route_points(
         self, cells: list[tuple[int, int]], start: FloatArray, goal: FloatArray

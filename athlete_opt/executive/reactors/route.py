@@ -26,7 +26,7 @@ from athlete_opt.status import Status
 if TYPE_CHECKING:
     from athlete_opt.route import RoutePlan
 
-__all__ = ["achieve", "horizon_point", "plan_route"]
+__all__ = ["achieve", "horizon_point", "plan_route", "plan_route_relaxed"]
 
 
 def achieve(ctx: RunContext, goal: RouteGoal) -> Outcome:
@@ -45,7 +45,14 @@ def achieve(ctx: RunContext, goal: RouteGoal) -> Outcome:
     while True:
         if ctx.arrived(target):
             return Outcome.done()
-        rplan = plan_route(ctx, ctx.stance().pose2.xy, target)
+        rplan, relaxed = plan_route_relaxed(ctx, ctx.stance().pose2.xy, target)
+        if relaxed:
+            ctx.replan(
+                "route",
+                "keep_out_relaxed",
+                "only keep-out discs blocked the route; relaxed (oldest first) "
+                + ", ".join(f"({x:.1f}, {y:.1f}) r {r:.2f} m" for x, y, r in relaxed),
+            )
         if not rplan.status.success:
             return Outcome.failed(
                 f"route planner: {rplan.status.value}: {getattr(rplan, 'message', '')}"
@@ -114,16 +121,23 @@ def _keep_out(
     # keep out of the failed goal (never over the robot's own cell) and of what the cameras
     # showed impassable: the satellite map got it wrong
     radius = min(2.0, max(0.25, dist - cell))
-    ctx.blocked.append((float(where[0]), float(where[1]), radius))
-    ctx.blocked.extend(_observed_keep_out(ctx, here.xy))
+    fresh = [(float(where[0]), float(where[1]), radius), *_observed_keep_out(ctx, here.xy)]
+    ctx.blocked.extend(d for d in dict.fromkeys(fresh) if d not in ctx.blocked)
     ctx.replan(
         "route", "goal_failed", f"reroute around ({where[0]:.1f}, {where[1]:.1f}): {out.reason}"
     )
     return None
 
 
-def plan_route(ctx: RunContext, start: np.ndarray, goal: np.ndarray) -> RoutePlan:
+def plan_route(
+    ctx: RunContext,
+    start: np.ndarray,
+    goal: np.ndarray,
+    keep_out: list[tuple[float, float, float]] | None = None,
+) -> RoutePlan:
     """A route from ``start`` to ``goal`` on the refined map, around the keep-out discs.
+
+    ``keep_out``: the discs (default :attr:`RunContext.blocked`).
 
     When the refined map has none, the route is planned again with the cells the satellite
     map alone closes by their relief open (:meth:`~athlete_opt.route.RoutePlanner.optimistic`,
@@ -133,7 +147,7 @@ def plan_route(ctx: RunContext, start: np.ndarray, goal: np.ndarray) -> RoutePla
     rp = ctx.route_planner()
     kw = {
         "waypoints": tuple(ctx.waypoints[ctx.wp_done :]),
-        "keep_out": ctx.blocked,
+        "keep_out": ctx.blocked if keep_out is None else keep_out,
         "leave_start": True,  # the robot stands in its cell, whatever the map says of it
     }
     with ctx.timed("route"):
@@ -145,6 +159,31 @@ def plan_route(ctx: RunContext, start: np.ndarray, goal: np.ndarray) -> RoutePla
             return plan
         alt = hopeful.plan(tuple(start), tuple(goal), **kw)
     return alt if alt.status.success else plan
+
+
+def plan_route_relaxed(
+    ctx: RunContext, start: np.ndarray, goal: np.ndarray
+) -> tuple[RoutePlan, list[tuple[float, float, float]]]:
+    """:func:`plan_route`, relaxing the keep-out discs when they alone block the route.
+
+    When the route is ``NO_PATH`` and the planner names keep-out discs that block it
+    (:attr:`~athlete_opt.route.RoutePlan.blocking_discs`: discs holding the robot or the goal,
+    or crossed by the cheapest route without any disc), the oldest of them is left out and
+    the route planned again, until a route exists or no disc blocks. The oldest first: it was
+    put there on the oldest map, and the failures near one place stay bounded by
+    ``max_retries`` (:func:`achieve` counts them), so a relaxed place is tried again at most
+    that often. :attr:`RunContext.blocked` is not changed.
+
+    Returns:
+        The plan and the discs left out, in the order they were.
+    """
+    discs = list(ctx.blocked)
+    dropped: list[tuple[float, float, float]] = []
+    plan = plan_route(ctx, start, goal, discs)
+    while not plan.status.success and plan.blocking_discs:
+        dropped.append(discs.pop(min(plan.blocking_discs)))
+        plan = plan_route(ctx, start, goal, discs)
+    return plan, dropped if plan.status.success else []
 
 
 def _follow(ctx: RunContext, rtok: int, rplan: RoutePlan, goal: np.ndarray) -> Outcome:
@@ -202,7 +241,7 @@ def _check_route(
     rmap = ctx.route_map
     if rmap is None or not rmap.observed_mask.any() or not cells:
         return
-    new = plan_route(ctx, here, goal)
+    new, _ = plan_route_relaxed(ctx, here, goal)
     if not new.status.success or list(new.cells) == list(cells):
         return
     me = rmap.cell_of(here)
@@ -228,7 +267,9 @@ def _observed_keep_out(ctx: RunContext, here: np.ndarray) -> list[tuple[float, f
     camera map's own grid); each impassable cell becomes a disc of half a cell around its
     centre. The refined route map already excludes those cells; the discs, on a grid offset
     from the route's, widen them by up to half a cell, so that a route replanned after a
-    failure keeps the robot's footprint (a route cell wide) off the obstacle.
+    failure keeps the robot's footprint (a route cell wide) off the obstacle. Not in route
+    cells whose edges the route map sweeps (:attr:`~athlete_opt.route.RoutePlanner.swept_mask`):
+    the swept corridors keep the footprint and its margin off every obstacle already.
     """
     from athlete_opt.route import CellClass, RoutePlanner
 
@@ -245,7 +286,17 @@ def _observed_keep_out(ctx: RunContext, here: np.ndarray) -> list[tuple[float, f
     centres = rp.cell_center(np.column_stack([rows, cols]))
     r = 0.5 * rp.cell_size
     far = np.linalg.norm(centres - np.asarray(here)[None, :], axis=1) > rp.cell_size + r
-    return [(float(x), float(y), r) for x, y in centres[far]]
+    # where the route map prices its edges by the footprint's swept corridor (on this camera
+    # map), the corridors already keep the footprint off what the cameras saw: a disc there
+    # would only close a corridor the robot fits through
+    route = ctx.route_planner()
+    swept = route.swept_mask
+    keep = []
+    for x, y in centres[far]:
+        if route.terrain.contains((x, y)) and swept[route.cell_of((x, y))]:
+            continue
+        keep.append((float(x), float(y), r))
+    return keep
 
 
 def horizon_point(xy: np.ndarray, here: np.ndarray, goal: np.ndarray, horizon: float) -> np.ndarray:
