@@ -766,6 +766,11 @@ class _KeepOut:
         return cell_closed or math.hypot(p[0] - x, p[1] - y) <= r
 
 
+def _pad_of(dr: int, dc: int) -> tuple[tuple[int, int], tuple[int, int]]:
+    """Padding that places the cells with an in-grid neighbour at ``(dr, dc)`` in the grid."""
+    return ((max(0, -dr), max(0, dr)), (max(0, -dc), max(0, dc)))
+
+
 def _point(xy: ArrayLike, name: str) -> FloatArray:
     try:
         p = np.asarray(xy, dtype=float)
@@ -987,7 +992,6 @@ class RoutePlanner:
         # on fine terrain a cell is what its best swept corridor is: a piece of a ridge in a
         # cell does not close it when the robot's width fits past it
         mult, known = self._corridor_mult()
-        has = known.any(axis=2) & (cls != CellClass.UNKNOWN)
         slope = self._features["slope"]
         t = self._thresholds
         with np.errstate(invalid="ignore"):
@@ -996,9 +1000,28 @@ class RoutePlanner:
             )
             best = np.where(known, mult, np.inf).min(axis=2)
             step = (best > 1.0) | (slope > t.roll_slope)
+        has = self._corridor_classed(known, best) & (cls != CellClass.UNKNOWN)
         new = np.where(step, CellClass.STEP, CellClass.ROLL).astype(np.int8)
         new[~np.isfinite(best) | steep] = CellClass.IMPASSABLE
         return np.where(has, new, cls).astype(np.int8)
+
+    def _corridor_classed(self, known: NDArray[np.bool_], best: FloatArray) -> NDArray[np.bool_]:
+        """Cells classed and priced by their best swept corridor rather than their features.
+
+        A cell with a swept corridor, unless every corridor swept so far is blocked while some
+        of its edges are not swept yet (the camera map ended inside the neighbour): those
+        edges are unknown, not blocked, so such a cell keeps its features' class and price.
+        """
+        rows, cols = known.shape[:2]
+        in_grid = np.stack(
+            [
+                np.pad(np.ones((rows - abs(dr), cols - abs(dc)), dtype=bool), _pad_of(dr, dc))
+                for dr, dc, _ in NEIGHBOURS
+            ],
+            axis=2,
+        )
+        partial = (known != in_grid).any(axis=2)
+        return known.any(axis=2) & ~(partial & ~np.isfinite(best))
 
     def _classify_cells(self) -> NDArray[np.int8]:
         f = self._features
@@ -1054,8 +1077,8 @@ class RoutePlanner:
                 mult = np.where(np.isfinite(mult), 1.0, math.inf)
                 slope_step = np.ones_like(slope_step)
             unknown = cls == CellClass.UNKNOWN
-            has = known.any(axis=2) & ~unknown
             best = np.where(known, mult, np.inf).min(axis=2)
+            has = self._corridor_classed(known, best) & ~unknown
             cell_mult = np.maximum(best, slope_step)
             cost = np.where(has & (cls != CellClass.IMPASSABLE), roll_cost * cell_mult, cost)
             corridor = (mult, known, np.where(steep, math.inf, roll_cost), slope_step, unknown)

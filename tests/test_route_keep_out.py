@@ -8,6 +8,8 @@ failures beside it, and a route that only the discs block says which ones.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import pytest
 from scipy.sparse import csr_matrix
@@ -25,6 +27,12 @@ def ridge(gap_y: float, gap: float) -> ao.Terrain:
     xx, yy = np.meshgrid(t.x, t.y)
     z = np.where((np.abs(xx) < 0.6) & (np.abs(yy - gap_y) > 0.5 * gap), 0.9, 0.0)
     return t.with_elevation(z)
+
+
+@lru_cache(maxsize=8)
+def planner(gap_y: float, gap: float) -> RoutePlanner:
+    """The route planner on :func:`ridge` (shared by the tests: a planner is never mutated)."""
+    return RoutePlanner(ridge(gap_y, gap))
 
 
 def optimum(edges: np.ndarray, start: tuple, goal: tuple) -> float:
@@ -75,8 +83,8 @@ def failures_beside(gap_y: float) -> list[tuple[float, float, float]]:
 
 @pytest.mark.parametrize("gap_y", [0.0, 2.5, -4.9, 6.1])  # on a cell centre, a boundary, off both
 def test_a_robot_wide_gap_stays_open_after_failures_beside_it(gap_y):
-    t = ridge(gap_y, 7.5)
-    rp = RoutePlanner(t)
+    rp = planner(gap_y, 7.5)
+    t = rp.terrain
     discs = failures_beside(gap_y)
     plan = rp.plan(START, GOAL, keep_out=discs)
     assert plan.status is ao.Status.OK, plan.message
@@ -96,7 +104,7 @@ def test_a_robot_wide_gap_stays_open_after_failures_beside_it(gap_y):
 
 @pytest.mark.parametrize("gap_y", [0.0, 2.5, -4.9])
 def test_a_disc_in_the_gap_closes_it_and_is_named_as_the_blockage(gap_y):
-    rp = RoutePlanner(ridge(gap_y, 7.5))
+    rp = planner(gap_y, 7.5)
     discs = [*failures_beside(gap_y), (0.0, gap_y, 0.5)]
     plan = rp.plan(START, GOAL, keep_out=discs)
     assert plan.status is ao.Status.NO_PATH and plan.blocked == "goal"
@@ -108,7 +116,7 @@ def test_a_disc_in_the_gap_closes_it_and_is_named_as_the_blockage(gap_y):
 
 
 def test_terrain_that_separates_the_points_names_no_disc():
-    rp = RoutePlanner(ridge(0.0, 5.0))  # a gap narrower than the robot (5.5 m)
+    rp = planner(0.0, 5.0)  # a gap narrower than the robot (5.5 m)
     plan = rp.plan(START, GOAL, keep_out=[(0.0, 0.0, 0.5), (-8.0, 5.0, 2.0)])
     assert plan.status is ao.Status.NO_PATH and plan.blocked == "goal"
     assert plan.blocking_discs == ()
@@ -124,3 +132,21 @@ def test_a_disc_on_coarse_terrain_still_closes_its_whole_cell():
     assert plan.status is ao.Status.OK
     closed = rp.cell_of(disc[:2])
     assert closed not in plan.cells
+
+
+def test_a_cell_whose_swept_corridors_are_blocked_but_others_unseen_is_not_closed():
+    # the cameras saw a cell's west, north and south corridors blocked (0.9 m walls 3 m either
+    # side of its centre line: 5.6 m of room, the footprint needs 6 m) but the map ends 1 m
+    # into its east neighbour, so its east corridor is unknown. Before the east was seen the
+    # cell stays passable by its own features (it holds no rock), reached by the cell rule.
+    sat = ao.Terrain.flat(size=(64.0, 40.0), resolution=2.0)
+    rp = RoutePlanner(sat, cell_size=4.0)
+    cam = ao.Terrain.flat(size=(31.0, 40.0), resolution=0.1, center=(-16.5, 0.0))
+    xx, yy = np.meshgrid(cam.x, cam.y)
+    walls = (np.abs(np.abs(yy) - 3.6) < 0.6) & (xx < -2.5)
+    seen = rp.refine(cam.with_elevation(np.where(walls, 0.9, 0.0)))
+    cell = seen.cell_of((-4.0, 0.0))
+    assert seen.swept_mask[cell]
+    plan = seen.plan((20.0, 0.0), (-4.0, 0.0))
+    assert plan.status is ao.Status.OK, plan.message
+    assert plan.cells[-1] == cell
