@@ -174,6 +174,7 @@ def main() -> dict:
         "refine_camera_window_s": round(refine_s, 4),
         "refine_cells": refined,
         **gap_figures(),
+        **keep_out_figures(),
         **wall_figures(),
     }
 
@@ -210,6 +211,54 @@ def gap_figures() -> dict:
         "corridor_build_s_mean": round(float(np.mean(build)), 3),
         "cell_features_s": round(ref, 3),
         "sweep_ratio": round(float(np.mean(build)) / ref, 1) if ref > 0 else None,
+    }
+
+
+def keep_out_figures() -> dict:
+    """Keep-out discs beside a robot-wide gap (the executive's failures near a ridge).
+
+    The gap figures' ridge with a 7.5 m gap at the same eight positions; six discs where moves
+    failed beside it and elsewhere (two 0.5 m discs on the rock 0.5 m outside the gap's edges,
+    four 1-2 m discs further off), and a seventh 0.5 m disc in the gap. Figures: the gaps found
+    past the six discs (goal 8/8), the routes the seventh disc closes and whose report names it
+    alone (goal 8/8), and the plan time with the six discs over the plan time without any
+    (the reference, measured in the same run on the same planner; CPU and wall).
+    """
+    found, named, with_cpu, without_cpu, with_wall, without_wall = 0, 0, [], [], [], []
+    positions = [0.0, 1.3, 2.5, 3.7, -4.9, 6.1, -7.4, 8.8]
+    start, goal = (-20.0, 0.0), (20.0, 0.0)
+    for gy in positions:
+        t = ao.Terrain.flat(size=(60.0, 40.0), resolution=0.1)
+        xx, yy = np.meshgrid(t.x, t.y)
+        t = t.with_elevation(np.where((np.abs(xx) < 0.6) & (np.abs(yy - gy) > 3.75), 0.9, 0.0))
+        rp = RoutePlanner(t)
+        discs = [
+            (0.0, gy + 4.25, 0.5),
+            (0.0, gy - 4.25, 0.5),
+            (0.5, gy + 9.0, 2.0),
+            (-0.5, gy - 9.0, 2.0),
+            (-8.0, 12.0, 2.0),
+            (8.0, -12.0, 1.0),
+        ]
+        rp.plan(start, goal)  # warm the edge costs
+        c0, w0 = time.process_time(), time.perf_counter()
+        rp.plan(start, goal)
+        c1, w1 = time.process_time(), time.perf_counter()
+        found += rp.plan(start, goal, keep_out=discs).success
+        c2, w2 = time.process_time(), time.perf_counter()
+        without_cpu.append(c1 - c0)
+        without_wall.append(w1 - w0)
+        with_cpu.append(c2 - c1)
+        with_wall.append(w2 - w1)
+        shut = rp.plan(start, goal, keep_out=[*discs, (0.0, gy, 0.5)])
+        named += (not shut.success) and shut.blocking_discs == (len(discs),)
+    cpu0, cpu1 = float(np.sum(without_cpu)), float(np.sum(with_cpu))
+    return {
+        "keep_out_gap_found": f"{found}/{len(positions)}",
+        "keep_out_gap_disc_named": f"{named}/{len(positions)}",
+        "keep_out_plan_cpu_s": round(cpu1 / len(positions), 4),
+        "keep_out_plan_cpu_ratio": round(cpu1 / cpu0, 2) if cpu0 > 0 else None,
+        "keep_out_plan_wall_ratio": round(float(np.sum(with_wall) / np.sum(without_wall)), 2),
     }
 
 
@@ -274,6 +323,6 @@ if __name__ == "__main__":
     if len(sys.argv) == 3 and sys.argv[1] == "--cold":
         print(json.dumps(cold(sys.argv[2])))
     elif sys.argv[1:] == ["--fine-only"]:  # the fine-terrain figures alone (seconds)
-        print(json.dumps({**gap_figures(), **wall_figures()}))
+        print(json.dumps({**gap_figures(), **keep_out_figures(), **wall_figures()}))
     else:
         print(json.dumps(main()))
