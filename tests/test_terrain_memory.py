@@ -88,38 +88,3 @@ def test_bad_input():
         mem.add(window(np.zeros((5, 5)), res=0.2), (0.0, 0.0))  # another resolution
     with pytest.raises(ao.errors.InvalidInput):
         mem.add(window(np.zeros((5, 5)), x0=0.05), (0.0, 0.0))  # grid not aligned
-
-
-def test_a_blind_spot_inside_a_plane_is_filled_with_the_plane():
-    # harmonic interpolation reproduces any plane exactly; the nearest known height would
-    # leave terraces (here up to 0.05 m per 0.1 m cell of slope times the hole's radius)
-    t = window(np.zeros((61, 61)))
-    xx, yy = np.meshgrid(t.x, t.y)
-    plane = 0.3 * xx - 0.2 * yy + 1.0
-    z = plane.copy()
-    hole = np.hypot(xx - 0.7, yy + 0.4) < 1.0
-    z[hole] = np.nan
-    local = TerrainMemory(median=1, fill_radius=2.0).update(window(z), (0.0, 0.0, 1.5))
-    np.testing.assert_allclose(np.asarray(local.elevation)[hole], plane[hole], atol=1e-5)
-
-
-def test_the_ground_a_rock_hides_is_filled_without_a_phantom_cliff():
-    # a 0.9 m rock 0.6 m thick; the camera (at x < 0) cannot see the 2.4 m behind it, then sees
-    # flat ground again. The filled heights stay within the known ones around them and no two
-    # neighbouring cells differ by more than the rock's height spread over the shadow (the
-    # nearest known height would end the shadow in a 0.9 m cliff, which the route planner reads
-    # as a wall)
-    t = window(np.zeros((41, 81)), x0=-2.0, y0=-2.0)
-    xx, yy = np.meshgrid(t.x, t.y)
-    rock = (xx >= 0.0) & (xx < 0.6) & (np.abs(yy) < 1.0)
-    shadow = (xx >= 0.6) & (xx < 3.0) & (np.abs(yy) < 1.0)
-    z = np.where(rock, 0.9, 0.0)
-    z[shadow] = np.nan
-    local = TerrainMemory(median=1, fill_radius=3.0).update(window(z, -2.0, -2.0), (-2.0, 0, 1.5))
-    lz = np.asarray(local.elevation)
-    assert np.all(np.isfinite(lz[shadow]))
-    assert lz[shadow].min() >= 0.0 and lz[shadow].max() <= 0.9
-    # steps inside the shadow and onto the seen ground beyond it (not the rock's own face)
-    pair = (shadow[:, 1:] | shadow[:, :-1]) & ~rock[:, 1:] & ~rock[:, :-1]
-    steps = np.abs(np.diff(lz, axis=1))[pair]
-    assert steps.max() < 0.2

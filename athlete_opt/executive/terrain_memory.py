@@ -17,13 +17,9 @@ window, with two corrections:
   otherwise read as slopes steeper than a wheel can take (central differences over one cell
   amplify height noise by ``sqrt(2) / resolution``) while keeping step edges such as a ledge
   where they are (the median of a window straddling a straight edge is the majority side);
-- blind spots (cells never seen: under the chassis, behind the legs, the ground a rock hides)
-  up to ``fill_radius`` from known ground are filled (the paper: "fill in some blindspot
-  information") by the harmonic interpolation of the known heights around them
-  (:func:`harmonic_fill`): a plane around a blind spot is filled exactly, and the fill has no
-  step inside it. The
-  nearest known height would put the ground a rock hides at the rock's top and end it in a
-  cliff where the seen ground resumes: a phantom wall that closed a ridge's gap to the route.
+- blind spots (cells never seen: under the chassis, behind the legs) up to ``fill_radius``
+  from known ground take the nearest known height (the paper: "fill in some blindspot
+  information").
 
 World frame: x, y [m] on the ground plane, z up [m]. The grid is aligned to multiples of the
 observation resolution (what :func:`athlete_opt.sim.sensing.observe_terrain` produces).
@@ -39,7 +35,7 @@ import numpy as np
 from athlete_opt.errors import InvalidInput
 from athlete_opt.terrain import Terrain
 
-__all__ = ["TerrainMemory", "harmonic_fill", "nan_median_filter"]
+__all__ = ["TerrainMemory", "nan_median_filter"]
 
 
 def nan_median_filter(z: np.ndarray, size: int = 3) -> np.ndarray:
@@ -67,75 +63,14 @@ def nan_median_filter(z: np.ndarray, size: int = 3) -> np.ndarray:
     return out
 
 
-def harmonic_fill(z: np.ndarray, fill: np.ndarray) -> np.ndarray:
-    r"""``z`` with the ``fill`` cells set to the harmonic interpolation of the known cells.
-
-    The filled heights solve the discrete Laplace equation (each filled cell the mean of its
-    4-neighbours on the grid) with the known (finite) neighbours held fixed; a neighbour that
-    is neither (off the grid, or unknown and not filled) is left out of the mean (no flux
-    through it). So a plane is filled exactly where known ground surrounds the patch, the fill
-    lies between the lowest and the highest known height it touches (the maximum principle)
-    and it has no step inside it. A small
-    pull towards the nearest known height (weight ``1e-6``) keeps a filled patch touching
-    known ground only diagonally determined.
-
-    Args:
-        z: heights ``(rows, cols)`` [m], NaN where unknown.
-        fill: ``(rows, cols)`` bool, the unknown cells to fill.
-
-    Returns:
-        A copy of ``z`` with the ``fill`` cells filled.
-    """
-    from scipy import ndimage
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.linalg import spsolve
-
-    out = np.array(z, dtype=float)
-    known = np.isfinite(out)
-    fill = np.asarray(fill, dtype=bool) & ~known
-    n = int(fill.sum())
-    if n == 0 or not known.any():
-        return out
-    _, (ri, ci) = ndimage.distance_transform_edt(~known, return_indices=True)
-    nearest = out[ri[fill], ci[fill]]
-    idx = np.full(out.shape, -1, dtype=np.int64)
-    idx[fill] = np.arange(n)
-    rows, cols = np.nonzero(fill)
-    eps = 1e-6
-    diag = np.full(n, eps)
-    rhs = eps * nearest
-    src, dst = [], []
-    zk = np.where(known, out, 0.0)
-    for dr, dc in ((0, 1), (0, -1), (1, 0), (-1, 0)):
-        r2, c2 = rows + dr, cols + dc
-        inside = (r2 >= 0) & (r2 < out.shape[0]) & (c2 >= 0) & (c2 < out.shape[1])
-        r2c, c2c = np.clip(r2, 0, out.shape[0] - 1), np.clip(c2, 0, out.shape[1] - 1)
-        to_known = inside & known[r2c, c2c]
-        to_fill = inside & fill[r2c, c2c]
-        diag += to_known | to_fill
-        rhs += np.where(to_known, zk[r2c, c2c], 0.0)
-        src.append(np.flatnonzero(to_fill))
-        dst.append(idx[r2c, c2c][to_fill])
-    src_a, dst_a = np.concatenate(src), np.concatenate(dst)
-    a = csr_matrix(
-        (
-            np.concatenate([diag, -np.ones(src_a.size)]),
-            (np.concatenate([np.arange(n), src_a]), np.concatenate([np.arange(n), dst_a])),
-        ),
-        shape=(n, n),
-    )
-    out[fill] = spsolve(a, rhs)
-    return out
-
-
 class TerrainMemory:
     """Fused camera terrain in the world frame.
 
     Args:
         noise: ``(a, b)`` of the height noise ``sigma(d) = a + b d^2`` [m] of a cell seen
             from ``d`` metres (the default is the simulator's stereo model).
-        fill_radius: unknown cells up to this distance [m] from known ground are filled in
-            :meth:`local` by :func:`harmonic_fill` (0: no filling).
+        fill_radius: unknown cells up to this distance [m] from known ground are filled with
+            the nearest known height in :meth:`local` (0: no filling).
         median: side of the median window in cells (1: no filtering).
     """
 
@@ -256,8 +191,9 @@ class TerrainMemory:
         z = nan_median_filter(self.fused(like), self.median)
         unknown = ~np.isfinite(z)
         if self.fill_radius > 0 and unknown.any() and (~unknown).any():
-            dist = ndimage.distance_transform_edt(unknown)
-            z = harmonic_fill(z, unknown & (dist * like.resolution <= self.fill_radius))
+            dist, (ri, ci) = ndimage.distance_transform_edt(unknown, return_indices=True)
+            fill = unknown & (dist * like.resolution <= self.fill_radius)
+            z[fill] = z[ri[fill], ci[fill]]
         if not np.isfinite(z).any():
             raise InvalidInput("nothing known in this window: observe the terrain first")
         return like.with_elevation(z).with_layers(slippery=self._slip[self._window(like)])
