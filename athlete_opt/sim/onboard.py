@@ -68,6 +68,12 @@ class Loads(Protocol):
     desired: np.ndarray
     support: tuple[int, ...]
 
+    def lift(self, leg: int) -> None:
+        """The weight shift off marked ``leg`` is over: its foot is going up."""
+
+    def release(self, leg: int) -> None:
+        """Clear the mark of ``leg``, which is up (it leaves the contact set)."""
+
 
 class Onboard(Protocol):
     """The onboard computer: what a controller may read and do.

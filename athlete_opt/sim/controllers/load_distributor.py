@@ -78,9 +78,15 @@ class LoadDistributor:
     Controllers *shift weight* before lifting a leg by adding it to ``unload``: its desired
     force is then zero (``f*`` of the other feet) and the filter moves its load to the other
     feet while it is still on the ground. A marked leg stays in ``C`` (target zero) whatever its
-    sensor reads, its correction fading out once the foot is off the ground, until the
-    controller clears the mark with the leg up: the feedforward does not push the foot down
-    again while the lift starts.
+    sensor reads until the controller releases it with the leg up (:meth:`release`): the
+    feedforward does not push the foot down again while the lift starts. Once the foot is off
+    the ground -- its sensor reads less than ``release_force``, or the controller has started
+    lifting it (:meth:`lift`; a drifted sensor may read more than ``release_force`` in the
+    air) -- its correction is no longer integrated (a foot in the air carries no force the
+    least squares could fit) and fades out at the filter's rate, the other feet's
+    corrections re-projected around it, so it is ~0 when the leg is released and the
+    feedforward stays continuous. A released leg leaves ``C`` whatever its sensor reads and
+    joins it again only above ``touch_force`` (its touch-down).
 
     Args:
         sim: the onboard computer (the robot model, servos, sensors).
@@ -100,6 +106,7 @@ class LoadDistributor:
         support: the support set of ``desired`` (empty: no valid ``f*``, the targets hold).
         contact: ``(6,)`` the contact set ``C``.
         unload: legs to unload.
+        lifting: the marked legs a controller has started lifting (:meth:`lift`).
         result: the last :class:`~athlete_opt.stability.forces.ForceResult` (or None).
     """
 
@@ -155,6 +162,7 @@ class LoadDistributor:
         self.support: tuple[int, ...] = ()
         self.contact = np.zeros(6, dtype=bool)
         self.unload: set[int] = set()
+        self.lifting: set[int] = set()
         self.result = None
         self._age = 1 << 30
         self._tick = -1
@@ -180,6 +188,27 @@ class LoadDistributor:
             self._solve(q, support, normals)
             self.forces = self.desired.copy()
         self._feedforward()
+
+    def lift(self, leg: int) -> None:
+        """The weight shift off marked ``leg`` is over and its foot is going up.
+
+        The leg stays marked (target zero, in ``C``); its correction fades out from now on,
+        whatever its force sensor reads.
+        """
+        self.unload.add(leg)
+        self.lifting.add(leg)
+
+    def release(self, leg: int) -> None:
+        """Clear the mark of ``leg``, which is up: it leaves ``C`` until its touch-down.
+
+        With the leg in the air the force sensor's reading is its drift alone (up to the
+        bias at which the motors refuse commands, more than ``release_force``): the leg
+        joins ``C`` again only when its sensor reads more than ``touch_force``.
+        """
+        self.unload.discard(leg)
+        self.lifting.discard(leg)
+        self.contact[leg] = False
+        self.corr[leg] = 0.0
 
     def target_normals(self, legs: list[int]) -> np.ndarray | None:
         """Desired normal forces ``(len(legs),)`` [N] of ``legs`` (None without a target)."""
@@ -212,19 +241,31 @@ class LoadDistributor:
         """``(6, 3k)``: net wrench on the base of forces on the feet ``contact``."""
         return self.jb[contact].transpose(2, 0, 1).reshape(6, -1)
 
-    def _internal(self, contact: list[int]) -> None:
-        """Project the correction on the self-equilibrated forces of the feet in ``contact``."""
+    def _internal(self, contact: list[int], held: list[int] | None = None) -> None:
+        """Project the correction on the self-equilibrated forces of the feet in ``contact``.
+
+        The corrections of the feet in ``held`` (a subset of ``contact``: marked legs off the
+        ground, whose corrections fade out) are kept as they are; the others are projected
+        (least change) so that the whole is self-equilibrated, ``sum_i J_i^{bT} c_i = 0``.
+        """
         c = self.corr
         c[~self.contact] = 0.0
-        if not contact:
+        held = [] if held is None else held
+        free = [i for i in contact if i not in held]
+        if not free:
+            c[contact] = 0.0
             return
-        a = self._wrench_map(contact)
-        x = c[contact].ravel()
+        a = self._wrench_map(free)
+        x = c[free].ravel()
+        r = a @ x
+        if held:
+            r += self._wrench_map(held) @ c[held].ravel()
         try:
-            x = x - a.T @ np.linalg.solve(a @ a.T, a @ x)
+            x = x - a.T @ np.linalg.solve(a @ a.T, r)
         except np.linalg.LinAlgError:
             x = np.zeros_like(x)
-        c[contact] = x.reshape(-1, 3)
+            c[held] = 0.0
+        c[free] = x.reshape(-1, 3)
 
     def _solve(
         self, q: np.ndarray, support: tuple[int, ...], normals: np.ndarray | None = None
@@ -292,18 +333,27 @@ class LoadDistributor:
             f += self.alpha * (self.desired - f)
         if len(contact) < 6:
             f[~self.contact] = 0.0
-        for i in self.unload:  # a marked leg off the ground: its correction fades out
-            if self.contact[i] and sensed[i] < self.release_force:
-                self.corr[i] *= 1.0 - self.gain
-                project = True
+        # a marked leg off the ground carries no force: its correction is not integrated (the
+        # least squares would fit it a force the foot cannot have, the feet on the ground a
+        # net wrench to balance it, a loop that feeds itself) and fades out at the rate the
+        # commanded distribution moves its load, the others re-projected around it, so the
+        # feedforward stays continuous when the mark is cleared with the leg up
+        lifting = self.lifting
+        if lifting:
+            lifting &= unload  # a mark cleared by other means ends the lift too
+        airborne = [i for i in contact if i in unload and (i in lifting or sensed[i] < rel)]
+        if airborne:
+            self.corr[airborne] *= 1.0 - self.alpha
+            project = True
         if project:
-            self._internal(contact)
+            self._internal(contact, airborne)
             self._projected = contact
-        if len(contact) >= 3:
-            self._correct(contact)
+        loaded = [i for i in contact if i not in airborne] if airborne else contact
+        if len(loaded) >= 3:
+            self._correct(loaded, airborne)
         self._feedforward()
 
-    def _correct(self, contact: list[int]) -> None:
+    def _correct(self, contact: list[int], held: list[int] | None = None) -> None:
         """Integrate the internal part of the measured force error into the correction.
 
         The error is read on the big joints (hip yaw, hip pitch, knee pitch), which carry the
@@ -358,4 +408,4 @@ class LoadDistributor:
         norm = np.sqrt((cc * cc).sum(axis=1))
         if any_clipped or norm.max() > cap:
             c[sel] *= np.minimum(1.0, cap / np.maximum(norm, 1e-9))[:, None]
-            self._internal(contact)
+            self._internal(contact + (held or []), held)

@@ -445,7 +445,8 @@ class RollController(Controller):
             rise = max(1.5, h / 0.25)
             if t - t0 >= rise:
                 self.lift_state[i] = ("hold", t, zr + h)
-                sim.loads.unload.discard(i)
+                if i in sim.loads.unload:
+                    sim.loads.release(i)
             return zc + zr + h * min_jerk((t - t0) / rise)
         z = zc + zr - 0.08 * (t - t0)
         if m.sensed[i] > self.touch_force:
@@ -486,6 +487,7 @@ class RollController(Controller):
             if m.sensed[i] < self.unload[0] or t - t0 >= self.unload[1]:
                 del self.unloading[i]
                 sim.event(f"leg {i} unloaded to {m.sensed[i]:.0f} N in {t - t0:.2f} s")
+                sim.loads.lift(i)
                 self.lifted.add(i)
                 # the lift starts where the unloading admittance left the foot's reference
                 zr = float(m.feet[i, 2] + max(self.dz[i], 0.0) - m.base.translation[2])

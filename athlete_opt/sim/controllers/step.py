@@ -203,6 +203,7 @@ class StepController(Controller):
             self.ref[cols] = self.q_lift[0] + self.offset + self.dq_unload
             if f < self.unload[0] or tau >= self.unload[1]:
                 sim.event(f"leg {self.leg} unloaded to {f:.0f} N in {tau:.2f} s")
+                sim.loads.lift(self.leg)
                 self._goto("lift", t)
                 tau = 0.0
         if self.phase == "lift":
@@ -211,7 +212,8 @@ class StepController(Controller):
                 self.offset + self.dq_unload
             )
             if tau >= self.T_lift:
-                sim.loads.unload.discard(self.leg)
+                if self.leg in sim.loads.unload:
+                    sim.loads.release(self.leg)
                 self._goto("pause" if self.pause > 0 else "swing", t)
                 if self.on_apex is not None and self.pause <= 0:
                     self.on_apex(self.leg)
