@@ -79,13 +79,7 @@ def test_roll_over_plans_execute_open_loop(robot, case):
             (0.3, 5.7, 30.0),
             marks=pytest.mark.xfail(reason="completes, but two hips touch 1.0 briefly"),
         ),
-        pytest.param(
-            (0.5, 2.8, 30.0),
-            marks=pytest.mark.xfail(
-                reason="command 13: leg 5's hip pitch saturates as the roll sets off with leg 4 "
-                "lifted (the robot's force distribution jumps then; the static one needs 0.62)"
-            ),
-        ),
+        (0.5, 2.8, 30.0),
         pytest.param(
             (0.1, 4.1, 30.0),
             marks=pytest.mark.xfail(
