@@ -209,14 +209,11 @@ class JointMoveController(Controller):
             )
             self.t_shift = t
             self.nominal_duration += t - self.unload[1]
-            for leg in self.raised:
-                sim.loads.lift(leg)
         if self.raised:
             feet = sim.measure().feet
             for leg, z0 in list(self.raised.items()):
                 if feet[leg, 2] > z0 + 0.02:
-                    if leg in sim.loads.unload:
-                        sim.loads.release(leg)
+                    sim.loads.unload.discard(leg)
                     del self.raised[leg]
         t = t - self.t_shift
         t_end = self.t0 + self.cmd.duration
