@@ -1270,6 +1270,10 @@ class RoutePlanner:
                     1.0,
                 )
                 dist = np.linalg.norm(seg_a + u[..., None] * ab - p, axis=-1)
+                # a bent corridor runs along its own path through the free space, not the
+                # straight line: its distance is the path's
+                for key, line in self._corr.paths.items():
+                    dist[key] = _polyline_distance(line, p)
                 edges |= swept & self._directed(dist <= r, False)
             out.append(_KeepOut(by_cell & ~swept_cell, edges, (float(x), float(y), float(r))))
         return out
@@ -1638,6 +1642,20 @@ class RoutePlanner:
             f"RoutePlanner({rows} x {cols} cells of {self._cell_size:g} m, roll {counts[0]}, "
             f"step {counts[1]}, impassable {counts[2]}, unknown {counts[3]})"
         )
+
+
+def _polyline_distance(line: FloatArray, p: FloatArray) -> float:
+    """Distance [m] from the point ``p`` to the polyline ``line`` ``(n, 2)``."""
+    a, b = line[:-1], line[1:]
+    if len(a) == 0:
+        return float(np.hypot(*(line[0] - p)))
+    ab = b - a
+    u = np.clip(
+        np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12),
+        0.0,
+        1.0,
+    )
+    return float(np.linalg.norm(a + u[:, None] * ab - p, axis=1).min())
 
 
 def _path_cost(cost: FloatArray, cells: Sequence[tuple[int, int]], cell_size: float) -> float:
