@@ -27,10 +27,10 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
 from scipy.spatial import ConvexHull
 
@@ -41,20 +41,15 @@ from athlete_opt.executive.reactors.move import BACK_OFF, back_off_poses
 from athlete_opt.moves import MovePlanner
 
 DATA = Path(__file__).resolve().parent / "data"
+sys.path.insert(0, str(DATA))
+
+from make_recentre_fixtures import stance_of  # noqa: E402
 
 
 def load(robot, seed: int):
     """(stance, poses, terrain, excluded commands, their starts, margin) of seed's fixture."""
     d = json.loads((DATA / f"basecamp_seed{seed}_stuck.json").read_text())
-    st = ao.Stance(
-        chassis=pin.SE3(np.array(d["chassis"])),
-        feet=np.array(d["feet"]),
-        contacts=np.array(d["contacts"]),
-        q=np.array(d["q"]),
-        com=np.array(d["com"]),
-        normals=np.array(d["normals"]),
-        robot=robot,
-    )
+    st = stance_of(d, robot)
     terrain = ao.Terrain.load(DATA / f"basecamp_seed{seed}_stuck_terrain.npz")
     poses = [ao.Pose2(*p) for p in d["poses"]]
     exclude = cmd.from_json(json.dumps(d["exclude"]))

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -141,20 +142,15 @@ def test_a_leg_inside_its_limit_does_not_step_before_the_roll(robot, flat_ground
 # on main (tests/data/make_recentre_fixtures.py): the stance, the local terrain (cropped), the
 # chassis path and the commands the executive excluded, replayed as one plan call.
 DATA = Path(__file__).resolve().parent / "data"
+sys.path.insert(0, str(DATA))
+
+from make_recentre_fixtures import stance_of  # noqa: E402
 
 
 def stuck_call(robot, seed: int):
     """(stance, poses, terrain, exclude, margin) of the fixture of base camp ``seed``."""
     d = json.loads((DATA / f"recentre_seed{seed}.json").read_text())
-    st = ao.Stance(
-        chassis=pin.SE3(np.array(d["chassis"])),
-        feet=np.array(d["feet"]),
-        contacts=np.array(d["contacts"]),
-        q=np.array(d["q"]),
-        com=np.array(d["com"]),
-        normals=np.array(d["normals"]),
-        robot=robot,
-    )
+    st = stance_of(d, robot)
     poses = [ao.Pose2(*p) for p in d["poses"]]
     terrain = ao.Terrain.load(DATA / f"recentre_seed{seed}_terrain.npz")
     return st, poses, terrain, cmd.from_json(json.dumps(d["exclude"])), d["margin"]

@@ -23,47 +23,24 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from make_recentre_fixtures import _Captured, _record  # noqa: E402
+from make_recentre_fixtures import _record, run_until  # noqa: E402
 
 
 def capture(seed: int, call: int) -> Path:
     """Run the closed loop of ``seed`` until move-plan call ``call``; the JSON's path."""
-    import athlete_opt as ao
-    from athlete_opt import scenarios
-    from athlete_opt.executive import AutoApprove, Executive
-    from athlete_opt.executive.reactors import move as mv
 
-    original = mv.plan_moves
-    n = [0]
-    out: list[dict] = []
+    def pick(ctx, goal, stance, poses, mplan, k):
+        if k != call:
+            return None
+        rec = _record(stance, poses, goal.terrain, ctx.failed, ctx.settings.margin, mplan)
+        rec["data"]["exclude_from"] = [
+            None if p is None else list(p) for p in getattr(ctx, "failed_from", [])
+        ]
+        return rec
 
-    def recording(ctx, goal, stance, poses):
-        mplan = original(ctx, goal, stance, poses)
-        if n[0] == call:
-            rec = _record(stance, poses, goal.terrain, ctx.failed, ctx.settings.margin, mplan)
-            rec["data"]["exclude_from"] = [
-                None if p is None else list(p) for p in getattr(ctx, "failed_from", [])
-            ]
-            out.append(rec)
-            raise _Captured
-        n[0] += 1
-        return mplan
-
-    mv.plan_moves = recording
-    robot = ao.robot.AthleteModel.load()
-    scene = scenarios.base_camp(seed=seed)
-    sim = ao.sim.Simulator(robot, scene.terrain, seed=seed)
-    sim.reset(robot.nominal_stance(scene.start, scene.terrain))
-    ex = Executive(robot, sim, operator=AutoApprove(), log_path=None, plan_trajectories=False)
-    try:
-        ex.run(scene.goal_xy, satellite=scene.satellite)
-    except _Captured:
-        pass
-    finally:
-        mv.plan_moves = original
-    if not out:
+    rec = run_until(seed, pick)
+    if rec is None:
         raise SystemExit(f"seed {seed}: the run made fewer than {call + 1} move plans")
-    rec = out[0]
     rec["data"].update(seed=seed, call=call)
     path = HERE / f"basecamp_seed{seed}_stuck.json"
     buf = io.BytesIO()

@@ -47,33 +47,53 @@ def _record(stance, poses, terrain, exclude, margin, mplan) -> dict:
     }
 
 
+def stance_of(data: dict, robot):
+    """The recorded stance of a fixture's ``data`` (what :func:`_record` wrote), on ``robot``."""
+    import pinocchio as pin
+
+    import athlete_opt as ao
+
+    return ao.Stance(
+        chassis=pin.SE3(np.array(data["chassis"])),
+        feet=np.array(data["feet"]),
+        contacts=np.array(data["contacts"]),
+        q=np.array(data["q"]),
+        com=np.array(data["com"]),
+        normals=np.array(data["normals"]),
+        robot=robot,
+    )
+
+
 def _to_json(commands) -> str:
     from athlete_opt import commands as cmd
 
     return cmd.to_json(list(commands))
 
 
-def capture(seed: int, call: int | None = None) -> Path:
-    """Run the closed loop of ``seed`` and write its stuck plan call; the JSON's path."""
+def run_until(seed: int, pick) -> dict | None:
+    """Run the closed loop of ``seed`` until ``pick`` records a move-plan call.
+
+    ``pick(ctx, goal, stance, poses, mplan, k)`` sees every move-plan call (``k``: its 0-based
+    number) and returns its record (which stops the closed loop there) or None.
+    """
     import athlete_opt as ao
     from athlete_opt import scenarios
     from athlete_opt.executive import AutoApprove, Executive
     from athlete_opt.executive.reactors import move as mv
 
     original = mv.plan_moves
-    stuck: list[dict] = []
-    n = [0]
+    out: list[dict] = []
 
     def recording(ctx, goal, stance, poses):
         mplan = original(ctx, goal, stance, poses)
-        n[0] += 1
-        no_progress = not mplan.progress or mplan.progress[-1] <= 0.05
-        if (call is None and not stuck and no_progress and not mplan.commands) or n[0] == call:
-            margin = ctx.settings.margin
-            stuck.append(_record(stance, poses, goal.terrain, ctx.failed, margin, mplan))
+        rec = pick(ctx, goal, stance, poses, mplan, recording.k)
+        recording.k += 1
+        if rec is not None:
+            out.append(rec)
             raise _Captured  # enough: stop the closed loop here
         return mplan
 
+    recording.k = 0
     mv.plan_moves = recording
     robot = ao.robot.AthleteModel.load()
     scene = scenarios.base_camp(seed=seed)
@@ -86,9 +106,25 @@ def capture(seed: int, call: int | None = None) -> Path:
         pass
     finally:
         mv.plan_moves = original
-    if not stuck:
+    return out[0] if out else None
+
+
+def capture(seed: int, call: int | None = None) -> Path:
+    """Run the closed loop of ``seed`` and write its stuck plan call; the JSON's path.
+
+    ``call``: the 1-based move-plan call to record (None: the first that makes no progress).
+    """
+
+    def pick(ctx, goal, stance, poses, mplan, k):
+        no_progress = not mplan.progress or mplan.progress[-1] <= 0.05
+        if (call is None and no_progress and not mplan.commands) or k + 1 == call:
+            return _record(stance, poses, goal.terrain, ctx.failed, ctx.settings.margin, mplan)
+        return None
+
+    rec = run_until(seed, pick)
+    if rec is None:
         raise SystemExit(f"seed {seed}: no stuck move plan call")
-    return write(seed, stuck[0])
+    return write(seed, rec)
 
 
 def write(seed: int, rec: dict) -> Path:
