@@ -167,3 +167,26 @@ def test_the_errors_are_the_librarys():
     assert issubclass(PlanLogExists, InvalidInput) and issubclass(PlanLogExists, FileExistsError)
     e = PlanLogError("bad event", None, 3)
     assert str(e) == "plan log event 3: bad event" and e.path is None
+
+
+def test_every_module_level_name_is_defined_once():
+    """A name the module assigns twice (e.g. a constant pasted twice with two docstrings) reads
+    as two definitions that can drift apart: each module-level name is bound exactly once."""
+    import ast
+    from collections import Counter
+
+    import athlete_opt.executive.planlog as planlog
+
+    with open(planlog.__file__, encoding="utf-8") as fh:
+        tree = ast.parse(fh.read())
+    names: Counter[str] = Counter()
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            names[node.name] += 1
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            for t in targets:
+                if isinstance(t, ast.Name) and t.id != "__all__":
+                    names[t.id] += 1
+    assert {n: c for n, c in names.items() if c > 1} == {}
+    assert "SYNC_POLICIES" in names and planlog.SYNC_POLICIES == ("flush", "fsync", "none")

@@ -428,21 +428,34 @@ def event_shares(
     """
     total, n_all = h_all.shape[1], h_all.shape[2]
     out = np.zeros((h_all.shape[0], n_all))
-    dh = np.nan_to_num(np.abs(np.diff(h_all, axis=1)), nan=0.0)  # (6, T - 1, N)
+    dz = np.nan_to_num(np.diff(h_all, axis=1), nan=0.0)  # (6, T - 1, N) signed
+    dh = np.abs(dz)
     covered = face_all[:, 1:] | face_all[:, :-1]
     steep = covered & (dh > delta * tan_roll)
     cols = np.flatnonzero(steep.any(axis=(0, 1)))
     if cols.size == 0:
         return out
     h_all = h_all[..., cols]  # only the primitives with a steep interval go on
+    dz = dz[..., cols]
     dh = dh[..., cols]
     steep = steep[..., cols]
     face = covered[..., cols]
     w = np.where(face, dh, 0.0)
     m = w.shape[1]
     k = np.arange(m)[None, :, None]
-    first = face & ~np.concatenate([np.zeros_like(face[:, :1]), face[:, :-1]], axis=1)
-    last = face & ~np.concatenate([face[:, 1:], np.zeros_like(face[:, :1])], axis=1)
+    # a face is one climb or one descent: a run of face intervals splits where the track's
+    # height turns (the last non-zero sign of dh changes), so a trench is a descent and a
+    # climb however close its two faces are, and each part's rise lies within one face
+    sgn = np.where(face & (dh > 1e-9), np.sign(dz), 0.0)
+    at = np.maximum.accumulate(np.where(sgn != 0.0, k, -1), axis=1)
+    held = np.where(at >= 0, np.take_along_axis(sgn, np.maximum(at, 0), axis=1), 0.0)
+    prev = np.concatenate([np.zeros_like(held[:, :1]), held[:, :-1]], axis=1)
+    turn = (sgn != 0.0) & (prev != 0.0) & (sgn != prev)
+    no = np.zeros_like(face[:, :1])
+    first = face & (turn | ~np.concatenate([no, face[:, :-1]], axis=1))
+    last = face & ~(
+        np.concatenate([face[:, 1:], no], axis=1) & ~np.concatenate([turn[:, 1:], no], axis=1)
+    )
     lo = np.maximum.accumulate(np.where(first, k, 0), axis=1)
     hi = np.minimum.accumulate(np.where(last, k, m - 1)[:, ::-1], axis=1)[:, ::-1]
     cs = np.concatenate([np.zeros_like(w[:, :1]), np.cumsum(w, axis=1)], axis=1)

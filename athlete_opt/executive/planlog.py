@@ -43,8 +43,6 @@ FORMAT = "athlete-opt plan log"
 VERSION = 2
 #: How each appended line reaches the disk (see :mod:`athlete_opt.executive.plandb`).
 SYNC_POLICIES = ("flush", "fsync", "none")
-#: How each appended line reaches the disk (see the module docstring).
-SYNC_POLICIES = ("flush", "fsync", "none")
 
 
 class PlanLogError(InvalidInput):
