@@ -291,7 +291,7 @@ def test_layers_accept_scalars_and_ints():
     [
         (lambda: Terrain.flat(size=(0.0, 1.0)), "size"),
         (lambda: Terrain.flat(size=(0.01, 1.0), resolution=0.05), "2 x 2"),
-        (lambda: Terrain.flat(size=(1e6, 1e6), resolution=0.01), "coarser"),
+        (lambda: Terrain.flat(size=(1e5, 1e5), resolution=0.01), "coarser"),
         (lambda: Terrain.flat(resolution=-1.0), "resolution"),
         (lambda: Terrain.flat(center=(np.nan, 0.0)), "center"),
         (lambda: Terrain.ledge(height=np.nan), "height"),
@@ -310,6 +310,61 @@ def test_layers_accept_scalars_and_ints():
 def test_generator_validation(build, match):
     with pytest.raises(InvalidInput, match=match):
         build()
+
+
+# absurd magnitudes (NaN, inf, a unit slip, a sentinel): each is refused with the sane range
+ABSURD = [
+    (lambda: Terrain.ledge(height=1e9), r"height.*sane range.*10000"),
+    (lambda: Terrain.ledge(height=-1e5), r"height.*sane range"),
+    (lambda: Terrain.ledge(distance=1e9), r"distance.*sane range.*1e\+06"),
+    (lambda: Terrain.ledge(distance=math.inf), "distance.*finite"),
+    (lambda: Terrain.ledge(angle=30.0), r"angle.*degrees passed"),
+    (lambda: Terrain.ledge(size=(1e4, 2e4), resolution=1e3), r"resolution.*\[0.001, 100\]"),
+    (lambda: Terrain.ledge(size=(1e9, 20.0), resolution=50.0), r"size.*\(0, 100000\]"),
+    (lambda: Terrain.ledge(center=(1e9, 0.0)), r"center.*sane range"),
+    (lambda: Terrain.ledge(center=(0.0, np.inf)), "center.*finite"),
+    (lambda: Terrain.ledge(resolution=1e-6, size=(0.001, 0.001)), r"resolution.*\[0.001"),
+    (lambda: Terrain.flat(height=1e12), r"height.*sane range"),
+    (lambda: Terrain.flat(height=np.nan), "height.*finite"),
+    (lambda: Terrain.ramp(0.1, start=-1e10), r"start.*sane range"),
+    (lambda: Terrain.ramp(0.1, direction=1e3), r"direction.*degrees passed"),
+    (lambda: Terrain.boulders(density=1e6), r"density.*sane range"),
+    (lambda: Terrain.boulders(density=90.0, size=(200.0, 200.0), resolution=1.0), "more than"),
+    (lambda: Terrain.boulders(sizes=(0.3, 1e6)), r"sizes.*sane range"),
+    (lambda: Terrain.boulders(height_ratio=1e4), r"height_ratio.*sane range"),
+    (lambda: Terrain.boulders(seed=-3), "seed"),
+    (lambda: Terrain.boulders(seed=1.5), "seed"),
+    (lambda: Terrain.boulders(rocks=[(1e9, 0.0, 1.0, 0.5)]), "rocks.*sane range"),
+    (lambda: Terrain.boulders(rocks=[(0.0, 0.0, 1.0, 1e5)]), "rocks.*sane range"),
+    (lambda: Terrain.boulders(clear=[(0.0, 0.0, 1e9)]), "clear.*sane range"),
+    (lambda: Terrain.crater(radius=1e9), r"radius.*sane range"),
+    (lambda: Terrain.crater(depth=1e5), r"depth.*sane range"),
+    (lambda: Terrain.crater(rim_height=np.inf), "rim_height.*finite"),
+    (lambda: Terrain.crater(center_xy=(0.0, -1e7)), r"center_xy.*sane range"),
+    (lambda: Terrain.from_array(np.zeros((3, 3)), 1e9), r"resolution.*sane range"),
+    (lambda: Terrain.from_array(np.zeros((3, 3)), 0.1, (1e12, 0.0)), r"origin.*sane range"),
+    (lambda: Terrain.from_array(np.full((3, 3), 1e9), 0.1), r"z holds.*1e\+09.*10000"),
+]
+
+
+@pytest.mark.parametrize(("build", "match"), ABSURD)
+def test_generators_refuse_absurd_magnitudes_with_the_sane_range(build, match):
+    with pytest.raises(InvalidInput, match=match):
+        build()
+
+
+def test_generators_accept_the_edges_of_the_sane_ranges():
+    """The limits are inclusive and far from every real use: a 10 km ledge, a 100 m cell, a
+    map centred 1000 km away, a 2 pi angle, unknown (NaN) cells in an array all build."""
+    t = Terrain.ledge(height=1e4, distance=1e6 - 5.0, angle=2 * math.pi, center=(1e6, 0.0))
+    assert t.features["height"] == 1e4 and t.elevation.max() == 1e4
+    assert Terrain.flat(size=(1e5, 1e5), resolution=100.0).shape == (1001, 1001)
+    z = np.array([[0.0, np.nan], [-1e4, 1e4]])
+    assert np.isnan(Terrain.from_array(z, 1e-3, (-1e6, 1e6)).elevation[0, 1])
+    assert Terrain.boulders(density=100.0, size=(2.0, 2.0), resolution=0.1, seed=0).shape == (
+        21,
+        21,
+    )
 
 
 # -------------------------------------------------------------------------------------------------

@@ -151,8 +151,14 @@ def uniform_atlas(
     trenches: Sequence[float] = (0.15, 0.3),
     steps: Sequence[float] = (0.15, 0.3),
     yaws: Iterable[tuple[float, bool]] = ((0.0, False), (0.0, True)),
+    oblique_deg: Sequence[float] = (15.0, 45.0),
 ) -> list[UniformCase]:
-    """The atlas: every profile at every resolution, angle, distance and start yaw."""
+    """The atlas: every profile at every resolution, angle, distance and start yaw.
+
+    Trenches and ramps are also crossed at ``oblique_deg`` [deg] to the grid (with the
+    ``angles_deg``: 15, 30 and 45 deg by default), where a face's staircase rasterisation and
+    the bilinear rise of its cells differ most from one lattice line to the next.
+    """
     out = []
     profiles = (
         [("ledge", h) for h in ledges]
@@ -161,9 +167,12 @@ def uniform_atlas(
         + [("steps", h) for h in steps]
     )
     yaws = list(yaws)
+    angles = list(angles_deg) + [a for a in oblique_deg if a not in angles_deg]
     for res in resolutions:
-        for ang in angles_deg:
+        for ang in angles:
             for kind, size in profiles:
+                if ang not in angles_deg and kind not in ("trench", "ramp"):
+                    continue
                 for dist in distances:
                     for yaw, free in yaws:
                         out.append(

@@ -23,6 +23,63 @@ __all__ = ["TerrainGenerators"]
 
 _MAX_CELLS = 50_000_000
 """Largest grid a generator will build (about 400 MB of float64) [-]."""
+MAX_HEIGHT = 1e4
+"""Largest magnitude of a height, depth or rock size a generator accepts [m] (10 km)."""
+MAX_COORDINATE = 1e6
+"""Largest magnitude of a position, distance or radius a generator accepts [m] (1000 km)."""
+MAX_SIZE = 1e5
+"""Largest side of a generated map [m] (100 km)."""
+RESOLUTION_RANGE = (1e-3, 100.0)
+"""Cell sides a generator accepts [m]: 1 mm to 100 m."""
+MAX_ANGLE = 2.0 * math.pi
+"""Largest magnitude of an angle argument [rad] (one turn: a larger one is usually degrees)."""
+MAX_DENSITY = 100.0
+"""Largest boulder density [1/m^2]."""
+MAX_ROCKS = 1_000_000
+"""Largest number of rocks in a boulder field (random and explicit) [-]."""
+
+
+def _bounded(value: Any, name: str, limit: float, what: str, **kw: bool) -> float:
+    """A finite number of magnitude at most ``limit`` (``kw``: positive / nonneg)."""
+    v = _finite_float(value, name, **kw)
+    if abs(v) > limit:
+        raise InvalidInput(
+            f"{name} = {v:g} is beyond the sane range: |{name.split(' ')[0]}| <= {limit:g} ({what})"
+        )
+    return v
+
+
+def _height(value: Any, name: str, **kw: bool) -> float:
+    return _bounded(value, name, MAX_HEIGHT, "a height, depth or rock size [m]", **kw)
+
+
+def _coordinate(value: Any, name: str, **kw: bool) -> float:
+    return _bounded(value, name, MAX_COORDINATE, "a position or distance [m]", **kw)
+
+
+def _angle(value: Any, name: str) -> float:
+    return _bounded(value, name, MAX_ANGLE, "an angle in radians: degrees passed?")
+
+
+def _resolution(value: Any) -> float:
+    res = _finite_float(value, "resolution [m]", positive=True)
+    lo, hi = RESOLUTION_RANGE
+    if not lo <= res <= hi:
+        raise InvalidInput(
+            f"resolution = {res:g} m is beyond the sane range [{lo:g}, {hi:g}] m (the side of "
+            "one terrain cell)"
+        )
+    return res
+
+
+def _xy(value: Any, name: str) -> tuple[float, float]:
+    x, y = _pair(value, name)
+    if max(abs(x), abs(y)) > MAX_COORDINATE:
+        raise InvalidInput(
+            f"{name} = ({x:g}, {y:g}) is beyond the sane range: |x|, |y| <= "
+            f"{MAX_COORDINATE:g} m (a position)"
+        )
+    return x, y
 
 
 class TerrainGenerators:
@@ -61,8 +118,23 @@ class TerrainGenerators:
             The validated terrain.
 
         Raises:
-            InvalidInput: see :class:`Terrain`.
+            InvalidInput: see :class:`Terrain`; also a resolution outside
+                :data:`RESOLUTION_RANGE`, an origin beyond :data:`MAX_COORDINATE` or a height
+                beyond :data:`MAX_HEIGHT`.
         """
+        _resolution(resolution)
+        _xy(origin, "origin [m]")
+        try:
+            zf = np.asarray(z, dtype=float)
+        except (TypeError, ValueError):
+            zf = None  # the constructor says what is wrong with it
+        if zf is not None and zf.size and np.isfinite(zf).any():
+            top = float(np.nanmax(np.abs(zf[np.isfinite(zf)])))
+            if top > MAX_HEIGHT:
+                raise InvalidInput(
+                    f"z holds a height of magnitude {top:g} m, beyond the sane range |z| <= "
+                    f"{MAX_HEIGHT:g} m (heights in metres, relative to a local datum)"
+                )
         return cls(
             z,
             resolution,
@@ -79,8 +151,13 @@ class TerrainGenerators:
     ) -> tuple[FloatArray, FloatArray, tuple[float, float]]:
         """World coordinate grids (X, Y) [m] and origin of a generator's terrain."""
         sx, sy = _pair(size, "size [m]", positive=True)
-        res = _finite_float(resolution, "resolution [m]", positive=True)
-        cx, cy = _pair(center, "center [m]")
+        if max(sx, sy) > MAX_SIZE:
+            raise InvalidInput(
+                f"size = ({sx:g}, {sy:g}) m is beyond the sane range: each side in (0, "
+                f"{MAX_SIZE:g}] m"
+            )
+        res = _resolution(resolution)
+        cx, cy = _xy(center, "center [m]")
         nx, ny = round(sx / res) + 1, round(sy / res) + 1
         if nx < 2 or ny < 2:
             raise InvalidInput(
@@ -120,7 +197,7 @@ class TerrainGenerators:
         Raises:
             InvalidInput: if an argument is not finite or positive where required.
         """
-        h = _finite_float(height, "height [m]")
+        h = _height(height, "height [m]")
         xx, _, origin = cls._grid(size, resolution, center)
         return cls(
             np.full(xx.shape, h),
@@ -166,9 +243,9 @@ class TerrainGenerators:
         Raises:
             InvalidInput: if an argument is not finite or positive where required.
         """
-        h = _finite_float(height, "height [m]")
-        d = _finite_float(distance, "distance [m]")
-        a = _finite_float(angle, "angle [rad]")
+        h = _height(height, "height [m]")
+        d = _coordinate(distance, "distance [m]")
+        a = _angle(angle, "angle [rad]")
         xx, yy, origin = cls._grid(size, resolution, center)
         n = (math.cos(a), math.sin(a))
         proj = xx * n[0] + yy * n[1]
@@ -214,8 +291,8 @@ class TerrainGenerators:
         a = _finite_float(angle, "angle [rad]")
         if abs(a) >= 0.5 * math.pi:
             raise InvalidInput(f"ramp angle must be within (-pi/2, pi/2) rad, got {a}")
-        s = _finite_float(start, "start [m]")
-        dr = _finite_float(direction, "direction [rad]")
+        s = _coordinate(start, "start [m]")
+        dr = _angle(direction, "direction [rad]")
         xx, yy, origin = cls._grid(size, resolution, center)
         along = xx * math.cos(dr) + yy * math.sin(dr) - s
         z = math.tan(a) * np.maximum(along, 0.0)
@@ -269,17 +346,40 @@ class TerrainGenerators:
         Raises:
             InvalidInput: if an argument is out of range or has the wrong shape.
         """
-        dens = _finite_float(density, "density [1/m^2]", nonneg=True)
+        dens = _bounded(
+            density, "density [1/m^2]", MAX_DENSITY, "rocks per square metre", nonneg=True
+        )
         dmin, dmax = _pair(sizes, "sizes [m]", positive=True)
         if dmin > dmax:
             raise InvalidInput(f"sizes must be (min, max) with min <= max, got ({dmin}, {dmax})")
-        ratio = _finite_float(height_ratio, "height_ratio", positive=True)
+        _height(dmax, "sizes [m]")
+        ratio = _bounded(
+            height_ratio, "height_ratio", 100.0, "rock height / diameter", positive=True
+        )
+        if dmax * ratio > MAX_HEIGHT:
+            raise InvalidInput(
+                f"sizes max {dmax:g} m x height_ratio {ratio:g} makes rocks higher than the "
+                f"sane range ({MAX_HEIGHT:g} m)"
+            )
+        if seed is not None and (
+            isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
+        ):
+            raise InvalidInput(f"seed must be a non-negative integer or None, got {seed!r}")
         explicit = cls._table(rocks, 4, "rocks (x, y, diameter, height)")
         if np.any(explicit[:, 2:] <= 0.0):
             raise InvalidInput("rocks must have diameter > 0 and height > 0 [m]")
+        if np.any(np.abs(explicit[:, :2]) > MAX_COORDINATE) or np.any(explicit[:, 2:] > MAX_HEIGHT):
+            raise InvalidInput(
+                f"rocks are beyond the sane range: |x|, |y| <= {MAX_COORDINATE:g} m, diameter "
+                f"and height <= {MAX_HEIGHT:g} m"
+            )
         discs = cls._table(clear, 3, "clear (x, y, radius)")
         if np.any(discs[:, 2] < 0.0):
             raise InvalidInput("clear disc radii must be >= 0 [m]")
+        if np.any(np.abs(discs) > MAX_COORDINATE):
+            raise InvalidInput(
+                f"clear discs are beyond the sane range: |x|, |y|, radius <= {MAX_COORDINATE:g} m"
+            )
 
         xx, yy, origin = cls._grid(size, resolution, center)
         res = float(resolution)
@@ -287,6 +387,12 @@ class TerrainGenerators:
         ymin, ymax = float(yy[0, 0]), float(yy[-1, 0])
         rng = np.random.default_rng(seed)
         n = int(round(dens * (xmax - xmin) * (ymax - ymin)))
+        if n + len(explicit) > MAX_ROCKS:
+            raise InvalidInput(
+                f"density {dens:g} /m^2 over {(xmax - xmin) * (ymax - ymin):g} m^2 makes {n} "
+                f"random rocks (+ {len(explicit)} explicit), more than {MAX_ROCKS}: use a lower "
+                "density or a smaller size"
+            )
         px = rng.uniform(xmin, xmax, n)
         py = rng.uniform(ymin, ymax, n)
         dia = rng.uniform(dmin, dmax, n)
@@ -375,10 +481,10 @@ class TerrainGenerators:
         Raises:
             InvalidInput: if an argument is not finite or out of range.
         """
-        rr = _finite_float(radius, "radius [m]", positive=True)
-        dp = _finite_float(depth, "depth [m]", nonneg=True)
-        rim = _finite_float(rim_height, "rim_height [m]", nonneg=True)
-        ccx, ccy = _pair(center_xy, "center_xy [m]")
+        rr = _coordinate(radius, "radius [m]", positive=True)
+        dp = _height(depth, "depth [m]", nonneg=True)
+        rim = _height(rim_height, "rim_height [m]", nonneg=True)
+        ccx, ccy = _xy(center_xy, "center_xy [m]")
         xx, yy, origin = cls._grid(size, resolution, center)
         r = np.hypot(xx - ccx, yy - ccy)
         w = rr / 3.0
