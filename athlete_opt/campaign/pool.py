@@ -10,13 +10,17 @@ from its seed, so a row does not depend on the runs the worker did before).
 :func:`stream_warm` keeps one worker per CPU busy: it hands the next run to whichever worker
 finishes, and passes each row on as it arrives. A worker that dies (segfault, out of memory,
 node lost) is replaced by a new one and its run is tried once more; if that dies too, the run
-gets a ``worker_died`` row and the campaign goes on. The workers are killed at the end (and on
-an interruption), so that they hold no CPUs of the cluster after the campaign.
+gets a ``worker_died`` row and the campaign goes on. A worker whose constructor raised (an
+import or the robot load failed) dies the same way; its row's error then names the
+constructor's own exception (:func:`creation_error`), not only Ray's "the actor died". The
+workers are killed at the end (and on an interruption), so that they hold no CPUs of the
+cluster after the campaign.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import time
 from collections import deque
 from collections.abc import Callable
@@ -25,7 +29,7 @@ from typing import Any
 from athlete_opt.campaign.run import error_row, execute_run
 from athlete_opt.campaign.spec import RunSpec
 
-__all__ = ["DIED", "WarmWorker", "first_line", "pool_size", "stream_warm"]
+__all__ = ["DIED", "WarmWorker", "creation_error", "first_line", "pool_size", "stream_warm"]
 
 #: the error of a run whose worker died on both tries
 DIED = "the worker died twice (retried once)"
@@ -35,6 +39,30 @@ def first_line(exc: BaseException) -> str:
     """``Type: first line of the message`` of an exception."""
     text = str(exc).strip()
     return f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
+
+
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
+def creation_error(exc: BaseException) -> str | None:
+    """``Type: first line`` of the exception a Ray actor's constructor raised, or None.
+
+    Ray reports an actor whose ``__init__`` raised as an ``ActorDiedError`` with
+    ``actor_init_failed`` set, whose message holds the creation task's traceback; the
+    constructor's exception is the first unindented line after the traceback's last frame.
+    None when ``exc`` is not such an error (the process crashed, the node was lost) or the
+    message holds no traceback.
+    """
+    if not getattr(exc, "actor_init_failed", False):
+        return None
+    lines = _ANSI.sub("", str(exc)).splitlines()
+    frames = [i for i, line in enumerate(lines) if line.startswith("  File ")]
+    if not frames:
+        return None
+    for line in lines[frames[-1] + 1 :]:
+        if line.strip() and not line[0].isspace():
+            return line.strip()
+    return None
 
 
 class WarmWorker:
@@ -84,6 +112,7 @@ def stream_warm(
     terrains: dict[str, tuple[Any, Any]],
     fn: Callable[..., dict[str, Any]] | None = None,
     size: int | None = None,
+    worker: type[WarmWorker] = WarmWorker,
 ) -> None:
     """Run ``todo`` on a pool of warm workers, handing each row to ``on_row`` as it finishes.
 
@@ -94,8 +123,10 @@ def stream_warm(
         terrains: ``scenario key -> (terrain ref, satellite ref)`` of ``terrain`` scenarios.
         fn: the run function of the workers (default ``execute_run``).
         size: number of workers (default :func:`pool_size`).
+        worker: the worker class (:class:`WarmWorker` or a subclass), built as
+            ``worker(fn)`` in each worker process.
     """
-    actor = ray.remote(num_cpus=1, max_restarts=0, max_task_retries=0)(WarmWorker)
+    actor = ray.remote(num_cpus=1, max_restarts=0, max_task_retries=0)(worker)
     queue = deque(todo)
     retried: set[str] = set()
     workers: list[Any] = []
@@ -131,7 +162,9 @@ def stream_warm(
                     retried.add(run.run_id)
                     queue.appendleft(run)
                 else:
-                    row = error_row(run, "worker_died", f"{DIED}: {first_line(exc)}")
+                    init = creation_error(exc)
+                    why = f"its constructor raised {init}" if init else first_line(exc)
+                    row = error_row(run, "worker_died", f"{DIED}: {why}")
             if row is not None:
                 on_row(row)
             if queue:
