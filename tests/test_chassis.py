@@ -415,6 +415,52 @@ def test_a_face_costs_one_event_whatever_the_direction_it_is_crossed_in(robot):
     assert ChassisPlanner(robot, coarse).evaluate(line).cost_terms["events"] == 0.0
 
 
+# (depth [m], edge angle [deg], resolution [m], distance [m], yaw free): 0.6 m trenches whose
+# two faces' bands meet across the floor; each wove 0.25-0.75 m before a face run split where
+# the track's height turns
+TRENCHES = [
+    (0.3, 30.0, 0.1, 3.3, False),
+    (0.3, 15.0, 0.1, 2.0, True),
+    (0.3, 15.0, 0.05, 2.0, True),
+]
+
+
+@pytest.mark.parametrize(("depth", "angle_deg", "res", "distance", "free"), TRENCHES)
+def test_a_trench_at_an_angle_to_the_grid_gives_a_straight_plan(
+    robot, depth, angle_deg, res, distance, free
+):
+    """A 0.6 m trench crossed at 15 or 30 deg to the grid: every pose within 5 cm of the
+    start-goal line, the goal reached, the constraints kept (checked independently)."""
+    case = uniform_case("trench", depth, angle_deg, res, distance=distance, yaw_free=free)
+    cp = ChassisPlanner(robot, case.terrain)
+    plan = cp.plan(case.start, case.goal, yaw_tolerance=math.pi if free else None)
+    assert plan.status is ao.Status.OK
+    assert lateral_deviation(plan.poses, case.start, case.goal) <= 0.05, plan.poses
+    assert plan.poses[-1].distance(case.goal) <= cp.step + 1e-9
+    assert constraint_violations(cp, case.terrain, plan.poses) == []
+
+
+@pytest.mark.parametrize("angle_deg", [15.0, 30.0])
+def test_a_trench_costs_a_descent_and_a_climb_per_foot_on_every_parallel_line(robot, angle_deg):
+    """Each foot crossing a 0.3 m deep, 0.6 m wide trench goes down one face and up another:
+    two events per foot, 12 in all, on every line parallel to the travel direction and however
+    the line is cut (0.25 m moves or one 6.5 m move). A face run that spanned both faces and
+    was seen only in part by a primitive's look-ahead counted 12.8-13.4 on 0.25 m moves before."""
+    case = uniform_case("trench", 0.3, angle_deg, 0.1, distance=3.3)
+    cp = ChassisPlanner(robot, case.terrain)
+    pen = cp.cost_model.event_penalty
+    c, s = math.cos(case.angle), math.sin(case.angle)
+    for off in (0.0, -0.125, 0.25, 0.4):
+        for step in (0.25, 6.5):
+            n = int(round(6.5 / step))
+            line = [
+                ao.Pose2(step * k * c - off * s, step * k * s + off * c, 0.0) for k in range(n + 1)
+            ]
+            ev = cp.evaluate(line)
+            assert ev.status is ao.Status.OK
+            assert ev.cost_terms["events"] == pytest.approx(12 * pen, rel=1e-6), (off, step)
+
+
 def test_a_straight_run_pays_once_per_face_however_it_is_cut(robot):
     """King moves (0.25 m) or long moves, up to one 6 m move: the same cost, events and all.
 
