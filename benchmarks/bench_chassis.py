@@ -11,13 +11,14 @@ fixed-orientation line to the arc's middle, evaluated with the planner's own cos
 across the travel direction: the plan's largest lateral deviation from the start-goal line.
 "straight_atlas": the atlas of terrains uniform across the travel direction
 (:func:`athlete_opt.chassis.uniform.uniform_atlas`: ledges up and down 0.05-0.7 m, ramps 5-15
-deg, 0.6 m trenches, two steps 1 m apart; edges at 0, 30, 60, 90 deg to the grid, goal straight
-across, 0.05 and 0.1 m), the fraction of plans with every pose within 0.05 m of the start-goal
-line (goal: 1.0) and the cases that are not. By default the edge 3.3 m ahead at a fixed yaw
-at both resolutions plus 2.0 m ahead, any final yaw, at 0.1 m, ledges +-0.05, 0.15, 0.2, 0.3,
-0.7 m and ramps 5, 15 deg (192 plans); ``--full-atlas``: every ledge and ramp, distance (2.0,
-3.3 m) and yaw mode at both resolutions (800 plans); ``--atlas-only``: the default atlas
-alone; ``--no-atlas``: no atlas.
+deg, 0.6 m trenches, two steps 1 m apart; edges at 0, 30, 60, 90 deg to the grid, trenches and
+ramps also at 15 and 45 deg, goal straight across, 0.05 and 0.1 m), the fraction of plans with
+every pose within 0.05 m of the start-goal line (goal: 1.0) and the cases that are not. By
+default the edge 3.3 m ahead at a fixed yaw at both resolutions plus 2.0 m ahead, any final
+yaw, at 0.1 m, ledges +-0.05, 0.15, 0.2, 0.3, 0.7 m and ramps 5, 15 deg (216 plans);
+``--full-atlas``: every ledge and ramp, distance (2.0, 3.3 m) and yaw mode at both
+resolutions (880 plans); ``--atlas-only``: the default atlas alone; ``--no-atlas``: no atlas.
+The atlas also reports its A* expansions and CPU time.
 """
 
 from __future__ import annotations
@@ -65,6 +66,7 @@ def straight_atlas(robot: ao.AthleteModel, full: bool = False) -> dict:
         cases = uniform_atlas(distances=(3.3,), yaws=((0.0, False),), **less)
         cases += uniform_atlas(resolutions=(0.1,), distances=(2.0,), yaws=((0.0, True),), **less)
     t0, c0 = time.perf_counter(), time.process_time()
+    expansions = 0
     bad = []
     by_res: dict[float, list[int]] = {}
     cp = None
@@ -72,6 +74,7 @@ def straight_atlas(robot: ao.AthleteModel, full: bool = False) -> dict:
         cp = ChassisPlanner(robot, case.terrain) if cp is None else cp.with_terrain(case.terrain)
         p = cp.plan(case.start, case.goal, yaw_tolerance=math.pi if case.yaw_free else None)
         dev = lateral_deviation(p.poses, case.start, case.goal)
+        expansions += p.expansions
         ok = p.status is ao.Status.OK and dev <= 0.05
         tally = by_res.setdefault(case.resolution, [0, 0])
         tally[0] += ok
@@ -86,6 +89,7 @@ def straight_atlas(robot: ao.AthleteModel, full: bool = False) -> dict:
         "fraction_straight": round(n_ok / max(len(cases), 1), 4),
         "fraction_by_resolution": {f"{r:g}": round(v[0] / v[1], 4) for r, v in by_res.items()},
         "not_straight": bad,
+        "expansions": expansions,
         "wall_s": round(time.perf_counter() - t0, 1),
         "cpu_s": round(time.process_time() - c0, 1),
     }
