@@ -446,31 +446,53 @@ def event_shares(
     # a face is one climb or one descent: a run of face intervals splits where the track's
     # height turns (the last non-zero sign of dh changes), so a trench is a descent and a
     # climb however close its two faces are, and each part's rise lies within one face
-    sgn = np.where(face & (dh > 1e-9), np.sign(dz), 0.0)
-    at = np.maximum.accumulate(np.where(sgn != 0.0, k, -1), axis=1)
-    held = np.where(at >= 0, np.take_along_axis(sgn, np.maximum(at, 0), axis=1), 0.0)
-    prev = np.concatenate([np.zeros_like(held[:, :1]), held[:, :-1]], axis=1)
-    turn = (sgn != 0.0) & (prev != 0.0) & (sgn != prev)
+    turn = _turns(face, dz)
     no = np.zeros_like(face[:, :1])
     first = face & (turn | ~np.concatenate([no, face[:, :-1]], axis=1))
     last = face & ~(
         np.concatenate([face[:, 1:], no], axis=1) & ~np.concatenate([turn[:, 1:], no], axis=1)
     )
-    lo = np.maximum.accumulate(np.where(first, k, 0), axis=1)
-    hi = np.minimum.accumulate(np.where(last, k, m - 1)[:, ::-1], axis=1)[:, ::-1]
-    cs = np.concatenate([np.zeros_like(w[:, :1]), np.cumsum(w, axis=1)], axis=1)
-    c_st = np.concatenate([np.zeros_like(w[:, :1]), np.cumsum(steep, axis=1)], axis=1)
-    face &= (np.take_along_axis(c_st, hi + 1, axis=1) - np.take_along_axis(c_st, lo, axis=1)) > 0
-    run = np.take_along_axis(cs, hi + 1, axis=1) - np.take_along_axis(cs, lo, axis=1)
-    # a face's size: its net height, or half its total rise (a narrow rock: up, then down)
-    hz = np.nan_to_num(h_all, nan=0.0)
-    net = np.abs(np.take_along_axis(hz, hi + 1, axis=1) - np.take_along_axis(hz, lo, axis=1))
-    run = np.maximum(net, 0.5 * run)
     own = slice(n_ext, total - 1 - n_ext)
+    lo = np.maximum.accumulate(np.where(first, k, 0), axis=1)[:, own]
+    hi = np.minimum.accumulate(np.where(last, k, m - 1)[:, ::-1], axis=1)[:, ::-1][:, own]
+    # the runs' ends, looked up for the primitive's own intervals only: flat indices into
+    # (6, m + 1, N') arrays of prefix sums and heights
+    nc = w.shape[2]
+    base = (np.arange(w.shape[0])[:, None, None] * (m + 1)) * nc + np.arange(nc)[None, None, :]
+    i_lo = (base + lo * nc).ravel()
+    i_hi = (base + (hi + 1) * nc).ravel()
+    shape = lo.shape
+    cs = np.concatenate([np.zeros_like(w[:, :1]), np.cumsum(w, axis=1)], axis=1).ravel()
+    c_st = np.concatenate([np.zeros_like(w[:, :1]), np.cumsum(steep, axis=1)], axis=1).ravel()
+    has_steep = (c_st.take(i_hi) - c_st.take(i_lo)).reshape(shape) > 0
+    run = (cs.take(i_hi) - cs.take(i_lo)).reshape(shape)
+    # a face's size: its net height, or half its total rise (a narrow rock: up, then down)
+    hz = np.nan_to_num(h_all, nan=0.0).ravel()
+    net = np.abs(hz.take(i_hi) - hz.take(i_lo)).reshape(shape)
+    run = np.maximum(net, 0.5 * run)
     with np.errstate(invalid="ignore", divide="ignore"):
-        share = np.where(face[:, own], w[:, own] / run[:, own], 0.0)
+        share = np.where(face[:, own] & has_steep, w[:, own] / run, 0.0)
     out[:, cols] = share.sum(axis=1)
     return out
+
+
+def _turns(face: NDArray[np.bool_], dz: FloatArray) -> NDArray[np.bool_]:
+    """Face intervals ``(6, M, N)`` where the track's height turns.
+
+    An interval turns where its ``dz`` has the other sign than the last face interval before
+    it on the same track that rises or falls (flat intervals carry the sign on).
+    """
+    up = face & (dz > 1e-9)
+    turn = np.zeros(face.shape, dtype=bool)
+    leg, m, n = np.nonzero(up | (face & (dz < -1e-9)))  # few: the faces' rising intervals
+    if leg.size < 2:
+        return turn
+    order = np.argsort((leg * face.shape[2] + n) * face.shape[1] + m, kind="stable")
+    leg, m, n = leg[order], m[order], n[order]  # track by track, along each track
+    rises = up[leg, m, n]
+    t = (leg[1:] == leg[:-1]) & (n[1:] == n[:-1]) & (rises[1:] != rises[:-1])
+    turn[leg[1:][t], m[1:][t], n[1:][t]] = True
+    return turn
 
 
 def n_samples(length: float, delta: float, window: float) -> tuple[int, int]:
