@@ -17,9 +17,31 @@ window, with two corrections:
   otherwise read as slopes steeper than a wheel can take (central differences over one cell
   amplify height noise by ``sqrt(2) / resolution``) while keeping step edges such as a ledge
   where they are (the median of a window straddling a straight edge is the majority side);
-- blind spots (cells never seen: under the chassis, behind the legs) up to ``fill_radius``
-  from known ground take the nearest known height (the paper: "fill in some blindspot
-  information").
+- blind spots (cells never seen: under the chassis, behind the legs, behind rocks) up to
+  ``fill_radius`` from known ground take the nearest known height (the paper: "fill in some
+  blindspot information") that the cameras' lines of sight allow (below).
+
+**Lines of sight over hidden ground.** A camera at ``e`` that sees a cell ``Y`` looked across
+every cell ``X`` between them: the ground there lies below the line of sight,
+
+.. math::  h(X) \le z_e + r_X \, \frac{h(Y) - z_e}{r_Y}
+
+(``r`` the horizontal range from the camera). Each observation casts rays from its viewpoint
+over its window; every unseen cell on a ray short of a seen one gets the lowest such line over
+it (the seen heights raised by ``3 sigma`` of their noise), and the memory keeps per cell the
+lowest bound any viewpoint gave (:meth:`TerrainMemory.bound`). A cell hidden behind a rock the
+cameras see past is bounded by the grazing line over the rock, which falls behind it, so the
+rock's top cannot be the fill there: the fill is the nearest known height NOT ABOVE the cell's
+bound (the ground beside, before or beyond the rock), and where no known height within
+``fill_radius`` is low enough, the bound itself. A cell no line of sight crossed (under the
+chassis, behind a wall higher than the cameras, past their range) has no bound and keeps the
+nearest known height: a wall that hides everything behind it stays a wall. Filled cells are
+marked (:meth:`TerrainMemory.filled`) and their :meth:`TerrainMemory.sigma` is infinite, so a
+planner can price them; a hole whose floor the cameras never saw is filled no higher than the
+lines of sight over it (the far wall's visible heights), not flat at its rim. The viewpoint
+passed to :meth:`TerrainMemory.add` is the chassis (its z the base frame): the cameras are
+taken ``camera_height`` above it and the rays start there; the cameras' horizontal offset on
+the chassis rim is not modelled, so cells nearer than ``camera_radius`` get no bound.
 
 World frame: x, y [m] on the ground plane, z up [m]. The grid is aligned to multiples of the
 observation resolution (what :func:`athlete_opt.sim.sensing.observe_terrain` produces).
@@ -35,7 +57,10 @@ import numpy as np
 from athlete_opt.errors import InvalidInput
 from athlete_opt.terrain import Terrain
 
-__all__ = ["TerrainMemory", "nan_median_filter"]
+__all__ = ["TerrainMemory", "line_of_sight_bounds", "nan_median_filter"]
+
+_SIGMAS = 3.0  # a seen height enters a line-of-sight bound raised by this many noise sigmas
+_BANDS = 8  # bands of line-of-sight bounds in which blind spots look for known ground below
 
 
 def nan_median_filter(z: np.ndarray, size: int = 3) -> np.ndarray:
@@ -63,6 +88,94 @@ def nan_median_filter(z: np.ndarray, size: int = 3) -> np.ndarray:
     return out
 
 
+def line_of_sight_bounds(
+    observed: Terrain,
+    eye: Sequence[float],
+    noise: Sequence[float] = (0.005, 0.0005),
+    min_range: float = 0.0,
+    crest: tuple[float, float] = (0.25, 4.0),
+) -> np.ndarray:
+    r"""Upper bounds [m] on the unseen cells of ``observed`` from the lines of sight of ``eye``.
+
+    Rays leave the camera ``eye`` (x, y, z) [m, world frame] every ``0.7`` cell at the
+    farthest seen cell and are sampled every half cell; a seen height ``h`` enters raised by
+    ``k sigma(d)`` of its noise (:math:`\hat h = h + k (a + b d^2)`, ``d`` the 3-D distance),
+    as the slope :math:`t = (\hat h - z_e) / r` at horizontal range ``r``: ``k = 3`` where the
+    lowest slope counts (the minimum of noisy heights is biased low), ``k = 1`` where the
+    highest does (the maximum is biased high). An unseen cell at range ``r`` on a ray gets the
+    lowest of
+
+    - **looked across**: short of seen cells ``Y``, the lines of sight to them pass over it,
+      :math:`b = z_e + r \min_{Y \text{ beyond}} t_Y` (whatever hid the cell: rock, leg or
+      the cameras' elevation limits);
+    - **behind an occluder**: past the last seen cell ``P`` before it, when ``P`` is a crest
+      (at least ``crest[0]`` [m] above the lowest seen cell within ``crest[1]`` [m] before it
+      on the ray: a rock or a ridge, not the flat ground a leg's shadow or a wall too high
+      for the cameras starts on) and within the cameras' range (``observed.features
+      ["max_range"]`` if given), the grazing line over the highest slope seen so far,
+      :math:`b = z_e + r \max_{Q \le P} t_Q`,
+
+    and the lowest over the rays crossing the cell. Seen cells, cells nearer than
+    ``min_range`` and cells neither rule bounds get ``inf``.
+
+    Returns:
+        ``(rows, cols)`` bounds on ``observed``'s grid (``inf`` where none).
+    """
+    from scipy.ndimage import minimum_filter1d
+
+    z = np.asarray(observed.elevation, dtype=float)
+    seen = np.isfinite(z)
+    out = np.full(z.shape, np.inf)
+    if not seen.any():
+        return out
+    ex, ey, ez = (float(v) for v in eye)
+    res = observed.resolution
+    ny, nx = z.shape
+    x0, y0 = float(observed.x[0]), float(observed.y[0])
+    rows, cols = np.nonzero(seen)
+    far = float(np.hypot(x0 + cols * res - ex, y0 + rows * res - ey).max()) + res
+    reach = float(observed.features.get("max_range", far))
+    n_az = max(8, int(math.ceil(2.0 * math.pi * far / (0.7 * res))))
+    az = np.arange(n_az) * (2.0 * math.pi / n_az)
+    step = 0.5 * res
+    r = step * np.arange(1, int(math.ceil(far / step)) + 1)
+    ci = np.rint((ex + np.cos(az)[:, None] * r[None, :] - x0) / res).astype(np.intp)
+    ri = np.rint((ey + np.sin(az)[:, None] * r[None, :] - y0) / res).astype(np.intp)
+    inside = (ci >= 0) & (ci < nx) & (ri >= 0) & (ri < ny)
+    ci, ri = np.where(inside, ci, 0), np.where(inside, ri, 0)
+    hs = z[ri, ci]
+    vis = inside & seen[ri, ci]
+    a, b = (float(v) for v in noise)
+    rr = np.broadcast_to(r[None, :], hs.shape)
+    with np.errstate(invalid="ignore"):
+        sigma = a + b * (rr * rr + (hs - ez) ** 2)
+        t = (hs + _SIGMAS * sigma - ez) / rr
+        t_occ = (hs + sigma - ez) / rr
+    # looked across: lowest slope of a seen sample strictly beyond each sample
+    beyond = np.minimum.accumulate(np.where(vis, t, np.inf)[:, ::-1], axis=1)[:, ::-1]
+    beyond = np.concatenate([beyond[:, 1:], np.full((n_az, 1), np.inf)], axis=1)
+    bnd = ez + rr * beyond
+    # behind an occluder: the running highest slope, past a crest
+    ahead = np.maximum.accumulate(np.where(vis, t_occ, -np.inf), axis=1)
+    k = np.arange(r.size)
+    last = np.maximum.accumulate(np.where(vis, k[None, :], -1), axis=1)
+    n = max(1, int(round(crest[1] / step)))
+    n += 1 - n % 2  # odd window: [j - n, j - 1] is the window centred on j - (n + 1) // 2
+    low = minimum_filter1d(np.where(vis, hs, np.inf), n, axis=1, mode="constant", cval=np.inf)
+    s = (n + 1) // 2
+    low = np.concatenate([np.full((n_az, s), np.inf), low[:, :-s]], axis=1)[:, : r.size]
+    with np.errstate(invalid="ignore"):
+        is_crest = vis & (hs - low >= crest[0])
+    p = np.maximum(last, 0)
+    behind = (last >= 0) & np.take_along_axis(is_crest, p, axis=1) & (rr <= reach)
+    bnd = np.where(behind, np.minimum(bnd, ez + rr * ahead), bnd)
+    pick = inside & ~vis & np.isfinite(bnd) & (rr >= min_range)
+    if pick.any():
+        np.minimum.at(out, (ri[pick], ci[pick]), bnd[pick])
+    out[seen] = np.inf
+    return out
+
+
 class TerrainMemory:
     """Fused camera terrain in the world frame.
 
@@ -72,6 +185,11 @@ class TerrainMemory:
         fill_radius: unknown cells up to this distance [m] from known ground are filled with
             the nearest known height in :meth:`local` (0: no filling).
         median: side of the median window in cells (1: no filtering).
+        camera_height: height [m] of the cameras above the viewpoint given to :meth:`add`
+            (the default is the simulator's cameras over the chassis frame); ``None``: no
+            line-of-sight bounds (every blind spot takes the nearest known height).
+        camera_radius: cells nearer than this [m] to the viewpoint get no line-of-sight
+            bound (the cameras sit on the chassis rim, the rays start at its centre).
     """
 
     def __init__(
@@ -79,6 +197,8 @@ class TerrainMemory:
         noise: Sequence[float] = (0.005, 0.0005),
         fill_radius: float = 6.0,
         median: int = 3,
+        camera_height: float | None = 0.35,
+        camera_radius: float = 1.2,
     ) -> None:
         a, b = (float(v) for v in noise)
         if not (math.isfinite(a) and math.isfinite(b) and a > 0 and b >= 0):
@@ -87,7 +207,13 @@ class TerrainMemory:
             raise InvalidInput(f"fill_radius must be >= 0 m, got {fill_radius!r}")
         if int(median) < 1 or int(median) % 2 != 1:
             raise InvalidInput(f"median must be an odd number of cells >= 1, got {median!r}")
+        if camera_height is not None and not math.isfinite(camera_height):
+            raise InvalidInput(f"camera_height must be finite [m] or None, got {camera_height!r}")
+        if not math.isfinite(camera_radius) or camera_radius < 0:
+            raise InvalidInput(f"camera_radius must be >= 0 m, got {camera_radius!r}")
         self.noise = (a, b)
+        self.camera_height = None if camera_height is None else float(camera_height)
+        self.camera_radius = float(camera_radius)
         self.fill_radius = float(fill_radius)
         self.median = int(median)
         self._res: float | None = None
@@ -95,6 +221,7 @@ class TerrainMemory:
         self._zw = np.zeros((0, 0))  # sum of w z
         self._w = np.zeros((0, 0))  # sum of w
         self._slip = np.zeros((0, 0), bool)
+        self._bound = np.zeros((0, 0))  # lowest line-of-sight bound [m] (inf: none)
         self.observations = 0
 
     # ------------------------------------------------------------------ grid bookkeeping
@@ -116,6 +243,7 @@ class TerrainMemory:
             self._zw = np.zeros((ny, nx))
             self._w = np.zeros((ny, nx))
             self._slip = np.zeros((ny, nx), bool)
+            self._bound = np.full((ny, nx), np.inf)
             return
         rows, cols = self._w.shape
         i0, j0 = min(self._i0, i), min(self._j0, j)
@@ -124,8 +252,8 @@ class TerrainMemory:
             return
         dj, di = self._j0 - j0, self._i0 - i0
         sl = (slice(dj, dj + rows), slice(di, di + cols))
-        for name, dtype in (("_zw", float), ("_w", float), ("_slip", bool)):
-            big = np.zeros((j1 - j0, i1 - i0), dtype)
+        for name, empty in (("_zw", 0.0), ("_w", 0.0), ("_slip", False), ("_bound", np.inf)):
+            big = np.full((j1 - j0, i1 - i0), empty)
             big[sl] = getattr(self, name)
             setattr(self, name, big)
         self._i0, self._j0 = i0, j0
@@ -137,7 +265,11 @@ class TerrainMemory:
 
     # ------------------------------------------------------------------ public
     def add(self, observed: Terrain, viewpoint: Sequence[float]) -> None:
-        """Fuse one observation seen from ``viewpoint`` (x, y[, z]) [m, world frame]."""
+        """Fuse one observation seen from ``viewpoint`` (x, y[, z]) [m, world frame].
+
+        With a z (the chassis frame's height) and ``camera_height`` set, the observation's
+        lines of sight also bound the ground it did not see (:func:`line_of_sight_bounds`).
+        """
         if not isinstance(observed, Terrain):
             raise InvalidInput("observed must be a Terrain")
         vp = np.asarray(viewpoint, dtype=float).reshape(-1)
@@ -165,6 +297,10 @@ class TerrainMemory:
         self._zw[sl] += w * np.where(seen, z, 0.0)
         self._w[sl] += w
         self._slip[sl] |= seen & np.asarray(observed.slippery, bool)
+        if vp.size > 2 and self.camera_height is not None:
+            eye = (vp[0], vp[1], vp[2] + self.camera_height)
+            bnd = line_of_sight_bounds(observed, eye, self.noise, self.camera_radius)
+            np.minimum(self._bound[sl], bnd, out=self._bound[sl])
         self.observations += 1
 
     def fused(self, like: Terrain) -> np.ndarray:
@@ -184,8 +320,32 @@ class TerrainMemory:
         with np.errstate(divide="ignore"):
             return np.where(w > 0, 1.0 / np.sqrt(w), np.inf)
 
+    def bound(self, like: Terrain) -> np.ndarray:
+        """Lowest line-of-sight upper bound [m] on each cell of ``like`` (inf where none)."""
+        self._grow(*self._index(like), like.shape[1], like.shape[0])
+        return self._bound[self._window(like)].copy()
+
+    def filled(self, like: Terrain) -> np.ndarray:
+        """Cells of ``like`` whose height in :meth:`local` is filled, not seen (bool)."""
+        unknown = ~np.isfinite(self.fused(like))
+        return unknown & self._reach(unknown, like.resolution)
+
+    def _reach(self, unknown: np.ndarray, res: float) -> np.ndarray:
+        from scipy import ndimage
+
+        if self.fill_radius <= 0 or unknown.all() or not unknown.any():
+            return np.zeros(unknown.shape, bool)
+        dist = ndimage.distance_transform_edt(unknown)
+        return dist * res <= self.fill_radius
+
     def local(self, like: Terrain) -> Terrain:
-        """The planners' map on ``like``'s window: fused, median-filtered, blind spots filled."""
+        r"""The planners' map on ``like``'s window: fused, median-filtered, blind spots filled.
+
+        A blind spot within ``fill_radius`` of known ground takes the height of the nearest
+        known cell not above the blind spot's line-of-sight bound :math:`b` (the bound itself
+        if no known cell within ``fill_radius`` is that low); with no bound, the nearest known
+        height.
+        """
         from scipy import ndimage
 
         z = nan_median_filter(self.fused(like), self.median)
@@ -193,10 +353,44 @@ class TerrainMemory:
         if self.fill_radius > 0 and unknown.any() and (~unknown).any():
             dist, (ri, ci) = ndimage.distance_transform_edt(unknown, return_indices=True)
             fill = unknown & (dist * like.resolution <= self.fill_radius)
-            z[fill] = z[ri[fill], ci[fill]]
+            value = z[ri, ci]
+            bound = self._bound[self._window(like)]
+            above = fill & (value > bound)
+            if above.any():
+                value[above] = self._nearest_below(z, above, bound, like.resolution)
+            z[fill] = value[fill]
         if not np.isfinite(z).any():
             raise InvalidInput("nothing known in this window: observe the terrain first")
         return like.with_elevation(z).with_layers(slippery=self._slip[self._window(like)])
+
+    def _nearest_below(
+        self, z: np.ndarray, cells: np.ndarray, bound: np.ndarray, res: float
+    ) -> np.ndarray:
+        """Per cell of ``cells``: the nearest known height of ``z`` not above its bound.
+
+        The cells are taken in up to ``_BANDS`` bands of their bounds (quantiles); a band's
+        known cells are those not above its lowest bound (a cell's fill is never above its
+        own bound, at worst it comes from a little farther). Known cells beyond
+        ``fill_radius`` do not count; where none is left, the bound itself.
+        """
+        from scipy import ndimage
+
+        b = bound[cells]
+        out = b.copy()
+        known = np.isfinite(z)
+        edges = np.quantile(b, np.linspace(0.0, 1.0, _BANDS + 1))
+        band = np.clip(np.searchsorted(edges, b, side="right") - 1, 0, _BANDS - 1)
+        qr, qc = np.nonzero(cells)
+        for j in np.unique(band):
+            mine = band == j
+            allowed = known & (z <= b[mine].min())
+            if not allowed.any():
+                continue
+            dist, (ri, ci) = ndimage.distance_transform_edt(~allowed, return_indices=True)
+            r, c = qr[mine], qc[mine]
+            near = dist[r, c] * res <= self.fill_radius
+            out[np.flatnonzero(mine)[near]] = z[ri[r[near], c[near]], ci[r[near], c[near]]]
+        return out
 
     def update(self, observed: Terrain, viewpoint: Sequence[float]) -> Terrain:
         """:meth:`add` then :meth:`local` on the observation's window."""
