@@ -94,6 +94,7 @@ def line_of_sight_bounds(
     noise: Sequence[float] = (0.005, 0.0005),
     min_range: float = 0.0,
     crest: tuple[float, float] = (0.25, 4.0),
+    lateral: float = 0.3,
 ) -> np.ndarray:
     r"""Upper bounds [m] on the unseen cells of ``observed`` from the lines of sight of ``eye``.
 
@@ -121,7 +122,7 @@ def line_of_sight_bounds(
     Returns:
         ``(rows, cols)`` bounds on ``observed``'s grid (``inf`` where none).
     """
-    from scipy.ndimage import minimum_filter1d
+    from scipy.ndimage import maximum_filter, minimum_filter1d
 
     z = np.asarray(observed.elevation, dtype=float)
     seen = np.isfinite(z)
@@ -173,6 +174,15 @@ def line_of_sight_bounds(
     if pick.any():
         np.minimum.at(out, (ri[pick], ci[pick]), bnd[pick])
     out[seen] = np.inf
+    # the rays start at the chassis, the cameras sit up to ``min_range`` beside it: a bound
+    # below a seen height within ``lateral`` [m] (a rock's side the real line of sight passed
+    # beside, not over) is not trusted
+    n = int(round(lateral / res))
+    if n > 0:
+        top = maximum_filter(
+            np.where(seen, z, -np.inf), size=2 * n + 1, mode="constant", cval=-np.inf
+        )
+        out[out < top] = np.inf
     return out
 
 
