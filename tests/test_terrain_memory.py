@@ -1,4 +1,4 @@
-"""Terrain memory: inverse-variance fusion, a median that keeps edges, blind-spot filling."""
+"""Terrain memory: inverse-variance fusion, an edge-keeping median, blind spots, lines of sight."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import pytest
 
 import athlete_opt as ao
 from athlete_opt.executive import TerrainMemory, nan_median_filter
+from athlete_opt.executive.terrain_memory import line_of_sight_bounds
 
 
 def window(z, x0=-2.0, y0=-2.0, res=0.1):
@@ -88,3 +89,64 @@ def test_bad_input():
         mem.add(window(np.zeros((5, 5)), res=0.2), (0.0, 0.0))  # another resolution
     with pytest.raises(ao.errors.InvalidInput):
         mem.add(window(np.zeros((5, 5)), x0=0.05), (0.0, 0.0))  # grid not aligned
+
+
+def test_line_of_sight_bounds_by_hand():
+    # flat ground at 0 seen from a camera 2 m up at the origin, a band x in [4, 5) unseen: a
+    # cell of the band lies below the lowest line of sight to the ground beyond it (the
+    # nearest seen cell, at x = 5, raised by 3 sigma of its noise)
+    a, b = 0.005, 0.0005
+    z = np.zeros((41, 121))
+    t = window(z, x0=-2.0, y0=-2.0)
+    band = (t.x >= 4.0 - 1e-9) & (t.x < 5.0 - 1e-9)
+    z[:, band] = np.nan
+    bound = line_of_sight_bounds(window(z, x0=-2.0, y0=-2.0), (0.0, 0.0, 2.0), (a, b))
+    row, col = 20, int(np.argmin(np.abs(t.x - 4.5)))
+    r_y = 5.0
+    sigma = a + b * (r_y**2 + 4.0)
+    expected = 2.0 + 4.5 * (3.0 * sigma - 2.0) / r_y
+    assert abs(bound[row, col] - expected) < 0.03
+    assert np.all(np.isinf(bound[np.isfinite(z)]))  # seen cells have no bound
+    # a 0.5 m rock at x in [3, 3.5) and nothing seen past it: the cells behind lie below
+    # the grazing line over its top (raised by one sigma); the ground in front is flat, so
+    # the rock is a crest
+    z = np.zeros((41, 121))
+    z[:, (t.x >= 3.0 - 1e-9) & (t.x < 3.5 - 1e-9)] = 0.5
+    z[:, t.x >= 3.5 - 1e-9] = np.nan
+    seen = ao.Terrain(z, 0.1, origin=(-2.0, -2.0), features={"max_range": 10.0})
+    bound = line_of_sight_bounds(seen, (0.0, 0.0, 2.0), (a, b))
+    col = int(np.argmin(np.abs(t.x - 5.0)))
+    r_p = 3.4
+    sigma = a + b * (r_p**2 + 1.5**2)
+    expected = 2.0 + 5.0 * (0.5 + sigma - 2.0) / r_p
+    assert abs(bound[row, col] - expected) < 0.05
+    # within 0.3 m of the seen rock top no bound below it is trusted
+    assert np.all(np.isinf(bound[row, (t.x > 3.45) & (t.x < 3.75)]))
+    # flat ground then nothing seen (a wall too high for the cameras, a leg's shadow): no
+    # crest, no bound past the last seen cell
+    z = np.zeros((41, 121))
+    z[:, t.x >= 3.5 - 1e-9] = np.nan
+    seen = ao.Terrain(z, 0.1, origin=(-2.0, -2.0), features={"max_range": 10.0})
+    bound = line_of_sight_bounds(seen, (0.0, 0.0, 2.0), (a, b))
+    assert np.all(np.isinf(bound[:, t.x > 3.6]))
+
+
+def test_a_viewpoint_without_height_gives_the_nearest_fill():
+    z = np.zeros((41, 41))
+    z[:, 25:30] = np.nan
+    z[:, 20:25] = 0.8
+    t = window(z)
+    flat = TerrainMemory(camera_height=None)
+    mem = TerrainMemory()
+    flat.add(t, (0.0, 0.0, 1.5))
+    mem.add(t, (0.0, 0.0))  # no z: no line-of-sight bounds
+    assert np.all(np.isinf(mem.bound(t)))
+    np.testing.assert_allclose(mem.local(t).elevation, flat.local(t).elevation, atol=1e-12)
+    assert mem.filled(t)[:, 25:30].all() and not mem.filled(t)[:, :25].any()
+
+
+def test_bad_camera_settings():
+    with pytest.raises(ao.errors.InvalidInput):
+        TerrainMemory(camera_height=float("nan"))
+    with pytest.raises(ao.errors.InvalidInput):
+        TerrainMemory(camera_radius=-1.0)

@@ -21,27 +21,39 @@ window, with two corrections:
   ``fill_radius`` from known ground take the nearest known height (the paper: "fill in some
   blindspot information") that the cameras' lines of sight allow (below).
 
-**Lines of sight over hidden ground.** A camera at ``e`` that sees a cell ``Y`` looked across
-every cell ``X`` between them: the ground there lies below the line of sight,
+**Lines of sight over hidden ground.** Ground a camera did not see still lies below the lines
+of sight it had (:func:`line_of_sight_bounds`, ``r`` the horizontal range from the camera
+``e``, ``h`` heights):
 
-.. math::  h(X) \le z_e + r_X \, \frac{h(Y) - z_e}{r_Y}
+- *looked across*: a camera that sees a cell ``Y`` looked across every cell ``X`` between
+  them, :math:`h(X) \le z_e + r_X (h(Y) - z_e) / r_Y`, whatever hid ``X`` (a rock, a leg,
+  the cameras' elevation limits);
+- *behind an occluder*: a cell hidden past a seen crest ``P`` (a rock, a ridge: ``P`` stands
+  above the ground seen before it on the ray) within the cameras' range lies below the
+  grazing line over it, :math:`h(X) \le z_e + r_X \max_{Q \le P} (h(Q) - z_e) / r_Q`. Past
+  flat ground (a leg's shadow, a wall too high for the cameras to see its face) there is no
+  such bound.
 
-(``r`` the horizontal range from the camera). Each observation casts rays from its viewpoint
-over its window; every unseen cell on a ray short of a seen one gets the lowest such line over
-it (the seen heights raised by ``3 sigma`` of their noise), and the memory keeps per cell the
-lowest bound any viewpoint gave (:meth:`TerrainMemory.bound`). A cell hidden behind a rock the
-cameras see past is bounded by the grazing line over the rock, which falls behind it, so the
-rock's top cannot be the fill there: the fill is the nearest known height NOT ABOVE the cell's
-bound (the ground beside, before or beyond the rock), and where no known height within
-``fill_radius`` is low enough, the bound itself. A cell no line of sight crossed (under the
-chassis, behind a wall higher than the cameras, past their range) has no bound and keeps the
-nearest known height: a wall that hides everything behind it stays a wall. Filled cells are
-marked (:meth:`TerrainMemory.filled`) and their :meth:`TerrainMemory.sigma` is infinite, so a
-planner can price them; a hole whose floor the cameras never saw is filled no higher than the
-lines of sight over it (the far wall's visible heights), not flat at its rim. The viewpoint
-passed to :meth:`TerrainMemory.add` is the chassis (its z the base frame): the cameras are
-taken ``camera_height`` above it and the rays start there; the cameras' horizontal offset on
-the chassis rim is not modelled, so cells nearer than ``camera_radius`` get no bound.
+Each observation casts rays from its viewpoint over its window, seen heights raised by their
+noise; the memory keeps per cell the lowest bound any viewpoint gave
+(:meth:`TerrainMemory.bound`). Behind a rock the grazing line falls away from the rock's top,
+so the top cannot be the fill there: a blind spot takes the nearest known height NOT ABOVE
+its bound (the ground beside, before or beyond the rock) and, where no known height within
+``fill_radius`` is low enough, the bound itself. A blind spot no line of sight bounds (under
+the chassis, behind a wall higher than the cameras, past their range) keeps the nearest known
+height: a wall that hides everything behind it stays a wall. Filled cells are marked
+(:meth:`TerrainMemory.filled`; their :meth:`TerrainMemory.sigma` is infinite) so a planner
+can price them; a hole whose floor the cameras never saw is filled no higher than the lines
+of sight over it (from the heights seen on its far wall), not flat at its rim.
+
+The viewpoint passed to :meth:`TerrainMemory.add` is the chassis (its z the base frame): the
+rays start ``camera_height`` above it. The cameras sit on the chassis rim, up to
+``camera_radius`` beside the rays' origin, so their real lines of sight pass up to about that
+far beside the modelled ones: cells nearer than ``camera_radius`` get no bound, and a bound
+below a height seen within 0.3 m (a rock's side the real line passed beside, not over) is not
+trusted. On the base camp's ridge and a boulder field seen by the simulator's cameras, with
+the legs occluding, every bound is above the truth within the stereo noise
+(``tests/test_terrain_memory_shadows.py``).
 
 World frame: x, y [m] on the ground plane, z up [m]. The grid is aligned to multiples of the
 observation resolution (what :func:`athlete_opt.sim.sensing.observe_terrain` produces).
@@ -110,32 +122,90 @@ def line_of_sight_bounds(
       :math:`b = z_e + r \min_{Y \text{ beyond}} t_Y` (whatever hid the cell: rock, leg or
       the cameras' elevation limits);
     - **behind an occluder**: past the last seen cell ``P`` before it, when ``P`` is a crest
-      (at least ``crest[0]`` [m] above the lowest seen cell within ``crest[1]`` [m] before it
-      on the ray: a rock or a ridge, not the flat ground a leg's shadow or a wall too high
-      for the cameras starts on) and within the cameras' range (``observed.features
-      ["max_range"]`` if given), the grazing line over the highest slope seen so far,
+      and within the cameras' range, the grazing line over the highest slope seen so far,
       :math:`b = z_e + r \max_{Q \le P} t_Q`,
 
-    and the lowest over the rays crossing the cell. Seen cells, cells nearer than
-    ``min_range`` and cells neither rule bounds get ``inf``.
+    and the lowest over the rays crossing the cell.
+
+    Args:
+        observed: a camera terrain (NaN where unseen); ``features["max_range"]`` [m], if
+            given, is the cameras' range (default: the farthest seen cell).
+        eye: the camera (x, y, z) [m, world frame] the rays start from.
+        noise: ``(a, b)`` of the height noise ``sigma(d) = a + b d^2`` [m].
+        min_range: cells nearer than this [m] to the eye get no bound.
+        crest: ``(rise, back)``: a seen cell is a crest if it stands at least ``rise`` [m]
+            above the lowest seen cell within ``back`` [m] before it on the ray (a rock, a
+            ridge; not the flat ground a leg's shadow or a wall too high for the cameras
+            starts on).
+        lateral: a bound below a height seen within this distance [m] is dropped (the real
+            cameras sit beside the eye: their line of sight may have passed beside a rock's
+            side the modelled ray crosses).
 
     Returns:
-        ``(rows, cols)`` bounds on ``observed``'s grid (``inf`` where none).
+        ``(rows, cols)`` bounds on ``observed``'s grid (``inf``: seen, or no bound).
     """
-    from scipy.ndimage import maximum_filter, minimum_filter1d
-
     z = np.asarray(observed.elevation, dtype=float)
     seen = np.isfinite(z)
     out = np.full(z.shape, np.inf)
     if not seen.any():
         return out
-    ex, ey, ez = (float(v) for v in eye)
+    ez = float(eye[2])
+    ri, ci, inside, rr, reach = _rays(observed, eye, observed.features.get("max_range"))
+    hs = z[ri, ci]
+    vis = inside & seen[ri, ci]
+    a, b = (float(v) for v in noise)
+    with np.errstate(invalid="ignore"):
+        sigma = a + b * (rr * rr + (hs - ez) ** 2)
+        t = (hs + _SIGMAS * sigma - ez) / rr
+        t_occ = (hs + sigma - ez) / rr
+    n_az = rr.shape[0]
+    # looked across: the lowest slope of a seen sample strictly beyond each sample
+    beyond = np.minimum.accumulate(np.where(vis, t, np.inf)[:, ::-1], axis=1)[:, ::-1]
+    beyond = np.concatenate([beyond[:, 1:], np.full((n_az, 1), np.inf)], axis=1)
+    bnd = ez + rr * beyond
+    # behind an occluder: the highest slope so far, when the last seen sample is a crest
+    ahead = np.maximum.accumulate(np.where(vis, t_occ, -np.inf), axis=1)
+    last = np.maximum.accumulate(np.where(vis, np.arange(rr.shape[1])[None, :], -1), axis=1)
+    is_crest = _crests(hs, vis, rr[0, 0], crest)
+    behind = (last >= 0) & np.take_along_axis(is_crest, np.maximum(last, 0), axis=1)
+    behind &= rr <= reach
+    bnd = np.where(behind, np.minimum(bnd, ez + rr * ahead), bnd)
+    pick = inside & ~vis & np.isfinite(bnd) & (rr >= min_range)
+    if pick.any():
+        np.minimum.at(out, (ri[pick], ci[pick]), bnd[pick])
+    out[seen] = np.inf
+    n = int(round(lateral / observed.resolution))
+    if n > 0:
+        from scipy.ndimage import maximum_filter
+
+        top = np.where(seen, z, -np.inf)
+        top = maximum_filter(top, size=2 * n + 1, mode="constant", cval=-np.inf)
+        out[out < top] = np.inf
+    return out
+
+
+def _rays(
+    observed: Terrain, eye: Sequence[float], reach: float | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+    """Cells ``(row, col)`` under the samples of rays from ``eye`` over ``observed``.
+
+    Rays every 0.7 cell at their end, samples every half cell, out to the farthest seen cell
+    or the cameras' range ``reach`` [m] (within the window; None: the farthest seen cell),
+    whichever is farther. Returns the rows, columns (0 outside), the inside mask and the
+    ranges [m], each ``(rays, samples)``, and the range.
+    """
+    z = np.asarray(observed.elevation, dtype=float)
+    ex, ey = float(eye[0]), float(eye[1])
     res = observed.resolution
     ny, nx = z.shape
     x0, y0 = float(observed.x[0]), float(observed.y[0])
-    rows, cols = np.nonzero(seen)
+    rows, cols = np.nonzero(np.isfinite(z))
     far = float(np.hypot(x0 + cols * res - ex, y0 + rows * res - ey).max()) + res
-    reach = float(observed.features.get("max_range", far))
+    corner = math.hypot(
+        max(ex - x0, x0 + (nx - 1) * res - ex), max(ey - y0, y0 + (ny - 1) * res - ey)
+    )
+    reach = far if reach is None else float(reach)
+    far = max(far, min(reach, corner))
     n_az = max(8, int(math.ceil(2.0 * math.pi * far / (0.7 * res))))
     az = np.arange(n_az) * (2.0 * math.pi / n_az)
     step = 0.5 * res
@@ -143,47 +213,21 @@ def line_of_sight_bounds(
     ci = np.rint((ex + np.cos(az)[:, None] * r[None, :] - x0) / res).astype(np.intp)
     ri = np.rint((ey + np.sin(az)[:, None] * r[None, :] - y0) / res).astype(np.intp)
     inside = (ci >= 0) & (ci < nx) & (ri >= 0) & (ri < ny)
-    ci, ri = np.where(inside, ci, 0), np.where(inside, ri, 0)
-    hs = z[ri, ci]
-    vis = inside & seen[ri, ci]
-    a, b = (float(v) for v in noise)
-    rr = np.broadcast_to(r[None, :], hs.shape)
-    with np.errstate(invalid="ignore"):
-        sigma = a + b * (rr * rr + (hs - ez) ** 2)
-        t = (hs + _SIGMAS * sigma - ez) / rr
-        t_occ = (hs + sigma - ez) / rr
-    # looked across: lowest slope of a seen sample strictly beyond each sample
-    beyond = np.minimum.accumulate(np.where(vis, t, np.inf)[:, ::-1], axis=1)[:, ::-1]
-    beyond = np.concatenate([beyond[:, 1:], np.full((n_az, 1), np.inf)], axis=1)
-    bnd = ez + rr * beyond
-    # behind an occluder: the running highest slope, past a crest
-    ahead = np.maximum.accumulate(np.where(vis, t_occ, -np.inf), axis=1)
-    k = np.arange(r.size)
-    last = np.maximum.accumulate(np.where(vis, k[None, :], -1), axis=1)
+    rr = np.broadcast_to(r[None, :], ci.shape)
+    return np.where(inside, ri, 0), np.where(inside, ci, 0), inside, rr, reach
+
+
+def _crests(hs: np.ndarray, vis: np.ndarray, step: float, crest: tuple[float, float]):
+    """Seen samples at least ``crest[0]`` [m] above the lowest seen within ``crest[1]`` before."""
+    from scipy.ndimage import minimum_filter1d
+
     n = max(1, int(round(crest[1] / step)))
-    n += 1 - n % 2  # odd window: [j - n, j - 1] is the window centred on j - (n + 1) // 2
+    n += 1 - n % 2  # odd: the window [j - n, j - 1] is the one centred on j - (n + 1) // 2
     low = minimum_filter1d(np.where(vis, hs, np.inf), n, axis=1, mode="constant", cval=np.inf)
     s = (n + 1) // 2
-    low = np.concatenate([np.full((n_az, s), np.inf), low[:, :-s]], axis=1)[:, : r.size]
+    low = np.concatenate([np.full((hs.shape[0], s), np.inf), low[:, :-s]], axis=1)
     with np.errstate(invalid="ignore"):
-        is_crest = vis & (hs - low >= crest[0])
-    p = np.maximum(last, 0)
-    behind = (last >= 0) & np.take_along_axis(is_crest, p, axis=1) & (rr <= reach)
-    bnd = np.where(behind, np.minimum(bnd, ez + rr * ahead), bnd)
-    pick = inside & ~vis & np.isfinite(bnd) & (rr >= min_range)
-    if pick.any():
-        np.minimum.at(out, (ri[pick], ci[pick]), bnd[pick])
-    out[seen] = np.inf
-    # the rays start at the chassis, the cameras sit up to ``min_range`` beside it: a bound
-    # below a seen height within ``lateral`` [m] (a rock's side the real line of sight passed
-    # beside, not over) is not trusted
-    n = int(round(lateral / res))
-    if n > 0:
-        top = maximum_filter(
-            np.where(seen, z, -np.inf), size=2 * n + 1, mode="constant", cval=-np.inf
-        )
-        out[out < top] = np.inf
-    return out
+        return vis & (hs - low[:, : hs.shape[1]] >= crest[0])
 
 
 class TerrainMemory:
