@@ -104,6 +104,15 @@ from numpy.typing import ArrayLike, NDArray
 from athlete_opt.errors import InvalidInput, OffMap, UnknownName
 from athlete_opt.reach_limits import reach_limits
 from athlete_opt.route_clearance import ClearanceLayer, keep_clear
+from athlete_opt.route_sweep import (  # swept corridors (directional edge costs on fine terrain)
+    _DIR_OF,
+    _FINE_RESOLUTION,
+    _HALF_DIRS,
+    _Corridors,
+    _corridors,
+    _fine_layers,
+    corridor_points,
+)
 from athlete_opt.search import (
     K_OF,
     NEIGHBOURS,
@@ -562,186 +571,6 @@ def _default_reach_climb(robot: AthleteModel | None) -> tuple[float, float]:
 
 
 # ---------------------------------------------------------------------------------------------
-# swept corridors (directional edge costs on fine terrain)
-# ---------------------------------------------------------------------------------------------
-
-_RISE_RADIUS = 0.5
-"""Half-side [m] of the window over which a terrain sample's local rise is measured (about a
-wheel diameter: what one step of a leg has to climb)."""
-
-_FINE_RESOLUTION = 0.25
-"""Terrain at this resolution [m] or finer (and cells of 3 samples or more) is swept: edge
-costs come from the footprint's corridor rather than the cells' classes."""
-
-# the 4 undirected edge directions (d_row, d_col); direction k and its reverse share k's data
-_HALF_DIRS = ((0, 1), (1, 0), (1, 1), (1, -1))
-_DIR_OF = {(dr, dc): k for k, (dr, dc) in enumerate(_HALF_DIRS)} | {
-    (-dr, -dc): k for k, (dr, dc) in enumerate(_HALF_DIRS)
-}
-
-
-@dataclass
-class _Corridors:
-    """Per undirected edge ``(rows, cols, 4)``: what the footprint sweeps from cell to cell.
-
-    Edge ``(r, c, k)`` joins cell ``(r, c)`` to ``(r + dr_k, c + dc_k)``. For lateral offsets
-    ``s`` of the centre line within half a cell, the footprint (radius ``R``) swept along the
-    segment between the two cell centres shifted by ``s`` is checked: ``blocked`` where a
-    terrain sample within ``R + margin / 2`` of the line rises more than the climb limit,
-    ``relief`` the largest local rise within ``R`` of it, ``bowl`` the deepest footprint-scale
-    depression along it. The offset with the cheapest class is kept; among those, the one with
-    the most room (the distance from the line to the nearest obstacle, counted up to a metre
-    beyond ``R + margin / 2``: the middle of a gap), then the smallest ``|s|``.
-    """
-
-    relief: FloatArray  # [m], inf: blocked at every offset
-    bowl: FloatArray  # [m]
-    offset: FloatArray  # [m], along the edge's left normal
-    known: NDArray[np.bool_]  # computed (both cells inside the fine map)
-
-
-def _fine_layers(
-    terrain: Terrain, footprint: float, obstacle: float, roll_tan: float
-) -> dict[str, FloatArray]:
-    """Per terrain sample: distance to the nearest obstacle, footprint relief and bowl depth.
-
-    * ``rise``: the largest ``|z_q - z_p| - (|q - p| - res) tan(roll_slope)`` over the samples
-      ``q`` within ``_RISE_RADIUS`` of ``p`` along the 8 grid directions (a slope rises about
-      nothing, a ledge its height);
-    * obstacle: ``rise > obstacle`` (the climb limit less the step margin); ``clear`` is the
-      distance [m] from each sample to the nearest obstacle sample (inf without any);
-    * ``relief``: the largest ``rise`` within ``footprint`` (square window);
-    * ``bowl`` [m]: the mean height over the square of side ``4 footprint`` minus that over
-      the square of side ``2 footprint`` around the sample: exactly 0 on any plane (the linear
-      terms cancel in centred windows), ``D R^2 / (2 r^2)`` at the bottom of a paraboloid bowl
-      of depth ``D`` and radius ``r >= R``, negative on a rock. A bowl is ground the footprint
-      sits in (all six feet work to get out), a rock is ground one foot steps over.
-    """
-    from scipy.ndimage import distance_transform_edt, maximum_filter, uniform_filter
-
-    z = np.asarray(terrain.elevation, dtype=float)
-    known = np.isfinite(z)
-    res = terrain.resolution
-    # rise: the largest height difference to a sample within the window, less what a wheel
-    # rolls up over that distance (a slope is not a rise; a ledge or a rock is)
-    n = max(1, int(round(_RISE_RADIUS / res)))
-    zp = np.pad(np.where(known, z, np.nan), n, mode="edge")
-    rows, cols = z.shape
-    rise = np.zeros(z.shape)
-    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        for q in range(1, n + 1):
-            sh = zp[n + q * dr : n + q * dr + rows, n + q * dc : n + q * dc + cols]
-            # (the first sample spacing is the face of a ledge on the grid, not a slope)
-            d = np.abs(sh - z) - (q - 1) * res * math.hypot(dr, dc) * roll_tan
-            np.fmax(rise, np.nan_to_num(d, nan=0.0), out=rise)
-    obst = rise > obstacle
-    clear = distance_transform_edt(~obst) * res if obst.any() else np.full(z.shape, np.inf)
-    kf = max(1, 2 * int(round(footprint / res)) + 1)
-    relief = maximum_filter(rise, size=kf, mode="nearest")
-    w = known.astype(float)
-    zf = np.where(known, z, 0.0)
-
-    def box_mean(size: int) -> FloatArray:
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return uniform_filter(zf, size, mode="nearest") / uniform_filter(
-                w, size, mode="nearest"
-            )
-
-    with np.errstate(invalid="ignore"):
-        bowl = np.nan_to_num(box_mean(2 * kf - 1) - box_mean(kf), nan=0.0)
-    return {"clear": clear, "relief": relief, "bowl": bowl, "obstacle": obst, "known": known}
-
-
-def _corridors(
-    terrain: Terrain,
-    origin: tuple[float, float],
-    cell_size: float,
-    shape: tuple[int, int],
-    footprint: float,
-    margin: float,
-    obstacle: float,
-    roll_slope: float,
-    price: Any,
-    cells: NDArray[np.bool_] | None = None,
-    layers: dict[str, FloatArray] | None = None,
-) -> _Corridors:
-    """Sweep the footprint along every edge whose two cells lie on ``terrain`` (see above).
-
-    Args:
-        terrain: the fine map (resolution a third of a cell or finer).
-        origin, cell_size, shape: the route grid.
-        footprint: the robot's footprint radius ``R`` [m].
-        margin: lateral clearance kept beyond the footprint on either side, in total [m].
-        obstacle: rise [m] a leg cannot climb.
-        roll_slope: slope [rad] a wheel rolls up (not a rise).
-        price: ``price(relief, bowl) -> cost multiplier`` (``inf`` for none), to rank offsets.
-        cells: only edges between these cells (None: all).
-        layers: :func:`_fine_layers` of ``terrain`` if already computed.
-    """
-    if layers is None:
-        layers = _fine_layers(terrain, footprint, obstacle, math.tan(roll_slope))
-    res = terrain.resolution
-    tx0, ty0 = terrain.origin
-    nrow, ncol = layers["clear"].shape
-    rows, cols = shape
-    out_r = np.full((rows, cols, 4), np.inf)
-    out_b = np.zeros((rows, cols, 4))
-    out_s = np.zeros((rows, cols, 4))
-    done = np.zeros((rows, cols, 4), dtype=bool)
-    x0, x1, y0, y1 = terrain.bounds
-    rr, cc = np.indices(shape)
-    cx = origin[0] + cc * cell_size
-    cy = origin[1] + rr * cell_size
-    h = 0.5 * cell_size
-    inside = (cx - h >= x0 - 0.5 * res) & (cx + h <= x1 + 0.5 * res)
-    inside &= (cy - h >= y0 - 0.5 * res) & (cy + h <= y1 + 0.5 * res)
-    if cells is not None:
-        inside &= cells
-    spacing = max(res, cell_size / 24.0)
-    n_off = int(math.floor(h / spacing + 1e-9))
-    offs = np.arange(-n_off, n_off + 1) * spacing
-    offs = offs[np.argsort(np.abs(offs), kind="stable")]  # the smallest |s| wins ties
-    half_width = footprint + 0.5 * margin
-    clear, relief, bowl = layers["clear"], layers["relief"], layers["bowl"]
-    for k, (dr, dc) in enumerate(_HALF_DIRS):
-        r2, c2 = rr + dr, cc + dc
-        ok = inside & (r2 >= 0) & (r2 < rows) & (c2 >= 0) & (c2 < cols)
-        ok[ok] &= inside[r2[ok], c2[ok]]
-        er, ec = np.nonzero(ok)
-        if er.size == 0:
-            continue
-        length = cell_size * math.hypot(dr, dc)
-        n_t = max(2, int(math.ceil(length / spacing)) + 1)
-        t = np.linspace(0.0, 1.0, n_t)
-        ux, uy = dc / math.hypot(dr, dc), dr / math.hypot(dr, dc)
-        nx, ny = -uy, ux  # left normal
-        for a in range(0, er.size, 256):
-            sl = slice(a, min(er.size, a + 256))
-            ax = cx[er[sl], ec[sl]][:, None, None]
-            ay = cy[er[sl], ec[sl]][:, None, None]
-            px = ax + t[None, None, :] * (dc * cell_size) + offs[None, :, None] * nx
-            py = ay + t[None, None, :] * (dr * cell_size) + offs[None, :, None] * ny
-            ic = np.clip(np.rint((px - tx0) / res).astype(np.intp), 0, ncol - 1)
-            ir = np.clip(np.rint((py - ty0) / res).astype(np.intp), 0, nrow - 1)
-            room = clear[ir, ic].min(axis=2)
-            blocked = room < half_width
-            rel = np.where(blocked, np.inf, relief[ir, ic].max(axis=2))
-            bw = bowl[ir, ic].max(axis=2)
-            mult = np.where(blocked, np.inf, price(rel, bw))
-            # the cheapest offsets, then the most room (up to a metre beyond the half width:
-            # the middle of a gap, not its side), then the first: the smallest |s|
-            cheapest = mult <= mult.min(axis=1, keepdims=True) * (1.0 + 1e-9)
-            room = np.where(cheapest, np.minimum(room, half_width + 1.0), -np.inf)
-            best = np.argmax(room, axis=1)
-            idx = np.arange(best.size)
-            out_r[er[sl], ec[sl], k] = rel[idx, best]
-            out_b[er[sl], ec[sl], k] = np.where(np.isfinite(rel[idx, best]), bw[idx, best], 0.0)
-            out_s[er[sl], ec[sl], k] = offs[best]
-            done[er[sl], ec[sl], k] = True
-    return _Corridors(relief=out_r, bowl=out_b, offset=out_s, known=done)
-
-
-# ---------------------------------------------------------------------------------------------
 # the planner
 # ---------------------------------------------------------------------------------------------
 
@@ -1094,8 +923,11 @@ class RoutePlanner:
             with np.errstate(invalid="ignore"):
                 e = lengths * 0.5 * (b[..., None] + nb_b)
                 e = e * np.maximum(mult, 0.5 * (sm[..., None] + nb_sm))
+                e = e * self._directed(self._corr.stretch, 1.0)  # a bent corridor's length
             use = known & ~unknown[..., None] & ~nb_unknown
             edges = np.where(use, e, edges)
+            pin = self._corr.pinned  # the cell rule puts the robot at the centres
+            edges = np.where(~use & (pin[..., None] | at_neighbours(pin, False)), math.inf, edges)
         edges.flags.writeable = False
         return cost, edges
 
@@ -1239,22 +1071,8 @@ class RoutePlanner:
             )
             lay.update(layers["obstacle"], layers["known"], observed.origin, res)
             out._clearance = lay
-            old = self._corr
-            if old is None:
-                shape = (*self.shape, 4)
-                old = _Corridors(
-                    relief=np.full(shape, np.inf),
-                    bowl=np.zeros(shape),
-                    offset=np.zeros(shape),
-                    known=np.zeros(shape, dtype=bool),
-                )
-            k = new.known
-            out._corr = _Corridors(
-                relief=np.where(k, new.relief, old.relief),
-                bowl=np.where(k, new.bowl, old.bowl),
-                offset=np.where(k, new.offset, old.offset),
-                known=k | old.known,
-            )
+            old = _Corridors.empty(self.shape) if self._corr is None else self._corr
+            out._corr = old.merged(new)
         out._classes = out._classify()
         out._grids = {}
         return out
@@ -1452,6 +1270,10 @@ class RoutePlanner:
                     1.0,
                 )
                 dist = np.linalg.norm(seg_a + u[..., None] * ab - p, axis=-1)
+                # a bent corridor runs along its own path through the free space, not the
+                # straight line: its distance is the path's
+                for key, line in self._corr.paths.items():
+                    dist[key] = _polyline_distance(line, p)
                 edges |= swept & self._directed(dist <= r, False)
             out.append(_KeepOut(by_cell & ~swept_cell, edges, (float(x), float(y), float(r))))
         return out
@@ -1810,37 +1632,8 @@ class RoutePlanner:
         joint off obstacles). Without corridors the points are the cell centres. The first and
         last points are ``start`` and ``goal``.
         """
-        if len(cells) < 2:
-            return np.stack([start, goal])
         centres = self.cell_center(np.array(cells)).reshape(-1, 2)
-        c = self._corr
-        shifts = np.zeros((len(cells) - 1, 2))
-        for i, ((r0, c0), (r1, c1)) in enumerate(zip(cells[:-1], cells[1:], strict=True)):
-            if c is None:
-                break
-            dr, dc = r1 - r0, c1 - c0
-            k = _DIR_OF[(dr, dc)]
-            hr, hc = _HALF_DIRS[k]
-            r, cc = (r0, c0) if (dr, dc) == (hr, hc) else (r1, c1)
-            if c.known[r, cc, k]:
-                norm = math.hypot(hr, hc)
-                shifts[i] = np.array([-hr / norm, hc / norm]) * float(c.offset[r, cc, k])
-        pts = [start]
-        h = 0.5 * self._cell_size
-        for i in range(1, len(cells) - 1):
-            centre = centres[i]
-            end, begin = centre + shifts[i - 1], centre + shifts[i]
-            u, w = centre - centres[i - 1], centres[i + 1] - centre
-            cross = float(u[0] * w[1] - u[1] * w[0])
-            joint = 0.5 * (end + begin)
-            if abs(cross) > 1e-9:
-                d = begin - end
-                x = end + u * float(d[0] * w[1] - d[1] * w[0]) / cross
-                if np.abs(x - centre).max() <= h:
-                    joint = x
-            pts.append(joint)
-        pts.append(goal)
-        return np.array(pts, dtype=float)
+        return corridor_points(self._corr, cells, centres, start, goal, self._cell_size)
 
     def __repr__(self) -> str:
         rows, cols = self.shape
@@ -1849,6 +1642,20 @@ class RoutePlanner:
             f"RoutePlanner({rows} x {cols} cells of {self._cell_size:g} m, roll {counts[0]}, "
             f"step {counts[1]}, impassable {counts[2]}, unknown {counts[3]})"
         )
+
+
+def _polyline_distance(line: FloatArray, p: FloatArray) -> float:
+    """Distance [m] from the point ``p`` to the polyline ``line`` ``(n, 2)``."""
+    a, b = line[:-1], line[1:]
+    if len(a) == 0:
+        return float(np.hypot(*(line[0] - p)))
+    ab = b - a
+    u = np.clip(
+        np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12),
+        0.0,
+        1.0,
+    )
+    return float(np.linalg.norm(a + u[:, None] * ab - p, axis=1).min())
 
 
 def _path_cost(cost: FloatArray, cells: Sequence[tuple[int, int]], cell_size: float) -> float:

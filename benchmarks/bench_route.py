@@ -10,7 +10,8 @@ with the same edge rule ``d (c_a + c_b) / 2``, built from ``cost_grid`` with vec
 planner's times are whole ``plan`` calls: "cold" is the first plan of the planner (it builds
 its neighbour table), "warm" a later plan (replanning). Everything is measured in the same run;
 the machine is shared, so the figures move by +-30 % between runs. ``--fine-only`` prints only
-the fine-terrain figures (swept gaps, route clearance past a wall): seconds.
+the fine-terrain figures (swept gaps, route clearance past a wall): seconds; ``--oblique``
+only the atlas of gaps at an angle to the grid (:func:`oblique_atlas`): about a minute.
 """
 
 from __future__ import annotations
@@ -319,9 +320,70 @@ def refine_figures() -> tuple[float, int]:
     return min(times), int(out.observed_mask.sum())
 
 
+def oblique_atlas() -> dict:
+    """Gaps at an angle to the grid: which are found, and how far the route keeps off the rock.
+
+    A 0.9 m ridge 1.2 m thick through the middle of a 44 x 44 m map at 0.1 m, its normal at
+    ``angle`` to x, one gap of width ``gap`` centred ``offset`` along it; start and goal 15 m
+    either side along the normal; default (5 m) and 4 m cells. The robot and its margin are
+    6.0 m wide: gaps of 6.1 m and more must be found, 5.8 m and less must not. Figures per
+    width: how many of its cases were routed, the smallest distance from the densified route
+    polyline to a rock sample less the footprint radius (>= 0: the footprint clears the
+    rock), and the mean CPU time of construction + plan; reference in the same run: the
+    plane-fit cell features of one of the maps (what the planner computed before it swept).
+    """
+    from scipy.spatial import cKDTree
+
+    from athlete_opt.route import _cell_features
+
+    angles, offsets, cells = (0, 15, 25, 45, 60, 80), (0.0, 1.7, -3.3), (None, 4.0)
+    out: dict = {}
+    wrong, cpu = 0, []
+    for gap in (5.0, 5.5, 5.8, 6.1, 6.3, 7.0, 9.0):
+        routed, margin = 0, math.inf
+        for ang in angles:
+            a = math.radians(ang)
+            n = np.array([math.cos(a), math.sin(a)])
+            for off in offsets:
+                t = ao.Terrain.flat(size=(44.0, 44.0), resolution=0.1)
+                xx, yy = np.meshgrid(t.x, t.y)
+                d, s = xx * n[0] + yy * n[1], -xx * n[1] + yy * n[0]
+                z = np.where((np.abs(d) < 0.6) & (np.abs(s - off) > gap / 2), 0.9, 0.0)
+                t = t.with_elevation(z)
+                rock = cKDTree(np.c_[xx[z > 0.5], yy[z > 0.5]])
+                for cell in cells:
+                    c0 = time.process_time()
+                    rp = RoutePlanner(t, cell_size=cell)
+                    plan = rp.plan(-15.0 * n, 15.0 * n)
+                    cpu.append(time.process_time() - c0)
+                    wrong += plan.success != (gap > 6.0)
+                    if plan.success:
+                        routed += 1
+                        xy = plan.xy
+                        pts = [xy[0]]
+                        for p, q in zip(xy[:-1], xy[1:], strict=True):
+                            k = max(1, int(math.ceil(float(np.hypot(*(q - p))) / 0.05)))
+                            pts.extend(p + (q - p) * j / k for j in range(1, k + 1))
+                        m = float(rock.query(np.array(pts))[0].min()) - rp.footprint_radius
+                        margin = min(margin, m)
+        key = f"gap_{gap:g}m".replace(".", "_")
+        out[f"{key}_routed"] = f"{routed}/{len(angles) * len(offsets) * len(cells)}"
+        out[f"{key}_clearance_margin_m"] = round(margin, 3) if routed else None
+    c0 = time.process_time()
+    _cell_features(t, 40)
+    ref = time.process_time() - c0
+    out["wrong_decisions"] = wrong
+    out["build_plan_cpu_s_mean"] = round(float(np.mean(cpu)), 3)
+    out["cell_features_cpu_s"] = round(ref, 3)
+    out["build_ratio"] = round(float(np.mean(cpu)) / ref, 1) if ref > 0 else None
+    return out
+
+
 if __name__ == "__main__":
     if len(sys.argv) == 3 and sys.argv[1] == "--cold":
         print(json.dumps(cold(sys.argv[2])))
+    elif sys.argv[1:] == ["--oblique"]:  # the oblique-gap atlas alone (about a minute)
+        print(json.dumps(oblique_atlas()))
     elif sys.argv[1:] == ["--fine-only"]:  # the fine-terrain figures alone (seconds)
         print(json.dumps({**gap_figures(), **keep_out_figures(), **wall_figures()}))
     else:

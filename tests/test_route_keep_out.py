@@ -135,15 +135,17 @@ def test_a_disc_on_coarse_terrain_still_closes_its_whole_cell():
 
 
 def test_a_cell_whose_swept_corridors_are_blocked_but_others_unseen_is_not_closed():
-    # the cameras saw a cell's west, north and south corridors blocked (0.9 m walls 3 m either
-    # side of its centre line: 5.6 m of room, the footprint needs 6 m) but the map ends 1 m
-    # into its east neighbour, so its east corridor is unknown. Before the east was seen the
+    # the cameras saw a cell's west, north and south corridors blocked (0.9 m walls 3.4 m
+    # either side of its centre line, joined by a cross wall 4 m west of its centre: the
+    # footprint (6 m with its margin) fits at the centre but crosses no wall) but the map ends
+    # at the cell's east side, so its east corridor is unknown. Before the east was seen the
     # cell stays passable by its own features (it holds no rock), reached by the cell rule.
     sat = ao.Terrain.flat(size=(64.0, 40.0), resolution=2.0)
     rp = RoutePlanner(sat, cell_size=4.0)
     cam = ao.Terrain.flat(size=(31.0, 40.0), resolution=0.1, center=(-16.5, 0.0))
     xx, yy = np.meshgrid(cam.x, cam.y)
-    walls = (np.abs(np.abs(yy) - 3.6) < 0.6) & (xx < -2.5)
+    walls = (np.abs(np.abs(yy - 1.0) - 4.0) < 0.6) & (xx < -2.5)
+    walls |= (np.abs(xx + 7.2) < 0.4) & (np.abs(yy - 1.0) < 3.5)
     seen = rp.refine(cam.with_elevation(np.where(walls, 0.9, 0.0)))
     cell = seen.cell_of((-4.0, 0.0))
     assert seen.swept_mask[cell]

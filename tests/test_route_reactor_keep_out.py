@@ -28,7 +28,9 @@ def test_discs_that_alone_block_the_route_are_relaxed_oldest_first(robot, tmp_pa
     )
     ctx = ex.context
     ctx.begin(t)
-    elsewhere, gap_old, gap_new = (-8.0, -12.0, 2.0), (0.0, 2.5, 0.5), (0.3, 2.3, 0.5)
+    # (the footprint's centre crosses the ridge within 0.75 m of the gap's middle, y = 2.5:
+    # the newer disc covers that band whole, the older one leaves a way round it)
+    elsewhere, gap_old, gap_new = (-8.0, -12.0, 2.0), (0.0, 2.5, 0.5), (0.3, 2.4, 0.9)
     ctx.blocked = [elsewhere, gap_old, gap_new]
     strict = plan_route(ctx, start, goal)
     assert strict.status is ao.Status.NO_PATH and strict.blocking_discs
