@@ -926,8 +926,12 @@ class RoutePlanner:
                 e = e * self._directed(self._corr.stretch, 1.0)  # a bent corridor's length
             use = known & ~unknown[..., None] & ~nb_unknown
             edges = np.where(use, e, edges)
-            pin = self._corr.pinned  # the cell rule puts the robot at the centres
-            edges = np.where(~use & (pin[..., None] | at_neighbours(pin, False)), math.inf, edges)
+            # the cell rule: the robot leaves and enters a swept cell within its free part
+            walled = self._corr.walled
+            into = np.zeros_like(walled)
+            for k, (dr, dc, _) in enumerate(NEIGHBOURS):
+                into[..., k] = at_neighbours(walled[..., K_OF[(-dr, -dc)]], False)[..., k]
+            edges = np.where(~use & (walled | into), math.inf, edges)
         edges.flags.writeable = False
         return cost, edges
 

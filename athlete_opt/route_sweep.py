@@ -36,9 +36,12 @@ robot's free space, not of a straight line:
   largest along that connection's path, and the path (shortened by line-of-sight pulls that
   stay in ``F`` at no worse price) is what the route polyline follows; its length over the
   cell centres' distance (``stretch``, >= 1) multiplies the edge's cost.
-* **Cells the footprint does not fit at the centre.** An edge priced by the cell rule (a cell
-  the fine map does not cover, the robot as a point at the cell centres) never leaves or
-  enters a swept cell whose centre is outside its representative part (``pinned``).
+* **Edges to cells swept apart.** An edge priced by the cell rule (its two cells were never
+  covered by one fine map together) never leaves or enters a swept cell through a side its
+  representative part does not reach (``walled``): the robot is somewhere in that part, so a
+  wall or a gap too narrow for it along that side closes the side, while a cell whose centre
+  the footprint does not fit (the mouth of a gap off the grid) stays open toward its free
+  side.
 """
 
 from __future__ import annotations
@@ -89,21 +92,24 @@ class _Corridors:
     """Bent corridors: world ``(n, 2)`` [m] polyline from cell ``(r, c)`` to its neighbour."""
     stretch: FloatArray | None = None
     """Per edge: its corridor's length over the cell centres' distance, >= 1 (1: straight)."""
-    centre_free: NDArray[np.int8] | None = None
-    """Per cell ``(rows, cols)``: 1 where the footprint fits at its centre (in its
-    representative part), 0 where it does not, -1 not swept. An edge priced by the cell rule
-    (the robot as a point at the centres) never leaves or enters a cell with 0."""
+    exits: NDArray[np.int8] | None = None
+    """Per cell and direction ``(rows, cols, 8)`` (the order of
+    :data:`athlete_opt.search.NEIGHBOURS`): 1 where the cell's representative free part
+    reaches the side of the cell facing that neighbour (its outer quarter cell; for a diagonal
+    the corner square of half a cell), 0 where it does not, -1 not swept. An edge priced by
+    the cell rule (a neighbour the fine map does not cover with it) never leaves or enters a
+    swept cell through a side its free part does not reach."""
 
     def __post_init__(self) -> None:
         if self.stretch is None:
             self.stretch = np.ones(self.relief.shape)
-        if self.centre_free is None:
-            self.centre_free = np.full(self.relief.shape[:2], -1, dtype=np.int8)
+        if self.exits is None:
+            self.exits = np.full((*self.relief.shape[:2], 8), -1, dtype=np.int8)
 
     @property
-    def pinned(self) -> NDArray[np.bool_]:
-        """Cells ``(rows, cols)`` swept with their centre outside the free space."""
-        return self.centre_free == 0
+    def walled(self) -> NDArray[np.bool_]:
+        """``(rows, cols, 8)``: swept cells whose free part does not reach that side."""
+        return self.exits == 0
 
     @classmethod
     def empty(cls, shape: tuple[int, int]) -> _Corridors:
@@ -128,7 +134,7 @@ class _Corridors:
             known=k | self.known,
             paths=paths,
             stretch=np.where(k, new.stretch, self.stretch),
-            centre_free=np.where(new.centre_free >= 0, new.centre_free, self.centre_free),
+            exits=np.where(new.exits >= 0, new.exits, self.exits),
         )
 
 
@@ -301,6 +307,33 @@ def _cell_windows(
         win.rep[sr, sc] = core == k
         win.has[r, c] = True
     return win
+
+
+def _exits(win: _CellWindows, cells: NDArray[np.bool_]) -> NDArray[np.int8]:
+    """Per cell of ``cells`` (in raster order) and direction: its free part reaches that side.
+
+    Returns ``(n, 8)`` of 0/1 (see :attr:`_Corridors.exits`); the side is the core's outer
+    quarter cell (at least one sample) toward the neighbour, for a diagonal the corner square
+    of half a cell.
+    """
+    from athlete_opt.search import NEIGHBOURS
+
+    out = []
+    for r, c in zip(*np.nonzero(cells), strict=True):
+        sr, sc = win.core(r, c)
+        core = win.rep[sr, sc]
+        n_r, n_c = core.shape
+        row = np.zeros(8, dtype=np.int8)
+        if core.size and win.has[r, c]:
+            for k, (dr, dc, _) in enumerate(NEIGHBOURS):
+                diag = dr != 0 and dc != 0
+                qr = max(1, (n_r // 2 if diag else n_r // 4))
+                qc = max(1, (n_c // 2 if diag else n_c // 4))
+                rs = slice(n_r - qr, n_r) if dr > 0 else slice(0, qr) if dr < 0 else slice(None)
+                cs = slice(n_c - qc, n_c) if dc > 0 else slice(0, qc) if dc < 0 else slice(None)
+                row[k] = bool(core[rs, cs].any())
+        out.append(row)
+    return np.array(out, dtype=np.int8).reshape(-1, 8)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -507,9 +540,7 @@ def _corridors(
     free = clear >= need
     win = _cell_windows(free, terrain, origin, cell_size, inside)
     rep = win.rep
-    ic0 = np.clip(np.rint((cx - tx0) / res).astype(np.intp), 0, ncol - 1)
-    ir0 = np.clip(np.rint((cy - ty0) / res).astype(np.intp), 0, nrow - 1)
-    out.centre_free[inside] = rep[ir0[inside], ic0[inside]]
+    out.exits[inside] = _exits(win, inside)
     bent: list[tuple[int, int, int, int, int]] = []
     for k, (dr, dc) in enumerate(_HALF_DIRS):
         r2, c2 = rr + dr, cc + dc
