@@ -97,6 +97,67 @@ def load(path: str):
         return terrains, f["here"], json.loads(f["plans"].tobytes()), int(f["seed"])
 
 
+def compact(path: str, out: str, plan: int, x_min: float) -> None:
+    """Write the refinements route request ``plan`` of a capture saw, small, as a fixture.
+
+    Only the camera maps reaching past ``x_min`` [m] (the others never touch the ridge's
+    cells), clipped to ``x >= x_min``; heights in centimetres (int16, unseen: -32768), the
+    friction and slippery layers as their values on the known samples (one per map when
+    uniform).
+    """
+    import json
+
+    terrains, heres, plans, seed = load(path)
+    req = plans[plan]
+    keep = [i for i in range(req["n_refines"]) if terrains[i].bounds[1] > x_min]
+    fields: dict[str, np.ndarray] = {}
+    for j, i in enumerate(keep):
+        t = terrains[i]
+        t = t.clip((max(x_min, t.bounds[0]), t.bounds[1], t.bounds[2], t.bounds[3]))
+        z = np.asarray(t.elevation, dtype=float)
+        q = np.where(np.isfinite(z), np.rint(z * 100.0), -32768).astype(np.int16)
+        fields[f"z_{j}"] = q
+        fields[f"origin_{j}"] = np.array(t.origin)
+        fields[f"friction_{j}"] = np.unique(np.asarray(t.friction))
+        fields[f"slippery_{j}"] = np.packbits(np.asarray(t.slippery))
+        fields[f"here_{j}"] = heres[i]
+    fields["resolution"] = np.array(terrains[0].resolution)
+    fields["request"] = np.frombuffer(json.dumps(req).encode(), dtype=np.uint8)
+    fields["seed"] = np.array(seed)
+    np.savez_compressed(out, **fields)
+
+
+def load_compact(path):
+    """``(maps, heres, request, seed)`` of a :func:`compact` fixture."""
+    import json
+
+    from athlete_opt.terrain import Terrain
+
+    with np.load(path) as f:
+        res = float(f["resolution"])
+        n = sum(1 for k in f.files if k.startswith("z_"))
+        maps, heres = [], []
+        for j in range(n):
+            q = f[f"z_{j}"]
+            fr = f[f"friction_{j}"]
+            if fr.size != 1:
+                raise ValueError("a fixture map with non-uniform friction")
+            slip = np.unpackbits(f[f"slippery_{j}"], count=q.size).reshape(q.shape).astype(bool)
+            z = np.where(q == -32768, np.nan, q / 100.0)
+            maps.append(
+                Terrain(
+                    z,
+                    res,
+                    tuple(f[f"origin_{j}"].tolist()),
+                    friction=np.full(q.shape, float(fr[0])),
+                    slippery=slip,
+                    name="observed",
+                )
+            )
+            heres.append(f[f"here_{j}"])
+        return maps, heres, json.loads(f["request"].tobytes()), int(f["seed"])
+
+
 if __name__ == "__main__":
     x = float(sys.argv[3]) if len(sys.argv) > 3 else np.inf
     rec = capture(int(sys.argv[1]), sys.argv[2], x)
