@@ -927,11 +927,8 @@ class RoutePlanner:
             use = known & ~unknown[..., None] & ~nb_unknown
             edges = np.where(use, e, edges)
             # the cell rule: the robot leaves and enters a swept cell within its free part
-            walled = self._corr.walled
-            into = np.zeros_like(walled)
-            for k, (dr, dc, _) in enumerate(NEIGHBOURS):
-                into[..., k] = at_neighbours(walled[..., K_OF[(-dr, -dc)]], False)[..., k]
-            edges = np.where(~use & (walled | into), math.inf, edges)
+            shut = self._corr.cell_rule_closed(0.125 * self._cell_size)
+            edges = np.where(~use & shut, math.inf, edges)
         edges.flags.writeable = False
         return cost, edges
 

@@ -38,10 +38,12 @@ robot's free space, not of a straight line:
   cell centres' distance (``stretch``, >= 1) multiplies the edge's cost.
 * **Edges to cells swept apart.** An edge priced by the cell rule (its two cells were never
   covered by one fine map together) never leaves or enters a swept cell through a side its
-  representative part does not reach (``walled``): the robot is somewhere in that part, so a
-  wall or a gap too narrow for it along that side closes the side, while a cell whose centre
-  the footprint does not fit (the mouth of a gap off the grid) stays open toward its free
-  side.
+  representative part does not reach: the robot is somewhere in that part, so a wall or a
+  gap too narrow for it along that side closes the side, while a cell whose centre the
+  footprint does not fit (the mouth of a gap off the grid) stays open toward its free side.
+  Between two cells swept apart, the two parts must also meet along the shared side (their
+  extents along it overlap, within half a cell's quarter): a wall crossing the side between
+  them closes it (:meth:`_Corridors.cell_rule_closed`).
 """
 
 from __future__ import annotations
@@ -96,20 +98,47 @@ class _Corridors:
     """Per cell and direction ``(rows, cols, 8)`` (the order of
     :data:`athlete_opt.search.NEIGHBOURS`): 1 where the cell's representative free part
     reaches the side of the cell facing that neighbour (its outer quarter cell; for a diagonal
-    the corner square of half a cell), 0 where it does not, -1 not swept. An edge priced by
-    the cell rule (a neighbour the fine map does not cover with it) never leaves or enters a
-    swept cell through a side its free part does not reach."""
+    the corner square of half a cell, see :func:`_exits`), 0 where it does not, -1 not
+    swept. An edge priced by the cell rule (a neighbour the fine map does not cover with it)
+    never leaves or enters a swept cell through a side its free part does not reach."""
+
+    spans: FloatArray | None = None
+    """Per cell and direction ``(rows, cols, 8, 2)``: for a side (not a corner) its free part
+    reaches, the extent [m] along that side (world x for the cell's north and south sides,
+    world y for east and west) of the samples it holds there; NaN elsewhere."""
 
     def __post_init__(self) -> None:
         if self.stretch is None:
             self.stretch = np.ones(self.relief.shape)
         if self.exits is None:
             self.exits = np.full((*self.relief.shape[:2], 8), -1, dtype=np.int8)
+        if self.spans is None:
+            self.spans = np.full((*self.relief.shape[:2], 8, 2), np.nan)
 
-    @property
-    def walled(self) -> NDArray[np.bool_]:
-        """``(rows, cols, 8)``: swept cells whose free part does not reach that side."""
-        return self.exits == 0
+    def cell_rule_closed(self, tol: float) -> NDArray[np.bool_]:
+        """Directed edges ``(rows, cols, 8)`` the cell rule must not use (the module docstring).
+
+        Edge ``(r, c, k)`` is closed when cell ``(r, c)``'s free part does not reach its side
+        toward neighbour ``k``, when the neighbour's does not reach its side back, or when
+        both were swept (apart) and their free parts' extents along the shared side miss each
+        other by more than ``tol`` [m] (their free parts do not touch across it: a wall
+        between them).
+        """
+        from athlete_opt.search import K_OF, NEIGHBOURS, at_neighbours
+
+        walled = self.exits == 0
+        closed = walled.copy()
+        for k, (dr, dc, _) in enumerate(NEIGHBOURS):
+            back = K_OF[(-dr, -dc)]
+            closed[..., k] |= at_neighbours(walled[..., back], False)[..., k]
+            if dr != 0 and dc != 0:
+                continue
+            lo = np.stack([at_neighbours(self.spans[..., back, j], np.nan)[..., k] for j in (0, 1)])
+            mine = self.spans[..., k, :]
+            with np.errstate(invalid="ignore"):
+                apart = (lo[0] > mine[..., 1] + tol) | (mine[..., 0] > lo[1] + tol)
+            closed[..., k] |= apart
+        return closed
 
     @classmethod
     def empty(cls, shape: tuple[int, int]) -> _Corridors:
@@ -135,6 +164,7 @@ class _Corridors:
             paths=paths,
             stretch=np.where(k, new.stretch, self.stretch),
             exits=np.where(new.exits >= 0, new.exits, self.exits),
+            spans=np.where((new.exits >= 0)[..., None], new.spans, self.spans),
         )
 
 
@@ -309,31 +339,49 @@ def _cell_windows(
     return win
 
 
-def _exits(win: _CellWindows, cells: NDArray[np.bool_]) -> NDArray[np.int8]:
+def _exits(
+    win: _CellWindows, cells: NDArray[np.bool_], terrain: Terrain, need: float
+) -> tuple[NDArray[np.int8], FloatArray]:
     """Per cell of ``cells`` (in raster order) and direction: its free part reaches that side.
 
-    Returns ``(n, 8)`` of 0/1 (see :attr:`_Corridors.exits`); the side is the core's outer
+    Returns ``(n, 8)`` of 0/1 and ``(n, 8, 2)`` extents [m] along the side (see
+    :attr:`_Corridors.exits` and :attr:`_Corridors.spans`); the side is the core's outer
     quarter cell (at least one sample) toward the neighbour, for a diagonal the corner square
-    of half a cell.
+    of half a cell, at most ``need / sqrt(2)`` (``need``: the free space's clearance [m]):
+    two free parts in the two corner squares at a corner are then within ``2 need`` of each
+    other, so no rock lies between them.
     """
     from athlete_opt.search import NEIGHBOURS
 
-    out = []
+    res = terrain.resolution
+    corner = max(1, int(math.floor(need / (math.sqrt(2.0) * res))))
+    tx0, ty0 = terrain.origin
+    exits, spans = [], []
     for r, c in zip(*np.nonzero(cells), strict=True):
         sr, sc = win.core(r, c)
         core = win.rep[sr, sc]
         n_r, n_c = core.shape
         row = np.zeros(8, dtype=np.int8)
+        span = np.full((8, 2), np.nan)
         if core.size and win.has[r, c]:
             for k, (dr, dc, _) in enumerate(NEIGHBOURS):
                 diag = dr != 0 and dc != 0
-                qr = max(1, (n_r // 2 if diag else n_r // 4))
-                qc = max(1, (n_c // 2 if diag else n_c // 4))
+                qr = max(1, min(n_r // 2, corner) if diag else n_r // 4)
+                qc = max(1, min(n_c // 2, corner) if diag else n_c // 4)
                 rs = slice(n_r - qr, n_r) if dr > 0 else slice(0, qr) if dr < 0 else slice(None)
                 cs = slice(n_c - qc, n_c) if dc > 0 else slice(0, qc) if dc < 0 else slice(None)
-                row[k] = bool(core[rs, cs].any())
-        out.append(row)
-    return np.array(out, dtype=np.int8).reshape(-1, 8)
+                band = core[rs, cs]
+                row[k] = bool(band.any())
+                if row[k] and not diag:
+                    if dr != 0:  # north or south side: the extent along x
+                        at = np.flatnonzero(band.any(axis=0)) + sc.start
+                        span[k] = tx0 + res * at[[0, -1]]
+                    else:
+                        at = np.flatnonzero(band.any(axis=1)) + sr.start
+                        span[k] = ty0 + res * at[[0, -1]]
+        exits.append(row)
+        spans.append(span)
+    return np.array(exits, dtype=np.int8).reshape(-1, 8), np.array(spans).reshape(-1, 8, 2)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -540,7 +588,7 @@ def _corridors(
     free = clear >= need
     win = _cell_windows(free, terrain, origin, cell_size, inside)
     rep = win.rep
-    out.exits[inside] = _exits(win, inside)
+    out.exits[inside], out.spans[inside] = _exits(win, inside, terrain, need)
     bent: list[tuple[int, int, int, int, int]] = []
     for k, (dr, dc) in enumerate(_HALF_DIRS):
         r2, c2 = rr + dr, cc + dc

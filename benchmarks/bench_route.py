@@ -11,7 +11,9 @@ planner's times are whole ``plan`` calls: "cold" is the first plan of the planne
 its neighbour table), "warm" a later plan (replanning). Everything is measured in the same run;
 the machine is shared, so the figures move by +-30 % between runs. ``--fine-only`` prints only
 the fine-terrain figures (swept gaps, route clearance past a wall): seconds; ``--oblique``
-only the atlas of gaps at an angle to the grid (:func:`oblique_atlas`): about a minute.
+only the atlas of gaps at an angle to the grid (:func:`oblique_atlas`): about a minute;
+``--camera`` only the gaps on the cameras' map (:func:`camera_atlas`, a route-only camera loop
+over oblique ridges): minutes.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import json
 import math
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.ndimage import gaussian_filter
@@ -379,9 +382,54 @@ def oblique_atlas() -> dict:
     return out
 
 
+def camera_atlas() -> dict:
+    """Gaps on the cameras' map: the route-only camera loop over oblique ridges.
+
+    ``tests/test_route_camera_map.camera_loop``: the robot starts 15 m before a 0.9 m ridge
+    (40 x 40 m, the ridge spanning it), and each step the cameras ray-cast the truth, the
+    terrain memory fuses it, the 4 m route map is refined and replanned and the robot moves
+    3 m along the route (at most 30 steps). Per width: the cases that reached the goal past
+    the ridge (gaps of 6.1 m and more must, narrower ones must never cross), the mean steps
+    and the mean CPU time per loop; wrong decisions in all; reference in the same run: one
+    refinement with a full 20 m camera window on flat ground.
+    """
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from test_route_camera_map import camera_loop
+
+    out: dict = {}
+    wrong, cpu = 0, []
+    for gap in (5.5, 5.8, 6.3, 7.0):
+        ok, steps = 0, []
+        for ang in (0.0, 25.0, 45.0):
+            for off in (0.0, 1.7, -3.3):
+                c0 = time.process_time()
+                _, n, visited, status, _ = camera_loop(ang, gap, off)
+                cpu.append(time.process_time() - c0)
+                crossed = bool((visited @ n > 0.0).any())
+                arrived = bool(np.hypot(*(visited[-1] - 15.0 * n)) < 1.0)
+                ok += arrived
+                steps.append(len(visited) - 1)
+                wrong += (arrived if gap > 6.0 else not crossed) is False
+        key = f"gap_{gap:g}m".replace(".", "_")
+        out[f"{key}_crossed"] = f"{ok}/9"
+        out[f"{key}_steps_mean"] = round(float(np.mean(steps)), 1)
+    flat = ao.Terrain.flat(size=(40.0, 40.0), resolution=0.1)
+    rp = RoutePlanner(ao.Terrain.flat(size=(40.0, 40.0), resolution=2.0), cell_size=4.0)
+    c0 = time.process_time()
+    rp.refine(flat.crop((0.0, 0.0), 10.0))
+    ref = time.process_time() - c0
+    out["wrong_decisions"] = wrong
+    out["loop_cpu_s_mean"] = round(float(np.mean(cpu)), 3)
+    out["refine_cpu_s"] = round(ref, 3)
+    out["loop_ratio"] = round(float(np.mean(cpu)) / ref, 1) if ref > 0 else None
+    return out
+
+
 if __name__ == "__main__":
     if len(sys.argv) == 3 and sys.argv[1] == "--cold":
         print(json.dumps(cold(sys.argv[2])))
+    elif sys.argv[1:] == ["--camera"]:  # the gaps on the cameras' map alone (minutes)
+        print(json.dumps(camera_atlas()))
     elif sys.argv[1:] == ["--oblique"]:  # the oblique-gap atlas alone (about a minute)
         print(json.dumps(oblique_atlas()))
     elif sys.argv[1:] == ["--fine-only"]:  # the fine-terrain figures alone (seconds)

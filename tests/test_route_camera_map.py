@@ -128,3 +128,30 @@ def test_a_gap_narrower_than_the_robot_is_never_crossed_on_the_cameras_map(angle
     assert np.all(dense(visited) @ n < 0.0)
     assert status is not ao.Status.OK or len(visited) == 31
     assert math.isfinite(rp.footprint_radius)
+
+
+def test_two_cells_swept_apart_meet_only_where_their_free_parts_touch():
+    """The cell rule between two swept cells: both free parts reach the shared side, and meet.
+
+    Cell (0, 0)'s free part reaches its east side at y in [0, 1] m; cell (0, 1)'s reaches its
+    west side at y in [a, b]: the edge between them is open when the two overlap (within the
+    tolerance), closed when a wall lies between them along the side.
+    """
+    from athlete_opt.route_sweep import _Corridors
+    from athlete_opt.search import K_OF
+
+    east, west = K_OF[(0, 1)], K_OF[(0, -1)]
+    for (a, b), tol, shut in (
+        ((0.5, 3.0), 0.0, False),
+        ((1.4, 3.0), 0.5, False),
+        ((2.0, 3.0), 0.5, True),
+    ):
+        corr = _Corridors.empty((1, 2))
+        corr.exits[:] = 1
+        corr.spans[0, 0, east] = (0.0, 1.0)
+        corr.spans[0, 1, west] = (a, b)
+        closed = corr.cell_rule_closed(tol)
+        assert closed[0, 0, east] == shut and closed[0, 1, west] == shut
+        corr.exits[0, 1, west] = 0  # the neighbour's free part does not reach the side
+        closed = corr.cell_rule_closed(tol)
+        assert closed[0, 0, east] and closed[0, 1, west]
