@@ -375,11 +375,7 @@ def oblique_atlas() -> dict:
     c0 = time.process_time()
     _cell_features(t, 40)
     ref = time.process_time() - c0
-    out["wrong_decisions"] = wrong
-    out["build_plan_cpu_s_mean"] = round(float(np.mean(cpu)), 3)
-    out["cell_features_cpu_s"] = round(ref, 3)
-    out["build_ratio"] = round(float(np.mean(cpu)) / ref, 1) if ref > 0 else None
-    return out
+    return _atlas_summary(out, wrong, cpu, ("build_plan", "cell_features", "build"), ref)
 
 
 def camera_atlas() -> dict:
@@ -418,10 +414,18 @@ def camera_atlas() -> dict:
     c0 = time.process_time()
     rp.refine(flat.crop((0.0, 0.0), 10.0))
     ref = time.process_time() - c0
+    return _atlas_summary(out, wrong, cpu, ("loop", "refine", "loop"), ref)
+
+
+def _atlas_summary(
+    out: dict, wrong: int, cpu: list[float], names: tuple[str, str, str], ref: float
+) -> dict:
+    """``out`` with the wrong decisions, the mean CPU time and its ratio to the reference."""
+    what, ref_name, ratio = names
     out["wrong_decisions"] = wrong
-    out["loop_cpu_s_mean"] = round(float(np.mean(cpu)), 3)
-    out["refine_cpu_s"] = round(ref, 3)
-    out["loop_ratio"] = round(float(np.mean(cpu)) / ref, 1) if ref > 0 else None
+    out[f"{what}_cpu_s_mean"] = round(float(np.mean(cpu)), 3)
+    out[f"{ref_name}_cpu_s"] = round(ref, 3)
+    out[f"{ratio}_ratio"] = round(float(np.mean(cpu)) / ref, 1) if ref > 0 else None
     return out
 
 

@@ -8,26 +8,27 @@ robot's place) and every route the route reactor asks for (start, goal, waypoint
 discs, the plan's status). It stops at the first route that is not found, or once the robot is
 past ``x = X_STOP`` [m], and writes them all to ``OUT.npz`` (compressed): replaying the
 refinements on ``RoutePlanner(scenarios.base_camp(seed=SEED).satellite)`` rebuilds the route
-map the reactor planned on, in seconds instead of a closed loop in minutes.
+map the reactor planned on, in seconds instead of a closed loop in minutes. :func:`compact`
+writes the maps one route request saw as a small fixture (``basecamp_seed7_route_maps.npz``:
+seed 7's request 44 on the session-9 corridors, ``x_min = 49.95``), read by
+:func:`load_compact` (``tests/test_route_camera_map.py``).
 """
 
 from __future__ import annotations
 
 import io
 import sys
+from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-class _Captured(BaseException):
-    """Raised through the executive to stop the closed loop."""
+from make_recentre_fixtures import _Captured, run_until  # noqa: E402
 
 
 def capture(seed: int, out: str, x_stop: float = np.inf) -> dict:
     """Run the closed loop of ``seed``; the record (also written to ``out``)."""
-    import athlete_opt as ao
-    from athlete_opt import scenarios
-    from athlete_opt.executive import AutoApprove, Executive
     from athlete_opt.executive import context as ctx_mod
     from athlete_opt.executive.reactors import route as rr
 
@@ -62,16 +63,8 @@ def capture(seed: int, out: str, x_stop: float = np.inf) -> dict:
 
     ctx_mod.RunContext._refine_route_map = refine
     rr.plan_route_relaxed = plan
-    try:
-        robot = ao.robot.AthleteModel.load()
-        scene = scenarios.base_camp(seed=seed)
-        sim = ao.sim.Simulator(robot, scene.terrain, seed=seed)
-        sim.reset(robot.nominal_stance(scene.start, scene.terrain))
-        ex = Executive(robot, sim, operator=AutoApprove(), log_path=None, plan_trajectories=False)
-        try:
-            ex.run(scene.goal_xy, satellite=scene.satellite)
-        except _Captured:
-            pass
+    try:  # the closed loop of make_recentre_fixtures, stopped by the route requests above
+        run_until(seed, lambda *_: None)
     finally:
         ctx_mod.RunContext._refine_route_map = orig_refine
         rr.plan_route_relaxed = orig_plan
