@@ -384,10 +384,11 @@ def camera_atlas() -> dict:
     ``tests/test_route_camera_map.camera_loop``: the robot starts 15 m before a 0.9 m ridge
     (40 x 40 m, the ridge spanning it), and each step the cameras ray-cast the truth, the
     terrain memory fuses it, the 4 m route map is refined and replanned and the robot moves
-    3 m along the route (at most 30 steps). Per width: the cases that reached the goal past
-    the ridge (gaps of 6.1 m and more must, narrower ones must never cross), the mean steps
-    and the mean CPU time per loop; wrong decisions in all; reference in the same run: one
-    refinement with a full 20 m camera window on flat ground.
+    3 m along the route (at most 30 steps). Per width: the cases whose robot crossed the
+    ridge (through gaps of 6.1 m and more it must, through narrower ones never), those that
+    also reached the goal within the steps, the mean steps and the mean CPU time per loop;
+    wrong decisions in all (a crossing missed or made wrongly); reference in the same run:
+    one refinement with a full 20 m camera window on flat ground.
     """
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     from test_route_camera_map import camera_loop
@@ -395,19 +396,20 @@ def camera_atlas() -> dict:
     out: dict = {}
     wrong, cpu = 0, []
     for gap in (5.5, 5.8, 6.3, 7.0):
-        ok, steps = 0, []
+        crossings, arrivals, steps = 0, 0, []
         for ang in (0.0, 25.0, 45.0):
             for off in (0.0, 1.7, -3.3):
                 c0 = time.process_time()
                 _, n, visited, status, _ = camera_loop(ang, gap, off)
                 cpu.append(time.process_time() - c0)
                 crossed = bool((visited @ n > 0.0).any())
-                arrived = bool(np.hypot(*(visited[-1] - 15.0 * n)) < 1.0)
-                ok += arrived
+                crossings += crossed
+                arrivals += bool(np.hypot(*(visited[-1] - 15.0 * n)) < 1.0)
                 steps.append(len(visited) - 1)
-                wrong += (arrived if gap > 6.0 else not crossed) is False
+                wrong += crossed != (gap > 6.0)
         key = f"gap_{gap:g}m".replace(".", "_")
-        out[f"{key}_crossed"] = f"{ok}/9"
+        out[f"{key}_crossed"] = f"{crossings}/9"
+        out[f"{key}_arrived"] = f"{arrivals}/9"
         out[f"{key}_steps_mean"] = round(float(np.mean(steps)), 1)
     flat = ao.Terrain.flat(size=(40.0, 40.0), resolution=0.1)
     rp = RoutePlanner(ao.Terrain.flat(size=(40.0, 40.0), resolution=2.0), cell_size=4.0)
