@@ -10,7 +10,10 @@ with the same edge rule ``d (c_a + c_b) / 2``, built from ``cost_grid`` with vec
 planner's times are whole ``plan`` calls: "cold" is the first plan of the planner (it builds
 its neighbour table), "warm" a later plan (replanning). Everything is measured in the same run;
 the machine is shared, so the figures move by +-30 % between runs. ``--fine-only`` prints only
-the fine-terrain figures (swept gaps, route clearance past a wall): seconds.
+the fine-terrain figures (swept gaps, route clearance past a wall): seconds; ``--oblique``
+only the atlas of gaps at an angle to the grid (:func:`oblique_atlas`): about a minute;
+``--camera`` only the gaps on the cameras' map (:func:`camera_atlas`, a route-only camera loop
+over oblique ridges): minutes.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import json
 import math
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.ndimage import gaussian_filter
@@ -319,9 +323,121 @@ def refine_figures() -> tuple[float, int]:
     return min(times), int(out.observed_mask.sum())
 
 
+def oblique_atlas() -> dict:
+    """Gaps at an angle to the grid: which are found, and how far the route keeps off the rock.
+
+    A 0.9 m ridge 1.2 m thick through the middle of a 44 x 44 m map at 0.1 m, its normal at
+    ``angle`` to x, one gap of width ``gap`` centred ``offset`` along it; start and goal 15 m
+    either side along the normal; default (5 m) and 4 m cells. The robot and its margin are
+    6.0 m wide: gaps of 6.1 m and more must be found, 5.8 m and less must not. Figures per
+    width: how many of its cases were routed, the smallest distance from the densified route
+    polyline to a rock sample less the footprint radius (>= 0: the footprint clears the
+    rock), and the mean CPU time of construction + plan; reference in the same run: the
+    plane-fit cell features of one of the maps (what the planner computed before it swept).
+    """
+    from scipy.spatial import cKDTree
+
+    from athlete_opt.route import _cell_features
+
+    angles, offsets, cells = (0, 15, 25, 45, 60, 80), (0.0, 1.7, -3.3), (None, 4.0)
+    out: dict = {}
+    wrong, cpu = 0, []
+    for gap in (5.0, 5.5, 5.8, 6.1, 6.3, 7.0, 9.0):
+        routed, margin = 0, math.inf
+        for ang in angles:
+            a = math.radians(ang)
+            n = np.array([math.cos(a), math.sin(a)])
+            for off in offsets:
+                t = ao.Terrain.flat(size=(44.0, 44.0), resolution=0.1)
+                xx, yy = np.meshgrid(t.x, t.y)
+                d, s = xx * n[0] + yy * n[1], -xx * n[1] + yy * n[0]
+                z = np.where((np.abs(d) < 0.6) & (np.abs(s - off) > gap / 2), 0.9, 0.0)
+                t = t.with_elevation(z)
+                rock = cKDTree(np.c_[xx[z > 0.5], yy[z > 0.5]])
+                for cell in cells:
+                    c0 = time.process_time()
+                    rp = RoutePlanner(t, cell_size=cell)
+                    plan = rp.plan(-15.0 * n, 15.0 * n)
+                    cpu.append(time.process_time() - c0)
+                    wrong += plan.success != (gap > 6.0)
+                    if plan.success:
+                        routed += 1
+                        xy = plan.xy
+                        pts = [xy[0]]
+                        for p, q in zip(xy[:-1], xy[1:], strict=True):
+                            k = max(1, int(math.ceil(float(np.hypot(*(q - p))) / 0.05)))
+                            pts.extend(p + (q - p) * j / k for j in range(1, k + 1))
+                        m = float(rock.query(np.array(pts))[0].min()) - rp.footprint_radius
+                        margin = min(margin, m)
+        key = f"gap_{gap:g}m".replace(".", "_")
+        out[f"{key}_routed"] = f"{routed}/{len(angles) * len(offsets) * len(cells)}"
+        out[f"{key}_clearance_margin_m"] = round(margin, 3) if routed else None
+    c0 = time.process_time()
+    _cell_features(t, 40)
+    ref = time.process_time() - c0
+    return _atlas_summary(out, wrong, cpu, ("build_plan", "cell_features", "build"), ref)
+
+
+def camera_atlas() -> dict:
+    """Gaps on the cameras' map: the route-only camera loop over oblique ridges.
+
+    ``tests/test_route_camera_map.camera_loop``: the robot starts 15 m before a 0.9 m ridge
+    (40 x 40 m, the ridge spanning it), and each step the cameras ray-cast the truth, the
+    terrain memory fuses it, the 4 m route map is refined and replanned and the robot moves
+    3 m along the route (at most 30 steps). Per width: the cases whose robot crossed the
+    ridge (through gaps of 6.1 m and more it must, through narrower ones never), those that
+    also reached the goal within the steps, the mean steps and the mean CPU time per loop;
+    wrong decisions in all (a crossing missed or made wrongly); reference in the same run:
+    one refinement with a full 20 m camera window on flat ground.
+    """
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from test_route_camera_map import camera_loop
+
+    out: dict = {}
+    wrong, cpu = 0, []
+    for gap in (5.5, 5.8, 6.3, 7.0):
+        crossings, arrivals, steps = 0, 0, []
+        for ang in (0.0, 25.0, 45.0):
+            for off in (0.0, 1.7, -3.3):
+                c0 = time.process_time()
+                _, n, visited, status, _ = camera_loop(ang, gap, off)
+                cpu.append(time.process_time() - c0)
+                crossed = bool((visited @ n > 0.0).any())
+                crossings += crossed
+                arrivals += bool(np.hypot(*(visited[-1] - 15.0 * n)) < 1.0)
+                steps.append(len(visited) - 1)
+                wrong += crossed != (gap > 6.0)
+        key = f"gap_{gap:g}m".replace(".", "_")
+        out[f"{key}_crossed"] = f"{crossings}/9"
+        out[f"{key}_arrived"] = f"{arrivals}/9"
+        out[f"{key}_steps_mean"] = round(float(np.mean(steps)), 1)
+    flat = ao.Terrain.flat(size=(40.0, 40.0), resolution=0.1)
+    rp = RoutePlanner(ao.Terrain.flat(size=(40.0, 40.0), resolution=2.0), cell_size=4.0)
+    c0 = time.process_time()
+    rp.refine(flat.crop((0.0, 0.0), 10.0))
+    ref = time.process_time() - c0
+    return _atlas_summary(out, wrong, cpu, ("loop", "refine", "loop"), ref)
+
+
+def _atlas_summary(
+    out: dict, wrong: int, cpu: list[float], names: tuple[str, str, str], ref: float
+) -> dict:
+    """``out`` with the wrong decisions, the mean CPU time and its ratio to the reference."""
+    what, ref_name, ratio = names
+    out["wrong_decisions"] = wrong
+    out[f"{what}_cpu_s_mean"] = round(float(np.mean(cpu)), 3)
+    out[f"{ref_name}_cpu_s"] = round(ref, 3)
+    out[f"{ratio}_ratio"] = round(float(np.mean(cpu)) / ref, 1) if ref > 0 else None
+    return out
+
+
 if __name__ == "__main__":
     if len(sys.argv) == 3 and sys.argv[1] == "--cold":
         print(json.dumps(cold(sys.argv[2])))
+    elif sys.argv[1:] == ["--camera"]:  # the gaps on the cameras' map alone (minutes)
+        print(json.dumps(camera_atlas()))
+    elif sys.argv[1:] == ["--oblique"]:  # the oblique-gap atlas alone (about a minute)
+        print(json.dumps(oblique_atlas()))
     elif sys.argv[1:] == ["--fine-only"]:  # the fine-terrain figures alone (seconds)
         print(json.dumps({**gap_figures(), **keep_out_figures(), **wall_figures()}))
     else:
