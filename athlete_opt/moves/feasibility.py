@@ -16,6 +16,7 @@ import numpy as np
 
 from athlete_opt import footholds
 from athlete_opt.errors import SolveError
+from athlete_opt.fork_ik import fork_frame
 from athlete_opt.geometry import wrap_angle
 from athlete_opt.moves.settings import MoveSettings
 from athlete_opt.robot import AthleteModel
@@ -26,6 +27,7 @@ from athlete_opt.terrain import Terrain
 
 __all__ = [
     "MAX_STEP_DURATION",
+    "MAX_WRIST_JUMP",
     "REACH_MARGIN",
     "STEP_HEADINGS",
     "Feasibility",
@@ -35,6 +37,8 @@ __all__ = [
     "step_duration_bound",
     "step_lift_height",
     "swing_in_reach",
+    "wheel_heading",
+    "wrist_wraps",
 ]
 
 
@@ -427,9 +431,13 @@ def step_duration_bound(
 ) -> float:
     """The longest :func:`step_duration` [s] over the headings the wheel may hold.
 
-    The radial heading (the rigid stance's own wrist) and each of ``STEP_HEADINGS`` about the
-    chassis yaw. The vertical lift keeps the hip yaw (the wrist turns little whatever the
-    heading): it is timed once, with the stance's own wrist. Memoised.
+    The radial heading (the rigid stance's own wrist), the heading the stance's own joint
+    angles give the wheel (:func:`wheel_heading`: what a measured stance's wheel holds, the
+    robot's step controller keeps it) and each of ``STEP_HEADINGS`` about the chassis yaw.
+    The vertical lift keeps the hip yaw (the wrist turns little whatever the heading): it is
+    timed once, with the stance's own wrist. ``inf`` when, for a held heading, a wrist joint
+    of the path (lift, swing, descent) jumps by more than pi between two samples
+    (:func:`wrist_wraps`): the robot refuses such a step. Memoised.
     """
     t = np.asarray(target, dtype=float)
     key = (id(robot), stance_key(stance), int(leg), np.round(t, 6).tobytes(), float(lift_height))
@@ -437,17 +445,63 @@ def step_duration_bound(
     if hit is not None:
         return hit
     up, swing = _step_lines(stance, leg, t, lift_height)
-    t_swing = 0.0
-    if swing is not None:
-        yaw = stance.pose2.yaw
-        t_swing = _path_time(robot, stance, leg, swing, None, 0.5)
-        for t in _path_times(robot, stance, leg, swing, [yaw + a for a in STEP_HEADINGS], 0.5):
-            t_swing = max(t_swing, t)
-    out = 3.0 * _path_time(robot, stance, leg, up, None, 1.0) + t_swing + 2.5
+    yaw = stance.pose2.yaw
+    headings = [wheel_heading(robot, stance, leg)] + [yaw + a for a in STEP_HEADINGS]
+    if wrist_wraps(robot, stance, leg, t, lift_height, headings):
+        out = math.inf
+    else:
+        t_swing = 0.0
+        if swing is not None:
+            t_swing = _path_time(robot, stance, leg, swing, None, 0.5)
+            for t_h in _path_times(robot, stance, leg, swing, headings, 0.5):
+                t_swing = max(t_swing, t_h)
+        out = 3.0 * _path_time(robot, stance, leg, up, None, 1.0) + t_swing + 2.5
     if len(_BOUNDS) >= 20000:
         _BOUNDS.clear()
     _BOUNDS[key] = out
     return out
+
+
+def wheel_heading(robot: AthleteModel, stance: Stance, leg: int) -> float:
+    """World yaw [rad] of ``leg``'s wheel rolling direction at the stance's joint angles.
+
+    The fork's z axis (the rolling direction) projected on the ground, as the robot measures
+    the heading its step controller then holds (forward kinematics of the leg,
+    :func:`~athlete_opt.fork_ik.fork_frame`).
+    """
+    _, fork = fork_frame(robot, leg, stance.chassis, stance.leg_q(leg))
+    return math.atan2(float(fork[1, 2]), float(fork[0, 2]))
+
+
+#: Largest joint change [rad] between two samples of a step's path the robot's step
+#: controller accepts: more is a +-pi wrist joint that the path takes past its limit, which
+#: the IK gives back at the other end of its range (a ~2 pi jump no servo follows).
+MAX_WRIST_JUMP = math.pi
+
+
+def wrist_wraps(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int,
+    target: np.ndarray,
+    lift_height: float,
+    headings: list[float],
+) -> bool:
+    """Whether, for one of ``headings`` [rad] held, the step's joint path wraps a wrist joint.
+
+    The step controller's path: from the foot straight up to ``max(z_start, z_target) +
+    lift_height`` (12 samples), across (one every ~5 cm), straight down onto ``target`` (12
+    samples), each sample's wrist the solution nearer the foot's start (within the limits,
+    the +-pi joints unwrapped next to it: :func:`_wrists_near`); it wraps where two
+    consecutive samples differ by more than ``MAX_WRIST_JUMP``. The robot refuses such a step
+    (its wheel would spin round under the servo) for the heading its wheel holds.
+    """
+    up, swing = _step_lines(stance, leg, target, lift_height)
+    down = np.linspace(np.r_[np.asarray(target, dtype=float)[:2], up[-1, 2]], target, 12)
+    lines = [up] if swing is None else [up, swing]
+    pts = np.vstack([*lines, down])
+    q = _wrists_near(robot, leg, stance, pts, list(headings))
+    return bool(np.any(np.abs(np.diff(q, axis=1)) > MAX_WRIST_JUMP))
 
 
 def _kw_key(kw: dict[str, Any]) -> tuple[Any, ...]:

@@ -10,6 +10,15 @@ fraction of a degree off the vertical (whose upright re-solve needs a hip yaw pa
 gets a shift the robot refuses at 0 % of its path, or the planner drops one the robot could
 fly. :func:`check_shift_path` is that test; :func:`planted_shift` the stance the robot stands
 in afterwards. World frame: x forward, y left, z up [m].
+
+The test also times the path as the controller does (:func:`shift_duration`) and refuses a
+shift longer than :data:`MAX_SHIFT_DURATION`: a planted wheel whose wrist passes near its
+singularity on the way (the fork frame kept in the world while the leg turns under it) must
+turn its knee roll by up to ~pi within a few samples, and the controller slows the whole
+shift down to that joint's speed limit. Such a shift lasts minutes while the feet carry the
+chassis through a changing stance, and the wheels creep: the 0.5 m ledge square's 0.78 m
+shift (planned 99 s, 467 s from the robot's measured stance) crept a wheel 0.068 m at
+~0.15 mm/s, past the slip limit. An ordinary shift takes 1-30 s.
 """
 
 from __future__ import annotations
@@ -25,7 +34,31 @@ from athlete_opt.geometry import rot_z
 from athlete_opt.robot import AthleteModel
 from athlete_opt.stance import Stance
 
-__all__ = ["ShiftPath", "check_shift_path", "planted_shift"]
+__all__ = [
+    "MAX_SHIFT_DURATION",
+    "SHIFT_JOINT_MARGIN",
+    "ShiftPath",
+    "check_shift_path",
+    "planted_shift",
+    "shift_duration",
+]
+
+#: Longest a planned chassis shift may take [s] (its path at the controller's speed law,
+#: :func:`shift_duration`). Wheels creep under a stance held for minutes while it changes
+#: (~0.15 mm/s measured at 1.4 kN of tangential correction: the robot's 0.03 m slip limit in
+#: ~200 s); ordinary shifts take 1-30 s, a wrist passing near its singularity 100-500 s.
+MAX_SHIFT_DURATION = 60.0
+#: The shift controller's timing law: a minimum-jerk path whose steepest segment runs at
+#: ``_SPEED_FRACTION`` of the joint's velocity limit (peak speed factor ``_MIN_JERK_PEAK``),
+#: at least ``_MIN_SHIFT_TIME`` [s].
+#: Margin [rad] a planted leg's hip yaw keeps from its limits at the end of a shift: an
+#: open-loop plan's chassis is a few cm off its stances when the shift starts (the rolls drift
+#: ~1 cm each), and a hip yaw planned 0.020 rad inside its limit on the 0.1 m ledge at 30 deg
+#: (1.1 m from the foot) was 0.006 rad past it from the chassis the robot reached.
+SHIFT_JOINT_MARGIN = 0.035
+_SPEED_FRACTION = 0.6
+_MIN_JERK_PEAK = 1.875
+_MIN_SHIFT_TIME = 1.0
 
 
 @dataclass(frozen=True)
@@ -41,8 +74,11 @@ class ShiftPath:
             checked before the first that fails, if one does).
         leg: the first planted leg that cannot follow (-1 if none).
         s: path parameter of its first failing sample (1.0 if none).
-        miss: [m] how far that sample's ankle is out of reach (0: a joint limit).
+        miss: [m] how far that sample's ankle is out of reach (0: a joint limit; 0 also when
+            the path is in reach but too slow).
         message: why not (empty if ok).
+        duration: [s] the time the robot's controller takes along the path
+            (:func:`shift_duration`; ``inf`` when a leg cannot follow).
     """
 
     ok: bool
@@ -54,6 +90,7 @@ class ShiftPath:
     s: float
     miss: float
     message: str
+    duration: float = float("inf")
 
 
 def check_shift_path(
@@ -62,12 +99,19 @@ def check_shift_path(
     delta: np.ndarray,
     dyaw: float = 0.0,
     samples: int = PATH_SAMPLES,
+    joint_margin: float | None = None,
 ) -> ShiftPath:
     """Whether the robot can shift its chassis by ``delta`` and turn it by ``dyaw`` from ``stance``.
 
     Every leg in contact keeps its foot and its fork frame (from the stance's joint angles)
     along ``samples`` equally spaced samples of the chassis path ``T(s)``
-    (:func:`~athlete_opt.fork_ik.planted_leg_path`), as the robot's shift controller does.
+    (:func:`~athlete_opt.fork_ik.planted_leg_path`), as the robot's shift controller does,
+    and the whole path takes at most :data:`MAX_SHIFT_DURATION` at the controller's speed
+    law (:func:`shift_duration`). At the end of the path each planted leg's hip yaw keeps
+    ``joint_margin`` [rad] from its limits, or as much as it had at the start if that was
+    less (a shift need not free a leg it leaves as it was): the robot flies the shift from the
+    chassis it measures, which an open-loop plan reaches a few centimetres off its stances
+    (each roll drifts ~1 cm), and a hip yaw planned at the limit then lands past it.
 
     Args:
         robot: the robot model.
@@ -75,6 +119,8 @@ def check_shift_path(
         delta: ``(3,)`` chassis translation [m], world frame.
         dyaw: chassis turn about its origin [rad].
         samples: path samples (>= 2; the controller's :data:`~athlete_opt.fork_ik.PATH_SAMPLES`).
+        joint_margin: the hip yaws' margin [rad] at the end of the path (None:
+            :data:`SHIFT_JOINT_MARGIN`; 0 checks only the limits).
 
     Returns:
         The :class:`ShiftPath`.
@@ -90,6 +136,9 @@ def check_shift_path(
         raise InvalidInput(f"dyaw must be a finite number [rad], got {dyaw!r}")
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
         raise InvalidInput(f"samples must be an integer >= 2, got {samples!r}")
+    margin = SHIFT_JOINT_MARGIN if joint_margin is None else joint_margin
+    if not isinstance(margin, (int, float, np.integer, np.floating)) or not margin >= 0.0:
+        raise InvalidInput(f"joint_margin must be a number >= 0 [rad], got {joint_margin!r}")
     u = np.linspace(0.0, 1.0, int(samples))
     d.flags.writeable = False
     u.flags.writeable = False
@@ -107,8 +156,68 @@ def check_shift_path(
                 f"the path ({why}); shift less or in another direction, or step that leg first"
             )
             return ShiftPath(False, d, float(dyaw), u, paths, leg, float(u[k]), float(miss[k]), msg)
+        lo, hi = robot.leg_limits(leg)
+        room = [min(q[k, 0] - lo[0], hi[0] - q[k, 0]) for k in (0, -1)]
+        if room[1] < min(float(margin), room[0]) - 1e-9:
+            msg = (
+                f"chassis shift by {np.round(d, 3).tolist()} m, yaw {float(dyaw):.3f} rad ends "
+                f"with planted leg {leg}'s hip yaw {room[1]:.3f} rad from its limit (< "
+                f"{float(margin):.3f} rad: a chassis a few cm off the plan takes it past); shift "
+                "less or in another direction, or step that leg first"
+            )
+            return ShiftPath(False, d, float(dyaw), u, paths, leg, 1.0, 0.0, msg)
         paths[leg] = q
-    return ShiftPath(True, d, float(dyaw), u, paths, -1, 1.0, 0.0, "")
+    t = shift_duration(robot, paths)
+    if t > MAX_SHIFT_DURATION:
+        leg, j, k = _slowest(robot, paths)
+        msg = (
+            f"chassis shift by {np.round(d, 3).tolist()} m, yaw {float(dyaw):.3f} rad takes "
+            f"{t:.0f} s (> {MAX_SHIFT_DURATION:.0f} s: the wheels creep under a stance held that "
+            f"long): planted leg {leg}'s joint {j} turns "
+            f"{abs(paths[leg][k + 1, j] - paths[leg][k, j]):.2f} rad between two samples at "
+            f"{100 * u[k]:.0f} % of the path (its wrist near its singularity); shift less or "
+            "in another direction, or step that leg first"
+        )
+        return ShiftPath(False, d, float(dyaw), u, paths, leg, float(u[k]), 0.0, msg, t)
+    return ShiftPath(True, d, float(dyaw), u, paths, -1, 1.0, 0.0, "", t)
+
+
+def shift_duration(robot: AthleteModel, paths: dict[int, np.ndarray]) -> float:
+    r"""Time [s] the robot's shift controller takes along the planted legs' joint ``paths``.
+
+    ``paths`` ``{leg: (K, 6)}`` [rad] on equally spaced path parameters (as
+    :func:`check_shift_path` gives them). The controller moves every leg along one
+    minimum-jerk time law, so the steepest segment of any joint sets the duration:
+
+    .. math::
+
+        T = \max\Big(T_{min},\; \max_{leg, j, k}
+            \frac{1.875\, |q_{k+1,j} - q_{k,j}|\, (K - 1)}{0.6\, \dot q_{max,j}}\Big)
+
+    (1.875 the peak of the minimum-jerk speed, 0.6 the fraction of each joint's velocity
+    limit the controllers use, ``T_min`` = 1 s).
+    """
+    t = _MIN_SHIFT_TIME
+    for leg, q in paths.items():
+        if len(q) < 2:
+            continue
+        steep = np.abs(np.diff(q, axis=0)).max(axis=0) * (len(q) - 1)
+        vlim = _SPEED_FRACTION * robot.velocity_limit[robot.v_indices(leg)]
+        t = max(t, float(np.max(_MIN_JERK_PEAK * steep / vlim)))
+    return t
+
+
+def _slowest(robot: AthleteModel, paths: dict[int, np.ndarray]) -> tuple[int, int, int]:
+    """(leg, joint, segment) of the steepest joint segment relative to its speed limit."""
+    best, out = -1.0, (-1, 0, 0)
+    for leg, q in paths.items():
+        if len(q) < 2:
+            continue
+        rate = np.abs(np.diff(q, axis=0)) / robot.velocity_limit[robot.v_indices(leg)]
+        k, j = np.unravel_index(int(np.argmax(rate)), rate.shape)
+        if rate[k, j] > best:
+            best, out = float(rate[k, j]), (int(leg), int(j), int(k))
+    return out
 
 
 def planted_shift(robot: AthleteModel, stance: Stance, path: ShiftPath) -> Stance:
