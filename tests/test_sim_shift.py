@@ -23,7 +23,7 @@ import pytest
 import athlete_opt as ao
 from athlete_opt import commands as cmd
 from athlete_opt.fork_ik import PATH_SAMPLES, fork_frame, leg_ik_fork, planted_leg_path
-from athlete_opt.moves.shift_path import check_shift_path, planted_shift
+from athlete_opt.moves.shift_path import MAX_SHIFT_DURATION, check_shift_path, planted_shift
 from athlete_opt.robot import LEG_JOINTS, _default_urdf
 from athlete_opt.sim.controllers import ShiftController
 
@@ -240,11 +240,16 @@ def test_the_planner_and_the_controller_agree_on_every_sampled_shift(robot, seed
     for length in (0.05, 0.1, 0.2):
         for a in ang:
             d = np.array([length * math.cos(a), length * math.sin(a), 0.0])
-            planner = check_shift_path(robot, measured, d)
+            # the reach and limits (the planner's hip-yaw margin off): the controller's test
+            planner = check_shift_path(robot, measured, d, joint_margin=0.0)
             ctrl = started(sim, d)
-            assert planner.ok is (ctrl.why is None), (d, planner.message, ctrl.why)
-            verdicts.append(planner.ok)
-            if planner.ok:
+            followed = planner.duration < math.inf  # every planted leg follows the path
+            assert followed is (ctrl.why is None), (d, planner.message, ctrl.why)
+            verdicts.append(followed)
+            if followed:
+                # the planner times the path as the controller does, and refuses it when slow
+                assert planner.duration == pytest.approx(ctrl.T, rel=1e-9), (d, ctrl.T)
+                assert planner.ok is (ctrl.T <= MAX_SHIFT_DURATION), (d, ctrl.T)
                 # what the servos are sent (the IK plus the sag offset) stays within the
                 # URDF limits all along, a joint that sags past its limit included
                 for leg, (_, refs) in ctrl.paths.items():
@@ -298,6 +303,9 @@ def test_shift_path_errors(robot, flat):
         check_shift_path(robot, st, np.zeros(3), dyaw=math.inf)
     with pytest.raises(ao.errors.InvalidInput, match="samples"):
         check_shift_path(robot, st, np.zeros(3), samples=1)
+    for bad in (-0.01, math.nan, "0.1"):
+        with pytest.raises(ao.errors.InvalidInput, match="joint_margin"):
+            check_shift_path(robot, st, np.zeros(3), joint_margin=bad)
     far = check_shift_path(robot, st, np.array([3.0, 0.0, 0.0]))
     assert not far.ok and 0.0 < far.s < 1.0 and f"leg {far.leg}" in far.message
     # the first failing sample: that leg's IK of it fails, of the sample before it does not
