@@ -7,7 +7,8 @@ does: the first command that does not end ``OK`` stops the run. Per case the JSO
 the plan's status, the commands executed, whether the plan completed, the first aborted command
 (index, text, status, message), the largest torque ratio ``|tau| / limit`` of each leg's six
 joints over the run (from the simulator's telemetry and its per-tick maximum), the largest
-wheel slip, the planner's own predicted torque utilisation of the worst stance, and the largest
+wheel slip, the planner's own predicted torque utilisation of the worst stance and its longest
+shift as the robot's controller times it (``moves.shift_path.shift_duration``), and the largest
 distance between a command's planned end stance (``MovePlan.stances[i]``) and the simulator's
 feet after it (item 4: consistent stances), over all feet and over the planned contact feet
 (a lifted foot's height is the controller's own).
@@ -37,6 +38,7 @@ import bench_moves  # noqa: E402  (the atlas and its independent plan checks)
 import athlete_opt as ao  # noqa: E402
 from athlete_opt import scenarios  # noqa: E402
 from athlete_opt.errors import InvalidInput  # noqa: E402
+from athlete_opt.moves.shift_path import check_shift_path  # noqa: E402
 
 
 def execute(robot, terrain, plan) -> dict:
@@ -98,6 +100,17 @@ def planned_utilisation(robot, plan) -> float:
     return round(worst, 3)
 
 
+def planned_shift_time(robot, plan) -> float:
+    """Longest shift of the plan [s] as the robot's controller times it from the planned stance."""
+    worst = 0.0
+    for k, c in enumerate(plan.commands):
+        if isinstance(c, ao.commands.ShiftChassis):
+            before = plan.stances[k - 1] if k else plan.start
+            path = check_shift_path(robot, before, np.asarray(c.delta), joint_margin=0.0)
+            worst = max(worst, path.duration)
+    return round(worst, 1)
+
+
 def run_case(robot, h: float, d: float, a: float) -> dict:
     """Plan one atlas case and, if OK, execute it."""
     row, terrain, plan = bench_moves.plan_case(robot, h, d, a)
@@ -112,6 +125,7 @@ def run_case(robot, h: float, d: float, a: float) -> dict:
     }
     if row["ok"]:
         out["planned_max_utilisation"] = planned_utilisation(robot, plan)
+        out["planned_max_shift_s"] = planned_shift_time(robot, plan)
         out.update(execute(robot, terrain, plan))
     return out
 

@@ -21,10 +21,10 @@ duration and its refusal), not from the planner's functions.
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 import athlete_opt as ao
@@ -38,6 +38,9 @@ from athlete_opt.moves.shift_path import (
 from athlete_opt.sim.controllers import ShiftController
 
 DATA = Path(__file__).resolve().parent / "data"
+sys.path.insert(0, str(DATA))
+
+from make_recentre_fixtures import stance_of  # noqa: E402  (the fixtures' stance reader)
 
 
 def load(name: str, robot):
@@ -47,19 +50,12 @@ def load(name: str, robot):
     terrain = ao.Terrain.ledge(
         height=h, distance=dist, angle=np.radians(a), size=(30.0, 24.0), center=(6.0, 0.0)
     )
-
-    def stance(s):
-        return ao.Stance(
-            chassis=pin.SE3(np.array(s["chassis"])),
-            feet=np.array(s["feet"]),
-            contacts=np.array(s["contacts"]),
-            q=np.array(s["q"]),
-            com=np.array(s["com"]),
-            normals=np.array(s["normals"]),
-            robot=robot,
-        )
-
-    return terrain, np.array(d["delta"]), stance(d["planned"]), stance(d["measured"])
+    return (
+        terrain,
+        np.array(d["delta"]),
+        stance_of(d["planned"], robot),
+        stance_of(d["measured"], robot),
+    )
 
 
 def controller_start(robot, terrain, stance, delta):
