@@ -7,10 +7,7 @@ the ground carry the robot's weight, and the internal-force correction of the fe
 ground is self-equilibrated (no net wrench: it moves nothing while the feet stick). A drifted
 force sensor (a bias the motors still accept, above the controller's release force) must not
 change that; and the commanded feedforward is continuous when the leg's unload mark is
-cleared at the top of its lift. The same for the step the robot's step controller flies
-(``Step``) and for a C-space trajectory's step (``JointMove``, tracked by its controller,
-which tells the weight distribution the foot goes up when the trajectory starts and that it
-is off the ground 2 cm up).
+cleared at the top of its lift.
 """
 
 from __future__ import annotations
@@ -19,29 +16,11 @@ import numpy as np
 import pytest
 
 import athlete_opt as ao
-from athlete_opt.commands import JointMove, Step
+from athlete_opt.commands import Step
 
 
-def joint_step(robot, stance, leg: int, target: np.ndarray, lift: float = 0.25) -> JointMove:
-    """A C-space-style step of ``leg`` from IK: straight up, over, straight down, 3 s each."""
-    p0 = np.asarray(stance.feet[leg], dtype=float)
-    top = max(p0[2], target[2]) + lift
-    way = [p0, [p0[0], p0[1], top], [target[0], target[1], top], target]
-    n = 12
-    pts = np.concatenate([np.linspace(way[k], way[k + 1], n)[(k > 0) :] for k in range(3)])
-    q, _, ok = robot.leg_ik_batch(leg, stance.chassis, pts)
-    assert ok.all()
-    return JointMove((leg,), np.linspace(0.0, 9.0, len(pts)), q, label=f"step leg {leg}")
-
-
-def run_step(
-    robot, bias: float, kind: str = "step"
-) -> tuple[ao.sim.ExecutionResult, list[dict], ao.sim.Simulator]:
-    """Step leg 0 forward 0.3 m on flat ground, its force sensor biased by ``bias`` [N].
-
-    ``kind``: ``"step"`` (a ``Step`` command) or ``"joint_move"`` (the same step as a
-    ``JointMove``).
-    """
+def run_step(robot, bias: float) -> tuple[ao.sim.ExecutionResult, list[dict], ao.sim.Simulator]:
+    """Step leg 0 forward 0.3 m on flat ground, its force sensor biased by ``bias`` [N]."""
     terrain = ao.Terrain.flat(size=(12.0, 12.0))
     stance = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), terrain)
     sim = ao.sim.Simulator(robot, terrain, seed=0, faults=ao.sim.Faults(sensor_drift_rate=0.0))
@@ -67,22 +46,13 @@ def run_step(
             )
 
     loads.update = logged
-    target = stance.feet[0] + np.array([0.3, 0.0, 0.0])
-    if kind == "step":
-        res = sim.execute(Step(0, target))
-    else:
-        res = sim.execute(joint_step(robot, stance, 0, target))
+    res = sim.execute(Step(0, stance.feet[0] + np.array([0.3, 0.0, 0.0])))
     return res, log, sim
 
 
-@pytest.fixture(
-    scope="module",
-    params=[("step", 0.0), ("step", 150.0), ("joint_move", 0.0), ("joint_move", 150.0)],
-    ids=["step-no-drift", "step-drift-150N", "jointmove-no-drift", "jointmove-drift-150N"],
-)
+@pytest.fixture(scope="module", params=[0.0, 150.0], ids=["no-drift", "drift-150N"])
 def step_run(request, robot):
-    kind, bias = request.param
-    return run_step(robot, bias, kind)
+    return run_step(robot, request.param)
 
 
 def test_step_completes(step_run):

@@ -30,13 +30,8 @@ class JointMoveController(Controller):
     controller (``unload`` given) and at least three loaded legs not in the move (so the base
     stays put), a listed leg that is on the ground and whose foot the move raises by more than
     2 cm is unloaded first (weight shift, as :class:`StepController`); the
-    move starts when those feet are unloaded (or the wait is over). The weight distribution is
-    told the feet go up (:meth:`LoadDistributor.lift`: their corrections fade out) when the
-    trajectory proper starts, after the transition to its first sample (which moves them on
-    the ground, up to seconds when it steers a wheel: there the unloaded foot stays under force
-    control at zero), and each leaves the contact set once its foot is 2 cm up and
-    ``release_after`` has passed since (:meth:`LoadDistributor.release`: a drifted sensor
-    does not keep it in).
+    move starts when those feet are unloaded (or the wait is over), and the mark is cleared
+    once the foot is 2 cm up.
 
     A listed leg whose foot the move raises is *guarded*: once it is off the ground, a sensed
     force above ``bump_factor * touch_force`` while the planned foot is still more than
@@ -50,11 +45,6 @@ class JointMoveController(Controller):
     it and loads it; the settle period starts after that.
     """
 
-    release_after = 1.0
-    """Least time [s] between a raised leg's lift mark and its release: its correction fades
-    over five of the weight distribution's 0.2 s filter time constants first (as during a
-    step's lift, which takes at least 1 s), so the release does not jerk the feedforward of the
-    legs on the ground (6 % of their effort limit when released 2 cm up, ~0.3 s after)."""
     bump_factor = 1.5
     bump_clearance = 0.05
     seek_speed = 0.05
@@ -91,7 +81,6 @@ class JointMoveController(Controller):
         self.t_seek_end: float | None = None
         self.t_shift: float | None = 0.0
         self.raised: dict[int, float] = {}
-        self.t_lift: dict[int, float] = {}  # raised leg -> move time of its lift mark
         sim.roll_shape = None  # the stance changes shape
         m = sim.measure()
         self._guard(sim, m)
@@ -220,20 +209,13 @@ class JointMoveController(Controller):
             )
             self.t_shift = t
             self.nominal_duration += t - self.unload[1]
-        t = t - self.t_shift
         if self.raised:
             feet = sim.measure().feet
             for leg, z0 in list(self.raised.items()):
-                up = bool(feet[leg, 2] > z0 + 0.02)
-                if leg not in self.t_lift and (t >= self.t0 or up):
-                    # the trajectory proper starts (or the transition before it raised the
-                    # foot): the foot goes up from here, its correction fades out
-                    sim.loads.lift(leg)
-                    self.t_lift[leg] = t
-                if up and t - self.t_lift[leg] >= self.release_after:
-                    if leg in sim.loads.unload:
-                        sim.loads.release(leg)
+                if feet[leg, 2] > z0 + 0.02:
+                    sim.loads.unload.discard(leg)
                     del self.raised[leg]
+        t = t - self.t_shift
         t_end = self.t0 + self.cmd.duration
         if t > t_end and self.guarded and self.t_seek_end is None:
             if self._seek(sim, t):
