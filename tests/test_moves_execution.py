@@ -75,18 +75,10 @@ def test_roll_over_plans_execute_open_loop(robot, case):
         (0.6, 4.9, 15.0),
         (-0.1, 2.8, 0.0),
         (-0.5, 5.7, 0.0),
-        pytest.param(
-            (0.3, 5.7, 30.0),
-            marks=pytest.mark.xfail(reason="completes, but two hips touch 1.0 briefly"),
-        ),
+        (0.3, 5.7, 30.0),  # was xfail: two hips touched 1.0 (its plan changed: 0.84 now)
         (0.5, 2.8, 30.0),
-        pytest.param(
-            (0.1, 4.1, 30.0),
-            marks=pytest.mark.xfail(
-                reason="command 14: a shift takes leg 5's hip yaw 0.006 rad past its limit "
-                "(the executed chassis is 2 cm ahead of the planned one)"
-            ),
-        ),
+        (0.1, 4.1, 30.0),  # was xfail: a shift's hip yaw 0.006 rad past its limit (margin)
+        (0.5, 5.7, 0.0),  # aborted: a 467 s shift crept a wheel 0.068 m (shift duration)
     ],
 )
 def test_climb_plans_execute_open_loop(robot, case):
