@@ -82,6 +82,9 @@ class Move:
         swing: a step whose ``lift_height`` is the one its swing fits
             (:func:`~athlete_opt.moves.feasibility.step_lift_height`), set when it is
             verified (until then the default 0.3 m).
+        alone: for a free step, the other legs that had no step at its node when it was
+            yielded (their candidates all failed, or there were none) and none to come:
+            a step of such a leg after this one is no permutation of a sibling branch.
     """
 
     commands: list[Command]
@@ -97,6 +100,7 @@ class Move:
     free: bool = False
     follow: bool = False
     swing: bool = False
+    alone: frozenset[int] = frozenset()
 
 
 def end_lag(robot: AthleteModel, stance: Stance, path: ChassisPath) -> np.ndarray:
@@ -322,21 +326,39 @@ class MoveGenerator:
         # lifted without hitting itself, say): a shift may unfold them (a recentring shift)
         unliftable: set[int] = set()
         shifted: set[int] = set()
+        stepped: set[int] = set()  # legs with a step yielded here
+
+        def has_step(leg: int) -> bool:
+            return any(k[1].leg == leg and k[1].target is not None for k in ready)
+
+        def take() -> Move | None:
+            """The best ready candidate, verified (and followed up), or None."""
+            _, m = ready.pop(0)
+            if not self._verify(st, m):
+                if m.target is not None and not has_step(m.leg):
+                    unliftable.add(m.leg)
+                return None
+            mv = self._follow_up(ctx, m, budget)
+            if mv is not None and mv.target is not None:
+                stepped.add(mv.leg)
+                # legs whose candidates are all known and none of which is or will be a
+                # sibling: a step of theirs after this one permutes no sibling's steps
+                mv.alone = frozenset(
+                    j
+                    for j in range(6)
+                    if j != mv.leg and j not in pending and j not in stepped and not has_step(j)
+                )
+            return mv
+
         while yielded < self.settings.branch:
             leg_bound = ctx.bound(pending[0]) if pending else -math.inf
             bound = max([leg_bound, *todo.values()])
             ready.sort(key=lambda km: km[0])
             if ready and -ready[0][0][0] > bound:
-                _, m = ready.pop(0)
-                if self._verify(st, m):
-                    mv = self._follow_up(ctx, m, budget)
-                    if mv is not None:
-                        yielded += 1
-                        yield mv
-                elif m.target is not None and not any(
-                    k[1].leg == m.leg and k[1].target is not None for k in ready
-                ):
-                    unliftable.add(m.leg)
+                mv = take()
+                if mv is not None:
+                    yielded += 1
+                    yield mv
                 continue
             if "enable" in todo and todo["enable"] >= leg_bound:
                 del todo["enable"]
@@ -361,16 +383,10 @@ class MoveGenerator:
                 shifted.update(legs)
                 add(self._shifts(st, s, path, legs, 0.0))
             elif ready:
-                _, m = ready.pop(0)
-                if self._verify(st, m):
-                    mv = self._follow_up(ctx, m, budget)
-                    if mv is not None:
-                        yielded += 1
-                        yield mv
-                elif m.target is not None and not any(
-                    k[1].leg == m.leg and k[1].target is not None for k in ready
-                ):
-                    unliftable.add(m.leg)
+                mv = take()
+                if mv is not None:
+                    yielded += 1
+                    yield mv
             elif unliftable - shifted:
                 legs = sorted(unliftable - shifted)
                 shifted.update(legs)
@@ -670,7 +686,7 @@ class MoveGenerator:
                 if float(np.linalg.norm(d)) < 0.01:
                     continue
                 new = sh.stance
-                s_new = path.project(new.pose2)
+                s_new = max(s, path.project(new.pose2))
                 kind = "forward" if want is not None else "smallest"
                 why = " (the roll needs that lift)" if bonus > 0 else ""
                 moves.append(
@@ -682,7 +698,7 @@ class MoveGenerator:
                             f"shift) so that leg {leg} can be lifted{why}, margin "
                             f"{margin_of(new):.2f} m"
                         ],
-                        s_after=max(s, s_new),
+                        s_after=s_new,
                         delta=bonus + float(d[:2] @ direction),
                         margins=[min(margin_of(st), margin_of(new))],
                         leg=leg,

@@ -32,7 +32,15 @@ from athlete_opt.robot import AthleteModel
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 
-__all__ = ["SearchOutcome", "depth_first", "roll_signature", "settled", "similar", "visit_key"]
+__all__ = [
+    "SearchOutcome",
+    "depth_first",
+    "roll_signature",
+    "settle_twins",
+    "settled",
+    "similar",
+    "visit_key",
+]
 
 #: Sibling steps of one leg whose targets are this close [m] (horizontally, and within
 #: ``_TWIN_DZ`` in height) count as the same branch once the first one's subtree failed.
@@ -59,6 +67,7 @@ class Node:
     progress: list = field(default_factory=list)
     margins: list = field(default_factory=list)
     free_leg: int = -1
+    free_alone: frozenset[int] = frozenset()
     step_leg: int = -1
     roll_sig: tuple | None = None
 
@@ -70,10 +79,14 @@ class Node:
         free step that the free step leading here should have followed: free steps at the
         same progress commute (each moves one foot that no roll waits for), so the search
         tries them in increasing leg order only, not every permutation of the same steps.
+        A leg in ``free_alone`` had no step at the parent (:attr:`Move.alone`): no sibling
+        branch steps it first, so its step here is searched whatever its order.
         """
         if abs(mv.s_after - self.s) > 1e-9 or mv.target is None:
             return False
-        return mv.leg == self.step_leg or (mv.free and 0 <= mv.leg < self.free_leg)
+        if mv.leg == self.step_leg:
+            return True
+        return mv.free and 0 <= mv.leg < self.free_leg and mv.leg not in self.free_alone
 
     def child(self, mv: Move) -> Node:
         """The node ``mv`` leads to."""
@@ -88,6 +101,7 @@ class Node:
             progress=self.progress + [mv.s_after] * len(mv.commands),
             margins=self.margins + mv.margins,
             free_leg=mv.leg if mv.free and same else -1,
+            free_alone=mv.alone if mv.free and same else frozenset(),
             step_leg=mv.leg if mv.target is not None and same else -1,
             roll_sig=roll_signature(self.stance, mv),
         )
@@ -133,6 +147,29 @@ def similar(a: Move, b: Move) -> bool:
     if len(a.commands) != len(b.commands):
         return False
     return all(_twin(x, y) for x, y in zip(a.commands, b.commands, strict=True))
+
+
+def settle_twins(robot: AthleteModel, path: ChassisPath, tol: float, a: Move, b: Move) -> bool:
+    """``a`` and ``b`` are steps of one leg that both settle its foot at the plan's end.
+
+    At the end of the plan no roll follows: a step counts only for the goal test, which
+    asks each foot to be within ``tol`` [m] of its place there (:func:`settled`). Two steps
+    of the same foot (to heights within ``_TWIN_DZ``) that both bring it within ``tol``
+    pass that test alike; once one's subtree failed (the other feet could not be settled
+    after it), the other's is the same search for the other feet.
+    """
+    if len(a.commands) != 1 or len(b.commands) != 1:
+        return False
+    ca, cb = a.commands[0], b.commands[0]
+    if not (isinstance(ca, Step) and isinstance(cb, Step)) or ca.leg != cb.leg:
+        return False
+    if abs(float(ca.target[2]) - float(cb.target[2])) >= _TWIN_DZ:
+        return False
+    leg = ca.leg
+    return bool(
+        end_lag(robot, a.stances[-1], path)[leg] <= tol
+        and end_lag(robot, b.stances[-1], path)[leg] <= tol
+    )
 
 
 def roll_signature(start: Stance, mv: Move) -> tuple | None:
@@ -226,6 +263,12 @@ def depth_first(
             stack.pop()
             continue
         if node.redundant(mv) or any(similar(mv, t) for t in tried):
+            continue
+        if (
+            tol is not None
+            and node.s >= goal
+            and any(settle_twins(robot, path, tol, mv, t) for t in tried)
+        ):
             continue
         sig = roll_signature(node.stance, mv)
         if sig is not None and dead_rolls.get(sig, 0) >= DEAD_ROLL_TRIES:
