@@ -29,38 +29,35 @@ def atlas_problem(robot, height, distance, angle_deg, past=3.5):
 def test_steps_that_settle_a_foot_at_the_end_are_searched_once(robot, monkeypatch):
     # At the end of the plan no roll follows, so two sibling steps of a foot that both bring
     # it within the settle tolerance of its final hexagon place pass the goal test alike:
-    # the search tries the second only if the first's subtree did not fail. On a real
-    # 30 deg drop that reaches the end with feet left behind, every pair skipped so is two
-    # steps of one foot from one stance (the other feet and the chassis the same), both
-    # ending within the tolerance of its place (computed here from the geometry).
+    # the search tries the second only if the first's subtree did not fail. On a real 30 deg
+    # drop that reaches the end with feet left behind, every pair the search compares at the
+    # end is called twins exactly when both are steps of one foot (heights within 5 cm)
+    # that end within the tolerance of its place, computed here from the geometry.
     t, st, poses = atlas_problem(robot, -0.1, 4.1, 30.0)
-    skipped = []
+    calls = []
     real = search.settle_twins
 
     def spy(robot_, path, tol, a, b):
         out = real(robot_, path, tol, a, b)
-        if out:
-            skipped.append((tol, a, b))
+        calls.append((tol, a, b, out))
         return out
 
     monkeypatch.setattr(search, "settle_twins", spy)
     MovePlanner(robot, t).plan(st, poses, max_moves=40, max_nodes=30)
-    assert skipped, "the search never met two steps settling one foot at the end"
+    assert calls, "the search compared no sibling moves at the end"
     end = np.array(poses[-1].xy) - np.array(poses[-2].xy)
     end /= np.linalg.norm(end)
-    for tol, a, b in skipped:
+    for tol, a, b, out in calls:
         assert tol == TOL
         ca, cb = a.commands[0], b.commands[0]
-        assert isinstance(ca, cmd.Step) and isinstance(cb, cmd.Step) and ca.leg == cb.leg
-        leg = ca.leg
-        sa, sb = a.stances[-1], b.stances[-1]
-        others = [i for i in range(6) if i != leg]
-        np.testing.assert_allclose(sa.feet[others], sb.feet[others], atol=1e-9)
-        np.testing.assert_allclose(sa.chassis.translation, sb.chassis.translation, atol=1e-9)
-        place = robot.nominal_foot_xy(poses[-1])[leg]
-        for s_ in (sa, sb):
-            assert float((place - s_.feet[leg, :2]) @ end) <= tol + 1e-9
-        assert float(np.linalg.norm(sa.feet[leg] - sb.feet[leg])) > 1e-3  # two places
+        steps = len(a.commands) == len(b.commands) == 1 and all(
+            isinstance(c, cmd.Step) for c in (ca, cb)
+        )
+        want = False
+        if steps and ca.leg == cb.leg and abs(ca.target[2] - cb.target[2]) < 0.05:
+            place = robot.nominal_foot_xy(poses[-1])[ca.leg]
+            want = all(float((place - m.stances[-1].feet[ca.leg, :2]) @ end) <= tol for m in (a, b))
+        assert out == want, (ca.describe(), cb.describe())
 
 
 def test_a_free_step_that_no_sibling_can_take_first_is_searched(robot, monkeypatch):

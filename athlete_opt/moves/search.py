@@ -5,13 +5,16 @@ select_good_moves`, most favoured first. The budget counts: at most ``max_moves`
 and ``max_nodes`` expansions, so the same problem gives the same plan on any machine; a
 wall-clock ``timeout`` applies only when the caller sets one. Stances already reached (to
 3 cm / 0.02 rad) are not expanded twice, and once a branch's subtree has failed its near twins
-among the siblings (a step of the same leg within 0.3 m, a shift within 0.1 m: the foothold
-QP's candidates are often a few centimetres apart) are not tried: they would repeat the same
-search. Likewise a roll whose subtree failed is not tried again from a stance with the same
-chassis pose (to ``ROLL_BIN``) that it would end at the same progress with the same feet
-lifted (:func:`roll_signature`): after a sibling step of one foot the same roll runs into the same
-dead end, and trying it after every permutation of the steps around it was most of the
-expansions of the atlas' deepest searches.
+among the siblings (a step of the same leg within 0.4 m, a shift within 0.1 m: the foothold
+QP's candidates are often a few centimetres apart, or across a region corner) are not
+tried: they would repeat the same search. Likewise a roll whose subtree failed is not tried
+again from a stance with the same chassis pose (to ``ROLL_BIN``) that it would end at the
+same progress with the same feet lifted (:func:`roll_signature`): after a sibling step of
+one foot the same roll runs into the same dead end, and trying it after every permutation
+of the steps around it was most of the expansions of the atlas' deepest searches. At the
+plan's end two sibling steps that both settle one foot (:func:`settle_twins`) are one
+branch too, and a free step of a leg that had no step at its parent is searched in any
+order (:meth:`Node.redundant`).
 """
 
 from __future__ import annotations
@@ -44,7 +47,11 @@ __all__ = [
 
 #: Sibling steps of one leg whose targets are this close [m] (horizontally, and within
 #: ``_TWIN_DZ`` in height) count as the same branch once the first one's subtree failed.
-TWIN_STEP = 0.3
+#: The foothold QP's candidates of one leg are the optima of neighbouring regions, pressed
+#: against the edge or corner they share: side by side ~0.23 m apart, across a corner
+#: 0.32-0.35 m (0.3 m let those through: the atlas' deepest searches tried both, after every
+#: permutation of the other legs' steps).
+TWIN_STEP = 0.4
 _TWIN_DZ = 0.05
 #: The same for sibling chassis shifts [m].
 TWIN_SHIFT = 0.1
