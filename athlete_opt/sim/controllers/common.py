@@ -138,8 +138,7 @@ def leg_ik(
     alt = flip_wrist(q)
     lo, hi = sim.robot.leg_limits(leg)
     alt_ok = np.all((alt >= lo - 1e-9) & (alt <= hi + 1e-9), axis=1) & (miss <= 0.0)
-    d1 = np.max(np.abs(np.asarray(wrap_angle(q[:, 3:] - near[3:]))), axis=1)
-    d2 = np.max(np.abs(np.asarray(wrap_angle(alt[:, 3:] - near[3:]))), axis=1)
+    d1, d2 = _travel(q, near, lo, hi), _travel(alt, near, lo, hi)  # as the servos would turn
     take = alt_ok & ((d2 < d1) | ~ok)
     q = np.where(take[:, None], alt, q)
     ok = np.where(take, True, ok)
@@ -155,6 +154,28 @@ def leg_ik(
 
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _unwrapped(a: float, near: float, lo: float, hi: float) -> float:
+    """``a`` moved by 2 pi next to ``near`` when that stays within ``[lo, hi]`` (else ``a``).
+
+    What the servo of a +-pi joint turns to: it cannot wrap past its limits, so a solution
+    ``pi`` away by the wrapped angle may be ``2 pi - pi`` away by the joint's travel.
+    """
+    cand = near + _wrap(a - near)
+    return cand if lo <= cand <= hi else a
+
+
+def _travel(q: np.ndarray, near: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Largest wrist joint travel ``(n,)`` [rad] from ``near`` to each row of ``q`` ``(n, 6)``.
+
+    Each joint unwrapped next to ``near`` where its limits allow (:func:`_unwrapped`): the
+    distance the servos turn, not the wrapped angle.
+    """
+    d = np.asarray(wrap_angle(q[:, 3:] - near[3:]))
+    cand = near[3:] + d
+    inside = (cand >= lo[3:]) & (cand <= hi[3:])
+    return np.max(np.abs(np.where(inside, cand, q[:, 3:]) - near[3:]), axis=1)
 
 
 def leg_ik_floats(
@@ -273,8 +294,8 @@ def _pick_wrist_one(
         math.atan2(-cb * sc, cb * cc),
     ]
     alt_ok = miss <= 0.0 and all(lo_l[j] - 1e-9 <= alt[j] <= hi_l[j] + 1e-9 for j in range(6))
-    d1 = max(abs(_wrap(qs[j] - nr[j])) for j in (3, 4, 5))
-    d2 = max(abs(_wrap(alt[j] - nr[j])) for j in (3, 4, 5))
+    d1 = max(abs(_unwrapped(qs[j], nr[j], lo_l[j], hi_l[j]) - nr[j]) for j in (3, 4, 5))
+    d2 = max(abs(_unwrapped(alt[j], nr[j], lo_l[j], hi_l[j]) - nr[j]) for j in (3, 4, 5))
     if alt_ok and (d2 < d1 or not good):
         qs, good = alt, True
     for j in (3, 5):  # unwrap the +-pi wrist joints next to ``near`` when the limits allow
