@@ -5,8 +5,9 @@ seed=SEED)`` closed loop through the executive (AutoApprove operator, no C-space
 ``benchmarks/bench_basecamp.py`` does; minutes of wall time) and stops at the first command
 that fails as ``MODE`` says:
 
-- ``jump``: a command the robot refuses before moving because its joint path jumps ~2 pi
-  between two samples (a +-pi wrist joint taken past its limit);
+- ``jump``: a command the robot refuses (before moving, or ``UNREACHABLE`` from its
+  controller's start) because its joint path jumps ~2 pi between two samples (a +-pi wrist
+  joint taken past its limit);
 - ``roll_torque``: a roll that aborts on a joint torque limit.
 
 It writes ``basecamp_seedSEED_MODE.json`` (the command, the measured configuration ``q`` and
@@ -79,6 +80,9 @@ def capture(seed: int, mode: str) -> Path:
                 dump(c, st, str(exc))
                 raise _Captured from None
             raise
+        if mode == "jump" and "jump between two samples" in str(getattr(res, "message", "")):
+            dump(c, st, res.message)
+            raise _Captured
         if mode == "roll_torque" and isinstance(c, cmd.Roll) and res.status.value == "torque_limit":
             dump(c, st, res.message)
             raise _Captured
