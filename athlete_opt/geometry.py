@@ -21,6 +21,7 @@ __all__ = [
     "convex_hull_points",
     "halfspaces",
     "hull_signed_distance",
+    "joint_travel",
     "point_in_polygon",
     "polygon_area",
     "rot_z",
@@ -38,6 +39,22 @@ def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
         if isinstance(a, np.ndarray)
         else (a + math.pi) % (2.0 * math.pi) - math.pi
     )
+
+
+def joint_travel(q: np.ndarray, near: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Largest joint travel [rad] from ``near`` to ``q``, as servos that cannot wrap turn.
+
+    Each joint (last axis) is taken ``2 pi`` round next to ``near`` where that stays within
+    its limits ``[lo, hi]`` (a +-pi joint's servo then turns the short way), else as it is:
+    the distance the servos turn, not the wrapped angle. Broadcasts over leading axes; the
+    result drops the last axis. The robot's onboard IK and the move planner's model of it
+    choose between a leg's two wrist solutions by this travel.
+    """
+    q = np.asarray(q, dtype=float)
+    near = np.asarray(near, dtype=float)
+    cand = near + wrap_angle(q - near)
+    inside = (cand >= lo) & (cand <= hi)
+    return np.max(np.abs(np.where(inside, cand, q) - near), axis=-1)
 
 
 def rot_z(yaw: float) -> np.ndarray:

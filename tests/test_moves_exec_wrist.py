@@ -6,7 +6,8 @@ nearer the start. A wheel whose knee roll stands near +-pi (the other wrist solu
 ordinary heading: a measured stance can hold either) has little room: a swing that turns the
 hip yaw the wrong way takes the knee roll past its limit, the IK gives it back at the other
 end of its range, and the path jumps ~2 pi between two samples -- the robot refuses the step
-(base camp: "a 6.2 rad jump between two samples"). The planner's step check must see the
+(base camp: "a 6.2 rad jump between two samples"; since the onboard IK chooses the wrist by
+the servos' travel, ``geometry.joint_travel``, it takes the other wrist there instead). The planner's step check must see the
 same: it checks the heading the stance's own joint angles give the wheel
 (``moves.feasibility.wheel_heading``) and refuses a path that wraps
 (``moves.feasibility.wrist_wraps``). The facts are asserted on the simulator's own answer.
@@ -62,20 +63,27 @@ def test_wheel_heading_is_the_forks_rolling_direction(robot, nominal, turned):
     assert abs(math.remainder(h - math.radians(190.0), 2 * math.pi)) < 1e-6
 
 
-def test_planner_refuses_a_step_whose_wrist_wraps_and_the_robot_does(robot, flat, turned):
-    """From the turned wheel the planner refuses the step; the robot refuses it too."""
+def test_planner_and_robot_agree_on_the_turned_wheels_step(robot, flat, turned):
+    """From the turned wheel the planner's model and the robot give the same answer.
+
+    The onboard IK picks the wrist the servos turn less to (``geometry.joint_travel``: a +-pi
+    joint's servo cannot wrap), so from a knee roll near +-pi it takes the other wrist rather
+    than carrying the joint past its limit: the path does not wrap, the planner plans the step
+    and the robot flies it. (With the choice by wrapped angle both refused it.)
+    """
     target = turned.feet[LEG] + OFFSET
-    assert swing_in_reach(robot, turned, LEG, target)  # in reach: not what refuses it
+    assert swing_in_reach(robot, turned, LEG, target)
     own = wheel_heading(robot, turned, LEG)
-    assert wrist_wraps(robot, turned, LEG, target, 0.3, [own])
-    assert step_duration_bound(robot, turned, LEG, target) == math.inf
-    assert step_lift_height(robot, turned, LEG, target) == 0.0
+    wraps = wrist_wraps(robot, turned, LEG, target, 0.3, [own])
     sim = ao.sim.Simulator(robot, flat, seed=0)
     sim.reset(turned)
     res = sim.execute(Step(leg=LEG, target=target))
-    assert not res.status.success
-    assert "jump between two samples" in res.message, res.message
-    assert res.duration == 0.0  # refused before anything moved
+    refused = (not res.status.success) and "jump between two samples" in res.message
+    assert wraps == refused, (wraps, res.status, res.message)
+    assert not wraps
+    assert step_duration_bound(robot, turned, LEG, target) <= MAX_STEP_DURATION
+    assert res.status is ao.Status.OK, res.message
+    assert np.linalg.norm(res.state.feet[LEG] - target) < 0.05
 
 
 def test_the_same_step_from_the_radial_wheel_is_planned_and_flown(robot, flat, nominal):

@@ -17,7 +17,7 @@ import numpy as np
 from athlete_opt import footholds
 from athlete_opt.errors import SolveError
 from athlete_opt.fork_ik import fork_frame
-from athlete_opt.geometry import wrap_angle
+from athlete_opt.geometry import joint_travel, wrap_angle
 from athlete_opt.moves.settings import MoveSettings
 from athlete_opt.robot import AthleteModel
 from athlete_opt.stability import contact_forces, support_margin
@@ -344,8 +344,9 @@ def _wrists_near(
     out = q.copy()
     near = np.broadcast_to(stance.q[robot.q_indices(leg)], (h, 6))
     for rows in (slice(0, 1), slice(None)):
-        d1 = np.max(np.abs(wrap_angle(q[:, rows, 3:] - near[:, None, 3:])), axis=2)
-        d2 = np.max(np.abs(wrap_angle(alt[:, rows, 3:] - near[:, None, 3:])), axis=2)
+        # the robot's onboard IK's choice: the wrist the servos turn less to
+        d1 = joint_travel(q[:, rows, 3:], near[:, None, 3:], lo[3:], hi[3:])
+        d2 = joint_travel(alt[:, rows, 3:], near[:, None, 3:], lo[3:], hi[3:])
         pick = (alt_ok[:, rows] & ((d2 < d1) | ~ok[:, rows]))[..., None]
         out[:, rows] = np.where(pick, alt[:, rows], q[:, rows])
         for j in (3, 5):

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from athlete_opt.geometry import convex_hull, wrap_angle
+from athlete_opt.geometry import convex_hull, joint_travel, wrap_angle
 
 if TYPE_CHECKING:
     from athlete_opt.robot import AthleteModel
@@ -138,7 +138,8 @@ def leg_ik(
     alt = flip_wrist(q)
     lo, hi = sim.robot.leg_limits(leg)
     alt_ok = np.all((alt >= lo - 1e-9) & (alt <= hi + 1e-9), axis=1) & (miss <= 0.0)
-    d1, d2 = _travel(q, near, lo, hi), _travel(alt, near, lo, hi)  # as the servos would turn
+    d1 = joint_travel(q[:, 3:], near[3:], lo[3:], hi[3:])  # as the servos would turn
+    d2 = joint_travel(alt[:, 3:], near[3:], lo[3:], hi[3:])
     take = alt_ok & ((d2 < d1) | ~ok)
     q = np.where(take[:, None], alt, q)
     ok = np.where(take, True, ok)
@@ -164,18 +165,6 @@ def _unwrapped(a: float, near: float, lo: float, hi: float) -> float:
     """
     cand = near + _wrap(a - near)
     return cand if lo <= cand <= hi else a
-
-
-def _travel(q: np.ndarray, near: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Largest wrist joint travel ``(n,)`` [rad] from ``near`` to each row of ``q`` ``(n, 6)``.
-
-    Each joint unwrapped next to ``near`` where its limits allow (:func:`_unwrapped`): the
-    distance the servos turn, not the wrapped angle.
-    """
-    d = np.asarray(wrap_angle(q[:, 3:] - near[3:]))
-    cand = near[3:] + d
-    inside = (cand >= lo[3:]) & (cand <= hi[3:])
-    return np.max(np.abs(np.where(inside, cand, q[:, 3:]) - near[3:]), axis=1)
 
 
 def leg_ik_floats(
