@@ -8,8 +8,8 @@ hip yaw the wrong way takes the knee roll past its limit, the IK gives it back a
 end of its range, and the path jumps ~2 pi between two samples -- the robot refuses the step
 (base camp: "a 6.2 rad jump between two samples"; since the onboard IK chooses the wrist by
 the servos' travel, ``geometry.joint_travel``, it takes the other wrist there instead). The
-planner's step check must see the same: it checks the heading the stance's own joint angles give the wheel
-(``moves.feasibility.wheel_heading``) and refuses a path that wraps
+planner's step check must see the same: it checks the heading the stance's own joint
+angles give the wheel (``moves.feasibility.wheel_heading``) and refuses a path that wraps
 (``moves.feasibility.wrist_wraps``). The facts are asserted on the simulator's own answer.
 """
 
