@@ -17,11 +17,32 @@ sensor's drift. Recalibrating a drifted leg while the stance can spare it
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
+import pinocchio as pin
 
+from athlete_opt.errors import InvalidInput, SolveError
 from athlete_opt.robot import AthleteModel
+from athlete_opt.stability.support import support_margin
+from athlete_opt.stance import Stance
+from athlete_opt.status import Status
+from athlete_opt.terrain import Terrain
 
-__all__ = ["BIG_JOINTS", "estimated_drift", "foot_forces_from_torques"]
+__all__ = [
+    "BIG_JOINTS",
+    "RECALIBRATION_LIFT",
+    "UNLOAD_DIRECTIONS",
+    "UNLOAD_HEIGHTS",
+    "UNLOAD_LENGTHS",
+    "UNLOAD_UTILIZATION",
+    "UnloadingShift",
+    "estimated_drift",
+    "foot_forces_from_torques",
+    "lifted_utilization",
+    "unloading_shift",
+]
 
 BIG_JOINTS = 3
 """Joints from the hip that carry the foot force in the estimate (hip yaw, hip pitch, knee)."""
@@ -64,3 +85,234 @@ def estimated_drift(
     """
     f = foot_forces_from_torques(robot, q, tau)
     return np.asarray(sensed, dtype=float) - f[:, 2]
+
+
+UNLOAD_UTILIZATION = 0.8
+"""Torque utilisation [-] the unloading shift aims the lift at (the best force distribution of
+the shifted stance with the due leg lifted): below the executive's ``SPARE_UTILIZATION``
+(0.85), which the measured stance must still pass after the shift, as the onboard weight
+distribution is not the best one."""
+
+UNLOAD_LENGTHS = (0.05, 0.1, 0.15, 0.2, 0.3)
+"""Horizontal shift lengths [m] sampled (in :data:`UNLOAD_DIRECTIONS` directions), shortest
+first."""
+
+UNLOAD_HEIGHTS = (0.0, 0.05, 0.1, -0.05)
+"""Chassis height changes [m] sampled with each horizontal shift (a lower chassis bends the
+knees more, a higher one less: which one unloads a joint depends on the stance)."""
+
+UNLOAD_DIRECTIONS = 8
+"""Horizontal directions sampled, evenly spaced (the first away from the due foot)."""
+
+RECALIBRATION_LIFT = 0.1
+"""Height [m] the robot lifts a foot to re-zero its sensor (``Recalibrate``)."""
+
+
+@dataclass(frozen=True)
+class UnloadingShift:
+    """A chassis shift after which a leg can be lifted within a torque utilisation.
+
+    Attributes:
+        status: ``OK`` (``shift`` found); ``TORQUE_LIMIT`` (no candidate within the limit);
+            ``UNREACHABLE`` (no candidate the planted legs can follow).
+        leg: the leg to lift after the shift.
+        shift: ``(3,)`` chassis translation [m], world frame (zeros if none).
+        stance: the stance after the shift as the robot flies it (planted wheels kept:
+            :func:`athlete_opt.moves.shift_path.planted_shift`), None if none.
+        utilization: best-distribution torque utilisation [-] with ``leg`` lifted after the
+            shift (NaN if none).
+        before: the same without a shift [-] (NaN: no distribution in the model).
+        source: ``"qp"`` (:func:`athlete_opt.footholds.solve_shift`) or ``"sampled"``.
+        candidates: shifts checked (a counted budget: the same stance gives the same answer).
+        message: why not (empty when OK).
+    """
+
+    status: Status
+    leg: int
+    shift: np.ndarray
+    stance: Stance | None
+    utilization: float
+    before: float
+    source: str = ""
+    candidates: int = 0
+    message: str = ""
+
+    @property
+    def success(self) -> bool:
+        """True only when ``status`` is OK."""
+        return self.status.success
+
+    def summary(self) -> str:
+        """One line (what the plan log says)."""
+        if not self.success:
+            return (
+                f"no chassis shift unloads leg {self.leg} ({self.candidates} checked, "
+                f"{self.before:.2f} x an effort limit without one): {self.message}"
+            )
+        return (
+            f"chassis shift by {np.round(self.shift, 3).tolist()} m ({self.source}, "
+            f"{self.candidates} checked) lets leg {self.leg} lift at {self.utilization:.2f} x an "
+            f"effort limit (at {self.before:.2f} x without it)"
+        )
+
+
+def lifted_utilization(robot: AthleteModel, stance: Stance, leg: int) -> float:
+    """Best-distribution torque utilisation [-] of ``stance`` with ``leg`` lifted (NaN: none).
+
+    :func:`athlete_opt.stability.contact_forces` (min-max over the force distributions, joint
+    effort limits, friction) at the stance's own joint angles, with ``leg`` out of contact.
+    """
+    from athlete_opt.stability import contact_forces
+
+    lifted = stance.with_contacts([bool(c) and i != leg for i, c in enumerate(stance.contacts)])
+    try:
+        fr = contact_forces(robot, lifted, q=stance.q)
+    except (InvalidInput, SolveError):
+        return math.nan
+    if fr.status not in (Status.OK, Status.TORQUE_LIMIT):
+        return math.nan
+    return float(fr.max_utilization)
+
+
+def unloading_shift(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int,
+    terrain: Terrain,
+    limit: float = UNLOAD_UTILIZATION,
+    margin: float = 0.1,
+    clearance: float = 0.3,
+) -> UnloadingShift:
+    r"""The chassis shift after which ``leg`` can be lifted within ``limit`` of the torques.
+
+    Every foot stays where it stands and the chassis translates by ``d`` (world frame); after
+    the shift the stance with ``leg`` lifted must hold with every joint within ``limit`` x its
+    effort limit in the best force distribution (:func:`lifted_utilization`) and keep the CoM
+    ``margin`` [m] inside the other feet's polygon; the planted legs must follow the whole
+    shift with their wheels as they stand, the IK the robot flies it with
+    (:func:`athlete_opt.moves.shift_path.check_shift_path`), ``leg`` must reach its foot
+    :data:`RECALIBRATION_LIFT` above the ground from the shifted chassis, and the chassis
+    bottom stay ``clearance`` [m] above the highest terrain it can sweep.
+
+    First the samples :data:`UNLOAD_LENGTHS` x :data:`UNLOAD_HEIGHTS` x
+    :data:`UNLOAD_DIRECTIONS`, shortest first; of the passing samples of the shortest length,
+    the one with the lowest utilisation (the least disturbance of the plan). Then, if none
+    passes, the chassis-shift QP (:func:`athlete_opt.footholds.solve_shift` with
+    ``lift_leg=leg`` and ``max_torque=limit``, its progress direction away from the due foot;
+    it verifies the torques and backs off along its segment), whose answer must pass the
+    same checks. No clock: the same stance gives the same shift.
+
+    Args:
+        robot: the robot model.
+        stance: the stance now (every foot standing), with its measured joint angles.
+        leg: the leg to lift after the shift.
+        terrain: the terrain the chassis must clear (the camera map).
+        limit: largest torque utilisation [-] of the lift after the shift.
+        margin: CoM margin [m] of the lift after the shift.
+        clearance: chassis bottom above the terrain [m].
+
+    Returns:
+        The :class:`UnloadingShift` (a failure is a status with a message).
+    """
+    from athlete_opt import footholds
+    from athlete_opt.moves.shift_path import check_shift_path, planted_shift
+
+    before = lifted_utilization(robot, stance, leg)
+    others = [j for j in stance.contact_legs if j != leg]
+    away = np.mean(stance.feet[others, :2], axis=0) - stance.feet[leg, :2]
+    away = away / max(float(np.linalg.norm(away)), 1e-9)
+    rejected: dict[str, int] = {}
+
+    def reject(why: str) -> None:
+        rejected[why] = rejected.get(why, 0) + 1
+
+    def check(d: np.ndarray) -> tuple[Stance, float] | None:
+        chassis = pin.SE3(stance.chassis.rotation, stance.chassis.translation + d)
+        up = stance.feet[leg] + np.outer(np.linspace(0.0, RECALIBRATION_LIFT, 4), [0.0, 0.0, 1.0])
+        if not np.all(robot.leg_ik_batch(leg, chassis, up)[2]):
+            return reject(f"leg {leg} cannot lift its foot")
+        if _belly_low(robot, terrain, chassis, float(np.linalg.norm(d[:2])), clearance):
+            return reject("the chassis too close to the terrain")
+        path = check_shift_path(robot, stance, d)
+        if not path.ok:
+            return reject(f"planted leg {path.leg} cannot follow the shift")
+        new = planted_shift(robot, stance, path)
+        swing = new.with_contacts([bool(c) and i != leg for i, c in enumerate(new.contacts)])
+        if support_margin(swing) < margin - 1e-9:
+            return reject(f"CoM margin below {margin:.2f} m")
+        u = lifted_utilization(robot, new, leg)
+        if not math.isfinite(u) or u > limit:
+            return reject(f"lift past {limit:.2f} x an effort limit")
+        return new, u
+
+    def n_checked() -> int:
+        return sum(rejected.values()) + 1
+
+    ang = math.atan2(away[1], away[0]) + np.arange(UNLOAD_DIRECTIONS) * (
+        2.0 * math.pi / UNLOAD_DIRECTIONS
+    )
+    for length in UNLOAD_LENGTHS:
+        best: tuple[np.ndarray, Stance, float] | None = None
+        for dz in UNLOAD_HEIGHTS:
+            for a in ang:
+                d = np.array([length * math.cos(a), length * math.sin(a), dz])
+                got = check(d)
+                if got is not None and (best is None or got[1] < best[2] - 1e-9):
+                    best = (d, got[0], got[1])
+        if best is not None:
+            return UnloadingShift(
+                Status.OK, leg, best[0], best[1], best[2], before, "sampled", n_checked()
+            )
+    try:
+        qp = footholds.solve_shift(
+            robot,
+            stance,
+            leg,
+            terrain,
+            direction=away,
+            margin=margin,
+            max_torque=limit,
+            lift_height=RECALIBRATION_LIFT,
+            clearance=clearance,
+        )
+    except SolveError as exc:  # no QP answer
+        qp = None
+        reject(f"shift QP: {exc}")
+    if qp is not None and not qp.success:
+        reject(f"shift QP {qp.status.value}")
+    if qp is not None and qp.success and float(np.linalg.norm(qp.shift)) >= 0.01:
+        got = check(np.asarray(qp.shift, dtype=float))
+        if got is not None:
+            d = np.asarray(qp.shift, dtype=float)
+            return UnloadingShift(Status.OK, leg, d, got[0], got[1], before, "qp", n_checked())
+    torque = any("effort limit" in k for k in rejected)
+    tally = ", ".join(f"{k}: {v}" for k, v in sorted(rejected.items(), key=lambda kv: -kv[1]))
+    return UnloadingShift(
+        Status.TORQUE_LIMIT if torque else Status.UNREACHABLE,
+        leg,
+        np.zeros(3),
+        None,
+        math.nan,
+        before,
+        "",
+        sum(rejected.values()),
+        f"rejected {tally}",
+    )
+
+
+def _belly_low(
+    robot: AthleteModel, terrain: Terrain, chassis: pin.SE3, reach: float, clearance: float
+) -> bool:
+    """Whether the chassis bottom comes within ``clearance`` of the terrain it can sweep."""
+    radius, half = 0.0, 0.175
+    for g in robot.collision_model.geometryObjects:
+        if g.name.startswith("chassis") and hasattr(g.geometry, "halfLength"):
+            radius, half = float(g.geometry.radius), float(g.geometry.halfLength)
+            break
+    xy = chassis.translation[:2]
+    sub = terrain.crop(xy, radius + reach)
+    gx, gy = np.meshgrid(sub.x, sub.y)
+    z = np.where(np.hypot(gx - xy[0], gy - xy[1]) <= radius + reach, sub.elevation, np.nan)
+    if not np.isfinite(z).any():
+        return False
+    return float(chassis.translation[2]) - half < float(np.nanmax(z)) + clearance

@@ -20,7 +20,7 @@ import numpy as np
 from athlete_opt import commands as cmd
 from athlete_opt.errors import InvalidInput, SolveError
 from athlete_opt.executive.context import RunContext, utilization
-from athlete_opt.executive.drift import estimated_drift
+from athlete_opt.executive.drift import estimated_drift, unloading_shift
 from athlete_opt.executive.link import LinkResult, LinkState
 from athlete_opt.executive.operator import Action, Suggestion, physics_line
 from athlete_opt.executive.plandb import TokenStatus
@@ -47,6 +47,7 @@ __all__ = [
     "send",
     "start_of",
     "strained_legs",
+    "unload",
     "unstrain",
 ]
 
@@ -204,7 +205,9 @@ def _run_one(ctx: RunContext, ftok: int, c: cmd.Command, mplan: MovePlan, k: int
     if res.status.success or res.status is Status.SLIPPED:
         unstrain(ctx, ftok, res)
     if res.status.success:
-        maintain(ctx, ftok)
+        moved = maintain(ctx, ftok)
+        if moved:
+            return Outcome.failed(moved, cause=Cause.STATE_CHANGED)
     if res.status is Status.SLIPPED:
         # the command ran but a wheel slid: replan from the actual state
         return Outcome.failed(
@@ -456,27 +459,135 @@ def drifted_legs(ctx: RunContext) -> list[tuple[int, float]]:
     return sorted(out, key=lambda t: -abs(t[1]))
 
 
-def maintain(ctx: RunContext, ftok: int) -> None:
-    """Recalibrate the drifted legs (:func:`drifted_legs`) the stance can spare now.
+def maintain(ctx: RunContext, ftok: int) -> str:
+    """Recalibrate the drifted legs (:func:`drifted_legs`), unloading them first if need be.
 
     The motors refuse every command once a sensor has drifted past their threshold, wherever
     the robot then stands: on four feet, with a neighbour's knee at its limit, the drifted leg
-    cannot be lifted (base camp seed 4). Re-zeroing it earlier, after a command that leaves
-    six feet down and the stance able to spare the leg (:func:`cannot_spare` at
-    :data:`SPARE_UTILIZATION`), keeps that refusal from coming.
+    cannot be lifted (base camp seed 4); and once they refuse, no chassis shift can be sent
+    either. Re-zeroing it earlier, after a command that leaves six feet down and the stance
+    able to spare the leg (:func:`cannot_spare` at :data:`SPARE_UTILIZATION`), keeps that
+    refusal from coming. A drifted leg the stance cannot spare (a rough stretch where every
+    stance needs more than the motors give to lift it: base camp seeds 2, 7, 9) is unloaded
+    first by a chassis shift (:func:`unload`), while the motors still obey.
+
+    Returns:
+        '' when the plan goes on from the stance it planned; else why the next plan must
+        start from the stance the robot now stands in (a shift it could not shift back).
     """
-    drifted = [(i, f) for i, f in drifted_legs(ctx) if not cannot_spare(ctx, (i,))]
-    if not drifted:
-        return
-    what = ", ".join(f"leg {i} by {f:+.0f} N" for i, f in drifted)
-    _offer_lift(
-        ctx,
-        ftok,
-        tuple(i for i, _ in drifted),
-        f"force sensors drifting ({what}, from the joint torques): recalibrate them while "
-        "the stance can spare them, before the motors refuse commands",
-        f"recalibrate drifting sensors: {what}",
+    due = drifted_legs(ctx)
+    drifted = [(i, f) for i, f in due if not cannot_spare(ctx, (i,))]
+    if drifted:
+        what = ", ".join(f"leg {i} by {f:+.0f} N" for i, f in drifted)
+        _offer_lift(
+            ctx,
+            ftok,
+            tuple(i for i, _ in drifted),
+            f"force sensors drifting ({what}, from the joint torques): recalibrate them while "
+            "the stance can spare them, before the motors refuse commands",
+            f"recalibrate drifting sensors: {what}",
+        )
+    spared = {i for i, _ in drifted}
+    unspared = [(i, f) for i, f in due if i not in spared]
+    if not unspared or not np.all(ctx.state().contacts):
+        return ""
+    return unload(ctx, ftok, *unspared[0])
+
+
+def unload(ctx: RunContext, ftok: int, leg: int, drift: float = math.nan) -> str:
+    """Shift the chassis so that ``leg`` can be lifted, recalibrate it, and shift back.
+
+    The shift is :func:`athlete_opt.executive.drift.unloading_shift` on the measured stance
+    and the camera map (the due leg lifted within
+    :data:`~athlete_opt.executive.drift.UNLOAD_UTILIZATION` of the effort limits in the best
+    force distribution, the path the robot flies checked as the planner checks it). The
+    operator is offered the shift, the ``Recalibrate`` and the shift back; each result is on
+    the plan log (``commands``/``unload``). After the shift the measured stance must spare
+    the leg (:func:`cannot_spare` at :data:`SPARE_UTILIZATION`) before it is lifted. The
+    shift back is sent when its path checks from the stance the robot then stands in.
+
+    Returns:
+        '' when the robot is back where the plan has it (or never left); else why the next
+        plan must start from the stance it now stands in.
+    """
+    from athlete_opt.moves.shift_path import check_shift_path
+
+    terrain = ctx.local
+    if terrain is None:
+        return ""
+    with ctx.timed("cspace"):
+        found = unloading_shift(ctx.robot, ctx.stance(), leg, terrain, margin=ctx.settings.margin)
+    log = {"leg": int(leg), "drift": float(drift), "found": found.summary()}
+    if not found.success:
+        ctx.db.post(
+            "commands", "unload", log, owner="cspace", parent=ftok, status=TokenStatus.FAILED
+        )
+        return ""
+    go = cmd.ShiftChassis(*map(float, found.shift))
+    rc = cmd.Recalibrate(legs=(int(leg),))
+    back = cmd.ShiftChassis(*map(float, -found.shift))
+    d = ctx.review(
+        Suggestion(
+            [go, rc, back],
+            [
+                f"force sensor of leg {leg} drifting ({drift:+.0f} N, from the joint torques) "
+                f"and the stance cannot spare it: {found.summary()}; recalibrate it there, "
+                "before the motors refuse commands, and shift back"
+            ],
+            level="cspace",
+        )
     )
+    if d.action is Action.REJECT:
+        log["result"] = f"operator rejected: {d.reason}"
+        ctx.db.post(
+            "commands", "unload", log, owner="cspace", parent=ftok, status=TokenStatus.FAILED
+        )
+        return ""
+    ctx.replan("cspace", "state_changed", f"unload leg {leg} to recalibrate it: {found.summary()}")
+    res = send(ctx, go, ftok)
+    if isinstance(res, str) or not res.status.success:
+        why = res if isinstance(res, str) else f"{res.status.value} {getattr(res, 'message', '')}"
+        log["result"] = f"{go.describe()} failed: {why}"
+        ctx.db.post(
+            "commands", "unload", log, owner="cspace", parent=ftok, status=TokenStatus.FAILED
+        )
+        if not isinstance(res, str) and res.status in _ABORTS:
+            relax(ctx, ftok, getattr(res, "message", ""))
+        return "" if isinstance(res, str) else f"the unloading shift failed: {why}"
+    why_not = cannot_spare(ctx, (leg,))
+    if why_not:
+        log["result"] = f"shifted, not lifted: the measured stance still cannot spare it: {why_not}"
+    else:
+        lift = send(ctx, rc, ftok)
+        ok = not isinstance(lift, str) and lift.status.success
+        if ok:
+            log["result"] = f"shifted and recalibrated leg {leg}"
+        else:
+            why = lift if isinstance(lift, str) else f"{lift.status.value} {lift.message}"
+            log["result"] = f"shifted, {rc.describe()} failed: {why}"
+            if not isinstance(lift, str) and lift.status in _ABORTS:
+                relax(ctx, ftok, lift.message)
+    path = check_shift_path(ctx.robot, ctx.stance(), back.delta)
+    ret = send(ctx, back, ftok) if path.ok else path.message
+    home = not isinstance(ret, str) and ret.status.success
+    log["back"] = (
+        "shifted back"
+        if home
+        else f"not shifted back: {ret if isinstance(ret, str) else ret.status.value}"
+    )
+    ctx.db.post(
+        "commands",
+        "unload",
+        log,
+        owner="cspace",
+        parent=ftok,
+        status=TokenStatus.ACHIEVED
+        if log["result"].startswith("shifted and")
+        else TokenStatus.FAILED,
+    )
+    if home:
+        return ""
+    return f"unloaded leg {leg} to recalibrate it and could not shift back: replan from here"
 
 
 def recalibrate(ctx: RunContext, ftok: int, legs: tuple[int, ...] = ()) -> bool:
