@@ -25,13 +25,16 @@ from athlete_opt.moves.shift_path import check_shift_path, planted_shift
 from athlete_opt.stability import contact_forces, support_margin
 
 DATA = Path(__file__).resolve().parent / "data"
+SPARE = cspace.SPARE_UTILIZATION
 sys.path.insert(0, str(DATA))
 
 from make_recentre_fixtures import stance_of  # noqa: E402
 
 #: (fixture, base camp seed, the leg that cannot be spared). Seed 3's is the move planner's
-#: stuck call (session 9) where lifting leg 4 needs 0.92 x an effort limit at best.
-CASES = [("basecamp_seed3_stuck", 3, 4)]
+#: stuck call (session 9) where lifting leg 4 needs 0.92 x an effort limit at best; seed 2's
+#: the closed loop (session-9 code) when leg 2's sensor came due (-236 N of the motors' 250)
+#: where lifting it needs 1.00 x: 13 commands later the motors refused and the run stopped.
+CASES = [("basecamp_seed3_stuck", 3, 4), ("unload_seed2", 2, 2)]
 
 
 def _case(robot, name: str) -> tuple[ao.Stance, ao.Terrain]:
@@ -60,7 +63,7 @@ def test_the_unloading_shift_brings_the_lift_within_the_margin(robot, name, seed
     stance, local = _case(robot, name)
     now = contact_forces(robot, _lifted(stance, leg), q=stance.q)
     assert now.max_utilization > cspace.SPARE_UTILIZATION  # the verdict that stops the lift
-    found = unloading_shift(robot, stance, leg, local)
+    found = unloading_shift(robot, stance, leg, local, limit=SPARE, aim=UNLOAD_UTILIZATION)
     assert found.success, found.message
     assert found.before == pytest.approx(now.max_utilization, abs=1e-6)
     path = check_shift_path(robot, stance, found.shift)
@@ -69,10 +72,11 @@ def test_the_unloading_shift_brings_the_lift_within_the_margin(robot, name, seed
     np.testing.assert_allclose(after.feet[stance.contacts], stance.feet[stance.contacts], atol=1e-6)
     fr = contact_forces(robot, _lifted(after, leg), q=after.q)
     assert fr.status is ao.Status.OK
-    assert fr.max_utilization <= UNLOAD_UTILIZATION + 1e-6 < cspace.SPARE_UTILIZATION
+    assert fr.max_utilization <= SPARE + 1e-6
     assert support_margin(_lifted(after, leg)) >= 0.1 - 1e-9
-    assert float(np.linalg.norm(found.shift)) <= 0.45
-    again = unloading_shift(robot, stance, leg, local)  # counted search: the same answer
+    assert float(np.linalg.norm(found.shift[:2])) <= 0.5 + 1e-9 and abs(found.shift[2]) <= 0.2
+    again = unloading_shift(robot, stance, leg, local, limit=SPARE, aim=UNLOAD_UTILIZATION)
+    # a counted search: the same answer
     np.testing.assert_array_equal(again.shift, found.shift)
 
 
@@ -81,7 +85,7 @@ def test_in_the_simulator_the_lift_aborts_without_the_shift_and_runs_after_it(
     robot, truths, name, seed, leg
 ):
     stance, local = _case(robot, name)
-    found = unloading_shift(robot, stance, leg, local)
+    found = unloading_shift(robot, stance, leg, local, limit=SPARE, aim=UNLOAD_UTILIZATION)
 
     def placed():
         sim = ao.sim.Simulator(robot, truths[seed], seed=seed, faults=ao.sim.Faults.none())
@@ -127,12 +131,20 @@ def test_maintain_unloads_recalibrates_and_shifts_back(robot, truths, name, seed
     assert logged.params["back"] == "shifted back"
 
 
-def test_no_unloading_shift_sends_nothing_and_says_why(robot):
+def test_no_unloading_shift_says_why(robot):
     # base camp seed 7's stuck stance (session 9): leg 2 folded at its hip yaw limit follows
-    # no shift, and lifting leg 1 needs 1.13 x an effort limit: nothing is found, nothing sent
+    # few shifts, and lifting leg 1 needs 1.13 x an effort limit; no shift within the bounds
+    # brings it to half the limits (checked here with the same force QP on a few of them)
     stance, local = _case(robot, "recentre_seed7")
-    found = unloading_shift(robot, stance, 1, local)
+    found = unloading_shift(robot, stance, 1, local, limit=0.5)
     assert not found.success and found.before > 1.0
+    assert found.status is ao.Status.TORQUE_LIMIT
     assert "planted leg 2 cannot follow the shift" in found.message
     assert found.stance is None and not found.shift.any()
     assert "no chassis shift unloads leg 1" in found.summary()
+    for d in ([0.1, 0.0, 0.0], [0.0, -0.1, 0.05], [-0.05, 0.0, 0.1]):
+        path = check_shift_path(robot, stance, np.array(d))
+        if path.ok:
+            after = planted_shift(robot, stance, path)
+            fr = contact_forces(robot, _lifted(after, 1), q=after.q)
+            assert fr.max_utilization > 0.5

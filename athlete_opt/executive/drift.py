@@ -36,6 +36,8 @@ __all__ = [
     "UNLOAD_DIRECTIONS",
     "UNLOAD_HEIGHTS",
     "UNLOAD_LENGTHS",
+    "UNLOAD_MAX_SHIFT",
+    "UNLOAD_REFINE",
     "UNLOAD_UTILIZATION",
     "UnloadingShift",
     "estimated_drift",
@@ -93,7 +95,7 @@ the shifted stance with the due leg lifted): below the executive's ``SPARE_UTILI
 (0.85), which the measured stance must still pass after the shift, as the onboard weight
 distribution is not the best one."""
 
-UNLOAD_LENGTHS = (0.05, 0.1, 0.15, 0.2, 0.3)
+UNLOAD_LENGTHS = (0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5)
 """Horizontal shift lengths [m] sampled (in :data:`UNLOAD_DIRECTIONS` directions), shortest
 first."""
 
@@ -103,6 +105,12 @@ knees more, a higher one less: which one unloads a joint depends on the stance).
 
 UNLOAD_DIRECTIONS = 8
 """Horizontal directions sampled, evenly spaced (the first away from the due foot)."""
+
+UNLOAD_REFINE = 48
+"""Shifts [-] the compass search from the best sample may check (a counted budget)."""
+
+UNLOAD_MAX_SHIFT = (0.5, 0.2)
+"""Bounds [m] of the refined shift: horizontal length, ``|dz|``."""
 
 RECALIBRATION_LIFT = 0.1
 """Height [m] the robot lifts a foot to re-zero its sensor (``Recalibrate``)."""
@@ -182,6 +190,7 @@ def unloading_shift(
     limit: float = UNLOAD_UTILIZATION,
     margin: float = 0.1,
     clearance: float = 0.3,
+    aim: float | None = None,
 ) -> UnloadingShift:
     r"""The chassis shift after which ``leg`` can be lifted within ``limit`` of the torques.
 
@@ -195,12 +204,15 @@ def unloading_shift(
     bottom stay ``clearance`` [m] above the highest terrain it can sweep.
 
     First the samples :data:`UNLOAD_LENGTHS` x :data:`UNLOAD_HEIGHTS` x
-    :data:`UNLOAD_DIRECTIONS`, shortest first; of the passing samples of the shortest length,
-    the one with the lowest utilisation (the least disturbance of the plan). Then, if none
-    passes, the chassis-shift QP (:func:`athlete_opt.footholds.solve_shift` with
-    ``lift_leg=leg`` and ``max_torque=limit``, its progress direction away from the due foot;
-    it verifies the torques and backs off along its segment), whose answer must pass the
-    same checks. No clock: the same stance gives the same shift.
+    :data:`UNLOAD_DIRECTIONS`, shortest first: of the samples of the shortest length that
+    reach ``aim`` (default ``limit``), the one with the lowest utilisation (the least
+    disturbance of the plan). If none does, a compass search (:data:`UNLOAD_REFINE` shifts,
+    within :data:`UNLOAD_MAX_SHIFT`) lowers the utilisation from the best sample: the
+    torques of a stretched leg fall steeply along a few directions the samples straddle.
+    Last, the chassis-shift QP (:func:`athlete_opt.footholds.solve_shift` with
+    ``lift_leg=leg`` and ``max_torque=limit``, its progress direction away from the due
+    foot), whose answer must pass the same checks. No clock: the same stance gives the same
+    shift.
 
     Args:
         robot: the robot model.
@@ -210,59 +222,169 @@ def unloading_shift(
         limit: largest torque utilisation [-] of the lift after the shift.
         margin: CoM margin [m] of the lift after the shift.
         clearance: chassis bottom above the terrain [m].
+        aim: utilisation [-] a sample must reach to end the sampling (<= ``limit``).
 
     Returns:
         The :class:`UnloadingShift` (a failure is a status with a message).
     """
-    from athlete_opt import footholds
-    from athlete_opt.moves.shift_path import check_shift_path, planted_shift
-
+    aim = limit if aim is None else min(float(aim), limit)
     before = lifted_utilization(robot, stance, leg)
     others = [j for j in stance.contact_legs if j != leg]
     away = np.mean(stance.feet[others, :2], axis=0) - stance.feet[leg, :2]
     away = away / max(float(np.linalg.norm(away)), 1e-9)
     rejected: dict[str, int] = {}
+    evaluate = _Evaluator(robot, stance, leg, terrain, margin, clearance, rejected)
 
-    def reject(why: str) -> None:
-        rejected[why] = rejected.get(why, 0) + 1
-
-    def check(d: np.ndarray) -> tuple[Stance, float] | None:
-        chassis = pin.SE3(stance.chassis.rotation, stance.chassis.translation + d)
-        up = stance.feet[leg] + np.outer(np.linspace(0.0, RECALIBRATION_LIFT, 4), [0.0, 0.0, 1.0])
-        if not np.all(robot.leg_ik_batch(leg, chassis, up)[2]):
-            return reject(f"leg {leg} cannot lift its foot")
-        if _belly_low(robot, terrain, chassis, float(np.linalg.norm(d[:2])), clearance):
-            return reject("the chassis too close to the terrain")
-        path = check_shift_path(robot, stance, d)
-        if not path.ok:
-            return reject(f"planted leg {path.leg} cannot follow the shift")
-        new = planted_shift(robot, stance, path)
-        swing = new.with_contacts([bool(c) and i != leg for i, c in enumerate(new.contacts)])
-        if support_margin(swing) < margin - 1e-9:
-            return reject(f"CoM margin below {margin:.2f} m")
-        u = lifted_utilization(robot, new, leg)
-        if not math.isfinite(u) or u > limit:
-            return reject(f"lift past {limit:.2f} x an effort limit")
-        return new, u
-
-    def n_checked() -> int:
-        return sum(rejected.values()) + 1
+    def result(d: np.ndarray, got: tuple[Stance, float], source: str) -> UnloadingShift:
+        return UnloadingShift(Status.OK, leg, d, got[0], got[1], before, source, evaluate.checked)
 
     ang = math.atan2(away[1], away[0]) + np.arange(UNLOAD_DIRECTIONS) * (
         2.0 * math.pi / UNLOAD_DIRECTIONS
     )
+    top: tuple[float, np.ndarray] | None = None  # lowest utilisation of any sample
     for length in UNLOAD_LENGTHS:
-        best: tuple[np.ndarray, Stance, float] | None = None
+        best: tuple[np.ndarray, tuple[Stance, float]] | None = None
         for dz in UNLOAD_HEIGHTS:
             for a in ang:
                 d = np.array([length * math.cos(a), length * math.sin(a), dz])
-                got = check(d)
-                if got is not None and (best is None or got[1] < best[2] - 1e-9):
-                    best = (d, got[0], got[1])
+                got = evaluate(d)
+                if got is None:
+                    continue
+                if top is None or got[1] < top[0] - 1e-9:
+                    top = (got[1], d)
+                if got[1] <= aim and (best is None or got[1] < best[1][1] - 1e-9):
+                    best = (d, got)
         if best is not None:
-            return UnloadingShift(
-                Status.OK, leg, best[0], best[1], best[2], before, "sampled", n_checked()
-            )
+            return result(best[0], best[1], "sampled")
+    if top is not None:
+        d = _compass(evaluate, top[1], top[0], aim)
+        got = evaluate(d)
+        if got is not None and got[1] <= limit:
+            return result(d, got, "refined")
+        rejected[f"refined to {top[0] if got is None else got[1]:.2f} x an effort limit"] = 1
+    qp = _shift_qp(robot, stance, leg, terrain, away, margin, limit, clearance, rejected)
+    if qp is not None:
+        got = evaluate(qp)
+        if got is not None and got[1] <= limit:
+            return result(qp, got, "qp")
+    torque = any("effort limit" in k for k in rejected)
+    tally = ", ".join(f"{k}: {v}" for k, v in sorted(rejected.items(), key=lambda kv: -kv[1]))
+    return UnloadingShift(
+        Status.TORQUE_LIMIT if torque else Status.UNREACHABLE,
+        leg,
+        np.zeros(3),
+        None,
+        math.nan,
+        before,
+        "",
+        evaluate.checked,
+        f"rejected {tally}",
+    )
+
+
+class _Evaluator:
+    """The exact checks of one shift ``d`` for lifting ``leg``: (stance after, utilisation).
+
+    None when the shift is out (the reason counted in ``rejected``): the lift out of reach,
+    the chassis too low, a planted leg unable to follow, the CoM margin; the utilisation is
+    returned whatever it is (the caller compares it with its limit).
+    """
+
+    def __init__(
+        self,
+        robot: AthleteModel,
+        stance: Stance,
+        leg: int,
+        terrain: Terrain,
+        margin: float,
+        clearance: float,
+        rejected: dict[str, int],
+    ) -> None:
+        self.robot, self.stance, self.leg, self.terrain = robot, stance, leg, terrain
+        self.margin, self.clearance, self.rejected = margin, clearance, rejected
+        self.memo: dict[bytes, tuple[Stance, float] | None] = {}
+        self.checked = 0
+
+    def reject(self, why: str) -> None:
+        self.rejected[why] = self.rejected.get(why, 0) + 1
+
+    def __call__(self, d: np.ndarray) -> tuple[Stance, float] | None:
+        from athlete_opt.moves.shift_path import check_shift_path, planted_shift
+
+        key = np.round(d, 6).tobytes()
+        if key in self.memo:
+            return self.memo[key]
+        self.checked += 1
+        robot, stance, leg = self.robot, self.stance, self.leg
+        out = None
+        chassis = pin.SE3(stance.chassis.rotation, stance.chassis.translation + d)
+        up = stance.feet[leg] + np.outer(np.linspace(0.0, RECALIBRATION_LIFT, 4), [0.0, 0.0, 1.0])
+        path = None
+        if not np.all(robot.leg_ik_batch(leg, chassis, up)[2]):
+            self.reject(f"leg {leg} cannot lift its foot")
+        elif _belly_low(robot, self.terrain, chassis, float(np.linalg.norm(d[:2])), self.clearance):
+            self.reject("the chassis too close to the terrain")
+        elif not (path := check_shift_path(robot, stance, d)).ok:
+            self.reject(f"planted leg {path.leg} cannot follow the shift")
+        else:
+            new = planted_shift(robot, stance, path)
+            swing = new.with_contacts([bool(c) and i != leg for i, c in enumerate(new.contacts)])
+            u = lifted_utilization(robot, new, leg)
+            if support_margin(swing) < self.margin - 1e-9:
+                self.reject(f"CoM margin below {self.margin:.2f} m")
+            elif not math.isfinite(u):
+                self.reject("no force distribution")
+            else:
+                out = (new, u)
+        self.memo[key] = out
+        return out
+
+
+def _compass(evaluate: _Evaluator, d0: np.ndarray, u0: float, aim: float) -> np.ndarray:
+    """Compass search from ``d0`` (utilisation ``u0``) lowering the lift's utilisation.
+
+    Six moves (+-x, +-y, +-z) of the current step; the best improving one is taken, else the
+    step halves; it stops at ``aim``, or after :data:`UNLOAD_REFINE` shifts checked, within
+    :data:`UNLOAD_MAX_SHIFT`.
+    """
+    d, u = np.array(d0, dtype=float), float(u0)
+    step = np.array([0.1, 0.1, 0.05])
+    checked = 0
+    while checked < UNLOAD_REFINE and step[0] >= 0.0124 and u > aim:
+        best = None
+        for k in range(3):
+            for sign in (1.0, -1.0):
+                c = d.copy()
+                c[k] += sign * step[k]
+                if np.linalg.norm(c[:2]) > UNLOAD_MAX_SHIFT[0] + 1e-9:
+                    continue
+                if abs(c[2]) > UNLOAD_MAX_SHIFT[1] + 1e-9:
+                    continue
+                checked += 1
+                got = evaluate(c)
+                if got is not None and got[1] < u - 1e-4 and (best is None or got[1] < best[1]):
+                    best = (c, got[1])
+        if best is None:
+            step = step / 2.0
+        else:
+            d, u = best
+    return d
+
+
+def _shift_qp(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int,
+    terrain: Terrain,
+    away: np.ndarray,
+    margin: float,
+    limit: float,
+    clearance: float,
+    rejected: dict[str, int],
+) -> np.ndarray | None:
+    """The chassis-shift QP's shift for lifting ``leg`` (None if it has none)."""
+    from athlete_opt import footholds
+
     try:
         qp = footholds.solve_shift(
             robot,
@@ -276,28 +398,12 @@ def unloading_shift(
             clearance=clearance,
         )
     except SolveError as exc:  # no QP answer
-        qp = None
-        reject(f"shift QP: {exc}")
-    if qp is not None and not qp.success:
-        reject(f"shift QP {qp.status.value}")
-    if qp is not None and qp.success and float(np.linalg.norm(qp.shift)) >= 0.01:
-        got = check(np.asarray(qp.shift, dtype=float))
-        if got is not None:
-            d = np.asarray(qp.shift, dtype=float)
-            return UnloadingShift(Status.OK, leg, d, got[0], got[1], before, "qp", n_checked())
-    torque = any("effort limit" in k for k in rejected)
-    tally = ", ".join(f"{k}: {v}" for k, v in sorted(rejected.items(), key=lambda kv: -kv[1]))
-    return UnloadingShift(
-        Status.TORQUE_LIMIT if torque else Status.UNREACHABLE,
-        leg,
-        np.zeros(3),
-        None,
-        math.nan,
-        before,
-        "",
-        sum(rejected.values()),
-        f"rejected {tally}",
-    )
+        rejected[f"shift QP: {exc}"] = 1
+        return None
+    if not qp.success or float(np.linalg.norm(qp.shift)) < 0.01:
+        rejected[f"shift QP {qp.status.value}"] = 1
+        return None
+    return np.asarray(qp.shift, dtype=float)
 
 
 def _belly_low(

@@ -20,7 +20,7 @@ import numpy as np
 from athlete_opt import commands as cmd
 from athlete_opt.errors import InvalidInput, SolveError
 from athlete_opt.executive.context import RunContext, utilization
-from athlete_opt.executive.drift import estimated_drift, unloading_shift
+from athlete_opt.executive.drift import UNLOAD_UTILIZATION, estimated_drift, unloading_shift
 from athlete_opt.executive.link import LinkResult, LinkState
 from athlete_opt.executive.operator import Action, Suggestion, physics_line
 from athlete_opt.executive.plandb import TokenStatus
@@ -488,19 +488,31 @@ def maintain(ctx: RunContext, ftok: int) -> str:
             f"recalibrate drifting sensors: {what}",
         )
     spared = {i for i, _ in drifted}
-    unspared = [(i, f) for i, f in due if i not in spared]
+    unspared = [(i, f) for i, f in due if i not in spared and not _recently_unloaded(ctx, i)]
     if not unspared or not np.all(ctx.state().contacts):
         return ""
     return unload(ctx, ftok, *unspared[0])
+
+
+def _recently_unloaded(ctx: RunContext, leg: int) -> bool:
+    """Whether an unloading shift of ``leg`` was sent within the last ``RECENT_COMMANDS``."""
+    n = len(ctx.executed)
+    return any(
+        t.params.get("leg") == leg
+        and t.params.get("sent")
+        and n - t.params["at"] <= RECENT_COMMANDS
+        for t in ctx.db.tokens(timeline="commands", predicate="unload")
+    )
 
 
 def unload(ctx: RunContext, ftok: int, leg: int, drift: float = math.nan) -> str:
     """Shift the chassis so that ``leg`` can be lifted, recalibrate it, and shift back.
 
     The shift is :func:`athlete_opt.executive.drift.unloading_shift` on the measured stance
-    and the camera map (the due leg lifted within
-    :data:`~athlete_opt.executive.drift.UNLOAD_UTILIZATION` of the effort limits in the best
-    force distribution, the path the robot flies checked as the planner checks it). The
+    and the camera map (the due leg lifted within :data:`SPARE_UTILIZATION` of the effort
+    limits in the best force distribution, aiming at
+    :data:`~athlete_opt.executive.drift.UNLOAD_UTILIZATION`; the path the robot flies checked
+    as the planner checks it). The
     operator is offered the shift, the ``Recalibrate`` and the shift back; each result is on
     the plan log (``commands``/``unload``). After the shift the measured stance must spare
     the leg (:func:`cannot_spare` at :data:`SPARE_UTILIZATION`) before it is lifted. The
@@ -510,14 +522,21 @@ def unload(ctx: RunContext, ftok: int, leg: int, drift: float = math.nan) -> str
         '' when the robot is back where the plan has it (or never left); else why the next
         plan must start from the stance it now stands in.
     """
-    from athlete_opt.moves.shift_path import check_shift_path
-
     terrain = ctx.local
     if terrain is None:
         return ""
     with ctx.timed("cspace"):
-        found = unloading_shift(ctx.robot, ctx.stance(), leg, terrain, margin=ctx.settings.margin)
+        found = unloading_shift(
+            ctx.robot,
+            ctx.stance(),
+            leg,
+            terrain,
+            limit=SPARE_UTILIZATION,
+            margin=ctx.settings.margin,
+            aim=UNLOAD_UTILIZATION,
+        )
     log = {"leg": int(leg), "drift": float(drift), "found": found.summary()}
+    log.update(at=len(ctx.executed), sent=False, shift=found.shift.tolist())
     if not found.success:
         ctx.db.post(
             "commands", "unload", log, owner="cspace", parent=ftok, status=TokenStatus.FAILED
@@ -544,6 +563,17 @@ def unload(ctx: RunContext, ftok: int, leg: int, drift: float = math.nan) -> str
         )
         return ""
     ctx.replan("cspace", "state_changed", f"unload leg {leg} to recalibrate it: {found.summary()}")
+    log["sent"] = True
+    return _fly_unload(ctx, ftok, leg, (go, rc, back), log)
+
+
+def _fly_unload(
+    ctx: RunContext, ftok: int, leg: int, commands: tuple[cmd.Command, ...], log: dict
+) -> str:
+    """Send the unloading shift, the lift and the shift back (:func:`unload`); log each."""
+    from athlete_opt.moves.shift_path import check_shift_path
+
+    go, rc, back = commands
     res = send(ctx, go, ftok)
     if isinstance(res, str) or not res.status.success:
         why = res if isinstance(res, str) else f"{res.status.value} {getattr(res, 'message', '')}"
