@@ -10,12 +10,14 @@ from typing import Any
 
 HERE = Path(__file__).resolve().parent
 
-#: keys compared with the committed reference (examples/reference/<name>.json) and how
+#: keys compared with the committed reference (examples/reference/<name>.json) and how:
+#: "rel"/"abs" either way, "floor" only below (the smallest stability margin of a run may
+#: grow with a better plan; only a smaller one is a regression)
 CHECKS = {
     "success": "equal",
     "n_commands": ("rel", 0.5),
     "simulated_time_s": ("rel", 0.5),
-    "min_margin_m": ("abs", 0.3),
+    "min_margin_m": ("floor", 0.3),
 }
 
 
@@ -36,7 +38,10 @@ def compare(summary: dict[str, Any], reference: dict[str, Any]) -> list[str]:
                 bad.append(f"{key}: {got!r} != reference {want!r}")
             continue
         limit = tol * abs(want) if kind == "rel" else tol
-        if abs(got - want) > limit + 1e-9:
+        if kind == "floor":
+            if got < want - limit - 1e-9:
+                bad.append(f"{key}: {got} is below reference {want} by more than {limit:.3g}")
+        elif abs(got - want) > limit + 1e-9:
             bad.append(f"{key}: {got} differs from reference {want} by more than {limit:.3g}")
     return bad
 

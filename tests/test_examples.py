@@ -51,6 +51,8 @@ def test_compare_tolerances():
     assert compare({**ref, "success": False}, ref)
     assert compare({**ref, "n_commands": 20}, ref)
     assert compare({**ref, "min_margin_m": 1.2}, ref) == []
+    assert compare({**ref, "min_margin_m": 1.6}, ref) == []  # a larger margin is no regression
+    assert compare({**ref, "min_margin_m": 0.6}, ref)  # 0.4 below the reference is
 
 
 def test_boulder_field_example(tmp_path):

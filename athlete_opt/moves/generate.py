@@ -271,6 +271,9 @@ class MoveGenerator:
         self.feas = feasibility
         self.roll = roll
         self.recentring = Recentring(robot, feasibility.terrain, settings)
+        #: the hip-yaw margin [rad] a shift's path keeps at its end (the planner sets 0 for
+        #: its second search when no plan keeps it)
+        self.joint_margin = settings.shift_joint_margin
 
     def select_good_moves(
         self, stance: Stance, s: float, path: ChassisPath, budget: MoveBudget
@@ -415,7 +418,7 @@ class MoveGenerator:
         c = m.commands[0]
         if isinstance(c, ShiftChassis):
             # the path as the robot flies it (planted wheels kept as they stand)
-            if not check_shift_path(self.robot, stance, c.delta).ok:
+            if not check_shift_path(self.robot, stance, c.delta, joint_margin=self.joint_margin).ok:
                 return False
             # the transition too: the stance half-way (feet fixed, the chassis moving)
             try:

@@ -31,6 +31,7 @@ from athlete_opt.moves.plan import MovePlan, RollOutcome
 from athlete_opt.moves.roll import RollModel
 from athlete_opt.moves.search import Node, depth_first, settled
 from athlete_opt.moves.settings import MoveBudget, MoveSettings
+from athlete_opt.moves.shift_path import SHIFT_JOINT_MARGIN
 from athlete_opt.robot import AthleteModel
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
@@ -75,6 +76,12 @@ class MovePlanner:
             acceptable terrain allow; a strong pull keeps the stance near the hexagon, which
             keeps the legs that must be lifted later liftable.
         solver: QP backend name (a ``qpsolvers`` backend) for the force and foothold QPs.
+        shift_joint_margin: margin [rad] a chassis shift keeps each planted hip yaw from its
+            limits at the end of its path (:func:`~athlete_opt.moves.shift_path.check_shift_path`;
+            a robot executing open loop drifts 1-2 cm per command, which took a shift planned
+            0.02 rad inside a limit past it). A search that finds no plan keeping it is run once
+            more with the limits only (0), and that plan's ``message`` says so: in a closed loop
+            the executive replans from the measured stance, where the margin is a preference.
 
     Raises:
         InvalidInput: a robot or terrain of the wrong type, a number not finite or out of
@@ -101,6 +108,7 @@ class MovePlanner:
         max_shift: float = 1.0,
         step_pull: float = 2.0,
         solver: str = "proxqp",
+        shift_joint_margin: float = SHIFT_JOINT_MARGIN,
     ) -> None:
         if not isinstance(robot, AthleteModel):
             raise InvalidInput(f"robot must be an AthleteModel, got {type(robot).__name__}")
@@ -116,6 +124,7 @@ class MovePlanner:
             max_slope=max_slope, lift_clearance=lift_clearance, max_lifted=max_lifted,
             belly_clearance=belly_clearance, max_torque_ratio=max_torque_ratio,
             lookahead=lookahead, max_shift=max_shift, step_pull=step_pull, solver=solver,
+            shift_joint_margin=shift_joint_margin,
         )  # fmt: skip
         self.robot = robot
         self.terrain = terrain
@@ -238,6 +247,22 @@ class MovePlanner:
         evals0 = self._evaluation_counts()
         root = Node(stance, path.project(stance.pose2), 0)
         out = depth_first(self.robot, self.generator, root, path, budget)
+        note = ""
+        if not out.found and self.settings.shift_joint_margin > 0 and self.generator.joint_margin:
+            # no plan whose shifts keep the margin: the limits only (a counted second search)
+            self.generator.joint_margin = 0.0
+            try:
+                second = depth_first(self.robot, self.generator, root, path, budget)
+            finally:
+                self.generator.joint_margin = self.settings.shift_joint_margin
+            spent = out.nodes + second.nodes
+            if second.found or second.node.s > out.node.s:
+                out = second
+                note = (
+                    f"no plan keeps the shifts' {self.settings.shift_joint_margin:.3f} rad "
+                    "hip-yaw margin; planned with the joint limits only"
+                )
+            out.nodes = spent
         result = out.node
         status = out.status
         failed = None
@@ -268,7 +293,7 @@ class MovePlanner:
             nodes_expanded=out.nodes,
             solve_time=time.perf_counter() - t0,
             start=stance,
-            message="" if failed is None else failed,
+            message="; ".join(x for x in (note, failed or "") if x),
             evaluations=evals,
         )
 

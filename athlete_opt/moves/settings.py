@@ -76,6 +76,7 @@ class MoveSettings:
     lookahead: float = 0.5
     max_shift: float = 1.0
     step_pull: float = 2.0
+    shift_joint_margin: float = 0.035
     solver: str = "proxqp"
 
     def __post_init__(self) -> None:
@@ -99,6 +100,9 @@ class MoveSettings:
             "lookahead": _real("lookahead", self.lookahead, 0.0, unit=m),
             "max_shift": _real("max_shift", self.max_shift, 0.0, lo_open=True, unit=m),
             "step_pull": _real("step_pull", self.step_pull, 0.0, lo_open=True, unit=" [1/m]"),
+            "shift_joint_margin": _real(
+                "shift_joint_margin", self.shift_joint_margin, 0.0, hi=0.5, unit=" [rad]"
+            ),
         }
         if not isinstance(self.solver, str) or self.solver not in qpsolvers.available_solvers:
             raise UnknownName("solver", self.solver, sorted(qpsolvers.available_solvers))
