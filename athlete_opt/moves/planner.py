@@ -13,6 +13,7 @@ ChassisPath`). World frame: x forward, y left, z up [m].
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Sequence
@@ -80,7 +81,8 @@ class MovePlanner:
             limits at the end of its path (:func:`~athlete_opt.moves.shift_path.check_shift_path`;
             a robot executing open loop drifts 1-2 cm per command, which took a shift planned
             0.02 rad inside a limit past it). A search that finds no plan keeping it is run once
-            more with the limits only (0), and that plan's ``message`` says so: in a closed loop
+            more with the limits only (0) on what is left of its budget, and that plan's
+            ``message`` says so: in a closed loop
             the executive replans from the measured stance, where the margin is a preference.
 
     Raises:
@@ -248,11 +250,22 @@ class MovePlanner:
         root = Node(stance, path.project(stance.pose2), 0)
         out = depth_first(self.robot, self.generator, root, path, budget)
         note = ""
-        if not out.found and self.settings.shift_joint_margin > 0 and self.generator.joint_margin:
-            # no plan whose shifts keep the margin: the limits only (a counted second search)
+        left = budget.max_nodes - out.nodes
+        if budget.timeout is not None:
+            left = left if time.perf_counter() - t0 < budget.timeout else 0
+        if not out.found and left > 0 and self.settings.shift_joint_margin > 0:
+            # no plan whose shifts keep the margin: the limits only, with what is left of the
+            # budget (the two searches together spend at most ``max_nodes``)
+            rest = dataclasses.replace(
+                budget,
+                max_nodes=left,
+                timeout=None
+                if budget.timeout is None
+                else budget.timeout - (time.perf_counter() - t0),
+            )
             self.generator.joint_margin = 0.0
             try:
-                second = depth_first(self.robot, self.generator, root, path, budget)
+                second = depth_first(self.robot, self.generator, root, path, rest)
             finally:
                 self.generator.joint_margin = self.settings.shift_joint_margin
             spent = out.nodes + second.nodes
