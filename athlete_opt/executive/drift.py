@@ -25,6 +25,7 @@ import pinocchio as pin
 
 from athlete_opt.errors import InvalidInput, SolveError
 from athlete_opt.robot import AthleteModel
+from athlete_opt.stability.forces import ForceResult
 from athlete_opt.stability.support import support_margin
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
@@ -42,6 +43,7 @@ __all__ = [
     "UnloadingShift",
     "estimated_drift",
     "foot_forces_from_torques",
+    "lifted_forces",
     "lifted_utilization",
     "unloading_shift",
 ]
@@ -164,22 +166,37 @@ class UnloadingShift:
         )
 
 
-def lifted_utilization(robot: AthleteModel, stance: Stance, leg: int) -> float:
-    """Best-distribution torque utilisation [-] of ``stance`` with ``leg`` lifted (NaN: none).
+def lifted_forces(
+    robot: AthleteModel, stance: Stance, leg: int, q: np.ndarray | None = None
+) -> ForceResult | None:
+    """The best force distribution of ``stance`` with ``leg`` lifted (None: no verdict).
 
     :func:`athlete_opt.stability.contact_forces` (min-max over the force distributions, joint
-    effort limits, friction) at the stance's own joint angles, with ``leg`` out of contact.
+    effort limits, friction) at joint angles ``q`` (None: the stance's own), with ``leg`` out
+    of contact. None where the model has no distribution at all (a solve that fails, or a
+    status other than OK / TORQUE_LIMIT, or a utilisation that is not finite).
     """
     from athlete_opt.stability import contact_forces
 
     lifted = stance.with_contacts([bool(c) and i != leg for i, c in enumerate(stance.contacts)])
     try:
-        fr = contact_forces(robot, lifted, q=stance.q)
+        fr = contact_forces(robot, lifted, q=stance.q if q is None else q)
     except (InvalidInput, SolveError):
-        return math.nan
-    if fr.status not in (Status.OK, Status.TORQUE_LIMIT):
-        return math.nan
-    return float(fr.max_utilization)
+        return None
+    if fr.status not in (Status.OK, Status.TORQUE_LIMIT) or not math.isfinite(
+        float(fr.max_utilization)
+    ):
+        return None
+    return fr
+
+
+def lifted_utilization(robot: AthleteModel, stance: Stance, leg: int) -> float:
+    """Best-distribution torque utilisation [-] of ``stance`` with ``leg`` lifted (NaN: none).
+
+    :func:`lifted_forces` at the stance's own joint angles.
+    """
+    fr = lifted_forces(robot, stance, leg)
+    return math.nan if fr is None else float(fr.max_utilization)
 
 
 def unloading_shift(

@@ -20,7 +20,12 @@ import numpy as np
 from athlete_opt import commands as cmd
 from athlete_opt.errors import InvalidInput, SolveError
 from athlete_opt.executive.context import RunContext, utilization
-from athlete_opt.executive.drift import UNLOAD_UTILIZATION, estimated_drift, unloading_shift
+from athlete_opt.executive.drift import (
+    UNLOAD_UTILIZATION,
+    estimated_drift,
+    lifted_forces,
+    unloading_shift,
+)
 from athlete_opt.executive.link import LinkResult, LinkState
 from athlete_opt.executive.operator import Action, Suggestion, physics_line
 from athlete_opt.executive.plandb import TokenStatus
@@ -78,23 +83,18 @@ def cannot_spare(ctx: RunContext, legs: tuple[int, ...], limit: float = SPARE_UT
     nor one whose lifted stance has no distribution in the model at all (``UNSTABLE``: no
     verdict; the robot's compliant stance has lifted such legs).
     """
-    from athlete_opt.stability import contact_forces
-
     q = np.asarray(ctx.state().q, dtype=float)
     stance = ctx.stance()
     for leg in legs:
         if not stance.contacts[leg]:
             continue
-        lifted = stance.with_contacts([c and i != leg for i, c in enumerate(stance.contacts)])
-        try:
-            fr = contact_forces(ctx.robot, lifted, q=q)
-        except (InvalidInput, SolveError):  # no model of this stance: do not forbid the lift
+        # no distribution in the model at all (no solve, or UNSTABLE: the rigid model's
+        # polygon, not the robot's compliant stance; base camp seeds 2 and 7 lift such legs
+        # fine): no verdict, the lift is not forbidden
+        fr = lifted_forces(ctx.robot, stance, leg, q=q)
+        if fr is None:
             continue
         u = float(fr.max_utilization)
-        if fr.status not in (Status.OK, Status.TORQUE_LIMIT) or not math.isfinite(u):
-            # no distribution in the model at all (UNSTABLE: the rigid model's polygon, not the
-            # robot's compliant stance; base camp seeds 2 and 7 lift such legs fine): no verdict
-            continue
         if u > limit:
             return (
                 f"lifting leg {leg} needs {u:.2f} x a joint's effort limit from the other legs "
