@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -30,7 +31,14 @@ if TYPE_CHECKING:
     from athlete_opt.stance import Stance
     from athlete_opt.terrain import Terrain
 
-__all__ = ["AthleteModel", "LEG_JOINTS", "LegGeometry", "N_LEGS"]
+__all__ = [
+    "AthleteModel",
+    "CHASSIS_FALLBACK_HALF_HEIGHT",
+    "ChassisShape",
+    "LEG_JOINTS",
+    "LegGeometry",
+    "N_LEGS",
+]
 
 N_LEGS = 6
 #: Angle [rad] of each leg's nominal place on the hexagon, from the chassis heading.
@@ -74,6 +82,54 @@ class LegGeometry:
             f"thigh={self.thigh:.3f}, shin={self.shin:.3f}, fork={self.fork:.3f}, "
             f"wheel_radius={self.wheel_radius:.3f})"
         )
+
+
+CHASSIS_FALLBACK_HALF_HEIGHT = 0.175
+"""Half height [m] of the chassis body when the URDF gives it no collision cylinder (the
+shipped chassis: a 0.35 m tall cylinder centred in the hip plane); see
+:meth:`AthleteModel.chassis_shape`."""
+
+
+@dataclass(frozen=True)
+class ChassisShape:
+    """The chassis body as a vertical cylinder in the chassis frame (belly clearance checks).
+
+    The chassis frame is the floating base (origin at the hexagon's centre, in the plane of
+    the hips, z up the chassis' axis).
+
+    Attributes:
+        radius: cylinder radius [m].
+        half_height: half its height [m] (``halfLength`` of the coal cylinder).
+        center_z: height [m] of the cylinder's centre above the chassis frame's origin.
+        from_urdf: True when read from the URDF's chassis collision cylinder, False for the
+            fallback (see :meth:`AthleteModel.chassis_shape`).
+    """
+
+    radius: float
+    half_height: float
+    center_z: float = 0.0
+    from_urdf: bool = True
+
+    @property
+    def depth(self) -> float:
+        """How far [m] the bottom face (the belly) lies below the chassis frame's origin."""
+        return self.half_height - self.center_z
+
+
+def _chassis_cylinder(model: pin.Model, geom: pin.GeometryModel) -> ChassisShape | None:
+    """The first vertical collision cylinder fixed to the floating base (None if none)."""
+    base = 1  # the free flyer: the joint of the chassis body (joint 0 is the universe)
+    for g in geom.geometryObjects:
+        if g.parentJoint != base or not isinstance(g.geometry, coal.Cylinder):
+            continue
+        axis = np.asarray(g.placement.rotation, dtype=float)[:, 2]
+        if abs(abs(float(axis[2])) - 1.0) > 1e-9:  # not along the chassis' z: not the belly
+            continue
+        t = np.asarray(g.placement.translation, dtype=float)
+        if float(np.hypot(t[0], t[1])) > 1e-9:  # off the chassis' axis
+            continue
+        return ChassisShape(float(g.geometry.radius), float(g.geometry.halfLength), float(t[2]))
+    return None
 
 
 def _default_urdf() -> Path:
@@ -178,6 +234,7 @@ class AthleteModel:
         self._lo = model.lowerPositionLimit.copy()
         self._hi = model.upperPositionLimit.copy()
         self.mass = float(sum(inertia.mass for inertia in model.inertias))
+        self._chassis_shape: tuple[pin.GeometryModel, ChassisShape] | None = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -286,6 +343,29 @@ class AthleteModel:
         """Lower and upper position limits [rad] of the 6 joints of ``leg``."""
         iq = self._leg_q[self.leg_index(leg)]
         return self._lo[iq].copy(), self._hi[iq].copy()
+
+    def chassis_shape(self) -> ChassisShape:
+        """The chassis body's cylinder, in the chassis frame [m] (for belly clearance).
+
+        Read from the URDF's collision geometry: the first cylinder fixed to the floating
+        base with its axis along the chassis' z and its centre on that axis (the shipped
+        robot: radius 1.15 m, half height 0.175 m, centred in the hip plane). Fallback, for
+        a URDF without one (``from_urdf`` False): radius :attr:`LegGeometry.hip_radius` (the
+        hips sit on the chassis' rim, so the body reaches at least that far: a smaller disc
+        would miss ground under the body) and half height
+        :data:`CHASSIS_FALLBACK_HALF_HEIGHT`, centred in the hip plane. Looked up once per
+        ``collision_model``.
+        """
+        hit = self._chassis_shape
+        if hit is not None and hit[0] is self.collision_model:
+            return hit[1]
+        shape = _chassis_cylinder(self.model, self.collision_model)
+        if shape is None:
+            shape = ChassisShape(
+                self.leg.hip_radius, CHASSIS_FALLBACK_HALF_HEIGHT, 0.0, from_urdf=False
+            )
+        self._chassis_shape = (self.collision_model, shape)
+        return shape
 
     @property
     def effort_limit(self) -> np.ndarray:

@@ -293,3 +293,82 @@ def test_legs_ik_batch_equals_leg_by_leg(robot, nominal):
             full = nominal.q.copy()
             full[robot.q_indices(i)] = q[i, k]
             assert np.allclose(robot.foot_position(full, i), targets[i, k], atol=1e-9)
+
+
+# ---------------------------------------------------------------------- the chassis' shape
+def _urdf_chassis_collision(path: Path) -> tuple[float, float, float] | None:
+    """Radius, length and origin z [m] of the chassis link's collision cylinder, from the XML."""
+    import xml.etree.ElementTree as ET
+
+    link = next(e for e in ET.parse(path).getroot().iter("link") if e.get("name") == "chassis")
+    col = link.find("collision")
+    if col is None:
+        return None
+    cyl = col.find("geometry/cylinder")
+    origin = col.find("origin")
+    z = float(origin.get("xyz").split()[2]) if origin is not None else 0.0
+    return float(cyl.get("radius")), float(cyl.get("length")), z
+
+
+def test_chassis_shape_is_the_urdf_collision_cylinder(robot):
+    radius, length, z = _urdf_chassis_collision(robot.urdf_path)
+    shape = robot.chassis_shape()
+    assert shape.from_urdf
+    assert shape.radius == pytest.approx(radius, abs=1e-12)
+    assert shape.half_height == pytest.approx(0.5 * length, abs=1e-12)
+    assert shape.center_z == pytest.approx(z, abs=1e-12)
+    assert shape.depth == pytest.approx(0.5 * length - z, abs=1e-12)
+    # the collision body is not the (wider) visual one, nor the hip circle
+    assert shape.radius < robot.leg.hip_radius
+    assert robot.chassis_shape() is shape  # looked up once
+
+
+def test_every_belly_check_reads_the_one_chassis_shape(robot):
+    from athlete_opt.executive import drift
+    from athlete_opt.footholds import shift
+    from athlete_opt.moves import recentre
+
+    shape = robot.chassis_shape()
+    assert recentre._chassis_shape(robot) == (shape.radius, shape.depth)
+    assert shift._chassis_shape(robot) == (shape.radius, shape.depth)
+    # the executive's belly test: the belly 0.05 m over flat ground is low for a 0.1 m
+    # clearance, 0.15 m over it is not
+    flat = ao.Terrain.flat(size=(10.0, 10.0))
+    low = pin.SE3(np.eye(3), np.array([0.0, 0.0, shape.depth + 0.05]))
+    high = pin.SE3(np.eye(3), np.array([0.0, 0.0, shape.depth + 0.15]))
+    assert drift._belly_low(robot, flat, low, 0.0, 0.1)
+    assert not drift._belly_low(robot, flat, high, 0.0, 0.1)
+
+
+def test_chassis_shape_follows_an_edited_urdf_and_falls_back_without_one(robot, tmp_path):
+    text = robot.urdf_path.read_text()
+    old = '<origin xyz="0 0 0" rpy="0 0 0"/><geometry><cylinder radius="1.15" length="0.35"/>'
+    assert text.count(old) == 1
+    raised = tmp_path / "raised.urdf"
+    new = '<origin xyz="0 0 0.05" rpy="0 0 0"/><geometry><cylinder radius="1.0" length="0.3"/>'
+    raised.write_text(text.replace(old, new))
+    s2 = ao.AthleteModel.load(raised).chassis_shape()
+    assert _urdf_chassis_collision(raised) == pytest.approx((1.0, 0.3, 0.05))
+    assert (s2.radius, s2.half_height, s2.center_z) == pytest.approx((1.0, 0.15, 0.05))
+    assert s2.depth == pytest.approx(0.10)
+    # no chassis collision at all: the documented fallback (the hip circle, 0.175 m)
+    link_start = text.index('<link name="chassis">')
+    link_end = text.index("</link>", link_start)
+    block = text[link_start:link_end]
+    col = block[block.index("<collision>") : block.index("</collision>") + len("</collision>")]
+    bare = tmp_path / "bare.urdf"
+    bare.write_text(text[:link_start] + block.replace(col, "") + text[link_end:])
+    r3 = ao.AthleteModel.load(bare)
+    s3 = r3.chassis_shape()
+    assert not s3.from_urdf
+    assert s3.radius == pytest.approx(r3.leg.hip_radius)
+    assert s3.depth == pytest.approx(ao.robot.CHASSIS_FALLBACK_HALF_HEIGHT)
+    # the fallback disc reaches the hips: a rock under the rim, 1.3 m out, is under the body
+    z = np.zeros((101, 101))
+    xs = np.linspace(-5, 5, 101)
+    z[np.ix_(np.abs(xs) < 0.06, np.abs(xs - 1.3) < 0.06)] = 0.5
+    rock = ao.Terrain.from_array(z, resolution=0.1, origin=(-5.0, -5.0))
+    from athlete_opt.executive import drift
+
+    chassis = pin.SE3(np.eye(3), np.array([0.0, 0.0, s3.depth + 0.3]))
+    assert drift._belly_low(r3, rock, chassis, 0.0, 0.1)

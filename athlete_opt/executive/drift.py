@@ -427,11 +427,8 @@ def _belly_low(
     robot: AthleteModel, terrain: Terrain, chassis: pin.SE3, reach: float, clearance: float
 ) -> bool:
     """Whether the chassis bottom comes within ``clearance`` of the terrain it can sweep."""
-    radius, half = 0.0, 0.175
-    for g in robot.collision_model.geometryObjects:
-        if g.name.startswith("chassis") and hasattr(g.geometry, "halfLength"):
-            radius, half = float(g.geometry.radius), float(g.geometry.halfLength)
-            break
+    shape = robot.chassis_shape()
+    radius, half = shape.radius, shape.depth
     xy = chassis.translation[:2]
     sub = terrain.crop(xy, radius + reach)
     gx, gy = np.meshgrid(sub.x, sub.y)

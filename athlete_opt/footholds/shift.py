@@ -165,21 +165,10 @@ class ShiftLinearization:
     margin: float
 
 
-_SHAPES: dict[int, tuple[object, tuple[float, float]]] = {}
-
-
 def _chassis_shape(robot: AthleteModel) -> tuple[float, float]:
-    """Radius and half height [m] of the chassis collision cylinder (looked up once per model)."""
-    hit = _SHAPES.get(id(robot.collision_model))
-    if hit is not None and hit[0] is robot.collision_model:
-        return hit[1]
-    shape = (robot.leg.hip_radius, 0.175)  # the shipped model has the cylinder
-    for g in robot.collision_model.geometryObjects:
-        if g.name.startswith("chassis") and hasattr(g.geometry, "halfLength"):
-            shape = (float(g.geometry.radius), float(g.geometry.halfLength))
-            break
-    _SHAPES[id(robot.collision_model)] = (robot.collision_model, shape)
-    return shape
+    """Radius and belly depth below the chassis origin [m] (:meth:`AthleteModel.chassis_shape`)."""
+    shape = robot.chassis_shape()  # looked up once per collision model
+    return shape.radius, shape.depth
 
 
 def _ground_under(terrain: Terrain, xy: np.ndarray, radius: float) -> float:

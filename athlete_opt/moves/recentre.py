@@ -281,11 +281,9 @@ class Recentring:
 
 
 def _chassis_shape(robot: AthleteModel) -> tuple[float, float]:
-    """Radius and half height [m] of the chassis collision cylinder."""
-    for g in robot.collision_model.geometryObjects:
-        if g.name.startswith("chassis") and hasattr(g.geometry, "halfLength"):
-            return float(g.geometry.radius), float(g.geometry.halfLength)
-    return float(robot.leg.hip_radius), 0.175
+    """Radius and belly depth below the chassis origin [m] (:meth:`AthleteModel.chassis_shape`)."""
+    shape = robot.chassis_shape()
+    return shape.radius, shape.depth
 
 
 def _highest(terrain: Terrain, xy: np.ndarray, radius: float) -> float:
