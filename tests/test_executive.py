@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -452,8 +453,24 @@ def test_a_command_the_robot_refuses_before_moving_is_replanned(robot, field, tm
     ex = Executive(robot, link, log_path=tmp_path / "p.json", plan_trajectories=False)
     q0 = np.asarray(sim.state().q, dtype=float).copy()
     out = ex.run((4.0, 0.0))
-    assert out.status is ao.Status.OK, out.message
     assert arrived(sim, (4.0, 0.0), ex.goal_tolerance)
+    # with the 4 m roll excluded, the move plan rolls the chassis there ahead of its feet
+    # (a 0.97 m shift before the roll): OK only when the feet are settled at the goal, else
+    # PARTIAL naming each leg left behind, as far behind as the simulator has it
+    assert out.status in (ao.Status.OK, ao.Status.PARTIAL), out.message
+    st = sim.state()
+    a = np.arange(6) * np.pi / 3.0 + float(st.base_rpy[2])
+    place = np.asarray(st.q[:2])[None, :] + 2.5 * np.column_stack([np.cos(a), np.sin(a)])
+    lag = place[:, 0] - np.asarray(st.feet)[:, 0]  # behind along the travel, +x
+    named = {
+        int(m[0]): float(m[1]) for m in re.findall(r"leg (\d) (\d+\.\d+) m behind", out.message)
+    }
+    if out.status is ao.Status.OK:
+        assert np.all(lag <= 0.6 + 0.02), lag
+    else:
+        assert named and set(named) == {i for i in range(6) if lag[i] > 0.6}, (named, lag)
+        for i, d in named.items():
+            assert d == pytest.approx(lag[i], abs=0.03)
     (refused,) = link.refused
     # the refused command is a failed suggestion: logged, replanned around, not run again
     assert any(r.cause == "invalid_command" and r.level == "move" for r in out.replans)

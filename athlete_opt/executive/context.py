@@ -21,6 +21,7 @@ import numpy as np
 
 from athlete_opt import commands as cmd
 from athlete_opt.errors import AthleteOptError, InvalidInput
+from athlete_opt.executive.arrival import Arrival, check_arrival
 from athlete_opt.executive.link import LinkResult, LinkState, RobotLink
 from athlete_opt.executive.operator import Action, Decision, Operator, Suggestion
 from athlete_opt.executive.plandb import PlanDatabase, TokenStatus
@@ -129,6 +130,7 @@ class RunContext:
         self.move_plans = 0  # move plans of this run
         self.move_expansions = 0  # their search expansions, against ``settings.move_budget``
         self.wp_done = 0  # waypoints visited
+        self.travel: np.ndarray | None = None  # unit xy direction of the last frame goal
         self.dry_runs = {"suggestions": 0, "failed": 0, "commands_failed": 0}
         self.t0 = self.now()
 
@@ -190,6 +192,23 @@ class RunContext:
         tol = self.settings.goal_tolerance if tolerance is None else tolerance
         near = float(np.linalg.norm(np.asarray(st.q[:2]) - np.asarray(xy))) <= tol
         return near and bool(np.all(st.contacts))
+
+    def arrival(self, xy: Any, terrain: Terrain | None = None) -> Arrival:
+        """The measured stance against the goal ``xy``: near, settled, stable (see arrival).
+
+        "Behind" is along :attr:`travel`, the direction of the last frame goal (the chassis
+        heading before any); ``terrain`` (the cameras' map, optional) reports how far below
+        its place a foot stands (the feet as measured, not snapped to it).
+        """
+        return check_arrival(
+            self.robot,
+            self.stance(),
+            check_xy(xy, "the goal"),
+            self.settings.goal_tolerance,
+            self.settings.margin,
+            direction=self.travel,
+            terrain=terrain,
+        )
 
     @staticmethod
     def margin(stance: Stance) -> float:

@@ -44,7 +44,7 @@ from athlete_opt.executive.link import RobotLink, check_link
 from athlete_opt.executive.operator import AutoApprove, Operator
 from athlete_opt.executive.plandb import PlanDatabase, Token, TokenStatus
 from athlete_opt.executive.reactors import route
-from athlete_opt.executive.reactors.handoff import RouteGoal
+from athlete_opt.executive.reactors.handoff import Cause, RouteGoal
 from athlete_opt.executive.result import ExecutiveResult, Replan
 from athlete_opt.executive.settings import (
     DEFAULT_MOVE_BUDGET,
@@ -309,8 +309,11 @@ class Executive:
         else:
             if out.achieved:
                 self.db.set_status(top.id, TokenStatus.ACHIEVED, "robot at the goal")
-                return Status.OK, "goal reached"
-            status, message = Status.NO_PATH, out.reason
+                return Status.OK, f"goal reached: {out.reason}" if out.reason else "goal reached"
+            # the chassis there, the stance not settled or supported: part of the goal
+            unsettled = out.cause is Cause.UNSETTLED
+            status = Status.PARTIAL if unsettled else Status.NO_PATH
+            message = out.reason
         self.db.set_status(top.id, TokenStatus.FAILED, message)
         return status, message
 

@@ -5,7 +5,10 @@ route. Each cycle it observes (the run context fuses the camera terrain), plans 
 poses (:class:`athlete_opt.chassis.ChassisPlanner`) and posts a frame goal (the first
 ``move_horizon`` metres of the plan) to the move reactor. A frame goal that fails is avoided
 (the chassis planner's terrain there is masked unknown; the move planner still gets the
-cameras' terrain) and replanned, ``max_retries`` times at most.
+cameras' terrain) and replanned, ``max_retries`` times at most. At the run's goal (a ``final``
+goal) the chassis being there is not enough: the feet must be settled and the stance
+supported (:mod:`athlete_opt.executive.arrival`); if they are not, it posts a settling frame
+goal to the move reactor (:func:`athlete_opt.executive.reactors.move.settle`).
 """
 
 from __future__ import annotations
@@ -19,8 +22,9 @@ from athlete_opt.errors import InvalidInput, OffMap, SolveError
 from athlete_opt.executive.context import RunContext
 from athlete_opt.executive.plandb import TokenStatus
 from athlete_opt.executive.reactors import move
-from athlete_opt.executive.reactors.handoff import ChassisGoal, FrameGoal, Outcome
+from athlete_opt.executive.reactors.handoff import Cause, ChassisGoal, FrameGoal, Outcome
 from athlete_opt.geometry import Pose2, wrap_angle
+from athlete_opt.stance import Stance
 from athlete_opt.terrain import Terrain
 
 if TYPE_CHECKING:
@@ -48,7 +52,7 @@ def achieve(ctx: RunContext, goal: ChassisGoal) -> Outcome:
         local = _with_obstacles(seen, avoid) if avoid else seen
         here = ctx.stance(seen)
         if ctx.arrived(target, tol):
-            return Outcome.done()
+            return _arrive(ctx, goal, here, seen) if goal.final else Outcome.done()
         cplan, poses = plan_chassis(ctx, local, here.pose2, target, tol)
         if not cplan.status.success and tol is None and not goal.final:
             tol = ctx.settings.waypoint_tolerance
@@ -89,6 +93,41 @@ def achieve(ctx: RunContext, goal: ChassisGoal) -> Outcome:
         if out.where is not None:
             avoid.append(np.asarray(out.where, dtype=float))
         ctx.replan("chassis", "goal_failed", out.reason)
+
+
+def _arrive(ctx: RunContext, goal: ChassisGoal, here: Stance, seen: Terrain) -> Outcome:
+    """The chassis at the run's goal: done when the feet are settled and the stance supported.
+
+    Otherwise the move reactor plans and executes a settling plan where the chassis stands
+    (a frame goal ``settle``), and the arrival is checked again on the measured stance; a
+    stance still not settled (or below the margin) fails the goal with
+    :attr:`Cause.UNSETTLED`, naming the legs and how far off they are.
+    """
+    check = ctx.arrival(goal.xy, seen)
+    if check.ok:
+        return Outcome.done(check.describe())
+    why = check.describe()
+    note = ""
+    if check.near and not check.settled:
+        ctx.replan("chassis", Cause.UNSETTLED.value, f"at the goal, but {why}: settle the feet")
+        ftok = ctx.db.post(
+            "frame",
+            "settle",
+            {"pose": list(here.pose2.as_array().round(3))},
+            owner="chassis",
+            parent=goal.token,
+        )
+        out = move.settle(ctx, FrameGoal(ftok.id, here, [here.pose2], seen))
+        status = TokenStatus.ACHIEVED if out.achieved else TokenStatus.FAILED
+        ctx.db.set_status(ftok.id, status, out.reason or "settled")
+        check = ctx.arrival(goal.xy, seen)
+        if check.ok:
+            return Outcome.done(check.describe())
+        why = check.describe()
+        note = "" if out.achieved else f" (settling: {out.reason})"
+    return Outcome.failed(
+        f"the chassis reached the goal, but {why}{note}", where=goal.xy, cause=Cause.UNSETTLED
+    )
 
 
 def plan_chassis(

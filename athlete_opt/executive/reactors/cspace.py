@@ -677,7 +677,15 @@ def recalibrate(ctx: RunContext, ftok: int, legs: tuple[int, ...] = ()) -> bool:
 def inconsistent(
     ctx: RunContext, planned: Stance, nxt: cmd.Command, mplan: MovePlan, k: int
 ) -> str:
-    """Why ``nxt`` can no longer be achieved from the actual state ('' if it can)."""
+    """Why ``nxt`` can no longer be achieved from the actual state ('' if it can).
+
+    A step: its target within the leg's reach from the measured chassis, the stance with the
+    leg lifted statically stable. A chassis shift: the path the robot's shift controller flies
+    from the measured stance (every planted leg keeping its foot and fork, within reach and
+    the joint limits: :func:`~athlete_opt.moves.shift_path.check_shift_path`), which a plan
+    checked from its predicted stance a few centimetres away may not be. Anything else: the
+    chassis within 0.3 m of where the plan has it.
+    """
     actual = ctx.stance()
     drift = float(np.linalg.norm(actual.chassis.translation - planned.chassis.translation))
     if isinstance(nxt, (cmd.Step, cmd.JointMove)):
@@ -695,4 +703,14 @@ def inconsistent(
         return ""
     if drift > 0.3:
         return f"chassis drifted {drift:.2f} m from the plan"
+    if isinstance(nxt, cmd.ShiftChassis):
+        from athlete_opt.moves.shift_path import check_shift_path
+
+        # at the limits (no hip-yaw margin): the margin covers the drift this check measures
+        path = check_shift_path(ctx.robot, actual, nxt.delta, joint_margin=0.0)
+        if not path.ok:
+            return (
+                f"after drifting {drift:.2f} m the next {nxt.describe()} cannot be flown from "
+                f"the measured stance: {path.message}"
+            )
     return ""

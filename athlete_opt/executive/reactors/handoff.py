@@ -35,6 +35,7 @@ class Cause(StrEnum):
     COMMAND_FAILED = "command_failed"  # a command aborted
     DRY_RUN_FAILED = "dry_run_failed"  # the suggestion failed in the dry-run physics
     INVALID_COMMAND = "invalid_command"  # the robot refused a command before moving
+    UNSETTLED = "unsettled"  # the chassis at the goal, the feet not settled (or unsupported)
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,8 @@ Its goal (:class:`~athlete_opt.executive.reactors.handoff.FrameGoal`) is a prefi
 chassis plan. It plans a move plan (:class:`athlete_opt.moves.MovePlanner`), posts its commands
 on the leg and frame timelines and hands the plan to the C-space reactor; when that does not
 run to the end (an aborted command, a slip, a rejected suggestion), it replans from the actual
-state, ``max_retries`` times at most before failing its goal upward.
+state, ``max_retries`` times at most before failing its goal upward. At the run's goal the
+chassis reactor asks it to settle the feet where the chassis stands (:func:`settle`).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from athlete_opt import commands as cmd
+from athlete_opt.executive.arrival import SETTLE_TOLERANCE, settle_poses
 from athlete_opt.executive.context import RunContext
 from athlete_opt.executive.plandb import TokenStatus
 from athlete_opt.executive.reactors import cspace
@@ -19,10 +21,11 @@ from athlete_opt.executive.reactors.handoff import CommandsGoal, FrameGoal, Outc
 from athlete_opt.executive.signals import OutOfBudget
 from athlete_opt.geometry import Pose2
 from athlete_opt.moves import MovePlan
+from athlete_opt.moves.path import ChassisPath
 from athlete_opt.stance import Stance
 from athlete_opt.status import Status
 
-__all__ = ["BACK_OFF", "achieve", "back_off", "back_off_poses", "plan_moves"]
+__all__ = ["BACK_OFF", "achieve", "back_off", "back_off_poses", "plan_moves", "settle"]
 
 BACK_OFF = 1.0
 """Distance [m] the robot rolls back when no move makes progress from where it stands."""
@@ -60,6 +63,7 @@ def plan_moves(ctx: RunContext, goal: FrameGoal, stance: Stance, poses: list[Pos
             timeout=ctx.settings.move_timeout,
             max_nodes=nodes,
             exclude=ctx.excluded_near(stance),
+            settle_tolerance=SETTLE_TOLERANCE,  # the tolerance the arrival test checks
         )
     ctx.move_plans += 1
     ctx.move_expansions += int(mplan.nodes_expanded)
@@ -78,6 +82,8 @@ def achieve(ctx: RunContext, goal: FrameGoal) -> Outcome:
     """
     failures = 0
     stance, poses = goal.stance, list(goal.poses)
+    path = ChassisPath(poses)
+    ctx.travel = np.asarray(path.direction_at(path.length), dtype=float)
     while True:
         mplan = plan_moves(ctx, goal, stance, poses)
         if not mplan.commands:
@@ -86,20 +92,7 @@ def achieve(ctx: RunContext, goal: FrameGoal) -> Outcome:
             if backed:
                 why = f"{why}; {backed}"
             return Outcome.failed(why, where=np.array(poses[-1].xy))
-        ctx.progress(
-            f"[move] {len(mplan.commands)} commands ({mplan.status.value}, "
-            f"{mplan.solve_time:.2f} s)"
-        )
-        for c, why in zip(mplan.commands, mplan.rationale, strict=True):
-            ctx.db.post(
-                _leg_timeline(c),
-                c.kind,
-                {"describe": c.describe(), "why": why},
-                owner="move",
-                parent=goal.token,
-                status=TokenStatus.PLANNED,
-            )
-        out = cspace.achieve(ctx, CommandsGoal(goal.token, mplan, goal.terrain))
+        out = _execute(ctx, goal, mplan)
         stance = ctx.stance(goal.terrain)
         if out.achieved:
             if mplan.status is Status.OK:
@@ -118,6 +111,66 @@ def achieve(ctx: RunContext, goal: FrameGoal) -> Outcome:
         if ctx.arrived(poses[-1].xy):
             return Outcome.done()
         poses = _from_nearest(poses, stance.pose2)
+
+
+def settle(ctx: RunContext, goal: FrameGoal) -> Outcome:
+    """Settle the feet where the chassis stands; :attr:`Cause.DONE` when the plan ends OK.
+
+    ``goal.poses`` is ignored but for its token: each plan follows the short path that ends
+    at the chassis' own pose along the direction of travel (:func:`settle_poses` with
+    :attr:`RunContext.travel`), so no roll makes progress and the planner's moves are the
+    ones that bring the feet left behind to their places in the final hexagon (steps, and the
+    shifts they need), until its settle test holds. Executed like any plan (review, C-space,
+    monitoring); replanned from the actual state ``max_retries`` times at most, on the counted
+    move budget.
+
+    Raises:
+        OutOfBudget: the run's move-planning budget is spent.
+        the C-space reactor's signals (``Tipped``, ``Stuck``, ``GoalChanged``).
+    """
+    failures, last = 0, ""
+    stance = goal.stance
+    while failures <= ctx.settings.max_retries:
+        m = ctx.margin(stance)
+        if m < 0.0:
+            return Outcome.failed(
+                f"no settling plan: the stance is not statically stable (margin {m:.3f} m)"
+            )
+        mplan = plan_moves(ctx, goal, stance, settle_poses(stance.pose2, ctx.travel))
+        if not mplan.commands:
+            if mplan.status is Status.OK:
+                return Outcome.done("settled already")
+            return Outcome.failed(
+                f"no settling plan: {mplan.status.value}: {mplan.failed_goal or 'no move'}"
+            )
+        out = _execute(ctx, goal, mplan)
+        stance = ctx.stance(goal.terrain)
+        if out.achieved and mplan.status is Status.OK:
+            return Outcome.done()
+        failures += 1
+        if out.achieved:
+            last = f"a partial settling plan: {mplan.failed_goal}"
+        else:
+            ctx.replan("move", out.cause.value, f"settling: {out.reason}")
+            last = f"{out.cause.value}: {out.reason}"
+    return Outcome.failed(f"settling failed {failures} times, the last: {last}")
+
+
+def _execute(ctx: RunContext, goal: FrameGoal, mplan: MovePlan) -> Outcome:
+    """Post ``mplan``'s commands on the leg and frame timelines; the C-space reactor's outcome."""
+    ctx.progress(
+        f"[move] {len(mplan.commands)} commands ({mplan.status.value}, {mplan.solve_time:.2f} s)"
+    )
+    for c, why in zip(mplan.commands, mplan.rationale, strict=True):
+        ctx.db.post(
+            _leg_timeline(c),
+            c.kind,
+            {"describe": c.describe(), "why": why},
+            owner="move",
+            parent=goal.token,
+            status=TokenStatus.PLANNED,
+        )
+    return cspace.achieve(ctx, CommandsGoal(goal.token, mplan, goal.terrain))
 
 
 def back_off_poses(stance: Stance, poses: list[Pose2], distance: float = BACK_OFF) -> list[Pose2]:

@@ -5,7 +5,9 @@ plans a route (:class:`athlete_opt.route.RoutePlanner`, on the satellite map ref
 cameras), posts chassis goals ``horizon`` metres ahead along it to the chassis reactor, and
 reroutes when a chassis goal fails (keeping out of the place where it failed), when the
 refined map makes the rest of the route clearly dearer than a new one (``map_changed``), or
-when the operator changes the goal.
+when the operator changes the goal. The run's goal is reached only through a ``final`` chassis
+goal, which the chassis reactor achieves when the feet are settled and the stance supported
+there too; a failure of that kind (:attr:`Cause.UNSETTLED`) is not rerouted around.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from athlete_opt.errors import InvalidInput
 from athlete_opt.executive.context import RunContext
 from athlete_opt.executive.plandb import TokenStatus
 from athlete_opt.executive.reactors import chassis
-from athlete_opt.executive.reactors.handoff import ChassisGoal, Outcome, RouteGoal
+from athlete_opt.executive.reactors.handoff import Cause, ChassisGoal, Outcome, RouteGoal
 from athlete_opt.executive.signals import GoalChanged, OutOfBudget, Reroute
 from athlete_opt.status import Status
 
@@ -44,7 +46,7 @@ def achieve(ctx: RunContext, goal: RouteGoal) -> Outcome:
     failed_at: list[np.ndarray] = []
     while True:
         if ctx.arrived(target):
-            return Outcome.done()
+            return _final(ctx, goal.token, target)
         rplan, relaxed = plan_route_relaxed(ctx, ctx.stance().pose2.xy, target)
         if relaxed:
             ctx.replan(
@@ -86,6 +88,8 @@ def achieve(ctx: RunContext, goal: RouteGoal) -> Outcome:
             ctx.db.set_status(rtok.id, TokenStatus.ACHIEVED, "goal reached")
             return out
         ctx.db.set_status(rtok.id, TokenStatus.FAILED, out.reason)
+        if out.cause is Cause.UNSETTLED:  # at the goal: no route does better
+            return out
         stop = _keep_out(ctx, out, target, failed_at)
         if stop is not None:
             return stop
@@ -196,8 +200,8 @@ def _follow(ctx: RunContext, rtok: int, rplan: RoutePlan, goal: np.ndarray) -> O
     xy, cells = np.asarray(rplan.xy, dtype=float), list(rplan.cells)
     while True:
         here = ctx.stance().pose2
-        if ctx.arrived(goal):
-            return Outcome.done()
+        if ctx.arrived(goal):  # on the way to a route point: the final check settles it
+            return _final(ctx, rtok, goal)
         # a waypoint within a route cell of the robot is visited: reroutes skip it
         while (
             ctx.wp_done < len(ctx.waypoints)
@@ -217,7 +221,12 @@ def _follow(ctx: RunContext, rtok: int, rplan: RoutePlan, goal: np.ndarray) -> O
         out = chassis.achieve(ctx, ChassisGoal(ctok.id, target, final))
         if out.achieved:
             ctx.db.set_status(ctok.id, TokenStatus.ACHIEVED, "chassis goal reached")
+            if final:  # the chassis reactor checked the arrival: settled and supported
+                return out
             continue
+        if out.cause is Cause.UNSETTLED:
+            ctx.db.set_status(ctok.id, TokenStatus.FAILED, out.reason)
+            return out
         # the chassis reactor has already retried: fail the route upward
         ctx.db.set_status(ctok.id, TokenStatus.DISALLOWED, out.reason)
         now = ctx.stance().pose2.xy
@@ -226,6 +235,19 @@ def _follow(ctx: RunContext, rtok: int, rplan: RoutePlan, goal: np.ndarray) -> O
             where=out.where if out.where is not None else target,
             toward=horizon_point(xy, now, goal, 1.25 * ctx.route_cell()),
         )
+
+
+def _final(ctx: RunContext, parent: int, goal: np.ndarray) -> Outcome:
+    """The chassis already near ``goal``: the final chassis goal there (settled, supported)."""
+    ctok = ctx.db.post(
+        "chassis", "at", {"xy": np.round(goal, 3).tolist()}, owner="route", parent=parent
+    )
+    out = chassis.achieve(ctx, ChassisGoal(ctok.id, goal, True))
+    if out.achieved:
+        ctx.db.set_status(ctok.id, TokenStatus.ACHIEVED, "chassis goal reached")
+    else:
+        ctx.db.set_status(ctok.id, TokenStatus.FAILED, out.reason)
+    return out
 
 
 def _check_route(
