@@ -240,6 +240,13 @@ class Executive:
     ) -> ExecutiveResult:
         """Drive the robot to ``goal_xy`` (world, m) and return what happened.
 
+        The result is ``Status.OK`` only when the robot stands at the goal settled and
+        supported (:mod:`athlete_opt.executive.arrival`: the chassis within
+        ``goal_tolerance``, every foot within the move planner's settle tolerance of its
+        place in the final hexagon, the support margin kept), after a settling plan at the
+        goal if one was needed; ``Status.PARTIAL`` when the chassis got there and the feet
+        could not be settled (the message names the legs and how far off they are).
+
         Args:
             goal_xy: the route goal ``(x, y)`` [m].
             satellite: the low-resolution map for the route (default ``sim.satellite_map()``).

@@ -23,7 +23,7 @@ class Replan:
         level: the reactor that replanned (``route``, ``chassis``, ``move``, ``cspace``).
         cause: ``goal_failed``, ``state_changed``, ``operator``, ``command_failed``,
             ``refused``, ``map_changed``, ``goal_relaxed``, ``start_infeasible``, ``resumed``,
-            ``dry_run_failed``.
+            ``dry_run_failed``, ``invalid_command``, ``unsettled`` (at the goal, feet not settled).
         detail: what happened, in words.
         t: mission time [s] when it happened.
     """
