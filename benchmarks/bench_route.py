@@ -191,7 +191,7 @@ def gap_figures() -> dict:
     plane-fit cell features of the same terrain (what the planner computed before it swept
     corridors), so ``sweep_ratio`` is the planner's construction time over that.
     """
-    from athlete_opt.route import _cell_features
+    from athlete_opt.route.cells import cell_features
 
     found, blocked, build = [], [], []
     positions = [0.0, 1.3, 2.5, 3.7, -4.9, 6.1, -7.4, 8.8]
@@ -207,7 +207,7 @@ def gap_figures() -> dict:
             build.append(time.perf_counter() - t0)
             out.append(rp.plan((-20.0, 0.0), (20.0, 0.0)).success)
     t0 = time.perf_counter()
-    _cell_features(t, 50)
+    cell_features(t, 50)
     ref = time.perf_counter() - t0
     return {
         "gap_7_5m_found": f"{sum(found)}/{len(found)}",
@@ -337,7 +337,7 @@ def oblique_atlas() -> dict:
     """
     from scipy.spatial import cKDTree
 
-    from athlete_opt.route import _cell_features
+    from athlete_opt.route.cells import cell_features
 
     angles, offsets, cells = (0, 15, 25, 45, 60, 80), (0.0, 1.7, -3.3), (None, 4.0)
     out: dict = {}
@@ -373,7 +373,7 @@ def oblique_atlas() -> dict:
         out[f"{key}_routed"] = f"{routed}/{len(angles) * len(offsets) * len(cells)}"
         out[f"{key}_clearance_margin_m"] = round(margin, 3) if routed else None
     c0 = time.process_time()
-    _cell_features(t, 40)
+    cell_features(t, 40)
     ref = time.process_time() - c0
     return _atlas_summary(out, wrong, cpu, ("build_plan", "cell_features", "build"), ref)
 

@@ -137,7 +137,7 @@ def test_two_cells_swept_apart_meet_only_where_their_free_parts_touch():
     west side at y in [a, b]: the edge between them is open when the two overlap (within the
     tolerance), closed when a wall lies between them along the side.
     """
-    from athlete_opt.route_sweep import _Corridors
+    from athlete_opt.route.corridors import Corridors
     from athlete_opt.search import K_OF
 
     east, west = K_OF[(0, 1)], K_OF[(0, -1)]
@@ -146,7 +146,7 @@ def test_two_cells_swept_apart_meet_only_where_their_free_parts_touch():
         ((1.4, 3.0), 0.5, False),
         ((2.0, 3.0), 0.5, True),
     ):
-        corr = _Corridors.empty((1, 2))
+        corr = Corridors.empty((1, 2))
         corr.exits[:] = 1
         corr.spans[0, 0, east] = (0.0, 1.0)
         corr.spans[0, 1, west] = (a, b)
