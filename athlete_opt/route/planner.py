@@ -85,6 +85,32 @@ _HEURISTICS = ("octile", "euclidean")
 _ENGINES = ("auto", "python", "csgraph")
 
 
+def _check_search(
+    heuristic: str, engine: str, max_expansions: int | None, time_limit: float | None
+) -> None:
+    """Check :meth:`RoutePlanner.plan`'s search settings (see there).
+
+    Raises:
+        UnknownName: unknown ``heuristic`` or ``engine``.
+        InvalidInput: ``max_expansions`` not a positive integer or ``time_limit`` not a
+            positive number of seconds.
+    """
+    if heuristic not in _HEURISTICS:
+        raise UnknownName("heuristic", heuristic, _HEURISTICS)
+    if engine not in _ENGINES:
+        raise UnknownName("engine", engine, _ENGINES)
+    if max_expansions is not None and (
+        isinstance(max_expansions, bool)
+        or int(max_expansions) != max_expansions
+        or max_expansions < 1
+    ):
+        raise InvalidInput(f"max_expansions must be a positive integer, got {max_expansions!r}")
+    if time_limit is not None and not (
+        isinstance(time_limit, (int, float)) and math.isfinite(time_limit) and time_limit > 0
+    ):
+        raise InvalidInput(f"time_limit must be a positive number of seconds, got {time_limit!r}")
+
+
 class RoutePlanner(RouteMap):
     """A* route planner over a coarse cost grid (the robot as one point).
 
@@ -186,22 +212,7 @@ class RoutePlanner(RouteMap):
             wps = [check_point(w, f"waypoint {i}") for i, w in enumerate(waypoints)]
         except TypeError:
             raise InvalidInput("waypoints must be a sequence of points (x, y) [m]") from None
-        if heuristic not in _HEURISTICS:
-            raise UnknownName("heuristic", heuristic, _HEURISTICS)
-        if engine not in _ENGINES:
-            raise UnknownName("engine", engine, _ENGINES)
-        if max_expansions is not None and (
-            isinstance(max_expansions, bool)
-            or int(max_expansions) != max_expansions
-            or max_expansions < 1
-        ):
-            raise InvalidInput(f"max_expansions must be a positive integer, got {max_expansions!r}")
-        if time_limit is not None and not (
-            isinstance(time_limit, (int, float)) and math.isfinite(time_limit) and time_limit > 0
-        ):
-            raise InvalidInput(
-                f"time_limit must be a positive number of seconds, got {time_limit!r}"
-            )
+        _check_search(heuristic, engine, max_expansions, time_limit)
         names = ["start", *[f"waypoint {i}" for i in range(len(wps))], "goal"]
         points = [start, *wps, goal]
         cells = [self._cell_of(p, "start_xy" if k == 0 else names[k]) for k, p in enumerate(points)]
@@ -250,29 +261,9 @@ class RoutePlanner(RouteMap):
             base.update(kw)
             return RoutePlan(solve_time=time.perf_counter() - t0, **base)
 
-        for name, p, c, held in zip(names, points, cells, inside, strict=True):
-            if held:
-                holding = tuple(i for i, m in enumerate(discs) if m.holds(p, bool(m.cells[c])))
-                return result(
-                    Status.NO_PATH,
-                    blocked=name,
-                    blocking_discs=holding,
-                    message=(
-                        f"{name} ({p[0]:.4g}, {p[1]:.4g}) m lies inside a keep-out disc (or a "
-                        f"cell {c} one closes); remove that disc or move the point"
-                    ),
-                )
-            if not np.isfinite(grid.cost[c]):
-                why = CellClass(int(self._classes[c])).name.lower()
-                return result(
-                    Status.NO_PATH,
-                    blocked=name,
-                    message=(
-                        f"{name} ({p[0]:.4g}, {p[1]:.4g}) m lies in cell {c}, which is "
-                        f"{why} (slope {math.degrees(self._features['slope'][c]):.1f} deg, "
-                        f"relief {self._features['relief'][c]:.3g} m); move it to a passable cell"
-                    ),
-                )
+        blocked = self._blocked_point(names, points, cells, inside, discs, grid)
+        if blocked is not None:
+            return result(Status.NO_PATH, **blocked)
         budget = Budget(max_expansions, time_limit)
         search = astar_grid if engine == "python" else astar_csgraph
         path_cells: list[tuple[int, int]] = [cells[0]]
@@ -320,22 +311,53 @@ class RoutePlanner(RouteMap):
             leg = [grid.unpindex(p) for p in path]
             seg_costs.append(edge_path_cost(grid.edges, leg))
             path_cells.extend(leg[1:])
-        xy = self._route_points(path_cells, start, goal)
-        if self._clearance is not None:
-            need = self.footprint_radius + 0.5 * self._model.corridor_margin
-            x0, x1, y0, y1 = self._terrain.bounds
-            em = self.edge_margin
-            box = (x0 + em, x1 - em, y0 + em, y1 - em)
-            xy = keep_clear(xy, self._clearance, need, 0.5 * self._cell_size, box)
         return result(
             Status.OK,
             cells=path_cells,
-            xy=xy,
+            xy=self._route_points(path_cells, start, goal),
             cost=float(sum(seg_costs)),
             segment_costs=seg_costs,
             nodes_expanded=expanded,
             message=f"route of {len(path_cells)} cells, cost {sum(seg_costs):.6g}",
         )
+
+    def _blocked_point(
+        self,
+        names: list[str],
+        points: list[FloatArray],
+        cells: list[tuple[int, int]],
+        inside: list[bool],
+        discs: list[KeepOut],
+        grid: GridGraph,
+    ) -> dict[str, Any] | None:
+        """Why the first of ``points`` (start, waypoints, goal) that cannot be routed cannot.
+
+        A point inside a keep-out disc (or in a cell one closes), or in a cell impassable on
+        ``grid``: the :class:`RoutePlan` fields ``blocked``, ``message`` (and
+        ``blocking_discs``) of that ``NO_PATH``; None when every point can be routed.
+        """
+        for name, p, c, held in zip(names, points, cells, inside, strict=True):
+            if held:
+                holding = tuple(i for i, m in enumerate(discs) if m.holds(p, bool(m.cells[c])))
+                return {
+                    "blocked": name,
+                    "blocking_discs": holding,
+                    "message": (
+                        f"{name} ({p[0]:.4g}, {p[1]:.4g}) m lies inside a keep-out disc (or a "
+                        f"cell {c} one closes); remove that disc or move the point"
+                    ),
+                }
+            if not np.isfinite(grid.cost[c]):
+                why = CellClass(int(self._classes[c])).name.lower()
+                return {
+                    "blocked": name,
+                    "message": (
+                        f"{name} ({p[0]:.4g}, {p[1]:.4g}) m lies in cell {c}, which is "
+                        f"{why} (slope {math.degrees(self._features['slope'][c]):.1f} deg, "
+                        f"relief {self._features['relief'][c]:.3g} m); move it to a passable cell"
+                    ),
+                }
+        return None
 
     def _masked(
         self,
@@ -381,9 +403,18 @@ class RoutePlanner(RouteMap):
         An edge whose corridor is offset from the cell centres' line (a gap off the grid) runs
         along that corridor's centre line, the line the footprint was swept along. Two
         consecutive corridors meet where their centre lines cross, if that is inside their
-        shared cell, else halfway between their ends there (:func:`keep_clear` then keeps the
-        joint off obstacles). Without corridors the points are the cell centres. The first and
-        last points are ``start`` and ``goal``.
+        shared cell, else halfway between their ends there. Without corridors the points are
+        the cell centres. The first and last points are ``start`` and ``goal``. Where the
+        cameras have seen obstacles, stretches closer than the footprint's half width (and
+        half the corridor margin) to one are moved off it by at most half a cell, within the
+        part of the map the footprint fits in (:func:`~athlete_opt.route.clearance.keep_clear`).
         """
         centres = self.cell_center(np.array(cells)).reshape(-1, 2)
-        return corridor_points(self._corr, cells, centres, start, goal, self._cell_size)
+        xy = corridor_points(self._corr, cells, centres, start, goal, self._cell_size)
+        if self._clearance is not None:
+            need = self.footprint_radius + 0.5 * self._model.corridor_margin
+            x0, x1, y0, y1 = self._terrain.bounds
+            em = self.edge_margin
+            box = (x0 + em, x1 - em, y0 + em, y1 - em)
+            xy = keep_clear(xy, self._clearance, need, 0.5 * self._cell_size, box)
+        return xy
