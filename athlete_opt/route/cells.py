@@ -15,6 +15,7 @@ already coarse (``factor`` 1 or 2: satellite data, no sample inside the cell) a 
 surface is fitted to the 5 x 5 neighbourhood of block means around the cell instead: its
 gradient at the centre gives the slope and the range of the residuals of the inner 3 x 3 the
 relief, so the curvature of smooth hills is not mistaken for relief while cliffs and rubble
+through the cell still are.
 
 :func:`refit_cells` recomputes the features of some cells from a finer map (a camera terrain),
 as :meth:`athlete_opt.route.RoutePlanner.refine` does.

@@ -54,10 +54,10 @@ class Corridors:
     """Per edge: its corridor's length over the cell centres' distance, >= 1 (1: straight)."""
     exits: NDArray[np.int8] | None = None
     """Per cell and direction ``(rows, cols, 8)`` (the order of
-    :data:`athlete_opt.search.NEIGHBOURS`): 1 where the cell's representative free part
-    reaches the side of the cell facing that neighbour (its outer quarter cell; for a diagonal
-    the corner square of half a cell, see :func:`cell_exits`), 0 where it does not, -1 not
-    swept. An edge priced by the cell rule (a neighbour the fine map does not cover with it)
+    :data:`athlete_opt.search.NEIGHBOURS`): 1 where the cell's representative free part reaches the
+    side of the cell facing that neighbour (its outer quarter cell; for a diagonal the corner square
+    of half a cell, see :func:`~athlete_opt.route.free_space.cell_exits`), 0 where it does not, -1
+    not swept. An edge priced by the cell rule (a neighbour the fine map does not cover with it)
     never leaves or enters a swept cell through a side its free part does not reach."""
 
     spans: FloatArray | None = None

@@ -2,14 +2,13 @@
 
 Thresholds (documented in :class:`RouteThresholds`, derived from the robot where possible):
 
-
 * rollable: ``relief <= roll_height = wheel_radius / 2`` (a wheel rolls over a bump up to
   about half its radius) and ``slope <= roll_slope`` (25 deg: traction reserve of the wheels).
 * steppable: ``relief <= step_height - step_margin``, where ``step_height`` is the highest
   ledge the legs can climb, :attr:`athlete_opt.reach_limits.ReachLimits.climb` (0.90 m for the
   shipped robot: see :func:`athlete_opt.reach_limits.reach_limits` for the derivation from
-  the leg geometry) and ``step_margin`` (0.05 m) keeps rises the lower planners could take only with
-  no margin left out of the route, and
+  the leg geometry) and ``step_margin`` (0.05 m) keeps rises the lower planners could take
+  only with no margin left out of the route, and
   ``slope <= max_slope`` (35 deg, the design goal) and ``tan(slope) <=`` the lowest friction
   coefficient in the cell (the robot could not stand on steeper ground).
 * impassable otherwise.
@@ -20,8 +19,8 @@ Thresholds (documented in :class:`RouteThresholds`, derived from the robot where
 
 Cost per metre of each objective (``c_roll``, ``c_step``; ``inf`` on impassable cells):
 
-Cost per metre of each objective (``c_roll``, ``c_step``; ``inf`` on impassable cells):
-
+* ``"time"`` [s/m]: ``c = (1 + k_slope tan(slope)) / v_roll``, times
+  ``step_factor (1 + clip((relief - roll_height) / (step_height - roll_height), 0, 1))`` on
   stepping cells (10x to 20x by default), times ``slippery_factor`` on slippery cells.
 * ``"distance"`` [m/m]: 1 on every passable cell.
 * ``"energy"`` [kJ/m]: ``m g (c_rr + tan(slope)) / 1000`` (rolling resistance plus climbing
@@ -92,8 +91,8 @@ class RouteCostModel:
         min_known: fraction of a cell's terrain samples that must be known [-], in (0, 1].
         slippery_factor: cost multiplier of cells that are mostly slippery [-], >= 1.
         bowl_height: footprint-scale depression [m] (fine terrain only, see
-            :func:`fine_layers`) above which the robot sits in a bowl it must climb out of;
-            default ``roll_height``.
+            :func:`~athlete_opt.route.layers.fine_layers`) above which the robot sits in a bowl it
+            must climb out of; default ``roll_height``.
         bowl_factor: a bowl costs this many times a stepping rise of the same depth [-], >= 1
             (a rock is one foot's step, a bowl is work for all six).
         corridor_margin: lateral clearance [m] (in total) a swept corridor keeps beyond the

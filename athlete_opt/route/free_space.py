@@ -114,11 +114,12 @@ def cell_exits(
     """Per cell of ``cells`` (in raster order) and direction: its free part reaches that side.
 
     Returns ``(n, 8)`` of 0/1 and ``(n, 8, 2)`` extents [m] along the side (see
-    :attr:`Corridors.exits` and :attr:`Corridors.spans`); the side is the core's outer
-    quarter cell (at least one sample) toward the neighbour, for a diagonal the corner square
-    of half a cell, at most ``need / sqrt(2)`` (``need``: the free space's clearance [m]):
-    two free parts in the two corner squares at a corner are then within ``2 need`` of each
-    other, so no rock lies between them.
+    :attr:`~athlete_opt.route.corridors.Corridors.exits` and
+    :attr:`~athlete_opt.route.corridors.Corridors.spans`); the side is the core's outer quarter cell
+    (at least one sample) toward the neighbour, for a diagonal the corner square of half a cell, at
+    most ``need / sqrt(2)`` (``need``: the free space's clearance [m]): two free parts in the two
+    corner squares at a corner are then within ``2 need`` of each other, so no rock lies between
+    them.
     """
     res = terrain.resolution
     corner = max(1, int(math.floor(need / (math.sqrt(2.0) * res))))

@@ -59,13 +59,16 @@ def keep_out_masks(
     cell_size: float,
     cell_of: Callable[[FloatArray, str], tuple[int, int]],
 ) -> list[KeepOut]:
-    """What each keep-out disc ``(x, y, radius)`` closes (see :meth:`RoutePlanner.plan`).
+    """What each keep-out disc ``(x, y, radius)`` closes.
+
+    See the ``keep_out`` of :meth:`~athlete_opt.route.RoutePlanner.plan`.
 
     Args:
         discs: the discs [m].
         terrain: the route map's terrain (a disc centre on it closes its own cell).
         centres: world ``(x, y)`` [m] of every cell centre ``(rows, cols, 2)``.
-        swept: the directed edges priced by their swept corridor (:func:`swept_edges`).
+        swept: the directed edges priced by their swept corridor
+            (:func:`~athlete_opt.route.cost_grid.swept_edges`).
         corr: the swept corridors (None: none).
         cell_size: route cell side [m].
         cell_of: the route cell of a point on the map.

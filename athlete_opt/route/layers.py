@@ -38,7 +38,7 @@ def fine_layers(
       centre to the nearest obstacle sample's centre (inf without any); the layer
       ``obstacle`` holds the obstacles' outline (their samples with a neighbour that is not
       one), which is as near to any point outside as the whole obstacle and, unlike it, gives
-      a point inside a thick rock a direction out (:func:`keep_clear`);
+      a point inside a thick rock a direction out (:func:`~athlete_opt.route.clearance.keep_clear`);
     * ``relief``: the largest ``rise`` within ``footprint`` (square window);
     * ``bowl`` [m]: the mean height over the square of side ``4 footprint`` minus that over
       the square of side ``2 footprint`` around the sample: exactly 0 on any plane (the linear

@@ -22,7 +22,7 @@ _SQRT2 = math.sqrt(2.0)
 
 @dataclass
 class RoutePlan:
-    """Result of :meth:`RoutePlanner.plan`.
+    """Result of :meth:`~athlete_opt.route.RoutePlanner.plan`.
 
     Attributes:
         status: ``OK``, ``NO_PATH`` (start, goal or a waypoint impassable or disconnected; see
@@ -39,7 +39,7 @@ class RoutePlan:
         segment_costs: cost of each leg (start -> waypoint 0 -> ... -> goal).
         nodes_expanded: nodes taken off the open list (``python``) or settled by the last
             bounded Dijkstra run (``csgraph``), summed over the legs.
-        solve_time: wall time of :meth:`RoutePlanner.plan` [s].
+        solve_time: wall time of :meth:`~athlete_opt.route.RoutePlanner.plan` [s].
         objective: the objective optimised.
         engine: the search engine used.
         start_xy, goal_xy: the query points [m].

@@ -120,7 +120,7 @@ class RoutePlanner(RouteMap):
             footprint) when the terrain is finer, the terrain's own resolution when it is
             coarser. The cell is a whole number of terrain cells: ``factor = round(cell_size /
             resolution)``, and :attr:`cell_size` reports the value used.
-        cost_model: :class:`RouteCostModel`; default ``RouteCostModel()``.
+        cost_model: :class:`~athlete_opt.route.RouteCostModel`; default ``RouteCostModel()``.
         robot: the robot the thresholds come from; None uses the shipped robot's geometry
             constants (no model is loaded).
         edge_margin: cells whose centre is closer than this [m] to the map's edge are

@@ -26,10 +26,10 @@ def corridor_points(
 
     A straight corridor offset from the cell centres' line (a gap off the grid) runs along its
     centre line, the line the footprint was swept along; a bent corridor along its pulled path
-    through the free space. Two consecutive straight corridors meet where their centre lines
-    cross, if that is inside their shared cell, else halfway between their ends there; a bent
-    corridor is joined to its neighbours end to end (:func:`keep_clear` then keeps the joints
-    off obstacles). Without corridors the points are the cell centres. The first and last
+    through the free space. Two consecutive straight corridors meet where their centre lines cross,
+    if that is inside their shared cell, else halfway between their ends there; a bent corridor is
+    joined to its neighbours end to end (:func:`~athlete_opt.route.clearance.keep_clear` then keeps
+    the joints off obstacles). Without corridors the points are the cell centres. The first and last
     points are ``start`` and ``goal``.
 
     Args:

@@ -159,7 +159,7 @@ class RouteMap:
 
     # ------------------------------------------------------------------ set-up
     def _layers(self, fine: Terrain) -> dict[str, FloatArray]:
-        """:func:`fine_layers` of ``fine`` with the planner's footprint and climb limit."""
+        """The :func:`~athlete_opt.route.layers.fine_layers` of ``fine`` (footprint, climb)."""
         t = self._thresholds
         return fine_layers(
             fine,
@@ -236,8 +236,8 @@ class RouteMap:
                 robot stands in, which it has shown to be passable).
 
         Returns:
-            A new :class:`RoutePlanner`; this one is unchanged. :attr:`observed_mask` says
-            which cells have been refined.
+            A new map of this one's class (a :class:`~athlete_opt.route.RoutePlanner`); this
+            one is unchanged. :attr:`observed_mask` says which cells have been refined.
 
         Raises:
             InvalidInput: ``observed`` is not a :class:`~athlete_opt.terrain.Terrain` or is too
@@ -315,7 +315,7 @@ class RouteMap:
         cameras' refinement then closes it again or opens it for good.
 
         Returns:
-            A new :class:`RoutePlanner` (this one is unchanged), or this planner itself when
+            A new map of this one's class (this one is unchanged), or this map itself when
             no cell is closed that way.
         """
         f, t = self._features, self._thresholds

@@ -1,9 +1,9 @@
 """Swept route corridors: which route edges the robot's footprint fits through, at what price.
 
-On fine terrain (camera maps, :data:`FINE_RESOLUTION` or finer) the route planner prices each
-edge between two neighbouring cells by the ground the robot's footprint covers on its way from
-one to the other, not by the two cells' whole-cell classes. Passability is a property of the
-robot's free space, not of a straight line:
+On fine terrain (camera maps, :data:`~athlete_opt.route.corridors.FINE_RESOLUTION` or finer) the
+route planner prices each edge between two neighbouring cells by the ground the robot's footprint
+covers on its way from one to the other, not by the two cells' whole-cell classes. Passability is a
+property of the robot's free space, not of a straight line:
 
 * **Free space.** ``F`` is the set of terrain samples where the footprint (radius ``R``) plus
   half the corridor margin fits: the distance from the sample's centre to the nearest
@@ -43,7 +43,7 @@ robot's free space, not of a straight line:
   footprint does not fit (the mouth of a gap off the grid) stays open toward its free side.
   Between two cells swept apart, the two parts must also meet along the shared side (their
   extents along it overlap, within half a cell's quarter): a wall crossing the side between
-  them closes it (:meth:`Corridors.cell_rule_closed`).
+  them closes it (:meth:`~athlete_opt.route.corridors.Corridors.cell_rule_closed`).
 """
 
 from __future__ import annotations
@@ -90,7 +90,7 @@ def sweep_corridors(
         price: ``price(relief, bowl) -> cost multiplier`` (``inf`` for none), to rank offsets
             and connections.
         cells: only edges between these cells (None: all).
-        layers: :func:`fine_layers` of ``terrain`` if already computed.
+        layers: :func:`~athlete_opt.route.layers.fine_layers` of ``terrain`` if already computed.
     """
     if layers is None:
         layers = fine_layers(terrain, footprint, obstacle, math.tan(roll_slope))
