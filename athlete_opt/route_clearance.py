@@ -7,4 +7,5 @@ from athlete_opt.route.clearance import LAYER_SPACING, ClearanceLayer, _block_an
 
 __all__ = ["LAYER_SPACING", "ClearanceLayer", "keep_clear"]
 
+# the old private names, kept importable from here (named so no linter calls them unused)
 _OLD_NAMES = (_block_any,)

@@ -24,6 +24,7 @@ from athlete_opt.route.sweep import sweep_corridors as _corridors
 
 __all__ = ["corridor_points"]
 
+# the old private names, kept importable from here (named so no linter calls them unused)
 _OLD_NAMES = (
     _DIR_OF,
     _EIGHT,
