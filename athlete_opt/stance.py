@@ -8,9 +8,9 @@ recomputed by closed-form IK, so ``stance.q`` always matches ``stance.feet`` and
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
@@ -197,6 +197,24 @@ class Stance:
         return cls(chassis, feet, c, q, robot.com(q), nrm, robot)
 
     # ------------------------------------------------------------------ views
+    def derived(self, name: str, compute: Callable[[], Any]) -> Any:
+        """``compute()``, a value that depends on this stance's fields alone, kept on it.
+
+        The stance's arrays are read-only and its chassis a private copy, so a value computed
+        from them once (the support margin, say) is the answer of every later computation on
+        the same object: it is kept under ``name`` and handed back. Only for a pure function
+        of the stance's own fields (its ``name`` saying which); the first call computes it.
+        """
+        memo = self.__dict__.get("_derived")
+        if memo is None:
+            memo = {}
+            self.__dict__["_derived"] = memo
+        elif name in memo:
+            return memo[name]
+        value = compute()
+        memo[name] = value
+        return value
+
     @property
     def pose2(self) -> Pose2:
         """Chassis pose projected on the ground plane."""

@@ -64,22 +64,33 @@ class StanceMemo:
 
     Args:
         size: entries kept (least recently used dropped first).
+        by_value: key an entry on the stance's fields (the exact bytes of its chassis
+            placement, feet, contacts, configuration, CoM and normals) instead of the
+            object, so that another stance object equal to it field for field (the same
+            stance reached again by another branch of a search) finds it too.
 
     Attributes:
         hits, misses: lookups answered from the memo / computed.
     """
 
-    def __init__(self, size: int = 32) -> None:
+    def __init__(self, size: int = 32, *, by_value: bool = False) -> None:
         self.size = int(size)
+        self.by_value = bool(by_value)
         self.hits = 0
         self.misses = 0
         self._items: OrderedDict[tuple, tuple[Stance, Any]] = OrderedDict()
 
     def get(self, stance: Stance, key: Hashable, compute: Callable[[], Any]) -> Any:
         """The value for ``(stance, key)``: remembered, else ``compute()`` (then kept)."""
-        k = (id(stance), key)
-        hit = self._items.get(k)
-        if hit is not None and hit[0] is stance:
+        if self.by_value:
+            k = (stance_bytes(stance), key)
+            hit = self._items.get(k)
+        else:
+            k = (id(stance), key)
+            hit = self._items.get(k)
+            if hit is not None and hit[0] is not stance:
+                hit = None
+        if hit is not None:
             self._items.move_to_end(k)
             self.hits += 1
             return hit[1]
@@ -89,6 +100,20 @@ class StanceMemo:
         if len(self._items) > self.size:
             self._items.popitem(last=False)
         return value
+
+
+def stance_bytes(stance: Stance) -> bytes:
+    """Every field of ``stance`` as exact bytes (chassis, feet, contacts, q, CoM, normals)."""
+    return b"".join(
+        (
+            np.asarray(stance.chassis.homogeneous, dtype=float).tobytes(),
+            stance.feet.tobytes(),
+            stance.contacts.tobytes(),
+            stance.q.tobytes(),
+            stance.com.tobytes(),
+            stance.normals.tobytes(),
+        )
+    )
 
 
 def nominal_xy(robot: AthleteModel, stance: Stance, leg: int, nominal: Any = None) -> np.ndarray:

@@ -248,6 +248,43 @@ def _linearize(
     return coms[0], (coms[1:] - coms[0]).T / _FD_STEP
 
 
+def _reach_rows(
+    robot: AthleteModel,
+    stance: Stance,
+    lift_leg: int,
+    lift_height: float,
+    lo: float,
+    hi: float,
+    reach_margin: float,
+) -> tuple[list[np.ndarray], list[np.ndarray], dict[int, np.ndarray], str]:
+    """The shift QP's reach rows ``A (f_xy - d_xy) <= b`` for ``dz`` in ``[lo, hi]`` [m].
+
+    ``(G rows, h rows, reach polygon of each leg's foot, why)`` in the order of
+    :func:`_targets`; ``why`` says which foot cannot be reached (then the polygons are those
+    of the legs before it), "" if every one can. A pure function of its arguments (the
+    stance's chassis and feet): a warm solver's :class:`StanceMemo` keeps it.
+    """
+    rows_a, rows_b = [], []
+    reach: dict[int, np.ndarray] = {}
+    for i, pts in _targets(stance, lift_leg, lift_height).items():
+        polys = []
+        for f in pts:
+            r, ar, br = reach_range_halfspaces(
+                robot, i, stance.chassis, float(f[2]) - hi, float(f[2]) - lo, reach_margin
+            )
+            if r.shape[0] < 3:
+                why = (
+                    f"leg {i} cannot reach its foot {np.round(f, 3).tolist()} m for any dz in "
+                    f"[{lo:.3f}, {hi:.3f}] m"
+                )
+                return rows_a, rows_b, reach, why
+            rows_a.append(np.hstack([-ar, np.zeros((ar.shape[0], 1))]))
+            rows_b.append(br - ar @ f[:2])
+            polys.append(r)
+        reach[i] = polys[0]
+    return rows_a, rows_b, reach, ""
+
+
 def _build(
     robot: AthleteModel,
     stance: Stance,
@@ -319,27 +356,20 @@ def _build(
     rows_a.append(a5 @ jxy)
     rows_b.append(b5 - margin - a5 @ (com[:2] - jxy @ about))
     # reach: A (f_xy - d_xy) <= b for every foot point, polygons valid for dz in [lo, hi]
-    for i, pts in _targets(stance, lift_leg, lift_height).items():
-        polys = []
-        for f in pts:
-            r, ar, br = reach_range_halfspaces(
-                robot, i, stance.chassis, float(f[2]) - hi, float(f[2]) - lo, reach_margin
-            )
-            if r.shape[0] < 3:
-                return (
-                    None,
-                    lin,
-                    (
-                        f"leg {i} cannot reach its foot {np.round(f, 3).tolist()} m for any dz in "
-                        f"[{lo:.3f}, {hi:.3f}] m"
-                    ),
-                )
-            rows_a.append(np.hstack([-ar, np.zeros((ar.shape[0], 1))]))
-            rows_b.append(br - ar @ f[:2])
-            polys.append(r)
-        reach[i] = polys[0]
-    G = np.vstack(rows_a)
-    h = np.concatenate(rows_b)
+    if memo is None:
+        got = _reach_rows(robot, stance, lift_leg, lift_height, lo, hi, reach_margin)
+    else:
+        got = memo.get(
+            stance,
+            ("shift.reach", lift_leg, lift_height, lo, hi, reach_margin),
+            lambda: _reach_rows(robot, stance, lift_leg, lift_height, lo, hi, reach_margin),
+        )
+    reach_a, reach_b, polys, why = got
+    reach.update(polys)
+    if why:
+        return None, lin, why
+    G = np.vstack(rows_a + reach_a)
+    h = np.concatenate(rows_b + reach_b)
     P = np.diag([pull, pull, pull_z])
     q = np.array([-direction[0], -direction[1], 0.0])
     lb = np.array([-max_shift, -max_shift, lo])
@@ -454,7 +484,40 @@ def _shift(
     poly5 = convex_hull(stance.feet[list(others), :2])
     opts = pb.options
 
+    # a memo keeps the checks of a shift too (a pure function of the stance, the shift and
+    # these settings; not with a caller's force QP, whose warm start has a state)
+    mus_a = np.asarray(mus, dtype=float)
+    verify_key = (
+        "shift.verify",
+        i,
+        lift_height,
+        clearance,
+        margin,
+        check_torque,
+        max_torque,
+        force_solver,
+        id(terrain),
+        mus_a.shape,
+        mus_a.tobytes(),
+    )
+
     def verify(dv: np.ndarray) -> tuple[Status, str, dict]:
+        """:func:`check` of ``dv``, looked up in the memo when there is one.
+
+        The checks depend on ``dv`` only through the shifted chassis position (keyed on its
+        exact bytes: two shifts a rounding apart can place it alike), but for the shift they
+        hand back and an unreachable stance's message (which quotes it): those are ``dv``'s.
+        """
+        if memo is None or force_qp is not None:
+            return check(dv)
+        dv = np.asarray(dv, dtype=float)
+        placed = (stance.chassis.translation + dv).tobytes()
+        st, msg, got = memo.get(stance, (*verify_key, placed), lambda: check(dv))
+        if st is Status.UNREACHABLE:
+            return check(dv)
+        return st, msg, {**got, "shift": dv}
+
+    def check(dv: np.ndarray) -> tuple[Status, str, dict]:
         """Exact checks of the shift ``dv``: reach, clearance, margin, forces."""
         t0 = time.perf_counter()
         try:
@@ -614,6 +677,7 @@ def solve_shift(
     max_iter: int = 4,
     force_solver: str | None = None,
     max_torque: float = 1.0,
+    memo: StanceMemo | None = None,
 ) -> ShiftResult:
     """Chassis translation after which ``lift_leg`` can be lifted (see the module docstring).
 
@@ -637,9 +701,12 @@ def solve_shift(
         force_solver: backend of the contact-force QP (default: ``solver``).
         max_torque: largest accepted torque utilisation [-] of the swing stance (1.0: the
             effort limits; lower keeps a reserve).
-
-    Returns:
-        A :class:`ShiftResult` (a failure is a status with a message).
+        memo: a :class:`StanceMemo` that keeps, per stance object, what the solve computes
+            from the stance and these settings alone (the CoM linearization at a shift, the
+            ground under the chassis, the reach rows of a ``dz`` interval), so that another
+            solve on the same stance (the other direction, or after a re-linearization)
+            looks them up: the answer is that of a solve without it. The caller keeps it
+            for one robot and one terrain.
 
     Raises:
         InvalidInput: bad arguments.
@@ -667,7 +734,7 @@ def solve_shift(
         max_iter=max_iter,
         max_torque=max_torque,
     )
-    return _shift(problem, confirmed(solver), force_solver or solver, t_start)
+    return _shift(problem, confirmed(solver), force_solver or solver, t_start, memo=memo)
 
 
 def solve_shift_problem(

@@ -16,6 +16,7 @@ import numpy as np
 
 from athlete_opt import footholds
 from athlete_opt.errors import SolveError
+from athlete_opt.footholds.problem import StanceMemo
 from athlete_opt.fork_ik import fork_frame
 from athlete_opt.geometry import joint_travel, wrap_angle
 from athlete_opt.moves.settings import MoveSettings
@@ -37,6 +38,7 @@ __all__ = [
     "step_duration_bound",
     "step_lift_height",
     "swing_in_reach",
+    "swing_key",
     "wheel_heading",
     "wrist_wraps",
 ]
@@ -52,6 +54,21 @@ def margin_of(stance: Stance) -> float:
 def stance_key(stance: Stance) -> bytes:
     """Exact identity of a stance for memoisation (configuration to 1e-6, contacts)."""
     return np.round(stance.q, 6).tobytes() + stance.contacts.tobytes()
+
+
+def swing_key(robot: AthleteModel, stance: Stance, leg: int) -> bytes:
+    """The part of ``stance`` a swing of ``leg`` depends on, exactly (bytes of the floats).
+
+    :func:`step_lift_height` (:func:`swing_in_reach`, :func:`step_duration_bound`) reads
+    of the stance only the chassis placement, the leg's foot, contact flag and joint angles:
+    two stances with the same key give the same answers for every target of that leg.
+    """
+    return (
+        bytes((int(leg), bool(stance.contacts[leg])))
+        + np.asarray(stance.chassis.homogeneous, dtype=float).tobytes()
+        + stance.feet[leg].tobytes()
+        + stance.q[robot.q_indices(leg)].tobytes()
+    )
 
 
 class Feasibility:
@@ -70,9 +87,12 @@ class Feasibility:
         self._torque: dict[bytes, bool] = {}
         self._step: dict[tuple[bytes, int, bytes], bool] = {}
         self._lift: dict[tuple[bytes, int, bytes], float] = {}
+        self._lift_exact: dict[bytes, float] = {}
         self._foothold: dict[tuple[Any, ...], Any] = {}
         self._shift: dict[tuple[Any, ...], Any] = {}
         self._checker: Any = None
+        #: what the shift QPs compute from a stance alone (kept per stance object)
+        self._shift_memo = StanceMemo(size=1024, by_value=True)
         self.counts = {"force_qp": 0, "foothold_qp": 0, "shift_qp": 0, "step_check": 0}
 
     def torque_ok(
@@ -140,7 +160,13 @@ class Feasibility:
         key = (stance_key(stance), int(leg), np.round(t, 6).tobytes())
         hit = self._lift.get(key)
         if hit is None:
-            hit = step_lift_height(self.robot, stance, leg, t)
+            # the swing depends on the stance only through the leg's own part of it: the
+            # sibling nodes' stances that differ in another leg share the answer (exact key)
+            exact = swing_key(self.robot, stance, leg) + t.tobytes()
+            hit = self._lift_exact.get(exact)
+            if hit is None:
+                hit = step_lift_height(self.robot, stance, leg, t)
+                self._lift_exact[exact] = hit
             self._lift[key] = hit
         return hit
 
@@ -182,6 +208,7 @@ class Feasibility:
                     solver=s.solver,
                     mu=s.mu,
                     max_shift=s.max_shift,
+                    memo=self._shift_memo,
                     **kw,
                 )
             except SolveError:
@@ -392,6 +419,11 @@ def _path_times(
     """:func:`_path_time` [s] for each of ``headings`` (None: radial), one IK call."""
     p0 = np.asarray(stance.feet[leg], dtype=float)[None]
     q = _wrists_near(robot, leg, stance, np.vstack([p0, pts]), headings)[:, 1:]
+    return _times_of(robot, leg, q, t_min)
+
+
+def _times_of(robot: AthleteModel, leg: int, q: np.ndarray, t_min: float) -> list[float]:
+    """:func:`_path_times` [s] of the wrist paths ``q`` ``(H, n, 6)`` (one per heading)."""
     steep = np.abs(np.diff(q, axis=1)).max(axis=1) * (q.shape[1] - 1)
     vlim = _SPEED_FRACTION * robot.velocity_limit[robot.v_indices(leg)]
     return [max(t_min, float(v)) for v in np.max(_MIN_JERK_PEAK * steep / vlim, axis=1)]
@@ -448,15 +480,24 @@ def step_duration_bound(
     up, swing = _step_lines(stance, leg, t, lift_height)
     yaw = stance.pose2.yaw
     headings = [wheel_heading(robot, stance, leg)] + [yaw + a for a in STEP_HEADINGS]
-    if wrist_wraps(robot, stance, leg, t, lift_height, headings):
+    # the held headings' IK of the whole path serves both the wrap test and the swing's
+    # timing (:func:`_wrists_near` decides each row from the foot's own row alone, and the
+    # path starts at the foot: its swing rows are those :func:`_path_times` computes); the
+    # radial lift and swing share one IK call the same way
+    q_h = _wrist_path(robot, stance, leg, t, up, swing, headings)
+    if _wraps(q_h):
         out = math.inf
     else:
+        p0 = np.asarray(stance.feet[leg], dtype=float)[None]
+        n_up = len(up)
+        lines = [p0, up] if swing is None else [p0, up, swing]
+        q_r = _wrists_near(robot, leg, stance, np.vstack(lines), None)
         t_swing = 0.0
         if swing is not None:
-            t_swing = _path_time(robot, stance, leg, swing, None, 0.5)
-            for t_h in _path_times(robot, stance, leg, swing, headings, 0.5):
+            t_swing = _times_of(robot, leg, q_r[:, 1 + n_up :], 0.5)[0]
+            for t_h in _times_of(robot, leg, q_h[:, n_up : n_up + len(swing)], 0.5):
                 t_swing = max(t_swing, t_h)
-        out = 3.0 * _path_time(robot, stance, leg, up, None, 1.0) + t_swing + 2.5
+        out = 3.0 * _times_of(robot, leg, q_r[:, 1 : 1 + n_up], 1.0)[0] + t_swing + 2.5
     if len(_BOUNDS) >= 20000:
         _BOUNDS.clear()
     _BOUNDS[key] = out
@@ -498,10 +539,27 @@ def wrist_wraps(
     (its wheel would spin round under the servo) for the heading its wheel holds.
     """
     up, swing = _step_lines(stance, leg, target, lift_height)
+    return _wraps(_wrist_path(robot, stance, leg, target, up, swing, headings))
+
+
+def _wrist_path(
+    robot: AthleteModel,
+    stance: Stance,
+    leg: int,
+    target: np.ndarray,
+    up: np.ndarray,
+    swing: np.ndarray | None,
+    headings: list[float],
+) -> np.ndarray:
+    """:func:`_wrists_near` ``(H, n, 6)`` of the step's path: lift, swing (if any), descent."""
     down = np.linspace(np.r_[np.asarray(target, dtype=float)[:2], up[-1, 2]], target, 12)
     lines = [up] if swing is None else [up, swing]
     pts = np.vstack([*lines, down])
-    q = _wrists_near(robot, leg, stance, pts, list(headings))
+    return _wrists_near(robot, leg, stance, pts, list(headings))
+
+
+def _wraps(q: np.ndarray) -> bool:
+    """Whether two consecutive samples of a wrist path differ by more than MAX_WRIST_JUMP."""
     return bool(np.any(np.abs(np.diff(q, axis=1)) > MAX_WRIST_JUMP))
 
 

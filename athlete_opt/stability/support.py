@@ -70,11 +70,16 @@ def support_margin(stance: Stance, com: np.ndarray | None = None) -> float:
         InvalidInput: ``com`` is not a finite 2- or 3-vector.
     """
     if com is None:  # the stance's own CoM: finite (3,) by construction
-        feet = stance.feet[stance.contacts]
-        if feet.shape[0] == 0:
-            return -np.inf
-        return hull_signed_distance(feet[:, :2], stance.com.tolist())
+        return stance.derived("support_margin", lambda: _own_margin(stance))
     c = np.asarray(com, dtype=float).ravel()
     if c.shape not in ((2,), (3,)) or not np.all(np.isfinite(c)):
         raise InvalidInput(f"com must be a finite (2,) or (3,) array, got {np.shape(com)}")
     return hull_margin(stance.feet[stance.contacts], c)
+
+
+def _own_margin(stance: Stance) -> float:
+    """:func:`support_margin` of ``stance`` at its own CoM (computed)."""
+    feet = stance.feet[stance.contacts]
+    if feet.shape[0] == 0:
+        return -np.inf
+    return hull_signed_distance(feet[:, :2], stance.com.tolist())
