@@ -197,7 +197,7 @@ class Stance:
         return cls(chassis, feet, c, q, robot.com(q), nrm, robot)
 
     # ------------------------------------------------------------------ views
-    def derived(self, name: str, compute: Callable[[], Any]) -> Any:
+    def cached(self, name: str, compute: Callable[[], Any]) -> Any:
         """``compute()``, a value that depends on this stance's fields alone, kept on it.
 
         The stance's arrays are read-only and its chassis a private copy, so a value computed
@@ -205,10 +205,10 @@ class Stance:
         the same object: it is kept under ``name`` and handed back. Only for a pure function
         of the stance's own fields (its ``name`` saying which); the first call computes it.
         """
-        memo = self.__dict__.get("_derived")
+        memo = self.__dict__.get("_cached")
         if memo is None:
             memo = {}
-            self.__dict__["_derived"] = memo
+            self.__dict__["_cached"] = memo
         elif name in memo:
             return memo[name]
         value = compute()

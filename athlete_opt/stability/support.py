@@ -70,7 +70,7 @@ def support_margin(stance: Stance, com: np.ndarray | None = None) -> float:
         InvalidInput: ``com`` is not a finite 2- or 3-vector.
     """
     if com is None:  # the stance's own CoM: finite (3,) by construction
-        return stance.derived("support_margin", lambda: _own_margin(stance))
+        return stance.cached("support_margin", lambda: _own_margin(stance))
     c = np.asarray(com, dtype=float).ravel()
     if c.shape not in ((2,), (3,)) or not np.all(np.isfinite(c)):
         raise InvalidInput(f"com must be a finite (2,) or (3,) array, got {np.shape(com)}")
