@@ -19,13 +19,8 @@ import athlete_opt as ao
 from athlete_opt.commands import Step
 
 
-def run_step(robot, bias: float) -> tuple[ao.sim.ExecutionResult, list[dict], ao.sim.Simulator]:
-    """Step leg 0 forward 0.3 m on flat ground, its force sensor biased by ``bias`` [N]."""
-    terrain = ao.Terrain.flat(size=(12.0, 12.0))
-    stance = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), terrain)
-    sim = ao.sim.Simulator(robot, terrain, seed=0, faults=ao.sim.Faults(sensor_drift_rate=0.0))
-    sim.reset(stance)
-    sim.faults.bias = np.array([bias, 0.0, 0.0, 0.0, 0.0, 0.0])
+def log_loads(sim: ao.sim.Simulator) -> list[dict]:
+    """Record the weight-distribution controller's state at each of its updates (50 Hz)."""
     loads = sim.loads
     log: list[dict] = []
     update = loads.update
@@ -46,7 +41,25 @@ def run_step(robot, bias: float) -> tuple[ao.sim.ExecutionResult, list[dict], ao
             )
 
     loads.update = logged
-    res = sim.execute(Step(0, stance.feet[0] + np.array([0.3, 0.0, 0.0])))
+    return log
+
+
+def run_step(
+    robot, bias: float, command=None
+) -> tuple[ao.sim.ExecutionResult, list[dict], ao.sim.Simulator]:
+    """Step leg 0 forward 0.3 m on flat ground, its force sensor biased by ``bias`` [N].
+
+    ``command(stance)`` builds the step (default: a ``Step`` command) from the start stance.
+    """
+    terrain = ao.Terrain.flat(size=(12.0, 12.0))
+    stance = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), terrain)
+    sim = ao.sim.Simulator(robot, terrain, seed=0, faults=ao.sim.Faults(sensor_drift_rate=0.0))
+    sim.reset(stance)
+    sim.faults.bias = np.array([bias, 0.0, 0.0, 0.0, 0.0, 0.0])
+    log = log_loads(sim)
+    target = stance.feet[0] + np.array([0.3, 0.0, 0.0])
+    cmd = Step(0, target) if command is None else command(stance, target)
+    res = sim.execute(cmd)
     return res, log, sim
 
 

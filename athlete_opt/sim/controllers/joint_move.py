@@ -26,23 +26,42 @@ class JointMoveController(Controller):
 
     Between samples: cubic Hermite if the move has velocities, linear otherwise. If the move
     does not start at the current references, a minimum-jerk transition to its first sample is
-    prepended. Ends with a settle period at the last sample. With the weight-distribution
-    controller (``unload`` given) and at least three loaded legs not in the move (so the base
-    stays put), a listed leg that is on the ground and whose foot the move raises by more than
-    2 cm is unloaded first (weight shift, as :class:`StepController`); the
-    move starts when those feet are unloaded (or the wait is over), and the mark is cleared
-    once the foot is 2 cm up.
+    prepended. Ends with a settle period at the last sample.
+
+    With the weight-distribution controller (``unload`` given) a listed leg goes through the
+    phases of a :class:`StepController`'s foot:
+
+    * *unload*: with at least three loaded legs not in the move (so the base stays put), a
+      listed leg that is on the ground and whose foot the move raises by more than 2 cm is
+      marked (``loads.unload``: its desired force is zero) before anything moves; the
+      transition and the move start when those feet are unloaded (or the wait is over). The
+      transition slides the unloaded foot, which carries (almost) nothing.
+    * *lift*: when the move proper starts (after the transition) the leg is marked as lifting
+      (:meth:`LoadDistributor.lift`: its correction fades out) and released
+      (:meth:`LoadDistributor.release`: it leaves the contact set, whatever its drifted force
+      sensor reads, until its touch-down above ``touch_force``) once its foot is 2 cm up and
+      ``release_delay`` s have passed (the correction has faded: the ground legs' feedforward
+      stays continuous).
+    * *load*: a listed leg whose foot the move lowers by more than 2 cm at its end (it puts
+      the foot down: the raised legs, and a foot that starts in the air) is, after the last
+      sample, lowered along the vertical at ``seek_speed`` until the weight distribution has
+      it in its contact set (at most ``seek_depth``: a drifted sensor that reads low, a ground
+      lower than the plan's map), then loaded by force -- the reference following the foot
+      down as the ground compresses -- until its sensor reads ``load_fraction`` of its
+      desired force (or the unload wait is over). A foot left in the air by the move would
+      otherwise carry nothing of the next command's load.
 
     A listed leg whose foot the move raises is *guarded*: once it is off the ground, a sensed
     force above ``bump_factor * touch_force`` while the planned foot is still more than
     ``bump_clearance`` above its planned end height (forward kinematics of the references,
     base fixed) means the swing struck terrain the plan did not know about; the move stops
     there, holding, with ``TRACKING_ERROR`` (a real leg's collision stop) instead of pushing the
-    foot on into the obstacle until a standing leg saturates. A guarded foot that ends the
-    move without carrying ``seek_load * touch_force`` (the ground is lower than the plan's
-    map, or the foot only grazes it) is lowered along the vertical at ``seek_speed`` until it
-    does, at most ``seek_depth`` (a guarded move to contact), so the weight distribution counts
-    it and loads it; the settle period starts after that.
+    foot on into the obstacle until a standing leg saturates. Without the weight distribution,
+    a guarded foot the move puts down that ends it without carrying ``seek_load *
+    touch_force`` (the ground is lower than the plan's map, or the foot only grazes it) is
+    lowered along the vertical at ``seek_speed`` until it does, at most ``seek_depth`` (a
+    guarded move to contact). The settle period starts after the landing and holds where it
+    left the feet.
     """
 
     bump_factor = 1.5
@@ -50,6 +69,8 @@ class JointMoveController(Controller):
     seek_speed = 0.05
     seek_depth = 0.10
     seek_load = 2.0
+    release_delay = 1.0
+    load_fraction = 0.9
 
     def __init__(
         self,
@@ -77,13 +98,16 @@ class JointMoveController(Controller):
             sim.event(f"transition of {gap.max():.3f} rad to the first sample ({self.t0:.2f} s)")
         self.q_start = q0
         self.nominal_duration = self.t0 + cmd.duration + self.settle
-        self.seeking: dict[int, tuple[np.ndarray, float]] | None = None
+        self.seeking: dict[int, tuple[str, np.ndarray, float]] | None = None
         self.t_seek_end: float | None = None
         self.t_shift: float | None = 0.0
-        self.raised: dict[int, float] = {}
+        self.raised: dict[int, float] = {}  # marked leg -> its foot height at the start
+        self.lifted: dict[int, float] = {}  # marked leg -> move time of its lift mark
         sim.roll_shape = None  # the stance changes shape
         m = sim.measure()
         self._guard(sim, m)
+        # the legs whose feet the move puts down (at its end: loaded, or sought if guarded)
+        self.placing = [leg for leg in cmd.legs if self._drop(leg) > 0.02]
         holding = [i for i in range(6) if i not in cmd.legs and m.sensed[i] > self.touch]
         if self.unload is not None and len(holding) >= 3:  # the base stays where it is
             for leg in cmd.legs:
@@ -121,32 +145,106 @@ class JointMoveController(Controller):
                 self.z0[leg] = float(m.feet[leg, 2])
 
     def _seek(self, sim: Onboard, t: float) -> bool:
-        """Lower the guarded feet that did not touch; False once every one touched or gave up."""
+        """Put down and load the feet the move placed; False once every one is done.
+
+        Per foot: ``("probe", p0, ts)`` lowers it from ``p0`` (from time ``ts``) until it
+        touches (``"load"``: the weight distribution has it in its contact set) or gives up;
+        ``("load", p0, ts)`` follows the foot down as the ground compresses until it carries
+        ``load_fraction`` of its desired force or the unload wait is over. Without the weight
+        distribution a guarded foot is lowered until its sensor reads ``seek_load *
+        touch_force`` (``"seek"``).
+        """
         m = sim.measure()
         if self.seeking is None:
-            light = [leg for leg in self.guarded if m.sensed[leg] < self.seek_load * self.touch]
-            self.seeking = {leg: (m.feet[leg].copy(), t) for leg in light}
-            self.nominal_duration += self.seek_depth / self.seek_speed
-        for leg, (p0, ts) in list(self.seeking.items()):
-            dz = self.seek_speed * (t - ts)
-            found = m.sensed[leg] > self.seek_load * self.touch
-            if found or dz > self.seek_depth:
-                sim.event(
-                    f"leg {leg} {'touched' if found else 'found no ground'} "
-                    f"{dz:.3f} m below its planned end"
-                )
-                del self.seeking[leg]
-                continue
+            self._end_lifts(sim, m)
+            self.seeking = {}
+            for leg in self.placing:
+                if self.unload is None:  # no weight distribution: pressed by position
+                    if leg in self.guarded and m.sensed[leg] < self.seek_load * self.touch:
+                        self.seeking[leg] = ("seek", m.feet[leg].copy(), t)
+                elif sim.loads.contact[leg]:
+                    self.seeking[leg] = ("load", self._ref_foot(sim, leg), t)
+                else:
+                    self.seeking[leg] = ("probe", m.feet[leg].copy(), t)
+            if any(p[0] != "load" for p in self.seeking.values()):
+                self.nominal_duration += self.seek_depth / self.seek_speed
+            if self.unload is not None and self.placing:
+                self.nominal_duration += self.unload[1]
+        for leg, (phase, p0, ts) in list(self.seeking.items()):
+            if phase == "load":
+                want = self._loaded(sim, leg)
+                if want is not None or t - ts >= self.unload[1]:
+                    sim.event(f"leg {leg} loaded: {m.sensed[leg]:.0f} N")
+                    del self.seeking[leg]
+                    continue
+                if m.feet[leg, 2] >= p0[2]:
+                    continue  # the reference holds
+                p = m.feet[leg].copy()  # follow the foot down as the ground compresses
+                self.seeking[leg] = (phase, p, ts)
+            else:
+                dz = self.seek_speed * (t - ts)
+                if phase == "seek":
+                    found = m.sensed[leg] > self.seek_load * self.touch
+                else:
+                    found = bool(sim.loads.contact[leg])
+                if found or dz > self.seek_depth:
+                    sim.event(
+                        f"leg {leg} {'touched' if found else 'found no ground'} "
+                        f"{dz:.3f} m below its planned end"
+                    )
+                    if found and phase == "probe":
+                        self.seeking[leg] = ("load", self._ref_foot(sim, leg), t)
+                    else:
+                        del self.seeking[leg]
+                    continue
+                p = p0 - np.array([0.0, 0.0, dz])
             cols = sim.servos.leg_slices[leg]
-            q, _, ok = leg_ik(
-                sim, leg, m.base, p0 - np.array([0.0, 0.0, dz]), m.headings[leg], self.ref[cols]
-            )
+            q, _, ok = leg_ik(sim, leg, m.base, p, m.headings[leg], self.ref[cols])
             if ok[0]:
                 self.ref[cols] = q[0]
         if self.seeking:
             return True
         self.t_seek_end = t
         return False
+
+    def _ref_foot(self, sim: Onboard, leg: int) -> np.ndarray:
+        """Where the references put ``leg``'s foot [m] (forward kinematics, measured base)."""
+        q = sim.q.copy()
+        q[sim.robot.q_indices(leg)] = self.ref[sim.servos.leg_slices[leg]]
+        return np.asarray(sim.robot.foot_position(q, leg), dtype=float)
+
+    def _loaded(self, sim: Onboard, leg: int) -> float | None:
+        """The sensed force [N] of ``leg`` once it carries its share, else None."""
+        loads = sim.loads
+        if leg not in loads.support:
+            return None
+        f = sim.sensed(leg)
+        return f if f >= self.load_fraction * float(loads.desired[leg, 2]) else None
+
+    def _lift_marks(self, sim: Onboard, t: float) -> None:
+        """Mark the raised legs as lifting at the move's start; release them once up."""
+        feet = None
+        for leg, z0 in list(self.raised.items()):
+            if leg not in self.lifted:
+                sim.loads.lift(leg)
+                self.lifted[leg] = t
+                continue
+            if t - self.lifted[leg] < self.release_delay:
+                continue
+            if feet is None:
+                feet = sim.measure().feet
+            if feet[leg, 2] > z0 + 0.02:
+                sim.loads.release(leg)
+                del self.raised[leg]
+
+    def _end_lifts(self, sim: Onboard, m: Measurement) -> None:
+        """Clear the marks still set at the move's end: released if up, on the ground if not."""
+        for leg, z0 in self.raised.items():
+            if m.feet[leg, 2] > z0 + 0.02:
+                sim.loads.release(leg)
+            else:
+                sim.loads.unload.discard(leg)
+        self.raised.clear()
 
     def _bumped(self, sim: Onboard, tm: float) -> bool:
         """Whether a guarded swing struck the terrain at move time ``tm``."""
@@ -182,6 +280,11 @@ class JointMoveController(Controller):
         now, z = self.heights[leg]
         return max(float(z.max()), now) - now
 
+    def _drop(self, leg: int) -> float:
+        """How far [m] ``leg``'s foot comes down from its highest point to the move's end."""
+        now, z = self.heights[leg]
+        return max(float(z.max()), now) - float(z[-1])
+
     def _sample(self, t: float) -> np.ndarray:
         cmd = self.cmd
         tt, qq = cmd.t, cmd.q
@@ -209,15 +312,11 @@ class JointMoveController(Controller):
             )
             self.t_shift = t
             self.nominal_duration += t - self.unload[1]
-        if self.raised:
-            feet = sim.measure().feet
-            for leg, z0 in list(self.raised.items()):
-                if feet[leg, 2] > z0 + 0.02:
-                    sim.loads.unload.discard(leg)
-                    del self.raised[leg]
         t = t - self.t_shift
         t_end = self.t0 + self.cmd.duration
-        if t > t_end and self.guarded and self.t_seek_end is None:
+        if self.raised and t >= self.t0:
+            self._lift_marks(sim, t)
+        if t > t_end and self.placing and self.t_seek_end is None:
             if self._seek(sim, t):
                 return self.ref
         if t > (self.t_seek_end or t_end) + self.settle + 1e-9:
@@ -228,6 +327,8 @@ class JointMoveController(Controller):
         if t < self.t0:
             s = min_jerk(t / self.t0)
             self.ref[self.cols] = (1.0 - s) * self.q_start + s * self.cmd.q[0]
-        else:
+        elif t <= t_end or self.seeking is None:
             self.ref[self.cols] = self._sample(t - self.t0)
+        # else: the settle holds where the landing left the feet (the samples' end would lift
+        # a foot lowered to the ground back off it)
         return self.ref
