@@ -122,6 +122,8 @@ def run_case(robot, h: float, d: float, a: float) -> dict:
         "commands": row["commands"],
         "by_kind": row["by_kind"],
         "plan_cpu_s": row["plan_cpu_s"],
+        "plan_message": plan.message,
+        "limits_only": "joint limits only" in plan.message,  # the shift-margin fallback
     }
     if row["ok"]:
         out["planned_max_utilisation"] = planned_utilisation(robot, plan)

@@ -28,9 +28,15 @@ from tests.test_sim_load_distributor import (  # the step's facts, asserted on a
 )
 
 
-def planned_step(robot, stance, leg, target, lift=0.25, end_above=0.0, n=12):
-    """A step as a C-space planner gives it: lift, swing, descend to ``end_above`` over target."""
+def planned_step(robot, stance, leg, target, lift=0.25, end_above=0.0, n=12, start_off=None):
+    """A step as a C-space planner gives it: lift, swing, descend to ``end_above`` over target.
+
+    ``start_off`` [m]: the plan's foot starts that far from where the stance has it (a plan
+    made from the planner's stance, the robot standing where it measured).
+    """
     p0 = np.asarray(stance.feet[leg], dtype=float)
+    if start_off is not None:
+        p0 = p0 + np.asarray(start_off, dtype=float)
     top = max(p0[2], target[2]) + lift
     end = target + np.array([0.0, 0.0, end_above])
     way = [p0, [p0[0], p0[1], top], [target[0], target[1], top], end]
@@ -84,3 +90,28 @@ def test_placed_foot_carries_its_share(step_run, robot):
     assert share > 0.1 * sim.weight  # a real share, not a foot the optimum leaves idle
     assert true >= 0.8 * share, (true, share)
     assert sim.loads.contact[0]
+
+
+def test_start_offset_joined_in_the_air(robot):
+    """A plan that starts the foot 4 cm from where it stands lifts it from where it stands.
+
+    The foot lifts straight up and joins the plan in the air: on the ground (true normal force >
+    0) the foot moves less than 1 cm horizontally -- a transition to the first sample
+    dragged it the 4 cm on the ground (a slip past the 0.03 m limit) -- and it still ends on
+    the target.
+    """
+    off = np.array([0.04, 0.0, 0.0])
+    res, log, sim = run_step(
+        robot,
+        0.0,
+        lambda st, p: planned_step(robot, st, 0, p, 0.25, 0.0, start_off=off),
+    )
+    assert res.status is ao.Status.OK, res.message
+    tel = res.telemetry
+    on = tel.contact_forces[:, 0, 2] > 0.0
+    lifted = int(np.argmin(on))  # the first sample with the foot off the ground
+    assert lifted > 0 and not on[lifted]
+    feet = tel.feet[: lifted + 1, 0, :2]
+    assert np.linalg.norm(feet - feet[0], axis=1).max() < 0.01
+    target = sim.robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.0), sim.terrain).feet[0] + [0.3, 0, 0]
+    assert np.linalg.norm(res.state.feet[0, :2] - target[:2]) < 0.015

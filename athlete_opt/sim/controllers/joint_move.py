@@ -7,9 +7,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from athlete_opt.sim.controllers.common import (
+    interp,
     leg_ik,
     min_jerk,
     path_duration,
+    sag_offset,
 )
 from athlete_opt.sim.controllers.controller import Controller
 from athlete_opt.status import Status
@@ -25,8 +27,10 @@ class JointMoveController(Controller):
     """Track a :class:`~athlete_opt.commands.JointMove`; legs not listed hold.
 
     Between samples: cubic Hermite if the move has velocities, linear otherwise. If the move
-    does not start at the current references, a minimum-jerk transition to its first sample is
-    prepended. Ends with a settle period at the last sample.
+    does not start at the current references (it was planned from the planner's stance, the
+    robot stands where it measured), the raised feet (below) lift straight up from where they
+    stand and join the move in the air, else a minimum-jerk transition to its first sample is
+    prepended (:meth:`_start_gap`). Ends with a settle period at the last sample.
 
     With the weight-distribution controller (``unload`` given) a listed leg goes through the
     phases of a :class:`StepController`'s foot:
@@ -34,9 +38,8 @@ class JointMoveController(Controller):
     * *unload*: with at least three loaded legs not in the move (so the base stays put), a
       listed leg that is on the ground and whose foot the move raises by more than 2 cm is
       marked (``loads.unload``: its desired force is zero) before anything moves; the
-      transition and the move start when those feet are unloaded (or the wait is over). The
-      transition slides the unloaded foot, which carries (almost) nothing.
-    * *lift*: when the move proper starts (after the transition) the leg is marked as lifting
+      move starts when those feet are unloaded (or the wait is over).
+    * *lift*: when the lift starts (after a transition on the ground) the leg is marked as lifting
       (:meth:`LoadDistributor.lift`: its correction fades out) and released
       (:meth:`LoadDistributor.release`: it leaves the contact set, whatever its drifted force
       sensor reads, until its touch-down above ``touch_force``) once its foot is 2 cm up and
@@ -70,6 +73,7 @@ class JointMoveController(Controller):
     seek_depth = 0.10
     seek_load = 2.0
     release_delay = 1.0
+    clear_height = 0.05
     load_fraction = 0.9
 
     def __init__(
@@ -92,12 +96,7 @@ class JointMoveController(Controller):
         self.ref = sim.q_ref.copy()
         q0 = self.ref[self.cols]
         gap = np.abs(cmd.q[0] - q0)
-        self.t0 = 0.0
-        if gap.max() > 1e-3:
-            self.t0 = path_duration(np.stack([q0, cmd.q[0]]), sim.servos.vlim[self.cols], 0.3)
-            sim.event(f"transition of {gap.max():.3f} rad to the first sample ({self.t0:.2f} s)")
         self.q_start = q0
-        self.nominal_duration = self.t0 + cmd.duration + self.settle
         self.seeking: dict[int, tuple[str, np.ndarray, float]] | None = None
         self.t_seek_end: float | None = None
         self.t_shift: float | None = 0.0
@@ -114,10 +113,75 @@ class JointMoveController(Controller):
                 if m.sensed[leg] > self.unload[0] and self._rise(leg) > 0.02:
                     self.raised[leg] = float(m.feet[leg, 2])
                     sim.loads.unload.add(leg)
-            if self.raised:
-                self.t_shift = None
-                self.nominal_duration += self.unload[1]
+        self._start_gap(sim, gap, m)
+        self.nominal_duration = self.t0 + cmd.duration + self.settle
+        if self.raised:
+            self.t_shift = None
+            self.nominal_duration += self.unload[1]
         return None
+
+    def _start_gap(self, sim: Onboard, gap: np.ndarray, m: Measurement) -> None:
+        """How the move joins the references it starts from: lifted into it, or a transition.
+
+        Where the move lifts every listed leg from the ground (all raised) and does not start
+        at the references, the feet lift first, straight up ``clear_height`` from where they
+        stand (the IK from the measured chassis, the references' sag offset blended out as a
+        step does), then a minimum-jerk joint transition in the air joins the first sample at
+        which the plan has every foot ``clear_height`` up, and the move goes on from there:
+        a foot is not dragged on the ground to where the plan (made from the planner's
+        stance) put it. Otherwise (or where that lift is out of reach) a minimum-jerk
+        transition to the first sample is prepended.
+        """
+        cmd = self.cmd
+        self.t0 = 0.0
+        self.t_skip = 0.0
+        self.pre: tuple[np.ndarray, float] | None = None
+        if gap.max() <= 1e-3:
+            return
+        vlim = sim.servos.vlim[self.cols]
+        if self.raised and all(leg in self.raised for leg in cmd.legs):
+            k = self._clear_sample()
+            pts = np.linspace(0.0, self.clear_height, 6)
+            path = np.empty((len(pts), len(self.cols)))
+            ok = k is not None
+            for n, leg in enumerate(cmd.legs if ok else ()):
+                cols = slice(6 * n, 6 * n + 6)
+                up = m.feet[leg] + np.outer(pts, [0.0, 0.0, 1.0])
+                q, _, fine = leg_ik(sim, leg, m.base, up, m.headings[leg], self.q_start[cols])
+                q = q + np.outer(
+                    np.linspace(1.0, 0.0, len(pts)), sag_offset(self.q_start[cols], q[0])
+                )
+                # the lift starts at the references (no jump: not another IK branch)
+                ok = bool(np.all(fine)) and float(np.abs(q[0] - self.q_start[cols]).max()) < 0.05
+                if not ok:
+                    break
+                path[:, cols] = q
+            if ok:
+                t_lift = path_duration(path, vlim, 1.0)
+                t_join = path_duration(np.stack([path[-1], cmd.q[k]]), vlim, 0.3)
+                self.pre = (path, t_lift)
+                self.t0 = t_lift + t_join
+                self.t_skip = float(cmd.t[k])
+                self._k_join = k
+                sim.event(
+                    f"start {gap.max():.3f} rad off the first sample: lift {self.clear_height:.2f}"
+                    f" m ({t_lift:.2f} s), join sample {k} in the air ({t_join:.2f} s)"
+                )
+                return
+        self.t0 = path_duration(np.stack([self.q_start, cmd.q[0]]), vlim, 0.3)
+        sim.event(f"transition of {gap.max():.3f} rad to the first sample ({self.t0:.2f} s)")
+
+    def _clear_sample(self) -> int | None:
+        """First sample with every listed foot ``clear_height`` above its start, before its top."""
+        n = len(self.cmd.t)
+        ok = np.ones(n, dtype=bool)
+        for leg in self.cmd.legs:
+            _, z = self.heights[leg]
+            rise = z - z[0] >= self.clear_height
+            rise[int(np.argmax(z)) + 1 :] = False
+            ok &= rise
+        k = np.flatnonzero(ok)
+        return int(k[0]) if k.size else None
 
     def _guard(self, sim: Onboard, m: Measurement) -> None:
         """Per raised leg: the samples where the planned foot is above its end height."""
@@ -285,6 +349,17 @@ class JointMoveController(Controller):
         now, z = self.heights[leg]
         return max(float(z.max()), now) - float(z[-1])
 
+    def _before(self, t: float) -> np.ndarray:
+        """The listed legs' references at time ``t`` before the move joins its samples."""
+        if self.pre is None:  # transition on the ground
+            s = min_jerk(t / self.t0)
+            return (1.0 - s) * self.q_start + s * self.cmd.q[0]
+        path, t_lift = self.pre
+        if t < t_lift:
+            return interp(np.linspace(0.0, 1.0, len(path)), path, min_jerk(t / t_lift))
+        s = min_jerk((t - t_lift) / (self.t0 - t_lift))
+        return (1.0 - s) * path[-1] + s * self.cmd.q[int(self._k_join)]
+
     def _sample(self, t: float) -> np.ndarray:
         cmd = self.cmd
         tt, qq = cmd.t, cmd.q
@@ -313,22 +388,22 @@ class JointMoveController(Controller):
             self.t_shift = t
             self.nominal_duration += t - self.unload[1]
         t = t - self.t_shift
-        t_end = self.t0 + self.cmd.duration
-        if self.raised and t >= self.t0:
+        t_end = self.t0 + self.cmd.duration - self.t_skip
+        if self.raised and t >= (0.0 if self.pre is not None else self.t0):
             self._lift_marks(sim, t)
         if t > t_end and self.placing and self.t_seek_end is None:
             if self._seek(sim, t):
                 return self.ref
         if t > (self.t_seek_end or t_end) + self.settle + 1e-9:
             return None
-        if t >= self.t0 and self._bumped(sim, t - self.t0):
+        tm = t - self.t0 + self.t_skip  # the move's own time
+        if t >= self.t0 and self._bumped(sim, tm):
             sim.event(self.finish(sim)[1])
             return None
         if t < self.t0:
-            s = min_jerk(t / self.t0)
-            self.ref[self.cols] = (1.0 - s) * self.q_start + s * self.cmd.q[0]
+            self.ref[self.cols] = self._before(t)
         elif t <= t_end or self.seeking is None:
-            self.ref[self.cols] = self._sample(t - self.t0)
+            self.ref[self.cols] = self._sample(tm)
         # else: the settle holds where the landing left the feet (the samples' end would lift
         # a foot lowered to the ground back off it)
         return self.ref
