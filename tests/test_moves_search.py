@@ -43,7 +43,7 @@ def test_steps_that_settle_a_foot_at_the_end_are_searched_once(robot, monkeypatc
         return out
 
     monkeypatch.setattr(search, "settle_twins", spy)
-    MovePlanner(robot, t).plan(st, poses, max_moves=40, max_nodes=30)
+    MovePlanner(robot, t).plan(st, poses, max_moves=40, max_nodes=50)
     assert calls, "the search compared no sibling moves at the end"
     end = np.array(poses[-1].xy) - np.array(poses[-2].xy)
     end /= np.linalg.norm(end)

@@ -11,23 +11,28 @@ tried: they would repeat the same search. Likewise a roll whose subtree failed i
 again from a stance with the same chassis pose (to ``ROLL_BIN``) that it would end at the
 same progress with the same feet lifted (:func:`roll_signature`): after a sibling step of
 one foot the same roll runs into the same dead end, and trying it after every permutation
-of the steps around it was most of the expansions of the atlas' deepest searches. At the
+of the steps around it was most of the expansions of the atlas' deepest searches; the memo
+tells such rolls apart by the feet they leave owed a step (:func:`owed_feet`), so a roll
+that failed with a foot left behind is tried again once that foot has stepped. At the
 plan's end two sibling steps that both settle one foot (:func:`settle_twins`) are one
 branch too, and a free step of a leg that had no step at its parent is searched in any
-order (:meth:`Node.redundant`).
+order (:meth:`Node.redundant`). A chassis shift that leaves a foot owed a step and unable
+to lift (:func:`strands`) is tried after that foot's step, not before
+(:func:`steps_before_stranding`: a reordering, nothing is dropped).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from athlete_opt.commands import Command, Roll, Rotate, ShiftChassis, Step
 from athlete_opt.errors import SolveError
+from athlete_opt.moves.feasibility import margin_of
 from athlete_opt.moves.generate import Move, MoveGenerator, end_lag
 from athlete_opt.moves.path import ChassisPath
 from athlete_opt.moves.settings import MoveBudget
@@ -38,10 +43,14 @@ from athlete_opt.status import Status
 __all__ = [
     "SearchOutcome",
     "depth_first",
+    "owed",
+    "owed_feet",
     "roll_signature",
     "settle_twins",
     "settled",
     "similar",
+    "steps_before_stranding",
+    "strands",
     "visit_key",
 ]
 
@@ -59,6 +68,10 @@ TWIN_SHIFT = 0.1
 ROLL_BIN = 0.05
 #: Failed subtrees after which a roll of the same :func:`roll_signature` is not tried again.
 DEAD_ROLL_TRIES = 1
+#: The dead-roll memo tells rolls apart by the feet they leave owed a step (:func:`owed_feet`).
+DEAD_ROLL_OWED = True
+#: Shifts that strand a foot go after that foot's step (:func:`steps_before_stranding`).
+STEP_BEFORE_STRAND = True
 
 
 @dataclass
@@ -198,6 +211,99 @@ def roll_signature(start: Stance, mv: Move) -> tuple | None:
     )
 
 
+def owed(
+    robot: AthleteModel, stance: Stance, path: ChassisPath, s: float, tol: float | None
+) -> np.ndarray:
+    """``(6,)`` the feet of ``stance`` (at progress ``s`` [m]) owed a step before the plan ends.
+
+    A foot moves only when it steps or rolls, and on a straight plan a roll moves it forward
+    by the progress it makes, at most what is left (``path.length - s``); the goal test asks
+    every foot within ``tol`` [m] of its place at the end. A foot further behind that place
+    than both together must step again (none when ``tol`` is None). A chassis shift moves no
+    foot but uses up progress: it is the one move that makes feet owed.
+    """
+    if tol is None:
+        return np.zeros(6, dtype=bool)
+    return end_lag(robot, stance, path) > tol + max(0.0, path.length - s) + 1e-9
+
+
+def owed_feet(
+    robot: AthleteModel, stance: Stance, path: ChassisPath, s: float, tol: float | None
+) -> bytes:
+    """The :func:`owed` feet of ``stance``: their legs and positions to 3 cm (b"" if none)."""
+    legs = np.flatnonzero(owed(robot, stance, path, s, tol))
+    if not legs.size:
+        return b""
+    a = np.concatenate([legs, np.round(stance.feet[legs].ravel() / 0.03)])
+    return a.astype(np.int64).tobytes()
+
+
+def strands(
+    robot: AthleteModel,
+    node: Node,
+    mv: Move,
+    path: ChassisPath,
+    tol: float | None,
+    liftable: Callable[[Stance, int], bool],
+) -> frozenset[int]:
+    """The feet a chassis shift in ``mv`` strands: newly :func:`owed` a step, and unliftable.
+
+    A foot that the shift leaves owed a step (not the one ``mv`` steps) and that cannot be
+    lifted from the shifted stance (``liftable``: the support margin and joint torques with
+    it lifted). Empty for a move without a shift.
+    """
+    if tol is None or not any(isinstance(c, ShiftChassis) for c in mv.commands):
+        return frozenset()
+    new = owed(robot, mv.stances[-1], path, mv.s_after, tol)
+    new &= ~owed(robot, node.stance, path, node.s, tol)
+    stepped = {c.leg for c in mv.commands if isinstance(c, Step)}
+    end = mv.stances[-1]
+    return frozenset(
+        int(i)
+        for i in np.flatnonzero(new)
+        if int(i) not in stepped and end.contacts[i] and not liftable(end, int(i))
+    )
+
+
+def steps_before_stranding(
+    moves: Iterator[Move],
+    robot: AthleteModel,
+    node: Node,
+    path: ChassisPath,
+    tol: float | None,
+    liftable: Callable[[Stance, int], bool],
+) -> Iterator[Move]:
+    """``moves`` with each shift that :func:`strands` a foot moved after that foot's next step.
+
+    A shift that uses up the progress a foot needed (it is owed a step afterwards) and
+    leaves it stretched or folded so that it cannot be lifted goes after that foot's step,
+    when the foot can still step here: stepping first lands the foot where the shifted
+    chassis still reaches it (the atlas' deepest searches searched every permutation of the
+    other legs' steps behind such a shift, the stranded foot never lifting again). Nothing
+    is dropped: a held shift is yielded right after the first step of a leg it strands, or
+    at the end.
+    """
+    held: list[tuple[Move, frozenset[int]]] = []
+    try:
+        for mv in moves:
+            legs = strands(robot, node, mv, path, tol, liftable) if STEP_BEFORE_STRAND else None
+            if legs:
+                held.append((mv, legs))
+                continue
+            yield mv
+            if mv.target is not None and held:
+                out = [h for h in held if mv.leg in h[1]]
+                held = [h for h in held if mv.leg not in h[1]]
+                for h, _ in out:
+                    yield h
+    except SolveError:
+        for h, _ in held:
+            yield h
+        raise
+    for h, _ in held:
+        yield h
+
+
 def visit_key(stance: Stance) -> bytes:
     """The stance to 3 cm (feet, chassis) and 0.02 rad (yaw), with its contacts."""
     p = stance.pose2
@@ -247,7 +353,13 @@ def depth_first(
     dead_rolls: dict[tuple, int] = {}  # roll signature: how many of its subtrees failed
 
     def expand(n: Node) -> Iterator[Move]:
-        return generator.select_good_moves(n.stance, n.s, path, budget)
+        moves = generator.select_good_moves(n.stance, n.s, path, budget)
+        return steps_before_stranding(moves, robot, n, path, tol, liftable)
+
+    def liftable(st: Stance, leg: int) -> bool:
+        swing = st.with_contacts([bool(c) and i != leg for i, c in enumerate(st.contacts)])
+        ok = margin_of(swing) >= generator.settings.margin - 1e-9
+        return ok and generator.feas.torque_ok(swing)
 
     # each frame: a node, its moves still to try, the moves already tried from it (a near
     # twin of a tried move is skipped: its subtree failed, the twin's would search the same)
@@ -278,10 +390,13 @@ def depth_first(
         ):
             continue
         sig = roll_signature(node.stance, mv)
+        if sig is not None and DEAD_ROLL_OWED:
+            sig = (*sig, owed_feet(robot, mv.stances[-1], path, mv.s_after, tol))
         if sig is not None and dead_rolls.get(sig, 0) >= DEAD_ROLL_TRIES:
             continue
         tried.append(mv)
         child = node.child(mv)
+        child.roll_sig = sig
         key = visit_key(child.stance)
         if key in visited:
             continue
