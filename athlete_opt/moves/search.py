@@ -72,6 +72,10 @@ DEAD_ROLL_TRIES = 1
 DEAD_ROLL_OWED = True
 #: Shifts that strand a foot go after that foot's step (:func:`steps_before_stranding`).
 STEP_BEFORE_STRAND = True
+#: Torque utilisation over the planner's ratio below which a foot counts as liftable for
+#: :func:`strands`: a foot just past the limit comes free when a neighbour steps (a few
+#: percent of the load moves), one well past it stays stranded.
+STRAND_SLACK = 0.01
 
 
 @dataclass
@@ -359,7 +363,8 @@ def depth_first(
     def liftable(st: Stance, leg: int) -> bool:
         swing = st.with_contacts([bool(c) and i != leg for i, c in enumerate(st.contacts)])
         ok = margin_of(swing) >= generator.settings.margin - 1e-9
-        return ok and generator.feas.torque_ok(swing)
+        ratio = generator.settings.max_torque_ratio + STRAND_SLACK
+        return ok and generator.feas.torque_ok(swing, ratio=ratio)
 
     # each frame: a node, its moves still to try, the moves already tried from it (a near
     # twin of a tried move is skipped: its subtree failed, the twin's would search the same)
