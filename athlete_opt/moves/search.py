@@ -224,7 +224,8 @@ def owed(
     by the progress it makes, at most what is left (``path.length - s``); the goal test asks
     every foot within ``tol`` [m] of its place at the end. A foot further behind that place
     than both together must step again (none when ``tol`` is None). A chassis shift moves no
-    foot but uses up progress: it is the one move that makes feet owed.
+    foot but uses up progress: it is the one move that makes feet owed. On a curved plan
+    this is an estimate; the rules that use it only reorder moves or tell rolls apart.
     """
     if tol is None:
         return np.zeros(6, dtype=bool)
