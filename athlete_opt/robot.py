@@ -15,7 +15,8 @@ ankle point and orients the fork and the wheel. Inverse kinematics is therefore 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import struct
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -185,6 +186,31 @@ def _check_heading(
     return float(heading)
 
 
+#: Entries of :meth:`AthleteModel._ik_memo` before it is cleared.
+_IK_MEMO_MAX = 8192
+#: Largest batch (targets) :meth:`AthleteModel._ik_core` memoises (reach polygons, a thousand
+#: targets each and never repeated, are not).
+_IK_MEMO_ROWS = 32
+
+
+def _bytes_key(a: np.ndarray) -> tuple:
+    """Exact key of an array: shape, dtype, strides and bytes.
+
+    The strides belong to the key: a BLAS product of a Fortran-ordered matrix (pinocchio's
+    rotations) rounds differently from one of the same values in C order.
+    """
+    return (a.shape, a.dtype.str, a.strides, a.tobytes())
+
+
+def _scalar_key(v: float | np.ndarray | None) -> tuple | None:
+    """Exact key of None, a float (its bits: -0.0 is not 0.0) or an array."""
+    if v is None:
+        return None
+    if isinstance(v, np.ndarray):
+        return ("a", *_bytes_key(v))
+    return ("f", struct.pack("<d", v))
+
+
 def _as_se3(pose: pin.SE3 | Pose2) -> pin.SE3:
     if isinstance(pose, pin.SE3):
         return pose
@@ -235,6 +261,8 @@ class AthleteModel:
         self._hi = model.upperPositionLimit.copy()
         self.mass = float(sum(inertia.mass for inertia in model.inertias))
         self._chassis_shape: tuple[pin.GeometryModel, ChassisShape] | None = None
+        #: Exact-key memo of the closed-form IK (see :meth:`_ik_memo`).
+        self._ik_memo_store: dict[tuple, tuple] = {}
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -540,6 +568,22 @@ class AthleteModel:
         q, miss, ok = self._ik_core(r_m, t_m, pts, up, None, 0.0, lo, hi)
         return q.reshape(N_LEGS, n, 6), miss.reshape(N_LEGS, n), ok.reshape(N_LEGS, n)
 
+    def _ik_memo(self, key: tuple, compute: Callable[[], tuple]) -> tuple:
+        """``compute()``, remembered under ``key`` (the exact bytes of every input).
+
+        The move planner asks for the same IK many times while backtracking (the same stance
+        re-derived, the same recentring target); a pure function of its inputs' bits, so a
+        repeat gets the stored answer. Bounded: cleared when full.
+        """
+        memo = self._ik_memo_store
+        hit = memo.get(key)
+        if hit is None:
+            hit = compute()
+            if len(memo) >= _IK_MEMO_MAX:
+                memo.clear()
+            memo[key] = hit
+        return hit
+
     def _ik_core(
         self,
         r_m: np.ndarray,
@@ -551,7 +595,37 @@ class AthleteModel:
         lo: np.ndarray,
         hi: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Closed-form IK of :meth:`leg_ik_batch` from mount frames ``(3, 3)`` or ``(n, 3, 3)``."""
+        """Closed-form IK of :meth:`leg_ik_batch` from mount frames ``(3, 3)`` or ``(n, 3, 3)``.
+
+        Memoised (:meth:`_ik_memo`) for up to :data:`_IK_MEMO_ROWS` targets; the arrays
+        returned are fresh copies either way.
+        """
+        if p_t.shape[0] > _IK_MEMO_ROWS:
+            return self._ik_core_plain(r_m, t_m, p_t, up, heading, extension_margin, lo, hi)
+        key = (
+            "core",
+            *(_bytes_key(a) for a in (r_m, t_m, p_t, up, lo, hi)),
+            _scalar_key(heading),
+            _scalar_key(extension_margin),
+        )
+        q, miss, ok = self._ik_memo(
+            key,
+            lambda: self._ik_core_plain(r_m, t_m, p_t, up, heading, extension_margin, lo, hi),
+        )
+        return q.copy(), miss.copy(), ok.copy()
+
+    def _ik_core_plain(
+        self,
+        r_m: np.ndarray,
+        t_m: np.ndarray,
+        p_t: np.ndarray,
+        up: np.ndarray,
+        heading: float | np.ndarray | None,
+        extension_margin: float,
+        lo: np.ndarray,
+        hi: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_ik_core` computed."""
         n = p_t.shape[0]
         g = self.leg
         multi = r_m.ndim == 3
@@ -632,7 +706,32 @@ class AthleteModel:
         normal: np.ndarray | None,
         heading: float | None,
     ) -> tuple[np.ndarray, float, bool]:
-        """Scalar fast path of :meth:`leg_ik_batch` for one target (same math)."""
+        """Scalar fast path of :meth:`leg_ik_batch` for one target (same math), memoised.
+
+        The key is the exact bytes of the chassis placement (as the SE3 the math reads), the
+        target, the normal and the heading (:meth:`_ik_memo`); ``q`` is a fresh copy.
+        """
+        c = _as_se3(chassis_pose)
+        key = (
+            "one",
+            i,
+            c.homogeneous.tobytes(),
+            _bytes_key(t),
+            None if normal is None else _bytes_key(np.asarray(normal)),
+            _scalar_key(heading),
+        )
+        q, miss, ok = self._ik_memo(key, lambda: self._ik_one_plain(i, c, t, normal, heading))
+        return q.copy(), miss, ok
+
+    def _ik_one_plain(
+        self,
+        i: int,
+        chassis_pose: pin.SE3 | Pose2,
+        t: np.ndarray,
+        normal: np.ndarray | None,
+        heading: float | None,
+    ) -> tuple[np.ndarray, float, bool]:
+        """:meth:`_ik_one` computed."""
         g = self.leg
         if normal is None:
             ux, uy, uz = 0.0, 0.0, 1.0

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -130,18 +131,75 @@ def cartesian_line(
     each waypoint is solved by Newton iterations on the 6x6 foot Jacobian (``LOCAL`` frame,
     damped near singularities) to ``tol`` [m, rad].
 
+    Memoised per robot on the exact bytes of what the line depends on (the joints of the foot
+    frame's kinematic chain in ``q_full``, ``displacement``, ``n``, ``tol``): the move planner
+    asks for the same lift-off line many times while backtracking. A repeat returns a copy of
+    the first answer (or raises the same :class:`Unreachable` again), bit for bit what
+    :func:`_cartesian_line` computes.
+
     Raises:
         Unreachable: a waypoint is out of reach or outside the joint limits.
     """
     i = robot.leg_index(leg)
+    q = np.array(q_full, dtype=float)
+    d = np.asarray(displacement, dtype=float)
+    memo = _LINES.get(robot)
+    if memo is None:
+        memo = _LINES[robot] = {}
+    key = (i, q[_chain_q(robot, i)].tobytes(), d.tobytes(), d.shape, n, tol)
+    hit = memo.get(key)
+    if hit is None:
+        try:
+            hit = _cartesian_line(robot, q, i, d, n, tol)
+        except Unreachable as exc:
+            hit = exc
+        if len(memo) >= _LINES_MAX:
+            memo.clear()
+        memo[key] = hit
+    if isinstance(hit, Unreachable):
+        raise Unreachable(str(hit), miss=hit.miss)
+    return hit.copy()
+
+
+#: Memo of :func:`cartesian_line`, per robot (weak: it goes with the robot).
+_LINES: weakref.WeakKeyDictionary[Any, dict[tuple, Any]] = weakref.WeakKeyDictionary()
+_LINES_MAX = 4096
+
+
+def _chain_q(robot: AthleteModel, leg: int) -> np.ndarray:
+    """Indices into ``q`` of every joint on the chain from the world to ``leg``'s foot frame.
+
+    The foot frame's placement and Jacobian (all :func:`solve_foot_pose` reads) depend on
+    these entries of ``q`` only: forward kinematics composes a joint's placement from its
+    ancestors'.
+    """
+    hit = _CHAINS.get((id(robot), leg))
+    if hit is not None and hit[0] is robot:
+        return hit[1]
+    model = robot.model
+    j = model.frames[leg_ids(robot, leg)[2]].parentJoint
+    idx: list[int] = []
+    while j > 0:
+        idx[:0] = range(model.idx_qs[j], model.idx_qs[j] + model.nqs[j])
+        j = model.parents[j]
+    out = np.array(sorted(idx), dtype=int)
+    _CHAINS[(id(robot), leg)] = (robot, out)
+    return out
+
+
+_CHAINS: dict[tuple[int, int], tuple[object, np.ndarray]] = {}
+
+
+def _cartesian_line(
+    robot: AthleteModel, q: np.ndarray, i: int, d: np.ndarray, n: int, tol: float
+) -> np.ndarray:
+    """:func:`cartesian_line` computed (``q`` a float copy of ``q_full``, changed in place)."""
     model = robot.model
     data = scratch_data(robot, "seed.cartesian_line")
-    q = np.array(q_full, dtype=float)
     iq, _, fid = leg_ids(robot, i)
     lo, hi = robot.leg_limits(i)
     pin.framesForwardKinematics(model, data, q)
     start = pin.SE3(data.oMf[fid])
-    d = np.asarray(displacement, dtype=float)
     path = [q[iq].copy()]
     for k in range(1, n + 1):
         goal = pin.SE3(start.rotation, start.translation + d * (k / n))
