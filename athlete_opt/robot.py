@@ -138,17 +138,41 @@ def _default_urdf() -> Path:
 
 
 def _ry(a: np.ndarray) -> np.ndarray:
-    """Batch of rotations about y, (n, 3, 3)."""
+    """Batch of rotations about y, (n, 3, 3) (C order, filled in place: no stacking)."""
     c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], 1)
+    out = np.zeros((a.shape[0], 3, 3))
+    out[:, 0, 0] = c
+    out[:, 0, 2] = s
+    out[:, 1, 1] = 1.0
+    out[:, 2, 0] = -s
+    out[:, 2, 2] = c
+    return out
 
 
 def _rz(a: np.ndarray) -> np.ndarray:
-    """Batch of rotations about z, (n, 3, 3)."""
+    """Batch of rotations about z, (n, 3, 3) (C order, filled in place: no stacking)."""
     c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], 1)
+    out = np.zeros((a.shape[0], 3, 3))
+    out[:, 0, 0] = c
+    out[:, 0, 1] = -s
+    out[:, 1, 0] = s
+    out[:, 1, 1] = c
+    out[:, 2, 2] = 1.0
+    return out
+
+
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise ``a x b`` of ``(n, 3)`` arrays, without ``np.cross``'s axis handling.
+
+    Bitwise ``np.cross``: the same products and differences, each rounded once.
+    """
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    out = np.empty((a.shape[0], 3))
+    out[:, 0] = a1 * b2 - a2 * b1
+    out[:, 1] = a2 * b0 - a0 * b2
+    out[:, 2] = a0 * b1 - a1 * b0
+    return out
 
 
 def _check_normal(normal: np.ndarray | None, n: int | None = None) -> np.ndarray | None:
@@ -664,7 +688,7 @@ class AthleteModel:
             zl[bad] = alt[bad] - np.sum(alt[bad] * xl[bad], 1, keepdims=True) * xl[bad]
             zn = np.linalg.norm(zl, axis=1, keepdims=True)
         zl = zl / zn
-        yl = np.cross(zl, xl)
+        yl = _cross_rows(zl, xl)
         r_des = np.stack([xl, yl, zl], axis=-1)
         r_w = np.swapaxes(r_before, 1, 2) @ r_des
         best_q = None

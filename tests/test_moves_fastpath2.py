@@ -162,3 +162,25 @@ def test_lift_off_line_memo_keys_on_the_legs_chain(robot) -> None:
     assert sorted(seed._chain_q(robot, 0).tolist()) == list(range(7)) + list(
         robot.q_indices(0).tolist()
     )
+
+
+def test_ik_rotation_blocks_are_the_stacked_ones_bitwise() -> None:
+    from athlete_opt import robot as rb
+
+    rng = np.random.default_rng(3)
+    a = np.concatenate([rng.uniform(-4.0, 4.0, 200), [0.0, -0.0, np.pi, -np.pi / 2, 1e-300]])
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    ry = np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], 1)
+    rz = np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], 1)
+    assert _same(rb._ry(a), ry) and _same(rb._rz(a), rz)
+    assert rb._ry(a).flags.c_contiguous and rb._rz(a).flags.c_contiguous
+    # and they are rotations: R^T R = I, det 1
+    for r in (rb._ry(a), rb._rz(a)):
+        assert np.allclose(np.swapaxes(r, 1, 2) @ r, np.eye(3), atol=1e-12)
+        assert np.allclose(np.linalg.det(r), 1.0)
+    u, v = rng.normal(size=(300, 3)), rng.normal(size=(300, 3))
+    u[:5] = v[:5]  # parallel rows: an exact zero
+    w = rb._cross_rows(u, v)
+    assert _same(w, np.cross(u, v))
+    assert np.allclose(np.sum(w * u, 1), 0.0, atol=1e-12)
