@@ -235,6 +235,29 @@ def _scalar_key(v: float | np.ndarray | None) -> tuple | None:
     return ("f", struct.pack("<d", v))
 
 
+def _longest_runs(ok: np.ndarray) -> list[tuple[int, int, int]]:
+    """``(row, first, last)`` of each row's longest run of True in ``ok`` ``(m, n)`` bool.
+
+    The first of equally long runs; rows with no True are left out. A plain scan of the
+    row's list (no per-row ``flatnonzero`` / ``split``: fifteen rows of eighty a reach
+    polygon).
+    """
+    out = []
+    for k, row in enumerate(ok.tolist()):
+        best, best_len, start = None, 0, -1
+        for j, v in enumerate(row):
+            if v:
+                if start < 0:
+                    start = j
+                if j - start + 1 > best_len:
+                    best, best_len = (start, j), j - start + 1
+            else:
+                start = -1
+        if best is not None:
+            out.append((k, best[0], best[1]))
+    return out
+
+
 def _as_se3(pose: pin.SE3 | Pose2) -> pin.SE3:
     if isinstance(pose, pin.SE3):
         return pose
@@ -928,15 +951,8 @@ class AthleteModel:
         ok = ok.reshape(n_angles, n_radii)
         step = radii[1] - radii[0]
         inner, outer = [], []
-        for k in range(n_angles):
-            idx = np.flatnonzero(ok[k])
-            if idx.size == 0:
-                continue
-            # largest contiguous run
-            splits = np.flatnonzero(np.diff(idx) > 1)
-            runs = np.split(idx, splits + 1)
-            run = max(runs, key=len)
-            r_in, r_out = radii[run[0]] + margin, radii[run[-1]] - margin
+        for k, first, last in _longest_runs(ok):
+            r_in, r_out = radii[first] + margin, radii[last] - margin
             if r_out - r_in < step:
                 continue
             inner.append((k, r_in))

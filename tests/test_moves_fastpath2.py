@@ -184,3 +184,37 @@ def test_ik_rotation_blocks_are_the_stacked_ones_bitwise() -> None:
     w = rb._cross_rows(u, v)
     assert _same(w, np.cross(u, v))
     assert np.allclose(np.sum(w * u, 1), 0.0, atol=1e-12)
+
+
+def _runs_by_split(ok: np.ndarray) -> list[tuple[int, int, int]]:
+    """The longest runs as the reach polygon found them before (flatnonzero / split / max)."""
+    out = []
+    for k in range(ok.shape[0]):
+        idx = np.flatnonzero(ok[k])
+        if idx.size == 0:
+            continue
+        runs = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
+        run = max(runs, key=len)
+        out.append((k, int(run[0]), int(run[-1])))
+    return out
+
+
+def test_reach_polygon_runs_are_the_split_runs(robot) -> None:
+    from athlete_opt import robot as rb
+
+    rng = np.random.default_rng(5)
+    cases = [rng.random((15, 80)) < p for p in (0.0, 0.3, 0.7, 0.95, 1.0)]
+    cases.append(np.array([[True, False, True, True, False, True, True]]))  # a tie: the first
+    # real reach rays: the IK's reachability along 15 hip-yaw rays of a leg, at three heights
+    stance = robot.nominal_stance(ao.Pose2(0.0, 0.0, 0.4), ao.Terrain.flat())
+    hip = robot.hip_position(4, stance.chassis)
+    radii = np.linspace(0.0, 3.5, 80)
+    for z in (-0.3, 0.0, 0.6):
+        for a in np.linspace(-1.5, 1.5, 15):
+            pts = hip + radii[:, None] * np.array([np.cos(a), np.sin(a), 0.0])
+            pts[:, 2] = z
+            cases.append(robot.leg_ik_batch(4, stance.chassis, pts, extension_margin=0.05)[2][None])
+    assert any(c.any() and not c.all() for c in cases[6:])
+    for ok in cases:
+        assert rb._longest_runs(ok) == _runs_by_split(ok)
+    assert rb._longest_runs(cases[5]) == [(0, 2, 3)]
