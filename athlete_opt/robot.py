@@ -15,7 +15,8 @@ ankle point and orients the fork and the wheel. Inverse kinematics is therefore 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import struct
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -137,17 +138,41 @@ def _default_urdf() -> Path:
 
 
 def _ry(a: np.ndarray) -> np.ndarray:
-    """Batch of rotations about y, (n, 3, 3)."""
+    """Batch of rotations about y, (n, 3, 3) (C order, filled in place: no stacking)."""
     c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], 1)
+    out = np.zeros((a.shape[0], 3, 3))
+    out[:, 0, 0] = c
+    out[:, 0, 2] = s
+    out[:, 1, 1] = 1.0
+    out[:, 2, 0] = -s
+    out[:, 2, 2] = c
+    return out
 
 
 def _rz(a: np.ndarray) -> np.ndarray:
-    """Batch of rotations about z, (n, 3, 3)."""
+    """Batch of rotations about z, (n, 3, 3) (C order, filled in place: no stacking)."""
     c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], 1)
+    out = np.zeros((a.shape[0], 3, 3))
+    out[:, 0, 0] = c
+    out[:, 0, 1] = -s
+    out[:, 1, 0] = s
+    out[:, 1, 1] = c
+    out[:, 2, 2] = 1.0
+    return out
+
+
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise ``a x b`` of ``(n, 3)`` arrays, without ``np.cross``'s axis handling.
+
+    Bitwise ``np.cross``: the same products and differences, each rounded once.
+    """
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    out = np.empty((a.shape[0], 3))
+    out[:, 0] = a1 * b2 - a2 * b1
+    out[:, 1] = a2 * b0 - a0 * b2
+    out[:, 2] = a0 * b1 - a1 * b0
+    return out
 
 
 def _check_normal(normal: np.ndarray | None, n: int | None = None) -> np.ndarray | None:
@@ -183,6 +208,54 @@ def _check_heading(
     if not math.isfinite(heading):
         raise InvalidInput(f"heading must be finite [rad], got {heading}")
     return float(heading)
+
+
+#: Entries of :meth:`AthleteModel._ik_memo` before it is cleared.
+_IK_MEMO_MAX = 8192
+#: Largest batch (targets) :meth:`AthleteModel._ik_core` memoises (reach polygons, a thousand
+#: targets each and never repeated, are not).
+_IK_MEMO_ROWS = 32
+
+
+def _bytes_key(a: np.ndarray) -> tuple:
+    """Exact key of an array: shape, dtype, strides and bytes.
+
+    The strides belong to the key: a BLAS product of a Fortran-ordered matrix (pinocchio's
+    rotations) rounds differently from one of the same values in C order.
+    """
+    return (a.shape, a.dtype.str, a.strides, a.tobytes())
+
+
+def _scalar_key(v: float | np.ndarray | None) -> tuple | None:
+    """Exact key of None, a float (its bits: -0.0 is not 0.0) or an array."""
+    if v is None:
+        return None
+    if isinstance(v, np.ndarray):
+        return ("a", *_bytes_key(v))
+    return ("f", struct.pack("<d", v))
+
+
+def _longest_runs(ok: np.ndarray) -> list[tuple[int, int, int]]:
+    """``(row, first, last)`` of each row's longest run of True in ``ok`` ``(m, n)`` bool.
+
+    The first of equally long runs; rows with no True are left out. A plain scan of the
+    row's list (no per-row ``flatnonzero`` / ``split``: fifteen rows of eighty a reach
+    polygon).
+    """
+    out = []
+    for k, row in enumerate(ok.tolist()):
+        best, best_len, start = None, 0, -1
+        for j, v in enumerate(row):
+            if v:
+                if start < 0:
+                    start = j
+                if j - start + 1 > best_len:
+                    best, best_len = (start, j), j - start + 1
+            else:
+                start = -1
+        if best is not None:
+            out.append((k, best[0], best[1]))
+    return out
 
 
 def _as_se3(pose: pin.SE3 | Pose2) -> pin.SE3:
@@ -235,6 +308,8 @@ class AthleteModel:
         self._hi = model.upperPositionLimit.copy()
         self.mass = float(sum(inertia.mass for inertia in model.inertias))
         self._chassis_shape: tuple[pin.GeometryModel, ChassisShape] | None = None
+        #: Exact-key memo of the closed-form IK (see :meth:`_ik_memo`).
+        self._ik_memo_store: dict[tuple, tuple] = {}
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -540,6 +615,22 @@ class AthleteModel:
         q, miss, ok = self._ik_core(r_m, t_m, pts, up, None, 0.0, lo, hi)
         return q.reshape(N_LEGS, n, 6), miss.reshape(N_LEGS, n), ok.reshape(N_LEGS, n)
 
+    def _ik_memo(self, key: tuple, compute: Callable[[], tuple]) -> tuple:
+        """``compute()``, remembered under ``key`` (the exact bytes of every input).
+
+        The move planner asks for the same IK many times while backtracking (the same stance
+        re-derived, the same recentring target); a pure function of its inputs' bits, so a
+        repeat gets the stored answer. Bounded: cleared when full.
+        """
+        memo = self._ik_memo_store
+        hit = memo.get(key)
+        if hit is None:
+            hit = compute()
+            if len(memo) >= _IK_MEMO_MAX:
+                memo.clear()
+            memo[key] = hit
+        return hit
+
     def _ik_core(
         self,
         r_m: np.ndarray,
@@ -551,7 +642,37 @@ class AthleteModel:
         lo: np.ndarray,
         hi: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Closed-form IK of :meth:`leg_ik_batch` from mount frames ``(3, 3)`` or ``(n, 3, 3)``."""
+        """Closed-form IK of :meth:`leg_ik_batch` from mount frames ``(3, 3)`` or ``(n, 3, 3)``.
+
+        Memoised (:meth:`_ik_memo`) for up to :data:`_IK_MEMO_ROWS` targets; the arrays
+        returned are fresh copies either way.
+        """
+        if p_t.shape[0] > _IK_MEMO_ROWS:
+            return self._ik_core_plain(r_m, t_m, p_t, up, heading, extension_margin, lo, hi)
+        key = (
+            "core",
+            *(_bytes_key(a) for a in (r_m, t_m, p_t, up, lo, hi)),
+            _scalar_key(heading),
+            _scalar_key(extension_margin),
+        )
+        q, miss, ok = self._ik_memo(
+            key,
+            lambda: self._ik_core_plain(r_m, t_m, p_t, up, heading, extension_margin, lo, hi),
+        )
+        return q.copy(), miss.copy(), ok.copy()
+
+    def _ik_core_plain(
+        self,
+        r_m: np.ndarray,
+        t_m: np.ndarray,
+        p_t: np.ndarray,
+        up: np.ndarray,
+        heading: float | np.ndarray | None,
+        extension_margin: float,
+        lo: np.ndarray,
+        hi: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_ik_core` computed."""
         n = p_t.shape[0]
         g = self.leg
         multi = r_m.ndim == 3
@@ -590,7 +711,7 @@ class AthleteModel:
             zl[bad] = alt[bad] - np.sum(alt[bad] * xl[bad], 1, keepdims=True) * xl[bad]
             zn = np.linalg.norm(zl, axis=1, keepdims=True)
         zl = zl / zn
-        yl = np.cross(zl, xl)
+        yl = _cross_rows(zl, xl)
         r_des = np.stack([xl, yl, zl], axis=-1)
         r_w = np.swapaxes(r_before, 1, 2) @ r_des
         best_q = None
@@ -632,7 +753,32 @@ class AthleteModel:
         normal: np.ndarray | None,
         heading: float | None,
     ) -> tuple[np.ndarray, float, bool]:
-        """Scalar fast path of :meth:`leg_ik_batch` for one target (same math)."""
+        """Scalar fast path of :meth:`leg_ik_batch` for one target (same math), memoised.
+
+        The key is the exact bytes of the chassis placement (as the SE3 the math reads), the
+        target, the normal and the heading (:meth:`_ik_memo`); ``q`` is a fresh copy.
+        """
+        c = _as_se3(chassis_pose)
+        key = (
+            "one",
+            i,
+            c.homogeneous.tobytes(),
+            _bytes_key(t),
+            None if normal is None else _bytes_key(np.asarray(normal)),
+            _scalar_key(heading),
+        )
+        q, miss, ok = self._ik_memo(key, lambda: self._ik_one_plain(i, c, t, normal, heading))
+        return q.copy(), miss, ok
+
+    def _ik_one_plain(
+        self,
+        i: int,
+        chassis_pose: pin.SE3 | Pose2,
+        t: np.ndarray,
+        normal: np.ndarray | None,
+        heading: float | None,
+    ) -> tuple[np.ndarray, float, bool]:
+        """:meth:`_ik_one` computed."""
         g = self.leg
         if normal is None:
             ux, uy, uz = 0.0, 0.0, 1.0
@@ -805,15 +951,8 @@ class AthleteModel:
         ok = ok.reshape(n_angles, n_radii)
         step = radii[1] - radii[0]
         inner, outer = [], []
-        for k in range(n_angles):
-            idx = np.flatnonzero(ok[k])
-            if idx.size == 0:
-                continue
-            # largest contiguous run
-            splits = np.flatnonzero(np.diff(idx) > 1)
-            runs = np.split(idx, splits + 1)
-            run = max(runs, key=len)
-            r_in, r_out = radii[run[0]] + margin, radii[run[-1]] - margin
+        for k, first, last in _longest_runs(ok):
+            r_in, r_out = radii[first] + margin, radii[last] - margin
             if r_out - r_in < step:
                 continue
             inner.append((k, r_in))
