@@ -670,6 +670,42 @@ def test_bad_input_raises(robot, flat):
         cp.with_terrain(None)
 
 
+def test_damaged_input_raises_typed_errors_saying_what_to_change(robot, flat):
+    """NaN poses, a goal off the map, a NaN / negative / infinite / non-numeric yaw tolerance,
+    a non-positive position tolerance and non-bool flags raise InvalidInput or OffMap (never a
+    raw error), and each message names the argument and the range it must be in."""
+    cp = ChassisPlanner(robot, flat)
+    start, goal = ao.Pose2(0, 0, 0), ao.Pose2(1, 0, 0)
+    with pytest.raises(InvalidInput, match="Pose2.x must be a finite number"):
+        ao.Pose2(float("nan"), 0.0, 0.0)
+    damaged = object.__new__(ao.Pose2)  # a pose that skipped its own check
+    for name, value in (("x", float("nan")), ("y", 0.0), ("yaw", 0.0)):
+        object.__setattr__(damaged, name, value)
+    with pytest.raises(InvalidInput, match="start must be a Pose2 of finite x, y"):
+        cp.plan(damaged, goal)
+    with pytest.raises(InvalidInput, match="goal must be a Pose2 of finite x, y"):
+        cp.plan(start, damaged)
+    with pytest.raises(OffMap, match=r"off the terrain map .*give a goal on the map"):
+        cp.plan(start, ao.Pose2(30.0, 0.0, 0.0))
+    with pytest.raises(OffMap, match=r"feet \[.*\] are off the terrain map .*start with"):
+        cp.plan(ao.Pose2(9.0, 0.0, 0.0), goal)
+    for bad in (float("nan"), -0.1, float("inf"), "0.1", True):
+        with pytest.raises(InvalidInput, match=r"yaw_tolerance must be a finite angle >= 0.*pi"):
+            cp.plan(start, goal, yaw_tolerance=bad)
+    for bad in (float("nan"), -1.0, 0.0):
+        with pytest.raises(InvalidInput, match="tolerance must be a finite distance > 0"):
+            cp.plan(start, goal, tolerance=bad)
+    with pytest.raises(InvalidInput, match="symmetric must be True or False"):
+        cp.plan(start, goal, symmetric="yes")
+    with pytest.raises(InvalidInput, match="allow_rotation must be True or False"):
+        cp.plan(start, goal, allow_rotation=None)
+    with pytest.raises(InvalidInput, match="time_limit"):
+        cp.plan(start, goal, time_limit=float("nan"))
+    # the accepted extremes still plan
+    assert cp.plan(start, goal, yaw_tolerance=0.0).status is ao.Status.OK
+    assert cp.plan(start, goal, yaw_tolerance=math.pi).status is ao.Status.OK
+
+
 # ------------------------------------------------------------------------------ replanning
 def test_replanning_on_new_terrain(robot, flat, field):
     cp = ChassisPlanner(robot, flat)

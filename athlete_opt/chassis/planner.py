@@ -533,7 +533,32 @@ class ChassisPlanner:
         t0 = time.perf_counter()
         if not isinstance(start, Pose2):
             raise InvalidInput(f"start must be a Pose2, got {type(start).__name__}")
+        finite_pose(start, "start")
+        for flag, name in ((symmetric, "symmetric"), (allow_rotation, "allow_rotation")):
+            if not isinstance(flag, (bool, np.bool_)):
+                raise InvalidInput(f"{name} must be True or False, got {flag!r}")
         if isinstance(goal, Pose2):
+            finite_pose(goal, "goal")
+            if yaw_tolerance is not None and (
+                isinstance(yaw_tolerance, bool)
+                or not isinstance(yaw_tolerance, (int, float, np.integer, np.floating))
+                or not math.isfinite(yaw_tolerance)
+                or yaw_tolerance < 0
+            ):
+                raise InvalidInput(
+                    f"yaw_tolerance must be a finite angle >= 0 [rad] (math.pi or more accepts "
+                    f"any final yaw; None: half a yaw bin), got {yaw_tolerance!r}"
+                )
+            if tolerance is not None and (
+                isinstance(tolerance, bool)
+                or not isinstance(tolerance, (int, float, np.integer, np.floating))
+                or not math.isfinite(tolerance)
+                or tolerance <= 0
+            ):
+                raise InvalidInput(
+                    f"tolerance must be a finite distance > 0 [m] (None: the lattice step "
+                    f"{self._step:g} m), got {tolerance!r}"
+                )
             goal = PoseGoal(
                 goal,
                 tolerance=self._step if tolerance is None else tolerance,
@@ -564,10 +589,16 @@ class ChassisPlanner:
         if not np.all(t.contains(feet)):
             raise OffMap(
                 f"start {start}: feet {np.flatnonzero(~t.contains(feet)).tolist()} are off the "
-                f"terrain map (bounds {tuple(round(b, 3) for b in t.bounds)} m)"
+                f"terrain map (bounds {tuple(round(b, 3) for b in t.bounds)} m): start with "
+                f"every foot (within {self._prm.foot_radius:.3g} m of the centre) on the map, "
+                "or plan on a terrain that holds them"
             )
         if isinstance(goal, PoseGoal) and not t.contains(goal.pose.xy):
-            raise OffMap(f"goal {goal.pose} is off the terrain map (bounds {t.bounds} m)")
+            raise OffMap(
+                f"goal {goal.pose} is off the terrain map (bounds "
+                f"{tuple(round(b, 3) for b in t.bounds)} m): give a goal on the map, or plan on "
+                "a terrain that holds it"
+            )
         maps = self._maps(t)
         t_maps = time.perf_counter() - t0
 
@@ -727,3 +758,13 @@ def chassis_cylinder(robot: AthleteModel) -> tuple[float, float]:
             if r is not None and hl is not None:
                 return float(r), float(hl)
     return DEFAULT_CHASSIS_RADIUS, DEFAULT_CHASSIS_HALF_THICKNESS
+
+
+def finite_pose(pose: Pose2, name: str) -> None:
+    """Raise :class:`InvalidInput` naming ``name`` unless the pose's numbers are finite."""
+    vals = (getattr(pose, "x", None), getattr(pose, "y", None), getattr(pose, "yaw", None))
+    if not all(isinstance(v, float) and math.isfinite(v) for v in vals):
+        raise InvalidInput(
+            f"{name} must be a Pose2 of finite x, y [m] and yaw [rad], got {vals!r}: build it "
+            "with Pose2(x, y, yaw)"
+        )
