@@ -46,8 +46,11 @@ class StepController(Controller):
 
     Phases: with the weight-distribution controller, *unload* first (weight shift: the leg's
     desired force is zero, the foot's reference rises ``k_unload`` m/(N s) times the sensed
-    force, until the sensor reads less than the unload force or the wait is over); *lift* the
-    foot straight up to ``max(start z, target z) + lift_height``; optional
+    force, until the sensor reads less than the unload force or the wait is over; the locked
+    wheel's servo is let go with the load, so the tangential load it held leaves with the
+    normal one); *lift* the foot straight up to ``max(start z, target z) + lift_height``
+    (after an unload its horizontal position is held by feedback on the measured foot until it
+    is ``clearance`` up: the foot leaves the ground where it stood); optional
     *pause* (``on_apex`` is called then: Recalibrate re-zeroes the force sensor there); *swing*
     horizontally over the target; *descend* to the target height (re-planned from the chassis
     pose measured at the end of the swing, so chassis sway during the swing is compensated);
@@ -212,8 +215,8 @@ class StepController(Controller):
             if ok[0] and ok0[0]:
                 self.delta = q[0] - q0[0]
             if s * (self.zc - self.p0[2]) >= self.clearance:
-                self.hold[2] = (s, getattr(self, "delta", np.zeros(6)))
-            self.ref[cols] += getattr(self, "delta", 0.0)
+                self.hold[2] = (s, self.delta)
+            self.ref[cols] += self.delta
         else:
             s1, d = frozen
             self.ref[cols] += d * (1.0 - s) / max(1.0 - s1, 1e-9)
@@ -261,6 +264,7 @@ class StepController(Controller):
                 sim.loads.lift(self.leg)
                 # hold the foot where it stands until it is clear of the ground
                 self.hold = [sim.measure().feet[self.leg, :2].copy(), np.zeros(2), None]
+                self.delta = np.zeros(6)  # the hold's joint offset
                 self._goto("lift", t)
                 tau = 0.0
         if self.phase == "lift":
