@@ -46,11 +46,8 @@ class StepController(Controller):
 
     Phases: with the weight-distribution controller, *unload* first (weight shift: the leg's
     desired force is zero, the foot's reference rises ``k_unload`` m/(N s) times the sensed
-    force, until the sensor reads less than the unload force or the wait is over; the locked
-    wheel's servo is let go with the load, so the tangential load it held leaves with the
-    normal one); *lift* the foot straight up to ``max(start z, target z) + lift_height``
-    (after an unload its horizontal position is held by feedback on the measured foot until it
-    is ``clearance`` up: the foot leaves the ground where it stood); optional
+    force, until the sensor reads less than the unload force or the wait is over); *lift* the
+    foot straight up to ``max(start z, target z) + lift_height``; optional
     *pause* (``on_apex`` is called then: Recalibrate re-zeroes the force sensor there); *swing*
     horizontally over the target; *descend* to the target height (re-planned from the chassis
     pose measured at the end of the swing, so chassis sway during the swing is compensated);
@@ -67,10 +64,6 @@ class StepController(Controller):
     """
 
     k_unload = 2.0e-5
-    hold_gain = 0.5
-    """Fraction of the measured horizontal drift of the foot corrected per tick while it lifts."""
-    clearance = 0.03
-    """Height [m] the lift rises before the foot's horizontal position is no longer held."""
 
     def __init__(
         self,
@@ -169,57 +162,7 @@ class StepController(Controller):
             self.nominal_duration += self.unload[1]
             self.z_grid_unload = np.linspace(0.0, 0.05, 6)
             self.q_unload, _ = self._ik(sim, m.base, p0 + np.outer(self.z_grid_unload, [0, 0, 1]))
-            w = int(sim.servos.wheel[leg])
-            self.wheel = w
-            self.f0_unload = float(m.sensed[leg])
-            self.wheel_lag0 = float(self.ref[w] - sim.q[7 + w])  # the wheel servo's wind-up
-        self.p0 = p0
-        self.hold = None  # the foot's horizontal hold while it lifts (see update)
         return None
-
-    def _release_wheel(self, sim: Onboard, f: float) -> None:
-        """Let the locked wheel's servo go with the foot's load while it is unloaded.
-
-        The locked wheel holds the tangential load along its rolling direction by its servo's
-        wind-up (``kp_wheel`` over the rim radius squared: 385 N is ~12 mm of rim); kept to the
-        end, the friction cone shrinks under it with the normal force and the rim slides (the
-        ledge atlas' -0.2 m, 30 deg case: 11 mm while unloading). The wheel's reference follows
-        its measured angle plus the start wind-up times the remaining load fraction.
-        """
-        lo = self.unload[0]
-        share = min(1.0, max(0.0, f - lo) / max(self.f0_unload - lo, 1.0))
-        w = self.wheel
-        self.ref[w] = sim.q[7 + w] + share * self.wheel_lag0
-
-    def _hold_foot(self, sim: Onboard, s: float) -> None:
-        """Keep the lifting foot over where it stood until it is ``clearance`` above it.
-
-        The weight-distribution controller fades the lifted leg's force correction out as the
-        lift starts; the servos' wind-up it balanced then moves the leg, which dragged the
-        wheel on the ground it still touched (12 mm at 10-25 N, the same case). Feedback on the
-        measured foot position: the drift, integrated at ``hold_gain`` per tick, shifts the
-        path's point horizontally (IK); from ``clearance`` up the shift is frozen and blends
-        out with the rest of the lift, in the air.
-        """
-        xy0, shift, frozen = self.hold
-        cols = self.cols
-        if frozen is None:
-            foot = sim.measure().feet[self.leg]
-            shift += self.hold_gain * (xy0 - foot[:2])
-            path = self.p0.copy()
-            path[2] += s * (self.zc - self.p0[2])
-            q, _, ok = leg_ik(
-                sim, self.leg, self.chassis, path + np.r_[shift, 0.0], self.heading, self.ref[cols]
-            )
-            q0, _, ok0 = leg_ik(sim, self.leg, self.chassis, path, self.heading, self.ref[cols])
-            if ok[0] and ok0[0]:
-                self.delta = q[0] - q0[0]
-            if s * (self.zc - self.p0[2]) >= self.clearance:
-                self.hold[2] = (s, self.delta)
-            self.ref[cols] += self.delta
-        else:
-            s1, d = frozen
-            self.ref[cols] += d * (1.0 - s) / max(1.0 - s1, 1e-9)
 
     def _plan_descent(self, sim: Onboard) -> None:
         m = sim.measure()
@@ -258,13 +201,9 @@ class StepController(Controller):
             lifted = interp(self.z_grid_unload, self.q_unload, self.dz_unload)
             self.dq_unload = lifted - self.q_lift[0]
             self.ref[cols] = self.q_lift[0] + self.offset + self.dq_unload
-            self._release_wheel(sim, f)
             if f < self.unload[0] or tau >= self.unload[1]:
                 sim.event(f"leg {self.leg} unloaded to {f:.0f} N in {tau:.2f} s")
                 sim.loads.lift(self.leg)
-                # hold the foot where it stands until it is clear of the ground
-                self.hold = [sim.measure().feet[self.leg, :2].copy(), np.zeros(2), None]
-                self.delta = np.zeros(6)  # the hold's joint offset
                 self._goto("lift", t)
                 tau = 0.0
         if self.phase == "lift":
@@ -272,8 +211,6 @@ class StepController(Controller):
             self.ref[cols] = interp(self.u_lift, self.q_lift, s) + (1.0 - s) * (
                 self.offset + self.dq_unload
             )
-            if self.hold is not None:
-                self._hold_foot(sim, s)
             if tau >= self.T_lift:
                 if self.leg in sim.loads.unload:
                     sim.loads.release(self.leg)
