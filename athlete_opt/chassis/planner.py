@@ -749,14 +749,15 @@ def budget_int(value: Any, name: str) -> int:
 
 
 def chassis_cylinder(robot: AthleteModel) -> tuple[float, float]:
-    """Radius and half thickness [m] of the robot's chassis collision cylinder."""
-    for go in robot.collision_model.geometryObjects:
-        if go.name.startswith("chassis"):
-            g = go.geometry
-            r = getattr(g, "radius", None)
-            hl = getattr(g, "halfLength", None)
-            if r is not None and hl is not None:
-                return float(r), float(hl)
+    """Radius and half thickness [m] of the robot's chassis collision cylinder.
+
+    :meth:`AthleteModel.chassis_shape` read from the URDF; without a chassis cylinder there,
+    the shipped robot's (the chassis planner's fallback, not the body-reach one of
+    ``chassis_shape``).
+    """
+    shape = robot.chassis_shape()
+    if shape.from_urdf:
+        return shape.radius, shape.half_height
     return DEFAULT_CHASSIS_RADIUS, DEFAULT_CHASSIS_HALF_THICKNESS
 
 

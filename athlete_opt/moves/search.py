@@ -250,17 +250,20 @@ def strands(
     path: ChassisPath,
     tol: float | None,
     liftable: Callable[[Stance, int], bool],
+    before: np.ndarray | None = None,
 ) -> frozenset[int]:
     """The feet a chassis shift in ``mv`` strands: newly :func:`owed` a step, and unliftable.
 
     A foot that the shift leaves owed a step (not the one ``mv`` steps) and that cannot be
     lifted from the shifted stance (``liftable``: the support margin and joint torques with
-    it lifted). Empty for a move without a shift.
+    it lifted). Empty for a move without a shift. ``before``: ``node``'s own :func:`owed`
+    feet, when the caller has them (they are the same for every move of ``node``).
     """
     if tol is None or not any(isinstance(c, ShiftChassis) for c in mv.commands):
         return frozenset()
-    new = owed(robot, mv.stances[-1], path, mv.s_after, tol)
-    new &= ~owed(robot, node.stance, path, node.s, tol)
+    if before is None:
+        before = owed(robot, node.stance, path, node.s, tol)
+    new = owed(robot, mv.stances[-1], path, mv.s_after, tol) & ~before
     stepped = {c.leg for c in mv.commands if isinstance(c, Step)}
     end = mv.stances[-1]
     return frozenset(
@@ -289,9 +292,14 @@ def steps_before_stranding(
     at the end.
     """
     held: list[tuple[Move, frozenset[int]]] = []
+    before = owed(robot, node.stance, path, node.s, tol)
     try:
         for mv in moves:
-            legs = strands(robot, node, mv, path, tol, liftable) if STEP_BEFORE_STRAND else None
+            legs = (
+                strands(robot, node, mv, path, tol, liftable, before)
+                if STEP_BEFORE_STRAND
+                else None
+            )
             if legs:
                 held.append((mv, legs))
                 continue
